@@ -1,6 +1,7 @@
 # Formation Control, Interactively -- every set-up step lives here.
 #   make book   build the book into _build/html
 #   make test   lint + unit/property tests + every notebook (nbval) + book build + browser tests
+#   make test-fast  lint + unit/property tests without the slow, notebook and browser tiers
 #   make lab    Jupyter Lab with live widgets
 #   make app    the chapter-4 notebooks as Voila dashboards on 127.0.0.1 (APP_PORT, default 8866)
 #   make browser  the built book and the live notebooks in headless Chromium (Playwright)
@@ -12,13 +13,13 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 
 APP_PORT ?= 8866
 
-.PHONY: all book test lint unit notebooks book-check lab bench reproduce execute clean help \
+.PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
 	vendor app browser
 
 all: book
 
 help:
-	@sed -n '2,7p' Makefile
+	@sed -n '2,8p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -42,6 +43,11 @@ lint: $(STAMP)
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest tests -q --ignore=tests/browser
+
+# The everyday loop: everything but the slow, notebook and browser tiers (markers in
+# pyproject.toml); the compiled kernels are warmed once per run by tests/conftest.py.
+test-fast: lint
+	$(BIN)/python -m pytest tests -q --ignore=tests/browser -m "not slow and not notebooks and not browser"
 
 notebooks: $(STAMP)
 	$(BIN)/python -m pytest --nbval --nbval-sanitize-with nbval_sanitize.cfg \

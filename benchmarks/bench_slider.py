@@ -2,7 +2,7 @@
 
 For each controller (the chapter-4 line, circle and figure-eight scenarios, and
 the 4.5 analysis runs with one follower of each kind targeted), move one slider
-through ~30 values on a headless :class:`formation_lib.panel.ControlPanel` and
+through ~30 values on a headless :class:`formation_lib.interactive.panel.ControlPanel` and
 time each change from ``slider.value = x`` until the panel's image and table
 hold the new run (the observer runs synchronously, so this is the whole kernel
 side of the round trip; the browser only swaps a PNG). Prints p50/p90 and the
@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from formation_lib.panel import control_panel
+from formation_lib.interactive import control_panel
 
 #: (scenario, targets, slider key)
 CASES = [

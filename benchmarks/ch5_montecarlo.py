@@ -18,7 +18,7 @@ import argparse
 import time
 
 import formation_lib as fl
-from formation_lib import montecarlo as mc
+from formation_lib.studies import montecarlo as mc
 
 KEYS = ("ITAE_sigma", "ITAE_phi", "ITAE_position", "t_conv_sigma", "peak_v", "peak_omega",
         "tv_omega", "energy", "wheel_variation", "min_leader_distance")

@@ -1,30 +1,67 @@
 """formation_lib: leader-follower formation control of unicycle robots.
 
-The library behind *Formation Control, Interactively*. The main entry points:
+The library behind *Formation Control, Interactively*. Load a scenario (a thesis
+run, by name, or a TOML or JSON file), simulate every robot and controller
+together, and read the signals of any robot by name:
 
 >>> import formation_lib as fl
->>> scenario = fl.load_scenario("analysis-fixed")      # doctest: +SKIP
->>> result = fl.simulate(scenario)                       # doctest: +SKIP
->>> fl.follower_metrics(result)                          # doctest: +SKIP
+>>> scenario = fl.load_scenario("analysis-fixed")       # thesis section 4.5.1
+>>> result = fl.simulate(scenario)
+>>> result.followers
+('ISM', 'PID', 'BS')
+>>> bs = fl.follower_metrics(result)["BS"]["separation"]
+>>> sorted(bs)[:4]
+['IAE', 'ISE', 'ITAE', 'ITSE']
+
+The package is layered; each layer imports only the ones below it:
+
+* the simulation core, flat in this package: :mod:`~formation_lib.errors`, the
+  laws (``_laws``) and the compiled kernel (``_kernel``),
+  :mod:`~formation_lib.kinematics`, :mod:`~formation_lib.geometry`,
+  :mod:`~formation_lib.model`, :mod:`~formation_lib.controllers`,
+  :mod:`~formation_lib.motions`, :mod:`~formation_lib.realism`,
+  :mod:`~formation_lib.scenario`, :mod:`~formation_lib.simulator`,
+  :mod:`~formation_lib.metrics`, :mod:`~formation_lib.plotting`,
+  :mod:`~formation_lib.cli`;
+* :mod:`formation_lib.symbolic` -- the sympy derivations (needs ``sympy``);
+* :mod:`formation_lib.thesis` -- the thesis' figures and tables, recomputed and examined;
+* :mod:`formation_lib.interactive` -- the parameter model, panels and display helpers
+  (the widgets need ``ipywidgets``);
+* :mod:`formation_lib.studies` -- chapter 5's sweeps.
 """
 
+from . import (
+    _compat,
+    controllers,
+    errors,
+    geometry,
+    kinematics,
+    metrics,
+    model,
+    motions,
+    plotting,
+    realism,
+    scenario,
+    simulator,
+)
 from .controllers import (
-                          PID,
-                          Backstepping,
-                          Controller,
-                          ControlOutput,
-                          IntegralSlidingMode,
-                          controller_from_spec,
+    PID,
+    Backstepping,
+    Controller,
+    ControlOutput,
+    IntegralSlidingMode,
+    controller_from_spec,
 )
 from .errors import ParameterError, ScenarioError, SimulationDiverged, SingularConfiguration
+from .metrics import convergence_time, follower_metrics, metrics_table, performance_indices
 from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath, motion_from_spec
 from .scenario import (
-                          FollowerSpec,
-                          LeaderSpec,
-                          Scenario,
-                          builtin_scenarios,
-                          load_scenario,
-                          scenario_from_dict,
+    FollowerSpec,
+    LeaderSpec,
+    Scenario,
+    builtin_scenarios,
+    load_scenario,
+    scenario_from_dict,
 )
 from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, solve_ivp_reference
 
@@ -37,4 +74,14 @@ __all__ = [
     "TrackedPath", "motion_from_spec", "FollowerSpec", "LeaderSpec", "Scenario",
     "builtin_scenarios", "load_scenario", "scenario_from_dict", "BatchResult",
     "SimulationResult", "simulate", "simulate_batch", "solve_ivp_reference",
+    "follower_metrics", "performance_indices", "convergence_time", "metrics_table",
+    "controllers", "errors", "geometry", "kinematics", "metrics", "model", "motions",
+    "plotting", "realism", "scenario", "simulator",
 ]
+
+_compat.install()
+
+
+def __getattr__(name: str):
+    # formation_lib.panel, formation_lib.tables, ...: modules that moved into layers
+    return _compat.moved_attribute(name)

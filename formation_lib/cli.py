@@ -1,6 +1,12 @@
-"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,reproduce}``.
+"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,...}``.
 
-Errors in the user's input print one line to stderr and exit with status 2.
+Errors in the user's input print one line to stderr and exit with status 2; a
+simulation that diverges prints when, which robot and why and exits with status 3.
+
+The core defines the simulation commands; a layer above it adds its own as a
+:class:`Command` (``reproduce`` comes from :mod:`formation_lib.thesis.reproduce`),
+and ``python -m formation_lib`` (:mod:`formation_lib.__main__`) assembles them, so
+the core never imports the layers.
 """
 
 from __future__ import annotations
@@ -9,7 +15,8 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from .errors import SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
@@ -69,14 +76,31 @@ def _cmd_metrics(args) -> int:
     return 0
 
 
-def _cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+@dataclass(frozen=True)
+class Command:
+    """A sub-command contributed by a layer above the core.
 
-    reproduce(args.out, progress=not args.quiet)
-    return 0
+    Attributes
+    ----------
+    name : str
+        The sub-command (``python -m formation_lib NAME``).
+    help : str
+        One line for ``--help``.
+    add_arguments : callable
+        ``add_arguments(parser)`` declares its options on an ``argparse`` sub-parser.
+    run : callable
+        ``run(args) -> int``: the exit status; it raises ``ValueError`` or ``OSError``
+        for bad input (exit 2) and :class:`~formation_lib.SimulationDiverged` (exit 3).
+    """
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
+    """The argument parser of the core commands plus ``commands``."""
     p = argparse.ArgumentParser(prog="python -m formation_lib",
                                 description="Leader-follower formation control: simulate the "
                                             "thesis' scenarios, compute metrics, reproduce "
@@ -96,15 +120,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mode", choices=("desired", "initial", "absolute"), default="desired",
                    help="band relative to the desired value, the initial error, or absolute")
     s.set_defaults(func=_cmd_metrics)
-    s = sub.add_parser("reproduce", help="write every chapter-4 figure and table")
-    s.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.set_defaults(func=_cmd_reproduce)
+    for command in commands:
+        s = sub.add_parser(command.name, help=command.help)
+        command.add_arguments(s)
+        s.set_defaults(func=command.run)
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) -> int:
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser(commands)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error

@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 import formation_lib as fl
-from formation_lib.animation import count_frames, formation_animation, gain_scrub
+from formation_lib.interactive.animation import count_frames, formation_animation, gain_scrub
 
 FRAME = re.compile(r'frames\[(\d+)\] = "data:image/png;base64,((?:[A-Za-z0-9+/=]|\\\n)+)"')
 

@@ -1,4 +1,4 @@
-"""The geometry figures and widget logic of chapters 1-2 (formation_lib.figures_geometry)."""
+"""The geometry figures and widget logic of chapters 1-2 (formation_lib.interactive.widgets)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from formation_lib import figures_geometry as fg
 from formation_lib import geometry, kinematics
+from formation_lib.interactive import widgets as fg
 
 
 def axes():

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
-from formation_lib import formations as fm
+from formation_lib.studies import formations as fm
 
 BS = fl.Backstepping(k1=10.0, k2=2.0, k3=1.0)
 PID = fl.PID(kp=2.0, ki=4.0, kd=0.2)

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
-from formation_lib import montecarlo as mc
+from formation_lib.studies import montecarlo as mc
 
 BASE = fl.load_scenario("analysis-fixed").replace(duration=3.0, dt=0.002)
 

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
-from formation_lib import panel as P
+from formation_lib import interactive as P
+from formation_lib import thesis as T
+from formation_lib.interactive.live_figure import LiveFigure
 from formation_lib.metrics import follower_metrics
-from formation_lib.plotting import LiveFigure, decimate_envelope, formation_velocity
+from formation_lib.plotting import decimate_envelope, formation_velocity
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -387,7 +389,7 @@ def test_scenario_markdown_lists_conditions_and_notes():
 
 
 def test_claims_html_verdicts():
-    text = P.claims_html([("4.1", "a", "b", True), ("4.2", "c<d", "e", False),
+    text = T.claims_html([("4.1", "a", "b", True), ("4.2", "c<d", "e", False),
                           ("4.3", "f", "g", None)])
     assert text.count("<tr>") == 4
     assert ">holds<" in text and ">does not hold<" in text and ">not comparable<" in text

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from formation_lib import tables as T
-from formation_lib.reproduce import OUTPUT_FILES, figure_filename, reproduce
+from formation_lib import thesis as T
+from formation_lib.thesis.reproduce import OUTPUT_FILES, figure_filename, reproduce
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

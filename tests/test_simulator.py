@@ -104,6 +104,7 @@ def _gain_sets(n: int):
     return out
 
 
+@pytest.mark.slow
 def test_batch_equals_individual_runs_exactly():
     scs = _gain_sets(5)
     batch = fl.simulate_batch(scs)

@@ -1,4 +1,4 @@
-"""Tables 4.1-4.5 recomputed (formation_lib.tables): structure, ratios, renderings, checks.
+"""Tables 4.1-4.5 recomputed (formation_lib.thesis): structure, ratios, renderings, checks.
 
 No number here is copied from a run: table entries are compared with the
 metrics computed directly from the run's error signals, the printed numbers
@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import formation_lib as fl
 from formation_lib import metrics
-from formation_lib import tables as T
+from formation_lib import thesis as T
 from formation_lib.thesis import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
 
 
@@ -289,7 +289,7 @@ def test_standard_variants_change_one_thing_each():
 def test_run_scenario_removes_a_diverging_follower_without_touching_the_others(
         builtin, monkeypatch):
     full = builtin("analysis-fixed")
-    real = T.simulate
+    real = T.tables.simulate
 
     def fake(sc):
         # pretend the PID's loop blows up at t = 1 s; the others run as usual
@@ -298,7 +298,7 @@ def test_run_scenario_removes_a_diverging_follower_without_touching_the_others(
                                         reason="test", partial=None)
         return real(sc)
 
-    monkeypatch.setattr(T, "simulate", fake)
+    monkeypatch.setattr(T.tables, "simulate", fake)
     ar = T.run_scenario("analysis-fixed")
     assert list(ar.diverged) == ["PID"] and not ar.has("PID")
     assert ar.result.followers == ("ISM", "BS")

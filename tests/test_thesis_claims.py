@@ -1,4 +1,4 @@
-"""The thesis' qualitative conclusions of 4.5-4.6, evaluated by formation_lib.tables.
+"""The thesis' qualitative conclusions of 4.5-4.6, evaluated by formation_lib.thesis.
 
 Each test states the independent reason for what it asserts: a closed-form
 model of the error (the corrected PID's error is linear), a Lyapunov bound
@@ -17,7 +17,7 @@ from scipy.linalg import expm
 
 import formation_lib as fl
 from formation_lib import metrics
-from formation_lib import tables as T
+from formation_lib import thesis as T
 from formation_lib.geometry import desired_point, leader_frame_errors, wrap_angle
 from formation_lib.kinematics import front_point
 

@@ -8,7 +8,7 @@ Independent reasons:
 * differential evolution evaluates its initial population, which contains
   ``x0``: the best cost found can never exceed the cost of ``x0``;
 * a run stopped by the kernel (here: its separation falls below a ``sigma_min``
-  larger than ``sigma_d``) is charged :data:`~formation_lib.tuning.FAIL_COST`.
+  larger than ``sigma_d``) is charged :data:`~formation_lib.studies.tuning.FAIL_COST`.
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
-from formation_lib import montecarlo as mc
-from formation_lib import tuning as tu
 from formation_lib.metrics import performance_indices
+from formation_lib.studies import montecarlo as mc
+from formation_lib.studies import tuning as tu
 
 BASE = fl.load_scenario("analysis-fixed").replace(duration=3.0, dt=0.002)
 

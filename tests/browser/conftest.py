@@ -10,6 +10,16 @@ from browser_support import (  # noqa: F401 - fixtures are found by name
 )
 
 
+def pytest_collection_modifyitems(items):
+    """Every test in this folder is in the browser tier (``make test-fast`` skips it)."""
+    import pytest
+
+    here = __file__.rsplit("/", 1)[0]
+    for item in items:
+        if str(item.fspath).startswith(here):
+            item.add_marker(pytest.mark.browser)
+
+
 def pytest_terminal_summary(terminalreporter):
     """Print the Voilà slider round trips measured by the tests (a figure, not an assertion)."""
     if not ROUND_TRIPS:

@@ -10,7 +10,7 @@ for the cost
 where :math:`\\mathrm{ITAE}_{pos} = \\int t\\,|P_f - P_d|\\,dt` (m s^2) is the ITAE of
 the distance of the follower's front point from its desired point (one number
 for both separation and bearing) and :math:`E = \\int (v^2 + (b\\omega)^2) dt`
-(m^2/s) the energy proxy of :func:`formation_lib.montecarlo.energy`. Sweeping
+(m^2/s) the energy proxy of :func:`formation_lib.studies.montecarlo.energy`. Sweeping
 the weight ``w`` traces a Pareto front of error against effort.
 
 Evaluation is population based: differential evolution runs with
@@ -34,11 +34,11 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import Controller
-from .errors import ParameterError
-from .metrics import performance_indices
+from ..controllers import Controller
+from ..errors import ParameterError
+from ..metrics import performance_indices
+from ..scenario import Scenario, load_scenario
 from .montecarlo import ROBOT_LIMITS, energy, single_follower, wheel_variation
-from .scenario import Scenario, load_scenario
 
 __all__ = ["GainSpace", "GAIN_SPACES", "THESIS_GAINS", "TuningProblem", "Evaluation",
            "TuningResult", "ParetoSweep", "optimise", "pareto_mask", "pareto_sweep",
@@ -126,7 +126,7 @@ class TuningProblem:
         ``b`` of the effort metrics (m).
     effort : {"energy", "wheel_variation"}
         ``E``: the energy proxy (m^2/s) or the total variation of the wheel rim
-        speeds (m/s) of :mod:`formation_lib.montecarlo`.
+        speeds (m/s) of :mod:`formation_lib.studies.montecarlo`.
     record_every : int
         Recording interval (steps) of the scoring runs.
     """
@@ -174,7 +174,7 @@ class TuningProblem:
     def evaluate_gains(self, gain_list: Sequence[Mapping[str, float]],
                        effort_weight: float | None = None) -> Evaluation:
         """Score a list of gain dictionaries with one batch simulation."""
-        from .simulator import simulate_batch
+        from ..simulator import simulate_batch
 
         w = self.effort_weight if effort_weight is None else float(effort_weight)
         scs = [self.scenario_for(g) for g in gain_list]

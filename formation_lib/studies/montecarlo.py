@@ -55,15 +55,15 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError, ScenarioError
-from .metrics import (
+from ..errors import ParameterError, ScenarioError
+from ..metrics import (
     DEFAULT_TOLERANCE,
     chattering,
     control_effort,
     convergence_time,
     performance_indices,
 )
-from .scenario import LEADER_NAME, Scenario, load_scenario, scenario_from_dict
+from ..scenario import LEADER_NAME, Scenario, load_scenario, scenario_from_dict
 
 __all__ = ["Uncertainty", "MonteCarloResult", "ROBOT_LIMITS", "robot_profile",
            "sample_scenarios", "run_monte_carlo", "result_metrics", "batch_metrics",
@@ -461,7 +461,7 @@ def run_monte_carlo(base: Scenario | str | Mapping, uncertainty: Uncertainty, n_
     MonteCarloResult
         Deterministic: the same arguments give the same numbers.
     """
-    from .simulator import simulate_batch
+    from ..simulator import simulate_batch
 
     scenarios, draws = sample_scenarios(base, uncertainty, n_runs, seed, extra)
     names = tuple(f.name for f in scenarios[0].followers)

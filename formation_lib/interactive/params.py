@@ -3,7 +3,7 @@
 Every chapter-4 notebook uses the same panel::
 
     import formation_lib as fl
-    from formation_lib.panel import control_panel
+    from formation_lib.interactive import control_panel
     control_panel("line-ism")                 # all followers with the first one's controller
     control_panel("analysis-fixed", "PID")    # one follower (by name) ...
     control_panel("analysis-fixed", "ism")    # ... or every follower of a controller kind
@@ -71,22 +71,28 @@ import html
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
+from ..controllers import PID, Backstepping, IntegralSlidingMode
+from ..errors import ParameterError, SimulationDiverged
+from ..metrics import DEFAULT_TOLERANCE, follower_metrics
+from ..motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
+from ..scenario import Scenario, load_scenario
+from .display import METRIC_COLUMNS, format_number
 
-from .controllers import PID, Backstepping, IntegralSlidingMode
-from .errors import ParameterError, SimulationDiverged
-from .metrics import DEFAULT_TOLERANCE, follower_metrics
-from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
-from .scenario import Scenario, load_scenario
-
-__all__ = ["Control", "PanelOutcome", "PanelFrame", "PanelModel", "ControlPanel",
-           "panel_controls", "thesis_values", "build_scenario", "run_values", "resolve_targets",
-           "metrics_rows", "metrics_html", "format_number", "control_panel", "control_tabs",
-           "QP_PAIRS", "convergence_summary", "scenario_markdown", "claims_html",
-           "formation_warning"]
+__all__ = [
+    "Control",
+    "PanelOutcome",
+    "panel_controls",
+    "thesis_values",
+    "build_scenario",
+    "run_values",
+    "resolve_targets",
+    "metrics_rows",
+    "metrics_html",
+    "QP_PAIRS",
+]
 
 #: The odd exponent pairs ``q/p <= 1`` offered for the ISM (``1/1`` is the thesis' ISM).
 QP_PAIRS: tuple[str, ...] = ("1/1", "7/9", "5/7", "3/5", "1/3")
@@ -323,7 +329,7 @@ def build_scenario(scenario: Scenario | str, values: Mapping[str, Any],
             f["phi_d"] = math.radians(float(values["phi_d_deg"]))
         x, y, th = src.pose
         f["pose"] = [x + dx, y + dy, th + dth]
-    from .scenario import scenario_from_dict
+    from ..scenario import scenario_from_dict
 
     return scenario_from_dict(data, source=sc.source)
 
@@ -358,7 +364,7 @@ class PanelOutcome:
 def run_values(scenario: Scenario | str, values: Mapping[str, Any],
                followers: str | Sequence[str] | None = None, simulate=None) -> PanelOutcome:
     """Build and simulate; invalid values and stopped runs give a message, not an exception."""
-    from .simulator import simulate as _simulate
+    from ..simulator import simulate as _simulate
 
     sim = simulate or _simulate
     t0 = time.perf_counter()
@@ -374,27 +380,6 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
     except ValueError as exc:
         return PanelOutcome(sc, None, f"cannot simulate: {exc}", time.perf_counter() - t0)
     return PanelOutcome(sc, result, "", time.perf_counter() - t0)
-
-
-def format_number(x: float | None, digits: int = 4) -> str:
-    """How the metrics table prints a number: ``digits`` significant digits, "—" for None."""
-    if x is None:
-        return "—"
-    if not math.isfinite(x):
-        return str(x)
-    return f"{x:.{digits}g}"
-
-
-#: Columns of the metrics table: (header, path into follower_metrics' entry).
-METRIC_COLUMNS: tuple[tuple[str, tuple[str, str]], ...] = (
-    ("σ ISE", ("separation", "ISE")), ("σ ITSE", ("separation", "ITSE")),
-    ("σ IAE", ("separation", "IAE")), ("σ ITAE", ("separation", "ITAE")),
-    ("σ t_c (s)", ("separation", "convergence_time")),
-    ("φ ISE", ("bearing", "ISE")), ("φ ITSE", ("bearing", "ITSE")),
-    ("φ IAE", ("bearing", "IAE")), ("φ ITAE", ("bearing", "ITAE")),
-    ("φ t_c (s)", ("bearing", "convergence_time")),
-    ("peak |v| (m/s)", ("effort", "peak_v")), ("peak |ω| (rad/s)", ("effort", "peak_omega")),
-)
 
 
 def metrics_rows(result, tol: float = DEFAULT_TOLERANCE) -> list[tuple[str, list[float | None]]]:
@@ -427,359 +412,3 @@ def metrics_html(result, tol: float = DEFAULT_TOLERANCE, note: str = "") -> str:
             "</table>")
 
 
-@dataclass
-class PanelFrame:
-    """One redraw of the panel: the picture, the table and the status line.
-
-    ``warning`` is set when a run completed but a follower ends far from its
-    formation (final separation error above half of sigma_d, or bearing error
-    above 0.5 rad): a diverging law that stayed finite.
-    """
-
-    png: bytes
-    table_html: str
-    message: str
-    outcome: PanelOutcome
-    timings: dict = field(default_factory=dict)
-    warning: str = ""
-
-
-def formation_warning(result) -> str:
-    """"" or a one-line warning naming the followers that end far from formation."""
-    bad = []
-    for j, name in enumerate(result.followers):
-        es, ep = abs(float(result.e_sigma[-1, j])), abs(float(result.e_phi[-1, j]))
-        if es > 0.5 * result.formation.sigma_d[j + 1] or ep > 0.5:
-            bad.append(f"{name} (final errors {format_number(es, 3)} m, "
-                       f"{format_number(ep, 3)} rad)")
-    return ("the formation is not kept: " + ", ".join(bad)) if bad else ""
-
-
-class PanelModel:
-    """The panel without widgets: controls, values, one reusable figure.
-
-    Parameters
-    ----------
-    scenario : Scenario or str
-    followers : str, list of str or None
-        Targets (see :func:`resolve_targets`).
-    dpi : float
-        Resolution of the rendered PNG.
-    figsize : (float, float)
-        Figure size (inches).
-    """
-
-    def __init__(self, scenario: Scenario | str, followers: str | Sequence[str] | None = None,
-                 dpi: float = 72.0, figsize=(11.0, 5.2)):
-        from .plotting import LiveFigure
-
-        self.scenario = load_scenario(scenario)
-        self.targets = resolve_targets(self.scenario, followers)
-        self.controls = panel_controls(self.scenario, self.targets)
-        self.figure = LiveFigure(figsize=figsize, dpi=dpi, blit=True)
-
-    def thesis_values(self) -> dict[str, Any]:
-        """The scenario's own values."""
-        return thesis_values(self.controls)
-
-    def title(self) -> str:
-        """Figure title: scenario name and targets."""
-        kind = self.scenario.follower(self.targets[0]).controller.spec_kind
-        return f"{self.scenario.name}: {kind} on {', '.join(self.targets)}"
-
-    def evaluate(self, values: Mapping[str, Any]) -> PanelFrame:
-        """Simulate at ``values`` and redraw: never raises for invalid values."""
-        t0 = time.perf_counter()
-        out = run_values(self.scenario, values, self.targets)
-        t1 = time.perf_counter()
-        try:
-            if out.result is not None:
-                self.figure.draw(out.result, title=self.title(), message=out.message)
-                note = "Run stopped early: indices cover its valid part." if out.message else ""
-                table = metrics_html(out.result, note=note)
-            else:
-                self.figure.clear(out.message)
-                table = ""
-        except ValueError as exc:  # metrics of a degenerate partial run
-            self.figure.clear(out.message or str(exc))
-            table = ""
-        warning = formation_warning(out.result) if out.ok else ""
-        t2 = time.perf_counter()
-        png = self.figure.to_png()
-        t3 = time.perf_counter()
-        return PanelFrame(png, table, out.message, out,
-                          {"simulate": t1 - t0, "draw": t2 - t1, "png": t3 - t2,
-                           "total": t3 - t0}, warning)
-
-
-def _digits(step: float) -> int:
-    """Decimals needed to show multiples of ``step`` (0.005 -> 3, 0.5 -> 1, 5 -> 0)."""
-    for d in range(6):
-        if abs(round(step * 10 ** d) - step * 10 ** d) < 1e-9:
-            return d
-    return 6
-
-
-class ControlPanel:
-    """ipywidgets front end of a :class:`PanelModel`.
-
-    Attributes
-    ----------
-    model : PanelModel
-    widgets : dict
-        ``{key: widget}`` of the controls.
-    image : ipywidgets.Image
-        The figure (PNG).
-    table, status : ipywidgets.HTML
-        Metrics table and one-line status message.
-    reset_button : ipywidgets.Button
-    widget : ipywidgets.VBox
-        The whole panel (displayed when the panel is the cell's value).
-    last_frame : PanelFrame
-        The latest redraw (its ``timings`` are what the benchmark reads).
-    """
-
-    def __init__(self, scenario: Scenario | str, followers: str | Sequence[str] | None = None,
-                 dpi: float = 72.0, figsize=(11.0, 5.2)):
-        import ipywidgets as W
-
-        self.model = PanelModel(scenario, followers, dpi=dpi, figsize=figsize)
-        self._hold = False
-        self.widgets: dict[str, Any] = {}
-        style = {"description_width": "70px"}
-        lay = W.Layout(width="250px")
-        groups: dict[str, list] = {}
-        for c in self.model.controls:
-            if c.kind == "float":
-                w = W.FloatSlider(value=c.value, min=c.min, max=c.max, step=c.step,
-                                  description=c.label, continuous_update=False,
-                                  readout_format=f".{_digits(c.step)}f",
-                                  style=style, layout=lay,
-                                  tooltip=f"{c.key} ({c.unit})" if c.unit else c.key)
-            else:
-                w = W.Dropdown(value=c.value, options=list(c.options), description=c.label,
-                               style=style, layout=lay)
-            w.observe(self._on_change, names="value")
-            self.widgets[c.key] = w
-            groups.setdefault(c.group, []).append(w)
-        self.reset_button = W.Button(description="reset to thesis values",
-                                     icon="undo", layout=W.Layout(width="250px"))
-        self.reset_button.on_click(lambda _b: self.reset())
-        cols = []
-        for name in ("controller", "formation", "leader", "initial pose"):
-            if name in groups:
-                cols.append(W.VBox([W.HTML(f"<b>{name}</b>")] + groups[name]))
-        cols[-1].children = cols[-1].children + (self.reset_button,)
-        # Merge formation and leader into one column to keep the panel compact.
-        if len(cols) == 4:
-            cols = [cols[0], W.VBox(list(cols[1].children) + list(cols[2].children)), cols[3]]
-        self.image = W.Image(format="png", layout=W.Layout(width="100%", max_width="820px"))
-        self.status = W.HTML("")
-        self.table = W.HTML("", layout=W.Layout(overflow="auto"))
-        self.widget = W.VBox([W.HBox(cols, layout=W.Layout(flex_flow="row wrap")),
-                              self.image, self.status, self.table])
-        self.last_frame: PanelFrame | None = None
-        self.update()
-
-    def values(self) -> dict[str, Any]:
-        """Current widget values."""
-        return {k: w.value for k, w in self.widgets.items()}
-
-    def set_values(self, **values: Any) -> None:
-        """Set several widgets, then redraw once."""
-        self._hold = True
-        try:
-            for k, v in values.items():
-                if k not in self.widgets:
-                    raise ParameterError(f"unknown panel control {k!r}; controls: "
-                                         f"{', '.join(self.widgets)}")
-                self.widgets[k].value = v
-        finally:
-            self._hold = False
-        self.update()
-
-    def reset(self) -> None:
-        """Back to the thesis' values (one redraw)."""
-        self.set_values(**self.model.thesis_values())
-
-    def _on_change(self, _change) -> None:
-        if not self._hold:
-            self.update()
-
-    def update(self) -> PanelFrame | None:
-        """Re-simulate at the current values and redraw in place.
-
-        Never raises: invalid values and stopped runs are reported by the model,
-        and anything unexpected is shown in the status line too (a slider must
-        not leave a traceback in the notebook).
-        """
-        try:
-            frame = self.model.evaluate(self.values())
-        except Exception as exc:  # noqa: BLE001 -- the UI boundary
-            self.status.value = (f'<span style="color:#b00">unexpected error: '
-                                 f"{html.escape(type(exc).__name__)}: "
-                                 f"{html.escape(str(exc))}</span>")
-            return None
-        self.image.value = frame.png
-        if frame.message:
-            self.status.value = (f'<span style="color:#b00">{html.escape(frame.message)}'
-                                 "</span>")
-        elif frame.warning:
-            self.status.value = (f'<span style="color:#b60">run completed; '
-                                 f"{html.escape(frame.warning)}</span>")
-        else:
-            n = len(frame.outcome.result.t)
-            self.status.value = f"<span style='color:#060'>run completed ({n} samples)</span>"
-        self.table.value = frame.table_html
-        self.last_frame = frame
-        return frame
-
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
-
-    def _ipython_display_(self):
-        from IPython.display import display
-
-        display(self.widget)
-
-
-def control_panel(scenario: Scenario | str, followers: str | Sequence[str] | None = None,
-                  **kwargs: Any) -> ControlPanel:
-    """Build a :class:`ControlPanel` (display it by making it a cell's last value)."""
-    return ControlPanel(scenario, followers, **kwargs)
-
-
-def control_tabs(scenarios: Mapping[str, Scenario | str], followers=None, **kwargs: Any):
-    """One :class:`ControlPanel` per scenario in an ``ipywidgets.Tab`` (titles: the keys).
-
-    ``followers`` applies to every scenario. The panels are built at once; each
-    keeps its own figure. Returns the ``Tab``; its ``panels`` attribute holds the
-    :class:`ControlPanel` objects.
-    """
-    import ipywidgets as W
-
-    panels = [ControlPanel(sc, followers, **kwargs) for sc in scenarios.values()]
-    tab = W.Tab(children=[p.widget for p in panels])
-    for i, title in enumerate(scenarios):
-        tab.set_title(i, str(title))
-    tab.panels = panels
-    return tab
-
-
-def convergence_summary(result, band_v: float = 0.05, band_omega: float = 0.05,
-                        tol: float = DEFAULT_TOLERANCE, residual_after: float | None = None,
-                        chatter_window: tuple[float, float] = (0.0, 0.5)
-                        ) -> dict[str, dict[str, Any]]:
-    """What the thesis' chapter-4 claims are about, per follower.
-
-    Parameters
-    ----------
-    result : SimulationResult
-    band_v, band_omega : float
-        Bands (m/s, rad/s) for the velocity convergence times.
-    tol : float
-        Relative band of the error convergence times (default ±0.66 % of the
-        desired value, as in Table 4.1).
-    residual_after : float, optional
-        Start (s) of the window of the residual errors (default: half the run).
-    chatter_window : (float, float)
-        Window (s) in which omega's slope reversals are counted (the start, where
-        the thesis reports chattering; later reversals on a curved path are the
-        path's, not chattering).
-
-    Returns
-    -------
-    dict
-        ``{follower: {...}}`` with ``t_sigma``, ``t_phi`` (s, or None: the error
-        is outside the band at the end), ``t_v``, ``t_omega`` (s: the time after
-        which ``|v - v*|`` and ``|omega - omega*|`` stay within their bands, where
-        ``(v*, omega*)`` is :func:`~formation_lib.plotting.formation_velocity`),
-        ``peak_v``, ``peak_omega`` (m/s, rad/s), ``residual_sigma`` (m),
-        ``residual_phi`` (rad) (largest ``|e|`` after ``residual_after``),
-        ``reversals`` (slope reversals of omega in ``chatter_window``,
-        :func:`formation_lib.metrics.chattering`).
-    """
-    from .metrics import chattering, convergence_time
-    from .plotting import formation_velocity
-
-    t = result.t
-    t_res = t[-1] / 2 if residual_after is None else float(residual_after)
-    late = t >= t_res
-    win = (t >= chatter_window[0]) & (t <= chatter_window[1])
-    out: dict[str, dict[str, Any]] = {}
-    for j, name in enumerate(result.followers):
-        i = j + 1
-        sd, pd = result.formation.sigma_d[i], result.formation.phi_d[i]
-        u = result.inputs[:, i]
-        ustar = formation_velocity(result, name)
-        out[name] = {
-            "t_sigma": convergence_time(t, result.e_sigma[:, j], tol, "desired", sd),
-            "t_phi": convergence_time(t, result.e_phi[:, j], tol, "desired", pd),
-            "t_v": convergence_time(t, u[:, 0] - ustar[:, 0], band_v, "absolute"),
-            "t_omega": convergence_time(t, u[:, 1] - ustar[:, 1], band_omega, "absolute"),
-            "peak_v": float(np.max(np.abs(u[:, 0]))),
-            "peak_omega": float(np.max(np.abs(u[:, 1]))),
-            "residual_sigma": float(np.max(np.abs(result.e_sigma[late, j]))),
-            "residual_phi": float(np.max(np.abs(result.e_phi[late, j]))),
-            "reversals": chattering(t[win], u[win, 1])["reversals"],
-        }
-    return out
-
-
-def _md_value(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_md_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return ", ".join(f"{k} = {_md_value(x)}" for k, x in v.items())
-    return str(v)
-
-
-def scenario_markdown(scenario: Scenario | str, notes: Sequence[str] | None = None,
-                      conditions: bool = True) -> str:
-    """A scenario's conditions and its notes as a Markdown list.
-
-    Parameters
-    ----------
-    scenario : Scenario or str
-    notes : sequence of str, optional
-        Which ``[notes]`` entries to include (default: all).
-    conditions : bool
-        Include the conditions (horizon, step, c, leader, followers).
-    """
-    sc = load_scenario(scenario)
-    lines = []
-    if conditions:
-        lines.append(f"- **scenario** `{sc.name}`: horizon {sc.duration:g} s, step "
-                     f"dt = {sc.dt:g} s, c = {sc.c:g} m")
-        lines.append(f"- **leader**: pose {_md_value(list(sc.leader.pose))}, motion "
-                     f"{_md_value(sc.leader.motion.spec())}")
-        for f in sc.followers:
-            lines.append(f"- **{f.name}** follows {f.leader}: start pose "
-                         f"{_md_value(list(f.pose))}, sigma_d = {f.sigma_d:g} m, phi_d = "
-                         f"{math.degrees(f.phi_d):.6g} deg, controller "
-                         f"{_md_value(f.controller.spec())}")
-    keys = list(sc.notes) if notes is None else [k for k in notes if k in sc.notes]
-    for k in keys:
-        lines.append(f"- *{k.replace('_', ' ')}* (chosen where the thesis is silent): "
-                     f"{sc.notes[k]}")
-    return "\n".join(lines) + "\n"
-
-
-def claims_html(rows: Sequence[tuple[str, str, str, bool | None]]) -> str:
-    """A table of claims: ``(figure, the thesis says, we measure, holds)``.
-
-    ``holds`` is True ("holds"), False ("does not hold") or None ("not comparable").
-    """
-    verdict = {True: ("holds", "#060"), False: ("does not hold", "#b00"),
-               None: ("not comparable", "#555")}
-    body = []
-    for fig, says, measured, holds in rows:
-        word, col = verdict[holds]
-        body.append(f"<tr><td>{html.escape(fig)}</td><td>{html.escape(says)}</td>"
-                    f"<td>{html.escape(measured)}</td>"
-                    f'<td style="color:{col}"><b>{word}</b></td></tr>')
-    return ('<table class="fl-claims"><thead><tr><th>figure</th><th>the thesis says</th>'
-            "<th>our run</th><th>verdict</th></tr></thead><tbody>" + "".join(body)
-            + "</tbody></table>")

@@ -39,10 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import Controller
-from .errors import ParameterError
-from .motions import ConstantMotion, Motion
-from .scenario import LEADER_NAME, Scenario, scenario_from_dict
+from ..controllers import Controller
+from ..errors import ParameterError
+from ..motions import ConstantMotion, Motion
+from ..scenario import LEADER_NAME, Scenario, scenario_from_dict
 
 __all__ = ["formation_scenario", "line_abreast", "wedge", "column", "tree", "slot_geometry",
            "chain_of", "position_errors", "peak_errors", "amplification", "ChainResponse",
@@ -409,7 +409,7 @@ def chain_response(controller: Controller, n_followers: int = 10, spacing: float
     SimulationDiverged
         If the run stops (the exception carries the partial run).
     """
-    from .simulator import simulate
+    from ..simulator import simulate
 
     n = _count("n_followers", n_followers, 2)
     dx, dy = (float(v) for v in head_offset)

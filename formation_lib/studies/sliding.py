@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 __all__ = ["ScalarSMCRun", "simulate_scalar_smc", "sign_band", "layer_ratio", "layer_regime",
            "ISMSampledRun", "ism_sampled_run"]
@@ -246,9 +246,9 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     duration, t_settle : float
         Simulated time (s) and the start of the window the metrics use (s).
     """
-    from .metrics import chattering
-    from .scenario import load_scenario
-    from .simulator import simulate
+    from ..metrics import chattering
+    from ..scenario import load_scenario
+    from ..simulator import simulate
 
     check_nonnegative("epsilon", epsilon)
     check_positive("duration", duration, "s")
@@ -268,8 +268,8 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     if rate is not None:
         check_positive("rate", rate, "Hz")
         data["sampling"] = {"rate": float(rate)}
-    from .errors import SimulationDiverged
-    from .scenario import scenario_from_dict
+    from ..errors import SimulationDiverged
+    from ..scenario import scenario_from_dict
     run = scenario_from_dict(data)
     regime = layer_regime(ctrl.k, float(epsilon), float(rate) if rate else 1.0 / sc.dt)
     try:

@@ -14,7 +14,7 @@ kernel, no widget state and no network:
 
 :func:`gain_scrub`
     Frames are values of one gain (or any panel value, see
-    :mod:`formation_lib.panel`); each frame is a re-simulation, all of them in
+    :mod:`formation_lib.interactive.panel`); each frame is a re-simulation, all of them in
     one :func:`~formation_lib.simulate_batch` call. Scrub with the player's slider.
 :func:`formation_animation`
     The robots moving: glyphs, trails and the followers' desired points.
@@ -38,11 +38,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
-from .errors import ParameterError
-from .metrics import convergence_time
-from .panel import build_scenario, panel_controls, resolve_targets, thesis_values
-from .plotting import LiveFigure, robot_color, robot_glyph
-from .scenario import Scenario, load_scenario
+from ..errors import ParameterError
+from ..metrics import convergence_time
+from ..plotting import robot_color, robot_glyph
+from ..scenario import Scenario, load_scenario
+from .live_figure import LiveFigure
+from .params import build_scenario, panel_controls, resolve_targets, thesis_values
 
 __all__ = ["gain_scrub", "formation_animation", "offline_jshtml", "count_frames"]
 
@@ -123,7 +124,7 @@ def gain_scrub(scenario: Scenario | str, gain: str, values: Sequence[Any],
     scenario : Scenario or str
     gain : str
         A panel value key (``"k1"``, ``"lambda"``, ``"kp"``, ``"sigma_d"``, ...;
-        see :mod:`formation_lib.panel`), applied to the target followers.
+        see :mod:`formation_lib.interactive.panel`), applied to the target followers.
     values : sequence
         The values, one frame each (a run that stops shows its valid part and why).
     followers : str, list of str or None
@@ -141,7 +142,7 @@ def gain_scrub(scenario: Scenario | str, gain: str, values: Sequence[Any],
     str
         HTML (display with ``IPython.display.HTML``).
     """
-    from .simulator import simulate_batch
+    from ..simulator import simulate_batch
 
     sc = load_scenario(scenario)
     targets = resolve_targets(sc, followers)

@@ -12,7 +12,7 @@ writes
 * ``table-4.2.csv`` ... ``table-4.5.csv``: ``controller,ISE,ITSE,IAE,ITAE``
   for ``ISM``, ``PID``, ``BS``;
 * ``tables.md``: the five tables with the thesis' numbers and the ratios
-  ours / thesis (:func:`formation_lib.tables.tables_markdown`).
+  ours / thesis (:func:`formation_lib.thesis.tables.tables_markdown`).
 
 Each scenario is simulated once and its run reused for all its figures and
 tables. Output is deterministic: the same inputs give the same files.
@@ -23,9 +23,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .simulator import SimulationResult, simulate
+from ..cli import Command
+from ..simulator import SimulationResult, simulate
+from .data import FIGURES, TABLE_CAPTIONS
+from .figures import figure_scenarios, thesis_figure
 from .tables import recompute_tables, write_tables
-from .thesis import FIGURES, TABLE_CAPTIONS, figure_scenarios, thesis_figure
 
 __all__ = ["reproduce", "figure_filename", "table_filename", "OUTPUT_FILES"]
 
@@ -79,7 +81,7 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
     import matplotlib.pyplot as plt
     from tqdm.auto import tqdm
 
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     if not (isinstance(dpi, int) and dpi >= 10):
         raise ParameterError(f"dpi must be an integer >= 10, got {dpi!r}")
@@ -114,3 +116,17 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
     finally:
         bar.close()
     return [written[name] for name in OUTPUT_FILES]
+
+
+def _add_arguments(parser) -> None:
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _run(args) -> int:
+    reproduce(args.out, progress=not args.quiet)
+    return 0
+
+
+#: ``python -m formation_lib reproduce --out DIR`` (registered by :mod:`formation_lib.__main__`).
+COMMAND = Command("reproduce", "write every chapter-4 figure and table", _add_arguments, _run)

@@ -10,7 +10,7 @@ Drawing functions (they draw into matplotlib axes they are given):
 
 Widgets (the figure is drawn on an Agg canvas never shown by pyplot, rendered to
 PNG and put into an ``ipywidgets.Image``: one picture redrawn in place, no
-figure pile-up; see :mod:`formation_lib.panel`):
+figure pile-up; see :mod:`formation_lib.interactive.panel`):
 
 * :class:`UnicycleDriveWidget` -- ``v``, ``omega``, duration and ``c`` sliders;
   "drive" appends the previewed arc, "undo" and "reset" edit the path;
@@ -35,9 +35,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc
 
-from . import geometry, kinematics
-from .errors import ParameterError
-from .plotting import draw_robot
+from .. import geometry, kinematics
+from ..errors import ParameterError
+from ..plotting import draw_robot
 
 __all__ = ["draw_unicycle_drive", "draw_formation_geometry", "arc_centre", "drive_frame",
            "geometry_frame", "UnicycleDriveWidget", "FormationGeometryWidget"]

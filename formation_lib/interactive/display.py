@@ -1,0 +1,145 @@
+"""Display helpers shared by the notebooks: number formatting, scenario notes as
+Markdown, claim tables, and the convergence summary the chapter-4 pages print.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..metrics import DEFAULT_TOLERANCE
+from ..scenario import Scenario, load_scenario
+
+__all__ = [
+    "convergence_summary",
+    "scenario_markdown",
+    "format_number",
+    "METRIC_COLUMNS",
+]
+
+
+def format_number(x: float | None, digits: int = 4) -> str:
+    """How the metrics table prints a number: ``digits`` significant digits, "—" for None."""
+    if x is None:
+        return "—"
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x:.{digits}g}"
+
+
+#: Columns of the metrics table: (header, path into follower_metrics' entry).
+METRIC_COLUMNS: tuple[tuple[str, tuple[str, str]], ...] = (
+    ("σ ISE", ("separation", "ISE")), ("σ ITSE", ("separation", "ITSE")),
+    ("σ IAE", ("separation", "IAE")), ("σ ITAE", ("separation", "ITAE")),
+    ("σ t_c (s)", ("separation", "convergence_time")),
+    ("φ ISE", ("bearing", "ISE")), ("φ ITSE", ("bearing", "ITSE")),
+    ("φ IAE", ("bearing", "IAE")), ("φ ITAE", ("bearing", "ITAE")),
+    ("φ t_c (s)", ("bearing", "convergence_time")),
+    ("peak |v| (m/s)", ("effort", "peak_v")), ("peak |ω| (rad/s)", ("effort", "peak_omega")),
+)
+
+
+def convergence_summary(result, band_v: float = 0.05, band_omega: float = 0.05,
+                        tol: float = DEFAULT_TOLERANCE, residual_after: float | None = None,
+                        chatter_window: tuple[float, float] = (0.0, 0.5)
+                        ) -> dict[str, dict[str, Any]]:
+    """What the thesis' chapter-4 claims are about, per follower.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    band_v, band_omega : float
+        Bands (m/s, rad/s) for the velocity convergence times.
+    tol : float
+        Relative band of the error convergence times (default ±0.66 % of the
+        desired value, as in Table 4.1).
+    residual_after : float, optional
+        Start (s) of the window of the residual errors (default: half the run).
+    chatter_window : (float, float)
+        Window (s) in which omega's slope reversals are counted (the start, where
+        the thesis reports chattering; later reversals on a curved path are the
+        path's, not chattering).
+
+    Returns
+    -------
+    dict
+        ``{follower: {...}}`` with ``t_sigma``, ``t_phi`` (s, or None: the error
+        is outside the band at the end), ``t_v``, ``t_omega`` (s: the time after
+        which ``|v - v*|`` and ``|omega - omega*|`` stay within their bands, where
+        ``(v*, omega*)`` is :func:`~formation_lib.plotting.formation_velocity`),
+        ``peak_v``, ``peak_omega`` (m/s, rad/s), ``residual_sigma`` (m),
+        ``residual_phi`` (rad) (largest ``|e|`` after ``residual_after``),
+        ``reversals`` (slope reversals of omega in ``chatter_window``,
+        :func:`formation_lib.metrics.chattering`).
+    """
+    from ..metrics import chattering, convergence_time
+    from ..plotting import formation_velocity
+
+    t = result.t
+    t_res = t[-1] / 2 if residual_after is None else float(residual_after)
+    late = t >= t_res
+    win = (t >= chatter_window[0]) & (t <= chatter_window[1])
+    out: dict[str, dict[str, Any]] = {}
+    for j, name in enumerate(result.followers):
+        i = j + 1
+        sd, pd = result.formation.sigma_d[i], result.formation.phi_d[i]
+        u = result.inputs[:, i]
+        ustar = formation_velocity(result, name)
+        out[name] = {
+            "t_sigma": convergence_time(t, result.e_sigma[:, j], tol, "desired", sd),
+            "t_phi": convergence_time(t, result.e_phi[:, j], tol, "desired", pd),
+            "t_v": convergence_time(t, u[:, 0] - ustar[:, 0], band_v, "absolute"),
+            "t_omega": convergence_time(t, u[:, 1] - ustar[:, 1], band_omega, "absolute"),
+            "peak_v": float(np.max(np.abs(u[:, 0]))),
+            "peak_omega": float(np.max(np.abs(u[:, 1]))),
+            "residual_sigma": float(np.max(np.abs(result.e_sigma[late, j]))),
+            "residual_phi": float(np.max(np.abs(result.e_phi[late, j]))),
+            "reversals": chattering(t[win], u[win, 1])["reversals"],
+        }
+    return out
+
+
+def _md_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_md_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return ", ".join(f"{k} = {_md_value(x)}" for k, x in v.items())
+    return str(v)
+
+
+def scenario_markdown(scenario: Scenario | str, notes: Sequence[str] | None = None,
+                      conditions: bool = True) -> str:
+    """A scenario's conditions and its notes as a Markdown list.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+    notes : sequence of str, optional
+        Which ``[notes]`` entries to include (default: all).
+    conditions : bool
+        Include the conditions (horizon, step, c, leader, followers).
+    """
+    sc = load_scenario(scenario)
+    lines = []
+    if conditions:
+        lines.append(f"- **scenario** `{sc.name}`: horizon {sc.duration:g} s, step "
+                     f"dt = {sc.dt:g} s, c = {sc.c:g} m")
+        lines.append(f"- **leader**: pose {_md_value(list(sc.leader.pose))}, motion "
+                     f"{_md_value(sc.leader.motion.spec())}")
+        for f in sc.followers:
+            lines.append(f"- **{f.name}** follows {f.leader}: start pose "
+                         f"{_md_value(list(f.pose))}, sigma_d = {f.sigma_d:g} m, phi_d = "
+                         f"{math.degrees(f.phi_d):.6g} deg, controller "
+                         f"{_md_value(f.controller.spec())}")
+    keys = list(sc.notes) if notes is None else [k for k in notes if k in sc.notes]
+    for k in keys:
+        lines.append(f"- *{k.replace('_', ' ')}* (chosen where the thesis is silent): "
+                     f"{sc.notes[k]}")
+    return "\n".join(lines) + "\n"
+
+

@@ -1,0 +1,27 @@
+"""The thesis layer: chapter 4 of the thesis as data, recomputed, and examined.
+
+One public face over its modules (every name below is importable from
+``formation_lib.thesis``):
+
+* :mod:`~formation_lib.thesis.data` -- the thesis' figures, captions and printed tables
+  (typed from the thesis, never produced by us);
+* :mod:`~formation_lib.thesis.figures` -- each thesis figure drawn from a simulation;
+* :mod:`~formation_lib.thesis.tables` -- Tables 4.1-4.5 recomputed beside the printed numbers;
+* :mod:`~formation_lib.thesis.forensics` -- what the printed numbers say about the runs;
+* :mod:`~formation_lib.thesis.variants` -- other readings of what the thesis ran, scored;
+* :mod:`~formation_lib.thesis.claims` -- the thesis' qualitative claims as checks that can fail;
+* :mod:`~formation_lib.thesis.reproduce` -- every figure and table into one folder.
+
+This layer imports the simulation core and never the interactive or studies layers.
+"""
+
+from . import claims, data, figures, forensics, reproduce, tables, variants
+from .claims import *  # noqa: F403
+from .data import *  # noqa: F403
+from .figures import *  # noqa: F403
+from .forensics import *  # noqa: F403
+from .tables import *  # noqa: F403
+from .variants import *  # noqa: F403
+
+__all__ = [*data.__all__, *figures.__all__, *tables.__all__, *forensics.__all__,
+           *variants.__all__, *claims.__all__, "reproduce"]

@@ -1,0 +1,425 @@
+"""The thesis' qualitative claims about chapter 4, as functions that can fail.
+
+Each ``claim_*`` function returns a :class:`ClaimCheck` (the sentence quoted,
+what we measure, whether it holds and under which condition).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+from ..controllers import PID, Backstepping, IntegralSlidingMode
+from ..errors import ParameterError
+from ..scenario import load_scenario
+from ..simulator import SimulationResult
+from .data import TABLE_CAPTIONS
+from .tables import (
+    _ERRORS,
+    CONTROLLERS,
+    INDEX_NAMES,
+    INDEX_TABLES,
+    AnalysisRun,
+    ConvergenceTable,
+    IndexTable,
+    _as_run,
+    convergence_table,
+    index_table,
+    run_scenario,
+)
+from .variants import (
+    Variant,
+)
+
+__all__ = [
+    "claims_html",
+    "chattering_markdown",
+    "ClaimCheck",
+    "claim_bs_fastest",
+    "claim_pid_separation_not_converging",
+    "claim_best_on",
+    "claim_ism_best_separation",
+    "claim_pid_best_heading",
+    "claim_chatter_at_start",
+    "claim_rapidity_order",
+    "claim_ism_high_start_velocity",
+    "evaluate_claims",
+    "standard_conditions",
+    "claim_matrix",
+    "claim_matrix_markdown",
+    "CLAIM_LABELS",
+]
+
+
+# --------------------------------------------------------------------------- claims
+
+
+@dataclass(frozen=True)
+class ClaimCheck:
+    """A qualitative claim of the thesis, evaluated on one run or table.
+
+    Attributes
+    ----------
+    claim : str
+        The claim, in the thesis' words where possible.
+    holds : bool
+        What our evaluation finds.
+    evidence : dict
+        The numbers the verdict rests on.
+    condition : str
+        Under which run / reading it was evaluated.
+    """
+
+    claim: str
+    holds: bool
+    evidence: Mapping[str, Any]
+    condition: str = ""
+
+    def summary(self) -> str:
+        """One line: verdict and claim."""
+        return f"{'holds' if self.holds else 'fails'}: {self.claim}" + (
+            f" [{self.condition}]" if self.condition else "")
+
+
+def _conv_times(run: AnalysisRun | ConvergenceTable, tol: float, mode: str,
+                source: str = "ours") -> dict[str, dict[str, Any]]:
+    if source not in ("ours", "thesis"):
+        raise ParameterError(f"source must be 'ours' or 'thesis', got {source!r}")
+    tab = run if isinstance(run, ConvergenceTable) else convergence_table(run, tol=tol,
+                                                                          mode=mode)
+    if source == "thesis":
+        return {r.controller: {"separation": r.thesis_separation, "bearing": r.thesis_bearing,
+                               "diverged": False} for r in tab.rows}
+    return {r.controller: {"separation": r.separation, "bearing": r.bearing,
+                           "diverged": r.diverged} for r in tab.rows}
+
+
+def _run_or_table(run, default: str):
+    return run if isinstance(run, ConvergenceTable) else _as_run(run, default)
+
+
+def claim_bs_fastest(run: AnalysisRun | SimulationResult | ConvergenceTable | None = None, *,
+                     tol: float = metrics.DEFAULT_TOLERANCE, mode: str = "desired",
+                     source: str = "ours", condition: str = "") -> ClaimCheck:
+    """"The BS has the fastest response" (4.5.1): BS settles first on both errors.
+
+    ``run`` may also be a :class:`ConvergenceTable`; ``source="thesis"`` then
+    judges the thesis' own Table 4.1. A controller that never settles (or
+    diverged) counts as infinitely slow.
+    """
+    ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
+    holds = True
+    for err in _ERRORS:
+        bs = ts["BS"][err]
+        for other in ("ISM", "PID"):
+            o = ts[other][err]
+            if bs is None or (o is not None and o <= bs):
+                holds = False
+    return ClaimCheck("backstepping converges fastest (both errors)", holds, ts,
+                      condition or (source if source == "thesis" else ""))
+
+
+def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | None = None, *,
+                                        tol: float = metrics.DEFAULT_TOLERANCE,
+                                        mode: str = "desired", condition: str = ""
+                                        ) -> ClaimCheck:
+    """"The PID distance error does not converge": it is outside the band at the end.
+
+    A diverged PID run also counts as not converging. Evidence: the
+    convergence time, whether the run was stopped, the final error, and the
+    largest ``|e|`` (m), which tells "settles slowly" from "runs away".
+    """
+    run = _as_run(run, "analysis-fixed")
+    ts = _conv_times(run, tol, mode)["PID"]
+    final = peak = None
+    if run.has("PID"):
+        e = run.result.errors("PID")["separation"]
+        final, peak = float(e[-1]), float(np.max(np.abs(e)))
+    ev = {"convergence_time": ts["separation"], "diverged": ts["diverged"],
+          "final_error": final, "max_abs_error": peak}
+    return ClaimCheck("PID's separation error does not converge",
+                      ts["separation"] is None, ev, condition)
+
+
+def claim_best_on(table: IndexTable, controller: str, condition: str = "",
+                  source: str = "ours") -> ClaimCheck:
+    """``controller`` has the smallest value of all four indices in ``table``.
+
+    ``source="thesis"`` evaluates the claim on the printed numbers instead.
+    Evidence: which controller is smallest per index.
+    """
+    if source not in ("ours", "thesis"):
+        raise ParameterError(f"source must be 'ours' or 'thesis', got {source!r}")
+    best = {}
+    for k, n in enumerate(INDEX_NAMES):
+        vals = {r.controller: (r.ours if source == "ours" else r.thesis) for r in table.rows}
+        vals = {c: v[k] for c, v in vals.items() if v is not None}
+        best[n] = min(vals, key=lambda c: (vals[c], CONTROLLERS.index(c)))
+    wins = sum(1 for b in best.values() if b == controller)
+    return ClaimCheck(f"{controller} is best on Table {table.number} ({table.error})",
+                      wins == len(INDEX_NAMES), {"best": best, "wins": wins},
+                      condition or source)
+
+
+def claim_ism_best_separation(tables: Mapping[str, IndexTable], condition: str = "",
+                              source: str = "ours") -> ClaimCheck:
+    """"The outstanding control is ISM when it comes to keeping the separation".
+
+    Holds if ISM is best on all four indices of every separation table given
+    (4.2 and/or 4.4).
+    """
+    checks = [claim_best_on(tables[n], "ISM", condition, source) for n in ("4.2", "4.4")
+              if n in tables]
+    if not checks:
+        raise ParameterError("tables must contain Table 4.2 or 4.4")
+    return ClaimCheck("ISM is best on separation", all(c.holds for c in checks),
+                      {c.claim: c.evidence for c in checks}, condition or source)
+
+
+def claim_pid_best_heading(tables: Mapping[str, IndexTable], condition: str = "",
+                           source: str = "ours") -> ClaimCheck:
+    """"It's the PID for keeping the desired heading angle" (from Table 4.3).
+
+    Holds if PID is best on all four indices of every bearing table given.
+    """
+    checks = [claim_best_on(tables[n], "PID", condition, source) for n in ("4.3", "4.5")
+              if n in tables]
+    if not checks:
+        raise ParameterError("tables must contain Table 4.3 or 4.5")
+    return ClaimCheck("PID is best on heading (bearing)", all(c.holds for c in checks),
+                      {c.claim: c.evidence for c in checks}, condition or source)
+
+
+def claim_chatter_at_start(run: AnalysisRun | SimulationResult | None = None, *,
+                           window: tuple[float, float] = (0.0, 0.5), min_reversals: int = 6,
+                           condition: str = "") -> ClaimCheck:
+    """"Chattering in ISM and BS at t = [0, 0.1 s]": omega oscillates early.
+
+    Counts the slope reversals of each follower's omega in ``window``
+    (:func:`formation_lib.metrics.chattering`). A smooth transient of the
+    thesis' closed loops has at most a few: their slowest oscillatory mode
+    (the PID's, about 1.6 rad/s) has a period near 4 s, far longer than the
+    window, and the fast modes are real. ``min_reversals`` (default 6: three
+    oscillation periods) or more is chattering. Holds if ISM and BS chatter.
+    """
+    run = _as_run(run, "analysis-fixed")
+    t0, t1 = window
+    if not t1 > t0:
+        raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
+    ev: dict[str, Any] = {}
+    for name in CONTROLLERS:
+        if not run.has(name):
+            ev[name] = None
+            continue
+        res = run.result
+        m = (res.t >= t0) & (res.t <= t1)
+        ch = metrics.chattering(res.t[m], res.input(name)[m, 1])
+        ev[name] = {"reversals": ch["reversals"],
+                    "total_variation": ch["total_variation"],
+                    "chatters": ch["reversals"] >= min_reversals}
+    holds = all(ev[n] is not None and ev[n]["chatters"] for n in ("ISM", "BS"))
+    return ClaimCheck(f"ISM and BS chatter in omega during {t0:g}-{t1:g} s", holds, ev,
+                      condition)
+
+
+def claim_rapidity_order(run: AnalysisRun | SimulationResult | ConvergenceTable | None = None,
+                         *, tol: float = metrics.DEFAULT_TOLERANCE, mode: str = "desired",
+                         source: str = "ours", condition: str = "") -> ClaimCheck:
+    """"BS is the fastest then PID and the slowest is ISM" (4.6).
+
+    The response time of a controller is the later of its two convergence
+    times (infinite if it never settles). Holds if BS < PID < ISM. As for
+    :func:`claim_bs_fastest`, ``run`` may be a table and ``source="thesis"``.
+    """
+    ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
+    resp = {}
+    for n in CONTROLLERS:
+        a, b = ts[n]["separation"], ts[n]["bearing"]
+        resp[n] = math.inf if a is None or b is None else max(a, b)
+    order = sorted(CONTROLLERS, key=lambda n: (resp[n], CONTROLLERS.index(n)))
+    holds = order == ["BS", "PID", "ISM"] and math.isfinite(resp["BS"])
+    return ClaimCheck("rapidity: BS fastest, then PID, ISM slowest", holds,
+                      {"response_time": resp, "order": order},
+                      condition or (source if source == "thesis" else ""))
+
+
+def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = None, *,
+                                  window: float = 0.5, condition: str = "") -> ClaimCheck:
+    """"ISM begins with very high velocities compared to the PID" (4.6).
+
+    Holds if ISM's peak ``|v|`` and peak ``|omega|`` over ``[0, window]`` both
+    exceed the PID's.
+    """
+    run = _as_run(run, "analysis-fixed")
+    ev: dict[str, Any] = {}
+    for name in CONTROLLERS:
+        if not run.has(name):
+            ev[name] = None
+            continue
+        res = run.result
+        m = res.t <= window
+        u = res.input(name)[m]
+        ev[name] = {"peak_v": float(np.max(np.abs(u[:, 0]))),
+                    "peak_omega": float(np.max(np.abs(u[:, 1])))}
+    holds = (ev["ISM"] is not None and ev["PID"] is not None
+             and ev["ISM"]["peak_v"] > ev["PID"]["peak_v"]
+             and ev["ISM"]["peak_omega"] > ev["PID"]["peak_omega"])
+    return ClaimCheck("ISM starts with much higher velocities than PID", holds, ev, condition)
+
+
+def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
+                    variable: AnalysisRun | SimulationResult | None = None,
+                    condition: str = "") -> dict[str, ClaimCheck]:
+    """Every claim on one pair of runs (4.5.1 fixed, 4.5.2 variable).
+
+    Keys: ``bs_fastest``, ``pid_separation``, ``ism_separation``, ``pid_heading``,
+    ``chatter``, ``rapidity``, ``ism_start_velocity`` (4.5.1 run), and
+    ``bs_fastest_variable``, ``pid_separation_variable``, ``chatter_variable``
+    (4.5.2 run; the thesis' claims of 4.5.2). The table claims use both runs.
+    """
+    fixed = _as_run(fixed, "analysis-fixed")
+    variable = _as_run(variable, "analysis-variable")
+    tabs = {n: index_table(n, fixed if TABLE_CAPTIONS[n][1] == "analysis-fixed" else variable)
+            for n in INDEX_TABLES}
+    return {
+        "bs_fastest": claim_bs_fastest(fixed, condition=condition),
+        "pid_separation": claim_pid_separation_not_converging(fixed, condition=condition),
+        "ism_separation": claim_ism_best_separation(tabs, condition),
+        "pid_heading": claim_pid_best_heading({"4.3": tabs["4.3"]}, condition),
+        "chatter": claim_chatter_at_start(fixed, condition=condition),
+        "rapidity": claim_rapidity_order(fixed, condition=condition),
+        "ism_start_velocity": claim_ism_high_start_velocity(fixed, condition=condition),
+        "bs_fastest_variable": claim_bs_fastest(variable, condition=condition),
+        "pid_separation_variable": claim_pid_separation_not_converging(variable,
+                                                                       condition=condition),
+        "chatter_variable": claim_chatter_at_start(variable, window=(0.0, 0.1),
+                                                   condition=condition),
+    }
+
+
+def standard_conditions() -> dict[str, Variant]:
+    """Conditions under which the book evaluates the claims.
+
+    ``corrected``: the book's default laws; ``printed``: all three laws as
+    printed (ISM gain matrix, PID signs, BS sine); ``sampled``: the corrected
+    laws sampled at 100 Hz (zero-order hold); ``ISM S(0)=0``: the ISM integral
+    started on the surface; ``phi_d = 4 pi/3``: the 4.5.1 run with the desired
+    bearing of the 4.3 circle (the reading that reproduces most of Tables 4.2
+    and 4.3).
+    """
+    sc = load_scenario("analysis-fixed")
+    ism = sc.follower("ISM").controller
+    pid = sc.follower("PID").controller
+    bs = sc.follower("BS").controller
+    return {
+        "corrected": Variant("corrected", "the book's corrected laws, continuous control"),
+        "printed": Variant("printed", "the three laws as printed", {
+            "ISM": IntegralSlidingMode(ism.lam, ism.k, ism.epsilon, gain_matrix="printed"),
+            "PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "printed"),
+            "BS": Backstepping(bs.k1, bs.k2, bs.k3, "printed")}),
+        "sampled 100 Hz": Variant("sampled 100 Hz", "corrected laws, 100 Hz zero-order hold",
+                                  sampling_rate=100.0),
+        "ISM S(0)=0": Variant("ISM S(0)=0", "corrected laws, ISM started on its surface", {
+            "ISM": IntegralSlidingMode(ism.lam, ism.k, ism.epsilon, start_on_surface=True)}),
+        "phi_d = 4 pi/3": Variant("phi_d = 4 pi/3", "corrected laws, 4.5.1 run with the 4.3 "
+                                  "circle's desired bearing",
+                                  followers={n: {"phi_d": 4.0 * math.pi / 3.0}
+                                             for n in CONTROLLERS},
+                                  scenarios=("analysis-fixed",)),
+    }
+
+
+def claim_matrix(conditions: Mapping[str, Variant] | None = None
+                 ) -> dict[str, dict[str, ClaimCheck]]:
+    """``{condition: evaluate_claims(...)}`` for each condition (each run simulated once)."""
+    conditions = standard_conditions() if conditions is None else conditions
+    out = {}
+    for label, v in conditions.items():
+        fixed = run_scenario(v.apply("analysis-fixed"))
+        variable = run_scenario(v.apply("analysis-variable"))
+        out[label] = evaluate_claims(fixed, variable, condition=label)
+    return out
+
+
+#: Short names of the claims of :func:`evaluate_claims`, with the run they are judged on.
+CLAIM_LABELS: dict[str, str] = {
+    "bs_fastest": "BS converges fastest (4.5.1)",
+    "pid_separation": "PID separation does not converge (4.5.1)",
+    "ism_separation": "ISM best on separation (Tables 4.2, 4.4)",
+    "pid_heading": "PID best on heading (Table 4.3)",
+    "chatter": "ISM and BS chatter, 0-0.5 s (4.5.1)",
+    "rapidity": "BS fastest, then PID, ISM slowest (4.6)",
+    "ism_start_velocity": "ISM starts faster than PID (4.6)",
+    "bs_fastest_variable": "BS converges fastest (4.5.2)",
+    "pid_separation_variable": "PID separation does not converge (4.5.2)",
+    "chatter_variable": "ISM and BS chatter, 0-0.1 s (4.5.2)",
+}
+
+
+def claim_matrix_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]],
+                          labels: Mapping[str, str] | None = None) -> str:
+    """A Markdown table of :func:`claim_matrix`: one row per claim, one column per condition.
+
+    ``labels`` names the rows (default :data:`CLAIM_LABELS`).
+    """
+    labels = CLAIM_LABELS if labels is None else labels
+    conds = list(matrix)
+    keys = list(next(iter(matrix.values()))) if conds else []
+    lines = ["| Claim | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
+    for k in keys:
+        name = labels.get(k, matrix[conds[0]][k].claim)
+        lines.append(f"| {name} | " + " | ".join("holds" if matrix[c][k].holds else "fails"
+                                                  for c in conds) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
+                        windows: Sequence[tuple[float, float]] = ((0.0, 0.1), (0.0, 0.5)),
+                        min_reversals: int = 6) -> str:
+    """Slope reversals of each follower's omega in each window, for several runs.
+
+    A Markdown table: one row per run, one column per (controller, window);
+    entries in bold are chattering (``>= min_reversals``, see
+    :func:`claim_chatter_at_start`); "div." marks a diverged follower.
+    """
+    head = [f"{n} {a:g}-{b:g} s" for n in CONTROLLERS for a, b in windows]
+    lines = ["| Run | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
+    for label, run in runs.items():
+        run = _as_run(run, "analysis-fixed")
+        cells = []
+        evs = [claim_chatter_at_start(run, window=w, min_reversals=min_reversals).evidence
+               for w in windows]
+        for n in CONTROLLERS:
+            for ev in evs:
+                e = ev[n]
+                if e is None:
+                    cells.append("div.")
+                else:
+                    cells.append(f"**{e['reversals']}**" if e["chatters"] else
+                                 str(e["reversals"]))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def claims_html(rows: Sequence[tuple[str, str, str, bool | None]]) -> str:
+    """A table of claims: ``(figure, the thesis says, we measure, holds)``.
+
+    ``holds`` is True ("holds"), False ("does not hold") or None ("not comparable").
+    """
+    verdict = {True: ("holds", "#060"), False: ("does not hold", "#b00"),
+               None: ("not comparable", "#555")}
+    body = []
+    for fig, says, measured, holds in rows:
+        word, col = verdict[holds]
+        body.append(f"<tr><td>{html.escape(fig)}</td><td>{html.escape(says)}</td>"
+                    f"<td>{html.escape(measured)}</td>"
+                    f'<td style="color:{col}"><b>{word}</b></td></tr>')
+    return ('<table class="fl-claims"><thead><tr><th>figure</th><th>the thesis says</th>'
+            "<th>our run</th><th>verdict</th></tr></thead><tbody>" + "".join(body)
+            + "</tbody></table>")
