@@ -14,6 +14,8 @@ from ..metrics import DEFAULT_TOLERANCE
 from ..scenario import Scenario, load_scenario
 
 __all__ = [
+    "glue_value",
+    "glue_markdown",
     "convergence_summary",
     "scenario_markdown",
     "format_number",
@@ -143,3 +145,28 @@ def scenario_markdown(scenario: Scenario | str, notes: Sequence[str] | None = No
     return "\n".join(lines) + "\n"
 
 
+def _glue(key: str, value: Any) -> None:
+    try:
+        from myst_nb import glue
+    except ImportError:  # outside the book's tool chain (Colab, a bare Jupyter): nothing to glue
+        return
+    glue(key, value, display=False)
+
+
+def glue_value(key: str, value: Any) -> None:
+    """Glue a value for the book's text (``{glue:text}`key```), without showing it.
+
+    numpy scalars become Python numbers, so the text formats them like any float.
+    Does nothing where ``myst_nb`` is not installed.
+    """
+    if hasattr(value, "item") and getattr(value, "ndim", 0) == 0:
+        value = value.item()
+    _glue(key, value)
+
+
+def glue_markdown(key: str, text: str) -> str:
+    """Glue Markdown for the book's text and return it (print it, so nbval checks it)."""
+    from IPython.display import Markdown
+
+    _glue(key, Markdown(text))
+    return text
