@@ -85,8 +85,11 @@ class Controller:
         out.update(asdict(self))
         return out
 
-    def with_gains(self, **changes: Any) -> Controller:
-        """Copy with some fields changed (validated again)."""
+    def replace(self, **changes: Any) -> Controller:
+        """A copy with some parameters changed (gains, variant, options), validated again.
+
+        Unknown names are refused with the list of allowed ones.
+        """
         data = asdict(self)
         unknown = set(changes) - set(data)
         if unknown:
@@ -95,6 +98,10 @@ class Controller:
                 f"allowed: {', '.join(sorted(data))}")
         data.update(changes)
         return type(self)(**data)
+
+    def with_gains(self, **changes: Any) -> Controller:
+        """Older name of :meth:`replace` (it changes more than gains)."""
+        return self.replace(**changes)
 
     def initial_state(self, leader_pose, follower_pose, sigma_d: float, phi_d: float,
                       c: float) -> np.ndarray:

@@ -222,21 +222,7 @@ def decimate_envelope(t, y, max_points: int = 1500):
 def formation_velocity(result, follower: str) -> np.ndarray:
     """The input that keeps ``follower`` exactly in formation, shape (N, 2).
 
-    With zero formation error and ``z_dot = F u_f + L u_l = 0`` (see
-    :mod:`formation_lib.model`), ``u* = -F^{-1}(sigma_d, gamma) L(sigma_d, phi_d) u_l``,
-    where ``gamma = phi_d + theta_l - theta_f`` uses the follower's actual heading
-    and ``u_l`` its leader's actual input. Once the errors have converged the
-    follower's ``(v, omega)`` equals ``u*``: on a line or a circle it is constant,
-    on a figure-eight it varies along the path.
+    Same as ``result[follower].formation_velocity``
+    (:attr:`formation_lib.signals.RobotSignals.formation_velocity`).
     """
-    from .model import F_inverse, L_matrix
-
-    i = result.index(follower)
-    p = int(result.formation.parent[i])
-    sd, pd = result.formation.sigma_d[i], result.formation.phi_d[i]
-    c = result.formation.c[i]
-    gamma = pd + result.poses[:, p, 2] - result.poses[:, i, 2]
-    finv = F_inverse(np.full_like(gamma, sd), gamma, c)
-    lmat = L_matrix(np.full_like(gamma, sd), np.full_like(gamma, pd))
-    ul = result.inputs[:, p]
-    return -np.einsum("nij,njk,nk->ni", finv, lmat, ul)
+    return result[follower].formation_velocity

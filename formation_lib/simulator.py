@@ -14,14 +14,16 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import _kernel as K
-from .errors import ScenarioError, SimulationDiverged
+from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
+from .signals import RobotSignals, convergence_summary
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
            "solve_ivp_reference", "Formation"]
@@ -170,12 +172,6 @@ class SimulationResult:
             raise ScenarioError(f"no robot named {robot!r}; robots: "
                                 f"{', '.join(self.robots)}") from None
 
-    def _fidx(self, follower: str) -> int:
-        i = self.index(follower)
-        if i == 0:
-            raise ScenarioError(f"{follower!r} is the root leader, not a follower")
-        return i - 1
-
     def pose(self, robot: str) -> np.ndarray:
         """Poses of one robot, shape (N, 3)."""
         return self.poses[:, self.index(robot)]
@@ -184,41 +180,110 @@ class SimulationResult:
         """Inputs ``(v, omega)`` of one robot, shape (N, 2)."""
         return self.inputs[:, self.index(robot)]
 
-    def errors(self, follower: str) -> dict[str, np.ndarray]:
-        """Separation and bearing errors of one follower."""
-        j = self._fidx(follower)
-        return {"separation": self.e_sigma[:, j], "bearing": self.e_phi[:, j]}
+    def __getitem__(self, robot: str) -> RobotSignals:
+        """The named signals of one robot: ``result["BS"].e_sigma``, ``result["leader"].v``.
+
+        See :class:`~formation_lib.signals.RobotSignals` for every name and unit.
+        """
+        if not isinstance(robot, str):
+            raise TypeError(f"index a result by robot name (one of {', '.join(self.robots)}), "
+                            f"got {robot!r}")
+        return RobotSignals(self, robot)
+
+    def __iter__(self):
+        raise TypeError("a SimulationResult is indexed by robot name; iterate over "
+                        "result.robots or result.followers")
+
+    def __contains__(self, robot: object) -> bool:
+        return robot in self.robots
+
+    def signals(self, robot: str) -> RobotSignals:
+        """Same as ``result[robot]``."""
+        return self[robot]
+
+    def errors(self, follower: str, point: str = "front") -> dict[str, np.ndarray]:
+        """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`)."""
+        return self[follower].errors(point)
 
     def internals(self, follower: str) -> dict[str, np.ndarray]:
         """Named controller internals of one follower (e.g. ``S_sigma``, ``V``)."""
-        j = self._fidx(follower)
-        ctrl = self.formation.controllers[j + 1]
-        return {name: self.internals_raw[:, j, m] for m, name in enumerate(ctrl.internal_names)}
+        return self[follower].internals
+
+    def controller_state(self, follower: str) -> dict[str, np.ndarray]:
+        """The named states of one follower's controller (integrals, filters, reference
+        heading), not the robot's pose."""
+        return self[follower].controller_state
 
     def states(self, follower: str) -> dict[str, np.ndarray]:
-        """Named controller states of one follower."""
-        j = self._fidx(follower)
-        ctrl = self.formation.controllers[j + 1]
-        return {name: self.controller_states[:, j, m] for m, name in enumerate(ctrl.state_names)}
+        """Deprecated name of :meth:`controller_state`."""
+        warnings.warn("SimulationResult.states() is now controller_state() (the controller's "
+                      "states, not the plant's)", DeprecationWarning, stacklevel=2)
+        return self.controller_state(follower)
 
     def leader_of(self, follower: str) -> str:
         """Name of ``follower``'s leader."""
-        return self.robots[int(self.formation.parent[self.index(follower)])]
+        leader = self[follower].leader
+        if leader is None:
+            raise ScenarioError(f"{follower!r} is the root leader, not a follower")
+        return leader
 
     def front_point(self, robot: str) -> np.ndarray:
-        """Front point of a robot, shape (N, 2)."""
-        i = self.index(robot)
-        p = self.poses[:, i]
-        c = self.formation.c[i]
-        return np.stack([p[:, 0] + c * np.cos(p[:, 2]), p[:, 1] + c * np.sin(p[:, 2])], axis=1)
+        """Front point of a robot, shape (N, 2) (see :attr:`RobotSignals.front_point`)."""
+        return self[robot].front_point
 
     def desired_point(self, follower: str) -> np.ndarray:
         """Where ``follower``'s front point should be, shape (N, 2)."""
-        i = self.index(follower)
-        lp = self.poses[:, self.formation.parent[i]]
-        sd, pd = self.formation.sigma_d[i], self.formation.phi_d[i]
-        return np.stack([lp[:, 0] + sd * np.cos(pd + lp[:, 2]),
-                         lp[:, 1] + sd * np.sin(pd + lp[:, 2])], axis=1)
+        return self[follower].desired_point
+
+    def convergence_summary(self, **kwargs) -> dict:
+        """Convergence times, peaks and residuals per follower
+        (:func:`formation_lib.signals.convergence_summary`)."""
+        return convergence_summary(self, **kwargs)
+
+    def plot(self, layout: str = "paths", caption: str | None = None, **kwargs):
+        """Draw one of the book's standard layouts and return the figure.
+
+        Parameters
+        ----------
+        layout : {"paths", "velocities", "errors"}
+            Paths with robot glyphs; linear and angular velocities; separation and
+            bearing errors (the three layouts of the thesis' figures).
+        caption : str, optional
+            Figure title.
+        **kwargs
+            Passed to :func:`formation_lib.plotting.plot_paths`, ``plot_velocities`` or
+            ``plot_errors`` (for example ``robots=[...]`` or ``followers=[...]``).
+        """
+        from . import plotting
+
+        drawers = {"paths": plotting.figure_paths, "velocities": plotting.figure_velocities,
+                   "errors": plotting.figure_errors}
+        if layout not in drawers:
+            raise ParameterError(f"layout must be one of {tuple(drawers)}, got {layout!r}")
+        return drawers[layout](self, caption=caption, **kwargs)
+
+    def to_pandas(self):
+        """The run as a long-format ``pandas.DataFrame`` (one row per time and robot).
+
+        Columns ``t, robot, x, y, theta, v, omega, sigma, phi, e_sigma, e_phi`` (NaN
+        in the follower columns for the root leader). Needs pandas, which the book
+        does not depend on.
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_pandas() needs pandas (pip install pandas)") from None
+        n, r = self.poses.shape[:2]
+        cols: dict[str, np.ndarray] = {
+            "t": np.repeat(self.t, r), "robot": np.tile(np.array(self.robots, dtype=object), n),
+            "x": self.poses[:, :, 0].ravel(), "y": self.poses[:, :, 1].ravel(),
+            "theta": self.poses[:, :, 2].ravel(), "v": self.inputs[:, :, 0].ravel(),
+            "omega": self.inputs[:, :, 1].ravel()}
+        for name in ("sigma", "phi", "e_sigma", "e_phi"):
+            full = np.full((n, r), np.nan)
+            full[:, 1:] = getattr(self, name)
+            cols[name] = full.ravel()
+        return pd.DataFrame(cols)
 
     def to_csv(self, path) -> None:
         """Write the long-format CSV ``t,robot,x,y,theta,v,omega,sigma,phi``."""
@@ -279,7 +344,11 @@ class BatchResult:
         return self.status == K.OK
 
     def run(self, b: int) -> SimulationResult:
-        """Run ``b`` as a :class:`SimulationResult` (valid part only)."""
+        """Older name of :meth:`result`."""
+        return self.result(b)
+
+    def result(self, b: int) -> SimulationResult:
+        """Member ``b`` of the batch as a :class:`SimulationResult` (valid part only)."""
         n = int(self.n_valid[b])
         return SimulationResult(self.scenarios[b], self.t[:n], self.robots, self.poses[b, :n],
                                 self.inputs[b, :n], self.sigma[b, :n], self.phi[b, :n],

@@ -8,10 +8,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from ..metrics import DEFAULT_TOLERANCE
 from ..scenario import Scenario, load_scenario
+from ..signals import convergence_summary
 
 __all__ = [
     "glue_value",
@@ -42,66 +40,6 @@ METRIC_COLUMNS: tuple[tuple[str, tuple[str, str]], ...] = (
     ("φ t_c (s)", ("bearing", "convergence_time")),
     ("peak |v| (m/s)", ("effort", "peak_v")), ("peak |ω| (rad/s)", ("effort", "peak_omega")),
 )
-
-
-def convergence_summary(result, band_v: float = 0.05, band_omega: float = 0.05,
-                        tol: float = DEFAULT_TOLERANCE, residual_after: float | None = None,
-                        chatter_window: tuple[float, float] = (0.0, 0.5)
-                        ) -> dict[str, dict[str, Any]]:
-    """What the thesis' chapter-4 claims are about, per follower.
-
-    Parameters
-    ----------
-    result : SimulationResult
-    band_v, band_omega : float
-        Bands (m/s, rad/s) for the velocity convergence times.
-    tol : float
-        Relative band of the error convergence times (default ±0.66 % of the
-        desired value, as in Table 4.1).
-    residual_after : float, optional
-        Start (s) of the window of the residual errors (default: half the run).
-    chatter_window : (float, float)
-        Window (s) in which omega's slope reversals are counted (the start, where
-        the thesis reports chattering; later reversals on a curved path are the
-        path's, not chattering).
-
-    Returns
-    -------
-    dict
-        ``{follower: {...}}`` with ``t_sigma``, ``t_phi`` (s, or None: the error
-        is outside the band at the end), ``t_v``, ``t_omega`` (s: the time after
-        which ``|v - v*|`` and ``|omega - omega*|`` stay within their bands, where
-        ``(v*, omega*)`` is :func:`~formation_lib.plotting.formation_velocity`),
-        ``peak_v``, ``peak_omega`` (m/s, rad/s), ``residual_sigma`` (m),
-        ``residual_phi`` (rad) (largest ``|e|`` after ``residual_after``),
-        ``reversals`` (slope reversals of omega in ``chatter_window``,
-        :func:`formation_lib.metrics.chattering`).
-    """
-    from ..metrics import chattering, convergence_time
-    from ..plotting import formation_velocity
-
-    t = result.t
-    t_res = t[-1] / 2 if residual_after is None else float(residual_after)
-    late = t >= t_res
-    win = (t >= chatter_window[0]) & (t <= chatter_window[1])
-    out: dict[str, dict[str, Any]] = {}
-    for j, name in enumerate(result.followers):
-        i = j + 1
-        sd, pd = result.formation.sigma_d[i], result.formation.phi_d[i]
-        u = result.inputs[:, i]
-        ustar = formation_velocity(result, name)
-        out[name] = {
-            "t_sigma": convergence_time(t, result.e_sigma[:, j], tol, "desired", sd),
-            "t_phi": convergence_time(t, result.e_phi[:, j], tol, "desired", pd),
-            "t_v": convergence_time(t, u[:, 0] - ustar[:, 0], band_v, "absolute"),
-            "t_omega": convergence_time(t, u[:, 1] - ustar[:, 1], band_omega, "absolute"),
-            "peak_v": float(np.max(np.abs(u[:, 0]))),
-            "peak_omega": float(np.max(np.abs(u[:, 1]))),
-            "residual_sigma": float(np.max(np.abs(result.e_sigma[late, j]))),
-            "residual_phi": float(np.max(np.abs(result.e_phi[late, j]))),
-            "reversals": chattering(t[win], u[win, 1])["reversals"],
-        }
-    return out
 
 
 def _md_value(v: Any) -> str:

@@ -56,9 +56,10 @@ class PanelFrame:
 def formation_warning(result) -> str:
     """"" or a one-line warning naming the followers that end far from formation."""
     bad = []
-    for j, name in enumerate(result.followers):
-        es, ep = abs(float(result.e_sigma[-1, j])), abs(float(result.e_phi[-1, j]))
-        if es > 0.5 * result.formation.sigma_d[j + 1] or ep > 0.5:
+    for name in result.followers:
+        s = result[name]
+        es, ep = abs(float(s.e_sigma[-1])), abs(float(s.e_phi[-1]))
+        if es > 0.5 * s.sigma_d or ep > 0.5:
             bad.append(f"{name} (final errors {format_number(es, 3)} m, "
                        f"{format_number(ep, 3)} rad)")
     return ("the formation is not kept: " + ", ".join(bad)) if bad else ""

@@ -337,7 +337,7 @@ def position_errors(result) -> np.ndarray:
     """
     out = np.empty((len(result.t), len(result.followers)))
     for j, name in enumerate(result.followers):
-        out[:, j] = np.linalg.norm(result.front_point(name) - result.desired_point(name), axis=1)
+        out[:, j] = result[name].position_error
     return out
 
 

@@ -41,7 +41,6 @@ import numpy as np
 
 from .. import metrics
 from ..errors import ParameterError, SimulationDiverged
-from ..geometry import wrap_angle
 from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..simulator import SimulationResult, simulate
 from .data import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
@@ -180,18 +179,7 @@ def error_signals(result: SimulationResult, follower: str, point: str = "front"
     dict
         ``{"separation": sigma_d - sigma (m), "bearing": wrap(phi_d - phi) (rad)}``.
     """
-    if point not in _POINTS:
-        raise ParameterError(f"point must be one of {_POINTS}, got {point!r}")
-    if point == "front":
-        return result.errors(follower)
-    i = result.index(follower)
-    lp = result.poses[:, result.formation.parent[i]]
-    fp = result.poses[:, i]
-    sx, sy = lp[:, 0] - fp[:, 0], lp[:, 1] - fp[:, 1]
-    sigma = np.hypot(sx, sy)
-    phi = wrap_angle(np.arctan2(sy, sx) + np.pi - lp[:, 2])
-    sd, pd = result.formation.sigma_d[i], result.formation.phi_d[i]
-    return {"separation": sd - sigma, "bearing": wrap_angle(pd - phi)}
+    return result[follower].errors(point)
 
 
 def ratio(ours: float | None, thesis: float | None) -> float | None:
@@ -551,11 +539,10 @@ def convergence_table(run: AnalysisRun | SimulationResult | None = None, *,
         ts: dict[str, float | None] = {"separation": None, "bearing": None}
         if run.has(name):
             res = run.result
-            i = res.index(name)
             m = _window(res.t, horizon)
             sig = error_signals(res, name, point)
-            for err, desired in (("separation", res.formation.sigma_d[i]),
-                                 ("bearing", res.formation.phi_d[i])):
+            for err, desired in (("separation", res[name].sigma_d),
+                                 ("bearing", res[name].phi_d)):
                 ts[err] = metrics.convergence_time(res.t[m], sig[err][m], tol, mode, desired)
         rows.append(ConvergenceRow(name, ts["separation"], ts["bearing"],
                                    CONVERGENCE_TABLE_4_1["separation"][name],
