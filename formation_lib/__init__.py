@@ -64,6 +64,7 @@ from .scenario import (
     scenario_from_dict,
 )
 from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, solve_ivp_reference
+from .user_laws import FunctionLaw
 
 __version__ = "0.1.0"
 
@@ -74,9 +75,9 @@ __all__ = [
     "TrackedPath", "motion_from_spec", "FollowerSpec", "LeaderSpec", "Scenario",
     "builtin_scenarios", "load_scenario", "scenario_from_dict", "BatchResult",
     "SimulationResult", "simulate", "simulate_batch", "solve_ivp_reference",
-    "follower_metrics", "performance_indices", "convergence_time", "metrics_table",
+    "FunctionLaw", "follower_metrics", "performance_indices", "convergence_time", "metrics_table",
     "controllers", "errors", "geometry", "kinematics", "metrics", "model", "motions",
-    "plotting", "realism", "scenario", "simulator",
+    "plotting", "realism", "scenario", "signals", "simulator", "user_laws",
 ]
 
 _compat.install()

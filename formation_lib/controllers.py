@@ -420,6 +420,12 @@ def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> 
     ParameterError
         Unknown kind or key, or a value out of range; the message names ``where``.
     """
+    if isinstance(spec, Controller):
+        return spec
+    if isinstance(spec, Mapping) and spec.get("kind") == "function":
+        from .user_laws import function_law_from_spec
+
+        return function_law_from_spec(dict(spec), where)
     if not isinstance(spec, Mapping):
         raise ParameterError(f"{where} must be a table like {{ kind = \"ism\", ... }}, "
                              f"got {spec!r}")

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _kernel as K
+from . import user_laws
 from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals, convergence_summary
@@ -455,6 +456,8 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
         carries the valid part of the run as ``partial``.
     """
     scenario = load_scenario(scenario)
+    if user_laws.uses_function_laws(scenario):
+        return _simulate_function_laws(scenario, record_every)
     forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False)
     n = int(status[0, 3]) if status[0, 0] != K.OK else len(t)
     result = SimulationResult(scenario, t[:n], forms[0].names, Xo[0, :n], Uo[0, :n],
@@ -466,6 +469,28 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
         raise SimulationDiverged(messages[0], time=int(status[0, 1]) * scenario.dt,
                                  robot=forms[0].names[int(status[0, 2])], reason=_REASONS[code],
                                  partial=result)
+    return result
+
+
+def _simulate_function_laws(scenario: Scenario, record_every: int | None) -> SimulationResult:
+    """:func:`simulate` for a scenario with user-written laws (:mod:`formation_lib.user_laws`)."""
+    user_laws.check_supported(scenario)
+    form = Formation.from_scenario(scenario)
+    rec_every = record_every or scenario.record_every
+    n_rec = scenario.n_steps // rec_every + 1
+    T, Xo, Uo, So, Ao, Co, status = user_laws.integrate(form, scenario, rec_every, n_rec)
+    code = int(status[0])
+    n = int(status[3]) if code != K.OK else n_rec
+    t = np.arange(n_rec) * (rec_every * scenario.dt)
+    result = SimulationResult(scenario, t[:n], form.names, Xo[:n], Uo[:n], So[:n, 1:, 0],
+                              So[:n, 1:, 1], So[:n, 1:, 2], So[:n, 1:, 3], Ao[:n, 1:],
+                              Co[:n, 1:], form, So[:n, 1:, 4], So[:n, 1:, 5] > 0.5)
+    if code != K.OK:
+        robot = form.names[int(status[2])]
+        when = int(status[1]) * scenario.dt
+        raise SimulationDiverged(f"scenario {scenario.name!r}: robot {robot!r} stopped at "
+                                 f"t = {when:.4g} s: {_REASONS[code]}", time=when, robot=robot,
+                                 reason=_REASONS[code], partial=result)
     return result
 
 

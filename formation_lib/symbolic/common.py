@@ -217,7 +217,7 @@ def routh_hurwitz(poly, s) -> RouthResult:
     >>> import sympy as sp
     >>> s, a = sp.symbols("s a")
     >>> routh_hurwitz(s**3 + 2*s**2 + 3*s + a, s).first_column
-    (1, 2, 3 - a/2, a)
+    (1, 2, -(a - 6)/2, a)
     """
     P = sp.Poly(sp.expand(poly), s)
     coeffs = [sp.simplify(x) for x in P.all_coeffs()]
