@@ -28,7 +28,7 @@ MOVED: dict[str, tuple[str, ...]] = {
     "formations": ("studies.formations",),
     "montecarlo": ("studies.montecarlo",),
     "tuning": ("studies.tuning",),
-    "sliding": ("studies.sliding",),
+    "sliding": ("studies.sliding_demos",),
 }
 
 _PACKAGE = __name__.rpartition(".")[0]

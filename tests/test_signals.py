@@ -86,7 +86,7 @@ def test_axle_errors_measure_to_the_axle(chain):
 
 def test_the_root_leader_has_no_follower_signals(chain):
     with pytest.raises(AttributeError, match="root leader"):
-        chain["leader"].sigma
+        _ = chain["leader"].sigma
     with pytest.raises(ValueError, match="no robot named 'F9'"):
         chain["F9"]
     with pytest.raises(TypeError, match="robot name"):

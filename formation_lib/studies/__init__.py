@@ -4,11 +4,15 @@
   chains and stars, string stability;
 * :mod:`~formation_lib.studies.montecarlo` -- seeded Monte Carlo comparisons;
 * :mod:`~formation_lib.studies.tuning` -- gain sweeps and Pareto fronts;
-* :mod:`~formation_lib.studies.sliding` -- the chapter-3 sliding-mode demonstrations.
+* :mod:`~formation_lib.studies.sliding_demos` -- the chapter-3 sliding-mode demonstrations
+  (chattering, the boundary layer; ``studies.sliding`` is its older name).
 
 Import the module you need (``from formation_lib.studies import montecarlo as mc``).
 """
 
-from . import formations, montecarlo, sliding, tuning
+from . import formations, montecarlo, sliding_demos, tuning
 
-__all__ = ["formations", "montecarlo", "sliding", "tuning"]
+# older name (the controller is not here: see formation_lib.controllers)
+sliding = sliding_demos
+
+__all__ = ["formations", "montecarlo", "sliding_demos", "tuning"]
