@@ -14,7 +14,6 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -216,9 +215,7 @@ class SimulationResult:
         return self[follower].controller_state
 
     def states(self, follower: str) -> dict[str, np.ndarray]:
-        """Deprecated name of :meth:`controller_state`."""
-        warnings.warn("SimulationResult.states() is now controller_state() (the controller's "
-                      "states, not the plant's)", DeprecationWarning, stacklevel=2)
+        """Older name of :meth:`controller_state` (the controller's states, not the plant's)."""
         return self.controller_state(follower)
 
     def leader_of(self, follower: str) -> str:

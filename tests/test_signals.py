@@ -127,8 +127,7 @@ def test_to_pandas_long_format(chain):
 
 
 def test_renamed_methods_keep_their_old_names(chain):
-    with pytest.warns(DeprecationWarning, match="controller_state"):
-        old = chain.states("F1")
+    old = chain.states("F1")
     assert old.keys() == chain.controller_state("F1").keys()
     ctrl = fl.PID()
     assert ctrl.with_gains(kp=3.0) == ctrl.replace(kp=3.0)

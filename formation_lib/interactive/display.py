@@ -10,8 +10,10 @@ from typing import Any
 
 from ..scenario import Scenario, load_scenario
 from ..signals import convergence_summary
+from ..thesis.claims import claims_html
 
 __all__ = [
+    "claims_html",
     "glue_value",
     "glue_markdown",
     "convergence_summary",

@@ -46,6 +46,7 @@ from ..simulator import SimulationResult, simulate
 from .data import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
 
 __all__ = [
+    "format_value",
     "CONTROLLERS",
     "INDEX_NAMES",
     "INDEX_TABLES",
@@ -190,6 +191,12 @@ def ratio(ours: float | None, thesis: float | None) -> float | None:
 
 
 # --------------------------------------------------------------------------- tables
+
+
+def format_value(v: float | None, spec: str = ".4g", missing: str = "–") -> str:
+    """A table entry as text: ``format(v, spec)``, or ``missing`` for None (not settled, or
+    a diverged run)."""
+    return _fmt(v, spec, missing)
 
 
 def _fmt(v: float | None, spec: str = ".4g", missing: str = "–") -> str:
