@@ -344,7 +344,9 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     n = X0.shape[0]
     ns = 3 + N_CTRL
     X = np.zeros((n, ns))
-    X[:, :3] = X0
+    for i in range(n):  # a loop rather than X[:, :3] = X0: tools/jsgen.py translates it
+        for m in range(3):
+            X[i, m] = X0[i, m]
     _init_controller(X, parent, kind, P, SD, PD, C, EXT)
     Xm = np.zeros((n, ns))
     A = np.empty((MAX_CONSTRAINTS, 2))
