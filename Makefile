@@ -4,6 +4,7 @@
 #   make lab    Jupyter Lab with live widgets
 #   make app    the chapter-4 notebooks as Voila dashboards on 127.0.0.1 (APP_PORT, default 8866)
 #   make browser  the built book and the live notebooks in headless Chromium (Playwright)
+#   make js       regenerate the in-browser engine's kernel from the Python kernel
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -13,7 +14,7 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser
+	vendor app browser js js-check
 
 all: book
 
@@ -36,6 +37,15 @@ vendor:
 
 book: $(STAMP) vendor
 	$(BIN)/jupyter-book build . -W -n --keep-going
+
+# The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
+# from formation_lib/_laws.py and _kernel.py by tools/jsgen.py (committed; the unit tests
+# check they are fresh).
+js: $(STAMP)
+	$(BIN)/python tools/jsgen.py
+
+js-check: $(STAMP)
+	$(BIN)/python tools/jsgen.py --check
 
 lint: $(STAMP)
 	$(BIN)/ruff check formation_lib tests benchmarks tools book/_ext

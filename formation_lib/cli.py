@@ -1,4 +1,7 @@
-"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,reproduce}``.
+"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,export,reproduce}``.
+
+Every command that takes a scenario accepts a built-in name, a TOML file or a
+JSON file (``export`` writes one).
 
 Errors in the user's input print one line to stderr and exit with status 2.
 """
@@ -69,6 +72,17 @@ def _cmd_metrics(args) -> int:
     return 0
 
 
+def _cmd_export(args) -> int:
+    text = load_scenario(args.scenario).to_json() + "\n"
+    if args.out in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
@@ -85,17 +99,21 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=_cmd_scenarios)
     s = sub.add_parser("simulate", help="simulate a scenario, write long-format CSV")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--csv", metavar="OUT.csv", help="output file (default: stdout)")
     s.set_defaults(func=_cmd_simulate)
     s = sub.add_parser("metrics", help="ISE, ITSE, IAE, ITAE and convergence times")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--json", action="store_true", help="print JSON")
     s.add_argument("--tol", type=float, default=DEFAULT_TOLERANCE,
                    help="convergence band (relative, default 0.0066 = 0.66 %%)")
     s.add_argument("--mode", choices=("desired", "initial", "absolute"), default="desired",
                    help="band relative to the desired value, the initial error, or absolute")
     s.set_defaults(func=_cmd_metrics)
+    s = sub.add_parser("export", help="print a scenario as JSON (the keys of the TOML schema)")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
+    s.add_argument("--out", metavar="FILE.json", help="output file (default: stdout)")
+    s.set_defaults(func=_cmd_export)
     s = sub.add_parser("reproduce", help="write every chapter-4 figure and table")
     s.add_argument("--out", required=True, metavar="DIR", help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -117,8 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SimulationDiverged as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # before OSError, of which it is a subclass
+        return 0
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:
-        return 0

@@ -35,6 +35,7 @@ module so that old files keep loading.
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from collections.abc import Mapping
@@ -172,6 +173,15 @@ class Scenario:
                 for key, value in changes.items():
                     f[key] = value.spec() if isinstance(value, Controller) else value
         return scenario_from_dict(data, source=self.source)
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The scenario as JSON, with the keys of the TOML schema.
+
+        What the book's in-browser engine reads; :func:`load_scenario` reads it
+        back (a ``.json`` file, or the parsed dictionary) to the same scenario.
+        Values TOML has and JSON lacks (dates in ``notes``) become strings.
+        """
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=str)
 
     def to_dict(self) -> dict:
         """Plain dictionary in the TOML schema (round-trips through :func:`scenario_from_dict`)."""
@@ -427,6 +437,10 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                     thesis=dict(data.get("thesis", {})), source=source)
 
 
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def _builtin_dir():
     return resources.files("formation_lib") / "scenarios"
 
@@ -444,12 +458,16 @@ def builtin_scenarios() -> dict[str, str]:
 
 
 def load_scenario(name_or_path: str | Path | Mapping | Scenario) -> Scenario:
-    """Load a built-in scenario by name, a TOML file by path, or validate a dictionary.
+    """Load a built-in scenario by name, a TOML or JSON file by path, or validate a dictionary.
+
+    A file whose name ends in ``.json`` is read as JSON (what
+    :meth:`Scenario.to_json` and ``python -m formation_lib export`` write, and
+    what the book's live panels keep in ``data-spec``); any other file as TOML.
 
     Raises
     ------
     ScenarioError
-        The file does not exist, is not TOML, or does not follow the schema.
+        The file does not exist, is not TOML (or JSON), or does not follow the schema.
     """
     if isinstance(name_or_path, Scenario):
         return name_or_path
@@ -458,7 +476,8 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario) -> Scenario:
     text_name = str(name_or_path)
     builtin = _builtin_dir() / f"{text_name}.toml"
     path = Path(text_name)
-    if "/" not in text_name and not text_name.endswith(".toml") and builtin.is_file():
+    if "/" not in text_name and not text_name.endswith((".toml", ".json")) \
+            and builtin.is_file():
         raw = builtin.read_bytes()
         source = f"builtin:{text_name}"
     elif path.is_file():
@@ -468,10 +487,16 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario) -> Scenario:
         known = ", ".join(builtin_scenarios())
         raise ScenarioError(f"scenario {text_name!r} is neither a built-in name ({known}) "
                             f"nor an existing file")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+    if text_name.lower().endswith(".json"):
+        try:
+            data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+        except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as exc:
+            raise ScenarioError(f"{source}: not valid JSON ({exc})") from None
+    else:
+        try:
+            data = tomllib.loads(raw.decode("utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
     try:
         return scenario_from_dict(data, source=source)
     except ScenarioError as exc:

@@ -168,8 +168,8 @@ def _numeric_const(expr: ast.expr, consts: dict) -> bool:
     return True
 
 
-def load_module(spec: Module, known: dict) -> ModuleInfo:
-    path = ROOT / spec.source
+def load_module(spec: Module, known: dict, root: Path = ROOT) -> ModuleInfo:
+    path = root / spec.source
     text = path.read_text(encoding="utf-8")
     tree = ast.parse(text, filename=spec.source)
     info = ModuleInfo(spec, path, tree, text, {}, {}, {})
@@ -692,7 +692,7 @@ class FunctionWriter:
                     out = f"$np.py{f.id}({out}, {a})"
                 return out, PREC["atom"]
             if f.id == "int" and len(args) == 1:
-                return f"Math.trunc({args[0]})", PREC["atom"]
+                return f"(Math.trunc({args[0]}) + 0)", PREC["atom"]  # int(-0.5) is 0, not -0
             if f.id == "float" and len(args) == 1:
                 return f"(+{self.wrap(e.args[0], PREC['unary'])})", PREC["atom"]
             if f.id == "len" and len(args) == 1:
@@ -1009,12 +1009,15 @@ def digest_of(*paths: Path) -> str:
     return h.hexdigest()
 
 
-def generate() -> dict[str, str]:
-    """Return ``{target file name: JavaScript text}`` for every module."""
+def generate(specs: tuple = MODULES, root: Path = ROOT) -> dict[str, str]:
+    """Return ``{target file name: JavaScript text}`` for every module of ``specs``.
+
+    Raises SystemExit with ``file:line: message`` on a construct outside the subset.
+    """
     known: dict[str, ModuleInfo] = {}
     modules = []
-    for spec in MODULES:
-        info = load_module(spec, known)
+    for spec in specs:
+        info = load_module(spec, known, root)
         known[Path(spec.source).stem] = info
         modules.append(info)
     try:

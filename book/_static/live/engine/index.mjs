@@ -12,7 +12,9 @@ import { followerMetrics, DEFAULT_TOLERANCE } from "./metrics.mjs";
 export { scenarioFromDict, formationFromScenario, DEFAULT_TOLERANCE };
 
 /** Refuse runs of more than this many robot-steps up front (steps x robots). */
-export const MAX_ROBOT_STEPS = 4.0e6;
+export const MAX_ROBOT_STEPS = 2.0e6;
+/** Refuse runs that would record more than this many robot-samples (memory). */
+export const MAX_RECORDED = 4.0e5;
 /** Cut a run off after this many milliseconds of wall-clock time. */
 export const TIME_BUDGET_MS = 3000;
 
@@ -157,6 +159,13 @@ export function simulate(spec, options = {}) {
     throw new SimulationError("budget", msg, { reason: msg });
   }
   const nRec = Math.floor(nSteps / recEvery) + 1;
+  const maxRec = options.maxRecorded ?? MAX_RECORDED;
+  if (nRec * n > maxRec) {
+    const msg = `the run would record ${nRec} samples x ${n} robots, more than the ` +
+      `${fmtG(maxRec, 3)} the browser engine keeps; shorten the duration, enlarge dt or ` +
+      "record_every";
+    throw new SimulationError("budget", msg, { reason: msg });
+  }
   let ctrlEvery = 1;
   let sampled = 0;
   if (sc.sampling_rate !== null) {

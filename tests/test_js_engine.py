@@ -1,0 +1,494 @@
+"""The book's in-browser engine (JavaScript, under Node) against the Python kernel.
+
+Every built-in scenario and a few hundred hypothesis-generated ones (trees of
+followers, every leader motion, every controller and variant, sampled-data
+control with delay, limits, disturbances, model mismatch, the safety filter)
+run through both at the same ``dt``; one ``node`` process runs the whole batch
+(tests/js_engine_runner.mjs). The engine's kernel is translated from the
+Python one by tools/jsgen.py, so the two do the same floating-point operations
+except inside the elementary functions (V8's ``Math.sin`` is not glibc's
+``sin``): results agree to rounding, not bit for bit.
+
+Tolerances, as issue 10 sets them:
+
+* recorded signals: ``|js - py| <= 1e-9 * max(1, |py|)`` (absolute below 1,
+  relative above); angles (``theta``, ``phi``, ``e_phi``, ``theta_fe``) are
+  compared modulo ``2 pi``, since a heading within rounding of ``-pi`` may wrap
+  to either end;
+* metrics: relative ``1e-9`` (``|js - py| <= 1e-9 |py|``), with an absolute
+  floor of ``1e-15`` in the metric's unit for values that are zero up to
+  rounding; ``final_error``, a sample of the error signal, as a signal;
+  convergence times within one recorded step; chattering reversals equal;
+* a run that stops must stop in both, for the same robot and reason, within
+  one step of each other;
+* a generated run whose Python result rounding alone moves by more than the
+  tolerance (see :func:`ill_conditioned`: chaotic chattering, near-singular
+  configurations) cannot agree to 1e-9 between two correct implementations:
+  for those only a clean outcome is checked, and they must stay a minority.
+
+Scenarios with measurement noise are not run: numpy's random draws are not
+reproducible in JavaScript, and the engine refuses them with a message (tested).
+
+Skips when no ``node`` is installed, unless ``CI=true`` (then it fails).
+"""
+
+from __future__ import annotations
+
+import base64
+import copy
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+from test_scenarios import invalid_specs, valid_specs
+
+import formation_lib as fl
+from formation_lib.metrics import follower_metrics
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNNER = ROOT / "tests" / "js_engine_runner.mjs"
+NODE = shutil.which("node") or shutil.which("nodejs")
+
+if NODE is None and os.environ.get("CI", "").lower() != "true":
+    pytest.skip("node is not installed (the engine cross-check needs Node 18+; "
+                "Debian: apt-get install nodejs)", allow_module_level=True)
+
+SIGNAL_TOL = 1e-9
+METRIC_RTOL = 1e-9
+METRIC_ATOL = 1e-15
+ANGLES = {"theta", "phi", "e_phi", "theta_fe"}
+N_GENERATED = 300
+
+
+def _encode(obj):
+    """JSON-safe copy: non-finite floats as the runner's placeholders."""
+    if isinstance(obj, dict):
+        return {k: _encode(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "__nan__" if obj != obj else ("__inf__" if obj > 0 else "__-inf__")
+    return obj
+
+
+def run_js(cases: list[dict], tmp_path: Path) -> dict:
+    """Run ``[{id, spec}]`` through the engine in one node process; results by id."""
+    assert NODE is not None, "CI=true but node is not installed"
+    src = tmp_path / "cases.json"
+    out = tmp_path / "results.jsonl"
+    src.write_text(json.dumps(_encode(cases)), encoding="utf-8")
+    proc = subprocess.run([NODE, str(RUNNER), str(src), str(out)], capture_output=True,
+                          text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    results = {}
+    with open(out, encoding="utf-8") as fh:
+        for line in fh:
+            r = json.loads(line)
+            results[r["id"]] = r
+    return results
+
+
+def _array(b64: str) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(b64), dtype="<f8")
+
+
+def _python(spec: dict):
+    """('ok', result) | ('diverged', exc) | ('invalid', exc)."""
+    try:
+        sc = fl.scenario_from_dict(spec)
+    except fl.ScenarioError as exc:
+        return "invalid", exc
+    try:
+        return "ok", fl.simulate(sc)
+    except fl.SimulationDiverged as exc:
+        return "diverged", exc
+
+
+def _py_signals(res: fl.SimulationResult) -> dict:
+    out = {}
+    for i, name in enumerate(res.robots):
+        sig = {"x": res.poses[:, i, 0], "y": res.poses[:, i, 1], "theta": res.poses[:, i, 2],
+               "v": res.inputs[:, i, 0], "omega": res.inputs[:, i, 1]}
+        fp = res.front_point(name)
+        sig["front_x"], sig["front_y"] = fp[:, 0], fp[:, 1]
+        if i > 0:
+            j = i - 1
+            sig.update(sigma=res.sigma[:, j], phi=res.phi[:, j], e_sigma=res.e_sigma[:, j],
+                       e_phi=res.e_phi[:, j], min_distance=res.min_distance[:, j],
+                       filter_active=res.filter_active[:, j].astype(float))
+            dp = res.desired_point(name)
+            sig["desired_x"], sig["desired_y"] = dp[:, 0], dp[:, 1]
+            sig["internals"] = res.internals(name)
+            sig["states"] = res.states(name)
+        out[name] = sig
+    return out
+
+
+class Worst:
+    """Largest deviations seen, for the report printed at the end of a test."""
+
+    def __init__(self):
+        self.signal = 0.0
+        self.metric = 0.0
+        self.convergence = 0.0
+
+    def __str__(self):
+        return (f"max signal deviation {self.signal:.3g} (abs below 1, rel above), max metric "
+                f"deviation {self.metric:.3g} (rel), max convergence-time difference "
+                f"{self.convergence:.3g} s")
+
+
+def _compare_signal(where, name, py, js, worst: Worst):
+    py = np.asarray(py, dtype=float)
+    assert js.shape == py.shape, f"{where}: {name} has {js.shape} samples, Python {py.shape}"
+    diff = np.abs(js - py)
+    if name in ANGLES:
+        diff = np.abs((js - py + np.pi) % (2 * np.pi) - np.pi)
+    scale = np.maximum(1.0, np.abs(py))
+    dev = diff / scale
+    k = int(np.argmax(dev)) if dev.size else 0
+    if dev.size:
+        worst.signal = max(worst.signal, float(dev[k]))
+        assert dev[k] <= SIGNAL_TOL, (f"{where}: {name}[{k}] = {js[k]!r} in JS, {py[k]!r} in "
+                                      f"Python (deviation {dev[k]:.3g})")
+
+
+def _compare_metric(where, py, js, worst: Worst):
+    if py is None or js is None:
+        assert py is None and js is None, f"{where}: Python {py!r}, JS {js!r}"
+        return
+    if isinstance(py, int) and not isinstance(py, bool):
+        assert js == py, f"{where}: Python {py}, JS {js}"
+        return
+    diff = abs(js - py)
+    if abs(py) > 0:
+        worst.metric = max(worst.metric, diff / abs(py) if diff > METRIC_ATOL else 0.0)
+    assert diff <= METRIC_RTOL * abs(py) + METRIC_ATOL, (
+        f"{where}: Python {py!r}, JS {js!r} (relative deviation {diff / max(abs(py), 1e-300):.3g})")
+
+
+def compare(case_id, spec, py_outcome, js, worst: Worst):
+    status, value = py_outcome
+    where = f"case {case_id}"
+    if status == "invalid":
+        assert not js["ok"] and js["kind"] == "invalid", (
+            f"{where}: Python rejects the scenario ({value}) but the engine "
+            f"{'runs it' if js['ok'] else 'says ' + js['message']}")
+        return
+    sc = fl.scenario_from_dict(spec)
+    step = sc.dt * sc.record_every
+    if status == "diverged":
+        assert not js["ok"] and js["kind"] == "diverged", (
+            f"{where}: Python stops ({value}) but the engine "
+            f"{'completes the run' if js['ok'] else 'says ' + js['message']}")
+        assert js["robot"] == value.robot, f"{where}: {js['message']} / Python: {value}"
+        assert js["reason"] == value.reason, f"{where}: {js['message']} / Python: {value}"
+        assert abs(js["time"] - value.time) <= sc.dt * (1 + 1e-9), \
+            f"{where}: {js['message']} / Python: {value}"
+        return
+    res = value
+    assert js["ok"], f"{where}: Python completes the run but the engine says {js['message']}"
+    assert js["names"] == list(res.robots)
+    _compare_signal(where, "t", res.t, _array(js["t"]), worst)
+    for robot, sig in _py_signals(res).items():
+        jr = js["robots"][robot]
+        for name, py in sig.items():
+            if isinstance(py, dict):
+                assert set(jr[name]) == set(py), f"{where}: {robot}.{name} keys"
+                for sub, arr in py.items():
+                    _compare_signal(f"{where} {robot}.{name}", sub, arr, _array(jr[name][sub]),
+                                    worst)
+            else:
+                _compare_signal(f"{where} {robot}", name, py, _array(jr[name]), worst)
+    py_metrics = follower_metrics(res)
+    assert set(js["metrics"]) == set(py_metrics)
+    for robot, groups in py_metrics.items():
+        assert set(js["metrics"][robot]) == set(groups), f"{where}: metric groups of {robot}"
+        for group, values in groups.items():
+            jm = js["metrics"][robot][group]
+            assert set(jm) == set(values), f"{where}: metric keys of {robot}/{group}"
+            for key, pv in values.items():
+                label = f"{where}: {robot}/{group}/{key}"
+                if key == "convergence_time":
+                    if pv is None or jm[key] is None:
+                        assert pv is None and jm[key] is None, f"{label}: {pv} vs {jm[key]}"
+                    else:
+                        worst.convergence = max(worst.convergence, abs(jm[key] - pv))
+                        assert abs(jm[key] - pv) <= step * (1 + 1e-9), f"{label}: {pv} vs {jm[key]}"
+                elif key == "final_error":  # a sample of the error signal, compared as one
+                    dev = abs(jm[key] - pv) / max(1.0, abs(pv))
+                    worst.signal = max(worst.signal, dev)
+                    assert dev <= SIGNAL_TOL, f"{label}: {pv} vs {jm[key]}"
+                elif key == "reversals":
+                    assert abs(jm[key] - pv) <= 0, f"{label}: {pv} vs {jm[key]}"
+                else:
+                    _compare_metric(label, pv, jm[key], worst)
+
+
+# ------------------------------------------------------------------- the metric keys
+
+def test_engine_metric_keys_are_those_of_the_cli(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "formation_lib", "metrics", "line-bs", "--json"],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    cli = json.loads(proc.stdout)["followers"]
+    js = run_js([{"id": 0, "spec": fl.load_scenario("line-bs").to_dict()}], tmp_path)[0]
+    for name, groups in cli.items():
+        assert set(js["metrics"][name]) == set(groups)
+        for group, values in groups.items():
+            assert set(js["metrics"][name][group]) == set(values)
+
+
+# ------------------------------------------------------------------- built-ins
+
+def test_every_builtin_scenario_agrees_with_python(tmp_path):
+    names = [n for n in fl.builtin_scenarios() if fl.load_scenario(n).noise is None]
+    cases = [{"id": k, "spec": json.loads(fl.load_scenario(n).to_json())}
+             for k, n in enumerate(names)]
+    results = run_js(cases, tmp_path)
+    worst = Worst()
+    for case in cases:
+        compare(names[case["id"]], case["spec"], _python(case["spec"]), results[case["id"]],
+                worst)
+    print(f"built-ins: {worst}")
+
+
+# ------------------------------------------------------------------- generated scenarios
+
+@st.composite
+def engine_specs(draw):
+    """valid_specs (tests/test_scenarios.py) with longer runs and the realism features."""
+    spec = copy.deepcopy(draw(valid_specs()))
+    spec["duration"] = draw(st.sampled_from([0.2, 1.0, 2.0]))
+    if draw(st.booleans()):
+        spec["record_every"] = draw(st.sampled_from([2, 5]))
+    if "sampling" in spec and draw(st.booleans()):
+        rate = spec["sampling"]["rate"]
+        spec["sampling"]["delay"] = draw(st.integers(1, 3)) / rate
+    for f in spec["followers"]:
+        ctrl = f["controller"]
+        if ctrl["kind"] == "ism" and ctrl["epsilon"] == 0.0 and draw(st.integers(0, 3)) > 0:
+            # a discontinuous sliding mode chatters chaotically (rounding decides every
+            # switch): keep a few, compare most with a boundary layer
+            ctrl["epsilon"] = draw(st.sampled_from([0.05, 0.2]))
+        if draw(st.integers(0, 3)) == 0:
+            f["c_model"] = draw(st.floats(0.05, 0.5))
+        if draw(st.integers(0, 3)) == 0:
+            f["c"] = draw(st.floats(0.05, 0.5))
+        if draw(st.integers(0, 3)) == 0:
+            lim = {"v_max": draw(st.floats(0.3, 3.0)), "omega_max": draw(st.floats(0.5, 6.0))}
+            if draw(st.booleans()):
+                lim.update(wheel_radius=0.03, track=0.16,
+                           wheel_speed_max=draw(st.floats(20.0, 100.0)))
+            f["limits"] = lim
+        if draw(st.integers(0, 3)) == 0:
+            f["disturbance"] = {"v_bias": draw(st.floats(-0.2, 0.2)),
+                                "v_amplitude": draw(st.floats(0.0, 0.2)),
+                                "omega_bias": draw(st.floats(-0.2, 0.2)),
+                                "omega_amplitude": draw(st.floats(0.0, 0.3)),
+                                "frequency": draw(st.floats(0.0, 2.0))}
+    if draw(st.integers(0, 4)) == 0:
+        spec["safety"] = {"d_safe": draw(st.floats(0.1, 0.5)), "alpha": draw(st.floats(1.0, 10.0))}
+        if draw(st.booleans()):
+            spec["obstacles"] = [{"center": [draw(st.floats(-3, 3)), draw(st.floats(-3, 3))],
+                                  "radius": draw(st.floats(0.1, 0.8))}]
+    return spec
+
+
+def _draw(strategy, n: int) -> list:
+    """``n`` examples of a strategy, reproducibly (derandomised), for one batched run."""
+    out = []
+
+    @settings(max_examples=n, database=None, derandomize=True, phases=[Phase.generate],
+              deadline=None, suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def collect(example):
+        out.append(example)
+
+    collect()
+    return out
+
+
+def _deviation(a: dict, b: dict, shift=(0.0, 0.0)) -> float:
+    """Largest deviation between two sets of Python signals (b translated by -shift)."""
+    worst = 0.0
+    for robot, sig in a.items():
+        for name, arr in sig.items():
+            pairs = arr.items() if isinstance(arr, dict) else [(name, arr)]
+            other = b[robot][name]
+            for sub, x in pairs:
+                y = np.asarray(other[sub] if isinstance(other, dict) else other, float)
+                if sub.endswith("x"):
+                    y = y - shift[0]
+                elif sub.endswith("y"):
+                    y = y - shift[1]
+                d = np.abs(np.asarray(x, float) - y)
+                if sub in ANGLES:
+                    d = np.abs((d + np.pi) % (2 * np.pi) - np.pi)
+                worst = max(worst, float(np.max(d / np.maximum(1.0, np.abs(x)), initial=0.0)))
+    return worst
+
+
+def _same_outcome(a, b) -> bool:
+    if a[0] != b[0]:
+        return False
+    if a[0] == "diverged":
+        return a[1].robot == b[1].robot and a[1].reason == b[1].reason \
+            and abs(a[1].time - b[1].time) <= 1e-12
+    return True
+
+
+def ill_conditioned(spec: dict, py_outcome) -> bool:
+    """Whether rounding alone moves this Python run by more than the engine may differ.
+
+    The engine and the kernel differ by rounding only (V8's elementary functions
+    are not glibc's). Two probes measure how much rounding-sized changes move
+    the Python run itself:
+
+    * the whole formation translated by (0.3, -0.7) m (and its obstacles):
+      the closed loop is exactly translation invariant unless the leader tracks
+      a fixed reference path, so whatever moves is rounding, amplified (a
+      follower passing close to its leader, where F^-1 is near singular, say);
+    * the followers' initial poses shifted by 1e-12 (m, m, rad), amplified by the dynamics
+      (chaotic chattering of a discontinuous or too finely sampled sliding
+      mode, say).
+
+    A run that the first moves by more than 1e-10, or the second by more than
+    1e-8 (an amplification of 1e4), or whose outcome either changes, cannot be
+    expected to agree to 1e-9 between two correct implementations.
+    """
+    ref = _py_signals(py_outcome[1]) if py_outcome[0] == "ok" else None
+    shifted = copy.deepcopy(spec)
+    for f in shifted["followers"]:
+        f["pose"] = [f["pose"][0] + 1e-12, f["pose"][1] - 1e-12, f["pose"][2] + 1e-12]
+    probes = [(shifted, (0.0, 0.0), 1e-8)]
+    if spec["leader"]["motion"]["kind"] != "track":
+        dx, dy = 0.3, -0.7  # not dyadic: every coordinate rounds differently
+        moved = copy.deepcopy(spec)
+        for robot in [moved["leader"], *moved["followers"]]:
+            robot["pose"][0] += dx
+            robot["pose"][1] += dy
+        for o in moved.get("obstacles", []):
+            o["center"][0] += dx
+            o["center"][1] += dy
+        probes.append((moved, (dx, dy), 1e-10))
+    for probe, shift, limit in probes:
+        out = _python(probe)
+        if not _same_outcome(out, py_outcome):
+            return True
+        if ref is not None and _deviation(ref, _py_signals(out[1]), shift) > limit:
+            return True
+    return False
+
+
+def test_generated_scenarios_agree_with_python(tmp_path):
+    specs = _draw(engine_specs(), N_GENERATED)
+    cases = [{"id": k, "spec": s} for k, s in enumerate(specs)]
+    results = run_js(cases, tmp_path)
+    worst = Worst()
+    outcomes = {"ok": 0, "diverged": 0, "invalid": 0, "ill-conditioned": 0}
+    for case in cases:
+        py = _python(case["spec"])
+        js = results[case["id"]]
+        if py[0] != "invalid" and ill_conditioned(case["spec"], py):
+            # chaotic: only the kind of outcome can be checked, and that it is clean
+            outcomes["ill-conditioned"] += 1
+            assert js["ok"] or js["kind"] == "diverged", js
+            continue
+        outcomes[py[0]] += 1
+        try:
+            compare(case["id"], case["spec"], py, js, worst)
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}\nscenario: {json.dumps(case['spec'])}") from None
+    print(f"generated: {len(cases)} scenarios {outcomes}; {worst}")
+    assert outcomes["invalid"] == 0
+    assert outcomes["ok"] > len(cases) // 2  # the comparison is not vacuous
+    assert outcomes["ill-conditioned"] < len(cases) // 4
+
+
+def test_invalid_scenarios_are_rejected_by_both(tmp_path):
+    drawn = _draw(invalid_specs(), 150)
+    cases = [{"id": k, "spec": spec} for k, (spec, _) in enumerate(drawn)]
+    results = run_js(cases, tmp_path)
+    for k, (spec, field) in enumerate(drawn):
+        with pytest.raises(fl.ScenarioError):
+            fl.scenario_from_dict(spec)
+        js = results[k]
+        assert not js["ok"] and js["kind"] == "invalid", (spec, js)
+        msg = js["message"]
+        assert "\n" not in msg and msg.strip() == msg and msg, msg
+        assert re.search(rf"\b{re.escape(field)}\b", msg), (field, msg)
+
+
+def test_noise_is_refused_with_a_message(tmp_path):
+    spec = fl.load_scenario("line-ism").to_dict()
+    spec["sampling"] = {"rate": 50.0}
+    spec["noise"] = {"position_std": 0.01, "heading_std": 0.01, "seed": 1}
+    fl.scenario_from_dict(spec)  # valid in Python
+    js = run_js([{"id": 0, "spec": spec}], tmp_path)[0]
+    assert not js["ok"] and js["kind"] == "invalid"
+    assert "noise" in js["message"] and "Python" in js["message"]
+
+
+def test_long_runs_are_refused_or_cut_off(tmp_path):
+    spec = fl.load_scenario("line-ism").to_dict()
+    spec["duration"] = 5000.0  # 5e6 steps x 2 robots: refused up front
+    long_run = copy.deepcopy(spec)
+    long_run["duration"] = 200.0  # accepted, but cut off by a budget of 1 ms
+
+    results = run_js([{"id": 0, "spec": spec},
+                      {"id": 1, "spec": long_run, "options": {"timeBudgetMs": 1}}], tmp_path)
+    for r in results.values():
+        assert not r["ok"] and r["kind"] == "budget", r
+        assert "dt" in r["message"]
+
+
+# ------------------------------------------------------------------- runs that stop
+
+def _diverging_cases() -> list[dict]:
+    """Runs that stop for each reason, at a well-defined step (no chaotic blow-up)."""
+    cases = []
+    for ctrl in ("ism", "pid", "bs"):  # converging onto sigma_d < sigma_min: singular
+        spec = fl.load_scenario(f"line-{ctrl}").to_dict()
+        spec["duration"] = 3.0
+        spec["sigma_min"] = 0.3
+        for f in spec["followers"]:
+            f["sigma_d"] = 0.1
+        cases.append(spec)
+    spec = fl.load_scenario("line-bs").to_dict()  # a follower started onto its leader
+    spec["followers"][0]["pose"] = [0.05, 0.0, 3.1]
+    spec["sigma_min"] = 0.05
+    cases.append(spec)
+    spec = fl.load_scenario("circle-ism").to_dict()  # a leader that leaves the box
+    spec["leader"]["motion"] = {"kind": "constant", "v": 1.1e5, "omega": 0.0}
+    spec["duration"] = 12.0
+    spec["dt"] = 0.01
+    cases.append(spec)
+    spec = fl.load_scenario("line-ism").to_dict()  # an absurd gain: the input overflows
+    spec["followers"][0]["controller"]["k"] = 1e308
+    cases.append(spec)
+    return cases
+
+
+def test_runs_that_stop_stop_alike(tmp_path):
+    specs = _diverging_cases()
+    results = run_js([{"id": k, "spec": s} for k, s in enumerate(specs)], tmp_path)
+    stopped = 0
+    worst = Worst()
+    for k, spec in enumerate(specs):
+        py = _python(spec)
+        compare(k, spec, py, results[k], worst)
+        if py[0] == "diverged":
+            stopped += 1
+            assert results[k]["message"] == str(py[1]), (results[k]["message"], str(py[1]))
+    assert stopped == len(specs)  # the cases above do stop
