@@ -35,7 +35,8 @@ const fd = fs.openSync(output, "w");
 for (const { id, spec, options } of cases) {
   let line;
   try {
-    const r = simulate(spec, options || {});
+    // no wall-clock budget here: a loaded test machine must not cut a run off
+    const r = simulate(spec, { timeBudgetMs: Infinity, ...(options || {}) });
     const robots = Object.fromEntries(Object.entries(r.robots).map(([n, x]) => [n, encodeRobot(x)]));
     line = { id, ok: true, names: r.names, t: b64(r.t), robots, metrics: r.metrics };
   } catch (exc) {

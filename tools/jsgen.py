@@ -137,6 +137,7 @@ class ModuleInfo:
     funcs: dict
     consts: dict                # name -> ast.expr (numeric module constants)
     imports: dict               # alias -> ModuleInfo (translated sibling modules)
+    values: dict = field(default_factory=dict)  # name -> float or int (evaluated constants)
     selected: list = field(default_factory=list)
 
 
@@ -168,6 +169,32 @@ def _numeric_const(expr: ast.expr, consts: dict) -> bool:
     return True
 
 
+def _evaluate(expr: ast.expr, values: dict):
+    """Value of a numeric constant expression, computed in Python (IEEE doubles, as numba)."""
+    import math
+
+    env = {"np": None, "numpy": None, **values}
+    code = ast.unparse(expr)
+    names = {"pi": repr(math.pi), "inf": "float('inf')", "e": repr(math.e),
+             "nan": "float('nan')"}
+    for alias in NUMPY_ALIASES:
+        code = re.sub(rf"\b{alias}\.(pi|inf|e|nan)\b", lambda m: names[m.group(1)], code)
+    return eval(code, {"__builtins__": {"float": float}}, env)  # noqa: S307 (numbers only)
+
+
+def _literal(value) -> str:
+    """JavaScript literal of a constant's value (parenthesised when negative)."""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, int):
+        return str(value) if value >= 0 else f"({value})"
+    if value != value:
+        return "NaN"
+    if value in (float("inf"), float("-inf")):
+        return "Infinity" if value > 0 else "(-Infinity)"
+    return repr(value) if value >= 0 else f"({value!r})"
+
+
 def load_module(spec: Module, known: dict, root: Path = ROOT) -> ModuleInfo:
     path = root / spec.source
     text = path.read_text(encoding="utf-8")
@@ -184,7 +211,9 @@ def load_module(spec: Module, known: dict, root: Path = ROOT) -> ModuleInfo:
         elif isinstance(node, ast.Assign) and len(node.targets) == 1 \
                 and isinstance(node.targets[0], ast.Name):
             if _numeric_const(node.value, info.consts):
-                info.consts[node.targets[0].id] = node.value
+                name = node.targets[0].id
+                info.consts[name] = node.value
+                info.values[name] = _evaluate(node.value, info.values)
         elif isinstance(node, ast.ImportFrom) and node.level == 1:
             for alias in node.names:
                 mod = known.get(alias.name)
@@ -435,7 +464,11 @@ class FunctionWriter:
         return self.fn.dims.get(name, 0)
 
     def const_ref(self, module: ModuleInfo, name: str) -> str:
-        """A module constant as the written module sees it."""
+        """A module constant, as its value: V8 loads module bindings at every use."""
+        return _literal(module.values[name])
+
+    def const_binding(self, module: ModuleInfo, name: str) -> str:
+        """A module constant by name, as the written module sees it."""
         out = self.shared.out
         if module is out:
             return name
@@ -581,9 +614,9 @@ class FunctionWriter:
         simple = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
         if type(op) in simple:
             s = simple[type(op)]
-            left = self.wrap(e.left, PREC[s])
+            left = self.operand(e.left, PREC[s])
             # left-associative: the right operand needs parentheses at equal precedence
-            right = self.wrap(e.right, PREC[s] + 1)
+            right = self.operand(e.right, PREC[s] + 1)
             return f"{left} {s} {right}", PREC[s]
         a = self.expr(e.left)[0]
         b = self.expr(e.right)[0]
@@ -598,6 +631,14 @@ class FunctionWriter:
                 return f"$np.ipow({a}, {r.value})", PREC["atom"]
             return f"Math.pow({a}, {b})", PREC["atom"]
         fail(e, f"operator {type(op).__name__} is not supported")
+
+    def operand(self, e: ast.expr, prec: int) -> str:
+        """An arithmetic operand; a boolean (``TWO_PI * (w >= pi)``) becomes 1 or 0 explicitly,
+        which V8 compiles as a number rather than a generic coercion."""
+        negation = isinstance(e, ast.UnaryOp) and isinstance(e.op, ast.Not)
+        if isinstance(e, (ast.Compare, ast.BoolOp)) or negation:
+            return f"({self.wrap(e, 3)} ? 1 : 0)"
+        return self.wrap(e, prec)
 
     def compare(self, e: ast.Compare) -> tuple[str, int]:
         ops = {ast.Eq: "===", ast.NotEq: "!==", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">",
@@ -1053,7 +1094,8 @@ def _module_text(info: ModuleInfo) -> str:
     lines.append("")
     for name, value in info.consts.items():
         w = FunctionWriter(FuncInfo(name, ast.FunctionDef(), info, [], [], True), False)
-        lines.append(f"export const {name} = {w.expr(value)[0]};")
+        lines.append(f"export const {name} = {_literal(info.values[name])};"
+                     + ("" if isinstance(value, ast.Constant) else f"  // {ast.unparse(value)}"))
     lines.append("")
     refs: dict[str, str] = {}
     body: list[str] = []

@@ -543,8 +543,8 @@ export function formationFromScenario(sc) {
   const names = [LEADER_NAME, ...order.map((f) => f.name)];
   const index = new Map(names.map((n, i) => [n, i]));
   const n = names.length;
-  const parent = new Float64Array(n).fill(-1);
-  const kind = new Float64Array(n);
+  const parent = new Int32Array(n).fill(-1);  // int64 arrays in Python
+  const kind = new Int32Array(n);
   const params = zeros([n, K.N_PARAMS]);
   const sigma_d = new Float64Array(n);
   const phi_d = new Float64Array(n);
