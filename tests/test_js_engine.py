@@ -17,7 +17,7 @@ Tolerances, as issue 10 sets them:
   to either end;
 * metrics: relative ``1e-9`` (``|js - py| <= 1e-9 |py|``), with an absolute
   floor of ``1e-15`` in the metric's unit for values that are zero up to
-  rounding; ``final_error``, a sample of the error signal, as a signal;
+  rounding; ``final_error`` and the effort peaks (samples of signals) as signals;
   convergence times within one recorded step; chattering reversals equal;
 * a run that stops must stop in both, for the same robot and reason, within
   one step of each other;
@@ -224,7 +224,10 @@ def compare(case_id, spec, py_outcome, js, worst: Worst):
                     else:
                         worst.convergence = max(worst.convergence, abs(jm[key] - pv))
                         assert abs(jm[key] - pv) <= step * (1 + 1e-9), f"{label}: {pv} vs {jm[key]}"
-                elif key == "final_error":  # a sample of the error signal, compared as one
+                elif key == "final_error" or (group in ("effort", "chattering")
+                                              and key != "reversals"):
+                    # samples (final error), peaks and total variations of signals, not
+                    # integrals: compared as the signals are
                     dev = abs(jm[key] - pv) / max(1.0, abs(pv))
                     worst.signal = max(worst.signal, dev)
                     assert dev <= SIGNAL_TOL, f"{label}: {pv} vs {jm[key]}"
