@@ -8,6 +8,7 @@ The library behind *Formation Control, Interactively*. The main entry points:
 >>> fl.follower_metrics(result)                          # doctest: +SKIP
 """
 
+from . import _kernel  # noqa: F401  (first: its cache guard runs before numba compiles)
 from .controllers import (
                           PID,
                           Backstepping,

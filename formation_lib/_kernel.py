@@ -10,36 +10,16 @@ module is an implementation detail.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 from numba import njit, prange
 
+from ._jitcache import prepare_cache
 
-def _drop_stale_cache() -> None:
-    """Delete this module's numba cache when ``_laws.py`` changed.
-
-    numba keys a cached function on its own source file only, so a kernel
-    compiled against an older ``_laws.py`` would otherwise be reused.
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        digest = hashlib.sha256((here / "_laws.py").read_bytes()
-                                + (here / "_kernel.py").read_bytes()).hexdigest()
-        cache = here / "__pycache__"
-        stamp = cache / "_kernel.laws-digest"
-        if stamp.is_file() and stamp.read_text() == digest:
-            return
-        for old in cache.glob("_kernel.*.nb[ic]"):
-            old.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:  # read-only install: numba then compiles without a usable cache
-        pass
-
-
-_drop_stale_cache()
+# Before any function is compiled: drop caches built against an older _laws.py in every
+# folder numba may use, and fall back to a temporary folder when none is writable.
+prepare_cache(Path(__file__), Path(__file__).with_name("_laws.py"))
 
 from . import _laws as law  # noqa: E402
 
@@ -80,8 +60,19 @@ OK = 0
 NON_FINITE = 1
 SINGULAR = 2
 UNBOUNDED = 3
+TOO_FAST = 4
+TOO_FAST_TURN = 5
 
+#: Divergence bounds (documented in :mod:`formation_lib.simulator`): a run stops when a
+#: robot's position leaves |x|, |y| <= STATE_BOUND (m), or its applied input leaves
+#: |v| <= SPEED_BOUND (m/s), |omega| <= TURN_RATE_BOUND (rad/s). They are far above any
+#: wheeled robot (the built-in runs stay below 2e2 m/s and 2e3 rad/s); a run beyond them
+#: has diverged, whatever its numbers still look like. The turn-rate bound leaves room for
+#: the book's one-step look at a backstepping column, whose commanded omega grows
+#: geometrically along the column (5e5 rad/s at the eighth robot).
 STATE_BOUND = 1.0e6
+SPEED_BOUND = 1.0e3
+TURN_RATE_BOUND = 1.0e6
 
 
 @njit(cache=True, error_model="numpy")
@@ -96,13 +87,17 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
     if kind == MOTION_CONSTANT:
         return p[1], p[2]
     if kind == MOTION_PIECEWISE:
-        start = int(p[1])
-        count = int(p[2])
-        j = start
-        for m in range(start, start + count):
-            if segments[m, 0] <= t_seg:
-                j = m
-        return segments[j, 1], segments[j, 2]
+        # binary search for the last segment starting at or before t_seg (start times
+        # strictly increase; before the first start the first segment holds)
+        lo = int(p[1])
+        hi = lo + int(p[2]) - 1
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if segments[mid, 0] <= t_seg:
+                lo = mid
+            else:
+                hi = mid - 1
+        return segments[lo, 1], segments[lo, 2]
     if kind == MOTION_S_PATH:
         return p[1], p[2] * np.cos(law.TWO_PI * t / p[3])
     xr, yr, thr, vr, wr = law.reference_state(int(p[1]), p[2], p[3], t)
@@ -323,14 +318,24 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
 
 
 @njit(cache=True, error_model="numpy")
-def _check(X, SIG, kind, sigma_min):
-    """Return (status, robot) for the state after a step."""
+def _check(X, U, SIG, kind, sigma_min):
+    """Return (status, robot) for the state and inputs at the start of a step.
+
+    Robots are checked in topological order and the first one that fails is
+    named: a leader that diverges drags its followers with it, and is the cause.
+    """
     for i in range(X.shape[0]):
         for m in range(X.shape[1]):
             if not np.isfinite(X[i, m]):
                 return NON_FINITE, i
+        if not (np.isfinite(U[i, 0]) and np.isfinite(U[i, 1])):
+            return NON_FINITE, i
         if abs(X[i, 0]) > STATE_BOUND or abs(X[i, 1]) > STATE_BOUND:
             return UNBOUNDED, i
+        if abs(U[i, 0]) > SPEED_BOUND:
+            return TOO_FAST, i
+        if abs(U[i, 1]) > TURN_RATE_BOUND:
+            return TOO_FAST_TURN, i
         if kind[i] != KIND_MOTION:
             if not (SIG[i, 0] >= sigma_min):
                 return SINGULAR, i
@@ -415,13 +420,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
         if sampled == 1:  # the filter ran at the last sample; its flag holds with the input
             for i in range(n):
                 SIG[i, 5] = filter_flag[i]
-        code, robot = _check(X, SIG, kind, sigma_min)
-        if code == OK:
-            for i in range(n):
-                for m in range(2):
-                    if not np.isfinite(U[i, m]):
-                        code = NON_FINITE
-                        robot = i
+        code, robot = _check(X, U, SIG, kind, sigma_min)
         if code != OK:
             status[0] = code
             status[1] = step

@@ -420,7 +420,10 @@ def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> 
     if kind is None:
         raise ParameterError(f"{where}.kind is missing; allowed: "
                              f"{', '.join(CONTROLLER_KINDS)}")
-    kind = _ALIASES.get(str(kind).lower(), str(kind).lower())
+    if not isinstance(kind, str):
+        raise ParameterError(f"{where}.kind must be one of {', '.join(CONTROLLER_KINDS)}, "
+                             f"got {kind!r}")
+    kind = _ALIASES.get(kind.lower(), kind.lower())
     if kind not in CONTROLLER_KINDS:
         raise ParameterError(f"{where}.kind must be one of {', '.join(CONTROLLER_KINDS)}, "
                              f"got {spec.get('kind')!r}")

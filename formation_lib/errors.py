@@ -44,7 +44,9 @@ class SimulationDiverged(RuntimeError):
 
 def check_finite(name: str, value: float) -> float:
     """Return ``float(value)`` or raise :class:`ParameterError` if it is not a finite number."""
-    if isinstance(value, bool) or (hasattr(value, "dtype") and value.dtype == bool):
+    # one rule everywhere, as in scenario files: numbers are numbers ("7" is not 7)
+    if isinstance(value, (bool, str, bytes)) or (hasattr(value, "dtype")
+                                                 and value.dtype.kind not in "iuf"):
         raise ParameterError(f"{name} must be a number, got {value!r}")
     try:
         out = float(value)

@@ -249,7 +249,7 @@ def motion_from_spec(spec: Mapping[str, Any], where: str = "leader.motion") -> M
         raise ParameterError(f"{where} must be a table like {{ kind = \"constant\", v = 1.0, "
                              f"omega = 0.0 }}, got {spec!r}")
     kind = spec.get("kind")
-    if kind not in _MOTION_KEYS:
+    if not isinstance(kind, str) or kind not in _MOTION_KEYS:
         raise ParameterError(f"{where}.kind must be one of {', '.join(_MOTION_KEYS)}, "
                              f"got {kind!r}")
     extra = set(spec) - _MOTION_KEYS[kind] - {"kind"}

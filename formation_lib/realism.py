@@ -74,6 +74,19 @@ def _num(where: str, value: Any, positive: bool = False, nonneg: bool = False) -
     return x
 
 
+def _field(where: str, value: Any, low: float | None = None, low_open: bool = True,
+           allow_inf: bool = False) -> None:
+    """Validate a dataclass field built from Python (the specs are checked by ``_num``)."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float, np.number)):
+        raise ScenarioError(f"{where} must be a number, got {value!r}")
+    x = float(value)
+    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
+        raise ScenarioError(f"{where} must be finite{' or inf' if allow_inf else ''}, "
+                            f"got {value!r}")
+    if low is not None and ((low_open and x <= low) or (not low_open and x < low)):
+        raise ScenarioError(f"{where} must be {'>' if low_open else '>='} {low:g}, got {value!r}")
+
+
 def _table(where: str, spec: Any, allowed: set) -> Mapping:
     if not isinstance(spec, Mapping):
         raise ScenarioError(f"{where} must be a table, got {spec!r}")
@@ -107,6 +120,15 @@ class Limits:
     track: float = 0.0
     wheel_speed_max: float = math.inf
 
+    def __post_init__(self):
+        for key in ("v_max", "omega_max", "wheel_speed_max"):
+            _field(f"limits.{key}", getattr(self, key), 0.0, allow_inf=True)
+        for key in ("wheel_radius", "track"):
+            _field(f"limits.{key}", getattr(self, key), 0.0, low_open=False)
+        if self.wheel_radius > 0 and not self.track > 0:
+            raise ScenarioError(f"limits.track must be > 0 with a wheel_radius, got "
+                                f"{self.track!r}")
+
     def columns(self) -> tuple[float, float, float, float, float]:
         return (self.v_max, self.omega_max, self.wheel_radius, self.track, self.wheel_speed_max)
 
@@ -131,6 +153,11 @@ class Disturbance:
     omega_amplitude: float = 0.0
     frequency: float = 0.0
 
+    def __post_init__(self):
+        for key in ("v_bias", "v_amplitude", "omega_bias", "omega_amplitude"):
+            _field(f"disturbance.{key}", getattr(self, key))
+        _field("disturbance.frequency", self.frequency, 0.0, low_open=False)
+
     def columns(self) -> tuple[float, float, float, float, float]:
         return (self.v_bias, self.v_amplitude, self.omega_bias, self.omega_amplitude,
                 self.frequency)
@@ -147,6 +174,10 @@ class Safety:
     d_safe: float = 0.3
     alpha: float = 5.0
 
+    def __post_init__(self):
+        _field("safety.d_safe", self.d_safe, 0.0)
+        _field("safety.alpha", self.alpha, 0.0)
+
     def spec(self) -> dict:
         return {"d_safe": self.d_safe, "alpha": self.alpha}
 
@@ -158,6 +189,13 @@ class Noise:
     position_std: float = 0.0
     heading_std: float = 0.0
     seed: int = 0
+
+    def __post_init__(self):
+        _field("noise.position_std", self.position_std, 0.0, low_open=False)
+        _field("noise.heading_std", self.heading_std, 0.0, low_open=False)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ScenarioError(f"noise.seed must be an integer >= 0, got {self.seed!r}")
 
     def draw(self, n_samples: int, n_robots: int) -> np.ndarray:
         """Noise array of shape (n_samples, n_robots, 3), reproducible from the seed."""
@@ -178,6 +216,13 @@ class Obstacle:
 
     center: tuple[float, float]
     radius: float
+
+    def __post_init__(self):
+        if not isinstance(self.center, (list, tuple, np.ndarray)) or len(self.center) != 2:
+            raise ScenarioError(f"obstacle center must be [x, y], got {self.center!r}")
+        _field("obstacle center[0]", self.center[0])
+        _field("obstacle center[1]", self.center[1])
+        _field("obstacle radius", self.radius, 0.0)
 
     def spec(self) -> dict:
         return {"center": list(self.center), "radius": self.radius}

@@ -31,12 +31,22 @@ every follower) or inside a follower (overriding the top level).
 
 Unknown keys are errors (they are usually typos); new keys are added to this
 module so that old files keep loading.
+
+Rules that hold everywhere: numbers are TOML numbers (``k = 7``, never
+``k = "7"``); ``duration`` is a whole number of steps ``dt`` and at most
+:data:`MAX_STEPS` of them; ``record_every`` is at most the number of steps;
+robot names are non-empty, without commas or control characters, and unique
+after Unicode (NFC) normalisation. ``followers = []`` is valid: the leader is
+simulated alone. A scenario file is UTF-8 (a byte-order mark is accepted) and at
+most :data:`MAX_SCENARIO_BYTES` long; free-form tables nest at most
+:data:`MAX_NESTING` levels.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -63,6 +73,14 @@ __all__ = ["Scenario", "LeaderSpec", "FollowerSpec", "load_scenario", "scenario_
            "builtin_scenarios", "LEADER_NAME"]
 
 LEADER_NAME = "leader"
+
+#: Largest scenario file :func:`load_scenario` reads (bytes); override with its
+#: ``max_bytes`` argument. Real scenarios are a few kB.
+MAX_SCENARIO_BYTES = 4 * 1024 * 1024
+#: Most integration steps ``duration / dt`` in one run.
+MAX_STEPS = 50_000_000
+#: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
+MAX_NESTING = 32
 
 _TOP_KEYS = {"name", "description", "duration", "dt", "c", "leader", "followers",
              "sigma_min", "record_every", "sampling", "notes", "thesis", "noise", "obstacles",
@@ -149,8 +167,9 @@ class Scenario:
 
     def follower(self, name: str) -> FollowerSpec:
         """The follower called ``name``."""
+        wanted = unicodedata.normalize("NFC", name) if isinstance(name, str) else name
         for f in self.followers:
-            if f.name == name:
+            if f.name == wanted:
                 return f
         raise ScenarioError(f"no follower named {name!r}; followers: "
                             f"{', '.join(f.name for f in self.followers)}")
@@ -257,6 +276,55 @@ def _pose(where: str, value: Any) -> tuple[float, float, float]:
     return tuple(_number(f"{where}[{n}]", v) for n, v in enumerate(value))  # type: ignore
 
 
+def _robot_name(where: str, value: Any) -> str:
+    """A robot name: a non-empty string without commas or control characters, NFC-normalised."""
+    if not isinstance(value, str) or not value or "," in value:
+        raise ScenarioError(f"{where} must be a non-empty string without commas, got {value!r}")
+    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in value):
+        raise ScenarioError(f"{where} must not contain control characters, got {value!r}")
+    return unicodedata.normalize("NFC", value)
+
+
+def _nesting(value: Any) -> int:
+    """Depth of nested tables and arrays (iterative: no recursion limit)."""
+    deepest = 0
+    stack = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > MAX_NESTING:
+            break
+        if isinstance(item, Mapping):
+            stack.extend((v, depth + 1) for v in item.values())
+        elif isinstance(item, (list, tuple)):
+            stack.extend((v, depth + 1) for v in item)
+    return deepest
+
+
+def _check_leaders(followers: list, names: set) -> None:
+    """Every leader exists and every chain of leaders ends at the root (linear time)."""
+    by_name = {f.name: f for f in followers}
+    for n, f in enumerate(followers):
+        if f.leader != LEADER_NAME and f.leader not in by_name:
+            raise ScenarioError(f"followers[{n}].leader {f.leader!r} does not exist; robots: "
+                                f"{', '.join(sorted(names))}")
+    done = {LEADER_NAME}
+    for n, f in enumerate(followers):
+        path: list[str] = []
+        on_path: set[str] = set()
+        cur = f.name
+        while cur not in done:
+            if cur in on_path:
+                loop = path[path.index(cur):] + [cur]
+                raise ScenarioError(f"followers[{n}].leader: cycle of leaders "
+                                    f"{' -> '.join(loop)}; every chain must end at "
+                                    f"{LEADER_NAME!r}")
+            path.append(cur)
+            on_path.add(cur)
+            cur = by_name[cur].leader
+        done.update(path)
+
+
 def _check_keys(where: str, data: Mapping, allowed: set, required: tuple) -> None:
     for key in required:
         if key not in data:
@@ -289,18 +357,31 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
     name = data["name"]
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"name must be a non-empty string, got {name!r}")
+    if any(unicodedata.category(ch) == "Cc" for ch in name):
+        raise ScenarioError(f"name must not contain control characters, got {name!r}")
     duration = _number("duration", data["duration"], 0.0, unit="s")
     dt = _number("dt", data["dt"], 0.0, unit="s")
     if dt > duration:
         raise ScenarioError(f"dt must be <= duration ({duration:g} s), got {dt!r}")
     steps = duration / dt
-    if steps > 5.0e7:
-        raise ScenarioError(f"duration/dt must be <= 5e7 steps, got {steps:.3g}")
+    if steps > MAX_STEPS:
+        raise ScenarioError(f"duration/dt must be <= {MAX_STEPS:.3g} steps, got {steps:.3g} "
+                            f"(duration {duration:g} s, dt {dt:g} s)")
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise ScenarioError(f"duration must be a whole number of steps dt: duration "
+                            f"{duration:g} s / dt {dt:g} s = {steps:.6g} steps (the run "
+                            f"would end at {math.ceil(steps) * dt:g} s or "
+                            f"{math.floor(steps) * dt:g} s)")
+    n_steps = int(round(steps))
     c = _number("c", data["c"], 0.0, unit="m")
     sigma_min = _number("sigma_min", data.get("sigma_min", 1.0e-3), 0.0, unit="m")
     record_every = data.get("record_every", 1)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ScenarioError(f"record_every must be an integer >= 1, got {record_every!r}")
+    if record_every > n_steps:
+        raise ScenarioError(f"record_every must be <= the number of steps ({n_steps} = "
+                            f"duration / dt), got {record_every!r}: a single sample would "
+                            f"make every error index 0")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"description must be a string, got {description!r}")
@@ -312,6 +393,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
             raise ScenarioError(f"sampling must be a table like {{ rate = 50.0 }}, got {samp!r}")
         _check_keys("sampling.", samp, _SAMPLING_KEYS, ("rate",))
         sampling_rate = _number("sampling.rate", samp["rate"], 0.0, unit="Hz")
+        if sampling_rate * duration < 1.0:
+            raise ScenarioError(f"sampling.rate must be >= 1/duration = {1 / duration:g} Hz "
+                                f"(at least one control period per run), got {sampling_rate!r}")
         if sampling_rate * dt > 1.0 + 1e-12:
             raise ScenarioError(f"sampling.rate must be <= 1/dt = {1 / dt:g} Hz, "
                                 f"got {sampling_rate!r}")
@@ -350,6 +434,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
     for free in ("notes", "thesis"):
         if free in data and not isinstance(data[free], Mapping):
             raise ScenarioError(f"{free} must be a table, got {data[free]!r}")
+        if free in data and _nesting(data[free]) > MAX_NESTING:
+            raise ScenarioError(f"{free} must nest at most {MAX_NESTING} tables or arrays deep")
 
     lead = data["leader"]
     if not isinstance(lead, Mapping):
@@ -371,10 +457,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         if not isinstance(f, Mapping):
             raise ScenarioError(f"followers[{n}] must be a table, got {f!r}")
         _check_keys(where, f, _FOLLOWER_KEYS, _REQUIRED_FOLLOWER)
-        fname = f["name"]
-        if not isinstance(fname, str) or not fname or "," in fname:
-            raise ScenarioError(f"{where}name must be a non-empty string without commas, "
-                                f"got {fname!r}")
+        fname = _robot_name(f"{where}name", f["name"])
         if fname in names:
             raise ScenarioError(f"{where}name {fname!r} is used twice (or is the reserved "
                                 f"name {LEADER_NAME!r})")
@@ -382,6 +465,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         fleader = f["leader"]
         if not isinstance(fleader, str):
             raise ScenarioError(f"{where}leader must be a robot name, got {fleader!r}")
+        fleader = unicodedata.normalize("NFC", fleader)
         pose = _pose(f"{where}pose", f["pose"])
         sigma_d = _number(f"{where}sigma_d", f["sigma_d"], 0.0, unit="m")
         phi_d = _number(f"{where}phi_d", f["phi_d"])
@@ -403,21 +487,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         followers.append(FollowerSpec(fname, fleader, pose, sigma_d, phi_d, ctrl, fc, c_model,
                                       flimits, fdist, fsafe))
 
-    by_name = {f.name: f for f in followers}
-    for n, f in enumerate(followers):
-        if f.leader != LEADER_NAME and f.leader not in by_name:
-            raise ScenarioError(f"followers[{n}].leader {f.leader!r} does not exist; robots: "
-                                f"{', '.join(sorted(names))}")
-    for n, f in enumerate(followers):
-        seen = [f.name]
-        cur = f
-        while cur.leader != LEADER_NAME:
-            cur = by_name[cur.leader]
-            if cur.name in seen:
-                chain = " -> ".join(seen + [cur.name])
-                raise ScenarioError(f"followers[{n}].leader: cycle of leaders {chain}; every "
-                                    f"chain must end at {LEADER_NAME!r}")
-            seen.append(cur.name)
+    _check_leaders(followers, names)
 
     return Scenario(name=name, duration=duration, dt=dt, c=c,
                     leader=LeaderSpec(leader_pose, motion), followers=tuple(followers),
@@ -436,42 +506,86 @@ def builtin_scenarios() -> dict[str, str]:
     out = {}
     for entry in sorted(_builtin_dir().iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".toml"):
-            with entry.open("rb") as fh:
-                data = tomllib.load(fh)
+            try:
+                with entry.open("rb") as fh:
+                    data = tomllib.load(fh)
+            except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+                raise ScenarioError(f"built-in scenario file {entry.name} is damaged: not "
+                                    f"valid TOML ({exc}); reinstall formation_lib") from None
             out[entry.name[:-5]] = str(data.get("description", "")).strip().splitlines()[0] \
                 if data.get("description") else ""
     return out
 
 
-def load_scenario(name_or_path: str | Path | Mapping | Scenario) -> Scenario:
+def _read_limited(path: Path, max_bytes: int) -> bytes:
+    """The file's bytes, refusing files over ``max_bytes`` before reading them whole."""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    if size > max_bytes:
+        raise ScenarioError(f"{path}: scenario file of {size} bytes exceeds the limit of "
+                            f"{max_bytes} bytes (max_bytes)")
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(max_bytes + 1)  # special files report size 0: read at most the limit
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    if len(raw) > max_bytes:
+        raise ScenarioError(f"{path}: scenario file exceeds the limit of {max_bytes} bytes "
+                            f"(max_bytes)")
+    return raw
+
+
+def load_scenario(name_or_path: str | Path | Mapping | Scenario,
+                  max_bytes: int = MAX_SCENARIO_BYTES) -> Scenario:
     """Load a built-in scenario by name, a TOML file by path, or validate a dictionary.
+
+    Parameters
+    ----------
+    name_or_path : str, Path, dict or Scenario
+        A built-in name, a path to a TOML file, a dictionary in the schema, or a scenario.
+    max_bytes : int
+        Largest file accepted (bytes), default :data:`MAX_SCENARIO_BYTES`.
 
     Raises
     ------
     ScenarioError
-        The file does not exist, is not TOML, or does not follow the schema.
+        The file does not exist, is too large, is not TOML, or does not follow the schema.
     """
     if isinstance(name_or_path, Scenario):
+        # built by hand or by dataclasses.replace: validate it as a file would be
+        scenario_from_dict(name_or_path.to_dict(), source=name_or_path.source)
         return name_or_path
     if isinstance(name_or_path, Mapping):
         return scenario_from_dict(name_or_path)
     text_name = str(name_or_path)
     builtin = _builtin_dir() / f"{text_name}.toml"
     path = Path(text_name)
+    if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 1:
+        raise ScenarioError(f"max_bytes must be an integer >= 1, got {max_bytes!r}")
     if "/" not in text_name and not text_name.endswith(".toml") and builtin.is_file():
         raw = builtin.read_bytes()
         source = f"builtin:{text_name}"
-    elif path.is_file():
-        raw = path.read_bytes()
+    elif path.is_file() or (path.exists() and not path.is_dir()):
+        raw = _read_limited(path, max_bytes)
         source = str(path)
     else:
         known = ", ".join(builtin_scenarios())
         raise ScenarioError(f"scenario {text_name!r} is neither a built-in name ({known}) "
                             f"nor an existing file")
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML (not UTF-8 text: {exc})") from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark, as some editors write
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not valid TOML here (tables or arrays nested too "
+                            f"deeply; at most {MAX_NESTING} levels)") from None
     try:
         return scenario_from_dict(data, source=source)
     except ScenarioError as exc:

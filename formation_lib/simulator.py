@@ -7,6 +7,18 @@ this is the continuous-time closed loop. With ``[sampling] rate`` set, the
 followers' controllers run only at that rate and their inputs are held
 (zero-order hold) in between, while the robots still move continuously.
 
+A run stops with :class:`~formation_lib.errors.SimulationDiverged` (when, which
+robot, why) as soon as a state or input is non-finite, a separation falls below
+``sigma_min``, or a robot passes the divergence bounds: position
+``|x|, |y| <= 1e6`` m, speed ``|v| <= 1e3`` m/s, turn rate ``|omega| <= 1e6``
+rad/s (``_kernel.STATE_BOUND``, ``SPEED_BOUND``, ``TURN_RATE_BOUND``; the
+built-in runs stay below 2e2 m/s and 2e3 rad/s).
+
+The recorded histories need about ``n_rec (1 + 19 R) 8`` bytes for ``n_rec``
+samples of ``R`` robots; a run whose outputs would exceed
+:data:`MAX_OUTPUT_BYTES` (override: the ``memory_limit`` argument) is refused
+before anything is allocated.
+
 Accuracy is checked in the tests: results converge at fourth order as ``dt``
 shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 :func:`solve_ivp_reference`).
@@ -14,17 +26,25 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 
 from __future__ import annotations
 
+import csv
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import _kernel as K
+from ._io import atomic_write
 from .errors import ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
-           "solve_ivp_reference", "Formation"]
+           "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes"]
+
+#: Largest memory (bytes) the recorded histories of one call may take; override with the
+#: ``memory_limit`` argument of :func:`simulate` and :func:`simulate_batch`.
+MAX_OUTPUT_BYTES = 2 * 1024 ** 3
+#: Values recorded per robot and sample: pose 3, input 2, signals, internals, states.
+_PER_ROBOT = 3 + 2 + K.N_SIG + K.N_AUX + K.N_CTRL
 
 
 @dataclass(frozen=True)
@@ -49,18 +69,7 @@ class Formation:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Formation:
-        order: list = []
-        placed = {LEADER_NAME}
-        pending = list(scenario.followers)
-        while pending:  # topological order, stable in file order
-            rest = []
-            for f in pending:
-                (order if f.leader in placed else rest).append(f)
-                if f.leader in placed:
-                    placed.add(f.name)
-            if len(rest) == len(pending):
-                raise ScenarioError("followers: cycle of leaders")
-            pending = rest
+        order = _topological(scenario.followers)
         names = (LEADER_NAME,) + tuple(f.name for f in order)
         index = {n: i for i, n in enumerate(names)}
         n = len(names)
@@ -110,6 +119,33 @@ class Formation:
         return cls(names, parent, kind, params, sigma_d, phi_d, c, poses, segments,
                    (None,) + tuple(f.controller for f in order), ext, obstacles,
                    len(scenario.obstacles), noise, delay)
+
+
+def _topological(followers) -> list:
+    """Followers in topological order, stable in file order, in linear time.
+
+    The order is that of repeated passes over the file that place a follower once
+    its leader is placed: a follower goes in its leader's pass if it comes after its
+    leader in the file, else in the next pass.
+    """
+    position = {f.name: n for n, f in enumerate(followers)}
+    by_name = {f.name: f for f in followers}
+    rank: dict[str, int] = {LEADER_NAME: 0}
+    for f in followers:
+        path = []
+        cur = f
+        while cur.name not in rank:  # walk up to a ranked robot, then rank the way down
+            path.append(cur)
+            if cur.leader in rank:
+                break
+            if len(path) > len(followers) or cur.leader not in by_name:
+                raise ScenarioError("followers: every chain of leaders must end at "
+                                    f"{LEADER_NAME!r}")
+            cur = by_name[cur.leader]
+        for g in reversed(path):
+            late = g.leader != LEADER_NAME and position[g.leader] > position[g.name]
+            rank[g.name] = rank[g.leader] + (1 if late else 0)
+    return sorted(followers, key=lambda f: (rank[f.name], position[f.name]))
 
 
 @dataclass(frozen=True)
@@ -221,25 +257,29 @@ class SimulationResult:
                          lp[:, 1] + sd * np.sin(pd + lp[:, 2])], axis=1)
 
     def to_csv(self, path) -> None:
-        """Write the long-format CSV ``t,robot,x,y,theta,v,omega,sigma,phi``."""
-        with open(path, "w", encoding="utf-8", newline="") as fh:
-            self.write_csv(fh)
+        """Write the long-format CSV ``t,robot,x,y,theta,v,omega,sigma,phi``.
+
+        The file is written to a temporary file and moved into place when complete:
+        an existing file is never left truncated.
+        """
+        atomic_write(path, self.write_csv)
 
     def write_csv(self, fh) -> None:
-        """Write the long-format CSV to an open text file."""
-        fh.write("t,robot,x,y,theta,v,omega,sigma,phi\n")
+        """Write the long-format CSV to an open text file (RFC 4180, via :mod:`csv`)."""
+        out = csv.writer(fh, lineterminator="\n")
+        out.writerow(("t", "robot", "x", "y", "theta", "v", "omega", "sigma", "phi"))
         n, r = self.poses.shape[:2]
         for k in range(n):
-            t = self.t[k]
+            t = f"{self.t[k]:.10g}"
             for i in range(r):
                 x, y, th = self.poses[k, i]
                 v, w = self.inputs[k, i]
                 if i == 0:
-                    tail = ","
+                    tail = ("", "")
                 else:
-                    tail = f"{self.sigma[k, i - 1]:.10g},{self.phi[k, i - 1]:.10g}"
-                fh.write(f"{t:.10g},{self.robots[i]},{x:.10g},{y:.10g},{th:.10g},"
-                         f"{v:.10g},{w:.10g},{tail}\n")
+                    tail = (f"{self.sigma[k, i - 1]:.10g}", f"{self.phi[k, i - 1]:.10g}")
+                out.writerow((t, self.robots[i], f"{x:.10g}", f"{y:.10g}", f"{th:.10g}",
+                              f"{v:.10g}", f"{w:.10g}", *tail))
 
 
 @dataclass(frozen=True)
@@ -295,6 +335,9 @@ _REASONS = {
     K.SINGULAR: "its separation fell below sigma_min, where F^-1 loses rank and the "
                 "bearing is undefined",
     K.UNBOUNDED: f"its position left the box |x|, |y| <= {K.STATE_BOUND:g} m (diverged)",
+    K.TOO_FAST: f"its speed exceeded |v| <= {K.SPEED_BOUND:g} m/s (diverged)",
+    K.TOO_FAST_TURN: f"its turn rate exceeded |omega| <= {K.TURN_RATE_BOUND:g} rad/s "
+                     f"(diverged)",
 }
 
 
@@ -325,11 +368,51 @@ def _stack(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
             np.stack([f.c for f in forms]), np.stack([f.ext for f in forms]), noise)
 
 
-def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool):
+def output_bytes(n_runs: int, n_robots: int, n_steps: int, record_every: int) -> int:
+    """Bytes the recorded histories of ``n_runs`` runs take (``n_rec (1 + 19 R) 8`` each)."""
+    n_rec = n_steps // record_every + 1
+    return n_runs * n_rec * (1 + _PER_ROBOT * n_robots) * 8
+
+
+def _record_every(value, scenario: Scenario) -> int:
+    if value is None:
+        return scenario.record_every
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ScenarioError(f"record_every must be an integer >= 1, got {value!r}")
+    if value > scenario.n_steps:
+        raise ScenarioError(f"record_every must be <= the number of steps ({scenario.n_steps} "
+                            f"= duration / dt), got {value!r}: a single sample would make "
+                            f"every error index 0")
+    return int(value)
+
+
+def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -> None:
+    if memory_limit is None:
+        memory_limit = MAX_OUTPUT_BYTES
+    if isinstance(memory_limit, bool) or not isinstance(memory_limit, (int, float)) \
+            or not memory_limit > 0:
+        raise ScenarioError(f"memory_limit must be a number of bytes > 0, got {memory_limit!r}")
+    s0 = scenarios[0]
+    n_robots = len(s0.followers) + 1
+    need = output_bytes(len(scenarios), n_robots, s0.n_steps, rec_every)
+    if need > memory_limit:
+        runs = f"{len(scenarios)} runs x " if len(scenarios) > 1 else ""
+        raise ScenarioError(
+            f"the recorded outputs would need {need / 2 ** 20:.4g} MiB, over the limit of "
+            f"{memory_limit / 2 ** 20:.4g} MiB (memory_limit): {runs}duration {s0.duration:g} s "
+            f"/ dt {s0.dt:g} s / record_every {rec_every} = "
+            f"{s0.n_steps // rec_every + 1} samples of {n_robots} robots; raise record_every "
+            f"or dt, shorten the run, or pass a larger memory_limit")
+
+
+def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
+             memory_limit=None):
+    s0 = scenarios[0]
+    rec_every = _record_every(record_every, s0)
+    _check_memory(scenarios, rec_every, memory_limit)
     forms = [Formation.from_scenario(s) for s in scenarios]
     X0, P, SD, PD, C, EXT, NOISE = _stack(forms, scenarios)
-    s0, f0 = scenarios[0], forms[0]
-    rec_every = record_every or s0.record_every
+    f0 = forms[0]
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -363,8 +446,8 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
 
 
-def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
-             ) -> SimulationResult:
+def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None,
+             memory_limit: float | None = None) -> SimulationResult:
     """Simulate one scenario.
 
     Parameters
@@ -372,7 +455,10 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
     scenario : Scenario, str or dict
         A scenario, a built-in name, a path to a TOML file, or a dictionary.
     record_every : int, optional
-        Record every n-th step (default: the scenario's ``record_every``).
+        Record every n-th step (default: the scenario's ``record_every``), an integer
+        from 1 to the number of steps.
+    memory_limit : float, optional
+        Largest size (bytes) of the recorded outputs, default :data:`MAX_OUTPUT_BYTES`.
 
     Returns
     -------
@@ -384,9 +470,13 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
         If a state becomes non-finite or unbounded, or a separation falls below
         ``sigma_min``; the exception says when, which robot and why, and
         carries the valid part of the run as ``partial``.
+    ScenarioError
+        If the scenario or ``record_every`` is invalid, or the outputs would
+        exceed ``memory_limit``.
     """
     scenario = load_scenario(scenario)
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False)
+    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
+                                                              memory_limit)
     n = int(status[0, 3]) if status[0, 0] != K.OK else len(t)
     result = SimulationResult(scenario, t[:n], forms[0].names, Xo[0, :n], Uo[0, :n],
                               So[0, :n, 1:, 0], So[0, :n, 1:, 1], So[0, :n, 1:, 2],
@@ -401,16 +491,19 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
 
 
 def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
-                   record_every: int | None = None, parallel: bool = True) -> BatchResult:
+                   record_every: int | None = None, parallel: bool = True,
+                   memory_limit: float | None = None) -> BatchResult:
     """Simulate many scenarios of the same topology together (threads over the batch).
 
     Runs that diverge do not raise; see :attr:`BatchResult.status` and
-    :attr:`BatchResult.messages`.
+    :attr:`BatchResult.messages`. ``record_every`` and ``memory_limit`` are as in
+    :func:`simulate` (the limit applies to the whole batch).
     """
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
         raise ScenarioError("simulate_batch needs at least one scenario")
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute(scs, record_every, parallel)
+    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute(scs, record_every, parallel,
+                                                              memory_limit)
     n_valid = np.where(status[:, 0] == K.OK, len(t), status[:, 3])
     return BatchResult(scs, t, forms[0].names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
@@ -418,12 +511,27 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
                        So[:, :, 1:, 5] > 0.5)
 
 
+class _BudgetExhausted(Exception):
+    def __init__(self, t: float):
+        self.t = t
+
+
+#: Most right-hand-side evaluations :func:`solve_ivp_reference` spends by default.
+MAX_IVP_EVALUATIONS = 2_000_000
+
+
 def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: float = 1e-10,
-                        atol: float = 1e-12, method: str = "DOP853"):
+                        atol: float = 1e-12, method: str = "DOP853",
+                        max_evaluations: int = MAX_IVP_EVALUATIONS):
     """Integrate the same continuous closed loop with :func:`scipy.integrate.solve_ivp`.
 
     An independent integrator for the accuracy tests and the benchmark. Returns
     ``(t, poses)`` with poses of shape (len(t), R, 3), headings unwrapped.
+
+    A diverging case cannot hang it: integration stops with
+    :class:`SimulationDiverged` when a position leaves ``|x|, |y| <= 1e6`` m, a
+    derivative becomes non-finite, or ``max_evaluations`` right-hand-side
+    evaluations are spent (an adaptive step shrinking without end).
     """
     from scipy.integrate import solve_ivp
 
@@ -436,12 +544,49 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     if t_eval is None:
         t_eval = np.linspace(0.0, scenario.duration, 101)
 
-    def rhs(t, y):
-        return K.closed_loop_rhs(t, y, f.parent, f.kind, f.params, f.sigma_d, f.phi_d, f.c,
-                                 f.ext, f.obstacles, f.n_obstacles, f.segments)
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) \
+            or max_evaluations < 1:
+        raise ScenarioError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    n_state = 3 + K.N_CTRL
+    calls = [0]
 
-    sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
-                    rtol=rtol, atol=atol)
+    def rhs(t, y):
+        calls[0] += 1
+        if calls[0] > max_evaluations:
+            raise _BudgetExhausted(t)
+        d = K.closed_loop_rhs(t, y, f.parent, f.kind, f.params, f.sigma_d, f.phi_d, f.c,
+                              f.ext, f.obstacles, f.n_obstacles, f.segments)
+        if not np.all(np.isfinite(d)):
+            raise _BudgetExhausted(-t - 1.0)  # negative: marks a non-finite derivative
+        return d
+
+    def escaped(t, y):
+        xy = y.reshape(-1, n_state)[:, :2]
+        return K.STATE_BOUND - np.max(np.abs(xy))
+
+    escaped.terminal = True
+    try:
+        sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
+                        rtol=rtol, atol=atol, events=escaped)
+    except _BudgetExhausted as stop:
+        if stop.t < 0:
+            t_stop = -stop.t - 1.0
+            why = "a derivative became non-finite (NaN or infinity)"
+        else:
+            t_stop = stop.t
+            why = (f"{max_evaluations} right-hand-side evaluations spent (max_evaluations): "
+                   f"the step size shrank without end, as it does near a divergence")
+        raise SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp stopped at "
+                                 f"t = {t_stop:.4g} s: {why}", time=float(t_stop), robot="?",
+                                 reason=why) from None
+    if sol.status == 1:
+        y_end = sol.y_events[0][0].reshape(-1, n_state)
+        robot = f.names[int(np.argmax(np.max(np.abs(y_end[:, :2]), axis=1)))]
+        why = f"its position left the box |x|, |y| <= {K.STATE_BOUND:g} m (diverged)"
+        t_stop = float(sol.t_events[0][0])
+        raise SimulationDiverged(f"scenario {scenario.name!r}: robot {robot!r} stopped at "
+                                 f"t = {t_stop:.4g} s: {why}", time=t_stop, robot=robot,
+                                 reason=why)
     if not sol.success:
         raise SimulationDiverged(f"solve_ivp failed: {sol.message}", time=float(sol.t[-1]),
                                  robot="?", reason=str(sol.message))

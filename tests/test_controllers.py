@@ -240,7 +240,11 @@ def test_pid_error_dynamics_are_the_designed_linear_system(name, builtin, run):
 def test_pid_printed_law_diverges(run, builtin):
     """(3.33)-(3.34) as printed add the error: positive feedback, the error grows."""
     sc = builtin("analysis-fixed").scenario
-    r = run(sc.with_follower("PID", controller=fl.PID(variant="printed")))
+    with pytest.raises(fl.SimulationDiverged) as info:
+        run(sc.with_follower("PID", controller=fl.PID(variant="printed")))
+    # unbounded is not success: the run stops once the follower passes 1e3 m/s
+    assert info.value.robot == "PID" and "|v| <= 1000 m/s" in str(info.value)
+    r = info.value.partial
     j = r.index("PID") - 1
     # the corrected law's error decays like exp(-0.83 t) (dominant pole of the PID
     # system); the printed one ends orders of magnitude above where it started

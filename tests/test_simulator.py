@@ -280,8 +280,9 @@ def test_huge_gains_diverge_with_a_message():
     assert info.value.time < 0.01
 
 
-def test_printed_pid_chain_leaves_the_box():
-    """Positive feedback grows without bound until a robot leaves |x|, |y| <= 1e6 m."""
+def test_printed_pid_chain_passes_a_divergence_bound():
+    """Positive feedback grows without bound until a robot passes a divergence bound (its
+    speed passes 1e3 m/s before its position leaves |x|, |y| <= 1e6 m)."""
     sc = fl.load_scenario("line-pid").replace(duration=30.0)
     for f in sc.followers:
         sc = sc.with_follower(f.name, controller=fl.PID(variant="printed"))
@@ -293,7 +294,9 @@ def test_printed_pid_chain_leaves_the_box():
     assert 1.0 < exc.time < 30.0
     # the partial run shows the growth: the last recorded error is far above the first
     j = exc.partial.index(exc.robot) - 1
-    assert np.max(np.abs(exc.partial.e_sigma[-100:, j])) > 1e3 * abs(exc.partial.e_sigma[0, j])
+    assert np.max(np.abs(exc.partial.e_sigma[-100:, j])) > 10 * abs(exc.partial.e_sigma[0, j])
+    assert "|v| <= 1000 m/s" in str(exc) or "|omega| <= 1e+06 rad/s" in str(exc)
+    assert np.all(np.abs(exc.partial.inputs[..., 0]) <= 1e3)
 
 
 def test_sigma_min_is_respected():
