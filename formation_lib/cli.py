@@ -1,6 +1,10 @@
 """Command line: ``python -m formation_lib {scenarios,simulate,metrics,reproduce}``.
 
-Errors in the user's input print one line to stderr and exit with status 2.
+Exit status: 0 on success (also when the reader of the output goes away, as
+``| head`` does); 2 for an error in the user's input, printed as one line on
+stderr; 3 when a run diverges (when, which robot, why); 130 on Ctrl-C (one
+line, no partial file). Output files are written atomically, and never over
+the scenario they were computed from.
 """
 
 from __future__ import annotations
@@ -8,12 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from .errors import SimulationDiverged
+from ._io import same_file
+from .errors import ScenarioError, SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
-from .scenario import builtin_scenarios, load_scenario
+from .scenario import _builtin_dir, builtin_scenarios, load_scenario
 from .simulator import simulate
 
 
@@ -34,7 +41,25 @@ def _cmd_scenarios(args) -> int:
     return 0
 
 
+def _scenario_files(name: str) -> list[Path]:
+    """The files a scenario argument may read: a path, a built-in's file."""
+    out = [Path(name)]
+    builtin = _builtin_dir() / f"{name}.toml"
+    try:
+        if builtin.is_file():
+            out.append(Path(os.fspath(builtin)))
+    except TypeError:  # a built-in inside a zip: not a file one could overwrite
+        pass
+    return out
+
+
 def _cmd_simulate(args) -> int:
+    if args.csv not in (None, "-"):
+        if not args.csv:
+            raise ScenarioError("--csv needs a file name (or - for standard output)")
+        if any(same_file(source, args.csv) for source in _scenario_files(args.scenario)):
+            raise ScenarioError(f"--csv {args.csv} is the scenario file itself; choose "
+                                f"another output file")
     result = simulate(load_scenario(args.scenario))
     if args.csv in (None, "-"):
         result.write_csv(sys.stdout)
@@ -72,7 +97,7 @@ def _cmd_metrics(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
-    reproduce(args.out, progress=not args.quiet)
+    reproduce(args.out, progress=not args.quiet, force=args.force)
     return 0
 
 
@@ -99,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("reproduce", help="write every chapter-4 figure and table")
     s.add_argument("--out", required=True, metavar="DIR", help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--force", action="store_true",
+                   help="overwrite files of the output names that reproduce did not write")
     s.set_defaults(func=_cmd_reproduce)
     return p
 
@@ -112,13 +139,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "tol", 1.0) is not None and not (getattr(args, "tol", 1.0) > 0):
         print("error: --tol must be > 0", file=sys.stderr)
         return 2
-    try:
-        return args.func(args)
-    except SimulationDiverged as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
-    except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    if sys.stdout is None:  # started with standard output closed (>&-)
+        _error("standard output is closed; reopen it (or use --csv FILE with simulate)")
         return 2
+    try:
+        status = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
+        return status
+    except SimulationDiverged as exc:
+        _error(str(exc))
+        return 3
     except BrokenPipeError:
+        _quiet_stdout()
         return 0
+    except KeyboardInterrupt:
+        _error("interrupted; no partial file was left")
+        return 130
+    except (ValueError, OSError, RecursionError, OverflowError, MemoryError) as exc:
+        _error(_one_line(exc))
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, RecursionError):
+        return "the input is nested too deeply"
+    if isinstance(exc, MemoryError):
+        return "out of memory; shorten the run or raise record_every"
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _error(message: str) -> None:
+    if sys.stderr is not None:
+        try:
+            print(f"error: {message}", file=sys.stderr)
+        except (OSError, ValueError):
+            pass
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the final flush stays quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass

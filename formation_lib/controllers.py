@@ -131,11 +131,13 @@ class Controller:
             full[1, 3:] = K.initial_state(X, parent, kind, P, SD, PD, C,
                                           K.default_ext(C)).reshape(2, -1)[1, 3:]
         else:
-            st = np.asarray(state, dtype=float).reshape(-1)
+            st = _floats("state", state)
             if st.shape != (self.n_states,):
                 raise ParameterError(
                     f"state must have {self.n_states} entries for {type(self).__name__}, "
                     f"got {st.shape[0]}")
+            if not np.all(np.isfinite(st)):
+                raise ParameterError(f"state must be finite, got {st.tolist()}")
             full[1, 3:3 + self.n_states] = st
         dX = np.zeros_like(full)
         U = np.zeros((2, 2))
@@ -153,10 +155,20 @@ _NO_SEGMENTS = np.zeros((1, 3))
 _NO_OBSTACLES = np.zeros((1, 3))
 
 
+def _floats(name: str, value) -> np.ndarray:
+    """A flat float array, or a ParameterError naming ``name``."""
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(f"{name} must be an array of numbers, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be an array of numbers, got {value!r}") from None
+
+
 def _pair(ctrl: Controller, leader_pose, follower_pose, leader_input, sigma_d, phi_d, c):
-    lp = np.asarray(leader_pose, dtype=float).reshape(-1)
-    fp = np.asarray(follower_pose, dtype=float).reshape(-1)
-    ul = np.asarray(leader_input, dtype=float).reshape(-1)
+    lp = _floats("leader_pose", leader_pose)
+    fp = _floats("follower_pose", follower_pose)
+    ul = _floats("leader_input", leader_input)
     for name, arr, size in (("leader_pose", lp, 3), ("follower_pose", fp, 3),
                             ("leader_input", ul, 2)):
         if arr.shape != (size,):

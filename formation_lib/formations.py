@@ -356,9 +356,14 @@ def peak_errors(result, followers: Sequence[str] | None = None, t_start: float =
 
 def amplification(peaks) -> np.ndarray:
     """``peaks[k+1] / peaks[k]``: how the peak error grows (> 1) or shrinks along a chain."""
-    p = np.asarray(peaks, dtype=float)
+    try:
+        p = np.asarray(peaks, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"peaks must be an array of numbers, got {peaks!r}") from None
     if p.ndim != 1 or len(p) < 2:
         raise ParameterError("peaks must be a 1-D array with at least 2 entries")
+    if not np.all(np.isfinite(p)):
+        raise ParameterError(f"peaks must be finite, got {p.tolist()}")
     if np.any(p[:-1] <= 0):
         raise ParameterError("peaks must be > 0 (a zero peak has no ratio)")
     return p[1:] / p[:-1]

@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 
 from .controllers import PID, Backstepping, IntegralSlidingMode
-from .errors import ParameterError, SimulationDiverged
+from .errors import ParameterError, SimulationDiverged, check_finite
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
 from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
 from .scenario import Scenario, load_scenario
@@ -262,17 +262,18 @@ def _motion_spec(motion, values: Mapping[str, Any]) -> dict:
     if isinstance(motion, ConstantMotion):
         for key in ("v", "omega"):
             if key in values:
-                spec[key] = float(values[key])
+                spec[key] = check_finite(key, values[key])
     elif isinstance(motion, PiecewiseMotion):
         segs = [list(r) for r in motion.segments_]
         v = values.get("v")
-        scale = float(values.get("omega_scale", 1.0))
-        spec["segments"] = [[t0, float(v) if v is not None else vv, w * scale]
+        scale = check_finite("omega_scale", values.get("omega_scale", 1.0))
+        v = None if v is None else check_finite("v", v)
+        spec["segments"] = [[t0, v if v is not None else vv, w * scale]
                             for t0, vv, w in segs]
     else:
         for key in ("v", "omega_amplitude", "period", "size", "radius", "speed"):
             if key in values and key in spec:
-                spec[key] = float(values[key])
+                spec[key] = check_finite(key, values[key])
     return spec
 
 
@@ -284,7 +285,7 @@ def _controller_spec(ctrl, values: Mapping[str, Any]) -> dict:
     for key in keys:
         if key in values:
             v = values[key]
-            spec[key] = v if isinstance(v, str) else float(v)
+            spec[key] = v if isinstance(v, str) else check_finite(key, v)
     if ctrl.spec_kind == "ism" and "qp" in values:
         spec["q"], spec["p"] = _qp(values["qp"])
     return spec
@@ -309,18 +310,19 @@ def build_scenario(scenario: Scenario | str, values: Mapping[str, Any],
     data["leader"]["motion"] = _motion_spec(sc.leader.motion, values)
     first = sc.follower(names[0])
     x0, y0, th0 = first.pose
-    dx = float(values.get("x0", x0)) - x0
-    dy = float(values.get("y0", y0)) - y0
-    dth = math.radians(float(values["theta0_deg"])) - th0 if "theta0_deg" in values else 0.0
+    dx = check_finite("x0", values.get("x0", x0)) - x0
+    dy = check_finite("y0", values.get("y0", y0)) - y0
+    dth = (math.radians(check_finite("theta0_deg", values["theta0_deg"])) - th0
+           if "theta0_deg" in values else 0.0)
     for f in data["followers"]:
         if f["name"] not in names:
             continue
         src = sc.follower(f["name"])
         f["controller"] = _controller_spec(src.controller, values)
         if "sigma_d" in values:
-            f["sigma_d"] = float(values["sigma_d"])
+            f["sigma_d"] = check_finite("sigma_d", values["sigma_d"])
         if "phi_d_deg" in values:
-            f["phi_d"] = math.radians(float(values["phi_d_deg"]))
+            f["phi_d"] = math.radians(check_finite("phi_d_deg", values["phi_d_deg"]))
         x, y, th = src.pose
         f["pose"] = [x + dx, y + dy, th + dth]
     from .scenario import scenario_from_dict
@@ -364,7 +366,7 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
     t0 = time.perf_counter()
     try:
         sc = build_scenario(scenario, values, followers)
-    except ValueError as exc:
+    except (ValueError, TypeError, OverflowError) as exc:  # whatever a caller passes
         return PanelOutcome(None, None, f"invalid value: {exc}", time.perf_counter() - t0)
     try:
         result = sim(sc)

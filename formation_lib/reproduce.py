@@ -16,18 +16,33 @@ writes
 
 Each scenario is simulated once and its run reused for all its figures and
 tables. Output is deterministic: the same inputs give the same files.
+
+No user file is lost: the set is rendered into a temporary folder inside
+``DIR`` and moved into place only when complete (an interruption leaves ``DIR``
+as it was), and ``.reproduce-manifest.json`` records what ``reproduce``
+wrote, so that a file of the same name that it did not write (or that was
+edited since) is refused unless ``force=True`` (``--force``).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
+from ._io import atomic_write
 from .simulator import SimulationResult, simulate
 from .tables import recompute_tables, write_tables
 from .thesis import FIGURES, TABLE_CAPTIONS, figure_scenarios, thesis_figure
 
-__all__ = ["reproduce", "figure_filename", "table_filename", "OUTPUT_FILES"]
+__all__ = ["reproduce", "figure_filename", "table_filename", "OUTPUT_FILES", "MANIFEST_FILE"]
+
+#: The record of the files :func:`reproduce` wrote into a folder, with their SHA-256.
+MANIFEST_FILE = ".reproduce-manifest.json"
 
 
 def figure_filename(number: int) -> str:
@@ -46,14 +61,68 @@ OUTPUT_FILES: tuple[str, ...] = (tuple(figure_filename(n) for n in sorted(FIGURE
                                  + ("tables.md",))
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _manifest(out: Path) -> dict[str, list[str]]:
+    """``{file name: [sha256, ...]}`` of the files reproduce wrote into ``out``."""
+    try:
+        data = json.loads((out / MANIFEST_FILE).read_text(encoding="utf-8"))
+        files = data["files"]
+        return {str(k): [str(h) for h in (v if isinstance(v, list) else [v])]
+                for k, v in files.items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}
+
+
+def _write_manifest(out: Path, files: dict[str, list[str]]) -> None:
+    text = json.dumps({"generator": "formation_lib reproduce", "files": files}, indent=1,
+                      sort_keys=True) + "\n"
+    atomic_write(out / MANIFEST_FILE, lambda fh: fh.write(text))
+
+
+def foreign_files(out_dir: str | Path) -> list[str]:
+    """Names in :data:`OUTPUT_FILES` present in ``out_dir`` that reproduce did not write.
+
+    A file counts as reproduce's own only if the manifest lists its exact content.
+    """
+    out = Path(out_dir)
+    known = _manifest(out)
+    foreign = []
+    for name in OUTPUT_FILES:
+        path = out / name
+        if path.is_symlink() or path.exists():
+            try:
+                ours = path.is_file() and not path.is_symlink() \
+                    and _digest(path) in known.get(name, [])
+            except OSError:
+                ours = False
+            if not ours:
+                foreign.append(name)
+    return foreign
+
+
+def _output_folder(out_dir: str | Path) -> Path:
+    from .errors import ParameterError
+
+    if not isinstance(out_dir, (str, os.PathLike)) or not str(os.fspath(out_dir)).strip():
+        raise ParameterError(f"out_dir must be a folder path, got {out_dir!r} (an empty path "
+                             f"would write into the current folder)")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"out_dir {str(out)!r} exists and is not a folder")
+    return out
+
+
 def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
-              backend: str | None = "agg") -> list[Path]:
+              backend: str | None = "agg", force: bool = False) -> list[Path]:
     """Write every chapter-4 figure and table into ``out_dir``.
 
     Parameters
     ----------
     out_dir : str or Path
-        Output folder (created if missing).
+        Output folder (created if missing); not empty.
     progress : bool
         Show a progress bar on stderr (tqdm).
     dpi : int
@@ -61,6 +130,8 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
     backend : str or None
         Matplotlib backend to switch to first (the default ``"agg"`` draws
         off-screen, as a command line should); ``None`` keeps the current one.
+    force : bool
+        Overwrite files of the output names that reproduce did not write.
 
     Returns
     -------
@@ -69,6 +140,9 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
 
     Raises
     ------
+    ParameterError
+        ``out_dir`` is empty or not a folder, ``dpi`` is out of range, or a file
+        reproduce did not write would be overwritten without ``force``.
     SimulationDiverged
         If a figure's scenario diverges (the built-in ones do not).
     """
@@ -76,18 +150,34 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
 
     if backend is not None and matplotlib.get_backend().lower() != backend.lower():
         matplotlib.use(backend, force=True)
+    from .errors import ParameterError
+
+    if not (isinstance(dpi, int) and not isinstance(dpi, bool) and dpi >= 10):
+        raise ParameterError(f"dpi must be an integer >= 10, got {dpi!r}")
+    out = _output_folder(out_dir)
+    if out.is_dir() and not force:
+        foreign = foreign_files(out)
+        if foreign:
+            listed = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
+                                               if len(foreign) > 3 else "")
+            raise ParameterError(f"out_dir {str(out)!r} holds {listed}, not written by "
+                                 f"reproduce (or changed since); pass force=True (--force) "
+                                 f"to overwrite, or choose another folder")
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".reproduce-", dir=out))
+    try:
+        return _render(out, stage, progress, dpi, bar_file=sys.stderr)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _render(out: Path, stage: Path, progress: bool, dpi: int, bar_file) -> list[Path]:
     import matplotlib.pyplot as plt
     from tqdm.auto import tqdm
 
-    from .errors import ParameterError
-
-    if not (isinstance(dpi, int) and dpi >= 10):
-        raise ParameterError(f"dpi must be an integer >= 10, got {dpi!r}")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     by_scenario = figure_scenarios()
     n_tasks = len(by_scenario) + len(FIGURES) + 1
-    bar = tqdm(total=n_tasks, desc="reproduce chapter 4", unit="step", file=sys.stderr,
+    bar = tqdm(total=n_tasks, desc="reproduce chapter 4", unit="step", file=bar_file,
                disable=not progress, leave=True)
     runs: dict[str, SimulationResult] = {}
     written: dict[str, Path] = {}
@@ -100,17 +190,25 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
             spec = FIGURES[number]
             bar.set_postfix_str(spec.label)
             fig = thesis_figure(number, runs[spec.scenario])
-            path = out / figure_filename(number)
+            path = stage / figure_filename(number)
             fig.savefig(path, dpi=dpi, metadata={"Software": None})
             plt.close(fig)
-            written[path.name] = path
+            written[path.name] = out / path.name
             bar.update(1)
         bar.set_postfix_str("tables")
         table_runs = {TABLE_CAPTIONS[n][1]: runs[TABLE_CAPTIONS[n][1]]
                       for n in TABLE_CAPTIONS if TABLE_CAPTIONS[n][1] in runs}
-        for path in write_tables(recompute_tables(table_runs), out):
-            written[path.name] = path
+        for path in write_tables(recompute_tables(table_runs), stage):
+            written[path.name] = out / path.name
         bar.update(1)
     finally:
         bar.close()
+    # the set is complete: list old and new contents, move the files, then keep the new
+    new = {name: _digest(stage / name) for name in OUTPUT_FILES}
+    known = _manifest(out)
+    _write_manifest(out, {**known, **{n: sorted(set(known.get(n, [])) | {h})
+                                      for n, h in new.items()}})
+    for name in OUTPUT_FILES:
+        os.replace(stage / name, out / name)
+    _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
     return [written[name] for name in OUTPUT_FILES]

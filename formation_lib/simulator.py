@@ -511,9 +511,10 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
                        So[:, :, 1:, 5] > 0.5)
 
 
-class _BudgetExhausted(Exception):
-    def __init__(self, t: float):
-        self.t = t
+class _IvpStop(Exception):
+    def __init__(self, t: float, robot: str, why: str):
+        super().__init__(why)
+        self.t, self.robot, self.why = t, robot, why
 
 
 #: Most right-hand-side evaluations :func:`solve_ivp_reference` spends by default.
@@ -553,11 +554,19 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     def rhs(t, y):
         calls[0] += 1
         if calls[0] > max_evaluations:
-            raise _BudgetExhausted(t)
+            raise _IvpStop(t, "?", f"{max_evaluations} right-hand-side evaluations spent "
+                                   f"(max_evaluations): the step size shrank without end, as "
+                                   f"it does near a divergence")
         d = K.closed_loop_rhs(t, y, f.parent, f.kind, f.params, f.sigma_d, f.phi_d, f.c,
                               f.ext, f.obstacles, f.n_obstacles, f.segments)
-        if not np.all(np.isfinite(d)):
-            raise _BudgetExhausted(-t - 1.0)  # negative: marks a non-finite derivative
+        rates = d.reshape(-1, n_state)
+        for i in range(rates.shape[0]):  # the kernel's checks, in topological order
+            if not np.all(np.isfinite(rates[i])):
+                raise _IvpStop(t, f.names[i], _REASONS[K.NON_FINITE])
+            if np.hypot(rates[i, 0], rates[i, 1]) > K.SPEED_BOUND:
+                raise _IvpStop(t, f.names[i], _REASONS[K.TOO_FAST])
+            if abs(rates[i, 2]) > K.TURN_RATE_BOUND:
+                raise _IvpStop(t, f.names[i], _REASONS[K.TOO_FAST_TURN])
         return d
 
     def escaped(t, y):
@@ -566,29 +575,25 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
 
     escaped.terminal = True
     try:
-        sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
-                        rtol=rtol, atol=atol, events=escaped)
-    except _BudgetExhausted as stop:
-        if stop.t < 0:
-            t_stop = -stop.t - 1.0
-            why = "a derivative became non-finite (NaN or infinity)"
-        else:
-            t_stop = stop.t
-            why = (f"{max_evaluations} right-hand-side evaluations spent (max_evaluations): "
-                   f"the step size shrank without end, as it does near a divergence")
-        raise SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp stopped at "
-                                 f"t = {t_stop:.4g} s: {why}", time=float(t_stop), robot="?",
-                                 reason=why) from None
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
+                            rtol=rtol, atol=atol, events=escaped)
+    except _IvpStop as stop:
+        who = "integration" if stop.robot == "?" else f"robot {stop.robot!r}"
+        raise SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp: {who} stopped at "
+                                 f"t = {stop.t:.4g} s: {stop.why}", time=float(stop.t),
+                                 robot=stop.robot, reason=stop.why) from None
     if sol.status == 1:
         y_end = sol.y_events[0][0].reshape(-1, n_state)
         robot = f.names[int(np.argmax(np.max(np.abs(y_end[:, :2]), axis=1)))]
-        why = f"its position left the box |x|, |y| <= {K.STATE_BOUND:g} m (diverged)"
+        why = _REASONS[K.UNBOUNDED]
         t_stop = float(sol.t_events[0][0])
         raise SimulationDiverged(f"scenario {scenario.name!r}: robot {robot!r} stopped at "
                                  f"t = {t_stop:.4g} s: {why}", time=t_stop, robot=robot,
                                  reason=why)
     if not sol.success:
-        raise SimulationDiverged(f"solve_ivp failed: {sol.message}", time=float(sol.t[-1]),
+        raise SimulationDiverged(f"solve_ivp failed: {sol.message}",
+                                 time=float(sol.t[-1]) if len(sol.t) else 0.0,
                                  robot="?", reason=str(sol.message))
     states = sol.y.T.reshape(len(sol.t), len(f.names), 3 + K.N_CTRL)
     return sol.t, states[:, :, :3]

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics
+from ._io import atomic_write
 from .controllers import PID, Backstepping, Controller, IntegralSlidingMode
 from .errors import ParameterError, SimulationDiverged
 from .geometry import wrap_angle
@@ -618,10 +619,12 @@ def write_tables(tables: Mapping[str, IndexTable | ConvergenceTable], out_dir: s
     for number in TABLE_NUMBERS:
         if number in tables:
             p = out / f"table-{number}.csv"
-            p.write_text(tables[number].to_csv(), encoding="utf-8")
+            text = tables[number].to_csv()
+            atomic_write(p, lambda fh, text=text: fh.write(text))
             paths.append(p)
     p = out / "tables.md"
-    p.write_text(tables_markdown(tables), encoding="utf-8")
+    text = tables_markdown(tables)
+    atomic_write(p, lambda fh: fh.write(text))
     paths.append(p)
     return paths
 
