@@ -435,7 +435,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         if free in data and not isinstance(data[free], Mapping):
             raise ScenarioError(f"{free} must be a table, got {data[free]!r}")
         if free in data and _nesting(data[free]) > MAX_NESTING:
-            raise ScenarioError(f"{free} must nest at most {MAX_NESTING} tables or arrays deep")
+            raise ScenarioError(f"{free} is nested too deeply: at most {MAX_NESTING} levels of "
+                                f"tables or arrays")
 
     lead = data["leader"]
     if not isinstance(lead, Mapping):

@@ -131,6 +131,31 @@ BAD = {
     "duplicate name": (MINIMAL + MINIMAL[MINIMAL.index("[[followers]]"):], "name"),
     "not TOML": ("name = = 'broken'\n[[[", "TOML"),
     "sampling rate not dividing": (MINIMAL + "[sampling]\nrate = 300.0\n", "sampling.rate"),
+    # issue 12: loose types and limits
+    "motion kind an array": (_edit(MINIMAL, 'kind = "constant"', 'kind = ["constant"]'),
+                             "motion.kind"),
+    "controller kind an array": (_edit(MINIMAL, 'kind = "ism"', 'kind = ["ism"]'),
+                                 "controller.kind"),
+    "gain a string": (_edit(MINIMAL, "k = 7.0", 'k = "7"'), "k"),
+    "motion v a string": (_edit(MINIMAL, "v = 2.0", 'v = "1"'), "v"),
+    "gain a string with an underscore": (_edit(MINIMAL, "k = 7.0", 'k = "1_000"'), "k"),
+    "sampling rate tiny": (MINIMAL + "[sampling]\nrate = 1e-300\n", "sampling.rate"),
+    "notes nested 1000 deep": (MINIMAL + "[notes]\nx = " + "[" * 1000 + "]" * 1000 + "\n",
+                               "nested"),
+    "notes tables nested 40 deep": (MINIMAL + "[notes." + ".".join(["a"] * 40) + "]\nx = 1\n",
+                                    "notes"),
+    "notes tables nested 1000 deep": (MINIMAL + "[notes." + ".".join(["a"] * 1000)
+                                      + "]\nx = 1\n", "nested"),
+    "record_every above the steps": (_edit(MINIMAL, "c = 0.1", "c = 0.1\nrecord_every = 10001"),
+                                     "record_every"),
+    "duration off the step grid": (_edit(_edit(MINIMAL, "duration = 10.0", "duration = 1.0"),
+                                         "dt = 0.001", "dt = 0.6"), "duration"),
+    "newline in a name": (_edit(MINIMAL, 'name = "ISM"', 'name = "F\\nG"'), "name"),
+    "carriage return in a name": (_edit(MINIMAL, 'name = "ISM"', 'name = "F\\rG"'), "name"),
+    "NUL in a name": (_edit(MINIMAL, 'name = "ISM"', 'name = "F\\u0000G"'), "name"),
+    "names equal after NFC": (MINIMAL.replace('name = "ISM"', 'name = "\u00e9"')
+                              + MINIMAL[MINIMAL.index("[[followers]]"):].replace(
+                                  'name = "ISM"', 'name = "e\u0301"'), "name"),
 }
 
 
@@ -155,6 +180,111 @@ def test_missing_file_and_unknown_name(tmp_path):
         msg = str(info.value)
         assert "\n" not in msg and "neither a built-in name" in msg
         assert "analysis-fixed" in msg  # it lists what exists
+
+
+def test_byte_order_mark_is_accepted(tmp_path):
+    plain, bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    plain.write_text(MINIMAL, encoding="utf-8")
+    bom.write_text(MINIMAL, encoding="utf-8-sig")  # what some editors write
+    assert bom.read_bytes()[:3] == b"\xef\xbb\xbf"
+    assert fl.load_scenario(bom).to_dict() == fl.load_scenario(plain).to_dict()
+
+
+def test_oversized_file_is_refused_before_reading(tmp_path):
+    path = tmp_path / "huge.toml"
+    with path.open("wb") as fh:  # sparse: 1 GiB on paper, nothing on disk
+        fh.truncate(1024 ** 3)
+    with pytest.raises(fl.ScenarioError) as info:
+        fl.load_scenario(path)
+    msg = str(info.value)
+    assert "\n" not in msg and str(path) in msg and "max_bytes" in msg
+    assert str(fl.scenario.MAX_SCENARIO_BYTES) in msg
+    small = tmp_path / "small.toml"
+    small.write_text(MINIMAL)
+    with pytest.raises(fl.ScenarioError, match="max_bytes"):
+        fl.load_scenario(small, max_bytes=100)  # the limit is overridable
+    assert fl.load_scenario(small, max_bytes=len(MINIMAL)).name == "analysis-circle"
+
+
+def test_special_file_is_read_up_to_the_limit_only():
+    """/dev/zero reports size 0; the bounded read still stops at the limit."""
+    with pytest.raises(fl.ScenarioError, match="max_bytes"):
+        fl.load_scenario("/dev/zero", max_bytes=1000)
+
+
+def test_leader_only_scenario_is_documented_and_simulates():
+    """``followers = []`` is valid (documented in the schema): the leader alone."""
+    assert "``followers = []`` is valid" in fl.scenario.__doc__
+    sc = fl.scenario_from_dict(fl.load_scenario("analysis-fixed").to_dict() | {
+        "followers": [], "duration": 0.1})
+    r = fl.simulate(sc)
+    assert r.robots == ("leader",) and r.sigma.shape == (101, 0)
+    from formation_lib.metrics import follower_metrics
+
+    assert follower_metrics(r) == {}
+
+
+def _chain(n: int, reverse: bool) -> dict:
+    fol = [{"name": f"F{i}", "leader": "leader" if i == 0 else f"F{i - 1}",
+            "pose": [-0.5 * (i + 1), 0.0, 0.0], "sigma_d": 0.5, "phi_d": math.pi - 0.2,
+            "controller": {"kind": "backstepping"}} for i in range(n)]
+    return {"name": "chain", "duration": 0.002, "dt": 0.001, "c": 0.1,
+            "leader": {"pose": [0.0, 0.0, 0.0],
+                       "motion": {"kind": "constant", "v": 1.0, "omega": 0.0}},
+            "followers": fol[::-1] if reverse else fol}
+
+
+def test_a_10000_deep_chain_loads_in_topological_order():
+    """Loading is linear: a 10,000-deep chain (in reverse file order, the worst case of
+    the old pass-by-pass sort) loads; the old cubic check took hours here."""
+    from formation_lib.simulator import Formation
+
+    sc = fl.scenario_from_dict(_chain(10_000, reverse=True))
+    names = Formation.from_scenario(sc).names
+    assert names == ("leader",) + tuple(f"F{i}" for i in range(10_000))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 12).flatmap(lambda n: st.tuples(st.just(n), st.permutations(range(n)),
+                                                        st.lists(st.integers(0, 100), min_size=n,
+                                                                 max_size=n))))
+def test_topological_order_is_that_of_repeated_passes(case):
+    """The linear sort equals the documented one: passes over the file order that place a
+    follower once its leader is placed (written here independently, quadratic)."""
+    from formation_lib.simulator import Formation
+
+    n, perm, picks = case
+    leaders = ["leader"] + [f"F{picks[i] % i}" if i else "leader" for i in range(1, n)]
+    fol = [{"name": f"F{i}", "leader": leaders[i] if i else "leader",
+            "pose": [-1.0 - i, 0.5 * i, 0.0], "sigma_d": 1.0, "phi_d": math.pi,
+            "controller": {"kind": "backstepping"}} for i in range(n)]
+    fol = [fol[k] for k in perm]
+    spec = _chain(1, False) | {"followers": fol}
+    order, placed, pending = [], {"leader"}, list(fol)
+    while pending:
+        rest = []
+        for f in pending:
+            if f["leader"] in placed:
+                order.append(f["name"])
+                placed.add(f["name"])
+            else:
+                rest.append(f)
+        pending = rest
+    assert Formation.from_scenario(fl.scenario_from_dict(spec)).names[1:] == tuple(order)
+
+
+def test_damaged_builtin_is_named(monkeypatch, tmp_path):
+    """A damaged built-in file makes ``scenarios`` name the file, not a bare TOML error."""
+    import shutil
+
+    from formation_lib import scenario as S
+
+    folder = tmp_path / "scenarios"
+    shutil.copytree(S._builtin_dir(), folder)
+    (folder / "line-bs.toml").write_text("t,robot,x\n0,leader,1\n")
+    monkeypatch.setattr(S, "_builtin_dir", lambda: folder)
+    with pytest.raises(fl.ScenarioError, match="line-bs.toml"):
+        S.builtin_scenarios()
 
 
 def test_binary_file_is_rejected(tmp_path):
@@ -293,7 +423,32 @@ def invalid_specs(draw):
     spec = copy.deepcopy(draw(valid_specs()))
     kind = draw(st.sampled_from(["delete", "type", "nonfinite", "nonpositive", "ghost_leader",
                                  "cycle", "duplicate", "pose_length", "unknown_key",
-                                 "controller_kind", "motion_kind"]))
+                                 "controller_kind", "motion_kind", "number_as_string",
+                                 "control_character", "unnormalised_duplicate",
+                                 "record_every", "off_grid"]))
+    if kind == "number_as_string":  # numbers are TOML numbers everywhere (issue 12)
+        path, _ = draw(st.sampled_from(_paths(spec)))
+        d, key = _get(spec, path)
+        d[key] = draw(st.sampled_from([repr(d[key]), "7", "1_000", " 1.0", "nan"]))
+        return spec, _label(path)
+    if kind == "control_character":
+        n = draw(st.integers(0, len(spec["followers"]) - 1))
+        ch = draw(st.sampled_from(["\n", "\r", "\x00", "\t", "\x1b", "\x7f", "\u2028"]))
+        spec["followers"][n]["name"] = draw(st.sampled_from(["F", ""])) + ch + "G"
+        return spec, "name"
+    if kind == "unnormalised_duplicate":
+        extra = copy.deepcopy(spec["followers"][0])
+        spec["followers"][0]["name"] = "\u00e9"  # é, composed (NFC)
+        extra["name"] = "e\u0301"  # é, decomposed (NFD)
+        extra["leader"] = "leader"
+        spec["followers"].append(extra)
+        return spec, "name"
+    if kind == "record_every":
+        spec["record_every"] = draw(st.integers(21, 10 ** 30))  # 20 steps in valid_specs
+        return spec, "record_every"
+    if kind == "off_grid":
+        spec["duration"] = draw(st.sampled_from([0.205, 0.2 + 1e-6, 0.219, 0.2001]))
+        return spec, "duration"
     if kind == "delete":
         choices = [("name",), ("duration",), ("dt",), ("c",), ("leader",), ("followers",),
                    ("leader", "pose"), ("leader", "motion"), ("leader", "motion", "kind")]

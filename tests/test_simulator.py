@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import formation_lib as fl
 from formation_lib import geometry as geo
@@ -312,3 +314,193 @@ def test_sigma_min_is_respected():
         fl.simulate(sc)
     _check_diverged(info.value, "F", "sigma_min")
     assert np.min(info.value.partial.sigma) >= 0.05
+
+
+# ------------------------------------------------- issue 12: bounds, attribution, limits
+
+def _bad_leads_good(n_good: int, bad_at: int, k1: float, reverse: bool) -> dict:
+    """A chain leader -> ... -> BAD -> GOOD...: BAD's gain k1 overflows its input at once."""
+    names = [f"G{i}" for i in range(n_good)]
+    names.insert(bad_at, "BAD")
+    fol = []
+    for i, name in enumerate(names):
+        ctrl = {"kind": "backstepping", "k1": k1} if name == "BAD" else {"kind": "backstepping"}
+        behind = 3.0 if name == "BAD" else 0.0  # BAD starts 3 m behind its slot
+        fol.append({"name": name, "leader": "leader" if i == 0 else names[i - 1],
+                    "pose": [-(i + 1) * 1.0 - 0.1 - behind, 0.0, 0.0], "sigma_d": 1.0,
+                    "phi_d": np.pi, "controller": ctrl})
+    return {"name": "bad-good", "duration": 0.1, "dt": 0.001, "c": 0.1,
+            "leader": {"pose": [0.0, 0.0, 0.0],
+                       "motion": {"kind": "constant", "v": 1.0, "omega": 0.0}},
+            "followers": fol[::-1] if reverse else fol}
+
+
+def test_divergence_names_the_first_robot_that_failed():
+    """BAD (k1 = 1e308) leading GOOD: BAD's input overflows, GOOD's follows from it; the
+    message must blame BAD (the old check named the last robot it saw, GOOD)."""
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(_bad_leads_good(1, 0, 1e308, False))
+    _check_diverged(info.value, "BAD", "non-finite")
+    assert info.value.time == 0.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 4).flatmap(lambda n: st.tuples(st.just(n), st.integers(0, n))),
+       st.floats(1e306, 1e308), st.booleans())
+def test_divergence_blames_the_diverging_robot_wherever_it_sits(where, k1, reverse):
+    n_good, bad_at = where
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(_bad_leads_good(n_good, bad_at, k1, reverse))
+    assert info.value.robot == "BAD", str(info.value)
+
+
+def test_unbounded_is_not_success_printed_pid_30_s():
+    """The printed PID over 30 s: the follower ends kilometres away at ~1e7 m/s without a
+    bound; now the run stops when it passes 1e3 m/s, naming when, who and why."""
+    pd = 0.5 * np.array([0.0, 1.0])
+    axle = pd + np.array([0.05, -0.04]) - np.array([0.1, 0.0])
+    sc = fl.scenario_from_dict({
+        "name": "pid-line", "duration": 30.0, "dt": 0.001, "c": 0.1,
+        "leader": {"pose": [0.0, 0.0, 0.0], "motion": {"kind": "constant", "v": 1.0,
+                                                       "omega": 0.0}},
+        "followers": [{"name": "F", "leader": "leader", "pose": [*axle, 0.0], "sigma_d": 0.5,
+                       "phi_d": np.pi / 2, "controller": {"kind": "pid",
+                                                          "variant": "printed"}}]})
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(sc)
+    _check_diverged(info.value, "F", "|v| <= 1000 m/s")
+    assert 3.0 < info.value.time < 30.0  # the book's 3 s demonstration is left alone
+    assert np.all(np.abs(info.value.partial.inputs) <= 1e3)
+
+
+def test_tiny_model_offset_stops_on_the_turn_rate_bound(recwarn):
+    """c_model = 1e-300 divides by ~0: omega ~ 1e301 rad/s. It stops at t = 0 with the
+    turn-rate bound, and no numpy RuntimeWarning escapes."""
+    sc = fl.load_scenario("analysis-fixed").with_follower("ISM", c_model=1e-300)
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(sc)
+    _check_diverged(info.value, "ISM", "|omega| <= 1e+06 rad/s")
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_builtins_stay_well_inside_the_divergence_bounds(builtin):
+    from formation_lib import _kernel as K
+
+    for name in fl.builtin_scenarios():
+        r = builtin(name)
+        assert np.max(np.abs(r.inputs[..., 0])) < K.SPEED_BOUND / 4, name
+        assert np.max(np.abs(r.inputs[..., 1])) < K.TURN_RATE_BOUND / 100, name
+
+
+@pytest.mark.parametrize("bad", [1.5, -1, 0, 10 ** 30, True, "2", 10001])
+def test_record_every_is_checked_at_the_entry_point(bad):
+    sc = fl.load_scenario("analysis-fixed")
+    for call in (lambda: fl.simulate(sc, record_every=bad),
+                 lambda: fl.simulate_batch([sc], record_every=bad)):
+        with pytest.raises(fl.ScenarioError, match="record_every") as info:
+            call()
+        assert "\n" not in str(info.value)
+
+
+def test_record_every_up_to_the_step_count_is_fine():
+    sc = fl.load_scenario("analysis-fixed").replace(duration=0.01)
+    r = fl.simulate(sc, record_every=10)
+    assert len(r.t) == 2 and r.t[-1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("field, value", [("dt", 0.0), ("dt", float("nan")), ("c", -0.1),
+                                          ("duration", float("inf")), ("record_every", 0),
+                                          ("sigma_min", -1.0)])
+def test_scenarios_built_by_hand_are_validated(field, value):
+    """dataclasses.replace skips scenario_from_dict; simulate validates again."""
+    import dataclasses
+
+    sc = dataclasses.replace(fl.load_scenario("analysis-fixed"), **{field: value})
+    with pytest.raises(fl.ScenarioError, match=field):
+        fl.simulate(sc)
+
+
+def test_outputs_that_cannot_fit_are_refused_up_front():
+    """5e7 steps of 5 robots need ~38 GB of outputs: refused before allocating, naming
+    duration, dt, record_every, the robot count, the estimate and the limit."""
+    from formation_lib.simulator import MAX_OUTPUT_BYTES, output_bytes
+
+    sc = fl.load_scenario("line-ism").replace(duration=5.0e4)
+    assert sc.n_steps == 50_000_000
+    with pytest.raises(fl.ScenarioError) as info:
+        fl.simulate(sc)
+    msg = str(info.value)
+    need = output_bytes(1, 5, sc.n_steps, 1)
+    assert need == (sc.n_steps + 1) * (1 + 19 * 5) * 8
+    for word in ("duration 50000 s", "dt 0.001 s", "record_every 1", "5 robots",
+                 f"{need / 2 ** 20:.4g} MiB", f"{MAX_OUTPUT_BYTES / 2 ** 20:.4g} MiB",
+                 "memory_limit"):
+        assert word in msg, (word, msg)
+    # recording every 1000th step fits; the limit is an argument
+    assert output_bytes(1, 5, sc.n_steps, 1000) < MAX_OUTPUT_BYTES
+    small = fl.load_scenario("analysis-fixed")
+    with pytest.raises(fl.ScenarioError, match="memory_limit"):
+        fl.simulate(small, memory_limit=1000)
+    assert len(fl.simulate(small, memory_limit=10 ** 8).t) == 10001
+
+
+def test_ten_thousand_followers_for_2_s_are_refused_not_killed():
+    fol = [{"name": f"F{i}", "leader": "leader", "pose": [-1.0, 0.01 * i, 0.0],
+            "sigma_d": 1.0, "phi_d": np.pi, "controller": {"kind": "backstepping"}}
+           for i in range(10_000)]
+    sc = fl.scenario_from_dict({"name": "star", "duration": 2.0, "dt": 0.001, "c": 0.1,
+                                "leader": {"pose": [0.0, 0.0, 0.0], "motion": {
+                                    "kind": "constant", "v": 1.0, "omega": 0.0}},
+                                "followers": fol})
+    with pytest.raises(fl.ScenarioError, match="10001 robots"):
+        fl.simulate(sc)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 40), st.floats(-2, 2), st.floats(-2, 2)),
+                min_size=1, max_size=120), st.booleans())
+def test_piecewise_lookup_matches_searchsorted(rows, on_grid):
+    """The kernel's binary search picks the segment numpy's searchsorted picks at the
+    midpoint of every step (switches on or off the step grid)."""
+    dt = 0.01
+    t0, segs = 0.0, [[0.0, 1.0, 0.0]]
+    for gap, v, w in rows:
+        t0 += gap * dt * (1.0 if on_grid else 1.37)
+        segs.append([round(t0, 9), v, w])
+    duration = round(t0 + 5 * dt, 2)
+    sc = fl.scenario_from_dict({"name": "pw", "duration": duration, "dt": dt, "c": 0.1,
+                                "leader": {"pose": [0.0, 0.0, 0.0], "motion": {
+                                    "kind": "piecewise", "segments": segs}},
+                                "followers": []})
+    r = fl.simulate(sc)
+    v, w = sc.leader.motion.input(r.t + 0.5 * dt)
+    np.testing.assert_array_equal(r.inputs[:, 0, 0], v)
+    np.testing.assert_array_equal(r.inputs[:, 0, 1], w)
+
+
+def test_solve_ivp_reference_is_bounded_on_a_diverging_case():
+    sc = fl.load_scenario("analysis-fixed").with_follower("ISM", c_model=1e-300)
+    with pytest.raises(fl.SimulationDiverged, match="ISM.*turn rate"):
+        fl.solve_ivp_reference(sc)
+    # a loop whose step shrinks without end runs out of its evaluation budget
+    with pytest.raises(fl.SimulationDiverged, match="max_evaluations"):
+        fl.solve_ivp_reference(keep_followers("analysis-fixed", ["BS"]), max_evaluations=50)
+    with pytest.raises(fl.ScenarioError, match="max_evaluations"):
+        fl.solve_ivp_reference("analysis-fixed", max_evaluations=0)
+
+
+def test_csv_quotes_names_and_keeps_nine_fields():
+    """Names may hold quotes or spaces (never commas or control characters): the csv
+    module quotes them, every row has 9 fields and the names read back."""
+    import csv
+    import io
+
+    data = fl.load_scenario("analysis-fixed").replace(duration=0.01).to_dict()
+    data["followers"][0]["name"] = 'F "one"'
+    data["followers"][1]["name"] = "two words"
+    r = fl.simulate(fl.scenario_from_dict(data))
+    buf = io.StringIO()
+    r.write_csv(buf)
+    rows = list(csv.reader(io.StringIO(buf.getvalue())))
+    assert {len(row) for row in rows} == {9}
+    assert [row[1] for row in rows[1:5]] == list(r.robots)
