@@ -39,7 +39,8 @@ from .simulator import SimulationResult, simulate
 from .tables import recompute_tables, write_tables
 from .thesis import FIGURES, TABLE_CAPTIONS, figure_scenarios, thesis_figure
 
-__all__ = ["reproduce", "figure_filename", "table_filename", "OUTPUT_FILES", "MANIFEST_FILE"]
+__all__ = ["reproduce", "figure_filename", "table_filename", "foreign_files", "OUTPUT_FILES",
+           "MANIFEST_FILE"]
 
 #: The record of the files :func:`reproduce` wrote into a folder, with their SHA-256.
 MANIFEST_FILE = ".reproduce-manifest.json"
@@ -166,21 +167,22 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".reproduce-", dir=out))
     try:
-        return _render(out, stage, progress, dpi, bar_file=sys.stderr)
+        _render(stage, progress, dpi)
+        return _commit(out, stage)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def _render(out: Path, stage: Path, progress: bool, dpi: int, bar_file) -> list[Path]:
+def _render(stage: Path, progress: bool, dpi: int) -> None:
+    """Write every file of :data:`OUTPUT_FILES` into the folder ``stage``."""
     import matplotlib.pyplot as plt
     from tqdm.auto import tqdm
 
     by_scenario = figure_scenarios()
     n_tasks = len(by_scenario) + len(FIGURES) + 1
-    bar = tqdm(total=n_tasks, desc="reproduce chapter 4", unit="step", file=bar_file,
+    bar = tqdm(total=n_tasks, desc="reproduce chapter 4", unit="step", file=sys.stderr,
                disable=not progress, leave=True)
     runs: dict[str, SimulationResult] = {}
-    written: dict[str, Path] = {}
     try:
         for scenario in sorted(by_scenario):
             bar.set_postfix_str(f"simulate {scenario}")
@@ -193,17 +195,18 @@ def _render(out: Path, stage: Path, progress: bool, dpi: int, bar_file) -> list[
             path = stage / figure_filename(number)
             fig.savefig(path, dpi=dpi, metadata={"Software": None})
             plt.close(fig)
-            written[path.name] = out / path.name
             bar.update(1)
         bar.set_postfix_str("tables")
         table_runs = {TABLE_CAPTIONS[n][1]: runs[TABLE_CAPTIONS[n][1]]
                       for n in TABLE_CAPTIONS if TABLE_CAPTIONS[n][1] in runs}
-        for path in write_tables(recompute_tables(table_runs), stage):
-            written[path.name] = out / path.name
+        write_tables(recompute_tables(table_runs), stage)
         bar.update(1)
     finally:
         bar.close()
-    # the set is complete: list old and new contents, move the files, then keep the new
+
+
+def _commit(out: Path, stage: Path) -> list[Path]:
+    """Move the complete set from ``stage`` into ``out``; the manifest covers every moment."""
     new = {name: _digest(stage / name) for name in OUTPUT_FILES}
     known = _manifest(out)
     _write_manifest(out, {**known, **{n: sorted(set(known.get(n, [])) | {h})
@@ -211,4 +214,4 @@ def _render(out: Path, stage: Path, progress: bool, dpi: int, bar_file) -> list[
     for name in OUTPUT_FILES:
         os.replace(stage / name, out / name)
     _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
-    return [written[name] for name in OUTPUT_FILES]
+    return [out / name for name in OUTPUT_FILES]

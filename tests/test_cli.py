@@ -178,3 +178,151 @@ def test_diverging_run_is_reported_not_raised(tmp_path):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "'F'" in lines[0] and "t = 0 s" in lines[0]
     assert "sigma_min" in lines[0]
+
+
+# ------------------------------------------- issue 12: no file lost, no traceback
+
+
+def _one_error_line(res, code):
+    assert res.returncode == code, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    return lines[0]
+
+
+def test_output_that_is_the_input_is_refused(tmp_path):
+    """``simulate in.toml --csv in.toml`` replaced the scenario with CSV; now exit 2, and
+    the file is intact (also through a link to it)."""
+    src = tmp_path / "in.toml"
+    src.write_text(_SHORT)
+    (tmp_path / "link.csv").symlink_to(src)
+    for out in ("in.toml", "./in.toml", "link.csv", src):
+        line = _one_error_line(_cli("simulate", "in.toml", "--csv", out, cwd=tmp_path), 2)
+        assert "scenario file itself" in line
+        assert src.read_text() == _SHORT
+
+
+def test_a_builtin_cannot_be_overwritten(tmp_path, monkeypatch, capsys):
+    """In an editable install the built-ins are plain files: `simulate line-bs --csv
+    <its file>` must not destroy it (run in-process on a copy of the built-ins)."""
+    import shutil
+
+    from formation_lib import cli
+    from formation_lib import scenario as S
+
+    folder = tmp_path / "scenarios"
+    shutil.copytree(S._builtin_dir(), folder)
+    monkeypatch.setattr(S, "_builtin_dir", lambda: folder)
+    monkeypatch.setattr(cli, "_builtin_dir", lambda: folder)
+    target = folder / "line-bs.toml"
+    before = target.read_bytes()
+    assert cli.main(["simulate", "line-bs", "--csv", str(target)]) == 2
+    assert "scenario file itself" in capsys.readouterr().err
+    assert target.read_bytes() == before
+
+
+def test_csv_is_written_atomically_under_a_file_size_limit(tmp_path):
+    """``ulimit -f 100``: the run's CSV does not fit; the old file stays whole, no
+    temporary file is left, and the error is one line."""
+    import resource
+
+    keep = tmp_path / "keep.csv"
+    keep.write_text("t,robot\n0,keep\n")
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (100 * 1024, 100 * 1024))
+
+    res = subprocess.run([sys.executable, "-m", "formation_lib", "simulate", "analysis-fixed",
+                          "--csv", str(keep)], capture_output=True, text=True, cwd=tmp_path,
+                         preexec_fn=limit, timeout=300)
+    line = _one_error_line(res, 2)
+    assert "too large" in line.lower()
+    assert keep.read_text() == "t,robot\n0,keep\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.csv"]
+
+
+def test_broken_pipe_exits_quietly(tmp_path):
+    """``simulate ... | head -1``: no 'Broken pipe' error, exit 0."""
+    proc = subprocess.Popen([sys.executable, "-m", "formation_lib", "simulate",
+                             "analysis-fixed"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=tmp_path)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read()
+    proc.stderr.close()
+    assert proc.wait(timeout=300) == 0
+    assert first.startswith(b"t,robot") and err == b""
+
+
+def test_closed_stdout_is_one_line(tmp_path):
+    import os
+
+    res = subprocess.run([sys.executable, "-m", "formation_lib", "simulate", "analysis-fixed"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         cwd=tmp_path, preexec_fn=lambda: os.close(1), timeout=300)
+    assert "standard output is closed" in _one_error_line(res, 2)
+
+
+_LOOSE = {
+    "motion kind an array": _SHORT.replace('kind = "constant"', 'kind = ["constant"]'),
+    "notes nested 1000 deep": _SHORT + "[notes." + ".".join(["n"] * 1000) + "]\nx = 1\n",
+    "notes arrays nested 1000 deep": _SHORT + "[notes]\nx = " + "[" * 1000 + "]" * 1000 + "\n",
+    "sampling rate 1e-300": _SHORT + "[sampling]\nrate = 1e-300\n",
+    "gain a string": _SHORT.replace("k1 = 10.0", 'k1 = "10"'),
+    "newline in a name": _SHORT.replace('name = "F"', 'name = "F\\nG"'),
+    "record_every above the steps": _SHORT.replace("c = 0.1", "c = 0.1\nrecord_every = 11"),
+    "duration off the step grid": _SHORT.replace("duration = 0.1", "duration = 0.105"),
+    "5e7 steps of 2 robots": _SHORT.replace("duration = 0.1", "duration = 5e5"),
+}
+
+
+def test_loose_input_exits_2_with_one_line(tmp_path):
+    jobs = []
+    for n, (case, text) in enumerate(sorted(_LOOSE.items())):
+        path = tmp_path / f"case{n}.toml"
+        path.write_text(text)
+        jobs.append((case, path))
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(lambda j: _cli("simulate", j[1], cwd=tmp_path), jobs))
+    for (case, _), res in zip(jobs, results):
+        assert res.returncode == 2, (case, res.returncode, res.stderr)
+        assert "Traceback" not in res.stderr, case
+        assert len(res.stderr.strip().splitlines()) == 1, (case, res.stderr)
+
+
+def test_memory_refusal_names_every_factor(tmp_path):
+    path = tmp_path / "long.toml"
+    path.write_text(_SHORT.replace("duration = 0.1", "duration = 5e5").replace(
+        "dt = 0.01", "dt = 0.01\nrecord_every = 1"))
+    line = _one_error_line(_cli("simulate", path, cwd=tmp_path), 2)
+    for word in ("duration 500000 s", "dt 0.01 s", "record_every 1", "2 robots", "MiB",
+                 "memory_limit"):
+        assert word in line, (word, line)
+
+
+def test_oversized_scenario_file_exits_2(tmp_path):
+    path = tmp_path / "huge.toml"
+    with path.open("wb") as fh:
+        fh.truncate(4 * 1024 ** 3)  # sparse: 4 GiB on paper
+    line = _one_error_line(_cli("simulate", path, cwd=tmp_path), 2)
+    assert "exceeds the limit" in line and str(path) in line
+
+
+def test_unbounded_runs_exit_3_when_who_why(tmp_path):
+    """The printed PID for 30 s and a model offset of 1e-300 used to exit 0 (a follower
+    km away at 1e5 m/s; omega = 2.6e301 rad/s and a RuntimeWarning); now exit 3."""
+    pid = tmp_path / "pid.toml"
+    pid.write_text(_SHORT.replace("duration = 0.1", "duration = 30.0").replace(
+        "dt = 0.01", "dt = 0.001").replace(
+        'controller = { kind = "backstepping", k1 = 10.0, k2 = 2.0, k3 = 1.0 }',
+        'controller = { kind = "pid", variant = "printed" }'))
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text(_SHORT.replace('name = "F"', 'name = "F"\nc_model = 1e-300'))
+    for path, bound in ((pid, "|v| <= 1000 m/s"), (tiny, "|omega| <= 1e+06 rad/s")):
+        for command in ("simulate", "metrics"):
+            line = _one_error_line(_cli(command, path, "--json" if command == "metrics"
+                                        else "--csv", *(() if command == "metrics"
+                                                        else (tmp_path / "o.csv",)),
+                                        cwd=tmp_path), 3)
+            assert "'F'" in line and "stopped at t = " in line and bound in line, line

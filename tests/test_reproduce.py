@@ -8,8 +8,9 @@ import sys
 
 import pytest
 
+from formation_lib import reproduce as R
 from formation_lib import tables as T
-from formation_lib.reproduce import OUTPUT_FILES, figure_filename, reproduce
+from formation_lib.reproduce import MANIFEST_FILE, OUTPUT_FILES, figure_filename, reproduce
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -23,7 +24,7 @@ def out(tmp_path_factory):
 
 def test_writes_exactly_the_listed_files(out):
     d, written = out
-    assert sorted(p.name for p in d.iterdir()) == sorted(OUTPUT_FILES)
+    assert sorted(p.name for p in d.iterdir()) == sorted(OUTPUT_FILES + (MANIFEST_FILE,))
     assert [p.name for p in written] == list(OUTPUT_FILES)
 
 
@@ -84,3 +85,90 @@ def test_command_line_usage_error_exit_code():
     p = subprocess.run([sys.executable, "-m", "formation_lib", "reproduce"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--out" in p.stderr
+
+
+# ------------------------------------------------ issue 12: no user file lost, ever
+
+
+def _fake_render(stage, progress, dpi):
+    """Stands in for the minutes of simulation and drawing: the same names, tiny files."""
+    for name in OUTPUT_FILES:
+        (stage / name).write_text(f"new {name}\n")
+
+
+def _leftovers(d):
+    return [p.name for p in d.iterdir() if p.name != MANIFEST_FILE
+            and (p.name.startswith(".reproduce-") or p.name.endswith(".tmp"))]
+
+
+def test_rerun_over_its_own_files_is_allowed(out, tmp_path, monkeypatch):
+    import shutil
+
+    d = tmp_path / "copy"
+    shutil.copytree(out[0], d)
+    assert R.foreign_files(d) == []  # the manifest lists every file reproduce wrote
+    monkeypatch.setattr(R, "_render", _fake_render)
+    written = reproduce(d, progress=False)
+    assert [p.read_text() for p in written] == [f"new {n}\n" for n in OUTPUT_FILES]
+    assert R.foreign_files(d) == [] and _leftovers(d) == []
+
+
+def test_a_users_file_is_refused_unless_forced(tmp_path, monkeypatch):
+    monkeypatch.setattr(R, "_render", _fake_render)
+    mine = tmp_path / "tables.md"
+    mine.write_text("my notes\n")
+    with pytest.raises(ValueError, match="tables.md.*--force") as info:
+        reproduce(tmp_path, progress=False)
+    assert "\n" not in str(info.value)
+    assert mine.read_text() == "my notes\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tables.md"]
+    reproduce(tmp_path, progress=False, force=True)
+    assert mine.read_text() == "new tables.md\n"
+    # a file reproduce wrote and the user edited since is the user's again
+    mine.write_text("edited\n")
+    with pytest.raises(ValueError, match="tables.md"):
+        reproduce(tmp_path, progress=False)
+    assert mine.read_text() == "edited\n"
+
+
+@pytest.mark.parametrize("bad", ["", " ", None])
+def test_an_empty_output_path_is_refused(bad, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(R, "_render", _fake_render)
+    with pytest.raises(ValueError, match="out_dir"):
+        reproduce(bad, progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_interrupt_leaves_the_folder_as_it_was(tmp_path, monkeypatch):
+    def interrupted(stage, progress, dpi):
+        (stage / OUTPUT_FILES[0]).write_text("half")
+        raise KeyboardInterrupt
+
+    (tmp_path / "keep.txt").write_text("keep")
+    monkeypatch.setattr(R, "_render", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_cli_reproduce_interrupt_and_refusal_are_one_line(tmp_path, monkeypatch, capsys):
+    from formation_lib import cli
+
+    def interrupted(stage, progress, dpi):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(R, "_render", interrupted)
+    assert cli.main(["reproduce", "--out", str(tmp_path / "a"), "--quiet"]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
+    assert [p.name for p in (tmp_path / "a").iterdir()] == []
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "table-4.2.csv").write_text("mine")
+    assert cli.main(["reproduce", "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--force" in err
+    assert cli.main(["reproduce", "--out", "", "--quiet"]) == 2
+    monkeypatch.setattr(R, "_render", _fake_render)
+    assert cli.main(["reproduce", "--out", str(tmp_path / "b"), "--quiet", "--force"]) == 0
+    assert (tmp_path / "b" / "table-4.2.csv").read_text() == "new table-4.2.csv\n"
