@@ -96,11 +96,15 @@ class AnalysisRun:
         The run of the followers that did not diverge (``None`` if all did).
     diverged : dict
         ``{follower: message}`` for each follower whose closed loop diverged.
+    partial : dict
+        ``{follower: SimulationResult}``: each diverged follower's run up to where it
+        was stopped (how far it got before passing a divergence bound).
     """
 
     scenario: Scenario
     result: SimulationResult | None
     diverged: Mapping[str, str] = field(default_factory=dict)
+    partial: Mapping[str, SimulationResult] = field(default_factory=dict)
 
     def has(self, follower: str) -> bool:
         """True if ``follower`` has a complete trajectory in :attr:`result`."""
@@ -130,15 +134,18 @@ def run_scenario(scenario: Scenario | str | Mapping) -> AnalysisRun:
     sc = load_scenario(scenario)
     current: Scenario | None = sc
     diverged: dict[str, str] = {}
+    partial: dict[str, SimulationResult] = {}
     while current is not None:
         try:
-            return AnalysisRun(sc, simulate(current), diverged)
+            return AnalysisRun(sc, simulate(current), diverged, partial)
         except SimulationDiverged as exc:
             if exc.robot == "leader" or exc.robot in diverged:
                 raise
             diverged[exc.robot] = str(exc)
+            if exc.partial is not None and len(exc.partial.t):
+                partial[exc.robot] = exc.partial
             current = _without(current, [exc.robot])
-    return AnalysisRun(sc, None, diverged)
+    return AnalysisRun(sc, None, diverged, partial)
 
 
 def _as_run(run: AnalysisRun | SimulationResult | Scenario | str | None,
@@ -1264,13 +1271,15 @@ def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | No
 
     A diverged PID run also counts as not converging. Evidence: the
     convergence time, whether the run was stopped, the final error, and the
-    largest ``|e|`` (m), which tells "settles slowly" from "runs away".
+    largest ``|e|`` (m), which tells "settles slowly" from "runs away" (for a
+    stopped run: the last recorded and the largest error before it was stopped).
     """
     run = _as_run(run, "analysis-fixed")
     ts = _conv_times(run, tol, mode)["PID"]
     final = peak = None
-    if run.has("PID"):
-        e = run.result.errors("PID")["separation"]
+    source = run.result if run.has("PID") else run.partial.get("PID")
+    if source is not None:
+        e = source.errors("PID")["separation"]
         final, peak = float(e[-1]), float(np.max(np.abs(e)))
     ev = {"convergence_time": ts["separation"], "diverged": ts["diverged"],
           "final_error": final, "max_abs_error": peak}
