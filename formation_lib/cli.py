@@ -1,10 +1,18 @@
-"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,reproduce}``.
+"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,export,...}``.
+
+Every command that takes a scenario accepts a built-in name, a TOML file or a
+JSON file (``export`` writes one: the scenario as the book's live panels keep it).
 
 Exit status: 0 on success (also when the reader of the output goes away, as
 ``| head`` does); 2 for an error in the user's input, printed as one line on
 stderr; 3 when a run diverges (when, which robot, why); 130 on Ctrl-C (one
-line, no partial file). Output files are written atomically, and never over
-the scenario they were computed from.
+line, no partial file). Output files are written atomically (a failed or
+interrupted write leaves the old file), and never over the scenario they come from.
+
+The core defines the simulation commands; a layer above it adds its own as a
+:class:`Command` (``reproduce`` comes from :mod:`formation_lib.thesis.reproduce`),
+and ``python -m formation_lib`` (:mod:`formation_lib.__main__`) assembles them, so
+the core never imports the layers.
 """
 
 from __future__ import annotations
@@ -14,10 +22,11 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from ._io import same_file
+from ._io import atomic_write, same_file
 from .errors import ScenarioError, SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
 from .scenario import _builtin_dir, builtin_scenarios, load_scenario
@@ -44,22 +53,29 @@ def _cmd_scenarios(args) -> int:
 def _scenario_files(name: str) -> list[Path]:
     """The files a scenario argument may read: a path, a built-in's file."""
     out = [Path(name)]
-    builtin = _builtin_dir() / f"{name}.toml"
-    try:
-        if builtin.is_file():
-            out.append(Path(os.fspath(builtin)))
-    except TypeError:  # a built-in inside a zip: not a file one could overwrite
-        pass
+    for suffix in (".toml", ".json"):
+        builtin = _builtin_dir() / f"{name}{suffix}"
+        try:
+            if builtin.is_file():
+                out.append(Path(os.fspath(builtin)))
+        except TypeError:  # a built-in inside a zip: not a file one could overwrite
+            pass
     return out
 
 
+def check_output(scenario: str, out: str | None, option: str) -> None:
+    """Refuse an empty output name, or one that is the scenario file itself."""
+    if out in (None, "-"):
+        return
+    if not out:
+        raise ScenarioError(f"{option} needs a file name (or - for standard output)")
+    if any(same_file(source, out) for source in _scenario_files(scenario)):
+        raise ScenarioError(f"{option} {out} is the scenario file itself; choose another "
+                            f"output file")
+
+
 def _cmd_simulate(args) -> int:
-    if args.csv not in (None, "-"):
-        if not args.csv:
-            raise ScenarioError("--csv needs a file name (or - for standard output)")
-        if any(same_file(source, args.csv) for source in _scenario_files(args.scenario)):
-            raise ScenarioError(f"--csv {args.csv} is the scenario file itself; choose "
-                                f"another output file")
+    check_output(args.scenario, args.csv, "--csv")
     result = simulate(load_scenario(args.scenario))
     if args.csv in (None, "-"):
         result.write_csv(sys.stdout)
@@ -94,14 +110,42 @@ def _cmd_metrics(args) -> int:
     return 0
 
 
-def _cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
-
-    reproduce(args.out, progress=not args.quiet, force=args.force)
+def _cmd_export(args) -> int:
+    check_output(args.scenario, args.out, "--out")
+    text = load_scenario(args.scenario).to_json() + "\n"
+    if args.out in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        atomic_write(args.out, lambda fh: fh.write(text))
+        print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+@dataclass(frozen=True)
+class Command:
+    """A sub-command contributed by a layer above the core.
+
+    Attributes
+    ----------
+    name : str
+        The sub-command (``python -m formation_lib NAME``).
+    help : str
+        One line for ``--help``.
+    add_arguments : callable
+        ``add_arguments(parser)`` declares its options on an ``argparse`` sub-parser.
+    run : callable
+        ``run(args) -> int``: the exit status; it raises ``ValueError`` or ``OSError``
+        for bad input (exit 2) and :class:`~formation_lib.SimulationDiverged` (exit 3).
+    """
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
+    """The argument parser of the core commands plus ``commands``."""
     p = argparse.ArgumentParser(prog="python -m formation_lib",
                                 description="Leader-follower formation control: simulate the "
                                             "thesis' scenarios, compute metrics, reproduce "
@@ -110,28 +154,31 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=_cmd_scenarios)
     s = sub.add_parser("simulate", help="simulate a scenario, write long-format CSV")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--csv", metavar="OUT.csv", help="output file (default: stdout)")
     s.set_defaults(func=_cmd_simulate)
     s = sub.add_parser("metrics", help="ISE, ITSE, IAE, ITAE and convergence times")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--json", action="store_true", help="print JSON")
     s.add_argument("--tol", type=float, default=DEFAULT_TOLERANCE,
                    help="convergence band (relative, default 0.0066 = 0.66 %%)")
     s.add_argument("--mode", choices=("desired", "initial", "absolute"), default="desired",
                    help="band relative to the desired value, the initial error, or absolute")
     s.set_defaults(func=_cmd_metrics)
-    s = sub.add_parser("reproduce", help="write every chapter-4 figure and table")
-    s.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--force", action="store_true",
-                   help="overwrite files of the output names that reproduce did not write")
-    s.set_defaults(func=_cmd_reproduce)
+    s = sub.add_parser("export", help="print a scenario as JSON (the keys of the TOML schema)")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
+    s.add_argument("--out", metavar="FILE.json", help="output file (default: stdout)")
+    s.set_defaults(func=_cmd_export)
+    for command in commands:
+        s = sub.add_parser(command.name, help=command.help)
+        command.add_arguments(s)
+        s.set_defaults(func=command.run)
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) -> int:
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser(commands)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
@@ -149,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SimulationDiverged as exc:
         _error(str(exc))
         return 3
-    except BrokenPipeError:
+    except BrokenPipeError:  # before OSError, of which it is a subclass
         _quiet_stdout()
         return 0
     except KeyboardInterrupt:

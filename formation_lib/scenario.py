@@ -44,6 +44,7 @@ most :data:`MAX_SCENARIO_BYTES` long; free-form tables nest at most
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 import unicodedata
@@ -191,6 +192,15 @@ class Scenario:
                 for key, value in changes.items():
                     f[key] = value.spec() if isinstance(value, Controller) else value
         return scenario_from_dict(data, source=self.source)
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The scenario as JSON, with the keys of the TOML schema.
+
+        What the book's in-browser engine reads; :func:`load_scenario` reads it
+        back (a ``.json`` file, or the parsed dictionary) to the same scenario.
+        Values TOML has and JSON lacks (dates in ``notes``) become strings.
+        """
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=str)
 
     def to_dict(self) -> dict:
         """Plain dictionary in the TOML schema (round-trips through :func:`scenario_from_dict`)."""
@@ -498,6 +508,10 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                     thesis=dict(data.get("thesis", {})), source=source)
 
 
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def _builtin_dir():
     return resources.files("formation_lib") / "scenarios"
 
@@ -540,7 +554,11 @@ def _read_limited(path: Path, max_bytes: int) -> bytes:
 
 def load_scenario(name_or_path: str | Path | Mapping | Scenario,
                   max_bytes: int = MAX_SCENARIO_BYTES) -> Scenario:
-    """Load a built-in scenario by name, a TOML file by path, or validate a dictionary.
+    """Load a built-in scenario by name, a TOML or JSON file by path, or validate a dictionary.
+
+    A file whose name ends in ``.json`` is read as JSON (what
+    :meth:`Scenario.to_json` and ``python -m formation_lib export`` write, and
+    what the book's live panels keep in ``data-spec``); any other file as TOML.
 
     Parameters
     ----------
@@ -552,7 +570,8 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario,
     Raises
     ------
     ScenarioError
-        The file does not exist, is too large, is not TOML, or does not follow the schema.
+        The file does not exist, is too large, is not TOML (or JSON), or does not follow
+        the schema.
     """
     if isinstance(name_or_path, Scenario):
         # built by hand or by dataclasses.replace: validate it as a file would be
@@ -565,7 +584,8 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario,
     path = Path(text_name)
     if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 1:
         raise ScenarioError(f"max_bytes must be an integer >= 1, got {max_bytes!r}")
-    if "/" not in text_name and not text_name.endswith(".toml") and builtin.is_file():
+    if "/" not in text_name and not text_name.endswith((".toml", ".json")) \
+            and builtin.is_file():
         raw = builtin.read_bytes()
         source = f"builtin:{text_name}"
     elif path.is_file() or (path.exists() and not path.is_dir()):
@@ -578,15 +598,25 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario,
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML (not UTF-8 text: {exc})") from None
+        kind = "JSON" if text_name.lower().endswith(".json") else "TOML"
+        raise ScenarioError(f"{source}: not valid {kind} (not UTF-8 text: {exc})") from None
     text = text.removeprefix("\ufeff")  # a byte-order mark, as some editors write
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise ScenarioError(f"{source}: not valid TOML here (tables or arrays nested too "
-                            f"deeply; at most {MAX_NESTING} levels)") from None
+    too_deep = (f"{source}: nested too deeply (tables or arrays; at most {MAX_NESTING} "
+                f"levels)")
+    if text_name.lower().endswith(".json"):
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except RecursionError:
+            raise ScenarioError(too_deep) from None
+        except (json.JSONDecodeError, ValueError) as exc:
+            raise ScenarioError(f"{source}: not valid JSON ({exc})") from None
+    else:
+        try:
+            data = tomllib.loads(text)
+        except RecursionError:
+            raise ScenarioError(too_deep) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
     try:
         return scenario_from_dict(data, source=source)
     except ScenarioError as exc:

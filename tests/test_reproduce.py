@@ -8,9 +8,9 @@ import sys
 
 import pytest
 
-from formation_lib import reproduce as R
-from formation_lib import tables as T
-from formation_lib.reproduce import MANIFEST_FILE, OUTPUT_FILES, figure_filename, reproduce
+from formation_lib import thesis as T
+from formation_lib.thesis import reproduce as R
+from formation_lib.thesis.reproduce import MANIFEST_FILE, OUTPUT_FILES, figure_filename, reproduce
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -159,16 +159,18 @@ def test_cli_reproduce_interrupt_and_refusal_are_one_line(tmp_path, monkeypatch,
         raise KeyboardInterrupt
 
     monkeypatch.setattr(R, "_render", interrupted)
-    assert cli.main(["reproduce", "--out", str(tmp_path / "a"), "--quiet"]) == 130
+    cmds = [R.COMMAND]
+    assert cli.main(["reproduce", "--out", str(tmp_path / "a"), "--quiet"], commands=cmds) == 130
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err
     assert [p.name for p in (tmp_path / "a").iterdir()] == []
     (tmp_path / "b").mkdir()
     (tmp_path / "b" / "table-4.2.csv").write_text("mine")
-    assert cli.main(["reproduce", "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    assert cli.main(["reproduce", "--out", str(tmp_path / "b"), "--quiet"], commands=cmds) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--force" in err
-    assert cli.main(["reproduce", "--out", "", "--quiet"]) == 2
+    assert cli.main(["reproduce", "--out", "", "--quiet"], commands=cmds) == 2
     monkeypatch.setattr(R, "_render", _fake_render)
-    assert cli.main(["reproduce", "--out", str(tmp_path / "b"), "--quiet", "--force"]) == 0
+    forced = ["reproduce", "--out", str(tmp_path / "b"), "--quiet", "--force"]
+    assert cli.main(forced, commands=cmds) == 0
     assert (tmp_path / "b" / "table-4.2.csv").read_text() == "new table-4.2.csv\n"

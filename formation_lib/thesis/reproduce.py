@@ -12,7 +12,7 @@ writes
 * ``table-4.2.csv`` ... ``table-4.5.csv``: ``controller,ISE,ITSE,IAE,ITAE``
   for ``ISM``, ``PID``, ``BS``;
 * ``tables.md``: the five tables with the thesis' numbers and the ratios
-  ours / thesis (:func:`formation_lib.tables.tables_markdown`).
+  ours / thesis (:func:`formation_lib.thesis.tables.tables_markdown`).
 
 Each scenario is simulated once and its run reused for all its figures and
 tables. Output is deterministic: the same inputs give the same files.
@@ -34,10 +34,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ._io import atomic_write
-from .simulator import SimulationResult, simulate
+from .._io import atomic_write
+from ..cli import Command
+from ..simulator import SimulationResult, simulate
+from .data import FIGURES, TABLE_CAPTIONS
+from .figures import figure_scenarios, thesis_figure
 from .tables import recompute_tables, write_tables
-from .thesis import FIGURES, TABLE_CAPTIONS, figure_scenarios, thesis_figure
 
 __all__ = ["reproduce", "figure_filename", "table_filename", "foreign_files", "OUTPUT_FILES",
            "MANIFEST_FILE"]
@@ -105,7 +107,7 @@ def foreign_files(out_dir: str | Path) -> list[str]:
 
 
 def _output_folder(out_dir: str | Path) -> Path:
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     if not isinstance(out_dir, (str, os.PathLike)) or not str(os.fspath(out_dir)).strip():
         raise ParameterError(f"out_dir must be a folder path, got {out_dir!r} (an empty path "
@@ -151,7 +153,7 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
 
     if backend is not None and matplotlib.get_backend().lower() != backend.lower():
         matplotlib.use(backend, force=True)
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     if not (isinstance(dpi, int) and not isinstance(dpi, bool) and dpi >= 10):
         raise ParameterError(f"dpi must be an integer >= 10, got {dpi!r}")
@@ -215,3 +217,19 @@ def _commit(out: Path, stage: Path) -> list[Path]:
         os.replace(stage / name, out / name)
     _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
     return [out / name for name in OUTPUT_FILES]
+
+
+def _add_arguments(parser) -> None:
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite files of the output names that reproduce did not write")
+
+
+def _run(args) -> int:
+    reproduce(args.out, progress=not args.quiet, force=args.force)
+    return 0
+
+
+#: ``python -m formation_lib reproduce --out DIR`` (registered by :mod:`formation_lib.__main__`).
+COMMAND = Command("reproduce", "write every chapter-4 figure and table", _add_arguments, _run)
