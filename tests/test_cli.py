@@ -326,3 +326,43 @@ def test_unbounded_runs_exit_3_when_who_why(tmp_path):
                                                         else (tmp_path / "o.csv",)),
                                         cwd=tmp_path), 3)
             assert "'F'" in line and "stopped at t = " in line and bound in line, line
+
+
+def test_export_is_atomic_and_never_over_its_input(tmp_path, monkeypatch, capsys):
+    from formation_lib import cli
+
+    src = tmp_path / "in.json"
+    assert cli.main(["export", "analysis-fixed", "--out", str(src)]) == 0
+    before = src.read_bytes()
+    assert cli.main(["export", str(src), "--out", str(src)]) == 2
+    assert "scenario file itself" in capsys.readouterr().err
+    assert src.read_bytes() == before
+
+    def broken(path, write, binary=False):  # a disk that fills up mid-write
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli, "atomic_write", broken)
+    assert cli.main(["export", "line-bs", "--out", str(src)]) == 2
+    assert "No space left" in capsys.readouterr().err
+    assert src.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [
+        "in.json"]
+
+
+def test_atomic_writer_leaves_the_old_file_on_any_failure(tmp_path):
+    from formation_lib._io import atomic_write
+
+    target = tmp_path / "keep.csv"
+    target.write_text("old\n")
+    for exc in (OSError(27, "File too large"), KeyboardInterrupt()):
+        def fail(fh, exc=exc):
+            fh.write("half a line")
+            raise exc
+
+        with pytest.raises(type(exc)):
+            atomic_write(target, fail)
+        assert target.read_text() == "old\n"
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.csv"]
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    atomic_write(link, lambda fh: fh.write("new\n"))  # through a link: the target changes
+    assert link.is_symlink() and target.read_text() == "new\n"
