@@ -327,7 +327,10 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
 
 
 def _first_bad(X, U, SIG, sigma_min: float):
+    """The kernel's ``_check``: the first robot (topological order) that fails, and why."""
     if (np.isfinite(X).all() and np.isfinite(U).all() and np.abs(X[:, :2]).max() <= K.STATE_BOUND
+            and np.abs(U[:, 0]).max() <= K.SPEED_BOUND
+            and np.abs(U[:, 1]).max() <= K.TURN_RATE_BOUND
             and (SIG[1:, 0] >= sigma_min).all()):
         return None
     for i in range(X.shape[0]):
@@ -335,6 +338,10 @@ def _first_bad(X, U, SIG, sigma_min: float):
             return K.NON_FINITE, i
         if abs(X[i, 0]) > K.STATE_BOUND or abs(X[i, 1]) > K.STATE_BOUND:
             return K.UNBOUNDED, i
+        if abs(U[i, 0]) > K.SPEED_BOUND:
+            return K.TOO_FAST, i
+        if abs(U[i, 1]) > K.TURN_RATE_BOUND:
+            return K.TOO_FAST_TURN, i
         if i > 0 and not (SIG[i, 0] >= sigma_min):
             return K.SINGULAR, i
     return None
