@@ -366,3 +366,99 @@ def test_chattering_markdown_layout(runs):
     lines = md.strip().splitlines()
     assert len(lines) == 4 and lines[0].count("|") == 8
     assert lines[2].startswith("| a |") and lines[3].startswith("| b |")
+
+
+# --------------------------------------------------------------- bands on angles (issue 11.7)
+
+
+def test_band_reference_is_the_bearing_in_zero_to_two_pi():
+    assert T.band_reference(-2 * math.pi / 3) == pytest.approx(4 * math.pi / 3)
+    assert T.band_reference(4 * math.pi / 3) == pytest.approx(4 * math.pi / 3)
+    assert T.band_reference(math.pi / 2 + 4 * math.pi) == pytest.approx(math.pi / 2)
+    for bad in (0.0, 2 * math.pi, float("nan")):
+        with pytest.raises(fl.ParameterError, match="phi_d"):
+            T.band_reference(bad)
+
+
+def test_equivalent_desired_bearings_give_equal_convergence_times():
+    # 4 pi/3 and -2 pi/3 are the same slot: the same run, and the same band on the
+    # bearing, whichever representative the scenario stores
+    sc = fl.load_scenario("analysis-fixed")
+    tabs = []
+    for phi in (4 * math.pi / 3, -2 * math.pi / 3):
+        s2 = sc
+        for n in T.CONTROLLERS:
+            s2 = s2.with_follower(n, phi_d=phi)
+        tabs.append(T.convergence_table(T.run_scenario(s2)))
+    for ctrl in T.CONTROLLERS:
+        for err in ("separation", "bearing"):
+            a, b = (t.value(ctrl, err) for t in tabs)
+            assert (a is None and b is None) or a == pytest.approx(b, abs=2e-3), (ctrl, err)
+
+
+# --------------------------------------------------------------- claims of 4.2-4.4 as data
+
+
+def _summary(**per_follower):
+    keys = ("t_sigma", "t_phi", "t_v", "t_omega", "peak_v", "peak_omega", "residual_sigma",
+            "residual_phi", "reversals")
+    return {n: {k: d.get(k, 0.0) for k in keys} for n, d in per_follower.items()}
+
+
+def test_rules_judge_plot_readings_with_their_stated_slack():
+    assert T.by(3.0)(3.3) and not T.by(3.0)(3.31) and not T.by(3.0)(None)
+    assert T.about(1.0)(0.75) and T.about(1.0)(1.25) and not T.about(1.0)(1.26)
+    assert T.above(5)(6) and not T.above(5)(5) and T.below(6)(5) and not T.below(6)(6)
+    assert T.between(0.05, 0.1)(0.05) and not T.between(0.05, 0.1)(0.11)
+    with pytest.raises(fl.ParameterError, match="kind"):
+        T.Rule("near", 1.0)
+    with pytest.raises(fl.ParameterError, match="upper"):
+        T.Rule("between", 1.0, 0.5)
+
+
+def test_slowest_takes_the_chains_tail_and_never_wins():
+    s = _summary(F1={"t_sigma": 1.0, "t_phi": 2.0}, F2={"t_sigma": 3.0, "t_phi": 0.5})
+    assert T.slowest(s, "t_sigma", "t_phi") == 3.0
+    assert T.slowest(s, "t_phi", followers=["F2"]) == 0.5
+    s["F2"]["t_phi"] = None
+    assert T.slowest(s, "t_sigma", "t_phi") is None
+    with pytest.raises(fl.ParameterError, match="key"):
+        T.slowest(s, "t_x")
+    with pytest.raises(fl.ParameterError, match="followers"):
+        T.slowest(s, "t_sigma", followers=["F9"])
+
+
+def test_figure_claims_are_judged_on_the_slowest_follower():
+    good = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 2.9, "t_phi": 1.0})
+    late = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 3.5, "t_phi": 1.0})
+    claim = next(c for c in T.FIGURE_CLAIMS["4.2"] if c.figure == "4.3")
+    assert claim.controller == "ISM" and claim.rule == T.by(3.0)
+    (v,) = T.check_claims([claim], {"ISM": good})
+    assert v.holds and v.value == 2.9 and v.measured == "all errors in the band from 2.90 s"
+    (v,) = T.check_claims([claim], {"ISM": late})
+    assert not v.holds
+    late["F2"]["t_sigma"] = None
+    (v,) = T.check_claims([claim], {"ISM": late})
+    assert v.holds is False and "never" in v.measured
+    with pytest.raises(fl.ParameterError, match="summary"):
+        T.check_claims([claim], {"BS": good})
+
+
+def test_figure_claims_cover_every_section_and_render_once():
+    for section, claims in T.FIGURE_CLAIMS.items():
+        assert {c.controller for c in claims} == {"ISM", "PID", "BS"}, section
+        for c in claims:
+            assert c.figure.startswith("4.") and c.says
+    s = _summary(F1={"t_sigma": 0.5, "reversals": 7, "residual_sigma": 0.1},
+                 F2={"t_sigma": 0.7, "reversals": 2, "residual_sigma": 0.02},
+                 F3={"t_sigma": 0.6, "reversals": 0, "residual_sigma": 0.01})
+    sums = {"ISM": s, "PID": s, "BS": s}
+    verdicts = T.check_claims(T.FIGURE_CLAIMS["4.4"], sums)
+    by_says = {v.claim.says: v for v in verdicts}
+    pct = by_says["the distance errors converge with a +-20 % error"]
+    assert pct.holds and pct.measured == "largest late separation error: 20 % of sigma_d"
+    assert not by_says["no chattering through the path"].holds        # 7 reversals
+    assert by_says["some chattering in the angular velocity"].holds
+    html = T.claims_html(verdicts)
+    assert html.count("<tr>") == 1 + len(verdicts) and "+-20 %" in html
+    assert T.claims_html([("4.1", "a<b", "c", None)]).count("not comparable") == 1

@@ -250,3 +250,84 @@ def test_the_thesis_rapidity_order_contradicts_its_own_table_4_1(builtin):
     assert not claim.holds
     assert claim.evidence["order"] == ["BS", "ISM", "PID"]
     assert T.claim_bs_fastest(tab, source="thesis").holds
+
+
+# --------------------------------------------------------------- "fastest" (issue 11.6)
+
+
+def _times(**ctrl):
+    """A Table-4.1-like ConvergenceTable from ``ISM=(d_e, h_e)`` etc. (thesis columns)."""
+    rows = tuple(T.ConvergenceRow(n, None, None, *ctrl[n]) for n in T.CONTROLLERS)
+    return T.ConvergenceTable("4.1", "test", "analysis-fixed", TOL, "desired", 10.0, "front",
+                              rows)
+
+
+def test_the_two_definitions_of_fastest_differ_where_they_should():
+    # BS first on the later of its two times (0.9 < 1.0), yet the ISM is first on the
+    # bearing alone (0.1 < 0.9): "response" holds, "each error" fails.
+    tab = _times(ISM=(1.0, 0.1), PID=(2.0, 2.0), BS=(0.5, 0.9))
+    resp = T.claim_bs_fastest(tab, source="thesis")
+    each = T.claim_bs_fastest(tab, source="thesis", definition="each error")
+    assert resp.holds and not each.holds
+    assert resp.evidence["verdicts"] == {"response": True, "each error": False}
+    assert resp.evidence["response_time"] == {"ISM": 1.0, "PID": 2.0, "BS": 0.9}
+    # first on both errors implies first on the response time
+    tab = _times(ISM=(1.0, 1.2), PID=(None, 2.0), BS=(0.5, 0.6))
+    assert T.claim_bs_fastest(tab, source="thesis", definition="each error").holds
+    assert T.claim_bs_fastest(tab, source="thesis").holds
+    with pytest.raises(fl.ParameterError, match="definition"):
+        T.claim_bs_fastest(tab, source="thesis", definition="mean")
+
+
+def test_rapidity_and_bs_fastest_rank_by_the_same_response_time():
+    tab = _times(ISM=(1.0, 0.1), PID=(2.0, 2.0), BS=(0.5, 0.9))
+    assert (T.claim_rapidity_order(tab, source="thesis").evidence["response_time"]
+            == T.claim_bs_fastest(tab, source="thesis").evidence["response_time"])
+
+
+# --------------------------------------------------------------- slip, Table 4.1 (11.4, 11.5)
+
+
+def test_mixed_slip_scores_each_row_on_its_own_followers_run():
+    # the followers do not interact: the mixed reading's PID rows are the stated run's,
+    # its ISM and BS rows those of the all-three slip
+    stated, every, mixed = T.slip_readings()
+    assert mixed["phi_d"]["PID"] == stated["phi_d"]["PID"]
+    assert mixed["phi_d"]["ISM"] == mixed["phi_d"]["BS"] == T.SLIP_BEARING
+    for key, err in mixed["log_error"].items():
+        source = stated if key[1] == "PID" else every
+        assert err == pytest.approx(source["log_error"][key], abs=1e-12)
+    md = T.slip_readings_markdown([stated, every, mixed])
+    assert md.count("\n") == 2 + 6 + 1 and "mean decade error" in md
+
+
+def test_with_the_mixed_slip_an_initial_error_band_fits_the_printed_ism_and_bs_times():
+    # The thesis' printed Table 4.1 is an independent measurement: with phi_d = 4 pi/3
+    # for ISM and BS and the band 0.66 % of the initial error, our four ISM and BS
+    # times fall within 25 % of its 1.89, 4.0, 0.77 and 0.65 s -- and backstepping,
+    # by its response time, is then the fastest.
+    v = T.standard_conditions()["4 pi/3 for ISM, BS, initial band"]
+    run = T.run_scenario(v.apply("analysis-fixed"))
+    tab = T.convergence_table(run, mode=v.band)
+    for ctrl in ("ISM", "BS"):
+        for err in ("separation", "bearing"):
+            assert 0.75 <= tab.value(ctrl, err, "ratio") <= 1.25, (ctrl, err)
+    assert T.claim_bs_fastest(tab).holds
+
+
+# --------------------------------------------------------------- PID with v_l only (11.3)
+
+
+def test_a_pid_that_feeds_forward_v_l_only_is_unstable_at_the_thesis_gains():
+    # Routh-Hurwitz of the structural PID's lateral loop on a line (controllers.PID):
+    # stable only if (c kp + v kd)(c ki + v kp) > (1 + c kd) v ki. At the thesis' gains
+    # and the 4.5 leader speed v = 2 m/s the condition fails, so its error cannot settle.
+    sc = fl.load_scenario("analysis-fixed")
+    pid = sc.follower("PID").controller
+    c, v = sc.c, sc.leader.motion.v
+    assert not ((c * pid.kp + v * pid.kd) * (c * pid.ki + v * pid.kp)
+                > (1 + c * pid.kd) * v * pid.ki)
+    cond = T.standard_conditions()["PID v_l only"]
+    for name in ("analysis-fixed", "analysis-variable"):
+        claim = T.claim_pid_separation_not_converging(T.run_scenario(cond.apply(name)))
+        assert claim.holds, name

@@ -6,7 +6,6 @@ what we measure, whether it holds and under which condition).
 
 from __future__ import annotations
 
-import html
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from ..errors import ParameterError
 from ..scenario import load_scenario
 from ..simulator import SimulationResult
 from .data import TABLE_CAPTIONS
+from .report import claims_html  # noqa: F401  (kept importable from here)
 from .tables import (
     _ERRORS,
     CONTROLLERS,
@@ -38,7 +38,6 @@ from .variants import (
 )
 
 __all__ = [
-    "claims_html",
     "chattering_markdown",
     "ClaimCheck",
     "claim_bs_fastest",
@@ -104,24 +103,63 @@ def _run_or_table(run, default: str):
     return run if isinstance(run, ConvergenceTable) else _as_run(run, default)
 
 
-def claim_bs_fastest(run: AnalysisRun | SimulationResult | ConvergenceTable | None = None, *,
-                     tol: float = metrics.DEFAULT_TOLERANCE, mode: str = "desired",
-                     source: str = "ours", condition: str = "") -> ClaimCheck:
-    """"The BS has the fastest response" (4.5.1): BS settles first on both errors.
+#: The two readings of "fastest": the later of a controller's two convergence times (its
+#: response time, in formation once both errors are in their bands), or each error alone.
+FASTEST_DEFINITIONS: tuple[str, ...] = ("response", "each error")
 
-    ``run`` may also be a :class:`ConvergenceTable`; ``source="thesis"`` then
-    judges the thesis' own Table 4.1. A controller that never settles (or
-    diverged) counts as infinitely slow.
-    """
-    ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
-    holds = True
+
+def response_times(times: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
+    """The later of each controller's separation and bearing times (inf: never settles)."""
+    out = {}
+    for n, ts in times.items():
+        a, b = ts["separation"], ts["bearing"]
+        out[n] = math.inf if a is None or b is None else max(a, b)
+    return out
+
+
+def _bs_first_each_error(ts: Mapping[str, Mapping[str, Any]]) -> bool:
     for err in _ERRORS:
         bs = ts["BS"][err]
         for other in ("ISM", "PID"):
             o = ts[other][err]
             if bs is None or (o is not None and o <= bs):
-                holds = False
-    return ClaimCheck("backstepping converges fastest (both errors)", holds, ts,
+                return False
+    return True
+
+
+def claim_bs_fastest(run: AnalysisRun | SimulationResult | ConvergenceTable | None = None, *,
+                     tol: float = metrics.DEFAULT_TOLERANCE, mode: str = "desired",
+                     source: str = "ours", definition: str = "response",
+                     condition: str = "") -> ClaimCheck:
+    """"The BS has the fastest response" (4.5.1).
+
+    Two definitions of "fastest" (:data:`FASTEST_DEFINITIONS`):
+
+    ``"response"`` (default)
+        BS has the smallest response time, the later of its two convergence
+        times (:func:`response_times`): the formation is held once *both*
+        errors are in their bands. This is what "the fastest response" says,
+        and the definition :func:`claim_rapidity_order` (4.6) ranks by.
+    ``"each error"``
+        BS settles first on the separation *and* first on the bearing.
+
+    ``"each error"`` implies ``"response"``, not the converse. The evidence
+    holds both verdicts (``verdicts``), the times per error and the response
+    times. ``run`` may also be a :class:`ConvergenceTable`; ``source="thesis"``
+    then judges the thesis' own Table 4.1. A controller that never settles (or
+    diverged) counts as infinitely slow.
+    """
+    if definition not in FASTEST_DEFINITIONS:
+        raise ParameterError(f"definition must be one of {FASTEST_DEFINITIONS}, "
+                             f"got {definition!r}")
+    ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
+    resp = response_times(ts)
+    others = min(resp["ISM"], resp["PID"])
+    verdicts = {"response": math.isfinite(resp["BS"]) and resp["BS"] < others,
+                "each error": _bs_first_each_error(ts)}
+    ev = {**ts, "response_time": resp, "verdicts": verdicts}
+    what = ("response time" if definition == "response" else "each error")
+    return ClaimCheck(f"backstepping converges fastest ({what})", verdicts[definition], ev,
                       condition or (source if source == "thesis" else ""))
 
 
@@ -238,10 +276,7 @@ def claim_rapidity_order(run: AnalysisRun | SimulationResult | ConvergenceTable 
     :func:`claim_bs_fastest`, ``run`` may be a table and ``source="thesis"``.
     """
     ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
-    resp = {}
-    for n in CONTROLLERS:
-        a, b = ts[n]["separation"], ts[n]["bearing"]
-        resp[n] = math.inf if a is None or b is None else max(a, b)
+    resp = response_times(ts)
     order = sorted(CONTROLLERS, key=lambda n: (resp[n], CONTROLLERS.index(n)))
     holds = order == ["BS", "PID", "ISM"] and math.isfinite(resp["BS"])
     return ClaimCheck("rapidity: BS fastest, then PID, ISM slowest", holds,
@@ -275,28 +310,35 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
 
 def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
                     variable: AnalysisRun | SimulationResult | None = None,
-                    condition: str = "") -> dict[str, ClaimCheck]:
+                    condition: str = "", mode: str = "desired") -> dict[str, ClaimCheck]:
     """Every claim on one pair of runs (4.5.1 fixed, 4.5.2 variable).
 
-    Keys: ``bs_fastest``, ``pid_separation``, ``ism_separation``, ``pid_heading``,
-    ``chatter``, ``rapidity``, ``ism_start_velocity`` (4.5.1 run), and
+    Keys: ``bs_fastest`` (by response time), ``bs_fastest_each_error`` (the
+    other definition of "fastest", :func:`claim_bs_fastest`),
+    ``pid_separation``, ``ism_separation``, ``pid_heading``, ``chatter``,
+    ``rapidity``, ``ism_start_velocity`` (4.5.1 run), and
     ``bs_fastest_variable``, ``pid_separation_variable``, ``chatter_variable``
     (4.5.2 run; the thesis' claims of 4.5.2). The table claims use both runs.
+    ``mode`` is the band of the convergence claims (``"desired"``: 0.66 % of the
+    desired value; ``"initial"``: of the initial error).
     """
     fixed = _as_run(fixed, "analysis-fixed")
     variable = _as_run(variable, "analysis-variable")
     tabs = {n: index_table(n, fixed if TABLE_CAPTIONS[n][1] == "analysis-fixed" else variable)
             for n in INDEX_TABLES}
     return {
-        "bs_fastest": claim_bs_fastest(fixed, condition=condition),
-        "pid_separation": claim_pid_separation_not_converging(fixed, condition=condition),
+        "bs_fastest": claim_bs_fastest(fixed, mode=mode, condition=condition),
+        "bs_fastest_each_error": claim_bs_fastest(fixed, mode=mode, definition="each error",
+                                                  condition=condition),
+        "pid_separation": claim_pid_separation_not_converging(fixed, mode=mode,
+                                                              condition=condition),
         "ism_separation": claim_ism_best_separation(tabs, condition),
         "pid_heading": claim_pid_best_heading({"4.3": tabs["4.3"]}, condition),
         "chatter": claim_chatter_at_start(fixed, condition=condition),
-        "rapidity": claim_rapidity_order(fixed, condition=condition),
+        "rapidity": claim_rapidity_order(fixed, mode=mode, condition=condition),
         "ism_start_velocity": claim_ism_high_start_velocity(fixed, condition=condition),
-        "bs_fastest_variable": claim_bs_fastest(variable, condition=condition),
-        "pid_separation_variable": claim_pid_separation_not_converging(variable,
+        "bs_fastest_variable": claim_bs_fastest(variable, mode=mode, condition=condition),
+        "pid_separation_variable": claim_pid_separation_not_converging(variable, mode=mode,
                                                                        condition=condition),
         "chatter_variable": claim_chatter_at_start(variable, window=(0.0, 0.1),
                                                    condition=condition),
@@ -307,31 +349,49 @@ def standard_conditions() -> dict[str, Variant]:
     """Conditions under which the book evaluates the claims.
 
     ``corrected``: the book's default laws; ``printed``: all three laws as
-    printed (ISM gain matrix, PID signs, BS sine); ``sampled``: the corrected
-    laws sampled at 100 Hz (zero-order hold); ``ISM S(0)=0``: the ISM integral
-    started on the surface; ``phi_d = 4 pi/3``: the 4.5.1 run with the desired
-    bearing of the 4.3 circle (the reading that reproduces most of Tables 4.2
-    and 4.3).
+    printed (ISM gain matrix, PID signs, BS sine); ``PID v_l only``: the
+    corrected ISM and BS with the printed PID structure in negative feedback
+    (``variant="structural"``), a PID that, like the thesis' law, feeds
+    forward the leader's ``v_l`` only (the corrected PID also feeds forward the
+    desired point's velocity and ``omega_l``); ``sampled 100 Hz``: the
+    corrected laws sampled at 100 Hz (zero-order hold); ``ISM S(0)=0``: the ISM
+    integral started on the surface; ``phi_d = 4 pi/3``: the 4.5.1 run with the
+    desired bearing of the 4.3 circle for all three followers; ``4 pi/3 for
+    ISM, BS``: the slip for the ISM and BS followers only, the PID at the
+    stated 2 pi/3 (:func:`~formation_lib.thesis.variants.slip_readings`);
+    ``... initial band``: that mixed slip, with Table 4.1's band read as
+    0.66 % of the initial error.
     """
     sc = load_scenario("analysis-fixed")
     ism = sc.follower("ISM").controller
     pid = sc.follower("PID").controller
     bs = sc.follower("BS").controller
+    slip = 4.0 * math.pi / 3.0
+    mixed = {"ISM": {"phi_d": slip}, "BS": {"phi_d": slip}}
     return {
         "corrected": Variant("corrected", "the book's corrected laws, continuous control"),
         "printed": Variant("printed", "the three laws as printed", {
             "ISM": IntegralSlidingMode(ism.lam, ism.k, ism.epsilon, gain_matrix="printed"),
             "PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "printed"),
             "BS": Backstepping(bs.k1, bs.k2, bs.k3, "printed")}),
+        "PID v_l only": Variant("PID v_l only", "the printed PID structure in negative "
+                                "feedback: feeds forward v_l only", {
+                                    "PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "structural")}),
         "sampled 100 Hz": Variant("sampled 100 Hz", "corrected laws, 100 Hz zero-order hold",
                                   sampling_rate=100.0),
         "ISM S(0)=0": Variant("ISM S(0)=0", "corrected laws, ISM started on its surface", {
             "ISM": IntegralSlidingMode(ism.lam, ism.k, ism.epsilon, start_on_surface=True)}),
         "phi_d = 4 pi/3": Variant("phi_d = 4 pi/3", "corrected laws, 4.5.1 run with the 4.3 "
                                   "circle's desired bearing",
-                                  followers={n: {"phi_d": 4.0 * math.pi / 3.0}
-                                             for n in CONTROLLERS},
+                                  followers={n: {"phi_d": slip} for n in CONTROLLERS},
                                   scenarios=("analysis-fixed",)),
+        "4 pi/3 for ISM, BS": Variant("4 pi/3 for ISM, BS", "the slip for the ISM and BS "
+                                      "followers, the PID at the stated 2 pi/3",
+                                      followers=mixed, scenarios=("analysis-fixed",)),
+        "4 pi/3 for ISM, BS, initial band": Variant(
+            "4 pi/3 for ISM, BS, initial band", "the mixed slip, Table 4.1's band 0.66 % of "
+            "the initial error", followers=mixed, scenarios=("analysis-fixed",),
+            band="initial"),
     }
 
 
@@ -343,13 +403,14 @@ def claim_matrix(conditions: Mapping[str, Variant] | None = None
     for label, v in conditions.items():
         fixed = run_scenario(v.apply("analysis-fixed"))
         variable = run_scenario(v.apply("analysis-variable"))
-        out[label] = evaluate_claims(fixed, variable, condition=label)
+        out[label] = evaluate_claims(fixed, variable, condition=label, mode=v.band)
     return out
 
 
 #: Short names of the claims of :func:`evaluate_claims`, with the run they are judged on.
 CLAIM_LABELS: dict[str, str] = {
-    "bs_fastest": "BS converges fastest (4.5.1)",
+    "bs_fastest": "BS converges fastest (4.5.1; response time)",
+    "bs_fastest_each_error": "BS converges fastest (4.5.1; each error)",
     "pid_separation": "PID separation does not converge (4.5.1)",
     "ism_separation": "ISM best on separation (Tables 4.2, 4.4)",
     "pid_heading": "PID best on heading (Table 4.3)",
@@ -405,21 +466,3 @@ def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
                                  str(e["reversals"]))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def claims_html(rows: Sequence[tuple[str, str, str, bool | None]]) -> str:
-    """A table of claims: ``(figure, the thesis says, we measure, holds)``.
-
-    ``holds`` is True ("holds"), False ("does not hold") or None ("not comparable").
-    """
-    verdict = {True: ("holds", "#060"), False: ("does not hold", "#b00"),
-               None: ("not comparable", "#555")}
-    body = []
-    for fig, says, measured, holds in rows:
-        word, col = verdict[holds]
-        body.append(f"<tr><td>{html.escape(fig)}</td><td>{html.escape(says)}</td>"
-                    f"<td>{html.escape(measured)}</td>"
-                    f'<td style="color:{col}"><b>{word}</b></td></tr>')
-    return ('<table class="fl-claims"><thead><tr><th>figure</th><th>the thesis says</th>'
-            "<th>our run</th><th>verdict</th></tr></thead><tbody>" + "".join(body)
-            + "</tbody></table>")

@@ -45,6 +45,7 @@ from ..geometry import wrap_angle
 from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..simulator import SimulationResult, simulate
 from .data import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
+from .report import format_value
 
 __all__ = [
     "CONTROLLERS",
@@ -63,6 +64,7 @@ __all__ = [
     "index_table",
     "convergence_table",
     "recompute_tables",
+    "band_reference",
     "tables_markdown",
     "write_tables",
 ]
@@ -201,11 +203,33 @@ def ratio(ours: float | None, thesis: float | None) -> float | None:
     return float(ours) / float(thesis)
 
 
+def band_reference(phi_d: float) -> float:
+    """The representative of a desired bearing whose fraction is its band (rad).
+
+    "0.66 % of the desired value" depends on which of the equivalent angles is
+    stored: 4 pi/3 = 4.19 rad gives a band twice as wide as its equivalent
+    -2 pi/3 = -2.09 rad. The band is defined on the representative in
+    ``[0, 2 pi)``, the form in which the thesis writes every bearing (pi/2,
+    2 pi/3, 3 pi/4, 4 pi/3), so equivalent angles give the same band and the
+    same convergence times.
+
+    Raises
+    ------
+    ParameterError
+        If ``phi_d`` is not finite, or is a multiple of 2 pi (straight ahead):
+        a band relative to a zero bearing would be empty.
+    """
+    x = float(phi_d)
+    if not np.isfinite(x):
+        raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
+    ref = x % (2.0 * np.pi)
+    if ref < 1e-12 or 2.0 * np.pi - ref < 1e-12:
+        raise ParameterError("phi_d must not be a multiple of 2 pi for a band relative to "
+                             f"the desired bearing, got {phi_d!r}")
+    return float(ref)
+
+
 # --------------------------------------------------------------------------- tables
-
-
-def _fmt(v: float | None, spec: str = ".4g", missing: str = "–") -> str:
-    return missing if v is None else format(v, spec)
 
 
 def _csv_num(v: float | None) -> str:
@@ -310,10 +334,11 @@ class IndexTable:
         head = "| Controller | | " + " | ".join(INDEX_NAMES) + " |"
         lines = [head, "|---|---|" + "---:|" * 4]
         for r in self.rows:
-            ours = ["diverged"] * 4 if r.ours is None else [_fmt(v) for v in r.ours]
+            ours = ["diverged"] * 4 if r.ours is None else [format_value(v) for v in r.ours]
             lines.append(f"| {r.controller} | ours | " + " | ".join(ours) + " |")
-            lines.append("| | thesis | " + " | ".join(_fmt(v) for v in r.thesis) + " |")
-            lines.append("| | ratio | " + " | ".join(_fmt(v, ".3g") for v in r.ratio) + " |")
+            lines.append("| | thesis | " + " | ".join(format_value(v) for v in r.thesis) + " |")
+            lines.append("| | ratio | "
+                         + " | ".join(format_value(v, ".3g") for v in r.ratio) + " |")
         return "\n".join(lines) + "\n"
 
     def to_text(self) -> str:
@@ -322,22 +347,22 @@ class IndexTable:
                  f"{self.point} point]",
                  f"{'':12s}" + "".join(f"{n:>10s}" for n in INDEX_NAMES)]
         for r in self.rows:
-            ours = ["diverged"] * 4 if r.ours is None else [_fmt(v) for v in r.ours]
+            ours = ["diverged"] * 4 if r.ours is None else [format_value(v) for v in r.ours]
             lines.append(f"{r.controller + ' ours':12s}" + "".join(f"{s:>10s}" for s in ours))
             lines.append(f"{r.controller + ' thesis':12s}"
-                         + "".join(f"{_fmt(v):>10s}" for v in r.thesis))
+                         + "".join(f"{format_value(v):>10s}" for v in r.thesis))
             lines.append(f"{r.controller + ' ratio':12s}"
-                         + "".join(f"{_fmt(v, '.3g'):>10s}" for v in r.ratio))
+                         + "".join(f"{format_value(v, '.3g'):>10s}" for v in r.ratio))
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
         cells = "".join(f"<th>{n}</th>" for n in INDEX_NAMES)
         body = []
         for r in self.rows:
-            ours = ["diverged"] * 4 if r.ours is None else [_fmt(v) for v in r.ours]
+            ours = ["diverged"] * 4 if r.ours is None else [format_value(v) for v in r.ours]
             for k, (lab, vals) in enumerate((("ours", ours),
-                                            ("thesis", [_fmt(v) for v in r.thesis]),
-                                            ("ratio", [_fmt(v, ".3g") for v in r.ratio]))):
+                                            ("thesis", [format_value(v) for v in r.thesis]),
+                                            ("ratio", [format_value(v, ".3g") for v in r.ratio]))):
                 first = f"<td rowspan='3'><b>{r.controller}</b></td>" if k == 0 else ""
                 body.append("<tr>" + first + f"<td>{lab}</td>"
                             + "".join(f"<td style='text-align:right'>{s}</td>" for s in vals)
@@ -437,11 +462,12 @@ class ConvergenceTable:
                  "h_e thesis (s) | ratio |", "|---|---:|---:|---:|---:|---:|---:|"]
         for r in self.rows:
             nv = self._never(r)
-            lines.append(f"| {r.controller} | {_fmt(r.separation, '.3g', nv)} | "
-                         f"{_fmt(r.thesis_separation, '.3g')} | "
-                         f"{_fmt(r.ratio_separation, '.3g')} | "
-                         f"{_fmt(r.bearing, '.3g', nv)} | {_fmt(r.thesis_bearing, '.3g')} | "
-                         f"{_fmt(r.ratio_bearing, '.3g')} |")
+            lines.append(f"| {r.controller} | {format_value(r.separation, '.3g', nv)} | "
+                         f"{format_value(r.thesis_separation, '.3g')} | "
+                         f"{format_value(r.ratio_separation, '.3g')} | "
+                         f"{format_value(r.bearing, '.3g', nv)} | "
+                         f"{format_value(r.thesis_bearing, '.3g')} | "
+                         f"{format_value(r.ratio_bearing, '.3g')} |")
         return "\n".join(lines) + "\n"
 
     def to_text(self) -> str:
@@ -451,12 +477,12 @@ class ConvergenceTable:
                  f"{'h_e ours':>10s}{'thesis':>8s}{'ratio':>9s}"]
         for r in self.rows:
             nv = self._never(r)
-            lines.append(f"{r.controller:5s}{_fmt(r.separation, '.3g', nv):>10s}"
-                         f"{_fmt(r.thesis_separation, '.3g'):>8s}"
-                         f"{_fmt(r.ratio_separation, '.3g'):>9s}"
-                         f"{_fmt(r.bearing, '.3g', nv):>10s}"
-                         f"{_fmt(r.thesis_bearing, '.3g'):>8s}"
-                         f"{_fmt(r.ratio_bearing, '.3g'):>9s}")
+            lines.append(f"{r.controller:5s}{format_value(r.separation, '.3g', nv):>10s}"
+                         f"{format_value(r.thesis_separation, '.3g'):>8s}"
+                         f"{format_value(r.ratio_separation, '.3g'):>9s}"
+                         f"{format_value(r.bearing, '.3g', nv):>10s}"
+                         f"{format_value(r.thesis_bearing, '.3g'):>8s}"
+                         f"{format_value(r.ratio_bearing, '.3g'):>9s}")
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
@@ -465,9 +491,9 @@ class ConvergenceTable:
         body = []
         for r in self.rows:
             nv = self._never(r)
-            vals = (_fmt(r.separation, ".3g", nv), _fmt(r.thesis_separation, ".3g"),
-                    _fmt(r.ratio_separation, ".3g"), _fmt(r.bearing, ".3g", nv),
-                    _fmt(r.thesis_bearing, ".3g"), _fmt(r.ratio_bearing, ".3g"))
+            vals = (format_value(r.separation, ".3g", nv), format_value(r.thesis_separation, ".3g"),
+                    format_value(r.ratio_separation, ".3g"), format_value(r.bearing, ".3g", nv),
+                    format_value(r.thesis_bearing, ".3g"), format_value(r.ratio_bearing, ".3g"))
             body.append(f"<tr><td><b>{r.controller}</b></td>"
                         + "".join(f"<td style='text-align:right'>{v}</td>" for v in vals)
                         + "</tr>")
@@ -538,7 +564,8 @@ def convergence_table(run: AnalysisRun | SimulationResult | None = None, *,
         A run of ``analysis-fixed`` (simulated if omitted).
     tol, mode
         The band: ``tol`` times ``|desired value|`` (``mode="desired"``, the
-        default: 0.66 % of sigma_d = 9.9 mm and of phi_d = 13.8 mrad), times
+        default: 0.66 % of sigma_d = 9.9 mm and of phi_d = 13.8 mrad, phi_d
+        taken in ``[0, 2 pi)``, see :func:`band_reference`), times
         ``|e(0)|`` (``"initial"``), or ``tol`` itself (``"absolute"``).
     horizon : float, optional
         Judge convergence on ``[0, horizon]`` only.
@@ -555,7 +582,7 @@ def convergence_table(run: AnalysisRun | SimulationResult | None = None, *,
             m = _window(res.t, horizon)
             sig = error_signals(res, name, point)
             for err, desired in (("separation", res.formation.sigma_d[i]),
-                                 ("bearing", res.formation.phi_d[i])):
+                                 ("bearing", band_reference(res.formation.phi_d[i]))):
                 ts[err] = metrics.convergence_time(res.t[m], sig[err][m], tol, mode, desired)
         rows.append(ConvergenceRow(name, ts["separation"], ts["bearing"],
                                    CONVERGENCE_TABLE_4_1["separation"][name],

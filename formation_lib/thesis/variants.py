@@ -17,6 +17,7 @@ from .data import TABLE_CAPTIONS
 from .forensics import (
     log_error,
 )
+from .report import format_value
 from .tables import (
     CONTROLLERS,
     INDEX_TABLES,
@@ -38,7 +39,13 @@ __all__ = [
     "variant_matrix_markdown",
     "scan_followers",
     "convergence_variants",
+    "SLIP_BEARING",
+    "slip_readings",
+    "slip_readings_markdown",
 ]
+
+#: The desired bearing of the thesis' 4.3 circle run (rad), the suspected slip of 4.5.1.
+SLIP_BEARING = 4.0 * math.pi / 3.0
 
 
 # --------------------------------------------------------------------------- hypotheses
@@ -69,6 +76,9 @@ class Variant:
     scenarios : tuple of str or None
         The scenarios the variant changes (``None``: all); other scenarios
         are run as they are.
+    band : {"desired", "initial", "absolute"}
+        How Table 4.1's "+-0.66 %" is read by the convergence claims
+        (:func:`formation_lib.metrics.convergence_time`).
     """
 
     name: str
@@ -80,6 +90,12 @@ class Variant:
     point: str = "front"
     duration: float | None = None
     scenarios: tuple[str, ...] | None = None
+    band: str = "desired"
+
+    def __post_init__(self):
+        if self.band not in ("desired", "initial", "absolute"):
+            raise ParameterError("band must be 'desired', 'initial' or 'absolute', "
+                                 f"got {self.band!r}")
 
     def changes(self, scenario: str) -> bool:
         """True if the variant changes the run or the reading of ``scenario``."""
@@ -293,3 +309,68 @@ def convergence_variants(run: AnalysisRun | SimulationResult | None = None,
     return [convergence_table(run, tol=tol, mode=mode) for _, tol, mode in bands]
 
 
+
+
+def slip_readings(scenario: Scenario | str = "analysis-fixed",
+                  slip: float = SLIP_BEARING) -> list[dict[str, Any]]:
+    """Three readings of 4.5.1's desired bearing, scored against Tables 4.2 and 4.3.
+
+    ``stated``: every follower at the stated ``phi_d``; ``slip, all three``:
+    every follower at ``slip``; ``slip for ISM and BS``: the ISM and BS
+    followers at ``slip``, the PID at the stated value. The three followers
+    follow the leader and do not interact, so each printed row is scored
+    against its own follower's run.
+
+    Returns
+    -------
+    list of dict
+        One per reading: ``name``, ``phi_d`` (``{follower: rad}``), ``tables``
+        (``{"4.2": IndexTable, "4.3": IndexTable}``), ``log_error``
+        (``{(table, controller): decade error}``, ``None`` if diverged) and
+        ``mean_log_error`` over the six rows (``None`` if any diverged).
+    """
+    sc = load_scenario(scenario)
+    numbers = [n for n in INDEX_TABLES if TABLE_CAPTIONS[n][1] == sc.name]
+    if not numbers:
+        raise ParameterError(f"scenario {sc.name!r} has no thesis table")
+    stated = {n: sc.follower(n).phi_d for n in CONTROLLERS}
+    readings = (("stated", stated),
+                ("slip, all three", {n: float(slip) for n in CONTROLLERS}),
+                ("slip for ISM and BS", {**stated, "ISM": float(slip), "BS": float(slip)}))
+    out = []
+    for name, phis in readings:
+        s2 = sc
+        for f, phi in phis.items():
+            s2 = s2.with_follower(f, phi_d=phi)
+        run = run_scenario(s2)
+        tabs = {n: index_table(n, run) for n in numbers}
+        errs = {(n, r.controller): log_error(r.ours, r.thesis)
+                for n in numbers for r in tabs[n].rows}
+        vals = list(errs.values())
+        mean = None if any(v is None for v in vals) else sum(vals) / len(vals)
+        out.append({"name": name, "phi_d": phis, "tables": tabs, "log_error": errs,
+                    "mean_log_error": mean})
+    return out
+
+
+def slip_readings_markdown(readings: Sequence[Mapping[str, Any]]) -> str:
+    """A Markdown table of :func:`slip_readings`: per printed row and reading, the
+    decade error and the four ratios ours / thesis; the last row the mean (best in bold)."""
+    names = [r["name"] for r in readings]
+    lines = ["| Row | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    first = readings[0]["tables"]
+    for number, tab in first.items():
+        for row in tab.rows:
+            cells = []
+            for r in readings:
+                ratios = r["tables"][number].row(row.controller).ratio
+                err = r["log_error"][(number, row.controller)]
+                cells.append(format_value(err, ".2f", "div.") + " ("
+                             + ", ".join(format_value(x, ".2g") for x in ratios) + ")")
+            lines.append(f"| {number} {row.controller} | " + " | ".join(cells) + " |")
+    means = [r["mean_log_error"] for r in readings]
+    best = min((m for m in means if m is not None), default=None)
+    cells = [("**" + format_value(m, ".2f") + "**") if m is not None and m == best
+             else format_value(m, ".2f", "div.") for m in means]
+    lines.append("| mean decade error | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
