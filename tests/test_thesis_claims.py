@@ -331,3 +331,19 @@ def test_a_pid_that_feeds_forward_v_l_only_is_unstable_at_the_thesis_gains():
     for name in ("analysis-fixed", "analysis-variable"):
         claim = T.claim_pid_separation_not_converging(T.run_scenario(cond.apply(name)))
         assert claim.holds, name
+
+
+def test_analysis_values_quote_the_conditions_the_thesis_prints_for_4_5_1():
+    # thesis 4.5.1: c = 0.1 m, u_l = (2, 1), sigma_d = 1.5 m, phi_d = 2 pi/3 (120 deg);
+    # gains lambda = 1, k = 7; kp, ki, kd = 2, 4, 0.2; k1, k2, k3 = 10, 2, 1
+    v = T.analysis_values("analysis-fixed")
+    stated = {"c": 0.1, "vl": 2.0, "wl": 1.0, "sigma-d": 1.5, "phi-d-deg": 120.0, "lam": 1.0,
+              "k": 7.0, "kp": 2.0, "ki": 4.0, "kd": 0.2, "k1": 10.0, "k2": 2.0, "k3": 1.0}
+    for key, value in stated.items():
+        assert v[key] == pytest.approx(value), key
+    # the S path starts with the leader's first segment
+    seg = fl.load_scenario("analysis-variable").leader.motion.segments()
+    w = T.analysis_values("analysis-variable")
+    assert (w["vl"], w["wl"]) == (seg[0, 1], seg[0, 2])
+    with pytest.raises(fl.ParameterError, match="ISM, PID and BS"):
+        T.analysis_values("line-ism")
