@@ -40,6 +40,8 @@ from .variants import (
 __all__ = [
     "chattering_markdown",
     "ClaimCheck",
+    "FASTEST_DEFINITIONS",
+    "response_times",
     "claim_bs_fastest",
     "claim_pid_separation_not_converging",
     "claim_best_on",
