@@ -462,3 +462,12 @@ def test_figure_claims_cover_every_section_and_render_once():
     html = T.claims_html(verdicts)
     assert html.count("<tr>") == 1 + len(verdicts) and "+-20 %" in html
     assert T.claims_html([("4.1", "a<b", "c", None)]).count("not comparable") == 1
+
+
+def test_summary_html_has_a_row_per_follower_and_marks_never():
+    s = _summary(F1={"t_sigma": 1.23456}, F2={"t_sigma": None})
+    out = T.summary_html({"ISM": s, "BS": s}, columns=("t_sigma", "peak_v"))
+    assert out.count("<tr>") == 1 + 4
+    assert "<td>1.23</td>" in out and "<td>—</td>" in out and "<th>t_σ (s)</th>" in out
+    with pytest.raises(fl.ParameterError, match="columns"):
+        T.summary_html({"ISM": s}, columns=("t_x",))

@@ -43,6 +43,9 @@ __all__ = [
     "check_claims",
     "claims_html",
     "analysis_values",
+    "SUMMARY_LABELS",
+    "SUMMARY_COLUMNS",
+    "summary_html",
 ]
 
 #: Relative slack of a claim "by T s" (a time read off a plot).
@@ -395,3 +398,50 @@ def analysis_values(scenario: Scenario | str) -> dict[str, float]:
            "kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "tau-ms": 1000.0 * pid.tau,
            "k1": bs.k1, "k2": bs.k2, "k3": bs.k3, "T": sc.duration, "dt-ms": 1000.0 * sc.dt}
     return {k: float(v) for k, v in out.items()}
+
+
+#: Column headers of :func:`summary_html`, per convergence-summary entry.
+SUMMARY_LABELS: dict[str, str] = {
+    "t_sigma": "t_σ (s)", "t_phi": "t_φ (s)", "t_v": "t_v (s)", "t_omega": "t_ω (s)",
+    "peak_v": "peak |v| (m/s)", "peak_omega": "peak |ω| (rad/s)",
+    "residual_sigma": "late |e_σ| (m)", "residual_phi": "late |e_φ| (rad)",
+    "reversals": "ω slope reversals",
+}
+#: The columns the chapter-4 pages show by default.
+SUMMARY_COLUMNS: tuple[str, ...] = ("t_sigma", "t_phi", "t_v", "t_omega", "peak_v",
+                                    "peak_omega")
+
+
+def _cell(x: float | None, digits: int) -> str:
+    if x is None:
+        return "—"
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x:.{digits}g}"
+
+
+def summary_html(summaries: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                 columns: Sequence[str] = SUMMARY_COLUMNS, digits: int = 3) -> str:
+    """Every follower of every run in one HTML table: a row per (controller, follower).
+
+    Parameters
+    ----------
+    summaries : mapping
+        ``{controller: convergence summary}``.
+    columns : sequence of str
+        Summary entries to show (headers from :data:`SUMMARY_LABELS`).
+    digits : int
+        Significant digits; "—" marks ``None`` (never converged).
+    """
+    unknown = [k for k in columns if k not in SUMMARY_LABELS]
+    if unknown:
+        raise ParameterError(f"columns must be among {list(SUMMARY_LABELS)}, got {unknown}")
+    rows = []
+    for ctrl, summary in summaries.items():
+        for name, entry in summary.items():
+            rows.append(f"<tr><td>{html.escape(ctrl)}</td><td>{html.escape(name)}</td>"
+                        + "".join(f"<td>{_cell(entry[k], digits)}</td>" for k in columns)
+                        + "</tr>")
+    head = "".join(f"<th>{SUMMARY_LABELS[k]}</th>" for k in columns)
+    return ("<table><thead><tr><th>controller</th><th>follower</th>" + head
+            + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
