@@ -8,7 +8,7 @@ claims of the three sections are :data:`FIGURE_CLAIMS`. :func:`check_claims`
 judges them on a summary and :func:`claims_html` renders the verdicts.
 
 The summary is the plain ``{follower: {key: value}}`` dictionary that
-:func:`formation_lib.interactive.display.convergence_summary` returns (keys
+:func:`formation_lib.signals.convergence_summary` returns (keys
 ``t_sigma``, ``t_phi``, ``t_v``, ``t_omega``, ``peak_v``, ``peak_omega``,
 ``residual_sigma``, ``residual_phi``, ``reversals``); this module only reads it.
 
