@@ -29,7 +29,7 @@ $(STAMP): requirements.txt pyproject.toml
 
 venv: $(STAMP)
 
-# MathJax, require.js and the widget html-manager, pinned, from the npm registry into
+# MathJax, require.js, the widget html-manager and uPlot, pinned, from the npm registry into
 # book/_static/vendor/ (git-ignored); a no-op when already there. See tools/vendor_assets.py.
 vendor:
 	$(PYTHON) tools/vendor_assets.py

@@ -21,7 +21,12 @@ The logic is separate from the widgets, so it is testable without a browser:
   range, thesis value) for a scenario and its targets;
 * :func:`thesis_values` -- ``{key: value}`` at the scenario's own values;
 * :func:`build_scenario` -- the scenario for a ``{key: value}`` dictionary
-  (raises :class:`ValueError` subclasses on invalid values);
+  (raises :class:`ValueError` subclasses on invalid values): each control's
+  :class:`Binding` objects say where its value goes in the scenario dictionary
+  (:func:`apply_values`);
+* :func:`panel_spec` -- the same controls and bindings as JSON data, which the
+  book's live panels (JavaScript, no kernel) read: one parameter model for both
+  front ends;
 * :func:`run_values` -- build and simulate, never raising for invalid values
   or a diverging run: returns a :class:`PanelOutcome` with a one-line message;
 * :func:`metrics_rows` / :func:`metrics_html` -- the live metrics table
@@ -71,7 +76,7 @@ import html
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -82,7 +87,8 @@ from .metrics import DEFAULT_TOLERANCE, follower_metrics
 from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
 from .scenario import Scenario, load_scenario
 
-__all__ = ["Control", "PanelOutcome", "PanelFrame", "PanelModel", "ControlPanel",
+__all__ = ["Control", "Binding", "BINDING_OPS", "apply_values", "panel_spec",
+           "PanelOutcome", "PanelFrame", "PanelModel", "ControlPanel",
            "panel_controls", "thesis_values", "build_scenario", "run_values", "resolve_targets",
            "metrics_rows", "metrics_html", "format_number", "control_panel", "control_tabs",
            "QP_PAIRS", "convergence_summary", "scenario_markdown", "claims_html",
@@ -114,6 +120,10 @@ class Control:
         Unit shown in the tooltip.
     group : str
         ``"controller"``, ``"formation"``, ``"leader"`` or ``"initial pose"``.
+    bindings : tuple of Binding
+        Where the control's value goes in the scenario's dictionary (the TOML/JSON
+        schema of :meth:`Scenario.to_dict`), and how: the one mapping that both
+        :func:`build_scenario` and the book's live panels (:func:`panel_spec`) apply.
     """
 
     key: str
@@ -126,12 +136,117 @@ class Control:
     options: tuple[str, ...] = ()
     unit: str = ""
     group: str = "controller"
+    bindings: tuple[Binding, ...] = ()
+
+    def with_bindings(self, *bindings: Binding) -> Control:
+        """A copy that writes its value through ``bindings``."""
+        return replace(self, bindings=tuple(bindings))
+
+
+#: How a :class:`Binding` turns a control's value ``v`` into the value at its path, given
+#: the value ``b`` found there in the scenario and the control's own value ``v0``.
+BINDING_OPS: dict[str, str] = {
+    "set": "v",
+    "radians": "v * pi / 180",
+    "shift": "b + (v - v0)",
+    "shift_radians": "b + (v - v0) * pi / 180",
+    "scale": "b * v",
+    "numerator": "integer before the '/' of v ('3/5' -> 3)",
+    "denominator": "integer after the '/' of v ('3/5' -> 5)",
+}
+
+
+@dataclass(frozen=True)
+class Binding:
+    """One place a control writes to: a path into the scenario dictionary and an operation.
+
+    ``path`` holds dictionary keys (str) and list indices (int), e.g.
+    ``("followers", 0, "controller", "lambda")``; ``op`` is a key of
+    :data:`BINDING_OPS`.
+    """
+
+    path: tuple[str | int, ...]
+    op: str = "set"
+
+    def __post_init__(self) -> None:
+        if self.op not in BINDING_OPS:
+            raise ParameterError(f"binding op must be one of {', '.join(BINDING_OPS)}, "
+                                 f"got {self.op!r}")
+
+    def to_dict(self) -> dict:
+        """``{"path": [...], "op": ...}`` (JSON)."""
+        return {"path": list(self.path), "op": self.op}
 
 
 def _slider(key, label, value, lo, hi, step, unit="", group="controller") -> Control:
     value = float(value)
     lo, hi = min(lo, value), max(hi, value)
     return Control(key, label, "float", value, float(lo), float(hi), float(step), (), unit, group)
+
+
+def _float_value(key: str, value: Any) -> float:
+    # bool is an int: a checkbox value must not pass as a gain of 1.0
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"panel value {key!r} must be a number, got {value!r}")
+    return float(value)
+
+
+def _fraction_part(key: str, value: Any, index: int) -> int:
+    try:
+        parts = [int(s) for s in str(value).split("/")]
+        if len(parts) != 2:
+            raise ValueError
+    except ValueError:
+        raise ParameterError(f"{key} must look like '3/5' (odd q <= p), got {value!r}") from None
+    return parts[index]
+
+
+def _bound_value(control: Control, binding: Binding, value: Any, base: Any) -> Any:
+    op = binding.op
+    if op in ("numerator", "denominator"):
+        return _fraction_part(control.key, value, 0 if op == "numerator" else 1)
+    if control.kind != "float":
+        if value not in control.options:
+            raise ParameterError(f"{control.key} must be one of {', '.join(control.options)}, "
+                                 f"got {value!r}")
+        return value
+    v = _float_value(control.key, value)
+    if op == "set":
+        return v
+    if op == "radians":
+        return math.radians(v)
+    if op == "shift":
+        return float(base) + (v - float(control.value))
+    if op == "shift_radians":
+        return float(base) + math.radians(v - float(control.value))
+    return float(base) * v  # scale
+
+
+def apply_values(data: Mapping[str, Any], controls: Sequence[Control],
+                 values: Mapping[str, Any]) -> dict:
+    """A copy of the scenario dictionary ``data`` with ``values`` written through the bindings.
+
+    Controls whose key is not in ``values`` leave their paths alone; a key of ``values``
+    with no control raises :class:`~formation_lib.ParameterError` naming it. Every
+    binding reads its base value from ``data`` (not from an earlier binding's result).
+    """
+    import copy
+
+    by_key = {c.key: c for c in controls}
+    unknown = set(values) - set(by_key)
+    if unknown:
+        raise ParameterError(f"unknown panel value {sorted(unknown)[0]!r}; allowed: "
+                             f"{', '.join(sorted(by_key))}")
+    out = copy.deepcopy(dict(data))
+    for key, value in values.items():
+        control = by_key[key]
+        for binding in control.bindings:
+            *head, last = binding.path
+            src, dst = data, out
+            for part in head:
+                src, dst = src[part], dst[part]
+            dst[last] = _bound_value(control, binding, value, src[last])
+    return out
 
 
 def resolve_targets(scenario: Scenario, followers: str | Sequence[str] | None = None
@@ -220,12 +335,42 @@ def _leader_controls(motion) -> list[Control]:
     return []
 
 
+def _bindings(sc: Scenario, names: Sequence[str], key: str) -> tuple[Binding, ...]:
+    """Where control ``key`` of a panel on followers ``names`` writes in ``sc.to_dict()``."""
+    index = {f.name: i for i, f in enumerate(sc.followers)}
+    targets = [("followers", index[n]) for n in names]
+    motion = sc.leader.motion
+    if key == "qp":
+        return tuple(b for t in targets for b in (Binding((*t, "controller", "q"), "numerator"),
+                                                  Binding((*t, "controller", "p"),
+                                                          "denominator")))
+    if key == "sigma_d":
+        return tuple(Binding((*t, "sigma_d")) for t in targets)
+    if key == "phi_d_deg":
+        return tuple(Binding((*t, "phi_d"), "radians") for t in targets)
+    if key in ("x0", "y0", "theta0_deg"):
+        # the first target goes to the value, the others move with it (a chain keeps its shape)
+        axis, op = {"x0": (0, "shift"), "y0": (1, "shift"),
+                    "theta0_deg": (2, "shift_radians")}[key]
+        return tuple(Binding((*t, "pose", axis), op) for t in targets)
+    if key in ("v", "omega_scale") and isinstance(motion, PiecewiseMotion):
+        col, op = (1, "set") if key == "v" else (2, "scale")
+        return tuple(Binding(("leader", "motion", "segments", k, col), op)
+                     for k in range(len(motion.segments_)))
+    if key in ("v", "omega", "omega_amplitude", "period", "size", "radius", "speed"):
+        return (Binding(("leader", "motion", key)),)
+    # controller parameters
+    return tuple(Binding((*t, "controller", key)) for t in targets)
+
+
 def panel_controls(scenario: Scenario | str, followers: str | Sequence[str] | None = None
                    ) -> tuple[Control, ...]:
     """The controls of a panel for ``scenario`` and its target ``followers``.
 
     Values are the scenario's own (for the built-in chapter-4 scenarios: the
     thesis' gains and conditions). See :func:`resolve_targets` for ``followers``.
+    Each control carries its :class:`Binding` objects: where its value goes in the
+    scenario's dictionary.
     """
     sc = load_scenario(scenario)
     names = resolve_targets(sc, followers)
@@ -241,7 +386,40 @@ def panel_controls(scenario: Scenario | str, followers: str | Sequence[str] | No
             _slider("y0", "y₀", y, y - 3.0, y + 3.0, 0.05, "m", "initial pose"),
             _slider("theta0_deg", "θ₀ (°)", round(math.degrees(th), 6), -180.0, 180.0, 5.0,
                     "deg", "initial pose")]
-    return tuple(out)
+    return tuple(c.with_bindings(*_bindings(sc, names, c.key)) for c in out)
+
+
+def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None = None
+               ) -> dict[str, Any]:
+    """A panel's parameter model as plain JSON data, free of any user interface.
+
+    The book's live panels (``book/_static/live/panel.mjs``) build their sliders
+    from it and apply it exactly as :func:`build_scenario` does: for each control
+    at value ``v`` and each of its bindings, the value at ``path`` in the scenario
+    dictionary (base value ``b``) becomes :data:`BINDING_OPS` ``[op]``.
+
+    Returns
+    -------
+    dict
+        ``{"scenario": name, "targets": [follower, ...], "controller": kind,
+        "ops": BINDING_OPS, "controls": [{"key", "label", "kind" ("float" or
+        "choice"), "value", "min", "max", "step", "options", "unit", "group",
+        "bindings": [{"path": [...], "op": ...}]}]}``.
+    """
+    sc = load_scenario(scenario)
+    names = resolve_targets(sc, followers)
+    controls = []
+    for c in panel_controls(sc, names):
+        d = {"key": c.key, "label": c.label, "kind": c.kind, "value": c.value, "unit": c.unit,
+             "group": c.group, "bindings": [b.to_dict() for b in c.bindings]}
+        if c.kind == "float":
+            d.update(min=c.min, max=c.max, step=c.step)
+        else:
+            d["options"] = list(c.options)
+        controls.append(d)
+    return {"scenario": sc.name, "targets": list(names),
+            "controller": sc.follower(names[0]).controller.spec_kind,
+            "ops": dict(BINDING_OPS), "controls": controls}
 
 
 def thesis_values(controls: Sequence[Control]) -> dict[str, Any]:
@@ -249,82 +427,20 @@ def thesis_values(controls: Sequence[Control]) -> dict[str, Any]:
     return {c.key: c.value for c in controls}
 
 
-def _qp(value: str) -> tuple[int, int]:
-    try:
-        q, p = (int(s) for s in str(value).split("/"))
-    except ValueError:
-        raise ParameterError(f"qp must look like '3/5' (odd q <= p), got {value!r}") from None
-    return q, p
-
-
-def _motion_spec(motion, values: Mapping[str, Any]) -> dict:
-    spec = motion.spec()
-    if isinstance(motion, ConstantMotion):
-        for key in ("v", "omega"):
-            if key in values:
-                spec[key] = float(values[key])
-    elif isinstance(motion, PiecewiseMotion):
-        segs = [list(r) for r in motion.segments_]
-        v = values.get("v")
-        scale = float(values.get("omega_scale", 1.0))
-        spec["segments"] = [[t0, float(v) if v is not None else vv, w * scale]
-                            for t0, vv, w in segs]
-    else:
-        for key in ("v", "omega_amplitude", "period", "size", "radius", "speed"):
-            if key in values and key in spec:
-                spec[key] = float(values[key])
-    return spec
-
-
-def _controller_spec(ctrl, values: Mapping[str, Any]) -> dict:
-    spec = ctrl.spec()
-    keys = {"ism": ("lambda", "k", "epsilon", "gain_matrix"),
-            "pid": ("kp", "ki", "kd", "variant"),
-            "backstepping": ("k1", "k2", "k3", "variant")}[ctrl.spec_kind]
-    for key in keys:
-        if key in values:
-            v = values[key]
-            spec[key] = v if isinstance(v, str) else float(v)
-    if ctrl.spec_kind == "ism" and "qp" in values:
-        spec["q"], spec["p"] = _qp(values["qp"])
-    return spec
-
-
 def build_scenario(scenario: Scenario | str, values: Mapping[str, Any],
                    followers: str | Sequence[str] | None = None) -> Scenario:
     """The scenario with the panel's ``values`` applied to the target followers.
 
-    Keys not given keep the scenario's values. Raises a :class:`ValueError`
-    subclass (:class:`~formation_lib.ScenarioError`,
+    Keys not given keep the scenario's values. The values go through the controls'
+    bindings (:func:`apply_values`), the mapping the book's live panels apply too.
+    Raises a :class:`ValueError` subclass (:class:`~formation_lib.ScenarioError`,
     :class:`~formation_lib.ParameterError`) naming the offending field.
     """
-    sc = load_scenario(scenario)
-    names = resolve_targets(sc, followers)
-    known = {c.key for c in panel_controls(sc, names)}
-    unknown = set(values) - known
-    if unknown:
-        raise ParameterError(f"unknown panel value {sorted(unknown)[0]!r}; allowed: "
-                             f"{', '.join(sorted(known))}")
-    data = sc.to_dict()
-    data["leader"]["motion"] = _motion_spec(sc.leader.motion, values)
-    first = sc.follower(names[0])
-    x0, y0, th0 = first.pose
-    dx = float(values.get("x0", x0)) - x0
-    dy = float(values.get("y0", y0)) - y0
-    dth = math.radians(float(values["theta0_deg"])) - th0 if "theta0_deg" in values else 0.0
-    for f in data["followers"]:
-        if f["name"] not in names:
-            continue
-        src = sc.follower(f["name"])
-        f["controller"] = _controller_spec(src.controller, values)
-        if "sigma_d" in values:
-            f["sigma_d"] = float(values["sigma_d"])
-        if "phi_d_deg" in values:
-            f["phi_d"] = math.radians(float(values["phi_d_deg"]))
-        x, y, th = src.pose
-        f["pose"] = [x + dx, y + dy, th + dth]
     from .scenario import scenario_from_dict
 
+    sc = load_scenario(scenario)
+    names = resolve_targets(sc, followers)
+    data = apply_values(sc.to_dict(), panel_controls(sc, names), values)
     return scenario_from_dict(data, source=sc.source)
 
 

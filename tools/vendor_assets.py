@@ -1,10 +1,11 @@
 """Fetch the book's JavaScript from the npm registry into ``book/_static/vendor/``.
 
 A default Jupyter Book page loads MathJax, require.js and the ipywidgets
-html-manager from public CDNs, so a reader offline (or behind a firewall, or
+html-manager from public CDNs (and the live panels need a plotting library), so a reader offline (or behind a firewall, or
 with a downloaded copy of the book) sees raw LaTeX and no widgets. This script
 puts pinned copies of those three packages next to the book instead; the
-book's ``_config.yml`` points at them (``mathjax_path``, ``nb_ipywidgets_js``).
+book's ``_config.yml`` points at them (``mathjax_path``, ``nb_ipywidgets_js``);
+the live panels import uPlot from ``vendor/uplot/uPlot.esm.js``.
 
 How it works
 ------------
@@ -108,6 +109,19 @@ PACKAGES: tuple[Package, ...] = (
         dest="requirejs",
         strip="package/",
         include=("require.js",),
+    ),
+    # uPlot draws the live panels' figures (book/_static/live/panel.mjs imports the ES
+    # module build); chosen over a plain canvas renderer of our own and over larger chart
+    # libraries for its redraw time on 10^4-point series (benchmarks/bench_live_panels.py).
+    Package(
+        name="uplot",
+        version="1.6.32",
+        integrity="sha512-KIMVnG68zvu5XXUbC4LQEPnhwOxBuLyW1AHtpm6IKTXImkbLgkMy+"
+        "jabjLgSLMasNuGGzQm/ep3tOkyTxpiQIw==",
+        dest="uplot",
+        strip="package/dist/",
+        include=("uPlot.esm.js", "uPlot.min.css"),
+        extra=("package/package.json", "package/LICENSE"),
     ),
 )
 
