@@ -50,6 +50,9 @@ sphinx:
     - sphinx.ext.napoleon
   local_extensions:
     offline_book: book/_ext
+    # Cells tagged fl-live: live panels (sliders re-simulated in the browser, no kernel)
+    # instead of their stored ipywidgets output; see book/live-panels.md.
+    live_panels: book/_ext
   config:
     bibtex_reference_style: author_year
     numfig: true
@@ -82,3 +85,7 @@ sphinx:
     # html-manager 1.0 calls MathJax 2's Hub.Queue; this maps it onto MathJax 3 (after MathJax).
     html_js_files:
       - ["mathjax2-hub-shim.js", {"defer": "defer"}]
+    # Wide tables, code, widgets and figures scroll inside their own box; the page never
+    # scrolls sideways (at 390 px either).
+    html_css_files:
+      - fl-layout.css

@@ -40,7 +40,11 @@ from .errors import ParameterError
 from .plotting import draw_robot
 
 __all__ = ["draw_unicycle_drive", "draw_formation_geometry", "arc_centre", "drive_frame",
-           "geometry_frame", "UnicycleDriveWidget", "FormationGeometryWidget"]
+           "geometry_frame", "drive_controls", "geometry_controls", "UnicycleDriveWidget",
+           "FormationGeometryWidget", "GEOMETRY_OFFSET"]
+
+#: How far "follower off its formation pose" moves the follower: (dx m, dy m, dtheta rad).
+GEOMETRY_OFFSET = (-0.3, 0.25, 0.6)
 
 SEGMENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
                   "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
@@ -339,6 +343,59 @@ def geometry_frame(sigma_d: float, phi_d: float, c: float, leader_heading: float
     return Frame(_png(fig), message)
 
 
+def drive_controls(v: float = 1.0, omega: float = 0.8, T: float = 2.0, c: float = 0.2):
+    """The sliders of :class:`UnicycleDriveWidget` (and of the book's live drive widget).
+
+    Returns a tuple of :class:`formation_lib.panel.Control` (keys ``v`` m/s, ``omega``
+    rad/s, ``T`` s, ``c`` m).
+    """
+    from .panel import Control
+
+    def s(key, label, value, lo, hi, step, unit):
+        return Control(key, label, "float", float(value), lo, hi, step, unit=unit, group="drive")
+
+    return (s("v", "v (m/s)", v, -2.0, 2.0, 0.1, "m/s"),
+            s("omega", "ω (rad/s)", omega, -3.0, 3.0, 0.1, "rad/s"),
+            s("T", "duration (s)", T, 0.0, 6.0, 0.1, "s"),
+            s("c", "c (m)", c, 0.0, 0.6, 0.05, "m"))
+
+
+def geometry_controls(sigma_d: float = 1.5, phi_d_deg: float = 120.0, c: float = 0.2,
+                      heading_deg: float = 30.0, perturb: bool = False):
+    """The controls of :class:`FormationGeometryWidget` (and of the book's live one).
+
+    Returns a tuple of :class:`formation_lib.panel.Control` (``sigma_d`` m, ``phi_d_deg``
+    deg, ``c`` m, ``heading_deg`` deg, and the checkbox ``perturb``: kind ``"bool"``,
+    which moves the follower by :data:`GEOMETRY_OFFSET`).
+    """
+    from .panel import Control
+
+    def s(key, label, value, lo, hi, step, unit):
+        return Control(key, label, "float", float(value), lo, hi, step, unit=unit,
+                       group="geometry")
+
+    return (s("sigma_d", "σ_d (m)", sigma_d, 0.0, 3.0, 0.05, "m"),
+            s("phi_d_deg", "φ_d (deg)", phi_d_deg, -180.0, 180.0, 5.0, "deg"),
+            s("c", "c (m)", c, 0.0, 0.6, 0.05, "m"),
+            s("heading_deg", "leader θ_l (deg)", heading_deg, -180.0, 180.0, 5.0, "deg"),
+            Control("perturb", "follower off its formation pose", "bool", bool(perturb),
+                    group="geometry"))
+
+
+def _control_widgets(controls, width: str) -> dict:
+    import ipywidgets as W
+
+    opts = {"continuous_update": False, "style": {"description_width": width}}
+    out = {}
+    for c in controls:
+        if c.kind == "bool":
+            out[c.key] = W.Checkbox(value=c.value, description=c.label)
+        else:
+            out[c.key] = W.FloatSlider(value=c.value, min=c.min, max=c.max, step=c.step,
+                                       description=c.label, **opts)
+    return out
+
+
 class _PngWidget:
     """Common plumbing: an ``ipywidgets.Image``, a status line, redraw on change."""
 
@@ -390,17 +447,7 @@ class UnicycleDriveWidget(_PngWidget):
         import ipywidgets as W
 
         self.segments: list[tuple[float, float, float]] = []
-        opts = {"continuous_update": False, "style": {"description_width": "90px"}}
-        self.sliders = {
-            "v": W.FloatSlider(value=v, min=-2.0, max=2.0, step=0.1, description="v (m/s)",
-                               **opts),
-            "omega": W.FloatSlider(value=omega, min=-3.0, max=3.0, step=0.1,
-                                   description="ω (rad/s)", **opts),
-            "T": W.FloatSlider(value=T, min=0.0, max=6.0, step=0.1, description="duration (s)",
-                               **opts),
-            "c": W.FloatSlider(value=c, min=0.0, max=0.6, step=0.05, description="c (m)",
-                               **opts),
-        }
+        self.sliders = _control_widgets(drive_controls(v, omega, T, c), "90px")
         drive = W.Button(description="drive", icon="play")
         undo = W.Button(description="undo", icon="undo")
         reset = W.Button(description="reset", icon="trash")
@@ -445,25 +492,14 @@ class FormationGeometryWidget(_PngWidget):
 
     def __init__(self, sigma_d: float = 1.5, phi_d_deg: float = 120.0, c: float = 0.2,
                  heading_deg: float = 30.0):
-        import ipywidgets as W
 
-        opts = {"continuous_update": False, "style": {"description_width": "110px"}}
-        self.sliders = {
-            "sigma_d": W.FloatSlider(value=sigma_d, min=0.0, max=3.0, step=0.05,
-                                     description="σ_d (m)", **opts),
-            "phi_d_deg": W.FloatSlider(value=phi_d_deg, min=-180.0, max=180.0, step=5.0,
-                                       description="φ_d (deg)", **opts),
-            "c": W.FloatSlider(value=c, min=0.0, max=0.6, step=0.05, description="c (m)",
-                               **opts),
-            "heading_deg": W.FloatSlider(value=heading_deg, min=-180.0, max=180.0, step=5.0,
-                                         description="leader θ_l (deg)", **opts),
-            "perturb": W.Checkbox(value=False, description="follower off its formation pose"),
-        }
+        self.sliders = _control_widgets(geometry_controls(sigma_d, phi_d_deg, c, heading_deg),
+                                        "110px")
         self._build(list(self.sliders.values()))
 
     def update(self) -> Frame:
         """Redraw in place."""
         s = {k: w.value for k, w in self.sliders.items()}
-        offset = (-0.3, 0.25, 0.6) if s["perturb"] else None
+        offset = GEOMETRY_OFFSET if s["perturb"] else None
         return self._show(geometry_frame(s["sigma_d"], np.radians(s["phi_d_deg"]), s["c"],
                                          np.radians(s["heading_deg"]), offset))

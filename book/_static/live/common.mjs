@@ -1,0 +1,140 @@
+// Pieces shared by the live panels, their worker and the tests: the parameter model's
+// bindings, number formatting, robot colours, result packing. No DOM here.
+
+/** Colours of formation_lib.plotting.robot_color (matplotlib's tab10). */
+export const TAB = {
+  "tab:blue": "#1f77b4", "tab:orange": "#ff7f0e", "tab:green": "#2ca02c",
+  "tab:red": "#d62728", "tab:purple": "#9467bd", "tab:brown": "#8c564b",
+  "tab:pink": "#e377c2", "tab:olive": "#bcbd22", "tab:cyan": "#17becf", gray: "#808080",
+};
+const FIXED = { leader: "#000000", ISM: TAB["tab:blue"], PID: TAB["tab:orange"],
+                BS: TAB["tab:green"] };
+const CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+               "tab:pink", "tab:olive", "tab:cyan"].map((k) => TAB[k]);
+
+/** Colour of robot `name`, the `index`-th robot (leader first), as in the book's figures. */
+export function robotColor(name, index) {
+  return FIXED[name] ?? CYCLE[index % CYCLE.length];
+}
+
+function fractionPart(key, value, index) {
+  const parts = String(value).split("/");
+  const n = parts.map((p) => Number.parseInt(p, 10));
+  if (parts.length !== 2 || n.some((x, i) => !Number.isInteger(x) || String(x) !== parts[i].trim())) {
+    throw new RangeError(`${key} must look like '3/5' (odd q <= p), got ${JSON.stringify(value)}`);
+  }
+  return n[index];
+}
+
+function boundValue(control, binding, value, base) {
+  const op = binding.op;
+  if (op === "numerator" || op === "denominator") {
+    return fractionPart(control.key, value, op === "numerator" ? 0 : 1);
+  }
+  if (control.kind !== "float") {
+    if (!control.options.includes(value)) {
+      throw new RangeError(`${control.key} must be one of ${control.options.join(", ")}, got ${value}`);
+    }
+    return value;
+  }
+  const v = Number(value);
+  if (typeof value === "boolean" || !Number.isFinite(v)) {
+    throw new RangeError(`panel value '${control.key}' must be a number, got ${value}`);
+  }
+  switch (op) {
+    case "set": return v;
+    case "radians": return v * Math.PI / 180;
+    case "shift": return Number(base) + (v - Number(control.value));
+    // as Python's math.radians(v - v0): the difference first, then the conversion
+    case "shift_radians": return Number(base) + (v - Number(control.value)) * (Math.PI / 180);
+    case "scale": return Number(base) * v;
+    default: throw new RangeError(`unknown binding op ${op}`);
+  }
+}
+
+/**
+ * The scenario JSON `base` with `values` ({key: value}) written through the controls'
+ * bindings: formation_lib.panel.apply_values, the same mapping build_scenario applies.
+ */
+export function applyValues(base, model, values) {
+  const byKey = new Map(model.controls.map((c) => [c.key, c]));
+  const out = structuredClone(base);
+  for (const [key, value] of Object.entries(values)) {
+    const control = byKey.get(key);
+    if (!control) throw new RangeError(`unknown panel value '${key}'`);
+    for (const b of control.bindings) {
+      let src = base, dst = out;
+      for (const part of b.path.slice(0, -1)) { src = src[part]; dst = dst[part]; }
+      const last = b.path[b.path.length - 1];
+      dst[last] = boundValue(control, b, value, src[last]);
+    }
+  }
+  return out;
+}
+
+/**
+ * Python's f"{x:.{digits}g}" (format_number of formation_lib.panel): "—" for null.
+ * Never prints NaN: a non-finite value is a bug upstream and shows as "—".
+ */
+export function formatNumber(x, digits = 4) {
+  if (x === null || x === undefined || !Number.isFinite(x)) return "—";
+  if (x === 0) return "0";
+  const exp = Math.floor(Math.log10(Math.abs(Number(x.toPrecision(digits)))));
+  let s;
+  if (exp < -4 || exp >= digits) {
+    s = x.toExponential(digits - 1).replace(/\.?0+e/, "e");
+    s = s.replace(/e([+-])(\d)$/, "e$10$2");
+  } else {
+    s = x.toFixed(Math.max(0, digits - 1 - exp));
+    if (s.includes(".")) s = s.replace(/\.?0+$/, "");
+  }
+  return s.replace(/^-/, "-");
+}
+
+/** {kind, time, robot, reason, message} of an engine error (or any thrown value). */
+export function errorInfo(err) {
+  const e = err ?? {};
+  const out = {
+    kind: e.kind ?? (e instanceof RangeError || e instanceof TypeError ? "invalid" : "error"),
+    time: Number.isFinite(e.time) ? e.time : null,
+    robot: e.robot ?? null,
+    reason: e.reason ?? null,
+    message: String(e.message ?? e),
+  };
+  return out;
+}
+
+/** One line for a failed run: when, which robot, why. */
+export function errorLine(info) {
+  const when = info.time !== null ? ` at t = ${formatNumber(info.time, 4)} s` : "";
+  const who = info.robot ? `, robot ${info.robot}` : "";
+  const why = info.reason ? `: ${info.reason}` : "";
+  const head = info.kind === "invalid" ? "invalid value" : `run stopped (${info.kind})`;
+  const tail = info.message && !why.includes(info.message) ? ` — ${info.message}` : "";
+  return `${head}${when}${who}${why}${tail}`;
+}
+
+const SIGNALS = ["x", "y", "theta", "v", "omega", "sigma", "phi"];
+
+/** The engine's result with every signal as a Float64Array, and the buffers to transfer. */
+export function packResult(raw) {
+  const buffers = [];
+  const arr = (a) => {
+    const f = a instanceof Float64Array ? a : Float64Array.from(a ?? []);
+    const copy = f.buffer.byteLength === f.byteLength ? f : f.slice();
+    if (!buffers.includes(copy.buffer)) buffers.push(copy.buffer);
+    return copy;
+  };
+  const robots = {};
+  for (const [name, sig] of Object.entries(raw.robots)) {
+    robots[name] = {};
+    for (const k of SIGNALS) if (sig[k] !== undefined) robots[name][k] = arr(sig[k]);
+  }
+  return { result: { t: arr(raw.t), robots, metrics: raw.metrics }, buffers };
+}
+
+/** wrap to [-pi, pi) as formation_lib.geometry.wrap_angle. */
+export function wrapAngle(a) {
+  const twoPi = 2 * Math.PI;
+  return ((((a + Math.PI) % twoPi) + twoPi) % twoPi) - Math.PI;
+}

@@ -1,0 +1,655 @@
+// Live panels of the static book: sliders that re-simulate a formation in the reader's
+// browser (no kernel, no network). The contract (DOM and engine) is documented in the
+// book's page "Live panels" (book/live-panels.md); in short:
+//
+//   <div class="fl-live" data-scenario=NAME data-followers="F1 F2" data-spec=JSON
+//        data-model=JSON data-thesis=JSON>          (written by book/_ext/live_panels.py)
+//
+// data-model is formation_lib.panel.panel_spec(): the sliders (key, label, range, step)
+// and, for each, the bindings that write its value into the scenario JSON (applyValues,
+// the same mapping as Python's build_scenario). The panel keeps the scenario it shows in
+// data-spec, its metric cells carry data-metric="FOLLOWER/separation/ISE" and data-value
+// (JSON: full precision, null when not defined), and every finished redraw raises the
+// event "fl-live-render" on the panel and increments its data-renders.
+import uPlot from "../vendor/uplot/uPlot.esm.js";
+import { applyValues, errorInfo, errorLine, formatNumber, robotColor, wrapAngle,
+         packResult } from "./common.mjs";
+
+const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
+const METRIC_HEAD = { ISE: "ISE", ITSE: "ITSE", IAE: "IAE", ITAE: "ITAE",
+                      convergence_time: "t_c (s)", final_error: "final" };
+const ERRORS = [["separation", "σ", "m"], ["bearing", "φ", "rad"]];
+const GROUPS = ["controller", "formation", "leader", "initial pose"];
+/** A run that has not answered after this long is cut off (the worker is terminated). */
+const RUN_LIMIT_MS = 20000;
+
+// ---------------------------------------------------------------- engine runner
+
+let engineModule = null;
+async function mainThreadEngine() {
+  engineModule ??= await import("./engine/index.mjs");
+  return engineModule;
+}
+
+/**
+ * Runs specs in a Web Worker, one at a time, always the newest one next (older waiting
+ * requests are dropped). Falls back to the main thread where module workers are missing.
+ */
+class Runner {
+  constructor() {
+    this.worker = null;
+    this.busy = null;     // {id, resolve, timer}
+    this.next = null;     // {spec, resolve}
+    this.seq = 0;
+    this.useWorker = typeof Worker !== "undefined";
+  }
+
+  _spawn() {
+    if (this.worker) return this.worker;
+    try {
+      this.worker = new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
+      this.worker.onmessage = (e) => this._done(e.data);
+      this.worker.onerror = (e) => {
+        e.preventDefault?.();
+        this._fail({ kind: "error", message: `the simulation worker failed: ${e.message || "load error"}` });
+      };
+    } catch (err) {
+      this.useWorker = false;
+      this.worker = null;
+    }
+    return this.worker;
+  }
+
+  /** Resolves with {ok, result | error, ms}; a request superseded while waiting resolves null. */
+  run(spec) {
+    return new Promise((resolve) => {
+      if (this.next) this.next.resolve(null);
+      this.next = { spec, resolve };
+      this._pump();
+    });
+  }
+
+  _pump() {
+    if (this.busy || !this.next) return;
+    const { spec, resolve } = this.next;
+    this.next = null;
+    const id = ++this.seq;
+    if (this.useWorker && this._spawn()) {
+      const timer = setTimeout(() => {
+        this.worker.terminate();
+        this.worker = null;
+        this._fail({ kind: "timeout", message: `the run took longer than ${RUN_LIMIT_MS / 1000} s and was cut off` });
+      }, RUN_LIMIT_MS);
+      this.busy = { id, resolve, timer };
+      this.worker.postMessage({ id, spec });
+      return;
+    }
+    this.busy = { id, resolve, timer: null };
+    mainThreadEngine().then((engine) => {
+      const t0 = performance.now();
+      try {
+        const { result } = packResult(engine.simulate(spec));
+        this._done({ id, ok: true, result, ms: performance.now() - t0 });
+      } catch (err) {
+        this._done({ id, ok: false, error: errorInfo(err), ms: performance.now() - t0 });
+      }
+    }, (err) => this._fail({ kind: "error", message: `the engine did not load: ${err.message}` }));
+  }
+
+  _done(msg) {
+    const busy = this.busy;
+    if (!busy || msg.id !== busy.id) return;
+    clearTimeout(busy.timer);
+    this.busy = null;
+    busy.resolve(msg);
+    this._pump();
+  }
+
+  _fail(error) {
+    if (!this.busy) return;
+    this._done({ id: this.busy.id, ok: false, error: { time: null, robot: null, reason: null, ...error }, ms: 0 });
+  }
+}
+
+const runner = new Runner();
+
+// ---------------------------------------------------------------- small DOM helpers
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "class") node.className = v;
+    else if (k === "text") node.textContent = v;
+    else node.setAttribute(k, v === true ? "" : String(v));
+  }
+  for (const c of children) if (c) node.append(c);
+  return node;
+}
+
+function decimals(step) {
+  for (let d = 0; d < 7; d++) if (Math.abs(Math.round(step * 10 ** d) - step * 10 ** d) < 1e-9) return d;
+  return 6;
+}
+
+// ---------------------------------------------------------------- figures (uPlot)
+
+const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
+               ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
+               font: "11px sans-serif", labelFont: "11px sans-serif", labelSize: 16 };
+
+function timeChart(title, ylabel, zeroLine) {
+  return {
+    title, ylabel, zeroLine,
+    opts: (width, series) => ({
+      width, height: Math.max(150, Math.round(width * 0.55)),
+      title, legend: { show: false }, cursor: { drag: { x: false, y: false }, points: { show: false } },
+      scales: { x: { time: false } },
+      axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 48 }],
+      series: [{}, ...series],
+      hooks: zeroLine ? { drawAxes: [(u) => drawZero(u)] } : {},
+    }),
+  };
+}
+
+function drawZero(u) {
+  const y = u.valToPos(0, "y", true);
+  if (!Number.isFinite(y) || y < u.bbox.top || y > u.bbox.top + u.bbox.height) return;
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.strokeStyle = "#808080";
+  ctx.lineWidth = 0.6 * devicePixelRatio;
+  ctx.beginPath();
+  ctx.moveTo(u.bbox.left, y);
+  ctx.lineTo(u.bbox.left + u.bbox.width, y);
+  ctx.stroke();
+  ctx.restore();
+}
+
+/**
+ * Path builder for x-y curves (uPlot's own builders decimate per pixel column, which
+ * assumes x increases): every point that moves at least one device pixel is joined.
+ */
+function xyPath(u, seriesIdx) {
+  const [xs, ys] = u.data[seriesIdx];
+  const stroke = new Path2D();
+  let lx = NaN, ly = NaN;
+  for (let i = 0; i < xs.length; i++) {
+    const X = u.valToPos(xs[i], "x", true), Y = u.valToPos(ys[i], "y", true);
+    if (!Number.isFinite(X) || !Number.isFinite(Y)) { lx = NaN; continue; }
+    if (Number.isNaN(lx)) stroke.moveTo(X, Y);
+    else if (Math.abs(X - lx) + Math.abs(Y - ly) < 1 && i < xs.length - 1) continue;
+    else stroke.lineTo(X, Y);
+    lx = X; ly = Y;
+  }
+  return { stroke, fill: null, clip: null, band: null, gaps: null, flags: 0 };
+}
+
+/** Bounds of every robot's path, widened on the short side to equal scales in the box. */
+function equalBounds(paths, box) {
+  let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
+  for (const [xs, ys] of paths) {
+    for (let i = 0; i < xs.length; i++) {
+      const x = xs[i], y = ys[i];
+      if (x < x0) x0 = x; if (x > x1) x1 = x;
+      if (y < y0) y0 = y; if (y > y1) y1 = y;
+    }
+  }
+  if (!Number.isFinite(x0) || !Number.isFinite(y0)) return [[-1, 1], [-1, 1]];
+  const pad = 0.05 * Math.max(x1 - x0, y1 - y0, 1e-3);
+  x0 -= pad; x1 += pad; y0 -= pad; y1 += pad;
+  const ratio = box.height / Math.max(box.width, 1);
+  const sx = Math.max(x1 - x0, 1e-6), sy = Math.max(y1 - y0, 1e-6);
+  if (sy / sx < ratio) { const e = (ratio * sx - sy) / 2; y0 -= e; y1 += e; }
+  else { const e = (sy / ratio - sx) / 2; x0 -= e; x1 += e; }
+  return [[x0, x1], [y0, y1]];
+}
+
+class Figures {
+  constructor(root) {
+    this.root = root;
+    this.legend = el("div", { class: "fl-live-legend", "aria-hidden": "true" });
+    this.pathBox = el("div", { class: "fl-live-fig fl-live-paths", role: "img",
+                               "aria-label": "paths of the leader and the followers" });
+    this.vBox = el("div", { class: "fl-live-fig", role: "img", "aria-label": "linear and angular velocities" });
+    this.eBox = el("div", { class: "fl-live-fig", role: "img", "aria-label": "bearing and separation errors" });
+    root.append(this.legend, el("div", { class: "fl-live-figs" }, this.pathBox, this.vBox, this.eBox));
+    this.specs = [
+      [this.vBox, timeChart("(a) linear velocity", "v (m/s)", false), "v", true],
+      [this.vBox, timeChart("(b) angular velocity", "omega (rad/s)", false), "omega", true],
+      [this.eBox, timeChart("(a) bearing error", "bearing error (rad)", true), "e_phi", false],
+      [this.eBox, timeChart("(b) separation error", "separation error (m)", true), "e_sigma", false],
+    ];
+    this.charts = [];
+    this.path = null;
+    this.names = null;
+    this.draws = 0;
+    this.resize = new ResizeObserver(() => this._resize());
+    this.resize.observe(root);
+  }
+
+  _width(box, n) {
+    const w = box.clientWidth || this.root.clientWidth || 600;
+    // two charts side by side when there is room, stacked on a phone
+    return n === 2 && w >= 520 ? Math.floor((w - 12) / 2) : Math.floor(w);
+  }
+
+  _resize() {
+    if (!this.charts.length) return;
+    const pw = this._width(this.pathBox, 1);
+    this.path?.setSize({ width: pw, height: Math.round(Math.min(pw * 0.75, 520)) });
+    this.charts.forEach((c, i) => {
+      const box = this.specs[i][0];
+      const w = this._width(box, 2);
+      c.setSize({ width: w, height: Math.max(150, Math.round(w * 0.55)) });
+    });
+  }
+
+  _build(names) {
+    for (const c of this.charts) c.destroy();
+    this.path?.destroy();
+    this.pathBox.textContent = "";
+    this.vBox.textContent = "";
+    this.eBox.textContent = "";
+    this.charts = [];
+    this.names = names;
+    const colors = names.map((n, k) => robotColor(n, k));
+    this.legend.textContent = "";
+    names.forEach((n, k) => {
+      this.legend.append(el("span", { class: "fl-live-key" },
+        el("i", { style: `border-top: 2px ${k === 0 ? "dashed" : "solid"} ${colors[k]}` }), n));
+    });
+    for (const [box, spec, _sig, withLeader] of this.specs) {
+      const series = names.map((n, k) => ({ label: n, stroke: colors[k], width: 1,
+                                            dash: k === 0 ? [6, 4] : undefined,
+                                            points: { show: false }, spanGaps: false }))
+                          .filter((_s, k) => withLeader || k > 0);
+      const data = [[0, 1], ...series.map(() => [0, 0])];
+      this.charts.push(new uPlot(spec.opts(this._width(box, 2), series), data, box));
+    }
+    const pw = this._width(this.pathBox, 1);
+    const self = this;
+    this.pathData = null;
+    this.path = new uPlot({
+      mode: 2, width: pw, height: Math.round(Math.min(pw * 0.75, 520)),
+      legend: { show: false }, cursor: { drag: { x: false, y: false }, points: { show: false } },
+      scales: {
+        x: { time: false, range: (u) => self._pathRange(u)[0] },
+        y: { range: (u) => self._pathRange(u)[1] },
+      },
+      axes: [{ ...AXIS, label: "x (m)" }, { ...AXIS, label: "y (m)", size: 44 }],
+      series: [{}, ...names.map((n, k) => ({ label: n, stroke: colors[k], width: k === 0 ? 1.4 : 1.1,
+                                             dash: k === 0 ? [6, 4] : undefined,
+                                             paths: xyPath,
+                                             points: { show: false }, facets: [{ scale: "x", auto: true }, { scale: "y", auto: true }] }))],
+      hooks: { draw: [(u) => self._glyphs(u)] },
+    }, [null, ...names.map(() => [[0], [0]])], this.pathBox);
+  }
+
+  _pathRange(u) {
+    const paths = this.pathData ?? [];
+    return equalBounds(paths, u.bbox.width ? u.bbox : { width: 4, height: 3 });
+  }
+
+  _glyphs(u) {
+    const g = this.glyphs;
+    if (!g) return;
+    const ctx = u.ctx;
+    const xr = u.scales.x.max - u.scales.x.min;
+    // glyph size from the extent of the paths (LiveFigure: span / 40 within [0.06, 0.5] m)
+    const size = Math.min(0.5, Math.max(0.06, xr / 40));
+    ctx.save();
+    for (const { color, poses, last } of g) {
+      for (let i = 0; i < poses.length; i++) {
+        const [x, y, th] = poses[i];
+        const pts = [[1, 0], [-0.7, 0.6], [-0.7, -0.6]].map(([a, b]) => [
+          u.valToPos(x + size * (a * Math.cos(th) - b * Math.sin(th)), "x", true),
+          u.valToPos(y + size * (a * Math.sin(th) + b * Math.cos(th)), "y", true)]);
+        ctx.beginPath();
+        ctx.moveTo(...pts[0]); ctx.lineTo(...pts[1]); ctx.lineTo(...pts[2]); ctx.closePath();
+        ctx.globalAlpha = i === poses.length - 1 && last ? 0.7 : 0.4;
+        ctx.fillStyle = color;
+        ctx.fill();
+        ctx.globalAlpha = 0.9;
+        ctx.strokeStyle = color;
+        ctx.lineWidth = 0.8 * devicePixelRatio;
+        ctx.stroke();
+      }
+    }
+    ctx.restore();
+  }
+
+  /** Draw a run: `result` (packed engine result), `spec` (for sigma_d, phi_d of the followers). */
+  draw(result, spec) {
+    const names = ["leader", ...spec.followers.map((f) => f.name)].filter((n) => result.robots[n]);
+    if (!this.names || this.names.join("\u0000") !== names.join("\u0000")) this._build(names);
+    const t = result.t;
+    const sig = {};
+    for (const [k, n] of names.entries()) {
+      const r = result.robots[n];
+      sig[n] = { v: r.v, omega: r.omega };
+      if (k > 0) {
+        const f = spec.followers.find((ff) => ff.name === n);
+        const es = new Float64Array(t.length), ep = new Float64Array(t.length);
+        for (let i = 0; i < t.length; i++) {
+          es[i] = f.sigma_d - r.sigma[i];
+          ep[i] = wrapAngle(f.phi_d - r.phi[i]);
+        }
+        sig[n].e_sigma = es;
+        sig[n].e_phi = ep;
+      }
+    }
+    this.charts.forEach((chart, i) => {
+      const [, , key, withLeader] = this.specs[i];
+      const rows = names.filter((_n, k) => withLeader || k > 0).map((n) => sig[n][key]);
+      chart.setData([t, ...rows]);
+    });
+    // glyphs every 2 s and at the end, as LiveFigure(glyph_every=2)
+    const dt = t.length > 1 ? t[1] - t[0] : 1;
+    const every = Math.max(1, Math.round(2.0 / dt));
+    this.glyphs = names.map((n, k) => {
+      const r = result.robots[n];
+      const poses = [];
+      for (let i = 0; i < t.length; i += every) poses.push([r.x[i], r.y[i], r.theta[i]]);
+      const j = t.length - 1;
+      if (j % every) poses.push([r.x[j], r.y[j], r.theta[j]]);
+      return { color: robotColor(n, k), poses, last: true };
+    });
+    this.pathData = names.map((n) => [result.robots[n].x, result.robots[n].y]);
+    this.path.setData([null, ...this.pathData]);
+    this.draws += 1;
+  }
+
+  clear() {
+    if (!this.names) return;
+    this.glyphs = null;
+    this.pathData = this.names.map(() => [[], []]);
+    this.path.setData([null, ...this.pathData]);
+    this.charts.forEach((c, i) => {
+      const n = this.names.filter((_n, k) => this.specs[i][3] || k > 0).length;
+      c.setData([[], ...Array.from({ length: n }, () => [])]);
+    });
+  }
+}
+
+// ---------------------------------------------------------------- metrics table
+
+function metricsTable(targets, followers, thesis) {
+  const table = el("table", { class: "fl-live-metrics" });
+  const head1 = el("tr", {}, el("th", { rowspan: 2, scope: "col", text: "follower" }));
+  const head2 = el("tr");
+  for (const [err, sym, unit] of ERRORS) {
+    head1.append(el("th", { colspan: METRIC_KEYS.length, scope: "colgroup",
+                            text: `${err} error e_${sym} (${unit})` }));
+    for (const k of METRIC_KEYS) head2.append(el("th", { scope: "col", text: METRIC_HEAD[k] }));
+  }
+  const body = el("tbody");
+  const tables = thesis?.tables ?? {};
+  for (const name of followers) {
+    const row = el("tr", { class: targets.includes(name) ? "fl-live-target" : null },
+                   el("th", { scope: "row", text: name }));
+    for (const [err] of ERRORS) {
+      for (const k of METRIC_KEYS) {
+        row.append(el("td", { "data-metric": `${name}/${err}/${k}`, "data-value": "null", text: "…" }));
+      }
+    }
+    body.append(row);
+    const ref = thesis?.values?.[name];
+    if (ref) {
+      const nums = [...new Set(Object.values(tables))].join(", ");
+      const trow = el("tr", { class: "fl-live-thesis" },
+                      el("th", { scope: "row", text: `thesis (Table ${nums})` }));
+      for (const [err] of ERRORS) {
+        for (const k of METRIC_KEYS) {
+          const v = ref[err]?.[k];
+          trow.append(el("td", { "data-thesis": `${name}/${err}/${k}`,
+                                 text: v === undefined ? "" : formatNumber(v) }));
+        }
+      }
+      body.append(trow);
+    }
+  }
+  table.append(el("thead", {}, head1, head2), body);
+  table.append(el("caption", { text: "Indices over the whole run; t_c: time after which the error "
+    + "stays within ±0.66 % of the desired value (—: not within the run); final: error at the end." }));
+  return table;
+}
+
+// ---------------------------------------------------------------- the panel
+
+class LivePanel {
+  constructor(root) {
+    this.root = root;
+    this.base = JSON.parse(root.dataset.spec);
+    this.model = JSON.parse(root.dataset.model);
+    this.thesis = root.dataset.thesis ? JSON.parse(root.dataset.thesis) : null;
+    this.values = {};
+    this.inputs = new Map();
+    this.renders = 0;
+    this.scheduled = false;
+    this.pendingSince = null;
+    root.dataset.renders = "0";
+    root.dataset.state = "idle";
+    root.textContent = "";
+    this._buildControls();
+    this.status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite" });
+    this.figures = new Figures(el("div", { class: "fl-live-figures" }));
+    const followers = this.base.followers.map((f) => f.name);
+    this.table = metricsTable(this.model.targets, followers, this.thesis);
+    root.append(this.controls, this.status, this.figures.root,
+                el("div", { class: "fl-live-table" }, this.table));
+    this.root.flLive = this;
+    this._queue(null);
+  }
+
+  _buildControls() {
+    const title = this.root.dataset.title;
+    const form = el("form", { class: "fl-live-controls", "aria-label": `controls of ${title}` });
+    form.addEventListener("submit", (e) => e.preventDefault());
+    const fieldsets = {};
+    for (const g of GROUPS) {
+      fieldsets[g] = el("fieldset", { class: "fl-live-group-" + g.replace(" ", "-"),
+                                      "data-group": g,
+                                      "data-followers": g === "leader" ? null : this.model.targets.join(" ") },
+                        el("legend", { text: g === "leader" ? "leader" : `${g} (${this.model.targets.join(", ")})` }));
+    }
+    for (const c of this.model.controls) {
+      const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
+      let input, readout = null;
+      if (c.kind === "float") {
+        input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
+                              value: c.value, "data-key": c.key,
+                              "aria-valuetext": `${c.value} ${c.unit}`.trim() });
+        readout = el("output", { for: id, text: c.value.toFixed(decimals(c.step)) });
+        input.addEventListener("input", () => this._changed(c, Number(input.value), input, readout));
+      } else {
+        input = el("select", { id, name: c.key, "data-key": c.key });
+        for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
+        input.addEventListener("change", () => this._changed(c, input.value, input, null));
+      }
+      const label = el("label", { for: id, title: c.unit ? `${c.key} (${c.unit})` : c.key, text: c.label });
+      fieldsets[c.group]?.append(el("div", { class: "fl-live-control" }, label, input, readout));
+      this.inputs.set(c.key, input);
+    }
+    const reset = el("button", { type: "button", class: "fl-live-reset", text: "reset to the thesis' values" });
+    reset.addEventListener("click", () => this.reset());
+    form.append(...GROUPS.map((g) => fieldsets[g]).filter((f) => f.children.length > 1), reset);
+    this.controls = form;
+  }
+
+  _changed(control, value, input, readout) {
+    this.values[control.key] = value;
+    if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
+    if (input.type === "range") input.setAttribute("aria-valuetext", `${value} ${control.unit}`.trim());
+    this._queue(performance.now());
+  }
+
+  /** Back to the scenario's own values (one redraw). */
+  reset() {
+    this.values = {};
+    for (const c of this.model.controls) {
+      const input = this.inputs.get(c.key);
+      input.value = String(c.value);
+      const out = input.parentElement.querySelector("output");
+      if (out) out.textContent = Number(c.value).toFixed(decimals(c.step));
+    }
+    this._queue(performance.now());
+  }
+
+  /** Set one control programmatically (as a reader would), then redraw. */
+  set(key, value) {
+    const c = this.model.controls.find((cc) => cc.key === key);
+    if (!c) throw new RangeError(`no control ${key}`);
+    const input = this.inputs.get(key);
+    input.value = String(value);
+    input.dispatchEvent(new Event(c.kind === "float" ? "input" : "change", { bubbles: true }));
+  }
+
+  // input events are coalesced: one simulation per animation frame at most, the newest values
+  _queue(since) {
+    if (since !== null && this.pendingSince === null) this.pendingSince = since;
+    if (this.scheduled) return;
+    this.scheduled = true;
+    requestAnimationFrame(() => {
+      this.scheduled = false;
+      this._run();
+    });
+  }
+
+  async _run() {
+    const since = this.pendingSince;
+    this.pendingSince = null;
+    let spec;
+    try {
+      spec = applyValues(this.base, this.model, this.values);
+    } catch (err) {
+      this._show({ ok: false, error: errorInfo(err), ms: 0 }, null, since, 0);
+      return;
+    }
+    this.root.dataset.state = "busy";
+    const t0 = performance.now();
+    const msg = await runner.run(spec);
+    if (msg === null) return;          // superseded by a newer request
+    this._show(msg, spec, since, performance.now() - t0);
+  }
+
+  _show(msg, spec, since, roundTrip) {
+    const t0 = performance.now();
+    if (spec) this.root.dataset.spec = JSON.stringify(spec);
+    let line;
+    if (msg.ok) {
+      this.figures.draw(msg.result, spec);
+      this._metrics(msg.result.metrics);
+      const warn = this._formationWarning(msg.result, spec);
+      const n = msg.result.t.length;
+      line = warn ? `run completed; ${warn}` : `run completed (${n} samples, simulated in ${msg.ms.toFixed(0)} ms)`;
+      this.status.className = "fl-live-status " + (warn ? "fl-live-warn" : "fl-live-ok");
+      this.root.dataset.state = "ok";
+    } else {
+      this.figures.clear();
+      this._metrics(null);
+      line = errorLine(msg.error);
+      this.status.className = "fl-live-status fl-live-error";
+      this.root.dataset.state = "error";
+      this.root.dataset.error = JSON.stringify(msg.error);
+    }
+    if (msg.ok) delete this.root.dataset.error;
+    this.status.textContent = line;
+    const now = performance.now();
+    this.renders += 1;
+    const timings = { engine: msg.ms, roundTrip, draw: now - t0,
+                      inputToDraw: since === null ? null : now - since };
+    this.lastTimings = timings;
+    this.root.dataset.renders = String(this.renders);
+    this.root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders: this.renders, ok: msg.ok, timings } }));
+  }
+
+  _metrics(metrics) {
+    for (const td of this.table.querySelectorAll("td[data-metric]")) {
+      const [name, err, key] = td.dataset.metric.split("/");
+      const v = metrics?.[name]?.[err]?.[key];
+      const ok = typeof v === "number" && Number.isFinite(v);
+      td.dataset.value = ok ? JSON.stringify(v) : "null";
+      td.textContent = ok ? formatNumber(v) : "—";
+    }
+  }
+
+  _formationWarning(result, spec) {
+    const bad = [];
+    const last = result.t.length - 1;
+    for (const f of spec.followers) {
+      const r = result.robots[f.name];
+      if (!r) continue;
+      const es = Math.abs(f.sigma_d - r.sigma[last]);
+      const ep = Math.abs(wrapAngle(f.phi_d - r.phi[last]));
+      if (es > 0.5 * f.sigma_d || ep > 0.5) {
+        bad.push(`${f.name} (final errors ${formatNumber(es, 3)} m, ${formatNumber(ep, 3)} rad)`);
+      }
+    }
+    return bad.length ? `the formation is not kept: ${bad.join(", ")}` : "";
+  }
+}
+
+// ---------------------------------------------------------------- tabs, start-up
+
+function setupTabs(group) {
+  const tabs = [...group.querySelectorAll(":scope > .fl-live-tabs > [role=tab]")];
+  const panes = [...group.querySelectorAll(":scope > [role=tabpanel]")];
+  const select = (i, focus) => {
+    tabs.forEach((t, j) => {
+      t.setAttribute("aria-selected", String(i === j));
+      t.tabIndex = i === j ? 0 : -1;
+      panes[j].hidden = i !== j;
+    });
+    if (focus) tabs[i].focus();
+    panes[i].querySelectorAll(".fl-live").forEach(start);
+  };
+  tabs.forEach((t, i) => {
+    t.tabIndex = i === 0 ? 0 : -1;
+    t.addEventListener("click", () => select(i, false));
+    t.addEventListener("keydown", (e) => {
+      const k = { ArrowRight: 1, ArrowLeft: -1 }[e.key];
+      if (k) { e.preventDefault(); select((i + k + tabs.length) % tabs.length, true); }
+      if (e.key === "Home") { e.preventDefault(); select(0, true); }
+      if (e.key === "End") { e.preventDefault(); select(tabs.length - 1, true); }
+    });
+  });
+}
+
+function start(root) {
+  if (root.flLive || root.closest("[hidden]")) return;
+  try {
+    new LivePanel(root);
+  } catch (err) {
+    root.textContent = `This live panel could not start: ${err.message}`;
+    root.dataset.state = "error";
+  }
+}
+
+function startAll() {
+  document.querySelectorAll(".fl-live-group").forEach(setupTabs);
+  // panels start when they come near the viewport (a page with many costs nothing up front)
+  const io = typeof IntersectionObserver !== "undefined" ? new IntersectionObserver((entries) => {
+    for (const e of entries) if (e.isIntersecting) { io.unobserve(e.target); start(e.target); }
+  }, { rootMargin: "400px" }) : null;
+  document.querySelectorAll(".fl-live").forEach((p) => (io ? io.observe(p) : start(p)));
+  const widgets = document.querySelectorAll(".fl-live-widget");
+  if (widgets.length) {
+    import("./widgets.mjs").then((m) => widgets.forEach((w) => m.mountWidget(w)), (err) => {
+      widgets.forEach((w) => { w.textContent = `This live widget could not start: ${err.message}`; });
+    });
+  }
+}
+
+globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
+  applyValues,
+  /** Start every panel now (tests and embedding pages that do not scroll). */
+  startAll: () => document.querySelectorAll(".fl-live").forEach(start),
+  start,
+});
+mainThreadEngine().then((engine) => {
+  globalThis.formationLive.simulate ??= engine.simulate;
+}, () => {});
+
+if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", startAll);
+else startAll();

@@ -1,0 +1,22 @@
+// Runs the formation engine off the page's main thread, so that no slider position can
+// freeze the page: a run that takes too long is cut off by terminating this worker.
+//
+// Message in:  {id, spec}               (spec: the scenario JSON, the TOML schema)
+// Message out: {id, ok: true, result, ms} or {id, ok: false, error: {kind, time, robot,
+//              reason, message}, ms}.  The result's signals travel as transferred
+//              Float64Arrays (no copy).
+import { simulate } from "./engine/index.mjs";
+import { packResult, errorInfo } from "./common.mjs";
+
+self.onmessage = (event) => {
+  const { id, spec } = event.data;
+  const t0 = performance.now();
+  try {
+    const raw = simulate(spec);
+    const ms = performance.now() - t0;
+    const { result, buffers } = packResult(raw);
+    self.postMessage({ id, ok: true, result, ms }, buffers);
+  } catch (err) {
+    self.postMessage({ id, ok: false, error: errorInfo(err), ms: performance.now() - t0 });
+  }
+};
