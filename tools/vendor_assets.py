@@ -1,9 +1,10 @@
 """Fetch the book's JavaScript from the npm registry into ``book/_static/vendor/``.
 
 A default Jupyter Book page loads MathJax, require.js and the ipywidgets
-html-manager from public CDNs (and the live panels need a plotting library), so a reader offline (or behind a firewall, or
-with a downloaded copy of the book) sees raw LaTeX and no widgets. This script
-puts pinned copies of those three packages next to the book instead; the
+html-manager from public CDNs (and the live panels need a plotting library),
+so a reader offline (or behind a firewall, or with a downloaded copy of the
+book) sees raw LaTeX and no widgets. This script puts pinned copies of those
+packages next to the book instead; the
 book's ``_config.yml`` points at them (``mathjax_path``, ``nb_ipywidgets_js``);
 the live panels import uPlot from ``vendor/uplot/uPlot.esm.js``.
 

@@ -91,7 +91,8 @@ class Runner {
         const { result } = packResult(engine.simulate(spec));
         this._done({ id, ok: true, result, ms: performance.now() - t0 });
       } catch (err) {
-        this._done({ id, ok: false, error: errorInfo(err), ms: performance.now() - t0 });
+        const partial = err?.partial?.t?.length > 1 ? packResult(err.partial).result : null;
+        this._done({ id, ok: false, error: errorInfo(err), partial, ms: performance.now() - t0 });
       }
     }, (err) => this._fail({ kind: "error", message: `the engine did not load: ${err.message}` }));
   }
@@ -427,6 +428,7 @@ class LivePanel {
     this.inputs = new Map();
     this.renders = 0;
     this.scheduled = false;
+    this.inFlight = 0;
     this.pendingSince = null;
     root.dataset.renders = "0";
     root.dataset.state = "idle";
@@ -516,6 +518,11 @@ class LivePanel {
     });
   }
 
+  /** True when nothing is scheduled or running: what is shown is the current values'. */
+  idle() {
+    return !this.scheduled && this.inFlight === 0;
+  }
+
   async _run() {
     const since = this.pendingSince;
     this.pendingSince = null;
@@ -527,8 +534,14 @@ class LivePanel {
       return;
     }
     this.root.dataset.state = "busy";
+    this.inFlight += 1;
     const t0 = performance.now();
-    const msg = await runner.run(spec);
+    let msg;
+    try {
+      msg = await runner.run(spec);
+    } finally {
+      this.inFlight -= 1;
+    }
     if (msg === null) return;          // superseded by a newer request
     this._show(msg, spec, since, performance.now() - t0);
   }
@@ -546,7 +559,8 @@ class LivePanel {
       this.status.className = "fl-live-status " + (warn ? "fl-live-warn" : "fl-live-ok");
       this.root.dataset.state = "ok";
     } else {
-      this.figures.clear();
+      if (msg.partial && spec) this.figures.draw(msg.partial, spec);
+      else this.figures.clear();
       this._metrics(null);
       line = errorLine(msg.error);
       this.status.className = "fl-live-status fl-live-error";

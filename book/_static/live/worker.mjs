@@ -17,6 +17,13 @@ self.onmessage = (event) => {
     const { result, buffers } = packResult(raw);
     self.postMessage({ id, ok: true, result, ms }, buffers);
   } catch (err) {
-    self.postMessage({ id, ok: false, error: errorInfo(err), ms: performance.now() - t0 });
+    const ms = performance.now() - t0;
+    // a stopped run carries its valid part: the panel draws it under the message
+    if (err && err.partial && err.partial.t && err.partial.t.length > 1) {
+      const { result, buffers } = packResult(err.partial);
+      self.postMessage({ id, ok: false, error: errorInfo(err), partial: result, ms }, buffers);
+    } else {
+      self.postMessage({ id, ok: false, error: errorInfo(err), ms });
+    }
   }
 };

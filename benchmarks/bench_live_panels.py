@@ -1,0 +1,251 @@
+"""Live panels in headless Chromium: engine time, slider-to-redraw time, plotting library.
+
+Builds a page of its own (no Sphinx build needed) with the live panels of §4.5.1
+(``analysis-fixed``, the ISM follower targeted) and of the figure-eight (``figure-eight-ism``),
+rendered by ``book/_ext/live_panels.py`` exactly as in the book, serves it on 127.0.0.1 and
+measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
+
+1. **engine alone**: ``simulate(spec)`` of §4.5.1 (leader and 3 followers, 10 s, dt 1 ms) on
+   the page's main thread, after warm-up runs (target <= 10 ms);
+2. **slider input to redrawn figures and metrics**: an ``input`` event on a gain slider
+   until the panel has drawn the new run (its figures and its metrics table; the panel's own
+   ``fl-live-render`` event), then until the next frame is painted; p50 and p95 over the
+   changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels;
+3. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
+   charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, against a
+   plain canvas renderer written here (axes, grid, polylines joined per device pixel).
+
+Usage: ``python benchmarks/bench_live_panels.py [--changes 40] [--runs 20]``. Needs the
+vendored assets (``make vendor``). A figure, never a test verdict. Compare with the Voilà
+round trip of the ipywidgets panel (``python benchmarks/bench_slider.py`` for the kernel
+side; ``make browser`` prints the Voilà round trips).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "book" / "_ext"))
+sys.path.insert(0, str(ROOT / "tests" / "browser"))
+
+PANELS = (("analysis-fixed", "ISM", "k"), ("figure-eight-ism", None, "k"))
+
+CANVAS_RENDERER_JS = r"""
+// A plain canvas renderer: what the panel would need without a library.
+window.plainCharts = function (host, n) {
+  const charts = [];
+  for (let i = 0; i < n; i++) {
+    const c = document.createElement('canvas');
+    c.width = 340 * devicePixelRatio; c.height = 190 * devicePixelRatio;
+    c.style.width = '340px'; c.style.height = '190px';
+    host.append(c); charts.push(c);
+  }
+  return charts;
+};
+window.plainDraw = function (canvas, xs, series, colors) {
+  const ctx = canvas.getContext('2d'), W = canvas.width, H = canvas.height;
+  const m = 30 * devicePixelRatio;
+  ctx.clearRect(0, 0, W, H);
+  let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
+  for (const [k, ys] of series.entries()) {
+    const xx = Array.isArray(xs[0]) || xs[0] instanceof Float64Array ? xs[k] : xs;
+    for (let i = 0; i < ys.length; i++) {
+      const x = xx[i], y = ys[i];
+      if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
+    }
+  }
+  const sx = (W - 2 * m) / (x1 - x0 || 1), sy = (H - 2 * m) / (y1 - y0 || 1);
+  ctx.strokeStyle = 'rgba(0,0,0,0.1)'; ctx.lineWidth = 1;
+  ctx.beginPath();
+  for (let g = 0; g <= 5; g++) {
+    const X = m + g * (W - 2 * m) / 5, Y = m + g * (H - 2 * m) / 5;
+    ctx.moveTo(X, m); ctx.lineTo(X, H - m); ctx.moveTo(m, Y); ctx.lineTo(W - m, Y);
+  }
+  ctx.stroke();
+  ctx.fillStyle = '#222'; ctx.font = `${10 * devicePixelRatio}px sans-serif`;
+  for (let g = 0; g <= 5; g++) {
+    ctx.fillText((x0 + g * (x1 - x0) / 5).toFixed(1), m + g * (W - 2 * m) / 5, H - m / 3);
+    ctx.fillText((y0 + g * (y1 - y0) / 5).toFixed(2), 2, H - m - g * (H - 2 * m) / 5);
+  }
+  for (const [k, ys] of series.entries()) {
+    const xx = Array.isArray(xs[0]) || xs[0] instanceof Float64Array ? xs[k] : xs;
+    ctx.strokeStyle = colors[k]; ctx.beginPath();
+    let lx = NaN, ly = NaN;
+    for (let i = 0; i < ys.length; i++) {
+      const X = m + (xx[i] - x0) * sx, Y = H - m - (ys[i] - y0) * sy;
+      if (Number.isNaN(lx)) ctx.moveTo(X, Y);
+      else if (Math.abs(X - lx) + Math.abs(Y - ly) < 1 && i < ys.length - 1) continue;
+      else ctx.lineTo(X, Y);
+      lx = X; ly = Y;
+    }
+    ctx.stroke();
+  }
+};
+"""
+
+MEASURE_JS = r"""async ([index, key, changes]) => {
+  const root = document.querySelectorAll('.fl-live')[index];
+  const panel = root.flLive;
+  const control = panel.model.controls.find(c => c.key === key);
+  const input = root.querySelector(`input[name='${key}']`);
+  const frame = () => new Promise(r => requestAnimationFrame(() => r()));
+  const out = {draw: [], painted: [], engine: [], roundTrip: []};
+  const values = [];
+  for (let i = 0; i < changes; i++) {
+    const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
+    const n = Math.round(f * (control.max - control.min) / control.step);
+    values.push(control.min + n * control.step);
+  }
+  for (const v of values) {
+    await frame();
+    const done = new Promise(
+      r => root.addEventListener('fl-live-render', e => r(e.detail), {once: true}));
+    const t0 = performance.now();
+    input.value = String(v);
+    input.dispatchEvent(new Event('input', {bubbles: true}));
+    const detail = await done;
+    const t1 = performance.now();
+    await frame();
+    const t2 = performance.now();
+    out.draw.push(t1 - t0); out.painted.push(t2 - t0);
+    out.engine.push(detail.timings.engine); out.roundTrip.push(detail.timings.roundTrip);
+  }
+  return out;
+}"""
+
+ENGINE_JS = r"""async ([spec, runs]) => {
+  const engine = await import('./live/engine/index.mjs');
+  for (let i = 0; i < 3; i++) engine.simulate(spec);
+  const ms = [];
+  for (let i = 0; i < runs; i++) {
+    const t0 = performance.now(); engine.simulate(spec); ms.push(performance.now() - t0);
+  }
+  return ms;
+}"""
+
+PLOT_JS = r"""async ([runs]) => {
+  const root = document.querySelectorAll('.fl-live')[0];
+  const panel = root.flLive;
+  const spec = JSON.parse(root.dataset.spec);
+  const engine = await import('./live/engine/index.mjs');
+  const common = await import('./live/common.mjs');
+  const result = common.packResult(engine.simulate(spec)).result;
+  const names = ['leader', ...spec.followers.map(f => f.name)];
+  const colors = names.map((n, k) => common.robotColor(n, k));
+  const up = [], plain = [];
+  for (let i = 0; i < runs + 3; i++) {
+    const t0 = performance.now();
+    panel.figures.draw(result, spec);
+    await null;   // uPlot commits its redraw in a microtask queued by setData: let it run
+    const t1 = performance.now();
+    if (i >= 3) up.push(t1 - t0);
+  }
+  const host = document.createElement('div'); document.body.append(host);
+  const charts = window.plainCharts(host, 5);
+  const t = result.t, R = result.robots;
+  for (let i = 0; i < runs + 3; i++) {
+    const t0 = performance.now();
+    window.plainDraw(charts[0], names.map(n => R[n].x), names.map(n => R[n].y), colors);
+    window.plainDraw(charts[1], t, names.map(n => R[n].v), colors);
+    window.plainDraw(charts[2], t, names.map(n => R[n].omega), colors);
+    const f = spec.followers;
+    const ephi = f.map(ff => R[ff.name].phi.map(p => common.wrapAngle(ff.phi_d - p)));
+    const esig = f.map(ff => R[ff.name].sigma.map(s => ff.sigma_d - s));
+    window.plainDraw(charts[3], t, ephi, colors.slice(1));
+    window.plainDraw(charts[4], t, esig, colors.slice(1));
+    const t1 = performance.now();
+    if (i >= 3) plain.push(t1 - t0);
+  }
+  return {uplot: up, plain};
+}"""
+
+
+def pct(values, q):
+    v = sorted(values)
+    return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
+
+
+def line(name, values):
+    return (f"{name:<44s} p50 {pct(values, 0.5):7.1f} ms   p95 {pct(values, 0.95):7.1f} ms   "
+            f"min {min(values):7.1f} ms   (n={len(values)})")
+
+
+def build_page(out: Path) -> None:
+    import live_panels
+
+    static = out / "_static"
+    static.mkdir(parents=True)
+    for name in ("live", "vendor"):
+        os.symlink(ROOT / "book" / "_static" / name, static / name)
+    body = "".join(live_panels.panel_html(sc, fol) for sc, fol, _k in PANELS)
+    (static / "bench.html").write_text(
+        "<!doctype html><html><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width'>"
+        "<link rel='stylesheet' href='vendor/uplot/uPlot.min.css'>"
+        "<link rel='stylesheet' href='live/panel.css'>"
+        f"<script>{CANVAS_RENDERER_JS}</script>"
+        "<script type='module' src='live/panel.mjs'></script></head>"
+        f"<body style='max-width:820px;margin:auto'>{body}</body></html>")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--changes", type=int, default=40, help="slider changes per panel")
+    parser.add_argument("--runs", type=int, default=20, help="engine / plot repetitions")
+    args = parser.parse_args(argv)
+    import live_panels
+    from browser_support import CHROMIUM_ARGS, chromium_path, static_server
+    from playwright.sync_api import sync_playwright
+
+    import formation_lib as fl
+
+    chromium = chromium_path()
+    if chromium is None:
+        print("Chromium not found (apt-get install chromium)")
+        return 1
+    tmp = Path(tempfile.mkdtemp(prefix="bench-live-"))
+    try:
+        build_page(tmp)
+        spec = live_panels.scenario_json(fl.load_scenario("analysis-fixed"))
+        with static_server(tmp / "_static") as base, sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            errors = []
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.goto(base + "bench.html", wait_until="load")
+            page.evaluate("() => formationLive.startAll()")
+            page.wait_for_function("() => [...document.querySelectorAll('.fl-live')]"
+                                   ".every(e => Number(e.dataset.renders) >= 1)", timeout=120_000)
+            version = browser.version
+            engine = page.evaluate(ENGINE_JS, [spec, args.runs])
+            print(f"Chromium {version}; live panels (book/_static/live), engine "
+                  "book/_static/live/engine\n")
+            print(line("engine alone: §4.5.1 (3 followers, 10 s, 1 ms)", engine)
+                  + "   target <= 10 ms")
+            for i, (sc, fol, key) in enumerate(PANELS):
+                m = page.evaluate(MEASURE_JS, [i, key, args.changes])
+                name = f"{sc}{':' + fol if fol else ''}"
+                print(line(f"slider {key} -> figures+metrics drawn ({name})", m["draw"])
+                      + "   targets p50 <= 30, p95 <= 60")
+                print(line(f"   ... -> next frame painted ({name})", m["painted"]))
+                print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
+            plots = page.evaluate(PLOT_JS, [args.runs])
+            print()
+            print(line("redraw 5 charts, uPlot 1.6.32 (§4.5.1 run)", plots["uplot"]))
+            print(line("redraw 5 charts, plain canvas renderer", plots["plain"]))
+            if errors:
+                print("\nconsole errors:", *errors, sep="\n  ")
+            browser.close()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,455 @@
+"""The live panels of the static book (book/_static/live/), in Chromium, offline.
+
+On every live panel of the built book (``_build/html``) and of a fixture page built with
+the book's configuration (``fixtures/live_page.md``), each slider goes to both ends and to
+the middle, by mouse and by keyboard; each dropdown through its options. After each move:
+
+* the panel redrew (its ``data-renders`` and ``data-draws`` counters moved on);
+* the metric cells changed when the scenario did, and never show NaN;
+* the values shown equal formation_lib's on the panel's ``data-spec``: ``simulate`` and
+  ``follower_metrics`` run in this process on that JSON (indices within 1e-9 relative,
+  convergence times within one step), and a run Python stops is one the panel reports as
+  stopped;
+* no console error, no request off the machine.
+
+One touch drag on a 390 px wide viewport moves a slider. The chapter-1 and chapter-2
+widgets are checked against formation_lib's kinematics and geometry.
+
+Waiting: every redraw raises an event (``fl-live-render``), which the tests wait for; the
+time limit is calibrated on the first render of the page (40 times it, at least 20 s), so
+a slow machine waits longer rather than failing, and a failure says which limit it hit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+from browser_support import BOOK_HTML, FIXTURES, ROOT, _vendor_module, require, static_server
+
+RENDERS_JS = "(el) => Number(el.dataset.renders || 0)"
+METRICS_JS = """(el) => Object.fromEntries([...el.querySelectorAll('td[data-metric]')]
+                  .map(td => [td.dataset.metric, td.dataset.value]))"""
+TABLE_TEXT_JS = "(el) => el.querySelector('.fl-live-metrics')?.textContent || ''"
+
+
+def live_pages(html_dir: Path) -> list[tuple[str, int]]:
+    """``(page, number of .fl-live panels)`` for every page of a build that has panels."""
+    out = []
+    for path in sorted(html_dir.rglob("*.html")):
+        if "_static" in path.parts or "_sources" in path.parts:
+            continue
+        n = len(re.findall(r'class="fl-live"', path.read_text(errors="replace")))
+        if n:
+            out.append((path.relative_to(html_dir).as_posix(), n))
+    return out
+
+
+@pytest.fixture(scope="session")
+def live_fixture_book(tmp_path_factory) -> Path:
+    """fixtures/live_page.md built with the book's _config.yml (executed: a text notebook)."""
+    vendor = _vendor_module()
+    require(vendor.up_to_date(), "vendored JavaScript missing: run `make vendor` (or make book)")
+    require((ROOT / "book/_static/live/engine/index.mjs").is_file(),
+            "the browser engine (book/_static/live/engine/) is missing")
+    jb = Path(sys.executable).with_name("jupyter-book")
+    require(jb.is_file(), "jupyter-book is not installed next to the test interpreter")
+    src = tmp_path_factory.mktemp("live-book")
+    config = (ROOT / "_config.yml").read_text()
+    config = re.sub(r"(?m)^(\s*execute_notebooks:).*$", r"\1 force", config)
+    (src / "_config.yml").write_text(config)
+    (src / "_toc.yml").write_text("format: jb-book\nroot: book/live_page\n")
+    book = src / "book"
+    book.mkdir()
+    for name in ("_static", "_ext", "references.bib"):
+        (book / name).symlink_to(ROOT / "book" / name)
+    shutil.copy(FIXTURES / "live_page.md", book / "live_page.md")
+    proc = subprocess.run([str(jb), "build", str(src), "-W", "-n", "--keep-going"],
+                          capture_output=True, text=True, cwd=src)
+    assert proc.returncode == 0, f"live fixture book build failed:\n{proc.stdout[-4000:]}\n" \
+                                 f"{proc.stderr[-4000:]}"
+    return src / "_build" / "html"
+
+
+# ------------------------------------------------------------------ Python's numbers
+
+
+@lru_cache(maxsize=512)
+def python_metrics(spec_json: str) -> dict | str:
+    """formation_lib's metrics on a panel's data-spec, or the message of a stopped run."""
+    import formation_lib as fl
+    from formation_lib.errors import SimulationDiverged
+    from formation_lib.metrics import follower_metrics
+    from formation_lib.scenario import scenario_from_dict
+
+    try:
+        sc = scenario_from_dict(json.loads(spec_json))
+    except ValueError as exc:
+        return f"invalid: {exc}"
+    try:
+        result = fl.simulate(sc)
+    except SimulationDiverged as exc:
+        return f"stopped: {exc}"
+    except ValueError as exc:
+        return f"invalid: {exc}"
+    from formation_lib.panel import formation_warning
+
+    return {"dt": sc.dt, "metrics": follower_metrics(result),
+            "unstable": formation_warning(result)}
+
+
+#: Runs compared loosely (see compare_with_python), printed at the end of a failing test.
+UNSTABLE: list[str] = []
+
+
+def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where: str) -> None:
+    """Every metric cell equals formation_lib's value on the same scenario."""
+    py = python_metrics(spec_json)
+    if isinstance(py, str):
+        assert state == "error", f"{where}: Python: {py}; the panel shows a completed run"
+        assert all(v == "null" for v in shown.values()), \
+            f"{where}: a stopped run must not show numbers: {shown}"
+        return
+    assert state == "ok", f"{where}: the panel reports an error but Python completes the run"
+    if py["unstable"]:
+        # A law that diverges without stopping (the formation is not kept) amplifies the
+        # last-bit differences between JavaScript's and numpy's sin/cos exponentially:
+        # 1e-16 m at t = 1 s, metres by t = 8 s on the printed PID. No 1e-9 agreement is
+        # possible there; the panel must say that the formation is not kept, like Python.
+        status = panel_status.get(where.split(", ")[0], "")
+        assert "not kept" in status, f"{where}: Python: {py['unstable']}; panel: {status!r}"
+        UNSTABLE.append(where)
+        return
+    problems = []
+    for cell, raw in shown.items():
+        name, err, key = cell.split("/")
+        want = py["metrics"][name][err][key]
+        got = json.loads(raw)
+        if key == "convergence_time":
+            if (want is None) != (got is None) or (
+                    want is not None and abs(got - want) > 1.0001 * py["dt"]):
+                problems.append(f"{cell}: shown {got}, Python {want} (one step: {py['dt']})")
+        elif got is None or not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
+            problems.append(f"{cell}: shown {got!r}, Python {want!r}")
+    assert not problems, f"{where}: the panel disagrees with formation_lib:\n  " + \
+        "\n  ".join(problems[:12])
+
+
+# ------------------------------------------------------------------ driving a panel
+
+
+class Panel:
+    """One .fl-live element on a page, with a calibrated wait for its redraws."""
+
+    def __init__(self, page, locator, where: str):
+        self.page, self.loc, self.where = page, locator, where
+        self.handle = locator.element_handle()
+        self.limit_ms = 20_000.0
+
+    def renders(self) -> int:
+        return self.page.evaluate(RENDERS_JS, self.handle)
+
+    def wait_render(self, after: int, what: str) -> None:
+        try:
+            # a redraw after the move, and none pending (several key presses may queue runs)
+            self.page.wait_for_function(
+                f"(el) => Number(el.dataset.renders || 0) > {after} && el.flLive.idle()",
+                arg=self.handle, timeout=self.limit_ms)
+        except Exception as exc:  # playwright TimeoutError
+            raise AssertionError(
+                f"{self.where}: no redraw within {self.limit_ms / 1000:.0f} s after {what} "
+                "(limit calibrated as 40 x the page's first render, at least 20 s)") from exc
+
+    def calibrate(self) -> None:
+        t = self.page.evaluate("(el) => el.flLive && el.flLive.lastTimings", self.handle) or {}
+        first = float(t.get("roundTrip") or 0.0) + float(t.get("draw") or 0.0)
+        self.limit_ms = max(20_000.0, 40.0 * first)
+
+    def state(self) -> dict:
+        return self.page.evaluate("""(el) => ({state: el.dataset.state, spec: el.dataset.spec,
+            draws: el.flLive.figures.draws, status: el.querySelector('.fl-live-status')
+            .textContent, error: el.dataset.error || null})""", self.handle)
+
+    def metrics(self) -> dict[str, str]:
+        return self.page.evaluate(METRICS_JS, self.handle)
+
+
+def open_panel(page, index: int, where: str) -> Panel:
+    """Show the index-th .fl-live of the page (selecting its tab) and wait for its first run."""
+    loc = page.locator(".fl-live").nth(index)
+    handle = loc.element_handle()
+    tab_index = page.evaluate("""(el) => {
+        const pane = el.closest('[role=tabpanel]');
+        if (!pane) return -1;
+        return [...pane.parentElement.querySelectorAll(':scope > [role=tabpanel]')].indexOf(pane);
+    }""", handle)
+    if tab_index >= 0:
+        group = loc.locator("xpath=ancestor::div[contains(@class,'fl-live-group')][1]")
+        group.locator("[role=tab]").nth(tab_index).click()
+    loc.scroll_into_view_if_needed()
+    panel = Panel(page, loc, where)
+    try:
+        page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1", arg=handle,
+                               timeout=120_000)
+    except Exception as exc:
+        raise AssertionError(f"{where}: the panel did not draw its first run within 120 s "
+                             "(engine loading and first run)") from exc
+    panel.calibrate()
+    return panel
+
+
+#: The last status line of each panel (by its description), for compare_with_python.
+panel_status: dict[str, str] = {}
+
+
+def check_move(panel: Panel, before: dict, before_metrics: dict, what: str) -> tuple[dict, dict]:
+    """After a move: redrawn, metrics changed if the scenario did, equal to Python's."""
+    now = panel.state()
+    shown = panel.metrics()
+    where = f"{panel.where}, {what}"
+    text = panel.page.evaluate(TABLE_TEXT_JS, panel.handle)
+    assert "NaN" not in text and "Infinity" not in text, f"{where}: NaN in the table: {text}"
+    if now["state"] == "ok":
+        assert now["draws"] > before["draws"], f"{where}: the figures did not redraw"
+        if now["spec"] != before["spec"] and before["state"] == "ok":
+            assert shown != before_metrics, f"{where}: the scenario changed, the metrics did not"
+    else:
+        assert now["status"].strip(), f"{where}: an error state without a message"
+        assert "\n" not in now["status"].strip(), f"{where}: the message is not one line"
+    panel_status[panel.where] = now["status"]
+    compare_with_python(shown, now["spec"], now["state"], where)
+    return now, shown
+
+
+def slider_targets(c: dict) -> list[tuple[str, float]]:
+    lo, hi, step = c["min"], c["max"], c["step"]
+    n = round((hi - lo) / step)
+    mid = lo + step * (n // 2)
+    return [("min", lo), ("max", hi), ("middle", mid)]
+
+
+def exercise_panel(page, panel: Panel) -> int:
+    """Every control of the panel through its positions; returns the number of moves."""
+    model = json.loads(panel.loc.get_attribute("data-model"))
+    state, shown = panel.state(), panel.metrics()
+    moves = 0
+    for c in model["controls"]:
+        sel = f"[name='{c['key']}']"
+        control = panel.loc.locator(sel).first
+        control.scroll_into_view_if_needed()
+        if c["kind"] != "float":
+            for option in [o for o in c["options"] if o != c["value"]] + [c["value"]]:
+                n = panel.renders()
+                control.select_option(option)
+                panel.wait_render(n, f"{c['key']} = {option}")
+                state, shown = check_move(panel, state, shown, f"{c['key']} = {option}")
+                moves += 1
+            continue
+        box = control.bounding_box()
+        assert box and box["height"] >= 44, \
+            f"{panel.where}: slider {c['key']} is {box and box['height']} px tall (< 44 px)"
+        y = box["y"] + box["height"] / 2
+        for label, value in slider_targets(c):
+            # by mouse: a click at the left end, the right end, the middle of the track
+            frac = {"min": 0.0, "max": 1.0, "middle": 0.5}[label]
+            x = box["x"] + 1 + frac * (box["width"] - 2)
+            if label != "middle" and float(control.input_value()) == pytest.approx(value):
+                continue  # already there: no input event, nothing to redraw
+            n = panel.renders()
+            page.mouse.click(x, y)
+            got = float(control.input_value())
+            if label != "middle":
+                assert got == pytest.approx(value), f"{c['key']}: mouse to {label} gave {got}"
+            panel.wait_render(n, f"mouse: {c['key']} to {label}")
+            state, shown = check_move(panel, state, shown, f"mouse: {c['key']} to {label}")
+            moves += 1
+        for label, value in slider_targets(c):
+            # by keyboard: Home, End, and from Home the arrow key to the middle
+            control.focus()
+            if float(control.input_value()) == pytest.approx(value):
+                continue
+            n = panel.renders()
+            if label == "min":
+                page.keyboard.press("Home")
+            elif label == "max":
+                page.keyboard.press("End")
+            else:
+                page.keyboard.press("Home")
+                for _ in range(round((value - c["min"]) / c["step"])):
+                    page.keyboard.press("ArrowRight")
+            got = float(control.input_value())
+            assert got == pytest.approx(value, abs=1e-9 + 1e-9 * abs(value)), \
+                f"{c['key']}: keyboard to {label} gave {got}, want {value}"
+            panel.wait_render(n, f"keyboard: {c['key']} to {label}")
+            state, shown = check_move(panel, state, shown, f"keyboard: {c['key']} to {label}")
+            moves += 1
+        # back to the scenario's value (later sliders start from the thesis' conditions)
+        n = panel.renders()
+        panel.page.evaluate("([el, k, v]) => el.flLive.set(k, v)",
+                            [panel.handle, c["key"], c["value"]])
+        panel.wait_render(n, f"{c['key']} back to {c['value']}")
+        state, shown = panel.state(), panel.metrics()
+    return moves
+
+
+def run_page_panel(new_page, base: str, page_path: str, index: int) -> None:
+    page, probe = new_page()
+    page.goto(base + page_path, wait_until="load")
+    where = f"{page_path} panel {index}"
+    panel = open_panel(page, index, where)
+    first = panel.state()
+    assert first["state"] == "ok", f"{where}: the thesis' values do not run: {first['status']}"
+    panel_status[where] = first["status"]
+    compare_with_python(panel.metrics(), first["spec"], "ok", f"{where}, initial")
+    moves = exercise_panel(page, panel)
+    assert moves > 10
+    problems = probe.problems()
+    assert not problems, f"{where}:\n  " + "\n  ".join(problems)
+
+
+# ------------------------------------------------------------------ the tests
+
+BOOK_PANELS = [(p, i) for p, n in live_pages(BOOK_HTML) for i in range(n)] \
+    if BOOK_HTML.is_dir() else []
+
+
+@pytest.mark.parametrize("page_path, index", BOOK_PANELS or [
+    pytest.param(None, None, id="no-live-panels")])
+def test_book_live_panel(book_server, new_page, page_path, index):
+    """Every live panel of the built book: every control, mouse and keyboard, Python's values."""
+    if page_path is None:
+        pytest.skip("the built book has no live panels (make book)")
+    run_page_panel(new_page, book_server, page_path, index)
+
+
+def test_fixture_live_panels(new_page, live_fixture_book):
+    """The fixture page: a tagged cell with two tabs and a directive, each panel exercised."""
+    pages = dict(live_pages(live_fixture_book))
+    assert pages.get("book/live_page.html") == 3
+    html = (live_fixture_book / "book/live_page.html").read_text()
+    assert "in Jupyter this cell shows" in html           # the input is still there
+    assert "widget-view+json" not in html                 # the stored output is not
+    assert 'type="module"' in html and "live/panel.mjs" in html
+    with static_server(live_fixture_book) as base:
+        for i in range(3):
+            run_page_panel(new_page, base, "book/live_page.html", i)
+
+
+def test_fixture_unsupported_panel_says_so(live_fixture_book):
+    """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
+    html = (live_fixture_book / "book/live_page.html").read_text()
+    note = re.search(r'<div class="fl-live-unsupported".*?</div>', html, re.S)
+    assert note, "no note for the unsupported panel"
+    assert "Monte Carlo" in note.group(0) and "needs a running Python kernel" in note.group(0)
+    assert "mybinder.org/v2/gh/" in note.group(0) and "colab.research.google.com" in note.group(0)
+
+
+def test_fixture_touch_drag_on_a_phone(browser, live_fixture_book):
+    """390 px wide, touch: a drag moves a slider and the panel redraws; figures fit the width."""
+    with static_server(live_fixture_book) as base:
+        ctx = browser.new_context(viewport={"width": 390, "height": 844}, has_touch=True,
+                                  is_mobile=True, device_scale_factor=2,
+                                  service_workers="block")
+        try:
+            page = ctx.new_page()
+            page.goto(base + "book/live_page.html", wait_until="load")
+            panel = open_panel(page, 0, "touch")
+            slider = panel.loc.locator("input[type=range]").first
+            slider.scroll_into_view_if_needed()
+            box = slider.bounding_box()
+            assert box["height"] >= 44, f"slider hit area {box['height']} px < 44 px"
+            before = float(slider.input_value())
+            n = panel.renders()
+            cdp = ctx.new_cdp_session(page)
+            y = box["y"] + box["height"] / 2
+            x0 = box["x"] + box["width"] * 0.5
+            x1 = box["x"] + box["width"] - 2
+            cdp.send("Input.dispatchTouchEvent",
+                     {"type": "touchStart", "touchPoints": [{"x": x0, "y": y}]})
+            for k in range(1, 9):
+                cdp.send("Input.dispatchTouchEvent", {"type": "touchMove", "touchPoints": [
+                    {"x": x0 + (x1 - x0) * k / 8, "y": y}]})
+            cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+            panel.wait_render(n, "a touch drag")
+            after = float(slider.input_value())
+            assert after > before, f"the touch drag did not move the slider ({before} -> {after})"
+            widths = page.evaluate("""(el) => [el.getBoundingClientRect().width,
+                ...[...el.querySelectorAll('canvas')].map(c => c.getBoundingClientRect().right),
+                document.documentElement.scrollWidth, window.innerWidth]""",
+                                   panel.handle)
+            assert max(widths[1:-2]) <= widths[-1] + 1, \
+                f"a figure is wider than the phone: {widths}"
+            assert widths[-2] <= widths[-1], f"the page scrolls sideways: {widths[-2:]}"
+        finally:
+            ctx.close()
+
+
+def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
+    """Chapter 1-2 widgets: end pose and separation/bearing equal formation_lib's."""
+    import numpy as np
+
+    from formation_lib import geometry, kinematics
+    from formation_lib.figures_geometry import GEOMETRY_OFFSET
+
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        drive = page.locator(".fl-live-widget[data-widget=unicycle-drive]")
+        geo = page.locator(".fl-live-widget[data-widget=formation-geometry]")
+        for w in (drive, geo):
+            w.scroll_into_view_if_needed()
+            page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                                   arg=w.element_handle(), timeout=60_000)
+
+        def quantities(w):
+            return {q.get_attribute("data-quantity"): json.loads(q.get_attribute("data-value"))
+                    for q in w.locator("[data-quantity]").all()}
+
+        def move(w, key, frac):
+            s = w.locator(f"input[name={key}]")
+            s.scroll_into_view_if_needed()
+            b = s.bounding_box()
+            n = int(w.get_attribute("data-renders"))
+            page.mouse.click(b["x"] + 1 + frac * (b["width"] - 2), b["y"] + b["height"] / 2)
+            page.wait_for_function(f"(el) => Number(el.dataset.renders) > {n}",
+                                   arg=w.element_handle(), timeout=20_000)
+
+        # drive: one committed segment, then a preview at other slider values
+        drive.locator("button[name=drive]").click()
+        move(drive, "omega", 0.0)
+        move(drive, "T", 1.0)
+        vals = json.loads(drive.get_attribute("data-values"))
+        pose = np.zeros(3)
+        for v, w, T in vals["segments"] + [[vals["v"], vals["omega"], vals["T"]]]:
+            pose = kinematics.exact_step(pose, (v, w), T)
+        q = quantities(drive)
+        assert q["segments"] == 1
+        assert (q["end_x"], q["end_y"]) == pytest.approx(tuple(pose[:2]), abs=1e-12)
+        assert q["end_theta"] == pytest.approx(float(geometry.wrap_angle(pose[2])), abs=1e-12)
+        # geometry: follower off its pose, another bearing and heading
+        geo.locator("input[name=perturb]").check()
+        move(geo, "phi_d_deg", 0.25)
+        move(geo, "heading_deg", 0.9)
+        vals = json.loads(geo.get_attribute("data-values"))
+        thl, phid = math.radians(vals["heading_deg"]), math.radians(vals["phi_d_deg"])
+        lp = np.array([0.0, 0.0, thl])
+        fp = geometry.pose_from_separation_bearing(lp, vals["sigma_d"], phid, thl, vals["c"])
+        fp = fp + np.asarray(GEOMETRY_OFFSET)
+        sigma, phi = geometry.separation_bearing(lp, fp, vals["c"])
+        q = quantities(geo)
+        assert q["sigma"] == pytest.approx(float(sigma), abs=1e-12)
+        assert q["phi"] == pytest.approx(float(phi), abs=1e-12)
+        assert q["gamma"] == pytest.approx(float(geometry.relative_orientation(phi, thl, fp[2])),
+                                           abs=1e-12)
+        # a singular value gives a message, not a figure
+        move(geo, "sigma_d", 0.0)
+        assert geo.get_attribute("data-state") == "error"
+        assert "sigma_d must be > 0" in geo.locator(".fl-live-status").inner_text()
+        assert not probe.problems(), probe.problems()
