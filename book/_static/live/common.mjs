@@ -43,7 +43,7 @@ function boundValue(control, binding, value, base) {
   }
   switch (op) {
     case "set": return v;
-    case "radians": return v * Math.PI / 180;
+    case "radians": return v * (Math.PI / 180);   // as math.radians: v * (pi / 180)
     case "shift": return Number(base) + (v - Number(control.value));
     // as Python's math.radians(v - v0): the difference first, then the conversion
     case "shift_radians": return Number(base) + (v - Number(control.value)) * (Math.PI / 180);

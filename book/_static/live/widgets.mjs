@@ -163,7 +163,7 @@ function drawGeometry(state) {
                       + `axle centre and the bearing is undefined, got ${sigma_d}` };
   }
   if (!(c > 0)) return { message: `c must be > 0 m: at c = 0 the front point is the axle centre and det F = c / sigma = 0, got ${c}` };
-  const thl = heading_deg * Math.PI / 180, phid = phi_d_deg * Math.PI / 180;
+  const thl = heading_deg * (Math.PI / 180), phid = phi_d_deg * (Math.PI / 180);
   const lp = [0, 0, thl];
   law.desired_point(0, 0, thl, sigma_d, phid);
   const Pd = [$R[0], $R[1]];
