@@ -46,4 +46,5 @@ parts:
     chapters:
       - file: notebooks/appendix-errata
       - file: book/api
+      - file: book/live-panels
       - file: book/bibliography

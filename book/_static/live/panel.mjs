@@ -20,8 +20,10 @@ const METRIC_HEAD = { ISE: "ISE", ITSE: "ITSE", IAE: "IAE", ITAE: "ITAE",
                       convergence_time: "t_c (s)", final_error: "final" };
 const ERRORS = [["separation", "σ", "m"], ["bearing", "φ", "rad"]];
 const GROUPS = ["controller", "formation", "leader", "initial pose"];
-/** A run that has not answered after this long is cut off (the worker is terminated). */
-const RUN_LIMIT_MS = 20000;
+/** Computing time a run may take in the worker before the engine cuts it off (with a message). */
+const RUN_BUDGET_MS = 20000;
+/** A worker that has not answered after this long is terminated (the last resort). */
+const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
 
 // ---------------------------------------------------------------- engine runner
 
@@ -81,7 +83,7 @@ class Runner {
         this._fail({ kind: "timeout", message: `the run took longer than ${RUN_LIMIT_MS / 1000} s and was cut off` });
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer };
-      this.worker.postMessage({ id, spec });
+      this.worker.postMessage({ id, spec, budgetMs: RUN_BUDGET_MS });
       return;
     }
     this.busy = { id, resolve, timer: null };

@@ -9,10 +9,12 @@ import { simulate } from "./engine/index.mjs";
 import { packResult, errorInfo } from "./common.mjs";
 
 self.onmessage = (event) => {
-  const { id, spec } = event.data;
+  const { id, spec, budgetMs } = event.data;
   const t0 = performance.now();
   try {
-    const raw = simulate(spec);
+    // Off the main thread a long run freezes nothing: the engine's own budget (meant for
+    // runs on the page's thread) is raised to the panel's limit.
+    const raw = simulate(spec, budgetMs ? { timeBudgetMs: budgetMs } : {});
     const ms = performance.now() - t0;
     const { result, buffers } = packResult(raw);
     self.postMessage({ id, ok: true, result, ms }, buffers);
