@@ -81,36 +81,64 @@ def live_fixture_book(tmp_path_factory) -> Path:
 # ------------------------------------------------------------------ Python's numbers
 
 
-@lru_cache(maxsize=512)
-def python_metrics(spec_json: str) -> dict | str:
-    """formation_lib's metrics on a panel's data-spec, or the message of a stopped run."""
+#: How far the sensitivity probe moves every follower's start (m): a few units in the last
+#: place of the coordinates, the size of the differences between JavaScript's and numpy's
+#: sin, cos and atan2.
+PROBE = 1e-15
+#: The comparison allows this many times the probe's effect (and never less than 1e-9).
+SENSITIVITY_FACTOR = 100.0
+
+
+def _run(spec: dict):
     import formation_lib as fl
-    from formation_lib.errors import SimulationDiverged
     from formation_lib.metrics import follower_metrics
+    from formation_lib.panel import formation_warning
     from formation_lib.scenario import scenario_from_dict
 
+    sc = scenario_from_dict(spec)
+    result = fl.simulate(sc)
+    return sc, follower_metrics(result), formation_warning(result)
+
+
+@lru_cache(maxsize=512)
+def python_metrics(spec_json: str) -> dict | str:
+    """formation_lib's metrics on a panel's data-spec (or the message of a stopped run),
+    and how much they move when every follower starts PROBE m away (the run's own
+    sensitivity to last-bit differences, which sets the tolerance of the comparison)."""
+    from formation_lib.errors import SimulationDiverged
+
+    spec = json.loads(spec_json)
     try:
-        sc = scenario_from_dict(json.loads(spec_json))
-    except ValueError as exc:
-        return f"invalid: {exc}"
-    try:
-        result = fl.simulate(sc)
+        sc, metrics, warning = _run(spec)
     except SimulationDiverged as exc:
         return f"stopped: {exc}"
     except ValueError as exc:
         return f"invalid: {exc}"
-    from formation_lib.panel import formation_warning
+    probe = json.loads(spec_json)
+    for f in probe["followers"]:
+        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1] - PROBE, f["pose"][2]]
+    try:
+        _sc, moved, _w = _run(probe)
+    except (SimulationDiverged, ValueError):
+        moved = None
+    return {"dt": sc.dt, "metrics": metrics, "moved": moved, "unstable": warning}
 
-    return {"dt": sc.dt, "metrics": follower_metrics(result),
-            "unstable": formation_warning(result)}
 
-
-#: Runs compared loosely (see compare_with_python), printed at the end of a failing test.
-UNSTABLE: list[str] = []
+def _tolerance(want, moved) -> float:
+    if moved is None:
+        return math.inf                      # the probe itself stopped: no digit is reliable
+    spread = abs(moved - want) / max(abs(want), 1e-300)
+    return max(1e-9, SENSITIVITY_FACTOR * spread)
 
 
 def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where: str) -> None:
-    """Every metric cell equals formation_lib's value on the same scenario."""
+    """Every metric cell equals formation_lib's value on the same scenario.
+
+    Within 1e-9 relative on a well-conditioned run; where Python's own result moves when
+    the start moves by a few units in the last place (a stiff transient, a diverging law),
+    within 100 times that movement. Convergence times within one step (or the probe's
+    spread).
+    """
     py = python_metrics(spec_json)
     if isinstance(py, str):
         assert state == "error", f"{where}: Python: {py}; the panel shows a completed run"
@@ -119,27 +147,36 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
         return
     assert state == "ok", f"{where}: the panel reports an error but Python completes the run"
     if py["unstable"]:
-        # A law that diverges without stopping (the formation is not kept) amplifies the
-        # last-bit differences between JavaScript's and numpy's sin/cos exponentially:
-        # 1e-16 m at t = 1 s, metres by t = 8 s on the printed PID. No 1e-9 agreement is
-        # possible there; the panel must say that the formation is not kept, like Python.
         status = panel_status.get(where.split(", ")[0], "")
         assert "not kept" in status, f"{where}: Python: {py['unstable']}; panel: {status!r}"
-        UNSTABLE.append(where)
-        return
-    problems = []
+    problems, loose = [], 0
     for cell, raw in shown.items():
         name, err, key = cell.split("/")
         want = py["metrics"][name][err][key]
+        moved = None if py["moved"] is None else py["moved"][name][err][key]
         got = json.loads(raw)
         if key == "convergence_time":
-            if (want is None) != (got is None) or (
-                    want is not None and abs(got - want) > 1.0001 * py["dt"]):
-                problems.append(f"{cell}: shown {got}, Python {want} (one step: {py['dt']})")
-        elif got is None or not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
-            problems.append(f"{cell}: shown {got!r}, Python {want!r}")
+            if py["moved"] is not None and (moved is None) != (want is None):
+                loose += 1
+                continue                     # the probe flips it: not a reliable number
+            slack = 1.0001 * py["dt"] + (0.0 if moved is None or want is None
+                                         else SENSITIVITY_FACTOR * abs(moved - want))
+            if (want is None) != (got is None) or (want is not None and abs(got - want) > slack):
+                problems.append(f"{cell}: shown {got}, Python {want} (allowed {slack:g} s)")
+            continue
+        tol = _tolerance(want, moved)
+        loose += tol > 1e-9
+        if got is None or not math.isclose(got, want, rel_tol=tol, abs_tol=1e-12):
+            problems.append(f"{cell}: shown {got!r}, Python {want!r} (relative tolerance "
+                            f"{tol:.2g} from the probe: {moved!r})")
+    if loose:
+        LOOSE.append(f"{where}: {loose} values compared at the run's own sensitivity")
     assert not problems, f"{where}: the panel disagrees with formation_lib:\n  " + \
         "\n  ".join(problems[:12])
+
+
+#: Comparisons made at a tolerance set by the run's sensitivity (printed in failures).
+LOOSE: list[str] = []
 
 
 # ------------------------------------------------------------------ driving a panel
