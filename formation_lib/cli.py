@@ -1,6 +1,15 @@
-"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,reproduce}``.
+"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,export,...}``.
 
-Errors in the user's input print one line to stderr and exit with status 2.
+Every command that takes a scenario accepts a built-in name, a TOML file or a
+JSON file (``export`` writes one: the scenario as the book's live panels keep it).
+
+Errors in the user's input print one line to stderr and exit with status 2; a
+simulation that diverges prints when, which robot and why and exits with status 3.
+
+The core defines the simulation commands; a layer above it adds its own as a
+:class:`Command` (``reproduce`` comes from :mod:`formation_lib.thesis.reproduce`),
+and ``python -m formation_lib`` (:mod:`formation_lib.__main__`) assembles them, so
+the core never imports the layers.
 """
 
 from __future__ import annotations
@@ -9,7 +18,8 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from .errors import SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
@@ -69,14 +79,42 @@ def _cmd_metrics(args) -> int:
     return 0
 
 
-def _cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
-
-    reproduce(args.out, progress=not args.quiet)
+def _cmd_export(args) -> int:
+    text = load_scenario(args.scenario).to_json() + "\n"
+    if args.out in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+@dataclass(frozen=True)
+class Command:
+    """A sub-command contributed by a layer above the core.
+
+    Attributes
+    ----------
+    name : str
+        The sub-command (``python -m formation_lib NAME``).
+    help : str
+        One line for ``--help``.
+    add_arguments : callable
+        ``add_arguments(parser)`` declares its options on an ``argparse`` sub-parser.
+    run : callable
+        ``run(args) -> int``: the exit status; it raises ``ValueError`` or ``OSError``
+        for bad input (exit 2) and :class:`~formation_lib.SimulationDiverged` (exit 3).
+    """
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
+    """The argument parser of the core commands plus ``commands``."""
     p = argparse.ArgumentParser(prog="python -m formation_lib",
                                 description="Leader-follower formation control: simulate the "
                                             "thesis' scenarios, compute metrics, reproduce "
@@ -85,26 +123,31 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=_cmd_scenarios)
     s = sub.add_parser("simulate", help="simulate a scenario, write long-format CSV")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--csv", metavar="OUT.csv", help="output file (default: stdout)")
     s.set_defaults(func=_cmd_simulate)
     s = sub.add_parser("metrics", help="ISE, ITSE, IAE, ITAE and convergence times")
-    s.add_argument("scenario", help="built-in name or path to a TOML file")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--json", action="store_true", help="print JSON")
     s.add_argument("--tol", type=float, default=DEFAULT_TOLERANCE,
                    help="convergence band (relative, default 0.0066 = 0.66 %%)")
     s.add_argument("--mode", choices=("desired", "initial", "absolute"), default="desired",
                    help="band relative to the desired value, the initial error, or absolute")
     s.set_defaults(func=_cmd_metrics)
-    s = sub.add_parser("reproduce", help="write every chapter-4 figure and table")
-    s.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.set_defaults(func=_cmd_reproduce)
+    s = sub.add_parser("export", help="print a scenario as JSON (the keys of the TOML schema)")
+    s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
+    s.add_argument("--out", metavar="FILE.json", help="output file (default: stdout)")
+    s.set_defaults(func=_cmd_export)
+    for command in commands:
+        s = sub.add_parser(command.name, help=command.help)
+        command.add_arguments(s)
+        s.set_defaults(func=command.run)
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) -> int:
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser(commands)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
@@ -117,8 +160,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SimulationDiverged as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # before OSError, of which it is a subclass
+        return 0
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:
-        return 0

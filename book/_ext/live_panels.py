@@ -8,8 +8,8 @@ still shows the ipywidgets panel. What to render comes from the cell's metadata 
 
 ``{"panels": [{"scenario": "line-ism", "followers": "ISM", "title": "ISM"}, ...]}``
     One chapter-4 panel per entry (several: one tab each). ``followers`` is what
-    :func:`formation_lib.panel.resolve_targets` accepts (default: every follower with the
-    first one's controller kind); ``title`` names the tab.
+    :func:`formation_lib.interactive.params.resolve_targets` accepts (default: every
+    follower with the first one's controller kind); ``title`` names the tab.
 ``{"widget": "unicycle-drive" | "formation-geometry", "values": {...}}``
     The chapter-1 drive widget or the chapter-2 geometry widget, with its starting values.
 ``{"unsupported": "why"}``
@@ -17,8 +17,8 @@ still shows the ipywidgets panel. What to render comes from the cell's metadata 
     and offers the Binder and Colab buttons for the notebook instead of dead sliders.
 
 The panel HTML carries the scenario (``data-spec``, the JSON of
-:meth:`formation_lib.Scenario.to_dict`), the parameter model
-(``data-model``, :func:`formation_lib.panel.panel_spec`: sliders, ranges, labels and the
+:meth:`formation_lib.Scenario.to_dict`), the parameter model (``data-model``,
+:func:`formation_lib.interactive.params.panel_spec`: sliders, ranges, labels and the
 bindings of each slider into the scenario) and the thesis' values where it gives them
 (``data-thesis``); ``book/_static/live/panel.mjs`` (added, as a module script, only to
 the pages that have panels) builds the sliders and figures from them. The contract is
@@ -110,7 +110,7 @@ def panel_html(scenario: str, followers: str | list[str] | None = None,
                title: str | None = None) -> str:
     """The HTML of one live chapter-4 panel (see the module docstring)."""
     import formation_lib as fl
-    from formation_lib.panel import panel_spec
+    from formation_lib.interactive.params import panel_spec
 
     sc = fl.load_scenario(scenario)
     model = panel_spec(sc, followers)
@@ -130,7 +130,7 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     """The HTML of the chapter-1 or chapter-2 live widget."""
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
-    from formation_lib import figures_geometry as fg
+    from formation_lib.interactive import widgets as fg
 
     controls = (fg.drive_controls if widget == "unicycle-drive" else fg.geometry_controls)(
         **(values or {}))

@@ -91,8 +91,8 @@ SENSITIVITY_FACTOR = 100.0
 
 def _run(spec: dict):
     import formation_lib as fl
+    from formation_lib.interactive.panel import formation_warning
     from formation_lib.metrics import follower_metrics
-    from formation_lib.panel import formation_warning
     from formation_lib.scenario import scenario_from_dict
 
     sc = scenario_from_dict(spec)
@@ -433,7 +433,7 @@ def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
     import numpy as np
 
     from formation_lib import geometry, kinematics
-    from formation_lib.figures_geometry import GEOMETRY_OFFSET
+    from formation_lib.interactive.widgets import GEOMETRY_OFFSET
 
     with static_server(live_fixture_book) as base:
         page, probe = new_page()

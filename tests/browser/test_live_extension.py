@@ -24,7 +24,7 @@ import live_panels  # noqa: E402
 sys.path.pop(0)
 
 import formation_lib as fl  # noqa: E402
-from formation_lib import panel as P  # noqa: E402
+from formation_lib.interactive import params as P  # noqa: E402
 
 CHAPTER4 = ["line-ism", "line-pid", "line-bs", "circle-ism", "circle-pid", "circle-bs",
             "figure-eight-ism", "figure-eight-pid", "figure-eight-bs"]
@@ -61,7 +61,7 @@ def test_panel_html_carries_the_scenario_and_the_model(scenario, followers):
 
 
 def test_thesis_values_only_where_the_thesis_gives_them():
-    from formation_lib import thesis
+    from formation_lib.thesis import data as thesis
 
     fixed = live_panels.thesis_values("analysis-fixed", ["ISM", "PID", "BS"])
     assert fixed["tables"] == {"convergence_time": "4.1", "separation": "4.2", "bearing": "4.3"}

@@ -54,7 +54,7 @@ function boundValue(control, binding, value, base) {
 
 /**
  * The scenario JSON `base` with `values` ({key: value}) written through the controls'
- * bindings: formation_lib.panel.apply_values, the same mapping build_scenario applies.
+ * bindings: formation_lib.interactive.params.apply_values, the same mapping build_scenario applies.
  */
 export function applyValues(base, model, values) {
   const byKey = new Map(model.controls.map((c) => [c.key, c]));
@@ -73,7 +73,7 @@ export function applyValues(base, model, values) {
 }
 
 /**
- * Python's f"{x:.{digits}g}" (format_number of formation_lib.panel): "—" for null.
+ * Python's f"{x:.{digits}g}" (format_number of formation_lib.interactive.display): "—" for null.
  * Never prints NaN: a non-finite value is a bug upstream and shows as "—".
  */
 export function formatNumber(x, digits = 4) {

@@ -5,7 +5,7 @@
 //   <div class="fl-live" data-scenario=NAME data-followers="F1 F2" data-spec=JSON
 //        data-model=JSON data-thesis=JSON>          (written by book/_ext/live_panels.py)
 //
-// data-model is formation_lib.panel.panel_spec(): the sliders (key, label, range, step)
+// data-model is formation_lib.interactive.params.panel_spec(): the sliders (key, label, range, step)
 // and, for each, the bindings that write its value into the scenario JSON (applyValues,
 // the same mapping as Python's build_scenario). The panel keeps the scenario it shows in
 // data-spec, its metric cells carry data-metric="FOLLOWER/separation/ISE" and data-value

@@ -1,5 +1,5 @@
 // The chapter-1 drive widget and the chapter-2 geometry widget, live in the browser.
-// Their sliders come from formation_lib.figures_geometry.drive_controls /
+// Their sliders come from formation_lib.interactive.widgets.drive_controls /
 // geometry_controls (data-model, written at build time); the geometry uses the engine's
 // law functions generated from formation_lib/_laws.py (exact_step, separation_bearing,
 // desired_point, relative_gamma), so the numbers are Python's.
@@ -13,7 +13,7 @@ import { formatNumber, TAB } from "./common.mjs";
 const SVGNS = "http://www.w3.org/2000/svg";
 const SEGMENT_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
                         "tab:brown", "tab:pink", "tab:olive", "tab:cyan"].map((k) => TAB[k]);
-/** formation_lib.figures_geometry.GEOMETRY_OFFSET: (dx m, dy m, dtheta rad). */
+/** formation_lib.interactive.widgets.GEOMETRY_OFFSET: (dx m, dy m, dtheta rad). */
 const GEOMETRY_OFFSET = [-0.3, 0.25, 0.6];
 
 function el(tag, attrs = {}, ...children) {

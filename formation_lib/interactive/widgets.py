@@ -10,7 +10,7 @@ Drawing functions (they draw into matplotlib axes they are given):
 
 Widgets (the figure is drawn on an Agg canvas never shown by pyplot, rendered to
 PNG and put into an ``ipywidgets.Image``: one picture redrawn in place, no
-figure pile-up; see :mod:`formation_lib.panel`):
+figure pile-up; see :mod:`formation_lib.interactive.panel`):
 
 * :class:`UnicycleDriveWidget` -- ``v``, ``omega``, duration and ``c`` sliders;
   "drive" appends the previewed arc, "undo" and "reset" edit the path;
@@ -35,9 +35,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc
 
-from . import geometry, kinematics
-from .errors import ParameterError
-from .plotting import draw_robot
+from .. import geometry, kinematics
+from ..errors import ParameterError
+from ..plotting import draw_robot
 
 __all__ = ["draw_unicycle_drive", "draw_formation_geometry", "arc_centre", "drive_frame",
            "geometry_frame", "drive_controls", "geometry_controls", "UnicycleDriveWidget",
@@ -346,10 +346,10 @@ def geometry_frame(sigma_d: float, phi_d: float, c: float, leader_heading: float
 def drive_controls(v: float = 1.0, omega: float = 0.8, T: float = 2.0, c: float = 0.2):
     """The sliders of :class:`UnicycleDriveWidget` (and of the book's live drive widget).
 
-    Returns a tuple of :class:`formation_lib.panel.Control` (keys ``v`` m/s, ``omega``
+    Returns a tuple of :class:`formation_lib.interactive.params.Control` (keys ``v`` m/s, ``omega``
     rad/s, ``T`` s, ``c`` m).
     """
-    from .panel import Control
+    from .params import Control
 
     def s(key, label, value, lo, hi, step, unit):
         return Control(key, label, "float", float(value), lo, hi, step, unit=unit, group="drive")
@@ -364,11 +364,11 @@ def geometry_controls(sigma_d: float = 1.5, phi_d_deg: float = 120.0, c: float =
                       heading_deg: float = 30.0, perturb: bool = False):
     """The controls of :class:`FormationGeometryWidget` (and of the book's live one).
 
-    Returns a tuple of :class:`formation_lib.panel.Control` (``sigma_d`` m, ``phi_d_deg``
+    Returns a tuple of :class:`formation_lib.interactive.params.Control` (``sigma_d`` m, ``phi_d_deg``
     deg, ``c`` m, ``heading_deg`` deg, and the checkbox ``perturb``: kind ``"bool"``,
     which moves the follower by :data:`GEOMETRY_OFFSET`).
     """
-    from .panel import Control
+    from .params import Control
 
     def s(key, label, value, lo, hi, step, unit):
         return Control(key, label, "float", float(value), lo, hi, step, unit=unit,
