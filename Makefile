@@ -15,7 +15,7 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser js js-check
+	vendor app browser bench-live js js-check
 
 all: book
 
@@ -89,6 +89,10 @@ app: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py
+
+# The live panels in headless Chromium: engine time, slider -> redrawn figures, uPlot vs canvas.
+bench-live: $(STAMP) vendor
+	$(BIN)/python benchmarks/bench_live_panels.py
 
 reproduce: $(STAMP)
 	$(BIN)/python -m formation_lib reproduce --out reproduce-out
