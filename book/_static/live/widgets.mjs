@@ -52,7 +52,7 @@ class Plot {
     this.items.push({ kind: "poly", points: pts, style: { fill: color, "fill-opacity": 0.5 * alpha, stroke: color } });
   }
   dot(p, r, style) { this.pts([p]); this.items.push({ kind: "dot", p, r, style }); }
-  text(p, s, style) { this.items.push({ kind: "text", p, s, style }); }
+  text(p, s, style, dy = -6) { this.items.push({ kind: "text", p, s, style, dy }); }
 
   render(title) {
     const W = 480, H = 400, m = 36;
@@ -91,7 +91,7 @@ class Plot {
       } else if (it.kind === "dot") {
         root.append(svg("circle", { cx: X(it.p[0]), cy: Y(it.p[1]), r: it.r, ...it.style }));
       } else {
-        const t = svg("text", { x: X(it.p[0]) + 6, y: Y(it.p[1]) - 6, "font-size": 13, ...it.style });
+        const t = svg("text", { x: X(it.p[0]) + 6, y: Y(it.p[1]) + it.dy, "font-size": 13, ...it.style });
         t.textContent = it.s;
         root.append(t);
       }
@@ -187,8 +187,8 @@ function drawGeometry(state) {
   plot.line([[0, 0], Pd], { stroke: TAB["tab:red"], "stroke-width": 1.2 });
   plot.dot(Pd, 5, { fill: TAB["tab:red"] });
   plot.text(Pd, "P_d", { fill: TAB["tab:red"] });
-  plot.text(Pf, "P_f (front point)", { fill: TAB["tab:blue"] });
-  plot.text([0, 0], "P_l (axle)", {});
+  plot.text(Pf, "P_f (front point)", { fill: TAB["tab:blue"] }, 16);   // below P_d's label
+  plot.text([0, 0], "P_l (axle)", {}, 18);
   if (perturb) {
     plot.line([[0, 0], Pf], { stroke: TAB["tab:blue"], "stroke-dasharray": "4 3" });
     plot.line([Pf, Pd], { stroke: TAB["tab:purple"], "stroke-width": 1.5 });
