@@ -121,7 +121,17 @@ def python_metrics(spec_json: str) -> dict | str:
         _sc, moved, _w = _run(probe)
     except (SimulationDiverged, ValueError):
         moved = None
-    return {"dt": sc.dt, "metrics": metrics, "moved": moved, "unstable": warning}
+    fractional = any(f["controller"].get("kind") == "ism"
+                     and f["controller"].get("q", 1) != f["controller"].get("p", 1)
+                     for f in spec["followers"])
+    return {"dt": sc.dt, "metrics": metrics, "moved": moved, "unstable": warning,
+            "fractional": fractional}
+
+
+#: Relative tolerance on runs of an ISM with q/p < 1: |e|^(q/p) is not Lipschitz at e = 0,
+#: so last-bit differences of pow() at every step (not only at the start, which is what
+#: the probe moves) grow; measured up to 2e-5 on the figure-eight with q/p = 1/3.
+FRACTIONAL_TOLERANCE = 1e-4
 
 
 def _tolerance(want, moved) -> float:
@@ -136,8 +146,8 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
 
     Within 1e-9 relative on a well-conditioned run; where Python's own result moves when
     the start moves by a few units in the last place (a stiff transient, a diverging law),
-    within 100 times that movement. Convergence times within one step (or the probe's
-    spread).
+    within 100 times that movement; with a fractional-power ISM, within FRACTIONAL_TOLERANCE.
+    Convergence times within one step (or the probe's spread).
     """
     py = python_metrics(spec_json)
     if isinstance(py, str):
@@ -165,6 +175,8 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
                 problems.append(f"{cell}: shown {got}, Python {want} (allowed {slack:g} s)")
             continue
         tol = _tolerance(want, moved)
+        if py["fractional"]:
+            tol = max(tol, FRACTIONAL_TOLERANCE)
         loose += tol > 1e-9
         if got is None or not math.isclose(got, want, rel_tol=tol, abs_tol=1e-12):
             problems.append(f"{cell}: shown {got!r}, Python {want!r} (relative tolerance "
