@@ -30,8 +30,10 @@ The package is layered; each layer imports only the ones below it:
 * :mod:`formation_lib.studies` -- chapter 5's sweeps.
 """
 
+# _kernel comes before every module that compiles: its cache guard runs first
 from . import (
     _compat,
+    _kernel,  # noqa: F401
     controllers,
     errors,
     geometry,

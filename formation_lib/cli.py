@@ -3,8 +3,11 @@
 Every command that takes a scenario accepts a built-in name, a TOML file or a
 JSON file (``export`` writes one: the scenario as the book's live panels keep it).
 
-Errors in the user's input print one line to stderr and exit with status 2; a
-simulation that diverges prints when, which robot and why and exits with status 3.
+Exit status: 0 on success (also when the reader of the output goes away, as
+``| head`` does); 2 for an error in the user's input, printed as one line on
+stderr; 3 when a run diverges (when, which robot, why); 130 on Ctrl-C (one
+line, no partial file). Output files are written atomically (a failed or
+interrupted write leaves the old file), and never over the scenario they come from.
 
 The core defines the simulation commands; a layer above it adds its own as a
 :class:`Command` (``reproduce`` comes from :mod:`formation_lib.thesis.reproduce`),
@@ -17,13 +20,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
-from .errors import SimulationDiverged
+from ._io import atomic_write, same_file
+from .errors import ScenarioError, SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
-from .scenario import builtin_scenarios, load_scenario
+from .scenario import _builtin_dir, builtin_scenarios, load_scenario
 from .simulator import simulate
 
 
@@ -44,7 +50,32 @@ def _cmd_scenarios(args) -> int:
     return 0
 
 
+def _scenario_files(name: str) -> list[Path]:
+    """The files a scenario argument may read: a path, a built-in's file."""
+    out = [Path(name)]
+    for suffix in (".toml", ".json"):
+        builtin = _builtin_dir() / f"{name}{suffix}"
+        try:
+            if builtin.is_file():
+                out.append(Path(os.fspath(builtin)))
+        except TypeError:  # a built-in inside a zip: not a file one could overwrite
+            pass
+    return out
+
+
+def check_output(scenario: str, out: str | None, option: str) -> None:
+    """Refuse an empty output name, or one that is the scenario file itself."""
+    if out in (None, "-"):
+        return
+    if not out:
+        raise ScenarioError(f"{option} needs a file name (or - for standard output)")
+    if any(same_file(source, out) for source in _scenario_files(scenario)):
+        raise ScenarioError(f"{option} {out} is the scenario file itself; choose another "
+                            f"output file")
+
+
 def _cmd_simulate(args) -> int:
+    check_output(args.scenario, args.csv, "--csv")
     result = simulate(load_scenario(args.scenario))
     if args.csv in (None, "-"):
         result.write_csv(sys.stdout)
@@ -80,12 +111,12 @@ def _cmd_metrics(args) -> int:
 
 
 def _cmd_export(args) -> int:
+    check_output(args.scenario, args.out, "--out")
     text = load_scenario(args.scenario).to_json() + "\n"
     if args.out in (None, "-"):
         sys.stdout.write(text)
     else:
-        with open(args.out, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        atomic_write(args.out, lambda fh: fh.write(text))
         print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
@@ -155,13 +186,47 @@ def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) ->
     if getattr(args, "tol", 1.0) is not None and not (getattr(args, "tol", 1.0) > 0):
         print("error: --tol must be > 0", file=sys.stderr)
         return 2
+    if sys.stdout is None:  # started with standard output closed (>&-)
+        _error("standard output is closed; reopen it (or use --csv FILE with simulate)")
+        return 2
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
+        return status
     except SimulationDiverged as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        _error(str(exc))
         return 3
     except BrokenPipeError:  # before OSError, of which it is a subclass
+        _quiet_stdout()
         return 0
-    except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        _error("interrupted; no partial file was left")
+        return 130
+    except (ValueError, OSError, RecursionError, OverflowError, MemoryError) as exc:
+        _error(_one_line(exc))
         return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, RecursionError):
+        return "the input is nested too deeply"
+    if isinstance(exc, MemoryError):
+        return "out of memory; shorten the run or raise record_every"
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _error(message: str) -> None:
+    if sys.stderr is not None:
+        try:
+            print(f"error: {message}", file=sys.stderr)
+        except (OSError, ValueError):
+            pass
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the final flush stays quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass

@@ -79,10 +79,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-import numpy as np
-
 from ..controllers import PID, Backstepping, IntegralSlidingMode
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, check_finite
 from ..metrics import DEFAULT_TOLERANCE, follower_metrics
 from ..motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
 from ..scenario import Scenario, load_scenario
@@ -196,10 +194,8 @@ def _slider(key, label, value, lo, hi, step, unit="", group="controller") -> Con
 
 
 def _float_value(key: str, value: Any) -> float:
-    # bool is an int: a checkbox value must not pass as a gain of 1.0
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"panel value {key!r} must be a number, got {value!r}")
-    return float(value)
+    # one rule everywhere (check_finite): a bool, a string or a NaN is not a slider value
+    return check_finite(key, value)
 
 
 def _fraction_part(key: str, value: Any, index: int) -> int:
@@ -491,7 +487,7 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
     t0 = time.perf_counter()
     try:
         sc = build_scenario(scenario, values, followers)
-    except ValueError as exc:
+    except (ValueError, TypeError, OverflowError) as exc:  # whatever a caller passes
         return PanelOutcome(None, None, f"invalid value: {exc}", time.perf_counter() - t0)
     try:
         result = sim(sc)

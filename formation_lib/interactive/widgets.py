@@ -364,9 +364,9 @@ def geometry_controls(sigma_d: float = 1.5, phi_d_deg: float = 120.0, c: float =
                       heading_deg: float = 30.0, perturb: bool = False):
     """The controls of :class:`FormationGeometryWidget` (and of the book's live one).
 
-    Returns a tuple of :class:`formation_lib.interactive.params.Control` (``sigma_d`` m, ``phi_d_deg``
-    deg, ``c`` m, ``heading_deg`` deg, and the checkbox ``perturb``: kind ``"bool"``,
-    which moves the follower by :data:`GEOMETRY_OFFSET`).
+    Returns a tuple of :class:`formation_lib.interactive.params.Control` (``sigma_d``
+    m, ``phi_d_deg`` deg, ``c`` m, ``heading_deg`` deg, and the checkbox ``perturb``:
+    kind ``"bool"``, which moves the follower by :data:`GEOMETRY_OFFSET`).
     """
     from .params import Control
 

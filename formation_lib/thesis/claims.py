@@ -133,13 +133,15 @@ def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | No
 
     A diverged PID run also counts as not converging. Evidence: the
     convergence time, whether the run was stopped, the final error, and the
-    largest ``|e|`` (m), which tells "settles slowly" from "runs away".
+    largest ``|e|`` (m), which tells "settles slowly" from "runs away" (for a
+    stopped run: the last recorded and the largest error before it was stopped).
     """
     run = _as_run(run, "analysis-fixed")
     ts = _conv_times(run, tol, mode)["PID"]
     final = peak = None
-    if run.has("PID"):
-        e = run.result.errors("PID")["separation"]
+    source = run.result if run.has("PID") else run.partial.get("PID")
+    if source is not None:
+        e = source.errors("PID")["separation"]
         final, peak = float(e[-1]), float(np.max(np.abs(e)))
     ev = {"convergence_time": ts["separation"], "diverged": ts["diverged"],
           "final_error": final, "max_abs_error": peak}

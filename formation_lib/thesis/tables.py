@@ -40,12 +40,14 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
+from .._io import atomic_write
 from ..errors import ParameterError, SimulationDiverged
 from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..simulator import SimulationResult, simulate
 from .data import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
 
 __all__ = [
+    "format_value",
     "CONTROLLERS",
     "INDEX_NAMES",
     "INDEX_TABLES",
@@ -96,11 +98,15 @@ class AnalysisRun:
         The run of the followers that did not diverge (``None`` if all did).
     diverged : dict
         ``{follower: message}`` for each follower whose closed loop diverged.
+    partial : dict
+        ``{follower: SimulationResult}``: each diverged follower's run up to where it
+        was stopped (how far it got before passing a divergence bound).
     """
 
     scenario: Scenario
     result: SimulationResult | None
     diverged: Mapping[str, str] = field(default_factory=dict)
+    partial: Mapping[str, SimulationResult] = field(default_factory=dict)
 
     def has(self, follower: str) -> bool:
         """True if ``follower`` has a complete trajectory in :attr:`result`."""
@@ -130,15 +136,18 @@ def run_scenario(scenario: Scenario | str | Mapping) -> AnalysisRun:
     sc = load_scenario(scenario)
     current: Scenario | None = sc
     diverged: dict[str, str] = {}
+    partial: dict[str, SimulationResult] = {}
     while current is not None:
         try:
-            return AnalysisRun(sc, simulate(current), diverged)
+            return AnalysisRun(sc, simulate(current), diverged, partial)
         except SimulationDiverged as exc:
             if exc.robot == "leader" or exc.robot in diverged:
                 raise
             diverged[exc.robot] = str(exc)
+            if exc.partial is not None and len(exc.partial.t):
+                partial[exc.robot] = exc.partial
             current = _without(current, [exc.robot])
-    return AnalysisRun(sc, None, diverged)
+    return AnalysisRun(sc, None, diverged, partial)
 
 
 def _as_run(run: AnalysisRun | SimulationResult | Scenario | str | None,
@@ -190,6 +199,12 @@ def ratio(ours: float | None, thesis: float | None) -> float | None:
 
 
 # --------------------------------------------------------------------------- tables
+
+
+def format_value(v: float | None, spec: str = ".4g", missing: str = "–") -> str:
+    """A table entry as text: ``format(v, spec)``, or ``missing`` for None (not settled, or
+    a diverged run)."""
+    return _fmt(v, spec, missing)
 
 
 def _fmt(v: float | None, spec: str = ".4g", missing: str = "–") -> str:
@@ -607,10 +622,12 @@ def write_tables(tables: Mapping[str, IndexTable | ConvergenceTable], out_dir: s
     for number in TABLE_NUMBERS:
         if number in tables:
             p = out / f"table-{number}.csv"
-            p.write_text(tables[number].to_csv(), encoding="utf-8")
+            text = tables[number].to_csv()
+            atomic_write(p, lambda fh, text=text: fh.write(text))
             paths.append(p)
     p = out / "tables.md"
-    p.write_text(tables_markdown(tables), encoding="utf-8")
+    text = tables_markdown(tables)
+    atomic_write(p, lambda fh: fh.write(text))
     paths.append(p)
     return paths
 
