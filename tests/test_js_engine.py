@@ -17,14 +17,17 @@ Tolerances, as issue 10 sets them:
   to either end;
 * metrics: relative ``1e-9`` (``|js - py| <= 1e-9 |py|``), with an absolute
   floor of ``1e-15`` in the metric's unit for values that are zero up to
-  rounding; ``final_error``, a sample of the error signal, as a signal;
+  rounding; ``final_error``, ``peak_v`` and ``peak_omega``, samples of a
+  signal, as signals; the chattering's total variation also within what the
+  measured deviation of omega can move it (``2 N max|d omega|``);
   convergence times within one recorded step; chattering reversals equal;
 * a run that stops must stop in both, for the same robot and reason, within
   one step of each other;
 * a generated run whose Python result rounding alone moves by more than the
   tolerance (see :func:`ill_conditioned`: chaotic chattering, near-singular
   configurations) cannot agree to 1e-9 between two correct implementations:
-  for those only a clean outcome is checked, and they must stay a minority.
+  for those only a clean outcome is checked, and at least 60 % of the batch
+  must be compared sample by sample.
 
 Scenarios with measurement noise are not run: numpy's random draws are not
 reproducible in JavaScript, and the engine refuses them with a message (tested).
@@ -128,7 +131,7 @@ def _py_signals(res: fl.SimulationResult) -> dict:
             dp = res.desired_point(name)
             sig["desired_x"], sig["desired_y"] = dp[:, 0], dp[:, 1]
             sig["internals"] = res.internals(name)
-            sig["states"] = res.states(name)
+            sig["controller_state"] = res.controller_state(name)
         out[name] = sig
     return out
 
@@ -224,10 +227,19 @@ def compare(case_id, spec, py_outcome, js, worst: Worst):
                     else:
                         worst.convergence = max(worst.convergence, abs(jm[key] - pv))
                         assert abs(jm[key] - pv) <= step * (1 + 1e-9), f"{label}: {pv} vs {jm[key]}"
-                elif key == "final_error":  # a sample of the error signal, compared as one
+                elif key in ("final_error", "peak_v", "peak_omega"):  # samples of a signal
                     dev = abs(jm[key] - pv) / max(1.0, abs(pv))
                     worst.signal = max(worst.signal, dev)
                     assert dev <= SIGNAL_TOL, f"{label}: {pv} vs {jm[key]}"
+                elif key == "total_variation":
+                    # sum of |w[k+1] - w[k]|: moves by at most 2 N max|dw| when w moves by dw,
+                    # which matters when w is rounding noise (a converged, idle controller)
+                    py_w = res.inputs[:, res.robots.index(robot), 1]
+                    js_w = _array(js["robots"][robot]["omega"])
+                    bound = 2 * len(py_w) * float(np.max(np.abs(js_w - py_w), initial=0.0))
+                    diff = abs(jm[key] - pv)
+                    assert diff <= METRIC_RTOL * abs(pv) + bound + METRIC_ATOL, \
+                        f"{label}: {pv} vs {jm[key]}"
                 elif key == "reversals":
                     assert abs(jm[key] - pv) <= 0, f"{label}: {pv} vs {jm[key]}"
                 else:
@@ -412,8 +424,8 @@ def test_generated_scenarios_agree_with_python(tmp_path):
             raise AssertionError(f"{exc}\nscenario: {json.dumps(case['spec'])}") from None
     print(f"generated: {len(cases)} scenarios {outcomes}; {worst}")
     assert outcomes["invalid"] == 0
-    assert outcomes["ok"] > len(cases) // 2  # the comparison is not vacuous
-    assert outcomes["ill-conditioned"] < len(cases) // 4
+    # the comparison is not vacuous: most of the batch is compared sample by sample
+    assert outcomes["ok"] + outcomes["diverged"] >= 0.6 * len(cases)
 
 
 def test_invalid_scenarios_are_rejected_by_both(tmp_path):

@@ -62,13 +62,14 @@ class Module:
     roots: tuple | None    # functions to translate (with what they call); None = every njit one
     budget_in: tuple = ()  # functions whose outermost loops tick the wall-clock budget
     inline: bool = False   # inline this module's functions into their callers
+    inline_functions: tuple = ()  # or only these (pure) functions
 
 
 MODULES = (
     Module("formation_lib/_laws.py", "laws.gen.mjs", None, inline=True),
     Module("formation_lib/_kernel.py", "kernel.gen.mjs",
            ("_motion_input", "_init_controller", "_safety_filter", "_rhs", "_check", "_run_one"),
-           budget_in=("_run_one",)),
+           budget_in=("_run_one",), inline_functions=("_motion_input",)),
 )
 
 JS_RESERVED = {
@@ -419,6 +420,10 @@ def _assigned_names(fn: FuncInfo) -> list[str]:
     return out
 
 
+def _inlined(g: FuncInfo) -> bool:
+    return g.module.spec.inline or g.name in g.module.spec.inline_functions
+
+
 def _writes_arrays(fn: FuncInfo) -> bool:
     for sub in _body_nodes(fn):
         targets = sub.targets if isinstance(sub, ast.Assign) else \
@@ -443,6 +448,7 @@ class FunctionWriter:
         self.rename = rename          # inlined function: Python name -> JavaScript name
         self.results = results        # inlined function: names receiving the return value
         self.label = label            # inlined function: label of its block (None: no break)
+        self.views: dict = {}         # inlined 1-D parameter bound to a row: name -> (base, offset)
 
     @property
     def lines(self) -> list[str]:
@@ -462,6 +468,22 @@ class FunctionWriter:
 
     def dims(self, name: str) -> int:
         return self.fn.dims.get(name, 0)
+
+    @staticmethod
+    def stride_names(js: str, d: int) -> list[str]:
+        return [f"{js}$s{k}" for k in range(1, d)]
+
+    @staticmethod
+    def stride_values(js: str, d: int) -> list[str]:
+        out = []
+        for k in range(1, d):
+            out.append(" * ".join(f"{js}.shape[{m}]" for m in range(k, d)))
+        return out
+
+    def set_strides(self, js: str, d: int, keyword: str = ""):
+        """Emit the strides of the flat C-order array ``js`` (after it is bound)."""
+        for name, value in zip(self.stride_names(js, d), self.stride_values(js, d)):
+            self.emit(f"{keyword}{name} = {value};")
 
     def const_ref(self, module: ModuleInfo, name: str) -> str:
         """A module constant, as its value: V8 loads module bindings at every use."""
@@ -502,7 +524,24 @@ class FunctionWriter:
         """Emit the body of ``g`` in place; return the names holding its return value(s)."""
         if _writes_arrays(g):
             fail(e, f"{g.name} writes into an array and cannot be inlined")
-        args = self.call_args(e, g)
+        nodes = self.call_arg_nodes(e, g)
+        views = {}
+        args = []
+        for p, a in zip(g.params, nodes):
+            if isinstance(a, ast.Subscript) and isinstance(a.value, ast.Name) \
+                    and a.value.id not in self.views and self.dims(a.value.id) >= 2 \
+                    and len(_subscript_parts(a)) < self.dims(a.value.id):
+                d = self.dims(a.value.id)
+                parts = _subscript_parts(a)
+                if len(parts) != d - 1:
+                    fail(a, "only rows (all indices but the last) can be passed to a function")
+                base = self.name_load(a.value)
+                strides = self.stride_names(base, d)
+                offset = " + ".join(f"{self.expr(q)[0]} * {st}" for q, st in zip(parts, strides))
+                views[p] = (base, offset, strides[-1])
+                args.append(None)
+            else:
+                args.append(self.expr(a)[0])
         k = self.shared.next()
         results = [f"$r{k}"] if not g.ret_arity else [f"$r{k}_{j}" for j in range(g.ret_arity)]
         returns = [n for n in _body_nodes(g) if isinstance(n, ast.Return)]
@@ -515,7 +554,16 @@ class FunctionWriter:
         assigned = _assigned_names(g)
         rename = {}
         inner = self.indent + 1
+        view_of = {}
         for p, a in zip(g.params, args):
+            if p in views:
+                if p in assigned:
+                    fail(e, f"{g.name} assigns its row parameter {p}")
+                base, offset, length = views[p]
+                rename[p] = f"{p}${k}"
+                self.shared.lines.append("  " * inner + f"const {p}${k}$o = {offset};")
+                view_of[p] = (base, f"{p}${k}$o", length)
+                continue
             simple = re.fullmatch(r"[A-Za-z_$][\w$]*", a) is not None or _is_number(a)
             if simple and p not in assigned:
                 rename[p] = a
@@ -523,14 +571,21 @@ class FunctionWriter:
                 rename[p] = f"{p}${k}"
                 self.shared.lines.append("  " * inner + f"{'let' if p in assigned else 'const'} "
                                          f"{rename[p]} = {a};")
+                d = g.dims.get(p, 0)
+                for name, value in zip(self.stride_names(rename[p], d),
+                                       self.stride_values(rename[p], d)):
+                    self.shared.lines.append("  " * inner + f"const {name} = {value};")
         local_decl = []
         for n in assigned:
             if n not in g.params:
                 rename[n] = f"{n}${k}"
-                local_decl.append(f"{rename[n]} = {'null' if g.dims.get(n, 0) else '0'}")
+                d = g.dims.get(n, 0)
+                local_decl.append(f"{rename[n]} = {'null' if d else '0'}")
+                local_decl += [f"{st} = 0" for st in self.stride_names(rename[n], d)]
         if local_decl:
             self.shared.lines.append("  " * inner + f"let {', '.join(local_decl)};")
         sub = FunctionWriter(g, False, self.shared, rename, inner, results, label)
+        sub.views = view_of
         sub.block(body)
         self.emit("}")
         return results
@@ -583,6 +638,8 @@ class FunctionWriter:
 
     def name_load(self, e: ast.Name) -> str:
         n = e.id
+        if n in self.views:
+            fail(e, f"{n} is a row of {self.views[n][0]}: index it, do not pass it on")
         if self.rename is not None and n in self.rename:
             return self.rename[n]
         if n in self.fn.params or n in self.fn.locals_:
@@ -663,10 +720,10 @@ class FunctionWriter:
             name = v.value.id
             k = e.slice.value
             d = self.dims(name)
+            if name in self.views:
+                return self.views[name][2]
             js = self.js_name(name)
             if d <= 1:
-                return f"{js}.length"
-            if d == 2 and k == 0:
                 return f"{js}.length"
             return f"{js}.shape[{k}]"
         if not isinstance(v, ast.Name):
@@ -674,15 +731,19 @@ class FunctionWriter:
         parts = _subscript_parts(e)
         name = v.id
         d = self.dims(name)
-        js = self.name_load(v)
         idx = [self.expr(p)[0] for p in parts]
-        if d <= 2:
-            return js + "".join(f"[{i}]" for i in idx)
-        # flat C-order array with a shape property
-        flat = idx[0]
-        for k in range(1, d):
-            flat = f"({flat}) * {js}.shape[{k}] + {idx[k]}"
-        return f"{js}[{flat}]"
+        if name in self.views:
+            base, offset, _ = self.views[name]
+            return f"{base}[{offset} + {idx[0]}]"
+        js = self.name_load(v)
+        if d <= 1:
+            return f"{js}[{idx[0]}]"
+        if len(idx) != d:
+            fail(e, f"{name} has {d} dimensions: index all of them (got {len(idx)}), or pass "
+                    f"the row to a function that is inlined")
+        # flat C-order array with a shape property; strides bound at function entry
+        terms = [f"{i} * {st}" for i, st in zip(idx[:-1], self.stride_names(js, d))]
+        return f"{js}[{' + '.join(terms + [idx[-1]])}]"
 
     def call(self, e: ast.Call, allow_tuple: bool = False) -> tuple[str, int]:
         f = e.func
@@ -693,7 +754,7 @@ class FunctionWriter:
         if g is not None:
             if g.ret_arity and not allow_tuple:
                 fail(e, f"{g.name} returns a tuple: unpack it in an assignment")
-            if g.module.spec.inline:
+            if _inlined(g):
                 results = self.inline_call(e, g)
                 return (results[0] if len(results) == 1 else "undefined"), PREC["atom"]
             args = self.call_args(e, g)
@@ -744,12 +805,23 @@ class FunctionWriter:
 
     def call_tuple(self, e: ast.Call, g: FuncInfo) -> list[str]:
         """Call a tuple-returning function; return JavaScript expressions of its values."""
-        if g.module.spec.inline:
+        if _inlined(g):
             return self.inline_call(e, g)
         self.emit(self.call(e, allow_tuple=True)[0] + ";")
         return [f"$R[{k}]" for k in range(g.ret_arity)]
 
     def call_args(self, e: ast.Call, g: FuncInfo) -> list[str]:
+        out = []
+        for a in self.call_arg_nodes(e, g):
+            if isinstance(a, ast.Subscript) and isinstance(a.value, ast.Name) \
+                    and (self.dims(a.value.id) >= 2 or a.value.id in self.views) \
+                    and len(_subscript_parts(a)) < max(1, self.dims(a.value.id)):
+                fail(a, f"{g.name} is not inlined: pass it whole arrays, not rows (or list it "
+                        f"in inline_functions)")
+            out.append(self.expr(a)[0])
+        return out
+
+    def call_arg_nodes(self, e: ast.Call, g: FuncInfo) -> list[ast.expr]:
         values: list[ast.expr | None] = list(e.args) + [None] * (len(g.params) - len(e.args))
         if len(e.args) > len(g.params):
             fail(e, f"too many arguments to {g.name}")
@@ -769,7 +841,7 @@ class FunctionWriter:
                 if k < n_required:
                     fail(e, f"{g.name}: missing argument {g.params[k]!r}")
                 v = g.defaults[k - n_required]
-            out.append(self.expr(v)[0])
+            out.append(v)
         if len(out) < n_required:
             fail(e, f"{g.name}: missing argument {g.params[len(out)]!r}")
         return out
@@ -789,7 +861,7 @@ class FunctionWriter:
                 return  # docstring or comment string
             if isinstance(s.value, ast.Call):
                 g = _resolve(self.info, s.value.func)
-                if g is not None and g.module.spec.inline:
+                if g is not None and _inlined(g):
                     self.inline_call(s.value, g)
                     return
                 self.emit(self.call(s.value, allow_tuple=True)[0] + ";")
@@ -940,6 +1012,8 @@ class FunctionWriter:
                 return
             fail(s, "tuple unpacking needs a tuple or a call of a tuple-returning function")
         self.emit(f"{self.target(t)} = {self.expr(value)[0]};")
+        if isinstance(t, ast.Name) and self.dims(t.id) >= 2:
+            self.set_strides(self.js_name(t.id), self.dims(t.id))
 
     def ret(self, s: ast.Return):
         v = s.value
@@ -1022,9 +1096,14 @@ class FunctionWriter:
         head.append(f"// {fn.module.spec.source}:{node.lineno} {fn.name}.{tuple_note}")
         head.append(f"export function {fn.name}({', '.join(params)}) {{")
         if assigned:
-            decl = ", ".join(f"{self.js_name(n)} = null" if self.dims(n) else
-                             f"{self.js_name(n)} = 0" for n in assigned)
-            self.emit(f"let {decl};")
+            decl = []
+            for n in assigned:
+                decl.append(f"{self.js_name(n)} = {'null' if self.dims(n) else '0'}")
+                decl += [f"{st} = 0" for st in self.stride_names(self.js_name(n), self.dims(n))]
+            self.emit(f"let {', '.join(decl)};")
+        for p in fn.params:
+            if self.dims(p) >= 2:
+                self.set_strides(self.js_name(p), self.dims(p), "const ")
         self.block(node.body)
         return head + self.lines + ["}"]
 

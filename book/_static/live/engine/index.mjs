@@ -88,9 +88,9 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
       INTERNAL_NAMES[kind].forEach((nm, m) => {
         r.internals[nm] = pick(Ao, nRec, n, K.N_AUX, i, m, count);
       });
-      r.states = {};
+      r.controller_state = {};
       STATE_NAMES[kind].forEach((nm, m) => {
-        r.states[nm] = pick(Co, nRec, n, K.N_CTRL, i, m, count);
+        r.controller_state[nm] = pick(Co, nRec, n, K.N_CTRL, i, m, count);
       });
       const j = form.parent[i];
       const dx = new Float64Array(count);

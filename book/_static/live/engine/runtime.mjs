@@ -74,17 +74,11 @@ export function pyround(x) {
 }
 
 /**
- * New zero array of the given shape: 1-D Float64Array, 2-D array of Float64Array rows,
- * 3-D and more a flat Float64Array; 2-D and flat arrays carry ``shape``.
+ * New zero array of the given shape: a Float64Array, in C order; arrays of 2 or more
+ * dimensions carry their ``shape`` (the generated code reads its strides from it).
  */
 export function zeros(shape) {
   if (shape.length === 1) return new Float64Array(shape[0]);
-  if (shape.length === 2) {
-    const rows = new Array(shape[0]);
-    for (let i = 0; i < shape[0]; i++) rows[i] = new Float64Array(shape[1]);
-    rows.shape = [shape[0], shape[1]];
-    return rows;
-  }
   let n = 1;
   for (const s of shape) n *= s;
   const flat = new Float64Array(n);
@@ -108,17 +102,15 @@ export function zerosLike(a) { return zeros(shapeOf(a)); }
 export const emptyLike = zerosLike;
 export function onesLike(a) { return ones(shapeOf(a)); }
 
-export function fill(a, value) {
-  if (Array.isArray(a)) for (const row of a) row.fill(value);
-  else a.fill(value);
+export function fill(a, value) { a.fill(value); }
+
+/** Row ``i`` of a 2-D array, as a view (writes go through). */
+export function row(a, i) {
+  const w = a.shape[1];
+  return a.subarray(i * w, (i + 1) * w);
 }
 
 export function copy(a) {
-  if (Array.isArray(a)) {
-    const out = a.map((row) => Float64Array.from(row));
-    out.shape = a.shape ? a.shape.slice() : [a.length, a[0].length];
-    return out;
-  }
   const out = Float64Array.from(a);
   if (a.shape) out.shape = a.shape.slice();
   return out;

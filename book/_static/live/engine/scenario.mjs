@@ -5,7 +5,7 @@
 // same JSON through both.
 
 import * as K from "./kernel.gen.mjs";
-import { zeros, pyround } from "./runtime.mjs";
+import { zeros, pyround, row } from "./runtime.mjs";
 
 export const LEADER_NAME = "leader";
 
@@ -515,7 +515,7 @@ export function scenarioFromDict(data) {
 
 function rows2(list, width) {
   const out = zeros([list.length, width]);
-  list.forEach((r, i) => out[i].set(r));
+  list.forEach((r, i) => row(out, i).set(r));
   return out;
 }
 
@@ -552,27 +552,28 @@ export function formationFromScenario(sc) {
   const poses = zeros([n, 3]);
   const m = sc.leader.motion;
   const segments = m.kind === "piecewise" ? rows2(m.segments, 3) : zeros([1, 3]);
-  params[0].set(motionParams(m, 0));
-  poses[0].set(sc.leader.pose);
+  row(params, 0).set(motionParams(m, 0));
+  row(poses, 0).set(sc.leader.pose);
   order.forEach((f, k) => {
     const i = k + 1;
     parent[i] = index.get(f.leader);
     kind[i] = CONTROLLER_KIND_CODE[f.controller.kind];
-    params[i].set(controllerParams(f.controller));
+    row(params, i).set(controllerParams(f.controller));
     sigma_d[i] = f.sigma_d;
     phi_d[i] = f.phi_d;
     if (f.c !== null) c[i] = f.c;
-    poses[i].set(f.pose);
+    row(poses, i).set(f.pose);
   });
   const ext = zeros([n, K.N_EXT]);
   for (let i = 0; i < n; i++) {
-    ext[i][K.X_CMODEL] = c[i];
-    ext[i][K.X_VMAX] = Infinity;
-    ext[i][K.X_WMAX] = Infinity;
-    ext[i][K.X_WHEEL_MAX] = Infinity;
+    const e = row(ext, i);
+    e[K.X_CMODEL] = c[i];
+    e[K.X_VMAX] = Infinity;
+    e[K.X_WMAX] = Infinity;
+    e[K.X_WHEEL_MAX] = Infinity;
   }
   order.forEach((f, k) => {
-    const e = ext[k + 1];
+    const e = row(ext, k + 1);
     if (f.c_model !== null) e[K.X_CMODEL] = f.c_model;
     if (f.limits !== null) {
       const L = f.limits;
@@ -589,7 +590,7 @@ export function formationFromScenario(sc) {
     }
   });
   const obstacles = zeros([Math.max(1, sc.obstacles.length), 3]);
-  sc.obstacles.forEach((o, k) => obstacles[k].set([o.center[0], o.center[1], o.radius]));
+  sc.obstacles.forEach((o, k) => row(obstacles, k).set([o.center[0], o.center[1], o.radius]));
   let delay = 0;
   if (sc.sampling_rate !== null) delay = Math.trunc(pyround(sc.sampling_delay * sc.sampling_rate));
   const noise = zeros([0, n, 3]);
