@@ -7,7 +7,8 @@ recording and the metrics, as a live panel calls it. The target of issue 10 is
 <= 10 ms in Chromium on a reader's machine; node runs the same V8. The numba
 kernel's time for the same run (``formation_lib.simulate`` plus
 ``follower_metrics``) is printed beside it, measured on the same machine, since
-absolute times vary 3-4x between machines.
+absolute times vary 3-4x between machines; wall-clock and CPU times are both
+printed (on a shared machine the wall clock includes waiting for a core).
 
 Usage::
 
@@ -35,13 +36,19 @@ import { simulate } from "%(engine)s";
 const spec = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
 const runs = Number(process.argv[3]);
 const times = [];
+const cpu = [];
 for (let k = 0; k < runs + 5; k++) {   // the first runs include compilation
+  const c0 = process.cpuUsage();
   const t0 = performance.now();
-  simulate(spec);
+  simulate(spec, { timeBudgetMs: Infinity });
   const t1 = performance.now();
-  if (k >= 5) times.push(t1 - t0);
+  const c1 = process.cpuUsage(c0);
+  if (k >= 5) {
+    times.push(t1 - t0);
+    cpu.push((c1.user + c1.system) / 1000);
+  }
 }
-console.log(JSON.stringify(times));
+console.log(JSON.stringify({ times, cpu }));
 """
 
 
@@ -65,21 +72,26 @@ def main(argv=None) -> int:
         script.write_text(NODE_SCRIPT % {"engine": ENGINE.as_uri()}, encoding="utf-8")
         proc = subprocess.run([node, str(script), str(spec), str(args.runs)],
                               capture_output=True, text=True, check=True)
-    js = json.loads(proc.stdout)
+    out = json.loads(proc.stdout)
+    js, js_cpu = out["times"], out["cpu"]
     fl.simulate(sc)  # compile / load the numba cache
-    py = []
+    py, py_cpu = [], []
     for _ in range(max(5, args.runs // 3)):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         follower_metrics(fl.simulate(sc))
         py.append((time.perf_counter() - t0) * 1e3)
+        py_cpu.append((time.process_time() - c0) * 1e3)
     n = len(sc.followers) + 1
     version = subprocess.run([node, "--version"], capture_output=True, text=True).stdout.strip()
     print(f"scenario {sc.name}: {n} robots, {sc.n_steps} steps of {sc.dt:g} s")
-    print(f"  JS engine (node {version}): median {statistics.median(js):.1f} ms, "
-          f"min {min(js):.1f} ms over {len(js)} runs")
-    print(f"  numba kernel + metrics: median {statistics.median(py):.1f} ms, min {min(py):.1f} ms "
-          f"over {len(py)} runs")
-    print(f"  ratio JS / numba (medians): {statistics.median(js) / statistics.median(py):.2f}")
+    med = statistics.median
+    print(f"  JS engine (node {version}): wall median {med(js):.1f} ms (min {min(js):.1f}), "
+          f"CPU median {med(js_cpu):.1f} ms (min {min(js_cpu):.1f}) over {len(js)} runs")
+    print(f"  numba kernel + metrics:  wall median {med(py):.1f} ms (min {min(py):.1f}), "
+          f"CPU median {med(py_cpu):.1f} ms (min {min(py_cpu):.1f}) over {len(py)} runs")
+    print(f"  ratio JS / numba: wall {med(js) / med(py):.2f}, CPU {med(js_cpu) / med(py_cpu):.2f}"
+          f" (medians; CPU time is the steadier measure on a loaded machine)")
     return 0
 
 

@@ -44,6 +44,18 @@ export class SimulationError extends Error {
   }
 }
 
+// The kernel's output arrays, kept for the next run of the same size (a slider drag runs
+// the same scenario again and again); the result copies out of them.
+let lastOutputs = null;
+
+function outputs(nRec, n) {
+  if (lastOutputs && lastOutputs.nRec === nRec && lastOutputs.n === n) return lastOutputs;
+  lastOutputs = { nRec, n, T: new Float64Array(nRec), Xo: zeros([nRec, n, 3]),
+                  Uo: zeros([nRec, n, 2]), So: zeros([nRec, n, K.N_SIG]),
+                  Ao: zeros([nRec, n, K.N_AUX]), Co: zeros([nRec, n, K.N_CTRL]) };
+  return lastOutputs;
+}
+
 function pick(flat, nRec, n, width, robot, col, count) {
   const out = new Float64Array(count);
   for (let k = 0; k < count; k++) out[k] = flat[(k * n + robot) * width + col];
@@ -172,12 +184,7 @@ export function simulate(spec, options = {}) {
     ctrlEvery = Math.max(1, Math.trunc(pyround(1.0 / (sc.sampling_rate * sc.dt))));
     sampled = 1;
   }
-  const T = new Float64Array(nRec);
-  const Xo = zeros([nRec, n, 3]);
-  const Uo = zeros([nRec, n, 2]);
-  const So = zeros([nRec, n, K.N_SIG]);
-  const Ao = zeros([nRec, n, K.N_AUX]);
-  const Co = zeros([nRec, n, K.N_CTRL]);
+  const { T, Xo, Uo, So, Ao, Co } = outputs(nRec, n);
   const status = new Float64Array(4);
   startBudget(options.timeBudgetMs ?? TIME_BUDGET_MS);
   try {

@@ -7,6 +7,11 @@ export const $R = new Float64Array(16);
 
 /** Python's floored modulo of floats (CPython float_rem; numba implements the same). */
 export function mod(a, b) {
+  // Fast exact paths (float % is a slow fmod call in V8): for |a| < b, fmod(a, b) is a.
+  if (b > 0) {
+    if (a > 0 && a < b) return a;
+    if (a < 0 && a > -b) return a + b;
+  }
   let m = a % b;
   if (m !== 0) {
     if ((b < 0) !== (m < 0)) m += b;
