@@ -56,68 +56,97 @@ function outputs(nRec, n) {
   return lastOutputs;
 }
 
-function pick(flat, nRec, n, width, robot, col, count) {
-  const out = new Float64Array(count);
-  for (let k = 0; k < count; k++) out[k] = flat[(k * n + robot) * width + col];
-  return out;
+/**
+ * The columns of a flat (record, robot, width) output as one Float64Array per (robot, column),
+ * in one pass over the output in memory order; columns ``wanted(robot, column)`` rejects are
+ * null.
+ */
+function unpack(flat, count, n, width, wanted) {
+  const cols = [];
+  for (let i = 0; i < n; i++) {
+    for (let m = 0; m < width; m++) cols.push(wanted(i, m) ? new Float64Array(count) : null);
+  }
+  const stride = n * width;
+  for (let q = 0; q < stride; q++) {
+    const col = cols[q];
+    if (col === null) continue;
+    for (let k = 0, p = q; k < count; k++, p += stride) col[k] = flat[p];
+  }
+  return (i, m) => cols[i * width + m];
+}
+
+/** Define ``names`` on ``obj`` as enumerable properties computed on first use. */
+function lazy(obj, names, compute) {
+  let cache = null;
+  names.forEach((name, k) => {
+    Object.defineProperty(obj, name, {
+      enumerable: true,
+      configurable: true,
+      get() {
+        if (cache === null) cache = compute();
+        return cache[k];
+      },
+    });
+  });
 }
 
 function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
   const n = form.names.length;
-  const nRec = t.length;
   const robots = {};
   const tt = t.subarray(0, count);
+  const follower = (i) => i > 0;
+  const X = unpack(Xo, count, n, 3, () => true);
+  const U = unpack(Uo, count, n, 2, () => true);
+  const S = unpack(So, count, n, K.N_SIG, follower);
+  const kinds = form.controllers.map((ctrl) => (ctrl ? ctrl.kind : null));
+  const A = unpack(Ao, count, n, K.N_AUX,
+                   (i, m) => i > 0 && m < INTERNAL_NAMES[kinds[i]].length);
+  const C = unpack(Co, count, n, K.N_CTRL, (i, m) => i > 0 && m < STATE_NAMES[kinds[i]].length);
   for (let i = 0; i < n; i++) {
-    const name = form.names[i];
-    const r = {
-      x: pick(Xo, nRec, n, 3, i, 0, count), y: pick(Xo, nRec, n, 3, i, 1, count),
-      theta: pick(Xo, nRec, n, 3, i, 2, count),
-      v: pick(Uo, nRec, n, 2, i, 0, count), omega: pick(Uo, nRec, n, 2, i, 1, count),
-      sigma: null, phi: null, c: form.c[i], leader: null,
-    };
-    const fx = new Float64Array(count);
-    const fy = new Float64Array(count);
-    for (let k = 0; k < count; k++) {
-      fx[k] = r.x[k] + form.c[i] * Math.cos(r.theta[k]);
-      fy[k] = r.y[k] + form.c[i] * Math.sin(r.theta[k]);
-    }
-    r.front_x = fx;
-    r.front_y = fy;
+    const r = { x: X(i, 0), y: X(i, 1), theta: X(i, 2), v: U(i, 0), omega: U(i, 1),
+                sigma: null, phi: null, c: form.c[i], leader: null };
+    const c = form.c[i];
+    lazy(r, ["front_x", "front_y"], () => {
+      const fx = new Float64Array(count);
+      const fy = new Float64Array(count);
+      for (let k = 0; k < count; k++) {
+        fx[k] = r.x[k] + c * Math.cos(r.theta[k]);
+        fy[k] = r.y[k] + c * Math.sin(r.theta[k]);
+      }
+      return [fx, fy];
+    });
     if (i > 0) {
-      const N = K.N_SIG;
-      r.leader = form.names[form.parent[i]];
+      const j = form.parent[i];
+      r.leader = form.names[j];
       r.sigma_d = form.sigma_d[i];
       r.phi_d = form.phi_d[i];
-      r.sigma = pick(So, nRec, n, N, i, 0, count);
-      r.phi = pick(So, nRec, n, N, i, 1, count);
-      r.e_sigma = pick(So, nRec, n, N, i, 2, count);
-      r.e_phi = pick(So, nRec, n, N, i, 3, count);
-      r.min_distance = pick(So, nRec, n, N, i, 4, count);
-      r.filter_active = pick(So, nRec, n, N, i, 5, count);
-      const kind = form.controllers[i].kind;
-      r.controller = kind;
+      r.sigma = S(i, 0);
+      r.phi = S(i, 1);
+      r.e_sigma = S(i, 2);
+      r.e_phi = S(i, 3);
+      r.min_distance = S(i, 4);
+      r.filter_active = S(i, 5);
+      r.controller = kinds[i];
       r.internals = {};
-      INTERNAL_NAMES[kind].forEach((nm, m) => {
-        r.internals[nm] = pick(Ao, nRec, n, K.N_AUX, i, m, count);
-      });
+      INTERNAL_NAMES[kinds[i]].forEach((nm, m) => { r.internals[nm] = A(i, m); });
       r.controller_state = {};
-      STATE_NAMES[kind].forEach((nm, m) => {
-        r.controller_state[nm] = pick(Co, nRec, n, K.N_CTRL, i, m, count);
+      STATE_NAMES[kinds[i]].forEach((nm, m) => { r.controller_state[nm] = C(i, m); });
+      const sd = r.sigma_d;
+      const pd = r.phi_d;
+      const lx = X(j, 0);
+      const ly = X(j, 1);
+      const lth = X(j, 2);
+      lazy(r, ["desired_x", "desired_y"], () => {
+        const dx = new Float64Array(count);
+        const dy = new Float64Array(count);
+        for (let k = 0; k < count; k++) {
+          dx[k] = lx[k] + sd * Math.cos(pd + lth[k]);
+          dy[k] = ly[k] + sd * Math.sin(pd + lth[k]);
+        }
+        return [dx, dy];
       });
-      const j = form.parent[i];
-      const dx = new Float64Array(count);
-      const dy = new Float64Array(count);
-      for (let k = 0; k < count; k++) {
-        const lx = Xo[(k * n + j) * 3];
-        const ly = Xo[(k * n + j) * 3 + 1];
-        const lth = Xo[(k * n + j) * 3 + 2];
-        dx[k] = lx + r.sigma_d * Math.cos(r.phi_d + lth);
-        dy[k] = ly + r.sigma_d * Math.sin(r.phi_d + lth);
-      }
-      r.desired_x = dx;
-      r.desired_y = dy;
     }
-    robots[name] = r;
+    robots[form.names[i]] = r;
   }
   return { scenario: sc.name, dt: sc.dt, t: tt, names: form.names.slice(),
            followers: form.names.slice(1), robots };

@@ -14,14 +14,16 @@ export function pairwiseSum(a, start = 0, n = a.length) {
     return res;
   }
   if (n <= 128) {
-    const r = new Float64Array(8);
-    for (let k = 0; k < 8; k++) r[k] = a[start + k];
+    const s = start;
+    let r0 = a[s], r1 = a[s + 1], r2 = a[s + 2], r3 = a[s + 3];
+    let r4 = a[s + 4], r5 = a[s + 5], r6 = a[s + 6], r7 = a[s + 7];
     let i = 8;
     for (; i < n - (n % 8); i += 8) {
-      for (let k = 0; k < 8; k++) r[k] += a[start + i + k];
+      r0 += a[s + i]; r1 += a[s + i + 1]; r2 += a[s + i + 2]; r3 += a[s + i + 3];
+      r4 += a[s + i + 4]; r5 += a[s + i + 5]; r6 += a[s + i + 6]; r7 += a[s + i + 7];
     }
-    let res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-    for (; i < n; i++) res += a[start + i];
+    let res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7));
+    for (; i < n; i++) res += a[s + i];
     return res;
   }
   let n2 = Math.floor(n / 2);
@@ -29,28 +31,42 @@ export function pairwiseSum(a, start = 0, n = a.length) {
   return pairwiseSum(a, start, n2) + pairwiseSum(a, start + n2, n - n2);
 }
 
-/** np.trapezoid(y, t): sum of diff(t) * (y[1:] + y[:-1]) / 2, pairwise-summed. */
-export function trapezoid(y, t) {
-  const n = t.length;
-  if (n <= 1) return 0.0;
-  const terms = new Float64Array(n - 1);
-  for (let i = 0; i < n - 1; i++) terms[i] = (t[i + 1] - t[i]) * (y[i + 1] + y[i]) / 2.0;
-  return pairwiseSum(terms);
+// One scratch array for the trapezoid terms (no allocation per index in a slider drag).
+let scratch = new Float64Array(0);
+function terms(n) {
+  if (scratch.length < n) scratch = new Float64Array(n);
+  return scratch;
 }
 
-function map(e, f) {
-  const out = new Float64Array(e.length);
-  for (let i = 0; i < e.length; i++) out[i] = f(e[i], i);
-  return out;
+/**
+ * np.trapezoid(y, t) with y[i] = f(i): the sum of (t[i+1] - t[i]) * (y[i+1] + y[i]) / 2,
+ * pairwise-summed as numpy sums.
+ */
+export function trapezoidOf(f, t) {
+  const n = t.length;
+  if (n <= 1) return 0.0;
+  const out = terms(n - 1);
+  let prev = f(0);
+  for (let i = 0; i < n - 1; i++) {
+    const next = f(i + 1);
+    out[i] = (t[i + 1] - t[i]) * (next + prev) / 2.0;
+    prev = next;
+  }
+  return pairwiseSum(out, 0, n - 1);
+}
+
+/** np.trapezoid(y, t). */
+export function trapezoid(y, t) {
+  return trapezoidOf((i) => y[i], t);
 }
 
 /** ISE, ITSE, IAE and ITAE of e(t), trapezoidal rule (metrics.performance_indices). */
 export function performanceIndices(t, e) {
   return {
-    ISE: trapezoid(map(e, (x) => x * x), t),
-    ITSE: trapezoid(map(e, (x, i) => t[i] * x * x), t),
-    IAE: trapezoid(map(e, (x) => Math.abs(x)), t),
-    ITAE: trapezoid(map(e, (x, i) => t[i] * Math.abs(x)), t),
+    ISE: trapezoidOf((i) => e[i] * e[i], t),
+    ITSE: trapezoidOf((i) => t[i] * e[i] * e[i], t),
+    IAE: trapezoidOf((i) => Math.abs(e[i]), t),
+    ITAE: trapezoidOf((i) => t[i] * Math.abs(e[i]), t),
   };
 }
 
@@ -89,27 +105,36 @@ export function controlEffort(t, v, w) {
     pv = Math.max(pv, Math.abs(v[i]));
     pw = Math.max(pw, Math.abs(w[i]));
   }
-  return { peak_v: pv, peak_omega: pw, int_v2: trapezoid(map(v, (x) => x * x), t),
-           int_omega2: trapezoid(map(w, (x) => x * x), t) };
+  return { peak_v: pv, peak_omega: pw, int_v2: trapezoidOf((i) => v[i] * v[i], t),
+           int_omega2: trapezoidOf((i) => w[i] * w[i], t) };
 }
 
 /** Total variation and reversals of a signal after tStart (metrics.chattering). */
 export function chattering(t, w, tStart = 0.0, relThreshold = 1e-6, absThreshold = 1e-9) {
-  const kept = [];
-  for (let i = 0; i < w.length; i++) if (t[i] >= tStart) kept.push(w[i]);
-  if (kept.length < 3) return { total_variation: 0.0, reversals: 0 };
-  let peak = 0.0;
-  for (const x of kept) peak = Math.max(peak, Math.abs(x));
-  const threshold = Math.max(relThreshold * peak, absThreshold);
-  const diffs = new Float64Array(kept.length - 1);
-  const big = [];
-  for (let i = 0; i < diffs.length; i++) {
-    diffs[i] = kept[i + 1] - kept[i];
-    if (Math.abs(diffs[i]) > threshold) big.push(diffs[i]);
+  let kept = w;
+  if (!(t.length && t[0] >= tStart)) {
+    kept = Float64Array.from(w.filter((_, i) => t[i] >= tStart));
   }
+  const n = kept.length;
+  if (n < 3) return { total_variation: 0.0, reversals: 0 };
+  let peak = 0.0;
+  for (let i = 0; i < n; i++) peak = Math.max(peak, Math.abs(kept[i]));
+  const threshold = Math.max(relThreshold * peak, absThreshold);
+  const absDiff = terms(n - 1);
   let reversals = 0;
-  for (let i = 1; i < big.length; i++) if (Math.sign(big[i]) !== Math.sign(big[i - 1])) reversals++;
-  return { total_variation: pairwiseSum(map(diffs, (x) => Math.abs(x))), reversals };
+  let lastSign = 0;
+  let seen = false;
+  for (let i = 0; i < n - 1; i++) {
+    const d = kept[i + 1] - kept[i];
+    absDiff[i] = Math.abs(d);
+    if (Math.abs(d) > threshold) {
+      const sg = Math.sign(d);
+      if (seen && sg !== lastSign) reversals++;
+      lastSign = sg;
+      seen = true;
+    }
+  }
+  return { total_variation: pairwiseSum(absDiff, 0, n - 1), reversals };
 }
 
 /**
