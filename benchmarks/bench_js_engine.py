@@ -10,9 +10,12 @@ kernel's time for the same run (``formation_lib.simulate`` plus
 absolute times vary 3-4x between machines; wall-clock and CPU times are both
 printed (on a shared machine the wall clock includes waiting for a core).
 
+With ``--chromium`` the same runs also go through headless Chromium (the Debian
+package, driven by Playwright; the engine is served from 127.0.0.1).
+
 Usage::
 
-    python benchmarks/bench_js_engine.py [--runs 30] [--scenario analysis-fixed]
+    python benchmarks/bench_js_engine.py [--runs 30] [--scenario analysis-fixed] [--chromium]
 """
 
 from __future__ import annotations
@@ -52,10 +55,68 @@ console.log(JSON.stringify({ times, cpu }));
 """
 
 
+PAGE = """<!doctype html><meta charset="utf-8"><title>engine benchmark</title>
+<script type="module">
+import { simulate } from "./index.mjs";
+const spec = await (await fetch("./bench-spec.json")).json();
+const times = [];
+for (let k = 0; k < %(runs)d + 5; k++) {
+  const t0 = performance.now();
+  simulate(spec, { timeBudgetMs: Infinity });
+  const t1 = performance.now();
+  if (k >= 5) times.push(t1 - t0);
+}
+window.benchTimes = times;
+</script>"""
+
+
+def chromium_times(spec_json: str, runs: int) -> list[float] | None:
+    """Times (ms) of ``runs`` simulations in headless Chromium, or None without Chromium."""
+    import functools
+    import http.server
+    import threading
+
+    chromium = shutil.which("chromium") or "/usr/bin/chromium"
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return None
+    if not Path(chromium).is_file():
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        for f in ENGINE.parent.glob("*.mjs"):
+            shutil.copy(f, root / f.name)
+        (root / "bench-spec.json").write_text(spec_json, encoding="utf-8")
+        (root / "bench.html").write_text(PAGE % {"runs": runs}, encoding="utf-8")
+
+        class Quiet(http.server.SimpleHTTPRequestHandler):
+            def log_message(self, *args):
+                pass
+
+        handler = functools.partial(Quiet, directory=str(root))
+        server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        try:
+            with sync_playwright() as pw:
+                browser = pw.chromium.launch(executable_path=chromium, headless=True,
+                                             args=["--no-sandbox"])
+                page = browser.new_page()
+                page.goto(f"http://127.0.0.1:{server.server_address[1]}/bench.html")
+                page.wait_for_function("window.benchTimes !== undefined", timeout=600_000)
+                times = page.evaluate("window.benchTimes")
+                browser.close()
+        finally:
+            server.shutdown()
+    return times
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--scenario", default="analysis-fixed")
+    parser.add_argument("--chromium", action="store_true",
+                        help="also time the engine in headless Chromium")
     args = parser.parse_args(argv)
     node = shutil.which("node") or shutil.which("nodejs")
     if node is None:
@@ -90,6 +151,13 @@ def main(argv=None) -> int:
           f"CPU median {med(js_cpu):.1f} ms (min {min(js_cpu):.1f}) over {len(js)} runs")
     print(f"  numba kernel + metrics:  wall median {med(py):.1f} ms (min {min(py):.1f}), "
           f"CPU median {med(py_cpu):.1f} ms (min {min(py_cpu):.1f}) over {len(py)} runs")
+    if args.chromium:
+        times = chromium_times(sc.to_json(), args.runs)
+        if times is None:
+            print("  Chromium: not available (Debian package chromium and playwright needed)")
+        else:
+            print(f"  JS engine (headless Chromium): wall median {med(times):.1f} ms "
+                  f"(min {min(times):.1f}) over {len(times)} runs")
     print(f"  ratio JS / numba: wall {med(js) / med(py):.2f}, CPU {med(js_cpu) / med(py_cpu):.2f}"
           f" (medians; CPU time is the steadier measure on a loaded machine)")
     return 0

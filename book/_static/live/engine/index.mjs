@@ -18,6 +18,14 @@ export const MAX_RECORDED = 4.0e5;
 /** Cut a run off after this many milliseconds of wall-clock time. */
 export const TIME_BUDGET_MS = 3000;
 
+// simulate() calls the generated _run_one positionally: a change of its Python signature
+// must be followed here, so refuse to load rather than integrate garbage.
+const RUN_ONE_ARITY = 26;
+if (K._run_one.length !== RUN_ONE_ARITY) {
+  throw new Error(`kernel.gen.mjs: _run_one takes ${K._run_one.length} arguments, index.mjs ` +
+                  `passes ${RUN_ONE_ARITY}; update simulate() to the kernel's new signature`);
+}
+
 /** Why a run stopped, worded as formation_lib.simulator words it. */
 export const REASONS = {
   [K.NON_FINITE]: "its state or input became non-finite (NaN or infinity)",
@@ -240,7 +248,7 @@ export function simulate(spec, options = {}) {
   if (code !== K.OK) {
     const robot = form.names[status[2]];
     const when = status[1] * sc.dt;
-    const reason = REASONS[code];
+    const reason = REASONS[code] ?? `status code ${code} of the kernel (not known to the engine)`;
     const msg = `scenario '${sc.name}': robot '${robot}' stopped at t = ${fmtG(when, 4)} s: ` +
       reason;
     throw new SimulationError("diverged", msg, { time: when, robot, reason, partial: result });
