@@ -17,9 +17,7 @@ Tolerances, as issue 10 sets them:
   to either end;
 * metrics: relative ``1e-9`` (``|js - py| <= 1e-9 |py|``), with an absolute
   floor of ``1e-15`` in the metric's unit for values that are zero up to
-  rounding; ``final_error``, ``peak_v`` and ``peak_omega``, samples of a
-  signal, as signals; the chattering's total variation also within what the
-  measured deviation of omega can move it (``2 N max|d omega|``);
+  rounding; ``final_error`` and the effort peaks (samples of signals) as signals;
   convergence times within one recorded step; chattering reversals equal;
 * a run that stops must stop in both, for the same robot and reason, within
   one step of each other;
@@ -227,19 +225,13 @@ def compare(case_id, spec, py_outcome, js, worst: Worst):
                     else:
                         worst.convergence = max(worst.convergence, abs(jm[key] - pv))
                         assert abs(jm[key] - pv) <= step * (1 + 1e-9), f"{label}: {pv} vs {jm[key]}"
-                elif key in ("final_error", "peak_v", "peak_omega"):  # samples of a signal
+                elif key == "final_error" or (group in ("effort", "chattering")
+                                              and key != "reversals"):
+                    # samples (final error), peaks and total variations of signals, not
+                    # integrals: compared as the signals are
                     dev = abs(jm[key] - pv) / max(1.0, abs(pv))
                     worst.signal = max(worst.signal, dev)
                     assert dev <= SIGNAL_TOL, f"{label}: {pv} vs {jm[key]}"
-                elif key == "total_variation":
-                    # sum of |w[k+1] - w[k]|: moves by at most 2 N max|dw| when w moves by dw,
-                    # which matters when w is rounding noise (a converged, idle controller)
-                    py_w = res.inputs[:, res.robots.index(robot), 1]
-                    js_w = _array(js["robots"][robot]["omega"])
-                    bound = 2 * len(py_w) * float(np.max(np.abs(js_w - py_w), initial=0.0))
-                    diff = abs(jm[key] - pv)
-                    assert diff <= METRIC_RTOL * abs(pv) + bound + METRIC_ATOL, \
-                        f"{label}: {pv} vs {jm[key]}"
                 elif key == "reversals":
                     assert abs(jm[key] - pv) <= 0, f"{label}: {pv} vs {jm[key]}"
                 else:
