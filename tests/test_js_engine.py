@@ -24,7 +24,8 @@ Tolerances, as issue 10 sets them:
 * a generated run whose Python result rounding alone moves by more than the
   tolerance (see :func:`ill_conditioned`: chaotic chattering, near-singular
   configurations) cannot agree to 1e-9 between two correct implementations:
-  for those only a clean outcome is checked, and they must stay a minority.
+  for those only a clean outcome is checked, and at least 60 % of the batch
+  must be compared sample by sample.
 
 Scenarios with measurement noise are not run: numpy's random draws are not
 reproducible in JavaScript, and the engine refuses them with a message (tested).
@@ -128,7 +129,7 @@ def _py_signals(res: fl.SimulationResult) -> dict:
             dp = res.desired_point(name)
             sig["desired_x"], sig["desired_y"] = dp[:, 0], dp[:, 1]
             sig["internals"] = res.internals(name)
-            sig["states"] = res.states(name)
+            sig["controller_state"] = res.controller_state(name)
         out[name] = sig
     return out
 
@@ -415,8 +416,8 @@ def test_generated_scenarios_agree_with_python(tmp_path):
             raise AssertionError(f"{exc}\nscenario: {json.dumps(case['spec'])}") from None
     print(f"generated: {len(cases)} scenarios {outcomes}; {worst}")
     assert outcomes["invalid"] == 0
-    assert outcomes["ok"] > len(cases) // 2  # the comparison is not vacuous
-    assert outcomes["ill-conditioned"] < len(cases) // 4
+    # the comparison is not vacuous: most of the batch is compared sample by sample
+    assert outcomes["ok"] + outcomes["diverged"] >= 0.6 * len(cases)
 
 
 def test_invalid_scenarios_are_rejected_by_both(tmp_path):

@@ -18,12 +18,23 @@ export const MAX_RECORDED = 4.0e5;
 /** Cut a run off after this many milliseconds of wall-clock time. */
 export const TIME_BUDGET_MS = 3000;
 
+// simulate() calls the generated _run_one positionally: a change of its Python signature
+// must be followed here, so refuse to load rather than integrate garbage.
+const RUN_ONE_ARITY = 26;
+if (K._run_one.length !== RUN_ONE_ARITY) {
+  throw new Error(`kernel.gen.mjs: _run_one takes ${K._run_one.length} arguments, index.mjs ` +
+                  `passes ${RUN_ONE_ARITY}; update simulate() to the kernel's new signature`);
+}
+
 /** Why a run stopped, worded as formation_lib.simulator words it. */
 export const REASONS = {
   [K.NON_FINITE]: "its state or input became non-finite (NaN or infinity)",
   [K.SINGULAR]: "its separation fell below sigma_min, where F^-1 loses rank and the " +
     "bearing is undefined",
   [K.UNBOUNDED]: `its position left the box |x|, |y| <= ${fmtG(K.STATE_BOUND)} m (diverged)`,
+  [K.TOO_FAST]: `its speed exceeded |v| <= ${fmtG(K.SPEED_BOUND)} m/s (diverged)`,
+  [K.TOO_FAST_TURN]: `its turn rate exceeded |omega| <= ${fmtG(K.TURN_RATE_BOUND)} rad/s ` +
+    "(diverged)",
 };
 
 /**
@@ -44,68 +55,109 @@ export class SimulationError extends Error {
   }
 }
 
-function pick(flat, nRec, n, width, robot, col, count) {
-  const out = new Float64Array(count);
-  for (let k = 0; k < count; k++) out[k] = flat[(k * n + robot) * width + col];
-  return out;
+// The kernel's output arrays, kept for the next run of the same size (a slider drag runs
+// the same scenario again and again); the result copies out of them.
+let lastOutputs = null;
+
+function outputs(nRec, n) {
+  if (lastOutputs && lastOutputs.nRec === nRec && lastOutputs.n === n) return lastOutputs;
+  lastOutputs = { nRec, n, T: new Float64Array(nRec), Xo: zeros([nRec, n, 3]),
+                  Uo: zeros([nRec, n, 2]), So: zeros([nRec, n, K.N_SIG]),
+                  Ao: zeros([nRec, n, K.N_AUX]), Co: zeros([nRec, n, K.N_CTRL]) };
+  return lastOutputs;
+}
+
+/**
+ * The columns of a flat (record, robot, width) output as one Float64Array per (robot, column),
+ * in one pass over the output in memory order; columns ``wanted(robot, column)`` rejects are
+ * null.
+ */
+function unpack(flat, count, n, width, wanted) {
+  const cols = [];
+  for (let i = 0; i < n; i++) {
+    for (let m = 0; m < width; m++) cols.push(wanted(i, m) ? new Float64Array(count) : null);
+  }
+  const stride = n * width;
+  for (let q = 0; q < stride; q++) {
+    const col = cols[q];
+    if (col === null) continue;
+    for (let k = 0, p = q; k < count; k++, p += stride) col[k] = flat[p];
+  }
+  return (i, m) => cols[i * width + m];
+}
+
+/** Define ``names`` on ``obj`` as enumerable properties computed on first use. */
+function lazy(obj, names, compute) {
+  let cache = null;
+  names.forEach((name, k) => {
+    Object.defineProperty(obj, name, {
+      enumerable: true,
+      configurable: true,
+      get() {
+        if (cache === null) cache = compute();
+        return cache[k];
+      },
+    });
+  });
 }
 
 function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
   const n = form.names.length;
-  const nRec = t.length;
   const robots = {};
   const tt = t.subarray(0, count);
+  const follower = (i) => i > 0;
+  const X = unpack(Xo, count, n, 3, () => true);
+  const U = unpack(Uo, count, n, 2, () => true);
+  const S = unpack(So, count, n, K.N_SIG, follower);
+  const kinds = form.controllers.map((ctrl) => (ctrl ? ctrl.kind : null));
+  const A = unpack(Ao, count, n, K.N_AUX,
+                   (i, m) => i > 0 && m < INTERNAL_NAMES[kinds[i]].length);
+  const C = unpack(Co, count, n, K.N_CTRL, (i, m) => i > 0 && m < STATE_NAMES[kinds[i]].length);
   for (let i = 0; i < n; i++) {
-    const name = form.names[i];
-    const r = {
-      x: pick(Xo, nRec, n, 3, i, 0, count), y: pick(Xo, nRec, n, 3, i, 1, count),
-      theta: pick(Xo, nRec, n, 3, i, 2, count),
-      v: pick(Uo, nRec, n, 2, i, 0, count), omega: pick(Uo, nRec, n, 2, i, 1, count),
-      sigma: null, phi: null, c: form.c[i], leader: null,
-    };
-    const fx = new Float64Array(count);
-    const fy = new Float64Array(count);
-    for (let k = 0; k < count; k++) {
-      fx[k] = r.x[k] + form.c[i] * Math.cos(r.theta[k]);
-      fy[k] = r.y[k] + form.c[i] * Math.sin(r.theta[k]);
-    }
-    r.front_x = fx;
-    r.front_y = fy;
+    const r = { x: X(i, 0), y: X(i, 1), theta: X(i, 2), v: U(i, 0), omega: U(i, 1),
+                sigma: null, phi: null, c: form.c[i], leader: null };
+    const c = form.c[i];
+    lazy(r, ["front_x", "front_y"], () => {
+      const fx = new Float64Array(count);
+      const fy = new Float64Array(count);
+      for (let k = 0; k < count; k++) {
+        fx[k] = r.x[k] + c * Math.cos(r.theta[k]);
+        fy[k] = r.y[k] + c * Math.sin(r.theta[k]);
+      }
+      return [fx, fy];
+    });
     if (i > 0) {
-      const N = K.N_SIG;
-      r.leader = form.names[form.parent[i]];
+      const j = form.parent[i];
+      r.leader = form.names[j];
       r.sigma_d = form.sigma_d[i];
       r.phi_d = form.phi_d[i];
-      r.sigma = pick(So, nRec, n, N, i, 0, count);
-      r.phi = pick(So, nRec, n, N, i, 1, count);
-      r.e_sigma = pick(So, nRec, n, N, i, 2, count);
-      r.e_phi = pick(So, nRec, n, N, i, 3, count);
-      r.min_distance = pick(So, nRec, n, N, i, 4, count);
-      r.filter_active = pick(So, nRec, n, N, i, 5, count);
-      const kind = form.controllers[i].kind;
-      r.controller = kind;
+      r.sigma = S(i, 0);
+      r.phi = S(i, 1);
+      r.e_sigma = S(i, 2);
+      r.e_phi = S(i, 3);
+      r.min_distance = S(i, 4);
+      r.filter_active = S(i, 5);
+      r.controller = kinds[i];
       r.internals = {};
-      INTERNAL_NAMES[kind].forEach((nm, m) => {
-        r.internals[nm] = pick(Ao, nRec, n, K.N_AUX, i, m, count);
+      INTERNAL_NAMES[kinds[i]].forEach((nm, m) => { r.internals[nm] = A(i, m); });
+      r.controller_state = {};
+      STATE_NAMES[kinds[i]].forEach((nm, m) => { r.controller_state[nm] = C(i, m); });
+      const sd = r.sigma_d;
+      const pd = r.phi_d;
+      const lx = X(j, 0);
+      const ly = X(j, 1);
+      const lth = X(j, 2);
+      lazy(r, ["desired_x", "desired_y"], () => {
+        const dx = new Float64Array(count);
+        const dy = new Float64Array(count);
+        for (let k = 0; k < count; k++) {
+          dx[k] = lx[k] + sd * Math.cos(pd + lth[k]);
+          dy[k] = ly[k] + sd * Math.sin(pd + lth[k]);
+        }
+        return [dx, dy];
       });
-      r.states = {};
-      STATE_NAMES[kind].forEach((nm, m) => {
-        r.states[nm] = pick(Co, nRec, n, K.N_CTRL, i, m, count);
-      });
-      const j = form.parent[i];
-      const dx = new Float64Array(count);
-      const dy = new Float64Array(count);
-      for (let k = 0; k < count; k++) {
-        const lx = Xo[(k * n + j) * 3];
-        const ly = Xo[(k * n + j) * 3 + 1];
-        const lth = Xo[(k * n + j) * 3 + 2];
-        dx[k] = lx + r.sigma_d * Math.cos(r.phi_d + lth);
-        dy[k] = ly + r.sigma_d * Math.sin(r.phi_d + lth);
-      }
-      r.desired_x = dx;
-      r.desired_y = dy;
     }
-    robots[name] = r;
+    robots[form.names[i]] = r;
   }
   return { scenario: sc.name, dt: sc.dt, t: tt, names: form.names.slice(),
            followers: form.names.slice(1), robots };
@@ -172,12 +224,7 @@ export function simulate(spec, options = {}) {
     ctrlEvery = Math.max(1, Math.trunc(pyround(1.0 / (sc.sampling_rate * sc.dt))));
     sampled = 1;
   }
-  const T = new Float64Array(nRec);
-  const Xo = zeros([nRec, n, 3]);
-  const Uo = zeros([nRec, n, 2]);
-  const So = zeros([nRec, n, K.N_SIG]);
-  const Ao = zeros([nRec, n, K.N_AUX]);
-  const Co = zeros([nRec, n, K.N_CTRL]);
+  const { T, Xo, Uo, So, Ao, Co } = outputs(nRec, n);
   const status = new Float64Array(4);
   startBudget(options.timeBudgetMs ?? TIME_BUDGET_MS);
   try {
@@ -204,7 +251,7 @@ export function simulate(spec, options = {}) {
   if (code !== K.OK) {
     const robot = form.names[status[2]];
     const when = status[1] * sc.dt;
-    const reason = REASONS[code];
+    const reason = REASONS[code] ?? `status code ${code} of the kernel (not known to the engine)`;
     const msg = `scenario '${sc.name}': robot '${robot}' stopped at t = ${fmtG(when, 4)} s: ` +
       reason;
     throw new SimulationError("diverged", msg, { time: when, robot, reason, partial: result });
