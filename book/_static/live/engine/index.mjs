@@ -24,6 +24,9 @@ export const REASONS = {
   [K.SINGULAR]: "its separation fell below sigma_min, where F^-1 loses rank and the " +
     "bearing is undefined",
   [K.UNBOUNDED]: `its position left the box |x|, |y| <= ${fmtG(K.STATE_BOUND)} m (diverged)`,
+  [K.TOO_FAST]: `its speed exceeded |v| <= ${fmtG(K.SPEED_BOUND)} m/s (diverged)`,
+  [K.TOO_FAST_TURN]: `its turn rate exceeded |omega| <= ${fmtG(K.TURN_RATE_BOUND)} rad/s ` +
+    "(diverged)",
 };
 
 /**

@@ -384,17 +384,26 @@ export function scenarioFromDict(data) {
   checkKeys("", data, TOP_KEYS, REQUIRED_TOP);
   const name = data.name;
   if (typeof name !== "string" || !name) bad(`name must be a non-empty string, got ${pyRepr(name)}`);
+  if (/\p{Cc}/u.test(name)) bad(`name must not contain control characters, got ${pyRepr(name)}`);
   const duration = number("duration", data.duration, 0.0, true, "s");
   const dt = number("dt", data.dt, 0.0, true, "s");
   if (dt > duration) bad(`dt must be <= duration (${fmtG(duration)} s), got ${pyRepr(dt)}`);
   const steps = duration / dt;
   if (steps > 5.0e7) bad(`duration/dt must be <= 5e7 steps, got ${fmtG(steps, 3)}`);
+  if (Math.abs(steps - Math.round(steps)) > 1e-9 * steps) {
+    bad(`duration must be a whole number of steps dt: duration ${fmtG(duration)} s / dt ` +
+        `${fmtG(dt)} s = ${fmtG(steps, 6)} steps`);
+  }
   const c = number("c", data.c, 0.0, true, "m");
   const sigma_min = number("sigma_min", "sigma_min" in data ? data.sigma_min : 1.0e-3, 0.0,
                            true, "m");
   const record_every = "record_every" in data ? data.record_every : 1;
   if (!Number.isInteger(record_every) || record_every < 1) {
     bad(`record_every must be an integer >= 1, got ${pyRepr(record_every)}`);
+  }
+  if (record_every > Math.round(steps)) {
+    bad(`record_every must be <= the number of steps (${Math.round(steps)} = duration / dt), ` +
+        `got ${pyRepr(record_every)}`);
   }
   const description = "description" in data ? data.description : "";
   if (typeof description !== "string") bad(`description must be a string, got ${pyRepr(description)}`);
@@ -406,6 +415,10 @@ export function scenarioFromDict(data) {
     if (!isTable(samp)) bad(`sampling must be a table like {rate = 50.0}, got ${pyRepr(samp)}`);
     checkKeys("sampling.", samp, ["rate", "delay"], ["rate"]);
     sampling_rate = number("sampling.rate", samp.rate, 0.0, true, "Hz");
+    if (sampling_rate * duration < 1.0) {
+      bad(`sampling.rate must be >= 1/duration = ${fmtG(1 / duration)} Hz (at least one ` +
+          `control period per run), got ${pyRepr(sampling_rate)}`);
+    }
     if (sampling_rate * dt > 1.0 + 1e-12) {
       bad(`sampling.rate must be <= 1/dt = ${fmtG(1 / dt)} Hz, got ${pyRepr(sampling_rate)}`);
     }
@@ -462,10 +475,14 @@ export function scenarioFromDict(data) {
     const robot = typeof f.name === "string" ? f.name : null;
     try {
       checkKeys(where, f, FOLLOWER_KEYS, REQUIRED_FOLLOWER);
-      const fname = f.name;
+      let fname = f.name;
       if (typeof fname !== "string" || !fname || fname.includes(",")) {
         bad(`${where}name must be a non-empty string without commas, got ${pyRepr(fname)}`);
       }
+      if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}]/u.test(fname)) {
+        bad(`${where}name must not contain control characters, got ${pyRepr(fname)}`);
+      }
+      fname = fname.normalize("NFC");  // names equal after Unicode normalisation are one name
       if (names.has(fname)) {
         bad(`${where}name '${fname}' is used twice (or is the reserved name '${LEADER_NAME}')`);
       }
@@ -482,7 +499,7 @@ export function scenarioFromDict(data) {
       const disturbance = "disturbance" in f
         ? disturbanceFromSpec(f.disturbance, `${where}disturbance`) : defaultDist;
       const safety = "safety" in f ? safetyFromSpec(f.safety, `${where}safety`) : defaultSafety;
-      followers.push({ name: fname, leader: f.leader, pose: fpose, sigma_d, phi_d, controller,
+      followers.push({ name: fname, leader: f.leader.normalize("NFC"), pose: fpose, sigma_d, phi_d, controller,
                        c: fc, c_model, limits, disturbance, safety });
     } catch (exc) {
       if (exc instanceof ScenarioInvalid && exc.robot === null) exc.robot = robot;
