@@ -30,14 +30,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import _laws as law
-from .errors import ParameterError
+from .errors import ParameterError, ScenarioError
 from .metrics import DEFAULT_TOLERANCE, chattering, convergence_time
 from .model import F_inverse, L_matrix
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import SimulationResult
 
-__all__ = ["RobotSignals", "FOLLOWER_SIGNALS", "ROBOT_SIGNALS", "convergence_summary"]
+__all__ = ["RobotSignals", "NotAFollower", "FOLLOWER_SIGNALS", "ROBOT_SIGNALS",
+           "convergence_summary"]
 
 #: Signals every robot has: name -> unit.
 ROBOT_SIGNALS: dict[str, str] = {
@@ -49,6 +50,11 @@ FOLLOWER_SIGNALS: dict[str, str] = {
 }
 
 _POINTS = ("front", "axle")
+
+
+class NotAFollower(ScenarioError, AttributeError):
+    """A follower's signal asked of the root leader: a scenario error (``ValueError``),
+    and an ``AttributeError`` so that ``hasattr(result["leader"], "sigma")`` is False."""
 
 
 class RobotSignals:
@@ -138,7 +144,7 @@ class RobotSignals:
     # ------------------------------------------------------------------ followers only
     def _follower(self, what: str) -> int:
         if self.leader is None:
-            raise AttributeError(f"{self.name!r} is the root leader: it has no {what} "
+            raise NotAFollower(f"{self.name!r} is the root leader: it has no {what} "
                                  "(only followers are measured against a leader)")
         return self._i - 1
 
