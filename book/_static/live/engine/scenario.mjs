@@ -8,6 +8,10 @@ import * as K from "./kernel.gen.mjs";
 import { zeros, pyround, row } from "./runtime.mjs";
 
 export const LEADER_NAME = "leader";
+/** Most integration steps duration / dt in one run (scenario.MAX_STEPS). */
+export const MAX_STEPS = 50000000;
+/** Deepest nesting of the free-form tables notes and thesis (scenario.MAX_NESTING). */
+export const MAX_NESTING = 32;
 
 /** A scenario that breaks the schema or a range rule (kind "invalid"). */
 export class ScenarioInvalid extends Error {
@@ -384,17 +388,31 @@ export function scenarioFromDict(data) {
   checkKeys("", data, TOP_KEYS, REQUIRED_TOP);
   const name = data.name;
   if (typeof name !== "string" || !name) bad(`name must be a non-empty string, got ${pyRepr(name)}`);
+  if (/\p{Cc}/u.test(name)) bad(`name must not contain control characters, got ${pyRepr(name)}`);
   const duration = number("duration", data.duration, 0.0, true, "s");
   const dt = number("dt", data.dt, 0.0, true, "s");
   if (dt > duration) bad(`dt must be <= duration (${fmtG(duration)} s), got ${pyRepr(dt)}`);
   const steps = duration / dt;
-  if (steps > 5.0e7) bad(`duration/dt must be <= 5e7 steps, got ${fmtG(steps, 3)}`);
+  if (steps > MAX_STEPS) {
+    bad(`duration/dt must be <= ${fmtG(MAX_STEPS, 3)} steps, got ${fmtG(steps, 3)} ` +
+        `(duration ${fmtG(duration)} s, dt ${fmtG(dt)} s)`);
+  }
+  if (Math.abs(steps - pyround(steps)) > 1e-9 * steps) {
+    bad(`duration must be a whole number of steps dt: duration ${fmtG(duration)} s / dt ` +
+        `${fmtG(dt)} s = ${fmtG(steps)} steps (the run would end at ` +
+        `${fmtG(Math.ceil(steps) * dt)} s or ${fmtG(Math.floor(steps) * dt)} s)`);
+  }
+  const nSteps = pyround(steps);
   const c = number("c", data.c, 0.0, true, "m");
   const sigma_min = number("sigma_min", "sigma_min" in data ? data.sigma_min : 1.0e-3, 0.0,
                            true, "m");
   const record_every = "record_every" in data ? data.record_every : 1;
   if (!Number.isInteger(record_every) || record_every < 1) {
     bad(`record_every must be an integer >= 1, got ${pyRepr(record_every)}`);
+  }
+  if (record_every > nSteps) {
+    bad(`record_every must be <= the number of steps (${nSteps} = duration / dt), got ` +
+        `${pyRepr(record_every)}: a single sample would make every error index 0`);
   }
   const description = "description" in data ? data.description : "";
   if (typeof description !== "string") bad(`description must be a string, got ${pyRepr(description)}`);
@@ -408,6 +426,10 @@ export function scenarioFromDict(data) {
     sampling_rate = number("sampling.rate", samp.rate, 0.0, true, "Hz");
     if (sampling_rate * dt > 1.0 + 1e-12) {
       bad(`sampling.rate must be <= 1/dt = ${fmtG(1 / dt)} Hz, got ${pyRepr(sampling_rate)}`);
+    }
+    if (sampling_rate * duration < 1.0) {
+      bad(`sampling.rate must be >= 1/duration = ${fmtG(1 / duration)} Hz (at least one ` +
+          `control period per run), got ${pyRepr(sampling_rate)}`);
     }
     const perStep = 1.0 / (sampling_rate * dt);
     if (Math.abs(perStep - pyround(perStep)) > 1e-6) {
@@ -444,6 +466,9 @@ export function scenarioFromDict(data) {
   const defaultSafety = "safety" in data ? safetyFromSpec(data.safety, "safety") : null;
   for (const free of ["notes", "thesis"]) {
     if (free in data && !isTable(data[free])) bad(`${free} must be a table, got ${pyRepr(data[free])}`);
+    if (free in data && nesting(data[free]) > MAX_NESTING) {
+      bad(`${free} is nested too deeply: at most ${MAX_NESTING} levels of tables or arrays`);
+    }
   }
 
   const lead = data.leader;
@@ -462,15 +487,13 @@ export function scenarioFromDict(data) {
     const robot = typeof f.name === "string" ? f.name : null;
     try {
       checkKeys(where, f, FOLLOWER_KEYS, REQUIRED_FOLLOWER);
-      const fname = f.name;
-      if (typeof fname !== "string" || !fname || fname.includes(",")) {
-        bad(`${where}name must be a non-empty string without commas, got ${pyRepr(fname)}`);
-      }
+      const fname = robotName(`${where}name`, f.name);
       if (names.has(fname)) {
         bad(`${where}name '${fname}' is used twice (or is the reserved name '${LEADER_NAME}')`);
       }
       names.add(fname);
       if (typeof f.leader !== "string") bad(`${where}leader must be a robot name, got ${pyRepr(f.leader)}`);
+      const fleader = f.leader.normalize("NFC");
       const fpose = pose(`${where}pose`, f.pose);
       const sigma_d = number(`${where}sigma_d`, f.sigma_d, 0.0, true, "m");
       const phi_d = number(`${where}phi_d`, f.phi_d);
@@ -482,13 +505,46 @@ export function scenarioFromDict(data) {
       const disturbance = "disturbance" in f
         ? disturbanceFromSpec(f.disturbance, `${where}disturbance`) : defaultDist;
       const safety = "safety" in f ? safetyFromSpec(f.safety, `${where}safety`) : defaultSafety;
-      followers.push({ name: fname, leader: f.leader, pose: fpose, sigma_d, phi_d, controller,
+      followers.push({ name: fname, leader: fleader, pose: fpose, sigma_d, phi_d, controller,
                        c: fc, c_model, limits, disturbance, safety });
     } catch (exc) {
       if (exc instanceof ScenarioInvalid && exc.robot === null) exc.robot = robot;
       throw exc;
     }
   });
+  checkLeaders(followers, names);
+  return { name, duration, dt, c, sigma_min, record_every, description, sampling_rate,
+           sampling_delay, noise, obstacles, leader: { pose: leaderPose, motion }, followers,
+           n_steps: nSteps };
+}
+
+/** scenario._robot_name: non-empty, no commas or control characters, NFC-normalised. */
+function robotName(where, value) {
+  if (typeof value !== "string" || !value || value.includes(",")) {
+    bad(`${where} must be a non-empty string without commas, got ${pyRepr(value)}`);
+  }
+  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}]/u.test(value)) {
+    bad(`${where} must not contain control characters, got ${pyRepr(value)}`);
+  }
+  return value.normalize("NFC");
+}
+
+/** Depth of nested tables and arrays (scenario._nesting). */
+function nesting(value) {
+  let deepest = 0;
+  const stack = [[value, 0]];
+  while (stack.length) {
+    const [item, depth] = stack.pop();
+    deepest = Math.max(deepest, depth);
+    if (depth > MAX_NESTING) break;
+    if (Array.isArray(item)) for (const v of item) stack.push([v, depth + 1]);
+    else if (isTable(item)) for (const v of Object.values(item)) stack.push([v, depth + 1]);
+  }
+  return deepest;
+}
+
+/** scenario._check_leaders: every leader exists, every chain ends at the root. */
+function checkLeaders(followers, names) {
   const byName = new Map(followers.map((f) => [f.name, f]));
   followers.forEach((f, n) => {
     if (f.leader !== LEADER_NAME && !byName.has(f.leader)) {
@@ -496,21 +552,23 @@ export function scenarioFromDict(data) {
           `${[...names].sort().join(", ")}`, f.name);
     }
   });
+  const done = new Set([LEADER_NAME]);
   followers.forEach((f, n) => {
-    const seen = [f.name];
-    let cur = f;
-    while (cur.leader !== LEADER_NAME) {
-      cur = byName.get(cur.leader);
-      if (seen.includes(cur.name)) {
-        bad(`followers[${n}].leader: cycle of leaders ${[...seen, cur.name].join(" -> ")}; ` +
-            `every chain must end at '${LEADER_NAME}'`, f.name);
+    const path = [];
+    const onPath = new Set();
+    let cur = f.name;
+    while (!done.has(cur)) {
+      if (onPath.has(cur)) {
+        const loop = [...path.slice(path.indexOf(cur)), cur];
+        bad(`followers[${n}].leader: cycle of leaders ${loop.join(" -> ")}; every chain must ` +
+            `end at '${LEADER_NAME}'`, f.name);
       }
-      seen.push(cur.name);
+      path.push(cur);
+      onPath.add(cur);
+      cur = byName.get(cur).leader;
     }
+    for (const p of path) done.add(p);
   });
-  return { name, duration, dt, c, sigma_min, record_every, description, sampling_rate,
-           sampling_delay, noise, obstacles, leader: { pose: leaderPose, motion }, followers,
-           n_steps: pyround(duration / dt) };
 }
 
 function rows2(list, width) {
