@@ -496,3 +496,39 @@ def test_runs_that_stop_stop_alike(tmp_path):
             stopped += 1
             assert results[k]["message"] == str(py[1]), (results[k]["message"], str(py[1]))
     assert stopped == len(specs)  # the cases above do stop
+
+
+def _line_bs(**changes) -> dict:
+    spec = fl.load_scenario("line-bs").to_dict()
+    spec.update(changes)
+    return spec
+
+
+RULES = {  # name: (spec, whether the engine words it exactly as Python)
+    "steps": (_line_bs(dt=0.003), True),
+    "record_every": (_line_bs(duration=0.01, dt=0.001, record_every=20), True),
+    "sampling": (_line_bs(duration=0.01, dt=0.001, sampling={"rate": 50.0}), True),
+    "cycle": (_line_bs(followers=[
+        {**fl.load_scenario("line-bs").to_dict()["followers"][0], "name": "A", "leader": "B"},
+        {**fl.load_scenario("line-bs").to_dict()["followers"][0], "name": "B", "leader": "A"}]),
+        True),
+    "control character": (_line_bs(followers=[
+        {**fl.load_scenario("line-bs").to_dict()["followers"][0], "name": "F\u200b1"}]), False),
+    "NFC duplicate": (_line_bs(followers=[
+        {**fl.load_scenario("line-bs").to_dict()["followers"][0], "name": "e\u0301"},
+        {**fl.load_scenario("line-bs").to_dict()["followers"][0], "name": "\u00e9"}]), False),
+}
+
+
+def test_schema_rules_match_python(tmp_path):
+    names = sorted(RULES)
+    results = run_js([{"id": k, "spec": RULES[n][0]} for k, n in enumerate(names)], tmp_path)
+    for k, name in enumerate(names):
+        spec, exact = RULES[name]
+        with pytest.raises(fl.ScenarioError) as info:
+            fl.scenario_from_dict(spec)
+        js = results[k]
+        assert not js["ok"] and js["kind"] == "invalid", (name, js)
+        if exact:  # JSON has one kind of number: Python's "50.0" is the engine's "50"
+            py_msg = re.sub(r"(\d)\.0\b", r"\1", str(info.value))
+            assert js["message"] == py_msg, (name, js["message"], py_msg)
