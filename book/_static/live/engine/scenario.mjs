@@ -424,12 +424,12 @@ export function scenarioFromDict(data) {
     if (!isTable(samp)) bad(`sampling must be a table like {rate = 50.0}, got ${pyRepr(samp)}`);
     checkKeys("sampling.", samp, ["rate", "delay"], ["rate"]);
     sampling_rate = number("sampling.rate", samp.rate, 0.0, true, "Hz");
-    if (sampling_rate * dt > 1.0 + 1e-12) {
-      bad(`sampling.rate must be <= 1/dt = ${fmtG(1 / dt)} Hz, got ${pyRepr(sampling_rate)}`);
-    }
     if (sampling_rate * duration < 1.0) {
       bad(`sampling.rate must be >= 1/duration = ${fmtG(1 / duration)} Hz (at least one ` +
           `control period per run), got ${pyRepr(sampling_rate)}`);
+    }
+    if (sampling_rate * dt > 1.0 + 1e-12) {
+      bad(`sampling.rate must be <= 1/dt = ${fmtG(1 / dt)} Hz, got ${pyRepr(sampling_rate)}`);
     }
     const perStep = 1.0 / (sampling_rate * dt);
     if (Math.abs(perStep - pyround(perStep)) > 1e-6) {
