@@ -276,9 +276,12 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 elif variant == 1:
                     v, w = law.pid_printed_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
                                                kp, ki, kd, vl, 1.0)
-                else:
+                elif variant == 2:
                     v, w = law.pid_printed_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
                                                kp, ki, kd, vl, -1.0)
+                else:
+                    v, w = law.pid_rescaled_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
+                                                kp, ki, kd, vl, c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t

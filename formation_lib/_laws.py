@@ -230,6 +230,20 @@ def pid_printed_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, sign):
 
 
 @njit(cache=True, error_model="numpy")
+def pid_rescaled_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, c):
+    """The structural PID with the ``1/c`` of ``M^{-1}`` restored.
+
+    ``v = v_l - PID(E_tau)`` and ``c omega = -PID(E_v)``: the front-point velocity
+    command ``v_l - PID(E)`` mapped through ``M^{-1}`` at ``theta_f = theta_l``, with
+    the leader's speed as the only feed-forward (as in the thesis). Returns
+    ``(v_f, omega_f)``.
+    """
+    v = vl - (kp * e_tau + ki * i_tau + kd * d_tau)
+    w = -(kp * e_v + ki * i_v + kd * d_v) / c
+    return v, w
+
+
+@njit(cache=True, error_model="numpy")
 def reference_state(path, p0, p1, t):
     """Reference ``(x, y, theta, v, omega)`` of a leader path at time ``t``.
 

@@ -305,6 +305,16 @@ class PID(Controller):
         Linearised on a straight line its lateral loop is stable only if
         ``(c kp + v_l kd)(c ki + v_l kp) > (1 + c kd) v_l ki``
         (Routh-Hurwitz), which the thesis' gains violate.
+    ``"rescaled"``
+        The structural law with the ``1/c`` of the front-point map restored:
+        ``v = v_l - PID(E_tau)``, ``c omega = -PID(E_v)``. Like the thesis' law it
+        feeds forward only ``v_l``. Linearised on a straight line its lateral
+        loop is stable iff ``c^2 kp ki + c v_l (kp^2 - ki) + v_l^2 kp kd > 0``,
+        which holds at the thesis' gains for every speed.
+
+    The printed, structural and rescaled variants use the leader's speed
+    ``v_l`` as their only feed-forward, as the thesis' law does; the corrected
+    one also feeds forward the desired point's velocity and ``omega_l``.
 
     Parameters
     ----------
@@ -316,7 +326,7 @@ class PID(Controller):
         Derivative gain (dimensionless), >= 0.
     tau : float
         Derivative-filter time constant (s), > 0.
-    variant : {"corrected", "printed", "structural"}
+    variant : {"corrected", "printed", "structural", "rescaled"}
     """
 
     kp: float = 2.0
@@ -331,7 +341,8 @@ class PID(Controller):
     internal_names: ClassVar[tuple[str, ...]] = ("E_tau", "E_v", "dE_tau", "dE_v")
     state_names: ClassVar[tuple[str, ...]] = ("integral_tau", "integral_v", "filter_tau",
                                               "filter_v")
-    _VARIANTS: ClassVar[tuple[str, ...]] = ("corrected", "printed", "structural")
+    _VARIANTS: ClassVar[tuple[str, ...]] = ("corrected", "printed", "structural",
+                                             "rescaled")
 
     def __post_init__(self):
         check_nonnegative("kp", self.kp, "1/s")

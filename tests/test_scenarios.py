@@ -182,7 +182,8 @@ def _controller():
         {"kind": st.just("pid"), "kp": st.floats(0.0, 5.0), "ki": st.floats(0.0, 5.0),
          "kd": st.floats(0.0, 0.5)},
         optional={"tau": st.floats(0.01, 0.1),
-                  "variant": st.sampled_from(["corrected", "printed", "structural"])})
+                  "variant": st.sampled_from(["corrected", "printed", "structural",
+                                             "rescaled"])})
     bs = st.fixed_dictionaries(
         {"kind": st.just("backstepping"), "k1": st.floats(0.5, 10.0), "k2": st.floats(0.5, 5.0),
          "k3": st.floats(0.1, 2.0)},

@@ -36,6 +36,8 @@ Contents
 :func:`pid_line_linearisation`             linearisation on a straight line
 :func:`routh_hurwitz`                      Routh array, first column, conditions
 :func:`pid_structural_condition`           the Routh condition of the structural law
+:func:`pid_rescaled_law`                   the structural law with ``1/c`` restored
+:func:`pid_lateral_condition`              the Routh condition of any variant's lateral loop
 **Backstepping** (3.36)-(3.44)
 :func:`bs_derivation`                      errors, rates, (3.38)-(3.41), residuals
 :func:`bs_lyapunov`                        (3.42)-(3.44) with the undefined ``d``

@@ -14,6 +14,7 @@ __all__ = [
     "PIDSymbols", "pid_symbols", "PIDLaw", "pid_printed_law", "pid_corrected_law",
     "PIDErrorDynamics", "pid_corrected_error_dynamics", "PIDDimensions", "pid_dimensions",
     "PIDLinearisation", "pid_line_linearisation", "pid_structural_condition",
+    "pid_rescaled_law", "pid_lateral_condition", "PID_VARIANTS",
 ]
 from .common import (
     _factor_list,
@@ -75,6 +76,10 @@ class PIDLaw(_Frozen):
     arguments: tuple
 
 
+PID_VARIANTS = ("corrected", "printed", "structural", "rescaled")
+"""The PID variants, in the order of :class:`formation_lib.PID`'s ``variant``."""
+
+
 def _pid_errors():
     fs = M.formation_symbols()
     return sp.Matrix([fs.sigma * sp.cos(fs.phi) - fs.sigma_d * sp.cos(fs.phi_d),
@@ -98,6 +103,25 @@ def pid_printed_law(sign: int = 1) -> PIDLaw:
     u = sp.Matrix([vl + sign * (p.kp * p.E[0] + p.ki * p.I[0] + p.kd * p.D[0]),
                    sign * (p.kp * p.E[1] + p.ki * p.I[1] + p.kd * p.D[1])])
     return PIDLaw("printed" if sign == 1 else "structural", p, u, _pid_errors(), (vl,))
+
+
+@cache
+def pid_rescaled_law() -> PIDLaw:
+    """The structural law with the ``1/c`` of ``M^{-1}`` restored: ``c omega_f = -PID(E_v)``.
+
+    ``v_f = v_l - PID(E_tau)``, ``omega_f = -PID(E_v) / c``. Near the formation on a
+    line, ``theta_f = theta_l`` and ``M^{-1}`` maps a front-point velocity
+    ``(v_l - PID(E_tau), -PID(E_v))`` in the leader frame to exactly these inputs:
+    the law is the task-space PID with the leader's speed as its only
+    feed-forward. The printed (3.34) drops the ``1/c``, so its ``omega`` has the
+    units of a speed.
+    """
+    p = pid_symbols()
+    vl = M.robot_symbols("l").v
+    c = M.offset_symbol()
+    u = sp.Matrix([vl - (p.kp * p.E[0] + p.ki * p.I[0] + p.kd * p.D[0]),
+                   -(p.kp * p.E[1] + p.ki * p.I[1] + p.kd * p.D[1]) / c])
+    return PIDLaw("rescaled", p, u, _pid_errors(), (vl, c))
 
 
 @cache
@@ -297,13 +321,13 @@ def pid_line_linearisation(variant: str = "structural") -> PIDLinearisation:
 
     Parameters
     ----------
-    variant : {"printed", "structural", "corrected"}
-        The law: (3.33)-(3.34) as printed, with the sign flipped, or the library's
-        task-space law.
+    variant : {"printed", "structural", "rescaled", "corrected"}
+        The law: (3.33)-(3.34) as printed, with the sign flipped, with the sign
+        flipped and ``omega`` divided by ``c``, or the library's task-space law.
     """
-    if variant not in ("printed", "structural", "corrected"):
-        raise ValueError("variant must be 'printed', 'structural' or 'corrected', got "
-                         f"{variant!r}")
+    if variant not in PID_VARIANTS:
+        raise ValueError(f"variant must be one of {', '.join(map(repr, PID_VARIANTS))}, "
+                         f"got {variant!r}")
     p = pid_symbols()
     c, fs = M.offset_symbol(), M.formation_symbols()
     v = sp.Symbol("v", positive=True)
@@ -318,6 +342,8 @@ def pid_line_linearisation(variant: str = "structural") -> PIDLinearisation:
     if variant == "corrected":
         law = pid_corrected_law()
         u = law.u.subs({ld.theta: 0, ld.omega: 0, ld.v: v, fo.theta: th}).subs(sub)
+    elif variant == "rescaled":
+        u = pid_rescaled_law().u.subs({ld.v: v}).subs(sub)
     else:
         law = pid_printed_law(1 if variant == "printed" else -1)
         u = law.u.subs({ld.v: v}).subs(sub)
@@ -349,7 +375,38 @@ def pid_structural_condition(filtered: bool = False) -> sp.Expr:
     Expr
         A sympy relational (or ``And``) in ``c, v, kp, ki, kd`` (and ``tau``).
     """
-    lin = pid_line_linearisation("structural")
+    return pid_lateral_condition("structural", filtered)
+
+
+def pid_lateral_condition(variant: str = "structural", filtered: bool = False) -> sp.Expr:
+    """Routh-Hurwitz condition of a PID variant's lateral loop on a line.
+
+    The lateral loop is the factor of highest degree in ``s`` of the
+    characteristic polynomial of :func:`pid_line_linearisation`. With the ideal
+    derivative it is a cubic ``a3 s^3 + a2 s^2 + a1 s + a0``; all its ``a_i`` are
+    positive for positive gains, so the loop is stable iff ``a2 a1 - a3 a0 > 0``:
+
+    * ``"structural"``: ``(c kp + v kd)(c ki + v kp) - (1 + c kd) v ki > 0``;
+    * ``"rescaled"``: ``c^2 kp ki + c v (kp^2 - ki) + v^2 kp kd > 0``, which at the
+      thesis' gains (``kp = 2, ki = 4, kd = 0.2``, ``c = 0.1`` m) is
+      ``0.4 v^2 + 0.08 > 0``: true at every speed.
+
+    Parameters
+    ----------
+    variant : {"printed", "structural", "rescaled"}
+    filtered : bool
+        ``True``: with the library's derivative filter (a quartic); returns the
+        conjunction of its first-column conditions.
+
+    Returns
+    -------
+    Expr
+        A sympy relational (or ``And``) in ``c, v, kp, ki, kd`` (and ``tau``).
+    """
+    if variant == "corrected":
+        raise ValueError("the corrected PID has no lateral loop of its own: its error "
+                         "obeys E_dot = -PID(E) in each axis (pid_corrected_error_dynamics)")
+    lin = pid_line_linearisation(variant)
     factors = lin.factors_filtered if filtered else lin.factors_ideal
     lateral = max(factors, key=lambda f: sp.degree(f, lin.s))
     rh = routh_hurwitz(lateral, lin.s)
