@@ -12,7 +12,7 @@ from . import models as M
 
 __all__ = [
     "BSDerivation", "bs_derivation", "BSLyapunov", "bs_lyapunov", "BSPrintedEquilibrium",
-    "bs_printed_equilibrium",
+    "bs_printed_equilibrium", "BSDesignSteps", "bs_design_steps",
 ]
 from .common import (
     _Frozen,
@@ -227,3 +227,95 @@ def bs_printed_equilibrium() -> BSPrintedEquilibrium:
     return BSPrintedEquilibrium(r, eq, sp.factor(lv.V.subs(eq)))
 
 
+
+
+@dataclass(frozen=True)
+class BSDesignSteps(_Frozen):
+    """The backstepping design as two steps, and the heading's zero dynamics.
+
+    Step 1 treats ``omega_f`` in the lateral rate as a *virtual control* of the
+    position subsystem ``(x_fe, y_fe)``; step 2 adds the heading error that the
+    actual ``omega_f`` leaves and picks the reference-heading rate (3.38) so that
+    the cross term of the augmented Lyapunov function vanishes.
+
+    Attributes
+    ----------
+    V1 : Expr
+        ``(x^2 + y^2) / 2``, the position part of (3.42).
+    feed_forward : Expr
+        ``v_l sin(alpha) + sigma_d omega_l cos(phi_d + alpha)``: the desired point's
+        lateral velocity in the follower's frame, what ``-c omega_f`` must cancel.
+    omega_virtual : Expr
+        The stabilising function ``(feed_forward + k2 y) / c``.
+    V1_dot_virtual : Expr
+        ``V1_dot`` along (3.37) with ``v_f`` of (3.40) and ``omega_f = omega_virtual``
+        (the frame rotation ``omega_f (x y - y x)`` cancels): ``-k1 x^2 - k2 y^2``.
+    omega_law : Expr
+        (3.40) with the cosine: ``omega_virtual + k3 theta / c``; the heading error
+        ``theta`` is what separates the actual from the virtual control.
+    a, d : Symbol
+        ``theta_d_dot = (feed_forward + a k2 y) / c`` (the thesis has ``a = 2``) and
+        the weight ``d`` of (3.42).
+    theta_dot_general : Expr
+        ``theta_fe_dot = ((a - 1) k2 y - k3 theta) / c`` under ``omega_law``.
+    V_dot_general : Expr
+        Derivative of ``V1 + d k3 theta^2 / (2 k2)`` along the closed loop.
+    cross_coefficient : Expr
+        Coefficient of ``y theta`` in ``V_dot_general``:
+        ``k3 (d (a - 1) - c) / c``; zero iff ``d (a - 1) = c``.
+    a_for_d_equal_c : Expr
+        The ``a`` that removes the cross term when ``d = c``: 2, the thesis' ``2 k2``.
+    alpha_dot : Expr
+        The zero dynamics: ``alpha_dot = omega_l - omega_f`` on the invariant set
+        ``x = y = theta = 0``, ``omega_l - feed_forward / c``.
+    alpha_dot_line_slope : Expr
+        ``d alpha_dot / d alpha`` at ``alpha = 0`` for ``omega_l = 0``: ``-v_l / c``,
+        stable for a leader driving forward, as the PID's heading root.
+    """
+
+    V1: sp.Expr
+    feed_forward: sp.Expr
+    omega_virtual: sp.Expr
+    V1_dot_virtual: sp.Expr
+    omega_law: sp.Expr
+    a: sp.Symbol
+    d: sp.Symbol
+    theta_dot_general: sp.Expr
+    V_dot_general: sp.Expr
+    cross_coefficient: sp.Expr
+    a_for_d_equal_c: sp.Expr
+    alpha_dot: sp.Expr
+    alpha_dot_line_slope: sp.Expr
+
+
+@cache
+def bs_design_steps() -> BSDesignSteps:
+    """The virtual-control step, the choice of ``2 k2`` in (3.38), and the zero dynamics."""
+    b = bs_derivation()
+    x, y, th, k2, k3, c = b.x, b.y, b.theta, b.k2, b.k3, b.c
+    al, sd, pd, vl, wl, vf, wf = b.alpha, b.sigma_d, b.phi_d, b.v_l, b.omega_l, b.v_f, b.omega_f
+    V1 = (x ** 2 + y ** 2) / 2
+    ff = vl * sp.sin(al) + sd * wl * sp.cos(pd + al)
+    w_virtual = (ff + k2 * y) / c
+    v_law = b.control["corrected"][0]
+    # omega_f rotates the frame (terms in x, y: kept symbolic) and moves the front
+    # point sideways (-c omega_f: the virtual control acts here)
+    rates = b.rates
+    x_dot = rates[0].subs(vf, v_law)
+    y_dot = sp.expand(rates[1] + c * wf - c * w_virtual)
+    V1_dot = sp.expand(x * x_dot + y * y_dot)
+    w_law = w_virtual + k3 * th / c
+    a, d = sp.Symbol("a", positive=True), sp.Symbol("d", positive=True)
+    thd_dot = (ff + a * k2 * y) / c
+    th_dot = sp.expand(thd_dot - w_law)
+    y_dot_law = sp.expand(rates[1] + c * wf - c * w_law)
+    V = V1 + d * k3 * th ** 2 / (2 * k2)
+    V_dot = sp.expand(sp.diff(V, x) * x_dot + sp.diff(V, y) * y_dot_law + sp.diff(V, th) * th_dot)
+    cross = sp.factor(sp.Poly(V_dot, x, y, th).coeff_monomial(y * th))
+    a_c = sp.solve(sp.Eq(cross.subs(d, c), 0), a)
+    if len(a_c) != 1:  # pragma: no cover - a derivation check
+        raise AssertionError("the cross term does not fix a unique a")
+    alpha_dot = wl - ff / c
+    slope = sp.simplify(sp.diff(alpha_dot, al).subs({al: 0, wl: 0}))
+    return BSDesignSteps(V1, ff, w_virtual, V1_dot, w_law, a, d, sp.factor(th_dot), V_dot,
+                         cross, a_c[0], alpha_dot, slope)

@@ -12,7 +12,8 @@ from . import models as M
 
 __all__ = [
     "ISMDerivation", "ism_derivation", "ISMLyapunov", "ism_lyapunov", "ISMFiniteTime",
-    "ism_finite_time", "ISMGainMatrix", "ism_gain_matrix",
+    "ism_finite_time", "ISMGainMatrix", "ism_gain_matrix", "ISMGainBounds", "ism_gain_bounds",
+    "ISMLayerLinearisation", "ism_layer_linearisation",
 ]
 from .common import (
     _Frozen,
@@ -366,3 +367,115 @@ def ism_gain_matrix() -> ISMGainMatrix:
 # ============================================================================ PID
 
 
+
+
+@dataclass(frozen=True)
+class ISMGainBounds(_Frozen):
+    """Switching gains that dominate the leader term, chosen before the run.
+
+    With bounds ``|v_l| <= v_max`` and ``|omega_l| <= omega_max`` on the leader's
+    inputs and a lower bound ``sigma >= sigma_min`` on the separation,
+
+    * separation channel: ``|(L u_l)_sigma| = |v_l cos(phi)| <= v_max``;
+    * bearing channel: ``|(L u_l)_phi| = |v_l sin(phi) / sigma - omega_l|
+      <= v_max / sigma_min + omega_max``.
+
+    ``sigma_min`` itself follows from the separation channel (ISM with ``q = p``
+    and the integral started at zero): if ``k > v_max`` then ``|S_sigma|`` never
+    exceeds ``max(|S_sigma(0)|, epsilon) = max(|e_sigma(0)|, epsilon)``; the
+    integral obeys ``I_dot = S - lambda I``, so ``|lambda I| <= max |S|`` and
+    ``|e_sigma| = |S_sigma - lambda I_sigma| <= 2 max(|e_sigma(0)|, epsilon)``.
+
+    Attributes
+    ----------
+    v_max, omega_max, sigma_min, e0, epsilon : Symbol
+    separation_term, bearing_term : Expr
+        ``(L u_l)_sigma`` and ``(L u_l)_phi``.
+    separation_bound, bearing_bound : Expr
+        ``v_max`` and ``v_max / sigma_min + omega_max``.
+    sigma_min_bound : Expr
+        ``sigma_d - 2 max(|e0|, epsilon)``, a lower bound of ``sigma`` along the run
+        when ``k > v_max`` (``e0 = e_sigma(0)``).
+    """
+
+    v_max: sp.Symbol
+    omega_max: sp.Symbol
+    sigma_min: sp.Symbol
+    e0: sp.Symbol
+    epsilon: sp.Symbol
+    separation_term: sp.Expr
+    bearing_term: sp.Expr
+    separation_bound: sp.Expr
+    bearing_bound: sp.Expr
+    sigma_min_bound: sp.Expr
+
+
+@cache
+def ism_gain_bounds() -> ISMGainBounds:
+    """Gain bounds in advance for the two channels of the ISM (see the class)."""
+    d = ism_derivation()
+    Lu = sp.Matrix(d.L * d.u_l)
+    v_max, w_max, s_min = sp.symbols("v_max omega_max sigma_min", positive=True)
+    e0 = sp.Symbol("e_0", real=True)
+    sigma_d = M.formation_symbols().sigma_d
+    return ISMGainBounds(v_max, w_max, s_min, e0, d.epsilon, Lu[0], Lu[1], v_max,
+                         v_max / s_min + w_max,
+                         sigma_d - 2 * sp.Max(sp.Abs(e0), d.epsilon))
+
+
+@dataclass(frozen=True)
+class ISMLayerLinearisation(_Frozen):
+    """The ISM closed loop inside the boundary layer, linearised at the formation.
+
+    Inside the layer ``sat(S / epsilon) = S / epsilon``; with ``q = p``,
+    ``beta1 = 1``, ``beta2 = lambda`` the states ``(S_sigma, S_phi, I_sigma, I_phi)``
+    obey ``S_dot = -(k / epsilon) S - L(sigma, phi) u_l`` and
+    ``I_dot = e = S - lambda I``, with ``z = z_d - e``. For a leader with constant
+    inputs this is an autonomous system. Its equilibrium has ``e = 0`` (from
+    ``I_dot = 0``) and ``S = -epsilon L(sigma_d, phi_d) u_l / k``; if the Jacobian
+    ``A`` there is Hurwitz the equilibrium is locally exponentially stable
+    (Lyapunov's indirect method), so ``e -> 0`` from nearby states: a conclusion
+    that does not assume ``S_dot -> 0``.
+
+    Attributes
+    ----------
+    lam : Symbol
+    states : tuple of Symbol
+    rhs : Matrix (4, 1)
+    equilibrium : dict
+    A : Matrix (4, 4)
+        ``[[-(k/epsilon) I + G, -lambda G], [I, -lambda I]]`` with
+        ``G = d(L u_l)/dz`` at the formation.
+    G : Matrix (2, 2)
+    """
+
+    lam: sp.Symbol
+    states: tuple
+    rhs: sp.Matrix
+    equilibrium: dict
+    A: sp.Matrix
+    G: sp.Matrix
+
+
+@cache
+def ism_layer_linearisation() -> ISMLayerLinearisation:
+    """Linearise the in-layer ISM closed loop at the formation (see the class)."""
+    d = ism_derivation()
+    fs = M.formation_symbols()
+    lam = sp.Symbol("lambda", positive=True)
+    S = sp.Matrix(sp.symbols("S_sigma S_phi", real=True))
+    I = sp.Matrix(d.I)
+    e = S - lam * I
+    z_of_e = {d.sigma: fs.sigma_d - e[0], d.phi: fs.phi_d - e[1]}
+    Lu = sp.Matrix(d.L * d.u_l)
+    rhs = sp.Matrix([*(-(d.k / d.epsilon) * S - Lu.subs(z_of_e, simultaneous=True)), *e])
+    states = (*S, *I)
+    at_formation = {d.sigma: fs.sigma_d, d.phi: fs.phi_d}
+    S_eq = -d.epsilon * Lu.subs(at_formation) / d.k
+    eq = {S[0]: S_eq[0], S[1]: S_eq[1], I[0]: S_eq[0] / lam, I[1]: S_eq[1] / lam}
+    residual = _simplify(rhs.subs(eq))
+    if residual != sp.zeros(4, 1):  # pragma: no cover - a derivation check
+        raise AssertionError("the in-layer equilibrium is not e = 0")
+    A = _simplify(rhs.jacobian(list(states)).subs(eq))
+    G = _simplify(Lu.jacobian([d.sigma, d.phi]).subs(at_formation))
+    return ISMLayerLinearisation(lam, states, rhs, eq, A, G)
