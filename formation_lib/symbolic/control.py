@@ -28,6 +28,8 @@ Contents
 :func:`ism_lyapunov`                       (3.21)-(3.26), what (3.26) leaves out
 :func:`ism_finite_time`                    (3.27)-(3.28), and why it needs ``q < p``
 :func:`ism_gain_matrix`                    the gain matrix printed after (3.18)
+:func:`ism_gain_bounds`                    switching gains chosen before the run
+:func:`ism_layer_linearisation`            the closed loop inside the layer, linearised
 **PID** (3.33)-(3.35)
 :func:`pid_printed_law`                    the law as printed (sums read as integrals)
 :func:`pid_corrected_law`                  the task-space law the library uses
@@ -42,6 +44,7 @@ Contents
 :func:`bs_derivation`                      errors, rates, (3.38)-(3.41), residuals
 :func:`bs_lyapunov`                        (3.42)-(3.44) with the undefined ``d``
 :func:`bs_printed_equilibrium`             where the printed law leaves ``theta_fe``
+:func:`bs_design_steps`                    virtual control, the ``2 k2``, zero dynamics
 =========================================  ==============================================
 
 Numbers: :func:`numeric` lambdifies an expression with the two special
