@@ -106,7 +106,7 @@ const CONTROLLER_DEFAULTS = {
   backstepping: { k1: 10.0, k2: 2.0, k3: 1.0, variant: "corrected" },
 };
 const CONTROLLER_ALIASES = { bs: "backstepping", smc: "ism", itsm: "ism" };
-const PID_VARIANTS = ["corrected", "printed", "structural"];
+const PID_VARIANTS = ["corrected", "printed", "structural", "rescaled"];
 const CONTROLLER_KIND_CODE = { ism: K.KIND_ISM, pid: K.KIND_PID, backstepping: K.KIND_BS };
 /** Names of the controller internals (AUX columns) and states, as controllers.py names them. */
 export const INTERNAL_NAMES = {
