@@ -5,6 +5,9 @@
 #   make lab    Jupyter Lab with live widgets
 #   make app    the chapter-4 notebooks as Voila dashboards on 127.0.0.1 (APP_PORT, default 8866)
 #   make browser  the built book and the live notebooks in headless Chromium (Playwright)
+#   make studies-data  recompute chapter 5's precomputed sweeps (formation_lib/studies/data)
+#   make test-slow-machine  make test pinned to one core (a machine 2-4x slower)
+#   make bench-notebooks  time every chapter-5 notebook (5 runs each) and every dashboard
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -14,12 +17,12 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser
+	vendor app browser studies-data test-slow-machine bench-notebooks
 
 all: book
 
 help:
-	@sed -n '2,8p' Makefile
+	@sed -n '2,11p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -63,6 +66,23 @@ browser: $(STAMP) vendor
 	$(BIN)/python -m pytest tests/browser -q
 
 test: lint unit notebooks book-check browser
+
+# The whole suite on one core: what a machine 2-4x slower sees. No verdict may change (the
+# browser tests calibrate their timeouts at the start of the run).
+test-slow-machine:
+	taskset -c 0 $(MAKE) test
+
+# Chapter 5's heavy sweeps (Monte Carlo, tuning) into formation_lib/studies/data/*.npz,
+# each with the digest of the code and parameters it came from; a unit test fails when one
+# is stale. Only stale files are recomputed (FORCE=1: all).
+studies-data: $(STAMP)
+	$(BIN)/python -m formation_lib.studies.precomputed $(if $(FORCE),--force)
+
+# Every chapter-5 notebook five times in a row through nbclient (a stall shows as STALL),
+# then every dashboard's time to its first control in Voilà and Chromium.
+bench-notebooks: $(STAMP)
+	$(BIN)/python benchmarks/bench_notebooks.py --repeat 5
+	$(BIN)/python benchmarks/bench_dashboards.py
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks

@@ -56,6 +56,8 @@ LOCAL_HOSTS = {"127.0.0.1", "localhost", "::1", "[::1]"}
 
 #: Round trips measured by the Voilà tests, printed at the end of the run.
 ROUND_TRIPS: dict[str, list[float]] = {}
+#: Seconds from a dashboard's first byte to its first control, printed at the end of the run.
+TIME_TO_CONTROLS: dict[str, float] = {}
 
 
 def require(ok: object, reason: str) -> None:
@@ -262,7 +264,102 @@ def fixture_book(tmp_path_factory) -> Path:
     return src / "_build" / "html"
 
 
+# --------------------------------------------------------------------------- timeouts
+#
+# No verdict may depend on the machine's speed. A wait whose length is unbounded in
+# principle (a kernel start, the first numba compile) waits for its event; every other
+# wait is bounded by what it takes on the reference machine times the machine's measured
+# slowness times a margin:
+#
+#     timeout = reference seconds x slowness x MARGIN,
+#     slowness = max(1, warm 4.5.1 run now / REFERENCE_RUN_S).
+#
+# The calibration is measured once, at the start of the run, in the test process: one
+# run of the 4.5.1 scenario to load (or compile) the cached kernel -- the compile is the
+# unbounded event, waited for without a timeout, and it fills the numba cache that every
+# Voilà kernel then loads -- and the median of five warm runs. A timeout's failure message
+# says how it was derived.
+
+#: A warm run of ``analysis-fixed`` (10 s at 1 ms, three followers) on the reference machine
+#: of the project's benchmark notes (``benchmarks/bench_core.py``).
+REFERENCE_RUN_S = 0.035
+#: Safety factor on top of the measured slowness (load varies during a run).
+MARGIN = 4.0
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The machine's speed relative to the reference, measured at the start of the run."""
+
+    warm_run_s: float
+    first_run_s: float
+
+    @property
+    def slowness(self) -> float:
+        return max(1.0, self.warm_run_s / REFERENCE_RUN_S)
+
+    def timeout(self, reference_s: float, what: str) -> Timeout:
+        """A bound for something that takes ``reference_s`` on the reference machine."""
+        return Timeout(reference_s * self.slowness * MARGIN, reference_s, self, what)
+
+    def describe(self) -> str:
+        return (f"warm 4.5.1 run {1e3 * self.warm_run_s:.0f} ms (reference "
+                f"{1e3 * REFERENCE_RUN_S:.0f} ms): slowness {self.slowness:.1f}, margin "
+                f"{MARGIN:g}; first run (kernel load or compile) {self.first_run_s:.1f} s")
+
+
+@dataclass(frozen=True)
+class Timeout:
+    """A calibrated bound: ``seconds`` = reference x slowness x margin."""
+
+    seconds: float
+    reference_s: float
+    calibration: Calibration
+    what: str
+
+    @property
+    def ms(self) -> float:
+        return 1000.0 * self.seconds
+
+    def message(self, waited: str = "") -> str:
+        c = self.calibration
+        return (f"{waited or self.what} did not happen within {self.seconds:.0f} s, a "
+                f"calibrated bound: {self.reference_s:g} s on the reference machine x "
+                f"slowness {c.slowness:.1f} x margin {MARGIN:g} ({c.describe()})")
+
+
+def measure_calibration() -> Calibration:
+    """Time a first and five warm runs of ``analysis-fixed`` in this process."""
+    import statistics
+
+    sys.path.insert(0, str(ROOT))
+    try:
+        import formation_lib as fl
+    finally:
+        sys.path.pop(0)
+    sc = fl.load_scenario("analysis-fixed")
+    t0 = time.perf_counter()
+    fl.simulate(sc)
+    first = time.perf_counter() - t0
+    warm = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        fl.simulate(sc)
+        warm.append(time.perf_counter() - t0)
+    return Calibration(statistics.median(warm), first)
+
+
+@pytest.fixture(scope="session")
+def calibration() -> Calibration:
+    """The run's :class:`Calibration` (measured once per session)."""
+    return measure_calibration()
+
+
 # --------------------------------------------------------------------------- Voilà
+
+
+#: Kernels the Voilà test server runs at a time (voila_kernels.BoundedKernelManager).
+MAX_KERNELS = 2
 
 
 def voila_command(root_dir: Path, port: int) -> list[str]:
@@ -271,6 +368,8 @@ def voila_command(root_dir: Path, port: int) -> list[str]:
     return [str(voila), "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1",
             "--Voila.port_retries=0", "--template=offline", "--classic_tree=True",
             "--show_tracebacks=True",
+            "--VoilaConfiguration.multi_kernel_manager_class=voila_kernels.BoundedKernelManager",
+            f"--BoundedKernelManager.max_kernels={MAX_KERNELS}",
             f"--Voila.root_dir={root_dir}"]
 
 
@@ -279,6 +378,8 @@ def voila_env() -> dict[str, str]:
     env = dict(os.environ)
     extra = str(ROOT / "tools" / "jupyter")
     env["JUPYTER_PATH"] = os.pathsep.join(p for p in (extra, env.get("JUPYTER_PATH")) if p)
+    # voila_kernels.BoundedKernelManager lives next to this file
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(HERE), env.get("PYTHONPATH")) if p)
     return env
 
 
@@ -296,7 +397,9 @@ def voila_server(tmp_path_factory) -> Iterator[str]:
     try:
         import urllib.request
 
-        deadline = time.monotonic() + 90
+        # Starting the server is an event (imports, extensions): wait for it while the
+        # process lives, with an ample bound in case it hangs.
+        deadline = time.monotonic() + 600
         while True:
             if proc.poll() is not None:
                 pytest.fail(f"Voilà exited with {proc.returncode}:\n{log.read_text()[-3000:]}")
@@ -307,7 +410,8 @@ def voila_server(tmp_path_factory) -> Iterator[str]:
             except OSError:
                 pass
             if time.monotonic() > deadline:
-                pytest.fail(f"Voilà did not answer within 90 s:\n{log.read_text()[-3000:]}")
+                pytest.fail("Voilà did not answer within 600 s (an ample bound, not calibrated):\n"
+                            f"{log.read_text()[-3000:]}")
             time.sleep(0.25)
         yield base
     finally:
@@ -337,10 +441,13 @@ class KernelMonitor:
         self.idle: list[float] = []
         self.errors: list[str] = []
         self.last_frame = 0.0
+        self.kernel_id: str | None = None
         page.on("websocket", self._socket)
 
     def _socket(self, ws) -> None:
         if "/api/kernels/" in ws.url:
+            found = re.search(r"/api/kernels/([0-9a-f-]+)", ws.url)
+            self.kernel_id = found.group(1) if found else self.kernel_id
             ws.on("framereceived", self._frame)
 
     def _frame(self, payload) -> None:
@@ -358,11 +465,40 @@ class KernelMonitor:
                 at = max(text.find('"text"'), 0)
                 self.errors.append(_ANSI.sub("", text[at:at + 1500]))
 
-    def settle(self, since: float, timeout: float = 90.0, quiet: float = 0.1) -> None:
-        """Wait for the kernel to go idle after ``since`` and the socket to stay quiet."""
-        deadline = time.monotonic() + timeout
+    def settle(self, since: float, timeout: Timeout | float = 90.0, quiet: float = 0.1) -> None:
+        """Wait for the kernel to go idle after ``since`` and the socket to stay quiet.
+
+        ``timeout``: a calibrated :class:`Timeout`, or seconds (an ample bound).
+        """
+        seconds = timeout.seconds if isinstance(timeout, Timeout) else float(timeout)
+        deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             if any(t > since for t in self.idle) and time.monotonic() - self.last_frame > quiet:
                 return
             self.page.wait_for_timeout(25)
-        raise AssertionError(f"the kernel did not go idle within {timeout:.0f} s")
+        if isinstance(timeout, Timeout):
+            raise AssertionError(timeout.message("the kernel going idle"))
+        raise AssertionError(f"the kernel did not go idle within {seconds:.0f} s (an ample "
+                             "bound, not calibrated)")
+
+    def shutdown(self, base_url: str, timeout: float = 120.0) -> None:
+        """Close the page as a reader does (Voilà's ``beforeunload`` handler shuts the
+        kernel down) and wait until the server no longer knows the kernel."""
+        import urllib.error
+        import urllib.request
+
+        self.page.close(run_before_unload=True)
+        if self.kernel_id is None:
+            return
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                urllib.request.urlopen(f"{base_url}api/kernels/{self.kernel_id}", timeout=5)
+            except urllib.error.HTTPError as exc:
+                if exc.code == 404:
+                    return
+            except OSError:
+                pass
+            time.sleep(0.2)
+        raise AssertionError(f"kernel {self.kernel_id} still runs {timeout:.0f} s after its "
+                             "page closed (an ample bound, not calibrated)")

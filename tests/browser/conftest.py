@@ -2,8 +2,10 @@
 
 from browser_support import (  # noqa: F401 - fixtures are found by name
     ROUND_TRIPS,
+    TIME_TO_CONTROLS,
     book_server,
     browser,
+    calibration,
     fixture_book,
     new_page,
     voila_server,
@@ -21,7 +23,12 @@ def pytest_collection_modifyitems(items):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Print the Voilà slider round trips measured by the tests (a figure, not an assertion)."""
+    """Print the Voilà slider round trips and each dashboard's time to its first control
+    (figures, not assertions)."""
+    if TIME_TO_CONTROLS:
+        terminalreporter.section("Voila dashboards: first byte -> first control")
+        for name, seconds in sorted(TIME_TO_CONTROLS.items(), key=lambda kv: -kv[1]):
+            terminalreporter.write_line(f"{name}: {seconds:.1f} s")
     if not ROUND_TRIPS:
         return
     terminalreporter.section("Voila slider round trips (value set -> figure and table redrawn)")

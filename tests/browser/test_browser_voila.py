@@ -14,6 +14,14 @@ Voilà executes a notebook and serves it as a dashboard; the tests then
   redrawn figure, or a readable message where the run is refused.
 
 The page must also stay offline (no request outside 127.0.0.1) and log no console error.
+
+Timeouts (see ``browser_support``): the server's start and the page's first byte (a kernel
+start, waiting for a free kernel: ``MAX_KERNELS`` run at a time) are events, waited for;
+everything else is bounded by a reference time on the reference machine x the machine's
+slowness, measured at the start of the run (a warm 4.5.1 run) x ``MARGIN``. A failure says
+which bound it hit and how it was derived. Each page is closed as a reader closes it, and
+the test waits until its kernel is gone. The time from opening a page to its first control
+is printed at the end of the run (``benchmarks/bench_dashboards.py`` prints it too).
 """
 
 from __future__ import annotations
@@ -25,7 +33,15 @@ import warnings
 from pathlib import Path
 
 import pytest
-from browser_support import FIXTURES, ROOT, ROUND_TRIPS, KernelMonitor, PageProbe
+from browser_support import (
+    FIXTURES,
+    ROOT,
+    ROUND_TRIPS,
+    TIME_TO_CONTROLS,
+    Calibration,
+    KernelMonitor,
+    PageProbe,
+)
 
 
 def shows_widgets(nb: Path) -> bool:
@@ -95,22 +111,51 @@ def _rel(nb: Path) -> str:
     return nb.relative_to(ROOT).as_posix()
 
 
+#: Reference times (s, on the reference machine of ``browser_support``): a dashboard's
+#: first control (the whole notebook executes first), one callback of a panel, any other
+#: wait on the page.
+TO_CONTROLS_S = 5.0
+CALLBACK_S = 10.0
+PAGE_WAIT_S = 5.0
+#: Set by the ``dashboard`` fixture for the helpers below.
+BOUNDS: dict[str, object] = {}
+
+
+def _callback_timeout():
+    return BOUNDS.get("callback", 90.0)
+
+
 @pytest.fixture(scope="module", params=ALL_NOTEBOOKS, ids=[nb.stem for nb in ALL_NOTEBOOKS])
-def dashboard(request, browser, voila_server):
+def dashboard(request, browser, voila_server, calibration: Calibration):
     """One Voilà page per notebook, shared by the tests of this module."""
     nb: Path = request.param
+    to_controls = calibration.timeout(TO_CONTROLS_S, f"the first control of {_rel(nb)}")
+    BOUNDS["callback"] = calibration.timeout(CALLBACK_S, "a panel callback")
+    BOUNDS["page"] = calibration.timeout(PAGE_WAIT_S, "a page update")
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000},
                               service_workers="block")
     page = ctx.new_page()
-    page.set_default_timeout(60_000)
+    page.set_default_timeout(BOUNDS["page"].ms)
     probe = PageProbe().attach(page)
     kernel = KernelMonitor(page)
+    # The first byte comes once the server has a kernel for the page (a kernel start,
+    # perhaps waiting for a free one): an event, waited for with an ample bound only.
+    try:
+        page.goto(voila_server + "voila/render/" + _rel(nb), wait_until="commit",
+                  timeout=600_000)
+    except Exception as exc:  # playwright's TimeoutError
+        raise AssertionError(f"{_rel(nb)}: no answer within 600 s (an ample bound, not "
+                             "calibrated: a kernel start)") from exc
     t0 = time.monotonic()
-    page.goto(voila_server + "voila/render/" + _rel(nb), wait_until="load")
     # Voilà executes the notebook, then shows the cells; wait for the first slider.
-    page.wait_for_selector(f"{SLIDER} .widget-readout", timeout=180_000)
-    kernel.settle(since=t0, timeout=180)
+    try:
+        page.wait_for_selector(f"{SLIDER} .widget-readout", timeout=to_controls.ms)
+    except Exception as exc:  # playwright's TimeoutError
+        raise AssertionError(to_controls.message(f"the first slider of {_rel(nb)}")) from exc
+    TIME_TO_CONTROLS[nb.stem] = time.monotonic() - t0
+    kernel.settle(since=t0, timeout=BOUNDS["callback"])
     yield nb, page, probe, kernel
+    kernel.shutdown(voila_server)
     ctx.close()
 
 
@@ -155,7 +200,7 @@ def press_key(page, kernel, index: int, key: str) -> float:
 
 def _settle(page, kernel, index: int, t0: float, what: str) -> None:
     try:
-        kernel.settle(since=t0)
+        kernel.settle(since=t0, timeout=_callback_timeout())
     except AssertionError as exc:
         s = page.locator(SLIDER).nth(index)
         raise AssertionError(f"slider {s.locator('.widget-label').first.inner_text()!r} {what} "
@@ -179,9 +224,11 @@ def type_value(page, kernel, index: int, text: str) -> float:
     page.keyboard.press("Control+A")
     page.keyboard.type(text)
     page.keyboard.press("Enter")
-    deadline = time.monotonic() + 5
+    bound = BOUNDS["page"]
+    deadline = time.monotonic() + bound.seconds
     while position(page, index) == before:
-        assert time.monotonic() < deadline, f"typing {text!r} did not move slider {index}"
+        assert time.monotonic() < deadline, bound.message(f"typing {text!r} moving slider "
+                                                          f"{index}")
         page.wait_for_timeout(25)
     _settle(page, kernel, index, t0, f"after typing {text!r}")
     return t0
@@ -237,7 +284,7 @@ def test_gain_slider_redraws_figure_and_table(dashboard):
             .replace("STATE_JS", STATE_JS),
             arg=[page.locator(SLIDER).nth(s["index"]).element_handle(),
                  before["images"], before["tables"]],
-            timeout=60_000)
+            timeout=BOUNDS["callback"].ms)
         times.append(time.monotonic() - t0)
         after = panel_state(page, s["index"])
         assert after["images"] != before["images"] and after["tables"] != before["tables"]

@@ -1,0 +1,69 @@
+"""Execute notebooks through nbclient (as nbconvert and myst-nb do) and print each run's time.
+
+    python benchmarks/bench_notebooks.py [--repeat 5] [--timeout 300] [notebooks ...]
+
+Defaults: every chapter-5 notebook, 5 runs each, in a row, each in a fresh kernel. A run that
+exceeds ``--timeout`` seconds in one cell is reported as a STALL (the stall of issue 14 showed
+as a kernel idle in ``epoll_wait`` while the client kept waiting); the script exits non-zero
+if any run stalled or failed. Nothing is written back to the notebooks.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT = sorted((ROOT / "notebooks").glob("ch5-*.ipynb"))
+
+
+def run_once(path: Path, timeout: float) -> tuple[float, str]:
+    """Execute ``path`` once in a fresh kernel; return (seconds, "ok" or what went wrong)."""
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
+                            resources={"metadata": {"path": str(path.parent)}})
+    start = time.perf_counter()
+    try:
+        client.execute()
+        status = "ok"
+    except CellTimeoutError:
+        status = f"STALL (a cell exceeded {timeout:g} s)"
+    except DeadKernelError as exc:
+        status = f"dead kernel: {exc}"
+    except CellExecutionError as exc:
+        status = "error: " + str(exc).strip().splitlines()[-1]
+    return time.perf_counter() - start, status
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("notebooks", nargs="*", type=Path, default=DEFAULT)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--timeout", type=float, default=300.0,
+                        help="seconds one cell may take before the run counts as a stall")
+    args = parser.parse_args(argv)
+    bad = 0
+    print(f"{'notebook':34s} {'run':>3s} {'seconds':>8s}  status", flush=True)
+    summary = {}
+    for path in args.notebooks:
+        times = []
+        for k in range(args.repeat):
+            seconds, status = run_once(path, args.timeout)
+            times.append(seconds)
+            bad += status != "ok"
+            print(f"{path.name:34s} {k + 1:3d} {seconds:8.1f}  {status}", flush=True)
+        summary[path.name] = times
+    print("\nper notebook: median (max) seconds over", args.repeat, "runs")
+    for name, times in summary.items():
+        print(f"  {name:34s} {statistics.median(times):6.1f} ({max(times):.1f})")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
