@@ -370,6 +370,10 @@ def voila_command(root_dir: Path, port: int) -> list[str]:
             "--show_tracebacks=True",
             "--VoilaConfiguration.multi_kernel_manager_class=voila_kernels.BoundedKernelManager",
             f"--BoundedKernelManager.max_kernels={MAX_KERNELS}",
+            # Voilà's page shuts its kernel down on ``beforeunload`` with a beacon that
+            # carries no XSRF token (Voilà 0.5.13 answers it 403, and the kernel lives on):
+            # on this local test server the check is off, so closing a page ends its kernel.
+            '--Voila.tornado_settings={"disable_check_xsrf": True}',
             f"--Voila.root_dir={root_dir}"]
 
 
