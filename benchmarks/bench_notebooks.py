@@ -49,6 +49,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="seconds one cell may take before the run counts as a stall")
     args = parser.parse_args(argv)
     bad = 0
+    sys.path.insert(0, str(ROOT / "tests" / "browser"))
+    from browser_support import measure_calibration
+
+    print("calibration:", measure_calibration().describe(), flush=True)
     print(f"{'notebook':34s} {'run':>3s} {'seconds':>8s}  status", flush=True)
     summary = {}
     for path in args.notebooks:

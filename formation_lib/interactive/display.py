@@ -145,12 +145,26 @@ def scenario_markdown(scenario: Scenario | str, notes: Sequence[str] | None = No
     return "\n".join(lines) + "\n"
 
 
+#: myst_nb's prefix for glued outputs (``myst_nb.ext.glue.GLUE_PREFIX``).
+GLUE_PREFIX = "application/papermill.record/"
+
+
 def _glue(key: str, value: Any) -> None:
-    try:
-        from myst_nb import glue
-    except ImportError:  # outside the book's tool chain (Colab, a bare Jupyter): nothing to glue
+    """The display message of ``myst_nb.glue(key, value, display=False)``, written here.
+
+    Importing ``myst_nb.ext.glue`` imports nbformat and jsonschema, whose URI grammar
+    takes seconds to build: in every kernel, every Voilà dashboard included. The message
+    is all the book needs (a unit test compares it with myst_nb's).
+    """
+    from IPython.core.formatters import format_display_data
+    from IPython.core.interactiveshell import InteractiveShell
+    from IPython.display import display
+
+    if not InteractiveShell.initialized():  # a plain script: nothing to glue into
         return
-    glue(key, value, display=False)
+    bundle, metadata = format_display_data(value)
+    metadata["scrapbook"] = {"name": key, "mime_prefix": GLUE_PREFIX}
+    display({GLUE_PREFIX + k: v for k, v in bundle.items()}, raw=True, metadata=metadata)
 
 
 def glue_value(key: str, value: Any) -> None:

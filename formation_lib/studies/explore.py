@@ -368,8 +368,9 @@ def applied_inputs(commands, limits: Mapping[str, float] = mc.ROBOT_LIMITS) -> n
     """
     from .._laws import saturate_inputs
 
+    saturate = saturate_inputs.py_func   # the same code, uncompiled: no JIT for 60 points
     lim = {"v_max": math.inf, "omega_max": math.inf, "wheel_radius": 0.0, "track": 0.0,
            "wheel_speed_max": math.inf, **limits}
     cmd = np.atleast_2d(np.asarray(commands, dtype=float))
-    return np.array([saturate_inputs(v, w, lim["v_max"], lim["omega_max"], lim["wheel_radius"],
-                                     lim["track"], lim["wheel_speed_max"]) for v, w in cmd])
+    return np.array([saturate(v, w, lim["v_max"], lim["omega_max"], lim["wheel_radius"],
+                              lim["track"], lim["wheel_speed_max"]) for v, w in cmd])
