@@ -23,6 +23,21 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = sorted((ROOT / "notebooks").glob("ch5-*.ipynb"))
 
 
+def slowest_cell(nb) -> str:
+    """``"[k] 3.1 s"``: the code cell with the longest request-to-reply time (nbclient's
+    ``record_timing`` stamps)."""
+    from datetime import datetime
+
+    best = (0.0, -1)
+    for k, cell in enumerate(nb.cells):
+        stamps = cell.get("metadata", {}).get("execution", {})
+        if "iopub.execute_input" in stamps and "shell.execute_reply" in stamps:
+            t0, t1 = (datetime.fromisoformat(stamps[key].replace("Z", "+00:00"))
+                      for key in ("iopub.execute_input", "shell.execute_reply"))
+            best = max(best, ((t1 - t0).total_seconds(), k))
+    return f"[{best[1]}] {best[0]:.1f} s"
+
+
 def run_once(path: Path, timeout: float) -> tuple[float, str]:
     """Execute ``path`` once in a fresh kernel; return (seconds, "ok" or what went wrong)."""
     nb = nbformat.read(path, as_version=4)
@@ -31,7 +46,7 @@ def run_once(path: Path, timeout: float) -> tuple[float, str]:
     start = time.perf_counter()
     try:
         client.execute()
-        status = "ok"
+        status = "ok; slowest cell " + slowest_cell(nb)
     except CellTimeoutError:
         status = f"STALL (a cell exceeded {timeout:g} s)"
     except DeadKernelError as exc:
@@ -60,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.repeat):
             seconds, status = run_once(path, args.timeout)
             times.append(seconds)
-            bad += status != "ok"
+            bad += not status.startswith("ok")
             print(f"{path.name:34s} {k + 1:3d} {seconds:8.1f}  {status}", flush=True)
         summary[path.name] = times
     print("\nper notebook: median (max) seconds over", args.repeat, "runs")
