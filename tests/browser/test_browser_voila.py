@@ -112,9 +112,10 @@ def _rel(nb: Path) -> str:
 
 
 #: Reference times (s, on the reference machine of ``browser_support``): a dashboard's
-#: first control (the whole notebook executes first), one callback of a panel, any other
-#: wait on the page.
-TO_CONTROLS_S = 5.0
+#: first control (Voilà executes the whole notebook first: the slowest chapter-5 notebook
+#: takes about 25 s there), one callback of a panel, any other wait on the page. These
+#: bound a verdict, they are not targets: speed is measured by benchmarks/bench_dashboards.py.
+TO_CONTROLS_S = 30.0
 CALLBACK_S = 10.0
 PAGE_WAIT_S = 5.0
 #: Set by the ``dashboard`` fixture for the helpers below.
