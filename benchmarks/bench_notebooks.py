@@ -21,20 +21,29 @@ from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernel
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = sorted((ROOT / "notebooks").glob("ch5-*.ipynb"))
+#: Wall time beyond the kernel's cell times (kernel start and shutdown included) that counts
+#: as a stall.
+STALL_GAP_S = 60.0
 
 
-def slowest_cell(nb) -> str:
-    """``"[k] 3.1 s"``: the code cell with the longest request-to-reply time (nbclient's
-    ``record_timing`` stamps)."""
+def cell_times(nb) -> list[tuple[float, int]]:
+    """``[(seconds, index)]`` of the code cells, from the kernel's own time stamps
+    (nbclient's ``record_timing``): what the kernel spent, not what the client waited."""
     from datetime import datetime
 
-    best = (0.0, -1)
+    out = []
     for k, cell in enumerate(nb.cells):
         stamps = cell.get("metadata", {}).get("execution", {})
         if "iopub.execute_input" in stamps and "shell.execute_reply" in stamps:
             t0, t1 = (datetime.fromisoformat(stamps[key].replace("Z", "+00:00"))
                       for key in ("iopub.execute_input", "shell.execute_reply"))
-            best = max(best, ((t1 - t0).total_seconds(), k))
+            out.append(((t1 - t0).total_seconds(), k))
+    return out
+
+
+def slowest_cell(nb) -> str:
+    """``"[k] 3.1 s"``: the code cell the kernel spent longest on."""
+    best = max(cell_times(nb), default=(0.0, -1))
     return f"[{best[1]}] {best[0]:.1f} s"
 
 
@@ -47,6 +56,13 @@ def run_once(path: Path, timeout: float) -> tuple[float, str]:
     try:
         client.execute()
         status = "ok; slowest cell " + slowest_cell(nb)
+        # The stall of issue 14: the kernel replies and goes idle, the client sees the reply
+        # only when its poll times out. The kernel's cell times then sum to far less than
+        # the wall time.
+        waited = time.perf_counter() - start - sum(t for t, _ in cell_times(nb))
+        if waited > STALL_GAP_S:
+            status = f"STALL (client waited {waited:.0f} s beyond the kernel's cell times); " \
+                     + status
     except CellTimeoutError:
         status = f"STALL (a cell exceeded {timeout:g} s)"
     except DeadKernelError as exc:
