@@ -16,8 +16,11 @@ from dataclasses import dataclass
 import pytest
 from browser_support import BOOK_HTML, ROOT, built_pages, static_server
 
-#: Raw TeX that must not survive in the visible text once MathJax has run.
-RAW_TEX = re.compile(r"\\begin\{|\$\$|\\frac|\\\(|\\\[")
+#: Raw TeX that must not survive in the visible text once MathJax has run: environments,
+#: display and inline delimiters, and any TeX command (a backslash and a word: ``\\dot``,
+#: ``\\omega``), which prose outside code never contains (issue 11: a proof line starting with
+#: "+" became a bullet list and left ``$\\dot P_y\\cos\\theta`` and ``c,\\omega`` as text).
+RAW_TEX = re.compile(r"\\begin\{|\$\$|\\frac|\\\(|\\\[|\\[A-Za-z]{2,}")
 
 #: Visible text of the page body, without code, scripts and typeset math.
 VISIBLE_TEXT_JS = """() => {
@@ -141,6 +144,15 @@ def test_book_page_offline(book_server, new_page, page_path):
     source = (BOOK_HTML / page_path).read_text(errors="replace")
     redirects = bool(re.search(r'<meta[^>]+http-equiv="refresh"', source, re.IGNORECASE))
     check_page(page, probe, book_server + page_path, redirects=redirects)
+
+
+def test_raw_tex_detector():
+    """The pattern catches what issue 11 found on ch1 and lets ordinary prose through."""
+    for leftover in (r"$\dot P_y\cos\theta - \dot P_x", r"with c,\omega and", r"\begin{aligned}",
+                     r"$$x$$", r"\(a\)"):
+        assert RAW_TEX.search(leftover), leftover
+    for prose in ("the bearing φ and the speed v", "costs 3 $ (a price)", "path C:/x", "a\\b"):
+        assert not RAW_TEX.search(prose), prose
 
 
 def test_book_has_pages():
