@@ -461,17 +461,28 @@ def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
             return {q.get_attribute("data-quantity"): json.loads(q.get_attribute("data-value"))
                     for q in w.locator("[data-quantity]").all()}
 
+        def wait_render(w, n):
+            page.wait_for_function(f"(el) => Number(el.dataset.renders) > {n}",
+                                   arg=w.element_handle(), timeout=60_000)
+
         def move(w, key, frac):
+            # The value is set as the slider's own input event would set it: this test is
+            # about agreement with Python; pointer input has its own tests above, and a click
+            # on a page still scrolling under load can miss the slider.
             s = w.locator(f"input[name={key}]")
             s.scroll_into_view_if_needed()
-            b = s.bounding_box()
             n = int(w.get_attribute("data-renders"))
-            page.mouse.click(b["x"] + 1 + frac * (b["width"] - 2), b["y"] + b["height"] / 2)
-            page.wait_for_function(f"(el) => Number(el.dataset.renders) > {n}",
-                                   arg=w.element_handle(), timeout=20_000)
+            s.evaluate("""(el, frac) => {
+                const lo = Number(el.min), hi = Number(el.max);
+                el.value = String(lo + frac * (hi - lo));
+                el.dispatchEvent(new Event("input", {bubbles: true}));
+            }""", frac)
+            wait_render(w, n)
 
         # drive: one committed segment, then a preview at other slider values
+        n = int(drive.get_attribute("data-renders"))
         drive.locator("button[name=drive]").click()
+        wait_render(drive, n)
         move(drive, "omega", 0.0)
         move(drive, "T", 1.0)
         vals = json.loads(drive.get_attribute("data-values"))
