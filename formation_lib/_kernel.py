@@ -125,6 +125,16 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
 
 
 @njit(cache=True, error_model="numpy")
+def _largest_barrier(A, m):
+    """Slot (of the first ``m``) whose barrier value ``A[slot, 2]`` is largest."""
+    best = 0
+    for s in range(1, m):
+        if A[s, 2] > A[best, 2]:
+            best = s
+    return best
+
+
+@njit(cache=True, error_model="numpy")
 def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     """Control-barrier-function filter on the front point of follower ``i``.
 
@@ -132,6 +142,8 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     and ``h = |p_i - o|^2 - (r + d/2)^2`` for every obstacle. Constraint
     ``dh/dt >= -alpha h``; a follower takes half of it for another filtered
     follower and all of it (with the leader's known velocity) for the root leader.
+    At most ``MAX_CONSTRAINTS`` constraints: with more robots than that, the
+    nearest ones are kept (``A`` has a third column holding each slot's ``h``).
     Returns the filtered ``(v, omega)`` and whether the filter changed them.
     """
     cm = EXT[i, X_CMODEL]
@@ -140,24 +152,39 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     th = X[i, 2]
     px, py = law.front_point(X[i, 0], X[i, 1], th, C[i])
     ux, uy = law.front_point_velocity(th, v, w, cm)
+    # Far robots' barriers are slack; when there are more robots than slots, the
+    # slots hold the nearest ones (smallest h), and obstacles keep up to half of them.
     m = 0
+    cap = MAX_CONSTRAINTS - min(n_obs, MAX_CONSTRAINTS // 2)
+    farthest = -1
     for j in range(X.shape[0]):
-        if j == i or m >= MAX_CONSTRAINTS:
+        if j == i:
             continue
         qx, qy = law.front_point(X[j, 0], X[j, 1], X[j, 2], C[j])
         dx = px - qx
         dy = py - qy
         h = dx * dx + dy * dy - d * d
-        A[m, 0] = 2.0 * dx
-        A[m, 1] = 2.0 * dy
+        if m < cap:
+            slot = m
+            m += 1
+        else:
+            if farthest < 0:
+                farthest = _largest_barrier(A, m)
+            if h >= A[farthest, 2]:
+                continue
+            slot = farthest
+        A[slot, 0] = 2.0 * dx
+        A[slot, 1] = 2.0 * dy
+        A[slot, 2] = h
         if kind[j] == KIND_MOTION:
             lx, ly = law.front_point_velocity(X[j, 2], U[j, 0], U[j, 1], C[j])
-            b[m] = -alpha * h + 2.0 * (dx * lx + dy * ly)
+            b[slot] = -alpha * h + 2.0 * (dx * lx + dy * ly)
         elif EXT[j, X_SAFE_ON] > 0.5:
-            b[m] = -0.5 * alpha * h
+            b[slot] = -0.5 * alpha * h
         else:
-            b[m] = -alpha * h
-        m += 1
+            b[slot] = -alpha * h
+        if slot == farthest:
+            farthest = _largest_barrier(A, m)
     for o in range(n_obs):
         if m >= MAX_CONSTRAINTS:
             break
@@ -166,6 +193,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
         r = OBS[o, 2] + 0.5 * d
         A[m, 0] = 2.0 * dx
         A[m, 1] = 2.0 * dy
+        A[m, 2] = 0.0
         b[m] = -alpha * (dx * dx + dy * dy - r * r)
         m += 1
     fx, fy, _ = law.min_norm_qp_2d(ux, uy, A, b, m)
@@ -176,12 +204,12 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
 
 @njit(cache=True, error_model="numpy")
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-         dX, U, AUX, SIG, A, b, diag=1, t_seg=-1.0):
+         dX, U, AUX, SIG, A, b, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
 
     SIG holds (sigma, phi, e_sigma, e_phi, min distance to another robot,
-    safety filter active); the distance is only computed when ``diag`` = 1 (the
-    Runge-Kutta stages that are not recorded skip it). ``held`` = 1 (sampled-data
+    safety filter active); the distance column is left alone here: only the
+    recorded steps need it, and :func:`_min_distances` fills it there. ``held`` = 1 (sampled-data
     mode): followers apply ``U_hold`` and their controller states do not evolve
     between samples.
     Applied input = saturate(command) + disturbance(t).
@@ -220,18 +248,6 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             SIG[i, 1] = true_phi
             SIG[i, 2] = SD[i] - true_sigma
             SIG[i, 3] = law.wrap(PD[i] - true_phi)
-            if diag == 1:
-                px = x + C[i] * np.cos(th)
-                py = y + C[i] * np.sin(th)
-                d2min = np.inf
-                for q in range(n):
-                    if q != i:
-                        dqx = px - X[q, 0] - C[q] * np.cos(X[q, 2])
-                        dqy = py - X[q, 1] - C[q] * np.sin(X[q, 2])
-                        d2 = dqx * dqx + dqy * dqy
-                        if d2 < d2min:
-                            d2min = d2
-                SIG[i, 4] = np.sqrt(d2min)
             SIG[i, 5] = 0.0
             if k == KIND_ISM:
                 lam = P[i, 0]
@@ -321,6 +337,87 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
 
 
 @njit(cache=True, error_model="numpy")
+def _sort_by_key(order, key):
+    """Insertion sort of the index array ``order`` by ``key[order]``, in place.
+
+    The order kept from the previous recorded step is nearly right (robots rarely
+    overtake each other between two samples), and insertion sort on a nearly
+    sorted array costs O(n): this is why the sweep below keeps its orders.
+    """
+    for r in range(1, order.shape[0]):
+        q = order[r]
+        kq = key[int(q)]
+        s = r - 1
+        while s >= 0 and key[int(order[s])] > kq:
+            order[s + 1] = order[s]
+            s -= 1
+        order[s + 1] = q
+
+
+@njit(cache=True, error_model="numpy")
+def _distance2(FX, FY, i, q):
+    """Squared distance between the front points of robots ``i`` and ``q``."""
+    dx = FX[i] - FX[q]
+    dy = FY[i] - FY[q]
+    return dx * dx + dy * dy
+
+
+@njit(cache=True, error_model="numpy")
+def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
+    """Closest approach of each follower's front point to any other robot's -> ``SIG[:, 4]``.
+
+    Front points ``p = (x + c cos theta, y + c sin theta)``. A sort-and-sweep
+    along the axis on which the front points spread wider: from follower ``i``
+    the scan walks outwards in that order and stops once the gap along the axis
+    alone exceeds the best distance found, so far-away robots are never visited.
+    The result equals the all-pairs minimum (a pair is skipped only when its
+    axis gap already exceeds a distance found). ``order_x``/``order_y`` keep
+    their sorted orders between calls; fill them with ``0 .. n-1`` before the
+    first one. A lone robot has no neighbour: its distance is ``inf``.
+    """
+    n = X.shape[0]
+    lo_x = np.inf
+    hi_x = -np.inf
+    lo_y = np.inf
+    hi_y = -np.inf
+    for q in range(n):
+        FX[q] = X[q, 0] + C[q] * np.cos(X[q, 2])
+        FY[q] = X[q, 1] + C[q] * np.sin(X[q, 2])
+        lo_x = min(lo_x, FX[q])
+        hi_x = max(hi_x, FX[q])
+        lo_y = min(lo_y, FY[q])
+        hi_y = max(hi_y, FY[q])
+    _sort_by_key(order_x, FX)
+    _sort_by_key(order_y, FY)
+    along_x = hi_x - lo_x >= hi_y - lo_y
+    for r in range(n):
+        if along_x:
+            i = int(order_x[r])
+        else:
+            i = int(order_y[r])
+        if kind[i] == KIND_MOTION:
+            continue
+        d2min = np.inf
+        s = r + 1
+        while s < n:
+            q = int(order_x[s]) if along_x else int(order_y[s])
+            gap = FX[q] - FX[i] if along_x else FY[q] - FY[i]
+            if gap * gap > d2min:
+                break
+            d2min = min(d2min, _distance2(FX, FY, i, q))
+            s += 1
+        s = r - 1
+        while s >= 0:
+            q = int(order_x[s]) if along_x else int(order_y[s])
+            gap = FX[q] - FX[i] if along_x else FY[q] - FY[i]
+            if gap * gap > d2min:
+                break
+            d2min = min(d2min, _distance2(FX, FY, i, q))
+            s -= 1
+        SIG[i, 4] = np.sqrt(d2min)
+
+
+@njit(cache=True, error_model="numpy")
 def _check(X, U, SIG, kind, sigma_min):
     """Return (status, robot) for the state and inputs at the start of a step.
 
@@ -357,7 +454,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             X[i, m] = X0[i, m]
     _init_controller(X, parent, kind, P, SD, PD, C, EXT)
     Xm = np.zeros((n, ns))
-    A = np.empty((MAX_CONSTRAINTS, 2))
+    A = np.empty((MAX_CONSTRAINTS, 3))
     b = np.empty(MAX_CONSTRAINTS)
     U_cmd = np.zeros((n, 2))
     filter_flag = np.zeros(n)
@@ -376,6 +473,13 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     SIG = np.zeros((n, N_SIG))
     SIGs = np.zeros((n, N_SIG))
     dXc = np.zeros((n, ns))
+    FX = np.zeros(n)
+    FY = np.zeros(n)
+    order_x = np.zeros(n)
+    order_y = np.zeros(n)
+    for i in range(n):
+        order_x[i] = i
+        order_y[i] = i
     t_s = dt * ctrl_every
     status[0] = OK
     status[1] = -1
@@ -393,7 +497,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                         for m in range(3):
                             Xm[i, m] += NOISE[sample, i, m]
                 _rhs(t, Xm, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U_hold,
-                     dXc, U_cmd, AUX, SIG, A, b, 1, t + 0.5 * dt)
+                     dXc, U_cmd, AUX, SIG, A, b, t + 0.5 * dt)
                 for i in range(n):
                     filter_flag[i] = SIG[i, 5]
                     if kind[i] != KIND_MOTION:
@@ -421,7 +525,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                 sample += 1
             held = 1
         _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold, k1, U,
-             AUX, SIG, A, b, 1, t + 0.5 * dt)
+             AUX, SIG, A, b, t + 0.5 * dt)
         if sampled == 1:  # the filter ran at the last sample; its flag holds with the input
             for i in range(n):
                 SIG[i, 5] = filter_flag[i]
@@ -433,6 +537,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             status[3] = rec
             return
         if step % record_every == 0:
+            _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y)
             T_out[rec] = t
             for i in range(n):
                 X_out[rec, i, 0] = X[i, 0]
@@ -454,17 +559,17 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k1[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k2, Us, AUXs, SIGs, A, b, 0, t + 0.5 * h)
+             U_hold, k2, Us, AUXs, SIGs, A, b, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k2[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k3, Us, AUXs, SIGs, A, b, 0, t + 0.5 * h)
+             U_hold, k3, Us, AUXs, SIGs, A, b, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + h * k3[i, m]
         _rhs(t + h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-             k4, Us, AUXs, SIGs, A, b, 0, t + 0.5 * h)
+             k4, Us, AUXs, SIGs, A, b, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 X[i, m] += h / 6.0 * (k1[i, m] + 2.0 * k2[i, m] + 2.0 * k3[i, m] + k4[i, m])
@@ -504,7 +609,7 @@ def closed_loop_rhs(t, state, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segme
     U = np.zeros((n, 2))
     AUX = np.zeros((n, N_AUX))
     SIG = np.zeros((n, N_SIG))
-    A = np.empty((MAX_CONSTRAINTS, 2))
+    A = np.empty((MAX_CONSTRAINTS, 3))
     b = np.empty(MAX_CONSTRAINTS)
     _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U, dX, U, AUX, SIG, A, b)
     return dX.reshape(-1)

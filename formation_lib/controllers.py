@@ -151,7 +151,7 @@ class Controller:
         AUX = np.zeros((2, K.N_AUX))
         SIG = np.zeros((2, K.N_SIG))
         K._rhs(0.0, full, parent, kind, P, SD, PD, C, K.default_ext(C), _NO_OBSTACLES, 0,
-               _NO_SEGMENTS, 0, U, dX, U, AUX, SIG, np.empty((K.MAX_CONSTRAINTS, 2)),
+               _NO_SEGMENTS, 0, U, dX, U, AUX, SIG, np.empty((K.MAX_CONSTRAINTS, 3)),
                np.empty(K.MAX_CONSTRAINTS))
         internals = {name: float(AUX[1, m]) for m, name in enumerate(self.internal_names)}
         return ControlOutput(u=U[1].copy(), state_rate=dX[1, 3:3 + self.n_states].copy(),

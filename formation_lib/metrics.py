@@ -11,7 +11,9 @@ The convergence time is the first instant after which ``abs(e)`` stays inside a
 band until the end of the run (``None`` if the last sample is outside). The
 band is, by ``mode``:
 
-* ``"desired"`` (default, Table 4.1's "+-0.66 %"): ``tol * |desired value|``;
+* ``"desired"`` (default, thesis Table 4.1's "+-0.66 %"): ``tol * |desired value|``;
+  for a bearing, the desired value is its representative in ``[0, 2 pi)``
+  (:func:`bearing_band_reference`), so equivalent angles get the same band;
 * ``"initial"``: ``tol * |e(0)|``;
 * ``"absolute"``: ``tol`` in the error's own unit.
 """
@@ -26,7 +28,8 @@ import numpy as np
 from .errors import ParameterError
 
 __all__ = ["IndexSet", "performance_indices", "convergence_time", "control_effort",
-           "chattering", "follower_metrics", "metrics_table", "DEFAULT_TOLERANCE"]
+           "chattering", "follower_metrics", "metrics_table", "bearing_band_reference",
+           "DEFAULT_TOLERANCE"]
 
 DEFAULT_TOLERANCE = 0.0066
 
@@ -57,6 +60,40 @@ def _signal(t, e):
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(e))):
         raise ParameterError("t and e must be finite (a stopped run has no indices)")
     return t, e
+
+
+def bearing_band_reference(phi_d: float) -> float:
+    """The representative of a desired bearing whose fraction is its band (rad).
+
+    "0.66 % of the desired value" depends on which of the equivalent angles is
+    stored: 4 pi/3 = 4.19 rad gives a band twice as wide as its equivalent
+    -2 pi/3 = -2.09 rad. The band is defined on the representative in
+    ``[0, 2 pi)`` (Python's floored ``phi_d % (2 pi)``), the form in which the
+    thesis writes every bearing (pi/2, 2 pi/3, 3 pi/4, 4 pi/3). A bearing
+    straight ahead (a multiple of 2 pi, to 1e-12 rad) has representative 0: its
+    band is empty and its convergence time ``None`` unless the error is exactly
+    zero; use ``mode="initial"`` or ``"absolute"`` for such slots.
+
+    Raises
+    ------
+    ParameterError
+        If ``phi_d`` is not a finite number.
+
+    Examples
+    --------
+    >>> import math
+    >>> math.isclose(bearing_band_reference(-2 * math.pi / 3), 4 * math.pi / 3)
+    True
+    >>> bearing_band_reference(2 * math.pi)
+    0.0
+    """
+    x = float(phi_d)
+    if not np.isfinite(x):
+        raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
+    ref = x % (2.0 * np.pi)
+    if ref < 1e-12 or 2.0 * np.pi - ref < 1e-12:
+        return 0.0
+    return float(ref)
 
 
 def performance_indices(t, e) -> IndexSet:
@@ -149,7 +186,8 @@ def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desire
         i = j + 1
         entry = {}
         for key, e, desired in (("separation", result.e_sigma[:, j], form.sigma_d[i]),
-                                ("bearing", result.e_phi[:, j], form.phi_d[i])):
+                                ("bearing", result.e_phi[:, j],
+                                 bearing_band_reference(form.phi_d[i]))):
             d = performance_indices(result.t, e).as_dict()
             d["convergence_time"] = convergence_time(result.t, e, tol, mode, desired)
             d["final_error"] = float(e[-1])

@@ -250,7 +250,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
                        form.ext)
     for i in user:
         X[i, 3:3 + form.controllers[i].n_states] = form.controllers[i].initial_state()
-    A = np.empty((K.MAX_CONSTRAINTS, 2))
+    A = np.empty((K.MAX_CONSTRAINTS, 3))
     b = np.empty(K.MAX_CONSTRAINTS)
     held = np.zeros((n, 2))
     ext = form.ext
@@ -258,12 +258,12 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
     sep = law.separation_bearing.py_func
     wrap = law.wrap.py_func
 
-    def rhs(t, X, t_seg, U, SIG, AUX, diag):
+    def rhs(t, X, t_seg, U, SIG, AUX):
         dX = np.empty_like(X)
         rates = {}
         for level in levels:
             K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, 0, t_seg)
+                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, t_seg)
             for i in level:
                 j = int(form.parent[i])
                 ctrl = form.controllers[i]
@@ -276,14 +276,14 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
                 params[i, 1] = v + ext[i, K.X_DV_BIAS] + ext[i, K.X_DV_AMP] * np.sin(phase)
                 params[i, 2] = w + ext[i, K.X_DW_BIAS] + ext[i, K.X_DW_AMP] * np.sin(phase)
         K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, diag, t_seg)
+               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, t_seg)
         for i in user:
             j = int(form.parent[i])
             dX[i, 3:] = 0.0
             dX[i, 3:3 + len(rates[i])] = rates[i]
             sigma, phi = sep(X[j, 0], X[j, 1], X[j, 2], X[i, 0], X[i, 1], X[i, 2], form.c[i])
             SIG[i, :4] = (sigma, phi, form.sigma_d[i] - sigma, wrap(form.phi_d[i] - phi))
-            SIG[i, 4:] = (np.nan, 0.0)
+            SIG[i, 5] = 0.0
         return dX
 
     T = np.full(n_rec, np.nan)
@@ -297,16 +297,19 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
     SIG = np.zeros((n, K.N_SIG))
     AUX = np.zeros((n, K.N_AUX))
     trash_U, trash_S, trash_A = np.zeros((n, 2)), np.zeros((n, K.N_SIG)), np.zeros((n, K.N_AUX))
+    FX, FY = np.zeros(n), np.zeros(n)
+    order_x, order_y = np.arange(n, dtype=float), np.arange(n, dtype=float)
     rec = 0
     for step in range(n_steps + 1):
         t = step * dt
-        k1 = rhs(t, X, t + 0.5 * dt, U, SIG, AUX, 1)
+        k1 = rhs(t, X, t + 0.5 * dt, U, SIG, AUX)
         bad = _first_bad(X, U, SIG, scenario.sigma_min)
         if bad is not None:
             code, robot = bad
             status[:] = (code, step, robot, rec)
             break
         if step % record_every == 0:
+            K._min_distances(X, form.c, form.kind, SIG, FX, FY, order_x, order_y)
             T[rec] = t
             Xo[rec] = X[:, :3]
             Xo[rec, :, 2] = law.wrap.py_func(X[:, 2])
@@ -319,9 +322,9 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
             status[3] = rec
             break
         h = dt
-        k2 = rhs(t + 0.5 * h, X + 0.5 * h * k1, t + 0.5 * h, trash_U, trash_S, trash_A, 0)
-        k3 = rhs(t + 0.5 * h, X + 0.5 * h * k2, t + 0.5 * h, trash_U, trash_S, trash_A, 0)
-        k4 = rhs(t + h, X + h * k3, t + 0.5 * h, trash_U, trash_S, trash_A, 0)
+        k2 = rhs(t + 0.5 * h, X + 0.5 * h * k1, t + 0.5 * h, trash_U, trash_S, trash_A)
+        k3 = rhs(t + 0.5 * h, X + 0.5 * h * k2, t + 0.5 * h, trash_U, trash_S, trash_A)
+        k4 = rhs(t + h, X + h * k3, t + 0.5 * h, trash_U, trash_S, trash_A)
         X = X + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return T, Xo, Uo, So, Ao, Co, status
 

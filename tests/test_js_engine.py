@@ -532,3 +532,36 @@ def test_schema_rules_match_python(tmp_path):
         if exact:  # JSON has one kind of number: Python's "50.0" is the engine's "50"
             py_msg = re.sub(r"(\d)\.0\b", r"\1", str(info.value))
             assert js["message"] == py_msg, (name, js["message"], py_msg)
+
+
+def test_equivalent_bearings_give_equal_convergence_times(tmp_path):
+    """A desired bearing stored as 4 pi/3 or as -2 pi/3 (or 4 pi/3 + 2 pi) is one slot.
+
+    The band of "0.66 % of the desired value" is taken on the representative in
+    [0, 2 pi) (``metrics.bearing_band_reference``), in Python and in the engine, so
+    the bearing's convergence time must not depend on how the angle was written;
+    with the stored value, -2 pi/3 would get a band half as wide.
+    """
+    base = fl.load_scenario("analysis-fixed").to_dict()
+    base["duration"] = 6.0
+    specs = {}
+    for label, phi in (("4pi/3", 4 * math.pi / 3), ("-2pi/3", -2 * math.pi / 3),
+                       ("4pi/3+2pi", 4 * math.pi / 3 + 2 * math.pi)):
+        spec = json.loads(json.dumps(base))
+        for f in spec["followers"]:
+            f["phi_d"] = phi
+        specs[label] = spec
+    results = run_js([{"id": k, "spec": s} for k, s in specs.items()], tmp_path)
+    times = {}
+    for label, spec in specs.items():
+        outcome, res = _python(spec)
+        assert outcome == "ok", res
+        py = fl.follower_metrics(res)
+        js = results[label]["metrics"]
+        for name, entry in py.items():
+            t_py = entry["bearing"]["convergence_time"]
+            assert js[name]["bearing"]["convergence_time"] == t_py, (label, name)
+            times.setdefault(name, set()).add(t_py)
+    for name, seen in times.items():
+        assert len(seen) == 1, (name, seen)
+    assert any(t is not None for s in times.values() for t in s)

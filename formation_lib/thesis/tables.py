@@ -207,7 +207,9 @@ def band_reference(phi_d: float) -> float:
     -2 pi/3 = -2.09 rad. The band is defined on the representative in
     ``[0, 2 pi)``, the form in which the thesis writes every bearing (pi/2,
     2 pi/3, 3 pi/4, 4 pi/3), so equivalent angles give the same band and the
-    same convergence times.
+    same convergence times: the core's
+    :func:`formation_lib.metrics.bearing_band_reference`, which the thesis' tables
+    use too, made strict here because every thesis bearing is nonzero.
 
     Raises
     ------
@@ -215,14 +217,11 @@ def band_reference(phi_d: float) -> float:
         If ``phi_d`` is not finite, or is a multiple of 2 pi (straight ahead):
         a band relative to a zero bearing would be empty.
     """
-    x = float(phi_d)
-    if not np.isfinite(x):
-        raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
-    ref = x % (2.0 * np.pi)
-    if ref < 1e-12 or 2.0 * np.pi - ref < 1e-12:
+    ref = metrics.bearing_band_reference(phi_d)
+    if ref == 0.0:
         raise ParameterError("phi_d must not be a multiple of 2 pi for a band relative to "
                              f"the desired bearing, got {phi_d!r}")
-    return float(ref)
+    return ref
 
 
 # --------------------------------------------------------------------------- tables

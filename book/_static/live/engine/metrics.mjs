@@ -138,6 +138,19 @@ export function chattering(t, w, tStart = 0.0, relThreshold = 1e-6, absThreshold
 }
 
 /**
+ * The representative of a desired bearing in [0, 2 pi) whose fraction is its band
+ * (metrics.bearing_band_reference): Python's floored modulo, 0 for a multiple of 2 pi.
+ */
+export function bearingBandReference(phiD) {
+  if (!Number.isFinite(phiD)) throw new RangeError(`phi_d must be a finite angle (rad), got ${phiD}`);
+  const twoPi = 2.0 * Math.PI;
+  let ref = phiD % twoPi;
+  if (ref !== 0 && ref < 0) ref += twoPi;
+  if (ref < 1e-12 || twoPi - ref < 1e-12) return 0.0;
+  return ref;
+}
+
+/**
  * Metrics of every follower, keyed as `metrics --json` keys them:
  * {NAME: {separation: {ISE, ITSE, IAE, ITAE, convergence_time, final_error}, bearing: {...},
  *  effort: {peak_v, peak_omega, int_v2, int_omega2}, chattering: {total_variation, reversals}}}.
@@ -149,7 +162,7 @@ export function followerMetrics(result, tol = DEFAULT_TOLERANCE, mode = "desired
     const r = result.robots[name];
     const entry = {};
     for (const [key, e, desired] of [["separation", r.e_sigma, r.sigma_d],
-                                     ["bearing", r.e_phi, r.phi_d]]) {
+                                     ["bearing", r.e_phi, bearingBandReference(r.phi_d)]]) {
       const d = performanceIndices(t, e);
       d.convergence_time = convergenceTime(t, e, tol, mode, desired);
       d.final_error = e[e.length - 1];
