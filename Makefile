@@ -5,6 +5,7 @@
 #   make lab    Jupyter Lab with live widgets
 #   make app    the chapter-4 notebooks as Voila dashboards on 127.0.0.1 (APP_PORT, default 8866)
 #   make browser  the built book and the live notebooks in headless Chromium (Playwright)
+#   make warm     compile the simulation kernels now (numba's disk cache)
 #   make js       regenerate the in-browser engine's kernel from the Python kernel
 #   make studies-data  recompute chapter 5's precomputed sweeps (formation_lib/studies/data)
 #   make test-slow-machine  make test pinned to one core (a machine 2-4x slower)
@@ -18,12 +19,12 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser bench-live js js-check studies-data test-slow-machine bench-notebooks
+	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks
 
 all: book
 
 help:
-	@sed -n '2,11p' Makefile
+	@sed -n '2,12p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -39,7 +40,11 @@ venv: $(STAMP)
 vendor:
 	$(PYTHON) tools/vendor_assets.py
 
-book: $(STAMP) vendor
+# Compile the simulation kernels once (cached on disk), so no reader's first cell waits for it.
+warm: $(STAMP)
+	$(BIN)/python -m formation_lib warm
+
+book: $(STAMP) vendor warm
 	$(BIN)/jupyter-book build . -W -n --keep-going
 
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
@@ -94,13 +99,13 @@ bench-notebooks: $(STAMP)
 	$(BIN)/python benchmarks/bench_notebooks.py --repeat 5
 	$(BIN)/python benchmarks/bench_dashboards.py
 
-lab: $(STAMP)
+lab: $(STAMP) warm
 	$(BIN)/jupyter lab notebooks
 
 # Voila with the offline "lab" template (tools/jupyter/voila/templates/offline); the landing
 # page (the classic, server-rendered list) lists the notebooks, the chapter-4 dashboards are
 # notebooks/ch4-*.ipynb.
-app: $(STAMP)
+app: $(STAMP) warm
 	@echo "Chapter-4 dashboards:"; for nb in $(wildcard notebooks/ch4*.ipynb); do \
 	  echo "  http://127.0.0.1:$(APP_PORT)/voila/render/$$(basename $$nb)"; done
 	JUPYTER_PATH=$(CURDIR)/tools/jupyter$${JUPYTER_PATH:+:$$JUPYTER_PATH} \

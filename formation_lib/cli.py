@@ -1,4 +1,4 @@
-"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,export,...}``.
+"""Command line: ``python -m formation_lib {scenarios,simulate,metrics,export,warm,...}``.
 
 Every command that takes a scenario accepts a built-in name, a TOML file or a
 JSON file (``export`` writes one: the scenario as the book's live panels keep it).
@@ -121,6 +121,16 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _cmd_warm(args) -> int:
+    from .simulator import warm_up
+
+    seconds = warm_up()
+    for entry, sec in seconds.items():
+        print(f"{entry:15s} ready in {sec:6.2f} s")
+    print("the compiled kernels are cached; later runs start at once")
+    return 0
+
+
 @dataclass(frozen=True)
 class Command:
     """A sub-command contributed by a layer above the core.
@@ -169,6 +179,9 @@ def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     s.add_argument("scenario", help="built-in name or path to a TOML or JSON file")
     s.add_argument("--out", metavar="FILE.json", help="output file (default: stdout)")
     s.set_defaults(func=_cmd_export)
+    s = sub.add_parser("warm", help="compile the simulation kernels now (cached on disk), "
+                                    "so the first notebook cell does not wait")
+    s.set_defaults(func=_cmd_warm)
     for command in commands:
         s = sub.add_parser(command.name, help=command.help)
         command.add_arguments(s)

@@ -40,7 +40,7 @@ from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals, convergence_summary
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
-           "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes"]
+           "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes", "warm_up"]
 
 #: Largest memory (bytes) the recorded histories of one call may take; override with the
 #: ``memory_limit`` argument of :func:`simulate` and :func:`simulate_batch`.
@@ -690,3 +690,34 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
                                  robot="?", reason=str(sol.message))
     states = sol.y.T.reshape(len(sol.t), len(f.names), 3 + K.N_CTRL)
     return sol.t, states[:, :, :3]
+
+
+def warm_up() -> dict[str, float]:
+    """Compile the kernels now (or load them from numba's cache), so no reader waits later.
+
+    A fresh environment compiles the closed loop the first time it runs: tens of
+    seconds, paid once, after which the compiled code is cached on disk (see
+    :mod:`formation_lib._jitcache` for where). ``make book``, ``make lab`` and
+    ``make app`` call this (``python -m formation_lib warm``) before they start.
+
+    Returns
+    -------
+    dict
+        Seconds spent per entry point: ``"simulate"`` (one run), ``"simulate_batch"``
+        (the threaded batch kernel). Near zero when the cache was already warm.
+    """
+    import time
+
+    from .scenario import load_scenario
+
+    from dataclasses import replace
+
+    short = replace(load_scenario("analysis-fixed"), duration=0.01)
+    seconds = {}
+    start = time.perf_counter()
+    simulate(short)
+    seconds["simulate"] = time.perf_counter() - start
+    start = time.perf_counter()
+    simulate_batch([short, short])
+    seconds["simulate_batch"] = time.perf_counter() - start
+    return seconds

@@ -366,3 +366,15 @@ def test_atomic_writer_leaves_the_old_file_on_any_failure(tmp_path):
     link.symlink_to(target)
     atomic_write(link, lambda fh: fh.write("new\n"))  # through a link: the target changes
     assert link.is_symlink() and target.read_text() == "new\n"
+
+
+def test_warm_compiles_both_kernels_and_says_so(capsys):
+    from formation_lib import cli
+
+    assert cli.main(["warm"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [ln.split()[0] for ln in out[:2]] == ["simulate", "simulate_batch"]
+    assert "cached" in out[-1]
+    seconds = fl.simulator.warm_up()
+    assert set(seconds) == {"simulate", "simulate_batch"}
+    assert all(s >= 0.0 for s in seconds.values())
