@@ -219,7 +219,7 @@ def claim_ism_best_separation(tables: Mapping[str, IndexTable], condition: str =
     checks = [claim_best_on(tables[n], "ISM", condition, source) for n in ("4.2", "4.4")
               if n in tables]
     if not checks:
-        raise ParameterError("tables must contain Table 4.2 or 4.4")
+        raise ParameterError("tables must contain thesis Table 4.2 or 4.4")
     return ClaimCheck("ISM is best on separation", all(c.holds for c in checks),
                       {c.claim: c.evidence for c in checks}, condition or source)
 
@@ -233,7 +233,7 @@ def claim_pid_best_heading(tables: Mapping[str, IndexTable], condition: str = ""
     checks = [claim_best_on(tables[n], "PID", condition, source) for n in ("4.3", "4.5")
               if n in tables]
     if not checks:
-        raise ParameterError("tables must contain Table 4.3 or 4.5")
+        raise ParameterError("tables must contain thesis Table 4.3 or 4.5")
     return ClaimCheck("PID is best on heading (bearing)", all(c.holds for c in checks),
                       {c.claim: c.evidence for c in checks}, condition or source)
 
@@ -393,7 +393,7 @@ def standard_conditions() -> dict[str, Variant]:
                                       "followers, the PID at the stated 2 pi/3",
                                       followers=mixed, scenarios=("analysis-fixed",)),
         "4 pi/3 for ISM, BS, initial band": Variant(
-            "4 pi/3 for ISM, BS, initial band", "the mixed slip, Table 4.1's band 0.66 % of "
+            "4 pi/3 for ISM, BS, initial band", "the mixed slip, thesis Table 4.1's band 0.66 % of "
             "the initial error", followers=mixed, scenarios=("analysis-fixed",),
             band="initial"),
     }
@@ -413,17 +413,17 @@ def claim_matrix(conditions: Mapping[str, Variant] | None = None
 
 #: Short names of the claims of :func:`evaluate_claims`, with the run they are judged on.
 CLAIM_LABELS: dict[str, str] = {
-    "bs_fastest": "BS converges fastest (4.5.1; response time)",
-    "bs_fastest_each_error": "BS converges fastest (4.5.1; each error)",
-    "pid_separation": "PID separation does not converge (4.5.1)",
-    "ism_separation": "ISM best on separation (Tables 4.2, 4.4)",
-    "pid_heading": "PID best on heading (Table 4.3)",
-    "chatter": "ISM and BS chatter, 0-0.5 s (4.5.1)",
-    "rapidity": "BS fastest, then PID, ISM slowest (4.6)",
-    "ism_start_velocity": "ISM starts faster than PID (4.6)",
-    "bs_fastest_variable": "BS converges fastest (4.5.2)",
-    "pid_separation_variable": "PID separation does not converge (4.5.2)",
-    "chatter_variable": "ISM and BS chatter, 0-0.1 s (4.5.2)",
+    "bs_fastest": "BS converges fastest (thesis 4.5.1; response time)",
+    "bs_fastest_each_error": "BS converges fastest (thesis 4.5.1; each error)",
+    "pid_separation": "PID separation does not converge (thesis 4.5.1)",
+    "ism_separation": "ISM best on separation (thesis Tables 4.2, 4.4)",
+    "pid_heading": "PID best on heading (thesis Table 4.3)",
+    "chatter": "ISM and BS chatter, 0-0.5 s (thesis 4.5.1)",
+    "rapidity": "BS fastest, then PID, ISM slowest (thesis 4.6)",
+    "ism_start_velocity": "ISM starts faster than PID (thesis 4.6)",
+    "bs_fastest_variable": "BS converges fastest (thesis 4.5.2)",
+    "pid_separation_variable": "PID separation does not converge (thesis 4.5.2)",
+    "chatter_variable": "ISM and BS chatter, 0-0.1 s (thesis 4.5.2)",
 }
 
 

@@ -532,7 +532,7 @@ def index_table(number: str, run: AnalysisRun | SimulationResult | None = None, 
     """
     caption, scenario, error = _caption(number)
     if error is None:
-        raise ParameterError("Table 4.1 holds convergence times: use convergence_table")
+        raise ParameterError("thesis Table 4.1 holds convergence times: use convergence_table")
     run = _as_run(run, scenario)
     printed = TABLES[number] if thesis is None else thesis
     rows = []
@@ -615,11 +615,11 @@ def recompute_tables(runs: Mapping[str, AnalysisRun | SimulationResult] | None =
 
 def tables_markdown(tables: Mapping[str, IndexTable | ConvergenceTable]) -> str:
     """One Markdown document with every table, ours beside the thesis' and the ratio."""
-    parts = ["# Tables 4.1-4.5 recomputed", "",
+    parts = ["# Thesis Tables 4.1-4.5 recomputed", "",
              "Each entry: our value, the thesis' printed value, and the ratio ours / thesis. "
              "Errors are e = desired - actual (separation in m, bearing in rad), measured at "
              "the follower's front point; indices by the trapezoidal rule over the whole run. "
-             "A dash in Table 4.1 is the thesis' \"does not converge\".", ""]
+             "A dash in thesis Table 4.1 is the thesis' \"does not converge\".", ""]
     for number in TABLE_NUMBERS:
         if number not in tables:
             continue

@@ -183,11 +183,11 @@ def standard_variants(scenario: Scenario | str = "analysis-fixed") -> list[Varia
         Variant("ISM printed K", "the printed gain matrix [[k, 0], [k, 0]]",
                 {"ISM": IntegralSlidingMode(ism.lam, ism.k, ism.epsilon,
                                             gain_matrix="printed")}),
-        Variant("PID printed", "(3.33)-(3.34) as printed (positive feedback)",
+        Variant("PID printed", "thesis (3.33)-(3.34) as printed (positive feedback)",
                 {"PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "printed")}),
         Variant("PID structural", "the printed structure with negative feedback",
                 {"PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "structural")}),
-        Variant("BS printed", "(3.40) as printed: sin(phi_d + alpha) in omega_f",
+        Variant("BS printed", "thesis (3.40) as printed: sin(phi_d + alpha) in omega_f",
                 {"BS": Backstepping(bs.k1, bs.k2, bs.k3, "printed")}),
         Variant("sampled 100 Hz", "controllers sampled at 100 Hz with zero-order hold "
                 "(a fixed-step MATLAB loop at 10 ms)", sampling_rate=100.0),
