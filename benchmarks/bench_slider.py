@@ -5,11 +5,13 @@ the 4.5 analysis runs with one follower of each kind targeted), move one slider
 through ~30 values on a headless :class:`formation_lib.interactive.panel.ControlPanel` and
 time each change from ``slider.value = x`` until the panel's image and table
 hold the new run (the observer runs synchronously, so this is the whole kernel
-side of the round trip; the browser only swaps a PNG). Prints p50/p90 and the
-split into simulation, drawing (incl. metrics) and PNG encoding.
+side of the round trip; the browser only swaps a PNG). Prints p50/p90/p95 and the
+split into simulation, drawing (incl. metrics) and PNG encoding, then p50 and p95
+over every change of every panel against the targets (issue 13: p50 <= 100 ms,
+p95 <= 200 ms).
 
 Usage: ``python benchmarks/bench_slider.py [--changes 30] [--scenarios line-ism ...]``
-Target (issue 4): p50 <= 150 ms.
+Targets: p50 <= 100 ms and p95 <= 200 ms over all changes.
 """
 
 from __future__ import annotations
@@ -56,7 +58,8 @@ def bench(scenario: str, targets, key: str, changes: int) -> dict:
     split = {k: float(np.median([p[k] for p in parts]) * 1e3)
              for k in ("simulate", "draw", "png")}
     return {"n": len(ms), "p50": float(np.percentile(ms, 50)),
-            "p90": float(np.percentile(ms, 90)), **split}
+            "p90": float(np.percentile(ms, 90)), "p95": float(np.percentile(ms, 95)),
+            "all_ms": ms, **split}
 
 
 def main(argv=None) -> None:
@@ -66,14 +69,18 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     cases = [c for c in CASES if args.scenarios is None or c[0] in args.scenarios]
     print(f"{'scenario':<18}{'targets':<14}{'slider':<8}{'n':>4}{'p50 ms':>9}{'p90 ms':>9}"
-          f"{'sim':>7}{'draw':>7}{'png':>7}")
-    allp50 = []
+          f"{'p95 ms':>9}{'sim':>7}{'draw':>7}{'png':>7}")
+    every = []
     for sc, targets, key in cases:
         r = bench(sc, targets, key, args.changes)
-        allp50.append(r["p50"])
+        every.extend(r["all_ms"])
         print(f"{sc:<18}{str(targets or 'all'):<14}{key:<8}{r['n']:>4}{r['p50']:>9.1f}"
-              f"{r['p90']:>9.1f}{r['simulate']:>7.1f}{r['draw']:>7.1f}{r['png']:>7.1f}")
-    print(f"worst p50: {max(allp50):.1f} ms (target <= 150 ms)")
+              f"{r['p90']:>9.1f}{r['p95']:>9.1f}{r['simulate']:>7.1f}{r['draw']:>7.1f}"
+              f"{r['png']:>7.1f}")
+    p50, p95 = np.percentile(every, 50), np.percentile(every, 95)
+    print(f"all {len(every)} changes: p50 {p50:.1f} ms (target <= 100 ms: "
+          f"{'meets' if p50 <= 100 else 'MISSES'}), p95 {p95:.1f} ms (target <= 200 ms: "
+          f"{'meets' if p95 <= 200 else 'MISSES'})")
 
 
 if __name__ == "__main__":
