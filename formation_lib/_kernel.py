@@ -326,9 +326,13 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 v, w = law.saturate_inputs(v, w, EXT[i, X_VMAX], EXT[i, X_WMAX],
                                            EXT[i, X_WHEEL_R], EXT[i, X_TRACK],
                                            EXT[i, X_WHEEL_MAX])
-            phase = law.TWO_PI * EXT[i, X_DIST_FREQ] * t
-            v += EXT[i, X_DV_BIAS] + EXT[i, X_DV_AMP] * np.sin(phase)
-            w += EXT[i, X_DW_BIAS] + EXT[i, X_DW_AMP] * np.sin(phase)
+            if EXT[i, X_DV_AMP] != 0.0 or EXT[i, X_DW_AMP] != 0.0:
+                phase = law.TWO_PI * EXT[i, X_DIST_FREQ] * t
+                v += EXT[i, X_DV_BIAS] + EXT[i, X_DV_AMP] * np.sin(phase)
+                w += EXT[i, X_DW_BIAS] + EXT[i, X_DW_AMP] * np.sin(phase)
+            else:  # the same sums without a sine per stage: 0 * sin(phase) adds nothing
+                v += EXT[i, X_DV_BIAS]
+                w += EXT[i, X_DW_BIAS]
         U[i, 0] = v
         U[i, 1] = w
         dX[i, 0] = v * np.cos(th)
