@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _batch_kernel as _BK
 from . import _kernel as K
 from . import user_laws
 from ._io import atomic_write
@@ -595,13 +596,106 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
         raise ScenarioError("simulate_batch needs at least one scenario")
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute(scs, record_every, parallel,
-                                                              memory_limit)
+    out = _execute_lockstep(scs, record_every, parallel, memory_limit) if _LOCKSTEP else None
+    if out is None:  # a batch the lockstep kernel does not support: one kernel per member
+        out = _execute(scs, record_every, parallel, memory_limit)
+    forms, t, Xo, Uo, So, Ao, Co, status, messages = out
     n_valid = np.where(status[:, 0] == K.OK, len(t), status[:, 3])
     return BatchResult(scs, t, forms[0].names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
                        status[:, 0].copy(), n_valid, tuple(messages), So[:, :, 1:, 4],
                        So[:, :, 1:, 5] > 0.5)
+
+
+#: Whether :func:`simulate_batch` steps a supported batch in lockstep
+#: (:mod:`formation_lib._batch_kernel`); ``False`` forces one kernel per member (benchmarks).
+_LOCKSTEP = True
+
+
+def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
+    """Arguments of the lockstep kernel for a batch it supports, else ``None``.
+
+    Supported: continuous-time control (no ``[sampling]``), no safety filter, no
+    obstacles, built-in controllers, the same leader motion kind in every member and,
+    per robot, the same ISM switching form and PID variant. Returns ``(mode,
+    motion_const, lim_on, dist_on, cm_on)`` (see :func:`_batch_kernel.run_lockstep`).
+    """
+    s0, f0 = scenarios[0], forms[0]
+    if s0.sampling_rate is not None or any(f.n_obstacles for f in forms):
+        return None
+    if f0.kind[0] != K.KIND_MOTION or not np.all(np.isin(f0.kind[1:], (K.KIND_ISM, K.KIND_PID,
+                                                                       K.KIND_BS))):
+        return None
+    P = np.stack([f.params for f in forms])
+    E = np.stack([f.ext for f in forms])
+    C = np.stack([f.c for f in forms])
+    if np.any(E[:, :, K.X_SAFE_ON] > 0.5):
+        return None
+    motion = P[:, 0, 0].astype(np.int64)
+    if np.any(motion != motion[0]):
+        return None
+    mode = np.zeros(len(f0.kind), dtype=np.int64)
+    for i in range(1, len(f0.kind)):
+        if f0.kind[i] == K.KIND_ISM:
+            form = (np.where(P[:, i, 2] > 0.0, _BK.ISM_BOUNDARY, 0)
+                    + np.where(P[:, i, 4] > 0.5, _BK.ISM_PRINTED, 0))
+        elif f0.kind[i] == K.KIND_PID:
+            form = P[:, i, 4].astype(np.int64)
+        else:
+            continue
+        if np.any(form != form[0]):
+            return None
+        mode[i] = form[0]
+    no_limit = K.default_ext(np.zeros(1))[0, K.X_VMAX:K.X_WHEEL_MAX + 1]
+    lim_on = int(np.any(E[:, :, K.X_VMAX:K.X_WHEEL_MAX + 1] != no_limit))
+    dist_on = int(np.any(E[:, :, K.X_DV_BIAS:K.X_DIST_FREQ + 1] != 0.0))
+    cm_on = int(np.any(E[:, :, K.X_CMODEL] != C))
+    return mode, int(motion[0] == K.MOTION_CONSTANT), lim_on, dist_on, cm_on
+
+
+def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
+                      memory_limit=None):
+    """:func:`_execute` through the lockstep kernel, or ``None`` for a batch it does not
+    support (checked before the outputs are allocated)."""
+    s0 = scenarios[0]
+    if s0.sampling_rate is not None or any(s.obstacles or user_laws.uses_function_laws(s)
+                                           for s in scenarios):
+        return None
+    rec_every = _record_every(record_every, s0)
+    _check_memory(scenarios, rec_every, memory_limit)
+    forms = [Formation.from_scenario(s) for s in scenarios]
+    plan = _lockstep_plan(forms, scenarios)
+    if plan is None:
+        return None
+    mode, motion_const, lim_on, dist_on, cm_on = plan
+    X0, P, SD, PD, C, EXT, _ = _stack(forms, scenarios)
+    f0 = forms[0]
+    n_steps = s0.n_steps
+    n_rec = n_steps // rec_every + 1
+    B, R = X0.shape[:2]
+    T = np.full((B, n_rec), np.nan)
+    Xo = np.full((B, n_rec, R, 3), np.nan)
+    Uo = np.full((B, n_rec, R, 2), np.nan)
+    So = np.full((B, n_rec, R, K.N_SIG), np.nan)
+    Ao = np.full((B, n_rec, R, K.N_AUX), np.nan)
+    Co = np.full((B, n_rec, R, K.N_CTRL), np.nan)
+    status = np.zeros((B, 4), dtype=np.int64)
+    runner = _BK.run_lockstep if parallel else _BK.run_lockstep_serial
+    runner(X0, f0.parent, f0.kind, mode, P, SD, PD, C, EXT, f0.segments, motion_const, lim_on,
+           dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min, _BK.CHUNK,
+           T, Xo, Uo, So, Ao, Co, status)
+    n_valid = np.where(status[:, 0] == K.OK, n_rec, status[:, 3]).astype(np.int64)
+    _BK.min_distance(Xo, C, n_valid, So)
+    t = np.arange(n_rec) * (rec_every * s0.dt)
+    messages = []
+    for b in range(B):
+        code, step = int(status[b, 0]), int(status[b, 1])
+        if code == K.OK:
+            messages.append("")
+            continue
+        messages.append(f"scenario {scenarios[b].name!r}: robot {f0.names[int(status[b, 2])]!r} "
+                        f"stopped at t = {step * s0.dt:.4g} s: {_REASONS[code]}")
+    return forms, t, Xo, Uo, So, Ao, Co, status, messages
 
 
 class _IvpStop(Exception):

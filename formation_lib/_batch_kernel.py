@@ -1,0 +1,421 @@
+"""Lockstep batch kernel (numba): every batch member advanced by the same RK4 step together.
+
+:func:`formation_lib._kernel.run_batch` runs the single-run kernel once per batch
+member. Here the members of a batch are stepped together instead: every per-member
+array carries the batch index innermost (``X[robot, column, member]``), the loops
+over robots, controller kinds and feature flags sit outside the loop over members,
+and that innermost loop has no per-member branches, so LLVM can keep it in
+registers and vectorise what it can. The arithmetic is that of
+:func:`formation_lib._kernel._rhs` and ``_run_one``, through the same law functions
+of :mod:`formation_lib._laws` (called, not copied), in the same order, so a member's
+results equal its single run to rounding (the tests check 1e-12 relative).
+
+Supported batches (:func:`formation_lib.simulator.simulate_batch` checks them and
+falls back to the per-member kernel otherwise): the same robot tree, controller
+kinds and leader motion kind in every member, continuous-time control (no
+``[sampling]``, hence no delay or measurement noise), no safety filter, no
+obstacles; per robot the same ISM switching form (``epsilon > 0`` or the sign
+function, diagonal or printed gain matrix) and the same PID variant. Gains, poses,
+formation geometry, ``c``, a model ``c``, actuator limits and disturbances may
+differ between members.
+
+The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
+function of the recorded poses, computed after the run by :func:`min_distance`.
+This module is an implementation detail.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+from . import _kernel as K
+from ._jitcache import prepare_cache
+
+# The functions below call into _laws.py and _kernel.py: their changes invalidate the cache.
+prepare_cache(Path(__file__), Path(__file__).with_name("_laws.py"),
+              Path(__file__).with_name("_kernel.py"))
+
+from . import _laws as law  # noqa: E402
+
+#: Batch members stepped together by one thread (the working set of a chunk, about
+#: 60 kB for four robots, stays in the L2 cache).
+CHUNK = 64
+
+# ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
+ISM_BOUNDARY = 1
+ISM_PRINTED = 2
+
+
+@njit(cache=True, error_model="numpy")
+def _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX):
+    """Saturate, add the disturbance, store the input and the pose rates (as ``_rhs``)."""
+    if lim_on == 1:
+        v, w = law.saturate_inputs(v, w, EXT[i, K.X_VMAX, b], EXT[i, K.X_WMAX, b],
+                                   EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
+                                   EXT[i, K.X_WHEEL_MAX, b])
+    else:  # the default columns (no limit): same function, constant arguments
+        v, w = law.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
+    if dist_on == 1:
+        phase = law.TWO_PI * EXT[i, K.X_DIST_FREQ, b] * t
+        v += EXT[i, K.X_DV_BIAS, b] + EXT[i, K.X_DV_AMP, b] * np.sin(phase)
+        w += EXT[i, K.X_DW_BIAS, b] + EXT[i, K.X_DW_AMP, b] * np.sin(phase)
+    U[i, 0, b] = v
+    U[i, 1, b] = w
+    dX[i, 0, b] = v * np.cos(th)
+    dX[i, 1, b] = v * np.sin(th)
+    dX[i, 2, b] = w
+
+
+@njit(cache=True, error_model="numpy")
+def _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG):
+    """Separation and bearing as the controller sees them; the true ones into ``SIG``."""
+    c = EXT[i, K.X_CMODEL, b]
+    sigma, phi = law.separation_bearing(X[j, 0, b], X[j, 1, b], X[j, 2, b],
+                                        X[i, 0, b], X[i, 1, b], X[i, 2, b], c)
+    if cm_on == 1:
+        true_sigma, true_phi = law.separation_bearing(X[j, 0, b], X[j, 1, b], X[j, 2, b],
+                                                      X[i, 0, b], X[i, 1, b], X[i, 2, b],
+                                                      C[i, b])
+    else:
+        true_sigma = sigma
+        true_phi = phi
+    SIG[i, 0, b] = true_sigma
+    SIG[i, 1, b] = true_phi
+    SIG[i, 2, b] = SD[i, b] - true_sigma
+    SIG[i, 3, b] = law.wrap(PD[i, b] - true_phi)
+    return sigma, phi, c
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segments,
+                  motion_const, lim_on, dist_on, cm_on, dX, U, AUX, SIG):
+    """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
+    with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
+
+    Columns that ``_rhs`` sets to zero (unused controller rates, internals and signals,
+    everything of the leader but its pose rates) are zero from allocation and never
+    written here.
+    """
+    n = X.shape[0]
+    nb = X.shape[2]
+    # root leader
+    if motion_const == 1:
+        for b in range(nb):
+            v = P0[b, 1]
+            w = P0[b, 2]
+            th = X[0, 2, b]
+            U[0, 0, b] = v
+            U[0, 1, b] = w
+            dX[0, 0, b] = v * np.cos(th)
+            dX[0, 1, b] = v * np.sin(th)
+            dX[0, 2, b] = w
+    else:
+        for b in range(nb):
+            th = X[0, 2, b]
+            v, w = K._motion_input(t, t_seg, X[0, 0, b], X[0, 1, b], th, P0[b], segments)
+            U[0, 0, b] = v
+            U[0, 1, b] = w
+            dX[0, 0, b] = v * np.cos(th)
+            dX[0, 1, b] = v * np.sin(th)
+            dX[0, 2, b] = w
+    for i in range(1, n):
+        j = parent[i]
+        k = kind[i]
+        if k == K.KIND_ISM:
+            boundary = (mode[i] & ISM_BOUNDARY) != 0
+            printed = (mode[i] & ISM_PRINTED) != 0
+            for b in range(nb):
+                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                e_s = SD[i, b] - sigma
+                e_p = law.wrap(PD[i, b] - phi)
+                lam = P[i, 0, b]
+                gain = P[i, 1, b]
+                eps = P[i, 2, b]
+                ratio = P[i, 3, b]
+                s_s = e_s + lam * X[i, 3, b]
+                s_p = e_p + lam * X[i, 4, b]
+                if boundary:
+                    sw_s = law.saturation(s_s, eps)
+                    sw_p = law.saturation(s_p, eps)
+                else:
+                    sw_s = np.sign(s_s)
+                    sw_p = np.sign(s_p)
+                if printed:
+                    sw_p = sw_s
+                th = X[i, 2, b]
+                gamma = law.relative_gamma(phi, X[j, 2, b], th)
+                v, w = law.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain,
+                                   sw_s, sw_p, ratio, c)
+                dX[i, 3, b] = law.signed_power(e_s, ratio)
+                dX[i, 4, b] = law.signed_power(e_p, ratio)
+                AUX[i, 0, b] = s_s
+                AUX[i, 1, b] = s_p
+                _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX)
+        elif k == K.KIND_PID:
+            variant = mode[i]
+            for b in range(nb):
+                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                kp = P[i, 0, b]
+                ki = P[i, 1, b]
+                kd = P[i, 2, b]
+                tau = P[i, 3, b]
+                et, ev = law.leader_frame_errors(sigma, phi, SD[i, b], PD[i, b])
+                d_t = (et - X[i, 5, b]) / tau
+                d_v = (ev - X[i, 6, b]) / tau
+                vl = U[j, 0, b]
+                if variant == 0:
+                    wl = U[j, 1, b]
+                    v, w = law.pid_task_space_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                  kp, ki, kd, X[j, 2, b], X[i, 2, b], vl, wl,
+                                                  SD[i, b], PD[i, b], c)
+                elif variant == 1:
+                    v, w = law.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                               kp, ki, kd, vl, 1.0)
+                elif variant == 2:
+                    v, w = law.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                               kp, ki, kd, vl, -1.0)
+                else:
+                    v, w = law.pid_rescaled_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                kp, ki, kd, vl, c)
+                dX[i, 3, b] = et
+                dX[i, 4, b] = ev
+                dX[i, 5, b] = d_t
+                dX[i, 6, b] = d_v
+                AUX[i, 0, b] = et
+                AUX[i, 1, b] = ev
+                AUX[i, 2, b] = d_t
+                AUX[i, 3, b] = d_v
+                _finish(i, b, v, w, X[i, 2, b], t, EXT, lim_on, dist_on, U, dX)
+        else:
+            for b in range(nb):
+                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                k1 = P[i, 0, b]
+                k2 = P[i, 1, b]
+                k3 = P[i, 2, b]
+                thl = X[j, 2, b]
+                th = X[i, 2, b]
+                x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, SD[i, b], PD[i, b],
+                                                              thl, th, X[i, 3, b])
+                v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[j, 0, b],
+                                                     U[j, 1, b], SD[i, b], PD[i, b], k1, k2,
+                                                     k3, c, P[i, 3, b])
+                dX[i, 3, b] = thd_dot
+                AUX[i, 0, b] = x_fe
+                AUX[i, 1, b] = y_fe
+                AUX[i, 2, b] = th_fe
+                AUX[i, 3, b] = law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
+                _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX)
+
+
+@njit(cache=True, error_model="numpy")
+def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
+               lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
+               T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
+    """Members ``b0 <= b < b1`` in lockstep: ``_run_one`` of :mod:`formation_lib._kernel`
+    with ``sampled`` = 0, each member stopping (and freezing) at its own divergence."""
+    n = X0.shape[1]
+    ns = 3 + K.N_CTRL
+    nb = b1 - b0
+    # batch-innermost copies of the member arrays
+    Pl = np.empty((n, K.N_PARAMS, nb))
+    P0 = np.empty((nb, K.N_PARAMS))
+    SDl = np.empty((n, nb))
+    PDl = np.empty((n, nb))
+    Cl = np.empty((n, nb))
+    EXTl = np.empty((n, K.N_EXT, nb))
+    X = np.zeros((n, ns, nb))
+    Xi = np.zeros((n, ns))
+    for bb in range(nb):
+        b = b0 + bb
+        for i in range(n):
+            for m in range(K.N_PARAMS):
+                Pl[i, m, bb] = P[b, i, m]
+            for m in range(K.N_EXT):
+                EXTl[i, m, bb] = EXT[b, i, m]
+            SDl[i, bb] = SD[b, i]
+            PDl[i, bb] = PD[b, i]
+            Cl[i, bb] = C[b, i]
+            for m in range(ns):
+                Xi[i, m] = 0.0
+            for m in range(3):
+                Xi[i, m] = X0[b, i, m]
+        for m in range(K.N_PARAMS):
+            P0[bb, m] = P[b, 0, m]
+        K._init_controller(Xi, parent, kind, P[b], SD[b], PD[b], C[b], EXT[b])
+        for i in range(n):
+            for m in range(ns):
+                X[i, m, bb] = Xi[i, m]
+    Xs = np.empty_like(X)
+    k1 = np.zeros_like(X)
+    k2 = np.zeros_like(X)
+    k3 = np.zeros_like(X)
+    k4 = np.zeros_like(X)
+    U = np.zeros((n, 2, nb))
+    Us = np.zeros((n, 2, nb))
+    AUX = np.zeros((n, K.N_AUX, nb))
+    AUXs = np.zeros((n, K.N_AUX, nb))
+    SIG = np.zeros((n, K.N_SIG, nb))
+    SIGs = np.zeros((n, K.N_SIG, nb))
+    alive = np.ones(nb, dtype=np.bool_)
+    good = np.ones(nb, dtype=np.bool_)
+    n_alive = nb
+    for bb in range(nb):
+        status[b0 + bb, 0] = K.OK
+        status[b0 + bb, 1] = -1
+        status[b0 + bb, 2] = -1
+    rec = 0
+    h = dt
+    for step in range(n_steps + 1):
+        t = step * dt
+        t_mid = t + 0.5 * dt
+        _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl, segments,
+                      motion_const, lim_on, dist_on, cm_on, k1, U, AUX, SIG)
+        # the conditions of _kernel._check, branch-free over the members; _check itself
+        # names the reason and the robot of a member that fails
+        for bb in range(nb):
+            good[bb] = True
+        for i in range(n):
+            for bb in range(nb):
+                ok = (np.isfinite(U[i, 0, bb]) and np.isfinite(U[i, 1, bb])
+                      and abs(X[i, 0, bb]) <= K.STATE_BOUND
+                      and abs(X[i, 1, bb]) <= K.STATE_BOUND
+                      and abs(U[i, 0, bb]) <= K.SPEED_BOUND
+                      and abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND)
+                for m in range(ns):
+                    ok = ok and np.isfinite(X[i, m, bb])
+                if kind[i] != K.KIND_MOTION:
+                    ok = ok and SIG[i, 0, bb] >= sigma_min
+                good[bb] = good[bb] and ok
+        for bb in range(nb):
+            if alive[bb] and not good[bb]:
+                code, robot = K._check(X[:, :, bb], U[:, :, bb], SIG[:, :, bb], kind,
+                                       sigma_min)
+                if code != K.OK:
+                    b = b0 + bb
+                    status[b, 0] = code
+                    status[b, 1] = step
+                    status[b, 2] = robot
+                    status[b, 3] = rec
+                    alive[bb] = False
+                    n_alive -= 1
+        if n_alive == 0:
+            return
+        if step % record_every == 0:
+            for bb in range(nb):
+                if not alive[bb]:
+                    continue
+                b = b0 + bb
+                T_out[b, rec] = t
+                for i in range(n):
+                    X_out[b, rec, i, 0] = X[i, 0, bb]
+                    X_out[b, rec, i, 1] = X[i, 1, bb]
+                    X_out[b, rec, i, 2] = law.wrap(X[i, 2, bb])
+                    U_out[b, rec, i, 0] = U[i, 0, bb]
+                    U_out[b, rec, i, 1] = U[i, 1, bb]
+                    for m in range(K.N_SIG):
+                        SIG_out[b, rec, i, m] = SIG[i, m, bb]
+                    for m in range(K.N_AUX):
+                        AUX_out[b, rec, i, m] = AUX[i, m, bb]
+                    for m in range(K.N_CTRL):
+                        XC_out[b, rec, i, m] = X[i, 3 + m, bb]
+            rec += 1
+        if step == n_steps:
+            break
+        for i in range(n):
+            for m in range(ns):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, k2, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ns):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, k3, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ns):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
+        _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, k4, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ns):
+                for bb in range(nb):
+                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+                    # a stopped member keeps its last state (finite work, never recorded)
+                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+    for bb in range(nb):
+        if alive[bb]:
+            status[b0 + bb, 3] = rec
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const, lim_on,
+                 dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
+                 T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
+    """Integrate ``B`` members (leading axis of the per-member inputs and outputs).
+
+    Chunks of ``chunk`` members run in lockstep, the chunks in parallel threads.
+    Inputs and outputs are laid out as for :func:`formation_lib._kernel.run_batch`
+    (``X0`` (B, R, 3), ``P`` (B, R, N_PARAMS), ..., ``X_out`` (B, n_rec, R, 3),
+    ``status`` (B, 4)); ``mode`` (R,) holds the per-robot switching form of the ISM
+    (bits ``ISM_BOUNDARY``, ``ISM_PRINTED``) or the PID variant; ``motion_const``,
+    ``lim_on``, ``dist_on``, ``cm_on`` (0 or 1) say whether the leader moves with constant
+    inputs and whether any member has limits, disturbances or a model ``c``.
+    ``SIG_out[..., 4]`` is left to :func:`min_distance`.
+    """
+    B = X0.shape[0]
+    n_chunks = (B + chunk - 1) // chunk
+    for q in prange(n_chunks):
+        b0 = q * chunk
+        b1 = min(B, b0 + chunk)
+        _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
+                   lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
+                   T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status)
+
+
+@njit(cache=True, error_model="numpy")
+def min_distance(X_out, C, n_valid, SIG_out):
+    """Fill ``SIG_out[b, k, i, 4]`` for every follower ``i`` and valid sample ``k``.
+
+    The distance (m) from the follower's front point ``(x + c cos theta, y + c sin
+    theta)`` to the nearest other robot's front point, from the recorded poses
+    ``X_out`` (B, n_rec, R, 3) and front-point offsets ``C`` (B, R) (m): the formula of
+    ``_kernel._rhs``. The root leader's column is 0; samples from ``n_valid[b]`` on
+    are left as they are.
+    """
+    B = X_out.shape[0]
+    n = X_out.shape[2]
+    for b in range(B):
+        for k in range(n_valid[b]):
+            SIG_out[b, k, 0, 4] = 0.0
+            for i in range(1, n):
+                px, py = law.front_point(X_out[b, k, i, 0], X_out[b, k, i, 1],
+                                         X_out[b, k, i, 2], C[b, i])
+                d2min = np.inf
+                for q in range(n):
+                    if q != i:
+                        dqx = px - X_out[b, k, q, 0] - C[b, q] * np.cos(X_out[b, k, q, 2])
+                        dqy = py - X_out[b, k, q, 1] - C[b, q] * np.sin(X_out[b, k, q, 2])
+                        d2 = dqx * dqx + dqy * dqy
+                        if d2 < d2min:
+                            d2min = d2
+                SIG_out[b, k, i, 4] = np.sqrt(d2min)
+
+
+@njit(cache=True, error_model="numpy")
+def run_lockstep_serial(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
+                        lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
+                        T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
+    """Same as :func:`run_lockstep` in the calling thread."""
+    B = X0.shape[0]
+    for b0 in range(0, B, chunk):
+        _run_chunk(b0, min(B, b0 + chunk), X0, parent, kind, mode, P, SD, PD, C, EXT,
+                   segments, motion_const, lim_on, dist_on, cm_on, dt, n_steps,
+                   record_every, sigma_min, T_out, X_out, U_out, SIG_out, AUX_out, XC_out,
+                   status)

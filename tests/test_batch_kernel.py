@@ -1,0 +1,186 @@
+"""The lockstep batch kernel (formation_lib._batch_kernel) gives the single runs' results.
+
+Every batch below is compared member by member with :func:`formation_lib.simulate` of
+the same scenario (the per-member kernel of _kernel.py), to 1e-12 relative: the
+lockstep kernel calls the same law functions in the same order, so only rounding may
+differ. Each test also checks which path ran, so a silent fallback cannot pass for
+the lockstep kernel (or the reverse).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import formation_lib as fl
+from formation_lib import _batch_kernel as BK
+from formation_lib import simulator as S
+
+RTOL = 1e-12
+FIELDS = ("t", "poses", "inputs", "sigma", "phi", "e_sigma", "e_phi", "internals_raw",
+          "controller_states", "min_distance", "filter_active")
+
+
+@pytest.fixture
+def path(monkeypatch):
+    """Records which kernel each simulate_batch call used: 'lockstep' or 'per-member'."""
+    used = []
+    lockstep, per_member = BK.run_lockstep, S._execute
+
+    def spy_lockstep(*args):
+        used.append("lockstep")
+        return lockstep(*args)
+
+    def spy_execute(*args, **kwargs):
+        if len(args[0]) > 1 or kwargs.get("parallel", args[2] if len(args) > 2 else False):
+            used.append("per-member")
+        return per_member(*args, **kwargs)
+
+    monkeypatch.setattr(BK, "run_lockstep", spy_lockstep)
+    monkeypatch.setattr(S, "_execute", spy_execute)
+    return used
+
+
+def assert_same(member: fl.SimulationResult, single: fl.SimulationResult) -> None:
+    for name in FIELDS:
+        got = np.asarray(getattr(member, name), dtype=float)
+        want = np.asarray(getattr(single, name), dtype=float)
+        assert got.shape == want.shape, name
+        np.testing.assert_allclose(got, want, rtol=RTOL, atol=RTOL, err_msg=name)
+
+
+def single(scenario, record_every):
+    """The single run of ``scenario`` and, if it diverged, the exception."""
+    try:
+        return fl.simulate(scenario, record_every=record_every), None
+    except fl.SimulationDiverged as stop:
+        return stop.partial, stop
+
+
+def check_batch(scenarios, record_every):
+    batch = fl.simulate_batch(scenarios, record_every=record_every)
+    for b, sc in enumerate(scenarios):
+        want, stop = single(sc, record_every)
+        assert_same(batch.result(b), want)
+        if stop is None:
+            assert batch.status[b] == 0 and batch.messages[b] == ""
+        else:
+            assert batch.status[b] != 0
+            assert f"robot {stop.robot!r}" in batch.messages[b]
+            assert f"t = {stop.time:.4g} s" in batch.messages[b]
+            assert stop.reason in batch.messages[b]
+    return batch
+
+
+def gain_sets(scenario, n, seed):
+    """``n`` copies of analysis-fixed with gains drawn like benchmarks/bench_speed.py."""
+    rng = np.random.default_rng(seed)
+    return [scenario
+            .with_follower("ISM", controller=fl.IntegralSlidingMode(
+                lam=rng.uniform(0.5, 2.0), k=rng.uniform(4.0, 10.0)))
+            .with_follower("PID", controller=fl.PID(
+                kp=rng.uniform(1.0, 4.0), ki=rng.uniform(1.0, 6.0), kd=rng.uniform(0.0, 0.4)))
+            .with_follower("BS", controller=fl.Backstepping(
+                k1=rng.uniform(5.0, 15.0), k2=rng.uniform(1.0, 4.0), k3=rng.uniform(0.5, 2.0)))
+            for _ in range(n)]
+
+
+@pytest.fixture(scope="module")
+def fixed():
+    return fl.load_scenario("analysis-fixed").replace(duration=2.0)
+
+
+def test_ism_pid_backstepping_members_equal_single_runs(fixed, path):
+    scs = gain_sets(fixed, 5, seed=1)
+    # members also differ in geometry and start: not only the gains may vary
+    scs[1] = scs[1].with_follower("PID", sigma_d=1.2, pose=[-1.0, 1.2, 0.3])
+    scs[2] = scs[2].replace(c=0.15)
+    batch = check_batch(scs, record_every=7)
+    assert path == ["lockstep"]
+    assert batch.ok.all()
+    # the members are different runs (the comparison above is not trivially true)
+    assert np.max(np.abs(batch.poses[0] - batch.poses[3])) > 1e-3
+
+
+def test_more_members_than_a_chunk(fixed, path):
+    scs = gain_sets(fixed.replace(duration=0.5), BK.CHUNK + 3, seed=2)
+    check_batch(scs, record_every=50)
+    assert path == ["lockstep"]
+
+
+def test_tree_of_followers_and_tracking_leader(path):
+    """figure-eight-ism: a chain of four behind a leader on a tracking law; the file
+    order is reversed so that the topological sort has to reorder, and F2 gets a
+    second follower (a branch)."""
+    data = fl.load_scenario("figure-eight-ism").replace(duration=2.0).to_dict()
+    extra = dict(data["followers"][2], name="F3b", phi_d=2.0, pose=[-1.6, 0.4, 0.0])
+    data["followers"] = list(reversed(data["followers"])) + [extra]
+    base = fl.scenario_from_dict(data)
+    scs = [base.with_follower(f, controller=fl.IntegralSlidingMode(lam=lam, k=k, epsilon=0.01))
+           for f, lam, k in (("F1", 1.0, 7.0), ("F2", 1.5, 5.0), ("F3b", 0.7, 9.0))]
+    batch = check_batch(scs, record_every=10)
+    assert path == ["lockstep"]
+    parents = {f.name: f.leader for f in base.followers}
+    assert parents["F3b"] == parents["F3"] and len(batch.robots) == 6
+
+
+def test_realism_columns_equal_single_runs(fixed, path):
+    """Limits, a disturbance and a model c in some members (the lockstep kernel's flags)."""
+    scs = gain_sets(fixed, 3, seed=3)
+    scs[0] = scs[0].with_follower("ISM", limits={"v_max": 2.5, "omega_max": 3.0})
+    scs[1] = scs[1].with_follower("BS", disturbance={"v_bias": 0.05,
+                                                                    "omega_amplitude": 0.2,
+                                                                    "frequency": 0.5})
+    scs[2] = scs[2].with_follower("PID", c_model=0.12)
+    check_batch(scs, record_every=5)
+    assert path == ["lockstep"]
+
+
+def test_diverging_member_stops_alone(fixed, path):
+    """The printed PID diverges at kp = 8 (speed bound near 0.6 s), not at kp = 0.5 or 2."""
+    scs = [fixed.with_follower("PID", controller=fl.PID(kp=kp, ki=4.0, kd=0.2,
+                                                        variant="printed"))
+           for kp in (0.5, 8.0, 2.0)]
+    batch = check_batch(scs, record_every=3)
+    assert path == ["lockstep"]
+    assert list(batch.ok) == [True, False, True]
+    assert batch.status[1] == fl._kernel.TOO_FAST
+    assert 0 < batch.n_valid[1] < batch.n_valid[0] == len(batch.t)
+    assert np.all(np.isnan(batch.poses[1, batch.n_valid[1]:]))
+
+
+def test_member_stopped_at_the_first_step(fixed, path):
+    scs = [fixed, fixed.with_follower("ISM", controller=fl.IntegralSlidingMode(lam=1.0, k=2e3))]
+    batch = check_batch(scs, record_every=10)
+    assert path == ["lockstep"] and batch.n_valid[1] == 0 and batch.ok[0]
+
+
+@pytest.mark.parametrize("change", ["sampling", "mixed ISM switching"])
+def test_unsupported_batches_fall_back(fixed, path, change):
+    scs = gain_sets(fixed.replace(duration=1.0), 3, seed=4)
+    if change == "sampling":
+        scs = [s.replace(sampling={"rate": 100.0}) for s in scs]
+    else:  # epsilon = 0 (the sign function) in one member only
+        scs[1] = scs[1].with_follower("ISM", controller=fl.IntegralSlidingMode(
+            lam=1.0, k=7.0, epsilon=0.0))
+    check_batch(scs, record_every=10)
+    assert path == ["per-member"]
+
+
+def test_memory_limit_applies_to_the_lockstep_batch(fixed):
+    scs = gain_sets(fixed, 4, seed=5)
+    need = S.output_bytes(4, 4, fixed.n_steps, 1)
+    with pytest.raises(fl.ScenarioError, match="memory_limit"):
+        fl.simulate_batch(scs, record_every=1, memory_limit=need - 1)
+    assert fl.simulate_batch(scs, record_every=1, memory_limit=need).ok.all()
+
+
+def test_min_distance_formula():
+    """Two followers 3 m apart, a leader far away: both distances are 3 m."""
+    X = np.zeros((1, 1, 3, 3))
+    X[0, 0, 0] = (100.0, 0.0, 0.0)
+    X[0, 0, 1] = (0.0, 0.0, np.pi / 2)   # front point (0, c)
+    X[0, 0, 2] = (3.0, 0.0, np.pi / 2)   # front point (3, c)
+    sig = np.full((1, 1, 3, 6), np.nan)
+    BK.min_distance(X, np.full((1, 3), 0.1), np.array([1]), sig)
+    np.testing.assert_allclose(sig[0, 0, :, 4], [0.0, 3.0, 3.0], rtol=1e-14)
