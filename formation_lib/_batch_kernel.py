@@ -26,6 +26,7 @@ This module is an implementation detail.
 
 from __future__ import annotations
 
+import types
 from pathlib import Path
 
 import numpy as np
@@ -49,44 +50,61 @@ ISM_BOUNDARY = 1
 ISM_PRINTED = 2
 
 
-@njit(cache=True, error_model="numpy")
-def _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX):
-    """Saturate, add the disturbance, store the input and the pose rates (as ``_rhs``)."""
+def _inlined_laws(module) -> types.ModuleType:
+    """The njit functions of ``module`` (:mod:`formation_lib._laws`), compiled again from
+    their own code with ``inline="always"``.
+
+    Same source, same numpy functions, same arithmetic, so the same results; inlined,
+    the sines and cosines that several laws take of the same angle (a heading in the
+    separation, in the input map and in the pose rates) are computed once per member
+    (LLVM merges the identical calls). The copies call each other through a globals
+    dict that holds the copies.
+    """
+    glob = dict(vars(module))
+    out = {}
+    for name, obj in vars(module).items():
+        py = getattr(obj, "py_func", None)
+        if py is None or py.__module__ != module.__name__:
+            continue
+        fn = types.FunctionType(py.__code__, glob, name, py.__defaults__, py.__closure__)
+        out[name] = njit(error_model="numpy", inline="always")(fn)
+    glob.update(out)
+    laws = types.ModuleType(module.__name__ + "_inlined")
+    for name, fn in out.items():
+        setattr(laws, name, fn)
+    laws.TWO_PI = module.TWO_PI
+    return laws
+
+
+ilaw = _inlined_laws(law)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limit(v, w, t, lim_on, dist_on, v_max, w_max, wheel_r, track, wheel_max, freq, dv_bias,
+           dv_amp, dw_bias, dw_amp):
+    """Applied input from the command, as in ``_kernel._rhs``: saturated, then disturbed."""
     if lim_on == 1:
-        v, w = law.saturate_inputs(v, w, EXT[i, K.X_VMAX, b], EXT[i, K.X_WMAX, b],
-                                   EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
-                                   EXT[i, K.X_WHEEL_MAX, b])
+        v, w = ilaw.saturate_inputs(v, w, v_max, w_max, wheel_r, track, wheel_max)
     else:  # the default columns (no limit): same function, constant arguments
-        v, w = law.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
+        v, w = ilaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
     if dist_on == 1:
-        phase = law.TWO_PI * EXT[i, K.X_DIST_FREQ, b] * t
-        v += EXT[i, K.X_DV_BIAS, b] + EXT[i, K.X_DV_AMP, b] * np.sin(phase)
-        w += EXT[i, K.X_DW_BIAS, b] + EXT[i, K.X_DW_AMP, b] * np.sin(phase)
-    U[i, 0, b] = v
-    U[i, 1, b] = w
-    dX[i, 0, b] = v * np.cos(th)
-    dX[i, 1, b] = v * np.sin(th)
-    dX[i, 2, b] = w
+        phase = law.TWO_PI * freq * t
+        v += dv_bias + dv_amp * np.sin(phase)
+        w += dw_bias + dw_amp * np.sin(phase)
+    return v, w
 
 
-@njit(cache=True, error_model="numpy")
-def _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG):
-    """Separation and bearing as the controller sees them; the true ones into ``SIG``."""
-    c = EXT[i, K.X_CMODEL, b]
-    sigma, phi = law.separation_bearing(X[j, 0, b], X[j, 1, b], X[j, 2, b],
-                                        X[i, 0, b], X[i, 1, b], X[i, 2, b], c)
+@njit(cache=True, error_model="numpy", inline="always")
+def _signals(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, cm_on):
+    """Separation and bearing as the controller sees them (model ``c``), and the true
+    ``(sigma, phi, e_sigma, e_phi)`` of the signals, as in ``_kernel._rhs``."""
+    sigma, phi = ilaw.separation_bearing(xl, yl, thl, x, y, th, c)
     if cm_on == 1:
-        true_sigma, true_phi = law.separation_bearing(X[j, 0, b], X[j, 1, b], X[j, 2, b],
-                                                      X[i, 0, b], X[i, 1, b], X[i, 2, b],
-                                                      C[i, b])
+        true_sigma, true_phi = ilaw.separation_bearing(xl, yl, thl, x, y, th, c_true)
     else:
         true_sigma = sigma
         true_phi = phi
-    SIG[i, 0, b] = true_sigma
-    SIG[i, 1, b] = true_phi
-    SIG[i, 2, b] = SD[i, b] - true_sigma
-    SIG[i, 3, b] = law.wrap(PD[i, b] - true_phi)
-    return sigma, phi, c
+    return sigma, phi, true_sigma, true_phi, sigma_d - true_sigma, ilaw.wrap(phi_d - true_phi)
 
 
 @njit(cache=True, error_model="numpy")
@@ -128,9 +146,18 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
             boundary = (mode[i] & ISM_BOUNDARY) != 0
             printed = (mode[i] & ISM_PRINTED) != 0
             for b in range(nb):
-                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                th = X[i, 2, b]
+                thl = X[j, 2, b]
+                c = EXT[i, K.X_CMODEL, b]
+                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
+                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
+                                                      PD[i, b], cm_on)
+                SIG[i, 0, b] = s0
+                SIG[i, 1, b] = s1
+                SIG[i, 2, b] = s2
+                SIG[i, 3, b] = s3
                 e_s = SD[i, b] - sigma
-                e_p = law.wrap(PD[i, b] - phi)
+                e_p = ilaw.wrap(PD[i, b] - phi)
                 lam = P[i, 0, b]
                 gain = P[i, 1, b]
                 eps = P[i, 2, b]
@@ -138,48 +165,65 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
                 s_s = e_s + lam * X[i, 3, b]
                 s_p = e_p + lam * X[i, 4, b]
                 if boundary:
-                    sw_s = law.saturation(s_s, eps)
-                    sw_p = law.saturation(s_p, eps)
+                    sw_s = ilaw.saturation(s_s, eps)
+                    sw_p = ilaw.saturation(s_p, eps)
                 else:
                     sw_s = np.sign(s_s)
                     sw_p = np.sign(s_p)
                 if printed:
                     sw_p = sw_s
-                th = X[i, 2, b]
-                gamma = law.relative_gamma(phi, X[j, 2, b], th)
-                v, w = law.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain,
-                                   sw_s, sw_p, ratio, c)
-                dX[i, 3, b] = law.signed_power(e_s, ratio)
-                dX[i, 4, b] = law.signed_power(e_p, ratio)
+                gamma = ilaw.relative_gamma(phi, thl, th)
+                v, w = ilaw.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain,
+                                    sw_s, sw_p, ratio, c)
+                dX[i, 3, b] = ilaw.signed_power(e_s, ratio)
+                dX[i, 4, b] = ilaw.signed_power(e_p, ratio)
                 AUX[i, 0, b] = s_s
                 AUX[i, 1, b] = s_p
-                _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX)
+                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
+                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
+                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
+                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
+                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
+                U[i, 0, b] = v
+                U[i, 1, b] = w
+                dX[i, 0, b] = v * np.cos(th)
+                dX[i, 1, b] = v * np.sin(th)
+                dX[i, 2, b] = w
         elif k == K.KIND_PID:
             variant = mode[i]
             for b in range(nb):
-                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                th = X[i, 2, b]
+                thl = X[j, 2, b]
+                c = EXT[i, K.X_CMODEL, b]
+                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
+                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
+                                                      PD[i, b], cm_on)
+                SIG[i, 0, b] = s0
+                SIG[i, 1, b] = s1
+                SIG[i, 2, b] = s2
+                SIG[i, 3, b] = s3
                 kp = P[i, 0, b]
                 ki = P[i, 1, b]
                 kd = P[i, 2, b]
                 tau = P[i, 3, b]
-                et, ev = law.leader_frame_errors(sigma, phi, SD[i, b], PD[i, b])
+                et, ev = ilaw.leader_frame_errors(sigma, phi, SD[i, b], PD[i, b])
                 d_t = (et - X[i, 5, b]) / tau
                 d_v = (ev - X[i, 6, b]) / tau
                 vl = U[j, 0, b]
                 if variant == 0:
                     wl = U[j, 1, b]
-                    v, w = law.pid_task_space_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                  kp, ki, kd, X[j, 2, b], X[i, 2, b], vl, wl,
-                                                  SD[i, b], PD[i, b], c)
+                    v, w = ilaw.pid_task_space_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                   kp, ki, kd, thl, th, vl, wl, SD[i, b],
+                                                   PD[i, b], c)
                 elif variant == 1:
-                    v, w = law.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                               kp, ki, kd, vl, 1.0)
+                    v, w = ilaw.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                kp, ki, kd, vl, 1.0)
                 elif variant == 2:
-                    v, w = law.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                               kp, ki, kd, vl, -1.0)
+                    v, w = ilaw.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                kp, ki, kd, vl, -1.0)
                 else:
-                    v, w = law.pid_rescaled_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                kp, ki, kd, vl, c)
+                    v, w = ilaw.pid_rescaled_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
+                                                 kp, ki, kd, vl, c)
                 dX[i, 3, b] = et
                 dX[i, 4, b] = ev
                 dX[i, 5, b] = d_t
@@ -188,26 +232,51 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
                 AUX[i, 1, b] = ev
                 AUX[i, 2, b] = d_t
                 AUX[i, 3, b] = d_v
-                _finish(i, b, v, w, X[i, 2, b], t, EXT, lim_on, dist_on, U, dX)
+                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
+                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
+                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
+                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
+                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
+                U[i, 0, b] = v
+                U[i, 1, b] = w
+                dX[i, 0, b] = v * np.cos(th)
+                dX[i, 1, b] = v * np.sin(th)
+                dX[i, 2, b] = w
         else:
             for b in range(nb):
-                sigma, phi, c = _separation(i, j, b, X, SD, PD, C, EXT, cm_on, SIG)
+                th = X[i, 2, b]
+                thl = X[j, 2, b]
+                c = EXT[i, K.X_CMODEL, b]
+                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
+                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
+                                                      PD[i, b], cm_on)
+                SIG[i, 0, b] = s0
+                SIG[i, 1, b] = s1
+                SIG[i, 2, b] = s2
+                SIG[i, 3, b] = s3
                 k1 = P[i, 0, b]
                 k2 = P[i, 1, b]
                 k3 = P[i, 2, b]
-                thl = X[j, 2, b]
-                th = X[i, 2, b]
-                x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, SD[i, b], PD[i, b],
-                                                              thl, th, X[i, 3, b])
-                v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[j, 0, b],
-                                                     U[j, 1, b], SD[i, b], PD[i, b], k1, k2,
-                                                     k3, c, P[i, 3, b])
+                x_fe, y_fe, th_fe = ilaw.follower_frame_errors(sigma, phi, SD[i, b], PD[i, b],
+                                                               thl, th, X[i, 3, b])
+                v, w, thd_dot = ilaw.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[j, 0, b],
+                                                      U[j, 1, b], SD[i, b], PD[i, b], k1, k2,
+                                                      k3, c, P[i, 3, b])
                 dX[i, 3, b] = thd_dot
                 AUX[i, 0, b] = x_fe
                 AUX[i, 1, b] = y_fe
                 AUX[i, 2, b] = th_fe
-                AUX[i, 3, b] = law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
-                _finish(i, b, v, w, th, t, EXT, lim_on, dist_on, U, dX)
+                AUX[i, 3, b] = ilaw.backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
+                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
+                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
+                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
+                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
+                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
+                U[i, 0, b] = v
+                U[i, 1, b] = w
+                dX[i, 0, b] = v * np.cos(th)
+                dX[i, 1, b] = v * np.sin(th)
+                dX[i, 2, b] = w
 
 
 @njit(cache=True, error_model="numpy")
