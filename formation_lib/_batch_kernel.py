@@ -30,7 +30,10 @@ import types
 from pathlib import Path
 
 import numpy as np
+from llvmlite import ir
 from numba import njit, prange
+from numba import types as nbtypes
+from numba.extending import intrinsic
 
 from . import _kernel as K
 from ._jitcache import prepare_cache
@@ -50,6 +53,50 @@ ISM_BOUNDARY = 1
 ISM_PRINTED = 2
 
 
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a b + c`` rounded once (``llvm.fma``: the FMA instruction, or C's ``fma``)."""
+    sig = nbtypes.float64(nbtypes.float64, nbtypes.float64, nbtypes.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64],
+                                              ir.FunctionType(f64, [f64, f64, f64]))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _wrap_exact(angle):
+    """:func:`formation_lib._laws.wrap`, bit for bit, without a call to C's ``fmod``.
+
+    The law's ``(angle + pi) % 2 pi`` compiles to ``fmod`` plus Python's sign rule.
+    ``fmod`` is exact, and so is ``x - q 2 pi`` by one FMA once ``q`` is the right
+    quotient (checked and corrected below); the sign rule follows CPython's
+    ``float_divmod``. Beyond ``|angle| < 2^50`` it uses ``%`` itself.
+    """
+    a = angle + np.pi
+    x = abs(a)
+    if x < 1.0e15:
+        q = np.floor(x / law.TWO_PI)
+        r = _fma(-q, law.TWO_PI, x)
+        if r < 0.0:
+            r = _fma(-(q - 1.0), law.TWO_PI, x)
+        elif r >= law.TWO_PI:
+            r = _fma(-(q + 1.0), law.TWO_PI, x)
+        r = -r if a < 0.0 else r  # fmod(a, 2 pi), the sign of a
+        if r != 0.0:
+            if r < 0.0:
+                r += law.TWO_PI
+        else:
+            r = 0.0
+        w = r - np.pi
+    else:
+        w = a % law.TWO_PI - np.pi
+    return w - law.TWO_PI * (w >= np.pi)
+
+
 def _inlined_laws(module) -> types.ModuleType:
     """The njit functions of ``module`` (:mod:`formation_lib._laws`), compiled again from
     their own code with ``inline="always"``.
@@ -58,7 +105,8 @@ def _inlined_laws(module) -> types.ModuleType:
     the sines and cosines that several laws take of the same angle (a heading in the
     separation, in the input map and in the pose rates) are computed once per member
     (LLVM merges the identical calls). The copies call each other through a globals
-    dict that holds the copies.
+    dict that holds the copies; ``wrap`` is :func:`_wrap_exact`, its bit-identical form
+    without a call.
     """
     glob = dict(vars(module))
     out = {}
@@ -68,6 +116,7 @@ def _inlined_laws(module) -> types.ModuleType:
             continue
         fn = types.FunctionType(py.__code__, glob, name, py.__defaults__, py.__closure__)
         out[name] = njit(error_model="numpy", inline="always")(fn)
+    out["wrap"] = _wrap_exact
     glob.update(out)
     laws = types.ModuleType(module.__name__ + "_inlined")
     for name, fn in out.items():

@@ -184,3 +184,30 @@ def test_min_distance_formula():
     sig = np.full((1, 1, 3, 6), np.nan)
     BK.min_distance(X, np.full((1, 3), 0.1), np.array([1]), sig)
     np.testing.assert_allclose(sig[0, 0, :, 4], [0.0, 3.0, 3.0], rtol=1e-14)
+
+
+def test_wrap_without_fmod_is_bit_identical_to_the_law():
+    """The lockstep kernel's wrap (one FMA instead of C's fmod) against _laws.wrap, on
+    random angles, on every boundary k 2 pi - pi and its neighbours, and on the special
+    values; equality of bits, signed zeros included."""
+    from numba import njit
+
+    from formation_lib import _laws as law
+
+    @njit
+    def wrap_all(x, out):
+        for k in range(x.shape[0]):
+            out[k] = BK._wrap_exact(x[k])
+
+    rng = np.random.default_rng(6)
+    edges = np.arange(-300, 300) * (2 * np.pi) - np.pi
+    x = np.concatenate([rng.uniform(-50.0, 50.0, 20000), rng.uniform(-1e7, 1e7, 5000), edges,
+                        np.nextafter(edges, np.inf), np.nextafter(edges, -np.inf),
+                        [np.pi, -np.pi - 1e-17, -np.pi + 1e-17, 0.0, -0.0, 1e16, -1e16, 1e300,
+                         np.inf, -np.inf, np.nan, 5e-324, -5e-324]])
+    got = np.empty_like(x)
+    wrap_all(x, got)
+    want = np.array([law.wrap(v) for v in x])
+    np.testing.assert_array_equal(got.view(np.int64)[~np.isnan(want)],
+                                  want.view(np.int64)[~np.isnan(want)])
+    assert np.array_equal(np.isnan(got), np.isnan(want))
