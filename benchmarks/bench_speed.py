@@ -10,6 +10,8 @@ Run with ``python benchmarks/bench_speed.py`` (``--members 200`` for a shorter r
    per-member kernel (``_kernel.run_batch``, the path before the lockstep kernel) and
    once through the lockstep kernel (``_batch_kernel``); each time as a ratio to one run,
    and the largest difference between the two paths' results.
+3. Both paths on one thread (``parallel=False``) for ``--serial`` members: the cost per
+   member without the threads, which other processes on the machine disturb less.
 
 The target of issue 13 is a batch of 1,000 gain sets in at most 30 times one run.
 """
@@ -47,12 +49,12 @@ def gain_sets(sc: fl.Scenario, n: int, seed: int = 2023) -> list[fl.Scenario]:
     return out
 
 
-def timed_batch(scenarios, lockstep: bool):
+def timed_batch(scenarios, lockstep: bool, parallel: bool = True):
     S._LOCKSTEP = lockstep
     try:
-        fl.simulate_batch(scenarios[:4], record_every=RECORD_EVERY)  # load or compile
+        fl.simulate_batch(scenarios[:4], record_every=RECORD_EVERY, parallel=parallel)  # warm
         t0 = time.perf_counter()
-        batch = fl.simulate_batch(scenarios, record_every=RECORD_EVERY)
+        batch = fl.simulate_batch(scenarios, record_every=RECORD_EVERY, parallel=parallel)
         return time.perf_counter() - t0, batch
     finally:
         S._LOCKSTEP = True
@@ -74,6 +76,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--members", type=int, default=1000, help="batch size (1000)")
     parser.add_argument("--repeats", type=int, default=11, help="single-run repeats (11)")
+    parser.add_argument("--serial", type=int, default=100,
+                        help="members of the one-thread comparison (100)")
     args = parser.parse_args()
     import numba
 
@@ -107,6 +111,14 @@ def main() -> None:
     print(f"    target: 1,000 gain sets <= {TARGET_RATIO:.0f}x one run: {verdict} target")
     print(f"    largest difference between the two paths (relative, all recorded signals): "
           f"{largest_difference(b_new, b_old):.1e}")
+    n1 = min(n, args.serial)
+    old1, _ = timed_batch(scs[:n1], lockstep=False, parallel=False)
+    new1, _ = timed_batch(scs[:n1], lockstep=True, parallel=False)
+    print(f"[3] one thread ({n1} members, parallel=False), per member: per-member kernel "
+          f"{old1 / n1 * 1e3:.1f} ms, lockstep {new1 / n1 * 1e3:.1f} ms "
+          f"({old1 / new1:.2f}x); 1,000 members on one thread = "
+          f"{new1 / n1 * 1000 / one:.0f}x one run (lockstep), "
+          f"{old1 / n1 * 1000 / one:.0f}x (per-member)")
     try:
         print(f"    (1-minute load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
     except OSError:  # pragma: no cover - not on every platform

@@ -664,11 +664,11 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     rec_every = _record_every(record_every, s0)
     _check_memory(scenarios, rec_every, memory_limit)
     forms = [Formation.from_scenario(s) for s in scenarios]
+    X0, P, SD, PD, C, EXT, _ = _stack(forms, scenarios)  # also checks the shared topology
     plan = _lockstep_plan(forms, scenarios)
     if plan is None:
         return None
     mode, motion_const, lim_on, dist_on, cm_on = plan
-    X0, P, SD, PD, C, EXT, _ = _stack(forms, scenarios)
     f0 = forms[0]
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1

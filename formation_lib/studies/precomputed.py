@@ -50,9 +50,9 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 
 #: Source files whose text enters every digest (relative to the package): everything that
 #: can change a simulated number.
-CODE_FILES = ("_laws.py", "_kernel.py", "simulator.py", "scenario.py", "controllers.py",
-              "motions.py", "realism.py", "metrics.py", "kinematics.py", "geometry.py",
-              "errors.py", "studies/montecarlo.py", "studies/tuning.py")
+CODE_FILES = ("_laws.py", "_kernel.py", "_batch_kernel.py", "simulator.py", "scenario.py",
+              "controllers.py", "motions.py", "realism.py", "metrics.py", "kinematics.py",
+              "geometry.py", "errors.py", "studies/montecarlo.py", "studies/tuning.py")
 
 #: The uncertainty of chapter 5's Monte Carlo comparisons (section 5.2).
 UNCERTAINTY = mc.Uncertainty(position_spread=0.3, heading_spread=0.3, c_model_spread=0.2,
