@@ -2,13 +2,22 @@
 
 :func:`formation_lib._kernel.run_batch` runs the single-run kernel once per batch
 member. Here the members of a batch are stepped together instead: every per-member
-array carries the batch index innermost (``X[robot, column, member]``), the loops
-over robots, controller kinds and feature flags sit outside the loop over members,
-and that innermost loop has no per-member branches, so LLVM can keep it in
-registers and vectorise what it can. The arithmetic is that of
-:func:`formation_lib._kernel._rhs` and ``_run_one``, through the same law functions
-of :mod:`formation_lib._laws` (called, not copied), in the same order, so a member's
-results equal its single run to rounding (the tests check 1e-12 relative).
+array carries the batch index innermost (``X[robot, column, member]``), and the loops
+over robots, controller kinds and feature flags sit outside the loop over members, so
+that loop has no per-member branches. The arithmetic is that of
+:func:`formation_lib._kernel._rhs` and ``_run_one``, through the law functions of
+:mod:`formation_lib._laws` (recompiled inline from their own code, not copied), in
+the same order, so a member's results equal its single run (bit for bit in the
+tests' batches; they check 1e-12 relative).
+
+Where the time goes: the loop over members is bound by the C library's ``sin``,
+``cos``, ``atan2`` and ``hypot`` (about 30 calls per member and stage), which this
+llvmlite cannot vectorise (no vector math library). The lockstep kernel is faster
+than one kernel per member because, inlined, a heading's sine and cosine are taken
+once per member and stage (LLVM merges the calls into ``sincos``) and ``wrap`` runs
+without C's ``fmod`` (:func:`_wrap_exact`). Branch-free polynomial ``sin``/``atan2``
+would vectorise, but change the last bits, which the boundary layer of the ISM
+amplifies past 1e-12 (1.3e-11 in its inputs): not done.
 
 Supported batches (:func:`formation_lib.simulator.simulate_batch` checks them and
 falls back to the per-member kernel otherwise): the same robot tree, controller

@@ -592,6 +592,10 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     Runs that diverge do not raise; see :attr:`BatchResult.status` and
     :attr:`BatchResult.messages`. ``record_every`` and ``memory_limit`` are as in
     :func:`simulate` (the limit applies to the whole batch).
+
+    A batch with continuous-time control, no safety filter and no obstacles runs in the
+    lockstep kernel (:mod:`formation_lib._batch_kernel`, see :func:`_lockstep_plan`);
+    any other batch runs one kernel per member. Both give the single runs' results.
     """
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
