@@ -402,20 +402,21 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                       motion_const, lim_on, dist_on, cm_on, k1, U, AUX, SIG)
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
+        # (a bound on |v| or |omega| fails for a non-finite input too)
         for bb in range(nb):
             good[bb] = True
         for i in range(n):
+            for m in range(ns):
+                for bb in range(nb):
+                    good[bb] = good[bb] & np.isfinite(X[i, m, bb])
             for bb in range(nb):
-                ok = (np.isfinite(U[i, 0, bb]) and np.isfinite(U[i, 1, bb])
-                      and abs(X[i, 0, bb]) <= K.STATE_BOUND
-                      and abs(X[i, 1, bb]) <= K.STATE_BOUND
-                      and abs(U[i, 0, bb]) <= K.SPEED_BOUND
-                      and abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND)
-                for m in range(ns):
-                    ok = ok and np.isfinite(X[i, m, bb])
-                if kind[i] != K.KIND_MOTION:
-                    ok = ok and SIG[i, 0, bb] >= sigma_min
-                good[bb] = good[bb] and ok
+                good[bb] = (good[bb] & (abs(X[i, 0, bb]) <= K.STATE_BOUND)
+                            & (abs(X[i, 1, bb]) <= K.STATE_BOUND)
+                            & (abs(U[i, 0, bb]) <= K.SPEED_BOUND)
+                            & (abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND))
+            if kind[i] != K.KIND_MOTION:
+                for bb in range(nb):
+                    good[bb] = good[bb] & (SIG[i, 0, bb] >= sigma_min)
         for bb in range(nb):
             if alive[bb] and not good[bb]:
                 code, robot = K._check(X[:, :, bb], U[:, :, bb], SIG[:, :, bb], kind,
