@@ -805,10 +805,9 @@ def warm_up() -> dict[str, float]:
         (the threaded batch kernel). Near zero when the cache was already warm.
     """
     import time
+    from dataclasses import replace
 
     from .scenario import load_scenario
-
-    from dataclasses import replace
 
     short = replace(load_scenario("analysis-fixed"), duration=0.01)
     seconds = {}
