@@ -586,7 +586,8 @@ def _simulate_function_laws(scenario: Scenario, record_every: int | None,
 
 def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
                    record_every: int | None = None, parallel: bool = True,
-                   memory_limit: float | None = None) -> BatchResult:
+                   memory_limit: float | None = None, executor=None,
+                   chunk_size: int | None = None) -> BatchResult:
     """Simulate many scenarios of the same topology together (threads over the batch).
 
     Runs that diverge do not raise; see :attr:`BatchResult.status` and
@@ -596,10 +597,29 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     A batch with continuous-time control, no safety filter and no obstacles runs in the
     lockstep kernel (:mod:`formation_lib._batch_kernel`, see :func:`_lockstep_plan`);
     any other batch runs one kernel per member. Both give the single runs' results.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor, optional
+        Run the batch as chunks on this executor instead of in this process: a
+        ``ProcessPoolExecutor`` (use the ``"spawn"`` start method: numba's threads
+        do not survive a fork), ``distributed.Client(...).get_executor()`` for a
+        Dask cluster, or Ray's. Each chunk is one :func:`simulate_batch` call in a
+        worker, so the scenarios must pickle (a :class:`~formation_lib.FunctionLaw`
+        built from a lambda does not). The results are the same numbers as without
+        an executor: chunks start at multiples of the lockstep kernel's chunk, so
+        every member is stepped in the same position as in process.
+    chunk_size : int, optional
+        Members per executor task, rounded up to a multiple of the lockstep chunk
+        (64); default: the batch split in about 8 tasks.
     """
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
         raise ScenarioError("simulate_batch needs at least one scenario")
+    if executor is not None:
+        return _simulate_on(executor, scs, record_every, parallel, memory_limit, chunk_size)
+    if chunk_size is not None:
+        raise ParameterError("chunk_size applies only with an executor")
     out = _execute_lockstep(scs, record_every, parallel, memory_limit) if _LOCKSTEP else None
     if out is None:  # a batch the lockstep kernel does not support: one kernel per member
         out = _execute(scs, record_every, parallel, memory_limit)
@@ -609,6 +629,35 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
                        status[:, 0].copy(), n_valid, tuple(messages), So[:, :, 1:, 4],
                        So[:, :, 1:, 5] > 0.5)
+
+
+def _simulate_on(executor, scs: tuple[Scenario, ...], record_every, parallel: bool,
+                 memory_limit, chunk_size) -> BatchResult:
+    """:func:`simulate_batch` as chunks on ``executor``, joined in order."""
+    from ._batch_kernel import CHUNK
+
+    _check_memory(scs, _record_every(record_every, scs[0]), memory_limit)
+    _stack([Formation.from_scenario(s) for s in scs], scs)  # one topology, before any task
+    if chunk_size is None:
+        chunk_size = -(-len(scs) // 8)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ParameterError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    size = -(-chunk_size // CHUNK) * CHUNK
+    futures = [executor.submit(simulate_batch, scs[b:b + size], record_every, parallel,
+                               memory_limit)
+               for b in range(0, len(scs), size)]
+    parts = [f.result() for f in futures]
+    first = parts[0]
+
+    def cat(name):
+        arrays = [getattr(p, name) for p in parts]
+        return None if arrays[0] is None else np.concatenate(arrays)
+
+    return BatchResult(scs, first.t, first.robots, cat("poses"), cat("inputs"), cat("sigma"),
+                       cat("phi"), cat("e_sigma"), cat("e_phi"), cat("internals_raw"),
+                       cat("controller_states"), cat("status"), cat("n_valid"),
+                       tuple(m for p in parts for m in p.messages), cat("min_distance"),
+                       cat("filter_active"))
 
 
 #: Whether :func:`simulate_batch` steps a supported batch in lockstep

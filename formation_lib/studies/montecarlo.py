@@ -438,7 +438,7 @@ class MonteCarloResult:
 
 def run_monte_carlo(base: Scenario | str | Mapping, uncertainty: Uncertainty, n_runs: int,
                     seed: int = 0, extra: Mapping[str, Any] | None = None,
-                    separate: bool = True, record_every: int = 10,
+                    separate: bool = True, record_every: int = 10, executor=None,
                     **metric_kwargs: Any) -> MonteCarloResult:
     """Draw, simulate and measure ``n_runs`` perturbed copies of ``base``.
 
@@ -452,6 +452,10 @@ def run_monte_carlo(base: Scenario | str | Mapping, uncertainty: Uncertainty, n_
         formation runs together.
     record_every : int
         Record every n-th integration step (the metrics use the recorded samples).
+    executor : concurrent.futures.Executor, optional
+        Where the batches run (see :func:`formation_lib.simulate_batch`): default in
+        this process; a process pool or a Dask/Ray executor for large studies. The
+        numbers do not depend on it (the draws are made here, from ``seed``).
     **metric_kwargs
         Passed to :func:`result_metrics` (``half_track``, ``tol``, ``mode``,
         ``chatter_from``).
@@ -471,12 +475,12 @@ def run_monte_carlo(base: Scenario | str | Mapping, uncertainty: Uncertainty, n_
     if separate:
         for name in names:
             batch = simulate_batch([single_follower(s, name) for s in scenarios],
-                                   record_every=record_every)
+                                   record_every=record_every, executor=executor)
             metrics[name] = batch_metrics(batch, **metric_kwargs)[name]
             ok[name] = batch.ok.copy()
             messages[name] = batch.messages
     else:
-        batch = simulate_batch(scenarios, record_every=record_every)
+        batch = simulate_batch(scenarios, record_every=record_every, executor=executor)
         metrics = batch_metrics(batch, **metric_kwargs)
         for name in names:
             ok[name] = batch.ok.copy()

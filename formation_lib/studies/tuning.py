@@ -129,6 +129,10 @@ class TuningProblem:
         speeds (m/s) of :mod:`formation_lib.studies.montecarlo`.
     record_every : int
         Recording interval (steps) of the scoring runs.
+    executor : concurrent.futures.Executor, optional
+        Where the scoring batches run (see :func:`formation_lib.simulate_batch`):
+        default in this process; a process pool or a Dask/Ray executor scales a
+        tuning run out. The scores do not depend on it.
     """
 
     scenario: Any
@@ -138,6 +142,7 @@ class TuningProblem:
     half_track: float = 0.5 * ROBOT_LIMITS["track"]
     effort: str = "energy"
     record_every: int = 5
+    executor: Any = field(default=None, repr=False, compare=False)
     _base: Scenario = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -178,7 +183,7 @@ class TuningProblem:
 
         w = self.effort_weight if effort_weight is None else float(effort_weight)
         scs = [self.scenario_for(g) for g in gain_list]
-        batch = simulate_batch(scs, record_every=self.record_every)
+        batch = simulate_batch(scs, record_every=self.record_every, executor=self.executor)
         S = len(scs)
         itae = np.full(S, np.nan)
         eff = np.full(S, np.nan)
