@@ -4,8 +4,12 @@
 
 Defaults: every chapter-5 notebook, 5 runs each, in a row, each in a fresh kernel. A run that
 exceeds ``--timeout`` seconds in one cell is reported as a STALL (the stall of issue 14 showed
-as a kernel idle in ``epoll_wait`` while the client kept waiting); the script exits non-zero
-if any run stalled or failed. Nothing is written back to the notebooks.
+as a kernel idle in ``epoll_wait`` while the client kept waiting); so is a run in which the
+client received a cell's ``execute_reply`` more than ``LATE_REPLY_S`` after the kernel sent
+it. That is the stall's signature: the client misses the reply's wake-up and finds the reply
+only when its poll times out (pyzmq's poll returns what is there at its timeout), so with
+``--timeout 300`` a stalled cell costs 300 s and still ends "ok". The script exits non-zero if
+any run stalled or failed. Nothing is written back to the notebooks.
 """
 from __future__ import annotations
 
@@ -24,6 +28,10 @@ DEFAULT = sorted((ROOT / "notebooks").glob("ch5-*.ipynb"))
 #: Wall time beyond the kernel's cell times (kernel start and shutdown included) that counts
 #: as a stall.
 STALL_GAP_S = 60.0
+#: Seconds between the kernel's execute_reply time stamp and the client receiving it that
+#: count as a missed reply (a healthy reply arrives in milliseconds, on a loaded machine
+#: well under a second).
+LATE_REPLY_S = 5.0
 
 
 def cell_times(nb) -> list[tuple[float, int]]:
@@ -52,15 +60,30 @@ def run_once(path: Path, timeout: float) -> tuple[float, str]:
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}})
+    late: list[str] = []
+
+    def reply_lag(cell, cell_index, execute_reply, **_):
+        from datetime import datetime, timezone
+
+        sent = execute_reply["header"]["date"]
+        if isinstance(sent, str):
+            sent = datetime.fromisoformat(sent.replace("Z", "+00:00"))
+        lag = (datetime.now(timezone.utc) - sent).total_seconds()
+        if lag > LATE_REPLY_S:
+            late.append(f"[{cell_index}] {lag:.0f} s")
+
+    client.on_cell_executed = reply_lag
     start = time.perf_counter()
     try:
         client.execute()
         status = "ok; slowest cell " + slowest_cell(nb)
+        if late:
+            status = f"STALL (reply seen late: {', '.join(late)}); " + status
         # The stall of issue 14: the kernel replies and goes idle, the client sees the reply
         # only when its poll times out. The kernel's cell times then sum to far less than
         # the wall time.
         waited = time.perf_counter() - start - sum(t for t, _ in cell_times(nb))
-        if waited > STALL_GAP_S:
+        if waited > STALL_GAP_S and not late:
             status = f"STALL (client waited {waited:.0f} s beyond the kernel's cell times); " \
                      + status
     except CellTimeoutError:

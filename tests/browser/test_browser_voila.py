@@ -55,15 +55,8 @@ FIXTURE_PANEL = FIXTURES / "voila_panel.ipynb"
 WIDGET_NOTEBOOKS = [nb for nb in sorted((ROOT / "notebooks").glob("*.ipynb")) if shows_widgets(nb)]
 #: Where the gain-slider round trip is measured: the fixture and the chapter-4 panels.
 GAIN_NOTEBOOKS = [FIXTURE_PANEL] + [nb for nb in WIDGET_NOTEBOOKS if nb.name.startswith("ch4")]
-#: Dashboards whose Voila execution is known to stall (the kernel idle while the client
-#: waits, issue 14; cause not found yet). Listed, not hidden: their tests report a skip with
-#: the reason, and nbval still executes the notebook itself in `make test`.
-KNOWN_STALLS = {"ch5-5-scale": "Voila's execution of this dashboard stalls before its first "
-                               "control (issue 14: kernel idle, client waiting; not yet fixed)"}
 #: Where every slider goes to both ends: the fixture and every notebook with widgets.
-ALL_NOTEBOOKS = [FIXTURE_PANEL] + [
-    pytest.param(nb, marks=pytest.mark.skip(reason=KNOWN_STALLS[nb.stem]), id=nb.stem)
-    if nb.stem in KNOWN_STALLS else nb for nb in WIDGET_NOTEBOOKS]
+ALL_NOTEBOOKS = [FIXTURE_PANEL] + WIDGET_NOTEBOOKS
 
 #: Slider labels that name a controller gain (ISM, PID, backstepping), as the panels print them.
 GAIN_LABEL = re.compile(r"^\s*(gain\b.*|k|k_?\d|k[pid]|λ|lambda|ε|epsilon)\s*$", re.IGNORECASE)
@@ -133,8 +126,7 @@ def _callback_timeout():
     return BOUNDS.get("callback", 90.0)
 
 
-@pytest.fixture(scope="module", params=ALL_NOTEBOOKS,
-                ids=[getattr(nb, "stem", None) or nb.id for nb in ALL_NOTEBOOKS])
+@pytest.fixture(scope="module", params=ALL_NOTEBOOKS, ids=[nb.stem for nb in ALL_NOTEBOOKS])
 def dashboard(request, browser, voila_server, calibration: Calibration):
     """One Voilà page per notebook, shared by the tests of this module."""
     nb: Path = request.param
