@@ -6,14 +6,17 @@ Why this module exists (issue 14)
 by *routing*: the kernel tags the outputs with the running cell's message id, and the
 client (JupyterLab, Voilà, nbclient) moves them into the widget. nbclient, which
 nbconvert, myst-nb and Voilà execute notebooks with, then sends the widget's new
-``outputs`` back to the kernel, one ``comm_msg`` on the *shell* channel per output,
-from its IOPub handler, while it waits on that same socket for the cell's
-``execute_reply``. The panel's last output (the line it prints) is flushed just before
-the kernel replies, so the two meet. When they do, the client does not notice the
-reply until its poll times out (measured: in about 1 run of 6 of ``ch5-5-scale`` under
-load, and in 5 % of 120 cells of a notebook whose only code is ``interact`` of a
-function that prints; never without the widget). With no cell timeout (nbconvert's
-default) the run hangs for good: the kernel idle in ``epoll_wait``, the client waiting.
+``outputs`` back to the kernel: one ``comm_msg`` on the *shell* socket per output, from
+its IOPub handler, while it awaits the cell's ``execute_reply`` on that same socket.
+jupyter_client writes that message through a blocking shadow of the asyncio socket
+(``Session.send``), so libzmq processes the socket's pending commands without pyzmq's
+asyncio wrapper re-checking ``zmq.EVENTS``: when the reply has just arrived, its
+wake-up of the edge-triggered ``zmq.FD`` is consumed and the client does not see the
+reply until its poll times out. The panel's last output (the line it prints) is
+flushed just before the kernel replies, so the two often meet: in 19 of 120 such cells
+under load, 0 of 120 with :func:`panel` (``tools/nbclient_stall_repro.py``). With no
+cell timeout (nbconvert's default) the run hangs for good: the kernel idle in
+``epoll_wait``, the client waiting.
 
 :func:`panel` builds the same controls with ``ipywidgets.interactive`` but calls the
 function with its output *captured in the kernel* and assigns the result to the
