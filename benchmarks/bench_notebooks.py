@@ -17,6 +17,7 @@ import argparse
 import statistics
 import sys
 import time
+from datetime import UTC
 from pathlib import Path
 
 import nbformat
@@ -63,12 +64,12 @@ def run_once(path: Path, timeout: float) -> tuple[float, str]:
     late: list[str] = []
 
     def reply_lag(cell, cell_index, execute_reply, **_):
-        from datetime import datetime, timezone
+        from datetime import datetime
 
         sent = execute_reply["header"]["date"]
         if isinstance(sent, str):
             sent = datetime.fromisoformat(sent.replace("Z", "+00:00"))
-        lag = (datetime.now(timezone.utc) - sent).total_seconds()
+        lag = (datetime.now(UTC) - sent).total_seconds()
         if lag > LATE_REPLY_S:
             late.append(f"[{cell_index}] {lag:.0f} s")
 

@@ -1,4 +1,4 @@
-"""Reproduce the notebook stall of issue 14 in a few seconds, and show that ``studies.panel`` avoids it.
+"""Reproduce the notebook stall of issue 14 in seconds; show that ``studies.panel`` avoids it.
 
     python tools/nbclient_stall_repro.py [--cells 40] [--runs 3] [--timeout 3]
 
@@ -22,8 +22,7 @@ import argparse
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
-from pathlib import Path
+from datetime import UTC, datetime
 
 import nbformat
 from nbclient import NotebookClient
@@ -62,7 +61,7 @@ def run(kind: str, n_cells: int, timeout: int, cwd: str) -> list[tuple[int, floa
         sent = execute_reply["header"]["date"]
         if isinstance(sent, str):
             sent = datetime.fromisoformat(sent.replace("Z", "+00:00"))
-        lag = (datetime.now(timezone.utc) - sent).total_seconds()
+        lag = (datetime.now(UTC) - sent).total_seconds()
         if lag > LATE_S:
             late.append((cell_index, round(lag, 1)))
 
