@@ -1,4 +1,4 @@
-"""Reproduce the notebook stall of issue 14 in seconds; show that ``studies.panel`` avoids it.
+"""Reproduce the notebook stall of issue 14 in seconds; show that ``interactive.capture.panel`` avoids it.
 
     python tools/nbclient_stall_repro.py [--cells 40] [--runs 3] [--timeout 3]
 
@@ -6,7 +6,7 @@ Builds two throw-away notebooks of ``--cells`` identical panel cells around one 
 draws a figure and prints a line (as the chapter-5 ``explore_*`` functions do):
 
 * ``interact``: ``ipywidgets.interact(f, x=...)``;
-* ``panel``: ``formation_lib.studies.panel.panel(f, x=...)``.
+* ``panel``: ``formation_lib.interactive.capture.panel(f, x=...)``.
 
 Each is executed ``--runs`` times through nbclient (as nbconvert, myst-nb and Voilà do) with a
 per-cell timeout of ``--timeout`` seconds. For every cell it compares the kernel's
@@ -30,7 +30,7 @@ from nbclient import NotebookClient
 SETUP = """\
 import ipywidgets as W
 import matplotlib.pyplot as plt
-from formation_lib.studies.panel import panel
+from formation_lib.interactive.capture import panel
 
 def f(x=1):
     plt.plot([0, x])

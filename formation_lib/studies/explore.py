@@ -12,7 +12,7 @@ Helpers: :func:`run_or_partial` (a stopped run gives its valid part and the mess
 
 Panels: ``explore_realism``, ``explore_comparison``, ``explore_safety``,
 ``explore_tuning`` and ``explore_scale`` are the functions the pages hand to
-``ipywidgets.interact`` or to :func:`formation_lib.studies.panel.panel` (the same controls,
+``ipywidgets.interact`` or to :func:`formation_lib.interactive.capture.panel` (the same controls,
 output captured in the kernel, which avoids the notebook-run stall of issue 14). Each draws
 a figure and prints one line; none raises for a setting a slider can reach (a refused
 setting or a stopped run prints a message).

@@ -1,8 +1,8 @@
-"""studies.panel: the function's output is captured in the kernel and becomes the Output
+"""interactive.capture: the function's output is captured in the kernel and becomes the Output
 widget's state (issue 14: no client round trip while a cell runs)."""
 import pytest
 
-from formation_lib.studies.panel import capture_outputs, panel
+from formation_lib.interactive.capture import capture_outputs, panel
 
 W = pytest.importorskip("ipywidgets")
 

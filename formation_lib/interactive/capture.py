@@ -1,7 +1,8 @@
 """``ipywidgets.interact`` without the client round trip that can stall a notebook run.
 
-Why this module exists (issue 14)
----------------------------------
+Use :func:`panel` wherever a notebook would call ``interact``.
+
+Why this module exists (issue 14):
 ``ipywidgets.interact`` shows the function's figure and text inside an ``Output`` widget
 by *routing*: the kernel tags the outputs with the running cell's message id, and the
 client (JupyterLab, Voilà, nbclient) moves them into the widget. nbclient, which
