@@ -25,7 +25,7 @@ def gain_sets(n: int) -> list[fl.Scenario]:
     base = dataclasses.replace(fl.load_scenario("line-bs"), duration=1.0)
     rng = np.random.default_rng(11)
     out = []
-    for k in range(n):
+    for _ in range(n):
         f = base.followers[0]
         ctrl = f.controller.replace(k1=float(rng.uniform(0.5, 3.0)))
         out.append(base.with_follower(f.name, controller=ctrl))

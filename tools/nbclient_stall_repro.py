@@ -1,4 +1,4 @@
-"""Reproduce the notebook stall of issue 14 in seconds; show that ``interactive.capture.panel`` avoids it.
+"""Reproduce the notebook stall of issue 14 in seconds; show that ``capture.panel`` avoids it.
 
     python tools/nbclient_stall_repro.py [--cells 40] [--runs 3] [--timeout 3]
 
