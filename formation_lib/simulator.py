@@ -473,6 +473,14 @@ def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -
             f"or dt, shorten the run, or pass a larger memory_limit")
 
 
+def _outputs(B: int, n_rec: int, R: int):
+    """The kernels' output arrays (NaN where a stopped run records nothing) and status."""
+    return (np.full((B, n_rec), np.nan), np.full((B, n_rec, R, 3), np.nan),
+            np.full((B, n_rec, R, 2), np.nan), np.full((B, n_rec, R, K.N_SIG), np.nan),
+            np.full((B, n_rec, R, K.N_AUX), np.nan), np.full((B, n_rec, R, K.N_CTRL), np.nan),
+            np.zeros((B, 4), dtype=np.int64))
+
+
 def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
              memory_limit=None):
     s0 = scenarios[0]
@@ -489,13 +497,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     if s0.sampling_rate is not None:
         ctrl_every = max(1, int(round(1.0 / (s0.sampling_rate * s0.dt))))
         sampled = 1
-    T = np.full((B, n_rec), np.nan)
-    Xo = np.full((B, n_rec, R, 3), np.nan)
-    Uo = np.full((B, n_rec, R, 2), np.nan)
-    So = np.full((B, n_rec, R, K.N_SIG), np.nan)
-    Ao = np.full((B, n_rec, R, K.N_AUX), np.nan)
-    Co = np.full((B, n_rec, R, K.N_CTRL), np.nan)
-    status = np.zeros((B, 4), dtype=np.int64)
+    T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = K.run_batch if (parallel and B > 1) else K.run_serial
     runner(X0, f0.parent, f0.kind, P, SD, PD, C, EXT, f0.obstacles, f0.n_obstacles, NOISE,
            f0.delay_samples, f0.segments, s0.dt, n_steps, ctrl_every, sampled, rec_every,
@@ -726,13 +728,7 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
-    T = np.full((B, n_rec), np.nan)
-    Xo = np.full((B, n_rec, R, 3), np.nan)
-    Uo = np.full((B, n_rec, R, 2), np.nan)
-    So = np.full((B, n_rec, R, K.N_SIG), np.nan)
-    Ao = np.full((B, n_rec, R, K.N_AUX), np.nan)
-    Co = np.full((B, n_rec, R, K.N_CTRL), np.nan)
-    status = np.zeros((B, 4), dtype=np.int64)
+    T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = _BK.run_lockstep if parallel else _BK.run_lockstep_serial
     runner(X0, f0.parent, f0.kind, mode, P, SD, PD, C, EXT, f0.segments, motion_const, lim_on,
            dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min, _BK.CHUNK,
