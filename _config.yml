@@ -7,8 +7,11 @@ exclude_patterns: [_build, .venv, "**.ipynb_checkpoints", README.md, tests, benc
 
 # The notebooks are executed, and their stored outputs compared with a fresh run, by nbval
 # in `make test` (strict mode). The book renders those verified outputs, including the saved
-# widget state, instead of executing everything a second time: half the CI time, and none
-# of the lost-IOPub-message stalls we saw when myst-nb executed twenty notebooks under load.
+# widget state, instead of executing everything a second time: half the CI time. The stall
+# once blamed on a lost IOPub message was a client-side race (nbclient answering an Output
+# widget on the shell socket while awaiting the reply; fixed by formation_lib.interactive.
+# capture.panel), so build-time execution would now work; it stays off because nbval has
+# already executed and checked every notebook by the time the book is built.
 # `make execute` refreshes the stored outputs.
 execute:
   execute_notebooks: "off"
