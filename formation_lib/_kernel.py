@@ -239,15 +239,17 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
             e_s = SD[i] - sigma
             e_p = law.wrap(PD[i] - phi)
-            if c == C[i]:
-                true_sigma = sigma
-                true_phi = phi
+            if c == C[i]:  # the controller's model is the robot: its errors are the true ones
+                SIG[i, 0] = sigma
+                SIG[i, 1] = phi
+                SIG[i, 2] = e_s
+                SIG[i, 3] = e_p
             else:
                 true_sigma, true_phi = law.separation_bearing(xl, yl, thl, x, y, th, C[i])
-            SIG[i, 0] = true_sigma
-            SIG[i, 1] = true_phi
-            SIG[i, 2] = SD[i] - true_sigma
-            SIG[i, 3] = law.wrap(PD[i] - true_phi)
+                SIG[i, 0] = true_sigma
+                SIG[i, 1] = true_phi
+                SIG[i, 2] = SD[i] - true_sigma
+                SIG[i, 3] = law.wrap(PD[i] - true_phi)
             SIG[i, 5] = 0.0
             if k == KIND_ISM:
                 lam = P[i, 0]

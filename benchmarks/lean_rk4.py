@@ -1,0 +1,141 @@
+"""The limit for one run (issue 13): a lean numba RK4 of the section 4.5.1 closed loop.
+
+Leader on a constant (v, omega), three followers of the leader (ISM, corrected PID,
+backstepping), fixed-step RK4 on the whole loop, and nothing else: no limits,
+disturbances, sampling, safety filter, divergence checks or signal recording
+(poses only). It calls the same law functions as the package (``_laws.py``), so the
+two must agree; the script checks that they do (poses to 1e-12) before it prints the
+timings: ``fl.simulate`` (every step recorded, as the panels run it, and every 100th)
+against this loop. The target of issue 13 is ``fl.simulate`` within 1.5x of it.
+
+Usage: ``python benchmarks/lean_rk4.py [--repeat 21]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from numba import njit
+
+import formation_lib as fl
+from formation_lib import _kernel as K
+from formation_lib import _laws as law
+from formation_lib.simulator import Formation
+
+
+@njit(cache=True, error_model="numpy")
+def _rates(X, kind, P, SD, PD, C, dX, U):
+    n = X.shape[0]
+    U[0, 0] = P[0, 1]
+    U[0, 1] = P[0, 2]
+    for i in range(n):
+        th = X[i, 2]
+        if i > 0:
+            thl = X[0, 2]
+            c = C[i]
+            sigma, phi = law.separation_bearing(X[0, 0], X[0, 1], thl, X[i, 0], X[i, 1], th, c)
+            e_s = SD[i] - sigma
+            e_p = law.wrap(PD[i] - phi)
+            if kind[i] == K.KIND_ISM:
+                lam = P[i, 0]
+                s_s = e_s + lam * X[i, 3]
+                s_p = e_p + lam * X[i, 4]
+                v, w = law.ism_law(sigma, phi, law.relative_gamma(phi, thl, th), e_s, e_p, s_s,
+                                   s_p, lam, P[i, 1], P[i, 1], law.saturation(s_s, P[i, 2]),
+                                   law.saturation(s_p, P[i, 2]), P[i, 3], c)
+                dX[i, 3] = law.signed_power(e_s, P[i, 3])
+                dX[i, 4] = law.signed_power(e_p, P[i, 3])
+            elif kind[i] == K.KIND_PID:
+                et, ev = law.leader_frame_errors(sigma, phi, SD[i], PD[i])
+                d_t = (et - X[i, 5]) / P[i, 3]
+                d_v = (ev - X[i, 6]) / P[i, 3]
+                v, w = law.pid_task_space_law(et, ev, X[i, 3], X[i, 4], d_t, d_v, P[i, 0],
+                                              P[i, 1], P[i, 2], thl, th, U[0, 0], U[0, 1],
+                                              SD[i], PD[i], c)
+                dX[i, 3] = et
+                dX[i, 4] = ev
+                dX[i, 5] = d_t
+                dX[i, 6] = d_v
+            else:
+                x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, SD[i], PD[i], thl, th,
+                                                              X[i, 3])
+                v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[0, 0],
+                                                     U[0, 1], SD[i], PD[i], P[i, 0], P[i, 1],
+                                                     P[i, 2], c, P[i, 3])
+                dX[i, 3] = thd_dot
+            U[i, 0] = v
+            U[i, 1] = w
+        dX[i, 0] = U[i, 0] * np.cos(th)
+        dX[i, 1] = U[i, 0] * np.sin(th)
+        dX[i, 2] = U[i, 1]
+
+
+@njit(cache=True, error_model="numpy")
+def lean_run(X0, kind, P, SD, PD, C, dt, n_steps):
+    """Poses (n_steps + 1, n, 3), headings wrapped; ``X0`` holds the initial states."""
+    n, ns = X0.shape
+    X = X0.copy()
+    out = np.empty((n_steps + 1, n, 3))
+    k1 = np.zeros((n, ns))
+    k2 = np.zeros((n, ns))
+    k3 = np.zeros((n, ns))
+    k4 = np.zeros((n, ns))
+    U = np.zeros((n, 2))
+    for step in range(n_steps + 1):
+        for i in range(n):
+            out[step, i, 0] = X[i, 0]
+            out[step, i, 1] = X[i, 1]
+            out[step, i, 2] = law.wrap(X[i, 2])
+        if step == n_steps:
+            break
+        _rates(X, kind, P, SD, PD, C, k1, U)
+        _rates(X + 0.5 * dt * k1, kind, P, SD, PD, C, k2, U)
+        _rates(X + 0.5 * dt * k2, kind, P, SD, PD, C, k3, U)
+        _rates(X + dt * k3, kind, P, SD, PD, C, k4, U)
+        X += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return out
+
+
+def median_ms(fn, repeat: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e3
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=21)
+    args = ap.parse_args(argv)
+    sc = fl.load_scenario("analysis-fixed")
+    form = Formation.from_scenario(sc)
+    X0 = K.initial_state(form.poses, form.parent, form.kind, form.params, form.sigma_d,
+                         form.phi_d, form.c, form.ext).reshape(len(form.names), -1)
+    args_lean = (X0, form.kind, form.params, form.sigma_d, form.phi_d, form.c, sc.dt,
+                 sc.n_steps)
+    poses = lean_run(*args_lean)
+    ref = fl.simulate(sc).poses
+    worst = float(np.max(np.abs(poses - ref)))
+    print(f"lean loop vs fl.simulate, largest pose difference: {worst:.2e} "
+          f"({'agrees' if worst <= 1e-12 else 'DISAGREES'} to 1e-12)")
+    lean = median_ms(lambda: lean_run(*args_lean), args.repeat)
+    full = median_ms(lambda: fl.simulate(sc), args.repeat)
+    coarse = median_ms(lambda: fl.simulate(sc, record_every=100), args.repeat)
+    print(f"one section 4.5.1 run ({sc.n_steps} steps, {len(form.names)} robots), "
+          f"medians of {args.repeat}:")
+    print(f"  lean RK4 (poses recorded):            {lean:7.1f} ms")
+    for label, ms in (("fl.simulate, every step recorded:", full),
+                      ("fl.simulate, every 100th recorded:", coarse)):
+        ratio = ms / lean
+        print(f"  {label:37s}{ms:7.1f} ms = {ratio:.2f}x lean (target <= 1.5x: "
+              f"{'meets' if ratio <= 1.5 else 'MISSES'})")
+
+
+if __name__ == "__main__":
+    main()
