@@ -16,6 +16,9 @@ band is, by ``mode``:
   (:func:`bearing_band_reference`), so equivalent angles get the same band;
 * ``"initial"``: ``tol * |e(0)|``;
 * ``"absolute"``: ``tol`` in the error's own unit.
+
+An empty band (a desired value or initial error of zero) holds only an error that
+is zero at every sample: then the time is the first sample, otherwise ``None``.
 """
 
 from __future__ import annotations
@@ -131,6 +134,11 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
         band = float(tol)
     else:
         raise ParameterError(f"mode must be 'desired', 'initial' or 'absolute', got {mode!r}")
+    if band == 0.0:
+        # An empty band (a zero desired value or initial error): only an error that is zero
+        # throughout is inside it. A tail of exact zeros after a transient is rounding luck
+        # (it differs between two libms), so it does not count as converging.
+        return float(t[0]) if not np.any(e) else None
     outside = np.abs(e) > band
     if not outside.any():
         return float(t[0])

@@ -565,3 +565,22 @@ def test_equivalent_bearings_give_equal_convergence_times(tmp_path):
     for name, seen in times.items():
         assert len(seen) == 1, (name, seen)
     assert any(t is not None for s in times.values() for t in s)
+
+
+def test_a_slot_straight_ahead_has_no_convergence_time_in_either_engine(tmp_path):
+    """phi_d = 0 (the slider's minimum): its band is empty, so the time is None in both.
+
+    On a straight line the bearing error of such a slot ends in exact zeros, at a sample
+    that depends on the last bit of atan2; the rule of ``metrics.convergence_time`` for an
+    empty band makes both engines say None instead of two different times.
+    """
+    spec = fl.load_scenario("line-bs").to_dict()
+    for f in spec["followers"]:
+        f["phi_d"] = 0.0
+    outcome, res = _python(spec)
+    assert outcome == "ok", res
+    js = run_js([{"id": 0, "spec": spec}], tmp_path)[0]["metrics"]
+    for name, entry in fl.follower_metrics(res).items():
+        assert entry["bearing"]["convergence_time"] is None
+        assert js[name]["bearing"]["convergence_time"] is None
+        assert np.any(res[name].e_phi != 0.0)

@@ -207,3 +207,17 @@ def test_metrics_never_converged_is_none():
     r = fl.simulate(fl.load_scenario("analysis-fixed").replace(duration=0.05))
     m = M.follower_metrics(r)
     assert m["PID"]["separation"]["convergence_time"] is None
+
+
+def test_an_empty_band_holds_only_an_error_that_is_zero_throughout():
+    """A zero desired value gives an empty band: exact zeros after a transient do not count.
+
+    Which samples come out exactly zero depends on the last bit of a libm (the book's
+    engine and numpy differ there), so a run converging "into" an empty band is not a
+    number two engines can agree on; an error that is zero from the start is.
+    """
+    t = np.linspace(0.0, 1.0, 5)
+    assert M.convergence_time(t, [0.3, 0.1, 0.0, 0.0, 0.0], mode="desired", desired=0.0) is None
+    assert M.convergence_time(t, np.zeros(5), mode="desired", desired=0.0) == 0.0
+    assert M.convergence_time(t, [0.0, 0.0, 0.1, 0.0, 0.0], mode="initial") is None
+    assert M.convergence_time(t, [0.3, 0.1, 0.0, 0.0, 0.0], mode="desired", desired=1.0) == 0.5

@@ -88,6 +88,7 @@ export function convergenceTime(t, e, tol = DEFAULT_TOLERANCE, mode = "desired",
   } else {
     throw new RangeError(`mode must be 'desired', 'initial' or 'absolute', got '${mode}'`);
   }
+  if (band === 0) return e.every((x) => x === 0) ? t[0] : null;  // an empty band: see metrics.py
   let last = -1;
   for (let i = e.length - 1; i >= 0; i--) {
     if (Math.abs(e[i]) > band) { last = i; break; }
