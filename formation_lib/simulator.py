@@ -473,6 +473,19 @@ def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -
             f"or dt, shorten the run, or pass a larger memory_limit")
 
 
+def _stop_messages(scenarios: Sequence[Scenario], names: Sequence[str], status) -> list[str]:
+    """Per member: "" for a completed run, else when, which robot and why it stopped."""
+    messages = []
+    for b, sc in enumerate(scenarios):
+        code, step = int(status[b, 0]), int(status[b, 1])
+        if code == K.OK:
+            messages.append("")
+            continue
+        messages.append(f"scenario {sc.name!r}: robot {names[int(status[b, 2])]!r} stopped at "
+                        f"t = {step * sc.dt:.4g} s: {_REASONS[code]}")
+    return messages
+
+
 def _outputs(B: int, n_rec: int, R: int):
     """The kernels' output arrays (NaN where a stopped run records nothing) and status."""
     return (np.full((B, n_rec), np.nan), np.full((B, n_rec, R, 3), np.nan),
@@ -503,16 +516,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
            f0.delay_samples, f0.segments, s0.dt, n_steps, ctrl_every, sampled, rec_every,
            s0.sigma_min, T, Xo, Uo, So, Ao, Co, status)
     t = np.arange(n_rec) * (rec_every * s0.dt)
-    messages = []
-    for b in range(B):
-        code, step = int(status[b, 0]), int(status[b, 1])
-        if code == K.OK:
-            messages.append("")
-            continue
-        robot = f0.names[int(status[b, 2])]
-        when = step * s0.dt
-        messages.append(f"scenario {scenarios[b].name!r}: robot {robot!r} stopped at "
-                        f"t = {when:.4g} s: {_REASONS[code]}")
+    messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
 
 
@@ -736,14 +740,7 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     n_valid = np.where(status[:, 0] == K.OK, n_rec, status[:, 3]).astype(np.int64)
     _BK.min_distance(Xo, C, n_valid, So)
     t = np.arange(n_rec) * (rec_every * s0.dt)
-    messages = []
-    for b in range(B):
-        code, step = int(status[b, 0]), int(status[b, 1])
-        if code == K.OK:
-            messages.append("")
-            continue
-        messages.append(f"scenario {scenarios[b].name!r}: robot {f0.names[int(status[b, 2])]!r} "
-                        f"stopped at t = {step * s0.dt:.4g} s: {_REASONS[code]}")
+    messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
 
 
