@@ -154,7 +154,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     ux, uy = law.front_point_velocity(th, v, w, cm)
     # Far robots' barriers are slack; when there are more robots than slots, the
     # slots hold the nearest ones (smallest h), and obstacles keep up to half of them.
-    m = 0
+    m = np.int64(0)  # not a literal 0, which numba would compile the callees for too
     cap = MAX_CONSTRAINTS - min(n_obs, MAX_CONSTRAINTS // 2)
     farthest = -1
     for j in range(X.shape[0]):
@@ -487,6 +487,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
         order_x[i] = i
         order_y[i] = i
     t_s = dt * ctrl_every
+    # typed int64, not a literal 0, so that numba compiles _rhs once, not once per type
+    no_hold = np.int64(0)
     status[0] = OK
     status[1] = -1
     status[2] = -1
@@ -502,7 +504,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                     if sample < NOISE.shape[0]:
                         for m in range(3):
                             Xm[i, m] += NOISE[sample, i, m]
-                _rhs(t, Xm, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U_hold,
+                _rhs(t, Xm, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, no_hold, U_hold,
                      dXc, U_cmd, AUX, SIG, A, b, t + 0.5 * dt)
                 for i in range(n):
                     filter_flag[i] = SIG[i, 5]

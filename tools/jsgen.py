@@ -92,6 +92,9 @@ NP_FUNCS = {
     "isnan": "Number.isNaN", "minimum": "$np.minimum", "maximum": "$np.maximum",
     "sinc": "$np.sinc", "copysign": "$np.copysign", "square": "$np.square",
     "fmod": "$np.fmod",
+    # an integer counter typed int64 from its first value (numba compiles a callee once
+    # per argument type, a literal 0 included)
+    "int64": "Math.trunc",
 }
 NP_CONSTS = {"pi": "Math.PI", "inf": "Infinity", "e": "Math.E", "nan": "NaN"}
 MATH_FUNCS = {"cos": "Math.cos", "sin": "Math.sin", "sqrt": "Math.sqrt", "exp": "Math.exp",
