@@ -59,13 +59,20 @@ js-check: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check formation_lib tests benchmarks tools book/_ext
 
+# The unit and browser tiers run on every core the process may use (pytest-xdist, one
+# worker per core in the process's CPU affinity: one under ``taskset -c 0``). A module's tests stay on
+# one worker (its fixtures are built once); in the browser tier, so do each Voila
+# dashboard's (they share its page). The notebooks run one at a time: under xdist nbval
+# took 2.5x longer on two cores (5.1 min against 2.0), for a reason not yet found.
+XDIST := -n $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
 unit: $(STAMP)
-	$(BIN)/python -m pytest tests -q --ignore=tests/browser
+	$(BIN)/python -m pytest tests -q --ignore=tests/browser $(XDIST) --dist loadscope
 
 # The everyday loop: everything but the slow, notebook and browser tiers (markers in
 # pyproject.toml); the compiled kernels are warmed once per run by tests/conftest.py.
 test-fast: lint
-	$(BIN)/python -m pytest tests -q --ignore=tests/browser -m "not slow and not notebooks and not browser"
+	$(BIN)/python -m pytest tests -q --ignore=tests/browser -m "not slow and not notebooks and not browser" \
+	  $(XDIST) --dist loadscope
 
 notebooks: $(STAMP)
 	$(BIN)/python -m pytest --nbval --nbval-sanitize-with nbval_sanitize.cfg \
@@ -78,7 +85,7 @@ book-check: $(STAMP) vendor
 # Needs a built book (make book / book-check) and Debian's chromium; skips without chromium
 # unless CI=true.
 browser: $(STAMP) vendor
-	$(BIN)/python -m pytest tests/browser -q
+	$(BIN)/python -m pytest tests/browser -q $(XDIST) --dist loadgroup
 
 test: lint unit notebooks book-check browser
 

@@ -1,5 +1,8 @@
 """Browser tests: fixtures (defined in browser_support.py) and the round-trip summary."""
 
+import json
+
+import pytest
 from browser_support import (  # noqa: F401 - fixtures are found by name
     ROUND_TRIPS,
     TIME_TO_CONTROLS,
@@ -12,14 +15,43 @@ from browser_support import (  # noqa: F401 - fixtures are found by name
 )
 
 
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(items):
-    """Every test in this folder is in the browser tier (``make test-fast`` skips it)."""
-    import pytest
+    """Every test in this folder is in the browser tier (``make test-fast`` skips it).
 
+    Under ``pytest -n N --dist loadgroup`` (``make browser``) the tests are spread over N
+    workers one by one, except that the tests of one Voilà dashboard share its page (a
+    module-scoped fixture): they form one group, run by one worker.
+    """
     here = __file__.rsplit("/", 1)[0]
     for item in items:
         if str(item.fspath).startswith(here):
             item.add_marker(pytest.mark.browser)
+            spec = getattr(item, "callspec", None)
+            if spec is not None and "dashboard" in spec.params:
+                name = f"voila-{spec.params['dashboard'].stem}"
+                item.add_marker(pytest.mark.xdist_group(name))
+
+
+#: The key under which an xdist worker hands its figures to the controller.
+_FIGURES_KEY = "formation_lib_browser_figures"
+
+
+def pytest_sessionfinish(session):
+    """In an xdist worker: hand this worker's figures to the controller, which prints them."""
+    out = getattr(session.config, "workeroutput", None)
+    if out is not None:
+        out[_FIGURES_KEY] = json.dumps({"round_trips": ROUND_TRIPS,
+                                        "to_controls": TIME_TO_CONTROLS})
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """In the xdist controller: collect a finished worker's figures (see above)."""
+    figures = json.loads(getattr(node, "workeroutput", {}).get(_FIGURES_KEY, "{}"))
+    for name, times in figures.get("round_trips", {}).items():
+        ROUND_TRIPS.setdefault(name, []).extend(times)
+    TIME_TO_CONTROLS.update(figures.get("to_controls", {}))
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -285,10 +285,18 @@ def slider_targets(c: dict) -> list[tuple[str, float]]:
 
 
 def exercise_panel(page, panel: Panel) -> int:
-    """Every control of the panel through its positions; returns the number of moves."""
+    """Every control of the panel through its positions; returns the number of moves.
+
+    Every slider goes to its minimum, its maximum and its middle, and every choice of a
+    drop-down is taken, each move checked against Python. The first slider goes there by
+    mouse and again by keyboard; the later ones alternate between the two (the sliders
+    are native range inputs, so what depends on the book's code, an input event at each
+    value, is the same either way, while every move costs an engine run and a redraw).
+    """
     model = json.loads(panel.loc.get_attribute("data-model"))
     state, shown = panel.state(), panel.metrics()
     moves = 0
+    sliders_seen = 0
     for c in model["controls"]:
         sel = f"[name='{c['key']}']"
         control = panel.loc.locator(sel).first
@@ -305,7 +313,10 @@ def exercise_panel(page, panel: Panel) -> int:
         assert box and box["height"] >= 44, \
             f"{panel.where}: slider {c['key']} is {box and box['height']} px tall (< 44 px)"
         y = box["y"] + box["height"] / 2
-        for label, value in slider_targets(c):
+        by_mouse = sliders_seen == 0 or sliders_seen % 2 == 1
+        by_keyboard = sliders_seen % 2 == 0
+        sliders_seen += 1
+        for label, value in slider_targets(c) if by_mouse else []:
             # by mouse: a click at the left end, the right end, the middle of the track
             frac = {"min": 0.0, "max": 1.0, "middle": 0.5}[label]
             x = box["x"] + 1 + frac * (box["width"] - 2)
@@ -319,7 +330,7 @@ def exercise_panel(page, panel: Panel) -> int:
             panel.wait_render(n, f"mouse: {c['key']} to {label}")
             state, shown = check_move(panel, state, shown, f"mouse: {c['key']} to {label}")
             moves += 1
-        for label, value in slider_targets(c):
+        for label, value in slider_targets(c) if by_keyboard else []:
             # by keyboard: Home, End, and from Home the arrow key to the middle
             control.focus()
             if float(control.input_value()) == pytest.approx(value):
@@ -372,7 +383,8 @@ BOOK_PANELS = [(p, i) for p, n in live_pages(BOOK_HTML) for i in range(n)] \
 @pytest.mark.parametrize("page_path, index", BOOK_PANELS or [
     pytest.param(None, None, id="no-live-panels")])
 def test_book_live_panel(book_server, new_page, page_path, index):
-    """Every live panel of the built book: every control, mouse and keyboard, Python's values."""
+    """Every live panel of the built book: every control at its ends and middle (by mouse
+    and by keyboard), each run equal to Python's."""
     if page_path is None:
         pytest.skip("the built book has no live panels (make book)")
     run_page_panel(new_page, book_server, page_path, index)
