@@ -38,6 +38,18 @@ def test_capture_shows_a_figure_left_open_and_closes_it():
     assert len(plt.get_fignums()) == before
 
 
+def test_capture_leaves_figures_opened_before_alone():
+    """A figure another cell (or test) left open is not the panel's: not shown, not closed."""
+    plt = pytest.importorskip("matplotlib.pyplot")
+    earlier = plt.figure()
+    try:
+        out = capture_outputs(talker, x=2)
+        assert out == [{"output_type": "stream", "name": "stdout", "text": "first 2\nsecond\n"}]
+        assert plt.fignum_exists(earlier.number)
+    finally:
+        plt.close(earlier)
+
+
 def test_panel_sets_the_output_state_and_updates_on_change():
     widget = panel(talker, x=W.IntSlider(value=1, min=-1, max=3))
     assert widget.out.outputs[0]["text"] == "first 1\nsecond\n"

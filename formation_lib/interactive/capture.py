@@ -104,6 +104,7 @@ def capture_outputs(func: Callable[..., Any], **kwargs: Any) -> list[dict]:
             outputs.clear()
 
     shell = get_ipython()
+    before = _open_figures()
     saved = sys.stdout, sys.stderr, getattr(shell, "display_pub", None)
     sys.stdout, sys.stderr = _Stream(outputs, "stdout"), _Stream(outputs, "stderr")
     if shell is not None:
@@ -111,11 +112,11 @@ def capture_outputs(func: Callable[..., Any], **kwargs: Any) -> list[dict]:
     try:
         try:
             result = func(**kwargs)
-            _show_open_figures()
+            _show_new_figures(before)
             if result is not None:
                 display(result)
         except Exception:
-            _show_open_figures()
+            _show_new_figures(before)
             sys.stderr.write(traceback.format_exc())
     finally:
         sys.stdout, sys.stderr = saved[0], saved[1]
@@ -124,14 +125,24 @@ def capture_outputs(func: Callable[..., Any], **kwargs: Any) -> list[dict]:
     return outputs
 
 
-def _show_open_figures() -> None:
-    """Show and close figures the function left open (the inline backend's end-of-cell step)."""
+def _open_figures() -> set[int]:
+    """The numbers of the open pyplot figures (none when pyplot was never imported)."""
+    if "matplotlib.pyplot" not in sys.modules:
+        return set()
+    return set(sys.modules["matplotlib.pyplot"].get_fignums())
+
+
+def _show_new_figures(before: set[int]) -> None:
+    """Show and close the figures the function opened and left open (the inline backend's
+    end-of-cell step); figures that were open before the call are not the panel's."""
     if "matplotlib.pyplot" not in sys.modules:
         return
     import matplotlib.pyplot as plt
     from IPython.display import display
 
     for num in plt.get_fignums():
+        if num in before:
+            continue
         fig = plt.figure(num)
         display(fig)
         plt.close(fig)
