@@ -60,17 +60,19 @@ lint: $(STAMP)
 	$(BIN)/ruff check formation_lib tests benchmarks tools book/_ext
 
 # The unit and browser tiers run on every core the process may use (pytest-xdist, one
-# worker per core in the process's CPU affinity: one under ``taskset -c 0``). A module's tests stay on
-# one worker (its fixtures are built once); in the browser tier, so do each Voila
-# dashboard's (they share its page). The notebooks run one at a time: under xdist nbval
-# took 2.5x longer on two cores (5.1 min against 2.0), for a reason not yet found.
+# worker per core in the process's CPU affinity: one under ``taskset -c 0``). A module's
+# tests stay on one worker (its fixtures are built once); in the browser tier, so do each
+# Voila dashboard's (they share its page). The notebooks run one at a time: under xdist nbval
+# took 2.5x longer on two cores (5.1 min against 2.0), for a reason not yet found. The
+# kernels are compiled (warm) before the workers start, so that they load them, not each
+# compile them.
 XDIST := -n $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
-unit: $(STAMP)
+unit: $(STAMP) warm
 	$(BIN)/python -m pytest tests -q --ignore=tests/browser $(XDIST) --dist loadscope
 
 # The everyday loop: everything but the slow, notebook and browser tiers (markers in
-# pyproject.toml); the compiled kernels are warmed once per run by tests/conftest.py.
-test-fast: lint
+# pyproject.toml); the compiled kernels are warmed first, as for the unit tier.
+test-fast: lint warm
 	$(BIN)/python -m pytest tests -q --ignore=tests/browser -m "not slow and not notebooks and not browser" \
 	  $(XDIST) --dist loadscope
 

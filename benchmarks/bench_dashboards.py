@@ -40,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("notebooks", nargs="*", type=Path, default=WIDGET_NOTEBOOKS)
     parser.add_argument("--timeout", type=float, default=600.0,
                         help="seconds to wait for a first control before giving up")
+    parser.add_argument("--voila-arg", action="append", default=[], metavar="ARG",
+                        help="one more option for Voilà (repeatable), e.g. "
+                             "--voila-arg=--VoilaConfiguration.progressive_rendering=True")
     args = parser.parse_args(argv)
     chromium = chromium_path()
     if chromium is None:
@@ -50,8 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     print("calibration:", measure_calibration().describe(), flush=True)
     port = free_port()
     log = open("/dev/null", "w")  # noqa: SIM115 - closed with the server
-    proc = subprocess.Popen(voila_command(ROOT, port), cwd=ROOT, env=voila_env(), stdout=log,
-                            stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(voila_command(ROOT, port) + args.voila_arg, cwd=ROOT,
+                            env=voila_env(), stdout=log, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}/"
     try:
         while True:
@@ -63,20 +66,23 @@ def main(argv: list[str] | None = None) -> int:
                     print("Voilà exited with", proc.returncode)
                     return 1
                 time.sleep(0.25)
-        print(f"{'dashboard':34s} {'to controls (s)':>15s}", flush=True)
+        print(f"{'dashboard':34s} {'to controls (s)':>15s} {'request to controls (s)':>24s}",
+              flush=True)
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
             for nb in args.notebooks:
                 nb = Path(nb).resolve()
                 page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
                 kernel = KernelMonitor(page)
+                t_request = time.monotonic()
                 page.goto(base + "voila/render/" + nb.relative_to(ROOT).as_posix(),
                           wait_until="commit", timeout=args.timeout * 1000)
                 t0 = time.monotonic()
                 try:
                     page.wait_for_selector(".widget-slider .widget-readout",
                                            timeout=args.timeout * 1000)
-                    shown = f"{time.monotonic() - t0:15.1f}"
+                    now = time.monotonic()
+                    shown = f"{now - t0:15.1f} {now - t_request:24.1f}"
                 except Exception:  # playwright's TimeoutError
                     shown = f"{'> ' + format(args.timeout, 'g'):>15s}"
                 print(f"{nb.name:34s} {shown}", flush=True)
