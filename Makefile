@@ -113,13 +113,16 @@ lab: $(STAMP) warm
 
 # Voila with the offline "lab" template (tools/jupyter/voila/templates/offline); the landing
 # page (the classic, server-rendered list) lists the notebooks, the chapter-4 dashboards are
-# notebooks/ch4-*.ipynb.
+# notebooks/ch4-*.ipynb. Progressive rendering: each cell's output shows once that cell has
+# run, so a panel appears before the cells after it have run (a chapter-4 dashboard's first
+# control: 7-8 s instead of 11-12 s, benchmarks/bench_dashboards.py).
 app: $(STAMP) warm
 	@echo "Chapter-4 dashboards:"; for nb in $(wildcard notebooks/ch4*.ipynb); do \
 	  echo "  http://127.0.0.1:$(APP_PORT)/voila/render/$$(basename $$nb)"; done
 	JUPYTER_PATH=$(CURDIR)/tools/jupyter$${JUPYTER_PATH:+:$$JUPYTER_PATH} \
 	  $(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(APP_PORT) \
-	  --template=offline --classic_tree=True --Voila.root_dir=notebooks
+	  --template=offline --classic_tree=True --Voila.root_dir=notebooks \
+	  --VoilaConfiguration.progressive_rendering=True
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py

@@ -6,10 +6,11 @@ Starts Voilà on 127.0.0.1 (the offline template and the bounded kernel manager 
 browser tests) and the system Chromium (Playwright, never downloaded), opens each notebook
 whose stored outputs display widgets, one at a time, and prints the seconds from the first
 byte of the page (a kernel is running for it) to the first slider readout on screen (Voilà
-has executed the whole notebook). Each page is then closed as a reader closes it, which
-shuts its kernel down. The calibration of the browser tests (a warm 4.5.1 run) is printed
-first, so figures from different machines can be compared. Issue 14's bound: 15 s on a
-machine where the warm run takes about 115 ms.
+has executed the cells up to it: it renders progressively, as for ``make app``, so the later
+cells may still be running), and from the request to that control. Each page is then
+closed as a reader closes it, which shuts its kernel down. The calibration of the browser
+tests (a warm 4.5.1 run) is printed first, so figures from different machines can be
+compared. Issue 14's bound: 15 s on a machine where the warm run takes about 115 ms.
 """
 from __future__ import annotations
 

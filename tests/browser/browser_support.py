@@ -368,6 +368,9 @@ def voila_command(root_dir: Path, port: int) -> list[str]:
     return [str(voila), "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1",
             "--Voila.port_retries=0", "--template=offline", "--classic_tree=True",
             "--show_tracebacks=True",
+            # the page comes at once and each cell's output as it is executed, so the first
+            # control shows before the later cells have run (make app uses it too)
+            "--VoilaConfiguration.progressive_rendering=True",
             "--VoilaConfiguration.multi_kernel_manager_class=voila_kernels.BoundedKernelManager",
             f"--BoundedKernelManager.max_kernels={MAX_KERNELS}",
             # Voilà's page shuts its kernel down on ``beforeunload`` with a beacon that

@@ -112,7 +112,7 @@ def _rel(nb: Path) -> str:
 
 
 #: Reference times (s, on the reference machine of ``browser_support``): a dashboard's
-#: first control (Voilà executes the whole notebook first: the slowest chapter-5 notebook
+#: first control (Voilà executes the cells before it first: the slowest chapter-5 notebook
 #: takes about 25 s there), one callback of a panel, any other wait on the page. These
 #: bound a verdict, they are not targets: speed is measured by benchmarks/bench_dashboards.py.
 TO_CONTROLS_S = 30.0
@@ -148,12 +148,19 @@ def dashboard(request, browser, voila_server, calibration: Calibration):
         raise AssertionError(f"{_rel(nb)}: no answer within 600 s (an ample bound, not "
                              "calibrated: a kernel start)") from exc
     t0 = time.monotonic()
-    # Voilà executes the notebook, then shows the cells; wait for the first slider.
+    # Voilà shows each cell's output once it has run; wait for the first slider.
     try:
         page.wait_for_selector(f"{SLIDER} .widget-readout", timeout=to_controls.ms)
     except Exception as exc:  # playwright's TimeoutError
         raise AssertionError(to_controls.message(f"the first slider of {_rel(nb)}")) from exc
     TIME_TO_CONTROLS[nb.stem] = time.monotonic() - t0
+    # Voilà renders progressively: the later cells are still running. Each waits for its
+    # output under a skeleton placeholder; the page is complete once none is left.
+    try:
+        page.wait_for_function("() => !document.querySelector('.voila-skeleton-container')",
+                               timeout=to_controls.ms)
+    except Exception as exc:  # playwright's TimeoutError
+        raise AssertionError(to_controls.message(f"the last cell of {_rel(nb)}")) from exc
     kernel.settle(since=t0, timeout=BOUNDS["callback"])
     yield nb, page, probe, kernel
     kernel.shutdown(voila_server)
