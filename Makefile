@@ -10,6 +10,7 @@
 #   make studies-data  recompute chapter 5's precomputed sweeps (formation_lib/studies/data)
 #   make test-slow-machine  make test pinned to one core (a machine 2-4x slower)
 #   make bench-notebooks  time every chapter-5 notebook (5 runs each) and every dashboard
+#   make bench-all  every speed figure with its peer, limit and target (issue 13)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -19,12 +20,13 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks
+	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks \
+	bench-all
 
 all: book
 
 help:
-	@sed -n '2,12p' Makefile
+	@sed -n '2,13p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -126,6 +128,17 @@ app: $(STAMP) warm
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py
+
+# Every speed figure of issue 13 with its peer or limit and its target, one after another:
+# the lean loop, solve_ivp, python-control (installed into benchmarks/.peers, never a
+# dependency of the book), the cold start, batches, cost per robot-step, Jupyter sliders.
+bench-all: $(STAMP)
+	$(BIN)/python benchmarks/lean_rk4.py
+	$(BIN)/python benchmarks/bench_core.py
+	$(BIN)/python benchmarks/bench_peers.py
+	$(BIN)/python benchmarks/bench_speed.py
+	$(BIN)/python benchmarks/bench_scaling.py
+	$(BIN)/python benchmarks/bench_slider.py
 
 # The live panels in headless Chromium: engine time, slider -> redrawn figures, uPlot vs canvas.
 bench-live: $(STAMP) vendor
