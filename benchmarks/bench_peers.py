@@ -126,9 +126,8 @@ def cold_start() -> None:
     print(f"[3] cold start (fresh process, empty numba cache): import {f['import']:.2f} s, first "
           f"simulate {f['first']:.2f} s ({f['cpu']:.2f} s CPU), warm run "
           f"{f['warm'] * 1e3:.1f} ms")
-    print(f"    first / warm = {ratio:.0f}x; target <= {COLD_TARGET:.0f}x: {verdict} target "
-          f"(by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else
-          f"    first / warm = {ratio:.0f}x; target <= {COLD_TARGET:.0f}x: {verdict} target")
+    by = f" (by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else ""
+    print(f"    first / warm = {ratio:.0f}x; target <= {COLD_TARGET:.0f}x: {verdict} target{by}")
 
 
 def main(argv: list[str] | None = None) -> int:

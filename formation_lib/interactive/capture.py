@@ -135,14 +135,13 @@ def _open_figures() -> set[int]:
 def _show_new_figures(before: set[int]) -> None:
     """Show and close the figures the function opened and left open (the inline backend's
     end-of-cell step); figures that were open before the call are not the panel's."""
-    if "matplotlib.pyplot" not in sys.modules:
+    new = sorted(_open_figures() - before)
+    if not new:
         return
     import matplotlib.pyplot as plt
     from IPython.display import display
 
-    for num in plt.get_fignums():
-        if num in before:
-            continue
+    for num in new:
         fig = plt.figure(num)
         display(fig)
         plt.close(fig)
