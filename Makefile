@@ -9,6 +9,8 @@
 #   make js       regenerate the in-browser engine's kernel from the Python kernel
 #   make studies-data  recompute chapter 5's precomputed sweeps (formation_lib/studies/data)
 #   make test-slow-machine  make test pinned to one core (a machine 2-4x slower)
+#   make test-perturbed  the notebook tier and the studies recheck in another numerical
+#                 environment (generic numba CPU, empty cache, one BLAS thread, no wide SIMD)
 #   make bench-notebooks  time every chapter-5 notebook (5 runs each) and every dashboard
 #   make bench-all  every speed figure with its peer, limit and target (issue 13)
 PYTHON ?= python3
@@ -21,9 +23,13 @@ APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
 	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks \
-	bench-all
+	bench-all test-perturbed tiers-clear
 
 all: book
+
+# Each tier of make test is timed (and its pytest report kept) for the summary at the end.
+TIER = $(PYTHON) tools/tier_summary.py run
+JUNIT = --junitxml=_build/tiers/$@.xml
 
 help:
 	@sed -n '2,13p' Makefile
@@ -59,7 +65,7 @@ js-check: $(STAMP)
 	$(BIN)/python tools/jsgen.py --check
 
 lint: $(STAMP)
-	$(BIN)/ruff check formation_lib tests benchmarks tools book/_ext
+	$(TIER) lint -- $(BIN)/ruff check formation_lib tests benchmarks tools book/_ext
 
 # The unit and browser tiers run on every core the process may use (pytest-xdist, one
 # worker per core in the process's CPU affinity: one under ``taskset -c 0``). A module's
@@ -70,7 +76,8 @@ lint: $(STAMP)
 # compile them.
 XDIST := -n $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
 unit: $(STAMP) warm
-	$(BIN)/python -m pytest tests -q --ignore=tests/browser $(XDIST) --dist loadscope
+	$(TIER) unit -- $(BIN)/python -m pytest tests -q --ignore=tests/browser $(XDIST) --dist loadscope \
+	  $(JUNIT)
 
 # The everyday loop: everything but the slow, notebook and browser tiers (markers in
 # pyproject.toml); the compiled kernels are warmed first, as for the unit tier.
@@ -78,20 +85,50 @@ test-fast: lint warm
 	$(BIN)/python -m pytest tests -q --ignore=tests/browser -m "not slow and not notebooks and not browser" \
 	  $(XDIST) --dist loadscope
 
+# Stored outputs are compared by the numeric rule of tools/nbval_tolerance.py (README,
+# "Comparing notebook outputs"), never digit for digit.
 notebooks: $(STAMP)
-	$(BIN)/python -m pytest --nbval --nbval-sanitize-with nbval_sanitize.cfg \
-	  --nbval-current-env -p no:randomly -q notebooks
+	$(TIER) notebooks -- $(BIN)/python -m pytest --nbval --nbval-sanitize-with nbval_sanitize.cfg \
+	  --nbval-current-env -p no:randomly -q notebooks $(JUNIT)
 
 book-check: $(STAMP) vendor
 	rm -rf _build/html
-	$(BIN)/jupyter-book build . -W -n --keep-going
+	$(TIER) book -- $(BIN)/jupyter-book build . -W -n --keep-going
 
 # Needs a built book (make book / book-check) and Debian's chromium; skips without chromium
 # unless CI=true.
 browser: $(STAMP) vendor
-	$(BIN)/python -m pytest tests/browser -q $(XDIST) --dist loadgroup
+	$(TIER) browser -- $(BIN)/python -m pytest tests/browser -q $(XDIST) --dist loadgroup $(JUNIT)
 
-test: lint unit notebooks book-check browser
+tiers-clear:
+	rm -rf _build/tiers
+
+# Each tier in turn; the last lines are every tier's time, counts and skip reasons.
+test: tiers-clear lint unit notebooks book-check browser
+	$(PYTHON) tools/tier_summary.py report
+
+# The nearest we get, on one machine, to a machine of another CPU type: numba compiles for
+# a generic x86-64 (no AVX, so other vectorisation and summation orders) into an empty
+# cache, BLAS and numba run one thread, and numpy's dispatched SIMD paths (AVX2, AVX-512:
+# whatever this CPU enables) are switched off. OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE stay
+# as the machine has them (some processors need them). The notebook tier and the studies
+# recheck must pass unchanged.
+NPY_DISPATCHED = $(shell $(BIN)/python -c "from numpy._core._multiarray_umath import \
+  __cpu_dispatch__ as d, __cpu_features__ as f; print(' '.join(x for x in d if f.get(x)))" \
+  2>/dev/null)
+test-perturbed: $(STAMP)
+	cache=$$(mktemp -d) && trap 'rm -rf "$$cache"' EXIT && \
+	  NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR="$$cache" NUMBA_NUM_THREADS=1 \
+	  OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	  NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" \
+	  $(TIER) perturbed-unit -- $(BIN)/python -m pytest -q -p no:randomly \
+	    tests/test_precomputed.py tests/test_nbval_tolerance.py --junitxml=_build/tiers/perturbed-unit.xml && \
+	  NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR="$$cache" NUMBA_NUM_THREADS=1 \
+	  OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	  NPY_DISABLE_CPU_FEATURES="$(NPY_DISPATCHED)" \
+	  $(TIER) perturbed-nb -- $(BIN)/python -m pytest --nbval --nbval-sanitize-with nbval_sanitize.cfg \
+	    --nbval-current-env -p no:randomly -q notebooks --junitxml=_build/tiers/perturbed-nb.xml
+	$(PYTHON) tools/tier_summary.py report
 
 # The whole suite on one core: what a machine 2-4x slower sees. No verdict may change (the
 # browser tests calibrate their timeouts at the start of the run).

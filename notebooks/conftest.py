@@ -4,8 +4,14 @@ nbval compares every stored output except images (PNG bytes differ with
 matplotlib's internals) and widget views. Figures glued with myst-nb carry the
 same PNG bytes under the mime type ``application/papermill.record/image/png``,
 which nbval does not know; we skip it for the same reason it skips
-``image/png``. Text outputs, including glued numbers, are still compared.
+``image/png``. Text outputs, including glued numbers, are still compared, by
+the numeric rule of ``tools/nbval_tolerance.py`` (the README's "Comparing
+notebook outputs"): the text around the numbers exactly, integers exactly,
+other numbers to 1e-9 relative with a 1e-12 floor, and no signed zeros.
 """
+
+import importlib.util
+from pathlib import Path
 
 import nbval.plugin
 
@@ -20,3 +26,14 @@ def _init_skipping_glued_images(self, *args, **kwargs):
 
 
 nbval.plugin.IPyNbFile.__init__ = _init_skipping_glued_images
+
+
+def _load_tolerance():
+    path = Path(__file__).resolve().parent.parent / "tools" / "nbval_tolerance.py"
+    spec = importlib.util.spec_from_file_location("nbval_tolerance", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_load_tolerance().install()

@@ -51,6 +51,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from test_scenarios import invalid_specs, valid_specs
+from tiers import skip_module_unless
 
 import formation_lib as fl
 from formation_lib.metrics import follower_metrics
@@ -59,9 +60,8 @@ ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_engine_runner.mjs"
 NODE = shutil.which("node") or shutil.which("nodejs")
 
-if NODE is None and os.environ.get("CI", "").lower() != "true":
-    pytest.skip("node is not installed (the engine cross-check needs Node 18+; "
-                "Debian: apt-get install nodejs)", allow_module_level=True)
+skip_module_unless(NODE, "node is not installed (the engine cross-check needs Node 18+; "
+                   "Debian: apt-get install nodejs)")
 
 SIGNAL_TOL = 1e-9
 METRIC_RTOL = 1e-9

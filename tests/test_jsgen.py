@@ -14,21 +14,21 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from tiers import IN_CI
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import jsgen  # noqa: E402
 
 NODE = shutil.which("node") or shutil.which("nodejs")
-NEED_NODE = pytest.mark.skipif(NODE is None and os.environ.get("CI", "").lower() != "true",
-                               reason="node is not installed")
+#: Skips locally without Node.js; in CI the tests run (and fail without it).
+NEED_NODE = pytest.mark.skipif(NODE is None and not IN_CI, reason="node is not installed")
 
 
 def test_generated_modules_are_up_to_date():

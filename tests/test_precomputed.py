@@ -90,3 +90,45 @@ def test_scaled_uncertainty():
     assert pc.scaled_uncertainty(pc.UNCERTAINTY, 10.0).c_model_spread == 0.9
     with pytest.raises(ParameterError, match="factor"):
         pc.scaled_uncertainty(pc.UNCERTAINTY, -1.0)
+
+
+def test_digests_cover_every_module_a_study_imports():
+    """Every module of the package loaded while a study computes enters the digests."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from formation_lib.studies import precomputed as pc\n"
+        "p = pc.STUDIES['ch5-4-tuning'].params\n"
+        "problems = pc._problems(p)\n"
+        "problems['ISM'].evaluate_gains([pc.tu.THESIS_GAINS['ism']])\n"
+        "pc._run_mc(pc._base(p['dt']), {**p, 'record_every': 50}, pc.UNCERTAINTY, 2, 0)\n"
+        "print('\\n'.join(sorted(m.__file__ for n, m in sys.modules.items()\n"
+        "      if n.startswith('formation_lib') and getattr(m, '__file__', None))))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout.split()
+    covered = {str(p) for p in pc.code_files()} | {pc.__file__}
+    loaded = set(out)
+    missing = sorted(loaded - covered)
+    assert not missing, f"modules a study loads but its digest ignores: {missing}"
+    for name in ("model.py", "signals.py", "user_laws.py", "_kernel.py", "metrics.py"):
+        assert any(p.name == name for p in pc.code_files()), name
+
+
+@pytest.mark.parametrize("name", sorted(pc.STUDIES))
+def test_a_sample_of_each_study_recomputes_at_tolerance(name):
+    """The stored numbers are this machine's numbers too (the digest checks only the code)."""
+    wrong = pc.recheck(name)
+    assert not wrong, "\n".join(wrong[:20])
+
+
+def test_recheck_sees_a_changed_number(monkeypatch):
+    """recheck compares something: a stored optimum moved by 1e-6 relative is reported."""
+    problem, res = pc.continuous_tuning()
+    moved = tu.TuningResult(res.gains, res.cost, res.itae * (1 + 1e-6), res.effort, res.nfev,
+                            res.history_gains, res.history_itae, res.history_effort,
+                            res.history_ok, res.effort_weight)
+    monkeypatch.setattr(pc, "continuous_tuning", lambda name="": (problem, moved))
+    wrong = pc.recheck("ch5-4-continuous")
+    assert len(wrong) == 1 and "itae" in wrong[0]

@@ -117,7 +117,8 @@ def test_plot_layouts_and_bad_layout(chain):
 
 
 def test_to_pandas_long_format(chain):
-    pd = pytest.importorskip("pandas")
+    import pandas as pd  # a test dependency (requirements.txt); the package does not need it
+
     df = chain.to_pandas()
     assert isinstance(df, pd.DataFrame)
     assert len(df) == len(chain.t) * len(chain.robots)

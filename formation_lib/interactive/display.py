@@ -19,8 +19,16 @@ __all__ = [
     "convergence_summary",
     "scenario_markdown",
     "format_number",
+    "stable_format",
+    "rounded",
+    "bounded_by",
+    "zero_to_rounding",
     "METRIC_COLUMNS",
 ]
+
+#: How far a value may move (relative) without its displayed digits changing: the
+#: notebook tier's tolerance (README, "Comparing notebook outputs").
+DISPLAY_RTOL = 1e-9
 
 
 def format_number(x: float | None, digits: int = 4) -> str:
@@ -30,6 +38,156 @@ def format_number(x: float | None, digits: int = 4) -> str:
     if not math.isfinite(x):
         return str(x)
     return f"{x:.{digits}g}"
+
+
+def rounded(x: Any, decimals: int) -> Any:
+    """``numpy.round(x, decimals)`` without signed zeros.
+
+    A value that rounds to zero from below prints as ``-0.0`` (``-0.000`` at three
+    decimals): a rounding artefact, not a result, and never shown on a page.
+
+    Parameters
+    ----------
+    x : float or array_like
+        The value(s), in any unit.
+    decimals : int
+        Decimals kept.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The rounded value(s), with every zero positive.
+
+    Examples
+    --------
+    >>> rounded(-1e-12, 6), list(rounded([-0.0004, 0.5], 3))
+    (0.0, [0.0, 0.5])
+    """
+    import numpy as np
+
+    out = np.round(x, decimals) + 0.0          # -0.0 + 0.0 is +0.0
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def stable_format(x: float, spec: str, rtol: float = DISPLAY_RTOL) -> str:
+    """``format(x, spec)``, refused when the digits shown could differ on another machine.
+
+    A value that sits within ``rtol`` (relative) of a rounding boundary of ``spec`` would
+    print differently after a last-bit change (another BLAS, CPU target or libm): the
+    page would then depend on the machine. Such a value raises instead of printing.
+    Signed zeros print as zeros.
+
+    Parameters
+    ----------
+    x : float
+        The value, in any unit.
+    spec : str
+        A format specification (``".3f"``, ``"+.6f"``, ``".2e"``).
+    rtol : float, optional
+        Relative perturbation (dimensionless) the digits must survive; default 1e-9.
+
+    Returns
+    -------
+    str
+        The formatted value.
+
+    Raises
+    ------
+    ValueError
+        When ``x * (1 - rtol)`` and ``x * (1 + rtol)`` format differently.
+
+    Examples
+    --------
+    >>> stable_format(-1e-12, "+.6f")
+    '+0.000000'
+    >>> stable_format(0.1234, ".2f")
+    '0.12'
+    """
+    def show(v: float) -> str:
+        text = format(v, spec)
+        if text.startswith("-") and not any(c in text[1:] for c in "123456789"):
+            text = format(0.0, spec)        # a negative value that rounds to zero
+        return text
+
+    x = float(x)
+    low, high = show(x * (1 - rtol)), show(x * (1 + rtol))
+    if low != high or show(x) != low:
+        raise ValueError(f"{x!r} sits on a rounding boundary of the format {spec!r} "
+                         f"({low} against {high} within {rtol:g} relative): show fewer or "
+                         "more digits")
+    return show(x)
+
+
+def bounded_by(x: float, bound: float, what: str = "value") -> float:
+    """``bound``, after checking ``|x| < bound``: a round-off value glued as a bound.
+
+    A value that is zero up to rounding (1e-15 here, 4e-16 on another machine) is
+    not a result; the page states a bound it is below ("below 1e-12 m"). The check
+    is the claim: it fails loudly when the value is not below the stated bound.
+
+    Parameters
+    ----------
+    x : float
+        The value, in its own unit.
+    bound : float
+        The stated bound, in the same unit, > 0.
+    what : str, optional
+        What the value is, for the error message.
+
+    Returns
+    -------
+    float
+        ``bound``.
+
+    Raises
+    ------
+    ValueError
+        When ``|x| >= bound`` (or ``x`` is not finite, or ``bound <= 0``).
+
+    Examples
+    --------
+    >>> bounded_by(3.1e-15, 1e-12)
+    1e-12
+    """
+    x, bound = float(x), float(bound)
+    if not bound > 0:
+        raise ValueError(f"bound must be > 0, got {bound!r}")
+    if not (math.isfinite(x) and abs(x) < bound):
+        raise ValueError(f"{what} = {x!r} is not below the stated bound {bound:g}")
+    return bound
+
+
+def zero_to_rounding(x: float, atol: float = 1e-12, what: str = "value") -> float:
+    """``0.0``, after checking ``|x| <= atol``: a value the mathematics says is zero.
+
+    Parameters
+    ----------
+    x : float
+        The value, in its own unit.
+    atol : float, optional
+        The largest round-off accepted, same unit; default 1e-12.
+    what : str, optional
+        What the value is, for the error message.
+
+    Returns
+    -------
+    float
+        ``0.0``.
+
+    Raises
+    ------
+    ValueError
+        When ``|x| > atol`` or ``x`` is not finite.
+
+    Examples
+    --------
+    >>> zero_to_rounding(-2.2e-16)
+    0.0
+    """
+    x = float(x)
+    if not (math.isfinite(x) and abs(x) <= atol):
+        raise ValueError(f"{what} = {x!r} is not zero to rounding (|x| > {atol:g})")
+    return 0.0
 
 
 #: Columns of the metrics table: (header, path into follower_metrics' entry).

@@ -8,9 +8,9 @@ formation_lib.studies.precomputed``), and the notebooks load their results from
 ``formation_lib/studies/data/<name>.npz``.
 
 Each file records a *digest* of what it came from: its parameters, the source text of every
-module that can change its numbers (the kernel and laws, the simulator, the scenario
-schema, the scenario files, the Monte Carlo and tuning modules) and the source of the
-functions below that compute it. :func:`stale` recomputes
+module its computation can import (:func:`code_files`: the kernel and laws, the simulator,
+the scenario schema, ..., found by following the imports), the scenario files, and the
+source of the functions below that compute it. :func:`stale` recomputes
 the digests, which costs nothing compared with recomputing the data, and a unit test fails
 when a file no longer matches its code: rerun ``make studies-data``.
 
@@ -18,7 +18,7 @@ Examples
 --------
 >>> from formation_lib.studies import precomputed
 >>> sorted(precomputed.STUDIES)
-['ch5-2-levels', 'ch5-2-monte-carlo', 'ch5-4-tuning']
+['ch5-2-levels', 'ch5-2-monte-carlo', 'ch5-4-continuous', 'ch5-4-tuning']
 >>> mcr = precomputed.monte_carlo("ch5-2-monte-carlo")
 >>> mcr.n_runs, mcr.followers
 (150, ('ISM', 'PID', 'BS'))
@@ -43,16 +43,77 @@ from . import tuning as tu
 
 __all__ = ["STUDIES", "DATA_DIR", "Study", "digest", "stale", "load", "compute",
            "monte_carlo", "monte_carlo_levels", "tuning_study", "TuningStudy",
-           "UNCERTAINTY", "CONTROLLER_KIND", "scaled_uncertainty"]
+           "UNCERTAINTY", "CONTROLLER_KIND", "scaled_uncertainty", "code_files",
+           "continuous_tuning", "recheck"]
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 _PACKAGE = Path(__file__).resolve().parent.parent
 
-#: Source files whose text enters every digest (relative to the package): everything that
-#: can change a simulated number.
-CODE_FILES = ("_laws.py", "_kernel.py", "_batch_kernel.py", "simulator.py", "scenario.py",
-              "controllers.py", "motions.py", "realism.py", "metrics.py", "kinematics.py",
-              "geometry.py", "errors.py", "studies/montecarlo.py", "studies/tuning.py")
+#: Where the import closure of the digests starts: the modules a study computes through.
+DIGEST_ROOTS = ("studies/montecarlo.py", "studies/tuning.py")
+
+
+def _module_file(dotted: str) -> Path | None:
+    path = _PACKAGE.joinpath(*dotted.split(".")) if dotted else _PACKAGE
+    if path.with_suffix(".py").is_file():
+        return path.with_suffix(".py")
+    if (path / "__init__.py").is_file():
+        return path / "__init__.py"
+    return None
+
+
+def _imports(path: Path) -> set[Path]:
+    """The package's modules that ``path`` imports anywhere (module, function or
+    ``TYPE_CHECKING`` level): an import inside a function can change a number too."""
+    import ast
+
+    rel = path.relative_to(_PACKAGE).with_suffix("").parts
+    package = list(rel[:-1])                  # the package a relative import starts from
+    found: set[Path] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - (node.level - 1)]
+                module = ".".join(base + ([node.module] if node.module else []))
+            elif node.module and node.module.split(".")[0] == "formation_lib":
+                module = node.module.partition(".")[2]
+            else:
+                continue
+            for candidate in [module] + [f"{module}.{a.name}".lstrip(".") for a in node.names]:
+                target = _module_file(candidate)
+                if target is not None:
+                    found.add(target)
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.split(".")[0] == "formation_lib":
+                    target = _module_file(alias.name.partition(".")[2])
+                    if target is not None:
+                        found.add(target)
+    return found
+
+
+def code_files() -> tuple[Path, ...]:
+    """Every source file whose text enters the digests, sorted.
+
+    The closure, over imports, of :data:`DIGEST_ROOTS`: every module of the package that
+    a study's computation can import, with the ``__init__`` of every package on the way
+    (found from the sources, so a new import enters the digest by itself), less this module, whose study functions enter by their own source.
+    """
+    seen: set[Path] = set()
+    todo = [_PACKAGE / root for root in DIGEST_ROOTS]
+    while todo:
+        path = todo.pop()
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_imports(path) - seen)
+            # Importing a module runs its packages' __init__ first, and what they import.
+            for package in path.relative_to(_PACKAGE).parents:
+                init = _PACKAGE / package / "__init__.py"
+                if init not in seen:
+                    todo.append(init)
+    seen.discard(Path(__file__).resolve())
+    return tuple(sorted(seen))
+
 
 #: The uncertainty of chapter 5's Monte Carlo comparisons (section 5.2).
 UNCERTAINTY = mc.Uncertainty(position_spread=0.3, heading_spread=0.3, c_model_spread=0.2,
@@ -150,6 +211,25 @@ def _compute_levels(params: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
+def _optimum_arrays(o: tu.TuningResult, pre: str) -> dict[str, np.ndarray]:
+    out = {pre + "gain_names": np.asarray(list(o.gains), dtype=str),
+           pre + "gain_values": np.asarray(list(o.gains.values()), dtype=float),
+           pre + "scores": np.asarray([o.cost, o.itae, o.effort, o.nfev], dtype=float)}
+    for key in ("history_gains", "history_itae", "history_effort", "history_ok"):
+        out[pre + key] = np.asarray(getattr(o, key))
+    return out
+
+
+def _optimum_from(arrays: Mapping[str, np.ndarray], pre: str, weight: float) -> tu.TuningResult:
+    names = [str(k) for k in arrays[pre + "gain_names"]]
+    cost, itae, effort, nfev = arrays[pre + "scores"]
+    return tu.TuningResult(
+        dict(zip(names, (float(v) for v in arrays[pre + "gain_values"]))),
+        float(cost), float(itae), float(effort), int(nfev),
+        arrays[pre + "history_gains"], arrays[pre + "history_itae"],
+        arrays[pre + "history_effort"], arrays[pre + "history_ok"].astype(bool), float(weight))
+
+
 def _problems(params: Mapping[str, Any]) -> dict[str, tu.TuningProblem]:
     base = _base(params["dt"]).replace(**mc.robot_profile(rate=params["rate"]))
     return {n: tu.TuningProblem(base, n, effort=params["effort"]) for n in CONTROLLER_KIND}
@@ -166,12 +246,7 @@ def _compute_tuning(params: Mapping[str, Any]) -> dict[str, np.ndarray]:
         for key in ("gains", "itae", "effort", "front"):
             out[f"sweep/{n}/{key}"] = np.asarray(getattr(sw, key))
         for j, o in enumerate(sw.optima):
-            pre = f"optimum/{n}/{j}/"
-            out[pre + "gain_names"] = np.asarray(list(o.gains), dtype=str)
-            out[pre + "gain_values"] = np.asarray(list(o.gains.values()), dtype=float)
-            out[pre + "scores"] = np.asarray([o.cost, o.itae, o.effort, o.nfev], dtype=float)
-            for key in ("history_gains", "history_itae", "history_effort", "history_ok"):
-                out[pre + key] = np.asarray(getattr(o, key))
+            out.update(_optimum_arrays(o, f"optimum/{n}/{j}/"))
         smooth[n] = sw.optima[params["robust_weight_index"]].gains
     plain = _base(params["dt"])
     tuned = plain
@@ -183,8 +258,21 @@ def _compute_tuning(params: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
+def _continuous_problem(params: Mapping[str, Any]) -> tu.TuningProblem:
+    base = _base(params["dt"]).replace(**mc.robot_profile(rate=params["rate"]))
+    return tu.TuningProblem(base, params["follower"], effort=params["effort"])
+
+
+def _compute_continuous(params: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    res = tu.optimise(_continuous_problem(params), maxiter=params["maxiter"],
+                      popsize=params["popsize"], seed=params["seed"],
+                      x0=tu.THESIS_GAINS[CONTROLLER_KIND[params["follower"]]])
+    return _optimum_arrays(res, "optimum/")
+
+
 #: Functions every study's computation goes through (their source enters each digest).
-_HELPERS = (_base, scaled_uncertainty, _mc_arrays, _run_mc, _problems)
+_HELPERS = (_base, scaled_uncertainty, _mc_arrays, _run_mc, _problems, _optimum_arrays,
+            _continuous_problem)
 
 STUDIES: dict[str, Study] = {
     s.name: s for s in (
@@ -204,6 +292,13 @@ STUDIES: dict[str, Study] = {
                "popsize": 5, "seed": 1, "robust_weight_index": 1, "n_mc": 40,
                "mc_seed": 2024, "record_every": 5, "uncertainty": asdict(UNCERTAINTY)},
               _compute_tuning),
+        # Section 5.4's last tuning: the ISM in continuous time (no sampling, no limits).
+        # A differential evolution depends on every bit of every cost it compares, so it
+        # runs here, once, and the notebook shows its stored result.
+        Study("ch5-4-continuous",
+              {"scenario": "analysis-fixed", "dt": 0.002, "rate": None, "follower": "ISM",
+               "effort": "wheel_variation", "maxiter": 5, "popsize": 5, "seed": 1},
+              _compute_continuous),
     )
 }
 
@@ -227,7 +322,7 @@ def digest(name: str) -> str:
 
     for func in (study.compute, *_HELPERS):
         h.update(inspect.getsource(func).encode())
-    files = [_PACKAGE / f for f in CODE_FILES]
+    files = list(code_files())
     files += sorted((_PACKAGE / "scenarios").glob("*.toml"))
     for path in files:
         h.update(path.relative_to(_PACKAGE).as_posix().encode())
@@ -319,23 +414,122 @@ def tuning_study(name: str = "ch5-4-tuning") -> TuningStudy:
     problems = _problems(params)
     sweeps = {}
     for n in CONTROLLER_KIND:
-        optima = []
-        for j, w in enumerate(arrays["weights"]):
-            pre = f"optimum/{n}/{j}/"
-            names = [str(k) for k in arrays[pre + "gain_names"]]
-            cost, itae, effort, nfev = arrays[pre + "scores"]
-            optima.append(tu.TuningResult(
-                dict(zip(names, (float(v) for v in arrays[pre + "gain_values"]))),
-                float(cost), float(itae), float(effort), int(nfev),
-                arrays[pre + "history_gains"], arrays[pre + "history_itae"],
-                arrays[pre + "history_effort"], arrays[pre + "history_ok"].astype(bool),
-                float(w)))
+        optima = [_optimum_from(arrays, f"optimum/{n}/{j}/", float(w))
+                  for j, w in enumerate(arrays["weights"])]
         pre = f"sweep/{n}/"
         sweeps[n] = tu.ParetoSweep(tuple(float(w) for w in arrays["weights"]), tuple(optima),
                                    arrays[pre + "gains"], arrays[pre + "itae"],
                                    arrays[pre + "effort"], arrays[pre + "front"].astype(bool))
     mcs = {label: _mc_from(arrays, prefix=f"mc-{label}/") for label in ("thesis", "tuned")}
     return TuningStudy(problems, sweeps, mcs, params)
+
+
+def continuous_tuning(name: str = "ch5-4-continuous") -> tuple[tu.TuningProblem,
+                                                                tu.TuningResult]:
+    """The precomputed continuous-time tuning of section 5.4: its problem and its result."""
+    arrays = load(name)
+    params = dict(_study(name).params)
+    return _continuous_problem(params), _optimum_from(arrays, "optimum/", 0.0)
+
+
+# --------------------------------------------------------------------------- recheck
+
+#: Tolerance of :func:`recheck`: a recomputed number agrees with the stored one to this
+#: relative tolerance, with an absolute floor (the notebook tier's rule, README).
+RECHECK_RTOL, RECHECK_ATOL = 1e-9, 1e-12
+
+
+def _close(stored: float, fresh: float) -> bool:
+    if np.isnan(stored) or np.isnan(fresh):
+        return bool(np.isnan(stored) and np.isnan(fresh))
+    return abs(stored - fresh) <= max(RECHECK_RTOL * max(abs(stored), abs(fresh)),
+                                      RECHECK_ATOL)
+
+
+def _recheck_mc(base, params: Mapping[str, Any], uncertainty: mc.Uncertainty, n_runs: int,
+                seed: int, stored: mc.MonteCarloResult, members: Sequence[int],
+                label: str) -> list[str]:
+    from ..simulator import simulate_batch
+
+    scenarios, _ = mc.sample_scenarios(base, uncertainty, n_runs, seed,
+                                       mc.robot_profile(rate=params["rate"]))
+    band = {k: params[k] for k in ("tol", "mode") if k in params}
+    wrong = []
+    for name in stored.followers:
+        batch = simulate_batch([mc.single_follower(scenarios[m], name) for m in members],
+                               record_every=params["record_every"])
+        fresh = mc.batch_metrics(batch, **band)[name]
+        for j, m in enumerate(members):
+            for key, values in stored.metrics[name].items():
+                # A convergence time is a sample time: it may move by one recorded step.
+                step = params["dt"] * params["record_every"] if key.startswith("t_conv") else 0
+                a, b = float(values[m]), float(fresh[key][j])
+                if not (_close(a, b) or (step and abs(a - b) <= step + 1e-12)):
+                    wrong.append(f"{label} run {m} {name} {key}: stored {a!r}, now {b!r}")
+    return wrong
+
+
+def recheck(name: str, members: Sequence[int] = (0, -1)) -> list[str]:
+    """Recompute a sample of a stored study on this machine; the disagreements.
+
+    The digest (:func:`stale`) says whether the *code* changed; this says whether the
+    *machine* computes the same numbers (another BLAS, CPU target or libm): it reruns
+    the Monte Carlo members ``members`` of every comparison and re-evaluates every stored
+    optimum, and compares them with the stored numbers at :data:`RECHECK_RTOL`
+    (floor :data:`RECHECK_ATOL`; a convergence time within one recorded step).
+
+    Parameters
+    ----------
+    name : str
+        A study of :data:`STUDIES`.
+    members : sequence of int, optional
+        Monte Carlo runs to recompute (negative indices count from the end).
+
+    Returns
+    -------
+    list of str
+        One line per disagreeing number; empty when the sample agrees.
+    """
+    study = _study(name)
+    p = study.params
+    if name == "ch5-4-continuous":
+        problem, res = continuous_tuning(name)
+        ev = problem.evaluate_gains([res.gains])
+        return [f"{name} {k}: stored {a!r}, now {b!r}"
+                for k, a, b in (("itae", res.itae, float(ev.itae[0])),
+                                ("effort", res.effort, float(ev.effort[0])))
+                if not _close(a, b)]
+    if name == "ch5-4-tuning":
+        ts = tuning_study(name)
+        wrong = []
+        for n, sw in ts.sweeps.items():
+            for o in sw.optima:
+                ev = ts.problems[n].evaluate_gains([o.gains])
+                for k, a, b in (("itae", o.itae, float(ev.itae[0])),
+                                ("effort", o.effort, float(ev.effort[0]))):
+                    if not _close(a, b):
+                        wrong.append(f"{name} {n} w={o.effort_weight:g} {k}: stored {a!r}, "
+                                     f"now {b!r}")
+        plain = _base(p["dt"])
+        tuned = plain
+        for n in CONTROLLER_KIND:
+            gains = ts.sweeps[n].optima[p["robust_weight_index"]].gains
+            tuned = tuned.with_follower(n, controller=ts.problems[n].controller(gains))
+        for label, sc in (("thesis", plain), ("tuned", tuned)):
+            idx = [m % p["n_mc"] for m in members]
+            wrong += _recheck_mc(sc, p, UNCERTAINTY, p["n_mc"], p["mc_seed"],
+                                 ts.monte_carlo[label], idx, f"{name} mc-{label}")
+        return wrong
+    idx = [m % p["n_runs"] for m in members]
+    if name == "ch5-2-levels":
+        levels = monte_carlo_levels(name)
+        wrong = []
+        for s_, res in levels.items():
+            wrong += _recheck_mc(_base(p["dt"]), p, scaled_uncertainty(UNCERTAINTY, s_),
+                                 p["n_runs"], p["seed"], res, idx, f"{name} level {s_:g}")
+        return wrong
+    return _recheck_mc(_base(p["dt"]), p, UNCERTAINTY, p["n_runs"], p["seed"],
+                       monte_carlo(name), idx, name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -30,13 +30,13 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
+from tiers import IN_CI, require  # noqa: F401 - the browser tests take both from here
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 FIXTURES = HERE / "fixtures"
 #: The built book under test (``make book`` writes it here); ``$BOOK_HTML`` names another build.
 BOOK_HTML = Path(os.environ.get("BOOK_HTML") or ROOT / "_build" / "html")
-IN_CI = os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
 
 #: Flags for a headless, quiet Chromium on a machine with a closed network: no sandbox (root),
 #: no GPU, none of Chromium's own background connections, no host name but localhost resolves.
@@ -58,14 +58,6 @@ LOCAL_HOSTS = {"127.0.0.1", "localhost", "::1", "[::1]"}
 ROUND_TRIPS: dict[str, list[float]] = {}
 #: Seconds from a dashboard's first byte to its first control, printed at the end of the run.
 TIME_TO_CONTROLS: dict[str, float] = {}
-
-
-def require(ok: object, reason: str) -> None:
-    """Skip (locally) or fail (under ``CI=true``) when a prerequisite is missing."""
-    if not ok:
-        if IN_CI:
-            pytest.fail(f"{reason} (CI=true: the browser tests must run)", pytrace=False)
-        pytest.skip(reason)
 
 
 def chromium_path() -> str | None:
@@ -160,7 +152,7 @@ def new_page(browser):
                                   service_workers="block")
         contexts.append(ctx)
         page = ctx.new_page()
-        page.set_default_timeout(30_000)
+        page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
         return page, PageProbe().attach(page)
 
     yield _new

@@ -128,7 +128,7 @@ def play_animations(page) -> int:
         handle = img.element_handle()
         page.wait_for_function(
             "([img, slider, src, value]) => img.src !== src || slider.value !== value",
-            arg=[handle, slider.element_handle(), before[0], before[1]], timeout=10_000)
+            arg=[handle, slider.element_handle(), before[0], before[1]], timeout=60_000)
         player.locator("button[title='Pause']").click()
     return n
 
@@ -171,7 +171,7 @@ def test_fixture_page_exercises_every_check(new_page, fixture_book):
         assert page.locator(".widget-subarea .widget-slider").count() == 1
         assert "static widget state" in page.locator(".widget-subarea .widget-html").inner_text()
         # its label "gain $k$" typeset by MathJax 3 through the MathJax 2 Hub shim
-        page.wait_for_selector(".widget-subarea .widget-label mjx-container", timeout=10_000)
+        page.wait_for_selector(".widget-subarea .widget-label mjx-container", timeout=60_000)
     assert report.math["total"] >= 3 and report.math["containers"] >= report.math["total"]
     assert report.widgets["state"] and report.widgets["expected"] >= 1
     assert report.images >= 2          # the figure and the animation's frame

@@ -14,9 +14,10 @@ import sys
 from types import SimpleNamespace
 
 import pytest
-from browser_support import IN_CI, ROOT
+from browser_support import ROOT
 from docutils import nodes
 from docutils.utils import new_document
+from tiers import require
 
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
 import live_panels  # noqa: E402
@@ -152,10 +153,7 @@ def _random_values(controls, rng: random.Random) -> dict:
 def test_javascript_applies_the_same_mapping_as_python():
     """common.mjs applyValues and panel.apply_values give the same scenario JSON, bit for bit,
     on every chapter-4 panel and 40 random slider settings each."""
-    if NODE is None:
-        if IN_CI:
-            pytest.fail("node is required in CI (Debian's nodejs)")
-        pytest.skip("node not found")
+    require(NODE, "node not found (Debian's nodejs)")
     rng = random.Random(20261217)
     cases = []
     for scenario, followers in PANELS:
