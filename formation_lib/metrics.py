@@ -31,8 +31,19 @@ import numpy as np
 from .errors import ParameterError
 
 __all__ = ["IndexSet", "performance_indices", "convergence_time", "control_effort",
-           "chattering", "follower_metrics", "metrics_table", "bearing_band_reference",
-           "DEFAULT_TOLERANCE"]
+           "chattering", "chatters", "follower_metrics", "metrics_table",
+           "bearing_band_reference", "DEFAULT_TOLERANCE", "CHATTER_MIN_REVERSALS",
+           "CHATTER_MAX_GAP"]
+
+#: The book's one definition of chattering (:func:`chatters`): at least this many slope
+#: reversals (three oscillation periods) ...
+CHATTER_MIN_REVERSALS = 6
+#: ... each within this many seconds of the previous one (an oscillation at 20 Hz or
+#: faster). The thesis' three continuous closed loops have no mode near it (the PID's only
+#: oscillatory mode turns at about 1.6 rad/s, a period near 4 s): only a switching or a
+#: sampled law oscillates that fast, while a transient passed down a chain reverses its
+#: slope a few times at the loops' own, slower rates.
+CHATTER_MAX_GAP = 0.025
 
 DEFAULT_TOLERANCE = 0.0066
 
@@ -179,6 +190,77 @@ def chattering(t, w, t_start: float = 0.0, rel_threshold: float = 1e-6,
     d = d[np.abs(d) > threshold]
     rev = int(np.count_nonzero(np.sign(d[1:]) != np.sign(d[:-1]))) if len(d) > 1 else 0
     return {"total_variation": float(np.sum(np.abs(np.diff(w)))), "reversals": rev}
+
+
+def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
+             min_reversals: int = CHATTER_MIN_REVERSALS, max_gap: float = CHATTER_MAX_GAP,
+             rel_threshold: float = 1e-6, abs_threshold: float = 1e-9) -> dict:
+    """Whether a control signal chatters in a window: the book's one definition.
+
+    A signal chatters when, within ``window``, its deviation from ``reference`` (the
+    smooth value it would have in formation, so that the path's own turns never count)
+    reverses its slope at least ``min_reversals`` times in a row with at most ``max_gap``
+    seconds between consecutive reversals: a sustained oscillation at ``1 / (2 max_gap)``
+    Hz or faster. Increments below the thresholds of :func:`chattering` do not count.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Times (s).
+    w : array_like, shape (n,)
+        The signal, usually the turn rate omega (rad/s).
+    window : (float, float), optional
+        ``(start, end)`` in s, both included; default the whole signal.
+    reference : array_like, shape (n,), optional
+        The smooth value ``w`` is compared with, same unit (default 0).
+    min_reversals : int, optional
+        Reversals that make an oscillation (default :data:`CHATTER_MIN_REVERSALS`).
+    max_gap : float, optional
+        Largest time between consecutive reversals of one oscillation, s (default
+        :data:`CHATTER_MAX_GAP`).
+    rel_threshold, abs_threshold : float, optional
+        As in :func:`chattering`.
+
+    Returns
+    -------
+    dict
+        ``chatters`` (bool), ``burst`` (the most reversals in one run of reversals at most
+        ``max_gap`` apart), ``reversals`` (all slope reversals in the window),
+        ``window`` (s).
+    """
+    t = np.asarray(t, dtype=float)
+    w = np.asarray(w, dtype=float)
+    if t.shape != w.shape or t.ndim != 1:
+        raise ParameterError(f"t and w must be 1-D arrays of one length, got {t.shape} and "
+                             f"{w.shape}")
+    if reference is not None:
+        w = w - np.asarray(reference, dtype=float)
+    lo, hi = (float(t[0]), float(t[-1])) if window is None and len(t) else \
+        (float(window[0]), float(window[1])) if window is not None else (0.0, 0.0)
+    if window is not None and not hi > lo:
+        raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
+    if not (isinstance(min_reversals, int) and min_reversals >= 1):
+        raise ParameterError(f"min_reversals must be an integer >= 1, got {min_reversals!r}")
+    if not max_gap > 0:
+        raise ParameterError(f"max_gap must be > 0 s, got {max_gap!r}")
+    m = (t >= lo) & (t <= hi)
+    t, w = t[m], w[m]
+    out = {"chatters": False, "burst": 0, "reversals": 0, "window": (lo, hi)}
+    if len(w) < 3:
+        return out
+    d = np.diff(w)
+    threshold = max(rel_threshold * float(np.max(np.abs(w))), abs_threshold)
+    keep = np.abs(d) > threshold
+    d, td = d[keep], t[1:][keep]
+    if len(d) < 2:
+        return out
+    at = td[1:][np.sign(d[1:]) != np.sign(d[:-1])]      # when each reversal happens
+    burst = best = min(len(at), 1)
+    for gap in np.diff(at):
+        burst = burst + 1 if gap <= max_gap else 1
+        best = max(best, burst)
+    out.update(burst=int(best), reversals=int(len(at)), chatters=bool(best >= min_reversals))
+    return out
 
 
 def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desired") -> dict:

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import _laws as law
 from .errors import ParameterError, ScenarioError
-from .metrics import DEFAULT_TOLERANCE, chattering, convergence_time
+from .metrics import DEFAULT_TOLERANCE, chattering, chatters, convergence_time
 from .model import F_inverse, L_matrix
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -304,7 +304,10 @@ def convergence_summary(result: SimulationResult, band_v: float = 0.05,
         ``peak_v``, ``peak_omega`` (m/s, rad/s), ``residual_sigma`` (m),
         ``residual_phi`` (rad) (largest ``|e|`` after ``residual_after``),
         ``reversals`` (slope reversals of omega in ``chatter_window``,
-        :func:`formation_lib.metrics.chattering`).
+        :func:`formation_lib.metrics.chattering`), ``chatter_burst`` and
+        ``chatter_burst_path`` (the longest burst of fast slope reversals of omega's
+        deviation from its formation value, in ``chatter_window`` and over the whole run:
+        :func:`formation_lib.metrics.chatters`, the book's definition of chattering).
     """
     t = result.t
     t_res = t[-1] / 2 if residual_after is None else float(residual_after)
@@ -324,5 +327,8 @@ def convergence_summary(result: SimulationResult, band_v: float = 0.05,
             "residual_sigma": float(np.max(np.abs(s.e_sigma[late]))),
             "residual_phi": float(np.max(np.abs(s.e_phi[late]))),
             "reversals": chattering(t[win], s.omega[win])["reversals"],
+            "chatter_burst": chatters(t, s.omega, tuple(chatter_window),
+                                      reference=ustar[:, 1])["burst"],
+            "chatter_burst_path": chatters(t, s.omega, reference=ustar[:, 1])["burst"],
         }
     return out

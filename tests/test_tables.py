@@ -364,7 +364,7 @@ def test_scan_followers_records_and_the_stated_value(tabs):
 def test_chattering_markdown_layout(runs):
     md = T.chattering_markdown({"a": runs["analysis-fixed"], "b": runs["analysis-variable"]})
     lines = md.strip().splitlines()
-    assert len(lines) == 4 and lines[0].count("|") == 8
+    assert len(lines) == 4 and lines[0].count("|") == 11   # 3 controllers x 3 windows
     assert lines[2].startswith("| a |") and lines[3].startswith("| b |")
 
 
@@ -401,7 +401,7 @@ def test_equivalent_desired_bearings_give_equal_convergence_times():
 
 def _summary(**per_follower):
     keys = ("t_sigma", "t_phi", "t_v", "t_omega", "peak_v", "peak_omega", "residual_sigma",
-            "residual_phi", "reversals")
+            "residual_phi", "reversals", "chatter_burst", "chatter_burst_path")
     return {n: {k: d.get(k, 0.0) for k in keys} for n, d in per_follower.items()}
 
 
@@ -449,15 +449,15 @@ def test_figure_claims_cover_every_section_and_render_once():
         assert {c.controller for c in claims} == {"ISM", "PID", "BS"}, section
         for c in claims:
             assert c.figure.startswith("4.") and c.says
-    s = _summary(F1={"t_sigma": 0.5, "reversals": 7, "residual_sigma": 0.1},
-                 F2={"t_sigma": 0.7, "reversals": 2, "residual_sigma": 0.02},
-                 F3={"t_sigma": 0.6, "reversals": 0, "residual_sigma": 0.01})
+    s = _summary(F1={"t_sigma": 0.5, "chatter_burst_path": 7, "residual_sigma": 0.1},
+                 F2={"t_sigma": 0.7, "chatter_burst_path": 2, "residual_sigma": 0.02},
+                 F3={"t_sigma": 0.6, "chatter_burst_path": 0, "residual_sigma": 0.01})
     sums = {"ISM": s, "PID": s, "BS": s}
     verdicts = T.check_claims(T.FIGURE_CLAIMS["4.4"], sums)
     by_says = {v.claim.says: v for v in verdicts}
     pct = by_says["the distance errors converge with a +-20 % error"]
     assert pct.holds and pct.measured == "largest late separation error: 20 % of sigma_d"
-    assert not by_says["no chattering through the path"].holds        # 7 reversals
+    assert not by_says["no chattering through the path"].holds        # a burst of 7
     assert by_says["some chattering in the angular velocity"].holds
     html = T.claims_html(verdicts)
     assert html.count("<tr>") == 1 + len(verdicts) and "+-20 %" in html

@@ -10,9 +10,11 @@ Nothing is asserted because a run happened to give it.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+from tiers import require
 from scipy.linalg import expm
 
 import formation_lib as fl
@@ -199,7 +201,7 @@ def test_ism_on_its_surface_converges_at_rate_lambda_and_bs_is_then_fastest():
 def test_ism_with_sgn_chatters_at_the_start():
     # eps = 0: on S = 0 the discontinuous law must switch at every integration step
     run = T.run_scenario(_fixed_with(ISM=fl.IntegralSlidingMode(1.0, 7.0, 0.0)))
-    ev = T.claim_chatter_at_start(run, window=(0.0, 0.5)).evidence
+    ev = T.claim_chatter(run, window=(0.0, 0.5)).evidence
     assert ev["ISM"]["chatters"]
 
 
@@ -209,7 +211,7 @@ def test_ism_sampled_at_100_hz_chatters():
     sc = fl.load_scenario("analysis-fixed").replace(sampling={"rate": 100.0})
     ism = sc.follower("ISM").controller
     assert (1 / 100.0) * ism.k / ism.epsilon > 2
-    ev = T.claim_chatter_at_start(T.run_scenario(sc), window=(0.0, 0.5)).evidence
+    ev = T.claim_chatter(T.run_scenario(sc), window=(0.0, 0.5)).evidence
     assert ev["ISM"]["chatters"]
 
 
@@ -220,8 +222,84 @@ def test_continuous_ism_with_boundary_layer_does_not_chatter(builtin):
     ism = res.scenario.follower("ISM").controller
     z = -res.scenario.dt * ism.k / ism.epsilon
     assert 0 < 1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24 < 1
-    ev = T.claim_chatter_at_start(res, window=(0.0, 0.5)).evidence
+    ev = T.claim_chatter(res, window=(0.0, 0.5)).evidence
     assert not ev["ISM"]["chatters"]
+
+
+def test_chattering_is_one_definition_with_its_boundary():
+    """metrics.chatters: six fast reversals chatter, five do not; slow ones never do."""
+    gap = fl.metrics.CHATTER_MAX_GAP
+    n = fl.metrics.CHATTER_MIN_REVERSALS
+
+    def zigzag(reversals, spacing):
+        # a triangle wave with `reversals` slope reversals `spacing` s apart, then flat
+        t = np.arange(0.0, (reversals + 3) * spacing, spacing / 10)
+        k = np.minimum(np.floor(t / spacing), reversals + 1)
+        w = np.where(k % 2 == 0, t - k * spacing, (k + 1) * spacing - t)
+        w[t >= (reversals + 1) * spacing] = w[t < (reversals + 1) * spacing][-1]
+        return t, w
+
+    assert fl.metrics.chatters(*zigzag(n, 0.8 * gap))["chatters"]
+    assert not fl.metrics.chatters(*zigzag(n - 1, 0.8 * gap))["chatters"]
+    slow = fl.metrics.chatters(*zigzag(3 * n, 1.5 * gap))
+    assert slow["reversals"] >= 3 * n - 1 and not slow["chatters"]
+
+
+def test_a_turning_path_is_not_chattering_by_itself():
+    """omega following a smooth reference (the path's turns) never counts."""
+    t = np.linspace(0.0, 20.0, 20001)
+    ref = np.sin(3.0 * t)
+    assert not fl.metrics.chatters(t, ref, reference=ref)["chatters"]
+    assert fl.metrics.chatters(t, ref + 0.01 * np.sign(np.sin(2 * np.pi * 50 * t)),
+                               reference=ref)["chatters"]
+
+
+# ----------------------------------------------------------------------------- thesis quotes
+
+SEED = Path(__file__).resolve().parents[2] / "shared" / "seed"
+
+
+def _thesis_text() -> str:
+    files = sorted(SEED.glob("*.txt")) if SEED.is_dir() else []
+    require(files, f"the thesis text is not at {SEED.name}/ beside the project")
+    return " ".join(" ".join(f.read_text(encoding="utf-8").split()) for f in files)
+
+
+def _normalised(text: str) -> str:
+    return " ".join(text.split())
+
+
+def test_every_claim_quotes_the_thesis_verbatim():
+    text = _thesis_text()
+    quotes = [(k, q.section, q.sentence) for k, q in T.THESIS_QUOTES.items()]
+    quotes += [(c.figure, c.section, c.quote) for cs in T.FIGURE_CLAIMS.values() for c in cs]
+    missing = [(k, sentence) for k, _, sentence in quotes if _normalised(sentence) not in text]
+    assert not missing, f"quotes not found verbatim in the thesis: {missing}"
+
+
+def test_no_quote_is_given_two_sections():
+    sections: dict[str, set[str]] = {}
+    for q in T.THESIS_QUOTES.values():
+        sections.setdefault(q.sentence, set()).add(q.section)
+    for cs in T.FIGURE_CLAIMS.values():
+        for c in cs:
+            sections.setdefault(c.quote, set()).add(c.section)
+    twice = {q: s for q, s in sections.items() if len(s) > 1}
+    assert not twice, twice
+
+
+def test_every_evaluated_claim_carries_its_quote(builtin):
+    checks = T.evaluate_claims(builtin("analysis-fixed"), builtin("analysis-variable"))
+    assert set(checks) == set(T.THESIS_QUOTES) == set(T.CLAIM_LABELS)
+    for key, c in checks.items():
+        assert c.quote == T.THESIS_QUOTES[key].sentence and c.section
+
+
+def test_the_451_chatter_claim_is_about_the_ism_alone(builtin):
+    """Thesis 4.5.1 notices chattering in the ISM only, with no time window."""
+    c = T.evaluate_claims(builtin("analysis-fixed"), builtin("analysis-variable"))["chatter"]
+    assert "ISM" in c.claim and "BS" not in c.claim and "whole run" in c.claim
+    assert c.holds == c.evidence["ISM"]["chatters"]
 
 
 # ----------------------------------------------------------------------------- printed tables

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,9 @@ __all__ = [
     "claim_best_on",
     "claim_ism_best_separation",
     "claim_pid_best_heading",
-    "claim_chatter_at_start",
+    "claim_chatter",
+    "THESIS_QUOTES",
+    "ThesisQuote",
     "claim_rapidity_order",
     "claim_ism_high_start_velocity",
     "evaluate_claims",
@@ -68,19 +70,25 @@ class ClaimCheck:
     Attributes
     ----------
     claim : str
-        The claim, in the thesis' words where possible.
+        What we test, in our words.
     holds : bool
         What our evaluation finds.
     evidence : dict
         The numbers the verdict rests on.
     condition : str
         Under which run / reading it was evaluated.
+    quote : str
+        The thesis' sentence, verbatim (:data:`THESIS_QUOTES`), or "".
+    section : str
+        The thesis section the quote is from (``"4.5.1"``), or "".
     """
 
     claim: str
     holds: bool
     evidence: Mapping[str, Any]
     condition: str = ""
+    quote: str = ""
+    section: str = ""
 
     def summary(self) -> str:
         """One line: verdict and claim."""
@@ -238,35 +246,36 @@ def claim_pid_best_heading(tables: Mapping[str, IndexTable], condition: str = ""
                       {c.claim: c.evidence for c in checks}, condition or source)
 
 
-def claim_chatter_at_start(run: AnalysisRun | SimulationResult | None = None, *,
-                           window: tuple[float, float] = (0.0, 0.5), min_reversals: int = 6,
-                           condition: str = "") -> ClaimCheck:
-    """"Chattering in ISM and BS at t = [0, 0.1 s]": omega oscillates early.
+def claim_chatter(run: AnalysisRun | SimulationResult | None = None, *,
+                  controllers: Sequence[str] = ("ISM",),
+                  window: tuple[float, float] | None = None,
+                  condition: str = "") -> ClaimCheck:
+    """``controllers``' angular velocities chatter in ``window`` (default: the whole run).
 
-    Counts the slope reversals of each follower's omega in ``window``
-    (:func:`formation_lib.metrics.chattering`). A smooth transient of the
-    thesis' closed loops has at most a few: their slowest oscillatory mode
-    (the PID's, about 1.6 rad/s) has a period near 4 s, far longer than the
-    window, and the fast modes are real. ``min_reversals`` (default 6: three
-    oscillation periods) or more is chattering. Holds if ISM and BS chatter.
+    Chattering is the book's one definition, :func:`formation_lib.metrics.chatters`:
+    omega's deviation from its formation value reverses its slope at least
+    :data:`~formation_lib.metrics.CHATTER_MIN_REVERSALS` times in a row, each reversal
+    within :data:`~formation_lib.metrics.CHATTER_MAX_GAP` s of the previous one. A single
+    spike, or a transient at the closed loops' own rates, is not chattering. Holds if every
+    follower named chatters; the evidence holds the verdict of all three.
     """
     run = _as_run(run, "analysis-fixed")
-    t0, t1 = window
-    if not t1 > t0:
+    if window is not None and not window[1] > window[0]:
         raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown or not controllers:
+        raise ParameterError(f"controllers must be some of {CONTROLLERS}, got {controllers!r}")
     ev: dict[str, Any] = {}
     for name in CONTROLLERS:
         if not run.has(name):
             ev[name] = None
             continue
-        res = run.result
-        m = (res.t >= t0) & (res.t <= t1)
-        ch = metrics.chattering(res.t[m], res.input(name)[m, 1])
-        ev[name] = {"reversals": ch["reversals"],
-                    "total_variation": ch["total_variation"],
-                    "chatters": ch["reversals"] >= min_reversals}
-    holds = all(ev[n] is not None and ev[n]["chatters"] for n in ("ISM", "BS"))
-    return ClaimCheck(f"ISM and BS chatter in omega during {t0:g}-{t1:g} s", holds, ev,
+        s = run.result[name]
+        ev[name] = metrics.chatters(run.result.t, s.omega, window,
+                                    reference=s.formation_velocity[:, 1])
+    holds = all(ev[n] is not None and ev[n]["chatters"] for n in controllers)
+    span = "the whole run" if window is None else f"{window[0]:g}-{window[1]:g} s"
+    return ClaimCheck(f"{' and '.join(controllers)} chatter in omega during {span}", holds, ev,
                       condition)
 
 
@@ -319,10 +328,12 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
 
     Keys: ``bs_fastest`` (by response time), ``bs_fastest_each_error`` (the
     other definition of "fastest", :func:`claim_bs_fastest`),
-    ``pid_separation``, ``ism_separation``, ``pid_heading``, ``chatter``,
-    ``rapidity``, ``ism_start_velocity`` (4.5.1 run), and
-    ``bs_fastest_variable``, ``pid_separation_variable``, ``chatter_variable``
-    (4.5.2 run; the thesis' claims of 4.5.2). The table claims use both runs.
+    ``pid_separation``, ``ism_separation`` (Table 4.2), ``pid_heading`` (Table 4.3),
+    ``chatter`` (the ISM, the whole run), ``rapidity``, ``ism_start_velocity`` (4.5.1
+    run), and ``bs_fastest_variable``, ``pid_separation_variable``,
+    ``ism_separation_variable`` (Table 4.4), ``chatter_variable`` (ISM and BS, 0-0.1 s)
+    (4.5.2 run). Each check carries the thesis sentence it tests, verbatim, and its
+    section (:data:`THESIS_QUOTES`).
     ``mode`` is the band of the convergence claims (``"desired"``: 0.66 % of the
     desired value; ``"initial"``: of the initial error).
     """
@@ -330,23 +341,26 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
     variable = _as_run(variable, "analysis-variable")
     tabs = {n: index_table(n, fixed if TABLE_CAPTIONS[n][1] == "analysis-fixed" else variable)
             for n in INDEX_TABLES}
-    return {
+    out = {
         "bs_fastest": claim_bs_fastest(fixed, mode=mode, condition=condition),
         "bs_fastest_each_error": claim_bs_fastest(fixed, mode=mode, definition="each error",
                                                   condition=condition),
         "pid_separation": claim_pid_separation_not_converging(fixed, mode=mode,
                                                               condition=condition),
-        "ism_separation": claim_ism_best_separation(tabs, condition),
+        "ism_separation": claim_ism_best_separation({"4.2": tabs["4.2"]}, condition),
         "pid_heading": claim_pid_best_heading({"4.3": tabs["4.3"]}, condition),
-        "chatter": claim_chatter_at_start(fixed, condition=condition),
+        "chatter": claim_chatter(fixed, controllers=("ISM",), condition=condition),
         "rapidity": claim_rapidity_order(fixed, mode=mode, condition=condition),
         "ism_start_velocity": claim_ism_high_start_velocity(fixed, condition=condition),
         "bs_fastest_variable": claim_bs_fastest(variable, mode=mode, condition=condition),
         "pid_separation_variable": claim_pid_separation_not_converging(variable, mode=mode,
                                                                        condition=condition),
-        "chatter_variable": claim_chatter_at_start(variable, window=(0.0, 0.1),
-                                                   condition=condition),
+        "ism_separation_variable": claim_ism_best_separation({"4.4": tabs["4.4"]}, condition),
+        "chatter_variable": claim_chatter(variable, controllers=("ISM", "BS"),
+                                          window=(0.0, 0.1), condition=condition),
     }
+    return {k: replace(c, quote=THESIS_QUOTES[k].sentence, section=THESIS_QUOTES[k].section)
+            for k, c in out.items()}
 
 
 def standard_conditions() -> dict[str, Variant]:
@@ -357,7 +371,9 @@ def standard_conditions() -> dict[str, Variant]:
     corrected ISM and BS with the printed PID structure in negative feedback
     (``variant="structural"``), a PID that, like the thesis' law, feeds
     forward the leader's ``v_l`` only (the corrected PID also feeds forward the
-    desired point's velocity and ``omega_l``); ``sampled 100 Hz``: the
+    desired point's velocity and ``omega_l``); ``PID rescaled``: that structure with
+    the ``1/c`` of the front-point map restored, the repair chapter 3 shows stable and the
+    closest to the thesis' law; ``sampled 100 Hz``: the
     corrected laws sampled at 100 Hz (zero-order hold); ``ISM S(0)=0``: the ISM
     integral started on the surface; ``phi_d = 4 pi/3``: the 4.5.1 run with the
     desired bearing of the 4.3 circle for all three followers; ``4 pi/3 for
@@ -381,6 +397,10 @@ def standard_conditions() -> dict[str, Variant]:
         "PID v_l only": Variant("PID v_l only", "the printed PID structure in negative "
                                 "feedback: feeds forward v_l only", {
                                     "PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "structural")}),
+        "PID rescaled": Variant("PID rescaled", "the printed PID structure in negative feedback "
+                                "with the 1/c of the front-point map restored (chapter 3's stable "
+                                "repair): feeds forward v_l only", {
+                                    "PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "rescaled")}),
         "sampled 100 Hz": Variant("sampled 100 Hz", "corrected laws, 100 Hz zero-order hold",
                                   sampling_rate=100.0),
         "ISM S(0)=0": Variant("ISM S(0)=0", "corrected laws, ISM started on its surface", {
@@ -411,18 +431,58 @@ def claim_matrix(conditions: Mapping[str, Variant] | None = None
     return out
 
 
+@dataclass(frozen=True)
+class ThesisQuote:
+    """A sentence of the thesis, verbatim, and the section it is in."""
+
+    section: str
+    sentence: str
+
+
+_Q451_TABLES = ("From tables (4.2) and (4.3), it's obvious that the outstanding control is ISM "
+                "when it comes to keeping the desired separation while it's the PID for keeping "
+                "the desired heading angle.")
+_Q452_TIMES = ("The BS converges in less than 1s, ISM converges within 2s while the PID does "
+               "not converge.")
+
+#: The thesis sentence each claim of :func:`evaluate_claims` tests, verbatim (a unit test
+#: finds each in the thesis text), with its section.
+THESIS_QUOTES: dict[str, ThesisQuote] = {
+    "bs_fastest": ThesisQuote("4.5.1", "The BS has the fastest response."),
+    "bs_fastest_each_error": ThesisQuote("4.5.1", "The BS has the fastest response."),
+    "pid_separation": ThesisQuote("4.5.1", "The PID distance error does not converge to zero."),
+    "ism_separation": ThesisQuote("4.5.1", _Q451_TABLES),
+    "pid_heading": ThesisQuote("4.5.1", _Q451_TABLES),
+    "chatter": ThesisQuote("4.5.1", "Some chattering in ISM angular velocity is noticed."),
+    "rapidity": ThesisQuote("4.6", "In terms of rapidity(response time), BS is the fastest then "
+                                   "PID and the slowest is ISM."),
+    "ism_start_velocity": ThesisQuote(
+        "4.6", "In regards to stability, ISM begins with very high velocities compared to the "
+               "PID which is the most stable and BS shows instability but it can be reduced."),
+    "bs_fastest_variable": ThesisQuote("4.5.2", _Q452_TIMES),
+    "pid_separation_variable": ThesisQuote("4.5.2", _Q452_TIMES),
+    "ism_separation_variable": ThesisQuote(
+        "4.5.2", "In regards to the separation the finest control is ISM, the BS performance is "
+                 "acceptable."),
+    "chatter_variable": ThesisQuote(
+        "4.5.2", "Figure(4.32) describes the followers speeds, we can see chattering in ISM and "
+                 "BS at $t = [0, 0.1s]$ and some at $t = 3.5s$ and $t = 5.5s$ otherwise their "
+                 "plots are corresponding."),
+}
+
 #: Short names of the claims of :func:`evaluate_claims`, with the run they are judged on.
 CLAIM_LABELS: dict[str, str] = {
     "bs_fastest": "BS converges fastest (thesis 4.5.1; response time)",
     "bs_fastest_each_error": "BS converges fastest (thesis 4.5.1; each error)",
     "pid_separation": "PID separation does not converge (thesis 4.5.1)",
-    "ism_separation": "ISM best on separation (thesis Tables 4.2, 4.4)",
-    "pid_heading": "PID best on heading (thesis Table 4.3)",
-    "chatter": "ISM and BS chatter, 0-0.5 s (thesis 4.5.1)",
+    "ism_separation": "ISM best on separation (thesis 4.5.1, Table 4.2)",
+    "pid_heading": "PID best on heading (thesis 4.5.1, Table 4.3)",
+    "chatter": "ISM chatters in omega (thesis 4.5.1)",
     "rapidity": "BS fastest, then PID, ISM slowest (thesis 4.6)",
     "ism_start_velocity": "ISM starts faster than PID (thesis 4.6)",
     "bs_fastest_variable": "BS converges fastest (thesis 4.5.2)",
     "pid_separation_variable": "PID separation does not converge (thesis 4.5.2)",
+    "ism_separation_variable": "ISM best on separation (thesis 4.5.2, Table 4.4)",
     "chatter_variable": "ISM and BS chatter, 0-0.1 s (thesis 4.5.2)",
 }
 
@@ -445,28 +505,28 @@ def claim_matrix_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]],
 
 
 def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
-                        windows: Sequence[tuple[float, float]] = ((0.0, 0.1), (0.0, 0.5)),
-                        min_reversals: int = 6) -> str:
-    """Slope reversals of each follower's omega in each window, for several runs.
+                        windows: Sequence[tuple[float, float] | None] = ((0.0, 0.1), (0.0, 0.5),
+                                                                         None)) -> str:
+    """Chattering of each follower's omega in each window, for several runs.
 
-    A Markdown table: one row per run, one column per (controller, window);
-    entries in bold are chattering (``>= min_reversals``, see
-    :func:`claim_chatter_at_start`); "div." marks a diverged follower.
+    A Markdown table: one row per run, one column per (controller, window; ``None`` is the
+    whole run). Each entry is the longest burst of fast slope reversals
+    (:func:`formation_lib.metrics.chatters`); bold: the follower chatters; "div.": it
+    diverged.
     """
-    head = [f"{n} {a:g}-{b:g} s" for n in CONTROLLERS for a, b in windows]
+    def span(w):
+        return "run" if w is None else f"{w[0]:g}-{w[1]:g} s"
+
+    head = [f"{n} {span(w)}" for n in CONTROLLERS for w in windows]
     lines = ["| Run | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
     for label, run in runs.items():
         run = _as_run(run, "analysis-fixed")
+        evs = [claim_chatter(run, controllers=CONTROLLERS, window=w).evidence for w in windows]
         cells = []
-        evs = [claim_chatter_at_start(run, window=w, min_reversals=min_reversals).evidence
-               for w in windows]
         for n in CONTROLLERS:
             for ev in evs:
                 e = ev[n]
-                if e is None:
-                    cells.append("div.")
-                else:
-                    cells.append(f"**{e['reversals']}**" if e["chatters"] else
-                                 str(e["reversals"]))
+                cells.append("div." if e is None else
+                             f"**{e['burst']}**" if e["chatters"] else str(e["burst"]))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -21,10 +21,11 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ..errors import ParameterError
+from ..metrics import CHATTER_MIN_REVERSALS
 from ..scenario import Scenario, load_scenario
 
 __all__ = [
@@ -40,6 +41,7 @@ __all__ = [
     "FigureClaim",
     "ClaimVerdict",
     "FIGURE_CLAIMS",
+    "FIGURE_QUOTES",
     "check_claims",
     "claims_html",
     "analysis_values",
@@ -200,6 +202,10 @@ class FigureClaim:
         ``{label: followers}`` groups reported beside the chain's value.
     reference : float, optional
         A reference the value is compared with in % (the stated sigma_d, m).
+    section : str
+        The thesis section of the sentence (``"4.2.1.1"``).
+    quote : str
+        The thesis' sentence, verbatim (a unit test finds it in the thesis text).
     """
 
     figure: str
@@ -211,6 +217,8 @@ class FigureClaim:
     seconds: bool = True
     detail: Mapping[str, tuple[str, ...]] | None = None
     reference: float | None = None
+    section: str = ""
+    quote: str = ""
 
 
 @dataclass(frozen=True)
@@ -227,7 +235,8 @@ _ERR = ("t_sigma", "t_phi")
 _VEL = ("t_v", "t_omega")
 _IN_BAND = "all errors in the band from {value}"
 _AT_U = "within 0.05 of u* from {value}"
-_REV = "at most {value} slope reversals of omega in the first 0.5 s"
+_REV = ("longest burst of fast slope reversals of omega over the path: {value} "
+        f"(chattering: {CHATTER_MIN_REVERSALS} or more)")
 
 #: The claims of thesis sections 4.2 (line), 4.3 (circle) and 4.4 (figure eight).
 FIGURE_CLAIMS: dict[str, tuple[FigureClaim, ...]] = {
@@ -276,7 +285,7 @@ FIGURE_CLAIMS: dict[str, tuple[FigureClaim, ...]] = {
         FigureClaim("4.23", "velocities approach the leader's around t = 1 s", "PID",
                     _VEL, about(1.0), _AT_U),
         FigureClaim("4.23", "no chattering through the path", "PID",
-                    ("reversals",), below(6), _REV, seconds=False),
+                    ("chatter_burst_path",), below(CHATTER_MIN_REVERSALS), _REV, seconds=False),
         FigureClaim("4.24", "the direction error converges to zero at t = 0.5 s", "PID",
                     ("t_phi",), by(0.5), "bearing errors in the band from {value}"),
         # The thesis states sigma_d = 0.5 m for this run; "+-20 %" is read as 10-30 % of it.
@@ -287,7 +296,8 @@ FIGURE_CLAIMS: dict[str, tuple[FigureClaim, ...]] = {
         FigureClaim("4.26", "velocities converge towards the leader's under 0.3 s", "BS",
                     _VEL, by(0.3), _AT_U),
         FigureClaim("4.26", "some chattering in the angular velocity", "BS",
-                    ("reversals",), above(5), _REV, seconds=False),
+                    ("chatter_burst_path",), above(CHATTER_MIN_REVERSALS - 1), _REV,
+                    seconds=False),
         FigureClaim("4.27", "tracking errors converge to zero at t = 1 s", "BS",
                     _ERR, by(1.0), _IN_BAND),
         FigureClaim("4.27", "with +-0.05 to 0.1 m in the distance error", "BS",
@@ -295,6 +305,55 @@ FIGURE_CLAIMS: dict[str, tuple[FigureClaim, ...]] = {
                     "largest late separation error: {value:.2g} m", seconds=False),
     ),
 }
+
+
+#: The thesis' sentence behind each figure's claims, verbatim, with its section.
+FIGURE_QUOTES: dict[str, tuple[str, str]] = {
+    "4.2": ("4.2.1.1", "From the latter, the followers start with a high linear and angular "
+                       "speeds."),
+    "4.3": ("4.2.1.1", "Figures (4.3) shows respectively the followers heading angle and show "
+                       "that followers tracking errors converge to zero after ($t = 3s$)."),
+    "4.5": ("4.2.2.1", "After ($t=2s$), the followers' velocities achieve constant values."),
+    "4.6": ("4.2.2.1", "Figure (4.6) which depict the direction and distance errors of the "
+                       "followers, respectively, demonstrate how the followers' tracking errors "
+                       "converge to zero after ($t = 2s$)."),
+    "4.8": ("4.2.3.1", "Around $t = 1s$, the followers velocities reach constant values."),
+    "4.9": ("4.2.3.1", "Figure (4.9) which depict the direction and distance errors of the "
+                       "followers, respectively, demonstrate how the followers tracking errors "
+                       "converge to zero within a second."),
+    "4.11": ("4.3.1.1", "The followers's linear and angular velocities starts high and then it "
+                        "converges towards the leader's within 1s (Figure (4.11))."),
+    "4.12": ("4.3.1.1", "Figure (4.12) represents the followers heading angle and show that "
+                        "followers tracking errors converge to zero after ($t = 3s$)."),
+    "4.14": ("4.3.2.1", "After ($t=1s$), the followers' velocities achieve constant values as "
+                        "seen in figure (4.14)."),
+    "4.15": ("4.3.2.1", "Figure (4.15) which depict The direction error of the followers "
+                        "converges to zero in a matter of 0.8s while the distance errors took 6s "
+                        "to be null."),
+    "4.17": ("4.3.3.1", "The linear and angular speeds stabilize at : 0.5s and 1s "
+                        "(figure(4.17)) respectively."),
+    "4.18": ("4.3.3.1", "The followers tracking errors converge to zero at $t = 0.8s$ as seen in "
+                        "figures (4.18)."),
+    "4.20": ("4.4.1.1", "The linear and angular velocities joins the leader's (at $t= 1s$) "
+                        "throughout the path with some disturbance in the angular velocities "
+                        "(figure (4.20))."),
+    "4.21": ("4.4.1.1", "The tracking errors converge to zero ($t = 3s$) (figures (4.21))."),
+    "4.23": ("4.4.2.1", "Figure (4.23) shows that the followers linear and angular velocities "
+                        "approaches the leader's around ($t=1s$) with no chattering through the "
+                        "path."),
+    "4.24": ("4.4.2.1", "The direction error converges to zero at ($t= 0.5s$) with $\\pm 0.05m$ "
+                        "and the distance errors converges with $\\pm 20\\%$ error as shown in "
+                        "figure(4.24)."),
+    "4.26": ("4.4.3.1", "The followers's linear and angular velocities starts high and then it "
+                        "converges towards the leader's under 0.3s with some chattering in "
+                        "angular velocity: Figure (4.26)."),
+    "4.27": ("4.4.3.1", "Figure(4.27): The tracking errors converges to zero at ($t = 1s$) with "
+                        "± 0.05 to $0.1m$ in distance error."),
+}
+
+FIGURE_CLAIMS = {section: tuple(replace(c, section=FIGURE_QUOTES[c.figure][0],
+                                        quote=FIGURE_QUOTES[c.figure][1]) for c in claims)
+                 for section, claims in FIGURE_CLAIMS.items()}
 
 
 def _judge(claim: FigureClaim, summary: Mapping[str, Mapping[str, Any]]) -> ClaimVerdict:
@@ -352,13 +411,17 @@ def claims_html(rows: Sequence[ClaimVerdict | tuple[str, str, str, bool | None]]
                None: ("not comparable", "#555")}
     body = []
     for row in rows:
+        quote = ""
         if isinstance(row, ClaimVerdict):
             fig, says, measured, holds = (row.claim.figure, row.claim.says, row.measured,
                                           row.holds)
+            if row.claim.quote:
+                quote = (f"<br><small>thesis {html.escape(row.claim.section)}: "
+                         f"<q>{html.escape(row.claim.quote)}</q></small>")
         else:
             fig, says, measured, holds = row
         word, col = verdict[holds]
-        body.append(f"<tr><td>{html.escape(fig)}</td><td>{html.escape(says)}</td>"
+        body.append(f"<tr><td>{html.escape(fig)}</td><td>{html.escape(says)}{quote}</td>"
                     f"<td>{html.escape(measured)}</td>"
                     f'<td style="color:{col}"><b>{word}</b></td></tr>')
     return ('<table class="fl-claims"><thead><tr><th>figure</th><th>the thesis says</th>'

@@ -187,6 +187,9 @@ def standard_variants(scenario: Scenario | str = "analysis-fixed") -> list[Varia
                 {"PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "printed")}),
         Variant("PID structural", "the printed structure with negative feedback",
                 {"PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "structural")}),
+        Variant("PID rescaled", "the printed structure with negative feedback and the 1/c of "
+                "the front-point map restored (chapter 3's stable repair; feeds forward v_l "
+                "only)", {"PID": PID(pid.kp, pid.ki, pid.kd, pid.tau, "rescaled")}),
         Variant("BS printed", "thesis (3.40) as printed: sin(phi_d + alpha) in omega_f",
                 {"BS": Backstepping(bs.k1, bs.k2, bs.k3, "printed")}),
         Variant("sampled 100 Hz", "controllers sampled at 100 Hz with zero-order hold "
