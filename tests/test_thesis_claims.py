@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tiers import require
 from scipy.linalg import expm
+from tiers import require
 
 import formation_lib as fl
 from formation_lib import metrics
