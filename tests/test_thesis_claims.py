@@ -425,3 +425,37 @@ def test_analysis_values_quote_the_conditions_the_thesis_prints_for_4_5_1():
     assert (w["vl"], w["wl"]) == (seg[0, 1], seg[0, 2])
     with pytest.raises(fl.ParameterError, match="ISM, PID and BS"):
         T.analysis_values("line-ism")
+
+
+def test_claim_verdict_sentences_follow_the_matrix():
+    def check(holds):
+        return T.ClaimCheck("x", holds, {})
+
+    matrix = {"a": {"k": check(True)}, "b": {"k": check(False)}, "c": {"k": check(True)}}
+    assert T.claim_verdicts(matrix, "k") == {"holds": ["a", "c"], "fails": ["b"]}
+    assert T.claim_verdict_markdown(matrix, "k") == "holds under *a*, *c*; fails under *b*"
+    assert T.claim_verdict_markdown({"a": {"k": check(True)}}, "k") == \
+        "holds under every condition (1)"
+    assert T.claim_verdict_markdown({"a": {"k": check(False)}}, "k").startswith("holds under no")
+    with pytest.raises(fl.ParameterError, match="key must be one of"):
+        T.claim_verdicts(matrix, "nope")
+
+
+def test_variant_effect_reads_the_records():
+    recs = [{"variant": v, "table": t, "controller": c, "log_error": e}
+            for v, t, c, e in (("book", "4.2", "PID", 0.5), ("axle", "4.2", "PID", 0.2),
+                               ("book", "4.2", "ISM", 1.0), ("axle", "4.2", "ISM", 2.0),
+                               ("book", "4.3", "BS", 0.3), ("axle", "4.3", "BS", None),
+                               ("book", "4.4", "BS", 0.1), ("axle", "4.4", "BS", 0.1))]
+    eff = T.variant_effect(recs, "axle")
+    assert eff == {"helps": ["4.2 PID"], "spoils": ["4.2 ISM", "4.3 BS"], "same": ["4.4 BS"],
+                   "best": ["4.2 PID", "4.4 BS"]}
+    with pytest.raises(fl.ParameterError, match="not in the records"):
+        T.variant_effect(recs, "nope")
+
+
+def test_ratio_spread_is_the_worst_factor_either_way():
+    assert T.ratio_spread([0.8, 1.1]) == pytest.approx(1.25)
+    assert T.ratio_spread([2.0, None, 0.9]) == pytest.approx(2.0)
+    assert T.ratio_spread([1.0]) == 1.0
+    assert T.ratio_spread([]) is None and T.ratio_spread([0.0, 1.0]) is None

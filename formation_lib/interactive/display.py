@@ -23,6 +23,7 @@ __all__ = [
     "rounded",
     "bounded_by",
     "zero_to_rounding",
+    "listing",
     "METRIC_COLUMNS",
 ]
 
@@ -188,6 +189,25 @@ def zero_to_rounding(x: float, atol: float = 1e-12, what: str = "value") -> floa
     if not (math.isfinite(x) and abs(x) <= atol):
         raise ValueError(f"{what} = {x!r} is not zero to rounding (|x| > {atol:g})")
     return 0.0
+
+
+def listing(items: Sequence[str], empty: str = "none", conjunction: str = "and") -> str:
+    """Items as an English list ("a", "a and b", "a, b and c"), ``empty`` when there are none.
+
+    A page's list of rows, runs or conditions ("helps 4.2 PID and 4.4 PID") is glued
+    from this, so that the words and the count come from the computation.
+
+    Examples
+    --------
+    >>> listing(["4.2 PID", "4.4 PID", "4.5 BS"]), listing([])
+    ('4.2 PID, 4.4 PID and 4.5 BS', 'none')
+    """
+    items = [str(i) for i in items]
+    if not items:
+        return empty
+    if len(items) == 1:
+        return items[0]
+    return ", ".join(items[:-1]) + f" {conjunction} " + items[-1]
 
 
 #: Columns of the metrics table: (header, path into follower_metrics' entry).

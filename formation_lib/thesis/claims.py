@@ -56,6 +56,8 @@ __all__ = [
     "standard_conditions",
     "claim_matrix",
     "claim_matrix_markdown",
+    "claim_verdicts",
+    "claim_verdict_markdown",
     "CLAIM_LABELS",
 ]
 
@@ -502,6 +504,49 @@ def claim_matrix_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]],
         lines.append(f"| {name} | " + " | ".join("holds" if matrix[c][k].holds else "fails"
                                                   for c in conds) + " |")
     return "\n".join(lines) + "\n"
+
+
+def claim_verdicts(matrix: Mapping[str, Mapping[str, ClaimCheck]], key: str
+                   ) -> dict[str, list[str]]:
+    """Under which conditions one claim of :func:`claim_matrix` holds and fails.
+
+    Parameters
+    ----------
+    matrix : mapping
+        ``{condition: {claim key: ClaimCheck}}`` (:func:`claim_matrix`).
+    key : str
+        A claim of :func:`evaluate_claims` (``"bs_fastest"``, ...).
+
+    Returns
+    -------
+    dict
+        ``{"holds": [conditions], "fails": [conditions]}``, in the matrix's order.
+    """
+    if not matrix or key not in next(iter(matrix.values())):
+        raise ParameterError(f"key must be one of {list(CLAIM_LABELS)}, got {key!r}")
+    out: dict[str, list[str]] = {"holds": [], "fails": []}
+    for condition, checks in matrix.items():
+        out["holds" if checks[key].holds else "fails"].append(condition)
+    return out
+
+
+def claim_verdict_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]], key: str) -> str:
+    """One sentence: where a claim holds and where it fails, from :func:`claim_verdicts`.
+
+    The sentence a page shows for a verdict is this function's, never typed: "holds
+    under every condition", "holds under no condition", or "holds under a, b; fails
+    under c, d" (conditions in *italics*).
+    """
+    v = claim_verdicts(matrix, key)
+
+    def names(conditions):
+        return ", ".join(f"*{c}*" for c in conditions)
+
+    if not v["fails"]:
+        return f"holds under every condition ({len(v['holds'])})"
+    if not v["holds"]:
+        return f"holds under no condition (fails under all {len(v['fails'])})"
+    return f"holds under {names(v['holds'])}; fails under {names(v['fails'])}"
 
 
 def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],

@@ -29,6 +29,7 @@ from .tables import (
 
 __all__ = [
     "circle_follower_inputs",
+    "ratio_spread",
     "input_settling",
     "Finding",
     "check_index_bounds",
@@ -292,6 +293,28 @@ def log_error(ours: Sequence[float] | None, thesis: Sequence[float]) -> float | 
         return None
     vals = [abs(math.log10(a / b)) for a, b in zip(ours, thesis) if a > 0 and b > 0]
     return float(np.mean(vals)) if vals else None
+
+
+def ratio_spread(ratios: Sequence[float | None]) -> float | None:
+    """The largest factor by which any ratio ours / thesis differs from 1.
+
+    ``max(r, 1/r)`` over the ratios: 1.0 is exact, 1.2 "within 20 %", 2.0 "within a
+    factor of two". A page's "within about N %" takes its N from here.
+
+    Parameters
+    ----------
+    ratios : sequence of float or None
+        Ratios ours / thesis (dimensionless); ``None`` entries (no printed value) skipped.
+
+    Returns
+    -------
+    float or None
+        The spread (>= 1), or ``None`` if no ratio is given or one is not positive.
+    """
+    vals = [r for r in ratios if r is not None]
+    if not vals or any(not r > 0 for r in vals):
+        return None
+    return float(max(max(r, 1.0 / r) for r in vals))
 
 
 def agreement(row: IndexRow, factor: float = 2.0) -> str:

@@ -36,6 +36,7 @@ __all__ = [
     "evaluate_variant",
     "standard_variants",
     "rank_variants",
+    "variant_effect",
     "variant_matrix_markdown",
     "scan_followers",
     "convergence_variants",
@@ -231,6 +232,54 @@ def rank_variants(variants: Sequence[Variant], numbers: Sequence[str] = INDEX_TA
     for d in recs:
         del d["_order"]
     return recs
+
+
+def variant_effect(records: Sequence[Mapping[str, Any]], variant: str, baseline: str = "book"
+                   ) -> dict[str, list[str]]:
+    """Which printed rows a variant brings closer to the thesis than ``baseline``, and which
+    it moves away: the words "helps", "spoils" and "the best reading of" on a page.
+
+    Parameters
+    ----------
+    records : sequence of dict
+        :func:`rank_variants` records.
+    variant : str
+        The variant judged.
+    baseline : str, optional
+        The variant it is compared with (default the book's run).
+
+    Returns
+    -------
+    dict
+        ``helps`` (rows with a smaller decade error), ``spoils`` (larger, or diverged where
+        the baseline did not), ``same`` (equal), ``best`` (rows where ``variant`` is the
+        best of all variants): lists of row labels such as ``"4.2 PID"``, in table order.
+    """
+    err: dict[tuple[str, str, str], float | None] = {}
+    rows: list[tuple[str, str]] = []
+    for r in records:
+        key = (r["table"], r["controller"])
+        if key not in rows:
+            rows.append(key)
+        err[(r["variant"], *key)] = r["log_error"]
+    if not any(k[0] == variant for k in err):
+        raise ParameterError(f"variant {variant!r} is not in the records")
+    out: dict[str, list[str]] = {"helps": [], "spoils": [], "same": [], "best": []}
+    for table, ctrl in rows:
+        if (variant, table, ctrl) not in err or (baseline, table, ctrl) not in err:
+            continue
+        label = f"{table} {ctrl}"
+        mine, base = err[(variant, table, ctrl)], err[(baseline, table, ctrl)]
+        if mine is None and base is None or mine == base:
+            out["same"].append(label)
+        elif mine is None or (base is not None and mine > base):
+            out["spoils"].append(label)
+        else:
+            out["helps"].append(label)
+        finite = [e for (v, t, c), e in err.items() if (t, c) == (table, ctrl) and e is not None]
+        if mine is not None and finite and mine == min(finite):
+            out["best"].append(label)
+    return out
 
 
 def variant_matrix_markdown(records: Sequence[Mapping[str, Any]],
