@@ -176,9 +176,19 @@ def _printed_strings(path: Path):
             yield node.lineno, node.value
 
 
+def _verbatim_quotes() -> set[str]:
+    """The thesis' sentences the thesis layer quotes verbatim (exempt, like quotations)."""
+    from formation_lib import thesis
+
+    quotes = {q.sentence for q in thesis.THESIS_QUOTES.values()}
+    return quotes | {sentence for _, sentence in thesis.FIGURE_QUOTES.values()}
+
+
 @pytest.mark.parametrize("path", THESIS_MODULES, ids=lambda p: p.stem)
 def test_thesis_strings_label_thesis_numbers(path):
+    quotes = _verbatim_quotes()
     bad = [f"line {line}: ...{hit}..." for line, value in _printed_strings(path)
+           if value not in quotes
            for hit in unlabelled(re.sub(r'"[^"]*"', ' "" ', value))]
     assert not bad, f"{path.name}: unlabelled thesis numbers:\n" + "\n".join(bad)
 

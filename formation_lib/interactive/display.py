@@ -61,7 +61,7 @@ def rounded(x: Any, decimals: int) -> Any:
 
     Examples
     --------
-    >>> rounded(-1e-12, 6), list(rounded([-0.0004, 0.5], 3))
+    >>> rounded(-1e-12, 6), rounded([-0.0004, 0.5], 3).tolist()
     (0.0, [0.0, 0.5])
     """
     import numpy as np

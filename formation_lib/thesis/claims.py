@@ -477,14 +477,14 @@ CLAIM_LABELS: dict[str, str] = {
     "bs_fastest": "BS converges fastest (thesis 4.5.1; response time)",
     "bs_fastest_each_error": "BS converges fastest (thesis 4.5.1; each error)",
     "pid_separation": "PID separation does not converge (thesis 4.5.1)",
-    "ism_separation": "ISM best on separation (thesis 4.5.1, Table 4.2)",
-    "pid_heading": "PID best on heading (thesis 4.5.1, Table 4.3)",
+    "ism_separation": "ISM best on separation (thesis Table 4.2, 4.5.1)",
+    "pid_heading": "PID best on heading (thesis Table 4.3, 4.5.1)",
     "chatter": "ISM chatters in omega (thesis 4.5.1)",
     "rapidity": "BS fastest, then PID, ISM slowest (thesis 4.6)",
     "ism_start_velocity": "ISM starts faster than PID (thesis 4.6)",
     "bs_fastest_variable": "BS converges fastest (thesis 4.5.2)",
     "pid_separation_variable": "PID separation does not converge (thesis 4.5.2)",
-    "ism_separation_variable": "ISM best on separation (thesis 4.5.2, Table 4.4)",
+    "ism_separation_variable": "ISM best on separation (thesis Table 4.4, 4.5.2)",
     "chatter_variable": "ISM and BS chatter, 0-0.1 s (thesis 4.5.2)",
 }
 
