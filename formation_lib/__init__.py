@@ -32,7 +32,6 @@ The package is layered; each layer imports only the ones below it:
 
 # _kernel comes before every module that compiles: its cache guard runs first
 from . import (
-    _compat,
     _kernel,  # noqa: F401
     controllers,
     errors,
@@ -44,13 +43,16 @@ from . import (
     plotting,
     realism,
     scenario,
+    signals,
     simulator,
+    user_laws,
 )
 from .controllers import (
     PID,
     Backstepping,
     Controller,
     ControlOutput,
+    FunctionLaw,
     IntegralSlidingMode,
     controller_from_spec,
 )
@@ -66,7 +68,6 @@ from .scenario import (
     scenario_from_dict,
 )
 from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, solve_ivp_reference
-from .user_laws import FunctionLaw
 
 __version__ = "0.1.0"
 
@@ -81,10 +82,3 @@ __all__ = [
     "controllers", "errors", "geometry", "kinematics", "metrics", "model", "motions",
     "plotting", "realism", "scenario", "signals", "simulator", "user_laws",
 ]
-
-_compat.install()
-
-
-def __getattr__(name: str):
-    # formation_lib.panel, formation_lib.tables, ...: modules that moved into layers
-    return _compat.moved_attribute(name)

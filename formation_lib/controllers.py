@@ -1,4 +1,5 @@
-"""Follower controllers: integral (terminal) sliding mode, PID and backstepping.
+"""Follower controllers: integral (terminal) sliding mode, PID, backstepping, and a law of
+the reader's own (:class:`FunctionLaw`, run by :mod:`formation_lib.user_laws`).
 
 Each controller is a small frozen dataclass holding its gains and options.
 They share one interface:
@@ -22,13 +23,14 @@ book can show it failing. The analysis lives in the book's chapter 3 and in
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from . import _kernel as K
+from . import _laws as law
 from .errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 __all__ = [
@@ -37,6 +39,8 @@ __all__ = [
     "IntegralSlidingMode",
     "PID",
     "Backstepping",
+    "FunctionLaw",
+    "Law",
     "controller_from_spec",
     "CONTROLLER_KINDS",
 ]
@@ -98,10 +102,6 @@ class Controller:
                 f"allowed: {', '.join(sorted(data))}")
         data.update(changes)
         return type(self)(**data)
-
-    def with_gains(self, **changes: Any) -> Controller:
-        """Older name of :meth:`replace` (it changes more than gains)."""
-        return self.replace(**changes)
 
     def initial_state(self, leader_pose, follower_pose, sigma_d: float, phi_d: float,
                       c: float) -> np.ndarray:
@@ -446,8 +446,6 @@ def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> 
     if isinstance(spec, Controller):
         return spec
     if isinstance(spec, Mapping) and spec.get("kind") == "function":
-        from .user_laws import function_law_from_spec
-
         return function_law_from_spec(dict(spec), where)
     if not isinstance(spec, Mapping):
         raise ParameterError(f"{where} must be a table like {{ kind = \"ism\", ... }}, "
@@ -477,3 +475,125 @@ def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> 
     except ParameterError as exc:
         raise ParameterError(f"{where}.{exc}") from None
 
+
+#: The signature of a user-written law (see the module docstring).
+Law = Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class FunctionLaw(Controller):
+    """A follower control law written as a Python function.
+
+    Parameters
+    ----------
+    law : callable
+        ``law(t, pose_f, pose_l, u_l, z_d, c, state) -> (u_f, state_rate)``
+        (see :mod:`formation_lib.user_laws`).
+    name : str
+        A label for the law (shown in messages and ``spec()``).
+    states : sequence of str
+        Names of the law's own states (at most 4, recorded like the built-in
+        laws' states); their number is the state's length.
+    initial : sequence of float, optional
+        Initial state (default zeros).
+    """
+
+    law: Law = field(compare=False)
+    name: str = "user law"
+    states: tuple[str, ...] = ()
+    initial: tuple[float, ...] | None = None
+
+    kind_code: ClassVar[int] = -2
+    spec_kind: ClassVar[str] = "function"
+    internal_names: ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self):
+        if not callable(self.law):
+            raise ParameterError(f"law must be a function, got {self.law!r}")
+        names = tuple(str(n) for n in self.states)
+        if len(names) > K.N_CTRL:
+            raise ParameterError(f"states: a user law has at most {K.N_CTRL} states, "
+                                 f"got {len(names)}")
+        object.__setattr__(self, "states", names)
+        if self.initial is not None:
+            init = tuple(float(x) for x in self.initial)
+            if len(init) != len(names) or not all(np.isfinite(init)):
+                raise ParameterError(f"initial must have {len(names)} finite entries (one per "
+                                     f"state name), got {self.initial!r}")
+            object.__setattr__(self, "initial", init)
+
+    @property
+    def n_states(self) -> int:  # type: ignore[override]
+        return len(self.states)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        return self.states
+
+    def params(self) -> np.ndarray:
+        return np.zeros(K.N_PARAMS)
+
+    def spec(self) -> dict:
+        """A dictionary that rebuilds this law in Python (not in a TOML or JSON file)."""
+        return {"kind": "function", "law": self.law, "name": self.name,
+                "states": list(self.states),
+                "initial": None if self.initial is None else list(self.initial)}
+
+    def replace(self, **changes: Any) -> FunctionLaw:
+        data = {"law": self.law, "name": self.name, "states": self.states,
+                "initial": self.initial}
+        unknown = set(changes) - set(data)
+        if unknown:
+            raise ParameterError(f"FunctionLaw has no parameter {sorted(unknown)[0]!r}; "
+                                 f"allowed: {', '.join(sorted(data))}")
+        data.update(changes)
+        return FunctionLaw(**data)
+
+    def initial_state(self, *args, **kwargs) -> np.ndarray:
+        return np.zeros(self.n_states) if self.initial is None else np.array(self.initial)
+
+    def control(self, leader_pose, follower_pose, leader_input, sigma_d: float,
+                phi_d: float, c: float, state=None, t: float = 0.0):
+        """Evaluate the law once (same arguments as the built-in laws' ``control``)."""
+        st = self.initial_state() if state is None else np.asarray(state, dtype=float)
+        u, rate = _call_law(self, "follower", t, np.asarray(follower_pose, float),
+                        np.asarray(leader_pose, float), np.asarray(leader_input, float),
+                        np.array([sigma_d, phi_d]), c, st)
+        sigma, phi = law.separation_bearing.py_func(*leader_pose, *follower_pose, c)
+        return ControlOutput(u=u, state_rate=rate, internals={}, sigma=float(sigma),
+                             phi=float(phi))
+
+
+def function_law_from_spec(spec: dict, where: str) -> FunctionLaw:
+    """Rebuild a :class:`FunctionLaw` from its ``spec()`` (inside a Python dictionary)."""
+    allowed = {"kind", "law", "name", "states", "initial"}
+    unknown = set(spec) - allowed
+    if unknown:
+        raise ParameterError(f"{where}: unknown key {sorted(unknown)[0]!r} for kind "
+                             f"'function'; allowed: {', '.join(sorted(allowed - {'kind'}))}")
+    if "law" not in spec:
+        raise ParameterError(f"{where}.law is missing: a 'function' controller needs a Python "
+                             "function (it cannot come from a TOML or JSON file)")
+    return FunctionLaw(spec["law"], name=spec.get("name", "user law"),
+                       states=tuple(spec.get("states") or ()),
+                       initial=spec.get("initial"))
+
+
+def _call_law(ctrl: FunctionLaw, robot: str, t: float, pose_f, pose_l, u_l, z_d, c, state):
+    out = ctrl.law(t, pose_f, pose_l, u_l, z_d, c, state)
+    try:
+        u, rate = out
+        u = np.asarray(u, dtype=float).reshape(-1)
+        rate = np.asarray(rate, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} must return (u_f, state_rate) "
+                             f"with u_f = (v, omega); at t = {t:.4g} s it returned {out!r}"
+                             ) from None
+    if u.shape != (2,):
+        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} returned u_f with "
+                             f"{u.size} entries at t = {t:.4g} s; it must be (v, omega)")
+    if rate.shape != (ctrl.n_states,):
+        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} returned a state rate with "
+                             f"{rate.size} entries at t = {t:.4g} s; its state has "
+                             f"{ctrl.n_states} ({', '.join(ctrl.state_names) or 'none'})")
+    return u, rate

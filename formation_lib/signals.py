@@ -25,7 +25,7 @@ speed and offers names on top of them.
 from __future__ import annotations
 
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -34,10 +34,7 @@ from .errors import ParameterError, ScenarioError
 from .metrics import DEFAULT_TOLERANCE, chattering, convergence_time
 from .model import F_inverse, L_matrix
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .simulator import SimulationResult
-
-__all__ = ["RobotSignals", "NotAFollower", "FOLLOWER_SIGNALS", "ROBOT_SIGNALS",
+__all__ = ["RobotSignals", "RecordedRun", "NotAFollower", "FOLLOWER_SIGNALS", "ROBOT_SIGNALS",
            "convergence_summary"]
 
 #: Signals every robot has: name -> unit.
@@ -50,6 +47,35 @@ FOLLOWER_SIGNALS: dict[str, str] = {
 }
 
 _POINTS = ("front", "axle")
+
+
+class RecordedRun(Protocol):
+    """What the signals read of a run: the arrays of a
+    :class:`~formation_lib.SimulationResult` (which satisfies this protocol).
+
+    Written here, not imported from the simulator, so that the simulator can build on
+    this module without this module depending on it.
+    """
+
+    t: np.ndarray
+    robots: tuple[str, ...]
+    poses: np.ndarray
+    inputs: np.ndarray
+    sigma: np.ndarray
+    phi: np.ndarray
+    e_sigma: np.ndarray
+    e_phi: np.ndarray
+    internals_raw: np.ndarray
+    controller_states: np.ndarray
+    min_distance: np.ndarray | None
+    formation: Any
+
+    @property
+    def followers(self) -> tuple[str, ...]: ...
+
+    def index(self, robot: str) -> int: ...
+
+    def __getitem__(self, robot: str) -> RobotSignals: ...
 
 
 class NotAFollower(ScenarioError, AttributeError):
@@ -82,7 +108,7 @@ class RobotSignals:
     :class:`AttributeError` naming the robot.
     """
 
-    def __init__(self, result: SimulationResult, name: str) -> None:
+    def __init__(self, result: RecordedRun, name: str) -> None:
         self._result = result
         self.name = name
         self._i = result.index(name)
@@ -272,7 +298,7 @@ class RobotSignals:
         return out
 
 
-def convergence_summary(result: SimulationResult, band_v: float = 0.05,
+def convergence_summary(result: RecordedRun, band_v: float = 0.05,
                         band_omega: float = 0.05, tol: float = DEFAULT_TOLERANCE,
                         residual_after: float | None = None,
                         chatter_window: tuple[float, float] = (0.0, 0.5)

@@ -234,10 +234,6 @@ class SimulationResult:
     def __contains__(self, robot: object) -> bool:
         return robot in self.robots
 
-    def signals(self, robot: str) -> RobotSignals:
-        """Same as ``result[robot]``."""
-        return self[robot]
-
     def errors(self, follower: str, point: str = "front") -> dict[str, np.ndarray]:
         """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`)."""
         return self[follower].errors(point)
@@ -245,15 +241,6 @@ class SimulationResult:
     def internals(self, follower: str) -> dict[str, np.ndarray]:
         """Named controller internals of one follower (e.g. ``S_sigma``, ``V``)."""
         return self[follower].internals
-
-    def controller_state(self, follower: str) -> dict[str, np.ndarray]:
-        """The named states of one follower's controller (integrals, filters, reference
-        heading), not the robot's pose."""
-        return self[follower].controller_state
-
-    def states(self, follower: str) -> dict[str, np.ndarray]:
-        """Older name of :meth:`controller_state` (the controller's states, not the plant's)."""
-        return self.controller_state(follower)
 
     def leader_of(self, follower: str) -> str:
         """Name of ``follower``'s leader."""
@@ -381,10 +368,6 @@ class BatchResult:
     def ok(self) -> np.ndarray:
         """Boolean mask of runs that completed."""
         return self.status == K.OK
-
-    def run(self, b: int) -> SimulationResult:
-        """Older name of :meth:`result`."""
-        return self.result(b)
 
     def result(self, b: int) -> SimulationResult:
         """Member ``b`` of the batch as a :class:`SimulationResult` (valid part only)."""

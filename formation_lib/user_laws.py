@@ -53,143 +53,16 @@ infinity in what it returns stops the run with
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
-
 import numpy as np
 
 from . import _kernel as K
 from . import _laws as law
-from .controllers import Controller
+from .controllers import FunctionLaw, Law, _call_law
 from .errors import ParameterError
 
+# FunctionLaw and Law are defined in controllers (controller_from_spec builds one from a
+# spec, so they sit below both modules); this module runs them.
 __all__ = ["FunctionLaw", "Law"]
-
-#: The signature of a user-written law (see the module docstring).
-Law = Callable[..., Any]
-
-
-@dataclass(frozen=True)
-class FunctionLaw(Controller):
-    """A follower control law written as a Python function.
-
-    Parameters
-    ----------
-    law : callable
-        ``law(t, pose_f, pose_l, u_l, z_d, c, state) -> (u_f, state_rate)``
-        (see :mod:`formation_lib.user_laws`).
-    name : str
-        A label for the law (shown in messages and ``spec()``).
-    states : sequence of str
-        Names of the law's own states (at most 4, recorded like the built-in
-        laws' states); their number is the state's length.
-    initial : sequence of float, optional
-        Initial state (default zeros).
-    """
-
-    law: Law = field(compare=False)
-    name: str = "user law"
-    states: tuple[str, ...] = ()
-    initial: tuple[float, ...] | None = None
-
-    kind_code: ClassVar[int] = -2
-    spec_kind: ClassVar[str] = "function"
-    internal_names: ClassVar[tuple[str, ...]] = ()
-
-    def __post_init__(self):
-        if not callable(self.law):
-            raise ParameterError(f"law must be a function, got {self.law!r}")
-        names = tuple(str(n) for n in self.states)
-        if len(names) > K.N_CTRL:
-            raise ParameterError(f"states: a user law has at most {K.N_CTRL} states, "
-                                 f"got {len(names)}")
-        object.__setattr__(self, "states", names)
-        if self.initial is not None:
-            init = tuple(float(x) for x in self.initial)
-            if len(init) != len(names) or not all(np.isfinite(init)):
-                raise ParameterError(f"initial must have {len(names)} finite entries (one per "
-                                     f"state name), got {self.initial!r}")
-            object.__setattr__(self, "initial", init)
-
-    @property
-    def n_states(self) -> int:  # type: ignore[override]
-        return len(self.states)
-
-    @property
-    def state_names(self) -> tuple[str, ...]:  # type: ignore[override]
-        return self.states
-
-    def params(self) -> np.ndarray:
-        return np.zeros(K.N_PARAMS)
-
-    def spec(self) -> dict:
-        """A dictionary that rebuilds this law in Python (not in a TOML or JSON file)."""
-        return {"kind": "function", "law": self.law, "name": self.name,
-                "states": list(self.states),
-                "initial": None if self.initial is None else list(self.initial)}
-
-    def replace(self, **changes: Any) -> FunctionLaw:
-        data = {"law": self.law, "name": self.name, "states": self.states,
-                "initial": self.initial}
-        unknown = set(changes) - set(data)
-        if unknown:
-            raise ParameterError(f"FunctionLaw has no parameter {sorted(unknown)[0]!r}; "
-                                 f"allowed: {', '.join(sorted(data))}")
-        data.update(changes)
-        return FunctionLaw(**data)
-
-    def initial_state(self, *args, **kwargs) -> np.ndarray:
-        return np.zeros(self.n_states) if self.initial is None else np.array(self.initial)
-
-    def control(self, leader_pose, follower_pose, leader_input, sigma_d: float,
-                phi_d: float, c: float, state=None, t: float = 0.0):
-        """Evaluate the law once (same arguments as the built-in laws' ``control``)."""
-        from .controllers import ControlOutput
-
-        st = self.initial_state() if state is None else np.asarray(state, dtype=float)
-        u, rate = _call(self, "follower", t, np.asarray(follower_pose, float),
-                        np.asarray(leader_pose, float), np.asarray(leader_input, float),
-                        np.array([sigma_d, phi_d]), c, st)
-        sigma, phi = law.separation_bearing.py_func(*leader_pose, *follower_pose, c)
-        return ControlOutput(u=u, state_rate=rate, internals={}, sigma=float(sigma),
-                             phi=float(phi))
-
-
-def function_law_from_spec(spec: dict, where: str) -> FunctionLaw:
-    """Rebuild a :class:`FunctionLaw` from its ``spec()`` (inside a Python dictionary)."""
-    allowed = {"kind", "law", "name", "states", "initial"}
-    unknown = set(spec) - allowed
-    if unknown:
-        raise ParameterError(f"{where}: unknown key {sorted(unknown)[0]!r} for kind "
-                             f"'function'; allowed: {', '.join(sorted(allowed - {'kind'}))}")
-    if "law" not in spec:
-        raise ParameterError(f"{where}.law is missing: a 'function' controller needs a Python "
-                             "function (it cannot come from a TOML or JSON file)")
-    return FunctionLaw(spec["law"], name=spec.get("name", "user law"),
-                       states=tuple(spec.get("states") or ()),
-                       initial=spec.get("initial"))
-
-
-def _call(ctrl: FunctionLaw, robot: str, t: float, pose_f, pose_l, u_l, z_d, c, state):
-    out = ctrl.law(t, pose_f, pose_l, u_l, z_d, c, state)
-    try:
-        u, rate = out
-        u = np.asarray(u, dtype=float).reshape(-1)
-        rate = np.asarray(rate, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} must return (u_f, state_rate) "
-                             f"with u_f = (v, omega); at t = {t:.4g} s it returned {out!r}"
-                             ) from None
-    if u.shape != (2,):
-        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} returned u_f with "
-                             f"{u.size} entries at t = {t:.4g} s; it must be (v, omega)")
-    if rate.shape != (ctrl.n_states,):
-        raise ParameterError(f"the law {ctrl.name!r} of {robot!r} returned a state rate with "
-                             f"{rate.size} entries at t = {t:.4g} s; its state has "
-                             f"{ctrl.n_states} ({', '.join(ctrl.state_names) or 'none'})")
-    return u, rate
-
 
 def uses_function_laws(scenario) -> bool:
     """Whether any follower of ``scenario`` runs a :class:`FunctionLaw`."""
@@ -267,7 +140,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
             for i in level:
                 j = int(form.parent[i])
                 ctrl = form.controllers[i]
-                u, rates[i] = _call(ctrl, names[i], t, X[i, :3].copy(), X[j, :3].copy(),
+                u, rates[i] = _call_law(ctrl, names[i], t, X[i, :3].copy(), X[j, :3].copy(),
                                     U[j].copy(), np.array([form.sigma_d[i], form.phi_d[i]]),
                                     ext[i, K.X_CMODEL], X[i, 3:3 + ctrl.n_states].copy())
                 v, w = sat(float(u[0]), float(u[1]), ext[i, K.X_VMAX], ext[i, K.X_WMAX],

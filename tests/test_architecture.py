@@ -4,12 +4,13 @@ Layers, bottom to top: the simulation core (the modules directly in ``formation_
 ``symbolic``, ``thesis``, ``interactive``, ``studies``; ``formation_lib.__main__`` sits
 above them all (it assembles the command line). Every ``import`` statement is checked,
 including the ones inside functions, which a run-time check would only see if called.
+Within a layer no two modules import each other, directly or around a longer loop,
+counting the imports inside functions and under ``TYPE_CHECKING`` too.
 """
 
 from __future__ import annotations
 
 import ast
-import warnings
 from pathlib import Path
 
 import pytest
@@ -92,6 +93,85 @@ def test_the_checker_sees_an_upward_import(tmp_path):
         bad.unlink()
 
 
+def _module_of(target: str, modules: set[str]) -> str | None:
+    """The package module an import target names (``formation_lib.controllers.PID`` is
+    ``formation_lib.controllers``), or None outside the package."""
+    while target and target not in modules:
+        target = target.rpartition(".")[0]
+    return target or None
+
+
+def _import_graph(files) -> dict[str, set[str]]:
+    modules = {_module_name(f) for f in files}
+    graph: dict[str, set[str]] = {}
+    for f in files:
+        here = _module_name(f)
+        graph[here] = {m for _, t in _imports(f) if (m := _module_of(t, modules)) not in
+                       (None, here)}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def test_no_import_cycles():
+    graph = _import_graph(sorted(PACKAGE.rglob("*.py")))
+    cycles = _cycles(graph)
+    assert not cycles, "modules that import each other (move what both need below them): " + \
+        "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_checker_sees_a_cycle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": {"e"}}
+    assert _cycles(graph) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+    # an import inside a function and one under TYPE_CHECKING both count
+    probe = PACKAGE / "_cycle_probe.py"
+    assert not probe.exists()
+    try:
+        probe.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                         "    from .simulator import SimulationResult\n"
+                         "def f():\n    from . import signals\n")
+        graph = _import_graph([probe, PACKAGE / "simulator.py"])
+        assert graph["formation_lib._cycle_probe"] == {"formation_lib.simulator"}
+        graph = _import_graph([probe, PACKAGE / "signals.py"])
+        assert graph["formation_lib._cycle_probe"] == {"formation_lib.signals"}
+    finally:
+        probe.unlink()
+
+
 @pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_no_file_over_the_line_limit(path):
     n = len(path.read_text(encoding="utf-8").splitlines())
@@ -112,21 +192,14 @@ def test_core_imports_without_the_layers():
     subprocess.run([sys.executable, "-c", code], check=True, cwd=PACKAGE.parent)
 
 
-@pytest.mark.parametrize("old, name, new", [
-    ("tables", "claim_bs_fastest", "formation_lib.thesis.claims"),
-    ("tables", "recompute_tables", "formation_lib.thesis.tables"),
-    ("panel", "control_panel", "formation_lib.interactive.panel"),
-    ("panel", "build_scenario", "formation_lib.interactive.params"),
-    ("montecarlo", "single_follower", "formation_lib.studies.montecarlo"),
-    ("figures_geometry", "UnicycleDriveWidget", "formation_lib.interactive.widgets"),
-])
-def test_old_import_paths_still_work_with_a_warning(old, name, new):
+@pytest.mark.parametrize("old", ["tables", "reproduce", "panel", "figures_geometry",
+                                 "animation", "formations", "montecarlo", "tuning", "sliding",
+                                 "_compat", "studies.sliding"])
+def test_moved_modules_have_one_path(old):
+    # each module is reached by one name: the shims of the old paths are gone
     import importlib
 
-    shim = importlib.import_module(f"formation_lib.{old}")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        obj = getattr(shim, name)
-    assert obj is getattr(importlib.import_module(new), name)
-    assert any(issubclass(w.category, DeprecationWarning) and new in str(w.message)
-               for w in caught)
+    with pytest.raises(ImportError):
+        importlib.import_module(f"formation_lib.{old}")
+    package, _, name = f"formation_lib.{old}".rpartition(".")
+    assert not hasattr(importlib.import_module(package), name)

@@ -534,7 +534,7 @@ def test_control_method_reproduces_the_simulated_inputs(name, builtin):
         i = r.index(follower)
         j = r.index(r.leader_of(follower))
         for k in (0, 1, len(r.t) // 3, len(r.t) - 1):
-            state = [v[k] for v in r.states(follower).values()]
+            state = [v[k] for v in r[follower].controller_state.values()]
             out = ctrl.control(r.poses[k, j], r.poses[k, i], r.inputs[k, j],
                                sc.follower(follower).sigma_d, sc.follower(follower).phi_d,
                                sc.c, state=state)
@@ -554,7 +554,7 @@ def test_controller_specs_round_trip_and_validate():
                  fl.PID(kp=1.0, ki=0.5, kd=0.1, tau=0.02, variant="structural"),
                  fl.Backstepping(k1=3.0, k2=1.0, k3=0.5, variant="printed")):
         assert fl.controller_from_spec(ctrl.spec()) == ctrl
-        assert ctrl.with_gains() == ctrl
+        assert ctrl.replace() == ctrl
     with pytest.raises(ValueError, match="lambda"):
         fl.IntegralSlidingMode(lam=0.0)
     with pytest.raises(ValueError, match=r"\bq\b"):
@@ -570,7 +570,7 @@ def test_controller_specs_round_trip_and_validate():
     with pytest.raises(ValueError, match="k3"):
         fl.Backstepping(k3=float("nan"))
     with pytest.raises(ValueError, match="no parameter 'k4'"):
-        fl.Backstepping().with_gains(k4=1.0)
+        fl.Backstepping().replace(k4=1.0)
     with pytest.raises(ValueError, match="unknown key 'kq'"):
         fl.controller_from_spec({"kind": "pid", "kq": 1.0})
     with pytest.raises(ValueError, match="kind must be one of"):

@@ -1,4 +1,4 @@
-"""The geometry figures and widget logic of chapters 1-2 (formation_lib.interactive.widgets)."""
+"""The geometry figures and widget logic of chapters 1-2 (``interactive._widgets_internal``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from formation_lib import geometry, kinematics
-from formation_lib.interactive import widgets as fg
+from formation_lib.interactive import _widgets_internal as fg
 
 
 def axes():

@@ -129,7 +129,7 @@ def _py_signals(res: fl.SimulationResult) -> dict:
             dp = res.desired_point(name)
             sig["desired_x"], sig["desired_y"] = dp[:, 0], dp[:, 1]
             sig["internals"] = res.internals(name)
-            sig["controller_state"] = res.controller_state(name)
+            sig["controller_state"] = res[name].controller_state
         out[name] = sig
     return out
 

@@ -171,7 +171,7 @@ def test_pid_integral_rejects_constant_disturbance():
     r = fl.simulate(sc)
     E = leader_frame_error(r)
     np.testing.assert_allclose(E[-1], 0.0, atol=1e-6)
-    st = r.states("F")
+    st = r["F"].controller_state
     np.testing.assert_allclose([st["integral_tau"][-1], st["integral_v"][-1]],
                                [d_v / 1.0, 0.1 * d_w / 1.0], atol=1e-5)
 
@@ -439,6 +439,6 @@ def test_batch_run_keeps_filter_active():
     sc = crossing_line("line-bs", {"d_safe": 0.3, "alpha": 5.0})
     single = fl.simulate(sc)
     b = fl.simulate_batch([sc, sc])
-    assert b.run(0).filter_active is not None
-    np.testing.assert_array_equal(b.run(1).filter_active, single.filter_active)
+    assert b.result(0).filter_active is not None
+    np.testing.assert_array_equal(b.result(1).filter_active, single.filter_active)
     np.testing.assert_array_equal(b.filter_active[0], single.filter_active)

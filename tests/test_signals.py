@@ -126,8 +126,10 @@ def test_to_pandas_long_format(chain):
     assert df[df.robot == "leader"].sigma.isna().all()
 
 
-def test_renamed_methods_keep_their_old_names(chain):
-    old = chain.states("F1")
-    assert old.keys() == chain.controller_state("F1").keys()
-    ctrl = fl.PID()
-    assert ctrl.with_gains(kp=3.0) == ctrl.replace(kp=3.0)
+def test_each_datum_has_one_name(chain):
+    # the second names (result.states, batch.run, controller.with_gains) are gone
+    assert not hasattr(chain, "states") and not hasattr(chain, "signals")
+    assert not hasattr(chain, "controller_state")  # a robot's signal: chain["F1"].controller_state
+    assert not hasattr(fl.PID(), "with_gains")
+    assert not hasattr(fl.BatchResult, "run")
+    assert set(chain["F1"].controller_state) == set(fl.Backstepping.state_names)

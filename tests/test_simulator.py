@@ -66,7 +66,7 @@ def test_result_arrays_are_consistent(name, builtin):
         assert np.hypot(*(r.desired_point(follower)[-1] - r.front_point(follower)[-1])) \
             < 0.0066 * f.sigma_d
         assert set(r.internals(follower)) == set(f.controller.internal_names)
-        assert set(r.states(follower)) == set(f.controller.state_names)
+        assert set(r[follower].controller_state) == set(f.controller.state_names)
 
 
 def test_result_lookups_reject_unknown_names(builtin):
@@ -114,7 +114,7 @@ def test_batch_equals_individual_runs_exactly():
     assert batch.poses.shape[0] == 5
     for b, sc in enumerate(scs):
         one = fl.simulate(sc)
-        got = batch.run(b)
+        got = batch.result(b)
         for name in ("t", "poses", "inputs", "sigma", "phi", "e_sigma", "e_phi",
                      "internals_raw", "controller_states"):
             assert np.array_equal(getattr(got, name), getattr(one, name)), name
@@ -131,11 +131,11 @@ def test_batch_reports_a_diverging_member_without_raising():
     msg = batch.messages[1]
     assert "'BS'" in msg and "t = " in msg and "\n" not in msg
     assert batch.messages[0] == batch.messages[2] == ""
-    part = batch.run(1)
+    part = batch.result(1)
     assert len(part.t) == batch.n_valid[1] < len(batch.t)
     assert np.all(np.isfinite(part.poses)) and np.all(np.isfinite(part.inputs))
     # the other members are untouched by the failure
-    assert np.array_equal(batch.run(2).poses, fl.simulate(scs[2]).poses)
+    assert np.array_equal(batch.result(2).poses, fl.simulate(scs[2]).poses)
     with pytest.raises(fl.SimulationDiverged):
         fl.simulate(bad)
 
@@ -169,7 +169,7 @@ def test_sampled_mode_holds_follower_inputs(run):
         blocks = u[: (len(u) // per) * per].reshape(-1, per, 2)
         assert np.all(blocks == blocks[:, :1, :])  # held within every period
         assert np.mean(np.any(blocks[1:, 0] != blocks[:-1, 0], axis=1)) > 0.9
-        states = np.stack(list(r.states(follower).values()), -1)
+        states = np.stack(list(r[follower].controller_state.values()), -1)
         sb = states[: (len(u) // per) * per].reshape(-1, per, states.shape[-1])
         assert np.all(sb == sb[:, :1, :])  # controller state updated once per sample
     lu = r.input("leader")

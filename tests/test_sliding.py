@@ -1,4 +1,4 @@
-"""The sliding-mode demonstrations of chapter 3 (formation_lib.studies.sliding_demos).
+"""The sliding-mode demonstrations of chapter 3 (formation_lib.studies._sliding_internal).
 
 The sampled scalar loop is checked against an independent integration of the
 same plant with the same held inputs, and its chattering against the two
@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import formation_lib as fl
-from formation_lib.studies import sliding_demos as sliding
+from formation_lib.studies import _sliding_internal as sliding
 
 
 def test_exact_between_samples():

@@ -302,7 +302,7 @@ def test_ism_sliding_variable_enters_layer_and_settles():
 
 def test_ism_start_on_surface_has_no_reaching_phase():
     sc = fl.load_scenario("analysis-fixed")
-    ctrl = sc.follower("ISM").controller.with_gains(start_on_surface=True)
+    ctrl = sc.follower("ISM").controller.replace(start_on_surface=True)
     r = fl.simulate(sc.with_follower("ISM", controller=ctrl).replace(duration=3.0))
     S = np.stack([r.internals("ISM")["S_sigma"], r.internals("ISM")["S_phi"]])
     assert np.max(np.abs(S[:, 0])) < 1e-12
@@ -314,7 +314,7 @@ def test_ism_printed_gain_matrix_loses_the_bearing():
     sc = fl.load_scenario("analysis-fixed")
     base = sc.follower("ISM").controller
     r_ok = fl.simulate(sc)
-    r_pr = fl.simulate(sc.with_follower("ISM", controller=base.with_gains(gain_matrix="printed")))
+    r_pr = fl.simulate(sc.with_follower("ISM", controller=base.replace(gain_matrix="printed")))
     j = r_pr.followers.index("ISM")
     assert abs(r_ok.e_phi[-1, j]) < 1e-4
     gm = C.ism_gain_matrix()
@@ -566,7 +566,7 @@ def _linear_prediction(lin, vals, r, c=0.1):
     A = np.array(lin.A.subs(vals), dtype=float)
     eq = np.array([float(sp.sympify(lin.equilibrium[s]).subs(vals)) for s in lin.states])
     pose = r.pose("F")[0]
-    st = r.states("F")
+    st = r["F"].controller_state
     x0 = np.array([pose[0], pose[1], pose[2], st["integral_tau"][0], st["integral_v"][0],
                    st["filter_tau"][0], st["filter_v"][0]]) - eq
     step = expm(A * (r.t[1] - r.t[0]))          # recorded times are uniform
@@ -605,7 +605,7 @@ def test_structural_pid_unstable_at_thesis_gains_stable_with_routh_gains():
     assert 0.5 < ki_max < 1.0
     ki = sp.nsimplify(0.5 * ki_max)
     assert cond.subs({**fixed, p.ki: ki}) == sp.true
-    r2 = fl.simulate(_line_scenario(thesis.with_gains(ki=float(ki)), duration=30.0))
+    r2 = fl.simulate(_line_scenario(thesis.replace(ki=float(ki)), duration=30.0))
     E2 = _front_error(r2)
     assert _dominant_root(lin, {**fixed, p.ki: ki}) < 0
     pred2 = _linear_prediction(lin, {**fixed, **geo, p.ki: ki}, r2)
@@ -769,7 +769,7 @@ def test_printed_backstepping_circle_and_line():
     sc = fl.load_scenario("analysis-fixed")
     base = sc.follower("BS").controller
     r_c = fl.simulate(sc)
-    r_p = fl.simulate(sc.with_follower("BS", controller=base.with_gains(variant="printed")))
+    r_p = fl.simulate(sc.with_follower("BS", controller=base.replace(variant="printed")))
     ic, ip = r_c.internals("BS"), r_p.internals("BS")
     assert abs(ic["theta_fe"][-1]) < 1e-6 and ic["V"][-1] < 1e-10
     eq = C.bs_printed_equilibrium()
@@ -791,7 +791,7 @@ def test_printed_backstepping_circle_and_line():
     # the thesis' chain only the first follower has such a leader
     line = fl.load_scenario("line-bs").replace(duration=2.0)
     first = line.follower("F1")
-    printed_line = line.with_follower("F1", controller=first.controller.with_gains(
+    printed_line = line.with_follower("F1", controller=first.controller.replace(
         variant="printed"))
     a, bb = fl.simulate(line), fl.simulate(printed_line)
     i = a.index("F1")

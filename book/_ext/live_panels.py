@@ -130,7 +130,7 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     """The HTML of the chapter-1 or chapter-2 live widget."""
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
-    from formation_lib.interactive import widgets as fg
+    from formation_lib.interactive import _widgets_internal as fg
 
     controls = (fg.drive_controls if widget == "unicycle-drive" else fg.geometry_controls)(
         **(values or {}))

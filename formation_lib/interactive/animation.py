@@ -164,7 +164,7 @@ def gain_scrub(scenario: Scenario | str, gain: str, values: Sequence[Any],
     fig = LiveFigure(figsize=figsize, dpi=dpi, layout=layout, glyph_every=2.0)
 
     def frame(b: int):
-        run = batch.run(b)
+        run = batch.result(b)
         v = values[b]
         mark = " (thesis)" if _same(v, thesis_value) else ""
         info = ""

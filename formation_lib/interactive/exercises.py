@@ -191,7 +191,7 @@ def _one_path(ctrl: FunctionLaw, path: str, duration: float, dt: float, toleranc
     converged = bool(np.all(es[last] <= tolerance) and np.all(ep[last] <= tolerance))
     V_inc, V_ok = None, None
     if lyapunov is not None:
-        states = r.controller_state("F")
+        states = r["F"].controller_state
         st = np.column_stack([states[n] for n in ctrl.states]) if ctrl.states else \
             np.zeros((len(r.t), 0))
         V = np.asarray(lyapunov(r.pose("F"), r.pose("leader"), (_SIGMA_D, _PHI_D), _C, st),

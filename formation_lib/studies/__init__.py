@@ -4,15 +4,16 @@
   chains and stars, string stability;
 * :mod:`~formation_lib.studies.montecarlo` -- seeded Monte Carlo comparisons;
 * :mod:`~formation_lib.studies.tuning` -- gain sweeps and Pareto fronts;
-* :mod:`~formation_lib.studies.sliding_demos` -- the chapter-3 sliding-mode demonstrations
-  (chattering, the boundary layer; ``studies.sliding`` is its older name).
+* :mod:`~formation_lib.studies.precomputed` -- the heavy sweeps, stored with their code digests.
 
 Import the module you need (``from formation_lib.studies import montecarlo as mc``).
+
+Chapter code is not API: the figures and panels of one chapter live in private modules
+(``_sliding_internal``: chapter 3.1's demonstrations; ``_explore_internal``: chapter 5's
+scenarios and "Try it" panels), which the notebooks import by their full name and which
+may change with the book.
 """
 
-from . import formations, montecarlo, sliding_demos, tuning
+from . import formations, montecarlo, tuning
 
-# older name (the controller is not here: see formation_lib.controllers)
-sliding = sliding_demos
-
-__all__ = ["formations", "montecarlo", "sliding_demos", "tuning"]
+__all__ = ["formations", "montecarlo", "tuning"]

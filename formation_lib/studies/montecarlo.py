@@ -356,7 +356,7 @@ def batch_metrics(batch, **kwargs: Any) -> dict[str, dict[str, np.ndarray]]:
     for b in range(B):
         if not batch.ok[b]:
             continue
-        for name, m in result_metrics(batch.run(b), **kwargs).items():
+        for name, m in result_metrics(batch.result(b), **kwargs).items():
             for k, v in m.items():
                 out[name][k][b] = v
     return out

@@ -170,7 +170,7 @@ class TuningProblem:
 
     def controller(self, gains: Mapping[str, float]) -> Controller:
         """The follower's controller with ``gains`` changed."""
-        return self._base.followers[0].controller.with_gains(**dict(gains))
+        return self._base.followers[0].controller.replace(**dict(gains))
 
     def scenario_for(self, gains: Mapping[str, float]) -> Scenario:
         """The scoring scenario with ``gains``."""
@@ -190,7 +190,7 @@ class TuningProblem:
         for b in range(S):
             if not batch.ok[b]:
                 continue
-            r = batch.run(b)
+            r = batch.result(b)
             name = self.follower
             pos = np.linalg.norm(r.front_point(name) - r.desired_point(name), axis=1)
             itae[b] = performance_indices(r.t, pos).ITAE

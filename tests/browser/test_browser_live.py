@@ -457,7 +457,7 @@ def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
     import numpy as np
 
     from formation_lib import geometry, kinematics
-    from formation_lib.interactive.widgets import GEOMETRY_OFFSET
+    from formation_lib.interactive._widgets_internal import GEOMETRY_OFFSET
 
     with static_server(live_fixture_book) as base:
         page, probe = new_page()

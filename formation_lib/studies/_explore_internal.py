@@ -1,5 +1,7 @@
 """Chapter 5's shared scenarios, small helpers, and the "Try it" panels of its pages.
 
+Private: chapter 5's figure code, not library API; it may change with the book.
+
 Scenarios (each returns a validated :class:`~formation_lib.Scenario`):
 
 * :func:`line` -- the leader straight ahead at 1 m/s, one follower ``F`` 0.5 m to its left;
@@ -19,7 +21,7 @@ setting or a stopped run prints a message).
 
 Examples
 --------
->>> from formation_lib.studies import explore as ex
+>>> from formation_lib.studies import _explore_internal as ex
 >>> sc = ex.line(ex.THESIS["BS"], duration=1.0)
 >>> sc.followers[0].name, sc.followers[0].sigma_d
 ('F', 0.5)

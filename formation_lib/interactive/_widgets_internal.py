@@ -1,5 +1,7 @@
 """Geometry figures and the two small widgets of chapters 1 and 2.
 
+Private: the figures of chapters 1 and 2, not library API; they may change with the book.
+
 Drawing functions (they draw into matplotlib axes they are given):
 
 * :func:`draw_unicycle_drive` -- a unicycle driven through constant-``(v, omega)``

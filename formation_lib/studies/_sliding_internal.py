@@ -1,5 +1,7 @@
 """Sliding-mode demonstrations for chapter 3: reaching, sign versus saturation, chattering.
 
+Private: the figures of one chapter (3.1), not library API; they may change with the book.
+
 Two small experiments, both with a *sampled* controller (a digital controller
 that measures and updates its input every ``Ts = 1 / rate`` seconds and holds
 it in between), because chattering is a property of the sampling (or of any
@@ -262,7 +264,7 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     data = sc.to_dict()
     data["followers"] = [f for f in data["followers"] if f["name"] == follower]
     data["followers"][0]["leader"] = "leader"
-    data["followers"][0]["controller"] = ctrl.with_gains(epsilon=float(epsilon)).spec()
+    data["followers"][0]["controller"] = ctrl.replace(epsilon=float(epsilon)).spec()
     data["duration"] = float(duration)
     data.pop("sampling", None)
     if rate is not None:
