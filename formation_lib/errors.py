@@ -6,6 +6,8 @@ one-line message that names the offending field and its allowed range.
 
 from __future__ import annotations
 
+__all__ = ["ScenarioError", "ParameterError", "SingularConfiguration", "SimulationDiverged"]
+
 
 class ScenarioError(ValueError):
     """A scenario (file or dictionary) is malformed or out of range."""

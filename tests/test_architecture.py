@@ -203,3 +203,41 @@ def test_moved_modules_have_one_path(old):
         importlib.import_module(f"formation_lib.{old}")
     package, _, name = f"formation_lib.{old}".rpartition(".")
     assert not hasattr(importlib.import_module(package), name)
+
+
+def _is_private(module: str) -> bool:
+    return any(part.startswith("_") for part in module.split(".")[1:])
+
+
+PUBLIC_MODULES = sorted(m for m in map(_module_name, FILES) if not _is_private(m))
+#: entry points and a namespace without names of its own
+WITHOUT_ALL = {"formation_lib.cli", "formation_lib.symbolic"}
+
+
+@pytest.mark.parametrize("module", PUBLIC_MODULES)
+def test_public_api_is_library_code(module):
+    # __all__ is what a user of the package calls: no chapter's figure code in it
+    import importlib
+    import inspect
+
+    mod = importlib.import_module(module)
+    if module in WITHOUT_ALL:
+        return
+    assert hasattr(mod, "__all__"), f"{module} has no __all__"
+    for name in mod.__all__:
+        assert hasattr(mod, name), f"{module}.__all__ names {name!r}, which it does not define"
+        obj = getattr(mod, name)
+        home = obj.__name__ if inspect.ismodule(obj) else getattr(obj, "__module__", None)
+        if isinstance(home, str) and home.startswith("formation_lib"):
+            assert not _is_private(home), (f"{module}.__all__ exports {name!r} from the "
+                                           f"private {home}")
+
+
+def test_chapter_code_is_imported_only_by_chapters():
+    # a *_internal module holds one chapter's figures: notebooks and tests import it, the
+    # library never does (except another chapter module)
+    bad = [f"{_module_name(f)} line {line}: {target}" for f in FILES
+           if not f.stem.endswith("_internal")
+           for line, target in _imports(f)
+           if any(part.endswith("_internal") for part in target.split("."))]
+    assert not bad, f"library modules import chapter code: {bad}"

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 import formation_lib as fl
 from formation_lib import metrics
 from formation_lib import thesis as T
-from formation_lib.thesis import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
+from formation_lib.thesis import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES, report
 
 
 @pytest.fixture(scope="module")
@@ -406,14 +406,15 @@ def _summary(**per_follower):
 
 
 def test_rules_judge_plot_readings_with_their_stated_slack():
-    assert T.by(3.0)(3.3) and not T.by(3.0)(3.31) and not T.by(3.0)(None)
-    assert T.about(1.0)(0.75) and T.about(1.0)(1.25) and not T.about(1.0)(1.26)
-    assert T.above(5)(6) and not T.above(5)(5) and T.below(6)(5) and not T.below(6)(6)
-    assert T.between(0.05, 0.1)(0.05) and not T.between(0.05, 0.1)(0.11)
+    assert report.by(3.0)(3.3) and not report.by(3.0)(3.31) and not report.by(3.0)(None)
+    assert report.about(1.0)(0.75) and report.about(1.0)(1.25) and not report.about(1.0)(1.26)
+    assert report.above(5)(6) and not report.above(5)(5)
+    assert report.below(6)(5) and not report.below(6)(6)
+    assert report.between(0.05, 0.1)(0.05) and not report.between(0.05, 0.1)(0.11)
     with pytest.raises(fl.ParameterError, match="kind"):
-        T.Rule("near", 1.0)
+        report.Rule("near", 1.0)
     with pytest.raises(fl.ParameterError, match="upper"):
-        T.Rule("between", 1.0, 0.5)
+        report.Rule("between", 1.0, 0.5)
 
 
 def test_slowest_takes_the_chains_tail_and_never_wins():
@@ -432,7 +433,7 @@ def test_figure_claims_are_judged_on_the_slowest_follower():
     good = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 2.9, "t_phi": 1.0})
     late = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 3.5, "t_phi": 1.0})
     claim = next(c for c in T.FIGURE_CLAIMS["4.2"] if c.figure == "4.3")
-    assert claim.controller == "ISM" and claim.rule == T.by(3.0)
+    assert claim.controller == "ISM" and claim.rule == report.by(3.0)
     (v,) = T.check_claims([claim], {"ISM": good})
     assert v.holds and v.value == 2.9 and v.measured == "all errors in the band from 2.90 s"
     (v,) = T.check_claims([claim], {"ISM": late})
