@@ -105,7 +105,19 @@ class Controller:
 
     def initial_state(self, leader_pose, follower_pose, sigma_d: float, phi_d: float,
                       c: float) -> np.ndarray:
-        """Internal state at ``t = 0`` for the given initial poses."""
+        """Internal state at ``t = 0`` for the given initial poses.
+
+        Parameters
+        ----------
+        leader_pose, follower_pose : array_like, shape (3,)
+            Poses ``(x, y, theta)`` in m, m, rad.
+        sigma_d : float
+            Desired separation (m), > 0.
+        phi_d : float
+            Desired bearing (rad).
+        c : float
+            Offset of the front point (m), > 0.
+        """
         X, parent, kind, P, SD, PD, C = _pair(self, leader_pose, follower_pose,
                                               (0.0, 0.0), sigma_d, phi_d, c)
         flat = K.initial_state(X, parent, kind, P, SD, PD, C, K.default_ext(C))
@@ -128,7 +140,8 @@ class Controller:
         c : float
             Offset of the front point (m), > 0.
         state : array_like, optional
-            Internal state; defaults to :meth:`initial_state`.
+            Internal state, named by :attr:`state_names` (integrals in m s or rad s,
+            filter states in m, ``theta_d`` in rad); defaults to :meth:`initial_state`.
         """
         X, parent, kind, P, SD, PD, C = _pair(self, leader_pose, follower_pose,
                                               leader_input, sigma_d, phi_d, c)
@@ -438,6 +451,14 @@ _SPEC_KEYS = {
 def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> Controller:
     """Build a controller from a scenario dictionary such as ``{"kind": "pid", "kp": 2}``.
 
+    Parameters
+    ----------
+    spec : mapping or Controller
+        A scenario's controller table (``{"kind": "pid", "kp": 2}``); a controller is
+        returned as it is.
+    where : str
+        Where the table sits in the scenario, for error messages.
+
     Raises
     ------
     ParameterError
@@ -550,11 +571,38 @@ class FunctionLaw(Controller):
         return FunctionLaw(**data)
 
     def initial_state(self, *args, **kwargs) -> np.ndarray:
+        """The law's state at ``t = 0``: ``initial``, or zeros.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            Ignored: the built-in laws' arguments (poses, ``sigma_d``, ``phi_d``, ``c``),
+            accepted so that every controller is called the same way.
+        """
         return np.zeros(self.n_states) if self.initial is None else np.array(self.initial)
 
     def control(self, leader_pose, follower_pose, leader_input, sigma_d: float,
                 phi_d: float, c: float, state=None, t: float = 0.0):
-        """Evaluate the law once (same arguments as the built-in laws' ``control``)."""
+        """Evaluate the law once (same arguments as the built-in laws' ``control``).
+
+        Parameters
+        ----------
+        leader_pose, follower_pose : array_like, shape (3,)
+            Poses ``(x, y, theta)`` in m, m, rad.
+        leader_input : array_like, shape (2,)
+            Leader input ``(v_l, omega_l)`` in m/s, rad/s.
+        sigma_d : float
+            Desired separation (m), > 0.
+        phi_d : float
+            Desired bearing (rad).
+        c : float
+            Offset of the front point (m), > 0.
+        state : array_like, optional
+            The law's state, in the law's own units (the simulator treats them as
+            dimensionless numbers); default :meth:`initial_state`.
+        t : float
+            Time (s) passed to the law.
+        """
         st = self.initial_state() if state is None else np.asarray(state, dtype=float)
         u, rate = _call_law(self, "follower", t, np.asarray(follower_pose, float),
                         np.asarray(leader_pose, float), np.asarray(leader_input, float),

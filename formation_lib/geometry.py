@@ -47,6 +47,17 @@ def _check_c(c):
 def separation_bearing(leader_pose, follower_pose, c: float, sigma_min: float = 0.0):
     """Separation ``sigma`` (m) and bearing ``phi`` (rad) of a follower.
 
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    follower_pose : array_like, shape (..., 3)
+        The follower's ``(x, y, theta)`` in m, m, rad.
+    c : float
+        The follower's front-point offset (m), > 0.
+    sigma_min : float
+        Smallest separation (m) at which the bearing is defined, >= 0.
+
     Raises
     ------
     SingularConfiguration
@@ -65,14 +76,32 @@ def separation_bearing(leader_pose, follower_pose, c: float, sigma_min: float = 
 
 
 def relative_orientation(phi, leader_theta, follower_theta):
-    """``gamma = wrap(phi + theta_l - theta_f)``."""
+    """``gamma = wrap(phi + theta_l - theta_f)``.
+
+    Parameters
+    ----------
+    phi : array_like
+        Bearing (rad).
+    leader_theta, follower_theta : array_like
+        Headings (rad).
+    """
     return law.relative_gamma.py_func(np.asarray(phi, dtype=float),
                                       np.asarray(leader_theta, dtype=float),
                                       np.asarray(follower_theta, dtype=float))
 
 
 def desired_point(leader_pose, sigma_d, phi_d) -> np.ndarray:
-    """Desired position of the follower's front point, shape (..., 2)."""
+    """Desired position of the follower's front point, shape (..., 2).
+
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    sigma_d : array_like
+        Desired separation (m), > 0.
+    phi_d : array_like
+        Desired bearing (rad).
+    """
     lp = np.asarray(leader_pose, dtype=float)
     if np.any(np.asarray(sigma_d) <= 0):
         raise ParameterError(f"sigma_d must be > 0 m, got {sigma_d!r}")
@@ -81,7 +110,21 @@ def desired_point(leader_pose, sigma_d, phi_d) -> np.ndarray:
 
 
 def pose_from_separation_bearing(leader_pose, sigma, phi, theta_f, c: float) -> np.ndarray:
-    """Follower pose whose front point has separation ``sigma`` and bearing ``phi``."""
+    """Follower pose whose front point has separation ``sigma`` and bearing ``phi``.
+
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    sigma : array_like
+        Separation (m) of the follower's front point, > 0.
+    phi : array_like
+        Bearing (rad) of the front point in the leader's frame.
+    theta_f : array_like
+        The follower's heading (rad).
+    c : float
+        The follower's front-point offset (m), > 0.
+    """
     _check_c(c)
     px, py = desired_point(leader_pose, sigma, phi)[..., 0], desired_point(
         leader_pose, sigma, phi)[..., 1]
@@ -95,6 +138,21 @@ def follower_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float,
 
     Returns ``(x_fe, y_fe, theta_fe)``; ``theta_fe = wrap(theta_d - theta_f)`` with
     ``theta_d`` defaulting to the leader's heading.
+
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    follower_pose : array_like, shape (..., 3)
+        The follower's ``(x, y, theta)`` in m, m, rad.
+    sigma_d : array_like
+        Desired separation (m), > 0.
+    phi_d : array_like
+        Desired bearing (rad).
+    c : float
+        The follower's front-point offset (m), > 0.
+    theta_d : array_like, optional
+        Reference heading (rad); default the leader's heading.
     """
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     lp, fp = _poses(leader_pose, follower_pose)
@@ -104,12 +162,40 @@ def follower_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float,
 
 
 def leader_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float):
-    """Errors (3.35) ``(E_tau, E_v)``: actual minus desired front point, leader frame."""
+    """Errors (3.35) ``(E_tau, E_v)``: actual minus desired front point, leader frame.
+
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    follower_pose : array_like, shape (..., 3)
+        The follower's ``(x, y, theta)`` in m, m, rad.
+    sigma_d : array_like
+        Desired separation (m), > 0.
+    phi_d : array_like
+        Desired bearing (rad).
+    c : float
+        The follower's front-point offset (m), > 0.
+    """
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     return law.leader_frame_errors.py_func(sigma, phi, sigma_d, phi_d)
 
 
 def formation_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float):
-    """``(sigma_d - sigma, wrap(phi_d - phi))``: the errors ``e = z_d - z`` of (2.11)."""
+    """``(sigma_d - sigma, wrap(phi_d - phi))``: the errors ``e = z_d - z`` of (2.11).
+
+    Parameters
+    ----------
+    leader_pose : array_like, shape (..., 3)
+        The leader's ``(x, y, theta)`` in m, m, rad.
+    follower_pose : array_like, shape (..., 3)
+        The follower's ``(x, y, theta)`` in m, m, rad.
+    sigma_d : array_like
+        Desired separation (m), > 0.
+    phi_d : array_like
+        Desired bearing (rad).
+    c : float
+        The follower's front-point offset (m), > 0.
+    """
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     return np.asarray(sigma_d) - sigma, wrap_angle(np.asarray(phi_d) - phi)

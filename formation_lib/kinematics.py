@@ -45,7 +45,15 @@ def unicycle_rhs(pose, u) -> np.ndarray:
 
 
 def front_point(pose, c: float) -> np.ndarray:
-    """Front point ``c`` metres ahead of the axle centre, shape (..., 2)."""
+    """Front point ``c`` metres ahead of the axle centre, shape (..., 2).
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 3)
+        ``(x, y, theta)`` of the axle centre, in m, m, rad.
+    c : float
+        Distance (m) of the front point ahead of the axle centre, > 0.
+    """
     pose = np.asarray(pose, dtype=float)
     if np.ndim(c) == 0:
         check_positive("c", c, "m")
@@ -54,14 +62,30 @@ def front_point(pose, c: float) -> np.ndarray:
 
 
 def velocity_map(theta, c: float) -> np.ndarray:
-    """Matrix ``M(theta, c)`` with ``P_dot = M @ (v, omega)``, shape (..., 2, 2)."""
+    """Matrix ``M(theta, c)`` with ``P_dot = M @ (v, omega)``, shape (..., 2, 2).
+
+    Parameters
+    ----------
+    theta : array_like
+        Heading (rad).
+    c : float
+        Front-point offset (m).
+    """
     th = np.asarray(theta, dtype=float)
     cos, sin = np.cos(th), np.sin(th)
     return np.stack([np.stack([cos, -c * sin], -1), np.stack([sin, c * cos], -1)], -2)
 
 
 def inverse_velocity_map(theta, c: float) -> np.ndarray:
-    """``M(theta, c)^{-1}``; raises :class:`SingularConfiguration` for ``c = 0``."""
+    """``M(theta, c)^{-1}``; raises :class:`SingularConfiguration` for ``c = 0``.
+
+    Parameters
+    ----------
+    theta : array_like
+        Heading (rad).
+    c : float
+        Front-point offset (m), nonzero.
+    """
     if np.any(np.asarray(c) == 0.0):
         raise SingularConfiguration("c = 0: the front point coincides with the axle centre, "
                                     "M is singular (det M = c) and omega cannot be assigned")
@@ -71,7 +95,17 @@ def inverse_velocity_map(theta, c: float) -> np.ndarray:
 
 
 def front_point_velocity(pose, u, c: float) -> np.ndarray:
-    """Velocity of the front point, shape (..., 2)."""
+    """Velocity of the front point, shape (..., 2).
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 3)
+        ``(x, y, theta)`` of the axle centre, in m, m, rad.
+    u : array_like, shape (..., 2)
+        ``(v, omega)`` in m/s, rad/s.
+    c : float
+        Distance (m) of the front point ahead of the axle centre, > 0.
+    """
     pose = np.asarray(pose, dtype=float)
     u = np.asarray(u, dtype=float)
     vx, vy = law.front_point_velocity.py_func(pose[..., 2], u[..., 0], u[..., 1], c)
@@ -83,6 +117,15 @@ def constraint_residual(pose_dot, theta, c: float):
 
     For the axle centre of a unicycle the no-slip constraint is the residual with
     ``c = 0``; for the front point the residual with the robot's ``c`` vanishes.
+
+    Parameters
+    ----------
+    pose_dot : array_like, shape (..., 3)
+        ``(x_dot, y_dot, theta_dot)`` of the point, in m/s, m/s, rad/s.
+    theta : array_like
+        Heading (rad).
+    c : float
+        Offset (m) of the point ahead of the axle centre (0 for the axle centre).
     """
     pd = np.asarray(pose_dot, dtype=float)
     th = np.asarray(theta, dtype=float)
@@ -94,6 +137,15 @@ def exact_step(pose, u, dt: float) -> np.ndarray:
 
     ``x += v dt sinc(omega dt / 2) cos(theta + omega dt / 2)`` and likewise for y,
     with ``sinc(h) = sin(h)/h``; exact for any ``omega`` including 0.
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 3)
+        ``(x, y, theta)`` of the axle centre, in m, m, rad.
+    u : array_like, shape (..., 2)
+        ``(v, omega)`` in m/s, rad/s.
+    dt : float
+        Duration (s) of the step, finite (negative steps back).
     """
     if not np.isfinite(dt):
         raise ParameterError(f"dt must be finite, got {dt!r}")
@@ -105,5 +157,15 @@ def exact_step(pose, u, dt: float) -> np.ndarray:
 
 
 def integrate_constant(pose0, u, t) -> np.ndarray:
-    """Poses at times ``t`` (array) from ``pose0`` under constant ``u``; shape (len(t), 3)."""
+    """Poses at times ``t`` (array) from ``pose0`` under constant ``u``; shape (len(t), 3).
+
+    Parameters
+    ----------
+    pose0 : array_like, shape (3,)
+        Initial ``(x, y, theta)`` in m, m, rad.
+    u : array_like, shape (..., 2)
+        ``(v, omega)`` in m/s, rad/s.
+    t : array_like
+        Times (s) since ``pose0``.
+    """
     return np.stack([exact_step(pose0, u, float(s)) for s in np.atleast_1d(t)])

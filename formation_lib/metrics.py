@@ -100,7 +100,15 @@ def bearing_band_reference(phi_d: float) -> float:
 
 
 def performance_indices(t, e) -> IndexSet:
-    """ISE, ITSE, IAE and ITAE of ``e(t)`` by the trapezoidal rule."""
+    """ISE, ITSE, IAE and ITAE of ``e(t)`` by the trapezoidal rule.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times (s), increasing.
+    e : array_like, shape (N,)
+        Error samples (in the error's unit: m or rad).
+    """
     t, e = _signal(t, e)
     return IndexSet(ISE=_trapz(e * e, t), ITSE=_trapz(t * e * e, t), IAE=_trapz(np.abs(e), t),
                     ITAE=_trapz(t * np.abs(e), t))
@@ -119,7 +127,8 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
         Relative tolerance (``mode`` "desired" or "initial") or absolute band.
     mode : {"desired", "initial", "absolute"}
     desired : float
-        The desired value (``sigma_d`` or ``phi_d``), needed for ``mode="desired"``.
+        The desired value (``sigma_d`` in m or ``phi_d`` in rad), needed for
+        ``mode="desired"``.
     """
     t, e = _signal(t, e)
     if not tol > 0:
@@ -153,6 +162,13 @@ def control_effort(t, u) -> dict:
 
     Returns ``peak_v`` (m/s), ``peak_omega`` (rad/s), ``int_v2`` (m^2/s),
     ``int_omega2`` (rad^2/s).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times (s), increasing.
+    u : array_like, shape (N, 2)
+        Inputs ``(v, omega)`` in m/s, rad/s.
     """
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
@@ -169,6 +185,19 @@ def chattering(t, w, t_start: float = 0.0, rel_threshold: float = 1e-6,
     ``w[k+1] - w[k]`` whose size exceeds
     ``max(rel_threshold * max(abs(w)), abs_threshold)``: rounding noise on a
     flat (converged) signal therefore does not count, whatever its level.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times (s).
+    w : array_like, shape (N,)
+        The signal (usually omega, rad/s).
+    t_start : float
+        Start (s) of the window counted.
+    rel_threshold : float
+        Smallest increment counted, relative to ``max(abs(w))`` (dimensionless).
+    abs_threshold : float
+        Smallest increment counted, in the signal's unit (rad/s for omega).
     """
     t = np.asarray(t, dtype=float)
     w = np.asarray(w, dtype=float)[t >= t_start]
@@ -187,6 +216,16 @@ def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desire
     Returns ``{name: {"separation": {...}, "bearing": {...}, "effort": {...},
     "chattering": {...}}}``; each error entry holds ISE, ITSE, IAE, ITAE,
     ``convergence_time`` and ``final_error``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %, as in
+        Table 4.1).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`convergence_time`).
     """
     out = {}
     form = result.formation
@@ -207,7 +246,18 @@ def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desire
 
 
 def metrics_table(result, which: str = "separation", tol: float = DEFAULT_TOLERANCE):
-    """Rows ``(name, ISE, ITSE, IAE, ITAE, convergence_time)`` for one error."""
+    """Rows ``(name, ISE, ITSE, IAE, ITAE, convergence_time)`` for one error.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    which : {"separation", "bearing"}
+        The error tabulated.
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %, as in
+        Table 4.1).
+    """
     if which not in ("separation", "bearing"):
         raise ParameterError(f"which must be 'separation' or 'bearing', got {which!r}")
     m = follower_metrics(result, tol)

@@ -37,32 +37,82 @@ def _mat(entries):
 
 
 def F_matrix(sigma, gamma, c: float) -> np.ndarray:
-    """``F(sigma, gamma)``, shape (..., 2, 2)."""
+    """``F(sigma, gamma)``, shape (..., 2, 2).
+
+    Parameters
+    ----------
+    sigma : array_like
+        Separation (m), > 0.
+    gamma : array_like
+        ``phi + theta_l - theta_f`` (rad).
+    c : float
+        Front-point offset (m), > 0.
+    """
     _check(sigma, c)
     return _mat(law.model_F.py_func(np.asarray(sigma, float), np.asarray(gamma, float), c))
 
 
 def F_inverse(sigma, gamma, c: float) -> np.ndarray:
-    """``F^{-1}(sigma, gamma)`` (the thesis' (3.17)), shape (..., 2, 2)."""
+    """``F^{-1}(sigma, gamma)`` (the thesis' (3.17)), shape (..., 2, 2).
+
+    Parameters
+    ----------
+    sigma : array_like
+        Separation (m), > 0.
+    gamma : array_like
+        ``phi + theta_l - theta_f`` (rad).
+    c : float
+        Front-point offset (m), > 0.
+    """
     _check(sigma, c)
     return _mat(law.model_F_inverse.py_func(np.asarray(sigma, float), np.asarray(gamma, float),
                                             c))
 
 
 def det_F(sigma, c: float):
-    """``det F = c / sigma``."""
+    """``det F = c / sigma``.
+
+    Parameters
+    ----------
+    sigma : array_like
+        Separation (m), > 0.
+    c : float
+        Front-point offset (m), > 0.
+    """
     _check(sigma, c)
     return c / np.asarray(sigma, dtype=float)
 
 
 def L_matrix(sigma, phi) -> np.ndarray:
-    """``L(sigma, phi)``, shape (..., 2, 2)."""
+    """``L(sigma, phi)``, shape (..., 2, 2).
+
+    Parameters
+    ----------
+    sigma : array_like
+        Separation (m), > 0.
+    phi : array_like
+        Bearing (rad).
+    """
     _check(sigma, 1.0)
     return _mat(law.model_L.py_func(np.asarray(sigma, float), np.asarray(phi, float)))
 
 
 def zdot(sigma, phi, gamma, u_f, u_l, c: float) -> np.ndarray:
-    """``(sigma_dot, phi_dot)`` for follower input ``u_f`` and leader input ``u_l``."""
+    """``(sigma_dot, phi_dot)`` for follower input ``u_f`` and leader input ``u_l``.
+
+    Parameters
+    ----------
+    sigma : array_like
+        Separation (m), > 0.
+    phi : array_like
+        Bearing (rad).
+    gamma : array_like
+        ``phi + theta_l - theta_f`` (rad).
+    u_f, u_l : array_like, shape (..., 2)
+        Follower and leader inputs ``(v, omega)`` in m/s, rad/s.
+    c : float
+        Front-point offset (m), > 0.
+    """
     _check(sigma, c)
     uf = np.asarray(u_f, dtype=float)
     ul = np.asarray(u_l, dtype=float)

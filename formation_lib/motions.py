@@ -229,7 +229,18 @@ class TrackedPath(Motion):
 
 
 def reference_path(code: int, p0: float, p1: float, t):
-    """Vectorised reference state of a path; see :class:`TrackedPath`."""
+    """Vectorised reference state of a path; see :class:`TrackedPath`.
+
+    Parameters
+    ----------
+    code : int
+        The path: 0 line, 1 circle, 2 figure eight.
+    p0, p1 : float
+        The path's two parameters: speed (m/s) and 0 for the line; radius (m) and speed
+        (m/s) for the circle; size (m) and period (s) for the figure eight.
+    t : array_like
+        Times (s).
+    """
     t = np.asarray(t, dtype=float)
     f = np.vectorize(lambda s: law.reference_state(code, p0, p1, s))
     return tuple(np.asarray(a, dtype=float) for a in f(t))
@@ -244,7 +255,15 @@ _MOTION_KEYS = {
 
 
 def motion_from_spec(spec: Mapping[str, Any], where: str = "leader.motion") -> Motion:
-    """Build a leader motion from a scenario dictionary."""
+    """Build a leader motion from a scenario dictionary.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[leader.motion]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    """
     if not isinstance(spec, Mapping):
         raise ParameterError(f"{where} must be a table like {{ kind = \"constant\", v = 1.0, "
                              f"omega = 0.0 }}, got {spec!r}")

@@ -34,13 +34,39 @@ _CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:b
 
 
 def robot_color(name: str, index: int = 0) -> str:
-    """Colour of a robot: fixed for the leader and the three controllers, else cycled."""
+    """Colour of a robot: fixed for the leader and the three controllers, else cycled.
+
+    Parameters
+    ----------
+    name : str
+        The robot's name (``"leader"``, ``"ISM"``, ``"PID"``, ``"BS"`` have fixed colours).
+    index : int
+        Position of the robot, which picks a colour of the cycle for any other name.
+    """
     return ROBOT_COLORS.get(name, _CYCLE[index % len(_CYCLE)])
 
 
 def draw_robot(ax, pose, c: float = 0.1, size: float = 0.12, color: str = "black",
                alpha: float = 1.0, front_point: bool = True):
-    """Draw a unicycle glyph: a triangle pointing along the heading, and its front point."""
+    """Draw a unicycle glyph: a triangle pointing along the heading, and its front point.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    pose : array_like, shape (3,)
+        ``(x, y, theta)`` in m, m, rad.
+    c : float
+        Front-point offset (m).
+    size : float
+        Length scale (m) of the triangle.
+    color : str
+        Matplotlib colour.
+    alpha : float
+        Opacity, 0 to 1 (dimensionless).
+    front_point : bool
+        Whether to mark the front point.
+    """
     x, y, th = (float(v) for v in pose)
     body = np.array([[1.0, 0.0], [-0.7, 0.6], [-0.7, -0.6]]) * size
     rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
@@ -73,10 +99,19 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
     Parameters
     ----------
     result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
     ax : matplotlib Axes, optional
-    robots : names to draw (default: all)
+        Where to draw (default: a new figure).
+    robots : sequence of str, optional
+        Names to draw (default: all).
     glyph_every : float
         Interval (s) between robot glyphs; 0 draws only the final pose.
+    title : str, optional
+        Title of the axes.
+    legend : bool
+        Whether to draw the legend.
+    figsize : (float, float)
+        Size (inches) of a new figure.
     """
     fig, axes = _axes(ax, 1, figsize)
     ax = axes[0]
@@ -106,7 +141,21 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
 
 def plot_velocities(result, axes=None, robots: Sequence[str] | None = None,
                     include_leader: bool = True, figsize=(10.0, 3.6)):
-    """(a) Linear and (b) angular velocities of the followers (and the leader, dashed)."""
+    """(a) Linear and (b) angular velocities of the followers (and the leader, dashed).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    axes : sequence of two matplotlib Axes, optional
+        Where to draw (default: a new figure).
+    robots : sequence of str, optional
+        Names to draw (default: all).
+    include_leader : bool
+        Whether to draw the leader (dashed).
+    figsize : (float, float)
+        Size (inches) of a new figure.
+    """
     fig, axes = _axes(axes, 2, figsize)
     names = [n for n in _names(result, robots) if include_leader or n != "leader"]
     for k, name in enumerate(names):
@@ -127,7 +176,19 @@ def plot_velocities(result, axes=None, robots: Sequence[str] | None = None,
 
 def plot_errors(result, axes=None, followers: Sequence[str] | None = None,
                 figsize=(10.0, 3.6)):
-    """(a) Bearing error ``phi_d - phi`` and (b) separation error ``sigma_d - sigma``."""
+    """(a) Bearing error ``phi_d - phi`` and (b) separation error ``sigma_d - sigma``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    axes : sequence of two matplotlib Axes, optional
+        Where to draw (default: a new figure).
+    followers : sequence of str, optional
+        Followers to draw (default: all).
+    figsize : (float, float)
+        Size (inches) of a new figure.
+    """
     fig, axes = _axes(axes, 2, figsize)
     names = list(result.followers if followers is None else followers)
     for k, name in enumerate(names):
@@ -147,12 +208,32 @@ def plot_errors(result, axes=None, followers: Sequence[str] | None = None,
 
 
 def figure_paths(result, caption: str | None = None, **kw):
-    """A new figure with :func:`plot_paths` (``caption`` becomes the title)."""
+    """A new figure with :func:`plot_paths` (``caption`` becomes the title).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    caption : str, optional
+        Title of the figure.
+    **kw
+        Passed to :func:`plot_paths`.
+    """
     return plot_paths(result, title=caption, **kw)
 
 
 def figure_velocities(result, caption: str | None = None, **kw):
-    """A new figure with :func:`plot_velocities`."""
+    """A new figure with :func:`plot_velocities`.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    caption : str, optional
+        Title of the figure.
+    **kw
+        Passed to :func:`plot_velocities`.
+    """
     fig = plot_velocities(result, **kw)
     if caption:
         fig.suptitle(caption)
@@ -160,7 +241,17 @@ def figure_velocities(result, caption: str | None = None, **kw):
 
 
 def figure_errors(result, caption: str | None = None, **kw):
-    """A new figure with :func:`plot_errors`."""
+    """A new figure with :func:`plot_errors`.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    caption : str, optional
+        Title of the figure.
+    **kw
+        Passed to :func:`plot_errors`.
+    """
     fig = plot_errors(result, **kw)
     if caption:
         fig.suptitle(caption)
@@ -194,6 +285,15 @@ def decimate_envelope(t, y, max_points: int = 1500):
     Unlike taking every n-th sample, this keeps the envelope of a chattering
     signal visible. Returns ``(t, y)`` unchanged if it is short enough. NaNs
     (a stopped run) are ignored within a bucket.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times (s).
+    y : array_like, shape (N,)
+        The signal, in its own unit.
+    max_points : int
+        About how many samples to keep (a count).
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -224,5 +324,12 @@ def formation_velocity(result, follower: str) -> np.ndarray:
 
     Same as ``result[follower].formation_velocity``
     (:attr:`formation_lib.signals.RobotSignals.formation_velocity`).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    follower : str
+        A follower's name.
     """
     return result[follower].formation_velocity

@@ -198,7 +198,15 @@ class Noise:
             raise ScenarioError(f"noise.seed must be an integer >= 0, got {self.seed!r}")
 
     def draw(self, n_samples: int, n_robots: int) -> np.ndarray:
-        """Noise array of shape (n_samples, n_robots, 3), reproducible from the seed."""
+        """Noise array of shape (n_samples, n_robots, 3), reproducible from the seed.
+
+        Parameters
+        ----------
+        n_samples : int
+            Number of control samples (a count).
+        n_robots : int
+            Number of robots (a count).
+        """
         rng = np.random.default_rng(self.seed)
         out = rng.standard_normal((n_samples, n_robots, 3))
         out[:, :, :2] *= self.position_std
@@ -229,7 +237,17 @@ class Obstacle:
 
 
 def limits_from_spec(spec: Any, where: str = "limits", base: Limits | None = None) -> Limits:
-    """Build :class:`Limits`; keys not given keep ``base``'s values."""
+    """Build :class:`Limits`; keys not given keep ``base``'s values.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[limits]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    base : Limits, optional
+        The limits a follower's table refines (the scenario's top-level ones).
+    """
     keys = {"v_max", "omega_max", "wheel_radius", "track", "wheel_speed_max"}
     spec = _table(where, spec, keys)
     data = dict((base or Limits()).__dict__)
@@ -243,7 +261,15 @@ def limits_from_spec(spec: Any, where: str = "limits", base: Limits | None = Non
 
 
 def disturbance_from_spec(spec: Any, where: str = "disturbance") -> Disturbance:
-    """Build :class:`Disturbance` from a table."""
+    """Build :class:`Disturbance` from a table.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[disturbance]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    """
     keys = {"v_bias", "v_amplitude", "omega_bias", "omega_amplitude", "frequency"}
     spec = _table(where, spec, keys)
     data = {}
@@ -253,14 +279,30 @@ def disturbance_from_spec(spec: Any, where: str = "disturbance") -> Disturbance:
 
 
 def safety_from_spec(spec: Any, where: str = "safety") -> Safety:
-    """Build :class:`Safety` from a table."""
+    """Build :class:`Safety` from a table.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[safety]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    """
     spec = _table(where, spec, {"d_safe", "alpha"})
     data = {k: _num(f"{where}.{k}", v, positive=True) for k, v in spec.items()}
     return Safety(**data)
 
 
 def noise_from_spec(spec: Any, where: str = "noise") -> Noise:
-    """Build :class:`Noise` from a table."""
+    """Build :class:`Noise` from a table.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[noise]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    """
     spec = _table(where, spec, {"position_std", "heading_std", "seed"})
     data: dict[str, Any] = {}
     for key, value in spec.items():
@@ -274,7 +316,15 @@ def noise_from_spec(spec: Any, where: str = "noise") -> Noise:
 
 
 def obstacle_from_spec(spec: Any, where: str = "obstacles[0]") -> Obstacle:
-    """Build :class:`Obstacle` from a table with ``center`` and ``radius``."""
+    """Build :class:`Obstacle` from a table with ``center`` and ``radius``.
+
+    Parameters
+    ----------
+    spec : mapping
+        The ``[[obstacles]]`` table of a scenario (a TOML table or a dictionary).
+    where : str
+        Where the table sits in the scenario, for error messages (a label, not a path).
+    """
     spec = _table(where, spec, {"center", "radius"})
     for key in ("center", "radius"):
         if key not in spec:

@@ -184,7 +184,16 @@ class Scenario:
         return scenario_from_dict(merged, source=self.source)
 
     def with_follower(self, name: str, **changes: Any) -> Scenario:
-        """Copy with one follower's fields changed (``controller`` may be a Controller)."""
+        """Copy with one follower's fields changed (``controller`` may be a Controller).
+
+        Parameters
+        ----------
+        name : str
+            The follower's name.
+        **changes
+            Its fields to change (``controller``, ``sigma_d`` (m), ``phi_d`` (rad), ``pose``,
+            ...); ``controller`` may be a :class:`~formation_lib.Controller`.
+        """
         self.follower(name)
         data = self.to_dict()
         for f in data["followers"]:
@@ -355,6 +364,13 @@ def _closest(key: str, allowed: set) -> str | None:
 
 def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Scenario:
     """Validate a dictionary in the TOML schema and build a :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The scenario in the TOML schema (see this module's docstring).
+    source : str, optional
+        Where it came from (a file name), for error messages.
 
     Raises
     ------

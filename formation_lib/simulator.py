@@ -235,7 +235,15 @@ class SimulationResult:
         return robot in self.robots
 
     def errors(self, follower: str, point: str = "front") -> dict[str, np.ndarray]:
-        """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`)."""
+        """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`).
+
+        Parameters
+        ----------
+        follower : str
+            A follower's name.
+        point : {"front", "axle"}
+            Where the errors are measured.
+        """
         return self[follower].errors(point)
 
     def internals(self, follower: str) -> dict[str, np.ndarray]:
@@ -420,7 +428,19 @@ def _stack(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
 
 
 def output_bytes(n_runs: int, n_robots: int, n_steps: int, record_every: int) -> int:
-    """Bytes the recorded histories of ``n_runs`` runs take (``n_rec (1 + 19 R) 8`` each)."""
+    """Bytes the recorded histories of ``n_runs`` runs take (``n_rec (1 + 19 R) 8`` each).
+
+    Parameters
+    ----------
+    n_runs : int
+        Number of runs (a count).
+    n_robots : int
+        Robots per run (a count).
+    n_steps : int
+        Integration steps per run (a count).
+    record_every : int
+        Steps per recorded sample (a count).
+    """
     n_rec = n_steps // record_every + 1
     return n_runs * n_rec * (1 + _PER_ROBOT * n_robots) * 8
 
@@ -589,6 +609,16 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
 
     Parameters
     ----------
+    scenarios : sequence of Scenario, str or dict
+        The members (scenarios, built-in names, paths or dictionaries), all of one
+        topology (the same robots and leaders).
+    record_every : int, optional
+        Record every n-th step (a count; default: the first scenario's).
+    parallel : bool
+        Spread the members over the cores (numba threads); ``False`` runs them in turn.
+    memory_limit : float, optional
+        Largest size (bytes) of the whole batch's recorded outputs, default
+        :data:`MAX_OUTPUT_BYTES`.
     executor : concurrent.futures.Executor, optional
         Run the batch as chunks on this executor instead of in this process: a
         ``ProcessPoolExecutor`` (use the ``"spawn"`` start method: numba's threads
@@ -749,6 +779,21 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     :class:`SimulationDiverged` when a position leaves ``|x|, |y| <= 1e6`` m, a
     derivative becomes non-finite, or ``max_evaluations`` right-hand-side
     evaluations are spent (an adaptive step shrinking without end).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or dict
+        A scenario, a built-in name, a path to a TOML file, or a dictionary.
+    t_eval : array_like, optional
+        Times (s) of the output (default: the scenario's recorded times).
+    rtol : float
+        Relative tolerance (dimensionless) of :func:`scipy.integrate.solve_ivp`.
+    atol : float
+        Absolute tolerance (in the state's units: m, rad) of the integrator.
+    method : str
+        The integrator (``"DOP853"``, ``"RK45"``, ...).
+    max_evaluations : int
+        Most right-hand-side evaluations allowed (a count).
     """
     from scipy.integrate import solve_ivp
 
