@@ -81,6 +81,19 @@ def offline_jshtml(anim: FuncAnimation, fps: float, default_mode: str = "once",
     many colours, which makes plots 2-4 times smaller at no visible cost.
     The figure's ``draw_idle`` is disabled while saving: on an Agg canvas it
     would render every frame a second time, before ``savefig`` renders it again.
+
+    Parameters
+    ----------
+    anim : matplotlib.animation.FuncAnimation
+        The animation to encode.
+    fps : float
+        Playback rate (frames per second, 1/s).
+    default_mode : {"once", "loop", "reflect"}
+        The player's initial mode.
+    name : str, optional
+        Seed of the player's element id (default: derived from the frames).
+    colors : int or None
+        Palette size (a count) each frame is re-encoded with; None keeps full colour.
     """
     canvas = anim._fig.canvas
     canvas.draw_idle = _no_idle_draw

@@ -24,7 +24,15 @@ __all__ = [
 
 
 def format_number(x: float | None, digits: int = 4) -> str:
-    """How the metrics table prints a number: ``digits`` significant digits, "—" for None."""
+    """How the metrics table prints a number: ``digits`` significant digits, "—" for None.
+
+    Parameters
+    ----------
+    x : float or None
+        The number (in its own unit; only its digits are formatted).
+    digits : int
+        Significant digits (a count).
+    """
     if x is None:
         return "—"
     if not math.isfinite(x):
@@ -112,6 +120,13 @@ def glue_value(key: str, value: Any) -> None:
 
     numpy scalars become Python numbers, so the text formats them like any float.
     Does nothing where ``myst_nb`` is not installed.
+
+    Parameters
+    ----------
+    key : str
+        The glue key the book's text refers to (``{glue:text}`key```).
+    value : object
+        The value (a number keeps its unit from the text that cites it).
     """
     if hasattr(value, "item") and getattr(value, "ndim", 0) == 0:
         value = value.item()
@@ -119,7 +134,15 @@ def glue_value(key: str, value: Any) -> None:
 
 
 def glue_markdown(key: str, text: str) -> str:
-    """Glue Markdown for the book's text and return it (print it, so nbval checks it)."""
+    """Glue Markdown for the book's text and return it (print it, so nbval checks it).
+
+    Parameters
+    ----------
+    key : str
+        The glue key the book's text refers to.
+    text : str
+        Markdown.
+    """
     from IPython.display import Markdown
 
     _glue(key, Markdown(text))

@@ -179,6 +179,15 @@ class LiveFigure:
         """Show ``result`` (a :class:`~formation_lib.SimulationResult`, maybe partial).
 
         ``message`` is written across the figure (for example why a run stopped).
+
+        Parameters
+        ----------
+        result : SimulationResult
+            The run to show, possibly the valid part of a stopped one.
+        title : str, optional
+            Title of the figure.
+        message : str, optional
+            Text written across the figure (for example why a run stopped).
         """
         if self._names != tuple(result.robots):
             self._build(result)

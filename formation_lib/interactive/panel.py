@@ -255,7 +255,17 @@ class ControlPanel:
 
 def control_panel(scenario: Scenario | str, followers: str | Sequence[str] | None = None,
                   **kwargs: Any) -> ControlPanel:
-    """Build a :class:`ControlPanel` (display it by making it a cell's last value)."""
+    """Build a :class:`ControlPanel` (display it by making it a cell's last value).
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) the panel starts from.
+    followers : str, sequence of str or None
+        The followers the panel acts on (see :func:`resolve_targets`).
+    **kwargs
+        Passed to :class:`ControlPanel` (``dpi``, ``figsize`` in inches).
+    """
     return ControlPanel(scenario, followers, **kwargs)
 
 
@@ -265,6 +275,15 @@ def control_tabs(scenarios: Mapping[str, Scenario | str], followers=None, **kwar
     ``followers`` applies to every scenario. The panels are built at once; each
     keeps its own figure. Returns the ``Tab``; its ``panels`` attribute holds the
     :class:`ControlPanel` objects.
+
+    Parameters
+    ----------
+    scenarios : mapping
+        ``{tab title: scenario or built-in name}``.
+    followers : str, sequence of str or None
+        The followers every panel acts on (see :func:`resolve_targets`).
+    **kwargs
+        Passed to :class:`ControlPanel` (``dpi``, ``figsize`` in inches).
     """
     import ipywidgets as W
 

@@ -236,6 +236,15 @@ def apply_values(data: Mapping[str, Any], controls: Sequence[Control],
     Controls whose key is not in ``values`` leave their paths alone; a key of ``values``
     with no control raises :class:`~formation_lib.ParameterError` naming it. Every
     binding reads its base value from ``data`` (not from an earlier binding's result).
+
+    Parameters
+    ----------
+    data : mapping
+        A scenario dictionary (:meth:`Scenario.to_dict`), not changed.
+    controls : sequence of Control
+        The panel's controls, with their bindings.
+    values : mapping
+        The panel's values by control key (gains, ``sigma_d`` in m, ``phi_d`` in rad, ...).
     """
     import copy
 
@@ -263,6 +272,13 @@ def resolve_targets(scenario: Scenario, followers: str | Sequence[str] | None = 
     ``None``: every follower with the same controller kind as the first one.
     A controller kind (``"ism"``, ``"pid"``, ``"backstepping"``): every follower
     of that kind. A follower name, or a list of names, sharing one kind.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    followers : str, sequence of str or None
+        ``None``, a controller kind, a follower's name or a list of names.
     """
     by_name = {f.name: f for f in scenario.followers}
     if followers is None:
@@ -378,6 +394,13 @@ def panel_controls(scenario: Scenario | str, followers: str | Sequence[str] | No
     thesis' gains and conditions). See :func:`resolve_targets` for ``followers``.
     Each control carries its :class:`Binding` objects: where its value goes in the
     scenario's dictionary.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) the panel starts from.
+    followers : str, sequence of str or None
+        The followers the panel acts on (see :func:`resolve_targets`).
     """
     sc = load_scenario(scenario)
     names = resolve_targets(sc, followers)
@@ -404,6 +427,13 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
     from it and apply it exactly as :func:`build_scenario` does: for each control
     at value ``v`` and each of its bindings, the value at ``path`` in the scenario
     dictionary (base value ``b``) becomes :data:`BINDING_OPS` ``[op]``.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) the panel starts from.
+    followers : str, sequence of str or None
+        The followers the panel acts on (see :func:`resolve_targets`).
 
     Returns
     -------
@@ -442,6 +472,15 @@ def build_scenario(scenario: Scenario | str, values: Mapping[str, Any],
     bindings (:func:`apply_values`), the mapping the book's live panels apply too.
     Raises a :class:`ValueError` subclass (:class:`~formation_lib.ScenarioError`,
     :class:`~formation_lib.ParameterError`) naming the offending field.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) the panel starts from.
+    values : mapping
+        The panel's values by control key (gains, ``sigma_d`` in m, ``phi_d`` in rad, ...).
+    followers : str, sequence of str or None
+        The followers the panel acts on (see :func:`resolve_targets`).
     """
     from ..scenario import scenario_from_dict
 
@@ -480,7 +519,19 @@ class PanelOutcome:
 
 def run_values(scenario: Scenario | str, values: Mapping[str, Any],
                followers: str | Sequence[str] | None = None, simulate=None) -> PanelOutcome:
-    """Build and simulate; invalid values and stopped runs give a message, not an exception."""
+    """Build and simulate; invalid values and stopped runs give a message, not an exception.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) the panel starts from.
+    values : mapping
+        The panel's values by control key (gains, ``sigma_d`` in m, ``phi_d`` in rad, ...).
+    followers : str, sequence of str or None
+        The followers the panel acts on (see :func:`resolve_targets`).
+    simulate : callable, optional
+        The simulator (default :func:`formation_lib.simulate`).
+    """
     from ..simulator import simulate as _simulate
 
     sim = simulate or _simulate
@@ -500,7 +551,15 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
 
 
 def metrics_rows(result, tol: float = DEFAULT_TOLERANCE) -> list[tuple[str, list[float | None]]]:
-    """``[(follower, [value per METRIC_COLUMNS])]`` from :func:`follower_metrics`."""
+    """``[(follower, [value per METRIC_COLUMNS])]`` from :func:`follower_metrics`.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    tol : float
+        Relative band (dimensionless) of the convergence time (default 0.66 %).
+    """
     m = follower_metrics(result, tol)
     return [(name, [entry[a][b] for _, (a, b) in METRIC_COLUMNS]) for name, entry in m.items()]
 
@@ -511,6 +570,15 @@ def metrics_html(result, tol: float = DEFAULT_TOLERANCE, note: str = "") -> str:
     Indices are integrated over the whole run; ``t_c`` is the convergence time
     into ``tol`` times the desired value (Table 4.1's ±0.66 %), "—" if the
     error is still outside that band at the end of the run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    tol : float
+        Relative band (dimensionless) of the convergence time (default 0.66 %).
+    note : str
+        A line of HTML under the table.
     """
     head = "".join(f"<th>{html.escape(h)}</th>" for h, _ in METRIC_COLUMNS)
     body = []

@@ -30,6 +30,15 @@ class sig(sp.Function):
 
     @classmethod
     def eval(cls, e, r):
+        """sympy's automatic simplification: ``sig(e, 1) = e``, ``sig(0, r) = 0``.
+
+        Parameters
+        ----------
+        e : sympy expression
+            The error (any unit: ``sig`` keeps it).
+        r : sympy expression
+            The exponent (dimensionless), ``q/p`` in the thesis.
+        """
         if r == 1:
             return e
         if e.is_zero:

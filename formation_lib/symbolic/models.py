@@ -145,6 +145,13 @@ def time_derivative(expr, rates: Mapping):
     """Time derivative of ``expr`` by the chain rule: ``sum_q d(expr)/dq * rates[q]``.
 
     Symbols not in ``rates`` are constants. Works on expressions and matrices.
+
+    Parameters
+    ----------
+    expr : sympy expression or Matrix
+        What to differentiate.
+    rates : mapping
+        ``{symbol: its time derivative}``; symbols not in it are constants.
     """
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(lambda e: time_derivative(e, rates))

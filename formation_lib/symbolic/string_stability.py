@@ -140,18 +140,52 @@ def _check(sigma_d: float, phi_d: float, c: float, v: float | None = None) -> No
 
 
 def link_gain(sigma_d: float, phi_d: float, c: float) -> float:
-    """``g = sigma_d cos(phi_d) / c``, the link's high-frequency gain."""
+    """``g = sigma_d cos(phi_d) / c``, the link's high-frequency gain.
+
+    Parameters
+    ----------
+    sigma_d : float
+        Desired separation (m) of each link, > 0.
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
+    """
     _check(sigma_d, phi_d, c)
     return sigma_d * math.cos(phi_d) / c
 
 
 def hinf_norm(sigma_d: float, phi_d: float, c: float) -> float:
-    """``||G||_inf = max(1, |g|)``: at most 1 iff the link is string stable."""
+    """``||G||_inf = max(1, |g|)``: at most 1 iff the link is string stable.
+
+    Parameters
+    ----------
+    sigma_d : float
+        Desired separation (m) of each link, > 0.
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
+    """
     return max(1.0, abs(link_gain(sigma_d, phi_d, c)))
 
 
 def magnitude(omega, sigma_d: float, phi_d: float, c: float, v: float) -> np.ndarray:
-    """``|G(j omega)|`` at frequencies ``omega`` (rad/s), speed ``v`` (m/s)."""
+    """``|G(j omega)|`` at frequencies ``omega`` (rad/s), speed ``v`` (m/s).
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies (rad/s).
+    sigma_d : float
+        Desired separation (m) of each link, > 0.
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
+    v : float
+        Speed (m/s) of the straight-line formation, > 0.
+    """
     _check(sigma_d, phi_d, c, v)
     w = np.asarray(omega, dtype=float)
     a = sigma_d * math.cos(phi_d)
@@ -165,6 +199,23 @@ def chain_step_response(t, n_links: int, sigma_d: float, phi_d: float, c: float,
 
     ``G(s)^k / s`` inverted exactly: ``G = g + (1 - g) v / (v + c s)``, so every power is
     a sum of Erlang terms in ``tau = c / v``.
+
+    Parameters
+    ----------
+    t : array_like
+        Times (s) after the step.
+    n_links : int
+        Links in the chain (a count), >= 1.
+    sigma_d : float
+        Desired separation (m) of each link, > 0.
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
+    v : float
+        Speed (m/s) of the straight-line formation, > 0.
+    omega_step : float
+        Size of the head leader's turn-rate step (rad/s).
     """
     _check(sigma_d, phi_d, c, v)
     if isinstance(n_links, bool) or not isinstance(n_links, int) or n_links < 1:
