@@ -36,7 +36,7 @@ _UNIT = re.compile(
     r"\((?=[^()]*(?<![\w/^])(?:m|s|rad|Hz|deg|kg|N|J|W|m/s|rad/s|1/s|1/s\^2|m/s\^2|"
     r"rad/s\^2|m\^2|rad\^2|s\^2|m/\(s rad\)|m s|1/m|1/m\^2|bytes|inches)(?![\w^]))[^()]*\)"
     r"|\bin (?:m|s|rad|Hz|m/s|rad/s|1/s)\b"
-    r"|dimensionless|unitless|\bown units\b|\brelative\b|\bfraction\b|\bratio\b"
+    r"|dimensionless|unitless|\bown units?\b|\brelative\b|\bfraction\b|\bratio\b"
     r"|\bper cent\b|%|\bcount\b",
     re.I)
 _NUMERIC = re.compile(r"\b(float|array_like|ndarray|array)\b")

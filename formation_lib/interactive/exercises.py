@@ -216,8 +216,9 @@ def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = 
     states : sequence of str
         Names of the law's own states (for example ``("I_sigma", "I_phi")``).
     initial : sequence of float, optional
-        Their initial values (default zeros). A law that needs the initial pose
-        (such as backstepping's ``theta_d(0) = theta_f(0)``) can read it from
+        Their initial values, in the law's own units (default zeros). A law that
+        needs the initial pose (such as backstepping's ``theta_d(0) = theta_f(0)``)
+        can read it from
         :data:`PATHS`' common start, heading 0 rad.
     lyapunov : callable, optional
         ``V(pose_f, pose_l, z_d, c, state)`` evaluated along each run (see

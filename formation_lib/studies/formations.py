@@ -138,7 +138,7 @@ def formation_scenario(slots, parents: Sequence[int], controller: Controller
         Every follower starts displaced by ``(dx, dy)`` (m, leader frame) and
         turned by ``dtheta`` (rad) from its slot.
     offsets : array_like, shape (F, 3), optional
-        Per-follower displacements, added to ``offset``.
+        Per-follower displacements ``(dx, dy, dtheta)`` (m, m, rad), added to ``offset``.
     jitter : (position_std, heading_std)
         Seeded Gaussian perturbation of the initial poses (m, rad).
     seed : int
@@ -213,6 +213,20 @@ def line_abreast(n_followers: int, controller: Controller, spacing: float = 0.6,
     ``topology``: ``"star"`` (every follower keeps its slot to the root leader)
     or ``"chain"`` (each follows its inner neighbour on the same side).
     Other keyword arguments go to :func:`formation_scenario`.
+
+    Parameters
+    ----------
+    n_followers : int
+        Number of followers (a count), >= 1.
+    controller : Controller
+        The controller of every follower.
+    spacing : float
+        Distance (m) between neighbouring slots (front points), > 0.
+    topology : {"star", "chain"}
+        Every follower keeps its slot to the root leader, or to its inner neighbour.
+    **kwargs
+        Passed to :func:`formation_scenario` (``motion``, ``duration`` in s, ``dt`` in s,
+        ``c`` in m, ``extra``, ...).
     """
     n = _count("n_followers", n_followers)
     s = _positive("spacing", spacing)
@@ -234,6 +248,22 @@ def wedge(n_followers: int, controller: Controller, spacing: float = 0.6,
 
     ``half_angle`` (rad) between each arm and the leader's backward axis.
     ``topology``: ``"arms"`` (a chain along each arm) or ``"star"``.
+
+    Parameters
+    ----------
+    n_followers : int
+        Number of followers (a count), >= 1.
+    controller : Controller
+        The controller of every follower.
+    spacing : float
+        Distance (m) between neighbouring slots (front points), > 0.
+    half_angle : float
+        Angle (rad) between each arm and the leader's backward axis.
+    topology : {"arms", "star"}
+        A chain along each arm, or every follower on the root leader.
+    **kwargs
+        Passed to :func:`formation_scenario` (``motion``, ``duration`` in s, ``dt`` in s,
+        ``c`` in m, ``extra``, ...).
     """
     n = _count("n_followers", n_followers)
     s = _positive("spacing", spacing)
@@ -257,6 +287,20 @@ def column(n_followers: int, controller: Controller, spacing: float = 0.6,
 
     ``topology``: ``"chain"`` (each follows the one ahead: ``phi_d = pi``) or
     ``"star"`` (every one keeps its distance to the root leader).
+
+    Parameters
+    ----------
+    n_followers : int
+        Number of followers (a count), >= 1.
+    controller : Controller
+        The controller of every follower.
+    spacing : float
+        Distance (m) between neighbouring slots (front points), > 0.
+    topology : {"chain", "star"}
+        Each robot follows the one ahead, or every one the root leader.
+    **kwargs
+        Passed to :func:`formation_scenario` (``motion``, ``duration`` in s, ``dt`` in s,
+        ``c`` in m, ``extra``, ...).
     """
     n = _count("n_followers", n_followers)
     s = _positive("spacing", spacing)
@@ -276,6 +320,22 @@ def tree(n_followers: int, controller: Controller, spacing: float = 0.6,
     row's leaves neighbours are ``lateral`` apart (default ``spacing``), and a
     parent sits at the mean of its children's lateral positions (a tidy layout,
     so no two slots coincide).
+
+    Parameters
+    ----------
+    n_followers : int
+        Number of followers (a count), >= 1.
+    controller : Controller
+        The controller of every follower.
+    spacing : float
+        Distance (m) between rows, > 0.
+    branching : int
+        Followers (a count) each robot leads, >= 1.
+    lateral : float, optional
+        Distance (m) between neighbouring leaves of the last row (default ``spacing``).
+    **kwargs
+        Passed to :func:`formation_scenario` (``motion``, ``duration`` in s, ``dt`` in s,
+        ``c`` in m, ``extra``, ...).
     """
     n = _count("n_followers", n_followers)
     s = _positive("spacing", spacing)
@@ -319,7 +379,15 @@ def tree(n_followers: int, controller: Controller, spacing: float = 0.6,
 
 
 def chain_of(scenario: Scenario, follower: str) -> tuple[str, ...]:
-    """Robot names from the root leader down to ``follower`` (both included)."""
+    """Robot names from the root leader down to ``follower`` (both included).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The formation.
+    follower : str
+        A follower's name.
+    """
     out = [follower]
     cur = scenario.follower(follower)
     while cur.leader != LEADER_NAME:
@@ -343,7 +411,17 @@ def position_errors(result) -> np.ndarray:
 
 def peak_errors(result, followers: Sequence[str] | None = None, t_start: float = 0.0
                 ) -> np.ndarray:
-    """Peak local position error (m) of each follower after ``t_start`` (s)."""
+    """Peak local position error (m) of each follower after ``t_start`` (s).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    followers : sequence of str, optional
+        Followers (default: all).
+    t_start : float
+        Start (s) of the window.
+    """
     names = list(followers) if followers is not None else list(result.followers)
     err = position_errors(result)
     mask = result.t >= t_start
@@ -408,6 +486,29 @@ def chain_response(controller: Controller, n_followers: int = 10, spacing: float
     With ``topology="star"`` every robot follows the root leader instead (the
     same slots) and only the head starts displaced, so nothing can travel down
     a chain: the reference case.
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller of every follower.
+    n_followers : int
+        Number of followers (a count), >= 1.
+    spacing : float
+        Distance (m) between neighbouring slots (front points), > 0.
+    head_offset : (float, float)
+        The head's initial displacement (m, m) from its slot, in the leader's frame.
+    motion : Motion, optional
+        The root leader's motion (default: straight ahead at 1 m/s).
+    duration : float
+        Simulated time (s).
+    dt : float
+        Integration step (s).
+    c : float
+        Front-point offset (m) of every robot.
+    topology : {"chain", "star"}
+        Each robot follows the one ahead, or every one the root leader.
+    extra : mapping, optional
+        Extra top-level scenario keys (``limits``, ``safety``, ...).
 
     Raises
     ------

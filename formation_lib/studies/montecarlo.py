@@ -117,6 +117,13 @@ def wheel_variation(u, half_track: float) -> float:
     With ``omega_{R,L} = (v +- b omega) / r``, ``|dw_R| + |dw_L| = 2 max(|dv|, b |domega|) / r``
     for every increment, so this is how much the wheels had to accelerate and
     brake in total, in rim speed (chattering and abrupt transients cost here).
+
+    Parameters
+    ----------
+    u : array_like, shape (N, 2)
+        Inputs ``(v, omega)`` in m/s, rad/s.
+    half_track : float
+        ``b``, half the wheel track (m), > 0.
     """
     u = np.asarray(u, dtype=float)
     if not half_track >= 0:
@@ -128,7 +135,17 @@ def wheel_variation(u, half_track: float) -> float:
 
 
 def energy(t, u, half_track: float) -> float:
-    """``int (v^2 + (b omega)^2) dt`` (m^2/s) of inputs ``u`` (N, 2), ``b = half_track`` (m)."""
+    """``int (v^2 + (b omega)^2) dt`` (m^2/s) of inputs ``u`` (N, 2), ``b = half_track`` (m).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times (s).
+    u : array_like, shape (N, 2)
+        Inputs ``(v, omega)`` in m/s, rad/s.
+    half_track : float
+        ``b``, half the wheel track (m), > 0.
+    """
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
     if not half_track >= 0:
@@ -194,7 +211,15 @@ class Uncertainty:
 
 
 def single_follower(scenario: Scenario | str | Mapping, follower: str) -> Scenario:
-    """The scenario with only ``follower`` (who must follow the root leader)."""
+    """The scenario with only ``follower`` (who must follow the root leader).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or dict
+        The scenario (or a built-in name or dictionary).
+    follower : str
+        The follower kept; it must follow the root leader.
+    """
     sc = load_scenario(scenario)
     f = sc.follower(follower)
     if f.leader != LEADER_NAME:
@@ -307,8 +332,11 @@ def result_metrics(result, half_track: float = 0.5 * ROBOT_LIMITS["track"],
     result : SimulationResult
     half_track : float
         ``b`` of the energy metric (m); default half of :data:`ROBOT_LIMITS`' track.
-    tol, mode : float, str
-        Convergence band, as in :func:`formation_lib.metrics.convergence_time`.
+    tol : float
+        Relative band (dimensionless) of the convergence times, as in
+        :func:`formation_lib.metrics.convergence_time`.
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to.
     chatter_from : float
         Total variation and reversals count from this time on (s).
     """
@@ -349,6 +377,14 @@ def batch_metrics(batch, **kwargs: Any) -> dict[str, dict[str, np.ndarray]]:
     """:func:`result_metrics` of every run of a :class:`~formation_lib.BatchResult`.
 
     Returns ``{follower: {metric: ndarray (B,)}}``; stopped runs give NaN.
+
+    Parameters
+    ----------
+    batch : BatchResult
+        A batch (:func:`formation_lib.simulate_batch`).
+    **kwargs
+        Passed to :func:`result_metrics` (``half_track`` in m, ``tol``, ``mode``,
+        ``chatter_from`` in s).
     """
     B = len(batch.scenarios)
     out: dict[str, dict[str, np.ndarray]] = {n: {k: np.full(B, np.nan) for k in METRIC_UNITS}
@@ -405,6 +441,13 @@ class MonteCarloResult:
         """``{follower: {metric: statistic over completed runs}}``.
 
         ``stat``: ``"median"``, ``"mean"``, ``"p90"`` (90th percentile) or ``"max"``.
+
+        Parameters
+        ----------
+        metrics : sequence of str
+            Metric names (:data:`METRIC_UNITS`).
+        stat : {"median", "mean", "p90", "max"}
+            The statistic over the completed runs.
         """
         funcs = {"median": np.median, "mean": np.mean, "max": np.max,
                  "p90": lambda a: np.percentile(a, 90)}
@@ -424,6 +467,13 @@ class MonteCarloResult:
         """``{metric: {follower: rank}}``, 1 the best (ties share the better rank).
 
         NaN statistics (every run stopped) rank last.
+
+        Parameters
+        ----------
+        metrics : sequence of str
+            Metric names (:data:`METRIC_UNITS`).
+        stat : {"median", "mean", "p90", "max"}
+            The statistic ranked.
         """
         summ = self.summary(metrics, stat)
         out: dict[str, dict[str, int]] = {}

@@ -86,6 +86,13 @@ def scaled_uncertainty(u: mc.Uncertainty, factor: float) -> mc.Uncertainty:
 
     The relative ``c_model`` spread is capped at 0.9 (``c_model`` stays > 0); the
     disturbance's frequency range is kept.
+
+    Parameters
+    ----------
+    u : Uncertainty
+        The uncertainty to scale.
+    factor : float
+        The scale (dimensionless), >= 0.
     """
     f = float(factor)
     if not f >= 0:

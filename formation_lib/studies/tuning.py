@@ -178,7 +178,16 @@ class TuningProblem:
 
     def evaluate_gains(self, gain_list: Sequence[Mapping[str, float]],
                        effort_weight: float | None = None) -> Evaluation:
-        """Score a list of gain dictionaries with one batch simulation."""
+        """Score a list of gain dictionaries with one batch simulation.
+
+        Parameters
+        ----------
+        gain_list : sequence of mapping
+            Gain dictionaries (``{"kp": ..., ...}``, each gain in its unit: see
+            :data:`GAIN_SPACES`).
+        effort_weight : float, optional
+            ``w`` in ``J = ITAE + w E`` (s), >= 0; default the problem's.
+        """
         from ..simulator import simulate_batch
 
         w = self.effort_weight if effort_weight is None else float(effort_weight)
@@ -297,6 +306,12 @@ def pareto_mask(error, effort) -> np.ndarray:
 
     A point is dominated if another is no worse in both and better in one.
     Non-finite points are never on the front.
+
+    Parameters
+    ----------
+    error, effort : array_like, shape (N,)
+        The two objectives of each point, in their own units (each only compared with
+        itself).
     """
     a = np.asarray(error, dtype=float)
     b = np.asarray(effort, dtype=float)
@@ -335,7 +350,23 @@ class ParetoSweep:
 def pareto_sweep(problem: TuningProblem, weights: Sequence[float], maxiter: int = 10,
                  popsize: int = 6, seed: int = 0,
                  x0: Mapping[str, float] | None = None) -> ParetoSweep:
-    """Optimise for every weight in ``weights`` (same seed) and pool the evaluations."""
+    """Optimise for every weight in ``weights`` (same seed) and pool the evaluations.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The problem; its ``effort_weight`` is replaced by each weight.
+    weights : sequence of float
+        Effort weights ``w`` (s), >= 0.
+    maxiter : int
+        Generations (a count) of each optimisation.
+    popsize : int
+        Population (a count, per gain) of each optimisation.
+    seed : int
+        Seed of every optimisation.
+    x0 : mapping, optional
+        A starting gain dictionary (each gain in its unit).
+    """
     optima = []
     for w in weights:
         p = TuningProblem(problem.scenario, problem.follower, float(w), problem.space,

@@ -150,6 +150,21 @@ def claim_bs_fastest(run: AnalysisRun | SimulationResult | ConvergenceTable | No
     times. ``run`` may also be a :class:`ConvergenceTable`; ``source="thesis"``
     then judges the thesis' own Table 4.1. A controller that never settles (or
     diverged) counts as infinitely slow.
+
+    Parameters
+    ----------
+    run : AnalysisRun, SimulationResult or ConvergenceTable, optional
+        A run of ``analysis-fixed`` (simulated if omitted), or a convergence table.
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
+    definition : {"response", "each error"}
+        What "fastest" means (:data:`FASTEST_DEFINITIONS`).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     if definition not in FASTEST_DEFINITIONS:
         raise ParameterError(f"definition must be one of {FASTEST_DEFINITIONS}, "
@@ -175,6 +190,17 @@ def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | No
     convergence time, whether the run was stopped, the final error, and the
     largest ``|e|`` (m), which tells "settles slowly" from "runs away" (for a
     stopped run: the last recorded and the largest error before it was stopped).
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     ts = _conv_times(run, tol, mode)["PID"]
@@ -195,6 +221,17 @@ def claim_best_on(table: IndexTable, controller: str, condition: str = "",
 
     ``source="thesis"`` evaluates the claim on the printed numbers instead.
     Evidence: which controller is smallest per index.
+
+    Parameters
+    ----------
+    table : IndexTable
+        One recomputed index table (4.2-4.5).
+    controller : str
+        The controller claimed best (``"ISM"``, ``"PID"``, ``"BS"``).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     if source not in ("ours", "thesis"):
         raise ParameterError(f"source must be 'ours' or 'thesis', got {source!r}")
@@ -215,6 +252,15 @@ def claim_ism_best_separation(tables: Mapping[str, IndexTable], condition: str =
 
     Holds if ISM is best on all four indices of every separation table given
     (4.2 and/or 4.4).
+
+    Parameters
+    ----------
+    tables : mapping
+        ``{number: IndexTable}`` of the separation tables (4.2 and/or 4.4).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     checks = [claim_best_on(tables[n], "ISM", condition, source) for n in ("4.2", "4.4")
               if n in tables]
@@ -229,6 +275,15 @@ def claim_pid_best_heading(tables: Mapping[str, IndexTable], condition: str = ""
     """"It's the PID for keeping the desired heading angle" (from Table 4.3).
 
     Holds if PID is best on all four indices of every bearing table given.
+
+    Parameters
+    ----------
+    tables : mapping
+        ``{number: IndexTable}`` of the bearing tables (4.3 and/or 4.5).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     checks = [claim_best_on(tables[n], "PID", condition, source) for n in ("4.3", "4.5")
               if n in tables]
@@ -249,6 +304,17 @@ def claim_chatter_at_start(run: AnalysisRun | SimulationResult | None = None, *,
     (the PID's, about 1.6 rad/s) has a period near 4 s, far longer than the
     window, and the fast modes are real. ``min_reversals`` (default 6: three
     oscillation periods) or more is chattering. Holds if ISM and BS chatter.
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    window : (float, float)
+        Start and end (s) of the window in which omega's slope reversals are counted.
+    min_reversals : int
+        Slope reversals (a count) from which a follower chatters.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     t0, t1 = window
@@ -278,6 +344,19 @@ def claim_rapidity_order(run: AnalysisRun | SimulationResult | ConvergenceTable 
     The response time of a controller is the later of its two convergence
     times (infinite if it never settles). Holds if BS < PID < ISM. As for
     :func:`claim_bs_fastest`, ``run`` may be a table and ``source="thesis"``.
+
+    Parameters
+    ----------
+    run : AnalysisRun, SimulationResult or ConvergenceTable, optional
+        A run of ``analysis-fixed`` (simulated if omitted), or a convergence table.
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
     resp = response_times(ts)
@@ -294,6 +373,15 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
 
     Holds if ISM's peak ``|v|`` and peak ``|omega|`` over ``[0, window]`` both
     exceed the PID's.
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    window : float
+        End (s) of the starting window ``[0, window]``.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     ev: dict[str, Any] = {}
@@ -325,6 +413,17 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
     (4.5.2 run; the thesis' claims of 4.5.2). The table claims use both runs.
     ``mode`` is the band of the convergence claims (``"desired"``: 0.66 % of the
     desired value; ``"initial"``: of the initial error).
+
+    Parameters
+    ----------
+    fixed : AnalysisRun or SimulationResult, optional
+        The run of 4.5.1 (``analysis-fixed``; simulated if omitted).
+    variable : AnalysisRun or SimulationResult, optional
+        The run of 4.5.2 (``analysis-variable``; simulated if omitted).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
     """
     fixed = _as_run(fixed, "analysis-fixed")
     variable = _as_run(variable, "analysis-variable")
@@ -432,6 +531,13 @@ def claim_matrix_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]],
     """A Markdown table of :func:`claim_matrix`: one row per claim, one column per condition.
 
     ``labels`` names the rows (default :data:`CLAIM_LABELS`).
+
+    Parameters
+    ----------
+    matrix : mapping
+        :func:`claim_matrix`'s ``{claim: {condition: ClaimCheck}}``.
+    labels : mapping, optional
+        Row names by claim key (default :data:`CLAIM_LABELS`).
     """
     labels = CLAIM_LABELS if labels is None else labels
     conds = list(matrix)
@@ -452,6 +558,15 @@ def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
     A Markdown table: one row per run, one column per (controller, window);
     entries in bold are chattering (``>= min_reversals``, see
     :func:`claim_chatter_at_start`); "div." marks a diverged follower.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{label: run}`` (AnalysisRun or SimulationResult), one row each.
+    windows : sequence of (float, float)
+        Windows (s), one column per controller and window.
+    min_reversals : int
+        Slope reversals (a count) from which a follower chatters.
     """
     head = [f"{n} {a:g}-{b:g} s" for n in CONTROLLERS for a, b in windows]
     lines = ["| Run | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]

@@ -96,6 +96,13 @@ def input_settling(result: SimulationResult, band: float = 0.05
     the thesis reads the same kind of time off its Figure 4.29 ("will match the
     leader's linear velocity at ...").
 
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (:func:`formation_lib.simulate`).
+    band : float
+        Relative band (dimensionless) around each input's final value.
+
     Returns
     -------
     dict
@@ -197,6 +204,13 @@ def check_equal_rows(tables: Mapping[str, Mapping[str, Sequence[float]]] | None 
     Two different runs (or two different errors) agreeing to four printed
     digits on several indices is a sign of a copied row. Compares every pair
     of tables, controller by controller.
+
+    Parameters
+    ----------
+    tables : mapping, optional
+        ``{number: {controller: printed entries}}`` (default: the thesis' Tables 4.2-4.5).
+    min_equal : int
+        Shared entries (a count) that flag a pair of rows.
     """
     tables = TABLES if tables is None else tables
     out = []
@@ -223,6 +237,13 @@ def initial_errors(scenario: Scenario | str = "analysis-fixed", point: str = "fr
     """``{follower: {"separation": e(0), "bearing": e(0)}}`` from the initial poses alone.
 
     Geometry only (no simulation): the errors the printed initial poses imply.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name) whose initial poses are read.
+    point : {"front", "axle"}
+        Where the errors are measured.
     """
     sc = load_scenario(scenario)
     lx, ly, lth = sc.leader.pose
@@ -248,6 +269,14 @@ def thesis_consistency(horizon: float = THESIS_HORIZON, peak_factor: float | Non
     printed initial poses imply (a generous allowance for overshoot; ``None``
     skips the ``ISE <= e_max IAE`` rule). Also reports rows shared between
     tables (:func:`check_equal_rows`).
+
+    Parameters
+    ----------
+    horizon : float
+        Duration (s) of the printed runs the bounds assume.
+    peak_factor : float or None
+        Bound on ``|e|`` as a multiple (dimensionless) of the initial error; None skips
+        the ``ISE <= e_max IAE`` rule.
     """
     out = []
     for number in INDEX_TABLES:
@@ -287,6 +316,13 @@ def log_error(ours: Sequence[float] | None, thesis: Sequence[float]) -> float | 
     """Mean ``|log10(ours / thesis)|`` over the entries (decades off; 0.3 is a factor 2).
 
     ``None`` if ``ours`` is missing (a diverged run).
+
+    Parameters
+    ----------
+    ours : sequence of float or None
+        Our recomputed entries, in the index's own unit (None: a diverged run).
+    thesis : sequence of float
+        The printed entries, in the same units as ``ours`` (the ratio is dimensionless).
     """
     if ours is None:
         return None
@@ -296,7 +332,15 @@ def log_error(ours: Sequence[float] | None, thesis: Sequence[float]) -> float | 
 
 def agreement(row: IndexRow, factor: float = 2.0) -> str:
     """Classify a row: ``"agrees"`` (every ratio within ``factor``), ``"same order"``
-    (within 10), ``"disagrees"`` or ``"diverged"``."""
+    (within 10), ``"disagrees"`` or ``"diverged"``.
+
+    Parameters
+    ----------
+    row : IndexRow
+        One controller's recomputed and printed indices.
+    factor : float
+        Largest ratio (dimensionless) of ours to the thesis' that still agrees, > 1.
+    """
     if not factor > 1:
         raise ParameterError(f"factor must be > 1, got {factor!r}")
     if row.ours is None:

@@ -48,6 +48,15 @@ ABOUT_SLACK = 0.25
 def format_value(value: float | None, spec: str = ".4g", missing: str = "–") -> str:
     """``value`` formatted with ``spec``; ``missing`` for ``None`` (never converged, no entry).
 
+    Parameters
+    ----------
+    value : float or None
+        The number (in its own unit; only its digits are formatted).
+    spec : str
+        A format specification (``".4g"``).
+    missing : str
+        What to print for None.
+
     Examples
     --------
     >>> format_value(0.123456), format_value(None), format_value(None, ".3g", "never")

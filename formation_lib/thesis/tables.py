@@ -193,7 +193,13 @@ def error_signals(result: SimulationResult, follower: str, point: str = "front"
 
 
 def ratio(ours: float | None, thesis: float | None) -> float | None:
-    """``ours / thesis``; ``None`` if either is missing or the thesis' value is 0."""
+    """``ours / thesis``; ``None`` if either is missing or the thesis' value is 0.
+
+    Parameters
+    ----------
+    ours, thesis : float or None
+        Two values in the same unit (the ratio is dimensionless).
+    """
     if ours is None or thesis is None or thesis == 0:
         return None
     return float(ours) / float(thesis)
@@ -303,7 +309,17 @@ class IndexTable:
         return {r.controller: r.ours for r in self.rows}
 
     def value(self, controller: str, index: str, which: str = "ours") -> float | None:
-        """One entry: ``which`` is ``"ours"``, ``"thesis"`` or ``"ratio"``."""
+        """One entry: ``which`` is ``"ours"``, ``"thesis"`` or ``"ratio"``.
+
+        Parameters
+        ----------
+        controller : str
+            ``"ISM"``, ``"PID"`` or ``"BS"``.
+        index : str
+            ``"ISE"``, ``"ITSE"``, ``"IAE"`` or ``"ITAE"``.
+        which : {"ours", "thesis", "ratio"}
+            Our value, the printed value (in the index's unit), or their ratio.
+        """
         if index not in INDEX_NAMES:
             raise ParameterError(f"index must be one of {INDEX_NAMES}, got {index!r}")
         r = self.row(controller)
@@ -430,7 +446,17 @@ class ConvergenceTable:
         raise ParameterError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
 
     def value(self, controller: str, error: str, which: str = "ours") -> float | None:
-        """``error`` is ``"separation"`` (d_e) or ``"bearing"`` (h_e)."""
+        """``error`` is ``"separation"`` (d_e) or ``"bearing"`` (h_e).
+
+        Parameters
+        ----------
+        controller : str
+            ``"ISM"``, ``"PID"`` or ``"BS"``.
+        error : {"separation", "bearing"}
+            The error (d_e or h_e).
+        which : {"ours", "thesis", "ratio"}
+            Our time (s), the printed time (s), or their ratio.
+        """
         if error not in _ERRORS:
             raise ParameterError(f"error must be 'separation' or 'bearing', got {error!r}")
         r = self.row(controller)
@@ -563,7 +589,7 @@ def convergence_table(run: AnalysisRun | SimulationResult | None = None, *,
         taken in ``[0, 2 pi)``, see :func:`band_reference`), times
         ``|e(0)|`` (``"initial"``), or ``tol`` itself (``"absolute"``).
     horizon : float, optional
-        Judge convergence on ``[0, horizon]`` only.
+        Judge convergence on ``[0, horizon]`` (s) only.
     point : {"front", "axle"}
     """
     caption, scenario, _ = _caption("4.1")
@@ -634,7 +660,15 @@ def tables_markdown(tables: Mapping[str, IndexTable | ConvergenceTable]) -> str:
 
 def write_tables(tables: Mapping[str, IndexTable | ConvergenceTable], out_dir: str | Path
                  ) -> list[Path]:
-    """Write ``table-4.N.csv`` for each table and ``tables.md``; return the paths."""
+    """Write ``table-4.N.csv`` for each table and ``tables.md``; return the paths.
+
+    Parameters
+    ----------
+    tables : mapping
+        ``{number: IndexTable or ConvergenceTable}``.
+    out_dir : str or Path
+        The folder to write into (created if missing).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -102,7 +102,15 @@ class Variant:
         return self.scenarios is None or scenario in self.scenarios
 
     def applies_to(self, controller: str, scenario: str) -> bool:
-        """True if the variant can change ``controller``'s row for ``scenario``."""
+        """True if the variant can change ``controller``'s row for ``scenario``.
+
+        Parameters
+        ----------
+        controller : str
+            ``"ISM"``, ``"PID"`` or ``"BS"``.
+        scenario : str
+            A scenario name (``"analysis-fixed"``, ``"analysis-variable"``).
+        """
         if not self.changes(scenario):
             return False
         if (self.sampling_rate is not None or self.horizon is not None
@@ -134,6 +142,15 @@ def evaluate_variant(variant: Variant, numbers: Sequence[str] = INDEX_TABLES,
 
     ``cache`` (a dict) lets several calls share runs keyed by the simulated
     scenario.
+
+    Parameters
+    ----------
+    variant : Variant
+        The reading to apply.
+    numbers : sequence of str
+        The index tables to recompute (``"4.2"`` ... ``"4.5"``).
+    cache : dict, optional
+        Runs shared between calls, keyed by the simulated scenario.
     """
     cache = {} if cache is None else cache
     out = {}
@@ -210,6 +227,13 @@ def rank_variants(variants: Sequence[Variant], numbers: Sequence[str] = INDEX_TA
     controller diverged), sorted by
     table, controller, then error (best first; diverged last; ties by variant
     order).
+
+    Parameters
+    ----------
+    variants : sequence of Variant
+        The readings to score.
+    numbers : sequence of str
+        The index tables to recompute (``"4.2"`` ... ``"4.5"``).
     """
     cache: dict = {}
     recs = []
@@ -234,7 +258,15 @@ def variant_matrix_markdown(records: Sequence[Mapping[str, Any]],
                             variants: Sequence[str] | None = None) -> str:
     """A Markdown matrix of :func:`rank_variants` records: rows are printed rows
     (table, controller), columns variants, entries the decade error (best in bold;
-    a blank where the variant does not touch the row; "div." where it diverged)."""
+    a blank where the variant does not touch the row; "div." where it diverged).
+
+    Parameters
+    ----------
+    records : sequence of mapping
+        :func:`rank_variants` records.
+    variants : sequence of str, optional
+        Column order by variant name (default: as first seen).
+    """
     keys: list[tuple[str, str]] = []
     names: list[str] = list(variants) if variants is not None else []
     cell: dict[tuple[str, str, str], float | None] = {}
@@ -271,6 +303,17 @@ def scan_followers(scenario: Scenario | str, key: str, values: Sequence[float],
     Returns one record per (value, table, controller) with the decade error
     :func:`log_error` against the printed row; ``numbers`` defaults to the
     tables of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario (or a built-in name).
+    key : str
+        A follower field (``"phi_d"``, ``"sigma_d"``, ...).
+    values : sequence of float
+        The values to try, in the field's unit (rad for ``phi_d``, m for ``sigma_d``).
+    numbers : sequence of str, optional
+        The tables scored (default: the tables of ``scenario``).
     """
     sc = load_scenario(scenario)
     if numbers is None:
@@ -299,6 +342,14 @@ def convergence_variants(run: AnalysisRun | SimulationResult | None = None,
     the desired value, of the initial error, 0.0066 absolute, and 6.6 % of the
     desired value (a slipped decimal). The label is not stored; the tables come
     back in the same order.
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    bands : sequence of (str, float, str), optional
+        ``(label, tol, mode)`` of each reading: ``tol`` relative (dimensionless) or, with
+        ``mode="absolute"``, in the error's unit (m, rad).
     """
     run = _as_run(run, "analysis-fixed")
     if bands is None:
@@ -320,6 +371,13 @@ def slip_readings(scenario: Scenario | str = "analysis-fixed",
     followers at ``slip``, the PID at the stated value. The three followers
     follow the leader and do not interact, so each printed row is scored
     against its own follower's run.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The 4.5.1 scenario (or its name).
+    slip : float
+        The slipped desired bearing (rad).
 
     Returns
     -------
