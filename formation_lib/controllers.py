@@ -242,7 +242,8 @@ class IntegralSlidingMode(Controller):
     k : float
         Switching gain (m/s on separation, rad/s on bearing), > 0.
     epsilon : float
-        Boundary-layer width, >= 0; 0 gives the discontinuous ``sgn``.
+        Boundary-layer width (m on separation, rad on bearing: the units of ``S``),
+        >= 0; 0 gives the discontinuous ``sgn``.
     q, p : int
         Positive odd integers with ``q <= p``; ``q = p`` is the integral sliding
         mode used in the thesis' runs, ``q < p`` the terminal variant.
@@ -516,7 +517,7 @@ class FunctionLaw(Controller):
         Names of the law's own states (at most 4, recorded like the built-in
         laws' states); their number is the state's length.
     initial : sequence of float, optional
-        Initial state (default zeros).
+        Initial state, in the law's own units (default zeros).
     """
 
     law: Law = field(compare=False)

@@ -78,8 +78,10 @@ class PiecewiseMotion(Motion):
 
     Parameters
     ----------
-    segments : tuple of (t_start, v, omega)
-        Start times (s) strictly increasing from 0; each row holds until the next.
+    segments_ : tuple of (t_start, v, omega)
+        Start times (s) strictly increasing from 0, inputs in m/s and rad/s; each row
+        holds until the next (scenario key ``segments``; :meth:`segments` returns the
+        rows as an array).
     """
 
     segments_: tuple = ((0.0, 1.0, 0.0),)

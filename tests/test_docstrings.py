@@ -34,7 +34,7 @@ SKIP_MODULES = {"formation_lib.__main__", "formation_lib.cli"}
 
 _UNIT = re.compile(
     r"\((?=[^()]*(?<![\w/^])(?:m|s|rad|Hz|deg|kg|N|J|W|m/s|rad/s|1/s|1/s\^2|m/s\^2|"
-    r"rad/s\^2|m\^2|rad\^2|s\^2|m/\(s rad\)|m s|1/m|1/m\^2|bytes|inches)(?![\w^]))[^()]*\)"
+    r"rad/s\^2|m\^2|rad\^2|s\^2|m/\(s rad\)|m s|1/m|1/m\^2|bytes|inch|inches)(?![\w^]))[^()]*\)"
     r"|\bin (?:m|s|rad|Hz|m/s|rad/s|1/s)\b"
     r"|dimensionless|unitless|\bown units?\b|\brelative\b|\bfraction\b|\bratio\b"
     r"|\bper cent\b|%|\bcount\b",
@@ -54,8 +54,9 @@ def _public_modules() -> list[str]:
     return names
 
 
-def _api() -> list[tuple[str, object]]:
-    """(qualified name, function) for every public function and method, once each."""
+def _api(classes: bool = False) -> list[tuple[str, object]]:
+    """(qualified name, function) for every public function and method, once each; with
+    ``classes``, the public classes instead (their constructors)."""
     seen: dict[int, tuple[str, object]] = {}
 
     def add(qualname: str, func) -> None:
@@ -71,6 +72,8 @@ def _api() -> list[tuple[str, object]]:
                 continue
             if inspect.isfunction(obj):
                 add(f"{home}.{obj.__qualname__}", obj)
+            elif inspect.isclass(obj) and classes:
+                seen.setdefault(id(obj), (f"{home}.{obj.__qualname__}", obj))
             elif inspect.isclass(obj):
                 for attr, member in vars(obj).items():
                     if attr.startswith("_"):
@@ -129,6 +132,8 @@ def _problems(func) -> tuple[list[str], list[str]]:
 
 
 API = _api()
+CLASSES = [(q, c) for q, c in _api(classes=True)
+           if inspect.isclass(c) and _documented(inspect.getdoc(c) or "")]
 IN_SCOPE = [(q, f) for q, f in API if len(_parameters(f)) >= 2]
 
 
@@ -145,6 +150,13 @@ def test_the_api_is_found():
 def test_a_parameters_section_matches_the_signature(qualname, func):
     wrong, _ = _problems(func)
     assert not wrong, f"{qualname}: {'; '.join(wrong)}"
+
+
+@pytest.mark.parametrize("qualname, cls", CLASSES, ids=lambda x: x if isinstance(x, str) else "")
+def test_a_class_parameters_section_matches_its_constructor(qualname, cls):
+    wrong, no_unit = _problems(cls)
+    assert not wrong, f"{qualname}: {'; '.join(wrong)}"
+    assert not no_unit, f"{qualname}: no unit for {', '.join(no_unit)}"
 
 
 def test_parameters_are_documented_with_units():

@@ -218,8 +218,7 @@ def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = 
     initial : sequence of float, optional
         Their initial values, in the law's own units (default zeros). A law that
         needs the initial pose (such as backstepping's ``theta_d(0) = theta_f(0)``)
-        can read it from
-        :data:`PATHS`' common start, heading 0 rad.
+        can read it from :data:`PATHS`' common start, heading 0 rad.
     lyapunov : callable, optional
         ``V(pose_f, pose_l, z_d, c, state)`` evaluated along each run (see
         :func:`backstepping_lyapunov`); the check then reports whether ``V`` ever

@@ -43,9 +43,9 @@ class LiveFigure:
     Parameters
     ----------
     figsize : (float, float)
-        Inches.
+        Size (inches).
     dpi : float
-        Resolution of :meth:`to_png`.
+        Resolution (dots per inch, 1/inch) of :meth:`to_png`.
     glyph_every : float
         Interval (s) between robot glyphs on the paths (0: start and end only).
     max_points : int
@@ -58,7 +58,7 @@ class LiveFigure:
         only the curves are drawn on top of it. Off for animations, whose frames
         are rendered by ``savefig``.
     shrink : float
-        With ``blit``: how much of an axis the data may leave empty before its
+        With ``blit``: the fraction of an axis the data may leave empty before its
         limits are recomputed.
     """
 

@@ -74,7 +74,7 @@ class PanelModel:
     followers : str, list of str or None
         Targets (see :func:`resolve_targets`).
     dpi : float
-        Resolution of the rendered PNG.
+        Resolution (dots per inch, 1/inch) of the rendered PNG.
     figsize : (float, float)
         Figure size (inches).
     """
