@@ -9,7 +9,7 @@
 Import the module you need (``from formation_lib.studies import montecarlo as mc``).
 
 Chapter code is not API: the figures and panels of one chapter live in private modules
-(``_sliding_internal``: chapter 3.1's demonstrations; ``_explore_internal``: chapter 5's
+(``_sliding_internal``: the sliding-mode demonstrations that open chapter 3; ``_explore_internal``: chapter 5's
 scenarios and "Try it" panels), which the notebooks import by their full name and which
 may change with the book.
 """

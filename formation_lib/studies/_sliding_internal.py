@@ -1,6 +1,6 @@
 """Sliding-mode demonstrations for chapter 3: reaching, sign versus saturation, chattering.
 
-Private: the figures of one chapter (3.1), not library API; they may change with the book.
+Private: the figures of chapter 3's first page, not library API; they may change with the book.
 
 Two small experiments, both with a *sampled* controller (a digital controller
 that measures and updates its input every ``Ts = 1 / rate`` seconds and holds
