@@ -9,9 +9,9 @@
 Import the module you need (``from formation_lib.studies import montecarlo as mc``).
 
 Chapter code is not API: the figures and panels of one chapter live in private modules
-(``_sliding_internal``: the sliding-mode demonstrations that open chapter 3; ``_explore_internal``: chapter 5's
-scenarios and "Try it" panels), which the notebooks import by their full name and which
-may change with the book.
+(``_sliding_internal``: the sliding-mode demonstrations that open chapter 3;
+``_explore_internal``: chapter 5's scenarios and "Try it" panels), which the notebooks
+import by their full name and which may change with the book.
 """
 
 from . import formations, montecarlo, tuning
