@@ -38,7 +38,7 @@ from . import user_laws
 from ._io import atomic_write
 from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
-from .signals import RobotSignals, convergence_summary
+from .signals import RobotSignals
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
            "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes", "warm_up"]
@@ -209,14 +209,6 @@ class SimulationResult:
             raise ScenarioError(f"no robot named {robot!r}; robots: "
                                 f"{', '.join(self.robots)}") from None
 
-    def pose(self, robot: str) -> np.ndarray:
-        """Poses of one robot, shape (N, 3)."""
-        return self.poses[:, self.index(robot)]
-
-    def input(self, robot: str) -> np.ndarray:
-        """Inputs ``(v, omega)`` of one robot, shape (N, 2)."""
-        return self.inputs[:, self.index(robot)]
-
     def __getitem__(self, robot: str) -> RobotSignals:
         """The named signals of one robot: ``result["BS"].e_sigma``, ``result["leader"].v``.
 
@@ -233,42 +225,6 @@ class SimulationResult:
 
     def __contains__(self, robot: object) -> bool:
         return robot in self.robots
-
-    def errors(self, follower: str, point: str = "front") -> dict[str, np.ndarray]:
-        """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`).
-
-        Parameters
-        ----------
-        follower : str
-            A follower's name.
-        point : {"front", "axle"}
-            Where the errors are measured.
-        """
-        return self[follower].errors(point)
-
-    def internals(self, follower: str) -> dict[str, np.ndarray]:
-        """Named controller internals of one follower (e.g. ``S_sigma``, ``V``)."""
-        return self[follower].internals
-
-    def leader_of(self, follower: str) -> str:
-        """Name of ``follower``'s leader."""
-        leader = self[follower].leader
-        if leader is None:
-            raise ScenarioError(f"{follower!r} is the root leader, not a follower")
-        return leader
-
-    def front_point(self, robot: str) -> np.ndarray:
-        """Front point of a robot, shape (N, 2) (see :attr:`RobotSignals.front_point`)."""
-        return self[robot].front_point
-
-    def desired_point(self, follower: str) -> np.ndarray:
-        """Where ``follower``'s front point should be, shape (N, 2)."""
-        return self[follower].desired_point
-
-    def convergence_summary(self, **kwargs) -> dict:
-        """Convergence times, peaks and residuals per follower
-        (:func:`formation_lib.signals.convergence_summary`)."""
-        return convergence_summary(self, **kwargs)
 
     def plot(self, layout: str = "paths", caption: str | None = None, **kwargs):
         """Draw one of the book's standard layouts and return the figure.

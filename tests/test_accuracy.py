@@ -123,7 +123,7 @@ def test_ism_step_stability_limit():
         # a whole number of steps (within 0.2 % of the factor) ends the run at 3 s
         r = fl.simulate(base.replace(dt=base.duration / round(base.duration
                                                               / (dt_max * factor))))
-        s = r.internals("ISM")["S_sigma"][-1]
+        s = r["ISM"].internals["S_sigma"][-1]
         # (L u_l)_1 = -v_l cos(phi) for the leader's constant inputs
         target = -ctrl.epsilon * (-base.leader.motion.v * np.cos(r.phi[-1, 0])) / ctrl.k
         deviation[factor] = abs(s - target)

@@ -52,7 +52,7 @@ def _followers_of(r: fl.SimulationResult, kind: type, **match):
 def _leader_input_term(r: fl.SimulationResult, follower: str) -> np.ndarray:
     """L(sigma, phi) u_l along the run, shape (N, 2)."""
     j = r.index(follower) - 1
-    parent = r.index(r.leader_of(follower))
+    parent = r.index(r[follower].leader)
     L = model.L_matrix(r.sigma[:, j], r.phi[:, j])
     return np.einsum("nij,nj->ni", L, r.inputs[:, parent])
 
@@ -83,7 +83,7 @@ def _position_rounding(r: fl.SimulationResult, follower: str) -> np.ndarray:
     few operations between the state and x_fe, y_fe.
     """
     i = r.index(follower)
-    j = r.index(r.leader_of(follower))
+    j = r.index(r[follower].leader)
     P = np.maximum(np.abs(r.poses[:, i, :2]).max(1), np.abs(r.poses[:, j, :2]).max(1))
     return 16 * EPS * (P + r.scenario.follower(follower).sigma_d + 1.0)
 
@@ -98,8 +98,8 @@ def _v_floor(r: fl.SimulationResult, fine: fl.SimulationResult, follower: str, m
     estimated from the dt/2 run: 2 |(x_fe, y_fe)(dt) - (x_fe, y_fe)(dt/2)|, taken as
     its running maximum over the decay time 1/mu.
     """
-    a = r.internals(follower)
-    b = fine.internals(follower)
+    a = r[follower].internals
+    b = fine[follower].internals
     diff = np.hypot(a["x_fe"] - b["x_fe"][::2], a["y_fe"] - b["y_fe"][::2])
     w = max(1, int(round(1.0 / (mu * dt))))
     padded = np.concatenate([np.zeros(w), diff, np.zeros(w)])
@@ -121,8 +121,8 @@ def test_backstepping_lyapunov_decreases(name, builtin, run):
     fine = _fine(run, r)
     sc = r.scenario
     for follower, ctrl in _followers_of(r, fl.Backstepping):
-        V = r.internals(follower)["V"]
-        Vf = fine.internals(follower)["V"][::2]
+        V = r[follower].internals["V"]
+        Vf = fine[follower].internals["V"][::2]
         # a rounding change dx of x_fe, y_fe changes V by at most |x| dx + dx^2
         dx = _position_rounding(r, follower)
         tol = dx[1:] * np.sqrt(2 * V[:-1]) + dx[1:] ** 2
@@ -147,7 +147,7 @@ def test_backstepping_exponential_bound_and_final_error(name, builtin, run):
     for follower, ctrl in _followers_of(r, fl.Backstepping):
         c = sc.follower(follower).c or sc.c
         sigma_d = sc.follower(follower).sigma_d
-        V = r.internals(follower)["V"]
+        V = r[follower].internals["V"]
         mu = min(ctrl.k1, ctrl.k2, ctrl.k3 / c)
         bound = V[0] * np.exp(-2 * mu * r.t)
         floor = _v_floor(r, fine, follower, mu, sc.dt)
@@ -177,11 +177,11 @@ def test_backstepping_printed_is_not_a_lyapunov_design_on_a_circle(run, builtin)
     """With omega_l != 0 the printed law leaves a cross term in V_dot: V increases."""
     sc = builtin("analysis-fixed").scenario
     r = run(sc.with_follower("BS", controller=fl.Backstepping(variant="printed")))
-    V = r.internals("BS")["V"]
+    V = r["BS"].internals["V"]
     # far above rounding (V(0) ~ 0.1): the printed law's V is not monotone
     assert np.max(np.diff(V)) > 1e-6 * V[0]
     # the corrected law on the same run is monotone (previous tests) -- a real difference
-    Vc = builtin("analysis-fixed").internals("BS")["V"]
+    Vc = builtin("analysis-fixed")["BS"].internals["V"]
     assert np.max(np.diff(Vc)) < 1e-12 * Vc[0]
 
 
@@ -218,9 +218,9 @@ def test_pid_error_dynamics_are_the_designed_linear_system(name, builtin, run):
     r = builtin(name)
     fine = _fine(run, r)
     for follower, ctrl in _followers_of(r, fl.PID, variant="corrected"):
-        internals = r.internals(follower)
+        internals = r[follower].internals
         E = np.stack([internals["E_tau"], internals["E_v"]], 1)
-        Ef = fine.internals(follower)
+        Ef = fine[follower].internals
         Ef = np.stack([Ef["E_tau"], Ef["E_v"]], 1)[::2]
         expected = _pid_analytic(ctrl, E[0], r.t)
         # integration error of this run estimated from the dt/2 run, plus rounding of
@@ -291,9 +291,9 @@ def test_structural_pid_stability_follows_routh_hurwitz(ki, run):
     assert np.sign(routh) == -np.sign(rate)
     try:
         r = run(_structural_line(ki))
-        Ev = np.abs(r.internals("F")["E_v"])
+        Ev = np.abs(r["F"].internals["E_v"])
     except fl.SimulationDiverged as exc:  # the unstable case may leave the box
-        Ev = np.abs(exc.partial.internals("F")["E_v"])
+        Ev = np.abs(exc.partial["F"].internals["E_v"])
     # envelope: peak |E_v| in 2 s windows, while it is still small (linear regime)
     w = int(round(2.0 / 0.001))
     n = len(Ev) // w
@@ -322,7 +322,7 @@ ISM_SCENARIOS = [n for n in BUILTIN_NAMES
 def test_ism_reaches_the_layer_in_time_and_stays(name, builtin):
     r = builtin(name)
     for follower, ctrl in _followers_of(r, fl.IntegralSlidingMode):
-        internals = r.internals(follower)
+        internals = r[follower].internals
         S = np.stack([internals["S_sigma"], internals["S_phi"]], 1)
         j = r.index(follower) - 1
         # the integral starts at zero, so S(0) = e(0): there is a reaching phase
@@ -359,9 +359,9 @@ def test_ism_sliding_variable_settles_at_minus_eps_L_ul_over_k(name, builtin, ru
     r = builtin(name)
     fine = _fine(run, r)
     follower, ctrl = _followers_of(r, fl.IntegralSlidingMode)[0]  # follows the leader
-    internals = r.internals(follower)
+    internals = r[follower].internals
     S = np.stack([internals["S_sigma"], internals["S_phi"]], 1)
-    fi = fine.internals(follower)
+    fi = fine[follower].internals
     Sf = np.stack([fi["S_sigma"], fi["S_phi"]], 1)[::2]
     target = -ctrl.epsilon * _leader_input_term(r, follower) / ctrl.k
     late = slice(len(r.t) // 2, None)
@@ -379,7 +379,7 @@ def test_ism_sliding_variable_settles_at_minus_eps_L_ul_over_k(name, builtin, ru
 def _surface_identity(r: fl.SimulationResult, follower: str, ctrl):
     """e(T), the bound on |e(T)| and the residual of the signed identity (per channel)."""
     t = r.t
-    internals = r.internals(follower)
+    internals = r[follower].internals
     S = np.stack([internals["S_sigma"], internals["S_phi"]], 1)
     S_dot = -ctrl.k * np.clip(S / ctrl.epsilon, -1, 1) - _leader_input_term(r, follower)
     j = r.index(follower) - 1
@@ -455,7 +455,7 @@ def test_ism_printed_gain_matrix_leaves_a_bearing_offset(run, builtin):
 def test_ism_start_on_surface_has_no_reaching_phase(run, builtin):
     sc = builtin("analysis-fixed").scenario
     r = run(sc.with_follower("ISM", controller=fl.IntegralSlidingMode(start_on_surface=True)))
-    S = r.internals("ISM")
+    S = r["ISM"].internals
     assert abs(S["S_sigma"][0]) <= 1e-15 and abs(S["S_phi"][0]) <= 1e-15
     # the leader term moves S at most by |L u_l| dt per step before the layer responds
     assert np.all(np.abs(S["S_sigma"]) <= 0.01) and np.all(np.abs(S["S_phi"]) <= 0.01)
@@ -510,7 +510,7 @@ def test_leader_tracking_lyapunov(name, builtin):
     m = r.scenario.leader.motion
     xr, yr, thr, vr, _ = m.reference(r.t)
     assert np.all(vr > 0)
-    p = r.pose("leader")
+    p = r["leader"].pose
     dx, dy = xr - p[:, 0], yr - p[:, 1]
     ex = np.cos(p[:, 2]) * dx + np.sin(p[:, 2]) * dy
     ey = -np.sin(p[:, 2]) * dx + np.cos(p[:, 2]) * dy
@@ -532,7 +532,7 @@ def test_control_method_reproduces_the_simulated_inputs(name, builtin):
     for follower in r.followers:
         ctrl = sc.follower(follower).controller
         i = r.index(follower)
-        j = r.index(r.leader_of(follower))
+        j = r.index(r[follower].leader)
         for k in (0, 1, len(r.t) // 3, len(r.t) - 1):
             state = [v[k] for v in r[follower].controller_state.values()]
             out = ctrl.control(r.poses[k, j], r.poses[k, i], r.inputs[k, j],
@@ -544,7 +544,7 @@ def test_control_method_reproduces_the_simulated_inputs(name, builtin):
             assert np.allclose(out.u, r.inputs[k, i], rtol=0, atol=1e-9 * scale)
             assert abs(out.sigma - r.sigma[k, i - 1]) <= 1e-12
             names = list(type(ctrl).internal_names)
-            got = r.internals(follower)
+            got = r[follower].internals
             for n in names:
                 assert np.isclose(out.internals[n], got[n][k], rtol=1e-9, atol=1e-12)
 

@@ -57,7 +57,7 @@ def test_builders_start_in_formation_with_distinct_slots(builder, n):
     r = fl.simulate(sc)
     np.testing.assert_allclose(r.e_sigma[0], 0.0, atol=1e-12)
     np.testing.assert_allclose(r.e_phi[0], 0.0, atol=1e-12)
-    fp = np.array([r.front_point(f)[0] for f in r.robots])
+    fp = np.array([r[f].front_point[0] for f in r.robots])
     gaps = [np.linalg.norm(a - b) for a, b in combinations(fp, 2)]
     # slots are at least 0.6 apart except the wedge's arms (rows 2 s sin(a) apart at least)
     low = 0.6 * (min(1.0, 2 * math.sin(math.radians(35))) if builder is fm.wedge else 1.0)

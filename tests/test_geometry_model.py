@@ -200,7 +200,7 @@ def test_poses_of_wrong_shape_rejected():
 def _model_rates(r: fl.SimulationResult, follower: str, c: float, flip_L11: bool = False):
     """(sigma, unwrapped phi) from the poses, and F u_f + L u_l from the recorded inputs."""
     i = r.index(follower)
-    j = r.index(r.leader_of(follower))
+    j = r.index(r[follower].leader)
     lp, fp = r.poses[:, j], r.poses[:, i]
     sigma, phi = geo.separation_bearing(lp, fp, c)
     gamma = geo.relative_orientation(phi, lp[:, 2], fp[:, 2])
@@ -232,7 +232,7 @@ def _smooth_mask(r: fl.SimulationResult) -> np.ndarray:
         ctrl = r.scenario.follower(name).controller
         if isinstance(ctrl, fl.IntegralSlidingMode):
             layer = max(layer, 20 * ctrl.epsilon / ctrl.k)
-            internals = r.internals(name)
+            internals = r[name].internals
             for s in (internals["S_sigma"], internals["S_phi"]):
                 inside = np.abs(s) <= ctrl.epsilon
                 change = np.nonzero(inside[1:] != inside[:-1])[0]
@@ -304,7 +304,7 @@ def test_model_matches_chain_rule_everywhere(name, builtin):
     sc = r.scenario
     for follower in r.followers:
         i = r.index(follower)
-        j = r.index(r.leader_of(follower))
+        j = r.index(r[follower].leader)
         lp, fp = r.poses[:, j], r.poses[:, i]
         uf, ul = r.inputs[:, i], r.inputs[:, j]
         c = sc.follower(follower).c or sc.c

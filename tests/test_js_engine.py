@@ -119,16 +119,16 @@ def _py_signals(res: fl.SimulationResult) -> dict:
     for i, name in enumerate(res.robots):
         sig = {"x": res.poses[:, i, 0], "y": res.poses[:, i, 1], "theta": res.poses[:, i, 2],
                "v": res.inputs[:, i, 0], "omega": res.inputs[:, i, 1]}
-        fp = res.front_point(name)
+        fp = res[name].front_point
         sig["front_x"], sig["front_y"] = fp[:, 0], fp[:, 1]
         if i > 0:
             j = i - 1
             sig.update(sigma=res.sigma[:, j], phi=res.phi[:, j], e_sigma=res.e_sigma[:, j],
                        e_phi=res.e_phi[:, j], min_distance=res.min_distance[:, j],
                        filter_active=res.filter_active[:, j].astype(float))
-            dp = res.desired_point(name)
+            dp = res[name].desired_point
             sig["desired_x"], sig["desired_y"] = dp[:, 0], dp[:, 1]
-            sig["internals"] = res.internals(name)
+            sig["internals"] = res[name].internals
             sig["controller_state"] = res[name].controller_state
         out[name] = sig
     return out

@@ -80,7 +80,7 @@ def test_leader_circle_matches_closed_form(v, omega, pose0):
     t = r.t
     assert np.allclose(t, np.arange(sc.n_steps + 1) * sc.dt, rtol=0, atol=1e-12)
     expected = _closed_form(pose0, v, omega, t)
-    got = r.pose("leader")
+    got = r["leader"].pose
     n = sc.n_steps
     scale = abs(v) * sc.duration + np.max(np.abs(pose0)) + 1.0
     # RK4 truncation (Simpson bound) + worst-case accumulation of one rounding per
@@ -91,7 +91,7 @@ def test_leader_circle_matches_closed_form(v, omega, pose0):
     assert np.all(got[:, 2] >= -np.pi) and np.all(got[:, 2] < np.pi)
     assert np.max(np.abs(wrap_angle(got[:, 2] - expected[:, 2]))) <= 4 * n * EPS * scale
     # inputs are the motion's constants
-    assert np.all(r.input("leader") == np.array([v, omega]))
+    assert np.all(r["leader"].input == np.array([v, omega]))
     if omega != 0.0:
         R = v / omega
         centre = np.array([pose0[0] - R * np.sin(pose0[2]), pose0[1] + R * np.cos(pose0[2])])

@@ -175,7 +175,7 @@ def test_chattering_ignores_rounding_noise_on_a_flat_signal(builtin):
     w = 1.0 + 1e-15 * rng.standard_normal(t.size)
     assert M.chattering(t, w)["reversals"] == 0
     r = builtin("analysis-fixed")
-    assert M.chattering(r.t, r.input("BS")[:, 1], t_start=5.0)["reversals"] == 0
+    assert M.chattering(r.t, r["BS"].input[:, 1], t_start=5.0)["reversals"] == 0
 
 
 # ------------------------------------------------------------------- on simulated runs
@@ -194,7 +194,7 @@ def test_follower_metrics_are_the_functions_above(builtin):
             assert entry["ISE"] == idx.ISE and entry["ITAE"] == idx.ITAE
             assert entry["final_error"] == e[-1]
             assert entry["convergence_time"] == M.convergence_time(r.t, e, desired=desired)
-        assert m[name]["effort"] == M.control_effort(r.t, r.input(name))
+        assert m[name]["effort"] == M.control_effort(r.t, r[name].input)
     rows = M.metrics_table(r, "bearing")
     assert [row[0] for row in rows] == list(r.followers)
     assert rows[0][1] == m[r.followers[0]]["bearing"]["ISE"]

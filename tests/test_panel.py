@@ -307,11 +307,11 @@ def test_formation_velocity_on_a_circle_is_the_concentric_circle():
     r = fl.simulate("circle-bs")
     for f in r.followers:
         us = formation_velocity(r, f)[-1]
-        x, y = r.pose(f)[-1, :2]
+        x, y = r[f].pose[-1, :2]
         assert us[1] == pytest.approx(1.0, abs=1e-6)
         assert us[0] == pytest.approx(math.hypot(x - 0.0, y - 2.0), rel=1e-6)
         # and the converged backstepping follower applies exactly that input
-        assert r.input(f)[-1] == pytest.approx(us, abs=1e-6)
+        assert r[f].input[-1] == pytest.approx(us, abs=1e-6)
 
 
 def test_live_figure_reuses_its_figure():

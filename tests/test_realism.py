@@ -69,8 +69,8 @@ def in_formation_pose(sigma_d, phi_d, c=0.1):
 
 def leader_frame_error(r, name="F"):
     """E = R(theta_l)^T (P_f - P_d) from the recorded poses (true c)."""
-    lp = r.pose(r.leader_of(name))
-    d = r.front_point(name) - r.desired_point(name)
+    lp = r[r[name].leader].pose
+    d = r[name].front_point - r[name].desired_point
     ct, st = np.cos(lp[:, 2]), np.sin(lp[:, 2])
     return np.stack([ct * d[:, 0] + st * d[:, 1], -st * d[:, 0] + ct * d[:, 1]], axis=1)
 
@@ -131,7 +131,7 @@ def test_wheel_limits_in_the_loop_scale_the_command(ctrl):
     sc = line_scenario(ctrl, duration=2.0, limits=lim)
     r = fl.simulate(sc)
     c = 0.1
-    lead, fol = r.pose("leader"), r.pose("F")
+    lead, fol = r["leader"].pose, r["F"].pose
     states = r.controller_states[:, 0, :ctrl.n_states]
     scaled = 0
     for k in range(0, len(r.t), 25):
@@ -159,7 +159,7 @@ def test_pd_steady_offset_under_constant_disturbance(d_v, d_w):
     E = leader_frame_error(r)
     np.testing.assert_allclose(E[-1], [d_v / kp, 0.1 * d_w / kp], atol=1e-6)
     # the controller's own E (same c) agrees
-    internals = r.internals("F")
+    internals = r["F"].internals
     np.testing.assert_allclose([internals["E_tau"][-1], internals["E_v"][-1]], E[-1], atol=1e-9)
 
 
@@ -183,11 +183,11 @@ def test_backstepping_rejects_omega_bias_with_a_heading_offset():
     sc = line_scenario(ctrl, pose=in_formation_pose(0.5, PI / 2), duration=20.0,
                        disturbance={"v_bias": d_v, "omega_bias": d_w})
     r = fl.simulate(sc)
-    inn = r.internals("F")
+    inn = r["F"].internals
     assert inn["x_fe"][-1] == pytest.approx(-d_v / k1, abs=1e-6)
     assert inn["y_fe"][-1] == pytest.approx(0.0, abs=1e-6)
     assert inn["theta_fe"][-1] == pytest.approx(-c * d_w / k3, abs=1e-6)
-    assert r.pose("F")[-1, 2] == pytest.approx(0.0, abs=1e-6)
+    assert r["F"].pose[-1, 2] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_sinusoidal_disturbance_is_applied_as_documented():
@@ -199,7 +199,7 @@ def test_sinusoidal_disturbance_is_applied_as_documented():
     np.testing.assert_allclose(r.inputs[0], base.inputs[0], atol=1e-15)
     # the follower's applied input minus its command (from the law at the recorded state)
     k = 120
-    out = BS.control(r.pose("leader")[k], r.pose("F")[k], r.inputs[k, 0], 0.5, PI / 2, 0.1,
+    out = BS.control(r["leader"].pose[k], r["F"].pose[k], r.inputs[k, 0], 0.5, PI / 2, 0.1,
                      state=r.controller_states[k, 0, :1])
     phase = 2 * PI * 2.0 * r.t[k]
     np.testing.assert_allclose(r.inputs[k, 1] - out.u,
@@ -218,8 +218,8 @@ def test_c_model_mismatch_offsets_the_front_point_along_the_heading(ctrl, c_mode
     twin = fl.simulate(line_scenario(ctrl, duration=20.0, follower={"c": c_model}))
     np.testing.assert_allclose(r.poses, twin.poses, rtol=0, atol=1e-12)
     # steady state: the true front point is (c - c_model) along the heading from the slot
-    th = r.pose("F")[-1, 2]
-    offset = r.front_point("F")[-1] - r.desired_point("F")[-1]
+    th = r["F"].pose[-1, 2]
+    offset = r["F"].front_point[-1] - r["F"].desired_point[-1]
     np.testing.assert_allclose(offset, (c - c_model) * np.array([math.cos(th), math.sin(th)]),
                                atol=1e-6)
     assert np.linalg.norm(offset) == pytest.approx(abs(c - c_model), abs=1e-6)
@@ -240,7 +240,7 @@ def test_sampled_data_zero_order_hold_and_delay(n_delay):
     first = n_delay * per
     # nothing before the first command arrives: zero input, the robot stays put
     assert np.all(u[:first] == 0.0)
-    np.testing.assert_array_equal(r.pose("F")[:first + 1], np.tile(sc.follower("F").pose,
+    np.testing.assert_array_equal(r["F"].pose[:first + 1], np.tile(sc.follower("F").pose,
                                                                     (first + 1, 1)))
     # then the command computed at t = 0 from the initial poses, held for one period
     cmd0 = BS.control(sc.leader.pose, sc.follower("F").pose, (1.0, 0.0), 0.5, PI / 2, 0.1).u
@@ -297,8 +297,8 @@ def test_noise_enters_the_measurement_not_the_robot():
     noise = Noise(0.01, 0.01, 7).draw(n_samples, 2)
     for k in (0, 1, 5, 40):
         step = k * per
-        lead = r.pose("leader")[step] + noise[k, 0]
-        fol = r.pose("F")[step] + noise[k, 1]
+        lead = r["leader"].pose[step] + noise[k, 0]
+        fol = r["F"].pose[step] + noise[k, 1]
         state = (np.array([sc.follower("F").pose[2]]) if k == 0
                  else r.controller_states[step - 1, 0, :1])
         cmd = BS.control(lead, fol, (1.0, 0.0), 0.5, PI / 2, 0.1, state=state).u
@@ -349,7 +349,7 @@ def test_safety_filter_prevents_a_collision(name):
     assert r.min_distance.min() >= d_safe - 1e-3
     assert r.filter_active.any()
     # min_distance is the front-point distance to the nearest other robot
-    fp = np.stack([r.front_point(n) for n in r.robots], axis=1)
+    fp = np.stack([r[n].front_point for n in r.robots], axis=1)
     gaps = np.linalg.norm(fp[:, :, None] - fp[:, None, :], axis=-1)
     gaps[:, np.arange(len(r.robots)), np.arange(len(r.robots))] = np.inf
     np.testing.assert_allclose(r.min_distance, gaps.min(axis=2)[:, 1:], atol=1e-12)
@@ -365,7 +365,7 @@ def test_safety_filter_is_inactive_far_from_everything():
     sc = fl.load_scenario("line-bs")
     d_safe = 0.1
     plain = fl.simulate(sc)
-    fp = np.stack([plain.front_point(n) for n in plain.robots], axis=1)
+    fp = np.stack([plain[n].front_point for n in plain.robots], axis=1)
     th = plain.poses[:, :, 2]
     v, w = plain.inputs[:, :, 0], plain.inputs[:, :, 1]
     speed = np.hypot(v * np.cos(th) - 0.1 * w * np.sin(th), v * np.sin(th) + 0.1 * w * np.cos(th))
@@ -413,14 +413,14 @@ def test_obstacle_clearance():
     ctrl = BS
     pose = in_formation_pose(0.5, PI / 2)
     plain = fl.simulate(line_scenario(ctrl, pose=pose, duration=8.0, obstacles=obs))
-    gap0 = np.linalg.norm(plain.front_point("F") - center, axis=1)
+    gap0 = np.linalg.norm(plain["F"].front_point - center, axis=1)
     assert gap0.min() < radius                                   # goes through it
     r = fl.simulate(line_scenario(ctrl, pose=pose, duration=8.0, obstacles=obs,
                                   safety={"d_safe": d_safe, "alpha": 5.0}))
-    gap = np.linalg.norm(r.front_point("F") - center, axis=1)
+    gap = np.linalg.norm(r["F"].front_point - center, axis=1)
     assert gap.min() >= radius + d_safe / 2 - 1e-3
     # and it gets back into formation after the obstacle
-    assert np.linalg.norm(r.front_point("F")[-1] - r.desired_point("F")[-1]) < 1e-3
+    assert np.linalg.norm(r["F"].front_point[-1] - r["F"].desired_point[-1]) < 1e-3
 
 
 def test_filter_active_is_recorded_in_sampled_mode():

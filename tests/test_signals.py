@@ -94,9 +94,9 @@ def test_the_root_leader_has_no_follower_signals(chain):
     assert "F1" in chain and "F9" not in chain
 
 
-def test_convergence_summary_lives_on_the_result():
+def test_convergence_summary_holds_its_definition():
     r = fl.simulate("analysis-fixed")
-    summary = r.convergence_summary()
+    summary = fl.signals.convergence_summary(r)
     assert set(summary) == set(r.followers)
     for name, row in summary.items():
         t_s = row["t_sigma"]
@@ -127,9 +127,12 @@ def test_to_pandas_long_format(chain):
 
 
 def test_each_datum_has_one_name(chain):
-    # the second names (result.states, batch.run, controller.with_gains) are gone
-    assert not hasattr(chain, "states") and not hasattr(chain, "signals")
-    assert not hasattr(chain, "controller_state")  # a robot's signal: chain["F1"].controller_state
+    # the second names (result.states, batch.run, controller.with_gains) are gone, and a
+    # robot's signals are reached by its name only: chain["F1"].controller_state
+    for second in ("states", "signals", "controller_state", "pose", "input", "errors",
+                   "internals", "front_point", "desired_point", "leader_of",
+                   "convergence_summary"):
+        assert not hasattr(chain, second), second
     assert not hasattr(fl.PID(), "with_gains")
     assert not hasattr(fl.BatchResult, "run")
     assert set(chain["F1"].controller_state) == set(fl.Backstepping.state_names)

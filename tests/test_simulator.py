@@ -47,34 +47,34 @@ def test_result_arrays_are_consistent(name, builtin):
     assert np.all(r.poses[..., 2] >= -np.pi) and np.all(r.poses[..., 2] < np.pi)
     for j, follower in enumerate(r.followers):
         f = sc.follower(follower)
-        leader = r.leader_of(follower)
+        leader = r[follower].leader
         assert leader == f.leader
         c = f.c or sc.c
         # sigma, phi recomputed from the recorded poses (headings wrapped there, not in
         # the kernel: rounding of cos/sin of angles ~10 rad apart, ~1e-15 relative)
-        s, p = geo.separation_bearing(r.pose(leader), r.pose(follower), c)
+        s, p = geo.separation_bearing(r[leader].pose, r[follower].pose, c)
         assert np.allclose(r.sigma[:, j], s, rtol=0, atol=1e-12)
         assert np.allclose(geo.wrap_angle(r.phi[:, j] - p), 0.0, rtol=0, atol=1e-12)
         assert np.array_equal(r.e_sigma[:, j], f.sigma_d - r.sigma[:, j])
         assert np.array_equal(r.e_phi[:, j], geo.wrap_angle(f.phi_d - r.phi[:, j]))
-        assert np.array_equal(r.errors(follower)["separation"], r.e_sigma[:, j])
-        assert np.allclose(r.front_point(follower), kin.front_point(
-            r.pose(follower), c), rtol=0, atol=1e-14)
-        assert np.allclose(r.desired_point(follower), geo.desired_point(
-            r.pose(leader), f.sigma_d, f.phi_d), rtol=0, atol=1e-14)
+        assert np.array_equal(r[follower].errors()["separation"], r.e_sigma[:, j])
+        assert np.allclose(r[follower].front_point, kin.front_point(
+            r[follower].pose, c), rtol=0, atol=1e-14)
+        assert np.allclose(r[follower].desired_point, geo.desired_point(
+            r[leader].pose, f.sigma_d, f.phi_d), rtol=0, atol=1e-14)
         # the desired point and the front point agree at the end (every run converges)
-        assert np.hypot(*(r.desired_point(follower)[-1] - r.front_point(follower)[-1])) \
+        assert np.hypot(*(r[follower].desired_point[-1] - r[follower].front_point[-1])) \
             < 0.0066 * f.sigma_d
-        assert set(r.internals(follower)) == set(f.controller.internal_names)
+        assert set(r[follower].internals) == set(f.controller.internal_names)
         assert set(r[follower].controller_state) == set(f.controller.state_names)
 
 
 def test_result_lookups_reject_unknown_names(builtin):
     r = builtin("analysis-fixed")
     with pytest.raises(ValueError, match="no robot named 'nobody'"):
-        r.pose("nobody")
+        r["nobody"]
     with pytest.raises(ValueError, match="root leader"):
-        r.internals("leader")
+        _ = r["leader"].internals
     assert r.index("BS") == r.robots.index("BS")
 
 
@@ -88,8 +88,8 @@ def test_topological_order_of_a_tree():
     sc = fl.scenario_from_dict(data)
     r = fl.simulate(sc)
     assert r.robots.index("BS") < r.robots.index("ISM")
-    assert r.leader_of("ISM") == "BS" and r.leader_of("PID") == "BS"
-    assert r.leader_of("BS") == "leader"
+    assert r["ISM"].leader == "BS" and r["PID"].leader == "BS"
+    assert r["BS"].leader == "leader"
 
 
 # ------------------------------------------------------------------------------ batches
@@ -165,14 +165,14 @@ def test_sampled_mode_holds_follower_inputs(run):
     per = int(round(1.0 / (50.0 * r.scenario.dt)))
     assert per == 20
     for follower in r.followers:
-        u = r.input(follower)
+        u = r[follower].input
         blocks = u[: (len(u) // per) * per].reshape(-1, per, 2)
         assert np.all(blocks == blocks[:, :1, :])  # held within every period
         assert np.mean(np.any(blocks[1:, 0] != blocks[:-1, 0], axis=1)) > 0.9
         states = np.stack(list(r[follower].controller_state.values()), -1)
         sb = states[: (len(u) // per) * per].reshape(-1, per, states.shape[-1])
         assert np.all(sb == sb[:, :1, :])  # controller state updated once per sample
-    lu = r.input("leader")
+    lu = r["leader"].input
     assert np.count_nonzero(np.diff(lu[:, 1])) > 0.9 * (len(lu) - 1)  # not held
 
 
@@ -240,7 +240,7 @@ def test_sampled_ism_layer_stability(rate, stable, run):
     ctrl = sc.follower("ISM").controller
     assert (ctrl.k / ctrl.epsilon / rate < 2.0) == stable
     r = run(sc)
-    s = r.internals("ISM")["S_sigma"][len(r.t) // 2:]
+    s = r["ISM"].internals["S_sigma"][len(r.t) // 2:]
     target = -ctrl.epsilon * 2.0 * -np.cos(sc.follower("ISM").phi_d) / ctrl.k
     if stable:  # S settles at -eps (L u_l)_1 / k, (L u_l)_1 = -v_l cos(phi_d)
         assert np.max(np.abs(s - target)) < 0.1 * ctrl.epsilon

@@ -35,7 +35,7 @@ def test_zero_dynamics_of_the_heading_on_the_line_and_on_the_circle():
     sc = fl.load_scenario("analysis-fixed")
     f = sc.follower("BS")
     r = fl.simulate(sc)
-    alpha_end = float(wrap_angle(r.pose("leader")[-1, 2] - r.pose("BS")[-1, 2]))
+    alpha_end = float(wrap_angle(r["leader"].pose[-1, 2] - r["BS"].pose[-1, 2]))
     vals = {b.v_l: 2.0, b.omega_l: 1.0, b.sigma_d: f.sigma_d, b.phi_d: f.phi_d, b.c: sc.c}
     g = sp.lambdify(b.alpha, s.alpha_dot.subs(vals))
     dg = sp.lambdify(b.alpha, sp.diff(s.alpha_dot, b.alpha).subs(vals))

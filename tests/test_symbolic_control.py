@@ -284,9 +284,9 @@ def test_ism_sliding_variable_enters_layer_and_settles():
     sc = fl.load_scenario("analysis-fixed")
     ctrl = sc.follower("ISM").controller
     r = fl.simulate(sc)
-    S = np.stack([r.internals("ISM")["S_sigma"], r.internals("ISM")["S_phi"]])
+    S = np.stack([r["ISM"].internals["S_sigma"], r["ISM"].internals["S_phi"]])
     j = r.followers.index("ISM")
-    ul = r.input("leader")
+    ul = r["leader"].input
     Lu = np.stack([-ul[:, 0] * np.cos(r.phi[:, j]),
                    ul[:, 0] * np.sin(r.phi[:, j]) / r.sigma[:, j] - ul[:, 1]])
     margin = ctrl.k - np.max(np.abs(Lu), axis=1)
@@ -304,7 +304,7 @@ def test_ism_start_on_surface_has_no_reaching_phase():
     sc = fl.load_scenario("analysis-fixed")
     ctrl = sc.follower("ISM").controller.replace(start_on_surface=True)
     r = fl.simulate(sc.with_follower("ISM", controller=ctrl).replace(duration=3.0))
-    S = np.stack([r.internals("ISM")["S_sigma"], r.internals("ISM")["S_phi"]])
+    S = np.stack([r["ISM"].internals["S_sigma"], r["ISM"].internals["S_phi"]])
     assert np.max(np.abs(S[:, 0])) < 1e-12
     assert np.max(np.abs(S)) <= ctrl.epsilon * (1 + 1e-9)
 
@@ -330,7 +330,7 @@ def test_ism_printed_gain_matrix_loses_the_bearing():
     assert abs(e) > 0.1
     assert r_pr.e_phi[-1, j] == pytest.approx(e, abs=2e-3)
     assert abs(r_pr.e_sigma[-1, j]) < 1e-4       # the separation is still held
-    Sp = r_pr.internals("ISM")["S_phi"]
+    Sp = r_pr["ISM"].internals["S_phi"]
     slope = (Sp[-1] - Sp[-1001]) / (r_pr.t[-1] - r_pr.t[-1001])
     assert slope == pytest.approx(base.lam * e, rel=1e-2)   # S_phi drifts without bound
 
@@ -530,7 +530,7 @@ def _line_scenario(controller, offset=(0.05, -0.04), theta=0.0, duration=10.0, v
 
 
 def _front_error(r):
-    i = r.internals("F")
+    i = r["F"].internals
     return np.hypot(i["E_tau"], i["E_v"])
 
 
@@ -565,7 +565,7 @@ def _linear_prediction(lin, vals, r, c=0.1):
     from scipy.linalg import expm
     A = np.array(lin.A.subs(vals), dtype=float)
     eq = np.array([float(sp.sympify(lin.equilibrium[s]).subs(vals)) for s in lin.states])
-    pose = r.pose("F")[0]
+    pose = r["F"].pose[0]
     st = r["F"].controller_state
     x0 = np.array([pose[0], pose[1], pose[2], st["integral_tau"][0], st["integral_v"][0],
                    st["filter_tau"][0], st["filter_v"][0]]) - eq
@@ -623,7 +623,7 @@ def test_corrected_pid_error_is_the_linear_pid_loop_on_any_path():
     for omega in (0.0, 1.0):
         r = fl.simulate(_line_scenario(ctrl, offset=(0.3, -0.2), omega=omega, v=2.0,
                                        duration=6.0))
-        i = r.internals("F")
+        i = r["F"].internals
         for name in ("E_tau", "E_v"):
             x0 = np.array([i[name][0], 0.0, i[name][0]])   # the filter starts at E(0)
             pred = np.array([(expm(A * t) @ x0)[0] for t in r.t[::100]])
@@ -744,7 +744,7 @@ def test_bs_V_decreases_along_runs_as_derived():
         fname = "BS" if name == "analysis-fixed" else "F1"
         r = fl.simulate(sc.replace(duration=3.0))
         ctrl = sc.follower(fname).controller
-        i = r.internals(fname)
+        i = r[fname].internals
         V = i["V"]
         assert np.all(np.diff(V) <= 1e-12 * max(V[0], 1.0))
         assert V[-1] < 1e-6 * V[0]
@@ -770,14 +770,14 @@ def test_printed_backstepping_circle_and_line():
     base = sc.follower("BS").controller
     r_c = fl.simulate(sc)
     r_p = fl.simulate(sc.with_follower("BS", controller=base.replace(variant="printed")))
-    ic, ip = r_c.internals("BS"), r_p.internals("BS")
+    ic, ip = r_c["BS"].internals, r_p["BS"].internals
     assert abs(ic["theta_fe"][-1]) < 1e-6 and ic["V"][-1] < 1e-10
     eq = C.bs_printed_equilibrium()
     b = C.bs_derivation()
     f_theta = C.numeric([b.alpha, b.omega_l, b.sigma_d, b.phi_d, b.k3],
                         eq.equilibrium[b.theta])
     fp = sc.follower("BS")
-    alpha = wrap(r_p.pose("leader")[-1, 2] - r_p.pose("BS")[-1, 2])
+    alpha = wrap(r_p["leader"].pose[-1, 2] - r_p["BS"].pose[-1, 2])
     predicted = float(f_theta(alpha, 1.0, fp.sigma_d, fp.phi_d, base.k3))
     assert abs(predicted) > 0.5
     assert ip["theta_fe"][-1] == pytest.approx(predicted, abs=1e-6)

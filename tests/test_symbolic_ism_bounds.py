@@ -60,7 +60,7 @@ def test_gain_bounds_hold_along_the_circle_run():
     assert k > v_max                                  # separation channel, in advance
     assert sigma_min > 0 and k > v_max / sigma_min + w_max   # bearing channel, in advance
     assert np.min(r.sigma[:, j]) >= sigma_min
-    ul = r.input("leader")
+    ul = r["leader"].input
     d = I.ism_derivation()
     f_sep = sp.lambdify([d.phi, *d.u_l], g.separation_term)
     f_brg = sp.lambdify([d.sigma, d.phi, *d.u_l], g.bearing_term)

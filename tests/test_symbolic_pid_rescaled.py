@@ -128,15 +128,15 @@ def _line(variant: str, duration: float) -> fl.Scenario:
 
 def test_rescaled_pid_converges_on_the_line_where_the_structural_one_does_not():
     r = fl.simulate(_line("rescaled", 20.0))
-    i = r.internals("F")
+    i = r["F"].internals
     E = np.hypot(i["E_tau"], i["E_v"])
     assert np.all(np.isfinite(E))
     assert np.max(E[r.t > 15.0]) < 1e-3 * E[0]
     try:
         s = fl.simulate(_line("structural", 20.0))
-        Es = s.internals("F")
+        Es = s["F"].internals
     except fl.SimulationDiverged as exc:
-        Es = exc.partial.internals("F")
+        Es = exc.partial["F"].internals
     assert np.max(np.hypot(Es["E_tau"], Es["E_v"])[-2000:]) > 10 * E[0]
 
 

@@ -51,7 +51,7 @@ def test_index_rows_are_the_metrics_of_the_run_and_the_printed_numbers(tabs, run
     tab = tabs[number]
     res = runs[tab.scenario]
     for row in tab.rows:
-        e = res.errors(row.controller)[tab.error]
+        e = res[row.controller].errors()[tab.error]
         ix = metrics.performance_indices(res.t, e)
         assert row.ours == (ix.ISE, ix.ITSE, ix.IAE, ix.ITAE)
         assert row.thesis == TABLES[number][row.controller]
@@ -78,7 +78,7 @@ def test_convergence_table_uses_the_band_of_the_desired_value(tabs, runs):
     res = runs["analysis-fixed"]
     for row in tab.rows:
         f = res.scenario.follower(row.controller)
-        e = res.errors(row.controller)
+        e = res[row.controller].errors()
         assert row.separation == metrics.convergence_time(res.t, e["separation"], 0.0066,
                                                           "desired", f.sigma_d)
         assert row.bearing == metrics.convergence_time(res.t, e["bearing"], 0.0066,
@@ -123,7 +123,7 @@ def test_horizon_truncates_the_integrals(runs):
     res = runs["analysis-fixed"]
     tab = T.index_table("4.2", res, horizon=5.0)
     m = res.t <= 5.0 + 1e-9
-    ix = metrics.performance_indices(res.t[m], res.errors("PID")["separation"][m])
+    ix = metrics.performance_indices(res.t[m], res["PID"].errors()["separation"][m])
     assert tab.row("PID").ours == (ix.ISE, ix.ITSE, ix.IAE, ix.ITAE)
     assert tab.horizon == 5.0
     with pytest.raises(fl.ParameterError, match="horizon"):
@@ -163,7 +163,7 @@ def test_axle_point_signals_at_t0(runs):
     assert sig["separation"][0] == pytest.approx(e0["separation"], abs=1e-12)
     assert sig["bearing"][0] == pytest.approx(e0["bearing"], abs=1e-12)
     front = T.error_signals(res, "BS", point="front")
-    np.testing.assert_array_equal(front["separation"], res.errors("BS")["separation"])
+    np.testing.assert_array_equal(front["separation"], res["BS"].errors()["separation"])
     with pytest.raises(fl.ParameterError, match="point"):
         T.error_signals(res, "BS", point="nose")
 
@@ -303,7 +303,7 @@ def test_run_scenario_removes_a_diverging_follower_without_touching_the_others(
     assert list(ar.diverged) == ["PID"] and not ar.has("PID")
     assert ar.result.followers == ("ISM", "BS")
     for name in ("ISM", "BS"):     # followers of the leader do not interact
-        np.testing.assert_array_equal(ar.result.pose(name), full.pose(name))
+        np.testing.assert_array_equal(ar.result[name].pose, full[name].pose)
     tab = T.index_table("4.2", ar)
     assert tab.row("PID").ours is None and tab.row("PID").ratio == (None,) * 4
     assert tab.to_csv().splitlines()[2] == "PID,,,,"

@@ -70,7 +70,7 @@ def test_pid_convergence_times_match_the_linear_error_model(builtin, name):
     sim = T.convergence_table(res) if name == "analysis-fixed" else None
     for err, e_model, desired in (("separation", e_s, f.sigma_d), ("bearing", e_p, f.phi_d)):
         t_model = metrics.convergence_time(t, e_model, TOL, "desired", desired)
-        t_sim = metrics.convergence_time(res.t, res.errors("PID")[err], TOL, "desired",
+        t_sim = metrics.convergence_time(res.t, res["PID"].errors()[err], TOL, "desired",
                                          desired)
         assert t_model is not None and t_sim is not None
         assert t_sim == pytest.approx(t_model, abs=0.02)      # 10 ms model grid

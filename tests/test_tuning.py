@@ -66,7 +66,7 @@ def test_cost_is_itae_plus_weighted_effort_of_the_run(effort):
     gains = {"k1": 5.0, "k2": 3.0, "k3": 0.5}
     ev = p.evaluate_gains([gains, tu.THESIS_GAINS["backstepping"]])
     r = fl.simulate(p.scenario_for(gains), record_every=p.record_every)
-    pos = np.linalg.norm(r.front_point("BS") - r.desired_point("BS"), axis=1)
+    pos = np.linalg.norm(r["BS"].front_point - r["BS"].desired_point, axis=1)
     itae = performance_indices(r.t, pos).ITAE
     if effort == "energy":
         e = mc.energy(r.t, r.inputs[:, 1], 0.08)

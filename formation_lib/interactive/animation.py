@@ -264,7 +264,7 @@ def formation_animation(result, n_frames: int = 40, trail: float | None = None,
             marks.append(ax.plot([], [], "x", color=col, ms=5, mew=1.2)[0])
     ax.legend(loc="upper left", fontsize="x-small", ncol=min(len(names), 5), framealpha=0.7)
     label = ax.set_title("", fontsize="small", y=1.0)
-    desired = [result.desired_point(n) for n in result.followers] if show_desired else []
+    desired = [result[n].desired_point for n in result.followers] if show_desired else []
     step = trail / (t[1] - t[0]) if (trail is not None and len(t) > 1) else None
     thin = max(1, len(t) // 600)  # trails drawn with at most ~600 points
     prefix = title or result.scenario.name

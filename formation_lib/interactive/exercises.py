@@ -194,7 +194,7 @@ def _one_path(ctrl: FunctionLaw, path: str, duration: float, dt: float, toleranc
         states = r["F"].controller_state
         st = np.column_stack([states[n] for n in ctrl.states]) if ctrl.states else \
             np.zeros((len(r.t), 0))
-        V = np.asarray(lyapunov(r.pose("F"), r.pose("leader"), (_SIGMA_D, _PHI_D), _C, st),
+        V = np.asarray(lyapunov(r["F"].pose, r["leader"].pose, (_SIGMA_D, _PHI_D), _C, st),
                        dtype=float)
         V_inc = float(max(np.max(np.diff(V)), 0.0) / max(V[0], 1e-300))
         V_ok = V_inc <= 1e-9

@@ -280,8 +280,8 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
         return ISMSampledRun(None, str(exc), float(epsilon), rate, float("nan"), float("nan"),
                              regime)
     win = r.t >= t_settle
-    w = r.input(follower)[:, 1]
+    w = r[follower].input[:, 1]
     rev = chattering(r.t, w, t_start=t_settle)["reversals"]
-    ints = r.internals(follower)
+    ints = r[follower].internals
     band = float(max(np.max(np.abs(ints["S_sigma"][win])), np.max(np.abs(ints["S_phi"][win]))))
     return ISMSampledRun(r, "", float(epsilon), rate, rev / (duration - t_settle), band, regime)

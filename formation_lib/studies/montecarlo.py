@@ -354,7 +354,7 @@ def result_metrics(result, half_track: float = 0.5 * ROBOT_LIMITS["track"],
             m[f"ITAE_{key}"] = idx.ITAE
             tc = convergence_time(t, e, tol, mode, desired)
             m[f"t_conv_{key}"] = math.nan if tc is None else tc
-        pos = np.linalg.norm(result.front_point(name) - result.desired_point(name), axis=1)
+        pos = np.linalg.norm(result[name].front_point - result[name].desired_point, axis=1)
         m["ITAE_position"] = performance_indices(t, pos).ITAE
         m["final_position"] = float(pos[-1])
         u = result.inputs[:, i]
@@ -364,8 +364,8 @@ def result_metrics(result, half_track: float = 0.5 * ROBOT_LIMITS["track"],
         m["reversals"] = float(ch["reversals"])
         m["energy"] = energy(t, u, half_track)
         m["wheel_variation"] = wheel_variation(u, half_track)
-        lead = result.leader_of(name)
-        gap = np.linalg.norm(result.front_point(name) - result.front_point(lead), axis=1)
+        lead = result[name].leader
+        gap = np.linalg.norm(result[name].front_point - result[lead].front_point, axis=1)
         m["min_leader_distance"] = float(gap.min())
         md = result.min_distance
         m["min_distance"] = float(np.min(md[:, j])) if md is not None else math.nan

@@ -201,7 +201,7 @@ class TuningProblem:
                 continue
             r = batch.result(b)
             name = self.follower
-            pos = np.linalg.norm(r.front_point(name) - r.desired_point(name), axis=1)
+            pos = np.linalg.norm(r[name].front_point - r[name].desired_point, axis=1)
             itae[b] = performance_indices(r.t, pos).ITAE
             if self.effort == "energy":
                 eff[b] = energy(r.t, r.inputs[:, 1], self.half_track)

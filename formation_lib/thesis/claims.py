@@ -207,7 +207,7 @@ def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | No
     final = peak = None
     source = run.result if run.has("PID") else run.partial.get("PID")
     if source is not None:
-        e = source.errors("PID")["separation"]
+        e = source["PID"].errors()["separation"]
         final, peak = float(e[-1]), float(np.max(np.abs(e)))
     ev = {"convergence_time": ts["separation"], "diverged": ts["diverged"],
           "final_error": final, "max_abs_error": peak}
@@ -327,7 +327,7 @@ def claim_chatter_at_start(run: AnalysisRun | SimulationResult | None = None, *,
             continue
         res = run.result
         m = (res.t >= t0) & (res.t <= t1)
-        ch = metrics.chattering(res.t[m], res.input(name)[m, 1])
+        ch = metrics.chattering(res.t[m], res[name].input[m, 1])
         ev[name] = {"reversals": ch["reversals"],
                     "total_variation": ch["total_variation"],
                     "chatters": ch["reversals"] >= min_reversals}
@@ -391,7 +391,7 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
             continue
         res = run.result
         m = res.t <= window
-        u = res.input(name)[m]
+        u = res[name].input[m]
         ev[name] = {"peak_v": float(np.max(np.abs(u[:, 0]))),
                     "peak_omega": float(np.max(np.abs(u[:, 1])))}
     holds = (ev["ISM"] is not None and ev["PID"] is not None

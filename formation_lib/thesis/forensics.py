@@ -112,7 +112,7 @@ def input_settling(result: SimulationResult, band: float = 0.05
         raise ParameterError(f"band must be > 0, got {band!r}")
     out = {}
     for name in result.followers:
-        u = result.input(name)
+        u = result[name].input
         entry: dict[str, float | None] = {}
         for k, key in enumerate(("v", "omega")):
             final = float(u[-1, k])
