@@ -60,8 +60,8 @@ from . import _laws as law
 from .controllers import FunctionLaw, Law, _call_law
 from .errors import ParameterError
 
-# FunctionLaw and Law are defined in controllers (controller_from_spec builds one from a
-# spec, so they sit below both modules); this module runs them.
+# FunctionLaw and Law live in controllers, which builds a FunctionLaw from a spec and must
+# not import this module back (no import cycles); this module runs them.
 __all__ = ["FunctionLaw", "Law"]
 
 def uses_function_laws(scenario) -> bool:
