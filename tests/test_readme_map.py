@@ -11,9 +11,10 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "formation_lib"
 
 
-def _map_rows() -> dict[str, str]:
+def _map_rows(text: str | None = None) -> dict[str, str]:
     """``{first cell: description}`` of every table row in the README's map section."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    if text is None:
+        text = (ROOT / "README.md").read_text(encoding="utf-8")
     section = re.search(r"^## What is where\n(.*?)(?=^## )", text, re.M | re.S)
     assert section, "README.md has no '## What is where' section"
     rows = {}
@@ -65,3 +66,10 @@ def test_the_map_names_nothing_that_is_gone_and_says_what_each_is():
     assert not stale, f"README map names what does not exist: {stale}"
     empty = sorted(name for name, what in rows.items() if len(what) < 5)
     assert not empty, f"README map lines without a description: {empty}"
+
+
+def test_the_map_reader_sees_rows_and_their_descriptions():
+    text = ("# X\n## What is where\n\n| folder | what |\n|---|---|\n| `tools/` | scripts |\n"
+            "| `errors` | the exceptions |\n\nprose with `binder/` in it\n"
+            "## Next\n| `.ci/` | x |\n")
+    assert _map_rows(text) == {"tools/": "scripts", "errors": "the exceptions"}
