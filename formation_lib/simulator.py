@@ -38,7 +38,7 @@ from . import user_laws
 from ._io import atomic_write
 from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
-from .signals import RobotSignals, convergence_summary
+from .signals import RobotSignals
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
            "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes", "warm_up"]
@@ -209,14 +209,6 @@ class SimulationResult:
             raise ScenarioError(f"no robot named {robot!r}; robots: "
                                 f"{', '.join(self.robots)}") from None
 
-    def pose(self, robot: str) -> np.ndarray:
-        """Poses of one robot, shape (N, 3)."""
-        return self.poses[:, self.index(robot)]
-
-    def input(self, robot: str) -> np.ndarray:
-        """Inputs ``(v, omega)`` of one robot, shape (N, 2)."""
-        return self.inputs[:, self.index(robot)]
-
     def __getitem__(self, robot: str) -> RobotSignals:
         """The named signals of one robot: ``result["BS"].e_sigma``, ``result["leader"].v``.
 
@@ -233,47 +225,6 @@ class SimulationResult:
 
     def __contains__(self, robot: object) -> bool:
         return robot in self.robots
-
-    def signals(self, robot: str) -> RobotSignals:
-        """Same as ``result[robot]``."""
-        return self[robot]
-
-    def errors(self, follower: str, point: str = "front") -> dict[str, np.ndarray]:
-        """Separation and bearing errors of one follower (see :meth:`RobotSignals.errors`)."""
-        return self[follower].errors(point)
-
-    def internals(self, follower: str) -> dict[str, np.ndarray]:
-        """Named controller internals of one follower (e.g. ``S_sigma``, ``V``)."""
-        return self[follower].internals
-
-    def controller_state(self, follower: str) -> dict[str, np.ndarray]:
-        """The named states of one follower's controller (integrals, filters, reference
-        heading), not the robot's pose."""
-        return self[follower].controller_state
-
-    def states(self, follower: str) -> dict[str, np.ndarray]:
-        """Older name of :meth:`controller_state` (the controller's states, not the plant's)."""
-        return self.controller_state(follower)
-
-    def leader_of(self, follower: str) -> str:
-        """Name of ``follower``'s leader."""
-        leader = self[follower].leader
-        if leader is None:
-            raise ScenarioError(f"{follower!r} is the root leader, not a follower")
-        return leader
-
-    def front_point(self, robot: str) -> np.ndarray:
-        """Front point of a robot, shape (N, 2) (see :attr:`RobotSignals.front_point`)."""
-        return self[robot].front_point
-
-    def desired_point(self, follower: str) -> np.ndarray:
-        """Where ``follower``'s front point should be, shape (N, 2)."""
-        return self[follower].desired_point
-
-    def convergence_summary(self, **kwargs) -> dict:
-        """Convergence times, peaks and residuals per follower
-        (:func:`formation_lib.signals.convergence_summary`)."""
-        return convergence_summary(self, **kwargs)
 
     def plot(self, layout: str = "paths", caption: str | None = None, **kwargs):
         """Draw one of the book's standard layouts and return the figure.
@@ -382,10 +333,6 @@ class BatchResult:
         """Boolean mask of runs that completed."""
         return self.status == K.OK
 
-    def run(self, b: int) -> SimulationResult:
-        """Older name of :meth:`result`."""
-        return self.result(b)
-
     def result(self, b: int) -> SimulationResult:
         """Member ``b`` of the batch as a :class:`SimulationResult` (valid part only)."""
         n = int(self.n_valid[b])
@@ -437,7 +384,19 @@ def _stack(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
 
 
 def output_bytes(n_runs: int, n_robots: int, n_steps: int, record_every: int) -> int:
-    """Bytes the recorded histories of ``n_runs`` runs take (``n_rec (1 + 19 R) 8`` each)."""
+    """Bytes the recorded histories of ``n_runs`` runs take (``n_rec (1 + 19 R) 8`` each).
+
+    Parameters
+    ----------
+    n_runs : int
+        Number of runs (a count).
+    n_robots : int
+        Robots per run (a count).
+    n_steps : int
+        Integration steps per run (a count).
+    record_every : int
+        Steps per recorded sample (a count).
+    """
     n_rec = n_steps // record_every + 1
     return n_runs * n_rec * (1 + _PER_ROBOT * n_robots) * 8
 
@@ -606,6 +565,16 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
 
     Parameters
     ----------
+    scenarios : sequence of Scenario, str or dict
+        The members (scenarios, built-in names, paths or dictionaries), all of one
+        topology (the same robots and leaders).
+    record_every : int, optional
+        Record every n-th step (a count; default: the first scenario's).
+    parallel : bool
+        Spread the members over the cores (numba threads); ``False`` runs them in turn.
+    memory_limit : float, optional
+        Largest size (bytes) of the whole batch's recorded outputs, default
+        :data:`MAX_OUTPUT_BYTES`.
     executor : concurrent.futures.Executor, optional
         Run the batch as chunks on this executor instead of in this process: a
         ``ProcessPoolExecutor`` (use the ``"spawn"`` start method: numba's threads
@@ -766,6 +735,21 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     :class:`SimulationDiverged` when a position leaves ``|x|, |y| <= 1e6`` m, a
     derivative becomes non-finite, or ``max_evaluations`` right-hand-side
     evaluations are spent (an adaptive step shrinking without end).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or dict
+        A scenario, a built-in name, a path to a TOML file, or a dictionary.
+    t_eval : array_like, optional
+        Times (s) of the output (default: the scenario's recorded times).
+    rtol : float
+        Relative tolerance (dimensionless) of :func:`scipy.integrate.solve_ivp`.
+    atol : float
+        Absolute tolerance (in the state's units: m, rad) of the integrator.
+    method : str
+        The integrator (``"DOP853"``, ``"RK45"``, ...).
+    max_evaluations : int
+        Most right-hand-side evaluations allowed (a count).
     """
     from scipy.integrate import solve_ivp
 

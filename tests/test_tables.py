@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 import formation_lib as fl
 from formation_lib import metrics
 from formation_lib import thesis as T
-from formation_lib.thesis import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
+from formation_lib.thesis import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES, report
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_index_rows_are_the_metrics_of_the_run_and_the_printed_numbers(tabs, run
     tab = tabs[number]
     res = runs[tab.scenario]
     for row in tab.rows:
-        e = res.errors(row.controller)[tab.error]
+        e = res[row.controller].errors()[tab.error]
         ix = metrics.performance_indices(res.t, e)
         assert row.ours == (ix.ISE, ix.ITSE, ix.IAE, ix.ITAE)
         assert row.thesis == TABLES[number][row.controller]
@@ -78,7 +78,7 @@ def test_convergence_table_uses_the_band_of_the_desired_value(tabs, runs):
     res = runs["analysis-fixed"]
     for row in tab.rows:
         f = res.scenario.follower(row.controller)
-        e = res.errors(row.controller)
+        e = res[row.controller].errors()
         assert row.separation == metrics.convergence_time(res.t, e["separation"], 0.0066,
                                                           "desired", f.sigma_d)
         assert row.bearing == metrics.convergence_time(res.t, e["bearing"], 0.0066,
@@ -123,7 +123,7 @@ def test_horizon_truncates_the_integrals(runs):
     res = runs["analysis-fixed"]
     tab = T.index_table("4.2", res, horizon=5.0)
     m = res.t <= 5.0 + 1e-9
-    ix = metrics.performance_indices(res.t[m], res.errors("PID")["separation"][m])
+    ix = metrics.performance_indices(res.t[m], res["PID"].errors()["separation"][m])
     assert tab.row("PID").ours == (ix.ISE, ix.ITSE, ix.IAE, ix.ITAE)
     assert tab.horizon == 5.0
     with pytest.raises(fl.ParameterError, match="horizon"):
@@ -163,7 +163,7 @@ def test_axle_point_signals_at_t0(runs):
     assert sig["separation"][0] == pytest.approx(e0["separation"], abs=1e-12)
     assert sig["bearing"][0] == pytest.approx(e0["bearing"], abs=1e-12)
     front = T.error_signals(res, "BS", point="front")
-    np.testing.assert_array_equal(front["separation"], res.errors("BS")["separation"])
+    np.testing.assert_array_equal(front["separation"], res["BS"].errors()["separation"])
     with pytest.raises(fl.ParameterError, match="point"):
         T.error_signals(res, "BS", point="nose")
 
@@ -303,7 +303,7 @@ def test_run_scenario_removes_a_diverging_follower_without_touching_the_others(
     assert list(ar.diverged) == ["PID"] and not ar.has("PID")
     assert ar.result.followers == ("ISM", "BS")
     for name in ("ISM", "BS"):     # followers of the leader do not interact
-        np.testing.assert_array_equal(ar.result.pose(name), full.pose(name))
+        np.testing.assert_array_equal(ar.result[name].pose, full[name].pose)
     tab = T.index_table("4.2", ar)
     assert tab.row("PID").ours is None and tab.row("PID").ratio == (None,) * 4
     assert tab.to_csv().splitlines()[2] == "PID,,,,"
@@ -406,14 +406,15 @@ def _summary(**per_follower):
 
 
 def test_rules_judge_plot_readings_with_their_stated_slack():
-    assert T.by(3.0)(3.3) and not T.by(3.0)(3.31) and not T.by(3.0)(None)
-    assert T.about(1.0)(0.75) and T.about(1.0)(1.25) and not T.about(1.0)(1.26)
-    assert T.above(5)(6) and not T.above(5)(5) and T.below(6)(5) and not T.below(6)(6)
-    assert T.between(0.05, 0.1)(0.05) and not T.between(0.05, 0.1)(0.11)
+    assert report.by(3.0)(3.3) and not report.by(3.0)(3.31) and not report.by(3.0)(None)
+    assert report.about(1.0)(0.75) and report.about(1.0)(1.25) and not report.about(1.0)(1.26)
+    assert report.above(5)(6) and not report.above(5)(5)
+    assert report.below(6)(5) and not report.below(6)(6)
+    assert report.between(0.05, 0.1)(0.05) and not report.between(0.05, 0.1)(0.11)
     with pytest.raises(fl.ParameterError, match="kind"):
-        T.Rule("near", 1.0)
+        report.Rule("near", 1.0)
     with pytest.raises(fl.ParameterError, match="upper"):
-        T.Rule("between", 1.0, 0.5)
+        report.Rule("between", 1.0, 0.5)
 
 
 def test_slowest_takes_the_chains_tail_and_never_wins():
@@ -432,7 +433,7 @@ def test_figure_claims_are_judged_on_the_slowest_follower():
     good = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 2.9, "t_phi": 1.0})
     late = _summary(F1={"t_sigma": 0.5, "t_phi": 0.6}, F2={"t_sigma": 3.5, "t_phi": 1.0})
     claim = next(c for c in T.FIGURE_CLAIMS["4.2"] if c.figure == "4.3")
-    assert claim.controller == "ISM" and claim.rule == T.by(3.0)
+    assert claim.controller == "ISM" and claim.rule == report.by(3.0)
     (v,) = T.check_claims([claim], {"ISM": good})
     assert v.holds and v.value == 2.9 and v.measured == "all errors in the band from 2.90 s"
     (v,) = T.check_claims([claim], {"ISM": late})

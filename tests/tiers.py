@@ -42,7 +42,15 @@ def require(ok: object, reason: str) -> None:
 
 
 def skip_module_unless(ok: object, reason: str) -> None:
-    """:func:`require` for a whole module, at import time."""
+    """:func:`require` for a whole module, at import time.
+
+    Parameters
+    ----------
+    ok : object
+        Truthy when the prerequisite is there.
+    reason : str
+        What is missing and how to get it.
+    """
     if not ok:
         if IN_CI:
             pytest.fail(f"{reason} (CI=true: this tier must run in CI)", pytrace=False)

@@ -60,7 +60,7 @@ _LABEL_BEFORE = re.compile(
     r"(?:tables?|figures?|figs?\.?|sections?|§|chapters?|exercises?|equations?|eqs?\.?|"
     r"thesis|steps?|items?|issues?|pages?|rows?|columns?|ch|appendix|part|version|python|"
     r"numpy|scipy|sympy|and|to|or|,)\s*$", re.I)
-_SECTION = re.compile(r"^\d+(?:\.\d+){2,3}$")          # 4.5.1, 3.2.2 (one dot: a label only after "Table" etc.)
+_SECTION = re.compile(r"^\d+(?:\.\d+){2,3}$")   # 4.5.1; "4.2" is a label only after "Table"
 _YEAR = re.compile(r"^(?:19|20)\d\d$")
 
 

@@ -81,6 +81,19 @@ def offline_jshtml(anim: FuncAnimation, fps: float, default_mode: str = "once",
     many colours, which makes plots 2-4 times smaller at no visible cost.
     The figure's ``draw_idle`` is disabled while saving: on an Agg canvas it
     would render every frame a second time, before ``savefig`` renders it again.
+
+    Parameters
+    ----------
+    anim : matplotlib.animation.FuncAnimation
+        The animation to encode.
+    fps : float
+        Playback rate (frames per second, 1/s).
+    default_mode : {"once", "loop", "reflect"}
+        The player's initial mode.
+    name : str, optional
+        Seed of the player's element id (default: derived from the frames).
+    colors : int or None
+        Palette size (a count) each frame is re-encoded with; None keeps full colour.
     """
     canvas = anim._fig.canvas
     canvas.draw_idle = _no_idle_draw
@@ -164,7 +177,7 @@ def gain_scrub(scenario: Scenario | str, gain: str, values: Sequence[Any],
     fig = LiveFigure(figsize=figsize, dpi=dpi, layout=layout, glyph_every=2.0)
 
     def frame(b: int):
-        run = batch.run(b)
+        run = batch.result(b)
         v = values[b]
         mark = " (thesis)" if _same(v, thesis_value) else ""
         info = ""
@@ -251,7 +264,7 @@ def formation_animation(result, n_frames: int = 40, trail: float | None = None,
             marks.append(ax.plot([], [], "x", color=col, ms=5, mew=1.2)[0])
     ax.legend(loc="upper left", fontsize="x-small", ncol=min(len(names), 5), framealpha=0.7)
     label = ax.set_title("", fontsize="small", y=1.0)
-    desired = [result.desired_point(n) for n in result.followers] if show_desired else []
+    desired = [result[n].desired_point for n in result.followers] if show_desired else []
     step = trail / (t[1] - t[0]) if (trail is not None and len(t) > 1) else None
     thin = max(1, len(t) // 600)  # trails drawn with at most ~600 points
     prefix = title or result.scenario.name

@@ -191,10 +191,10 @@ def _one_path(ctrl: FunctionLaw, path: str, duration: float, dt: float, toleranc
     converged = bool(np.all(es[last] <= tolerance) and np.all(ep[last] <= tolerance))
     V_inc, V_ok = None, None
     if lyapunov is not None:
-        states = r.controller_state("F")
+        states = r["F"].controller_state
         st = np.column_stack([states[n] for n in ctrl.states]) if ctrl.states else \
             np.zeros((len(r.t), 0))
-        V = np.asarray(lyapunov(r.pose("F"), r.pose("leader"), (_SIGMA_D, _PHI_D), _C, st),
+        V = np.asarray(lyapunov(r["F"].pose, r["leader"].pose, (_SIGMA_D, _PHI_D), _C, st),
                        dtype=float)
         V_inc = float(max(np.max(np.diff(V)), 0.0) / max(V[0], 1e-300))
         V_ok = V_inc <= 1e-9
@@ -216,9 +216,9 @@ def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = 
     states : sequence of str
         Names of the law's own states (for example ``("I_sigma", "I_phi")``).
     initial : sequence of float, optional
-        Their initial values (default zeros). A law that needs the initial pose
-        (such as backstepping's ``theta_d(0) = theta_f(0)``) can read it from
-        :data:`PATHS`' common start, heading 0 rad.
+        Their initial values, in the law's own units (default zeros). A law that
+        needs the initial pose (such as backstepping's ``theta_d(0) = theta_f(0)``)
+        can read it from :data:`PATHS`' common start, heading 0 rad.
     lyapunov : callable, optional
         ``V(pose_f, pose_l, z_d, c, state)`` evaluated along each run (see
         :func:`backstepping_lyapunov`); the check then reports whether ``V`` ever

@@ -43,9 +43,9 @@ class LiveFigure:
     Parameters
     ----------
     figsize : (float, float)
-        Inches.
+        Size (inches).
     dpi : float
-        Resolution of :meth:`to_png`.
+        Resolution (dots per inch, 1/inch) of :meth:`to_png`.
     glyph_every : float
         Interval (s) between robot glyphs on the paths (0: start and end only).
     max_points : int
@@ -58,7 +58,7 @@ class LiveFigure:
         only the curves are drawn on top of it. Off for animations, whose frames
         are rendered by ``savefig``.
     shrink : float
-        With ``blit``: how much of an axis the data may leave empty before its
+        With ``blit``: the fraction of an axis the data may leave empty before its
         limits are recomputed.
     """
 
@@ -179,6 +179,15 @@ class LiveFigure:
         """Show ``result`` (a :class:`~formation_lib.SimulationResult`, maybe partial).
 
         ``message`` is written across the figure (for example why a run stopped).
+
+        Parameters
+        ----------
+        result : SimulationResult
+            The run to show, possibly the valid part of a stopped one.
+        title : str, optional
+            Title of the figure.
+        message : str, optional
+            Text written across the figure (for example why a run stopped).
         """
         if self._names != tuple(result.robots):
             self._build(result)

@@ -170,7 +170,7 @@ class TuningProblem:
 
     def controller(self, gains: Mapping[str, float]) -> Controller:
         """The follower's controller with ``gains`` changed."""
-        return self._base.followers[0].controller.with_gains(**dict(gains))
+        return self._base.followers[0].controller.replace(**dict(gains))
 
     def scenario_for(self, gains: Mapping[str, float]) -> Scenario:
         """The scoring scenario with ``gains``."""
@@ -178,7 +178,16 @@ class TuningProblem:
 
     def evaluate_gains(self, gain_list: Sequence[Mapping[str, float]],
                        effort_weight: float | None = None) -> Evaluation:
-        """Score a list of gain dictionaries with one batch simulation."""
+        """Score a list of gain dictionaries with one batch simulation.
+
+        Parameters
+        ----------
+        gain_list : sequence of mapping
+            Gain dictionaries (``{"kp": ..., ...}``, each gain in its unit: see
+            :data:`GAIN_SPACES`).
+        effort_weight : float, optional
+            ``w`` in ``J = ITAE + w E`` (s), >= 0; default the problem's.
+        """
         from ..simulator import simulate_batch
 
         w = self.effort_weight if effort_weight is None else float(effort_weight)
@@ -190,9 +199,9 @@ class TuningProblem:
         for b in range(S):
             if not batch.ok[b]:
                 continue
-            r = batch.run(b)
+            r = batch.result(b)
             name = self.follower
-            pos = np.linalg.norm(r.front_point(name) - r.desired_point(name), axis=1)
+            pos = np.linalg.norm(r[name].front_point - r[name].desired_point, axis=1)
             itae[b] = performance_indices(r.t, pos).ITAE
             if self.effort == "energy":
                 eff[b] = energy(r.t, r.inputs[:, 1], self.half_track)
@@ -297,6 +306,12 @@ def pareto_mask(error, effort) -> np.ndarray:
 
     A point is dominated if another is no worse in both and better in one.
     Non-finite points are never on the front.
+
+    Parameters
+    ----------
+    error, effort : array_like, shape (N,)
+        The two objectives of each point, in their own units (each only compared with
+        itself).
     """
     a = np.asarray(error, dtype=float)
     b = np.asarray(effort, dtype=float)
@@ -335,7 +350,23 @@ class ParetoSweep:
 def pareto_sweep(problem: TuningProblem, weights: Sequence[float], maxiter: int = 10,
                  popsize: int = 6, seed: int = 0,
                  x0: Mapping[str, float] | None = None) -> ParetoSweep:
-    """Optimise for every weight in ``weights`` (same seed) and pool the evaluations."""
+    """Optimise for every weight in ``weights`` (same seed) and pool the evaluations.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The problem; its ``effort_weight`` is replaced by each weight.
+    weights : sequence of float
+        Effort weights ``w`` (s), >= 0.
+    maxiter : int
+        Generations (a count) of each optimisation.
+    popsize : int
+        Population (a count, per gain) of each optimisation.
+    seed : int
+        Seed of every optimisation.
+    x0 : mapping, optional
+        A starting gain dictionary (each gain in its unit).
+    """
     optima = []
     for w in weights:
         p = TuningProblem(problem.scenario, problem.follower, float(w), problem.space,

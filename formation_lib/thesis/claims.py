@@ -160,6 +160,21 @@ def claim_bs_fastest(run: AnalysisRun | SimulationResult | ConvergenceTable | No
     times. ``run`` may also be a :class:`ConvergenceTable`; ``source="thesis"``
     then judges the thesis' own Table 4.1. A controller that never settles (or
     diverged) counts as infinitely slow.
+
+    Parameters
+    ----------
+    run : AnalysisRun, SimulationResult or ConvergenceTable, optional
+        A run of ``analysis-fixed`` (simulated if omitted), or a convergence table.
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
+    definition : {"response", "each error"}
+        What "fastest" means (:data:`FASTEST_DEFINITIONS`).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     if definition not in FASTEST_DEFINITIONS:
         raise ParameterError(f"definition must be one of {FASTEST_DEFINITIONS}, "
@@ -185,13 +200,24 @@ def claim_pid_separation_not_converging(run: AnalysisRun | SimulationResult | No
     convergence time, whether the run was stopped, the final error, and the
     largest ``|e|`` (m), which tells "settles slowly" from "runs away" (for a
     stopped run: the last recorded and the largest error before it was stopped).
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     ts = _conv_times(run, tol, mode)["PID"]
     final = peak = None
     source = run.result if run.has("PID") else run.partial.get("PID")
     if source is not None:
-        e = source.errors("PID")["separation"]
+        e = source["PID"].errors()["separation"]
         final, peak = float(e[-1]), float(np.max(np.abs(e)))
     ev = {"convergence_time": ts["separation"], "diverged": ts["diverged"],
           "final_error": final, "max_abs_error": peak}
@@ -205,6 +231,17 @@ def claim_best_on(table: IndexTable, controller: str, condition: str = "",
 
     ``source="thesis"`` evaluates the claim on the printed numbers instead.
     Evidence: which controller is smallest per index.
+
+    Parameters
+    ----------
+    table : IndexTable
+        One recomputed index table (4.2-4.5).
+    controller : str
+        The controller claimed best (``"ISM"``, ``"PID"``, ``"BS"``).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     if source not in ("ours", "thesis"):
         raise ParameterError(f"source must be 'ours' or 'thesis', got {source!r}")
@@ -225,6 +262,15 @@ def claim_ism_best_separation(tables: Mapping[str, IndexTable], condition: str =
 
     Holds if ISM is best on all four indices of every separation table given
     (4.2 and/or 4.4).
+
+    Parameters
+    ----------
+    tables : mapping
+        ``{number: IndexTable}`` of the separation tables (4.2 and/or 4.4).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     checks = [claim_best_on(tables[n], "ISM", condition, source) for n in ("4.2", "4.4")
               if n in tables]
@@ -239,6 +285,15 @@ def claim_pid_best_heading(tables: Mapping[str, IndexTable], condition: str = ""
     """"It's the PID for keeping the desired heading angle" (from Table 4.3).
 
     Holds if PID is best on all four indices of every bearing table given.
+
+    Parameters
+    ----------
+    tables : mapping
+        ``{number: IndexTable}`` of the bearing tables (4.3 and/or 4.5).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
     """
     checks = [claim_best_on(tables[n], "PID", condition, source) for n in ("4.3", "4.5")
               if n in tables]
@@ -260,6 +315,17 @@ def claim_chatter(run: AnalysisRun | SimulationResult | None = None, *,
     within :data:`~formation_lib.metrics.CHATTER_MAX_GAP` s of the previous one. A single
     spike, or a transient at the closed loops' own rates, is not chattering. Holds if every
     follower named chatters; the evidence holds the verdict of all three.
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    controllers : sequence of str, optional
+        The followers that must chatter for the claim to hold (default the ISM).
+    window : (float, float), optional
+        Start and end (s) of the window judged; default the whole run.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     if window is not None and not window[1] > window[0]:
@@ -289,6 +355,19 @@ def claim_rapidity_order(run: AnalysisRun | SimulationResult | ConvergenceTable 
     The response time of a controller is the later of its two convergence
     times (infinite if it never settles). Holds if BS < PID < ISM. As for
     :func:`claim_bs_fastest`, ``run`` may be a table and ``source="thesis"``.
+
+    Parameters
+    ----------
+    run : AnalysisRun, SimulationResult or ConvergenceTable, optional
+        A run of ``analysis-fixed`` (simulated if omitted), or a convergence table.
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    source : {"ours", "thesis"}
+        Evaluate on our recomputed numbers or on the thesis' printed ones.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     ts = _conv_times(_run_or_table(run, "analysis-fixed"), tol, mode, source)
     resp = response_times(ts)
@@ -305,6 +384,15 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
 
     Holds if ISM's peak ``|v|`` and peak ``|omega|`` over ``[0, window]`` both
     exceed the PID's.
+
+    Parameters
+    ----------
+    run : AnalysisRun or SimulationResult, optional
+        A run of ``analysis-fixed`` (simulated if omitted).
+    window : float
+        End (s) of the starting window ``[0, window]``.
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
     """
     run = _as_run(run, "analysis-fixed")
     ev: dict[str, Any] = {}
@@ -314,7 +402,7 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
             continue
         res = run.result
         m = res.t <= window
-        u = res.input(name)[m]
+        u = res[name].input[m]
         ev[name] = {"peak_v": float(np.max(np.abs(u[:, 0]))),
                     "peak_omega": float(np.max(np.abs(u[:, 1])))}
     holds = (ev["ISM"] is not None and ev["PID"] is not None
@@ -338,6 +426,17 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
     section (:data:`THESIS_QUOTES`).
     ``mode`` is the band of the convergence claims (``"desired"``: 0.66 % of the
     desired value; ``"initial"``: of the initial error).
+
+    Parameters
+    ----------
+    fixed : AnalysisRun or SimulationResult, optional
+        The run of 4.5.1 (``analysis-fixed``; simulated if omitted).
+    variable : AnalysisRun or SimulationResult, optional
+        The run of 4.5.2 (``analysis-variable``; simulated if omitted).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
     """
     fixed = _as_run(fixed, "analysis-fixed")
     variable = _as_run(variable, "analysis-variable")
@@ -435,7 +534,15 @@ def claim_matrix(conditions: Mapping[str, Variant] | None = None
 
 @dataclass(frozen=True)
 class ThesisQuote:
-    """A sentence of the thesis, verbatim, and the section it is in."""
+    """A sentence of the thesis, verbatim, and the section it is in.
+
+    Parameters
+    ----------
+    section : str
+        The thesis section (``"4.5.1"``).
+    sentence : str
+        The sentence, verbatim (a unit test finds it in the thesis text).
+    """
 
     section: str
     sentence: str
@@ -494,6 +601,13 @@ def claim_matrix_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]],
     """A Markdown table of :func:`claim_matrix`: one row per claim, one column per condition.
 
     ``labels`` names the rows (default :data:`CLAIM_LABELS`).
+
+    Parameters
+    ----------
+    matrix : mapping
+        :func:`claim_matrix`'s ``{claim: {condition: ClaimCheck}}``.
+    labels : mapping, optional
+        Row names by claim key (default :data:`CLAIM_LABELS`).
     """
     labels = CLAIM_LABELS if labels is None else labels
     conds = list(matrix)
@@ -536,6 +650,13 @@ def claim_verdict_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]], key: 
     The sentence a page shows for a verdict is this function's, never typed: "holds
     under every condition", "holds under no condition", or "holds under a, b; fails
     under c, d" (conditions in *italics*).
+
+    Parameters
+    ----------
+    matrix : mapping
+        ``{condition: {claim key: ClaimCheck}}`` (:func:`claim_matrix`).
+    key : str
+        A claim of :func:`evaluate_claims`.
     """
     v = claim_verdicts(matrix, key)
 
@@ -558,6 +679,13 @@ def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
     whole run). Each entry is the longest burst of fast slope reversals
     (:func:`formation_lib.metrics.chatters`); bold: the follower chatters; "div.": it
     diverged.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{label: run}`` (AnalysisRun or SimulationResult), one row each.
+    windows : sequence of (float, float) or None
+        Windows (s), one column per controller and window; ``None``: the whole run.
     """
     def span(w):
         return "run" if w is None else f"{w[0]:g}-{w[1]:g} s"

@@ -32,20 +32,11 @@ __all__ = [
     "format_value",
     "format_seconds",
     "slowest",
-    "Rule",
-    "by",
-    "about",
-    "above",
-    "below",
-    "between",
-    "FigureClaim",
-    "ClaimVerdict",
     "FIGURE_CLAIMS",
     "FIGURE_QUOTES",
     "check_claims",
     "claims_html",
     "analysis_values",
-    "SUMMARY_LABELS",
     "SUMMARY_COLUMNS",
     "summary_html",
 ]
@@ -58,6 +49,15 @@ ABOUT_SLACK = 0.25
 
 def format_value(value: float | None, spec: str = ".4g", missing: str = "–") -> str:
     """``value`` formatted with ``spec``; ``missing`` for ``None`` (never converged, no entry).
+
+    Parameters
+    ----------
+    value : float or None
+        The number (in its own unit; only its digits are formatted).
+    spec : str
+        A format specification (``".4g"``).
+    missing : str
+        What to print for None.
 
     Examples
     --------
