@@ -30,6 +30,7 @@ Contents
 :func:`ism_gain_matrix`                    the gain matrix printed after (3.18)
 :func:`ism_gain_bounds`                    switching gains chosen before the run
 :func:`ism_layer_linearisation`            the closed loop inside the layer, linearised
+:func:`ism_layer_region`                   the in-layer loop in ``(e, S_dot)``: an explicit region
 **PID** (3.33)-(3.35)
 :func:`pid_printed_law`                    the law as printed (sums read as integrals)
 :func:`pid_corrected_law`                  the task-space law the library uses

@@ -13,7 +13,7 @@ from . import models as M
 __all__ = [
     "ISMDerivation", "ism_derivation", "ISMLyapunov", "ism_lyapunov", "ISMFiniteTime",
     "ism_finite_time", "ISMGainMatrix", "ism_gain_matrix", "ISMGainBounds", "ism_gain_bounds",
-    "ISMLayerLinearisation", "ism_layer_linearisation",
+    "ISMLayerLinearisation", "ism_layer_linearisation", "ISMLayerRegion", "ism_layer_region",
 ]
 from .common import (
     _Frozen,
@@ -435,7 +435,8 @@ class ISMLayerLinearisation(_Frozen):
     ``I_dot = 0``) and ``S = -epsilon L(sigma_d, phi_d) u_l / k``; if the Jacobian
     ``A`` there is Hurwitz the equilibrium is locally exponentially stable
     (Lyapunov's indirect method), so ``e -> 0`` from nearby states: a conclusion
-    that does not assume ``S_dot -> 0``.
+    that does not assume ``S_dot -> 0``. It is local; :func:`ism_layer_region`
+    gives the explicit region.
 
     Attributes
     ----------
@@ -479,3 +480,106 @@ def ism_layer_linearisation() -> ISMLayerLinearisation:
     A = _simplify(rhs.jacobian(list(states)).subs(eq))
     G = _simplify(Lu.jacobian([d.sigma, d.phi]).subs(at_formation))
     return ISMLayerLinearisation(lam, states, rhs, eq, A, G)
+
+
+@dataclass(frozen=True)
+class ISMLayerRegion(_Frozen):
+    """Convergence inside the boundary layer from every state the gain bounds allow.
+
+    Inside the layer (``q = p``, ``beta1 = 1``, a leader with constant inputs) take
+    the error ``e`` and ``w = S_dot`` as states. Differentiating the in-layer loop
+    of :func:`ism_layer_linearisation` along itself (``z_dot = -e_dot``) gives,
+    exactly, ``e_dot = w - lambda e`` and
+    ``w_dot = -(k / epsilon) w + G(z) w - lambda G(z) e`` with
+    ``G(z) = d(L u_l)/dz`` at the current ``z``, not only at the formation. With
+    ``||G(z)|| <= g`` along the run, ``V = |e|^2 / 2 + mu |w|^2 / 2`` has
+    ``V_dot <= -[|e|, |w|] Q [|e|, |w|]^T`` with
+    ``Q = [[lambda, -(1 + mu lambda g)/2], [-(1 + mu lambda g)/2, mu (k/epsilon - g)]]``.
+    At ``mu = 1 / (lambda g)``, ``det Q = (k/epsilon - 2 g) / g``: ``Q`` is positive
+    definite, and ``e, w -> 0`` exponentially, iff ``k / epsilon > 2 g``. Since
+    ``||G||_F^2 = v_l^2 (sin^2 phi (1 + sigma^-4) + cos^2 phi / sigma^2)``, the bound
+    ``g = v_max sqrt(1 + sigma_min^-4)`` holds wherever ``sigma >= sigma_min``, which
+    :class:`ISMGainBounds` guarantees for the whole run.
+
+    Attributes
+    ----------
+    e, w : Matrix (2, 1)
+        Symbols of the error and of ``S_dot``.
+    e_dot, w_dot : Matrix (2, 1)
+        The in-layer dynamics in ``(e, w)``.
+    chain_residual : Matrix (2, 1)
+        ``w_dot`` differentiated from the ``(S, I)`` loop minus ``w_dot`` above; zero.
+    G : Matrix (2, 2)
+        ``d(L u_l)/dz`` at ``(sigma, phi)``.
+    frobenius_squared, frobenius_residual : Expr
+        ``||G||_F^2`` and its difference from the closed form above (zero).
+    g, mu, v_max, sigma_min : Symbol
+    g_bound : Expr
+        ``v_max sqrt(1 + sigma_min^-4)``.
+    V_dot : Expr
+        ``V_dot`` along ``(e_dot, w_dot)`` (exact, with ``G`` kept).
+    Q_det_residual : Expr
+        ``det Q`` at ``mu = 1/(lambda g)`` minus ``(k/epsilon - 2 g)/g``; zero.
+    condition : Relational
+        ``k / epsilon > 2 g``.
+    """
+
+    e: sp.Matrix
+    w: sp.Matrix
+    e_dot: sp.Matrix
+    w_dot: sp.Matrix
+    chain_residual: sp.Matrix
+    G: sp.Matrix
+    frobenius_squared: sp.Expr
+    frobenius_residual: sp.Expr
+    g: sp.Symbol
+    mu: sp.Symbol
+    v_max: sp.Symbol
+    sigma_min: sp.Symbol
+    g_bound: sp.Expr
+    V_dot: sp.Expr
+    Q_det_residual: sp.Expr
+    condition: sp.Expr
+
+
+@cache
+def ism_layer_region() -> ISMLayerRegion:
+    """The in-layer ISM loop in ``(e, S_dot)`` and its Lyapunov bound (see the class)."""
+    d = ism_derivation()
+    lay = ism_layer_linearisation()
+    lam = lay.lam
+    S = sp.Matrix(lay.states[:2])
+    I = sp.Matrix(lay.states[2:])
+    x = list(lay.states)
+    e_SI = S - lam * I
+    w_SI = sp.Matrix(lay.rhs[:2])
+    # derivatives along the (S, I) loop, by the chain rule
+    e_dot_SI = e_SI.jacobian(x) * lay.rhs
+    w_dot_SI = w_SI.jacobian(x) * lay.rhs
+    Lu = sp.Matrix(d.L * d.u_l)
+    G = _simplify(Lu.jacobian([d.sigma, d.phi]))
+    fs = M.formation_symbols()
+    z_of_e = {d.sigma: fs.sigma_d - e_SI[0], d.phi: fs.phi_d - e_SI[1]}
+    G_SI = G.subs(z_of_e, simultaneous=True)
+    w_dot_claimed = -(d.k / d.epsilon) * w_SI + G_SI * w_SI - lam * G_SI * e_SI
+    if _simplify(e_dot_SI - (w_SI - lam * e_SI)) != sp.zeros(2, 1):  # pragma: no cover
+        raise AssertionError("e_dot is not w - lambda e")
+    chain_residual = _simplify(sp.expand(w_dot_SI - w_dot_claimed))
+    e = sp.Matrix(sp.symbols("e_sigma e_phi", real=True))
+    w = sp.Matrix(sp.symbols("w_sigma w_phi", real=True))
+    e_dot = w - lam * e
+    w_dot = -(d.k / d.epsilon) * w + G * w - lam * G * e
+    frob = _simplify(sum(gij ** 2 for gij in G))
+    vl = d.u_l[0]
+    closed = vl ** 2 * (sp.sin(d.phi) ** 2 * (1 + d.sigma ** -4) + sp.cos(d.phi) ** 2
+                        / d.sigma ** 2)
+    frob_res = _simplify(frob - closed)
+    g, mu = sp.symbols("g mu", positive=True)
+    v_max, sigma_min = sp.symbols("v_max sigma_min", positive=True)
+    V_dot = sp.expand((e.T * e_dot)[0] + mu * (w.T * w_dot)[0])
+    b = (1 + mu * lam * g) / 2
+    Q = sp.Matrix([[lam, -b], [-b, mu * (d.k / d.epsilon - g)]])
+    det_res = _simplify(Q.det().subs(mu, 1 / (lam * g)) - (d.k / d.epsilon - 2 * g) / g)
+    return ISMLayerRegion(e, w, e_dot, w_dot, chain_residual, G, frob, frob_res, g, mu, v_max,
+                          sigma_min, v_max * sp.sqrt(1 + sigma_min ** -4), V_dot, det_res,
+                          sp.StrictGreaterThan(d.k / d.epsilon, 2 * g))
