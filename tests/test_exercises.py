@@ -100,3 +100,33 @@ def test_check_refuses_bad_input():
         check_law(bs_law, tolerance=0.0)
     with pytest.raises(fl.ParameterError, match="k2"):
         backstepping_lyapunov(0.0, 1.0)
+
+
+def _slow_proportional(t, pose_f, pose_l, u_l, z_d, c, state, k=0.3):
+    """Front-point P law: the error obeys e_dot = -k e exactly, so it converges, slowly."""
+    P_d = geometry.desired_point(pose_l, *z_d)
+    P_f = kinematics.front_point(pose_f, c)
+    th_l = pose_l[2]
+    P_d_dot = (u_l[0] * np.array([np.cos(th_l), np.sin(th_l)])
+               + u_l[1] * z_d[0] * np.array([-np.sin(z_d[1] + th_l), np.cos(z_d[1] + th_l)]))
+    return kinematics.inverse_velocity_map(pose_f[2], c) @ (P_d_dot + k * (P_d - P_f)), ()
+
+
+def test_slow_but_convergent_law_is_reported_as_measured():
+    k = 0.3
+    short = check_law(_slow_proportional, name="slow P", paths=("line",), duration=10.0, dt=0.01)
+    (line,) = short.paths
+    assert not short.passed and line.diverged is None
+    # independent reason it is outside the band: |P_d - P_f| = |e(0)| exp(-k t) exactly
+    r = line.result
+    gap = np.hypot(*(r.desired_point("F") - r.front_point("F")).T)
+    np.testing.assert_allclose(gap[-1], gap[0] * np.exp(-k * r.t[-1]), rtol=1e-6)
+    assert gap[-1] > 1e-3
+    text = short.report()
+    assert "converge" not in text.lower()
+    assert "not inside the +-0.001 band over the last second of the 10 s run" in text
+    assert f"|e_sigma| = {line.final_error[0]:.1e} m" in text
+    # the same law, given the time it needs (|e(0)| exp(-12) < 1e-3), is inside the band
+    long = check_law(_slow_proportional, name="slow P", paths=("line",), duration=40.0,
+                     dt=0.01)
+    assert long.passed and "both errors inside the +-0.001 band" in long.report()

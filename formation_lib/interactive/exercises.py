@@ -7,9 +7,12 @@ A law is a plain Python function in the book's notation (see
 
 :func:`check_law` runs it, as the only follower, behind a leader that drives a
 straight line (1 m/s) and behind one that drives the thesis' circle (2 m/s,
-1 rad/s), from the thesis' initial pose of section 4.5.1, and reports what holds:
-whether both formation errors converge, and, given a Lyapunov function, whether
-it never increases along the run.
+1 rad/s), from the thesis' initial pose of section 4.5.1, and reports what it
+measured: whether both formation errors are inside a band (default +-1e-3 m and
+rad) over the last second of the run, with their final values, and, given a
+Lyapunov function, whether it never increases along the run. A slow law that
+converges after the run's end is reported as "not inside the band", with its
+final errors: the check measures, it does not extrapolate.
 
 Examples
 --------
@@ -109,6 +112,17 @@ class PathCheck:
         ``V_increase <= 1e-9`` (rounding of the integration).
     result : SimulationResult or None
         The run (its valid part if it diverged).
+    tolerance : float
+        The band (m and rad) that ``converged`` refers to.
+    duration : float
+        Length of the run (s).
+
+    Notes
+    -----
+    ``converged`` is what was measured: both errors inside the band over the
+    last second. A law that converges slowly fails it without diverging, so the
+    report says "not inside the band" and gives the final errors, never "does
+    not converge".
     """
 
     path: str
@@ -118,13 +132,18 @@ class PathCheck:
     V_increase: float | None
     V_nonincreasing: bool | None
     result: SimulationResult | None
+    tolerance: float = 1e-3
+    duration: float = 10.0
 
     def line(self) -> str:
         """One line of the report."""
         if self.diverged is not None:
             return f"{self.path}: diverged ({self.diverged})"
         es, ep = self.final_error
-        text = (f"{self.path}: {'converges' if self.converged else 'does NOT converge'} "
+        band = (f"the +-{self.tolerance:g} band over the last second of the "
+                f"{self.duration:g} s run")
+        verdict = f"both errors inside {band}" if self.converged else f"not inside {band}"
+        text = (f"{self.path}: {verdict} "
                 f"(final |e_sigma| = {es:.1e} m, |e_phi| = {ep:.1e} rad)")
         if self.V_nonincreasing is not None:
             text += ("; V never increases" if self.V_nonincreasing else
@@ -141,7 +160,7 @@ class LawCheck:
 
     @property
     def passed(self) -> bool:
-        """Every path converges, and V never increases where it is checked."""
+        """Every path's errors are inside the band, and V never increases where checked."""
         return all(p.converged and p.V_nonincreasing is not False for p in self.paths)
 
     def report(self) -> str:
@@ -184,7 +203,7 @@ def _one_path(ctrl: FunctionLaw, path: str, duration: float, dt: float, toleranc
         r, diverged = exc.partial, str(exc)
     if diverged is not None or len(r.t) < 2:
         return PathCheck(path, False, (math.nan, math.nan), diverged or "no samples", None,
-                         None if lyapunov is None else False, r)
+                         None if lyapunov is None else False, r, tolerance, duration)
     sig = r["F"]
     es, ep = np.abs(sig.e_sigma), np.abs(sig.e_phi)
     last = r.t >= r.t[-1] - 1.0
@@ -198,7 +217,8 @@ def _one_path(ctrl: FunctionLaw, path: str, duration: float, dt: float, toleranc
                        dtype=float)
         V_inc = float(max(np.max(np.diff(V)), 0.0) / max(V[0], 1e-300))
         V_ok = V_inc <= 1e-9
-    return PathCheck(path, converged, (float(es[-1]), float(ep[-1])), None, V_inc, V_ok, r)
+    return PathCheck(path, converged, (float(es[-1]), float(ep[-1])), None, V_inc, V_ok, r,
+                     tolerance, duration)
 
 
 def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = (),
