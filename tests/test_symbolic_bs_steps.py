@@ -47,3 +47,14 @@ def test_zero_dynamics_of_the_heading_on_the_line_and_on_the_circle():
         lo, hi = (mid, hi) if np.sign(g(mid)) == np.sign(g(lo)) else (lo, mid)
     assert abs(alpha_end - 0.5 * (lo + hi)) < 1e-6
     assert dg(alpha_end) < 0
+
+
+def test_one_step_reaches_the_real_input():
+    """omega_f enters the lateral rate with gain -c: relative degree one, no recursion."""
+    from formation_lib.symbolic import control as C
+
+    steps = C.bs_design_steps()
+    b = C.bs_derivation()
+    assert sp.simplify(steps.lateral_input_gain + b.c) == 0
+    # the gain vanishes only with c: at c = 0 a second (recursive) step would be needed
+    assert steps.lateral_input_gain.subs(b.c, 0) == 0

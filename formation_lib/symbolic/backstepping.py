@@ -271,6 +271,10 @@ class BSDesignSteps(_Frozen):
     alpha_dot_line_slope : Expr
         ``d alpha_dot / d alpha`` at ``alpha = 0`` for ``omega_l = 0``: ``-v_l / c``,
         stable for a leader driving forward, as the PID's heading root.
+    lateral_input_gain : Expr
+        ``d y_fe_dot / d omega_f`` at ``x_fe = 0``: ``-c``. Nonzero, so the real input
+        acts on the position errors with no integrator in between (relative degree
+        one), and one virtual-control step reaches it: no recursion is needed.
     """
 
     V1: sp.Expr
@@ -286,6 +290,7 @@ class BSDesignSteps(_Frozen):
     a_for_d_equal_c: sp.Expr
     alpha_dot: sp.Expr
     alpha_dot_line_slope: sp.Expr
+    lateral_input_gain: sp.Expr
 
 
 @cache
@@ -318,4 +323,5 @@ def bs_design_steps() -> BSDesignSteps:
     alpha_dot = wl - ff / c
     slope = sp.simplify(sp.diff(alpha_dot, al).subs({al: 0, wl: 0}))
     return BSDesignSteps(V1, ff, w_virtual, V1_dot, w_law, a, d, sp.factor(th_dot), V_dot,
-                         cross, a_c[0], alpha_dot, slope)
+                         cross, a_c[0], alpha_dot, slope,
+                         sp.simplify(sp.diff(rates[1], wf).subs(x, 0)))
