@@ -59,7 +59,7 @@ class PIDLaw(_Frozen):
     Attributes
     ----------
     variant : str
-        ``"printed"``, ``"structural"`` or ``"corrected"``.
+        ``"printed"``, ``"structural"``, ``"rescaled"`` or ``"corrected"``.
     symbols : PIDSymbols
     u : Matrix (2, 1)
         ``(v_f, omega_f)``.
@@ -114,7 +114,10 @@ def pid_rescaled_law() -> PIDLaw:
     ``(v_l - PID(E_tau), -PID(E_v))`` in the leader frame to exactly these inputs:
     the law is the task-space PID with the leader's speed as its only
     feed-forward. The printed (3.34) drops the ``1/c``, so its ``omega`` has the
-    units of a speed.
+    units of a speed, and at given gains it turns ``c`` times as much as this law:
+    the structural law with lateral gains ``K`` *is* this law with lateral gains
+    ``c K`` (too gentle by ``1/c``, ten times at ``c = 0.1`` m; checked by
+    simulation in :func:`formation_lib.thesis.ch3_claims.claim_pid_gain_scale`).
     """
     p = pid_symbols()
     vl = M.robot_symbols("l").v
