@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 import sympy as sp
@@ -38,7 +39,7 @@ __all__ = [
 
 #: The thesis' PID gains (section 4.1): kp (1/s), ki (1/s^2), kd (1), and the
 #: library's derivative filter tau (s).
-THESIS_PID = {"kp": 2.0, "ki": 4.0, "kd": 0.2, "tau": 0.01}
+THESIS_PID = MappingProxyType({"kp": 2.0, "ki": 4.0, "kd": 0.2, "tau": 0.01})
 
 
 # ============================================================================ PID, ch3-3
