@@ -10,7 +10,7 @@ import sympy as sp
 from scipy.optimize import brentq
 
 from formation_lib.errors import ParameterError
-from formation_lib.studies import sliding_demos
+from formation_lib.studies import _sliding_internal as sliding_demos
 from formation_lib.symbolic import control as C
 from formation_lib.symbolic import models as M
 from formation_lib.thesis import ch3_claims as X

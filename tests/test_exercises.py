@@ -119,7 +119,7 @@ def test_slow_but_convergent_law_is_reported_as_measured():
     assert not short.passed and line.diverged is None
     # independent reason it is outside the band: |P_d - P_f| = |e(0)| exp(-k t) exactly
     r = line.result
-    gap = np.hypot(*(r.desired_point("F") - r.front_point("F")).T)
+    gap = np.hypot(*(r["F"].desired_point - r["F"].front_point).T)
     np.testing.assert_allclose(gap[-1], gap[0] * np.exp(-k * r.t[-1]), rtol=1e-6)
     assert gap[-1] > 1e-3
     text = short.report()

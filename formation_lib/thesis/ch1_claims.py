@@ -128,10 +128,10 @@ def claim_simulator_integrator(dt: float = 0.05, v: float = 1.0, omega: float = 
     for h in (dt, dt / 2):
         sc = integrator_scenario(h, v, omega, duration)
         r = simulate(sc)
-        sim = np.stack([r.pose(name) for name in ("leader", "F")], axis=1)
+        sim = np.stack([r[name].pose for name in ("leader", "F")], axis=1)
         if h == dt:
             rk4 = _pose_difference(sim, rk4_closed_loop(sc))
         exact = integrate_constant(sc.leader.pose, np.array([v, omega]), r.t)
-        diffs.append(_pose_difference(r.pose("leader"), exact))
+        diffs.append(_pose_difference(r["leader"].pose, exact))
     order = math.log2(diffs[0] / diffs[1]) if diffs[1] > 0 else math.inf
     return IntegratorClaim((dt, dt / 2), rk4, (diffs[0], diffs[1]), order)

@@ -169,7 +169,7 @@ def _rescaled_with_lateral_scale(scale: float, kp: float, ki: float, kd: float, 
 
 
 def _max_pose_difference(a: SimulationResult, b: SimulationResult) -> float:
-    return float(np.max(np.abs(a.pose("F") - b.pose("F"))))
+    return float(np.max(np.abs(a["F"].pose - b["F"].pose)))
 
 
 def claim_pid_gain_scale(c: float = 0.1, duration: float = 3.0) -> PIDGainScaleClaim:
