@@ -107,3 +107,130 @@ def test_bad_input_is_refused():
         ss.magnitude(1.0, 0.5, 0.0, 0.1, 0.0)
     with pytest.raises(ParameterError, match="n_links"):
         ss.chain_step_response([0.0], 0, 0.5, 0.0, 0.1, 1.0)
+
+
+# --- the peak (L_inf -> L_inf) gain: issue 19 item 2 -------------------------------------
+
+def test_impulse_response_and_its_l1_norm_in_sympy():
+    ir = ss.impulse_response()
+    assert sp.simplify(ir.delta_weight - ir.g) == 0
+    assert sp.simplify(ir.smooth - (1 - ir.g) * sp.exp(-ir.t / ir.tau) / ir.tau) == 0
+    assert ir.laplace_residual == 0
+    assert sp.simplify(ir.l1_norm - (sp.Abs(ir.g) + sp.Abs(1 - ir.g))) == 0
+    for g, peak in ((-1, 3), (-0.5, 2), (0, 1), (0.5, 1), (1, 1), (2, 3)):
+        assert float(ir.l1_norm.subs(ir.g, g)) == pytest.approx(peak, abs=1e-12)
+
+
+@pytest.mark.parametrize("a, energy, peak", [
+    (-0.10, True, False),      # exactly c behind: ||G||_inf = 1, but peak gain 3
+    (-0.001, True, False),     # just behind the axle: peak gain 1.02
+    (0.0, True, True),         # on the axle (a side slot): both
+    (0.05, True, True),
+    (0.10, True, True),        # exactly c ahead: both
+    (0.1001, False, False),    # just beyond c ahead: neither
+])
+def test_both_verdicts_flip_at_their_own_boundaries(a, energy, peak):
+    sigma_d = 0.5
+    phi_d = -math.acos(a / sigma_d)
+    v = ss.string_stability(sigma_d, phi_d, 0.1)
+    assert v.energy_stable is energy
+    assert v.peak_stable is peak
+    assert v.peak == pytest.approx(abs(a / 0.1) + abs(1 - a / 0.1), abs=1e-12)
+
+
+def test_chain_peak_gain_against_a_numerical_integral_and_the_worst_input():
+    """Closed form (incomplete gamma between sign changes) against a trapezoid integral of
+    |h|, and against the exact response to the sign-switching input it constructs."""
+    for gains in ([-1.0], [-0.5], [-2.0] + [-1.0] * 8, [0.3, -0.7, 1.5], [0.5] * 3):
+        b = ss.chain_coefficients(gains)
+        x = np.linspace(0.0, 120.0, 1_200_001)
+        smooth = sum(b[m] * x ** (m - 1) / math.factorial(m - 1) for m in range(1, len(b)))
+        numeric = abs(b[0]) + np.trapezoid(np.abs(smooth * np.exp(-x)), x)
+        assert ss.chain_peak_gain(gains) == pytest.approx(numeric, rel=1e-6)
+        t_end = 4.0
+        switches, u0 = ss.chain_worst_input(gains, 0.1, 1.0, t_end)
+        t = np.linspace(0.0, t_end + 1e-4, 400_002)
+        reached = np.abs(ss.chain_response(t, gains, 0.1, 1.0, switches, u0)[:, -1]).max()
+        assert reached == pytest.approx(ss.chain_peak_gain(gains), rel=1e-3)
+    assert ss.chain_peak_gain([-1.0]) == pytest.approx(3.0, abs=1e-12)
+    assert ss.chain_peak_gain([-0.5]) == pytest.approx(2.0, abs=1e-12)
+    assert ss.chain_peak_gain([0.5] * 3) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_chain_pulse_response_matches_the_linear_ode():
+    gains, c, v, T = [-2.0, -1.0, 0.5], 0.1, 1.0, 0.05
+    t = np.linspace(0.0, 1.0, 2001)
+    pred = ss.chain_pulse_response(t, gains, c, v, T)
+
+    def rhs(tt, th):
+        out = np.empty(len(gains) + 1)
+        out[0] = 1.0 if tt < T else 0.0
+        for k, g in enumerate(gains, start=1):
+            out[k] = (v * th[k - 1] + g * c * out[k - 1] - v * th[k]) / c
+        return out
+
+    sol = solve_ivp(rhs, (0.0, 1.0), np.zeros(len(gains) + 1), t_eval=t, rtol=1e-10,
+                    atol=1e-12, max_step=1e-3)
+    omega = np.array([rhs(tt, y)[1:] for tt, y in zip(t, sol.y.T)])
+    late = t > T + 5e-3                    # away from the pulse's edge, where rhs jumps
+    np.testing.assert_allclose(pred[late], omega[late], rtol=1e-5, atol=1e-6)
+
+
+def _pulse_run(gain, n, duration, amp=0.005):
+    motion = fl.PiecewiseMotion(segments_=((0.0, 1.0, 0.0), (0.5, 1.0, amp),
+                                           (0.5 + duration, 1.0, 0.0)))
+    sc = fm.echelon(n, BS, ahead=gain * 0.1, motion=motion, duration=2.0, dt=0.0005)
+    r = fl.simulate(sc)
+    return r, np.abs(r.inputs[:, 1:, 1]).max(axis=0) / amp
+
+
+@pytest.mark.parametrize("gain, duration, n", [(-0.5, 0.3, 1), (-1.0, 0.05, 4), (0.5, 0.3, 3)])
+def test_predicted_peak_ratios_against_the_closed_loop(gain, duration, n):
+    """A small turn pulse of the leader through an echelon of BS followers (in their slots):
+    each follower's peak turn rate over the pulse's, against the linear prediction."""
+    r, measured = _pulse_run(gain, n, duration)
+    t = np.linspace(0.0, 1.5, 150_001)
+    predicted = np.abs(ss.chain_pulse_response(t, [gain] * n, 0.1, 1.0, duration)).max(axis=0)
+    np.testing.assert_allclose(measured, predicted, rtol=1e-2)
+    assert fm.position_errors(r).max() < 1e-9            # the slots demand these turns
+    grows = bool(np.any(predicted > 1.0 + 1e-9))
+    assert grows is (not ss.string_stability(0.5, -math.acos(gain * 0.1 / 0.5), 0.1).peak_stable)
+
+
+def test_a_sign_switching_leader_reaches_the_peak_gain_in_the_closed_loop():
+    amp, c = 0.005, 0.1
+    for gain in (-1.0, -0.5):
+        switches, u0 = ss.chain_worst_input([gain], c, 1.0, 1.0)
+        rows = [(0.0, 1.0, 0.0), (0.5, 1.0, u0 * amp)]
+        for k, ts in enumerate(switches, start=1):
+            rows.append((0.5 + ts, 1.0, u0 * amp * (-1) ** k))
+        sc = fm.echelon(1, BS, ahead=gain * c, motion=fl.PiecewiseMotion(segments_=tuple(rows)),
+                        duration=2.0, dt=0.0005)
+        peak = np.abs(fl.simulate(sc).inputs[:, 1, 1]).max() / amp
+        assert peak == pytest.approx(ss.peak_gain(0.5, -math.acos(gain * c / 0.5), c),
+                                     rel=1e-2)
+
+
+def test_no_column_is_peak_string_stable():
+    for n, s in ((1, 0.05), (9, 0.2), (8, 0.15), (4, 0.6), (3, 0.12)):
+        col = ss.column_string_stability(n, s, 0.1)
+        assert not col.peak_stable
+        assert col.gains[0] < 0 and col.peak_gains[0] > 1
+        assert col.cascade_peak_gain > 1
+    # the exercise's s <= 2c makes the links after the first energy string stable only
+    col = ss.column_string_stability(8, 0.15, 0.1)
+    np.testing.assert_allclose(col.gains[1:], -0.5)
+    assert not col.energy_stable                 # the first link, g = -1.5
+    col9 = ss.column_string_stability(9, 0.2, 0.1)
+    assert 13.0 < col9.cascade_peak_gain < 13.4
+
+
+def test_peak_bad_input_is_refused():
+    with pytest.raises(ParameterError, match="gains"):
+        ss.chain_peak_gain([])
+    with pytest.raises(ParameterError, match="duration"):
+        ss.chain_pulse_response([0.0], [0.5], 0.1, 1.0, 0.0)
+    with pytest.raises(ParameterError, match="spacing"):
+        ss.column_string_stability(3, -0.1, 0.1)
+    with pytest.raises(ParameterError, match="ahead"):
+        fm.echelon(2, BS, ahead=float("nan"))

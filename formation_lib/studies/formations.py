@@ -15,6 +15,8 @@ Builders (each returns a validated :class:`~formation_lib.Scenario`):
 * :func:`wedge` -- a V behind the leader, two arms;
 * :func:`column` -- one behind the other (a chain);
 * :func:`tree` -- every robot leads ``branching`` robots behind it;
+* :func:`echelon` -- a diagonal chain, each robot beside the one ahead, its slot a
+  chosen distance ahead of (or behind) that robot's axle (a chosen link gain ``g``);
 * :func:`formation_scenario` -- any slots and topology.
 
 String stability (how an error at the head propagates along a chain):
@@ -46,7 +48,7 @@ from ..scenario import LEADER_NAME, Scenario, scenario_from_dict
 
 __all__ = ["formation_scenario", "line_abreast", "wedge", "column", "tree", "slot_geometry",
            "chain_of", "position_errors", "peak_errors", "amplification", "ChainResponse",
-           "chain_response", "follower_names"]
+           "chain_response", "follower_names", "echelon"]
 
 
 def follower_names(n: int) -> tuple[str, ...]:
@@ -266,6 +268,29 @@ def column(n_followers: int, controller: Controller, spacing: float = 0.6,
     parents = [-1 if topology == "star" else k - 1 for k in range(n)]
     kwargs.setdefault("name", f"column-{n}")
     return formation_scenario(slots, parents, controller, **kwargs)
+
+
+def echelon(n_followers: int, controller: Controller, lateral: float = 0.5,
+            ahead: float = -0.1, c: float = 0.1, **kwargs: Any) -> Scenario:
+    """A diagonal chain: each follower ``lateral`` (m) to the right of the robot ahead, its
+    slot ``ahead`` (m) in front of that robot's axle centre along the heading (negative:
+    behind it), so every link has ``sigma_d cos(phi_d) = ahead`` and link gain
+    ``g = ahead / c`` (:mod:`formation_lib.symbolic.string_stability`).
+    """
+    n = _count("n_followers", n_followers)
+    lat = _positive("lateral", lateral)
+    if isinstance(ahead, bool) or not isinstance(ahead, (int, float, np.floating)) \
+            or not math.isfinite(float(ahead)):
+        raise ParameterError(f"ahead must be a finite distance (m), got {ahead!r}")
+    c = _positive("c", c)
+    slots = []
+    x, y = c, 0.0                      # the root's front point: its axle is the origin
+    for _ in range(n):
+        x, y = x - c + float(ahead), y - lat
+        slots.append((x, y))
+    parents = [k - 1 for k in range(n)]
+    kwargs.setdefault("name", f"echelon-{n}")
+    return formation_scenario(slots, parents, controller, c=c, **kwargs)
 
 
 def tree(n_followers: int, controller: Controller, spacing: float = 0.6,
