@@ -141,7 +141,9 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     Barrier ``h = |p_i - p_j|^2 - d^2`` for every other robot ``j`` (front points)
     and ``h = |p_i - o|^2 - (r + d/2)^2`` for every obstacle. Constraint
     ``dh/dt >= -alpha h``; a follower takes half of it for another filtered
-    follower and all of it (with the leader's known velocity) for the root leader.
+    follower (relative to the root leader's front-point velocity ``w``, which both
+    see: ``2 d.u_i >= -alpha h / 2 + 2 d.w``, the halves summing to the pair's
+    constraint) and all of it (with the leader's known velocity) for the root leader.
     At most ``MAX_CONSTRAINTS`` constraints: with more robots than that, the
     nearest ones are kept (``A`` has a third column holding each slot's ``h``).
     Returns the filtered ``(v, omega)`` and whether the filter changed them.
@@ -152,6 +154,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     th = X[i, 2]
     px, py = law.front_point(X[i, 0], X[i, 1], th, C[i])
     ux, uy = law.front_point_velocity(th, v, w, cm)
+    wx, wy = law.front_point_velocity(X[0, 2], U[0, 0], U[0, 1], C[0])
     # Far robots' barriers are slack; when there are more robots than slots, the
     # slots hold the nearest ones (smallest h), and obstacles keep up to half of them.
     m = np.int64(0)  # not a literal 0, which numba would compile the callees for too
@@ -180,7 +183,12 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
             lx, ly = law.front_point_velocity(X[j, 2], U[j, 0], U[j, 1], C[j])
             b[slot] = -alpha * h + 2.0 * (dx * lx + dy * ly)
         elif EXT[j, X_SAFE_ON] > 0.5:
-            b[slot] = -0.5 * alpha * h
+            # The pair's constraint is on the relative velocity, 2 d.(u_i - u_j) >= -alpha h.
+            # Each of two filtered robots keeps its half relative to one velocity both see
+            # alike, the root leader's (robot 0) front-point velocity w: the halves sum to
+            # the pair's constraint for any common w, and w = 0 would bound each robot's
+            # absolute velocity, filtering robots that move in parallel.
+            b[slot] = -0.5 * alpha * h + 2.0 * (dx * wx + dy * wy)
         else:
             b[slot] = -alpha * h
         if slot == farthest:

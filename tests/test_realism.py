@@ -381,12 +381,11 @@ def test_safety_filter_is_inactive_far_from_everything():
     np.testing.assert_allclose(safe.poses, plain.poses, rtol=0, atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="kernel: a follower's share of a follower-follower "
-                   "constraint bounds its absolute front-point velocity (2 d.u_i >= -alpha h/2), "
-                   "not the relative one, so robots moving in parallel are filtered: a perfect "
-                   "line formation at 3 m/s with front points 0.51 m apart and d_safe = 0.3 m "
-                   "has 2 d.u = -0.6 < -alpha h / 2 = -0.43 for the trailing robot")
 def test_safety_filter_leaves_a_perfect_moving_formation_alone():
+    """Robots moving in parallel do not approach: the pair's barrier is on the relative
+    velocity. (The filter once bounded each robot's absolute velocity towards the other,
+    2 d.u_i >= -alpha h / 2, and filtered the trailing robot of this line: 2 d.u = -0.6 <
+    -alpha h / 2 = -0.43.)"""
     ctrl = BS
     slots = [(0.5, PI / 2), (0.5, PI / 2)]
     followers = []

@@ -97,7 +97,8 @@ def code_files() -> tuple[Path, ...]:
 
     The closure, over imports, of :data:`DIGEST_ROOTS`: every module of the package that
     a study's computation can import, with the ``__init__`` of every package on the way
-    (found from the sources, so a new import enters the digest by itself), less this module, whose study functions enter by their own source.
+    (found from the sources, so a new import enters the digest by itself), less this
+    module, whose study functions enter by their own source.
     """
     seen: set[Path] = set()
     todo = [_PACKAGE / root for root in DIGEST_ROOTS]
