@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
+from formation_lib.errors import ParameterError
 from formation_lib.metrics import performance_indices
 from formation_lib.studies import montecarlo as mc
 from formation_lib.studies import tuning as tu
@@ -129,3 +130,77 @@ def test_bad_problem_arguments():
     with pytest.raises(fl.ScenarioError):
         tu.TuningProblem(BASE, "nobody")
     assert math.isfinite(tu.FAIL_COST)
+
+
+# --- the ISM's guarantee and its in-layer loop (issue 19 items 8, 9, 14) -----------------
+
+def test_effort_weight_has_the_unit_that_makes_the_cost_one_quantity():
+    assert tu.effort_weight_unit("wheel_variation") == "s³"     # m s² / (m/s)
+    assert tu.effort_weight_unit("energy") == "s³/m"            # m s² / (m²/s)
+    with pytest.raises(ParameterError, match="effort"):
+        tu.effort_weight_unit("joules")
+
+
+def test_ism_guarantee_terms_and_boundaries():
+    """The leader term from the sympy bounds against the hand formulas, and each verdict
+    on both sides of its boundary: k = v_l = 2 m/s in advance, k = |v_l cos phi_d| = 1
+    m/s for the separation channel at the formation."""
+    v, w, sd, pd = 2.0, 1.0, 1.5, 2 * math.pi / 3
+    base = {"lam": 1.0, "epsilon": 0.5}
+    g = tu.ism_guarantee({**base, "k": 7.0}, "analysis-fixed", "ISM")
+    assert g.leader_term[0] == pytest.approx(abs(v * math.cos(pd)), rel=1e-12)
+    assert g.leader_term[1] == pytest.approx(v * math.sin(pd) / sd - w, rel=1e-12)
+    assert g.guaranteed
+    for k, advance, sep in ((2.0 + 1e-9, True, True), (2.0 - 1e-9, False, True),
+                            (1.0 + 1e-9, False, True), (1.0 - 1e-9, False, False)):
+        g = tu.ism_guarantee({**base, "k": k}, "analysis-fixed", "ISM")
+        assert g.advance_bound is advance and g.in_layer[0] is sep
+        assert g.in_layer[1] is True                 # |(L u)_phi| = 0.155 < k
+    with pytest.raises(ParameterError, match="epsilon"):
+        tu.ism_guarantee({"lam": 1.0, "k": 1.0, "epsilon": 0.0}, "analysis-fixed", "ISM")
+
+
+def test_in_layer_loop_is_pi_and_its_integral_cancels_the_leader_term():
+    """Integrate S' = -(k/eps) S - Lu, I' = S - lam I (in the layer) and the proportional
+    law e' = -(lam + k/eps) e - Lu: their ends and poles against the claim."""
+    from scipy.integrate import solve_ivp
+
+    gains = {"lam": 16.1, "k": 0.997, "epsilon": 0.565}
+    g = tu.ism_guarantee(gains, "analysis-fixed", "ISM")
+    lam, k, eps = gains["lam"], gains["k"], gains["epsilon"]
+    A = np.array([[-k / eps, 0.0], [1.0, -lam]])
+    np.testing.assert_allclose(sorted(np.linalg.eigvals(A).real), sorted(g.poles), rtol=1e-12)
+    assert g.integral_gain == pytest.approx(28.4, abs=0.1)      # the issue's figure, 28 1/s²
+    for j, lu in enumerate(g.leader_term):
+        sol = solve_ivp(lambda _, x: [-(k / eps) * x[0] - lu, x[0] - lam * x[1]], (0, 40),
+                        [0.0, 0.0], rtol=1e-11, atol=1e-13)
+        S, I = sol.y[:, -1]
+        assert lam * I == pytest.approx(g.integral_end[j], rel=1e-6)
+        assert S - lam * I == pytest.approx(0.0, abs=1e-9)       # e -> 0
+        p = solve_ivp(lambda _, e: [-(lam + k / eps) * e[0] - lu], (0, 40), [0.0],
+                      rtol=1e-11, atol=1e-13)
+        assert p.y[0, -1] == pytest.approx(g.proportional_offset[j], rel=1e-6)
+    assert g.proportional_offset[0] == pytest.approx(-0.056, abs=1e-3)   # the issue's -5.6 cm
+
+
+def test_each_tuning_result_checks_the_bounds_and_the_run_agrees():
+    """Every precomputed ISM result: its verdicts, and the run's surface against them.
+    Where the separation channel cannot rest in its layer (k < |L u_sigma|) the run's
+    S_sigma must stay saturated and drift at the predicted |L u_sigma| - k."""
+    from formation_lib.studies import precomputed
+
+    study = precomputed.tuning_study("ch5-4-tuning")
+    prob_c, res_c = precomputed.continuous_tuning("ch5-4-continuous")
+    problem_50 = study.problems["ISM"]
+    cases = [(prob_c, res_c.gains)]
+    cases += [(problem_50, o.gains) for o in study.sweeps["ISM"].optima]
+    for problem, gains in cases:
+        g = tu.ism_guarantee(gains, problem.base, "ISM")
+        r = fl.simulate(problem.scenario_for(gains), record_every=5)
+        occ = tu.layer_occupancy(r, "ISM", gains["epsilon"])
+        if not g.in_layer[0]:
+            assert occ.outside[0] > 0.9
+            assert occ.slope[0] == pytest.approx(g.drift[0], rel=0.05)
+    # the continuous result breaks both conditions on the separation channel
+    g = tu.ism_guarantee(res_c.gains, prob_c.base, "ISM")
+    assert not g.advance_bound and not g.in_layer[0] and g.in_layer[1]

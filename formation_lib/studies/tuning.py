@@ -10,8 +10,16 @@ for the cost
 where :math:`\\mathrm{ITAE}_{pos} = \\int t\\,|P_f - P_d|\\,dt` (m s^2) is the ITAE of
 the distance of the follower's front point from its desired point (one number
 for both separation and bearing) and :math:`E = \\int (v^2 + (b\\omega)^2) dt`
-(m^2/s) the energy proxy of :func:`formation_lib.studies.montecarlo.energy`. Sweeping
-the weight ``w`` traces a Pareto front of error against effort.
+(m^2/s) the energy proxy of :func:`formation_lib.studies.montecarlo.energy`, or the
+wheel variation (m/s) of :func:`~formation_lib.studies.montecarlo.wheel_variation`.
+``J`` is in m s^2, so ``w`` carries the unit that makes ``w E`` one: s^3/m for the
+energy, s^3 for the wheel variation (:func:`effort_weight_unit`). Sweeping the weight
+``w`` traces a Pareto front of error against effort.
+
+The ISM's switching gain ``k`` is searched freely; :func:`ism_guarantee` says whether a
+result keeps the conditions of chapter 3's argument (``k > v_max`` in advance, ``k >
+|(L u_l)_j|`` per channel at the formation) and what the in-layer loop is (PI), and
+:func:`layer_occupancy` measures when a run's surface leaves its layer.
 
 Evaluation is population based: differential evolution runs with
 ``vectorized=True`` and every generation is one call of
@@ -42,7 +50,8 @@ from .montecarlo import ROBOT_LIMITS, energy, single_follower, wheel_variation
 
 __all__ = ["GainSpace", "GAIN_SPACES", "THESIS_GAINS", "TuningProblem", "Evaluation",
            "TuningResult", "ParetoSweep", "optimise", "pareto_mask", "pareto_sweep",
-           "FAIL_COST"]
+           "FAIL_COST", "effort_weight_unit", "ISMGuarantee", "ism_guarantee",
+           "LayerOccupancy", "layer_occupancy"]
 
 #: Cost of a run that stopped (diverged or collided).
 FAIL_COST = 1.0e6
@@ -119,7 +128,8 @@ class TuningProblem:
     follower : str
         The follower to tune (it must follow the root leader).
     effort_weight : float
-        ``w`` in ``J = ITAE + w E`` (s), >= 0.
+        ``w`` in ``J = ITAE + w E``, >= 0, in :func:`effort_weight_unit` (s^3 for the
+        wheel variation, s^3/m for the energy), so that ``w E`` is in m s^2 like the ITAE.
     space : GainSpace, optional
         Default: :data:`GAIN_SPACES` of the follower's controller kind.
     half_track : float
@@ -346,3 +356,133 @@ def pareto_sweep(problem: TuningProblem, weights: Sequence[float], maxiter: int 
     eff = np.concatenate([np.where(o.history_ok, o.history_effort, np.nan) for o in optima])
     return ParetoSweep(tuple(float(w) for w in weights), tuple(optima), gains, itae, eff,
                        pareto_mask(itae, eff))
+
+
+def effort_weight_unit(effort: str) -> str:
+    """Unit of ``w`` in ``J = ITAE + w E``: ITAE (m s^2) over the unit of ``E``."""
+    units = {"wheel_variation": "s³", "energy": "s³/m"}
+    if effort not in units:
+        raise ParameterError(f"effort must be 'energy' or 'wheel_variation', got {effort!r}")
+    return units[effort]
+
+
+@dataclass(frozen=True)
+class ISMGuarantee:
+    """An ISM gain vector against the conditions of chapter 3's argument, on one scenario.
+
+    Attributes
+    ----------
+    lam, k, epsilon : float
+        The gains.
+    v_max : float
+        The leader's speed (m/s), the bound in advance of the separation channel's term.
+    leader_term : tuple of float
+        ``(L u_l)`` at the formation, (separation m/s, bearing rad/s), from the sympy
+        terms of :func:`formation_lib.symbolic.ism.ism_gain_bounds`.
+    advance_bound : bool
+        ``k > v_max`` (chapter 3-2's bound in advance: ``|S_sigma|`` never leaves
+        ``max(|e_sigma(0)|, epsilon)``).
+    in_layer : tuple of bool
+        Per channel, ``k > |(L u_l)_j|``: the in-layer equilibrium ``S = -epsilon L u_l
+        / k`` lies inside the layer. Where it fails, ``S_j`` cannot rest in the layer even
+        at the formation: it saturates and drifts at ``|(L u_l)_j| - k``.
+    poles : tuple of float
+        In the layer (the leader term frozen) ``S' = -(k/epsilon) S - L u_l``,
+        ``I' = S - lambda I``: poles ``-lambda`` and ``-k/epsilon`` (1/s).
+    integral_gain : float
+        ``lambda k / epsilon`` (1/s^2): in the layer the loop on ``e`` is PI.
+    integral_end : tuple of float
+        ``lambda I`` at the in-layer equilibrium, ``-epsilon (L u_l)_j / k``: the
+        integral cancels the leader term, so ``e -> 0``.
+    proportional_offset : tuple of float
+        The error a proportional law with the same in-layer gain ``lambda + k/epsilon``
+        would keep: ``e = -(L u_l)_j / (lambda + k/epsilon)``.
+    drift : tuple of float
+        ``|(L u_l)_j| - k`` where ``in_layer`` fails (the rate at which a saturated
+        ``|S_j|`` grows), else 0.
+    """
+
+    lam: float
+    k: float
+    epsilon: float
+    v_max: float
+    leader_term: tuple[float, float]
+    advance_bound: bool
+    in_layer: tuple[bool, bool]
+    poles: tuple[float, float]
+    integral_gain: float
+    integral_end: tuple[float, float]
+    proportional_offset: tuple[float, float]
+    drift: tuple[float, float]
+
+    @property
+    def guaranteed(self) -> bool:
+        """Both conditions, in advance and at the formation."""
+        return self.advance_bound and all(self.in_layer)
+
+
+def ism_guarantee(gains: Mapping[str, float], scenario: Scenario | str | Mapping,
+                  follower: str) -> ISMGuarantee:
+    """Check ISM ``gains`` (``lam``, ``k``, ``epsilon``) against the guarantee's
+    conditions on ``scenario``'s ``follower`` (a leader with constant inputs)."""
+    import sympy as sp
+
+    from ..motions import ConstantMotion
+    from ..symbolic.ism import ism_gain_bounds
+
+    sc = load_scenario(scenario)
+    lam, k, eps = (float(gains[n]) for n in ("lam", "k", "epsilon"))
+    for n, x in (("lam", lam), ("k", k), ("epsilon", eps)):
+        if not (math.isfinite(x) and x > 0):
+            raise ParameterError(f"gains[{n!r}] must be a finite number > 0, got {x!r}")
+    motion = sc.leader.motion
+    if not isinstance(motion, ConstantMotion):
+        raise ParameterError(f"the leader's motion must be constant (v, omega), got "
+                             f"{type(motion).__name__}")
+    f = sc.follower(follower)
+    b = ism_gain_bounds()
+    sym = {str(x): x for x in b.separation_term.free_symbols | b.bearing_term.free_symbols}
+    values = {"v_l": motion.v, "omega_l": motion.omega, "sigma": f.sigma_d, "phi": f.phi_d}
+    subs = {sym[n]: v for n, v in values.items() if n in sym}
+    term = (float(sp.N(b.separation_term.subs(subs))), float(sp.N(b.bearing_term.subs(subs))))
+    in_layer = tuple(bool(k > abs(x)) for x in term)
+    return ISMGuarantee(
+        lam, k, eps, abs(motion.v), term, bool(k > abs(motion.v)), in_layer,
+        (-lam, -k / eps), lam * k / eps, tuple(-eps * x / k for x in term),
+        tuple(-x / (lam + k / eps) for x in term),
+        tuple(0.0 if ok else abs(x) - k for ok, x in zip(in_layer, term)))
+
+
+@dataclass(frozen=True)
+class LayerOccupancy:
+    """Where a run's sliding variables were, per channel (separation, bearing).
+
+    ``outside``: fraction of the recorded samples with ``|S_j| > epsilon``;
+    ``last_inside``: the last time (s) ``S_j`` was inside (``nan``: never);
+    ``slope``: the least-squares rate of ``|S_j|`` over the run's second half (1/s times
+    the unit of ``S_j``); ``final_error``: ``(e_sigma, e_phi)`` at the end.
+    """
+
+    outside: tuple[float, float]
+    last_inside: tuple[float, float]
+    slope: tuple[float, float]
+    final_error: tuple[float, float]
+
+
+def layer_occupancy(result, follower: str, epsilon: float) -> LayerOccupancy:
+    """Measure an ISM run's surface against its layer ``epsilon``."""
+    if not (math.isfinite(epsilon) and epsilon > 0):
+        raise ParameterError(f"epsilon must be > 0, got {epsilon!r}")
+    ints = result.internals(follower)
+    t = result.t
+    j = result.followers.index(follower)
+    half = t >= 0.5 * t[-1]
+    out, last, slope = [], [], []
+    for key in ("S_sigma", "S_phi"):
+        s = np.asarray(ints[key], dtype=float)
+        inside = np.abs(s) <= epsilon
+        out.append(float(np.mean(~inside)))
+        last.append(float(t[np.nonzero(inside)[0][-1]]) if inside.any() else math.nan)
+        slope.append(float(np.polyfit(t[half], np.abs(s[half]), 1)[0]))
+    return LayerOccupancy(tuple(out), tuple(last), tuple(slope),
+                          (float(result.e_sigma[-1, j]), float(result.e_phi[-1, j])))
