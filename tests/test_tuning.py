@@ -172,12 +172,12 @@ def test_in_layer_loop_is_pi_and_its_integral_cancels_the_leader_term():
     np.testing.assert_allclose(sorted(np.linalg.eigvals(A).real), sorted(g.poles), rtol=1e-12)
     assert g.integral_gain == pytest.approx(28.4, abs=0.1)      # the figure, 28 1/s²
     for j, lu in enumerate(g.leader_term):
-        sol = solve_ivp(lambda _, x: [-(k / eps) * x[0] - lu, x[0] - lam * x[1]], (0, 40),
+        sol = solve_ivp(lambda _, x, lu=lu: [-(k / eps) * x[0] - lu, x[0] - lam * x[1]], (0, 40),
                         [0.0, 0.0], rtol=1e-11, atol=1e-13)
         S, I = sol.y[:, -1]
         assert lam * I == pytest.approx(g.integral_end[j], rel=1e-6)
         assert S - lam * I == pytest.approx(0.0, abs=1e-9)       # e -> 0
-        p = solve_ivp(lambda _, e: [-(lam + k / eps) * e[0] - lu], (0, 40), [0.0],
+        p = solve_ivp(lambda _, e, lu=lu: [-(lam + k / eps) * e[0] - lu], (0, 40), [0.0],
                       rtol=1e-11, atol=1e-13)
         assert p.y[0, -1] == pytest.approx(g.proportional_offset[j], rel=1e-6)
     assert g.proportional_offset[0] == pytest.approx(-0.056, abs=1e-3)   # the issue's -5.6 cm

@@ -1,0 +1,224 @@
+"""When the safety filter's barrier QP has a solution under input limits (issue 19, item 10).
+
+The filter of :mod:`formation_lib.realism` (kernel: ``_safety_filter``) keeps, for a
+follower ``i`` with front point ``p_i`` and front-point velocity ``u = M(theta, c) (v,
+omega)``, one linear row ``a_k . u >= b_k`` per neighbour or obstacle, with ``a_k = 2 (p_i
+- q_k)`` and
+
+* the root leader ``j``: ``b = -alpha h + a . u_j`` (its velocity is known);
+* another filtered follower: ``b = -alpha h / 2 + a . w``, ``w`` the root leader's
+  front-point velocity: each robot of the pair keeps half of the pair's relative-velocity
+  constraint, relative to a velocity both see alike;
+* an unfiltered follower: ``b = -alpha h``;
+* an obstacle of radius ``r``: ``b = -alpha (|p_i - o|^2 - (r + d_safe/2)^2)``;
+
+with ``h = |p_i - q|^2 - d_safe^2``. It solves ``min |u - u_nom|^2`` over these rows
+*without* the input limits, then saturates. So:
+
+* **feasible** (:func:`barrier_feasibility`): the QP *with* the limits has a solution iff
+  some admissible ``(v, omega)`` meets every row, i.e. iff the largest worst-row margin
+  ``max_u min_k (a_k . M u - b_k)`` over the admissible box is ``>= 0`` (a linear
+  programme). A sufficient condition: every ``b_k <= 0``, for then stopping (``u = 0``) is
+  admissible and meets every row. That always holds for static obstacles and unfiltered
+  neighbours outside their discs; it fails when a neighbour (or the shared reference)
+  moves towards the robot faster than the barrier allows, e.g. a leader driving at a
+  follower faster than the follower's top speed.
+* **infeasible**: the kernel's filter returns the velocity with the smallest worst
+  violation of the rows (:func:`formation_lib._laws.min_norm_qp_2d`, status 1), which
+  the limits then saturate. The robot does its best against the worst barrier and the
+  barrier condition, hence the theorem's guarantee, is lost for that step:
+  :func:`filter_feasibility` finds those samples in a run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = ["BarrierQP", "barrier_feasibility", "barrier_rows", "binding_neighbours",
+           "FilterFeasibility", "filter_feasibility"]
+
+_S_CAP = 1.0e6          # bounds the LP's margin variable when no row binds
+
+
+@dataclass(frozen=True)
+class BarrierQP:
+    """Feasibility of the barrier rows within the input limits.
+
+    Attributes
+    ----------
+    feasible : bool
+        ``margin >= -tol``.
+    margin : float
+        ``max`` over admissible ``(v, omega)`` of ``min_k (a_k . M u - b_k)`` (m^2/s).
+    v, omega : float
+        An admissible input attaining it (m/s, rad/s).
+    stop_feasible : bool
+        Every ``b_k <= 0``: stopping meets every row (sufficient for ``feasible``).
+    """
+
+    feasible: bool
+    margin: float
+    v: float
+    omega: float
+    stop_feasible: bool
+
+
+def _limit(limits: Mapping[str, float], key: str) -> float:
+    x = float(limits.get(key, math.inf))
+    if not x > 0:
+        raise ParameterError(f"limits[{key!r}] must be > 0, got {x!r}")
+    return x
+
+
+def barrier_feasibility(A, b, theta: float, c: float, limits: Mapping[str, float],
+                        tol: float = 1e-9) -> BarrierQP:
+    """Whether some admissible input meets every row ``A[k] . u >= b[k]``.
+
+    Parameters
+    ----------
+    A : array_like, shape (m, 2)
+        Rows ``a_k`` (m), in the world frame of the front-point velocity ``u``.
+    b : array_like, shape (m,)
+        Right-hand sides (m^2/s).
+    theta, c : float
+        Heading (rad) and front-point offset (m): ``u = M(theta, c) (v, omega)``.
+    limits : mapping
+        ``v_max`` (m/s), ``omega_max`` (rad/s) and optionally ``wheel_radius`` (m),
+        ``track`` (m), ``wheel_speed_max`` (rad/s), as in a scenario's ``[limits]``;
+        a missing limit is unbounded.
+    tol : float
+        Feasibility tolerance on the margin (m^2/s).
+    """
+    from scipy.optimize import linprog
+
+    A = np.atleast_2d(np.asarray(A, dtype=float)).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).ravel()
+    if len(A) != len(b):
+        raise ParameterError(f"A and b must have one row each per constraint, got "
+                             f"{len(A)} and {len(b)}")
+    if not (math.isfinite(c) and c > 0):
+        raise ParameterError(f"c must be > 0 m, got {c!r}")
+    M = np.array([[math.cos(theta), -c * math.sin(theta)],
+                  [math.sin(theta), c * math.cos(theta)]])
+    AM = A @ M                                            # rows in (v, omega)
+    v_max, w_max = _limit(limits, "v_max"), _limit(limits, "omega_max")
+    rows = [np.r_[-AM[k], 1.0] for k in range(len(b))]
+    rhs = list(-b)
+    r_w = float(limits.get("wheel_radius", 0.0))
+    if r_w > 0 and math.isfinite(float(limits.get("wheel_speed_max", math.inf))):
+        rim = r_w * _limit(limits, "wheel_speed_max")
+        half = 0.5 * _limit(limits, "track")
+        for sv, sw in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            rows.append(np.array([sv, sw * half, 0.0]))
+            rhs.append(rim)
+    bounds = [(-v_max if math.isfinite(v_max) else None, v_max if math.isfinite(v_max) else None),
+              (-w_max if math.isfinite(w_max) else None, w_max if math.isfinite(w_max) else None),
+              (None, _S_CAP)]
+    res = linprog(np.array([0.0, 0.0, -1.0]), A_ub=np.array(rows) if rows else None,
+                  b_ub=np.array(rhs) if rhs else None, bounds=bounds, method="highs")
+    if res.status != 0:
+        raise ParameterError(f"the feasibility programme failed: {res.message}")
+    v, w, s = (float(x) for x in res.x)
+    return BarrierQP(bool(s >= -tol), s, v, w, bool(np.all(b <= 0.0)))
+
+
+def barrier_rows(result, follower: str, k: int, d_safe: float, alpha: float,
+                 labels: bool = False):
+    """The filter's rows ``(A, b)`` for ``follower`` at recorded sample ``k`` of a run,
+    rebuilt from the poses and applied inputs as the kernel builds them (module docs);
+    with ``labels``, also the name of each row's robot (``"obstacle n"`` for obstacles)."""
+    sc = result.scenario
+    robots = result.robots
+    i = robots.index(follower)
+    fp = np.stack([result.front_point(n)[k] for n in robots])
+    th = result.poses[k, :, 2]
+    u = result.inputs[k]
+
+    def c_of(j):
+        if j == 0:
+            return sc.c
+        f = sc.follower(robots[j])
+        return sc.c if f.c is None else f.c
+
+    def velocity(j):
+        return np.array([u[j, 0] * math.cos(th[j]) - c_of(j) * u[j, 1] * math.sin(th[j]),
+                         u[j, 0] * math.sin(th[j]) + c_of(j) * u[j, 1] * math.cos(th[j])])
+
+    def filtered(j):
+        return sc.follower(robots[j]).safety is not None or sc.safety is not None
+
+    w = velocity(0)
+    A, b, names = [], [], []
+    for j, name in enumerate(robots):
+        if j == i:
+            continue
+        names.append(name)
+        d = fp[i] - fp[j]
+        h = float(d @ d - d_safe ** 2)
+        a = 2.0 * d
+        if j == 0:
+            b.append(-alpha * h + float(a @ w))
+        elif filtered(j):
+            b.append(-0.5 * alpha * h + float(a @ w))
+        else:
+            b.append(-alpha * h)
+        A.append(a)
+    for n_o, o in enumerate(sc.obstacles or ()):
+        names.append(f"obstacle {n_o}")
+        d = fp[i] - np.asarray(o.center, dtype=float)
+        radius = float(o.radius)
+        A.append(2.0 * d)
+        b.append(-alpha * (float(d @ d) - (radius + 0.5 * d_safe) ** 2))
+    if labels:
+        return np.array(A).reshape(-1, 2), np.array(b), tuple(names)
+    return np.array(A).reshape(-1, 2), np.array(b)
+
+
+def binding_neighbours(result, follower: str, k: int, d_safe: float, alpha: float,
+                       tol: float = 1e-6) -> tuple[str, ...]:
+    """The robots (or obstacles) whose row binds, ``|a . u - b| <= tol`` (m^2/s), at the
+    velocity ``follower`` applied at recorded sample ``k``."""
+    A, b, names = barrier_rows(result, follower, k, d_safe, alpha, labels=True)
+    j = result.robots.index(follower)
+    spec = result.scenario.follower(follower)
+    c = result.scenario.c if spec.c is None else spec.c
+    th = float(result.poses[k, j, 2])
+    v, w = (float(x) for x in result.inputs[k, j])
+    u = np.array([v * math.cos(th) - c * w * math.sin(th), v * math.sin(th) + c * w * math.cos(th)])
+    return tuple(n for n, slack in zip(names, A @ u - b) if abs(slack) <= tol)
+
+
+@dataclass(frozen=True)
+class FilterFeasibility:
+    """Per recorded sample and follower: ``feasible`` (N, F) and ``margin`` (N, F, m^2/s);
+    ``infeasible_samples``: how many samples had some follower's QP infeasible."""
+
+    feasible: np.ndarray
+    margin: np.ndarray
+    infeasible_samples: int
+
+
+def filter_feasibility(result, d_safe: float, alpha: float,
+                       limits: Mapping[str, float]) -> FilterFeasibility:
+    """:func:`barrier_feasibility` at every recorded sample of a run, for every follower."""
+    if not (d_safe > 0 and alpha > 0):
+        raise ParameterError(f"d_safe and alpha must be > 0, got {d_safe!r}, {alpha!r}")
+    n, f = len(result.t), len(result.followers)
+    feas = np.ones((n, f), dtype=bool)
+    margin = np.full((n, f), np.nan)
+    sc = result.scenario
+    for j, name in enumerate(result.followers):
+        spec = sc.follower(name)
+        c = sc.c if spec.c is None else spec.c
+        for k in range(n):
+            A, b = barrier_rows(result, name, k, d_safe, alpha)
+            qp = barrier_feasibility(A, b, float(result.poses[k, j + 1, 2]), c, limits)
+            feas[k, j] = qp.feasible
+            margin[k, j] = qp.margin
+    return FilterFeasibility(feas, margin, int((~feas).any(axis=1).sum()))
