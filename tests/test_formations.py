@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
+from formation_lib.errors import ParameterError
 from formation_lib.studies import formations as fm
 
 BS = fl.Backstepping(k1=10.0, k2=2.0, k3=1.0)
@@ -167,3 +168,14 @@ def test_jitter_is_seeded():
     c = fm.tree(5, ISM, jitter=(0.05, 0.1), seed=4)
     assert a.to_dict() == b.to_dict()
     assert a.to_dict() != c.to_dict()
+
+
+def test_chain_trend_words_at_their_boundaries():
+    from formation_lib.studies.formations import chain_trend
+    assert chain_trend([1.0, 1.21, 1.39, 1.41]) == "grows"      # the first equal to the head
+    assert chain_trend([1.0, 1.0]) == "changes"                 # nothing grows or shrinks
+    assert chain_trend([0.7, 0.47, 0.31]) == "shrinks"
+    assert chain_trend([0.7, 0.7]) == "changes"                 # one step equal: not shrinking
+    assert chain_trend([1.2, 1.1]) == "changes"
+    with pytest.raises(ParameterError, match="peaks"):
+        chain_trend([])

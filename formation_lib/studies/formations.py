@@ -25,6 +25,8 @@ String stability (how an error at the head propagates along a chain):
 * :func:`position_errors` -- ``|P_f - P_d|``, each follower's front point to its
   desired point (m), the local error of every follower;
 * :func:`peak_errors` -- the peak of that error per follower;
+* :func:`chain_trend` -- the verdict word for peaks along a chain ("grows",
+  "shrinks", "changes");
 * :func:`amplification` -- ratios of successive peaks along a chain
   (all < 1: the error shrinks as it travels, the chain is string stable in the
   sense of the peak of the local errors);
@@ -48,7 +50,7 @@ from ..scenario import LEADER_NAME, Scenario, scenario_from_dict
 
 __all__ = ["formation_scenario", "line_abreast", "wedge", "column", "tree", "slot_geometry",
            "chain_of", "position_errors", "peak_errors", "amplification", "ChainResponse",
-           "chain_response", "follower_names", "echelon"]
+           "chain_response", "follower_names", "echelon", "chain_trend"]
 
 
 def follower_names(n: int) -> tuple[str, ...]:
@@ -377,6 +379,22 @@ def peak_errors(result, followers: Sequence[str] | None = None, t_start: float =
                              f"got {t_start!r}")
     idx = [result.followers.index(n) for n in names]
     return err[mask][:, idx].max(axis=0)
+
+
+def chain_trend(peaks, head: float = 1.0) -> str:
+    """How peaks change down a chain, from the head's ``head`` through ``peaks`` (one per
+    follower, in chain order): "grows" (none below the one ahead and some above),
+    "shrinks" (each below the one ahead), else "changes"."""
+    p = np.asarray(peaks, dtype=float).ravel()
+    if p.size == 0 or not np.all(np.isfinite(p)) or not math.isfinite(head):
+        raise ParameterError(f"peaks must be a non-empty sequence of finite numbers, got "
+                             f"{peaks!r}")
+    steps = np.diff(np.concatenate(([float(head)], p)))
+    if np.all(steps >= 0) and np.any(steps > 0):
+        return "grows"
+    if np.all(steps < 0):
+        return "shrinks"
+    return "changes"
 
 
 def amplification(peaks) -> np.ndarray:
