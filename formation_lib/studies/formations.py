@@ -15,6 +15,8 @@ Builders (each returns a validated :class:`~formation_lib.Scenario`):
 * :func:`wedge` -- a V behind the leader, two arms;
 * :func:`column` -- one behind the other (a chain);
 * :func:`tree` -- every robot leads ``branching`` robots behind it;
+* :func:`echelon` -- a diagonal chain, each robot beside the one ahead, its slot a
+  chosen distance ahead of (or behind) that robot's axle (a chosen link gain ``g``);
 * :func:`formation_scenario` -- any slots and topology.
 
 String stability (how an error at the head propagates along a chain):
@@ -23,6 +25,8 @@ String stability (how an error at the head propagates along a chain):
 * :func:`position_errors` -- ``|P_f - P_d|``, each follower's front point to its
   desired point (m), the local error of every follower;
 * :func:`peak_errors` -- the peak of that error per follower;
+* :func:`chain_trend` -- the verdict word for peaks along a chain ("grows",
+  "shrinks", "changes");
 * :func:`amplification` -- ratios of successive peaks along a chain
   (all < 1: the error shrinks as it travels, the chain is string stable in the
   sense of the peak of the local errors);
@@ -46,7 +50,7 @@ from ..scenario import LEADER_NAME, Scenario, scenario_from_dict
 
 __all__ = ["formation_scenario", "line_abreast", "wedge", "column", "tree", "slot_geometry",
            "chain_of", "position_errors", "peak_errors", "amplification", "ChainResponse",
-           "chain_response", "follower_names"]
+           "chain_response", "follower_names", "echelon", "chain_trend"]
 
 
 def follower_names(n: int) -> tuple[str, ...]:
@@ -312,6 +316,29 @@ def column(n_followers: int, controller: Controller, spacing: float = 0.6,
     return formation_scenario(slots, parents, controller, **kwargs)
 
 
+def echelon(n_followers: int, controller: Controller, lateral: float = 0.5,
+            ahead: float = -0.1, c: float = 0.1, **kwargs: Any) -> Scenario:
+    """A diagonal chain: each follower ``lateral`` (m) to the right of the robot ahead, its
+    slot ``ahead`` (m) in front of that robot's axle centre along the heading (negative:
+    behind it), so every link has ``sigma_d cos(phi_d) = ahead`` and link gain
+    ``g = ahead / c`` (:mod:`formation_lib.symbolic.string_stability`).
+    """
+    n = _count("n_followers", n_followers)
+    lat = _positive("lateral", lateral)
+    if isinstance(ahead, bool) or not isinstance(ahead, (int, float, np.floating)) \
+            or not math.isfinite(float(ahead)):
+        raise ParameterError(f"ahead must be a finite distance (m), got {ahead!r}")
+    c = _positive("c", c)
+    slots = []
+    x, y = c, 0.0                      # the root's front point: its axle is the origin
+    for _ in range(n):
+        x, y = x - c + float(ahead), y - lat
+        slots.append((x, y))
+    parents = [k - 1 for k in range(n)]
+    kwargs.setdefault("name", f"echelon-{n}")
+    return formation_scenario(slots, parents, controller, c=c, **kwargs)
+
+
 def tree(n_followers: int, controller: Controller, spacing: float = 0.6,
          branching: int = 2, lateral: float | None = None, **kwargs: Any) -> Scenario:
     """A tree: every robot leads up to ``branching`` robots one row behind it.
@@ -430,6 +457,22 @@ def peak_errors(result, followers: Sequence[str] | None = None, t_start: float =
                              f"got {t_start!r}")
     idx = [result.followers.index(n) for n in names]
     return err[mask][:, idx].max(axis=0)
+
+
+def chain_trend(peaks, head: float = 1.0) -> str:
+    """How peaks change down a chain, from the head's ``head`` through ``peaks`` (one per
+    follower, in chain order): "grows" (none below the one ahead and some above),
+    "shrinks" (each below the one ahead), else "changes"."""
+    p = np.asarray(peaks, dtype=float).ravel()
+    if p.size == 0 or not np.all(np.isfinite(p)) or not math.isfinite(head):
+        raise ParameterError(f"peaks must be a non-empty sequence of finite numbers, got "
+                             f"{peaks!r}")
+    steps = np.diff(np.concatenate(([float(head)], p)))
+    if np.all(steps >= 0) and np.any(steps > 0):
+        return "grows"
+    if np.all(steps < 0):
+        return "shrinks"
+    return "changes"
 
 
 def amplification(peaks) -> np.ndarray:
