@@ -46,6 +46,7 @@ from . import (
     scenario,
     simulator,
 )
+from ._version import __version__ as __version__
 from .controllers import (
     PID,
     Backstepping,
@@ -67,8 +68,6 @@ from .scenario import (
 )
 from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, solve_ivp_reference
 from .user_laws import FunctionLaw
-
-__version__ = "0.1.0"
 
 __all__ = [
     "PID", "Backstepping", "Controller", "ControlOutput", "IntegralSlidingMode",

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ._io import atomic_write, same_file
+from ._version import __version__
 from .errors import ScenarioError, SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
 from .scenario import _builtin_dir, builtin_scenarios, load_scenario
@@ -160,6 +161,7 @@ def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
                                 description="Leader-follower formation control: simulate the "
                                             "thesis' scenarios, compute metrics, reproduce "
                                             "chapter 4.")
+    p.add_argument("--version", action="version", version=f"formation_lib {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=_cmd_scenarios)

@@ -19,6 +19,11 @@ rename. A ``manifest.json`` records what was vendored; a second run with the
 same pins finds it and does nothing (so ``make book`` stays fast and works
 offline once the assets are in place).
 
+Each package's folder gets a ``LICENSE`` file beside the vendored copy: the package's
+own (``licence``, a path inside its tarball), or, for a tarball that carries none, the
+text its ``package.json`` names, kept under ``tools/licences/`` (committed).
+``THIRD-PARTY.md`` lists them with versions; a unit test checks that it agrees.
+
 Nothing fetched here is committed: ``book/_static/vendor/`` is git-ignored.
 
 Usage::
@@ -48,8 +53,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 VENDOR = ROOT / "book" / "_static" / "vendor"
+LICENCES = ROOT / "tools" / "licences"
 MANIFEST = "manifest.json"
-FORMAT = 1  # bump when the layout below changes
+FORMAT = 2  # bump when the layout below changes (2: a LICENSE in every package folder)
 
 
 @dataclass(frozen=True)
@@ -59,7 +65,10 @@ class Package:
     ``strip`` is the folder inside the tarball that maps onto ``dest``;
     ``include`` are glob patterns relative to ``strip`` (``*`` matches across
     ``/``); ``extra`` are files (relative to the tarball root) copied to the
-    top of ``dest`` for provenance and licences.
+    top of ``dest`` for provenance. ``spdx`` is the package's licence identifier;
+    ``licence`` the path of its licence file inside the tarball, copied to
+    ``dest/LICENSE``, or ``""`` when the tarball has none and
+    ``tools/licences/<dest>.LICENSE`` is copied instead.
     """
 
     name: str
@@ -68,6 +77,8 @@ class Package:
     dest: str
     strip: str
     include: tuple[str, ...]
+    spdx: str
+    licence: str = ""
     extra: tuple[str, ...] = ("package/package.json",)
 
 
@@ -87,7 +98,8 @@ PACKAGES: tuple[Package, ...] = (
         # demand: TeX extensions (autoload), CHTML fonts, the menu, a11y + speech.
         include=("tex-mml-chtml.js", "input/*", "output/chtml.js", "output/chtml/*",
                  "ui/*", "a11y/*", "sre/*", "adaptors/*"),
-        extra=("package/package.json", "package/LICENSE"),
+        spdx="Apache-2.0",
+        licence="package/LICENSE",
     ),
     Package(
         name="@jupyter-widgets/html-manager",
@@ -101,6 +113,7 @@ PACKAGES: tuple[Package, ...] = (
         # (Font Awesome) are fetched relative to the script's own URL.
         include=("embed-amd.js", "embed.js.LICENSE.txt", "*.woff2", "*.woff", "*.ttf",
                  "*.eot", "*.svg"),
+        spdx="BSD-3-Clause",
     ),
     Package(
         name="requirejs",
@@ -110,6 +123,7 @@ PACKAGES: tuple[Package, ...] = (
         dest="requirejs",
         strip="package/",
         include=("require.js",),
+        spdx="MIT",
     ),
     # uPlot draws the live panels' figures (book/_static/live/panel.mjs imports the ES
     # module build); chosen over a plain canvas renderer of our own and over larger chart
@@ -122,7 +136,8 @@ PACKAGES: tuple[Package, ...] = (
         dest="uplot",
         strip="package/dist/",
         include=("uPlot.esm.js", "uPlot.min.css"),
-        extra=("package/package.json", "package/LICENSE"),
+        spdx="MIT",
+        licence="package/LICENSE",
     ),
 )
 
@@ -203,6 +218,10 @@ def extract(pkg: Package, tarball: Path, stage: Path) -> list[str]:
             if not any(_selected(rel, (pattern,)) for _, rel in picks):
                 raise SystemExit(f"vendor_assets: {pkg.name}@{pkg.version}: pattern "
                                  f"{pattern!r} under {pkg.strip!r} matched no file")
+        if pkg.licence:
+            if pkg.licence not in members:
+                raise SystemExit(f"vendor_assets: {pkg.name}@{pkg.version} has no {pkg.licence}")
+            picks.append((pkg.licence, "LICENSE"))
         for name, rel in picks:
             target = (dest / rel).resolve()
             if dest.resolve() not in target.parents:
@@ -213,7 +232,20 @@ def extract(pkg: Package, tarball: Path, stage: Path) -> list[str]:
             with src, target.open("wb") as out:
                 shutil.copyfileobj(src, out)
             written.append(target.relative_to(stage.resolve()).as_posix())
+    if not pkg.licence:
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(licence_file(pkg), dest / "LICENSE")
+        written.append(f"{pkg.dest}/LICENSE")
     return written
+
+
+def licence_file(pkg: Package) -> Path:
+    """The committed licence text of a package whose tarball carries none."""
+    path = LICENCES / f"{pkg.dest}.LICENSE"
+    if not path.is_file():
+        raise SystemExit(f"vendor_assets: {pkg.name}@{pkg.version} has no licence file in its "
+                         f"tarball and none at {path.relative_to(ROOT)}")
+    return path
 
 
 def vendor(force: bool = False, out: Path = VENDOR) -> bool:
