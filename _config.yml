@@ -31,13 +31,19 @@ parse:
 bibtex_bibfiles:
   - book/references.bib
 
+# The one repository setting: moving the book (a fork, a new home) is this one edit. The
+# repository, "open issue" and "suggest edit" buttons, the Binder and Colab launch buttons,
+# the footer's licence and citation links (book/_ext/publish.py) and the tests read it from
+# here; the notebooks' Colab set-up cell installs formation_lib from the repository Colab
+# opened the notebook from (tools/setup_cell.py), so no notebook names it.
 repository:
   url: https://github.com/formation-control-interactively/formation-control-interactively
   branch: main
 
 html:
   use_repository_button: true
-  use_issues_button: false
+  use_issues_button: true
+  use_edit_page_button: true
   home_page_in_navbar: true
 
 launch_buttons:
@@ -56,6 +62,8 @@ sphinx:
     # Cells tagged fl-live: live panels (sliders re-simulated in the browser, no kernel)
     # instead of their stored ipywidgets output; see book/live-panels.md.
     live_panels: book/_ext
+    # The footer: licences, version (pyproject.toml), citation.
+    publish: book/_ext
   config:
     bibtex_reference_style: author_year
     numfig: true

@@ -71,10 +71,13 @@ print("\n@@" + json.dumps({"ok": result.success, "calls": calls,
 '''
 
 
-def _run(mode: str, path: str = "") -> tuple[dict, str]:
+def run_setup_cell(mode: str, path: str = "", source: str = setup_cell.SOURCE
+                   ) -> tuple[dict, str]:
+    """Run ``source`` in a fresh IPython shell, as a local kernel or (``mode="colab"``) in
+    the stand-in for Colab whose session list records ``path``; (report, printed text)."""
     env = {k: v for k, v in os.environ.items()
            if k.lower() not in ("http_proxy", "https_proxy", "all_proxy")}
-    proc = subprocess.run([sys.executable, "-c", HARNESS, setup_cell.SOURCE, mode, path],
+    proc = subprocess.run([sys.executable, "-c", HARNESS, source, mode, path],
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr
     printed, _, report = proc.stdout.rpartition("\n@@")
@@ -110,28 +113,30 @@ def test_the_setup_cell_names_no_repository():
 
 
 def test_outside_colab_the_cell_does_nothing():
-    report, printed = _run("local")
+    report, printed = run_setup_cell("local")
     assert report == {"ok": True, "calls": {"pip": [], "widgets": 0}, "error": None}
     assert printed.strip() == ""  # so the stored (empty) outputs stay right
 
 
 def test_in_colab_it_installs_from_the_configured_repository_and_branch():
     url, branch = _repository()
-    report, _ = _run("colab", colab_session_path(url, branch, "notebooks/ch1-unicycle.ipynb"))
+    path = colab_session_path(url, branch, "notebooks/ch1-unicycle.ipynb")
+    report, _ = run_setup_cell("colab", path)
     assert report["ok"], report["error"]
     assert report["calls"] == {"pip": [f'install --quiet "formation_lib @ git+{url}@{branch}"'],
                                "widgets": 1}
 
 
 def test_in_colab_a_fork_on_another_branch_installs_from_the_fork():
-    report, _ = _run("colab", colab_session_path("https://github.com/someone/fork", "draft",
-                                                 "notebooks/ch3-3-pid.ipynb"))
+    path = colab_session_path("https://github.com/someone/fork", "draft",
+                              "notebooks/ch3-3-pid.ipynb")
+    report, _ = run_setup_cell("colab", path)
     assert report["calls"]["pip"] == [
         'install --quiet "formation_lib @ git+https://github.com/someone/fork@draft"']
 
 
 def test_in_colab_a_notebook_not_from_github_stops_with_a_clear_error():
-    report, _ = _run("colab", "fileId=1AbCdEfGhIjKlMnOpQrStUvWxYz012345")
+    report, _ = run_setup_cell("colab", "fileId=1AbCdEfGhIjKlMnOpQrStUvWxYz012345")
     assert not report["ok"]
     assert report["error"].startswith("RuntimeError:")
     assert "not a notebook on GitHub" in report["error"]
