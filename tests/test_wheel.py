@@ -3,11 +3,14 @@
 From a copy of the repository's tracked files, the sdist is built, and the wheel is built
 from the unpacked sdist (as ``python -m build`` does), so a file the sdist forgets fails
 here. The wheel goes into a new virtual environment with the core dependencies only (pinned
-by ``requirements.txt`` used as constraints; pip takes them from its cache or the index),
-and, from a folder outside the checkout, the installed package simulates a packaged
-scenario and computes its metrics (equal, to a relative 1e-9, to the checkout's own run),
-reproduces chapter 4 (``python -m formation_lib reproduce``) and reports its version. Then
-the extras install and import.
+by ``requirements.txt`` used as constraints), and, from a folder outside the checkout, the
+installed package simulates a packaged scenario and computes its metrics (equal, to a
+relative 1e-9, to the checkout's own run), reproduces chapter 4 (``python -m formation_lib
+reproduce``) and reports its version. Then the extras install and import.
+
+Offline: the dependencies are installed with ``--no-index`` from a wheelhouse in the user's
+cache folder (``$XDG_CACHE_HOME/formation_lib/wheelhouse``); only when it lacks one does
+``pip wheel`` fill it from the index, so a second run needs no network.
 
 Slow (minutes: a fresh numba compile, 33 figures, the book's tool chain): ``make test``
 runs it; ``make test-fast`` skips it.
@@ -40,6 +43,8 @@ PACKAGE_DATA = sorted(
     + [p.relative_to(ROOT).as_posix()
        for p in (ROOT / "formation_lib/studies/data").glob("*.npz")])
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+WHEELHOUSE = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / (
+    "formation_lib/wheelhouse")
 
 BUILD = r'''
 import sys
@@ -62,6 +67,21 @@ def _run(cmd, cwd, timeout=1800, env=None):
                           timeout=timeout, env=env)
     assert proc.returncode == 0, f"{cmd}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     return proc.stdout
+
+
+def _pip_install(python: Path, *requirements, cwd: Path) -> None:
+    """Install ``requirements`` (pinned by requirements.txt) from the wheelhouse, filling it
+    from the index first only when it cannot satisfy them."""
+    install = [python, "-m", "pip", "install", "--quiet", "-c", ROOT / "requirements.txt",
+               "--no-index", "--find-links", WHEELHOUSE, *requirements]
+    first = subprocess.run([str(c) for c in install], cwd=cwd, capture_output=True, text=True,
+                           timeout=1800)
+    if first.returncode == 0:
+        return
+    WHEELHOUSE.mkdir(parents=True, exist_ok=True)
+    _run([python, "-m", "pip", "wheel", "--quiet", "-c", ROOT / "requirements.txt",
+          "--wheel-dir", WHEELHOUSE, *requirements], cwd=cwd)
+    _run(install, cwd=cwd)
 
 
 def _tracked_copy(dest: Path) -> None:
@@ -101,8 +121,7 @@ def venv_env(built, tmp_path_factory):
     where = tmp_path_factory.mktemp("venv") / "venv"
     _run([sys.executable, "-m", "venv", where], cwd=where.parent)
     python = where / "bin" / "python"
-    _run([python, "-m", "pip", "install", "--quiet", "-c", ROOT / "requirements.txt", wheel],
-         cwd=where.parent)
+    _pip_install(python, wheel, cwd=where.parent)
     # Checked here, before any test installs the extras into the same environment.
     code = ("import importlib.util as u; print([m for m in ('sympy', 'ipywidgets', 'IPython', "
             "'myst_nb') if u.find_spec(m)])")
@@ -194,8 +213,8 @@ def test_installed_version_is_the_metadata_and_pyproject(venv_env, outside):
 def test_the_extras_install_and_import(venv_env, built, outside):
     venv, _ = venv_env
     _, wheel = built
-    _run([venv, "-m", "pip", "install", "--quiet", "-c", ROOT / "requirements.txt",
-          f"formation_lib[symbolic,interactive,book] @ {wheel.as_uri()}"], cwd=outside)
+    _pip_install(venv, f"formation_lib[symbolic,interactive,book] @ {wheel.as_uri()}",
+                 cwd=outside)
     modules = ("formation_lib.symbolic", "formation_lib.interactive", "formation_lib.studies",
                "sympy", "ipywidgets", "PIL", "jupyter_book", "myst_nb", "nbval", "sphinx_proof",
                "sphinx_exercise", "sphinxcontrib.bibtex", "jupyterlab", "voila")
