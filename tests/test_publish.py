@@ -254,6 +254,19 @@ def test_vendoring_puts_a_licence_beside_each_package(tmp_path):
         vendor_assets.extract(missing, tgz, tmp_path / "stage2")
 
 
+def test_the_citation_file_is_valid_cff_1_2_0():
+    # cffconvert's own check is this schema (it ships it); cffconvert itself pins
+    # jsonschema < 4, which the Jupyter stack cannot share, so the schema is kept in
+    # tests/data (THIRD-PARTY.md) and checked with the jsonschema the stack has.
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((ROOT / "tests/data/cff-1.2.0-schema.json").read_text("utf-8"))
+    validator = jsonschema.Draft7Validator(schema)
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    assert [e.message for e in validator.iter_errors(cff)] == []
+    broken = {k: v for k, v in cff.items() if k != "authors"}
+    assert not validator.is_valid(broken)  # the validator does check
+
+
 def test_the_citation_file_cites_the_book_and_the_thesis():
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
     # The keys CFF 1.2.0 requires, with the types its schema gives them.
