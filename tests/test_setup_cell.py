@@ -144,6 +144,21 @@ def test_in_colab_a_notebook_not_from_github_stops_with_a_clear_error():
     assert report["calls"] == {"pip": [], "widgets": 0}
 
 
+def test_the_tool_gives_a_new_notebook_the_setup_cell_first(tmp_path):
+    nb = {"cells": [{"cell_type": "markdown", "id": "m1", "metadata": {}, "source": ["# T"]},
+                    {"cell_type": "code", "id": "c1", "execution_count": None, "metadata": {},
+                     "outputs": [], "source": ["x = 1"]}],
+          "metadata": {}, "nbformat": 4, "nbformat_minor": 5}
+    path = tmp_path / "new.ipynb"
+    path.write_text(json.dumps(nb, indent=1) + "\n", encoding="utf-8")
+    assert setup_cell.main(["--check", "--notebooks", str(tmp_path)]) == 1
+    assert setup_cell.main(["--notebooks", str(tmp_path)]) == 0
+    assert setup_cell.main(["--check", "--notebooks", str(tmp_path)]) == 0
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    assert [c["cell_type"] for c in cells] == ["markdown", "code", "code"]
+    assert setup_cell.is_current(cells[1]) and cells[1]["id"] and cells[2]["source"] == ["x = 1"]
+
+
 def hidden_code_share(paths=NOTEBOOKS) -> tuple[int, int]:
     """(hidden, total) non-blank code lines; hidden = in remove-cell / remove-input cells."""
     hidden = total = 0

@@ -23,6 +23,7 @@ is the ``# @title`` line) it is collapsed too.
 Usage::
 
     python tools/setup_cell.py           # write SOURCE into every notebook's set-up cell
+                                         # (a notebook without one gets it first)
     python tools/setup_cell.py --check   # exit 1 unless every notebook carries it
 """
 
@@ -31,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import uuid
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -96,28 +98,36 @@ def is_current(cell: dict) -> bool:
             and meta.get("jupyter", {}).get("source_hidden") is True)
 
 
-def notebooks() -> list[Path]:
-    return sorted(NOTEBOOKS.glob("*.ipynb"))
+def notebooks(folder: Path = NOTEBOOKS) -> list[Path]:
+    return sorted(folder.glob("*.ipynb"))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--check", action="store_true",
                         help="exit 1 unless every notebook carries the set-up cell")
+    parser.add_argument("--notebooks", type=Path, default=NOTEBOOKS, metavar="DIR",
+                        help="the folder of notebooks (default: notebooks/)")
     args = parser.parse_args(argv)
     stale = []
-    for path in notebooks():
+    for path in notebooks(args.notebooks):
         text = path.read_text(encoding="utf-8")
         nb = json.loads(text)
         cell = setup_cell(nb)
-        if cell is None:
-            stale.append(f"{path.name}: no set-up cell first")
-            continue
-        if is_current(cell):
+        if cell is not None and is_current(cell):
             continue
         if args.check:
-            stale.append(f"{path.name}: set-up cell differs from tools/setup_cell.py")
+            stale.append(f"{path.name}: " + ("no set-up cell first" if cell is None else
+                                             "set-up cell differs from tools/setup_cell.py"))
             continue
+        if cell is None:  # a new notebook: the set-up cell goes before its first code cell
+            cell = {"cell_type": "code", "execution_count": None, "metadata": {},
+                    "outputs": [], "source": []}
+            if (nb["nbformat"], nb.get("nbformat_minor", 0)) >= (4, 5):
+                cell = {"id": uuid.uuid4().hex[:8], **cell}
+            first = next((i for i, c in enumerate(nb["cells"]) if c["cell_type"] == "code"),
+                         len(nb["cells"]))
+            nb["cells"].insert(first, cell)
         apply(cell)
         out = json.dumps(nb, indent=1, ensure_ascii=False) + ("\n" if text.endswith("\n")
                                                              else "")
