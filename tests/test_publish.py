@@ -161,6 +161,19 @@ def test_the_moved_book_footer_states_licences_and_version(moved_book):
     assert f"version {VERSION}" in text
 
 
+def test_the_footer_version_comes_from_pyproject_else_the_installed_package(tmp_path):
+    from importlib.metadata import version
+
+    sys.path.insert(0, str(ROOT / "book" / "_ext"))
+    import publish
+
+    assert publish.book_version(ROOT) == VERSION
+    assert publish.book_version(tmp_path) == version("formation_lib")
+    (tmp_path / "pyproject.toml").write_text('[project]\nname = "x"\n', encoding="utf-8")
+    with pytest.raises(ValueError, match="no \\[project\\] version"):
+        publish.book_version(tmp_path)
+
+
 def test_in_colab_the_moved_notebook_installs_from_the_new_repository(moved_book):
     html_dir = moved_book / "_build/html"
     html = (html_dir / f"{NOTEBOOK}.html").read_text(encoding="utf-8")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import tomllib
+from importlib import metadata
 from pathlib import Path
 
 from sphinx.application import Sphinx
@@ -18,7 +19,11 @@ from sphinx.config import Config
 
 
 def book_version(root: Path) -> str:
-    """The ``[project] version`` of ``root/pyproject.toml``.
+    """The ``[project] version`` of ``root/pyproject.toml``, else the installed package's.
+
+    A copy of the book built outside its repository (the browser tests' one-page book)
+    has no ``pyproject.toml``; the ``formation_lib`` it is built with then carries the
+    version in its metadata, which came from that same file.
 
     Parameters
     ----------
@@ -31,9 +36,14 @@ def book_version(root: Path) -> str:
         The version string, e.g. ``"0.2.0"``.
     """
     path = root / "pyproject.toml"
+    if not path.is_file():
+        try:
+            return metadata.version("formation_lib")
+        except metadata.PackageNotFoundError as exc:
+            raise ValueError(f"publish: no {path} and no installed formation_lib to take the "
+                             "book's version from") from exc
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-        return str(data["project"]["version"])
+        return str(tomllib.loads(path.read_text(encoding="utf-8"))["project"]["version"])
     except (OSError, tomllib.TOMLDecodeError, KeyError) as exc:
         raise ValueError(f"publish: no [project] version in {path}: {exc}") from exc
 
