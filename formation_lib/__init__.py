@@ -47,6 +47,7 @@ from . import (
     simulator,
     user_laws,
 )
+from ._version import __version__ as __version__
 from .controllers import (
     PID,
     Backstepping,
@@ -68,8 +69,6 @@ from .scenario import (
     scenario_from_dict,
 )
 from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, solve_ivp_reference
-
-__version__ = "0.1.0"
 
 __all__ = [
     "PID", "Backstepping", "Controller", "ControlOutput", "IntegralSlidingMode",
