@@ -584,7 +584,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     status[3] = rec
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", nogil=True)
 def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
               n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
               SIG_out, AUX_out, XC_out, status):
@@ -596,7 +596,7 @@ def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, seg
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
                n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
                SIG_out, AUX_out, XC_out, status):

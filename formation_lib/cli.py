@@ -2,12 +2,32 @@
 
 Every command that takes a scenario accepts a built-in name, a TOML file or a
 JSON file (``export`` writes one: the scenario as the book's live panels keep it).
+A scenario file is UTF-8; a leading byte-order mark is accepted (and ignored),
+here and in the book's in-browser engine alike. A key given twice in one table
+is refused with the key named.
 
 Exit status: 0 on success (also when the reader of the output goes away, as
-``| head`` does); 2 for an error in the user's input, printed as one line on
-stderr; 3 when a run diverges (when, which robot, why); 130 on Ctrl-C (one
-line, no partial file). Output files are written atomically (a failed or
-interrupted write leaves the old file), and never over the scenario they come from.
+``| head`` does: the command ends quietly); 2 for an error in the user's input,
+printed as one line on stderr; 3 when a run diverges (when, which robot, why);
+on a signal, one line on stderr, no partial or temporary file left, and the
+conventional status 128 + the signal's number: 130 for Ctrl-C (SIGINT), 143 for
+SIGTERM, 129 for SIGHUP. Ctrl-C is honoured at once, even while a compiled
+kernel runs (it runs in a worker thread; the main thread keeps listening).
+
+Output rules (``--csv``, ``--out``):
+
+* ``-`` means standard output (the default); a file called ``-`` is ``./-``.
+* A regular file, or a name that does not exist yet, is written atomically: to a
+  temporary file in the same folder, moved over the destination only when
+  complete. A failed or interrupted write leaves the old file and no temporary.
+  Every name the file system accepts (up to 255 bytes) can be written.
+* A stream or device is written into, never renamed over: ``/dev/stdout``,
+  ``/dev/stderr`` and ``/dev/fd/N`` are the process's own descriptors (``>>``
+  keeps what the file held), ``/dev/null``, a FIFO or a Unix socket are opened
+  and written. A folder or a block device is refused.
+* Everything that can be checked before a run is checked before it: the output's
+  folder exists and is writable, the name is free (not a folder), not too long,
+  and not the scenario file itself; the options (``--tol`` finite and > 0).
 
 The core defines the simulation commands; a layer above it adds its own as a
 :class:`Command` (``reproduce`` comes from :mod:`formation_lib.thesis.reproduce`),
@@ -18,15 +38,18 @@ the core never imports the layers.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._io import atomic_write, same_file
+from ._io import atomic_write, check_output_path, same_file, stream_fd
 from .errors import ScenarioError, SimulationDiverged
 from .metrics import DEFAULT_TOLERANCE, follower_metrics
 from .scenario import _builtin_dir, builtin_scenarios, load_scenario
@@ -69,9 +92,11 @@ def check_output(scenario: str, out: str | None, option: str) -> None:
         return
     if not out:
         raise ScenarioError(f"{option} needs a file name (or - for standard output)")
-    if any(same_file(source, out) for source in _scenario_files(scenario)):
+    if stream_fd(out) is None and any(same_file(source, out)
+                                      for source in _scenario_files(scenario)):
         raise ScenarioError(f"{option} {out} is the scenario file itself; choose another "
                             f"output file")
+    check_output_path(out, option)
 
 
 def _cmd_simulate(args) -> int:
@@ -196,15 +221,17 @@ def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) ->
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
         return int(exc.code or 0)
-    if getattr(args, "tol", 1.0) is not None and not (getattr(args, "tol", 1.0) > 0):
-        print("error: --tol must be > 0", file=sys.stderr)
+    tol = getattr(args, "tol", None)
+    if tol is not None and not (math.isfinite(tol) and tol > 0):
+        _error(f"--tol must be a finite number > 0, got {tol!r}")
         return 2
     if sys.stdout is None:  # started with standard output closed (>&-)
         _error("standard output is closed; reopen it (or use --csv FILE with simulate)")
         return 2
     try:
-        status = args.func(args)
-        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
+        with _signals_raise():
+            status = args.func(args)
+            sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
         return status
     except SimulationDiverged as exc:
         _error(str(exc))
@@ -212,12 +239,57 @@ def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = ()) ->
     except BrokenPipeError:  # before OSError, of which it is a subclass
         _quiet_stdout()
         return 0
+    except Interrupted as exc:
+        _error(f"interrupted by {exc.name}; no partial or temporary file was left")
+        return 128 + exc.signum
     except KeyboardInterrupt:
-        _error("interrupted; no partial file was left")
-        return 130
+        _error("interrupted; no partial or temporary file was left")
+        return 128 + signal.SIGINT
     except (ValueError, OSError, RecursionError, OverflowError, MemoryError) as exc:
         _error(_one_line(exc))
         return 2
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal that ends the run (SIGINT, SIGTERM, SIGHUP), raised in the main thread.
+
+    A ``KeyboardInterrupt``, so that every clean-up that handles Ctrl-C (the
+    temporary files of :mod:`formation_lib._io`, ``reproduce``'s staging folder)
+    handles the others alike.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+        self.name = signal.Signals(signum).name
+
+
+#: The signals that end a run, each with its exit status 128 + number.
+_ENDING = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+@contextlib.contextmanager
+def _signals_raise():
+    """Within: SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (then restored)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        for sig in previous:  # a second signal must not cut the clean-up short
+            signal.signal(sig, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    previous = {}
+    for sig in _ENDING:
+        if signal.getsignal(sig) is signal.SIG_IGN and sig != signal.SIGINT:
+            continue  # nohup: an ignored hang-up stays ignored
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def _one_line(exc: BaseException) -> str:

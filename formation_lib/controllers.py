@@ -201,7 +201,14 @@ def _odd_positive(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0 \
             or value % 2 == 0:
         raise ParameterError(f"{name} must be a positive odd integer, got {value!r}")
+    if value > _MAX_EXACT_INTEGER:  # beyond it float64 (and the browser engine) rounds q/p
+        raise ParameterError(f"{name} must be at most 2^53 = {_MAX_EXACT_INTEGER}, got "
+                             f"{value!r}")
     return int(value)
+
+
+#: Largest integer float64 holds exactly (and JavaScript's Number.MAX_SAFE_INTEGER + 1).
+_MAX_EXACT_INTEGER = 2 ** 53
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:

@@ -52,6 +52,9 @@ def check_finite(name: str, value: float) -> float:
         out = float(value)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    except OverflowError:  # an integer beyond the largest float
+        raise ParameterError(f"{name} must be finite, got a whole number beyond the largest "
+                             f"float (1.8e308)") from None
     if out != out or out in (float("inf"), float("-inf")):
         raise ParameterError(f"{name} must be finite, got {value!r}")
     return out

@@ -186,7 +186,7 @@ class TrackedPath(Motion):
     spec_kind: ClassVar[str] = "track"
 
     def __post_init__(self):
-        if self.path not in _PATHS:
+        if not isinstance(self.path, str) or self.path not in _PATHS:
             raise ParameterError(f"motion.path must be one of {', '.join(_PATHS)}, "
                                  f"got {self.path!r}")
         check_positive("motion.size", self.size, "m")

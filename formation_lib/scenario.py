@@ -35,17 +35,22 @@ module so that old files keep loading.
 Rules that hold everywhere: numbers are TOML numbers (``k = 7``, never
 ``k = "7"``); ``duration`` is a whole number of steps ``dt`` and at most
 :data:`MAX_STEPS` of them; ``record_every`` is at most the number of steps;
-robot names are non-empty, without commas or control characters, and unique
-after Unicode (NFC) normalisation. ``followers = []`` is valid: the leader is
-simulated alone. A scenario file is UTF-8 (a byte-order mark is accepted) and at
-most :data:`MAX_SCENARIO_BYTES` long; free-form tables nest at most
-:data:`MAX_NESTING` levels.
+robot names are non-empty, without commas, control characters or lone
+surrogates, and unique after Unicode (NFC) normalisation.
+``followers = []`` is valid: the leader is simulated alone. A scenario file is UTF-8 (a leading
+byte-order mark is accepted and ignored, as by the book's in-browser engine) and
+at most :data:`MAX_SCENARIO_BYTES` long; free-form tables nest at most
+:data:`MAX_NESTING` levels. A key given twice in one table is refused with the
+key named (JSON would silently keep the last value). A number too large for a
+float (a 401-digit integer) is refused with its field named, as non-finite.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
+import sys
 import tomllib
 import unicodedata
 from collections.abc import Mapping
@@ -263,11 +268,42 @@ def _to_dict_changes(changes: Mapping[str, Any]) -> dict:
     return out
 
 
+def _digits(value: int) -> int:
+    """Decimal digits of ``abs(value)``, without ``str`` (which refuses over 4300 digits)."""
+    return max(1, math.ceil(abs(value).bit_length() * math.log10(2)))
+
+
+def _huge_integers(data: Mapping) -> None:
+    """Refuse an integer beyond the largest float anywhere but the free-form tables.
+
+    ``float()`` of such an integer raises ``OverflowError``, which names no field;
+    JavaScript reads the same text as infinity. Either way it is not finite.
+    """
+    stack: list[tuple[str, Any]] = [(str(k), v) for k, v in data.items()
+                                    if k not in ("notes", "thesis")]
+    stack.reverse()
+    while stack:
+        where, value = stack.pop()
+        if isinstance(value, int) and not isinstance(value, bool) \
+                and abs(value) > sys.float_info.max:
+            raise ScenarioError(f"{where} must be finite, got a whole number of "
+                                f"{_digits(value)} digits (the largest float is "
+                                f"{sys.float_info.max:.3g})")
+        if isinstance(value, Mapping):
+            stack.extend(reversed([(f"{where}.{k}", v) for k, v in value.items()]))
+        elif isinstance(value, (list, tuple)):
+            stack.extend(reversed([(f"{where}[{n}]", v) for n, v in enumerate(value)]))
+
+
 def _number(where: str, value: Any, low: float | None = None, low_open: bool = True,
             unit: str = "") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where} must be a number, got {value!r}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{where} must be finite, got a whole number of "
+                            f"{_digits(value)} digits") from None
     if not math.isfinite(x):
         raise ScenarioError(f"{where} must be finite, got {value!r}")
     if low is not None:
@@ -290,7 +326,7 @@ def _robot_name(where: str, value: Any) -> str:
     """A robot name: a non-empty string without commas or control characters, NFC-normalised."""
     if not isinstance(value, str) or not value or "," in value:
         raise ScenarioError(f"{where} must be a non-empty string without commas, got {value!r}")
-    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in value):
+    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in value):
         raise ScenarioError(f"{where} must not contain control characters, got {value!r}")
     return unicodedata.normalize("NFC", value)
 
@@ -364,6 +400,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
     if not isinstance(data, Mapping):
         raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
     _check_keys("", data, _TOP_KEYS, _REQUIRED_TOP)
+    _huge_integers(data)
     name = data["name"]
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"name must be a non-empty string, got {name!r}")
@@ -512,6 +549,81 @@ def _reject_constant(name: str):
     raise ValueError(f"{name} is not a JSON number")
 
 
+class _Table(dict):
+    """A JSON object as parsed, remembering the first key it held twice."""
+
+    duplicate: str | None = None
+
+
+def _table_of_pairs(pairs: list[tuple[str, Any]]) -> _Table:
+    out = _Table()
+    for key, value in pairs:
+        if key in out and out.duplicate is None:
+            out.duplicate = key
+        out[key] = value
+    return out
+
+
+def _duplicate_key(value: Any) -> str | None:
+    """Path (``followers[0].controller.kind``) of the first key a parsed JSON object repeats."""
+    stack: list[tuple[str, Any]] = [("", value)]
+    while stack:
+        where, item = stack.pop()
+        if isinstance(item, _Table):
+            if item.duplicate is not None:
+                return f"{where}.{item.duplicate}" if where else item.duplicate
+            stack.extend(reversed([(f"{where}.{k}" if where else k, v)
+                                   for k, v in item.items()]))
+        elif isinstance(item, list):
+            stack.extend(reversed([(f"{where}[{n}]", v) for n, v in enumerate(item)]))
+    return None
+
+
+_TOML_POSITION = re.compile(r"\(at line (\d+), column \d+\)|\(at end of document\)")
+_TOML_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(?:#.*)?$")
+_TOML_KEY = re.compile(r"^\s*([^=#]+?)\s*=")
+
+
+def _toml_key(part: str) -> str:
+    return ".".join(k.strip().strip("\"'") for k in part.split("."))
+
+
+def _toml_duplicate(text: str, exc: tomllib.TOMLDecodeError) -> str | None:
+    """The dotted path of the key a TOML file repeats, from tomllib's error position."""
+    message = str(exc)
+    if not message.startswith(("Cannot overwrite", "Cannot declare", "Duplicate")):
+        return None
+    inline = re.match(r"Duplicate inline table key '([^']+)'", message)
+    lines = text.splitlines()
+    where = _TOML_POSITION.search(message)
+    if where is None or not lines:
+        return None
+    line = int(where.group(1)) - 1 if where.group(1) else len(lines) - 1
+    while line > 0 and not lines[line].strip():
+        line -= 1
+    line = min(line, len(lines) - 1)
+    table, arrays = "", {}
+    for n in range(line + 1):
+        header = _TOML_HEADER.match(lines[n])
+        if header:
+            name = _toml_key(header.group(2))
+            if header.group(1) == "[[":
+                arrays[name] = arrays.get(name, -1) + 1
+                table = f"{name}[{arrays[name]}]"
+            else:
+                table = name
+            if n == line:
+                return table
+    key = _TOML_KEY.match(lines[line])
+    if inline:
+        name = (_toml_key(key.group(1)) + "." if key else "") + inline.group(1)
+    elif key:
+        name = _toml_key(key.group(1))
+    else:
+        return None
+    return f"{table}.{name}" if table else name
+
+
 def _builtin_dir():
     return resources.files("formation_lib") / "scenarios"
 
@@ -605,17 +717,28 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario,
                 f"levels)")
     if text_name.lower().endswith(".json"):
         try:
-            data = json.loads(text, parse_constant=_reject_constant)
+            data = json.loads(text, parse_constant=_reject_constant,
+                              object_pairs_hook=_table_of_pairs)
         except RecursionError:
             raise ScenarioError(too_deep) from None
         except (json.JSONDecodeError, ValueError) as exc:
             raise ScenarioError(f"{source}: not valid JSON ({exc})") from None
+        twice = _duplicate_key(data)
+        if twice is not None:
+            raise ScenarioError(f"{source}: {twice}: duplicate key; a key may appear only "
+                                f"once in a table (JSON would keep the last value)")
     else:
         try:
             data = tomllib.loads(text)
         except RecursionError:
             raise ScenarioError(too_deep) from None
         except tomllib.TOMLDecodeError as exc:
+            twice = _toml_duplicate(text, exc)
+            if twice is not None:
+                raise ScenarioError(f"{source}: {twice}: duplicate key; a key may appear only "
+                                    f"once in a table ({exc})") from None
+            raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+        except ValueError as exc:  # an integer of over 4300 digits
             raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
     try:
         return scenario_from_dict(data, source=source)

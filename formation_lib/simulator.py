@@ -27,6 +27,7 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 from __future__ import annotations
 
 import csv
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -454,6 +455,15 @@ def _record_every(value, scenario: Scenario) -> int:
     return int(value)
 
 
+def _noise_bytes(scenarios: Sequence[Scenario], n_robots: int) -> int:
+    """Bytes of the noise arrays :class:`Formation` draws, and their stacked copy."""
+    total = 0
+    for s in scenarios:
+        if s.noise is not None and s.sampling_rate is not None:
+            total += (int(s.duration * s.sampling_rate) + 2) * n_robots * 3 * 8
+    return 2 * total
+
+
 def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -> None:
     if memory_limit is None:
         memory_limit = MAX_OUTPUT_BYTES
@@ -463,6 +473,15 @@ def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -
     s0 = scenarios[0]
     n_robots = len(s0.followers) + 1
     need = output_bytes(len(scenarios), n_robots, s0.n_steps, rec_every)
+    noise = _noise_bytes(scenarios, n_robots)
+    if noise and need + noise > memory_limit:
+        raise ScenarioError(
+            f"the measurement noise would need {noise / 2 ** 20:.4g} MiB and the recorded "
+            f"outputs {need / 2 ** 20:.4g} MiB, over the limit of "
+            f"{memory_limit / 2 ** 20:.4g} MiB (memory_limit): noise is drawn once per "
+            f"control sample (duration {s0.duration:g} s x sampling.rate "
+            f"{s0.sampling_rate:g} Hz) for {n_robots} robots; lower sampling.rate, shorten "
+            f"the run, or pass a larger memory_limit")
     if need > memory_limit:
         runs = f"{len(scenarios)} runs x " if len(scenarios) > 1 else ""
         raise ScenarioError(
@@ -494,6 +513,68 @@ def _outputs(B: int, n_rec: int, R: int):
             np.zeros((B, 4), dtype=np.int64))
 
 
+#: Fewest members per kernel call of a batch; a multiple of the lockstep chunk, so that a
+#: member is stepped in the same lane as in one call (the same numbers, bit for bit).
+_SLICE_MEMBERS = 4 * _BK.CHUNK
+#: numba's ``workqueue`` threading layer aborts on two parallel kernels at once: one
+#: cancelled in the background and the next one started.
+_PARALLEL_LOCK = threading.Lock()
+
+
+def _member_slices(n_members: int) -> list[tuple[int, int]]:
+    """``[(b0, b1), ...]``: at most 16 slices of at least :data:`_SLICE_MEMBERS` members."""
+    size = max(_SLICE_MEMBERS, -(-n_members // 16))
+    size = -(-size // _BK.CHUNK) * _BK.CHUNK
+    return [(b, min(n_members, b + size)) for b in range(0, n_members, size)]
+
+
+def _run_kernel(run, n_members: int, parallel: bool) -> None:
+    """Call ``run(b0, b1)`` over the batch's member slices, interruptibly.
+
+    A compiled kernel does not return to the interpreter until it is done, so a
+    signal (Ctrl-C, SIGTERM) would wait for the whole run. The kernels release the
+    GIL (``nogil=True``): they run in a worker thread while the main thread waits,
+    where the signal's handler runs at once (within 0.05 s) and raises. The worker,
+    told to stop, ends after its current slice; its results are discarded. Outside
+    the main thread (where no signal is delivered) the slices run in the caller.
+    """
+    slices = _member_slices(n_members)
+    lock = _PARALLEL_LOCK if parallel else None
+
+    def steps(cancel: threading.Event | None = None) -> None:
+        for b0, b1 in slices:
+            if cancel is not None and cancel.is_set():
+                return
+            if lock is None:
+                run(b0, b1)
+            else:
+                with lock:
+                    run(b0, b1)
+
+    if threading.current_thread() is not threading.main_thread():
+        steps()
+        return
+    cancel, done, failure = threading.Event(), threading.Event(), []
+
+    def work() -> None:
+        try:
+            steps(cancel)
+        except BaseException as exc:  # re-raised in the caller's thread
+            failure.append(exc)
+        finally:
+            done.set()
+
+    threading.Thread(target=work, name="formation_lib kernel", daemon=True).start()
+    try:
+        while not done.wait(0.05):
+            pass
+    except BaseException:
+        cancel.set()
+        raise
+    if failure:
+        raise failure[0]
+
+
 def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
              memory_limit=None):
     s0 = scenarios[0]
@@ -512,9 +593,15 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
         sampled = 1
     T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = K.run_batch if (parallel and B > 1) else K.run_serial
-    runner(X0, f0.parent, f0.kind, P, SD, PD, C, EXT, f0.obstacles, f0.n_obstacles, NOISE,
-           f0.delay_samples, f0.segments, s0.dt, n_steps, ctrl_every, sampled, rec_every,
-           s0.sigma_min, T, Xo, Uo, So, Ao, Co, status)
+
+    def run(b0: int, b1: int) -> None:
+        m = slice(b0, b1)
+        runner(X0[m], f0.parent, f0.kind, P[m], SD[m], PD[m], C[m], EXT[m], f0.obstacles,
+               f0.n_obstacles, NOISE[m], f0.delay_samples, f0.segments, s0.dt, n_steps,
+               ctrl_every, sampled, rec_every, s0.sigma_min, T[m], Xo[m], Uo[m], So[m],
+               Ao[m], Co[m], status[m])
+
+    _run_kernel(run, B, runner is K.run_batch)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
@@ -734,11 +821,16 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     B, R = X0.shape[:2]
     T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = _BK.run_lockstep if parallel else _BK.run_lockstep_serial
-    runner(X0, f0.parent, f0.kind, mode, P, SD, PD, C, EXT, f0.segments, motion_const, lim_on,
-           dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min, _BK.CHUNK,
-           T, Xo, Uo, So, Ao, Co, status)
-    n_valid = np.where(status[:, 0] == K.OK, n_rec, status[:, 3]).astype(np.int64)
-    _BK.min_distance(Xo, C, n_valid, So)
+
+    def run(b0: int, b1: int) -> None:
+        m = slice(b0, b1)
+        runner(X0[m], f0.parent, f0.kind, mode, P[m], SD[m], PD[m], C[m], EXT[m], f0.segments,
+               motion_const, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min,
+               _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
+        n_valid = np.where(status[m, 0] == K.OK, n_rec, status[m, 3]).astype(np.int64)
+        _BK.min_distance(Xo[m], C[m], n_valid, So[m])
+
+    _run_kernel(run, B, parallel)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages

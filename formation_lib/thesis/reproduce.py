@@ -17,11 +17,22 @@ writes
 Each scenario is simulated once and its run reused for all its figures and
 tables. Output is deterministic: the same inputs give the same files.
 
-No user file is lost: the set is rendered into a temporary folder inside
-``DIR`` and moved into place only when complete (an interruption leaves ``DIR``
-as it was), and ``.reproduce-manifest.json`` records what ``reproduce``
-wrote, so that a file of the same name that it did not write (or that was
-edited since) is refused unless ``force=True`` (``--force``).
+No user file is lost:
+
+* the set is rendered into a temporary folder inside ``DIR`` and moved into
+  place only when complete, all or nothing: the files it replaces are kept (as
+  hard links) until every new file is in place, and put back if any move fails;
+  a signal that arrives during the moves takes effect after them. A failed or
+  interrupted run, with or without ``--force``, leaves ``DIR`` as it was;
+* ``.reproduce-manifest.json`` records what ``reproduce`` wrote, so that a file
+  of the same name that it did not write (or that was edited since) is refused
+  unless ``force=True`` (``--force``);
+* it never writes through a symbolic link that leads out of ``DIR`` (the
+  manifest or an output name), with or without ``--force``: such a link is
+  refused with its path named;
+* what can be checked before the run is checked before it: ``DIR`` is a folder
+  (or can be created) and writable, no output name is a folder, ``dpi`` is in
+  range, and the files it would overwrite are its own (or ``--force``).
 """
 
 from __future__ import annotations
@@ -30,8 +41,10 @@ import hashlib
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 from .._io import atomic_write
@@ -106,6 +119,46 @@ def foreign_files(out_dir: str | Path) -> list[str]:
     return foreign
 
 
+def _outside_links(out: Path) -> list[str]:
+    """The manifest and output names in ``out`` that are links leading out of ``out``."""
+    if not out.is_dir():
+        return []
+    home = os.path.realpath(out)
+    found = []
+    for name in (MANIFEST_FILE, *OUTPUT_FILES):
+        path = out / name
+        if path.is_symlink():
+            target = os.path.realpath(path)
+            if os.path.dirname(target) != home:
+                found.append(f"{path} -> {target}")
+    return found
+
+
+def _preflight(out: Path) -> None:
+    """Refuse, before the run, an output folder reproduce could not write into."""
+    from ..errors import ParameterError
+
+    links = _outside_links(out)
+    if links:
+        raise ParameterError(f"out_dir holds a symbolic link leading out of the folder: "
+                             f"{links[0]}; reproduce never writes through it (with or without "
+                             f"--force): remove the link or choose another folder")
+    folder = out
+    while not folder.exists():  # the nearest folder that exists must take the new one
+        if folder.parent == folder:
+            break
+        folder = folder.parent
+    if folder.exists() and not folder.is_dir():
+        raise ParameterError(f"out_dir {str(out)!r}: {str(folder)!r} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ParameterError(f"out_dir {str(out)!r}: cannot write into {str(folder)!r} "
+                             f"(permission denied)")
+    for name in (MANIFEST_FILE, *OUTPUT_FILES):
+        if (out / name).is_dir() and not (out / name).is_symlink():
+            raise ParameterError(f"out_dir {str(out)!r}: {name} is a folder; reproduce writes "
+                                 f"a file of that name: move the folder away")
+
+
 def _output_folder(out_dir: str | Path) -> Path:
     from ..errors import ParameterError
 
@@ -158,6 +211,7 @@ def reproduce(out_dir: str | Path, progress: bool = True, dpi: int = 100,
     if not (isinstance(dpi, int) and not isinstance(dpi, bool) and dpi >= 10):
         raise ParameterError(f"dpi must be an integer >= 10, got {dpi!r}")
     out = _output_folder(out_dir)
+    _preflight(out)
     if out.is_dir() and not force:
         foreign = foreign_files(out)
         if foreign:
@@ -207,16 +261,98 @@ def _render(stage: Path, progress: bool, dpi: int) -> None:
         bar.close()
 
 
+class _DeferredSignals:
+    """Within: SIGINT, SIGTERM and SIGHUP are held, and raised by their handler on exit.
+
+    The moves of :func:`_commit` take milliseconds; cut short, they would leave a
+    mix of old and new files. Only in the main thread (where handlers run).
+    """
+
+    _SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, n))
+
+    def __enter__(self):
+        self.pending: list[int] = []
+        self.previous: dict = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in self._SIGNALS:
+                old = signal.getsignal(sig)
+                if old is not signal.SIG_IGN:
+                    self.previous[sig] = signal.signal(sig, self._hold)
+        return self
+
+    def _hold(self, signum, frame):
+        self.pending.append(signum)
+
+    def __exit__(self, *exc):
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+        for signum in self.pending[:1]:
+            handler = self.previous.get(signum)
+            if callable(handler):
+                handler(signum, None)
+            else:  # the default action (end the process), now that the moves are done
+                signal.raise_signal(signum)
+        return False
+
+
+def _keep(path: Path, backup: Path) -> None:
+    """A copy of ``path`` at ``backup`` that survives ``path`` being replaced."""
+    try:
+        os.link(path, backup, follow_symlinks=False)
+    except OSError:  # a file system without hard links
+        if path.is_symlink():
+            os.symlink(os.readlink(path), backup)
+        else:
+            shutil.copy2(path, backup)
+
+
 def _commit(out: Path, stage: Path) -> list[Path]:
-    """Move the complete set from ``stage`` into ``out``; the manifest covers every moment."""
+    """Move the complete set from ``stage`` into ``out``, all or nothing.
+
+    The manifest lists old and new digests while the files move, so that every
+    moment's folder passes :func:`foreign_files`; the files replaced are kept in
+    ``stage`` and put back if a move fails.
+    """
     new = {name: _digest(stage / name) for name in OUTPUT_FILES}
     known = _manifest(out)
-    _write_manifest(out, {**known, **{n: sorted(set(known.get(n, [])) | {h})
-                                      for n, h in new.items()}})
-    for name in OUTPUT_FILES:
-        os.replace(stage / name, out / name)
-    _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
+    old_manifest = out / MANIFEST_FILE
+    backup = stage / ".previous"
+    backup.mkdir()
+    had_manifest = old_manifest.is_file()
+    if had_manifest:
+        _keep(old_manifest, backup / MANIFEST_FILE)
+    kept: list[str] = []
+    moved: list[str] = []
+    with _DeferredSignals():
+        try:
+            _write_manifest(out, {**known, **{n: sorted(set(known.get(n, [])) | {h})
+                                              for n, h in new.items()}})
+            for name in OUTPUT_FILES:
+                target = out / name
+                if target.exists() or target.is_symlink():
+                    _keep(target, backup / name)
+                    kept.append(name)
+                _move(stage / name, target)
+                moved.append(name)
+            _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
+        except BaseException:
+            for name in moved:
+                if name in kept:
+                    os.replace(backup / name, out / name)
+                else:
+                    (out / name).unlink(missing_ok=True)
+            if had_manifest:
+                os.replace(backup / MANIFEST_FILE, old_manifest)
+            else:
+                old_manifest.unlink(missing_ok=True)
+            raise
     return [out / name for name in OUTPUT_FILES]
+
+
+def _move(source: Path, target: Path) -> None:
+    """:func:`os.replace`, one name for the tests to fail on purpose."""
+    os.replace(source, target)
 
 
 def _add_arguments(parser) -> None:

@@ -6,8 +6,9 @@ import * as K from "./kernel.gen.mjs";
 import * as law from "./laws.gen.mjs";
 import { BudgetExceeded, pyround, startBudget, zeros } from "./runtime.mjs";
 import { ScenarioInvalid, scenarioFromDict, formationFromScenario, fmtG, INTERNAL_NAMES,
-         STATE_NAMES } from "./scenario.mjs";
+         MAX_NESTING, STATE_NAMES } from "./scenario.mjs";
 import { followerMetrics, DEFAULT_TOLERANCE } from "./metrics.mjs";
+import { DuplicateKey, TooDeep, parseJSON } from "./json.mjs";
 
 export { scenarioFromDict, formationFromScenario, DEFAULT_TOLERANCE };
 
@@ -182,8 +183,13 @@ export function simulate(spec, options = {}) {
   try {
     if (typeof spec === "string") {
       try {
-        spec = JSON.parse(spec);
+        spec = parseJSON(spec);
       } catch (exc) {
+        if (exc instanceof DuplicateKey) throw new ScenarioInvalid(exc.message);
+        if (exc instanceof TooDeep) {
+          throw new ScenarioInvalid(`nested too deeply (tables or arrays; at most ${MAX_NESTING} ` +
+                                    "levels)");
+        }
         throw new ScenarioInvalid(`not valid JSON (${exc.message})`);
       }
     }

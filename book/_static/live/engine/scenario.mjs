@@ -6,6 +6,7 @@
 
 import * as K from "./kernel.gen.mjs";
 import { zeros, pyround, row } from "./runtime.mjs";
+import { isFloatLiteral } from "./json.mjs";
 
 export const LEADER_NAME = "leader";
 /** Most integration steps duration / dt in one run (scenario.MAX_STEPS). */
@@ -55,6 +56,12 @@ export function fmtG(x, p = 6) {
 }
 
 const isTable = (v) => v !== null && typeof v === "object" && !Array.isArray(v);
+// own properties only: "toString", "constructor" or "__proto__" are not kinds or keys
+const has = (obj, key) => Object.hasOwn(obj, key);
+/** Python's ``int`` test of a JSON value: integral, and not written as "1.0" or "1e2". */
+const isInt = (holder, key) => Number.isInteger(holder[key]) && !isFloatLiteral(holder, key);
+/** 2^53: the largest integer float64 holds exactly (controllers._MAX_EXACT_INTEGER). */
+const MAX_EXACT_INTEGER = 2 ** 53;
 const isNumber = (v) => typeof v === "number";
 
 function number(where, value, low = null, lowOpen = true, unit = "") {
@@ -93,7 +100,7 @@ function pose(where, value) {
 }
 
 function checkKeys(where, data, allowed, required) {
-  for (const key of required) if (!(key in data)) bad(`${where}${key} is missing`);
+  for (const key of required) if (!has(data, key)) bad(`${where}${key} is missing`);
   for (const key of Object.keys(data)) {
     if (!allowed.includes(key)) {
       bad(`${where}${key}: unknown key; allowed: ${[...allowed].sort().join(", ")}`);
@@ -130,9 +137,13 @@ function choice(name, value, allowed) {
   return value;
 }
 
-function oddPositive(name, value) {
-  if (!Number.isInteger(value) || value <= 0 || value % 2 === 0) {
+function oddPositive(name, holder, key) {
+  const value = holder[key];
+  if (!isInt(holder, key) || value <= 0 || value % 2 === 0) {
     bad(`${name} must be a positive odd integer, got ${pyRepr(value)}`);
+  }
+  if (value > MAX_EXACT_INTEGER) {
+    bad(`${name} must be at most 2^53 = ${MAX_EXACT_INTEGER}, got ${pyRepr(value)}`);
   }
   return value;
 }
@@ -140,12 +151,15 @@ function oddPositive(name, value) {
 /** controllers.controller_from_spec: the controller with every default filled in. */
 export function controllerFromSpec(spec, where = "controller") {
   if (!isTable(spec)) bad(`${where} must be a table like { kind = "ism", ... }, got ${pyRepr(spec)}`);
-  if (spec.kind === undefined || spec.kind === null) {
+  if (!has(spec, "kind") || spec.kind === null) {
     bad(`${where}.kind is missing; allowed: ism, pid, backstepping`);
   }
-  let kind = String(spec.kind).toLowerCase();
-  kind = CONTROLLER_ALIASES[kind] || kind;
-  if (!(kind in CONTROLLER_DEFAULTS)) {
+  if (typeof spec.kind !== "string") {
+    bad(`${where}.kind must be one of ism, pid, backstepping, got ${pyRepr(spec.kind)}`);
+  }
+  let kind = spec.kind.toLowerCase();
+  if (has(CONTROLLER_ALIASES, kind)) kind = CONTROLLER_ALIASES[kind];
+  if (!has(CONTROLLER_DEFAULTS, kind)) {
     bad(`${where}.kind must be one of ism, pid, backstepping, got ${pyRepr(spec.kind)}`);
   }
   const out = { kind, ...CONTROLLER_DEFAULTS[kind] };
@@ -162,8 +176,8 @@ export function controllerFromSpec(spec, where = "controller") {
     positive(w("lambda"), out.lambda, "1/s");
     positive(w("k"), out.k);
     nonnegative(w("epsilon"), out.epsilon);
-    oddPositive(w("q"), out.q);
-    oddPositive(w("p"), out.p);
+    oddPositive(w("q"), has(spec, "q") ? spec : out, "q");
+    oddPositive(w("p"), has(spec, "p") ? spec : out, "p");
     if (out.q > out.p) bad(`${where}.q/p must be <= 1 (q <= p), got q=${out.q}, p=${out.p}`);
     choice(w("gain_matrix"), out.gain_matrix, ["diagonal", "printed"]);
     if (typeof out.start_on_surface !== "boolean") {
@@ -221,7 +235,7 @@ export function motionFromSpec(spec, where = "leader.motion") {
     bad(`${where} must be a table like { kind = "constant", v = 1.0, omega = 0.0 }, got ${pyRepr(spec)}`);
   }
   const kind = spec.kind;
-  if (!(kind in MOTION_KEYS)) {
+  if (typeof kind !== "string" || !has(MOTION_KEYS, kind)) {
     bad(`${where}.kind must be one of constant, piecewise, s_path, track, got ${pyRepr(kind)}`);
   }
   const extra = Object.keys(spec).filter((k) => k !== "kind" && !MOTION_KEYS[kind].includes(k));
@@ -233,11 +247,11 @@ export function motionFromSpec(spec, where = "leader.motion") {
   for (const [k, v] of Object.entries(spec)) if (k !== "kind") out[k] = v;
   const w = (name) => `${where}.${name}`;
   if (kind === "constant") {
-    for (const key of ["v", "omega"]) if (!(key in spec)) bad(`${where}.${key} is missing (a number)`);
+    for (const key of ["v", "omega"]) if (!has(spec, key)) bad(`${where}.${key} is missing (a number)`);
     finite(w("v"), out.v);
     finite(w("omega"), out.omega);
   } else if (kind === "piecewise") {
-    if (!("segments" in spec)) bad(`${where}.segments is missing ([[t_start, v, omega], ...])`);
+    if (!has(spec, "segments")) bad(`${where}.segments is missing ([[t_start, v, omega], ...])`);
     const segs = spec.segments;
     if (!Array.isArray(segs)) {
       bad(`${where}.segments must be a list of [t_start, v, omega], got ${pyRepr(segs)}`);
@@ -264,7 +278,7 @@ export function motionFromSpec(spec, where = "leader.motion") {
     finite(w("omega_amplitude"), out.omega_amplitude);
     positive(w("period"), out.period, "s");
   } else {
-    if (!(out.path in PATHS)) {
+    if (typeof out.path !== "string" || !has(PATHS, out.path)) {
       bad(`${where}.path must be one of line, circle, figure_eight, got ${pyRepr(out.path)}`);
     }
     positive(w("size"), out.size, "m");
@@ -320,7 +334,7 @@ function limitsFromSpec(spec, where, base = null) {
   const data = base ? { ...base } : { v_max: Infinity, omega_max: Infinity, wheel_radius: 0.0,
                                       track: 0.0, wheel_speed_max: Infinity };
   for (const [k, v] of Object.entries(spec)) data[k] = num(`${where}.${k}`, v, { positive: true });
-  const wheel = ["wheel_radius", "track", "wheel_speed_max"].filter((k) => k in spec);
+  const wheel = ["wheel_radius", "track", "wheel_speed_max"].filter((k) => has(spec, k));
   if (wheel.length && wheel.length !== 3 && !(base && base.wheel_radius > 0)) {
     bad(`${where}: wheel limits need wheel_radius, track and wheel_speed_max together, ` +
         `got only ${wheel.join(", ")}`);
@@ -351,7 +365,7 @@ function noiseFromSpec(spec, where) {
   const data = { position_std: 0.0, heading_std: 0.0, seed: 0 };
   for (const [k, v] of Object.entries(spec)) {
     if (k === "seed") {
-      if (!Number.isInteger(v) || v < 0) bad(`${where}.seed must be an integer >= 0, got ${pyRepr(v)}`);
+      if (!isInt(spec, k) || v < 0) bad(`${where}.seed must be an integer >= 0, got ${pyRepr(v)}`);
       data.seed = v;
     } else {
       data[k] = num(`${where}.${k}`, v, { nonneg: true });
@@ -362,7 +376,7 @@ function noiseFromSpec(spec, where) {
 
 function obstacleFromSpec(spec, where) {
   table(where, spec, ["center", "radius"]);
-  for (const key of ["center", "radius"]) if (!(key in spec)) bad(`${where}.${key} is missing`);
+  for (const key of ["center", "radius"]) if (!has(spec, key)) bad(`${where}.${key} is missing`);
   const c = spec.center;
   if (!Array.isArray(c) || c.length !== 2) bad(`${where}.center must be [x, y], got ${pyRepr(c)}`);
   return { center: [num(`${where}.center[0]`, c[0]), num(`${where}.center[1]`, c[1])],
@@ -404,22 +418,22 @@ export function scenarioFromDict(data) {
   }
   const nSteps = pyround(steps);
   const c = number("c", data.c, 0.0, true, "m");
-  const sigma_min = number("sigma_min", "sigma_min" in data ? data.sigma_min : 1.0e-3, 0.0,
+  const sigma_min = number("sigma_min", has(data, "sigma_min") ? data.sigma_min : 1.0e-3, 0.0,
                            true, "m");
-  const record_every = "record_every" in data ? data.record_every : 1;
-  if (!Number.isInteger(record_every) || record_every < 1) {
+  const record_every = has(data, "record_every") ? data.record_every : 1;
+  if ((has(data, "record_every") && !isInt(data, "record_every")) || !(record_every >= 1)) {
     bad(`record_every must be an integer >= 1, got ${pyRepr(record_every)}`);
   }
   if (record_every > nSteps) {
     bad(`record_every must be <= the number of steps (${nSteps} = duration / dt), got ` +
         `${pyRepr(record_every)}: a single sample would make every error index 0`);
   }
-  const description = "description" in data ? data.description : "";
+  const description = has(data, "description") ? data.description : "";
   if (typeof description !== "string") bad(`description must be a string, got ${pyRepr(description)}`);
 
   let sampling_rate = null;
   let sampling_delay = 0.0;
-  if ("sampling" in data) {
+  if (has(data, "sampling")) {
     const samp = data.sampling;
     if (!isTable(samp)) bad(`sampling must be a table like {rate = 50.0}, got ${pyRepr(samp)}`);
     checkKeys("sampling.", samp, ["rate", "delay"], ["rate"]);
@@ -436,7 +450,7 @@ export function scenarioFromDict(data) {
       bad(`sampling.rate must make 1/(rate dt) a whole number of steps (dt = ${fmtG(dt)} s), ` +
           `got ${pyRepr(sampling_rate)} (${fmtG(perStep, 4)} steps)`);
     }
-    sampling_delay = number("sampling.delay", "delay" in samp ? samp.delay : 0.0, 0.0, false, "s");
+    sampling_delay = number("sampling.delay", has(samp, "delay") ? samp.delay : 0.0, 0.0, false, "s");
     const period = 1.0 / sampling_rate;
     const nDelay = sampling_delay / period;
     if (Math.abs(nDelay - pyround(nDelay)) > 1e-6 || nDelay > 1000) {
@@ -445,7 +459,7 @@ export function scenarioFromDict(data) {
     }
   }
   let noise = null;
-  if ("noise" in data) {
+  if (has(data, "noise")) {
     noise = noiseFromSpec(data.noise, "noise");
     if (sampling_rate === null) {
       bad("noise needs sampled-data control: add [sampling] rate = ... (noise is drawn once " +
@@ -453,20 +467,20 @@ export function scenarioFromDict(data) {
     }
   }
   const obstacles = [];
-  if ("obstacles" in data) {
+  if (has(data, "obstacles")) {
     if (!Array.isArray(data.obstacles)) {
       bad(`obstacles must be an array of tables ([[obstacles]]), got ${pyRepr(data.obstacles)}`);
     }
     data.obstacles.forEach((o, n) => obstacles.push(obstacleFromSpec(o, `obstacles[${n}]`)));
     if (obstacles.length > 32) bad(`obstacles: at most 32 allowed, got ${obstacles.length}`);
   }
-  const defaultLimits = "limits" in data ? limitsFromSpec(data.limits, "limits") : null;
-  const defaultDist = "disturbance" in data ? disturbanceFromSpec(data.disturbance, "disturbance")
-    : null;
-  const defaultSafety = "safety" in data ? safetyFromSpec(data.safety, "safety") : null;
+  const defaultLimits = has(data, "limits") ? limitsFromSpec(data.limits, "limits") : null;
+  const defaultDist = has(data, "disturbance")
+    ? disturbanceFromSpec(data.disturbance, "disturbance") : null;
+  const defaultSafety = has(data, "safety") ? safetyFromSpec(data.safety, "safety") : null;
   for (const free of ["notes", "thesis"]) {
-    if (free in data && !isTable(data[free])) bad(`${free} must be a table, got ${pyRepr(data[free])}`);
-    if (free in data && nesting(data[free]) > MAX_NESTING) {
+    if (has(data, free) && !isTable(data[free])) bad(`${free} must be a table, got ${pyRepr(data[free])}`);
+    if (has(data, free) && nesting(data[free]) > MAX_NESTING) {
       bad(`${free} is nested too deeply: at most ${MAX_NESTING} levels of tables or arrays`);
     }
   }
@@ -497,14 +511,15 @@ export function scenarioFromDict(data) {
       const fpose = pose(`${where}pose`, f.pose);
       const sigma_d = number(`${where}sigma_d`, f.sigma_d, 0.0, true, "m");
       const phi_d = number(`${where}phi_d`, f.phi_d);
-      const fc = "c" in f ? number(`${where}c`, f.c, 0.0, true, "m") : null;
-      const c_model = "c_model" in f ? number(`${where}c_model`, f.c_model, 0.0, true, "m") : null;
+      const fc = has(f, "c") ? number(`${where}c`, f.c, 0.0, true, "m") : null;
+      const c_model = has(f, "c_model") ? number(`${where}c_model`, f.c_model, 0.0, true, "m")
+        : null;
       const controller = controllerFromSpec(f.controller, `${where}controller`);
-      const limits = "limits" in f ? limitsFromSpec(f.limits, `${where}limits`, defaultLimits)
+      const limits = has(f, "limits") ? limitsFromSpec(f.limits, `${where}limits`, defaultLimits)
         : defaultLimits;
-      const disturbance = "disturbance" in f
+      const disturbance = has(f, "disturbance")
         ? disturbanceFromSpec(f.disturbance, `${where}disturbance`) : defaultDist;
-      const safety = "safety" in f ? safetyFromSpec(f.safety, `${where}safety`) : defaultSafety;
+      const safety = has(f, "safety") ? safetyFromSpec(f.safety, `${where}safety`) : defaultSafety;
       followers.push({ name: fname, leader: fleader, pose: fpose, sigma_d, phi_d, controller,
                        c: fc, c_model, limits, disturbance, safety });
     } catch (exc) {
@@ -523,7 +538,7 @@ function robotName(where, value) {
   if (typeof value !== "string" || !value || value.includes(",")) {
     bad(`${where} must be a non-empty string without commas, got ${pyRepr(value)}`);
   }
-  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}]/u.test(value)) {
+  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}\p{Cs}]/u.test(value)) {  // Cs: a lone surrogate
     bad(`${where} must not contain control characters, got ${pyRepr(value)}`);
   }
   return value.normalize("NFC");
