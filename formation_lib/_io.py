@@ -24,6 +24,7 @@ writable, the name is free of a folder and not too long.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import socket
@@ -97,7 +98,9 @@ def check_output_path(path: str | os.PathLike, option: str = "output") -> None:
     except FileNotFoundError:
         st = None
     except OSError as exc:
-        raise ValueError(f"{option} {text}: cannot use it ({exc.strerror})") from None
+        if exc.errno != errno.ENAMETOOLONG:  # that one is reported with the limit below
+            raise ValueError(f"{option} {text}: cannot use it ({exc.strerror})") from None
+        st = None
     if st is not None:
         if stat.S_ISDIR(st.st_mode):
             raise ValueError(f"{option} {text} is a folder; give a file name inside it")

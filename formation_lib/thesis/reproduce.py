@@ -333,7 +333,7 @@ def _commit(out: Path, stage: Path) -> list[Path]:
                 if target.exists() or target.is_symlink():
                     _keep(target, backup / name)
                     kept.append(name)
-                _move(stage / name, target)
+                os.replace(stage / name, target)
                 moved.append(name)
             _write_manifest(out, {**known, **{n: [h] for n, h in new.items()}})
         except BaseException:
@@ -348,11 +348,6 @@ def _commit(out: Path, stage: Path) -> list[Path]:
                 old_manifest.unlink(missing_ok=True)
             raise
     return [out / name for name in OUTPUT_FILES]
-
-
-def _move(source: Path, target: Path) -> None:
-    """:func:`os.replace`, one name for the tests to fail on purpose."""
-    os.replace(source, target)
 
 
 def _add_arguments(parser) -> None:
