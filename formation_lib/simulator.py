@@ -27,7 +27,6 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 from __future__ import annotations
 
 import csv
-import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -36,6 +35,7 @@ import numpy as np
 from . import _batch_kernel as _BK
 from . import _kernel as K
 from . import user_laws
+from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
 from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
@@ -511,68 +511,6 @@ def _outputs(B: int, n_rec: int, R: int):
             np.full((B, n_rec, R, 2), np.nan), np.full((B, n_rec, R, K.N_SIG), np.nan),
             np.full((B, n_rec, R, K.N_AUX), np.nan), np.full((B, n_rec, R, K.N_CTRL), np.nan),
             np.zeros((B, 4), dtype=np.int64))
-
-
-#: Fewest members per kernel call of a batch; a multiple of the lockstep chunk, so that a
-#: member is stepped in the same lane as in one call (the same numbers, bit for bit).
-_SLICE_MEMBERS = 4 * _BK.CHUNK
-#: numba's ``workqueue`` threading layer aborts on two parallel kernels at once: one
-#: cancelled in the background and the next one started.
-_PARALLEL_LOCK = threading.Lock()
-
-
-def _member_slices(n_members: int) -> list[tuple[int, int]]:
-    """``[(b0, b1), ...]``: at most 16 slices of at least :data:`_SLICE_MEMBERS` members."""
-    size = max(_SLICE_MEMBERS, -(-n_members // 16))
-    size = -(-size // _BK.CHUNK) * _BK.CHUNK
-    return [(b, min(n_members, b + size)) for b in range(0, n_members, size)]
-
-
-def _run_kernel(run, n_members: int, parallel: bool) -> None:
-    """Call ``run(b0, b1)`` over the batch's member slices, interruptibly.
-
-    A compiled kernel does not return to the interpreter until it is done, so a
-    signal (Ctrl-C, SIGTERM) would wait for the whole run. The kernels release the
-    GIL (``nogil=True``): they run in a worker thread while the main thread waits,
-    where the signal's handler runs at once (within 0.05 s) and raises. The worker,
-    told to stop, ends after its current slice; its results are discarded. Outside
-    the main thread (where no signal is delivered) the slices run in the caller.
-    """
-    slices = _member_slices(n_members)
-    lock = _PARALLEL_LOCK if parallel else None
-
-    def steps(cancel: threading.Event | None = None) -> None:
-        for b0, b1 in slices:
-            if cancel is not None and cancel.is_set():
-                return
-            if lock is None:
-                run(b0, b1)
-            else:
-                with lock:
-                    run(b0, b1)
-
-    if threading.current_thread() is not threading.main_thread():
-        steps()
-        return
-    cancel, done, failure = threading.Event(), threading.Event(), []
-
-    def work() -> None:
-        try:
-            steps(cancel)
-        except BaseException as exc:  # re-raised in the caller's thread
-            failure.append(exc)
-        finally:
-            done.set()
-
-    threading.Thread(target=work, name="formation_lib kernel", daemon=True).start()
-    try:
-        while not done.wait(0.05):
-            pass
-    except BaseException:
-        cancel.set()
-        raise
-    if failure:
-        raise failure[0]
 
 
 def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
