@@ -62,7 +62,7 @@ def hooked(*args, **kwargs):
     print("ready", flush=True)
     return inner(*args, **kwargs)
 S._run_kernel = hooked
-sys.exit(M.main(sys.argv[1:]))
+M._exit(M.main(sys.argv[1:]))
 """
 
 

@@ -79,7 +79,7 @@ _CHILD = textwrap.dedent("""
             print("ready", flush=True)
             time.sleep(600)
         R._render = slow_render
-    sys.exit(M.main(sys.argv[2:]))
+    M._exit(M.main(sys.argv[2:]))
 """)
 
 SIGNALS = [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)]
