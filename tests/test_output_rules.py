@@ -339,6 +339,7 @@ def test_the_output_rules_are_in_the_cli_docs_and_the_readme():
                  "written into, never renamed over", "130", "143", "129"):
         assert rule in doc, rule
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    for rule in ("atomic", "--force", "SIGTERM", "/dev/stdout", "byte-order mark"):
-        assert rule in readme, rule
+    for rule in ("atomic writes", "--force", "SIGTERM", "/dev/stdout", "byte-order mark",
+                 "130, 143, 129", "`-` is standard output"):
+        assert rule.lower() in readme.lower(), rule
     assert fl.load_scenario("line-pid")  # the package still loads its own scenarios
