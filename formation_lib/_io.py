@@ -39,18 +39,41 @@ __all__ = ["atomic_write", "atomic_writer", "same_file", "check_output_path", "s
 #: Bytes of the destination's name kept in the temporary file's name.
 _TMP_NAME_BYTES = 32
 _FD_PATH = re.compile(r"^/(?:dev|proc/self)/fd/(\d+)$")
+_PID_FD_PATH = re.compile(r"^/proc/(\d+)/fd/(\d+)$")
 
 
-def stream_fd(path: str | os.PathLike) -> int | None:
-    """The descriptor ``path`` names (``/dev/stdout`` 1, ``/dev/fd/5`` 5), else ``None``."""
-    text = os.fspath(path)
-    if isinstance(text, bytes):
-        text = os.fsdecode(text)
+def _named_fd(text: str) -> int | None:
     named = {"/dev/stdin": 0, "/dev/stdout": 1, "/dev/stderr": 2}
     if text in named:
         return named[text]
     match = _FD_PATH.match(text)
-    return int(match.group(1)) if match else None
+    if match:
+        return int(match.group(1))
+    match = _PID_FD_PATH.match(text)
+    if match and int(match.group(1)) == os.getpid():
+        return int(match.group(2))
+    return None
+
+
+def stream_fd(path: str | os.PathLike) -> int | None:
+    """The descriptor ``path`` names (``/dev/stdout`` 1, ``/dev/fd/5`` 5), else ``None``.
+
+    Also through links to one (``out -> /dev/stdout``): resolving such a link fully
+    would give the file the descriptor is open on, and replacing that file would
+    lose what it held.
+    """
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    for _ in range(40):  # the kernel's own limit of links followed
+        fd = _named_fd(text)
+        if fd is not None or not os.path.islink(text):
+            return fd
+        try:
+            text = os.path.join(os.path.dirname(text), os.readlink(text))
+        except OSError:
+            return None
+    return None
 
 
 def _name_max(folder: Path) -> int:

@@ -26,7 +26,6 @@ import numpy as np
 import pytest
 
 import formation_lib as fl
-from formation_lib import _interrupt as I
 from formation_lib import simulator as S
 
 HANG_GUARD = 10.0  # s: only catches a signal that is not honoured at all
@@ -192,6 +191,8 @@ _FIELDS = ("poses", "inputs", "sigma", "phi", "e_sigma", "e_phi", "internals_raw
 
 @pytest.mark.parametrize("sampled", [False, True], ids=["lockstep", "per-member"])
 def test_sliced_batches_are_bit_identical_to_one_call(sampled, monkeypatch):
+    from formation_lib import _interrupt as I
+
     members = _batch(sampled)
     monkeypatch.setattr(I, "SLICE_MEMBERS", 10 ** 9)  # one slice: one kernel call
     whole = fl.simulate_batch(members)

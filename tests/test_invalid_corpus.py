@@ -5,8 +5,9 @@ malicious user would write them (see its README): inherited JavaScript
 properties as kinds or path names, kinds given as lists, integers written as
 floats, duplicate keys, a byte-order mark, numbers beyond the largest float,
 wrong types, out-of-range values and cross-field violations. ``cases.json``
-names, for each file, the field that must be named (``null`` for text that is
-not JSON at all).
+names, for each file, the field that must be named (``null`` where there is
+none, as for text that is not JSON: then ``starts``, the words both messages
+begin with).
 
 Each file runs through :func:`formation_lib.load_scenario` and, as the same
 text, through the engine (``book/_static/live/engine``, under Node). Both must
@@ -67,8 +68,10 @@ def test_both_engines_refuse_naming_the_same_field(name, engine):
     js = engine[name]
     assert not js["ok"] and js["kind"] == "invalid", (name, js)
     assert "\n" not in js["message"] and "\n" not in py
-    if expected is None:  # not JSON at all: both say so
-        assert py.startswith("not valid JSON") and js["message"].startswith("not valid JSON")
+    if expected is None:  # no field to name (not JSON, not an object): the same words
+        starts = CASES[name]["starts"]
+        assert py.startswith(starts), (name, py)
+        assert js["message"].startswith(starts), (name, js["message"])
         return
     assert _field(py) == expected, (name, py)
     assert _field(js["message"]) == expected, (name, js["message"], py)

@@ -25,8 +25,8 @@ from pathlib import Path
 import pytest
 
 import formation_lib as fl
-from formation_lib import cli
-from formation_lib._io import atomic_write, check_output_path
+from formation_lib import _io, cli
+from formation_lib._io import atomic_write
 from formation_lib.thesis import reproduce as R
 from formation_lib.thesis.reproduce import MANIFEST_FILE, OUTPUT_FILES, reproduce
 
@@ -109,6 +109,19 @@ def test_dev_stdout_appends_to_the_redirected_file(tmp_path):
     text = log.read_text()
     assert text.startswith("earlier line\n"), text[:200]
     assert json.loads(text[len("earlier line\n"):])["name"] == "line-pid"
+
+
+def test_a_link_to_dev_stdout_is_a_stream_too(tmp_path):
+    log = tmp_path / "log.txt"
+    log.write_text("earlier line\n")
+    (tmp_path / "out.json").symlink_to("/dev/stdout")
+    with open(log, "a") as fh:
+        res = subprocess.run([sys.executable, "-m", "formation_lib", "export", "line-pid",
+                              "--out", "out.json"], stdout=fh, stderr=subprocess.PIPE,
+                             text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert log.read_text().startswith("earlier line\n{")
+    assert (tmp_path / "out.json").is_symlink()
 
 
 def test_dash_means_standard_output(tmp_path):
@@ -210,7 +223,7 @@ def test_every_name_the_file_system_accepts_can_be_written(n_bytes, wide, tmp_pa
         path.unlink()
     except OSError:
         pytest.skip(f"this file system refuses {n_bytes}-byte names")
-    check_output_path(path)
+    _io.check_output_path(path)
     atomic_write(path, lambda fh: fh.write("complete\n"))
     assert path.read_text() == "complete\n"
     atomic_write(path, lambda fh: fh.write("again\n"))  # over an existing long name too
