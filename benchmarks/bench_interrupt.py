@@ -11,6 +11,8 @@ Run with ``python benchmarks/bench_interrupt.py`` (``--repeat N``, default 5).
    receives SIGINT, SIGTERM and SIGHUP inside the kernel; the figure is the time
    from the signal to the process' exit (this includes the interpreter's shutdown),
    with the exit status (130, 143, 129).
+3. The cost of running the kernel in a worker thread: the median time of a short run
+   (1 s of ``analysis-fixed``) through the worker and called directly.
 
 Before issue 25 the kernel held the GIL, and the signal waited for the whole run
 (14.7 s in the issue's case; here, the whole 5e7-step run).
@@ -79,6 +81,31 @@ def _cli(sig: int, folder: Path) -> tuple[float, int]:
     return time.perf_counter() - start, proc.returncode
 
 
+def _thread_cost(repeat: int) -> tuple[float, float]:
+    """Median seconds of a short run through the worker thread and called directly."""
+    from formation_lib import _interrupt
+
+    sc = fl.load_scenario("analysis-fixed").replace(duration=1.0)
+    fl.simulate(sc)
+
+    def median() -> float:
+        times = []
+        for _ in range(repeat):
+            start = time.perf_counter()
+            fl.simulate(sc)
+            times.append(time.perf_counter() - start)
+        return statistics.median(times)
+
+    worker = median()
+    main_thread = _interrupt.threading.main_thread
+    _interrupt.threading.main_thread = lambda: None  # as from another thread: a direct call
+    try:
+        direct = median()
+    finally:
+        _interrupt.threading.main_thread = main_thread
+    return worker, direct
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -93,6 +120,9 @@ def main() -> None:
           f"max {max(one):.3f} s over {args.repeat} (target < 1 s)")
     print(f"Ctrl-C inside simulate_batch (256 members): median {statistics.median(batch):.3f} s, "
           f"max {max(batch):.3f} s over {args.repeat} (target < 1 s)")
+    worker, direct = _thread_cost(10 * args.repeat)
+    print(f"a 1 s analysis-fixed run: {worker * 1e3:.2f} ms through the worker thread, "
+          f"{direct * 1e3:.2f} ms called directly (median of {10 * args.repeat})")
     with tempfile.TemporaryDirectory() as tmp:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             seconds, code = _cli(sig, Path(tmp))
