@@ -140,18 +140,20 @@ def test_a_signal_during_reproduce_removes_its_staging_folder(sig, status, tmp_p
     assert list(out.iterdir()) == []  # ~15 MB were staged; nothing is left
 
 
+# 256 members x 5 robots x 5e7 steps: a minute or more of lockstep kernel even on many cores.
 _BATCH_CHILD = textwrap.dedent("""
-    import sys, time
+    import os, sys
     import formation_lib as fl
-    sc = fl.load_scenario("line-ism").replace(duration=2000.0, record_every=2000)
-    members = [sc.with_follower("F1", sigma_d=1.0 + 0.001 * b) for b in range(128)]
-    fl.simulate_batch(members[:2])  # compiled (or loaded) before the test's clock starts
-    print("ready", flush=True)
+    sc = fl.load_scenario("line-ism").replace(duration=50000.0, record_every=50000)
+    members = [sc.with_follower("F1", sigma_d=1.0 + 0.001 * b) for b in range(256)]
+    fl.simulate_batch([m.replace(duration=0.01, record_every=1) for m in members[:2]])
+    print("ready", flush=True)  # compiled (or loaded) before the test's clock starts
     try:
         fl.simulate_batch(members)
     except KeyboardInterrupt:
         print("interrupted", flush=True)
-        sys.exit(130)
+        os._exit(130)  # the cancelled kernel need not finish its slice
+    print("finished", flush=True)
     sys.exit(0)
 """)
 
