@@ -121,7 +121,7 @@ def check_output_path(path: str | os.PathLike, option: str = "output") -> None:
     except FileNotFoundError:
         st = None
     except OSError as exc:
-        if exc.errno != errno.ENAMETOOLONG:  # that one is reported with the limit below
+        if exc.errno not in (errno.ENAMETOOLONG, errno.ENOTDIR):  # reported below, better
             raise ValueError(f"{option} {text}: cannot use it ({exc.strerror})") from None
         st = None
     if st is not None:
@@ -135,7 +135,8 @@ def check_output_path(path: str | os.PathLike, option: str = "output") -> None:
             return
     folder = dest.parent
     if not folder.is_dir():
-        raise ValueError(f"{option} {text}: the folder {str(folder)!r} does not exist")
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise ValueError(f"{option} {text}: the folder {str(folder)!r} {what}")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"{option} {text}: cannot write into the folder {str(folder)!r} "
                          f"(permission denied)")

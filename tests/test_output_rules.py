@@ -170,6 +170,10 @@ def test_a_missing_output_folder_is_reported_before_the_run(tmp_path, monkeypatc
     assert cli.main(["simulate", "line-pid", "--csv", str(missing)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "does not exist" in err and str(missing.parent) in err
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    assert cli.main(["export", "line-pid", "--out", str(blocker / "x.json")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write into any folder")
