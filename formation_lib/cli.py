@@ -282,8 +282,8 @@ def _signals_raise():
 
     previous = {}
     for sig in _ENDING:
-        if signal.getsignal(sig) is signal.SIG_IGN and sig != signal.SIGINT:
-            continue  # nohup: an ignored hang-up stays ignored
+        if signal.getsignal(sig) is signal.SIG_IGN:
+            continue  # nohup, or a background job: an ignored signal stays ignored
         previous[sig] = signal.signal(sig, handler)
     try:
         yield

@@ -227,3 +227,25 @@ def test_an_error_in_the_kernel_thread_reaches_the_caller(monkeypatch):
     monkeypatch.setattr(S.K, "run_serial", broken)
     with pytest.raises(ZeroDivisionError, match="in the worker"):
         fl.simulate("line-pid")
+
+
+def test_an_ignored_hang_up_stays_ignored(tmp_path):
+    """Under ``nohup`` SIGHUP is ignored: the run goes on and completes."""
+    (tmp_path / "short.toml").write_text(LONG.replace("duration = 50000.0", "duration = 20.0")
+                                         .replace("record_every = 50000", "record_every = 1000"))
+    child = textwrap.dedent("""
+        import os, signal, sys
+        import formation_lib.simulator as S
+        from formation_lib import __main__ as M
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+        inner = S._run_kernel
+        def hooked(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGHUP)  # while the command line's handlers are set
+            return inner(*args, **kwargs)
+        S._run_kernel = hooked
+        M._exit(M.main(sys.argv[1:]))
+    """)
+    res = subprocess.run([sys.executable, "-c", child, "simulate", "short.toml", "--csv",
+                          "out.csv"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "out.csv").read_text().startswith("t,robot")
