@@ -35,6 +35,7 @@ import numpy as np
 from . import _batch_kernel as _BK
 from . import _kernel as K
 from . import user_laws
+from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
 from .errors import ParameterError, ScenarioError, SimulationDiverged
 from .scenario import LEADER_NAME, Scenario, load_scenario
@@ -413,6 +414,15 @@ def _record_every(value, scenario: Scenario) -> int:
     return int(value)
 
 
+def _noise_bytes(scenarios: Sequence[Scenario], n_robots: int) -> int:
+    """Bytes of the noise arrays :class:`Formation` draws, and their stacked copy."""
+    total = 0
+    for s in scenarios:
+        if s.noise is not None and s.sampling_rate is not None:
+            total += (int(s.duration * s.sampling_rate) + 2) * n_robots * 3 * 8
+    return 2 * total
+
+
 def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -> None:
     if memory_limit is None:
         memory_limit = MAX_OUTPUT_BYTES
@@ -422,6 +432,15 @@ def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -
     s0 = scenarios[0]
     n_robots = len(s0.followers) + 1
     need = output_bytes(len(scenarios), n_robots, s0.n_steps, rec_every)
+    noise = _noise_bytes(scenarios, n_robots)
+    if noise and need + noise > memory_limit:
+        raise ScenarioError(
+            f"the measurement noise would need {noise / 2 ** 20:.4g} MiB and the recorded "
+            f"outputs {need / 2 ** 20:.4g} MiB, over the limit of "
+            f"{memory_limit / 2 ** 20:.4g} MiB (memory_limit): noise is drawn once per "
+            f"control sample (duration {s0.duration:g} s x sampling.rate "
+            f"{s0.sampling_rate:g} Hz) for {n_robots} robots; lower sampling.rate, shorten "
+            f"the run, or pass a larger memory_limit")
     if need > memory_limit:
         runs = f"{len(scenarios)} runs x " if len(scenarios) > 1 else ""
         raise ScenarioError(
@@ -471,9 +490,15 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
         sampled = 1
     T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = K.run_batch if (parallel and B > 1) else K.run_serial
-    runner(X0, f0.parent, f0.kind, P, SD, PD, C, EXT, f0.obstacles, f0.n_obstacles, NOISE,
-           f0.delay_samples, f0.segments, s0.dt, n_steps, ctrl_every, sampled, rec_every,
-           s0.sigma_min, T, Xo, Uo, So, Ao, Co, status)
+
+    def run(b0: int, b1: int) -> None:
+        m = slice(b0, b1)
+        runner(X0[m], f0.parent, f0.kind, P[m], SD[m], PD[m], C[m], EXT[m], f0.obstacles,
+               f0.n_obstacles, NOISE[m], f0.delay_samples, f0.segments, s0.dt, n_steps,
+               ctrl_every, sampled, rec_every, s0.sigma_min, T[m], Xo[m], Uo[m], So[m],
+               Ao[m], Co[m], status[m])
+
+    _run_kernel(run, B, runner is K.run_batch)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
@@ -703,11 +728,16 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     B, R = X0.shape[:2]
     T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
     runner = _BK.run_lockstep if parallel else _BK.run_lockstep_serial
-    runner(X0, f0.parent, f0.kind, mode, P, SD, PD, C, EXT, f0.segments, motion_const, lim_on,
-           dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min, _BK.CHUNK,
-           T, Xo, Uo, So, Ao, Co, status)
-    n_valid = np.where(status[:, 0] == K.OK, n_rec, status[:, 3]).astype(np.int64)
-    _BK.min_distance(Xo, C, n_valid, So)
+
+    def run(b0: int, b1: int) -> None:
+        m = slice(b0, b1)
+        runner(X0[m], f0.parent, f0.kind, mode, P[m], SD[m], PD[m], C[m], EXT[m], f0.segments,
+               motion_const, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min,
+               _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
+        n_valid = np.where(status[m, 0] == K.OK, n_rec, status[m, 3]).astype(np.int64)
+        _BK.min_distance(Xo[m], C[m], n_valid, So[m])
+
+    _run_kernel(run, B, parallel)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
