@@ -22,7 +22,7 @@ NOTEBOOKS := $(shell find notebooks -name '*.ipynb' -not -path '*/.ipynb_checkpo
 APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
-	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks \
+	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks wheel \
 	bench-all test-perturbed tiers-clear
 
 all: book
@@ -76,8 +76,14 @@ lint: $(STAMP)
 # compile them.
 XDIST := -n $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
 unit: $(STAMP) warm
-	$(TIER) unit -- $(BIN)/python -m pytest tests -q --ignore=tests/browser $(XDIST) --dist loadscope \
-	  $(JUNIT)
+	$(TIER) unit -- $(BIN)/python -m pytest tests -q --ignore=tests/browser \
+	  --ignore=tests/test_wheel.py $(XDIST) --dist loadscope $(JUNIT)
+
+# The package as a user installs it: sdist and wheel built, installed into a fresh venv with
+# the core dependencies only, run from outside the checkout (tests/test_wheel.py). Its own
+# tier: it runs one long test (pip), which would hold one unit worker for minutes.
+wheel: $(STAMP)
+	$(TIER) wheel -- $(BIN)/python -m pytest tests/test_wheel.py -q $(JUNIT)
 
 # The everyday loop: everything but the slow, notebook and browser tiers (markers in
 # pyproject.toml); the compiled kernels are warmed first, as for the unit tier.
@@ -104,7 +110,7 @@ tiers-clear:
 	rm -rf _build/tiers
 
 # Each tier in turn; the last lines are every tier's time, counts and skip reasons.
-test: tiers-clear lint unit notebooks book-check browser
+test: tiers-clear lint unit wheel notebooks book-check browser
 	$(PYTHON) tools/tier_summary.py report
 
 # The nearest we get, on one machine, to a machine of another CPU type: numba compiles for
