@@ -245,10 +245,12 @@ def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
     min_reversals : int, optional
         Reversals that make an oscillation (default :data:`CHATTER_MIN_REVERSALS`).
     max_gap : float, optional
-        Largest time between consecutive reversals of one oscillation, s (default
-        :data:`CHATTER_MAX_GAP`).
-    rel_threshold, abs_threshold : float, optional
-        As in :func:`chattering`.
+        Largest time between consecutive reversals of one oscillation (s), default
+        :data:`CHATTER_MAX_GAP`.
+    rel_threshold : float, optional
+        Smallest increment counted, relative to ``max |w|`` (as in :func:`chattering`).
+    abs_threshold : float, optional
+        Smallest increment counted, in the signal's own units (as in :func:`chattering`).
 
     Returns
     -------

@@ -89,7 +89,7 @@ def stable_format(x: float, spec: str, rtol: float = DISPLAY_RTOL) -> str:
     Parameters
     ----------
     x : float
-        The value, in any unit.
+        The value, in its own units.
     spec : str
         A format specification (``".3f"``, ``"+.6f"``, ``".2e"``).
     rtol : float, optional
@@ -139,7 +139,7 @@ def bounded_by(x: float, bound: float, what: str = "value") -> float:
     x : float
         The value, in its own unit.
     bound : float
-        The stated bound, in the same unit, > 0.
+        The stated bound, in the value's own unit, > 0.
     what : str, optional
         What the value is, for the error message.
 
@@ -174,7 +174,7 @@ def zero_to_rounding(x: float, atol: float = 1e-12, what: str = "value") -> floa
     x : float
         The value, in its own unit.
     atol : float, optional
-        The largest round-off accepted, same unit; default 1e-12.
+        The largest round-off accepted, in the value's own unit; default 1e-12.
     what : str, optional
         What the value is, for the error message.
 

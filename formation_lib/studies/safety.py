@@ -132,11 +132,27 @@ def barrier_rows(result, follower: str, k: int, d_safe: float, alpha: float,
                  labels: bool = False):
     """The filter's rows ``(A, b)`` for ``follower`` at recorded sample ``k`` of a run,
     rebuilt from the poses and applied inputs as the kernel builds them (module docs);
-    with ``labels``, also the name of each row's robot (``"obstacle n"`` for obstacles)."""
+    with ``labels``, also the name of each row's robot (``"obstacle n"`` for obstacles).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run with the safety filter.
+    follower : str
+        The follower's name.
+    k : int
+        Recorded sample (a count).
+    d_safe : float
+        Safe distance between front points (m), > 0.
+    alpha : float
+        Barrier rate (1/s), > 0.
+    labels : bool, optional
+        Also return the name of each row's robot.
+    """
     sc = result.scenario
     robots = result.robots
     i = robots.index(follower)
-    fp = np.stack([result.front_point(n)[k] for n in robots])
+    fp = np.stack([result[n].front_point[k] for n in robots])
     th = result.poses[k, :, 2]
     u = result.inputs[k]
 
@@ -183,7 +199,23 @@ def barrier_rows(result, follower: str, k: int, d_safe: float, alpha: float,
 def binding_neighbours(result, follower: str, k: int, d_safe: float, alpha: float,
                        tol: float = 1e-6) -> tuple[str, ...]:
     """The robots (or obstacles) whose row binds, ``|a . u - b| <= tol`` (m^2/s), at the
-    velocity ``follower`` applied at recorded sample ``k``."""
+    velocity ``follower`` applied at recorded sample ``k``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run with the safety filter.
+    follower : str
+        The follower's name.
+    k : int
+        Recorded sample (a count).
+    d_safe : float
+        Safe distance between front points (m), > 0.
+    alpha : float
+        Barrier rate (1/s), > 0.
+    tol : float, optional
+        Slack below which a row binds (m^2/s).
+    """
     A, b, names = barrier_rows(result, follower, k, d_safe, alpha, labels=True)
     j = result.robots.index(follower)
     spec = result.scenario.follower(follower)
@@ -206,7 +238,19 @@ class FilterFeasibility:
 
 def filter_feasibility(result, d_safe: float, alpha: float,
                        limits: Mapping[str, float]) -> FilterFeasibility:
-    """:func:`barrier_feasibility` at every recorded sample of a run, for every follower."""
+    """:func:`barrier_feasibility` at every recorded sample of a run, for every follower.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run with the safety filter.
+    d_safe : float
+        Safe distance between front points (m), > 0.
+    alpha : float
+        Barrier rate (1/s), > 0.
+    limits : mapping
+        Input limits ``v_max`` (m/s) and ``omega_max`` (rad/s).
+    """
     if not (d_safe > 0 and alpha > 0):
         raise ParameterError(f"d_safe and alpha must be > 0, got {d_safe!r}, {alpha!r}")
     n, f = len(result.t), len(result.followers)

@@ -290,6 +290,15 @@ def peak_gain(sigma_d: float, phi_d: float, c: float) -> float:
 
     It is 1 iff ``0 <= g <= 1`` (the slot on the leader's axle or at most ``c`` ahead of
     it, along the leader's heading), and ``1 + 2 |g|`` for ``g < 0``.
+
+    Parameters
+    ----------
+    sigma_d : float
+        Desired separation (m).
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
     """
     g = link_gain(sigma_d, phi_d, c)
     return abs(g) + abs(1.0 - g)
@@ -348,6 +357,17 @@ def chain_worst_input(gains, c: float, v: float, t_end: float):
     """The input bounded by 1 whose output of the cascade just after ``t_end`` (s) reaches
     the cascade's peak gain (up to the tail ``exp(-v t_end / c)``): ``u(t_end - lag) =
     sign h(lag)``, a leader turn rate that switches sign at the right moments.
+
+    Parameters
+    ----------
+    gains : sequence of float
+        Each link's gain g (dimensionless), head first.
+    c : float
+        Front-point offset (m), > 0.
+    v : float
+        Speed along the column (m/s), > 0.
+    t_end : float
+        The instant the output peaks (s), > 0.
 
     Returns
     -------
@@ -458,7 +478,19 @@ class StringStability:
 def string_stability(sigma_d: float, phi_d: float, c: float, tol: float = 1e-12
                      ) -> StringStability:
     """Both verdicts for a link; ``tol`` absorbs the rounding of ``cos`` at the boundary
-    (a slot exactly ``c`` ahead, or exactly on the axle)."""
+    (a slot exactly ``c`` ahead, or exactly on the axle).
+
+    Parameters
+    ----------
+    sigma_d : float
+        Desired separation (m).
+    phi_d : float
+        Desired bearing (rad).
+    c : float
+        Front-point offset (m), > 0.
+    tol : float, optional
+        Slack of the boundary comparisons (dimensionless, on the link gain g).
+    """
     g = link_gain(sigma_d, phi_d, c)
     hinf = max(1.0, abs(g))
     peak = abs(g) + abs(1.0 - g)
@@ -498,7 +530,17 @@ class ColumnStringStability:
 
 def column_string_stability(n_links: int, spacing: float, c: float
                             ) -> ColumnStringStability:
-    """Both verdicts for an ``n_links`` column at front-point ``spacing`` (m)."""
+    """Both verdicts for an ``n_links`` column at front-point ``spacing`` (m).
+
+    Parameters
+    ----------
+    n_links : int
+        Links in the column (a count), >= 1.
+    spacing : float
+        Front-point spacing between neighbours (m), > 0.
+    c : float
+        Front-point offset (m), > 0.
+    """
     if isinstance(n_links, bool) or not isinstance(n_links, int) or n_links < 1:
         raise ParameterError(f"n_links must be an integer >= 1, got {n_links!r}")
     if not (math.isfinite(spacing) and spacing > 0):
