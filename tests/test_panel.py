@@ -268,9 +268,13 @@ def test_widget_panel_updates_in_place_and_resets():
     panel.widgets["k1"].value = 2.0
     assert panel.image is image and bytes(panel.image.value) != first
     assert panel.last_frame.outcome.scenario.followers[0].controller.k1 == 2.0
+    # the slider stops at its first valid value (params.VALID_RANGES): sigma_d = 0 is refused
     panel.widgets["sigma_d"].value = 0.0
-    assert "sigma_d must be &gt; 0" in panel.status.value
-    assert panel.table.value == ""
+    assert panel.widgets["sigma_d"].value == panel.widgets["sigma_d"].min > 0
+    assert "sigma_d must be" not in panel.status.value
+    # an invalid value that reaches the model anyway (set in code) gives a message
+    bad = panel.model.evaluate({"sigma_d": 0.0})
+    assert "sigma_d must be > 0" in bad.message and bad.table_html == ""
     panel.reset()
     assert panel.values() == pytest.approx(panel.model.thesis_values())
     # Same run again (the picture may keep wider, sticky axis limits; the numbers not).

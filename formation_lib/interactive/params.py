@@ -101,6 +101,9 @@ __all__ = [
     "metrics_rows",
     "metrics_html",
     "QP_PAIRS",
+    "ValidRange",
+    "VALID_RANGES",
+    "slider_bounds",
 ]
 
 #: The odd exponent pairs ``q/p <= 1`` offered for the ISM (``1/1`` is the thesis' ISM).
@@ -187,9 +190,89 @@ class Binding:
         return {"path": list(self.path), "op": self.op}
 
 
+@dataclass(frozen=True)
+class ValidRange:
+    """The values a panel key may take: what the scenario's validators accept for it.
+
+    ``low``/``high`` are the bounds (``None``: unbounded), ``low_open``/``high_open``
+    whether the bound itself is refused (``sigma_d > 0``: ``low=0, low_open=True``).
+    """
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+
+    def contains(self, value: float) -> bool:
+        """``value`` is inside the range."""
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            return False
+        return not (self.high is not None
+                    and (value > self.high or (self.high_open and value == self.high)))
+
+    def describe(self) -> str:
+        """``"> 0"``, ``">= 0"``, ``"any finite number"``, ... (for messages)."""
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        return " and ".join(parts) or "any finite number"
+
+    def to_dict(self) -> dict:
+        """JSON: ``{"low", "high", "low_open", "high_open"}`` (``null`` when unbounded)."""
+        return {"low": self.low, "high": self.high, "low_open": self.low_open,
+                "high_open": self.high_open}
+
+
+_POSITIVE = ValidRange(0.0, None, True)
+_NONNEGATIVE = ValidRange(0.0)
+_FINITE = ValidRange()
+
+#: Valid range of each panel value: the rule the scenario's validators (controllers,
+#: motions, scenario) apply to the field the key writes to. Every slider's ends and step
+#: come from here (:func:`slider_bounds`); tests/test_panel_ranges.py checks each entry
+#: against Python's validators and the browser engine's at and beyond its bounds.
+VALID_RANGES: dict[str, ValidRange] = {
+    # controllers.IntegralSlidingMode / PID / Backstepping
+    "lambda": _POSITIVE, "k": _POSITIVE, "epsilon": _NONNEGATIVE,
+    "kp": _NONNEGATIVE, "ki": _NONNEGATIVE, "kd": _NONNEGATIVE,
+    "k1": _POSITIVE, "k2": _POSITIVE, "k3": _POSITIVE,
+    # the follower's formation: sigma_d > 0 (controllers._pair), phi_d any angle
+    "sigma_d": _POSITIVE, "phi_d_deg": _FINITE,
+    # motions: speeds and turn rates any number, periods and sizes > 0
+    "v": _FINITE, "omega": _FINITE, "omega_scale": _FINITE, "omega_amplitude": _FINITE,
+    "period": _POSITIVE, "size": _POSITIVE, "radius": _POSITIVE, "speed": _POSITIVE,
+    # the initial pose
+    "x0": _FINITE, "y0": _FINITE, "theta0_deg": _FINITE,
+}
+
+
+def slider_bounds(key: str, lo: float, hi: float, step: float, value: float
+                  ) -> tuple[float, float]:
+    """A slider's ends: the wished ``[lo, hi]`` cut to :data:`VALID_RANGES` ``[key]``.
+
+    An open bound is replaced by the first step inside it (``sigma_d``: ``0`` becomes
+    ``step``), so both ends of the slider are values the validators accept; the range is
+    widened to hold ``value``, the scenario's own value, which is valid by construction.
+    """
+    rng = VALID_RANGES.get(key)
+    if rng is None:
+        raise ParameterError(f"no valid range for panel key {key!r}; add it to VALID_RANGES")
+    if rng.low is not None and lo <= rng.low:
+        lo = rng.low + step if rng.low_open else rng.low
+    if rng.high is not None and hi >= rng.high:
+        hi = rng.high - step if rng.high_open else rng.high
+    lo, hi = min(lo, value), max(hi, value)
+    if not (rng.contains(lo) and rng.contains(hi)) or lo > hi:
+        raise ParameterError(f"panel key {key!r}: no valid slider range in [{lo:g}, {hi:g}] "
+                             f"(the value must be {rng.describe()})")
+    return lo, hi
+
+
 def _slider(key, label, value, lo, hi, step, unit="", group="controller") -> Control:
     value = float(value)
-    lo, hi = min(lo, value), max(hi, value)
+    lo, hi = slider_bounds(key, float(lo), float(hi), float(step), value)
     return Control(key, label, "float", value, float(lo), float(hi), float(step), (), unit, group)
 
 
@@ -410,8 +493,10 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
     dict
         ``{"scenario": name, "targets": [follower, ...], "controller": kind,
         "ops": BINDING_OPS, "controls": [{"key", "label", "kind" ("float" or
-        "choice"), "value", "min", "max", "step", "options", "unit", "group",
-        "bindings": [{"path": [...], "op": ...}]}]}``.
+        "choice"), "value", "min", "max", "step", "valid", "options", "unit", "group",
+        "bindings": [{"path": [...], "op": ...}]}]}``; ``valid`` is the control's
+        :data:`VALID_RANGES` entry (:meth:`ValidRange.to_dict`), inside which ``min``
+        and ``max`` lie.
     """
     sc = load_scenario(scenario)
     names = resolve_targets(sc, followers)
@@ -420,7 +505,7 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
         d = {"key": c.key, "label": c.label, "kind": c.kind, "value": c.value, "unit": c.unit,
              "group": c.group, "bindings": [b.to_dict() for b in c.bindings]}
         if c.kind == "float":
-            d.update(min=c.min, max=c.max, step=c.step)
+            d.update(min=c.min, max=c.max, step=c.step, valid=VALID_RANGES[c.key].to_dict())
         else:
             d["options"] = list(c.options)
         controls.append(d)

@@ -271,6 +271,11 @@ def check_move(panel: Panel, before: dict, before_metrics: dict, what: str) -> t
             assert shown != before_metrics, f"{where}: the scenario changed, the metrics did not"
     else:
         assert now["status"].strip(), f"{where}: an error state without a message"
+        # every slider position is a valid scenario (params.VALID_RANGES): a run may stop,
+        # but the engine never refuses what a control can set
+        kind = json.loads(now["error"] or "{}").get("kind")
+        assert kind != "invalid", f"{where}: a control reached an invalid scenario: " \
+                                  f"{now['status']}"
         assert "\n" not in now["status"].strip(), f"{where}: the message is not one line"
     panel_status[panel.where] = now["status"]
     compare_with_python(shown, now["spec"], now["state"], where)

@@ -1,0 +1,175 @@
+"""Every slider of every live panel ends on a valid scenario (issue 22, item 4).
+
+The sliders' ends come from one table, :data:`formation_lib.interactive.params.VALID_RANGES`.
+Here that table is checked against both validators that refuse scenarios, Python's
+(``build_scenario`` -> ``scenario_from_dict``) and the browser engine's (``scenarioFromDict``
+under Node):
+
+* every float control of every panel the book renders, at its minimum, its maximum and its
+  own value, gives a scenario both accept;
+* the table is the validators' rule, not a guess: at an open bound (``sigma_d = 0``) and just
+  beyond a closed one (``epsilon = -step``) both refuse the scenario, and the message names
+  the field;
+* each slider's range is a whole number of steps, so the browser's range input can reach
+  its maximum.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import formation_lib as fl
+from formation_lib.interactive import params
+from formation_lib.scenario import scenario_from_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNNER = ROOT / "tests" / "js_validate_runner.mjs"
+NODE = shutil.which("node") or shutil.which("nodejs")
+
+
+def book_panels() -> list[tuple[str, str, str | None]]:
+    """``(where, scenario, followers)`` of every chapter-4-style panel the book renders."""
+    out = []
+    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        for i, cell in enumerate(json.loads(nb.read_text())["cells"]):
+            meta = cell.get("metadata", {}).get("fl_live") or {}
+            for p in meta.get("panels", []):
+                out.append((f"{nb.stem} cell {i}", p["scenario"], p.get("followers")))
+    for md in [*sorted((ROOT / "book").glob("*.md")), ROOT / "tests/browser/fixtures/live_page.md"]:
+        text = md.read_text()
+        for m in re.finditer(r"```\{live-panel\}\s+(\S+)\n((?::\w+:.*\n)*)", text):
+            opts = dict(re.findall(r":(\w+):\s*(.*)", m.group(2)))
+            out.append((md.name, m.group(1), opts.get("followers")))
+    return out
+
+
+PANELS = book_panels()
+
+
+def _node_validate(specs: dict[str, dict], tmp_path: Path) -> dict[str, str]:
+    """``{id: ""}`` for specs the engine accepts, ``{id: message}`` for those it refuses."""
+    if NODE is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("node is not installed (CI=true: the engine's rules must be checked)")
+        pytest.skip("node is not installed")
+    cases = tmp_path / "cases.json"
+    out = tmp_path / "out.json"
+    cases.write_text(json.dumps([{"id": k, "spec": v} for k, v in specs.items()]))
+    proc = subprocess.run([NODE, str(RUNNER), str(cases), str(out)], capture_output=True,
+                          text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return {r["id"]: r["message"] for r in json.loads(out.read_text())}
+
+
+def test_the_book_has_panels():
+    assert len(PANELS) >= 15, PANELS
+
+
+def test_every_slider_end_is_valid(tmp_path):
+    """Minimum, maximum and own value of every slider: Python and the engine accept them."""
+    specs, problems = {}, []
+    for where, scenario, followers in PANELS:
+        model = params.panel_spec(scenario, followers)
+        for c in model["controls"]:
+            if c["kind"] != "float":
+                continue
+            steps = (c["max"] - c["min"]) / c["step"]
+            if abs(steps - round(steps)) > 1e-6:
+                problems.append(f"{where} {c['key']}: [{c['min']}, {c['max']}] is not a whole "
+                                f"number of steps {c['step']}")
+            for end in ("min", "max", "value"):
+                ident = f"{where} / {scenario} / {followers} / {c['key']} = {end} {c[end]}"
+                try:
+                    sc = params.build_scenario(scenario, {c["key"]: c[end]}, followers)
+                except ValueError as exc:
+                    problems.append(f"{ident}: Python refuses it: {exc}")
+                    continue
+                specs[ident] = json.loads(sc.to_json())
+    refused = {k: m for k, m in _node_validate(specs, tmp_path).items() if m}
+    problems += [f"{k}: the engine refuses it: {m}" for k, m in refused.items()]
+    assert len(specs) > 200
+    assert not problems, "\n".join(problems)
+
+
+def _bound_cases():
+    """``(key, value outside the range)`` for every bounded entry of VALID_RANGES."""
+    for key, rng in params.VALID_RANGES.items():
+        if rng.low is not None:
+            yield key, rng.low if rng.low_open else rng.low - 0.01
+        if rng.high is not None:
+            yield key, rng.high if rng.high_open else rng.high + 0.01
+
+
+def _panel_with(key: str) -> tuple[str, str | None, dict]:
+    for _where, scenario, followers in PANELS:
+        for c in params.panel_spec(scenario, followers)["controls"]:
+            if c["key"] == key:
+                return scenario, followers, c
+    raise AssertionError(f"no panel of the book has a control {key!r}")
+
+
+#: The scenario field each panel key writes (what a refusal's message must name).
+FIELD = {"lambda": "lambda", "phi_d_deg": "phi_d", "theta0_deg": "pose", "x0": "pose",
+         "y0": "pose", "omega_scale": "omega"}
+
+
+def test_valid_ranges_are_the_validators_rules(tmp_path):
+    """Just outside each bounded range, both validators refuse and name the field; just
+    inside (one step), both accept: the table says what the validators do."""
+    specs, expect = {}, {}
+    cases = list(_bound_cases())
+    assert {k for k, _ in cases} >= {"sigma_d", "lambda", "k", "epsilon", "kp", "period"}
+    seen = set()
+    for key, bad in cases:
+        try:
+            scenario, followers, c = _panel_with(key)
+        except AssertionError:
+            continue                          # a key no panel of the book uses
+        seen.add(key)
+        sc = fl.load_scenario(scenario)
+        model = params.panel_spec(sc, followers)
+        data = params.apply_values(json.loads(sc.to_json()), params.panel_controls(sc, followers),
+                                   {key: bad})
+        field = FIELD.get(key, key)
+        with pytest.raises(ValueError, match=re.escape(field)):
+            scenario_from_dict(data)
+        specs[f"{key} bad"] = data
+        expect[f"{key} bad"] = field
+        rng = params.VALID_RANGES[key]
+        if rng.low is not None and bad <= rng.low:
+            inside = rng.low + (c["step"] if rng.low_open else 0.0)
+        else:
+            inside = rng.high - (c["step"] if rng.high_open else 0.0)
+        good = params.apply_values(json.loads(sc.to_json()), params.panel_controls(sc, followers),
+                                   {key: inside})
+        scenario_from_dict(good)
+        specs[f"{key} good"] = good
+        assert model["controls"]
+    assert {"sigma_d", "lambda", "epsilon"} <= seen
+    got = _node_validate(specs, tmp_path)
+    for ident, message in got.items():
+        if ident.endswith(" good"):
+            assert message == "", f"{ident}: the engine refuses a valid value: {message}"
+        else:
+            assert expect[ident] in message, f"{ident}: the engine says {message!r}"
+
+
+def test_an_unlisted_key_has_no_slider():
+    with pytest.raises(fl.ParameterError, match="VALID_RANGES"):
+        params.slider_bounds("gain_nobody_knows", 0.0, 1.0, 0.1, 0.5)
+
+
+def test_an_open_bound_becomes_the_first_step():
+    lo, hi = params.slider_bounds("sigma_d", 0.0, 3.0, 0.05, 1.5)
+    assert lo == pytest.approx(0.05) and hi == 3.0
+    assert params.VALID_RANGES["sigma_d"].contains(lo)
+    assert not params.VALID_RANGES["sigma_d"].contains(0.0)
+    assert not math.isnan(hi)
