@@ -32,7 +32,8 @@ import numpy as np
 from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 __all__ = ["ScalarSMCRun", "simulate_scalar_smc", "sign_band", "layer_ratio", "layer_regime",
-           "ISMSampledRun", "ism_sampled_run"]
+           "ISMSampledRun", "ism_sampled_run", "ism_sampled_spec", "scalar_smc_controls",
+           "ism_sampled_controls", "ISM_RATES"]
 
 
 @dataclass(frozen=True)
@@ -246,32 +247,17 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     duration, t_settle : float
         Simulated time (s) and the start of the window the metrics use (s).
     """
+    from ..errors import SimulationDiverged
     from ..metrics import chattering
-    from ..scenario import load_scenario
+    from ..scenario import scenario_from_dict
     from ..simulator import simulate
 
-    check_nonnegative("epsilon", epsilon)
-    check_positive("duration", duration, "s")
     if not 0 <= t_settle < duration:
         raise ParameterError(f"t_settle must be in [0, duration), got {t_settle!r}")
-    sc = load_scenario(scenario)
-    spec = sc.follower(follower)
-    ctrl = spec.controller
-    if getattr(ctrl, "spec_kind", "") != "ism":
-        raise ParameterError(f"follower {follower!r} of {scenario!r} is not an ISM follower")
-    data = sc.to_dict()
-    data["followers"] = [f for f in data["followers"] if f["name"] == follower]
-    data["followers"][0]["leader"] = "leader"
-    data["followers"][0]["controller"] = ctrl.with_gains(epsilon=float(epsilon)).spec()
-    data["duration"] = float(duration)
-    data.pop("sampling", None)
-    if rate is not None:
-        check_positive("rate", rate, "Hz")
-        data["sampling"] = {"rate": float(rate)}
-    from ..errors import SimulationDiverged
-    from ..scenario import scenario_from_dict
+    data = ism_sampled_spec(epsilon, rate, scenario, follower, duration)
     run = scenario_from_dict(data)
-    regime = layer_regime(ctrl.k, float(epsilon), float(rate) if rate else 1.0 / sc.dt)
+    k = float(data["followers"][0]["controller"]["k"])
+    regime = layer_regime(k, float(epsilon), float(rate) if rate else 1.0 / run.dt)
     try:
         r = simulate(run)
     except SimulationDiverged as exc:
@@ -283,3 +269,75 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     ints = r.internals(follower)
     band = float(max(np.max(np.abs(ints["S_sigma"][win])), np.max(np.abs(ints["S_phi"][win]))))
     return ISMSampledRun(r, "", float(epsilon), rate, rev / (duration - t_settle), band, regime)
+
+
+def ism_sampled_spec(epsilon: float = 0.01, rate: float | None = 100.0,
+                     scenario: str = "analysis-fixed", follower: str = "ISM",
+                     duration: float = 4.0) -> dict:
+    """The scenario (as the JSON dictionary of the TOML schema) :func:`ism_sampled_run` runs.
+
+    The ``follower`` of ``scenario`` alone behind the leader, its controller's boundary
+    layer set to ``epsilon``, the controller sampled at ``rate`` Hz (``None``: continuous)
+    and the run cut to ``duration`` s. The book's live twin of the chapter-3 panel starts
+    from this dictionary and changes only ``followers[0].controller.epsilon`` and
+    ``sampling``.
+    """
+    from ..scenario import load_scenario
+
+    check_nonnegative("epsilon", epsilon)
+    check_positive("duration", duration, "s")
+    sc = load_scenario(scenario)
+    ctrl = sc.follower(follower).controller
+    if getattr(ctrl, "spec_kind", "") != "ism":
+        raise ParameterError(f"follower {follower!r} of {scenario!r} is not an ISM follower")
+    data = sc.to_dict()
+    data["followers"] = [f for f in data["followers"] if f["name"] == follower]
+    data["followers"][0]["leader"] = "leader"
+    data["followers"][0]["controller"] = ctrl.with_gains(epsilon=float(epsilon)).spec()
+    data["duration"] = float(duration)
+    data.pop("sampling", None)
+    if rate is not None:
+        check_positive("rate", rate, "Hz")
+        data["sampling"] = {"rate": float(rate)}
+    return data
+
+
+#: The controller rates (Hz) the chapter-3 sampled-ISM panel offers (``None``: continuous);
+#: each divides 1/dt = 1000 Hz of the thesis scenarios.
+ISM_RATES: tuple[float | None, ...] = (None, 1000.0, 500.0, 250.0, 200.0, 100.0, 50.0)
+
+
+def scalar_smc_controls(epsilon: float = 0.0, log10_rate: float = 2.0, k: float = 2.0,
+                        disturbance: float = 0.5):
+    """The sliders of chapter 3's scalar sliding-mode panel (Jupyter's and the book's).
+
+    Keys: ``epsilon`` (m/s, >= 0), ``log10_rate`` (the sampling rate is ``10 **
+    log10_rate`` Hz), ``k`` (m/s^2, > 0), ``disturbance`` (m/s^2, >= 0). Every end is a
+    value :func:`simulate_scalar_smc` accepts (tests/test_sliding_live.py runs them).
+    """
+    from ..interactive.params import Control
+
+    def s(key, label, value, lo, hi, step, unit):
+        return Control(key, label, "float", float(value), lo, hi, step, unit=unit,
+                       group="sliding mode")
+
+    return (s("epsilon", "ε (m/s)", epsilon, 0.0, 0.2, 0.005, "m/s"),
+            s("log10_rate", "log₁₀ rate (Hz)", log10_rate, 1.3, 3.3, 0.05, "log10 Hz"),
+            s("k", "K (m/s²)", k, 0.2, 5.0, 0.1, "m/s²"),
+            s("disturbance", "D (m/s²)", disturbance, 0.0, 2.0, 0.1, "m/s²"))
+
+
+def ism_sampled_controls(epsilon: float = 0.01, rate: float | None = 1000.0):
+    """The controls of chapter 3's sampled-ISM panel: ``epsilon`` (>= 0) and ``rate``.
+
+    ``rate`` is a choice among :data:`ISM_RATES`, as the strings ``"continuous"`` and
+    ``"1000"``, ``"500"``, ... (Hz).
+    """
+    from ..interactive.params import Control
+
+    options = tuple("continuous" if r is None else f"{r:g}" for r in ISM_RATES)
+    value = "continuous" if rate is None else f"{float(rate):g}"
+    return (Control("epsilon", "ε", "float", float(epsilon), 0.0, 0.1, 0.002,
+                    group="sliding mode"),
+            Control("rate", "rate (Hz)", "choice", value, options=options,
+                    group="sliding mode"))
