@@ -10,11 +10,13 @@ still shows the ipywidgets panel. What to render comes from the cell's metadata 
     One chapter-4 panel per entry (several: one tab each). ``followers`` is what
     :func:`formation_lib.interactive.params.resolve_targets` accepts (default: every
     follower with the first one's controller kind); ``title`` names the tab.
-``{"widget": "unicycle-drive" | "formation-geometry", "values": {...}}``
-    The chapter-1 drive widget or the chapter-2 geometry widget, with its starting values.
+``{"widget": KIND, "values": {...}}``, KIND one of ``WIDGETS``
+    The chapter-1 drive widget, the chapter-2 geometry widget or one of chapter 3's
+    sliding-mode panels (``formation_lib.studies.sliding_demos``), with its starting values.
 ``{"unsupported": "why"}``
-    A panel the browser engine cannot run: the page says so plainly, with the reason,
-    and offers the Binder and Colab buttons for the notebook instead of dead sliders.
+    A panel the browser cannot run yet: the page says plainly that it runs in Python,
+    with the reason, and offers the Binder and Colab buttons for the notebook instead
+    of dead sliders.
 
 The panel HTML carries the scenario (``data-spec``, the JSON of
 :meth:`formation_lib.Scenario.to_dict`), the parameter model (``data-model``,
@@ -52,7 +54,7 @@ PANEL_JS = "live/panel.mjs"
 PANEL_CSS = "live/panel.css"
 #: uPlot's own stylesheet (vendored with it by tools/vendor_assets.py).
 UPLOT_CSS = "vendor/uplot/uPlot.min.css"
-WIDGETS = ("unicycle-drive", "formation-geometry")
+WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled")
 
 
 def _attr(value: Any) -> str:
@@ -127,14 +129,20 @@ def panel_html(scenario: str, followers: str | list[str] | None = None,
 
 
 def widget_html(widget: str, values: dict | None = None) -> str:
-    """The HTML of the chapter-1 or chapter-2 live widget."""
+    """The HTML of a live widget (chapter 1's drive, chapter 2's geometry, chapter 3's
+    sliding-mode panels)."""
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
     from formation_lib.interactive import widgets as fg
+    from formation_lib.studies import sliding_demos as sd
 
-    controls = (fg.drive_controls if widget == "unicycle-drive" else fg.geometry_controls)(
-        **(values or {}))
+    make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
+            "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls}
+    controls = make[widget](**(values or {}))
     model = {"widget": widget, "controls": [_control_dict(c) for c in controls]}
+    if widget == "ism-sampled":
+        # the scenario the run starts from; the page sets only epsilon and the rate
+        model["spec"] = sd.ism_sampled_spec()
     return (f'<div class="fl-live-widget" data-widget="{_attr(widget)}" '
             f'data-model="{_attr(model)}"><p class="fl-live-loading">Live widget: it runs in '
             "your browser; it needs JavaScript and a page served over http.</p></div>")
@@ -179,10 +187,10 @@ def launch_links(app: Sphinx, docname: str) -> str:
 def unsupported_html(app: Sphinx, docname: str, reason: str) -> str:
     """The plain note that replaces a panel the browser engine cannot run."""
     links = launch_links(app, docname)
-    return ('<div class="fl-live-unsupported" role="note"><p><b>This panel needs a running '
-            f"Python kernel</b>: {html.escape(reason)} The static page cannot re-simulate it "
-            "in your browser, so its sliders are not shown here. Run the notebook to use it"
-            + (f": {links}" if links else ".") + "</p></div>")
+    return ('<div class="fl-live-unsupported" role="note"><p><b>This explorer runs in '
+            f"Python</b>: {html.escape(reason)} This page shows the results computed when "
+            "the book was built and no sliders for it; to change its settings, open the "
+            "notebook" + (f": {links}" if links else " in Jupyter.") + "</p></div>")
 
 
 def _group_html(parts: list[tuple[str, str]]) -> str:

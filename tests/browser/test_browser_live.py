@@ -413,7 +413,7 @@ def test_fixture_unsupported_panel_says_so(live_fixture_book):
     html = (live_fixture_book / "book/live_page.html").read_text()
     note = re.search(r'<div class="fl-live-unsupported".*?</div>', html, re.S)
     assert note, "no note for the unsupported panel"
-    assert "Monte Carlo" in note.group(0) and "needs a running Python kernel" in note.group(0)
+    assert "Monte Carlo" in note.group(0) and "runs in Python" in note.group(0)
     assert "mybinder.org/v2/gh/" in note.group(0) and "colab.research.google.com" in note.group(0)
 
 

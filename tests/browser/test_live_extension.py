@@ -86,7 +86,7 @@ def _app():
 def test_unsupported_panel_says_so_and_offers_the_launch_buttons():
     out = live_panels.cell_html(_app(), "notebooks/ch5-1-realism",
                                 {"unsupported": "it needs measurement noise."})
-    assert "needs a running Python kernel" in out and "measurement noise" in out
+    assert "runs in Python" in out and "measurement noise" in out
     assert "https://mybinder.org/v2/gh/o/r/main?urlpath=lab/tree/notebooks/ch5-1-realism.ipynb" \
         in out
     assert "https://colab.research.google.com/github/o/r/blob/main/notebooks/" \

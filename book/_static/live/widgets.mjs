@@ -200,8 +200,17 @@ function drawGeometry(state) {
 
 // ---------------------------------------------------------------- mounting
 
+const STUDIES = new Set(["scalar-smc", "ism-sampled"]);
+
 export function mountWidget(root) {
   if (root.flLive) return;
+  if (STUDIES.has(root.dataset.widget)) {
+    // chapter 3's sliding-mode panels: their own module (uPlot, the engine)
+    import("./studies.mjs").then((m) => m.mountStudy(root), (err) => {
+      root.textContent = `This live widget could not start: ${err.message}`;
+    });
+    return;
+  }
   const model = JSON.parse(root.dataset.model);
   const state = { values: {}, segments: [] };
   for (const c of model.controls) state.values[c.key] = c.value;
