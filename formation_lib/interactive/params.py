@@ -245,6 +245,9 @@ VALID_RANGES: dict[str, ValidRange] = {
     "period": _POSITIVE, "size": _POSITIVE, "radius": _POSITIVE, "speed": _POSITIVE,
     # the initial pose
     "x0": _FINITE, "y0": _FINITE, "theta0_deg": _FINITE,
+    # chapter 5's realism explorer: limits (> 0), sampling delay in periods, bias, c_model
+    "v_max": _POSITIVE, "omega_max": _POSITIVE, "delay_periods": _NONNEGATIVE,
+    "omega_bias": _FINITE, "c_model": _POSITIVE,
 }
 
 

@@ -1,0 +1,76 @@
+// Chapter 5's explorers in the browser: how each builds its scenario from the slider values
+// (the rules of formation_lib/studies/live_twins.py, checked equal under Node by
+// tests/test_live_twins.py) and the per-run metrics it shows (those of
+// formation_lib.studies.montecarlo.result_metrics, the same operations in the same order).
+// No DOM here.
+import { simulate } from "./engine/index.mjs";
+import { chattering, performanceIndices, trapezoidOf } from "./engine/metrics.mjs";
+
+/** Half the track of montecarlo.ROBOT_LIMITS (m): the energy metric's b. */
+export const HALF_TRACK = 0.5 * 0.16;
+
+/**
+ * live_twins.realism_dict without Python: `bases` is {controller: scenario} (realism_bases,
+ * written into the page at build time), values the controls' {key: value}.
+ */
+export function realismSpec(bases, values) {
+  const base = bases[values.controller];
+  if (!base) throw new RangeError(`controller must be one of ${Object.keys(bases).join(", ")}, got ${values.controller}`);
+  const spec = structuredClone(base);
+  const rate = Number.parseInt(values.rate_hz, 10);
+  spec.limits = { v_max: values.v_max, omega_max: values.omega_max };
+  delete spec.disturbance;
+  if (values.omega_bias) spec.disturbance = { omega_bias: values.omega_bias };
+  delete spec.sampling;
+  if (rate) spec.sampling = { rate, delay: values.delay_periods / rate };
+  spec.followers[0].c_model = values.c_model;
+  return spec;
+}
+
+/** |P_f - P_d| of a follower of an engine result, as numpy's norm over axis 1. */
+export function positionError(robot) {
+  const fx = robot.front_x, fy = robot.front_y, dx = robot.desired_x, dy = robot.desired_y;
+  const out = new Float64Array(fx.length);
+  for (let i = 0; i < fx.length; i++) {
+    const a = fx[i] - dx[i], b = fy[i] - dy[i];
+    out[i] = Math.sqrt(a * a + b * b);
+  }
+  return out;
+}
+
+/** montecarlo.energy: the integral of v^2 + (b omega)^2 (m^2/s). */
+export function energy(t, v, w, halfTrack = HALF_TRACK) {
+  if (t.length < 2) return 0.0;
+  return trapezoidOf((i) => v[i] * v[i] + (halfTrack * w[i]) * (halfTrack * w[i]), t);
+}
+
+/** The realism explorer's three numbers of one follower: ITAE_position, tv_omega, energy. */
+export function realismMetrics(result, name) {
+  const r = result.robots[name];
+  const pos = positionError(r);
+  return { ITAE_position: performanceIndices(result.t, pos).ITAE,
+           tv_omega: chattering(result.t, r.omega, 0.0).total_variation,
+           energy: energy(result.t, r.v, r.omega), position_error: pos };
+}
+
+/**
+ * Run the realism explorer: {spec, result (or the valid part of a stopped run), message,
+ * metrics (null when fewer than two samples)}.
+ */
+export function realismRun(bases, values) {
+  const spec = realismSpec(bases, values);
+  let result, message = "";
+  try {
+    result = simulate(spec, { metrics: false });
+  } catch (err) {
+    if (err && err.kind === "diverged" && err.partial) {
+      result = err.partial;
+      message = err.message;
+    } else {
+      throw err;
+    }
+  }
+  const name = spec.followers[0].name;
+  const metrics = result.t.length > 1 ? realismMetrics(result, name) : null;
+  return { spec, result, message, metrics, name };
+}

@@ -1,0 +1,92 @@
+"""The scenarios of chapter 5's explorers as their live twins on the static book build them.
+
+The book's pages run each explorer's scenario in the reader's browser
+(``book/_static/live/explorers.mjs``). The browser builds the scenario from the slider
+values with the rule written here, and ``tests/test_live_twins.py`` checks under Node that
+both builders give the same scenario for every control end and choice.
+
+* :func:`realism_controls` / :func:`realism_dict` -- section 5.1's panel
+  (:func:`formation_lib.studies.explore.explore_realism`): the 4.5.1 follower alone with
+  actuator limits, a turn-rate bias, sampled-data control with a delay, and a model ``c``.
+  Measurement noise is not in the twin: its draws come from numpy's generator, which the
+  browser engine does not reproduce (the Jupyter panel has it).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import ParameterError
+from ..interactive.params import Control, _slider
+from . import explore
+
+__all__ = ["REALISM_RATES", "realism_bases", "realism_controls", "realism_dict"]
+
+#: The controller rates of the realism explorer (Hz; 0: continuous).
+REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
+_CONTROLLERS = ("ISM", "PID", "BS")
+
+
+def realism_controls() -> tuple[Control, ...]:
+    """The realism explorer's controls, as the notebook's ipywidgets panel has them.
+
+    Keys ``controller`` (choice), ``v_max`` (m/s), ``omega_max`` (rad/s), ``rate_hz``
+    (choice of :data:`REALISM_RATES` as strings, ``"0"``: continuous), ``delay_periods``
+    (whole sampling periods), ``omega_bias`` (rad/s) and ``c_model`` (m); every slider's
+    ends are valid (:data:`formation_lib.interactive.params.VALID_RANGES`).
+    """
+    g = "realism"
+    return (Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS,
+                    group=g),
+            _slider("v_max", "v_max", 3.0, 0.6, 5.0, 0.1, "m/s", g),
+            _slider("omega_max", "ω_max", 20.0, 1.0, 60.0, 1.0, "rad/s", g),
+            Control("rate_hz", "rate (Hz; 0: continuous)", "choice", "0",
+                    options=tuple(str(r) for r in REALISM_RATES), group=g),
+            _slider("delay_periods", "delay (periods)", 0.0, 0.0, 3.0, 1.0, "", g),
+            _slider("omega_bias", "ω bias", 0.0, -2.0, 2.0, 0.1, "rad/s", g),
+            _slider("c_model", "c_model", 0.1, 0.02, 0.3, 0.01, "m", g))
+
+
+def realism_bases() -> dict[str, dict]:
+    """``{controller: scenario dictionary}``: the 4.5.1 run with that follower alone."""
+    return {name: explore.alone(name).to_dict() for name in _CONTROLLERS}
+
+
+def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float = 20.0,
+                 rate_hz: int | str = 0, delay_periods: float = 0, omega_bias: float = 0.0,
+                 c_model: float = 0.1) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies.explore.explore_realism` without noise.
+
+    Parameters
+    ----------
+    controller : {"ISM", "PID", "BS"}
+    v_max, omega_max : float
+        Actuator limits (m/s, rad/s), > 0.
+    rate_hz : int or str
+        Controller rate (Hz), one of :data:`REALISM_RATES`; 0: continuous.
+    delay_periods : float
+        Measurement delay in whole sampling periods (ignored in continuous time).
+    omega_bias : float
+        Constant turn-rate disturbance (rad/s); 0: none.
+    c_model : float
+        The ``c`` the controller believes (m), > 0.
+
+    Returns
+    -------
+    dict
+        The scenario as :meth:`formation_lib.Scenario.to_dict` gives it (validated).
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    rate = int(rate_hz)
+    if rate not in REALISM_RATES:
+        raise ParameterError(f"rate_hz must be one of {REALISM_RATES}, got {rate_hz!r}")
+    top: dict[str, Any] = {"limits": {"v_max": float(v_max), "omega_max": float(omega_max)}}
+    if omega_bias:
+        top["disturbance"] = {"omega_bias": float(omega_bias)}
+    if rate:
+        top["sampling"] = {"rate": float(rate), "delay": delay_periods / rate}
+    sc = explore.alone(controller).replace(**top).with_follower(controller,
+                                                                 c_model=float(c_model))
+    return sc.to_dict()
