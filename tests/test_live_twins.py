@@ -84,7 +84,8 @@ def realism_settings() -> list[dict]:
 def test_realism_twin_agrees_with_python(tmp_path):
     bases = lt.realism_bases()
     settings = realism_settings()
-    cases = [{"id": str(i), "bases": bases, "values": v} for i, v in enumerate(settings)]
+    cases = [{"id": str(i), "bases": bases, "values": v, "half_track": lt.HALF_TRACK}
+             for i, v in enumerate(settings)]
     got = _node(cases, tmp_path)
     problems, exact = [], 0
     for c in cases:

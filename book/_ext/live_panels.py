@@ -54,7 +54,7 @@ PANEL_JS = "live/panel.mjs"
 PANEL_CSS = "live/panel.css"
 #: uPlot's own stylesheet (vendored with it by tools/vendor_assets.py).
 UPLOT_CSS = "vendor/uplot/uPlot.min.css"
-WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled")
+WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled", "realism")
 
 
 def _attr(value: Any) -> str:
@@ -134,15 +134,19 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
     from formation_lib.interactive import widgets as fg
+    from formation_lib.studies import live_twins as lt
     from formation_lib.studies import sliding_demos as sd
 
     make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
-            "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls}
+            "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls,
+            "realism": lt.realism_controls}
     controls = make[widget](**(values or {}))
     model = {"widget": widget, "controls": [_control_dict(c) for c in controls]}
     if widget == "ism-sampled":
         # the scenario the run starts from; the page sets only epsilon and the rate
         model["spec"] = sd.ism_sampled_spec()
+    if widget == "realism":
+        model.update(lt.realism_model())
     return (f'<div class="fl-live-widget" data-widget="{_attr(widget)}" '
             f'data-model="{_attr(model)}"><p class="fl-live-loading">Live widget: it runs in '
             "your browser; it needs JavaScript and a page served over http.</p></div>")

@@ -19,12 +19,17 @@ from typing import Any
 from ..errors import ParameterError
 from ..interactive.params import Control, _slider
 from . import explore
+from . import montecarlo as mc
 
-__all__ = ["REALISM_RATES", "realism_bases", "realism_controls", "realism_dict"]
+__all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "realism_dict",
+           "realism_model"]
 
 #: The controller rates of the realism explorer (Hz; 0: continuous).
 REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
 _CONTROLLERS = ("ISM", "PID", "BS")
+#: The energy metric's ``b`` (m): half of :data:`~formation_lib.studies.montecarlo.ROBOT_LIMITS`'
+#: track, as :func:`~formation_lib.studies.montecarlo.result_metrics` takes by default.
+HALF_TRACK: float = 0.5 * mc.ROBOT_LIMITS["track"]
 
 
 def realism_controls() -> tuple[Control, ...]:
@@ -90,3 +95,9 @@ def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float =
     sc = explore.alone(controller).replace(**top).with_follower(controller,
                                                                  c_model=float(c_model))
     return sc.to_dict()
+
+
+def realism_model() -> dict[str, Any]:
+    """What the realism twin's page carries (``data-model``), besides its controls:
+    ``{"bases": realism_bases(), "half_track": HALF_TRACK}``."""
+    return {"bases": realism_bases(), "half_track": HALF_TRACK}

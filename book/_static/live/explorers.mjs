@@ -6,8 +6,6 @@
 import { simulate } from "./engine/index.mjs";
 import { chattering, performanceIndices, trapezoidOf } from "./engine/metrics.mjs";
 
-/** Half the track of montecarlo.ROBOT_LIMITS (m): the energy metric's b. */
-export const HALF_TRACK = 0.5 * 0.16;
 
 /**
  * live_twins.realism_dict without Python: `bases` is {controller: scenario} (realism_bases,
@@ -39,25 +37,28 @@ export function positionError(robot) {
 }
 
 /** montecarlo.energy: the integral of v^2 + (b omega)^2 (m^2/s). */
-export function energy(t, v, w, halfTrack = HALF_TRACK) {
+export function energy(t, v, w, halfTrack) {
   if (t.length < 2) return 0.0;
   return trapezoidOf((i) => v[i] * v[i] + (halfTrack * w[i]) * (halfTrack * w[i]), t);
 }
 
-/** The realism explorer's three numbers of one follower: ITAE_position, tv_omega, energy. */
-export function realismMetrics(result, name) {
+/**
+ * The realism explorer's three numbers of one follower: ITAE_position, tv_omega, energy
+ * (halfTrack: the energy's b, half of montecarlo.ROBOT_LIMITS' track, from the page's model).
+ */
+export function realismMetrics(result, name, halfTrack) {
   const r = result.robots[name];
   const pos = positionError(r);
   return { ITAE_position: performanceIndices(result.t, pos).ITAE,
            tv_omega: chattering(result.t, r.omega, 0.0).total_variation,
-           energy: energy(result.t, r.v, r.omega), position_error: pos };
+           energy: energy(result.t, r.v, r.omega, halfTrack), position_error: pos };
 }
 
 /**
  * Run the realism explorer: {spec, result (or the valid part of a stopped run), message,
  * metrics (null when fewer than two samples)}.
  */
-export function realismRun(bases, values) {
+export function realismRun(bases, values, halfTrack) {
   const spec = realismSpec(bases, values);
   let result, message = "";
   try {
@@ -71,6 +72,6 @@ export function realismRun(bases, values) {
     }
   }
   const name = spec.followers[0].name;
-  const metrics = result.t.length > 1 ? realismMetrics(result, name) : null;
+  const metrics = result.t.length > 1 ? realismMetrics(result, name, halfTrack) : null;
   return { spec, result, message, metrics, name };
 }

@@ -9,6 +9,7 @@
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { formatNumber, TAB } from "./common.mjs";
 import { simulateScalarSMC, ismSampledRun, layerRatio, layerRegime, signBand } from "./sliding.mjs";
+import { realismRun } from "./explorers.mjs";
 
 const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
                ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
@@ -82,9 +83,34 @@ const KINDS = {
   },
 };
 
+KINDS.realism = {
+  legend: "the 4.5.1 follower with limits, a turn-rate bias, sampling and delay, a model c "
+          + "(measurement noise: in Jupyter only, its draws are numpy's)",
+  charts: [["|P_f − P_d| (m)", "position error |P_f − P_d| (log scale)"], ["ω (rad/s)", "angular velocity ω"]],
+  log: [true, false],
+  readout: (c, v) => v.toFixed(decimals(c.step)),
+  compute(values, model) {
+    const run = realismRun(model.bases, values, model.half_track);
+    const out = { values: { ...values }, spec: run.spec, quantities: {} };
+    if (run.metrics) {
+      const { ITAE_position, tv_omega, energy } = run.metrics;
+      out.quantities = { ITAE_position, tv_omega, energy };
+    }
+    const r = run.result.robots[run.name];
+    const floor = run.metrics ? run.metrics.position_error.map((e) => Math.max(e, 1e-6)) : [];
+    out.series = [[run.result.t, floor], [run.result.t, r.omega]];
+    out.ok = !run.message;
+    const m = run.metrics;
+    const line = m ? `ITAE = ${m.ITAE_position.toFixed(3)} m s², TV(ω) = ${m.tv_omega.toFixed(1)} rad/s, `
+                     + `energy = ${m.energy.toFixed(2)} m²/s` : "";
+    out.line = run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line;
+    return out;
+  },
+};
+
 export const STUDY_WIDGETS = Object.keys(KINDS);
 
-function chart(box, ylabel, title, n) {
+function chart(box, ylabel, title, n, log = false) {
   const width = Math.max(240, Math.min(520, box.clientWidth || 480));
   const dash = [[], [6, 4]];
   const series = [{}, ...Array.from({ length: n }, (_, i) => ({
@@ -92,7 +118,7 @@ function chart(box, ylabel, title, n) {
   }))];
   const u = new uPlot({ width, height: Math.round(width * 0.5), title, legend: { show: false },
                         cursor: { drag: { x: false, y: false }, points: { show: false } },
-                        scales: { x: { time: false } },
+                        scales: { x: { time: false }, ...(log ? { y: { distr: 3 } } : {}) },
                         axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 52 }],
                         series },
                       [[], ...Array.from({ length: n }, () => [])], box);
@@ -155,7 +181,8 @@ export function mountStudy(root) {
       out = { ok: false, series: null, values: { ...values }, quantities: {},
               line: `cannot run: ${err.message}` };
     }
-    charts ??= kind.charts.map(([ylabel, title], i) => chart(boxes[i], ylabel, title, i === 1 && model.widget === "ism-sampled" ? 2 : 1));
+    charts ??= kind.charts.map(([ylabel, title], i) => chart(boxes[i], ylabel, title,
+      i === 1 && model.widget === "ism-sampled" ? 2 : 1, kind.log?.[i] ?? false));
     charts.forEach((u, i) => {
       const data = out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])];
       u.setData(data);
@@ -170,6 +197,7 @@ export function mountStudy(root) {
                                  text: typeof v === "string" ? v : formatNumber(ok ? v : null, 4) }));
     }
     root.dataset.values = JSON.stringify(out.values);
+    if (out.spec) root.dataset.spec = JSON.stringify(out.spec);
     root.dataset.state = out.ok ? "ok" : "error";
     renders += 1;
     root.dataset.renders = String(renders);

@@ -200,7 +200,7 @@ function drawGeometry(state) {
 
 // ---------------------------------------------------------------- mounting
 
-const STUDIES = new Set(["scalar-smc", "ism-sampled"]);
+const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism"]);
 
 export function mountWidget(root) {
   if (root.flLive) return;
