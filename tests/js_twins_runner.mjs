@@ -3,14 +3,23 @@
 //
 //   node tests/js_twins_runner.mjs CASES.json OUT.json
 //
-// A case is {id, bases, values, half_track}; OUT.json gets, per case, {id, spec, message, metrics}
-// (metrics without the signals) or {id, error}.
+// A case is {id, kind: "realism", bases, values, half_track} or {id, kind: "safety", bases,
+// limits, values}; OUT.json gets, per case, {id, spec, message, ...numbers} (safety: each
+// follower's commands v and omega, base64 little-endian Float64) or {id, error}.
 import fs from "node:fs";
-import { realismRun } from "../book/_static/live/explorers.mjs";
+import { realismRun, safetyRun } from "../book/_static/live/explorers.mjs";
 
+const b64 = (a) => Buffer.from(Float64Array.from(a).buffer).toString("base64");
 const [, , input, output] = process.argv;
 const out = JSON.parse(fs.readFileSync(input, "utf8")).map((c) => {
   try {
+    if (c.kind === "safety") {
+      const r = safetyRun(c.bases, c.limits, c.values);
+      const commands = Object.fromEntries(r.result.followers.map((n) =>
+        [n, { v: b64(r.result.robots[n].v), omega: b64(r.result.robots[n].omega) }]));
+      return { id: c.id, spec: r.spec, message: r.message, closest: r.closest, commands,
+               samples: r.result.t.length };
+    }
     const r = realismRun(c.bases, c.values, c.half_track);
     const m = r.metrics && { ITAE_position: r.metrics.ITAE_position, tv_omega: r.metrics.tv_omega,
                              energy: r.metrics.energy };

@@ -84,7 +84,8 @@ def realism_settings() -> list[dict]:
 def test_realism_twin_agrees_with_python(tmp_path):
     bases = lt.realism_bases()
     settings = realism_settings()
-    cases = [{"id": str(i), "bases": bases, "values": v, "half_track": lt.HALF_TRACK}
+    cases = [{"id": str(i), "kind": "realism", "bases": bases, "values": v,
+              "half_track": lt.HALF_TRACK}
              for i, v in enumerate(settings)]
     got = _node(cases, tmp_path)
     problems, exact = [], 0
@@ -124,3 +125,85 @@ def test_realism_twin_agrees_with_python(tmp_path):
 def test_every_realism_control_end_is_valid():
     for v in realism_settings():
         scenario_from_dict(lt.realism_dict(**v))
+
+
+def safety_settings() -> list[dict]:
+    controls = lt.safety_controls()
+    own = {c.key: c.value for c in controls}
+    out = []
+    for c in controls:
+        if c.kind == "float":
+            ends = (c.min, c.max)
+        elif c.kind == "bool":
+            ends = (not c.value,)
+        else:
+            ends = [o for o in c.options if o != c.value]
+        for x in ends:
+            for ctrl in ("ISM", "PID", "BS"):
+                out.append({**own, "controller": ctrl, c.key: x, "duration": 4.0}
+                           if c.key != "duration" else {**own, "controller": ctrl, c.key: x})
+    return out
+
+
+def _safety_python(values: dict) -> dict:
+    return lt.safety_dict(**{k: v for k, v in values.items() if k != "log10_alpha"},
+                          alpha=10.0 ** values["log10_alpha"])
+
+
+def python_safety(spec: dict):
+    """(result or valid part, message) of ``spec`` in Python."""
+    try:
+        return fl.simulate(scenario_from_dict(spec)), ""
+    except SimulationDiverged as exc:
+        return exc.partial, str(exc)
+
+
+def test_safety_twin_agrees_with_python(tmp_path):
+    """Same scenario; the same filtered commands (every follower's v and omega, sample by
+    sample, 1e-9 * max(1, |python|)) and closest approach (1e-9 relative) where Python's
+    own run moves less than that when the followers start 1e-15 m off; the same outcome."""
+    import base64
+
+    import numpy as np
+
+    model = lt.safety_model()
+    settings = safety_settings()
+    cases = [{"id": str(i), "kind": "safety", "bases": model["bases"],
+              "limits": model["limits"], "values": v} for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact = [], 0
+    for c in cases:
+        js = got[c["id"]]
+        where = json.dumps(c["values"])
+        assert "error" not in js, f"{where}: the twin refuses it: {js['error']}"
+        want_spec = _safety_python(c["values"])
+        if scenario_from_dict(js["spec"]).to_dict() != want_spec:
+            problems.append(f"{where}: the twin builds another scenario")
+            continue
+        r, msg = python_safety(want_spec)
+        if bool(msg) != bool(js["message"]):
+            problems.append(f"{where}: Python {msg or 'completes'}; twin "
+                            f"{js['message'] or 'completes'}")
+            continue
+        probe_spec = json.loads(json.dumps(want_spec))
+        for f in probe_spec["followers"]:
+            f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+        moved, _ = python_safety(probe_spec)
+        steady = moved is not None and len(moved.t) == len(r.t) and bool(
+            np.all(np.abs(moved.inputs[:, 1:] - r.inputs[:, 1:])
+                   <= 0.1 * TOL * np.maximum(1.0, np.abs(r.inputs[:, 1:]))))
+        if not steady:
+            continue
+        exact += 1
+        for j, name in enumerate(r.followers):
+            for k, sig in enumerate(("v", "omega")):
+                got_sig = np.frombuffer(base64.b64decode(js["commands"][name][sig]), "<f8")
+                want = r.inputs[:, j + 1, k]
+                if got_sig.shape != want.shape or np.any(
+                        np.abs(got_sig - want) > TOL * np.maximum(1.0, np.abs(want))):
+                    problems.append(f"{where}: {name}'s filtered {sig} differs from Python's")
+        closest = float(np.min(r.min_distance))
+        if not math.isclose(js["closest"], closest, rel_tol=TOL):
+            problems.append(f"{where}: closest approach {js['closest']} vs {closest}")
+    assert exact >= 0.6 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])

@@ -248,6 +248,9 @@ VALID_RANGES: dict[str, ValidRange] = {
     # chapter 5's realism explorer: limits (> 0), sampling delay in periods, bias, c_model
     "v_max": _POSITIVE, "omega_max": _POSITIVE, "delay_periods": _NONNEGATIVE,
     "omega_bias": _FINITE, "c_model": _POSITIVE,
+    # chapter 5's safety explorer: the filter's distance (> 0), its rate on a log scale
+    # (alpha = 10 ** log10_alpha > 0 for any value), the run's duration
+    "d_safe": _POSITIVE, "log10_alpha": _FINITE, "duration": _POSITIVE,
 }
 
 

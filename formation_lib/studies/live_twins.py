@@ -10,6 +10,9 @@ both builders give the same scenario for every control end and choice.
   actuator limits, a turn-rate bias, sampled-data control with a delay, and a model ``c``.
   Measurement noise is not in the twin: its draws come from numpy's generator, which the
   browser engine does not reproduce (the Jupyter panel has it).
+* :func:`safety_controls` / :func:`safety_dict` -- section 5.3's panel
+  (:func:`formation_lib.studies.explore.explore_safety`): the thesis' line formation from
+  the reversed start, with or without the safety filter, limits and sampling.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from . import explore
 from . import montecarlo as mc
 
 __all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "realism_dict",
-           "realism_model"]
+           "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model"]
 
 #: The controller rates of the realism explorer (Hz; 0: continuous).
 REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
@@ -101,3 +104,73 @@ def realism_model() -> dict[str, Any]:
     """What the realism twin's page carries (``data-model``), besides its controls:
     ``{"bases": realism_bases(), "half_track": HALF_TRACK}``."""
     return {"bases": realism_bases(), "half_track": HALF_TRACK}
+
+
+#: The controller rates of the safety explorer (Hz; 0: continuous).
+SAFETY_RATES: tuple[int, ...] = (0, 100, 50, 20)
+
+
+def safety_controls() -> tuple[Control, ...]:
+    """The safety explorer's controls, as the notebook's ipywidgets panel has them.
+
+    Keys ``controller`` (choice), ``filtered`` and ``limits`` (checkboxes: the safety
+    filter, :data:`~formation_lib.studies.explore.LIMITS`), ``d_safe`` (m), ``log10_alpha``
+    (the barrier rate is ``10 ** log10_alpha`` 1/s; 0.7 to start, ``alpha`` = 5.01 1/s),
+    ``rate_hz`` (choice of
+    :data:`SAFETY_RATES` as strings) and ``duration`` (s).
+    """
+    g = "safety"
+    return (Control("controller", "controller", "choice", "BS", options=_CONTROLLERS, group=g),
+            Control("filtered", "safety filter", "bool", True, group=g),
+            _slider("d_safe", "d_safe", 0.3, 0.05, 0.45, 0.05, "m", g),
+            # 0.7, on the slider's grid (the notebook's FloatLogSlider starts at alpha = 5)
+            _slider("log10_alpha", "log₁₀ α (1/s)", 0.7, -0.5, 2.0, 0.1, "", g),
+            Control("limits", "robot limits", "bool", False, group=g),
+            Control("rate_hz", "rate (Hz; 0: continuous)", "choice", "0",
+                    options=tuple(str(r) for r in SAFETY_RATES), group=g),
+            _slider("duration", "duration", 10.0, 2.0, 30.0, 1.0, "s", g))
+
+
+def safety_dict(controller: str = "BS", filtered: bool = True, d_safe: float = 0.3,
+                alpha: float = 5.0, limits: bool = False, rate_hz: int | str = 0,
+                duration: float = 10.0) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies.explore.explore_safety`.
+
+    Parameters
+    ----------
+    controller : {"ISM", "PID", "BS"}
+    filtered : bool
+        With the safety filter (``d_safe`` m, barrier rate ``alpha`` 1/s, both > 0).
+    limits : bool
+        With :data:`~formation_lib.studies.explore.LIMITS`.
+    rate_hz : int or str
+        Controller rate (Hz), one of :data:`SAFETY_RATES`; 0: continuous.
+    duration : float
+        Simulated time (s), > 0.
+
+    Returns
+    -------
+    dict
+        The scenario as :meth:`formation_lib.Scenario.to_dict` gives it (validated).
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    rate = int(rate_hz)
+    if rate not in SAFETY_RATES:
+        raise ParameterError(f"rate_hz must be one of {SAFETY_RATES}, got {rate_hz!r}")
+    top: dict[str, Any] = {"duration": float(duration)}
+    if filtered:
+        top["safety"] = {"d_safe": float(d_safe), "alpha": float(alpha)}
+    if limits:
+        top.update(explore.LIMITS)
+    if rate:
+        top["sampling"] = {"rate": float(rate)}
+    return explore.reversed_start(controller, **top).to_dict()
+
+
+def safety_model() -> dict[str, Any]:
+    """What the safety twin's page carries besides its controls: ``{"bases": {controller:
+    the reversed start's scenario}, "limits": LIMITS' limits}``."""
+    return {"bases": {c: explore.reversed_start(c).to_dict() for c in _CONTROLLERS},
+            "limits": dict(explore.LIMITS["limits"])}

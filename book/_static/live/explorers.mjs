@@ -75,3 +75,55 @@ export function realismRun(bases, values, halfTrack) {
   const metrics = result.t.length > 1 ? realismMetrics(result, name, halfTrack) : null;
   return { spec, result, message, metrics, name };
 }
+
+/**
+ * live_twins.safety_dict without Python: `bases` {controller: the reversed start},
+ * `limits` LIMITS' limits (both from the page's model), values the controls' values
+ * (alpha = 10 ** log10_alpha).
+ */
+export function safetySpec(bases, limits, values) {
+  const base = bases[values.controller];
+  if (!base) throw new RangeError(`controller must be one of ${Object.keys(bases).join(", ")}, got ${values.controller}`);
+  const spec = structuredClone(base);
+  const rate = Number.parseInt(values.rate_hz, 10);
+  spec.duration = values.duration;
+  delete spec.safety;
+  if (values.filtered) spec.safety = { d_safe: values.d_safe, alpha: 10 ** values.log10_alpha };
+  if (values.limits) spec.limits = { ...limits };
+  else delete spec.limits;
+  delete spec.sampling;
+  if (rate) spec.sampling = { rate };
+  return spec;
+}
+
+/**
+ * Run the safety explorer: {spec, result (or the valid part of a stopped run), message,
+ * closest (the closest approach of any two front points, m), closestOverTime,
+ * positionErrors ({follower: |P_f - P_d|})}.
+ */
+export function safetyRun(bases, limits, values) {
+  const spec = safetySpec(bases, limits, values);
+  let result, message = "";
+  try {
+    result = simulate(spec, { metrics: false });
+  } catch (err) {
+    if (err && err.kind === "diverged" && err.partial) {
+      result = err.partial;
+      message = err.message;
+    } else {
+      throw err;
+    }
+  }
+  const n = result.t.length;
+  const over = new Float64Array(n).fill(Infinity);
+  const errors = {};
+  for (const name of result.followers) {
+    const r = result.robots[name];
+    for (let i = 0; i < n; i++) over[i] = Math.min(over[i], r.min_distance[i]);
+    errors[name] = positionError(r);
+  }
+  let closest = Infinity;
+  for (let i = 0; i < n; i++) closest = Math.min(closest, over[i]);
+  return { spec, result, message, closest: n ? closest : null, closestOverTime: over,
+           positionErrors: errors };
+}

@@ -1,0 +1,110 @@
+"""Chapter 5's explorer twins on the built book, in Chromium (issue 22, item 2).
+
+Section 5.1's realism explorer: every slider to both ends (keyboard Home and End), every
+choice taken. After each move the widget redrew, its numbers changed, and they equal
+``formation_lib``'s on the scenario the page reports in ``data-spec``
+(``montecarlo.result_metrics``, as tests/test_live_twins.py compares them under Node: 1e-9
+relative where Python's own result moves less than 1e-10 when the start moves by 1e-15 m,
+else 100 times that movement); a run Python stops is one the page reports as stopped; the
+scenario is the one ``live_twins.realism_dict`` builds for the page's ``data-values``. No
+console error, no request off the machine.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import pytest
+from browser_support import ROOT
+
+from formation_lib.scenario import scenario_from_dict
+from formation_lib.studies import live_twins as lt
+
+sys.path.insert(0, str(ROOT / "tests"))
+from test_live_twins import KEYS, PROBE, TOL, python_metrics  # noqa: E402
+
+sys.path.pop(0)
+
+PAGE = "notebooks/ch5-1-realism.html"
+
+
+def _quantities(w) -> dict:
+    return {q.get_attribute("data-quantity"): json.loads(q.get_attribute("data-value"))
+            for q in w.locator("[data-quantity]").all()}
+
+
+def _check(w, where: str) -> None:
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    assert scenario_from_dict(spec).to_dict() == lt.realism_dict(**values), \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    py, msg = python_metrics(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    q = _quantities(w)
+    if py is None:
+        assert not q, where
+        return
+    probe = json.loads(json.dumps(spec))
+    pose = probe["followers"][0]["pose"]
+    probe["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
+    moved, _ = python_metrics(probe)
+    for k in KEYS:
+        spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]), 1e-300)
+        tol = TOL if spread < 0.1 * TOL else 100 * spread
+        assert math.isclose(q[k], py[k], rel_tol=tol, abs_tol=1e-12), \
+            f"{where}: {k} shown {q[k]!r}, Python {py[k]!r} (tolerance {tol:.2g})"
+
+
+def _wait(page, w, after: int, what: str) -> None:
+    try:
+        page.wait_for_function(f"(el) => Number(el.dataset.renders || 0) > {after} "
+                               "&& el.flLive.idle()", arg=w.element_handle(), timeout=60_000)
+    except Exception as exc:  # playwright TimeoutError
+        raise AssertionError(f"no redraw within 60 s after {what}") from exc
+
+
+def test_realism_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + PAGE, wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=realism]")
+    assert w.count() == 1, f"{PAGE}: no realism widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check(w, "initial")
+    model = json.loads(w.get_attribute("data-model"))
+    moves = 0
+    for c in model["controls"]:
+        control = w.locator(f"[name='{c['key']}']")
+        control.scroll_into_view_if_needed()
+        if c["kind"] == "float":
+            box = control.bounding_box()
+            assert box["height"] >= 44, f"{c['key']}: {box['height']} px tall"
+            targets = [(k, x) for k, x in (("Home", c["min"]), ("End", c["max"]))
+                       if x != c["value"]]
+        else:
+            targets = [(o, None) for o in c["options"] if o != c["value"]]
+        for key, want in targets + [(None, None)]:
+            n = int(w.get_attribute("data-renders"))
+            before = _quantities(w), w.get_attribute("data-spec")
+            if key is None:
+                page.evaluate("([el, k, v]) => el.flLive.set(k, v)",
+                              [w.element_handle(), c["key"], c["value"]])
+            elif c["kind"] == "float":
+                control.focus()
+                page.keyboard.press(key)
+                assert float(control.input_value()) == pytest.approx(want)
+            else:
+                control.select_option(key)
+            where = f"{c['key']} -> {key or c['value']}"
+            _wait(page, w, n, where)
+            if key is not None:
+                moves += 1
+                if w.get_attribute("data-spec") != before[1]:
+                    assert _quantities(w) != before[0], f"{where}: the numbers did not change"
+            _check(w, where)
+    assert moves >= 12, moves
+    assert not probe.problems(), probe.problems()
