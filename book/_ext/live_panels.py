@@ -54,7 +54,8 @@ PANEL_JS = "live/panel.mjs"
 PANEL_CSS = "live/panel.css"
 #: uPlot's own stylesheet (vendored with it by tools/vendor_assets.py).
 UPLOT_CSS = "vendor/uplot/uPlot.min.css"
-WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled", "realism")
+WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled", "realism",
+           "safety")
 
 
 def _attr(value: Any) -> str:
@@ -139,7 +140,7 @@ def widget_html(widget: str, values: dict | None = None) -> str:
 
     make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
             "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls,
-            "realism": lt.realism_controls}
+            "realism": lt.realism_controls, "safety": lt.safety_controls}
     controls = make[widget](**(values or {}))
     model = {"widget": widget, "controls": [_control_dict(c) for c in controls]}
     if widget == "ism-sampled":
@@ -147,6 +148,8 @@ def widget_html(widget: str, values: dict | None = None) -> str:
         model["spec"] = sd.ism_sampled_spec()
     if widget == "realism":
         model.update(lt.realism_model())
+    if widget == "safety":
+        model.update(lt.safety_model())
     return (f'<div class="fl-live-widget" data-widget="{_attr(widget)}" '
             f'data-model="{_attr(model)}"><p class="fl-live-loading">Live widget: it runs in '
             "your browser; it needs JavaScript and a page served over http.</p></div>")

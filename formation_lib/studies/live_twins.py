@@ -120,7 +120,8 @@ def safety_controls() -> tuple[Control, ...]:
     :data:`SAFETY_RATES` as strings) and ``duration`` (s).
     """
     g = "safety"
-    return (Control("controller", "controller", "choice", "BS", options=_CONTROLLERS, group=g),
+    # the notebook's dropdown starts at its first option, ISM
+    return (Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS, group=g),
             Control("filtered", "safety filter", "bool", True, group=g),
             _slider("d_safe", "d_safe", 0.3, 0.05, 0.45, 0.05, "m", g),
             # 0.7, on the slider's grid (the notebook's FloatLogSlider starts at alpha = 5)

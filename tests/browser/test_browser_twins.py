@@ -1,12 +1,13 @@
 """Chapter 5's explorer twins on the built book, in Chromium (issue 22, item 2).
 
-Section 5.1's realism explorer: every slider to both ends (keyboard Home and End), every
-choice taken. After each move the widget redrew, its numbers changed, and they equal
-``formation_lib``'s on the scenario the page reports in ``data-spec``
-(``montecarlo.result_metrics``, as tests/test_live_twins.py compares them under Node: 1e-9
+Section 5.1's realism and section 5.3's safety explorers: every slider to both ends
+(keyboard Home and End), every choice and checkbox state taken. After each move the
+widget redrew, its numbers changed, and they equal ``formation_lib``'s on the scenario
+the page reports in ``data-spec`` (``montecarlo.result_metrics``, as tests/test_live_twins.py compares them under Node: 1e-9
 relative where Python's own result moves less than 1e-10 when the start moves by 1e-15 m,
 else 100 times that movement); a run Python stops is one the page reports as stopped; the
-scenario is the one ``live_twins.realism_dict`` builds for the page's ``data-values``. No
+scenario is the one ``live_twins.realism_dict`` builds for the page's ``data-values``;
+the safety explorer's closest approach equals Python's likewise. No
 console error, no request off the machine.
 """
 
@@ -75,6 +76,38 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
     page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
                            arg=w.element_handle(), timeout=60_000)
     _check(w, "initial")
+    exercise(page, w, _check, 12)
+    assert not probe.problems(), probe.problems()
+
+
+def _check_safety(w, where: str) -> None:
+    import numpy as np
+    from test_live_twins import _safety_python, python_safety
+
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    assert values["alpha"] == 10.0 ** values["log10_alpha"]
+    want = _safety_python({k: v for k, v in values.items() if k != "alpha"})
+    assert scenario_from_dict(spec).to_dict() == want, \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    r, msg = python_safety(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    q = _quantities(w)
+    probe = json.loads(json.dumps(spec))
+    for f in probe["followers"]:
+        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+    moved, _ = python_safety(probe)
+    closest = float(np.min(r.min_distance))
+    spread = math.inf if moved is None else abs(float(np.min(moved.min_distance)) - closest)
+    tol = max(TOL * closest, 100 * spread)
+    assert abs(q["closest"] - closest) <= tol, \
+        f"{where}: closest approach shown {q['closest']!r}, Python {closest!r}"
+
+
+def exercise(page, w, check, min_moves: int) -> None:
+    """Every control of widget ``w`` to its ends (each choice, each checkbox state), and
+    back to its own value, each move checked by ``check``."""
     model = json.loads(w.get_attribute("data-model"))
     moves = 0
     for c in model["controls"]:
@@ -85,6 +118,8 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
             assert box["height"] >= 44, f"{c['key']}: {box['height']} px tall"
             targets = [(k, x) for k, x in (("Home", c["min"]), ("End", c["max"]))
                        if x != c["value"]]
+        elif c["kind"] == "bool":
+            targets = [("click", None)]
         else:
             targets = [(o, None) for o in c["options"] if o != c["value"]]
         for key, want in targets + [(None, None)]:
@@ -97,6 +132,8 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
                 control.focus()
                 page.keyboard.press(key)
                 assert float(control.input_value()) == pytest.approx(want)
+            elif c["kind"] == "bool":
+                control.click()
             else:
                 control.select_option(key)
             where = f"{c['key']} -> {key or c['value']}"
@@ -105,6 +142,18 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
                 moves += 1
                 if w.get_attribute("data-spec") != before[1]:
                     assert _quantities(w) != before[0], f"{where}: the numbers did not change"
-            _check(w, where)
-    assert moves >= 12, moves
+            check(w, where)
+    assert moves >= min_moves, moves
+
+
+def test_safety_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-3-safety.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=safety]")
+    assert w.count() == 1, "ch5-3: no safety widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check_safety(w, "initial")
+    exercise(page, w, _check_safety, 10)
     assert not probe.problems(), probe.problems()

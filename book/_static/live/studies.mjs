@@ -1,19 +1,21 @@
 // Live study widgets of the static book: chapter 3's two sliding-mode panels (scalar-smc,
-// ism-sampled). Their controls come from Python (data-model: formation_lib.studies.
-// sliding_demos.scalar_smc_controls / ism_sampled_controls); their numbers from
-// sliding.mjs, the port of sliding_demos that tests/test_sliding_live.py checks against
-// Python. The contract is that of the chapter-1/2 widgets (book/live-panels.md):
-// data-values holds the values of the run shown, each number shown carries
-// data-quantity=NAME and data-value (JSON, full precision, null when undefined), and each
-// redraw raises fl-live-render and increments data-renders.
+// ism-sampled) and chapter 5's explorer twins (realism, safety). Their controls come from
+// Python (data-model, written at build time by book/_ext/live_panels.py); their numbers
+// from study-compute.mjs (sliding.mjs, explorers.mjs and the engine), checked against
+// Python by tests/test_sliding_live.py and tests/test_live_twins.py. Each widget runs its
+// computation in its own Web Worker (study-worker.mjs), the newest values next, so a long
+// run never freezes the page. The contract (book/live-panels.md, "The widgets"):
+// data-values holds the values of the run shown, data-spec its scenario (explorers), each
+// number shown carries data-quantity=NAME and data-value (JSON, full precision, null when
+// undefined), and each redraw raises fl-live-render and increments data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { formatNumber, TAB } from "./common.mjs";
-import { simulateScalarSMC, ismSampledRun, layerRatio, layerRegime, signBand } from "./sliding.mjs";
-import { realismRun } from "./explorers.mjs";
 
 const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
                ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
                font: "11px sans-serif", labelFont: "11px sans-serif", labelSize: 16 };
+const CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"].map((k) => TAB[k]);
+const DASHES = [[], [6, 4], [2, 3], [8, 3, 2, 3], [1, 2]];
 
 function el(tag, attrs = {}, ...children) {
   const node = document.createElement(tag);
@@ -32,79 +34,34 @@ function decimals(step) {
   return 6;
 }
 
-/** The shown values of each kind of study: what to compute and how to draw it. */
+const fixed = (c, v) => v.toFixed(decimals(c.step));
+/** What each kind of widget shows: its legend, its two charts (y label, description, log). */
 const KINDS = {
   "scalar-smc": {
     legend: "sampled sliding-mode control of x'' = u + D sin 2t",
     charts: [["s (m/s)", "sliding variable s"], ["u (m/s²)", "control u"]],
-    readout: (c, v) => (c.key === "log10_rate" ? `${formatNumber(10 ** v, 3)} Hz` : v.toFixed(decimals(c.step))),
-    compute(values) {
-      const rate = 10 ** values.log10_rate;
-      const run = simulateScalarSMC({ k: values.k, epsilon: values.epsilon, rate,
-                                      disturbance: values.disturbance });
-      const q = values.epsilon > 0 ? layerRatio(values.k, values.epsilon, rate) : null;
-      const regime = layerRegime(values.k, values.epsilon, rate);
-      return {
-        series: [[run.t, run.s], [run.t, run.u]],
-        values: { ...values, rate },
-        quantities: { regime, layer_ratio: q, switches_per_second: run.switches_per_second,
-                      band: run.band, sign_band: signBand(values.k, values.disturbance, rate),
-                      reaching_time: run.reaching_time },
-        line: `predicted: ${regime}; switches per second ${run.switches_per_second.toFixed(1)}, `
-              + `max |s| (2nd half) ${run.band.toFixed(4)}`,
-        ok: true,
-      };
-    },
+    readout: (c, v) => (c.key === "log10_rate" ? `${formatNumber(10 ** v, 3)} Hz` : fixed(c, v)),
   },
   "ism-sampled": {
     legend: "the ISM follower of the thesis' §4.5.1 scenario, its controller sampled",
-    charts: [["ω_f (rad/s)", "follower angular velocity ω_f"], ["S", "sliding variables S_σ (solid), S_φ (dashed)"]],
-    readout: (c, v) => v.toFixed(decimals(c.step)),
-    compute(values, model) {
-      const rate = values.rate === "continuous" ? null : Number(values.rate);
-      const run = ismSampledRun(model.spec, values.epsilon, rate);
-      const q = values.epsilon > 0 ? layerRatio(model.spec.followers[0].controller.k, values.epsilon,
-                                                rate ?? 1 / model.spec.dt) : null;
-      const out = { values: { ...values, rate }, quantities: { regime: run.regime, layer_ratio: q } };
-      if (!run.result) {
-        return { ...out, series: null, ok: false, line: `the run stopped: ${run.message}` };
-      }
-      const name = run.spec.followers[0].name;
-      const r = run.result.robots[name];
-      Object.assign(out.quantities, { omega_reversals_per_second: run.omega_reversals_per_second,
-                                      S_band: run.S_band });
-      return {
-        ...out, ok: true,
-        series: [[run.result.t, r.omega], [run.result.t, r.internals.S_sigma, r.internals.S_phi]],
-        line: `predicted: ${run.regime}; omega reversals per second `
-              + `${run.omega_reversals_per_second.toFixed(1)}; max |S| after 2 s ${run.S_band.toFixed(4)}`,
-      };
-    },
+    charts: [["ω_f (rad/s)", "follower angular velocity ω_f"],
+             ["S", "sliding variables S_σ (solid), S_φ (dashed)"]],
+    readout: fixed,
   },
-};
-
-KINDS.realism = {
-  legend: "the 4.5.1 follower with limits, a turn-rate bias, sampling and delay, a model c "
-          + "(measurement noise: in Jupyter only, its draws are numpy's)",
-  charts: [["|P_f − P_d| (m)", "position error |P_f − P_d| (log scale)"], ["ω (rad/s)", "angular velocity ω"]],
-  log: [true, false],
-  readout: (c, v) => v.toFixed(decimals(c.step)),
-  compute(values, model) {
-    const run = realismRun(model.bases, values, model.half_track);
-    const out = { values: { ...values }, spec: run.spec, quantities: {} };
-    if (run.metrics) {
-      const { ITAE_position, tv_omega, energy } = run.metrics;
-      out.quantities = { ITAE_position, tv_omega, energy };
-    }
-    const r = run.result.robots[run.name];
-    const floor = run.metrics ? run.metrics.position_error.map((e) => Math.max(e, 1e-6)) : [];
-    out.series = [[run.result.t, floor], [run.result.t, r.omega]];
-    out.ok = !run.message;
-    const m = run.metrics;
-    const line = m ? `ITAE = ${m.ITAE_position.toFixed(3)} m s², TV(ω) = ${m.tv_omega.toFixed(1)} rad/s, `
-                     + `energy = ${m.energy.toFixed(2)} m²/s` : "";
-    out.line = run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line;
-    return out;
+  realism: {
+    legend: "the 4.5.1 follower with limits, a turn-rate bias, sampling and delay, a model c "
+            + "(measurement noise: in Jupyter only, its draws are numpy's)",
+    charts: [["|P_f − P_d| (m)", "position error |P_f − P_d| (log scale)", true],
+             ["ω (rad/s)", "angular velocity ω"]],
+    readout: fixed,
+  },
+  safety: {
+    legend: "the thesis' line formation from the reversed start (followers in the reverse "
+            + "order of their slots)",
+    charts: [["closest pair (m)", "closest pair of front points (solid), d_safe (dashed)"],
+             ["|P_f − P_d| (m)", "position error of each follower (log scale; F1 solid, then "
+              + "dashed, dotted, dash-dotted)", true]],
+    readout: (c, v) => (c.key === "log10_alpha" ? `${formatNumber(10 ** v, 3)} 1/s` : fixed(c, v)),
   },
 };
 
@@ -112,25 +69,82 @@ export const STUDY_WIDGETS = Object.keys(KINDS);
 
 function chart(box, ylabel, title, n, log = false) {
   const width = Math.max(240, Math.min(520, box.clientWidth || 480));
-  const dash = [[], [6, 4]];
   const series = [{}, ...Array.from({ length: n }, (_, i) => ({
-    stroke: i ? TAB["tab:orange"] : TAB["tab:blue"], width: 1, dash: dash[i], points: { show: false },
+    stroke: CYCLE[i % CYCLE.length], width: 1, dash: DASHES[i % DASHES.length], points: { show: false },
   }))];
-  const u = new uPlot({ width, height: Math.round(width * 0.5), title, legend: { show: false },
-                        cursor: { drag: { x: false, y: false }, points: { show: false } },
-                        scales: { x: { time: false }, ...(log ? { y: { distr: 3 } } : {}) },
-                        axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 52 }],
-                        series },
-                      [[], ...Array.from({ length: n }, () => [])], box);
-  return u;
+  return new uPlot({ width, height: Math.round(width * 0.5), title, legend: { show: false },
+                     cursor: { drag: { x: false, y: false }, points: { show: false } },
+                     scales: { x: { time: false }, ...(log ? { y: { distr: 3 } } : {}) },
+                     axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 52 }],
+                     series },
+                   [[], ...Array.from({ length: n }, () => [])], box);
 }
 
-/** Mount a study widget (.fl-live-widget[data-widget=scalar-smc|ism-sampled]). */
+/** Runs compute() for one widget in its own worker, the newest values next. */
+class StudyRunner {
+  constructor(kind, model) {
+    this.kind = kind;
+    this.model = model;
+    this.worker = null;
+    this.busy = false;
+    this.next = null;
+    this.seq = 0;
+  }
+
+  run(values) {
+    return new Promise((resolve) => {
+      if (this.next) this.next.resolve(null);      // superseded before it started
+      this.next = { values, resolve };
+      this._pump();
+    });
+  }
+
+  async _pump() {
+    if (this.busy || !this.next) return;
+    const { values, resolve } = this.next;
+    this.next = null;
+    this.busy = true;
+    let out;
+    try {
+      out = await this._compute(values);
+    } finally {
+      this.busy = false;
+    }
+    resolve(out);
+    this._pump();
+  }
+
+  _compute(values) {
+    if (this.worker === null && typeof Worker !== "undefined") {
+      try {
+        this.worker = new Worker(new URL("./study-worker.mjs", import.meta.url), { type: "module" });
+      } catch {
+        this.worker = false;
+      }
+    }
+    if (!this.worker) {
+      return import("./study-compute.mjs").then((m) => m.compute(this.kind, values, this.model));
+    }
+    const id = ++this.seq;
+    return new Promise((resolve) => {
+      this.worker.onmessage = (e) => { if (e.data.id === id) resolve(e.data.out); };
+      this.worker.onerror = (e) => {
+        e.preventDefault?.();
+        resolve({ ok: false, series: null, values, quantities: {},
+                  line: `the worker failed: ${e.message || "load error"}` });
+      };
+      this.worker.postMessage({ id, kind: this.kind, values, model: this.model });
+    });
+  }
+}
+
+/** Mount a study widget (.fl-live-widget[data-widget=KIND], KIND in STUDY_WIDGETS). */
 export function mountStudy(root) {
   if (root.flLive) return;
   const model = JSON.parse(root.dataset.model);
   const kind = KINDS[model.widget];
   if (!kind) throw new RangeError(`unknown study widget ${model.widget}`);
+  const runner = new StudyRunner(model.widget, model);
   const values = Object.fromEntries(model.controls.map((c) => [c.key, c.value]));
   const form = el("form", { class: "fl-live-controls", "aria-label": `controls: ${kind.legend}` });
   form.addEventListener("submit", (e) => e.preventDefault());
@@ -149,6 +163,9 @@ export function mountStudy(root) {
         input.setAttribute("aria-valuetext", out.textContent);
         schedule();
       });
+    } else if (c.kind === "bool") {
+      input = el("input", { type: "checkbox", id, name: c.key, checked: c.value });
+      input.addEventListener("change", () => { values[c.key] = input.checked; schedule(); });
     } else {
       input = el("select", { id, name: c.key });
       for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
@@ -166,26 +183,28 @@ export function mountStudy(root) {
   const boxes = kind.charts.map(([, title]) => el("div", { role: "img", "aria-label": title }));
   figs.append(...boxes);
   let charts = null;
-  let scheduled = false, renders = 0;
+  let scheduled = false, inFlight = 0, renders = 0;
   function schedule() {
     if (scheduled) return;
     scheduled = true;
     root.dataset.state = "busy";
     requestAnimationFrame(() => { scheduled = false; draw(); });
   }
-  function draw() {
+  async function draw() {
+    inFlight += 1;
     let out;
     try {
-      out = kind.compute({ ...values }, model);
-    } catch (err) {
-      out = { ok: false, series: null, values: { ...values }, quantities: {},
-              line: `cannot run: ${err.message}` };
+      out = await runner.run({ ...values });
+    } finally {
+      inFlight -= 1;
     }
-    charts ??= kind.charts.map(([ylabel, title], i) => chart(boxes[i], ylabel, title,
-      i === 1 && model.widget === "ism-sampled" ? 2 : 1, kind.log?.[i] ?? false));
-    charts.forEach((u, i) => {
-      const data = out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])];
-      u.setData(data);
+    if (out === null) return;                 // superseded by newer values
+    if (!charts && out.series) {
+      charts = kind.charts.map(([ylabel, title, log], i) =>
+        chart(boxes[i], ylabel, title, out.series[i].length - 1, log ?? false));
+    }
+    charts?.forEach((u, i) => {
+      u.setData(out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])]);
     });
     status.textContent = out.line;
     status.className = "fl-live-status " + (out.ok ? "fl-live-ok" : "fl-live-error");
@@ -198,18 +217,20 @@ export function mountStudy(root) {
     }
     root.dataset.values = JSON.stringify(out.values);
     if (out.spec) root.dataset.spec = JSON.stringify(out.spec);
-    root.dataset.state = out.ok ? "ok" : "error";
+    if (!scheduled && inFlight === 0) root.dataset.state = out.ok ? "ok" : "error";
     renders += 1;
     root.dataset.renders = String(renders);
-    root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders, ok: out.ok } }));
+    root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders, ok: out.ok, ms: out.ms } }));
   }
   root.flLive = {
     values, draw,
-    idle: () => !scheduled,
+    idle: () => !scheduled && inFlight === 0,
     set(key, value) {
       const input = inputs.get(key);
-      input.value = String(value);
-      input.dispatchEvent(new Event(input.tagName === "SELECT" ? "change" : "input", { bubbles: true }));
+      if (input.type === "checkbox") input.checked = Boolean(value);
+      else input.value = String(value);
+      input.dispatchEvent(new Event(input.tagName === "SELECT" || input.type === "checkbox"
+        ? "change" : "input", { bubbles: true }));
     },
   };
   draw();
