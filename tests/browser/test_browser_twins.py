@@ -4,11 +4,11 @@ Section 5.1's realism and section 5.3's safety explorers: every slider to both e
 (keyboard Home and End), every choice and checkbox state taken. After each move the
 widget redrew, its numbers changed, and they equal ``formation_lib``'s on the scenario
 the page reports in ``data-spec`` (``montecarlo.result_metrics``, as
-tests/test_live_twins.py compares them under Node: 1e-9 relative where Python's own result moves less than 1e-10 when the start moves by 1e-15 m,
-else 100 times that movement); a run Python stops is one the page reports as stopped; the
-scenario is the one ``live_twins.realism_dict`` builds for the page's ``data-values``;
-the safety explorer's closest approach equals Python's likewise. No
-console error, no request off the machine.
+tests/test_live_twins.py compares them under Node: 1e-9 relative where Python's own
+result moves less than 1e-10 when the start moves by 1e-15 m, else 100 times that
+movement); a run Python stops is one the page reports as stopped; the scenario is the
+one ``live_twins`` builds for the page's ``data-values``; the safety explorer's closest
+approach equals Python's likewise. No console error, no request off the machine.
 """
 
 from __future__ import annotations
