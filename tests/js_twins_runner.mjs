@@ -4,15 +4,20 @@
 //   node tests/js_twins_runner.mjs CASES.json OUT.json
 //
 // A case is {id, kind: "realism", bases, values, half_track} or {id, kind: "safety", bases,
-// limits, values}; OUT.json gets, per case, {id, spec, message, ...numbers} (safety: each
+// limits, values} or {id, kind: "scale", model, values}; OUT.json gets, per case, {id, spec, message, ...numbers} (safety: each
 // follower's commands v and omega, base64 little-endian Float64) or {id, error}.
 import fs from "node:fs";
-import { realismRun, safetyRun } from "../book/_static/live/explorers.mjs";
+import { realismRun, safetyRun, scaleRun } from "../book/_static/live/explorers.mjs";
 
 const b64 = (a) => Buffer.from(Float64Array.from(a).buffer).toString("base64");
 const [, , input, output] = process.argv;
 const out = JSON.parse(fs.readFileSync(input, "utf8")).map((c) => {
   try {
+    if (c.kind === "scale") {
+      const r = scaleRun(c.model, c.values);
+      return { id: c.id, spec: r.spec, message: r.message, closest: r.closest, peaks: r.peaks,
+               samples: r.result.t.length };
+    }
     if (c.kind === "safety") {
       const r = safetyRun(c.bases, c.limits, c.values);
       const commands = Object.fromEntries(r.result.followers.map((n) =>

@@ -6,11 +6,14 @@ the others at their values, and on a spread of combinations:
 
 * the scenario the browser builds equals Python's (both read back through
   ``scenario_from_dict(...).to_dict()``, exactly);
-* the run stops in both or in neither, and the metrics it shows (ITAE of the position
-  error, total variation of omega, energy: ``montecarlo.result_metrics``) equal Python's on
-  the same scenario to 1e-9 relative, where Python's own result moves less than 1e-10 when
-  the follower starts 1e-15 m off; elsewhere (a chattering or stopped run) to 100 times
-  that movement.
+* the run stops in both or in neither, and the numbers it shows (realism: ITAE of the
+  position error, total variation of omega, energy, ``montecarlo.result_metrics``; scale:
+  each follower's peak position error and the closest approach) equal Python's on the
+  same scenario to ``max(1e-9, 100 * spread)`` relative, ``spread`` being how far
+  Python's own number moves when the followers start 1e-15 m off (the rule of the
+  chapter-4 panels' browser test); at least half of them are compared at 1e-9;
+* safety: every follower's filtered commands sample by sample and the closest approach
+  to 1e-9, on the runs whose Python commands move less than 1e-10 under the probe.
 """
 
 from __future__ import annotations
@@ -36,6 +39,10 @@ RUNNER = ROOT / "tests" / "js_twins_runner.mjs"
 NODE = shutil.which("node") or shutil.which("nodejs")
 TOL = 1e-9
 PROBE = 1e-15
+#: As the chapter-4 panels' browser test: a number may differ by this many times its
+#: own movement under the probe (the engine's sin and cos differ from numpy's at every
+#: step, the probe only at the start), and never less than TOL.
+SENSITIVITY_FACTOR = 100.0
 KEYS = ("ITAE_position", "tv_omega", "energy")
 
 
@@ -113,12 +120,12 @@ def test_realism_twin_agrees_with_python(tmp_path):
         for k in KEYS:
             spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]),
                                                                               1e-300)
-            tol = TOL if spread < 0.1 * TOL else 100 * spread
-            exact += tol == TOL
+            tol = max(TOL, SENSITIVITY_FACTOR * spread)
+            exact += SENSITIVITY_FACTOR * spread <= TOL
             if not math.isclose(js["metrics"][k], py[k], rel_tol=tol, abs_tol=1e-12):
                 problems.append(f"{where}: {k} {js['metrics'][k]!r} vs Python {py[k]!r} "
                                 f"(tolerance {tol:.2g})")
-    assert exact >= 0.6 * 3 * len(cases), f"only {exact} values compared at 1e-9"
+    assert exact >= 0.5 * 3 * len(cases), f"only {exact} values compared at 1e-9"
     assert not problems, "\n".join(problems[:15])
 
 
@@ -206,4 +213,82 @@ def test_safety_twin_agrees_with_python(tmp_path):
         if not math.isclose(js["closest"], closest, rel_tol=TOL):
             problems.append(f"{where}: closest approach {js['closest']} vs {closest}")
     assert exact >= 0.6 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])
+
+
+def test_smaller_formations_are_prefixes_of_the_largest():
+    """What the page relies on to carry one scenario per formation kind: at n followers,
+    line abreast, wedge and column are the first n of the largest (its name aside)."""
+    for kind in lt.PREFIX_KINDS:
+        big = lt.scale_dict(kind, lt.SCALE_MAX, "ISM")
+        for n in range(1, lt.SCALE_MAX):
+            d = lt.scale_dict(kind, n, "ISM")
+            assert d["followers"] == big["followers"][:n], (kind, n)
+            assert {k: v for k, v in d.items() if k not in ("followers", "name")} == \
+                {k: v for k, v in big.items() if k not in ("followers", "name")}, (kind, n)
+
+
+def python_scale(spec: dict):
+    """(peaks, closest, message) of ``spec`` in Python, as explore_scale runs it."""
+    from formation_lib.studies import formations as fm
+
+    sc = scenario_from_dict(spec)
+    try:
+        r, msg = fl.simulate(sc, record_every=lt.SCALE_RECORD_EVERY), ""
+    except SimulationDiverged as exc:
+        r, msg = exc.partial, str(exc)
+    if r is None or len(r.t) < 2:
+        return None, None, msg
+    return fm.position_errors(r).max(axis=0), float(r.min_distance.min()), msg
+
+
+def test_scale_twin_agrees_with_python(tmp_path):
+    """Same scenario for every formation, size, controller, turn end and limits; the same
+    outcome; each follower's peak position error and the closest approach within 1e-9
+    relative where Python's own values move less than that when the followers start
+    1e-15 m off (else 100 times that movement)."""
+    import numpy as np
+
+    model = lt.scale_model()
+    settings = []
+    for kind, n, ctrl in itertools.product(model["bases"], (2, 7, 20), ("ISM", "PID", "BS")):
+        settings.append({"kind": kind, "n": n, "controller": ctrl, "turn": 0.15,
+                         "limits": True})
+    for kind, turn, limits in itertools.product(model["bases"], (-0.5, 0.5), (True, False)):
+        settings.append({"kind": kind, "n": 12, "controller": "BS", "turn": turn,
+                         "limits": limits})
+    cases = [{"id": str(i), "kind": "scale", "model": model, "values": v}
+             for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact = [], 0
+    for c in cases:
+        js = got[c["id"]]
+        where = json.dumps(c["values"])
+        assert "error" not in js, f"{where}: the twin refuses it: {js['error']}"
+        want_spec = lt.scale_dict(**c["values"])
+        if scenario_from_dict(js["spec"]).to_dict() != want_spec:
+            problems.append(f"{where}: the twin builds another scenario")
+            continue
+        peaks, closest, msg = python_scale(want_spec)
+        if bool(msg) != bool(js["message"]):
+            problems.append(f"{where}: Python {msg or 'completes'}; twin "
+                            f"{js['message'] or 'completes'}")
+            continue
+        if peaks is None:
+            continue                           # stopped at once: the outcome is the check
+        probe = json.loads(json.dumps(want_spec))
+        for f in probe["followers"]:
+            f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+        mp, mc_, _ = python_scale(probe)
+        spread = max(float(np.max(np.abs(mp - peaks) / np.abs(peaks))),
+                     abs(mc_ - closest) / abs(closest)) \
+            if mp is not None and len(mp) == len(peaks) else math.inf
+        tol = max(TOL, SENSITIVITY_FACTOR * spread)
+        exact += SENSITIVITY_FACTOR * spread <= TOL
+        if not np.allclose(js["peaks"], peaks, rtol=tol, atol=1e-12) or not math.isclose(
+                js["closest"], closest, rel_tol=tol):
+            problems.append(f"{where}: peaks/closest differ from Python's (tolerance {tol:.2g}): "
+                            f"{js['peaks'][-3:]} {js['closest']} vs {list(peaks[-3:])} {closest}; "
+                            f"{msg!r} / {js['message']!r}")
+    assert exact >= 0.5 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
     assert not problems, "\n".join(problems[:15])

@@ -251,6 +251,8 @@ VALID_RANGES: dict[str, ValidRange] = {
     # chapter 5's safety explorer: the filter's distance (> 0), its rate on a log scale
     # (alpha = 10 ** log10_alpha > 0 for any value), the run's duration
     "d_safe": _POSITIVE, "log10_alpha": _FINITE, "duration": _POSITIVE,
+    # chapter 5's scale explorer: the number of followers (at least 1), the leader's turn
+    "n": ValidRange(1.0), "turn": _FINITE,
 }
 
 

@@ -13,6 +13,10 @@ both builders give the same scenario for every control end and choice.
 * :func:`safety_controls` / :func:`safety_dict` -- section 5.3's panel
   (:func:`formation_lib.studies.explore.explore_safety`): the thesis' line formation from
   the reversed start, with or without the safety filter, limits and sampling.
+* :func:`scale_controls` / :func:`scale_dict` -- section 5.5's panel
+  (:func:`formation_lib.studies.explore.explore_scale`): a formation of up to 20
+  followers through a turn. The page carries each formation's scenario at 20 followers
+  (a smaller one is its first ``n``: tested) or, for the tree, at every ``n``.
 """
 
 from __future__ import annotations
@@ -25,7 +29,9 @@ from . import explore
 from . import montecarlo as mc
 
 __all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "realism_dict",
-           "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model"]
+           "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model",
+           "SCALE_MAX", "PREFIX_KINDS", "scale_controls", "scale_dict", "scale_model",
+           "SCALE_RECORD_EVERY"]
 
 #: The controller rates of the realism explorer (Hz; 0: continuous).
 REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
@@ -174,4 +180,74 @@ def safety_model() -> dict[str, Any]:
     """What the safety twin's page carries besides its controls: ``{"bases": {controller:
     the reversed start's scenario}, "limits": LIMITS' limits}``."""
     return {"bases": {c: explore.reversed_start(c).to_dict() for c in _CONTROLLERS},
+            "limits": dict(explore.LIMITS["limits"])}
+
+
+#: The largest formation of the scale explorer (followers), as the notebook's slider.
+SCALE_MAX = 20
+#: The scale explorer records every 5th step, as explore_scale runs it.
+SCALE_RECORD_EVERY = 5
+#: Formations whose scenario at ``n`` followers is the first ``n`` of the largest one
+#: (the tree's is not: its branching depends on ``n``).
+PREFIX_KINDS = ("line abreast", "wedge", "column")
+
+
+def scale_controls() -> tuple[Control, ...]:
+    """The scale explorer's controls: ``kind`` (a formation of
+    :data:`~formation_lib.studies.explore.BUILDERS`), ``n`` (followers, 2 to
+    :data:`SCALE_MAX`), ``controller``, ``turn`` (rad/s) and ``limits`` (checkbox)."""
+    g = "scale"
+    return (Control("kind", "formation", "choice", "line abreast",
+                    options=tuple(explore.BUILDERS), group=g),
+            _slider("n", "followers", 12.0, 2.0, float(SCALE_MAX), 1.0, "", g),
+            Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS, group=g),
+            _slider("turn", "turn", 0.15, -0.5, 0.5, 0.05, "rad/s", g),
+            Control("limits", "robot limits", "bool", True, group=g))
+
+
+def _turn(turn: float):
+    from ..motions import PiecewiseMotion
+
+    return PiecewiseMotion(segments_=((0.0, 1.0, 0.0), (2.0, 1.0, float(turn)),
+                                      (8.0, 1.0, 0.0)))
+
+
+def scale_dict(kind: str = "wedge", n: int = 12, controller: str = "BS", turn: float = 0.15,
+               limits: bool = True) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies.explore.explore_scale`.
+
+    Parameters
+    ----------
+    kind : str
+        A formation of :data:`~formation_lib.studies.explore.BUILDERS`.
+    n : int
+        Followers, 1 to :data:`SCALE_MAX`.
+    controller : {"ISM", "PID", "BS"}
+        Every follower's controller, with the thesis' gains.
+    turn : float
+        The leader's turn rate from 2 s to 8 s (rad/s).
+    limits : bool
+        With :data:`~formation_lib.studies.explore.LIMITS`.
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    if int(n) != n or not 1 <= n <= SCALE_MAX:
+        raise ParameterError(f"n must be a whole number of followers from 1 to {SCALE_MAX}, "
+                             f"got {n!r}")
+    return explore.formation(kind, explore.THESIS[controller], n=int(n), motion=_turn(turn),
+                             limits=limits).to_dict()
+
+
+def scale_model() -> dict[str, Any]:
+    """What the scale twin's page carries besides its controls: ``{"bases": {kind: {n:
+    scenario}}`` (``n`` = :data:`SCALE_MAX` only for :data:`PREFIX_KINDS`),
+    ``"controllers": {name: the thesis' controller spec}``, ``"limits"``, ``"max"``,
+    ``"record_every"}``."""
+    bases: dict[str, dict[str, dict]] = {}
+    for kind in explore.BUILDERS:
+        ns = (SCALE_MAX,) if kind in PREFIX_KINDS else range(2, SCALE_MAX + 1)
+        bases[kind] = {str(n): scale_dict(kind, n, "ISM") for n in ns}
+    return {"bases": bases, "max": SCALE_MAX, "record_every": SCALE_RECORD_EVERY,
+            "controllers": {c: explore.THESIS[c].spec() for c in _CONTROLLERS},
             "limits": dict(explore.LIMITS["limits"])}

@@ -4,9 +4,9 @@ Section 5.1's realism and section 5.3's safety explorers: every slider to both e
 (keyboard Home and End), every choice and checkbox state taken. After each move the
 widget redrew, its numbers changed, and they equal ``formation_lib``'s on the scenario
 the page reports in ``data-spec`` (``montecarlo.result_metrics``, as
-tests/test_live_twins.py compares them under Node: 1e-9 relative where Python's own
-result moves less than 1e-10 when the start moves by 1e-15 m, else 100 times that
-movement); a run Python stops is one the page reports as stopped; the scenario is the
+tests/test_live_twins.py compares them under Node: ``max(1e-9, 100 * spread)``
+relative, ``spread`` being how far Python's own number moves when the start moves by
+1e-15 m); a run Python stops is one the page reports as stopped; the scenario is the
 one ``live_twins`` builds for the page's ``data-values``; the safety explorer's closest
 approach equals Python's likewise. No console error, no request off the machine.
 """
@@ -24,7 +24,7 @@ from formation_lib.scenario import scenario_from_dict
 from formation_lib.studies import live_twins as lt
 
 sys.path.insert(0, str(ROOT / "tests"))
-from test_live_twins import KEYS, PROBE, TOL, python_metrics  # noqa: E402
+from test_live_twins import KEYS, PROBE, SENSITIVITY_FACTOR, TOL, python_metrics  # noqa: E402
 
 sys.path.pop(0)
 
@@ -54,7 +54,7 @@ def _check(w, where: str) -> None:
     moved, _ = python_metrics(probe)
     for k in KEYS:
         spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]), 1e-300)
-        tol = TOL if spread < 0.1 * TOL else 100 * spread
+        tol = max(TOL, SENSITIVITY_FACTOR * spread)
         assert math.isclose(q[k], py[k], rel_tol=tol, abs_tol=1e-12), \
             f"{where}: {k} shown {q[k]!r}, Python {py[k]!r} (tolerance {tol:.2g})"
 

@@ -127,3 +127,62 @@ export function safetyRun(bases, limits, values) {
   return { spec, result, message, closest: n ? closest : null, closestOverTime: over,
            positionErrors: errors };
 }
+
+/**
+ * live_twins.scale_dict without Python: model {bases: {kind: {n: scenario}}, controllers,
+ * limits, max}; a formation with only the largest n stored is cut to its first n followers.
+ */
+export function scaleSpec(model, values) {
+  const byN = model.bases[values.kind];
+  if (!byN) throw new RangeError(`kind must be one of ${Object.keys(model.bases).join(", ")}, got ${values.kind}`);
+  const n = values.n;
+  if (!Number.isInteger(n) || n < 1 || n > model.max) throw new RangeError(`n must be a whole number of followers from 1 to ${model.max}, got ${n}`);
+  const ctrl = model.controllers[values.controller];
+  if (!ctrl) throw new RangeError(`controller must be one of ${Object.keys(model.controllers).join(", ")}, got ${values.controller}`);
+  let spec;
+  if (byN[String(n)]) {
+    spec = structuredClone(byN[String(n)]);
+  } else {
+    spec = structuredClone(byN[String(model.max)]);
+    spec.followers = spec.followers.slice(0, n);
+    spec.name = spec.name.replace(/-\d+$/, `-${n}`);
+  }
+  spec.leader.motion = { kind: "piecewise", segments: [[0.0, 1.0, 0.0], [2.0, 1.0, values.turn], [8.0, 1.0, 0.0]] };
+  for (const f of spec.followers) {
+    f.controller = structuredClone(ctrl);
+    if (values.limits) f.limits = { ...model.limits };
+    else delete f.limits;
+  }
+  return spec;
+}
+
+/**
+ * Run the scale explorer (recording every model.record_every-th step, as explore_scale):
+ * {spec, result, message, closest, peaks (each follower's peak |P_f - P_d|, m),
+ * closestOverTime}.
+ */
+export function scaleRun(model, values) {
+  const spec = scaleSpec(model, values);
+  let result, message = "";
+  try {
+    result = simulate(spec, { metrics: false, recordEvery: model.record_every });
+  } catch (err) {
+    if (err && err.kind === "diverged" && err.partial) {
+      result = err.partial;
+      message = err.message;
+    } else {
+      throw err;
+    }
+  }
+  const n = result.t.length;
+  const over = new Float64Array(n).fill(Infinity);
+  const peaks = [];
+  for (const name of result.followers) {
+    const r = result.robots[name];
+    for (let i = 0; i < n; i++) over[i] = Math.min(over[i], r.min_distance[i]);
+    peaks.push(positionError(r).reduce((a, b) => Math.max(a, b), -Infinity));
+  }
+  let closest = Infinity;
+  for (let i = 0; i < n; i++) closest = Math.min(closest, over[i]);
+  return { spec, result, message, closest: n ? closest : null, closestOverTime: over, peaks };
+}
