@@ -124,7 +124,8 @@ def exercise(page, w, check, min_moves: int) -> None:
             targets = [(o, None) for o in c["options"] if o != c["value"]]
         for key, want in targets + [(None, None)]:
             n = int(w.get_attribute("data-renders"))
-            before = _quantities(w), w.get_attribute("data-spec")
+            before = (_quantities(w), w.get_attribute("data-spec"),
+                      w.get_attribute("data-samples"))
             if key is None:
                 page.evaluate("([el, k, v]) => el.flLive.set(k, v)",
                               [w.element_handle(), c["key"], c["value"]])
@@ -141,7 +142,9 @@ def exercise(page, w, check, min_moves: int) -> None:
             if key is not None:
                 moves += 1
                 if w.get_attribute("data-spec") != before[1]:
-                    assert _quantities(w) != before[0], f"{where}: the numbers did not change"
+                    # another scenario: another run, so its numbers or its length changed
+                    assert (_quantities(w), w.get_attribute("data-samples")) != \
+                        (before[0], before[2]), f"{where}: the numbers did not change"
             check(w, where)
     assert moves >= min_moves, moves
 
@@ -156,4 +159,44 @@ def test_safety_twin_live_and_equal_to_python(book_server, new_page):
                            arg=w.element_handle(), timeout=60_000)
     _check_safety(w, "initial")
     exercise(page, w, _check_safety, 10)
+    assert not probe.problems(), probe.problems()
+
+
+def _check_scale(w, where: str) -> None:
+    import numpy as np
+    from test_live_twins import python_scale
+
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    values["n"] = int(values["n"])
+    assert scenario_from_dict(spec).to_dict() == lt.scale_dict(**values), \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    peaks, closest, msg = python_scale(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    if peaks is None:
+        return
+    probe = json.loads(json.dumps(spec))
+    for f in probe["followers"]:
+        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+    mp, mc_, _ = python_scale(probe)
+    spread = max(float(np.max(np.abs(mp - peaks) / np.abs(peaks))),
+                 abs(mc_ - closest) / abs(closest)) if mp is not None else math.inf
+    tol = max(TOL, SENSITIVITY_FACTOR * spread)
+    q = _quantities(w)
+    for k, want in (("closest", closest), ("peak_first", peaks[0]), ("peak_last", peaks[-1])):
+        assert math.isclose(q[k], want, rel_tol=tol, abs_tol=1e-12), \
+            f"{where}: {k} shown {q[k]!r}, Python {want!r} (tolerance {tol:.2g})"
+
+
+def test_scale_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-5-scale.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=scale]")
+    assert w.count() == 1, "ch5-5: no scale widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check_scale(w, "initial")
+    exercise(page, w, _check_scale, 8)
     assert not probe.problems(), probe.problems()

@@ -63,11 +63,17 @@ const KINDS = {
               + "dashed, dotted, dash-dotted)", true]],
     readout: (c, v) => (c.key === "log10_alpha" ? `${formatNumber(10 ** v, 3)} 1/s` : fixed(c, v)),
   },
+  scale: {
+    legend: "a formation of up to 20 followers through a turn (the leader turns from 2 s to 8 s)",
+    charts: [["peak |P_f − P_d| (m)", "peak position error of each follower, in formation order (log scale)", true, "follower"],
+             ["closest pair (m)", "closest pair of front points over time"]],
+    readout: fixed,
+  },
 };
 
 export const STUDY_WIDGETS = Object.keys(KINDS);
 
-function chart(box, ylabel, title, n, log = false) {
+function chart(box, ylabel, title, n, log = false, xlabel = "t (s)") {
   const width = Math.max(240, Math.min(520, box.clientWidth || 480));
   const series = [{}, ...Array.from({ length: n }, (_, i) => ({
     stroke: CYCLE[i % CYCLE.length], width: 1, dash: DASHES[i % DASHES.length], points: { show: false },
@@ -75,7 +81,7 @@ function chart(box, ylabel, title, n, log = false) {
   return new uPlot({ width, height: Math.round(width * 0.5), title, legend: { show: false },
                      cursor: { drag: { x: false, y: false }, points: { show: false } },
                      scales: { x: { time: false }, ...(log ? { y: { distr: 3 } } : {}) },
-                     axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 52 }],
+                     axes: [{ ...AXIS, label: xlabel }, { ...AXIS, label: ylabel, size: 52 }],
                      series },
                    [[], ...Array.from({ length: n }, () => [])], box);
 }
@@ -200,8 +206,8 @@ export function mountStudy(root) {
     }
     if (out === null) return;                 // superseded by newer values
     if (!charts && out.series) {
-      charts = kind.charts.map(([ylabel, title, log], i) =>
-        chart(boxes[i], ylabel, title, out.series[i].length - 1, log ?? false));
+      charts = kind.charts.map(([ylabel, title, log, xlabel], i) =>
+        chart(boxes[i], ylabel, title, out.series[i].length - 1, log ?? false, xlabel));
     }
     charts?.forEach((u, i) => {
       u.setData(out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])]);
@@ -217,6 +223,7 @@ export function mountStudy(root) {
     }
     root.dataset.values = JSON.stringify(out.values);
     if (out.spec) root.dataset.spec = JSON.stringify(out.spec);
+    root.dataset.samples = out.series ? out.series.map((s) => s[0].length).join(" ") : "";
     if (!scheduled && inFlight === 0) root.dataset.state = out.ok ? "ok" : "error";
     renders += 1;
     root.dataset.renders = String(renders);

@@ -4,7 +4,7 @@
 // series: [[t, y, ...], ...] (Float64Arrays) or null}.
 import { formatNumber } from "./common.mjs";
 import { simulateScalarSMC, ismSampledRun, layerRatio, layerRegime, signBand } from "./sliding.mjs";
-import { realismRun, safetyRun } from "./explorers.mjs";
+import { realismRun, safetyRun, scaleRun } from "./explorers.mjs";
 
 const floor = (a) => Float64Array.from(a, (e) => Math.max(e, 1e-6));   // for a log axis
 
@@ -70,6 +70,20 @@ const COMPUTE = {
       line: run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line,
     };
   },
+};
+
+COMPUTE.scale = (values, model) => {
+  const run = scaleRun(model, values);
+  const idx = Float64Array.from(run.peaks, (_, i) => i + 1);
+  const line = run.closest === null ? "" : `closest approach ${formatNumber(run.closest, 4)} m`;
+  return {
+    ok: !run.message, values: { ...values }, spec: run.spec,
+    quantities: run.closest === null ? {} : { closest: run.closest, peak_first: run.peaks[0],
+                                             peak_last: run.peaks[run.peaks.length - 1] },
+    series: [[idx, Float64Array.from(run.peaks, (e) => Math.max(e, 1e-5))],
+             [run.result.t, run.closestOverTime]],
+    line: run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line,
+  };
 };
 
 export function compute(kind, values, model) {

@@ -200,7 +200,7 @@ function drawGeometry(state) {
 
 // ---------------------------------------------------------------- mounting
 
-const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety"]);
+const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scale"]);
 
 export function mountWidget(root) {
   if (root.flLive) return;
