@@ -124,6 +124,18 @@ PACKAGES: tuple[Package, ...] = (
         include=("uPlot.esm.js", "uPlot.min.css"),
         extra=("package/package.json", "package/LICENSE"),
     ),
+    # smol-toml parses a TOML scenario a reader drops or pastes onto a live panel
+    # (book/_static/live/panel.mjs imports its ES module build on first use).
+    Package(
+        name="smol-toml",
+        version="1.9.1",
+        integrity="sha512-j7WyPdf0CJoutMzMoPLF/bVXHtKZIT9Rb4eGeEbWw8X2t5oirjPgpL+"
+        "OpaENZrILYaXqYwnVH+qgUwVbl+pUJQ==",
+        dest="smol-toml",
+        strip="package/dist/",
+        include=("*.js",),
+        extra=("package/package.json", "package/LICENSE"),
+    ),
 )
 
 

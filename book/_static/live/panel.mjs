@@ -435,13 +435,15 @@ class LivePanel {
     root.dataset.renders = "0";
     root.dataset.state = "idle";
     root.textContent = "";
+    this.custom = null;   // a reader's own scenario (dropped, pasted or loaded), or null
     this._buildControls();
     this.status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite" });
     this.figures = new Figures(el("div", { class: "fl-live-figures" }));
     const followers = this.base.followers.map((f) => f.name);
     this.table = metricsTable(this.model.targets, followers, this.thesis);
-    root.append(this.controls, this.status, this.figures.root,
-                el("div", { class: "fl-live-table" }, this.table));
+    this.tableBox = el("div", { class: "fl-live-table" }, this.table);
+    root.append(this.controls, this._buildScenarioBox(), this.status, this.figures.root,
+                this.tableBox);
     this.root.flLive = this;
     this._queue(null);
   }
@@ -479,6 +481,85 @@ class LivePanel {
     reset.addEventListener("click", () => this.reset());
     form.append(...GROUPS.map((g) => fieldsets[g]).filter((f) => f.children.length > 1), reset);
     this.controls = form;
+  }
+
+  /**
+   * "Your own scenario": load a TOML or JSON file (or drop it on the panel), paste one, or
+   * export the scenario shown as a JSON file that python -m formation_lib runs.
+   */
+  _buildScenarioBox() {
+    const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
+    const file = el("input", { type: "file", id, name: "scenario-file", accept: ".toml,.json,application/json,text/plain" });
+    file.addEventListener("change", async () => {
+      if (file.files?.[0]) this.loadScenarioText(await file.files[0].text(), file.files[0].name);
+      file.value = "";
+    });
+    const text = el("textarea", { name: "scenario-text", rows: 3, id: `${id}-t`,
+                                  placeholder: "paste a scenario (TOML or JSON)" });
+    const run = el("button", { type: "button", name: "scenario-run", class: "fl-live-reset", text: "run the pasted scenario" });
+    run.addEventListener("click", () => this.loadScenarioText(text.value, "pasted"));
+    const exp = el("button", { type: "button", name: "scenario-export", class: "fl-live-reset", text: "export this scenario (JSON)" });
+    exp.addEventListener("click", () => this.exportScenario());
+    this.backButton = el("button", { type: "button", name: "scenario-back", class: "fl-live-reset", hidden: true,
+                                     text: "back to the panel's scenario" });
+    this.backButton.addEventListener("click", () => this.useScenario(null));
+    const box = el("details", { class: "fl-live-own" },
+                   el("summary", { text: "your own scenario: load, drop, paste or export a TOML/JSON file" }),
+                   el("div", { class: "fl-live-control" }, el("label", { for: id, text: "file" }), file),
+                   el("div", { class: "fl-live-control" }, el("label", { for: `${id}-t`, text: "text" }), text),
+                   el("div", { class: "fl-live-buttons" }, run, exp, this.backButton));
+    // a file dropped anywhere on the panel
+    this.root.addEventListener("dragover", (e) => { e.preventDefault(); });
+    this.root.addEventListener("drop", async (e) => {
+      const f = e.dataTransfer?.files?.[0];
+      if (!f) return;
+      e.preventDefault();
+      this.loadScenarioText(await f.text(), f.name);
+    });
+    return box;
+  }
+
+  /**
+   * Parse a scenario (TOML, or JSON when it starts with "{") and run it in place of the
+   * panel's: the engine validates it by the rules of Python's load_scenario, and a refusal
+   * names the field and its range. Returns a promise resolved after the redraw.
+   */
+  async loadScenarioText(text, source = "pasted") {
+    let spec;
+    try {
+      if (/^\s*\{/.test(text)) spec = JSON.parse(text);
+      else spec = (await import("../vendor/smol-toml/index.js")).parse(text);
+    } catch (err) {
+      this._show({ ok: false, error: { kind: "invalid", time: null, robot: null, reason: null,
+                                       message: `${source}: not a scenario file (${err.message})` }, ms: 0 },
+                 null, null, 0);
+      return;
+    }
+    this.useScenario(spec, source);
+  }
+
+  /** Run `spec` (a scenario JSON) instead of the panel's own; null goes back to the panel's. */
+  useScenario(spec, source = "") {
+    this.custom = spec;
+    this.root.dataset.source = spec ? source : "panel";
+    this.backButton.hidden = !spec;
+    for (const fs of this.controls.querySelectorAll("fieldset")) fs.disabled = Boolean(spec);
+    const followers = (spec && Array.isArray(spec.followers) ? spec.followers : this.base.followers)
+      .map((f) => String(f?.name ?? "?"));
+    this.table = metricsTable(spec ? followers : this.model.targets, followers, spec ? null : this.thesis);
+    this.tableBox.replaceChildren(this.table);
+    this._queue(performance.now());       // the figures rebuild themselves for new robots
+  }
+
+  /** Download the scenario shown as JSON (python -m formation_lib metrics FILE runs it). */
+  exportScenario() {
+    const spec = JSON.parse(this.root.dataset.spec);
+    const blob = new Blob([JSON.stringify(spec, null, 2) + "\n"], { type: "application/json" });
+    const a = el("a", { href: URL.createObjectURL(blob), download: `${spec.name || "scenario"}.json` });
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
   }
 
   _changed(control, value, input, readout) {
@@ -530,7 +611,7 @@ class LivePanel {
     this.pendingSince = null;
     let spec;
     try {
-      spec = applyValues(this.base, this.model, this.values);
+      spec = this.custom ?? applyValues(this.base, this.model, this.values);
     } catch (err) {
       this._show({ ok: false, error: errorInfo(err), ms: 0 }, null, since, 0);
       return;
