@@ -44,8 +44,9 @@ const KINDS = {
   },
   "ism-sampled": {
     legend: "the ISM follower of the thesis' §4.5.1 scenario, its controller sampled",
+    // S on ±0.1, as the notebook's figure
     charts: [["ω_f (rad/s)", "follower angular velocity ω_f"],
-             ["S", "sliding variables S_σ (solid), S_φ (dashed)"]],
+             ["S", "sliding variables S_σ (solid), S_φ (dashed), on ±0.1", false, "t (s)", [-0.1, 0.1]]],
     readout: fixed,
   },
   realism: {
@@ -73,14 +74,17 @@ const KINDS = {
 
 export const STUDY_WIDGETS = Object.keys(KINDS);
 
-function chart(box, ylabel, title, n, log = false, xlabel = "t (s)") {
-  const width = Math.max(240, Math.min(520, box.clientWidth || 480));
+function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRange = null) {
+  // the width the page gives the widget (an empty chart box has none yet), at most 520 px
+  const width = Math.max(200, Math.min(520, (avail || 480) - 4));
   const series = [{}, ...Array.from({ length: n }, (_, i) => ({
     stroke: CYCLE[i % CYCLE.length], width: 1, dash: DASHES[i % DASHES.length], points: { show: false },
   }))];
   return new uPlot({ width, height: Math.round(width * 0.5), title, legend: { show: false },
                      cursor: { drag: { x: false, y: false }, points: { show: false } },
-                     scales: { x: { time: false }, ...(log ? { y: { distr: 3 } } : {}) },
+                     scales: { x: { time: false },
+                               ...(log ? { y: { distr: 3 } } : {}),
+                               ...(yRange ? { y: { auto: false, range: yRange } } : {}) },
                      axes: [{ ...AXIS, label: xlabel }, { ...AXIS, label: ylabel, size: 52 }],
                      series },
                    [[], ...Array.from({ length: n }, () => [])], box);
@@ -206,8 +210,9 @@ export function mountStudy(root) {
     }
     if (out === null) return;                 // superseded by newer values
     if (!charts && out.series) {
-      charts = kind.charts.map(([ylabel, title, log, xlabel], i) =>
-        chart(boxes[i], ylabel, title, out.series[i].length - 1, log ?? false, xlabel));
+      charts = kind.charts.map(([ylabel, title, log, xlabel, yRange], i) =>
+        chart(boxes[i], figs.clientWidth || root.clientWidth, ylabel, title,
+              out.series[i].length - 1, log ?? false, xlabel ?? "t (s)", yRange ?? null));
     }
     charts?.forEach((u, i) => {
       u.setData(out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])]);
