@@ -271,6 +271,11 @@ def check_move(panel: Panel, before: dict, before_metrics: dict, what: str) -> t
             assert shown != before_metrics, f"{where}: the scenario changed, the metrics did not"
     else:
         assert now["status"].strip(), f"{where}: an error state without a message"
+        # every slider position is a valid scenario (params.VALID_RANGES): a run may stop,
+        # but the engine never refuses what a control can set
+        kind = json.loads(now["error"] or "{}").get("kind")
+        assert kind != "invalid", f"{where}: a control reached an invalid scenario: " \
+                                  f"{now['status']}"
         assert "\n" not in now["status"].strip(), f"{where}: the message is not one line"
     panel_status[panel.where] = now["status"]
     compare_with_python(shown, now["spec"], now["state"], where)
@@ -408,7 +413,7 @@ def test_fixture_unsupported_panel_says_so(live_fixture_book):
     html = (live_fixture_book / "book/live_page.html").read_text()
     note = re.search(r'<div class="fl-live-unsupported".*?</div>', html, re.S)
     assert note, "no note for the unsupported panel"
-    assert "Monte Carlo" in note.group(0) and "needs a running Python kernel" in note.group(0)
+    assert "Monte Carlo" in note.group(0) and "runs in Python" in note.group(0)
     assert "mybinder.org/v2/gh/" in note.group(0) and "colab.research.google.com" in note.group(0)
 
 

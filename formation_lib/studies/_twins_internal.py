@@ -1,0 +1,253 @@
+"""The scenarios of chapter 5's explorers as their live twins on the static book build them.
+
+The book's pages run each explorer's scenario in the reader's browser
+(``book/_static/live/explorers.mjs``). The browser builds the scenario from the slider
+values with the rule written here, and ``tests/test_live_twins.py`` checks under Node that
+both builders give the same scenario for every control end and choice.
+
+* :func:`realism_controls` / :func:`realism_dict` -- section 5.1's panel
+  (:func:`formation_lib.studies._explore_internal.explore_realism`): the 4.5.1 follower alone with
+  actuator limits, a turn-rate bias, sampled-data control with a delay, and a model ``c``.
+  Measurement noise is not in the twin: its draws come from numpy's generator, which the
+  browser engine does not reproduce (the Jupyter panel has it).
+* :func:`safety_controls` / :func:`safety_dict` -- section 5.3's panel
+  (:func:`formation_lib.studies._explore_internal.explore_safety`): the thesis' line formation from
+  the reversed start, with or without the safety filter, limits and sampling.
+* :func:`scale_controls` / :func:`scale_dict` -- section 5.5's panel
+  (:func:`formation_lib.studies._explore_internal.explore_scale`): a formation of up to 20
+  followers through a turn. The page carries each formation's scenario at 20 followers
+  (a smaller one is its first ``n``: tested) or, for the tree, at every ``n``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import ParameterError
+from ..interactive.params import Control, _slider
+from . import _explore_internal as explore
+from . import montecarlo as mc
+
+__all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "realism_dict",
+           "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model",
+           "SCALE_MAX", "PREFIX_KINDS", "scale_controls", "scale_dict", "scale_model",
+           "SCALE_RECORD_EVERY"]
+
+#: The controller rates of the realism explorer (Hz; 0: continuous).
+REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
+_CONTROLLERS = ("ISM", "PID", "BS")
+#: The energy metric's ``b`` (m): half of :data:`~formation_lib.studies.montecarlo.ROBOT_LIMITS`'
+#: track, as :func:`~formation_lib.studies.montecarlo.result_metrics` takes by default.
+HALF_TRACK: float = 0.5 * mc.ROBOT_LIMITS["track"]
+
+
+def realism_controls() -> tuple[Control, ...]:
+    """The realism explorer's controls, as the notebook's ipywidgets panel has them.
+
+    Keys ``controller`` (choice), ``v_max`` (m/s), ``omega_max`` (rad/s), ``rate_hz``
+    (choice of :data:`REALISM_RATES` as strings, ``"0"``: continuous), ``delay_periods``
+    (whole sampling periods), ``omega_bias`` (rad/s) and ``c_model`` (m); every slider's
+    ends are valid (:data:`formation_lib.interactive.params.VALID_RANGES`).
+    """
+    g = "realism"
+    return (Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS,
+                    group=g),
+            _slider("v_max", "v_max", 3.0, 0.6, 5.0, 0.1, "m/s", g),
+            _slider("omega_max", "ω_max", 20.0, 1.0, 60.0, 1.0, "rad/s", g),
+            Control("rate_hz", "rate (Hz; 0: continuous)", "choice", "0",
+                    options=tuple(str(r) for r in REALISM_RATES), group=g),
+            _slider("delay_periods", "delay (periods)", 0.0, 0.0, 3.0, 1.0, "", g),
+            _slider("omega_bias", "ω bias", 0.0, -2.0, 2.0, 0.1, "rad/s", g),
+            _slider("c_model", "c_model", 0.1, 0.02, 0.3, 0.01, "m", g))
+
+
+def realism_bases() -> dict[str, dict]:
+    """``{controller: scenario dictionary}``: the 4.5.1 run with that follower alone."""
+    return {name: explore.alone(name).to_dict() for name in _CONTROLLERS}
+
+
+def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float = 20.0,
+                 rate_hz: int | str = 0, delay_periods: float = 0, omega_bias: float = 0.0,
+                 c_model: float = 0.1) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_realism` without noise.
+
+    Parameters
+    ----------
+    controller : {"ISM", "PID", "BS"}
+    v_max, omega_max : float
+        Actuator limits (m/s, rad/s), > 0.
+    rate_hz : int or str
+        Controller rate (Hz), one of :data:`REALISM_RATES`; 0: continuous.
+    delay_periods : float
+        Measurement delay in whole sampling periods (ignored in continuous time).
+    omega_bias : float
+        Constant turn-rate disturbance (rad/s); 0: none.
+    c_model : float
+        The ``c`` the controller believes (m), > 0.
+
+    Returns
+    -------
+    dict
+        The scenario as :meth:`formation_lib.Scenario.to_dict` gives it (validated).
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    rate = int(rate_hz)
+    if rate not in REALISM_RATES:
+        raise ParameterError(f"rate_hz must be one of {REALISM_RATES}, got {rate_hz!r}")
+    top: dict[str, Any] = {"limits": {"v_max": float(v_max), "omega_max": float(omega_max)}}
+    if omega_bias:
+        top["disturbance"] = {"omega_bias": float(omega_bias)}
+    if rate:
+        top["sampling"] = {"rate": float(rate), "delay": delay_periods / rate}
+    sc = explore.alone(controller).replace(**top).with_follower(controller,
+                                                                 c_model=float(c_model))
+    return sc.to_dict()
+
+
+def realism_model() -> dict[str, Any]:
+    """What the realism twin's page carries (``data-model``), besides its controls:
+    ``{"bases": realism_bases(), "half_track": HALF_TRACK}``."""
+    return {"bases": realism_bases(), "half_track": HALF_TRACK}
+
+
+#: The controller rates of the safety explorer (Hz; 0: continuous).
+SAFETY_RATES: tuple[int, ...] = (0, 100, 50, 20)
+
+
+def safety_controls() -> tuple[Control, ...]:
+    """The safety explorer's controls, as the notebook's ipywidgets panel has them.
+
+    Keys ``controller`` (choice), ``filtered`` and ``limits`` (checkboxes: the safety
+    filter, :data:`~formation_lib.studies._explore_internal.LIMITS`), ``d_safe`` (m), ``log10_alpha``
+    (the barrier rate is ``10 ** log10_alpha`` 1/s; 0.7 to start, ``alpha`` = 5.01 1/s),
+    ``rate_hz`` (choice of
+    :data:`SAFETY_RATES` as strings) and ``duration`` (s).
+    """
+    g = "safety"
+    # the notebook's dropdown starts at its first option, ISM
+    return (Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS, group=g),
+            Control("filtered", "safety filter", "bool", True, group=g),
+            _slider("d_safe", "d_safe", 0.3, 0.05, 0.45, 0.05, "m", g),
+            # 0.7, on the slider's grid (the notebook's FloatLogSlider starts at alpha = 5)
+            _slider("log10_alpha", "log₁₀ α (1/s)", 0.7, -0.5, 2.0, 0.1, "", g),
+            Control("limits", "robot limits", "bool", False, group=g),
+            Control("rate_hz", "rate (Hz; 0: continuous)", "choice", "0",
+                    options=tuple(str(r) for r in SAFETY_RATES), group=g),
+            _slider("duration", "duration", 10.0, 2.0, 30.0, 1.0, "s", g))
+
+
+def safety_dict(controller: str = "BS", filtered: bool = True, d_safe: float = 0.3,
+                alpha: float = 5.0, limits: bool = False, rate_hz: int | str = 0,
+                duration: float = 10.0) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_safety`.
+
+    Parameters
+    ----------
+    controller : {"ISM", "PID", "BS"}
+    filtered : bool
+        With the safety filter (``d_safe`` m, barrier rate ``alpha`` 1/s, both > 0).
+    limits : bool
+        With :data:`~formation_lib.studies._explore_internal.LIMITS`.
+    rate_hz : int or str
+        Controller rate (Hz), one of :data:`SAFETY_RATES`; 0: continuous.
+    duration : float
+        Simulated time (s), > 0.
+
+    Returns
+    -------
+    dict
+        The scenario as :meth:`formation_lib.Scenario.to_dict` gives it (validated).
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    rate = int(rate_hz)
+    if rate not in SAFETY_RATES:
+        raise ParameterError(f"rate_hz must be one of {SAFETY_RATES}, got {rate_hz!r}")
+    top: dict[str, Any] = {"duration": float(duration)}
+    if filtered:
+        top["safety"] = {"d_safe": float(d_safe), "alpha": float(alpha)}
+    if limits:
+        top.update(explore.LIMITS)
+    if rate:
+        top["sampling"] = {"rate": float(rate)}
+    return explore.reversed_start(controller, **top).to_dict()
+
+
+def safety_model() -> dict[str, Any]:
+    """What the safety twin's page carries besides its controls: ``{"bases": {controller:
+    the reversed start's scenario}, "limits": LIMITS' limits}``."""
+    return {"bases": {c: explore.reversed_start(c).to_dict() for c in _CONTROLLERS},
+            "limits": dict(explore.LIMITS["limits"])}
+
+
+#: The largest formation of the scale explorer (followers), as the notebook's slider.
+SCALE_MAX = 20
+#: The scale explorer records every 5th step, as explore_scale runs it.
+SCALE_RECORD_EVERY = 5
+#: Formations whose scenario at ``n`` followers is the first ``n`` of the largest one
+#: (the tree's is not: its branching depends on ``n``).
+PREFIX_KINDS = ("line abreast", "wedge", "column")
+
+
+def scale_controls() -> tuple[Control, ...]:
+    """The scale explorer's controls: ``kind`` (a formation of
+    :data:`~formation_lib.studies._explore_internal.BUILDERS`), ``n`` (followers, 2 to
+    :data:`SCALE_MAX`), ``controller``, ``turn`` (rad/s) and ``limits`` (checkbox)."""
+    g = "scale"
+    return (Control("kind", "formation", "choice", "line abreast",
+                    options=tuple(explore.BUILDERS), group=g),
+            _slider("n", "followers", 12.0, 2.0, float(SCALE_MAX), 1.0, "", g),
+            Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS, group=g),
+            _slider("turn", "turn", 0.15, -0.5, 0.5, 0.05, "rad/s", g),
+            Control("limits", "robot limits", "bool", True, group=g))
+
+
+def _turn(turn: float):
+    from ..motions import PiecewiseMotion
+
+    return PiecewiseMotion(segments_=((0.0, 1.0, 0.0), (2.0, 1.0, float(turn)),
+                                      (8.0, 1.0, 0.0)))
+
+
+def scale_dict(kind: str = "wedge", n: int = 12, controller: str = "BS", turn: float = 0.15,
+               limits: bool = True) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_scale`.
+
+    Parameters
+    ----------
+    kind : str
+        A formation of :data:`~formation_lib.studies._explore_internal.BUILDERS`.
+    n : int
+        Followers, 1 to :data:`SCALE_MAX`.
+    controller : {"ISM", "PID", "BS"}
+        Every follower's controller, with the thesis' gains.
+    turn : float
+        The leader's turn rate from 2 s to 8 s (rad/s).
+    limits : bool
+        With :data:`~formation_lib.studies._explore_internal.LIMITS`.
+    """
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    if int(n) != n or not 1 <= n <= SCALE_MAX:
+        raise ParameterError(f"n must be a whole number of followers from 1 to {SCALE_MAX}, "
+                             f"got {n!r}")
+    return explore.formation(kind, explore.THESIS[controller], n=int(n), motion=_turn(turn),
+                             limits=limits).to_dict()
+
+
+def scale_model() -> dict[str, Any]:
+    """What the scale twin's page carries besides its controls: ``{"bases": {kind: {n:
+    scenario}}`` (``n`` = :data:`SCALE_MAX` only for :data:`PREFIX_KINDS`),
+    ``"controllers": {name: the thesis' controller spec}``, ``"limits"``, ``"max"``,
+    ``"record_every"}``."""
+    bases: dict[str, dict[str, dict]] = {}
+    for kind in explore.BUILDERS:
+        ns = (SCALE_MAX,) if kind in PREFIX_KINDS else range(2, SCALE_MAX + 1)
+        bases[kind] = {str(n): scale_dict(kind, n, "ISM") for n in ns}
+    return {"bases": bases, "max": SCALE_MAX, "record_every": SCALE_RECORD_EVERY,
+            "controllers": {c: explore.THESIS[c].spec() for c in _CONTROLLERS},
+            "limits": dict(explore.LIMITS["limits"])}

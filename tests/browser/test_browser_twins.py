@@ -1,0 +1,202 @@
+"""Chapter 5's explorer twins on the built book, in Chromium (issue 22, item 2).
+
+Section 5.1's realism and section 5.3's safety explorers: every slider to both ends
+(keyboard Home and End), every choice and checkbox state taken. After each move the
+widget redrew, its numbers changed, and they equal ``formation_lib``'s on the scenario
+the page reports in ``data-spec`` (``montecarlo.result_metrics``, as
+tests/test_live_twins.py compares them under Node: ``max(1e-9, 100 * spread)``
+relative, ``spread`` being how far Python's own number moves when the start moves by
+1e-15 m); a run Python stops is one the page reports as stopped; the scenario is the
+one ``_twins_internal`` builds for the page's ``data-values``; the safety explorer's closest
+approach equals Python's likewise. No console error, no request off the machine.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import pytest
+from browser_support import ROOT
+
+from formation_lib.scenario import scenario_from_dict
+from formation_lib.studies import _twins_internal as lt
+
+sys.path.insert(0, str(ROOT / "tests"))
+from test_live_twins import KEYS, PROBE, SENSITIVITY_FACTOR, TOL, python_metrics  # noqa: E402
+
+sys.path.pop(0)
+
+PAGE = "notebooks/ch5-1-realism.html"
+
+
+def _quantities(w) -> dict:
+    return {q.get_attribute("data-quantity"): json.loads(q.get_attribute("data-value"))
+            for q in w.locator("[data-quantity]").all()}
+
+
+def _check(w, where: str) -> None:
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    assert scenario_from_dict(spec).to_dict() == lt.realism_dict(**values), \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    py, msg = python_metrics(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    q = _quantities(w)
+    if py is None:
+        assert not q, where
+        return
+    probe = json.loads(json.dumps(spec))
+    pose = probe["followers"][0]["pose"]
+    probe["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
+    moved, _ = python_metrics(probe)
+    for k in KEYS:
+        spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]), 1e-300)
+        tol = max(TOL, SENSITIVITY_FACTOR * spread)
+        assert math.isclose(q[k], py[k], rel_tol=tol, abs_tol=1e-12), \
+            f"{where}: {k} shown {q[k]!r}, Python {py[k]!r} (tolerance {tol:.2g})"
+
+
+def _wait(page, w, after: int, what: str) -> None:
+    try:
+        page.wait_for_function(f"(el) => Number(el.dataset.renders || 0) > {after} "
+                               "&& el.flLive.idle()", arg=w.element_handle(), timeout=60_000)
+    except Exception as exc:  # playwright TimeoutError
+        raise AssertionError(f"no redraw within 60 s after {what}") from exc
+
+
+def test_realism_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + PAGE, wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=realism]")
+    assert w.count() == 1, f"{PAGE}: no realism widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check(w, "initial")
+    exercise(page, w, _check, 12)
+    assert not probe.problems(), probe.problems()
+
+
+def _check_safety(w, where: str) -> None:
+    import numpy as np
+    from test_live_twins import _safety_python, python_safety
+
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    assert values["alpha"] == 10.0 ** values["log10_alpha"]
+    want = _safety_python({k: v for k, v in values.items() if k != "alpha"})
+    assert scenario_from_dict(spec).to_dict() == want, \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    r, msg = python_safety(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    q = _quantities(w)
+    probe = json.loads(json.dumps(spec))
+    for f in probe["followers"]:
+        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+    moved, _ = python_safety(probe)
+    closest = float(np.min(r.min_distance))
+    spread = math.inf if moved is None else abs(float(np.min(moved.min_distance)) - closest)
+    tol = max(TOL * closest, 100 * spread)
+    assert abs(q["closest"] - closest) <= tol, \
+        f"{where}: closest approach shown {q['closest']!r}, Python {closest!r}"
+
+
+def exercise(page, w, check, min_moves: int) -> None:
+    """Every control of widget ``w`` to its ends (each choice, each checkbox state), and
+    back to its own value, each move checked by ``check``."""
+    model = json.loads(w.get_attribute("data-model"))
+    moves = 0
+    for c in model["controls"]:
+        control = w.locator(f"[name='{c['key']}']")
+        control.scroll_into_view_if_needed()
+        if c["kind"] == "float":
+            box = control.bounding_box()
+            assert box["height"] >= 44, f"{c['key']}: {box['height']} px tall"
+            targets = [(k, x) for k, x in (("Home", c["min"]), ("End", c["max"]))
+                       if x != c["value"]]
+        elif c["kind"] == "bool":
+            targets = [("click", None)]
+        else:
+            targets = [(o, None) for o in c["options"] if o != c["value"]]
+        for key, want in targets + [(None, None)]:
+            n = int(w.get_attribute("data-renders"))
+            before = (_quantities(w), w.get_attribute("data-spec"),
+                      w.get_attribute("data-samples"))
+            if key is None:
+                page.evaluate("([el, k, v]) => el.flLive.set(k, v)",
+                              [w.element_handle(), c["key"], c["value"]])
+            elif c["kind"] == "float":
+                control.focus()
+                page.keyboard.press(key)
+                assert float(control.input_value()) == pytest.approx(want)
+            elif c["kind"] == "bool":
+                control.click()
+            else:
+                control.select_option(key)
+            where = f"{c['key']} -> {key or c['value']}"
+            _wait(page, w, n, where)
+            if key is not None:
+                moves += 1
+                if w.get_attribute("data-spec") != before[1]:
+                    # another scenario: another run, so its numbers or its length changed
+                    assert (_quantities(w), w.get_attribute("data-samples")) != \
+                        (before[0], before[2]), f"{where}: the numbers did not change"
+            check(w, where)
+    assert moves >= min_moves, moves
+
+
+def test_safety_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-3-safety.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=safety]")
+    assert w.count() == 1, "ch5-3: no safety widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check_safety(w, "initial")
+    exercise(page, w, _check_safety, 10)
+    assert not probe.problems(), probe.problems()
+
+
+def _check_scale(w, where: str) -> None:
+    import numpy as np
+    from test_live_twins import python_scale
+
+    values = json.loads(w.get_attribute("data-values"))
+    spec = json.loads(w.get_attribute("data-spec"))
+    values["n"] = int(values["n"])
+    assert scenario_from_dict(spec).to_dict() == lt.scale_dict(**values), \
+        f"{where}: the page ran another scenario than Python builds for its values"
+    peaks, closest, msg = python_scale(spec)
+    state = w.get_attribute("data-state")
+    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    if peaks is None:
+        return
+    probe = json.loads(json.dumps(spec))
+    for f in probe["followers"]:
+        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+    mp, mc_, _ = python_scale(probe)
+    spread = max(float(np.max(np.abs(mp - peaks) / np.abs(peaks))),
+                 abs(mc_ - closest) / abs(closest)) if mp is not None else math.inf
+    tol = max(TOL, SENSITIVITY_FACTOR * spread)
+    q = _quantities(w)
+    for k, want in (("closest", closest), ("peak_first", peaks[0]), ("peak_last", peaks[-1])):
+        assert math.isclose(q[k], want, rel_tol=tol, abs_tol=1e-12), \
+            f"{where}: {k} shown {q[k]!r}, Python {want!r} (tolerance {tol:.2g})"
+
+
+def test_scale_twin_live_and_equal_to_python(book_server, new_page):
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-5-scale.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=scale]")
+    assert w.count() == 1, "ch5-5: no scale widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                           arg=w.element_handle(), timeout=60_000)
+    _check_scale(w, "initial")
+    exercise(page, w, _check_scale, 8)
+    assert not probe.problems(), probe.problems()

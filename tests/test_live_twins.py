@@ -1,0 +1,294 @@
+"""Chapter 5's explorer twins in the browser agree with Python (issue 22, item 2).
+
+For the realism explorer of section 5.1 (``book/_static/live/explorers.mjs`` against
+``formation_lib.studies._twins_internal``), under Node, on every control end and choice with
+the others at their values, and on a spread of combinations:
+
+* the scenario the browser builds equals Python's (both read back through
+  ``scenario_from_dict(...).to_dict()``, exactly);
+* the run stops in both or in neither, and the numbers it shows (realism: ITAE of the
+  position error, total variation of omega, energy, ``montecarlo.result_metrics``; scale:
+  each follower's peak position error and the closest approach) equal Python's on the
+  same scenario to ``max(1e-9, 100 * spread)`` relative, ``spread`` being how far
+  Python's own number moves when the followers start 1e-15 m off (the rule of the
+  chapter-4 panels' browser test); at least half of them are compared at 1e-9;
+* safety: every follower's filtered commands sample by sample and the closest approach
+  to 1e-9, on the runs whose Python commands move less than 1e-10 under the probe.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import formation_lib as fl
+from formation_lib.errors import SimulationDiverged
+from formation_lib.scenario import scenario_from_dict
+from formation_lib.studies import _twins_internal as lt
+from formation_lib.studies import montecarlo as mc
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNNER = ROOT / "tests" / "js_twins_runner.mjs"
+NODE = shutil.which("node") or shutil.which("nodejs")
+TOL = 1e-9
+PROBE = 1e-15
+#: As the chapter-4 panels' browser test: a number may differ by this many times its
+#: own movement under the probe (the engine's sin and cos differ from numpy's at every
+#: step, the probe only at the start), and never less than TOL.
+SENSITIVITY_FACTOR = 100.0
+KEYS = ("ITAE_position", "tv_omega", "energy")
+
+
+def _node(cases: list[dict], tmp_path: Path) -> dict[str, dict]:
+    if NODE is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("node is not installed (CI=true)")
+        pytest.skip("node is not installed")
+    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
+    src.write_text(json.dumps(cases))
+    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
+                          text=True, cwd=ROOT, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    return {r["id"]: r for r in json.loads(dst.read_text())}
+
+
+def python_metrics(spec: dict) -> tuple[dict | None, str]:
+    """montecarlo.result_metrics' three numbers on ``spec`` (the valid part of a stopped run)."""
+    sc = scenario_from_dict(spec)
+    try:
+        r, msg = fl.simulate(sc), ""
+    except SimulationDiverged as exc:
+        r, msg = exc.partial, str(exc)
+    if r is None or len(r.t) < 2:
+        return None, msg
+    m = mc.result_metrics(r)[sc.followers[0].name]
+    return {k: m[k] for k in KEYS}, msg
+
+
+def realism_settings() -> list[dict]:
+    controls = lt.realism_controls()
+    own = {c.key: c.value for c in controls}
+    out = []
+    for c in controls:
+        ends = (c.min, c.max) if c.kind == "float" else [o for o in c.options if o != c.value]
+        for x in ends:
+            for ctrl in ("ISM", "PID", "BS"):
+                out.append({**own, "controller": ctrl, c.key: x})
+    for ctrl, rate, delay, bias in itertools.product(("ISM", "PID", "BS"), ("0", "100", "20"),
+                                                     (0.0, 2.0), (0.0, -0.5)):
+        out.append({**own, "controller": ctrl, "rate_hz": rate, "delay_periods": delay,
+                    "omega_bias": bias, "v_max": 1.5, "omega_max": 4.0})
+    return out
+
+
+def test_realism_twin_agrees_with_python(tmp_path):
+    bases = lt.realism_bases()
+    settings = realism_settings()
+    cases = [{"id": str(i), "kind": "realism", "bases": bases, "values": v,
+              "half_track": lt.HALF_TRACK}
+             for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact = [], 0
+    for c in cases:
+        js = got[c["id"]]
+        where = json.dumps(c["values"])
+        assert "error" not in js, f"{where}: the twin refuses it: {js['error']}"
+        v = dict(c["values"])
+        want_spec = lt.realism_dict(**v)
+        if scenario_from_dict(js["spec"]).to_dict() != want_spec:
+            problems.append(f"{where}: the twin builds another scenario:\n{js['spec']}")
+            continue
+        py, msg = python_metrics(want_spec)
+        if bool(msg) != bool(js["message"]):
+            problems.append(f"{where}: Python {msg or 'completes'}; twin "
+                            f"{js['message'] or 'completes'}")
+            continue
+        if py is None:
+            assert js["metrics"] is None, where
+            continue
+        probe_spec = json.loads(json.dumps(want_spec))
+        pose = probe_spec["followers"][0]["pose"]
+        probe_spec["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
+        moved, _ = python_metrics(probe_spec)
+        for k in KEYS:
+            spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]),
+                                                                              1e-300)
+            tol = max(TOL, SENSITIVITY_FACTOR * spread)
+            exact += SENSITIVITY_FACTOR * spread <= TOL
+            if not math.isclose(js["metrics"][k], py[k], rel_tol=tol, abs_tol=1e-12):
+                problems.append(f"{where}: {k} {js['metrics'][k]!r} vs Python {py[k]!r} "
+                                f"(tolerance {tol:.2g})")
+    assert exact >= 0.5 * 3 * len(cases), f"only {exact} values compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])
+
+
+def test_every_realism_control_end_is_valid():
+    for v in realism_settings():
+        scenario_from_dict(lt.realism_dict(**v))
+
+
+def safety_settings() -> list[dict]:
+    controls = lt.safety_controls()
+    own = {c.key: c.value for c in controls}
+    out = []
+    for c in controls:
+        if c.kind == "float":
+            ends = (c.min, c.max)
+        elif c.kind == "bool":
+            ends = (not c.value,)
+        else:
+            ends = [o for o in c.options if o != c.value]
+        for x in ends:
+            for ctrl in ("ISM", "PID", "BS"):
+                out.append({**own, "controller": ctrl, c.key: x, "duration": 4.0}
+                           if c.key != "duration" else {**own, "controller": ctrl, c.key: x})
+    return out
+
+
+def _safety_python(values: dict) -> dict:
+    return lt.safety_dict(**{k: v for k, v in values.items() if k != "log10_alpha"},
+                          alpha=10.0 ** values["log10_alpha"])
+
+
+def python_safety(spec: dict):
+    """(result or valid part, message) of ``spec`` in Python."""
+    try:
+        return fl.simulate(scenario_from_dict(spec)), ""
+    except SimulationDiverged as exc:
+        return exc.partial, str(exc)
+
+
+def test_safety_twin_agrees_with_python(tmp_path):
+    """Same scenario; the same filtered commands (every follower's v and omega, sample by
+    sample, 1e-9 * max(1, |python|)) and closest approach (1e-9 relative) where Python's
+    own run moves less than that when the followers start 1e-15 m off; the same outcome."""
+    import base64
+
+    import numpy as np
+
+    model = lt.safety_model()
+    settings = safety_settings()
+    cases = [{"id": str(i), "kind": "safety", "bases": model["bases"],
+              "limits": model["limits"], "values": v} for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact = [], 0
+    for c in cases:
+        js = got[c["id"]]
+        where = json.dumps(c["values"])
+        assert "error" not in js, f"{where}: the twin refuses it: {js['error']}"
+        want_spec = _safety_python(c["values"])
+        if scenario_from_dict(js["spec"]).to_dict() != want_spec:
+            problems.append(f"{where}: the twin builds another scenario")
+            continue
+        r, msg = python_safety(want_spec)
+        if bool(msg) != bool(js["message"]):
+            problems.append(f"{where}: Python {msg or 'completes'}; twin "
+                            f"{js['message'] or 'completes'}")
+            continue
+        probe_spec = json.loads(json.dumps(want_spec))
+        for f in probe_spec["followers"]:
+            f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+        moved, _ = python_safety(probe_spec)
+        steady = moved is not None and len(moved.t) == len(r.t) and bool(
+            np.all(np.abs(moved.inputs[:, 1:] - r.inputs[:, 1:])
+                   <= 0.1 * TOL * np.maximum(1.0, np.abs(r.inputs[:, 1:]))))
+        if not steady:
+            continue
+        exact += 1
+        for j, name in enumerate(r.followers):
+            for k, sig in enumerate(("v", "omega")):
+                got_sig = np.frombuffer(base64.b64decode(js["commands"][name][sig]), "<f8")
+                want = r.inputs[:, j + 1, k]
+                if got_sig.shape != want.shape or np.any(
+                        np.abs(got_sig - want) > TOL * np.maximum(1.0, np.abs(want))):
+                    problems.append(f"{where}: {name}'s filtered {sig} differs from Python's")
+        closest = float(np.min(r.min_distance))
+        if not math.isclose(js["closest"], closest, rel_tol=TOL):
+            problems.append(f"{where}: closest approach {js['closest']} vs {closest}")
+    assert exact >= 0.6 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])
+
+
+def test_smaller_formations_are_prefixes_of_the_largest():
+    """What the page relies on to carry one scenario per formation kind: at n followers,
+    line abreast, wedge and column are the first n of the largest (its name aside)."""
+    for kind in lt.PREFIX_KINDS:
+        big = lt.scale_dict(kind, lt.SCALE_MAX, "ISM")
+        for n in range(1, lt.SCALE_MAX):
+            d = lt.scale_dict(kind, n, "ISM")
+            assert d["followers"] == big["followers"][:n], (kind, n)
+            assert {k: v for k, v in d.items() if k not in ("followers", "name")} == \
+                {k: v for k, v in big.items() if k not in ("followers", "name")}, (kind, n)
+
+
+def python_scale(spec: dict):
+    """(peaks, closest, message) of ``spec`` in Python, as explore_scale runs it."""
+    from formation_lib.studies import formations as fm
+
+    sc = scenario_from_dict(spec)
+    try:
+        r, msg = fl.simulate(sc, record_every=lt.SCALE_RECORD_EVERY), ""
+    except SimulationDiverged as exc:
+        r, msg = exc.partial, str(exc)
+    if r is None or len(r.t) < 2:
+        return None, None, msg
+    return fm.position_errors(r).max(axis=0), float(r.min_distance.min()), msg
+
+
+def test_scale_twin_agrees_with_python(tmp_path):
+    """Same scenario for every formation, size, controller, turn end and limits; the same
+    outcome; each follower's peak position error and the closest approach within 1e-9
+    relative where Python's own values move less than that when the followers start
+    1e-15 m off (else 100 times that movement)."""
+    import numpy as np
+
+    model = lt.scale_model()
+    settings = []
+    for kind, n, ctrl in itertools.product(model["bases"], (2, 7, 20), ("ISM", "PID", "BS")):
+        settings.append({"kind": kind, "n": n, "controller": ctrl, "turn": 0.15,
+                         "limits": True})
+    for kind, turn, limits in itertools.product(model["bases"], (-0.5, 0.5), (True, False)):
+        settings.append({"kind": kind, "n": 12, "controller": "BS", "turn": turn,
+                         "limits": limits})
+    cases = [{"id": str(i), "kind": "scale", "model": model, "values": v}
+             for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact = [], 0
+    for c in cases:
+        js = got[c["id"]]
+        where = json.dumps(c["values"])
+        assert "error" not in js, f"{where}: the twin refuses it: {js['error']}"
+        want_spec = lt.scale_dict(**c["values"])
+        if scenario_from_dict(js["spec"]).to_dict() != want_spec:
+            problems.append(f"{where}: the twin builds another scenario")
+            continue
+        peaks, closest, msg = python_scale(want_spec)
+        if bool(msg) != bool(js["message"]):
+            problems.append(f"{where}: Python {msg or 'completes'}; twin "
+                            f"{js['message'] or 'completes'}")
+            continue
+        if peaks is None:
+            continue                           # stopped at once: the outcome is the check
+        probe = json.loads(json.dumps(want_spec))
+        for f in probe["followers"]:
+            f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
+        mp, mc_, _ = python_scale(probe)
+        spread = max(float(np.max(np.abs(mp - peaks) / np.abs(peaks))),
+                     abs(mc_ - closest) / abs(closest)) \
+            if mp is not None and len(mp) == len(peaks) else math.inf
+        tol = max(TOL, SENSITIVITY_FACTOR * spread)
+        exact += SENSITIVITY_FACTOR * spread <= TOL
+        if not np.allclose(js["peaks"], peaks, rtol=tol, atol=1e-12) or not math.isclose(
+                js["closest"], closest, rel_tol=tol):
+            problems.append(f"{where}: peaks/closest differ from Python's (tolerance {tol:.2g}): "
+                            f"{js['peaks'][-3:]} {js['closest']} vs {list(peaks[-3:])} {closest}; "
+                            f"{msg!r} / {js['message']!r}")
+    assert exact >= 0.5 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])
