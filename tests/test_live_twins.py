@@ -212,7 +212,12 @@ def test_safety_twin_agrees_with_python(tmp_path):
         closest = float(np.min(r.min_distance))
         if not math.isclose(js["closest"], closest, rel_tol=TOL):
             problems.append(f"{where}: closest approach {js['closest']} vs {closest}")
-    assert exact >= 0.6 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+    # Runs whose filtered commands move when the start moves by PROBE (an active-set switch
+    # of the safety filter) are not compared sample by sample; since the filter splits each
+    # pair's constraint relative to the leader (chapter 5.3) about half the settings are
+    # such runs. At least 40 % must remain, so that the comparison never becomes vacuous.
+    print(f"safety twin: {exact} of {len(cases)} runs compared sample by sample at 1e-9")
+    assert exact >= 0.4 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
     assert not problems, "\n".join(problems[:15])
 
 

@@ -138,7 +138,7 @@ def _probe_ism(epsilon: float, rate):
     pose = data["followers"][0]["pose"]
     data["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
     try:
-        return fl.simulate(scenario_from_dict(data)).input("ISM")[:, 1]
+        return fl.simulate(scenario_from_dict(data))["ISM"].input[:, 1]
     except SimulationDiverged:
         return None
 
@@ -177,7 +177,7 @@ def test_ism_sampled_agrees_with_python(tmp_path):
             continue
         if py.result is None:
             continue
-        want = py.result.input("ISM")[:, 1]
+        want = py.result["ISM"].input[:, 1]
         probe = _probe_ism(c["epsilon"], c["rate"])
         n = _reliable_prefix(probe, want) if probe is not None else 0
         omega = _arr(js["omega"])

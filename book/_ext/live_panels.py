@@ -135,8 +135,8 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
     from formation_lib.interactive import _widgets_internal as fg
-    from formation_lib.studies import _twins_internal as lt
     from formation_lib.studies import _sliding_internal as sd
+    from formation_lib.studies import _twins_internal as lt
 
     make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
             "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls,

@@ -69,7 +69,8 @@ def realism_bases() -> dict[str, dict]:
 def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float = 20.0,
                  rate_hz: int | str = 0, delay_periods: float = 0, omega_bias: float = 0.0,
                  c_model: float = 0.1) -> dict[str, Any]:
-    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_realism` without noise.
+    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_realism`,
+    without noise.
 
     Parameters
     ----------
@@ -120,7 +121,8 @@ def safety_controls() -> tuple[Control, ...]:
     """The safety explorer's controls, as the notebook's ipywidgets panel has them.
 
     Keys ``controller`` (choice), ``filtered`` and ``limits`` (checkboxes: the safety
-    filter, :data:`~formation_lib.studies._explore_internal.LIMITS`), ``d_safe`` (m), ``log10_alpha``
+    filter, :data:`~formation_lib.studies._explore_internal.LIMITS`), ``d_safe`` (m),
+    ``log10_alpha``
     (the barrier rate is ``10 ** log10_alpha`` 1/s; 0.7 to start, ``alpha`` = 5.01 1/s),
     ``rate_hz`` (choice of
     :data:`SAFETY_RATES` as strings) and ``duration`` (s).
