@@ -58,6 +58,9 @@ LOCAL_HOSTS = {"127.0.0.1", "localhost", "::1", "[::1]"}
 ROUND_TRIPS: dict[str, list[float]] = {}
 #: Seconds from a dashboard's first byte to its first control, printed at the end of the run.
 TIME_TO_CONTROLS: dict[str, float] = {}
+#: Every comparison with Python made at a tolerance looser than 1e-9, or not made, with its
+#: reason: printed at the end of the run (no tolerance is infinite or silent).
+LOOSE_COMPARISONS: list[str] = []
 
 
 def chromium_path() -> str | None:

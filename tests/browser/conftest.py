@@ -4,6 +4,7 @@ import json
 
 import pytest
 from browser_support import (  # noqa: F401 - fixtures are found by name
+    LOOSE_COMPARISONS,
     ROUND_TRIPS,
     TIME_TO_CONTROLS,
     book_server,
@@ -42,7 +43,8 @@ def pytest_sessionfinish(session):
     out = getattr(session.config, "workeroutput", None)
     if out is not None:
         out[_FIGURES_KEY] = json.dumps({"round_trips": ROUND_TRIPS,
-                                        "to_controls": TIME_TO_CONTROLS})
+                                        "to_controls": TIME_TO_CONTROLS,
+                                        "loose": LOOSE_COMPARISONS})
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -52,11 +54,16 @@ def pytest_testnodedown(node, error):
     for name, times in figures.get("round_trips", {}).items():
         ROUND_TRIPS.setdefault(name, []).extend(times)
     TIME_TO_CONTROLS.update(figures.get("to_controls", {}))
+    LOOSE_COMPARISONS.extend(figures.get("loose", []))
 
 
 def pytest_terminal_summary(terminalreporter):
     """Print the Voilà slider round trips and each dashboard's time to its first control
-    (figures, not assertions)."""
+    (figures, not assertions), and every comparison with Python looser than 1e-9."""
+    if LOOSE_COMPARISONS:
+        terminalreporter.section("Live panels: comparisons looser than 1e-9, with the reason")
+        for line in LOOSE_COMPARISONS:
+            terminalreporter.write_line(line)
     if TIME_TO_CONTROLS:
         terminalreporter.section("Voila dashboards: first byte -> first control")
         for name, seconds in sorted(TIME_TO_CONTROLS.items(), key=lambda kv: -kv[1]):

@@ -32,7 +32,15 @@ from functools import lru_cache
 from pathlib import Path
 
 import pytest
-from browser_support import BOOK_HTML, FIXTURES, ROOT, _vendor_module, require, static_server
+from browser_support import (
+    BOOK_HTML,
+    FIXTURES,
+    LOOSE_COMPARISONS,
+    ROOT,
+    _vendor_module,
+    require,
+    static_server,
+)
 
 RENDERS_JS = "(el) => Number(el.dataset.renders || 0)"
 METRICS_JS = """(el) => Object.fromEntries([...el.querySelectorAll('td[data-metric]')]
@@ -134,9 +142,12 @@ def python_metrics(spec_json: str) -> dict | str:
 FRACTIONAL_TOLERANCE = 1e-4
 
 
-def _tolerance(want, moved) -> float:
+def _tolerance(want, moved) -> float | None:
+    """The relative tolerance of one value: 1e-9, or 100 times Python's own spread when its
+    start moves by a few units in the last place; None when that probe run stopped (no digit
+    of such a run is reproducible: the value is not compared, and the test output says so)."""
     if moved is None:
-        return math.inf                      # the probe itself stopped: no digit is reliable
+        return None
     spread = abs(moved - want) / max(abs(want), 1e-300)
     return max(1e-9, SENSITIVITY_FACTOR * spread)
 
@@ -175,6 +186,10 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
                 problems.append(f"{cell}: shown {got}, Python {want} (allowed {slack:g} s)")
             continue
         tol = _tolerance(want, moved)
+        if tol is None:
+            LOOSE_COMPARISONS.append(f"{where}, {cell}: not compared (Python's probe run, "
+                                     "its start moved by a few ulps, stopped)")
+            continue
         if py["fractional"]:
             tol = max(tol, FRACTIONAL_TOLERANCE)
         loose += tol > 1e-9
@@ -182,13 +197,13 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
             problems.append(f"{cell}: shown {got!r}, Python {want!r} (relative tolerance "
                             f"{tol:.2g} from the probe: {moved!r})")
     if loose:
-        LOOSE.append(f"{where}: {loose} values compared at the run's own sensitivity")
+        LOOSE_COMPARISONS.append(f"{where}: {loose} values compared at the run's own "
+                                 f"sensitivity (100 x Python's spread under a probe of the "
+                                 f"start, or {FRACTIONAL_TOLERANCE:g} for a fractional ISM)")
     assert not problems, f"{where}: the panel disagrees with formation_lib:\n  " + \
         "\n  ".join(problems[:12])
 
 
-#: Comparisons made at a tolerance set by the run's sensitivity (printed in failures).
-LOOSE: list[str] = []
 
 
 # ------------------------------------------------------------------ driving a panel

@@ -18,7 +18,7 @@ import math
 import sys
 
 import pytest
-from browser_support import ROOT
+from browser_support import LOOSE_COMPARISONS, ROOT
 
 from formation_lib.scenario import scenario_from_dict
 from formation_lib.studies import _twins_internal as lt
@@ -52,8 +52,11 @@ def _check(w, where: str) -> None:
     pose = probe["followers"][0]["pose"]
     probe["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
     moved, _ = python_metrics(probe)
+    if moved is None:
+        LOOSE_COMPARISONS.append(f"{where}: not compared (Python's probe run stopped)")
+        return
     for k in KEYS:
-        spread = math.inf if moved is None else abs(moved[k] - py[k]) / max(abs(py[k]), 1e-300)
+        spread = abs(moved[k] - py[k]) / max(abs(py[k]), 1e-300)
         tol = max(TOL, SENSITIVITY_FACTOR * spread)
         assert math.isclose(q[k], py[k], rel_tol=tol, abs_tol=1e-12), \
             f"{where}: {k} shown {q[k]!r}, Python {py[k]!r} (tolerance {tol:.2g})"
@@ -99,7 +102,11 @@ def _check_safety(w, where: str) -> None:
         f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
     moved, _ = python_safety(probe)
     closest = float(np.min(r.min_distance))
-    spread = math.inf if moved is None else abs(float(np.min(moved.min_distance)) - closest)
+    if moved is None:
+        LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (Python's probe run "
+                                 "stopped)")
+        return
+    spread = abs(float(np.min(moved.min_distance)) - closest)
     tol = max(TOL * closest, 100 * spread)
     assert abs(q["closest"] - closest) <= tol, \
         f"{where}: closest approach shown {q['closest']!r}, Python {closest!r}"
@@ -180,8 +187,11 @@ def _check_scale(w, where: str) -> None:
     for f in probe["followers"]:
         f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
     mp, mc_, _ = python_scale(probe)
+    if mp is None:
+        LOOSE_COMPARISONS.append(f"{where}: not compared (Python's probe run stopped)")
+        return
     spread = max(float(np.max(np.abs(mp - peaks) / np.abs(peaks))),
-                 abs(mc_ - closest) / abs(closest)) if mp is not None else math.inf
+                 abs(mc_ - closest) / abs(closest))
     tol = max(TOL, SENSITIVITY_FACTOR * spread)
     q = _quantities(w)
     for k, want in (("closest", closest), ("peak_first", peaks[0]), ("peak_last", peaks[-1])):
