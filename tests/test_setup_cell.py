@@ -180,10 +180,6 @@ def test_the_setup_cells_hide_no_code():
     assert not any(set(c["metadata"].get("tags", [])) & HIDDEN_TAGS for c in setup)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 21 item 7: the set-up cells no longer hide code, but each notebook's imports "
-    "cell (and chapter 5's glue cells) is still remove-cell; this passes, and the marker "
-    "must go, once they are visible or collapsed"))
 def test_hidden_code_is_at_most_seven_percent_of_the_notebooks_code():
     hidden, total = hidden_code_share()
     assert hidden <= MAX_HIDDEN_SHARE * total, (
