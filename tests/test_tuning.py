@@ -150,7 +150,12 @@ def test_ism_guarantee_terms_and_boundaries():
     g = tu.ism_guarantee({**base, "k": 7.0}, "analysis-fixed", "ISM")
     assert g.leader_term[0] == pytest.approx(abs(v * math.cos(pd)), rel=1e-12)
     assert g.leader_term[1] == pytest.approx(v * math.sin(pd) / sd - w, rel=1e-12)
-    assert g.guaranteed
+    # The thesis' k = 7 with the book's thin layer meets every condition of the theorem;
+    # with a 0.5 layer k/epsilon = 14 falls below 2 g (ch3-2's region), and only that fails.
+    assert tu.ism_guarantee({**base, "epsilon": 0.01, "k": 7.0}, "analysis-fixed",
+                            "ISM").guaranteed
+    assert not g.guaranteed and g.failed == ("k/epsilon > 2 g",)
+    assert g.region.conditions["k/epsilon > 2 g"][1] == pytest.approx(2 * g.region.g)
     for k, advance, sep in ((2.0 + 1e-9, True, True), (2.0 - 1e-9, False, True),
                             (1.0 + 1e-9, False, True), (1.0 - 1e-9, False, False)):
         g = tu.ism_guarantee({**base, "k": k}, "analysis-fixed", "ISM")

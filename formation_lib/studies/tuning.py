@@ -431,6 +431,11 @@ class ISMGuarantee:
     drift : tuple of float
         ``|(L u_l)_j| - k`` where ``in_layer`` fails (the rate at which a saturated
         ``|S_j|`` grows), else 0.
+    region : ISMRegion
+        Every condition of chapter 3-2's theorem from the scenario's start
+        (:func:`formation_lib.thesis.ch3_claims.ism_region`): ``k > v_max``,
+        ``sigma_min > 0``, the bearing channel's ``k > v_max/sigma_min + omega_max`` and
+        the layer's ``k/epsilon > 2 g``.
     """
 
     lam: float
@@ -445,11 +450,23 @@ class ISMGuarantee:
     integral_end: tuple[float, float]
     proportional_offset: tuple[float, float]
     drift: tuple[float, float]
+    region: Any = None
 
     @property
     def guaranteed(self) -> bool:
-        """Both conditions, in advance and at the formation."""
-        return self.advance_bound and all(self.in_layer)
+        """Every condition: the theorem's (in advance, from the start) and at the formation."""
+        theorem = self.region is None or self.region.inside
+        return self.advance_bound and all(self.in_layer) and theorem
+
+    @property
+    def failed(self) -> tuple[str, ...]:
+        """The names of the conditions that fail."""
+        out = [] if self.advance_bound else ["k > v_max"]
+        out += [f"k > |(L u_l)_{ch}|" for ch, ok in zip(("sigma", "phi"), self.in_layer)
+                if not ok]
+        if self.region is not None:
+            out += [n for n in self.region.failed if n not in out]
+        return tuple(out)
 
 
 def ism_guarantee(gains: Mapping[str, float], scenario: Scenario | str | Mapping,
@@ -477,11 +494,16 @@ def ism_guarantee(gains: Mapping[str, float], scenario: Scenario | str | Mapping
     subs = {sym[n]: v for n, v in values.items() if n in sym}
     term = (float(sp.N(b.separation_term.subs(subs))), float(sp.N(b.bearing_term.subs(subs))))
     in_layer = tuple(bool(k > abs(x)) for x in term)
+    from ..thesis.ch3_claims import ism_region
+    from ..thesis.forensics import initial_errors
+
+    e0 = initial_errors(sc)[follower]["separation"]
+    region = ism_region(k, eps, abs(motion.v), abs(motion.omega), f.sigma_d, e0)
     return ISMGuarantee(
         lam, k, eps, abs(motion.v), term, bool(k > abs(motion.v)), in_layer,
         (-lam, -k / eps), lam * k / eps, tuple(-eps * x / k for x in term),
         tuple(-x / (lam + k / eps) for x in term),
-        tuple(0.0 if ok else abs(x) - k for ok, x in zip(in_layer, term)))
+        tuple(0.0 if ok else abs(x) - k for ok, x in zip(in_layer, term)), region)
 
 
 @dataclass(frozen=True)
