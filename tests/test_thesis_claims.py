@@ -452,6 +452,11 @@ def test_variant_effect_reads_the_records():
                    "best": ["4.2 PID", "4.4 BS"]}
     with pytest.raises(fl.ParameterError, match="not in the records"):
         T.variant_effect(recs, "nope")
+    # a change within the margin (decades) is no change
+    near = [dict(r, log_error=r["log_error"] + 0.005) if r["variant"] == "axle"
+            and r["log_error"] is not None else r for r in recs]
+    assert "4.4 BS" in T.variant_effect(near, "axle")["same"]
+    assert "4.4 BS" in T.variant_effect(near, "axle", margin=0.001)["spoils"]
 
 
 def test_ratio_spread_is_the_worst_factor_either_way():

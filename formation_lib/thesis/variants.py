@@ -258,8 +258,8 @@ def rank_variants(variants: Sequence[Variant], numbers: Sequence[str] = INDEX_TA
     return recs
 
 
-def variant_effect(records: Sequence[Mapping[str, Any]], variant: str, baseline: str = "book"
-                   ) -> dict[str, list[str]]:
+def variant_effect(records: Sequence[Mapping[str, Any]], variant: str, baseline: str = "book",
+                   margin: float = 0.01) -> dict[str, list[str]]:
     """Which printed rows a variant brings closer to the thesis than ``baseline``, and which
     it moves away: the words "helps", "spoils" and "the best reading of" on a page.
 
@@ -271,12 +271,16 @@ def variant_effect(records: Sequence[Mapping[str, Any]], variant: str, baseline:
         The variant judged.
     baseline : str, optional
         The variant it is compared with (default the book's run).
+    margin : float, optional
+        Decades (of the mean decade error, :func:`log_error`) within which a row counts
+        as unchanged; default 0.01, a factor of 1.023.
 
     Returns
     -------
     dict
-        ``helps`` (rows with a smaller decade error), ``spoils`` (larger, or diverged where
-        the baseline did not), ``same`` (equal), ``best`` (rows where ``variant`` is the
+        ``helps`` (rows with a decade error smaller by more than ``margin``), ``spoils``
+        (larger by more than ``margin``, or diverged where the baseline did not), ``same``
+        (within ``margin``), ``best`` (rows where ``variant`` is the
         best of all variants): lists of row labels such as ``"4.2 PID"``, in table order.
     """
     err: dict[tuple[str, str, str], float | None] = {}
@@ -294,7 +298,8 @@ def variant_effect(records: Sequence[Mapping[str, Any]], variant: str, baseline:
             continue
         label = f"{table} {ctrl}"
         mine, base = err[(variant, table, ctrl)], err[(baseline, table, ctrl)]
-        if mine is None and base is None or mine == base:
+        if (mine is None and base is None) or (
+                mine is not None and base is not None and abs(mine - base) <= margin):
             out["same"].append(label)
         elif mine is None or (base is not None and mine > base):
             out["spoils"].append(label)
