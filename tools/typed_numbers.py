@@ -47,6 +47,7 @@ _WORDS = re.compile(
 _STRIP = [
     re.compile(r"\$\$.*?\$\$", re.S),
     re.compile(r"```.*?```", re.S),
+    re.compile(r"``.+?``"),
     re.compile(r"`[^`\n]*`"),
     re.compile(r"\{[a-z:\-]+\}"),                      # the role names themselves
     re.compile(r"\]\([^)]*\)"),                         # link targets

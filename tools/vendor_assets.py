@@ -149,7 +149,8 @@ PACKAGES: tuple[Package, ...] = (
         dest="smol-toml",
         strip="package/dist/",
         include=("*.js",),
-        extra=("package/package.json", "package/LICENSE"),
+        spdx="BSD-3-Clause",
+        licence="package/LICENSE",
     ),
 )
 

@@ -25,6 +25,25 @@ export class ScenarioInvalid extends Error {
 
 function bad(message, robot = null) { throw new ScenarioInvalid(message, robot); }
 
+/** Python repr of a string: the same quotes and escapes, so a message never holds a raw
+ * control character (a newline in a name stays "\\n", as Python prints it). */
+function pyStr(v) {
+  const quote = v.includes("'") && !v.includes('"') ? '"' : "'";
+  let out = "";
+  for (const ch of v) {
+    const code = ch.codePointAt(0);
+    if (ch === "\\") out += "\\\\";
+    else if (ch === quote) out += "\\" + ch;
+    else if (ch === "\n") out += "\\n";
+    else if (ch === "\r") out += "\\r";
+    else if (ch === "\t") out += "\\t";
+    else if (code < 0x20 || code === 0x7f) out += "\\x" + code.toString(16).padStart(2, "0");
+    else if (code >= 0x80 && code < 0xa0) out += "\\x" + code.toString(16).padStart(2, "0");
+    else out += ch;
+  }
+  return quote + out + quote;
+}
+
 /** Python repr of a JSON value, for messages. */
 export function pyRepr(v) {
   if (v === null || v === undefined) return "None";
@@ -35,7 +54,7 @@ export function pyRepr(v) {
     if (!Number.isFinite(v)) return v > 0 ? "inf" : "-inf";
     return String(v);
   }
-  if (typeof v === "string") return `'${v}'`;
+  if (typeof v === "string") return pyStr(v);
   if (Array.isArray(v)) return "[" + v.map(pyRepr).join(", ") + "]";
   return "{" + Object.entries(v).map(([k, x]) => `'${k}': ${pyRepr(x)}`).join(", ") + "}";
 }
