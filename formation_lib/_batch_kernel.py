@@ -4,20 +4,20 @@
 member. Here the members of a batch are stepped together instead: every per-member
 array carries the batch index innermost (``X[robot, column, member]``), and the loops
 over robots, controller kinds and feature flags sit outside the loop over members, so
-that loop has no per-member branches. The arithmetic is that of
-:func:`formation_lib._kernel._rhs` and ``_run_one``, through the law functions of
-:mod:`formation_lib._laws` (recompiled inline from their own code, not copied), in
-the same order, so a member's results equal its single run (bit for bit in the
-tests' batches; they check 1e-12 relative).
+that loop has no branches and LLVM vectorises it (four or eight members per
+instruction).
 
-Where the time goes: the loop over members is bound by the C library's ``sin``,
-``cos``, ``atan2`` and ``hypot`` (about 30 calls per member and stage), which this
-llvmlite cannot vectorise (no vector math library). The lockstep kernel is faster
-than one kernel per member because, inlined, a heading's sine and cosine are taken
-once per member and stage (LLVM merges the calls into ``sincos``) and ``wrap`` runs
-without C's ``fmod`` (:func:`_wrap_exact`). Branch-free polynomial ``sin``/``atan2``
-would vectorise, but change the last bits, which the boundary layer of the ISM
-amplifies past 1e-12 (1.3e-11 in its inputs): not done.
+One source: a follower's step is the controller-kind step of the single-run kernel
+(:func:`formation_lib._kernel._ism_step`, ``_pid_step``, ``_bs_step``, ``_measure``,
+``_disturbed``) and the law functions of :mod:`formation_lib._laws`, compiled a second
+time from their own code, inlined, with the branch-free trigonometry of
+:mod:`formation_lib._vecmath` in place of the C library's (which no loop with a call in
+it can vectorise) and fused multiply-adds (``fastmath={'contract'}``, nothing else).
+The results therefore differ from the single runs' in the last bits, amplified by the
+dynamics (the boundary layer of the ISM most): the tests hold every recorded signal of
+every member to its single run within 1e-9 relative (1e-9 absolute near zero), and a
+repeated batch to the same bits. The root leader is stepped with the single-run
+kernel's own functions, so its signals equal the single runs'.
 
 Supported batches (:func:`formation_lib.simulator.simulate_batch` checks them and
 falls back to the per-member kernel otherwise): the same robot tree, controller
@@ -30,7 +30,7 @@ differ between members.
 
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
 function of the recorded poses, computed after the run by :func:`min_distance`.
-This module is an implementation detail.
+No array is allocated inside the time loop. This module is an implementation detail.
 """
 
 from __future__ import annotations
@@ -38,134 +38,207 @@ from __future__ import annotations
 import types
 from pathlib import Path
 
+import llvmlite.binding as _llvm
 import numpy as np
-from llvmlite import ir
 from numba import njit, prange
-from numba import types as nbtypes
-from numba.extending import intrinsic
 
 from . import _kernel as K
 from ._jitcache import prepare_cache
 
-# The functions below call into _laws.py and _kernel.py: their changes invalidate the cache.
+# A follower's loop over the members reads eight arrays and writes four: more run-time
+# overlap checks than LLVM's default allows (128) before it vectorises a loop. The
+# checks run once per loop and chunk (a few ns per member), and the option changes
+# only that decision (never a result: without fast-math flags a vectorised loop does
+# the same operations on each member), for whatever numba compiles in this process.
+_llvm.set_option("", "--vectorize-memory-check-threshold=1000")
+
+# The functions below call into _laws.py, _kernel.py and _vecmath.py: their changes
+# invalidate the cache.
 prepare_cache(Path(__file__), Path(__file__).with_name("_laws.py"),
-              Path(__file__).with_name("_kernel.py"))
+              Path(__file__).with_name("_kernel.py"), Path(__file__).with_name("_vecmath.py"))
 
 from . import _laws as law  # noqa: E402
+from . import _vecmath as V  # noqa: E402
 
-#: Batch members stepped together by one thread (the working set of a chunk, about
-#: 60 kB for four robots, stays in the L2 cache).
-CHUNK = 64
+#: Batch members stepped together by one thread: enough vector iterations per loop to
+#: pay for its set-up and run-time overlap checks (64 members: 270 ns per member and
+#: step for section 4.5.1, 256: 185 ns), while the working set of a chunk (about 2 kB
+#: per member for four robots) stays in the L2 cache.
+CHUNK = 256
 
 # ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
 ISM_BOUNDARY = 1
 ISM_PRINTED = 2
 
-
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """``a b + c`` rounded once (``llvm.fma``: the FMA instruction, or C's ``fma``)."""
-    sig = nbtypes.float64(nbtypes.float64, nbtypes.float64, nbtypes.float64)
-
-    def codegen(context, builder, signature, args):
-        f64 = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [f64],
-                                              ir.FunctionType(f64, [f64, f64, f64]))
-        return builder.call(fn, args)
-
-    return sig, codegen
+#: The only fast-math flag: fused multiply-add (no reassociation, no reciprocal
+#: approximations, NaN and infinity kept), so the results stay within the stated rule.
+FASTMATH = {"contract"}
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _wrap_exact(angle):
-    """:func:`formation_lib._laws.wrap`, bit for bit, without a call to C's ``fmod``.
+def _recompiled(module, names, replace) -> types.ModuleType:
+    """The njit functions ``names`` of ``module`` (all when ``None``), compiled again from
+    their own code with ``inline="always"`` and the globals ``replace`` substituted
+    (``np`` by :data:`formation_lib._vecmath.np`, ``law`` by the recompiled laws).
 
-    The law's ``(angle + pi) % 2 pi`` compiles to ``fmod`` plus Python's sign rule.
-    ``fmod`` is exact, and so is ``x - q 2 pi`` by one FMA once ``q`` is the right
-    quotient (checked and corrected below); the sign rule follows CPython's
-    ``float_divmod``. Beyond ``|angle| < 2^50`` it uses ``%`` itself.
-    """
-    a = angle + np.pi
-    x = abs(a)
-    if x < 1.0e15:
-        q = np.floor(x / law.TWO_PI)
-        r = _fma(-q, law.TWO_PI, x)
-        if r < 0.0:
-            r = _fma(-(q - 1.0), law.TWO_PI, x)
-        elif r >= law.TWO_PI:
-            r = _fma(-(q + 1.0), law.TWO_PI, x)
-        r = -r if a < 0.0 else r  # fmod(a, 2 pi), the sign of a
-        if r != 0.0:
-            if r < 0.0:
-                r += law.TWO_PI
-        else:
-            r = 0.0
-        w = r - np.pi
-    else:
-        w = a % law.TWO_PI - np.pi
-    return w - law.TWO_PI * (w >= np.pi)
-
-
-def _inlined_laws(module) -> types.ModuleType:
-    """The njit functions of ``module`` (:mod:`formation_lib._laws`), compiled again from
-    their own code with ``inline="always"``.
-
-    Same source, same numpy functions, same arithmetic, so the same results; inlined,
-    the sines and cosines that several laws take of the same angle (a heading in the
-    separation, in the input map and in the pose rates) are computed once per member
-    (LLVM merges the identical calls). The copies call each other through a globals
-    dict that holds the copies; ``wrap`` is :func:`_wrap_exact`, its bit-identical form
-    without a call.
+    Same source, hence the same formulas in the same order; only the trigonometry
+    differs. The copies call each other through a globals dict that holds them.
     """
     glob = dict(vars(module))
+    glob.update(replace)
     out = {}
     for name, obj in vars(module).items():
         py = getattr(obj, "py_func", None)
         if py is None or py.__module__ != module.__name__:
             continue
+        if names is not None and name not in names:
+            continue
         fn = types.FunctionType(py.__code__, glob, name, py.__defaults__, py.__closure__)
         out[name] = njit(error_model="numpy", inline="always")(fn)
-    out["wrap"] = _wrap_exact
+    out.update({k: v for k, v in replace.items() if k not in ("np", "law")})
     glob.update(out)
-    laws = types.ModuleType(module.__name__ + "_inlined")
+    mod = types.ModuleType(module.__name__ + "_vectorisable")
     for name, fn in out.items():
-        setattr(laws, name, fn)
-    laws.TWO_PI = module.TWO_PI
-    return laws
+        setattr(mod, name, fn)
+    mod.TWO_PI = law.TWO_PI
+    return mod
 
 
-ilaw = _inlined_laws(law)
+vlaw = _recompiled(law, None, {"np": V.np, "wrap": V.wrap})
+vkernel = _recompiled(K, ("_measure", "_ism_step", "_pid_step", "_bs_step", "_disturbed"),
+                      {"np": V.np, "law": vlaw})
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _limit(v, w, t, lim_on, dist_on, v_max, w_max, wheel_r, track, wheel_max, freq, dv_bias,
-           dv_amp, dw_bias, dw_amp):
-    """Applied input from the command, as in ``_kernel._rhs``: saturated, then disturbed."""
+@njit(error_model="numpy", inline="always")
+def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_bias, w_amp,
+             freq, lim_on, dist_on):
+    """Applied input from the command, as in ``_kernel._rhs``: saturated, then disturbed.
+
+    Scalars only, every value loaded before the call: an array argument of an inlined
+    function costs a reference count per member, and a load under a branch, a branch
+    that no select can replace; either keeps LLVM from vectorising the loop.
+    """
     if lim_on == 1:
-        v, w = ilaw.saturate_inputs(v, w, v_max, w_max, wheel_r, track, wheel_max)
+        v, w = vlaw.saturate_inputs(v, w, v_max, w_max, wheel_r, track, wheel_max)
     else:  # the default columns (no limit): same function, constant arguments
-        v, w = ilaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
+        v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
     if dist_on == 1:
-        phase = law.TWO_PI * freq * t
-        v += dv_bias + dv_amp * np.sin(phase)
-        w += dw_bias + dw_amp * np.sin(phase)
+        v, w = vkernel._disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq)
     return v, w
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _signals(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, cm_on):
-    """Separation and bearing as the controller sees them (model ``c``), and the true
-    ``(sigma, phi, e_sigma, e_phi)`` of the signals, as in ``_kernel._rhs``."""
-    sigma, phi = ilaw.separation_bearing(xl, yl, thl, x, y, th, c)
-    if cm_on == 1:
-        true_sigma, true_phi = ilaw.separation_bearing(xl, yl, thl, x, y, th, c_true)
-    else:
-        true_sigma = sigma
-        true_phi = phi
-    return sigma, phi, true_sigma, true_phi, sigma_d - true_sigma, ilaw.wrap(phi_d - true_phi)
+# One function per controller kind, each looping over the members: the loop body is
+# the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
+# every store last, so that the body is one branch-free block once inlined.
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
+                 AUXi, SIGi):
+    """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        c = EXTi[K.X_CMODEL, b]
+        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
+            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], SDi[b],
+            PDi[b], cm_on == 1)
+        v, w, r3, r4, a0, a1 = vkernel._ism_step(
+            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[0, b], Pi[1, b],
+            Pi[2, b], 1.0, printed, c)
+        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = r3
+        dXi[4, b] = r4
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * V.cos(th)
+        dXi[1, b] = v * V.sin(th)
+        dXi[2, b] = w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
+                 AUXi, SIGi):
+    """PID of one variant (``_kernel._pid_step``)."""
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        c = EXTi[K.X_CMODEL, b]
+        sd = SDi[b]
+        pd = PDi[b]
+        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
+            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
+            cm_on == 1)
+        v, w, et, ev, d_t, d_v = vkernel._pid_step(
+            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
+            Xi[6, b], sd, pd, Pi[0, b], Pi[1, b], Pi[2, b], Pi[3, b], variant, c)
+        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = et
+        dXi[4, b] = ev
+        dXi[5, b] = d_t
+        dXi[6, b] = d_v
+        AUXi[0, b] = et
+        AUXi[1, b] = ev
+        AUXi[2, b] = d_t
+        AUXi[3, b] = d_v
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * V.cos(th)
+        dXi[1, b] = v * V.sin(th)
+        dXi[2, b] = w
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui, AUXi,
+                SIGi):
+    """Backstepping (``_kernel._bs_step``)."""
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        c = EXTi[K.X_CMODEL, b]
+        sd = SDi[b]
+        pd = PDi[b]
+        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
+            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
+            cm_on == 1)
+        v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
+            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[0, b],
+            Pi[1, b], Pi[2, b], Pi[3, b], c)
+        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = r3
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        AUXi[2, b] = a2
+        AUXi[3, b] = a3
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * V.cos(th)
+        dXi[1, b] = v * V.sin(th)
+        dXi[2, b] = w
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segments,
                   motion_const, lim_on, dist_on, cm_on, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
@@ -175,9 +248,9 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
     everything of the leader but its pose rates) are zero from allocation and never
     written here.
     """
-    n = X.shape[0]
     nb = X.shape[2]
-    # root leader
+    # root leader; a motion other than constant inputs through the single-run kernel's
+    # own function (a call per member)
     if motion_const == 1:
         for b in range(nb):
             v = P0[b, 1]
@@ -185,8 +258,8 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
             th = X[0, 2, b]
             U[0, 0, b] = v
             U[0, 1, b] = w
-            dX[0, 0, b] = v * np.cos(th)
-            dX[0, 1, b] = v * np.sin(th)
+            dX[0, 0, b] = v * V.cos(th)
+            dX[0, 1, b] = v * V.sin(th)
             dX[0, 2, b] = w
     else:
         for b in range(nb):
@@ -197,147 +270,23 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
             dX[0, 0, b] = v * np.cos(th)
             dX[0, 1, b] = v * np.sin(th)
             dX[0, 2, b] = w
-    for i in range(1, n):
+    for i in range(1, X.shape[0]):
+        # one robot's rows as arrays of their own: LLVM then checks at run time that
+        # the leader's inputs and the follower's outputs do not overlap, where one
+        # array indexed by two robots would stop it from vectorising at all
         j = parent[i]
-        k = kind[i]
-        if k == K.KIND_ISM:
-            boundary = (mode[i] & ISM_BOUNDARY) != 0
-            printed = (mode[i] & ISM_PRINTED) != 0
-            for b in range(nb):
-                th = X[i, 2, b]
-                thl = X[j, 2, b]
-                c = EXT[i, K.X_CMODEL, b]
-                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
-                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
-                                                      PD[i, b], cm_on)
-                SIG[i, 0, b] = s0
-                SIG[i, 1, b] = s1
-                SIG[i, 2, b] = s2
-                SIG[i, 3, b] = s3
-                e_s = SD[i, b] - sigma
-                e_p = ilaw.wrap(PD[i, b] - phi)
-                lam = P[i, 0, b]
-                gain = P[i, 1, b]
-                eps = P[i, 2, b]
-                ratio = P[i, 3, b]
-                s_s = e_s + lam * X[i, 3, b]
-                s_p = e_p + lam * X[i, 4, b]
-                if boundary:
-                    sw_s = ilaw.saturation(s_s, eps)
-                    sw_p = ilaw.saturation(s_p, eps)
-                else:
-                    sw_s = np.sign(s_s)
-                    sw_p = np.sign(s_p)
-                if printed:
-                    sw_p = sw_s
-                gamma = ilaw.relative_gamma(phi, thl, th)
-                v, w = ilaw.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain,
-                                    sw_s, sw_p, ratio, c)
-                dX[i, 3, b] = ilaw.signed_power(e_s, ratio)
-                dX[i, 4, b] = ilaw.signed_power(e_p, ratio)
-                AUX[i, 0, b] = s_s
-                AUX[i, 1, b] = s_p
-                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
-                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
-                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
-                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
-                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
-                U[i, 0, b] = v
-                U[i, 1, b] = w
-                dX[i, 0, b] = v * np.cos(th)
-                dX[i, 1, b] = v * np.sin(th)
-                dX[i, 2, b] = w
-        elif k == K.KIND_PID:
-            variant = mode[i]
-            for b in range(nb):
-                th = X[i, 2, b]
-                thl = X[j, 2, b]
-                c = EXT[i, K.X_CMODEL, b]
-                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
-                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
-                                                      PD[i, b], cm_on)
-                SIG[i, 0, b] = s0
-                SIG[i, 1, b] = s1
-                SIG[i, 2, b] = s2
-                SIG[i, 3, b] = s3
-                kp = P[i, 0, b]
-                ki = P[i, 1, b]
-                kd = P[i, 2, b]
-                tau = P[i, 3, b]
-                et, ev = ilaw.leader_frame_errors(sigma, phi, SD[i, b], PD[i, b])
-                d_t = (et - X[i, 5, b]) / tau
-                d_v = (ev - X[i, 6, b]) / tau
-                vl = U[j, 0, b]
-                if variant == 0:
-                    wl = U[j, 1, b]
-                    v, w = ilaw.pid_task_space_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                   kp, ki, kd, thl, th, vl, wl, SD[i, b],
-                                                   PD[i, b], c)
-                elif variant == 1:
-                    v, w = ilaw.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                kp, ki, kd, vl, 1.0)
-                elif variant == 2:
-                    v, w = ilaw.pid_printed_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                kp, ki, kd, vl, -1.0)
-                else:
-                    v, w = ilaw.pid_rescaled_law(et, ev, X[i, 3, b], X[i, 4, b], d_t, d_v,
-                                                 kp, ki, kd, vl, c)
-                dX[i, 3, b] = et
-                dX[i, 4, b] = ev
-                dX[i, 5, b] = d_t
-                dX[i, 6, b] = d_v
-                AUX[i, 0, b] = et
-                AUX[i, 1, b] = ev
-                AUX[i, 2, b] = d_t
-                AUX[i, 3, b] = d_v
-                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
-                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
-                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
-                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
-                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
-                U[i, 0, b] = v
-                U[i, 1, b] = w
-                dX[i, 0, b] = v * np.cos(th)
-                dX[i, 1, b] = v * np.sin(th)
-                dX[i, 2, b] = w
+        if kind[i] == K.KIND_ISM:
+            _ism_members((mode[i] & ISM_PRINTED) != 0, t, X[i], X[j], U[j], P[i], SD[i], PD[i],
+                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+        elif kind[i] == K.KIND_PID:
+            _pid_members(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
+                         dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         else:
-            for b in range(nb):
-                th = X[i, 2, b]
-                thl = X[j, 2, b]
-                c = EXT[i, K.X_CMODEL, b]
-                sigma, phi, s0, s1, s2, s3 = _signals(X[j, 0, b], X[j, 1, b], thl, X[i, 0, b],
-                                                      X[i, 1, b], th, c, C[i, b], SD[i, b],
-                                                      PD[i, b], cm_on)
-                SIG[i, 0, b] = s0
-                SIG[i, 1, b] = s1
-                SIG[i, 2, b] = s2
-                SIG[i, 3, b] = s3
-                k1 = P[i, 0, b]
-                k2 = P[i, 1, b]
-                k3 = P[i, 2, b]
-                x_fe, y_fe, th_fe = ilaw.follower_frame_errors(sigma, phi, SD[i, b], PD[i, b],
-                                                               thl, th, X[i, 3, b])
-                v, w, thd_dot = ilaw.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[j, 0, b],
-                                                      U[j, 1, b], SD[i, b], PD[i, b], k1, k2,
-                                                      k3, c, P[i, 3, b])
-                dX[i, 3, b] = thd_dot
-                AUX[i, 0, b] = x_fe
-                AUX[i, 1, b] = y_fe
-                AUX[i, 2, b] = th_fe
-                AUX[i, 3, b] = ilaw.backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
-                v, w = _limit(v, w, t, lim_on, dist_on, EXT[i, K.X_VMAX, b],
-                              EXT[i, K.X_WMAX, b], EXT[i, K.X_WHEEL_R, b], EXT[i, K.X_TRACK, b],
-                              EXT[i, K.X_WHEEL_MAX, b], EXT[i, K.X_DIST_FREQ, b],
-                              EXT[i, K.X_DV_BIAS, b], EXT[i, K.X_DV_AMP, b],
-                              EXT[i, K.X_DW_BIAS, b], EXT[i, K.X_DW_AMP, b])
-                U[i, 0, b] = v
-                U[i, 1, b] = w
-                dX[i, 0, b] = v * np.cos(th)
-                dX[i, 1, b] = v * np.sin(th)
-                dX[i, 2, b] = w
+            _bs_members(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on, dist_on,
+                        cm_on, dX[i], U[i], AUX[i], SIG[i])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
                lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
                T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):

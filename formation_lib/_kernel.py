@@ -203,6 +203,87 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
 
 
 @njit(cache=True, error_model="numpy")
+def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
+    """What a follower's controller measures and what its signals record.
+
+    Returns ``(sigma, phi, e_sigma, e_phi)`` as the controller sees them (model ``c``)
+    and the true ``(sigma, phi, e_sigma, e_phi)`` (robot ``c_true``); ``distinct``
+    says whether the two offsets differ (when not, the true values are the same ones).
+    """
+    sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
+    e_s = sigma_d - sigma
+    e_p = law.wrap(phi_d - phi)
+    if distinct:
+        true_sigma, true_phi = law.separation_bearing(xl, yl, thl, x, y, th, c_true)
+        return (sigma, phi, e_s, e_p, true_sigma, true_phi, sigma_d - true_sigma,
+                law.wrap(phi_d - true_phi))
+    return sigma, phi, e_s, e_p, sigma, phi, e_s, e_p
+
+
+@njit(cache=True, error_model="numpy")
+def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, printed, c):
+    """Integral sliding mode: ``(v, omega)``, the rates of its two integrals, and the
+    sliding variables ``(S_sigma, S_phi)`` (its internals). ``printed``: the printed
+    gain matrix ``[[k, 0], [k, 0]]``; ``eps`` <= 0: the sign function."""
+    s_s = e_s + lam * xi_s
+    s_p = e_p + lam * xi_p
+    if eps > 0.0:
+        sw_s = law.saturation(s_s, eps)
+        sw_p = law.saturation(s_p, eps)
+    else:
+        sw_s = np.sign(s_s)
+        sw_p = np.sign(s_p)
+    if printed:
+        sw_p = sw_s
+    gamma = law.relative_gamma(phi, thl, th)
+    v, w = law.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain, sw_s, sw_p,
+                       ratio, c)
+    return v, w, law.signed_power(e_s, ratio), law.signed_power(e_p, ratio), s_s, s_p
+
+
+@njit(cache=True, error_model="numpy")
+def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, kp, ki, kd,
+              tau, variant, c):
+    """PID of the given variant (0 task space, 1 printed, 2 structural, 3 rescaled):
+    ``(v, omega)`` and the leader-frame errors and their filtered derivatives
+    ``(e_tau, e_v, d_tau, d_v)``, which are also the rates of its four states."""
+    et, ev = law.leader_frame_errors(sigma, phi, sigma_d, phi_d)
+    d_t = (et - f_t) / tau
+    d_v = (ev - f_v) / tau
+    if variant == 0:
+        v, w = law.pid_task_space_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, thl, th, vl, wl,
+                                      sigma_d, phi_d, c)
+    elif variant == 1:
+        v, w = law.pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, 1.0)
+    elif variant == 2:
+        v, w = law.pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, -1.0)
+    else:
+        v, w = law.pid_rescaled_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, c)
+    return v, w, et, ev, d_t, d_v
+
+
+@njit(cache=True, error_model="numpy")
+def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, printed, c):
+    """Backstepping: ``(v, omega)``, the reference-heading rate, and the follower-frame
+    errors with the Lyapunov function ``(x_fe, y_fe, theta_fe, V)`` (its internals)."""
+    x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, sigma_d, phi_d, thl, th, thd)
+    v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, vl, wl, sigma_d, phi_d,
+                                         k1, k2, k3, c, printed)
+    return v, w, thd_dot, x_fe, y_fe, th_fe, law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2,
+                                                                      k3, c)
+
+
+@njit(cache=True, error_model="numpy")
+def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
+    """Applied input = input + bias + amplitude sin(2 pi f t)."""
+    if v_amp != 0.0 or w_amp != 0.0:
+        phase = law.TWO_PI * freq * t
+        return v + (v_bias + v_amp * np.sin(phase)), w + (w_bias + w_amp * np.sin(phase))
+    # the same sums without a sine per stage: 0 * sin(phase) adds nothing
+    return v + v_bias, w + w_bias
+
+
+@njit(cache=True, error_model="numpy")
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
          dX, U, AUX, SIG, A, b, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
@@ -231,70 +312,29 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
         else:
             j = parent[i]
             c = EXT[i, X_CMODEL]
-            xl = X[j, 0]
-            yl = X[j, 1]
             thl = X[j, 2]
             vl = U[j, 0]
             wl = U[j, 1]
-            sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
-            e_s = SD[i] - sigma
-            e_p = law.wrap(PD[i] - phi)
-            if c == C[i]:  # the controller's model is the robot: its errors are the true ones
-                SIG[i, 0] = sigma
-                SIG[i, 1] = phi
-                SIG[i, 2] = e_s
-                SIG[i, 3] = e_p
-            else:
-                true_sigma, true_phi = law.separation_bearing(xl, yl, thl, x, y, th, C[i])
-                SIG[i, 0] = true_sigma
-                SIG[i, 1] = true_phi
-                SIG[i, 2] = SD[i] - true_sigma
-                SIG[i, 3] = law.wrap(PD[i] - true_phi)
+            sigma, phi, e_s, e_p, s0, s1, s2, s3 = _measure(X[j, 0], X[j, 1], thl, x, y, th,
+                                                            c, C[i], SD[i], PD[i], c != C[i])
+            SIG[i, 0] = s0
+            SIG[i, 1] = s1
+            SIG[i, 2] = s2
+            SIG[i, 3] = s3
             SIG[i, 5] = 0.0
             if k == KIND_ISM:
-                lam = P[i, 0]
-                gain = P[i, 1]
-                eps = P[i, 2]
-                ratio = P[i, 3]
-                s_s = e_s + lam * X[i, 3]
-                s_p = e_p + lam * X[i, 4]
-                if eps > 0.0:
-                    sw_s = law.saturation(s_s, eps)
-                    sw_p = law.saturation(s_p, eps)
-                else:
-                    sw_s = np.sign(s_s)
-                    sw_p = np.sign(s_p)
-                if P[i, 4] > 0.5:  # printed gain matrix [[k, 0], [k, 0]]
-                    sw_p = sw_s
-                gamma = law.relative_gamma(phi, thl, th)
-                v, w = law.ism_law(sigma, phi, gamma, e_s, e_p, s_s, s_p, lam, gain, gain,
-                                   sw_s, sw_p, ratio, c)
-                dX[i, 3] = law.signed_power(e_s, ratio)
-                dX[i, 4] = law.signed_power(e_p, ratio)
-                AUX[i, 0] = s_s
-                AUX[i, 1] = s_p
+                v, w, r3, r4, a0, a1 = _ism_step(sigma, phi, e_s, e_p, thl, th, X[i, 3],
+                                                 X[i, 4], P[i, 0], P[i, 1], P[i, 2], P[i, 3],
+                                                 P[i, 4] > 0.5, c)
+                dX[i, 3] = r3
+                dX[i, 4] = r4
+                AUX[i, 0] = a0
+                AUX[i, 1] = a1
             elif k == KIND_PID:
-                kp = P[i, 0]
-                ki = P[i, 1]
-                kd = P[i, 2]
-                tau = P[i, 3]
-                variant = int(P[i, 4])
-                et, ev = law.leader_frame_errors(sigma, phi, SD[i], PD[i])
-                d_t = (et - X[i, 5]) / tau
-                d_v = (ev - X[i, 6]) / tau
-                if variant == 0:
-                    v, w = law.pid_task_space_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
-                                                  kp, ki, kd, thl, th, vl, wl,
-                                                  SD[i], PD[i], c)
-                elif variant == 1:
-                    v, w = law.pid_printed_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
-                                               kp, ki, kd, vl, 1.0)
-                elif variant == 2:
-                    v, w = law.pid_printed_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
-                                               kp, ki, kd, vl, -1.0)
-                else:
-                    v, w = law.pid_rescaled_law(et, ev, X[i, 3], X[i, 4], d_t, d_v,
-                                                kp, ki, kd, vl, c)
+                v, w, et, ev, d_t, d_v = _pid_step(sigma, phi, thl, th, vl, wl, X[i, 3],
+                                                   X[i, 4], X[i, 5], X[i, 6], SD[i], PD[i],
+                                                   P[i, 0], P[i, 1], P[i, 2], P[i, 3],
+                                                   int(P[i, 4]), c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t
@@ -304,18 +344,14 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 2] = d_t
                 AUX[i, 3] = d_v
             else:
-                k1 = P[i, 0]
-                k2 = P[i, 1]
-                k3 = P[i, 2]
-                x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, SD[i], PD[i],
-                                                              thl, th, X[i, 3])
-                v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, vl, wl,
-                                                     SD[i], PD[i], k1, k2, k3, c, P[i, 3])
-                dX[i, 3] = thd_dot
-                AUX[i, 0] = x_fe
-                AUX[i, 1] = y_fe
-                AUX[i, 2] = th_fe
-                AUX[i, 3] = law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
+                v, w, r3, a0, a1, a2, a3 = _bs_step(sigma, phi, thl, th, vl, wl, X[i, 3],
+                                                    SD[i], PD[i], P[i, 0], P[i, 1], P[i, 2],
+                                                    P[i, 3], c)
+                dX[i, 3] = r3
+                AUX[i, 0] = a0
+                AUX[i, 1] = a1
+                AUX[i, 2] = a2
+                AUX[i, 3] = a3
             if EXT[i, X_SAFE_ON] > 0.5 and held == 0:
                 v, w, changed = _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b)
                 SIG[i, 5] = 1.0 if changed else 0.0
@@ -328,13 +364,8 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 v, w = law.saturate_inputs(v, w, EXT[i, X_VMAX], EXT[i, X_WMAX],
                                            EXT[i, X_WHEEL_R], EXT[i, X_TRACK],
                                            EXT[i, X_WHEEL_MAX])
-            if EXT[i, X_DV_AMP] != 0.0 or EXT[i, X_DW_AMP] != 0.0:
-                phase = law.TWO_PI * EXT[i, X_DIST_FREQ] * t
-                v += EXT[i, X_DV_BIAS] + EXT[i, X_DV_AMP] * np.sin(phase)
-                w += EXT[i, X_DW_BIAS] + EXT[i, X_DW_AMP] * np.sin(phase)
-            else:  # the same sums without a sine per stage: 0 * sin(phase) adds nothing
-                v += EXT[i, X_DV_BIAS]
-                w += EXT[i, X_DW_BIAS]
+            v, w = _disturbed(v, w, t, EXT[i, X_DV_BIAS], EXT[i, X_DV_AMP], EXT[i, X_DW_BIAS],
+                              EXT[i, X_DW_AMP], EXT[i, X_DIST_FREQ])
         U[i, 0] = v
         U[i, 1] = w
         dX[i, 0] = v * np.cos(th)

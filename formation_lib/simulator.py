@@ -676,8 +676,9 @@ def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
 
     Supported: continuous-time control (no ``[sampling]``), no safety filter, no
     obstacles, built-in controllers, the same leader motion kind in every member and,
-    per robot, the same ISM switching form and PID variant. Returns ``(mode,
-    motion_const, lim_on, dist_on, cm_on)`` (see :func:`_batch_kernel.run_lockstep`).
+    per robot, the same ISM switching form and PID variant, and no terminal ISM (q < p).
+    Returns ``(mode, motion_const, lim_on, dist_on, cm_on)`` (see
+    :func:`_batch_kernel.run_lockstep`).
     """
     s0, f0 = scenarios[0], forms[0]
     if s0.sampling_rate is not None or any(f.n_obstacles for f in forms):
@@ -696,6 +697,8 @@ def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
     mode = np.zeros(len(f0.kind), dtype=np.int64)
     for i in range(1, len(f0.kind)):
         if f0.kind[i] == K.KIND_ISM:
+            if np.any(P[:, i, 3] != 1.0):  # terminal ISM: a power per member, not vectorised
+                return None
             form = (np.where(P[:, i, 2] > 0.0, _BK.ISM_BOUNDARY, 0)
                     + np.where(P[:, i, 4] > 0.5, _BK.ISM_PRINTED, 0))
         elif f0.kind[i] == K.KIND_PID:

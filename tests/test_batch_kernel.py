@@ -1,10 +1,13 @@
 """The lockstep batch kernel (formation_lib._batch_kernel) gives the single runs' results.
 
 Every batch below is compared member by member with :func:`formation_lib.simulate` of
-the same scenario (the per-member kernel of _kernel.py), to 1e-12 relative: the
-lockstep kernel calls the same law functions in the same order, so only rounding may
-differ. Each test also checks which path ran, so a silent fallback cannot pass for
-the lockstep kernel (or the reverse).
+the same scenario (the per-member kernel of _kernel.py) under the equality rule of the
+speed issue: every recorded signal within 1e-9 relative, 1e-9 absolute near zero. The
+lockstep kernel computes the same law functions in the same order with polynomial
+trigonometry and fused multiply-adds, so its members differ from the single runs in
+the last bits (amplified by the dynamics); RK4's own error at dt = 1 ms is far larger
+than 1e-9. A repeated batch gives the same bits. Each test also checks which path ran,
+so a silent fallback cannot pass for the lockstep kernel (or the reverse).
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ import formation_lib as fl
 from formation_lib import _batch_kernel as BK
 from formation_lib import simulator as S
 
-RTOL = 1e-12
+RTOL = 1e-9
+ATOL = 1e-9
 FIELDS = ("t", "poses", "inputs", "sigma", "phi", "e_sigma", "e_phi", "internals_raw",
           "controller_states", "min_distance", "filter_active")
 
@@ -46,7 +50,7 @@ def assert_same(member: fl.SimulationResult, single: fl.SimulationResult) -> Non
         got = np.asarray(getattr(member, name), dtype=float)
         want = np.asarray(getattr(single, name), dtype=float)
         assert got.shape == want.shape, name
-        np.testing.assert_allclose(got, want, rtol=RTOL, atol=RTOL, err_msg=name)
+        np.testing.assert_allclose(got, want, rtol=RTOL, atol=ATOL, err_msg=name)
 
 
 def single(scenario, record_every):
@@ -186,28 +190,34 @@ def test_min_distance_formula():
     np.testing.assert_allclose(sig[0, 0, :, 4], [0.0, 3.0, 3.0], rtol=1e-14)
 
 
-def test_wrap_without_fmod_is_bit_identical_to_the_law():
-    """The lockstep kernel's wrap (one FMA instead of C's fmod) against _laws.wrap, on
-    random angles, on every boundary k 2 pi - pi and its neighbours, and on the special
-    values; equality of bits, signed zeros included."""
-    from numba import njit
+def test_repeated_batch_gives_the_same_bits(fixed, path):
+    scs = gain_sets(fixed.replace(duration=1.0), BK.CHUNK + 5, seed=7)
+    scs[3] = scs[3].with_follower("BS", limits={"v_max": 1.5})
+    a = fl.simulate_batch(scs, record_every=10)
+    b = fl.simulate_batch(scs, record_every=10)
+    assert path == ["lockstep", "lockstep"]
+    for name in FIELDS[1:]:
+        x = np.asarray(getattr(a, name), dtype=float)
+        y = np.asarray(getattr(b, name), dtype=float)
+        assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
 
-    from formation_lib import _laws as law
 
-    @njit
-    def wrap_all(x, out):
-        for k in range(x.shape[0]):
-            out[k] = BK._wrap_exact(x[k])
+def test_terminal_ism_falls_back(fixed, path):
+    """q < p: a power per member, which the vectorised loop does not take."""
+    scs = gain_sets(fixed.replace(duration=0.5), 2, seed=8)
+    scs[0] = scs[0].with_follower("ISM", controller=fl.IntegralSlidingMode(lam=1.0, k=7.0,
+                                                                             q=3, p=5))
+    check_batch(scs, record_every=10)
+    assert path == ["per-member"]
 
-    rng = np.random.default_rng(6)
-    edges = np.arange(-300, 300) * (2 * np.pi) - np.pi
-    x = np.concatenate([rng.uniform(-50.0, 50.0, 20000), rng.uniform(-1e7, 1e7, 5000), edges,
-                        np.nextafter(edges, np.inf), np.nextafter(edges, -np.inf),
-                        [np.pi, -np.pi - 1e-17, -np.pi + 1e-17, 0.0, -0.0, 1e16, -1e16, 1e300,
-                         np.inf, -np.inf, np.nan, 5e-324, -5e-324]])
-    got = np.empty_like(x)
-    wrap_all(x, got)
-    want = np.array([law.wrap(v) for v in x])
-    np.testing.assert_array_equal(got.view(np.int64)[~np.isnan(want)],
-                                  want.view(np.int64)[~np.isnan(want)])
-    assert np.array_equal(np.isnan(got), np.isnan(want))
+
+def test_tuning_and_monte_carlo_take_the_lockstep_kernel(path):
+    from formation_lib.studies import montecarlo as mc
+    from formation_lib.studies import tuning as tu
+
+    base = fl.load_scenario("analysis-fixed").replace(duration=1.0)
+    problem = tu.TuningProblem(base, "ISM")
+    problem.evaluate_gains([{"lam": 1.0, "k": 6.0}, {"lam": 1.5, "k": 8.0}])
+    assert path == ["lockstep"]
+    mc.run_monte_carlo(base, mc.Uncertainty(position_spread=0.1), 3, seed=1)
+    assert path == ["lockstep"] * 4  # one batch per follower
