@@ -50,7 +50,8 @@ _PACKAGE = Path(__file__).resolve().parent.parent
 
 #: Source files whose text enters every digest (relative to the package): everything that
 #: can change a simulated number.
-CODE_FILES = ("_laws.py", "_kernel.py", "_batch_kernel.py", "simulator.py", "scenario.py",
+CODE_FILES = ("_laws.py", "_kernel.py", "_batch_kernel.py", "_vecmath.py", "simulator.py",
+              "scenario.py",
               "controllers.py", "motions.py", "realism.py", "metrics.py", "kinematics.py",
               "geometry.py", "errors.py", "studies/montecarlo.py", "studies/tuning.py")
 
