@@ -8,8 +8,9 @@ Run with ``python benchmarks/bench_speed.py`` (``--members 200`` for a shorter r
 2. The same scenario with ``--members`` gain sets (default 1,000) through
    :func:`formation_lib.simulate_batch`, recording every 100 steps, once through the
    per-member kernel (``_kernel.run_batch``, the path before the lockstep kernel) and
-   once through the lockstep kernel (``_batch_kernel``); each time as a ratio to one run,
-   and the largest difference between the two paths' results.
+   once through the lockstep kernel (``_batch_kernel``, vectorised across members); each
+   time as a ratio to one run, and the largest difference between the two paths' results
+   against the equality rule of the speed issue (1e-9 relative, 1e-9 absolute near zero).
 3. Both paths on one thread (``parallel=False``) for ``--serial`` members: the cost per
    member without the threads, which other processes on the machine disturb less.
 
@@ -27,6 +28,7 @@ import time
 import numpy as np
 
 import formation_lib as fl
+from formation_lib import _batch_kernel as BK
 from formation_lib import simulator as S
 
 TARGET_RATIO = 30.0
@@ -49,15 +51,33 @@ def gain_sets(sc: fl.Scenario, n: int, seed: int = 2023) -> list[fl.Scenario]:
     return out
 
 
+KERNEL_SECONDS: list[float] = []
+
+
+def _timed(kernel):
+    """``kernel`` that appends its own wall-clock seconds to :data:`KERNEL_SECONDS`."""
+    def run(*args):
+        t0 = time.perf_counter()
+        kernel(*args)
+        KERNEL_SECONDS.append(time.perf_counter() - t0)
+    return run
+
+
 def timed_batch(scenarios, lockstep: bool, parallel: bool = True):
+    """Seconds of one ``simulate_batch`` call, the batch, and the seconds spent in the
+    lockstep kernel itself (0 on the per-member path)."""
     S._LOCKSTEP = lockstep
+    kernels = (BK.run_lockstep, BK.run_lockstep_serial)
+    BK.run_lockstep, BK.run_lockstep_serial = (_timed(k) for k in kernels)
     try:
         fl.simulate_batch(scenarios[:4], record_every=RECORD_EVERY, parallel=parallel)  # warm
+        KERNEL_SECONDS.clear()
         t0 = time.perf_counter()
         batch = fl.simulate_batch(scenarios, record_every=RECORD_EVERY, parallel=parallel)
-        return time.perf_counter() - t0, batch
+        return time.perf_counter() - t0, batch, sum(KERNEL_SECONDS)
     finally:
         S._LOCKSTEP = True
+        BK.run_lockstep, BK.run_lockstep_serial = kernels
 
 
 def largest_difference(a, b) -> float:
@@ -96,8 +116,8 @@ def main() -> None:
           f"median {one * 1e3:.1f} ms over {args.repeats} (min {min(times) * 1e3:.1f})")
 
     scs = gain_sets(sc, args.members)
-    old, b_old = timed_batch(scs, lockstep=False)
-    new, b_new = timed_batch(scs, lockstep=True)
+    old, b_old, _ = timed_batch(scs, lockstep=False)
+    new, b_new, kernel = timed_batch(scs, lockstep=True)
     n = args.members
     scale = 1000 / n
     print(f"[2] batch of {n} gain sets, simulate_batch (record every {RECORD_EVERY}), "
@@ -106,14 +126,18 @@ def main() -> None:
           f"({old / one * scale:.0f}x per 1,000); {int(b_old.ok.sum())} completed")
     print(f"    lockstep kernel:   {new:.2f} s = {new / one:.0f}x one run "
           f"({new / one * scale:.0f}x per 1,000); {int(b_new.ok.sum())} completed")
+    print(f"    of which in the lockstep kernel: {kernel:.2f} s = {kernel / one * scale:.0f}x one "
+          f"run per 1,000; the rest ({new - kernel:.2f} s) is Python: validating and stacking "
+          f"the scenarios, the distances, the messages")
     print(f"    lockstep speed-up over the per-member kernel: {old / new:.2f}x")
     verdict = "meets" if new / one * scale <= TARGET_RATIO else "MISSES"
     print(f"    target: 1,000 gain sets <= {TARGET_RATIO:.0f}x one run: {verdict} target")
+    diff = largest_difference(b_new, b_old)
     print(f"    largest difference between the two paths (relative, all recorded signals): "
-          f"{largest_difference(b_new, b_old):.1e}")
+          f"{diff:.1e} (rule: <= 1e-9: {'holds' if diff <= 1e-9 else 'BROKEN'})")
     n1 = min(n, args.serial)
-    old1, _ = timed_batch(scs[:n1], lockstep=False, parallel=False)
-    new1, _ = timed_batch(scs[:n1], lockstep=True, parallel=False)
+    old1, _, _ = timed_batch(scs[:n1], lockstep=False, parallel=False)
+    new1, _, _ = timed_batch(scs[:n1], lockstep=True, parallel=False)
     print(f"[3] one thread ({n1} members, parallel=False), per member: per-member kernel "
           f"{old1 / n1 * 1e3:.1f} ms, lockstep {new1 / n1 * 1e3:.1f} ms "
           f"({old1 / new1:.2f}x); 1,000 members on one thread = "

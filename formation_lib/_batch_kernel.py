@@ -24,7 +24,8 @@ falls back to the per-member kernel otherwise): the same robot tree, controller
 kinds and leader motion kind in every member, continuous-time control (no
 ``[sampling]``, hence no delay or measurement noise), no safety filter, no
 obstacles; per robot the same ISM switching form (``epsilon > 0`` or the sign
-function, diagonal or printed gain matrix) and the same PID variant. Gains, poses,
+function, diagonal or printed gain matrix), no terminal ISM (``q < p``: a power per
+member, a call in the loop) and the same PID variant. Gains, poses,
 formation geometry, ``c``, a model ``c``, actuator limits and disturbances may
 differ between members.
 
