@@ -129,7 +129,11 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 
 # One function per controller kind, each looping over the members: the loop body is
 # the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
-# every store last, so that the body is one branch-free block once inlined.
+# every store last, so that the body is one branch-free block once inlined. numba
+# reads a global as a constant: with _DISTINCT False (no member has a model c) the
+# second separation and bearing are not computed; the copies made below with it True
+# (``*_model_c``) serve the other batches.
+_DISTINCT = False
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
@@ -141,7 +145,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         c = EXTi[K.X_CMODEL, b]
         sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], SDi[b],
-            PDi[b], cm_on == 1)
+            PDi[b], _DISTINCT)
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
             sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[0, b], Pi[1, b],
             Pi[2, b], 1.0, printed, c)
@@ -176,7 +180,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         pd = PDi[b]
         sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
-            cm_on == 1)
+            _DISTINCT)
         v, w, et, ev, d_t, d_v = vkernel._pid_step(
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
             Xi[6, b], sd, pd, Pi[0, b], Pi[1, b], Pi[2, b], Pi[3, b], variant, c)
@@ -215,7 +219,7 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
         pd = PDi[b]
         sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
-            cm_on == 1)
+            _DISTINCT)
         v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[0, b],
             Pi[1, b], Pi[2, b], Pi[3, b], c)
@@ -237,6 +241,21 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
         dXi[0, b] = v * V.cos(th)
         dXi[1, b] = v * V.sin(th)
         dXi[2, b] = w
+
+
+def _with_model_c(fn):
+    """``fn`` compiled again from its own code with ``_DISTINCT`` True (its cached caller
+    keeps the compiled copy, so this one needs no cache of its own)."""
+    glob = dict(globals())
+    glob["_DISTINCT"] = True
+    py = fn.py_func
+    return njit(error_model="numpy", fastmath=FASTMATH)(
+        types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
+
+
+_ism_members_model_c = _with_model_c(_ism_members)
+_pid_members_model_c = _with_model_c(_pid_members)
+_bs_members_model_c = _with_model_c(_bs_members)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -276,12 +295,22 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
         # the leader's inputs and the follower's outputs do not overlap, where one
         # array indexed by two robots would stop it from vectorising at all
         j = parent[i]
-        if kind[i] == K.KIND_ISM:
-            _ism_members((mode[i] & ISM_PRINTED) != 0, t, X[i], X[j], U[j], P[i], SD[i], PD[i],
-                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+        printed = (mode[i] & ISM_PRINTED) != 0
+        if kind[i] == K.KIND_ISM and cm_on == 1:
+            _ism_members_model_c(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
+                                 EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+        elif kind[i] == K.KIND_ISM:
+            _ism_members(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
+                         lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+        elif kind[i] == K.KIND_PID and cm_on == 1:
+            _pid_members_model_c(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
+                                 EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif kind[i] == K.KIND_PID:
-            _pid_members(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
-                         dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _pid_members(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
+                         lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+        elif cm_on == 1:
+            _bs_members_model_c(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
+                                dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         else:
             _bs_members(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on, dist_on,
                         cm_on, dX[i], U[i], AUX[i], SIG[i])

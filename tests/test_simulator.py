@@ -107,7 +107,10 @@ def _gain_sets(n: int):
 
 
 @pytest.mark.slow
-def test_batch_equals_individual_runs_exactly():
+def test_batch_equals_individual_runs():
+    """The equality rule of the speed issue: 1e-9 relative, 1e-9 absolute near zero (the
+    lockstep kernel's polynomial trigonometry differs from the C library's in the last
+    bits); threads or not, the same bits."""
     scs = _gain_sets(5)
     batch = fl.simulate_batch(scs)
     assert batch.ok.all() and all(m == "" for m in batch.messages)
@@ -117,7 +120,8 @@ def test_batch_equals_individual_runs_exactly():
         got = batch.run(b)
         for name in ("t", "poses", "inputs", "sigma", "phi", "e_sigma", "e_phi",
                      "internals_raw", "controller_states"):
-            assert np.array_equal(getattr(got, name), getattr(one, name)), name
+            np.testing.assert_allclose(getattr(got, name), getattr(one, name), rtol=1e-9,
+                                       atol=1e-9, err_msg=name)
     # and serial batches equal threaded ones
     serial = fl.simulate_batch(scs, parallel=False)
     assert np.array_equal(serial.poses, batch.poses)
@@ -135,7 +139,8 @@ def test_batch_reports_a_diverging_member_without_raising():
     assert len(part.t) == batch.n_valid[1] < len(batch.t)
     assert np.all(np.isfinite(part.poses)) and np.all(np.isfinite(part.inputs))
     # the other members are untouched by the failure
-    assert np.array_equal(batch.run(2).poses, fl.simulate(scs[2]).poses)
+    np.testing.assert_allclose(batch.run(2).poses, fl.simulate(scs[2]).poses, rtol=1e-9,
+                               atol=1e-9)
     with pytest.raises(fl.SimulationDiverged):
         fl.simulate(bad)
 
