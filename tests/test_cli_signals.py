@@ -180,11 +180,13 @@ def test_ctrl_c_inside_a_batch_kernel_is_honoured_at_once(tmp_path):
 # ------------------------------------------------------------ sliced = unsliced, bit for bit
 
 def _batch(sampled: bool) -> list[fl.Scenario]:
-    sc = fl.load_scenario("line-ism").replace(duration=2.0)
+    """Three and a half lockstep chunks of members (the slices are whole chunks)."""
+    sc = fl.load_scenario("line-ism").replace(duration=1.0)
     if sampled:  # sampled-data control: one kernel per member (not the lockstep kernel)
         sc = sc.replace(sampling_rate=100.0)
-    return [sc.with_follower("F1", sigma_d=1.0 + 0.01 * b, pose=[-1.0 - 0.003 * b, 1.2, 0.1])
-            for b in range(200)]
+    n = 3 * S._BK.CHUNK + S._BK.CHUNK // 2
+    return [sc.with_follower("F1", sigma_d=1.0 + 0.001 * b, pose=[-1.0 - 0.0003 * b, 1.2, 0.1])
+            for b in range(n)]
 
 
 _FIELDS = ("poses", "inputs", "sigma", "phi", "e_sigma", "e_phi", "internals_raw",
@@ -199,7 +201,7 @@ def test_sliced_batches_are_bit_identical_to_one_call(sampled, monkeypatch):
     monkeypatch.setattr(I, "SLICE_MEMBERS", 10 ** 9)  # one slice: one kernel call
     whole = fl.simulate_batch(members)
     assert len(I.member_slices(len(members))) == 1
-    monkeypatch.setattr(I, "SLICE_MEMBERS", S._BK.CHUNK)  # slices of 64 members
+    monkeypatch.setattr(I, "SLICE_MEMBERS", S._BK.CHUNK)  # slices of one chunk each
     assert len(I.member_slices(len(members))) == 4
     sliced = fl.simulate_batch(members)
     for name in _FIELDS:
