@@ -37,8 +37,9 @@ $(STAMP): requirements.txt pyproject.toml
 
 venv: $(STAMP)
 
-# MathJax, require.js, the widget html-manager and uPlot, pinned, from the npm registry into
-# book/_static/vendor/ (git-ignored); a no-op when already there. See tools/vendor_assets.py.
+# MathJax, require.js, the widget html-manager, uPlot and axe-core (for the accessibility
+# test only), pinned, from the npm registry into book/_static/vendor/ (git-ignored); a no-op
+# when already there. See tools/vendor_assets.py.
 vendor:
 	$(PYTHON) tools/vendor_assets.py
 

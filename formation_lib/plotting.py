@@ -24,18 +24,108 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
-__all__ = ["ROBOT_COLORS", "robot_color", "draw_robot", "plot_paths", "plot_velocities",
-           "plot_errors", "figure_paths", "figure_velocities", "figure_errors",
-           "robot_glyph", "decimate_envelope", "formation_velocity"]
+__all__ = ["ROBOT_COLORS", "ROBOT_STYLES", "OKABE_ITO", "robot_color", "robot_style",
+           "style_module_js", "write_style_module", "draw_robot", "plot_paths",
+           "plot_velocities", "plot_errors", "figure_paths", "figure_velocities", "figure_errors", "robot_glyph",
+           "decimate_envelope", "formation_velocity"]
 
-ROBOT_COLORS = {"leader": "black", "ISM": "tab:blue", "PID": "tab:orange", "BS": "tab:green"}
-_CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
-          "tab:pink", "tab:olive", "tab:cyan"]
+#: The Okabe-Ito palette (Okabe & Ito, "Color Universal Design", 2008): distinct under the
+#: common colour-vision deficiencies. Yellow is left out: on white it has too little contrast.
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky blue": "#56B4E9",
+             "bluish green": "#009E73", "blue": "#0072B2", "vermillion": "#D55E00",
+             "reddish purple": "#CC79A7"}
+
+#: One style per robot role: the leader and the three controllers differ by line style and
+#: marker as well as by colour (colour is never the only cue). The same table draws the
+#: matplotlib figures and the book's live plots (``book/_static/fl-style.mjs``, written by
+#: :func:`style_module_js`). ``dashes`` is the on/off pattern in line widths (matplotlib's
+#: dash tuple, uPlot's ``dash`` after scaling); ``[]`` is a solid line.
+ROBOT_STYLES: dict[str, dict] = {
+    "leader": {"color": OKABE_ITO["black"], "linestyle": "--", "dashes": [6, 4],
+               "marker": "^"},
+    "ISM": {"color": OKABE_ITO["blue"], "linestyle": "-", "dashes": [], "marker": "o"},
+    "PID": {"color": OKABE_ITO["vermillion"], "linestyle": "-.", "dashes": [8, 3, 2, 3],
+            "marker": "s"},
+    "BS": {"color": OKABE_ITO["bluish green"], "linestyle": ":", "dashes": [2, 2],
+           "marker": "D"},
+}
+#: Followers that are not named after a controller take these in turn (colour, line, marker);
+#: every colour has a contrast of at least 3:1 on white (WCAG 1.4.11, graphics).
+_CYCLE: tuple[dict, ...] = (
+    {"color": OKABE_ITO["blue"], "linestyle": "-", "dashes": [], "marker": "o"},
+    {"color": OKABE_ITO["vermillion"], "linestyle": "-.", "dashes": [8, 3, 2, 3],
+     "marker": "s"},
+    {"color": OKABE_ITO["bluish green"], "linestyle": ":", "dashes": [2, 2], "marker": "D"},
+    {"color": OKABE_ITO["reddish purple"], "linestyle": (0, (5, 2, 1, 2, 1, 2)),
+     "dashes": [5, 2, 1, 2, 1, 2], "marker": "v"},
+    {"color": "#8F6B00", "linestyle": (0, (1, 1)), "dashes": [1, 1], "marker": "P"},
+    {"color": "#2D7FB0", "linestyle": (0, (4, 1)), "dashes": [4, 1], "marker": "X"},
+)
+ROBOT_COLORS = {name: st["color"] for name, st in ROBOT_STYLES.items()}
+
+
+def robot_style(name: str, index: int = 0) -> dict:
+    """Colour, line style, dash pattern and marker of a robot (a copy, safe to change).
+
+    Parameters
+    ----------
+    name : str
+        ``"leader"``, a controller (``"ISM"``, ``"PID"``, ``"BS"``) or any follower name.
+    index : int
+        The robot's position among the followers drawn (0-based); picks a style from the
+        cycle for names without a fixed one.
+    """
+    if name in ROBOT_STYLES:
+        return dict(ROBOT_STYLES[name])
+    return dict(_CYCLE[index % len(_CYCLE)])
 
 
 def robot_color(name: str, index: int = 0) -> str:
     """Colour of a robot: fixed for the leader and the three controllers, else cycled."""
-    return ROBOT_COLORS.get(name, _CYCLE[index % len(_CYCLE)])
+    return robot_style(name, index)["color"]
+
+
+def _line_kw(name: str, index: int, markevery: int | None = None) -> dict:
+    """matplotlib keywords for a robot's line (colour, line style, sparse markers)."""
+    st = robot_style(name, index)
+    kw = {"color": st["color"], "linestyle": st["linestyle"]}
+    if markevery:
+        kw.update(marker=st["marker"], markevery=markevery, markersize=4)
+    return kw
+
+
+def write_style_module(path=None) -> str:
+    """Write :func:`style_module_js` to ``book/_static/fl-style.mjs`` (or ``path``).
+
+    Returns the path written. Run after changing :data:`ROBOT_STYLES`; a unit test checks
+    that the committed module is current.
+    """
+    from pathlib import Path
+
+    target = Path(path) if path else (Path(__file__).resolve().parent.parent / "book" /
+                                      "_static" / "fl-style.mjs")
+    target.write_text(style_module_js(), encoding="utf-8")
+    return str(target)
+
+
+def style_module_js() -> str:
+    """The ES module ``book/_static/fl-style.mjs``: :data:`ROBOT_STYLES` for the live plots."""
+    import json
+
+    fixed = {n: {"color": st["color"], "dash": st["dashes"], "marker": st["marker"]}
+             for n, st in ROBOT_STYLES.items()}
+    cycle = [{"color": st["color"], "dash": st["dashes"], "marker": st["marker"]}
+             for st in _CYCLE]
+    rows = ",\n".join(f"  {json.dumps(n)}: {json.dumps(st)}" for n, st in fixed.items())
+    cyc = ",\n".join(f"  {json.dumps(st)}" for st in cycle)
+    return ("// Generated by formation_lib.plotting.write_style_module(); do not edit.\n"
+            "// The robots' colours, dash patterns and markers, as in the book's figures.\n"
+            f"export const ROBOT_STYLES = {{\n{rows},\n}};\n"
+            f"export const STYLE_CYCLE = [\n{cyc},\n];\n"
+            "/** Style of robot `name`, the `index`-th follower drawn. */\n"
+            "export function robotStyle(name, index) {\n"
+            "  return ROBOT_STYLES[name] ?? STYLE_CYCLE[index % STYLE_CYCLE.length];\n"
+            "}\n")
 
 
 def draw_robot(ax, pose, c: float = 0.1, size: float = 0.12, color: str = "black",
@@ -88,8 +178,8 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
         i = result.index(name)
         col = robot_color(name, k)
         pose = result.poses[:, i]
-        ax.plot(pose[:, 0], pose[:, 1], color=col, lw=1.4 if i == 0 else 1.1,
-                ls="--" if i == 0 else "-", label=name)
+        ax.plot(pose[:, 0], pose[:, 1], lw=1.4 if i == 0 else 1.1, label=name,
+                **_line_kw(name, k))
         for n in range(0, len(t), step):
             draw_robot(ax, pose[n], c=c, color=col, alpha=0.6)
         draw_robot(ax, pose[-1], c=c, color=col)
@@ -111,10 +201,9 @@ def plot_velocities(result, axes=None, robots: Sequence[str] | None = None,
     names = [n for n in _names(result, robots) if include_leader or n != "leader"]
     for k, name in enumerate(names):
         i = result.index(name)
-        col = robot_color(name, k)
-        ls = "--" if i == 0 else "-"
-        axes[0].plot(result.t, result.inputs[:, i, 0], color=col, ls=ls, lw=1.1, label=name)
-        axes[1].plot(result.t, result.inputs[:, i, 1], color=col, ls=ls, lw=1.1, label=name)
+        kw = _line_kw(name, k, markevery=max(1, len(result.t) // 8))
+        axes[0].plot(result.t, result.inputs[:, i, 0], lw=1.1, label=name, **kw)
+        axes[1].plot(result.t, result.inputs[:, i, 1], lw=1.1, label=name, **kw)
     axes[0].set_ylabel("v (m/s)")
     axes[1].set_ylabel("omega (rad/s)")
     for a, lab in zip(axes, ("(a) linear", "(b) angular")):
@@ -132,9 +221,9 @@ def plot_errors(result, axes=None, followers: Sequence[str] | None = None,
     names = list(result.followers if followers is None else followers)
     for k, name in enumerate(names):
         j = result.index(name) - 1
-        col = robot_color(name, k)
-        axes[0].plot(result.t, result.e_phi[:, j], color=col, lw=1.1, label=name)
-        axes[1].plot(result.t, result.e_sigma[:, j], color=col, lw=1.1, label=name)
+        kw = _line_kw(name, k, markevery=max(1, len(result.t) // 8))
+        axes[0].plot(result.t, result.e_phi[:, j], lw=1.1, label=name, **kw)
+        axes[1].plot(result.t, result.e_sigma[:, j], lw=1.1, label=name, **kw)
     axes[0].set_ylabel("bearing error (rad)")
     axes[1].set_ylabel("separation error (m)")
     for a, lab in zip(axes, ("(a) bearing error", "(b) separation error")):
@@ -226,3 +315,4 @@ def formation_velocity(result, follower: str) -> np.ndarray:
     (:attr:`formation_lib.signals.RobotSignals.formation_velocity`).
     """
     return result[follower].formation_velocity
+

@@ -124,6 +124,19 @@ PACKAGES: tuple[Package, ...] = (
         include=("uPlot.esm.js", "uPlot.min.css"),
         extra=("package/package.json", "package/LICENSE"),
     ),
+    # axe-core runs only in the accessibility test (tests/browser/test_a11y.py injects it
+    # into each built page); no page of the book loads it. 4.10.2: the version the
+    # accessibility issue was measured with.
+    Package(
+        name="axe-core",
+        version="4.10.2",
+        integrity="sha512-RE3mdQ7P3FRSe7eqCWoeQ/Z9QXrtniSjp1wUjt5nRC3WIpz5rSCve6o3fsZ2aCpJtrZj"
+        "SZgjwXAoTO5k4tEI0w==",
+        dest="axe-core",
+        strip="package/",
+        include=("axe.min.js",),
+        extra=("package/package.json", "package/LICENSE"),
+    ),
 )
 
 

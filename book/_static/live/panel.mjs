@@ -12,7 +12,8 @@
 // (JSON: full precision, null when not defined), and every finished redraw raises the
 // event "fl-live-render" on the panel and increments its data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { applyValues, errorInfo, errorLine, formatNumber, robotColor, wrapAngle,
+import { robotStyle } from "../fl-style.mjs";
+import { applyValues, errorInfo, errorLine, formatNumber, wrapAngle,
          packResult } from "./common.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -256,15 +257,19 @@ class Figures {
     this.eBox.textContent = "";
     this.charts = [];
     this.names = names;
-    const colors = names.map((n, k) => robotColor(n, k));
+    // one style table with the matplotlib figures (formation_lib.plotting.ROBOT_STYLES)
+    const styles = names.map((n, k) => robotStyle(n, Math.max(0, k - 1)));
+    const colors = styles.map((st) => st.color);
+    const dashes = styles.map((st) => (st.dash.length ? st.dash : undefined));
     this.legend.textContent = "";
     names.forEach((n, k) => {
+      const line = !dashes[k] ? "solid" : dashes[k][0] <= 2 ? "dotted" : "dashed";
       this.legend.append(el("span", { class: "fl-live-key" },
-        el("i", { style: `border-top: 2px ${k === 0 ? "dashed" : "solid"} ${colors[k]}` }), n));
+        el("i", { style: `border-top: 2px ${line} ${colors[k]}` }), n));
     });
     for (const [box, spec, _sig, withLeader] of this.specs) {
       const series = names.map((n, k) => ({ label: n, stroke: colors[k], width: 1,
-                                            dash: k === 0 ? [6, 4] : undefined,
+                                            dash: dashes[k],
                                             points: { show: false }, spanGaps: false }))
                           .filter((_s, k) => withLeader || k > 0);
       const data = [[0, 1], ...series.map(() => [0, 0])];
@@ -282,7 +287,7 @@ class Figures {
       },
       axes: [{ ...AXIS, label: "x (m)" }, { ...AXIS, label: "y (m)", size: 44 }],
       series: [{}, ...names.map((n, k) => ({ label: n, stroke: colors[k], width: k === 0 ? 1.4 : 1.1,
-                                             dash: k === 0 ? [6, 4] : undefined,
+                                             dash: dashes[k],
                                              paths: xyPath,
                                              points: { show: false }, facets: [{ scale: "x", auto: true }, { scale: "y", auto: true }] }))],
       hooks: { draw: [(u) => self._glyphs(u)] },
@@ -356,7 +361,7 @@ class Figures {
       for (let i = 0; i < t.length; i += every) poses.push([r.x[i], r.y[i], r.theta[i]]);
       const j = t.length - 1;
       if (j % every) poses.push([r.x[j], r.y[j], r.theta[j]]);
-      return { color: robotColor(n, k), poses, last: true };
+      return { color: robotStyle(n, Math.max(0, k - 1)).color, poses, last: true };
     });
     this.pathData = names.map((n) => [result.robots[n].x, result.robots[n].y]);
     this.path.setData([null, ...this.pathData]);
