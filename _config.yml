@@ -56,6 +56,9 @@ sphinx:
     # Cells tagged fl-live: live panels (sliders re-simulated in the browser, no kernel)
     # instead of their stored ipywidgets output; see book/live-panels.md.
     live_panels: book/_ext
+    # Text alternatives, named navigation toggles, keyboard-scrollable boxes, tables once
+    # (book/accessibility.md).
+    a11y_book: book/_ext
   config:
     bibtex_reference_style: author_year
     numfig: true
@@ -81,6 +84,13 @@ sphinx:
     mathjax3_config:
       tex:
         inlineMath: [["\\(", "\\)"], ["$", "$"]]
+      # Every equation carries hidden MathML for screen readers (MathJax's assistive-mml,
+      # on by default; stated here so that it stays on); speech and the equation explorer
+      # are in MathJax's menu (book/how-to-read.md), loaded from the vendored a11y/ and sre/.
+      options:
+        menuOptions:
+          settings:
+            assistiveMml: true
     nb_ipywidgets_js:
       vendor/requirejs/require.js: {}
       widgets-require-config.js: {}
