@@ -6,6 +6,7 @@ parts:
     chapters:
       - file: book/how-to-read
       - file: book/notation
+      - file: book/glossary
   - caption: Models
     numbered: 1
     chapters:
@@ -47,4 +48,5 @@ parts:
       - file: notebooks/appendix-errata
       - file: book/api
       - file: book/live-panels
+      - file: book/accessibility
       - file: book/bibliography

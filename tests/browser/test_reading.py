@@ -1,0 +1,153 @@
+"""The built book as a student reads it: navigation, tables, search, tap targets.
+
+* The table of contents opens from the visible button, by tap on a 390 px phone and by
+  click at 1280 px, and leads to a chapter page.
+* No page shows a Markdown table as text: no ``|---|`` rule in the rendered text outside
+  code cells' source (a printed table in an output counts: the reader sees it).
+* Searching "Routh", "string stability" and "chattering" lists a chapter page first (the
+  API reference after the prose: ``book/_ext/search_scorer.js``).
+* At 390 px every button, toggle and navigation link is at least 44 x 44 px (WCAG 2.5.5):
+  inline links inside sentences are exempt, as WCAG exempts them.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from browser_support import BOOK_HTML, built_pages, require
+
+PAGES = [p for p in built_pages(BOOK_HTML)
+         if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
+         .lower()]
+CONTENT = [p for p in PAGES if p not in ("genindex.html", "search.html", "py-modindex.html")]
+PIPE_RULE = re.compile(r"\|\s*:?-{3,}:?\s*(\|\s*:?-{3,}:?\s*)*\|")
+TAP = 44
+
+#: The page's visible text, without the source of code cells, code in prose, scripts.
+TEXT_JS = """() => {
+  const copy = document.querySelector('main, article, body').cloneNode(true);
+  copy.querySelectorAll('.cell_input, code, script, style, .highlight-python, '
+                        + '.highlight-ipython3, .highlight-default, .highlight-text')
+      .forEach(e => e.remove());
+  return copy.textContent;
+}"""
+
+#: Buttons, toggles and navigation links that are shown, with their size.
+TARGETS_JS = """() => {
+  const sel = ['button', 'summary', 'a.btn', '.bd-sidenav a', '.bd-toc-nav a',
+               '.prev-next-area a', '.anim-buttons button', 'input[type=range]'].join(', ');
+  return [...document.querySelectorAll(sel)].filter(e => {
+    if (e.closest('.fl-live, dialog:not([open]), [hidden]')) return false;
+    const r = e.getBoundingClientRect(), cs = getComputedStyle(e);
+    return r.width > 0 && r.height > 0 && cs.visibility !== 'hidden' && cs.display !== 'none';
+  }).map(e => {
+    const r = e.getBoundingClientRect();
+    return {what: e.tagName.toLowerCase() + '.' + [...e.classList].join('.') + ' "' +
+                  (e.getAttribute('aria-label') || e.textContent).trim().slice(0, 40) + '"',
+            w: Math.round(r.width), h: Math.round(r.height)};
+  });
+}"""
+
+
+def raw_tables(text: str) -> list[str]:
+    """The Markdown table rules (``|---|---:|``) in a text, with a little context."""
+    out = []
+    for m in PIPE_RULE.finditer(text):
+        out.append(text[max(0, m.start() - 60):m.end() + 20].replace("\n", " "))
+    return out
+
+
+def test_raw_table_detector():
+    assert raw_tables("| a | b |\n|---|---:|\n| 1 | 2 |")
+    assert raw_tables("x | metric | ISM | |---|---:| y")
+    assert not raw_tables("a | b, and a rule ---- alone")
+
+
+def _need_build():
+    require(PAGES, "the book is not built: run `make book` before the browser tests")
+
+
+@pytest.mark.parametrize("width", (1280, 390))
+def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, width):
+    _need_build()
+    phone = width < 992
+    ctx = browser.new_context(viewport={"width": width, "height": 900}, has_touch=phone,
+                              is_mobile=phone, service_workers="block")
+    try:
+        page = ctx.new_page()
+        page.goto(book_server + "book/intro.html", wait_until="load")
+        toggle = page.locator(".bd-header-article .primary-toggle")
+        assert toggle.is_visible(), "the table-of-contents button is not shown"
+        sidebar = page.locator("#pst-primary-sidebar")
+        if phone:
+            assert not page.locator(".bd-sidenav").first.is_visible(), \
+                "at 390 px the table of contents should start closed"
+            toggle.tap()
+            page.wait_for_selector("#pst-primary-sidebar-modal[open]", timeout=10_000)
+            scope = page.locator("#pst-primary-sidebar-modal")
+        else:
+            assert sidebar.is_visible(), "at 1280 px the table of contents starts open"
+            toggle.click()
+            page.wait_for_function("() => !document.querySelector('#pst-primary-sidebar')"
+                                   ".checkVisibility({visibilityProperty: true})",
+                                   timeout=10_000)
+            toggle.click()
+            page.wait_for_function("() => document.querySelector('#pst-primary-sidebar')"
+                                   ".checkVisibility({visibilityProperty: true})",
+                                   timeout=10_000)
+            scope = sidebar
+        links = scope.locator(".bd-sidenav a", has_text="PID")
+        # the chapter-3 sections are collapsed under their chapter: open it first
+        if not links.first.is_visible():
+            # the summary's clickable part is its chevron (the summary itself is 0 px high)
+            summary = scope.locator("summary[aria-label*='controllers'] .toctree-toggle").first
+            summary.tap() if phone else summary.click()
+        link = links.first
+        assert link.is_visible(), "the PID chapter is not listed in the open table of contents"
+        link.tap() if phone else link.click()
+        page.wait_for_url(re.compile(r"ch3-3-pid\.html"), timeout=30_000)
+    finally:
+        ctx.close()
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_no_markdown_table_shown_as_text(new_page, book_server, page_name):
+    _need_build()
+    page, _probe = new_page()
+    page.goto(book_server + page_name, wait_until="domcontentloaded")
+    found = raw_tables(page.evaluate(TEXT_JS))
+    assert not found, f"{page_name}: {len(found)} Markdown tables shown as text:\n  " + \
+        "\n  ".join(found[:5])
+
+
+@pytest.mark.parametrize("query", ["Routh", "string stability", "chattering"])
+def test_search_lists_a_chapter_first(new_page, book_server, query):
+    _need_build()
+    page, _probe = new_page()
+    page.goto(book_server + "search.html?q=" + query.replace(" ", "+"), wait_until="load")
+    page.wait_for_function("() => document.querySelectorAll('#search-results li').length > 0"
+                           " || /did not match|no documents/i.test("
+                           "document.querySelector('#search-results')?.textContent || '')",
+                           timeout=60_000)
+    hrefs = page.evaluate("() => [...document.querySelectorAll('#search-results li a')]"
+                          ".map(a => a.getAttribute('href'))")
+    assert hrefs, f"searching {query!r} found nothing"
+    first = hrefs[0]
+    assert re.match(r"(\.\./)?(notebooks|book)/ch", first), \
+        f"searching {query!r}: the first result is {first!r}, not a chapter page " \
+        f"(first five: {hrefs[:5]})"
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_tap_targets_on_a_phone(new_page, book_server, page_name):
+    _need_build()
+    page, _probe = new_page({"width": 390, "height": 844})
+    page.goto(book_server + page_name, wait_until="load")
+    small = [t for t in page.evaluate(TARGETS_JS) if t["w"] < TAP or t["h"] < TAP]
+    kinds = {}
+    for t in small:
+        kinds.setdefault(t["what"], t)
+    assert not small, f"{page_name}: {len(small)} tap targets under {TAP} x {TAP} px at " \
+        "390 px:\n  " + "\n  ".join(f"{t['what']}: {t['w']} x {t['h']}"
+                                     for t in list(kinds.values())[:12])
