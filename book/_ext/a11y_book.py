@@ -28,7 +28,8 @@ Loaded from ``_config.yml`` (``sphinx.local_extensions``); the browser test
 5. **Scroll boxes and contrast.** ``fl-a11y.js`` makes every box that scrolls (wide tables,
    code, equations) reachable by keyboard; ``fl-a11y.css`` fixes colour contrast.
 
-It also ranks the chapters above the API reference in the book's search
+Bibliography entries get the role ``listitem`` instead of the deprecated
+``doc-biblioentry``. It also ranks the chapters above the API reference in the book's search
 (``search_scorer.js``), for readers who search for a concept rather than a function.
 """
 
@@ -307,6 +308,19 @@ def wrap_toctree(app: Sphinx, pagename: str, templatename: str, context: dict,
     context["generate_toctree_html"] = generate_toctree_html
 
 
+def citation_roles(app: Sphinx, pagename: str, templatename: str, context: dict,
+                   doctree: Any) -> None:
+    """Give bibliography entries the role ``listitem`` (docutils writes ``doc-biblioentry``).
+
+    DPUB-ARIA 1.1 deprecates ``doc-biblioentry``; inside docutils' ``role="list"`` citation
+    list an entry must be a ``listitem`` (axe-core: aria-deprecated-role and
+    aria-required-children).
+    """
+    body = context.get("body")
+    if isinstance(body, str) and 'role="doc-biblioentry"' in body:
+        context["body"] = body.replace('role="doc-biblioentry"', 'role="listitem"')
+
+
 def search_scorer(app: Sphinx, config: Any) -> None:
     """Rank the chapters above the API reference in the search (``search_scorer.js``).
 
@@ -321,6 +335,7 @@ def setup(app: Sphinx) -> dict:
     app.add_transform(AccessibleOutputs)
     app.connect("config-inited", search_scorer)
     app.connect("html-page-context", wrap_toctree, priority=900)
+    app.connect("html-page-context", citation_roles)
     app.add_css_file("fl-a11y.css")
     app.add_js_file("fl-a11y.js", defer="defer")
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}

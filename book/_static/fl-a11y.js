@@ -98,7 +98,10 @@
     stillPlayers();
     window.addEventListener("resize", later);
     const article = document.querySelector(".bd-article") || document.body;
-    new MutationObserver(later).observe(article, { childList: true, subtree: true });
+    // content drawn by scripts, and boxes shown by a tab or a disclosure (hidden, open)
+    new MutationObserver(later).observe(article, {
+      childList: true, subtree: true, attributes: true, attributeFilter: ["hidden", "open"],
+    });
     window.MathJax?.startup?.promise?.then(later);
   }
 
