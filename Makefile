@@ -1,5 +1,6 @@
 # Formation Control, Interactively -- every set-up step lives here.
 #   make book   build the book into _build/html
+#   make pdf    the whole book as one PDF, _build/pdf/book.pdf (system Chromium)
 #   make test   lint + unit/property tests + every notebook (nbval) + book build + browser tests
 #   make test-fast  lint + unit/property tests without the slow, notebook and browser tiers
 #   make lab    Jupyter Lab with live widgets
@@ -21,12 +22,12 @@ APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
 	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks \
-	bench-all
+	bench-all pdf
 
 all: book
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,14p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -49,6 +50,11 @@ warm: $(STAMP)
 
 book: $(STAMP) vendor warm
 	$(BIN)/jupyter-book build . -W -n --keep-going
+
+# One PDF of the book: the single-page build printed by the system Chromium (what Jupyter
+# Book's pdfhtml does, without the Chromium download of pyppeteer). See tools/book_pdf.py.
+pdf: $(STAMP) vendor warm
+	$(BIN)/python tools/book_pdf.py
 
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
 # from formation_lib/_laws.py and _kernel.py by tools/jsgen.py (committed; the unit tests
