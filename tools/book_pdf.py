@@ -15,6 +15,7 @@ each has drawn), and the animations their first frame.
 from __future__ import annotations
 
 import argparse
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,14 @@ def build_singlehtml() -> Path:
     return out
 
 
+def single_page(html_dir: Path) -> str:
+    """The page holding the whole book, relative to ``html_dir``: Jupyter Book's
+    ``index.html`` only forwards to the root document (``book/intro.html``)."""
+    index = (html_dir / "index.html").read_text(encoding="utf-8", errors="replace")
+    m = re.search(r'http-equiv="Refresh"\s+content="0;\s*url=([^"]+)"', index, re.I)
+    return m.group(1) if m else "index.html"
+
+
 def print_pdf(html_dir: Path, pdf: Path) -> None:
     """Print ``html_dir/index.html`` to ``pdf`` with the system Chromium."""
     from playwright.sync_api import sync_playwright
@@ -62,7 +71,7 @@ def print_pdf(html_dir: Path, pdf: Path) -> None:
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 1400})
             page.set_default_timeout(600_000)
-            page.goto(url + "index.html", wait_until="load")
+            page.goto(url + single_page(html_dir), wait_until="load")
             page.evaluate(WAIT_JS)
             page.emulate_media(media="print")
             page.pdf(path=str(pdf), format="A4", print_background=True,

@@ -30,7 +30,8 @@ Loaded from ``_config.yml`` (``sphinx.local_extensions``); the browser test
 
 Bibliography entries get the role ``listitem`` instead of the deprecated
 ``doc-biblioentry``. It also ranks the chapters above the API reference in the book's search
-(``search_scorer.js``), for readers who search for a concept rather than a function.
+(``search_scorer.js``), for readers who search for a concept rather than a function, and
+lets the single-page build behind ``make pdf`` render the proof and exercise nodes.
 """
 
 from __future__ import annotations
@@ -331,9 +332,25 @@ def search_scorer(app: Sphinx, config: Any) -> None:
         config.html_search_scorer = str(Path(__file__).with_name("search_scorer.js"))
 
 
+def single_page_visitors(app: Sphinx) -> None:
+    """Let the single-page HTML build (``make pdf``) render what the HTML build renders.
+
+    sphinx-proof and sphinx-exercise register their nodes' HTML visitors for the ``html``
+    builder only; ``singlehtml`` then stops on ``theorem_node``. Every visitor registered
+    for ``html`` and not for ``singlehtml`` is registered for it too.
+    """
+    if app.builder.name != "singlehtml":
+        return
+    handlers = app.registry.translation_handlers
+    single = handlers.setdefault("singlehtml", {})
+    for node, pair in handlers.get("html", {}).items():
+        single.setdefault(node, pair)
+
+
 def setup(app: Sphinx) -> dict:
     app.add_transform(AccessibleOutputs)
     app.connect("config-inited", search_scorer)
+    app.connect("builder-inited", single_page_visitors)
     app.connect("html-page-context", wrap_toctree, priority=900)
     app.connect("html-page-context", citation_roles)
     app.add_css_file("fl-a11y.css")

@@ -6,6 +6,7 @@
   code cells' source (a printed table in an output counts: the reader sees it).
 * Searching "Routh", "string stability" and "chattering" lists a chapter page first (the
   API reference after the prose: ``book/_ext/search_scorer.js``).
+* At 390 px no equation number covers its equation.
 * At 390 px every button, toggle and navigation link is at least 44 x 44 px (WCAG 2.5.5):
   inline links inside sentences are exempt, as WCAG exempts them.
 """
@@ -48,6 +49,17 @@ TARGETS_JS = """() => {
             w: Math.round(r.width), h: Math.round(r.height)};
   });
 }"""
+
+
+#: Display equations whose number overlaps the typeset equation.
+EQNO_JS = """() => [...document.querySelectorAll('div.math')].flatMap(d => {
+  const n = d.querySelector('span.eqno'), m = d.querySelector('mjx-container');
+  if (!n || !m) return [];
+  const a = n.getBoundingClientRect(), b = (m.querySelector('mjx-math') || m)
+    .getBoundingClientRect();
+  const overlap = a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
+  return overlap && a.width > 0 ? [n.textContent.trim() + ' ' + (d.id || '')] : [];
+})"""
 
 
 def raw_tables(text: str) -> list[str]:
@@ -151,3 +163,15 @@ def test_tap_targets_on_a_phone(new_page, book_server, page_name):
     assert not small, f"{page_name}: {len(small)} tap targets under {TAP} x {TAP} px at " \
         "390 px:\n  " + "\n  ".join(f"{t['what']}: {t['w']} x {t['h']}"
                                      for t in list(kinds.values())[:12])
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_equation_numbers_clear_of_equations_on_a_phone(new_page, book_server, page_name):
+    _need_build()
+    page, _probe = new_page({"width": 390, "height": 844})
+    page.goto(book_server + page_name, wait_until="load")
+    page.evaluate("async () => { if (window.MathJax?.startup?.promise) "
+                  "await MathJax.startup.promise; }")
+    covered = page.evaluate(EQNO_JS)
+    assert not covered, f"{page_name}: equation numbers over their equation at 390 px: " \
+        + ", ".join(covered[:8])
