@@ -26,8 +26,8 @@ from matplotlib.patches import Polygon
 
 __all__ = ["ROBOT_COLORS", "ROBOT_STYLES", "OKABE_ITO", "robot_color", "robot_style",
            "style_module_js", "write_style_module", "draw_robot", "plot_paths",
-           "plot_velocities", "plot_errors", "figure_paths", "figure_velocities", "figure_errors", "robot_glyph",
-           "decimate_envelope", "formation_velocity"]
+           "plot_velocities", "plot_errors", "figure_paths", "figure_velocities",
+           "figure_errors", "robot_glyph", "decimate_envelope", "formation_velocity"]
 
 #: The Okabe-Ito palette (Okabe & Ito, "Color Universal Design", 2008): distinct under the
 #: common colour-vision deficiencies. Yellow is left out: on white it has too little contrast.
