@@ -1,5 +1,6 @@
 # Formation Control, Interactively -- every set-up step lives here.
 #   make book   build the book into _build/html
+#   make pdf    the whole book as one PDF, _build/pdf/book.pdf (system Chromium)
 #   make test   lint + unit/property tests + every notebook (nbval) + book build + browser tests
 #   make test-fast  lint + unit/property tests without the slow, notebook and browser tiers
 #   make lab    Jupyter Lab with live widgets
@@ -23,7 +24,7 @@ APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
 	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks wheel \
-	bench-all test-perturbed tiers-clear
+	bench-all test-perturbed tiers-clear pdf
 
 all: book
 
@@ -32,7 +33,7 @@ TIER = $(PYTHON) tools/tier_summary.py run
 JUNIT = --junitxml=_build/tiers/$@.xml
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,14p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -43,8 +44,9 @@ $(STAMP): requirements.txt pyproject.toml
 
 venv: $(STAMP)
 
-# MathJax, require.js, the widget html-manager and uPlot, pinned, from the npm registry into
-# book/_static/vendor/ (git-ignored); a no-op when already there. See tools/vendor_assets.py.
+# MathJax, require.js, the widget html-manager, uPlot and axe-core (for the accessibility
+# test only), pinned, from the npm registry into book/_static/vendor/ (git-ignored); a no-op
+# when already there. See tools/vendor_assets.py.
 vendor:
 	$(PYTHON) tools/vendor_assets.py
 
@@ -54,6 +56,11 @@ warm: $(STAMP)
 
 book: $(STAMP) vendor warm
 	$(BIN)/jupyter-book build . -W -n --keep-going
+
+# One PDF of the book: the single-page build printed by the system Chromium (what Jupyter
+# Book's pdfhtml does, without the Chromium download of pyppeteer). See tools/book_pdf.py.
+pdf: $(STAMP) vendor warm
+	$(BIN)/python tools/book_pdf.py
 
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
 # from formation_lib/_laws.py and _kernel.py by tools/jsgen.py (committed; the unit tests
