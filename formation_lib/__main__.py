@@ -12,9 +12,10 @@ from . import cli
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the full command line; returns the exit status."""
+    from .serve import COMMAND as SERVE
     from .thesis.reproduce import COMMAND as REPRODUCE
 
-    return cli.main(argv, commands=[REPRODUCE])
+    return cli.main(argv, commands=[REPRODUCE, SERVE])
 
 
 def _exit(status: int) -> None:

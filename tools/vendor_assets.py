@@ -163,7 +163,8 @@ PACKAGES: tuple[Package, ...] = (
         dest="axe-core",
         strip="package/",
         include=("axe.min.js",),
-        extra=("package/package.json", "package/LICENSE"),
+        spdx="MPL-2.0",
+        licence="package/LICENSE",
     ),
 )
 
