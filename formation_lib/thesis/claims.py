@@ -556,6 +556,8 @@ _Q452_TIMES = ("The BS converges in less than 1s, ISM converges within 2s while 
 
 #: The thesis sentence each claim of :func:`evaluate_claims` tests, verbatim (a unit test
 #: finds each in the thesis text), with its section.
+#:
+#: :meta hide-value:
 THESIS_QUOTES: dict[str, ThesisQuote] = {
     "bs_fastest": ThesisQuote("4.5.1", "The BS has the fastest response."),
     "bs_fastest_each_error": ThesisQuote("4.5.1", "The BS has the fastest response."),

@@ -308,6 +308,8 @@ FIGURE_CLAIMS: dict[str, tuple[FigureClaim, ...]] = {
 
 
 #: The thesis' sentence behind each figure's claims, verbatim, with its section.
+#:
+#: :meta hide-value:
 FIGURE_QUOTES: dict[str, tuple[str, str]] = {
     "4.2": ("4.2.1.1", "From the latter, the followers start with a high linear and angular "
                        "speeds."),
@@ -400,6 +402,13 @@ def check_claims(claims: Sequence[FigureClaim],
     return out
 
 
+def _plain_tex(text: str) -> str:
+    """The thesis' inline TeX as plain text ($\\pm 0.05m$ -> ±0.05m): an HTML table is
+    not typeset."""
+    return (text.replace("\\pm ", "±").replace("\\pm", "±").replace("\\%", "%")
+            .replace("$", ""))
+
+
 def claims_html(rows: Sequence[ClaimVerdict | tuple[str, str, str, bool | None]]) -> str:
     """A table of verdicts: figure, the thesis says, our run, verdict.
 
@@ -417,7 +426,7 @@ def claims_html(rows: Sequence[ClaimVerdict | tuple[str, str, str, bool | None]]
                                           row.holds)
             if row.claim.quote:
                 quote = (f"<br><small>thesis {html.escape(row.claim.section)}: "
-                         f"<q>{html.escape(row.claim.quote)}</q></small>")
+                         f"<q>{html.escape(_plain_tex(row.claim.quote))}</q></small>")
         else:
             fig, says, measured, holds = row
         word, col = verdict[holds]
