@@ -1,6 +1,7 @@
 # Formation Control, Interactively -- every set-up step lives here.
 #   make book   build the book into _build/html
 #   make pdf    the whole book as one PDF, _build/pdf/book.pdf (system Chromium)
+#   make site   what the deploy publishes: the book with its PDF at _build/html/book.pdf
 #   make test   lint + unit/property tests + every notebook (nbval) + book build + browser tests
 #   make test-fast  lint + unit/property tests without the slow, notebook and browser tiers
 #   make lab    Jupyter Lab with live widgets
@@ -24,7 +25,7 @@ APP_PORT ?= 8866
 
 .PHONY: all book test test-fast lint unit notebooks book-check lab bench reproduce execute clean help \
 	vendor app browser bench-live js js-check warm studies-data test-slow-machine bench-notebooks wheel \
-	bench-all test-perturbed tiers-clear pdf
+	bench-all test-perturbed tiers-clear pdf site
 
 all: book
 
@@ -33,7 +34,7 @@ TIER = $(PYTHON) tools/tier_summary.py run
 JUNIT = --junitxml=_build/tiers/$@.xml
 
 help:
-	@sed -n '2,14p' Makefile
+	@sed -n '2,17p' Makefile
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -65,6 +66,11 @@ pdf: $(STAMP) vendor warm
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
 # from formation_lib/_laws.py and _kernel.py by tools/jsgen.py (committed; the unit tests
 # check they are fresh).
+# The published site: the HTML book with the PDF beside it, so the "download the PDF" link of
+# the first page resolves on the deployed site (.github/workflows/pages.yml runs this).
+site: book pdf
+	cp _build/pdf/book.pdf _build/html/book.pdf
+
 js: $(STAMP)
 	$(BIN)/python tools/jsgen.py
 

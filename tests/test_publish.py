@@ -20,6 +20,7 @@ import sys
 import tarfile
 import tomllib
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 import yaml
@@ -342,6 +343,19 @@ def make_targets() -> set[str]:
     return set(re.findall(r"^([A-Za-z][\w.-]*)\s*:(?!=)", makefile, re.M))
 
 
+class Recipe(NamedTuple):
+    prerequisites: set[str]
+    commands: str
+
+
+def make_recipe(target: str) -> Recipe:
+    """A Makefile rule's prerequisites and the text of its commands (tab-indented lines)."""
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    m = re.search(rf"^{re.escape(target)}\s*:(?!=)([^\n]*)\n((?:\t[^\n]*\n)*)", makefile, re.M)
+    assert m, f"no make target {target}"
+    return Recipe(set(m.group(1).split()), m.group(2))
+
+
 def workflow(name: str) -> dict:
     return yaml.safe_load((WORKFLOWS / name).read_text(encoding="utf-8"))
 
@@ -372,13 +386,18 @@ def test_workflows_use_official_actions_and_call_only_make_targets_or_ci_run():
                         assert line.endswith("bash .ci/run"), f"{path.name} {job}: {line!r}"
 
 
-def test_pages_workflow_builds_with_make_book_and_deploys_the_html():
+def test_pages_workflow_builds_the_site_with_its_pdf_and_deploys_the_html():
     flow = workflow("pages.yml")
     on = flow.get("on", flow.get(True))  # YAML 1.1 reads a bare `on` key as True
     assert on["push"]["branches"] == ["main"]
     assert flow["permissions"] == {"contents": "read", "pages": "write", "id-token": "write"}
     steps = [s for _, s in _steps(flow)]
-    assert any(s.get("run") == "make book" for s in steps)
+    assert any(s.get("run") == "make site" for s in steps)
+    # `make site` is the book plus its PDF, copied where the book's pages point to it.
+    recipe = make_recipe("site")
+    assert recipe.prerequisites >= {"book", "pdf"}
+    assert "_build/pdf/book.pdf _build/html/book.pdf" in recipe.commands
+    assert "`book.pdf` at the" in (ROOT / "book" / "how-to-read.md").read_text(encoding="utf-8")
     upload = next(s for s in steps if s.get("uses", "").startswith(
         "actions/upload-pages-artifact@"))
     assert upload["with"]["path"] == "_build/html"

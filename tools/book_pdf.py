@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -61,7 +62,8 @@ def print_pdf(html_dir: Path, pdf: Path) -> None:
     """Print ``html_dir/index.html`` to ``pdf`` with the system Chromium."""
     from playwright.sync_api import sync_playwright
 
-    exe = chromium_path()
+    # A hosted runner has Google Chrome rather than Debian's Chromium; either prints alike.
+    exe = chromium_path() or shutil.which("google-chrome")
     if exe is None:
         raise SystemExit("book_pdf: Chromium not found (apt-get install chromium, or set "
                          "$CHROMIUM)")

@@ -30,8 +30,10 @@ jobs:
         with:
           python-version: "3.11"
       - uses: actions/configure-pages@v5
-      - name: Build the book (venv, vendored JavaScript from npm, compiled kernels, jupyter-book)
-        run: make book
+      # The PDF is printed by the runner's Chromium (Debian's `chromium`, else the Google
+      # Chrome the runner image ships; tools/book_pdf.py).
+      - name: Build the book and its PDF (venv, vendored JavaScript, kernels, jupyter-book, Chromium)
+        run: make site
       - uses: actions/upload-pages-artifact@v3
         with:
           path: _build/html
