@@ -67,7 +67,12 @@ sphinx:
     # Text alternatives, named navigation toggles, keyboard-scrollable boxes, tables once
     # (book/accessibility.md).
     a11y_book: book/_ext
+    # A page downloads what it shows: no widget manager without widget views, figures
+    # loaded as they scroll into view (page weight, issue 27).
+    lean_pages: book/_ext
   config:
+    # The theme's asset macros without its Font Awesome script (book/_ext/lean_pages.py).
+    templates_path: ["book/_templates"]
     bibtex_reference_style: author_year
     numfig: true
     math_numfig: true

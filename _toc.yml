@@ -47,6 +47,12 @@ parts:
     chapters:
       - file: notebooks/appendix-errata
       - file: book/api
+        sections:
+          - file: book/api/core
+          - file: book/api/symbolic
+          - file: book/api/thesis
+          - file: book/api/interactive
+          - file: book/api/studies
       - file: book/live-panels
       - file: book/accessibility
       - file: book/bibliography

@@ -28,6 +28,8 @@ from browser_support import CHROMIUM_ARGS, chromium_path, static_server  # noqa:
 
 WAIT_JS = """async () => {
   if (window.MathJax?.startup?.promise) await MathJax.startup.promise;
+  // Figures load lazily on the web (book/_ext/lean_pages.py); on paper every one is there.
+  document.querySelectorAll('img[loading=lazy]').forEach(i => { i.loading = 'eager'; });
   const t0 = performance.now();
   for (const p of document.querySelectorAll('.fl-live')) {
     while (Number(p.dataset.renders || 0) < 1 && p.dataset.state !== 'error' &&
@@ -36,6 +38,8 @@ WAIT_JS = """async () => {
       await new Promise(r => setTimeout(r, 100));
     }
   }
+  while (![...document.images].every(i => i.complete) && performance.now() - t0 < 300000)
+    await new Promise(r => setTimeout(r, 100));
 }"""
 
 

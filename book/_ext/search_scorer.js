@@ -6,11 +6,11 @@
 // all mention a term the chapters come before the front and back matter; a glossary entry
 // (its index entry scores up to 100 points when the query is the whole term) loses 100, to
 // come after the chapters that use the term; and every result on the API reference page
-// loses 40, below any page of prose.
+// loses 40, below any page of prose (the reference is one page per layer, book/api/*).
 var Scorer = {
   score: (result) => {
     const [docname, , , , score] = result;
-    if (docname === "book/api") return score - 40;
+    if (docname === "book/api" || docname.startsWith("book/api/")) return score - 40;
     if (docname === "book/glossary") return score - 100;
     return /^(notebooks|book)\/ch/.test(docname) ? score + 2 : score;
   },

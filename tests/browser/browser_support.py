@@ -504,3 +504,24 @@ class KernelMonitor:
             time.sleep(0.2)
         raise AssertionError(f"kernel {self.kernel_id} still runs {timeout:.0f} s after its "
                              "page closed (an ample bound, not calibrated)")
+
+
+#: Issue 27's bound on what a page downloads before the reader scrolls, in bytes.
+PAGE_WEIGHT_LIMIT = 3_000_000
+
+
+def page_bytes(page, url: str) -> dict[str, int]:
+    """Bytes of each response ``url`` receives until the network is idle: ``{url: bytes}``."""
+    sizes: dict[str, int] = {}
+
+    def finished(request):
+        try:
+            sizes[request.url] = request.sizes()["responseBodySize"]
+        except Exception:  # noqa: BLE001 - a request torn down with its page has no sizes
+            pass
+
+    page.on("requestfinished", finished)
+    page.goto(url, wait_until="networkidle")
+    page.wait_for_timeout(500)
+    page.remove_listener("requestfinished", finished)
+    return sizes

@@ -87,6 +87,9 @@ def check_page(page, probe, url: str, redirects: bool = False) -> PageReport:
         page.wait_for_function(f"() => ({WIDGETS_JS})().rendered >= {widgets['expected']}",
                                timeout=30_000)
         widgets = page.evaluate(WIDGETS_JS)
+    # Figures load lazily (book/_ext/lean_pages.py): fetch them all now, then check them.
+    page.evaluate("() => document.querySelectorAll('img[loading=lazy]')"
+                  ".forEach(i => { i.loading = 'eager'; })")
     page.wait_for_function("() => [...document.images].every(i => i.complete)")
 
     math = page.evaluate(MATH_JS)

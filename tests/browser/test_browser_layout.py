@@ -113,6 +113,9 @@ def test_page_layout(book_server, new_page, page_path, width):
     page.goto(book_server + page_path, wait_until="load")
     page.evaluate("async () => { if (window.MathJax && MathJax.startup && MathJax.startup.promise)"
                   " await MathJax.startup.promise; }")
+    # Figures load lazily (book/_ext/lean_pages.py): fetch them all now, then check them.
+    page.evaluate("() => document.querySelectorAll('img[loading=lazy]')"
+                  ".forEach(i => { i.loading = 'eager'; })")
     page.wait_for_function("() => [...document.images].every(i => i.complete)")
     problems = []
     doubled = doubled_captions(page.evaluate(CAPTIONS_JS))

@@ -9,6 +9,9 @@
 * At 390 px no equation number covers its equation.
 * At 390 px every button, toggle and navigation link is at least 44 x 44 px (WCAG 2.5.5):
   inline links inside sentences are exempt, as WCAG exempts them.
+* No page downloads more than 3 MB before the reader scrolls, at 1280 px or at 390 px
+  (bytes of every response until the network is idle; ``benchmarks/page_weight.py`` prints
+  them per file). A byte count, the same on every machine.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from __future__ import annotations
 import re
 
 import pytest
-from browser_support import BOOK_HTML, built_pages, require
+from browser_support import BOOK_HTML, PAGE_WEIGHT_LIMIT, built_pages, page_bytes, require
 
 PAGES = [p for p in built_pages(BOOK_HTML)
          if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
@@ -121,6 +124,25 @@ def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, wi
         page.wait_for_url(re.compile(r"ch3-3-pid\.html"), timeout=30_000)
     finally:
         ctx.close()
+
+
+@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
+def test_page_weight_before_scrolling(browser, book_server, page_name):
+    _need_build()
+    heavy = {}
+    for width, height in ((1280, 900), (390, 844)):
+        ctx = browser.new_context(viewport={"width": width, "height": height},
+                                  service_workers="block")
+        try:
+            sizes = page_bytes(ctx.new_page(), book_server + page_name)
+        finally:
+            ctx.close()
+        if sum(sizes.values()) > PAGE_WEIGHT_LIMIT:
+            top = sorted(sizes.items(), key=lambda kv: -kv[1])[:4]
+            heavy[width] = (sum(sizes.values()), [(u.removeprefix(book_server), b)
+                                                  for u, b in top])
+    assert not heavy, (f"{page_name} downloads more than {PAGE_WEIGHT_LIMIT / 1e6:.0f} MB "
+                       f"before scrolling: {heavy}")
 
 
 @pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
