@@ -55,3 +55,28 @@ def test_best_on_indices_names_each_controllers_wins():
                                                            "BS": ("ITAE_phi",)}
     vals["BS"]["ITAE_phi"] = 0.000996                     # just below: BS alone
     assert claims.best_on_indices(vals, ("ITAE_phi",))["ISM"] == ()
+
+
+def test_claimed_best_on_one_run_flips_at_the_tie():
+    assert claims.claimed_best({"ISM": 1.0, "PID": 2.0, "BS": 3.0}, "ISM").word == "holds"
+    tie = claims.claimed_best({"ISM": 1.0, "PID": 1.0, "BS": 3.0}, "ISM")
+    assert tie.word == "fails" and tie.best == ("ISM", "PID")
+    assert claims.claimed_best({"ISM": 1.0, "PID": 0.999, "BS": 3.0}, "ISM").best == ("PID",)
+    with pytest.raises(ParameterError, match="claimed"):
+        claims.claimed_best({"ISM": 1.0, "PID": 2.0}, "BS")
+
+
+def test_claimed_best_over_seeds_is_paired_not_by_medians():
+    rng = np.random.default_rng(3)
+    base = rng.uniform(1.0, 10.0, 60)
+    # a is below b on every seed (by 0.05 or 0.1): best by the paired test
+    a, b = base - 0.05, base.copy()
+    b[:30] = base[:30] + 0.05
+    out = claims.claimed_best({"a": a, "b": b, "c": base + 1.0}, "a")
+    assert out.word == "holds" and out.best == ("a",)
+    assert out.against["b"].a_lower == 60
+    # noise only: nobody is best, the claim fails
+    noise = {n: base + 0.01 * rng.standard_normal(60) for n in ("a", "b")}
+    assert claims.claimed_best(noise, "a").word == "fails"
+    with pytest.raises(ParameterError, match="same number"):
+        claims.claimed_best({"a": a, "b": b[:10]}, "a")

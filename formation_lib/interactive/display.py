@@ -22,6 +22,8 @@ __all__ = [
     "stable_format",
     "rounded",
     "bounded_by",
+    "lower_bound",
+    "upper_bound",
     "zero_to_rounding",
     "listing",
     "METRIC_COLUMNS",
@@ -164,6 +166,74 @@ def bounded_by(x: float, bound: float, what: str = "value") -> float:
     if not (math.isfinite(x) and abs(x) < bound):
         raise ValueError(f"{what} = {x!r} is not below the stated bound {bound:g}")
     return bound
+
+
+def _directed(x: float, decimals: int, down: bool, rtol: float, what: str) -> float:
+    if not isinstance(decimals, int) or not 0 <= decimals <= 12:
+        raise ValueError(f"decimals must be an int in [0, 12], got {decimals!r}")
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"{what} = {x!r} is not finite")
+    scale = 10.0 ** decimals
+    step = math.floor if down else math.ceil
+    low, high = step(x * scale * (1 - rtol)), step(x * scale * (1 + rtol))
+    if low != high:
+        raise ValueError(f"{what} = {x!r} sits within {rtol:g} (relative) of a multiple of "
+                         f"{1 / scale:g}: its bound would depend on the last bit; show fewer "
+                         "or more decimals")
+    return round(low / scale, decimals)
+
+
+def lower_bound(x: float, decimals: int, what: str = "value",
+                rtol: float = DISPLAY_RTOL) -> float:
+    """The largest number with ``decimals`` decimals that is ``<= x``: what "at least"
+    may print.
+
+    ``f"{1.285:.2f}"`` prints ``1.29``, which "at least 1.29" turns into a false
+    statement about 1.285. This rounds towards minus infinity instead.
+
+    Parameters
+    ----------
+    x : float
+        The value, in its own unit.
+    decimals : int
+        Decimals shown, in [0, 12].
+    what : str, optional
+        What the value is, for the error message.
+    rtol : float, optional
+        A value within ``rtol`` (relative) of a multiple of ``10**-decimals`` is refused,
+        since its bound would change with the last bit (default 1e-9).
+
+    Returns
+    -------
+    float
+        The bound, in the value's unit.
+
+    Raises
+    ------
+    ValueError
+        When ``x`` is not finite, ``decimals`` is out of range, or the bound is not
+        stable to ``rtol``.
+
+    Examples
+    --------
+    >>> lower_bound(1.2850339, 2), lower_bound(0.2346, 3)
+    (1.28, 0.234)
+    """
+    return _directed(x, decimals, True, rtol, what)
+
+
+def upper_bound(x: float, decimals: int, what: str = "value",
+                rtol: float = DISPLAY_RTOL) -> float:
+    """The smallest number with ``decimals`` decimals that is ``>= x``: what "at most" or
+    "no ... exceeds" may print (:func:`lower_bound` rounding the other way).
+
+    Examples
+    --------
+    >>> upper_bound(0.0014138, 3), upper_bound(1.2850339, 2)
+    (0.002, 1.29)
+    """
+    return _directed(x, decimals, False, rtol, what)
 
 
 def zero_to_rounding(x: float, atol: float = 1e-12, what: str = "value") -> float:

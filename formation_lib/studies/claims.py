@@ -8,7 +8,10 @@ computation:
 * :func:`paired_comparison` -- which of two controllers is lower on a metric over runs
   paired by seed: the median of the per-seed differences, the count of seeds each wins,
   and a Wilcoxon signed-rank test;
-* :func:`best_on_indices` -- on which indices each controller is best.
+* :func:`best_on_indices` -- on which indices each controller is best;
+* :func:`claimed_best` -- whether a named controller is best on one metric, as a thesis
+  sentence says: on one run by its value, over paired runs by the paired test against
+  every other controller.
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ import numpy as np
 from ..errors import ParameterError
 
 __all__ = ["SettlingVerdict", "settling_verdict", "PairedComparison", "paired_comparison",
-           "best_on_indices", "ERROR_INDICES", "CONVERGENCE_TIMES"]
+           "best_on_indices", "ClaimedBest", "claimed_best", "ERROR_INDICES",
+           "CONVERGENCE_TIMES"]
 
 #: The error indices of :func:`~formation_lib.studies.montecarlo.result_metrics`.
 ERROR_INDICES = ("ISE_sigma", "IAE_sigma", "ITAE_sigma", "ISE_phi", "IAE_phi", "ITAE_phi",
@@ -130,3 +134,59 @@ def best_on_indices(values: Mapping[str, Mapping[str, float]],
             if math.isfinite(row[n]) and row[n] <= low + 1e-12 * abs(low):
                 best[n].append(k)
     return {n: tuple(v) for n, v in best.items()}
+
+
+@dataclass(frozen=True)
+class ClaimedBest:
+    """Is ``claimed`` the best (lowest) controller on a metric?
+
+    Attributes
+    ----------
+    word : str
+        "holds" or "fails".
+    best : tuple of str
+        The controllers that are best: on one run the lowest value (ties named);
+        over paired runs those lower than every other by the paired test (may be empty).
+    against : dict
+        Over paired runs, ``claimed``'s :class:`PairedComparison` against every other
+        controller; empty for one run.
+    """
+
+    word: str
+    best: tuple[str, ...]
+    against: dict[str, PairedComparison]
+
+
+def claimed_best(values: Mapping[str, float | Sequence[float]], claimed: str,
+                 alpha: float = 0.05) -> ClaimedBest:
+    """Whether ``claimed`` is best on one metric (lower is better).
+
+    With one value per controller (one run) it holds when ``claimed`` alone has the lowest
+    value. With one value per seed it holds when ``claimed`` is "lower" than every other
+    controller by :func:`paired_comparison` at ``alpha``: a difference of medians decides
+    nothing.
+    """
+    names = tuple(values)
+    if claimed not in names:
+        raise ParameterError(f"claimed must be one of {names}, got {claimed!r}")
+    if len(names) < 2:
+        raise ParameterError("values must hold at least two controllers")
+    arrays = {n: np.asarray(values[n], dtype=float).ravel() for n in names}
+    sizes = {a.size for a in arrays.values()}
+    if len(sizes) != 1:
+        raise ParameterError("every controller needs the same number of values (seeds)")
+    if sizes == {1}:
+        row = {n: float(a[0]) for n, a in arrays.items()}
+        finite = [x for x in row.values() if math.isfinite(x)]
+        if not finite:
+            return ClaimedBest("fails", (), {})
+        low = min(finite)
+        best = tuple(n for n in names if math.isfinite(row[n]) and row[n] <= low)
+        return ClaimedBest("holds" if best == (claimed,) else "fails", best, {})
+    def beats_all(n: str) -> dict[str, PairedComparison] | None:
+        cmp = {m: paired_comparison(arrays[n], arrays[m], alpha) for m in names if m != n}
+        return cmp if all(c.word == "lower" for c in cmp.values()) else None
+    best = tuple(n for n in names if beats_all(n) is not None)
+    against = {m: paired_comparison(arrays[claimed], arrays[m], alpha)
+               for m in names if m != claimed}
+    return ClaimedBest("holds" if claimed in best else "fails", best, against)

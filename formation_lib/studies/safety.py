@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import ParameterError
 
 __all__ = ["BarrierQP", "barrier_feasibility", "barrier_rows", "binding_neighbours",
-           "FilterFeasibility", "filter_feasibility"]
+           "FilterFeasibility", "filter_feasibility", "stalled", "LayerDrift", "layer_drift"]
 
 _S_CAP = 1.0e6          # bounds the LP's margin variable when no row binds
 
@@ -266,3 +266,109 @@ def filter_feasibility(result, d_safe: float, alpha: float,
             feas[k, j] = qp.feasible
             margin[k, j] = qp.margin
     return FilterFeasibility(feas, margin, int((~feas).any(axis=1).sum()))
+
+
+def stalled(t, points: Mapping[str, np.ndarray], window: float,
+            tol: float) -> tuple[str, ...]:
+    """The robots whose point moved less than ``tol`` over the last ``window`` of a run.
+
+    A follower held on a barrier while its slot moves on (a deadlock of the filter) is
+    one of these; so is every robot that keeps its slot behind it in a chain.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times (s), increasing.
+    points : mapping of str to array_like
+        Each robot's point (front point), shape ``(len(t), 2)`` (m).
+    window : float
+        Length of the final stretch examined (s), in ``(0, t[-1] - t[0]]``.
+    tol : float
+        Largest distance (m, > 0) between the point's first and last position in the
+        window, and from every position in it to the last, for a robot to count as
+        stalled.
+
+    Returns
+    -------
+    tuple of str
+        The stalled robots, in the order of ``points``.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ParameterError("t must be a 1-D array of at least 2 sample times")
+    span = float(t[-1] - t[0])
+    if not 0 < window <= span:
+        raise ParameterError(f"window must be in (0, {span:g}] s, got {window!r}")
+    if not tol > 0:
+        raise ParameterError(f"tol must be > 0 m, got {tol!r}")
+    late = t >= t[-1] - window
+    out = []
+    for name, p in points.items():
+        p = np.asarray(p, dtype=float)
+        if p.shape != (t.size, 2):
+            raise ParameterError(f"points[{name!r}] must have shape ({t.size}, 2), got "
+                                 f"{p.shape}")
+        if np.linalg.norm(p[late] - p[-1], axis=1).max() < tol:
+            out.append(name)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class LayerDrift:
+    """Where a saturated sliding variable is heading, from its late run.
+
+    Attributes
+    ----------
+    rate : float
+        Mean ``dS/dt`` over the stretch examined (unit of S per s).
+    word : str
+        "towards" (``|S|`` falls: the integral unwinds towards the layer) or "away from".
+    predicted : float
+        The time (s) at which ``|S|`` reaches ``epsilon`` at that rate; ``inf`` when it
+        moves away from the layer.
+    outside : bool
+        ``|S| > epsilon`` at the end: the switching term is saturated, its push the full
+        ``k`` whatever ``|S|``.
+    """
+
+    rate: float
+    word: str
+    predicted: float
+    outside: bool
+
+
+def layer_drift(t, S, epsilon: float, t_from: float) -> LayerDrift:
+    """Extrapolate a sliding variable outside its boundary layer to the layer's edge.
+
+    Outside the layer ``|S| <= epsilon`` the switching term is saturated, so a larger
+    ``|S|`` pushes no harder; with a constant error ``e`` the integral part moves ``S`` at
+    ``dS/dt = lambda e``, towards the layer or away from it.
+
+    Parameters
+    ----------
+    t, S : array_like
+        Sample times (s) and the sliding variable (its own unit, e.g. m), same length.
+    epsilon : float
+        Boundary-layer half width (unit of S, > 0).
+    t_from : float
+        Start (s) of the stretch whose mean rate is extrapolated, before ``t[-1]``.
+    """
+    t = np.asarray(t, dtype=float)
+    S = np.asarray(S, dtype=float)
+    if t.ndim != 1 or t.shape != S.shape or t.size < 2:
+        raise ParameterError("t and S must be 1-D arrays of one equal length >= 2")
+    if not epsilon > 0:
+        raise ParameterError(f"epsilon must be > 0, got {epsilon!r}")
+    if not t[0] <= t_from < t[-1]:
+        raise ParameterError(f"t_from must be in [{t[0]:g}, {t[-1]:g}) s, got {t_from!r}")
+    k0 = int(np.searchsorted(t, t_from))
+    rate = float((S[-1] - S[k0]) / (t[-1] - t[k0]))
+    end = abs(float(S[-1]))
+    towards = rate * S[-1] < 0
+    if end <= epsilon:
+        predicted = float(t[-1])
+    elif towards:
+        predicted = float(t[-1] + (end - epsilon) / abs(rate))
+    else:
+        predicted = math.inf
+    return LayerDrift(rate, "towards" if towards else "away from", predicted, end > epsilon)

@@ -1,0 +1,36 @@
+"""Directed rounding for "at least" and "at most" (issue 19: a bound printed by the
+nearest rounding can be false, "at least 1.29 m" of 1.285 m)."""
+
+import math
+
+import pytest
+
+from formation_lib.interactive.display import lower_bound, upper_bound
+
+
+@pytest.mark.parametrize("x", [1.2850339, 0.2345964, 3.0001, -1.2850339, 1e-3 + 3e-7])
+@pytest.mark.parametrize("decimals", [0, 2, 3])
+def test_bounds_enclose_the_value_within_one_step(x, decimals):
+    lo, hi = lower_bound(x, decimals), upper_bound(x, decimals)
+    step = 10.0 ** -decimals
+    assert lo <= x <= hi
+    assert x - lo < step + 1e-12 and hi - x < step + 1e-12
+    assert math.isclose(hi - lo, step, rel_tol=1e-9)
+
+
+def test_the_direction_is_what_nearest_rounding_gets_wrong():
+    # nearest rounding turns 1.285 into 1.29 (above the value: false "at least")
+    assert f"{1.2850339:.2f}" == "1.29"
+    assert lower_bound(1.2850339, 2) == 1.28
+    # and 0.0014 into 1e-03 (below the value: false "no more than")
+    assert f"{0.0014138:.0e}" == "1e-03"
+    assert upper_bound(0.0014138, 3) == 0.002
+
+
+def test_a_value_on_a_step_is_refused_not_guessed():
+    with pytest.raises(ValueError, match="last bit"):
+        lower_bound(1.28, 2)
+    with pytest.raises(ValueError, match="decimals"):
+        upper_bound(1.0, -1)
+    with pytest.raises(ValueError, match="not finite"):
+        lower_bound(math.nan, 2)
