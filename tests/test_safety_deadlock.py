@@ -58,3 +58,24 @@ def test_a_follower_held_on_a_disc_barrier_is_stalled_there():
     assert "F2" in stuck and "F1" not in stuck
     clearance = np.linalg.norm(r["F2"].front_point[-1] - disc["center"]) - disc["radius"]
     assert clearance == pytest.approx(d_safe / 2, abs=1e-3)
+
+
+def test_the_ism_deadlock_is_released_when_its_integral_unwinds_into_the_layer():
+    # ch5-3's reversed start: the linear extrapolation of S_sigma over the last two thirds
+    # of a 30 s run predicts when a longer run sees it enter its layer
+    from formation_lib.studies._explore_internal import reversed_start
+
+    safety = {"d_safe": 0.3, "alpha": 5.0}
+    short = fl.simulate(reversed_start("ISM", safety=safety, duration=30.0), record_every=10)
+    eps = {f.name: f.controller.epsilon for f in short.scenario.followers}
+    k = len(short.t) - 1
+    drift = sf.layer_drift(short.t, short["F3"].internals["S_sigma"], eps["F3"],
+                           short.t[k // 3])
+    assert drift.outside and drift.word == "towards"
+    assert 40.0 < drift.predicted < 80.0          # released after the run, not never
+    duration = float(round(drift.predicted + 10.0))        # a whole number of steps
+    long = fl.simulate(reversed_start("ISM", safety=safety, duration=duration),
+                       record_every=10)
+    inside = (long.t > 30.0) & (np.abs(long["F3"].internals["S_sigma"]) <= eps["F3"])
+    assert inside.any()
+    assert long.t[inside][0] == pytest.approx(drift.predicted, abs=1.0)
