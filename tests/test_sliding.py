@@ -83,3 +83,18 @@ def test_ism_sampled_regimes():
     assert chat.omega_reversals_per_second > 0.5 * 250.0
     cont = sliding.ism_sampled_run(epsilon=0.01, rate=None)
     assert cont.message == "" and cont.S_band <= 0.01
+
+
+def test_layer_regime_boundaries_follow_the_sampled_map():
+    """s_{n+1} = (1 - kappa) s_n: no sign change up to kappa = 1, decay below kappa = 2."""
+    # kappa = k / (epsilon rate): 1 and 2 exactly at k = 2, rate = 100
+    assert sliding.layer_ratio(2.0, 0.02, 100.0) == 1.0
+    assert sliding.layer_regime(2.0, 0.02, 100.0) == "smooth"       # dead-beat
+    assert sliding.layer_regime(2.0, 0.0199, 100.0) == "zig-zag"
+    assert sliding.layer_regime(2.0, 0.01, 100.0) == "chattering"   # |1 - kappa| = 1
+    assert sliding.layer_regime(2.0, 0.0101, 100.0) == "zig-zag"
+    for kappa, flips in ((1.0, False), (1.01, True)):
+        s = [1.0]
+        for _ in range(5):
+            s.append((1.0 - kappa) * s[-1])
+        assert any(a * b < 0 for a, b in zip(s, s[1:])) is flips

@@ -20,8 +20,8 @@ other delay), not of the ideal continuous law:
 what those experiments show: with ``sgn`` the sliding variable rattles in a
 band of width about ``(k + D) Ts``; with a boundary layer, the sampled loop
 inside the layer is ``s_{n+1} = (1 - k Ts / epsilon) s_n + ...``, smooth for
-``k Ts / epsilon < 1``, a decaying zig-zag for ``1 < k Ts / epsilon < 2`` and
-chattering for ``k Ts / epsilon > 2``.
+``k Ts / epsilon <= 1`` (dead-beat at 1), a decaying zig-zag for
+``1 < k Ts / epsilon < 2`` and chattering from ``k Ts / epsilon = 2`` on.
 """
 
 from __future__ import annotations
@@ -102,14 +102,16 @@ def layer_ratio(k: float, epsilon: float, rate: float) -> float:
 
 
 def layer_regime(k: float, epsilon: float, rate: float) -> str:
-    """``"smooth"`` (ratio < 1), ``"zig-zag"`` (1 to 2) or ``"chattering"`` (> 2).
+    """``"smooth"`` (ratio <= 1), ``"zig-zag"`` (1 to 2) or ``"chattering"`` (>= 2).
 
+    The sampled layer is ``s_{n+1} = (1 - kappa) s_n``: at ``kappa = 1`` it is dead-beat
+    (no sign change, so smooth), at ``kappa = 2`` it no longer decays.
     ``epsilon = 0`` (the sign function) is always ``"chattering"``.
     """
     if epsilon == 0:
         return "chattering"
-    q = layer_ratio(k, epsilon, rate)
-    return "smooth" if q < 1 else ("zig-zag" if q < 2 else "chattering")
+    kappa = layer_ratio(k, epsilon, rate)
+    return "smooth" if kappa <= 1 else ("zig-zag" if kappa < 2 else "chattering")
 
 
 def simulate_scalar_smc(k: float = 2.0, lam: float = 1.0, epsilon: float = 0.0,

@@ -45,8 +45,8 @@ export function layerRatio(k, epsilon, rate) {
 /** "smooth", "zig-zag" or "chattering" (sliding_demos.layer_regime). */
 export function layerRegime(k, epsilon, rate) {
   if (epsilon === 0) return "chattering";
-  const q = layerRatio(k, epsilon, rate);
-  return q < 1 ? "smooth" : (q < 2 ? "zig-zag" : "chattering");
+  const kappa = layerRatio(k, epsilon, rate);
+  return kappa <= 1 ? "smooth" : (kappa < 2 ? "zig-zag" : "chattering");
 }
 
 const sign = (x) => (x > 0 ? 1 : (x < 0 ? -1 : 0));   // numpy's sign on a finite float
