@@ -61,6 +61,10 @@ _LABEL_BEFORE = re.compile(
     r"(?:tables?|figures?|figs?\.?|sections?|§|chapters?|exercises?|equations?|eqs?\.?|"
     r"thesis|steps?|items?|issues?|pages?|rows?|columns?|ch|appendix|part|version|python|"
     r"numpy|scipy|sympy|and|to|or|,)\s*$", re.I)
+# The second label of a range or list: "Figures 4.28-4.30", "Tables 4.2 and 4.3".
+_LABEL_RANGE = re.compile(
+    r"\b(?:tables?|figures?|figs?\.?|sections?|equations?|eqs?\.?)\s+\d+(?:\.\d+)*"
+    r"(?:\s*(?:-|–|to|and|,)\s*\d+(?:\.\d+)*)*\s*(?:-|–|to|and|,)\s*$", re.I)
 _SECTION = re.compile(r"^\d+(?:\.\d+){2,3}$")   # 4.5.1; "4.2" is a label only after "Table"
 _YEAR = re.compile(r"^(?:19|20)\d\d$")
 
@@ -159,6 +163,8 @@ def scan(inputs: set[float] | None = None) -> dict[str, list[str]]:
                 if _LABEL_BEFORE.search(before) and re.search(
                         r"(?:table|figure|fig|section|chapter|thesis|exercise|eq)\w*\.?\s*$",
                         before, re.I):
+                    continue
+                if _LABEL_RANGE.search(text[max(0, m.start() - 40):m.start()]):
                     continue
                 if _matches(token, inputs):
                     continue
