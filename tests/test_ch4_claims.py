@@ -46,6 +46,13 @@ def test_claim_last_needs_strictly_the_largest_time():
         C.claim_last({"ISM": 1.0}, "PID")
 
 
+def test_claim_first_needs_strictly_the_smallest_time():
+    assert C.claim_first({"ISM": 2.8, "BS": 0.8, "PID": 5.8}, "BS").holds
+    assert not C.claim_first({"ISM": 0.8, "BS": 0.8, "PID": 5.8}, "BS").holds
+    assert not C.claim_first({"ISM": None, "BS": None, "PID": None}, "BS").holds
+    assert C.claim_first({"ISM": None, "BS": 3.0}, "BS").evidence["order"] == ["BS", "ISM"]
+
+
 def test_matching_bearings_give_the_leaders_speed():
     # second method: the steady-input formula of the forensics module
     for phi in C.matching_bearings(1.5, 2.0, 1.0, 0.1):
@@ -122,7 +129,8 @@ class _V:
     ([True], "The claim holds."), ([False], "The claim does not hold."),
     ([True, True], "Both claims hold."), ([True, False], "One of the two claims holds."),
     ([False, None], "Neither claim holds."), ([False, False, False], "None of the three holds."),
-    ([True, True, True], "All three claims hold."), ([True, True, False], "2 of 3 claims hold."),
+    ([True, True, True], "All three claims hold."), ([True, True, False], "Two of the three claims hold."),
+    ([True] * 7 + [False], "7 of 8 claims hold."),
 ])
 def test_verdict_count_flips_with_each_verdict(holds, text):
     assert C.verdict_count_markdown([_V(h) for h in holds]) == text

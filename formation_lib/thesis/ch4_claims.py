@@ -26,6 +26,7 @@ __all__ = [
     "index_agreement",
     "closest_row",
     "claim_last",
+    "claim_first",
     "horizon_dependence",
     "accrued_share",
     "matching_bearings",
@@ -128,6 +129,32 @@ def claim_last(times: Mapping[str, float], controller: str, what: str = "") -> C
     holds = bool(others) and late(times[controller]) > max(others)
     order = sorted(times, key=lambda k: late(times[k]))
     return ClaimCheck(f"{controller} is last{' (' + what + ')' if what else ''}", holds,
+                      {"times": dict(times), "order": order})
+
+
+def claim_first(times: Mapping[str, float], controller: str, what: str = "") -> ClaimCheck:
+    """``controller`` is the first of ``times`` (strictly the smallest; None: never).
+
+    Parameters
+    ----------
+    times : mapping
+        ``{controller: time (s)}``; ``None`` counts as never (infinitely late).
+    controller : str
+        The controller claimed first.
+    what : str
+        What the times are (for the claim's text).
+    """
+    if controller not in times:
+        raise ParameterError(f"controller must be one of {list(times)}, got {controller!r}")
+
+    def late(t):
+        return math.inf if t is None else t
+
+    others = [late(t) for k, t in times.items() if k != controller]
+    mine = late(times[controller])
+    holds = bool(others) and math.isfinite(mine) and mine < min(others)
+    order = sorted(times, key=lambda k: late(times[k]))
+    return ClaimCheck(f"{controller} is first{' (' + what + ')' if what else ''}", holds,
                       {"times": dict(times), "order": order})
 
 
@@ -326,7 +353,8 @@ def verdict_count_markdown(verdicts: Sequence[Any]) -> str:
     """How many of a page's claim verdicts hold, as the sentence that opens its comment.
 
     "The claim holds.", "Both claims hold.", "Neither claim holds.", "None of the three
-    holds.", "One of the two claims holds." or "2 of 3 claims hold.".
+    holds.", "One of the two claims holds.", "Two of the three claims hold." (digits
+    beyond six claims).
 
     Parameters
     ----------
@@ -348,4 +376,6 @@ def verdict_count_markdown(verdicts: Sequence[Any]) -> str:
             f"None of the {_NUMBER_WORDS.get(n, str(n))} holds.")
     if k == 1:
         return f"One of the {_NUMBER_WORDS.get(n, str(n))} claims holds."
+    if n in _NUMBER_WORDS:
+        return f"{_NUMBER_WORDS[k].capitalize()} of the {_NUMBER_WORDS[n]} claims hold."
     return f"{k} of {n} claims hold."
