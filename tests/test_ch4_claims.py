@@ -129,7 +129,8 @@ class _V:
     ([True], "The claim holds."), ([False], "The claim does not hold."),
     ([True, True], "Both claims hold."), ([True, False], "One of the two claims holds."),
     ([False, None], "Neither claim holds."), ([False, False, False], "None of the three holds."),
-    ([True, True, True], "All three claims hold."), ([True, True, False], "Two of the three claims hold."),
+    ([True, True, True], "All three claims hold."),
+    ([True, True, False], "Two of the three claims hold."),
     ([True] * 7 + [False], "7 of 8 claims hold."),
 ])
 def test_verdict_count_flips_with_each_verdict(holds, text):
