@@ -33,6 +33,7 @@ __all__ = [
     "ism_needed_gain",
     "pid_outcome_markdown",
     "verdict_count_markdown",
+    "listing",
 ]
 
 #: A recomputed index "agrees" with the printed one within this factor (the factor of
@@ -379,3 +380,17 @@ def verdict_count_markdown(verdicts: Sequence[Any]) -> str:
     if n in _NUMBER_WORDS:
         return f"{_NUMBER_WORDS[k].capitalize()} of the {_NUMBER_WORDS[n]} claims hold."
     return f"{k} of {n} claims hold."
+
+
+def listing(items: Sequence[str], empty: str = "none") -> str:
+    """Items as prose: "a", "a and b", "a, b and c"; ``empty`` when there are none.
+
+    Examples
+    --------
+    >>> listing(["ISE"]), listing(["ISE", "IAE"]), listing(["ISE", "ITSE", "IAE"]), listing([])
+    ('ISE', 'ISE and IAE', 'ISE, ITSE and IAE', 'none')
+    """
+    items = list(items)
+    if not items:
+        return empty
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
