@@ -11,7 +11,6 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from test_reasoning_pages import GLUE_REF, _cells, _glued_patterns, _prose
 
 PAGES = ("ch4-2-line", "ch4-3-circle", "ch4-4-figure-eight", "ch4-5-1-fixed",
