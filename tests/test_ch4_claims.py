@@ -135,3 +135,16 @@ class _V:
 ])
 def test_verdict_count_flips_with_each_verdict(holds, text):
     assert C.verdict_count_markdown([_V(h) for h in holds]) == text
+
+
+def test_the_figure_4_29_reading_times_are_the_thesis_sentence():
+    # the numbers of the thesis' 4.5.1 sentence, in its order ISM, BS, PID
+    from test_thesis_claims import _thesis_text
+    text = _thesis_text()
+    t = C.VELOCITY_MATCH_4_29
+    sentence = ("the follower with: ISM, BS, PID will match the leader's linear velocity "
+                "respectively at ${:g}s, {:g}s, {:g}s$ and its (the leader's) angular velocity "
+                "at ${:g}s, {:g}s, {:g}s$").format(
+                    *(t["v"][n] for n in ("ISM", "BS", "PID")),
+                    *(t["omega"][n] for n in ("ISM", "BS", "PID")))
+    assert sentence in text

@@ -21,6 +21,7 @@ from .claims import ClaimCheck
 from .tables import INDEX_NAMES, AnalysisRun, IndexRow, index_table
 
 __all__ = [
+    "VELOCITY_MATCH_4_29",
     "AGREE_FACTOR",
     "factor_off",
     "index_agreement",
@@ -35,6 +36,16 @@ __all__ = [
     "verdict_count_markdown",
     "listing",
 ]
+
+#: The times (s) at which thesis 4.5.1 reads each follower's velocities off its Figure 4.29:
+#: "the follower with: ISM, BS, PID will match the leader's linear velocity respectively at
+#: 0.8s, 0.8s, 1.9s and its (the leader's) angular velocity at 0.5s, 0.95s, 1.4s".
+#: Typed from the thesis (kept here, not in :mod:`~formation_lib.thesis.data`, whose text
+#: enters the studies' digests).
+VELOCITY_MATCH_4_29: dict[str, dict[str, float]] = {
+    "v": {"ISM": 0.8, "BS": 0.8, "PID": 1.9},
+    "omega": {"ISM": 0.5, "BS": 0.95, "PID": 1.4},
+}
 
 #: A recomputed index "agrees" with the printed one within this factor (the factor of
 #: :func:`formation_lib.thesis.forensics.agreement`).

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["FigureSpec", "FIGURES", "TABLES", "TABLE_CAPTIONS", "CONVERGENCE_TABLE_4_1",
-           "VELOCITY_MATCH_4_29"]
+__all__ = ["FigureSpec", "FIGURES", "TABLES", "TABLE_CAPTIONS", "CONVERGENCE_TABLE_4_1"]
 
 
 @dataclass(frozen=True)
@@ -92,10 +91,4 @@ TABLE_CAPTIONS = {
     "4.5": ("Heading errors", "analysis-variable", "bearing"),
 }
 
-#: The times (s) at which thesis 4.5.1 reads each follower's velocities off its Figure 4.29:
-#: "the follower with: ISM, BS, PID will match the leader's linear velocity respectively at
-#: 0.8s, 0.8s, 1.9s and its (the leader's) angular velocity at 0.5s, 0.95s, 1.4s".
-VELOCITY_MATCH_4_29: dict[str, dict[str, float]] = {
-    "v": {"ISM": 0.8, "BS": 0.8, "PID": 1.9},
-    "omega": {"ISM": 0.5, "BS": 0.95, "PID": 1.4},
-}
+
