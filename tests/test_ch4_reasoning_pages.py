@@ -12,6 +12,7 @@ import re
 
 import pytest
 from test_reasoning_pages import GLUE_REF, _cells, _glued_patterns, _prose
+from test_typed_numbers import tool
 
 PAGES = ("ch4-2-line", "ch4-3-circle", "ch4-4-figure-eight", "ch4-5-1-fixed",
          "ch4-5-2-variable")
@@ -85,3 +86,10 @@ def test_every_figure_caption_states_a_result(page):
     # the thesis' caption is one sentence; a result adds at least one more
     bare = [c for c in captions if c.count(". ") == 0 and "{glue:" not in c]
     assert not bare, f"{page}: captions without a result: {bare}"
+
+
+def test_the_scanner_reads_a_label_range_as_labels_but_not_a_result_after_a_label():
+    for text, typed in (("thesis Figures 4.28-4.30 show it", 0),
+                        ("thesis Tables 4.2 and 4.3 agree", 0),
+                        ("thesis Figure 4.3 and 0.38 m", 1)):
+        assert len(tool.typed_in(tool.prose(text), set())) == typed, text

@@ -61,10 +61,17 @@ _LABEL_BEFORE = re.compile(
     r"(?:tables?|figures?|figs?\.?|sections?|§|chapters?|exercises?|equations?|eqs?\.?|"
     r"thesis|steps?|items?|issues?|pages?|rows?|columns?|ch|appendix|part|version|python|"
     r"numpy|scipy|sympy|and|to|or|,)\s*$", re.I)
-# The second label of a range or list: "Figures 4.28-4.30", "Tables 4.2 and 4.3".
+# The second label of a range or list: "Figures 4.28-4.30", "Tables 4.2 and 4.3" (same
+# chapter number as the first label, so "Figure 4.3 and 0.38 m" still counts 0.38).
 _LABEL_RANGE = re.compile(
-    r"\b(?:tables?|figures?|figs?\.?|sections?|equations?|eqs?\.?)\s+\d+(?:\.\d+)*"
+    r"\b(?:tables?|figures?|figs?\.?|sections?|equations?|eqs?\.?)\s+(\d+)\.\d+(?:\.\d+)*"
     r"(?:\s*(?:-|–|to|and|,)\s*\d+(?:\.\d+)*)*\s*(?:-|–|to|and|,)\s*$", re.I)
+
+
+def _continues_label_range(before: str, token: str) -> bool:
+    m = _LABEL_RANGE.search(before)
+    return m is not None and token.startswith(m.group(1) + ".")
+
 _SECTION = re.compile(r"^\d+(?:\.\d+){2,3}$")   # 4.5.1; "4.2" is a label only after "Table"
 _YEAR = re.compile(r"^(?:19|20)\d\d$")
 
@@ -140,6 +147,33 @@ def prose(markdown: str) -> str:
     return markdown
 
 
+def typed_in(text: str, inputs: set[float]) -> list[str]:
+    """The typed numbers of one cell's prose (:func:`prose`), each in its context."""
+    found: list[str] = []
+    for m in _NUMBER.finditer(text):
+        token = m.group()
+        before = text[max(0, m.start() - 12):m.start()]
+        if _SECTION.match(token) or _YEAR.match(token):
+            continue
+        # An equation number: "(3.34)", "(3.44, 3.45)", "(3.36)-(3.38)".
+        if re.fullmatch(r"\d+\.\d+", token) and re.search(r"\([\d.,\s\-–)(]*$", before):
+            continue
+        if _LABEL_BEFORE.search(before) and "." not in token:
+            continue
+        if _LABEL_BEFORE.search(before) and re.search(
+                r"(?:table|figure|fig|section|chapter|thesis|exercise|eq)\w*\.?\s*$",
+                before, re.I):
+            continue
+        if _continues_label_range(text[max(0, m.start() - 40):m.start()], token):
+            continue
+        if _matches(token, inputs):
+            continue
+        found.append(" ".join(text[max(0, m.start() - 30):m.end() + 20].split()))
+    for m in _WORDS.finditer(text):
+        found.append(" ".join(text[max(0, m.start() - 30):m.end() + 20].split()))
+    return found
+
+
 def scan(inputs: set[float] | None = None) -> dict[str, list[str]]:
     """``{notebook: [typed numbers in context]}``: each entry ``"…words 1.3 s words…"``."""
     inputs = declared_inputs() if inputs is None else inputs
@@ -147,32 +181,8 @@ def scan(inputs: set[float] | None = None) -> dict[str, list[str]]:
     for nb in sorted(NOTEBOOKS.glob("*.ipynb")):
         found: list[str] = []
         for cell in json.loads(nb.read_text(encoding="utf-8"))["cells"]:
-            if cell["cell_type"] != "markdown":
-                continue
-            text = prose("".join(cell["source"]))
-            for m in _NUMBER.finditer(text):
-                token = m.group()
-                before = text[max(0, m.start() - 12):m.start()]
-                if _SECTION.match(token) or _YEAR.match(token):
-                    continue
-                # An equation number: "(3.34)", "(3.44, 3.45)", "(3.36)-(3.38)".
-                if re.fullmatch(r"\d+\.\d+", token) and re.search(r"\([\d.,\s\-–)(]*$", before):
-                    continue
-                if _LABEL_BEFORE.search(before) and "." not in token:
-                    continue
-                if _LABEL_BEFORE.search(before) and re.search(
-                        r"(?:table|figure|fig|section|chapter|thesis|exercise|eq)\w*\.?\s*$",
-                        before, re.I):
-                    continue
-                if _LABEL_RANGE.search(text[max(0, m.start() - 40):m.start()]):
-                    continue
-                if _matches(token, inputs):
-                    continue
-                context = " ".join(text[max(0, m.start() - 30):m.end() + 20].split())
-                found.append(context)
-            for m in _WORDS.finditer(text):
-                context = " ".join(text[max(0, m.start() - 30):m.end() + 20].split())
-                found.append(context)
+            if cell["cell_type"] == "markdown":
+                found += typed_in(prose("".join(cell["source"])), inputs)
         if found:
             out[nb.name] = found
     return out
