@@ -31,7 +31,9 @@ parts:
           - file: notebooks/ch4-4-figure-eight
           - file: notebooks/ch4-5-1-fixed
           - file: notebooks/ch4-5-2-variable
-          - file: notebooks/ch4-6-discussion
+          - file: notebooks/ch4-6-1-readings
+          - file: notebooks/ch4-6-2-slip
+          - file: notebooks/ch4-6-3-claims
   - caption: Beyond the thesis
     numbered: 1
     chapters:

@@ -245,14 +245,19 @@ def _numbered(path: Path, kinds: tuple[str, ...]) -> list[str]:
 def test_chapter_4_numbers_its_figures_and_tables_as_the_thesis():
     """Chapter 4 shows thesis Figure 4.k as the book's Figure 4.k ({numref}`Figure %s <...>`
     prints the book's number), and thesis Tables 4.1-4.5 as its first five tables: the two
-    numberings coincide there by construction, and this keeps them so."""
+    numberings coincide there by construction, and this keeps them so. The book's own
+    figures may follow the thesis' last."""
     from formation_lib.thesis.data import FIGURES, TABLE_CAPTIONS
     pages = _chapter_files("Results")
     assert pages[0].name == "ch4-results.md" and len(pages) > 1
     figures = [n for p in pages for n in _numbered(p, ("figure", "glue:figure", "glue"))]
     tables = [n for p in pages for n in _numbered(p, ("table", "list-table", "csv-table"))]
-    assert [int(n[-2:]) for n in figures] == sorted(FIGURES), figures
-    assert all(re.search(r"fig-4-\d\d$", n) for n in figures), figures
+    # The thesis' figures come first and in order; the book's own figures (the discussion
+    # pages') follow them, so they take numbers after the thesis' last and rename none.
+    thesis_figures = figures[:len(FIGURES)]
+    assert [int(n[-2:]) for n in thesis_figures] == sorted(FIGURES), figures
+    assert all(re.search(r"fig-4-\d\d$", n) for n in thesis_figures), figures
+    assert not any(re.search(r"fig-4-\d\d$", n) for n in figures[len(FIGURES):]), figures
     thesis_tables = [n for n in tables if re.search(r"table-4-\d$", n)]
     assert tables[:len(TABLE_CAPTIONS)] == thesis_tables, tables
     assert [f"4.{n[-1]}" for n in thesis_tables] == list(TABLE_CAPTIONS), thesis_tables

@@ -51,6 +51,9 @@ __all__ = [
     "THESIS_QUOTES",
     "ThesisQuote",
     "claim_rapidity_order",
+    "claim_converges_within",
+    "STATED_TIMES_4_5_2",
+    "START_WINDOW",
     "claim_ism_high_start_velocity",
     "evaluate_claims",
     "standard_conditions",
@@ -378,8 +381,13 @@ def claim_rapidity_order(run: AnalysisRun | SimulationResult | ConvergenceTable 
                       condition or (source if source == "thesis" else ""))
 
 
+#: The start window (s) over which "ISM begins with very high velocities" (4.6) is judged.
+START_WINDOW: float = 0.5
+
+
 def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = None, *,
-                                  window: float = 0.5, condition: str = "") -> ClaimCheck:
+                                  window: float = START_WINDOW, condition: str = ""
+                                  ) -> ClaimCheck:
     """"ISM begins with very high velocities compared to the PID" (4.6).
 
     Holds if ISM's peak ``|v|`` and peak ``|omega|`` over ``[0, window]`` both
@@ -411,6 +419,57 @@ def claim_ism_high_start_velocity(run: AnalysisRun | SimulationResult | None = N
     return ClaimCheck("ISM starts with much higher velocities than PID", holds, ev, condition)
 
 
+#: The bounds of thesis 4.5.2's sentence "The BS converges in less than 1s, ISM converges
+#: within 2s while the PID does not converge." (s); a unit test finds them in the quote.
+STATED_TIMES_4_5_2: dict[str, float] = {"BS": 1.0, "ISM": 2.0}
+
+
+def claim_converges_within(run: AnalysisRun | SimulationResult | ConvergenceTable | None = None,
+                           limits: Mapping[str, float] = STATED_TIMES_4_5_2, *,
+                           tol: float = metrics.DEFAULT_TOLERANCE, mode: str = "desired",
+                           condition: str = "") -> ClaimCheck:
+    """Each named controller's response time is below its limit (thesis 4.5.2, as stated).
+
+    The response time is the later of a follower's two convergence times
+    (:func:`~formation_lib.thesis.claims.response_times`): the follower holds its slot
+    once both errors are in their bands. A follower that never settles, or diverged, is
+    infinitely slow. Evidence: the response times, the limits and the margin of each
+    (limit minus time, s; negative where the bound is broken).
+
+    Parameters
+    ----------
+    run : AnalysisRun, SimulationResult or ConvergenceTable, optional
+        A run of ``analysis-variable`` (simulated if omitted), or a convergence table.
+    limits : mapping
+        ``{controller: bound (s)}``, each > 0 (default :data:`STATED_TIMES_4_5_2`).
+    tol : float
+        Relative band (dimensionless) of the convergence times (default 0.66 %).
+    mode : {"desired", "initial", "absolute"}
+        What ``tol`` is relative to (see :func:`formation_lib.metrics.convergence_time`).
+    condition : str
+        Label of the run or reading the verdict is under (stored in the ClaimCheck).
+    """
+    unknown = [c for c in limits if c not in CONTROLLERS]
+    if unknown or not limits:
+        raise ParameterError(f"limits must name some of {CONTROLLERS}, got {dict(limits)!r}")
+    bad = {c: v for c, v in limits.items() if not (isinstance(v, (int, float)) and v > 0
+                                                   and math.isfinite(v))}
+    if bad:
+        raise ParameterError(f"limits must be finite times > 0 s, got {bad!r}")
+    table = run if isinstance(run, ConvergenceTable) else convergence_table(
+        _as_run(run, "analysis-variable"), tol=tol, mode=mode)
+    times = {r.controller: {"separation": r.separation, "bearing": r.bearing}
+             for r in table.rows if not r.diverged}
+    resp = response_times({c: times.get(c, {"separation": None, "bearing": None})
+                           for c in CONTROLLERS})
+    margin = {c: limits[c] - resp[c] for c in limits}
+    holds = all(resp[c] < limits[c] for c in limits)
+    names = ", ".join(f"{c} within {limits[c]:g} s" for c in limits)
+    return ClaimCheck(f"response times: {names}", holds,
+                      {"response_time": resp, "limits": dict(limits), "margin": margin},
+                      condition)
+
+
 def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
                     variable: AnalysisRun | SimulationResult | None = None,
                     condition: str = "", mode: str = "desired") -> dict[str, ClaimCheck]:
@@ -420,7 +479,8 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
     other definition of "fastest", :func:`claim_bs_fastest`),
     ``pid_separation``, ``ism_separation`` (Table 4.2), ``pid_heading`` (Table 4.3),
     ``chatter`` (the ISM, the whole run), ``rapidity``, ``ism_start_velocity`` (4.5.1
-    run), and ``bs_fastest_variable``, ``pid_separation_variable``,
+    run), and ``times_variable`` (BS and ISM within the times 4.5.2 states,
+    :func:`claim_converges_within`), ``pid_separation_variable``,
     ``ism_separation_variable`` (Table 4.4), ``chatter_variable`` (ISM and BS, 0-0.1 s)
     (4.5.2 run). Each check carries the thesis sentence it tests, verbatim, and its
     section (:data:`THESIS_QUOTES`).
@@ -453,7 +513,7 @@ def evaluate_claims(fixed: AnalysisRun | SimulationResult | None = None,
         "chatter": claim_chatter(fixed, controllers=("ISM",), condition=condition),
         "rapidity": claim_rapidity_order(fixed, mode=mode, condition=condition),
         "ism_start_velocity": claim_ism_high_start_velocity(fixed, condition=condition),
-        "bs_fastest_variable": claim_bs_fastest(variable, mode=mode, condition=condition),
+        "times_variable": claim_converges_within(variable, mode=mode, condition=condition),
         "pid_separation_variable": claim_pid_separation_not_converging(variable, mode=mode,
                                                                        condition=condition),
         "ism_separation_variable": claim_ism_best_separation({"4.4": tabs["4.4"]}, condition),
@@ -570,7 +630,7 @@ THESIS_QUOTES: dict[str, ThesisQuote] = {
     "ism_start_velocity": ThesisQuote(
         "4.6", "In regards to stability, ISM begins with very high velocities compared to the "
                "PID which is the most stable and BS shows instability but it can be reduced."),
-    "bs_fastest_variable": ThesisQuote("4.5.2", _Q452_TIMES),
+    "times_variable": ThesisQuote("4.5.2", _Q452_TIMES),
     "pid_separation_variable": ThesisQuote("4.5.2", _Q452_TIMES),
     "ism_separation_variable": ThesisQuote(
         "4.5.2", "In regards to the separation the finest control is ISM, the BS performance is "
@@ -591,7 +651,7 @@ CLAIM_LABELS: dict[str, str] = {
     "chatter": "ISM chatters in omega (thesis 4.5.1)",
     "rapidity": "BS fastest, then PID, ISM slowest (thesis 4.6)",
     "ism_start_velocity": "ISM starts faster than PID (thesis 4.6)",
-    "bs_fastest_variable": "BS converges fastest (thesis 4.5.2)",
+    "times_variable": "BS within 1 s, ISM within 2 s (thesis 4.5.2)",
     "pid_separation_variable": "PID separation does not converge (thesis 4.5.2)",
     "ism_separation_variable": "ISM best on separation (thesis Table 4.4, 4.5.2)",
     "chatter_variable": "ISM and BS chatter, 0-0.1 s (thesis 4.5.2)",
