@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import matplotlib
 import numpy as np
 import pytest
+from tiers import require
 
 import formation_lib as fl
 from formation_lib import thesis as T
@@ -174,3 +176,23 @@ def test_claim_labels_name_the_stated_times():
     label = T.CLAIM_LABELS["times_variable"]
     limits = [float(x) for x in re.findall(r"within (\d+(?:\.\d+)?) s", label)]
     assert limits == [T.STATED_TIMES_4_5_2["BS"], T.STATED_TIMES_4_5_2["ISM"]]
+
+
+# ------------------------------------------------------------ sentences not judged
+
+SEED = Path(__file__).resolve().parents[2] / "shared" / "seed"
+
+
+def test_the_sentences_not_judged_are_verbatim_and_not_judged_elsewhere():
+    files = sorted(SEED.glob("*.txt")) if SEED.is_dir() else []
+    require(files, f"the thesis text is not at {SEED.name}/ beside the project")
+    text = " ".join(" ".join(f.read_text(encoding="utf-8").split()) for f in files)
+    judged = {q.sentence for q in T.THESIS_QUOTES.values()}
+    for key, (quote, why) in T.NOT_JUDGED.items():
+        assert " ".join(quote.sentence.split()) in text, key
+        assert quote.sentence not in judged, f"{key} is judged by a claim after all"
+        # the sentence sits in the section it is given: the last heading before it
+        before = text[:text.index(" ".join(quote.sentence.split()))]
+        headings = re.findall(r"(?<![\w.(])(\d\.\d(?:\.\d)?) (?=[A-Z])", before)
+        assert headings[-1] == quote.section, (key, headings[-3:])
+        assert why

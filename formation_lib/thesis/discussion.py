@@ -11,6 +11,7 @@ takes its words from here or from :mod:`~formation_lib.thesis.claims`:
   reproduces within a factor;
 * :func:`linear_modes` -- the closed loops' linear error modes (why a transient at the
   loops' own rates is not chattering);
+* :data:`NOT_JUDGED` -- the conclusions' sentences that name no measure, and why;
 * :func:`figure_ratio_rows`, :func:`figure_bearing_scan`, :func:`figure_claim_matrix` --
   the pages' figures, drawn from the package's numbers.
 """
@@ -27,12 +28,13 @@ from .. import metrics
 from ..errors import ParameterError
 from ..plotting import robot_style
 from ..scenario import Scenario, load_scenario
-from .claims import CLAIM_LABELS, ClaimCheck
+from .claims import CLAIM_LABELS, ClaimCheck, ThesisQuote
 from .tables import CONTROLLERS, INDEX_NAMES, ConvergenceTable, IndexTable
 
 __all__ = [
     "convergence_entries_within",
     "linear_modes",
+    "NOT_JUDGED",
     "figure_ratio_rows",
     "figure_bearing_scan",
     "figure_claim_matrix",
@@ -113,6 +115,25 @@ def linear_modes(scenario: Scenario | str = "analysis-fixed") -> dict[str, Any]:
             "pid_hz": float(np.max(np.abs(roots.imag))) / (2.0 * math.pi),
             "ism_poles": [float(p) for p in poles],
             "chatter_hz": 1.0 / (2.0 * metrics.CHATTER_MAX_GAP)}
+
+
+#: Sentences of the thesis' conclusions that the book does not judge, verbatim with their
+#: section (a unit test finds each in the thesis text), and why: each names no measure a
+#: run could fail. The pages list them, so that "every conclusion tested" stays true.
+#:
+#: :meta hide-value:
+NOT_JUDGED: dict[str, tuple[ThesisQuote, str]] = {
+    "heading_variable": (
+        ThesisQuote("4.5.2", "While PID and BS performed remarkably when it came to the "
+                             "heading angle."),
+        "\u201cremarkably\u201d names no measure and no rival; the bearing table of the same "
+        "run (thesis Table 4.5) is shown instead"),
+    "accuracy": (
+        ThesisQuote("4.6", "Although ISM is indistinguishably accurate while the PID is not "
+                           "certain."),
+        "neither \u201cindistinguishably accurate\u201d nor \u201cnot certain\u201d names a "
+        "quantity"),
+}
 
 
 # --------------------------------------------------------------------------- figures
