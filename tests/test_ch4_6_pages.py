@@ -118,3 +118,18 @@ def test_no_typed_number_is_left_on_the_discussion_pages():
 ])
 def test_the_second_readings_findings_stay_fixed(page, wrong):
     assert wrong not in "\n".join(_markdown(page))
+
+
+def test_no_fenced_directive_has_a_backtick_in_its_opening_line():
+    # CommonMark ends a backtick fence's info string at a backtick: a caption with inline
+    # code silently turns the table into text and loses its label (it happened here).
+    bad = []
+    for path in sorted(NOTEBOOKS.glob("*.ipynb")):
+        for cell in json.loads(path.read_text(encoding="utf-8"))["cells"]:
+            if cell["cell_type"] != "markdown":
+                continue
+            for line in "".join(cell["source"]).splitlines():
+                m = re.match(r"^(`{3,})\{[^}]+\}(.*)$", line)
+                if m and "`" in m.group(2):
+                    bad.append(f"{path.name}: {line[:80]}")
+    assert not bad, bad
