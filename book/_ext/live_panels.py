@@ -55,7 +55,7 @@ PANEL_CSS = "live/panel.css"
 #: uPlot's own stylesheet (vendored with it by tools/vendor_assets.py).
 UPLOT_CSS = "vendor/uplot/uPlot.min.css"
 WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled", "realism",
-           "safety", "scale")
+           "safety", "scale", "ism-layer", "pid-roots", "bs-gains")
 
 
 def _attr(value: Any) -> str:
@@ -135,18 +135,24 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     if widget not in WIDGETS:
         raise ValueError(f"live widget must be one of {', '.join(WIDGETS)}, got {widget!r}")
     from formation_lib.interactive import _widgets_internal as fg
+    from formation_lib.studies import _ch3_internal as c3
     from formation_lib.studies import _sliding_internal as sd
     from formation_lib.studies import _twins_internal as lt
 
     make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
             "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls,
             "realism": lt.realism_controls, "safety": lt.safety_controls,
-            "scale": lt.scale_controls}
+            "scale": lt.scale_controls, "ism-layer": c3.ism_layer_controls,
+            "pid-roots": c3.pid_roots_controls, "bs-gains": c3.bs_gains_controls}
     controls = make[widget](**(values or {}))
     model = {"widget": widget, "controls": [_control_dict(c) for c in controls]}
     if widget == "ism-sampled":
         # the scenario the run starts from; the page sets only epsilon and the rate
         model["spec"] = sd.ism_sampled_spec()
+    if widget == "ism-layer":
+        model["spec"] = c3.ism_layer_spec()
+    if widget == "bs-gains":
+        model["spec"] = c3.bs_gains_spec()
     if widget == "realism":
         model.update(lt.realism_model())
     if widget == "safety":

@@ -5,6 +5,7 @@
 import { formatNumber } from "./common.mjs";
 import { simulateScalarSMC, ismSampledRun, layerRatio, layerRegime, signBand } from "./sliding.mjs";
 import { realismRun, safetyRun, scaleRun } from "./explorers.mjs";
+import { CHAPTER3 } from "./chapter3-compute.mjs";
 
 const floor = (a) => Float64Array.from(a, (e) => Math.max(e, 1e-6));   // for a log axis
 
@@ -85,6 +86,8 @@ COMPUTE.scale = (values, model) => {
     line: run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line,
   };
 };
+
+Object.assign(COMPUTE, CHAPTER3);
 
 export function compute(kind, values, model) {
   const f = COMPUTE[kind];

@@ -200,7 +200,8 @@ function drawGeometry(state) {
 
 // ---------------------------------------------------------------- mounting
 
-const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scale"]);
+const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scale", "ism-layer",
+                         "pid-roots", "bs-gains"]);
 
 export function mountWidget(root) {
   if (root.flLive) return;
