@@ -72,22 +72,23 @@ const KINDS = {
   },
 };
 
-// chapter 3's controller pages (chapter3-compute.mjs)
+// chapter 3's controller pages (chapter3-compute.mjs); the value is read with its unit
+const withUnit = (c, v) => `${fixed(c, v)}${c.unit ? " " + c.unit : ""}`;
 KINDS["ism-layer"] = {
   legend: "the ISM follower of the thesis' §4.5.1 scenario (continuous control)",
   charts: [["|S|", "|S_σ| (solid), |S_φ| (dashed) and the layer ε (dotted), log scale", true]],
-  readout: fixed,
+  readout: withUnit,
 };
 KINDS["pid-roots"] = {
   legend: "the corrected PID law's error loop (1 + K_d) s² + K_p s + K_i = 0",
   charts: [["E(t) / E(0)", "the error of the loop from E(0), its integral 0"]],
-  readout: fixed,
+  readout: withUnit,
 };
 KINDS["bs-gains"] = {
   legend: "the backstepping follower of the thesis' §4.5.1 scenario",
   charts: [["V (m²)", "Lyapunov function V (log scale)", true],
            ["error (m)", "errors x_fe (solid) and y_fe (dashed)"]],
-  readout: fixed,
+  readout: withUnit,
 };
 
 export const STUDY_WIDGETS = Object.keys(KINDS);
