@@ -93,6 +93,9 @@ KINDS["bs-gains"] = {
 
 export const STUDY_WIDGETS = Object.keys(KINDS);
 
+// a log axis' ticks: below 0.01 uPlot's default prints "0"
+const logTicks = (u, splits) => splits.map((v) => (v == null ? "" : v >= 0.01 && v < 1e4 ? formatNumber(v, 3) : v.toExponential(0)));
+
 function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRange = null) {
   // the width the page gives the widget (an empty chart box has none yet), at most 520 px
   const width = Math.max(200, Math.min(520, (avail || 480) - 4));
@@ -104,7 +107,8 @@ function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRan
                      scales: { x: { time: false },
                                ...(log ? { y: { distr: 3 } } : {}),
                                ...(yRange ? { y: { auto: false, range: yRange } } : {}) },
-                     axes: [{ ...AXIS, label: xlabel }, { ...AXIS, label: ylabel, size: 52 }],
+                     axes: [{ ...AXIS, label: xlabel },
+                          { ...AXIS, label: ylabel, size: 52, ...(log ? { values: logTicks } : {}) }],
                      series },
                    [[], ...Array.from({ length: n }, () => [])], box);
 }
