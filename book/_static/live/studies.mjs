@@ -113,6 +113,9 @@ function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRan
                    [[], ...Array.from({ length: n }, () => [])], box);
 }
 
+/** What a screen reader says for a slider: its readout, with the unit when the readout is a bare number. */
+const valueText = (c, text) => (c.unit && /[0-9.]$/.test(text) ? `${text} ${c.unit}` : text);
+
 /** Runs compute() for one widget in its own worker, the newest values next. */
 class StudyRunner {
   constructor(kind, model) {
@@ -188,12 +191,12 @@ export function mountStudy(root) {
     let input, out = null;
     if (c.kind === "float") {
       input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": kind.readout(c, c.value) });
+                            value: c.value, "aria-valuetext": valueText(c, kind.readout(c, c.value)) });
       out = el("output", { for: id, text: kind.readout(c, c.value) });
       input.addEventListener("input", () => {
         values[c.key] = Number(input.value);
         out.textContent = kind.readout(c, values[c.key]);
-        input.setAttribute("aria-valuetext", out.textContent);
+        input.setAttribute("aria-valuetext", valueText(c, out.textContent));
         schedule();
       });
     } else if (c.kind === "bool") {

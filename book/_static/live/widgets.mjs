@@ -225,9 +225,17 @@ export function mountWidget(root) {
       input = el("input", { type: "checkbox", id, name: c.key, checked: c.value });
       input.addEventListener("change", () => { state.values[c.key] = input.checked; schedule(); });
     } else {
-      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step, value: c.value });
+      // a screen reader reads the value with its unit ("v = 1 m/s"), not a bare number
+      const said = (v) => `${v} ${c.unit || ""}`.trim();
+      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step, value: c.value,
+                            "aria-valuetext": said(c.value) });
       out = el("output", { for: id, text: String(c.value) });
-      input.addEventListener("input", () => { state.values[c.key] = Number(input.value); out.textContent = input.value; schedule(); });
+      input.addEventListener("input", () => {
+        state.values[c.key] = Number(input.value);
+        out.textContent = input.value;
+        input.setAttribute("aria-valuetext", said(input.value));
+        schedule();
+      });
     }
     fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
   }
