@@ -160,3 +160,41 @@ def test_panel_by_keyboard(keyboard_fixture_book, new_page, kind):
                 assert status != before_status, f"{where}: the announcement did not change"
             before_numbers, before_status = numbers, status
         assert not probe.problems(), probe.problems()
+
+
+def test_tabs_by_keyboard(keyboard_fixture_book, new_page):
+    # the tab list is one Tab stop; arrows, Home and End move the selection and the focus,
+    # show the selected tab's pane (and start its panel), hide the others
+    with static_server(keyboard_fixture_book) as url:
+        page, probe = new_page()
+        page.goto(url + "book/keyboard_page.html", wait_until="load")
+        group = page.locator(".fl-live-group").first
+        group.scroll_into_view_if_needed()
+        handle = group.element_handle()
+        page.evaluate("(el) => { const p = document.createElement('a'); p.href = '#';"
+                      " p.textContent = 'before'; el.parentNode.insertBefore(p, el); p.focus(); }",
+                      handle)
+        page.keyboard.press("Tab")
+        tabs = group.locator("[role=tab]")
+        assert tabs.count() == 2
+        state_js = """(el) => { const tabs = [...el.querySelectorAll('[role=tab]')];
+            const a = document.activeElement;
+            return {focused: tabs.indexOf(a),
+                    selected: tabs.map(t => t.getAttribute('aria-selected')),
+                    hidden: [...el.querySelectorAll('[role=tabpanel]')].map(p => p.hidden),
+                    outline: a && getComputedStyle(a).outlineStyle}; }"""
+        s = page.evaluate(state_js, handle)
+        assert s["focused"] == 0 and s["selected"] == ["true", "false"], s
+        assert s["outline"] != "none", f"no focus ring on the tab: {s}"
+        for key, want in (("ArrowRight", 1), ("ArrowLeft", 0), ("End", 1), ("Home", 0),
+                          ("ArrowLeft", 1)):
+            page.keyboard.press(key)
+            s = page.evaluate(state_js, handle)
+            assert s["focused"] == want, f"{key}: {s}"
+            assert s["selected"] == ["true" if i == want else "false" for i in range(2)], s
+            assert s["hidden"] == [i != want for i in range(2)], s
+        # the pane shown by keyboard runs its panel
+        pane = group.locator("[role=tabpanel]").nth(1).locator(".fl-live")
+        page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                               arg=pane.element_handle(), timeout=60_000)
+        assert not probe.problems(), probe.problems()
