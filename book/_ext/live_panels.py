@@ -11,8 +11,9 @@ still shows the ipywidgets panel. What to render comes from the cell's metadata 
     :func:`formation_lib.interactive.params.resolve_targets` accepts (default: every
     follower with the first one's controller kind); ``title`` names the tab.
 ``{"widget": KIND, "values": {...}}``, KIND one of ``WIDGETS``
-    The chapter-1 drive widget, the chapter-2 geometry widget or one of chapter 3's
-    sliding-mode panels (``formation_lib.studies.sliding_demos``), with its starting values.
+    The chapter-1 drive widget, the chapter-2 geometry widget, one of chapter 3's
+    sliding-mode panels (``formation_lib.studies._sliding_internal``) or of its controller
+    pages' widgets (``formation_lib.studies._ch3_internal``), with its starting values.
 ``{"unsupported": "why"}``
     A panel the browser cannot run yet: the page says plainly that it runs in Python,
     with the reason, and offers the Binder and Colab buttons for the notebook instead
