@@ -72,7 +72,29 @@ const KINDS = {
   },
 };
 
+// chapter 3's controller pages (chapter3-compute.mjs); the value is read with its unit
+const withUnit = (c, v) => `${fixed(c, v)}${c.unit ? " " + c.unit : ""}`;
+KINDS["ism-layer"] = {
+  legend: "the ISM follower of the thesis' §4.5.1 scenario (continuous control)",
+  charts: [["|S|", "|S_σ| (solid), |S_φ| (dashed) and the layer ε (dotted), log scale", true]],
+  readout: withUnit,
+};
+KINDS["pid-roots"] = {
+  legend: "the corrected PID law's error loop (1 + K_d) s² + K_p s + K_i = 0",
+  charts: [["E(t) / E(0)", "the error of the loop from E(0), its integral 0"]],
+  readout: withUnit,
+};
+KINDS["bs-gains"] = {
+  legend: "the backstepping follower of the thesis' §4.5.1 scenario",
+  charts: [["V (m²)", "Lyapunov function V (log scale)", true],
+           ["error (m)", "errors x_fe (solid) and y_fe (dashed)"]],
+  readout: withUnit,
+};
+
 export const STUDY_WIDGETS = Object.keys(KINDS);
+
+// a log axis' ticks: below 0.01 uPlot's default prints "0"
+const logTicks = (u, splits) => splits.map((v) => (v == null ? "" : v >= 0.01 && v < 1e4 ? formatNumber(v, 3) : v.toExponential(0)));
 
 function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRange = null) {
   // the width the page gives the widget (an empty chart box has none yet), at most 520 px
@@ -85,10 +107,14 @@ function chart(box, avail, ylabel, title, n, log = false, xlabel = "t (s)", yRan
                      scales: { x: { time: false },
                                ...(log ? { y: { distr: 3 } } : {}),
                                ...(yRange ? { y: { auto: false, range: yRange } } : {}) },
-                     axes: [{ ...AXIS, label: xlabel }, { ...AXIS, label: ylabel, size: 52 }],
+                     axes: [{ ...AXIS, label: xlabel },
+                          { ...AXIS, label: ylabel, size: 52, ...(log ? { values: logTicks } : {}) }],
                      series },
                    [[], ...Array.from({ length: n }, () => [])], box);
 }
+
+/** What a screen reader says for a slider: its readout, with the unit when the readout is a bare number. */
+const valueText = (c, text) => (c.unit && /[0-9.]$/.test(text) ? `${text} ${c.unit}` : text);
 
 /** Runs compute() for one widget in its own worker, the newest values next. */
 class StudyRunner {
@@ -165,12 +191,12 @@ export function mountStudy(root) {
     let input, out = null;
     if (c.kind === "float") {
       input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": kind.readout(c, c.value) });
+                            value: c.value, "aria-valuetext": valueText(c, kind.readout(c, c.value)) });
       out = el("output", { for: id, text: kind.readout(c, c.value) });
       input.addEventListener("input", () => {
         values[c.key] = Number(input.value);
         out.textContent = kind.readout(c, values[c.key]);
-        input.setAttribute("aria-valuetext", out.textContent);
+        input.setAttribute("aria-valuetext", valueText(c, out.textContent));
         schedule();
       });
     } else if (c.kind === "bool") {
