@@ -30,6 +30,7 @@ WAIT_JS = """async () => {
   if (window.MathJax?.startup?.promise) await MathJax.startup.promise;
   // Figures load lazily on the web (book/_ext/lean_pages.py); on paper every one is there.
   document.querySelectorAll('img[loading=lazy]').forEach(i => { i.loading = 'eager'; });
+  if (window.flLoadAllAnimations) await window.flLoadAllAnimations();
   const t0 = performance.now();
   for (const p of document.querySelectorAll('.fl-live')) {
     while (Number(p.dataset.renders || 0) < 1 && p.dataset.state !== 'error' &&

@@ -16,7 +16,12 @@ in files that the page did not use or did not need yet:
 3. **The search index (0.3 MB) on every page.** The theme loads it everywhere for a
    search-as-you-type box the book does not turn on; ``book/_templates/layout.html`` keeps
    it on the search page alone, which loads it itself.
-4. **Figures below the fold.** Every ``<img>`` of a page's body is marked
+4. **Animation frames.** A matplotlib jshtml player carries its frames as base64 images in
+   the page (0.2-0.3 MB a player). Each player's frames move to a file of their own,
+   ``_static/anim/<digest>.js``, which ``_static/fl-lazy-anim.js`` fetches when the player
+   nears the viewport or a control of it takes focus, and then builds the player as
+   matplotlib does. The single-page build (the PDF) keeps its frames inline.
+5. **Figures below the fold.** Every ``<img>`` of a page's body is marked
    ``loading="lazy"`` and ``decoding="async"``: the browser fetches a figure as it nears
    the viewport. Printing (``tools/book_pdf.py``) and the browser tests that check every
    image switch them to eager first.
@@ -24,11 +29,17 @@ in files that the page did not use or did not need yet:
 
 from __future__ import annotations
 
+import hashlib
 import posixpath
 import re
+from pathlib import Path
 from typing import Any
 
+from docutils import nodes
 from sphinx.application import Sphinx
+from sphinx.util import logging
+
+logger = logging.getLogger(__name__)
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
@@ -63,7 +74,76 @@ def lazy_images(app: Sphinx, pagename: str, templatename: str,
         context["body"] = _IMG.sub('<img loading="lazy" decoding="async"', body)
 
 
+#: matplotlib's embedded frames (``_embedded_frames``): ``var frames = new Array(N);`` and
+#: one ``frames[i] = "data:image/...;base64,..."`` line per frame.
+_FRAMES = re.compile(r'var frames = new Array\((\d+)\);\s*((?:frames\[\d+\] = "data:image/'
+                     r'[a-z+]+;base64,[^"]*"\s*)+)')
+_FRAME = re.compile(r'frames\[(\d+)\] = ("data:image/[a-z+]+;base64,[^"]*")')
+#: The player's construction, which matplotlib defers by a timeout.
+_BUILD = re.compile(r"setTimeout\(function\(\) \{\s*(anim\w+ = new Animation\(frames,"
+                    r"[^;]*;)\s*\}, 0\);")
+_IMG_ID = re.compile(r'var img_id = "(_anim_img\w+)";')
+LAZY_LOADER = "fl-lazy-anim.js"
+
+
+def lazy_player(script: str, docname: str, outdir: Path) -> str | None:
+    """``script`` (a jshtml player's HTML) with its frames moved to a file under ``outdir``.
+
+    Returns the new HTML, or None when ``script`` holds no embedded player. The frames file
+    is named by the digest of its content, so a rebuild that changes nothing rewrites
+    nothing.
+    """
+    frames, build, img = _FRAMES.search(script), _BUILD.search(script), _IMG_ID.search(script)
+    if not (frames and build and img):
+        return None
+    data = dict((int(i), f) for i, f in _FRAME.findall(frames.group(2)))
+    if sorted(data) != list(range(int(frames.group(1)))):
+        return None
+    body = (f"(window.flAnimFrames = window.flAnimFrames || {{}})[\"{img.group(1)}\"] = [\n"
+            + ",\n".join(data[i] for i in range(len(data))) + "\n];\n")
+    name = hashlib.sha256(body.encode()).hexdigest()[:20] + ".js"
+    target = outdir / "_static" / "anim" / name
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if not target.is_file():
+        target.write_text(body, encoding="utf-8")
+    url = posixpath.relpath(f"_static/anim/{name}", posixpath.dirname(docname) or ".")
+    out = script[:frames.start()] + script[frames.end():]
+    build = _BUILD.search(out)
+    return (out[:build.start()]
+            + f'flLazyAnimation(img_id, "{url}", function (frames) {{\n        '
+            + build.group(1) + "\n    });" + out[build.end():])
+
+
+def lazy_animations(app: Sphinx, doctree: nodes.document, docname: str) -> None:
+    """Move every embedded player's frames out of the page (not in the single-page build)."""
+    if app.builder is None or app.builder.name != "html":
+        return
+    for node in list(doctree.findall(nodes.raw)):
+        if "html" not in node.get("format", "").split():
+            continue
+        text = node.astext()
+        if "new Animation(frames" not in text:
+            continue
+        lazy = lazy_player(text, docname, Path(app.outdir))
+        if lazy is None:
+            logger.warning("an animation player whose frames could not be moved out of the "
+                           "page (matplotlib's jshtml changed?)", location=node,
+                           type="lean_pages", subtype="animation")
+            continue
+        node.children = []
+        node += nodes.Text(lazy)
+
+
+def add_lazy_loader(app: Sphinx, pagename: str, templatename: str,
+                    context: dict, doctree: Any) -> None:
+    """Load ``fl-lazy-anim.js`` (in the head, before the players call it) where needed."""
+    if "flLazyAnimation(" in (context.get("body") or ""):
+        app.add_js_file(LAZY_LOADER)
+
+
 def setup(app: Sphinx) -> dict:
     app.connect("html-page-context", drop_unused_widget_manager, priority=900)
     app.connect("html-page-context", lazy_images, priority=900)
+    app.connect("doctree-resolved", lazy_animations)
+    app.connect("html-page-context", add_lazy_loader)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

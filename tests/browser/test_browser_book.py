@@ -126,6 +126,10 @@ def play_animations(page) -> int:
         player.scroll_into_view_if_needed()
         img = player.locator("img").first
         slider = player.locator("input.anim-slider")
+        # Frames load as the player nears the viewport (book/_ext/lean_pages.py): the
+        # player is built, and shows its first frame, once they have come.
+        page.wait_for_function("(img) => !!img.getAttribute('src')", arg=img.element_handle(),
+                               timeout=60_000)
         before = (img.get_attribute("src"), slider.input_value())
         player.locator("button[title='Play']").click()
         handle = img.element_handle()

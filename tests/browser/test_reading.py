@@ -145,6 +145,31 @@ def test_page_weight_before_scrolling(browser, book_server, page_name):
                        f"before scrolling: {heavy}")
 
 
+def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
+    """The theme's icons are drawn by its stylesheet and the vendored webfonts (the 1.5 MB
+    script is left out by book/_templates/static/webpack-macros.html), and a page other than
+    the search page does not load the search index."""
+    _need_build()
+    page, probe = new_page()
+    requested = []
+    page.on("request", lambda r: requested.append(r.url))
+    page.goto(book_server + "book/intro.html", wait_until="networkidle")
+    icons = page.evaluate("""async () => {
+      await document.fonts.ready;
+      return [...document.querySelectorAll('i.fa-solid, i.fas, i.fab, i.fa-brands')]
+        .filter(i => i.getBoundingClientRect().width > 0)
+        .map(i => ({cls: i.className, before: getComputedStyle(i, '::before').content,
+                    font: getComputedStyle(i).fontFamily}));
+    }""")
+    assert icons, "no visible theme icon on the page"
+    blank = [i for i in icons if i["before"] in ("none", "normal", '""')]
+    assert not blank, f"icons with no glyph: {blank}"
+    assert all("Font Awesome 6" in i["font"] for i in icons), icons
+    assert page.evaluate("() => document.fonts.check('900 16px \"Font Awesome 6 Free\"')")
+    assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u]
+    assert not probe.problems(), probe.problems()
+
+
 @pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
 def test_no_markdown_table_shown_as_text(new_page, book_server, page_name):
     _need_build()
