@@ -12,8 +12,9 @@ the others at their values, and on a spread of combinations:
   same scenario to ``max(1e-9, 100 * spread)`` relative, ``spread`` being how far
   Python's own number moves when the followers start 1e-15 m off (the rule of the
   chapter-4 panels' browser test); at least half of them are compared at 1e-9;
-* safety: every follower's filtered commands sample by sample and the closest approach
-  to 1e-9, on the runs whose Python commands move less than 1e-10 under the probe.
+* safety: every follower's filtered commands sample by sample at 1e-9 over the part of the
+  run that Python itself reproduces under 1e-15 m probes of the start (the whole run unless
+  it is chaotic: a sampled controller with the filter on), the closest approach likewise.
 """
 
 from __future__ import annotations
@@ -165,10 +166,60 @@ def python_safety(spec: dict):
         return exc.partial, str(exc)
 
 
+def safety_probes(spec: dict) -> list:
+    """Python's runs of ``spec`` with one follower started ``PROBE`` m off along x (each
+    follower, both signs): how far Python's own run moves under a perturbation far below
+    any physical meaning (a probe that stops is ``None``)."""
+    out = []
+    for j in range(len(spec["followers"])):
+        for sign in (1.0, -1.0):
+            probe = json.loads(json.dumps(spec))
+            pose = probe["followers"][j]["pose"]
+            probe["followers"][j]["pose"] = [pose[0] + sign * PROBE, pose[1], pose[2]]
+            out.append(python_safety(probe)[0])
+    return out
+
+
+def reproduced_samples(r, probes) -> int:
+    """How many leading samples of ``r``'s follower commands every probe run reproduces
+    to ``0.1 * TOL * max(1, |command|)``: the part of the run that is a property of the
+    scenario rather than of the last bits of its arithmetic."""
+    import numpy as np
+
+    want = r.inputs[:, 1:]
+    n = len(r.t)
+    for m in probes:
+        if m is None:
+            return 0
+        k = min(n, len(m.t))
+        bad = np.any(np.abs(m.inputs[:k, 1:] - want[:k])
+                     > 0.1 * TOL * np.maximum(1.0, np.abs(want[:k])), axis=(1, 2))
+        n = int(np.argmax(bad)) if bad.any() else k
+    return n
+
+
+def closest_spread(r, probes) -> float:
+    """How far Python's closest approach of two front points moves over the probe runs (m)."""
+    import numpy as np
+
+    closest = float(np.min(r.min_distance))
+    if any(m is None for m in probes):
+        return math.inf
+    return max(abs(float(np.min(m.min_distance)) - closest) for m in probes)
+
+
 def test_safety_twin_agrees_with_python(tmp_path):
-    """Same scenario; the same filtered commands (every follower's v and omega, sample by
-    sample, 1e-9 * max(1, |python|)) and closest approach (1e-9 relative) where Python's
-    own run moves less than that when the followers start 1e-15 m off; the same outcome."""
+    """Same scenario and outcome; the same filtered commands (every follower's v and omega,
+    sample by sample, ``1e-9 * max(1, |python|)``) over the part of the run Python itself
+    reproduces when one follower starts 1e-15 m off (the whole run for most settings); the
+    closest approach to ``max(1e-9 relative, 100 * spread)``, ``spread`` how far Python's own
+    closest approach moves under those probes.
+
+    The sampled runs with the filter on are chaotic: a 1e-15 m change of the start (or the
+    last bit of one sine, which the engine and numpy round differently) grows about tenfold
+    every 50 ms there, and Python's own closest approach then spans centimetres (0.229 m to
+    0.300 m at 50 Hz for the ISM). Those runs are compared over their reproducible first part.
+    """
     import base64
 
     import numpy as np
@@ -178,7 +229,7 @@ def test_safety_twin_agrees_with_python(tmp_path):
     cases = [{"id": str(i), "kind": "safety", "bases": model["bases"],
               "limits": model["limits"], "values": v} for i, v in enumerate(settings)]
     got = _node(cases, tmp_path)
-    problems, exact = [], 0
+    problems, whole, compared = [], 0, 0
     for c in cases:
         js = got[c["id"]]
         where = json.dumps(c["values"])
@@ -192,32 +243,32 @@ def test_safety_twin_agrees_with_python(tmp_path):
             problems.append(f"{where}: Python {msg or 'completes'}; twin "
                             f"{js['message'] or 'completes'}")
             continue
-        probe_spec = json.loads(json.dumps(want_spec))
-        for f in probe_spec["followers"]:
-            f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
-        moved, _ = python_safety(probe_spec)
-        steady = moved is not None and len(moved.t) == len(r.t) and bool(
-            np.all(np.abs(moved.inputs[:, 1:] - r.inputs[:, 1:])
-                   <= 0.1 * TOL * np.maximum(1.0, np.abs(r.inputs[:, 1:]))))
-        if not steady:
-            continue
-        exact += 1
+        probes = safety_probes(want_spec)
+        k = reproduced_samples(r, probes)
+        whole += k == len(r.t)
+        compared += k
         for j, name in enumerate(r.followers):
-            for k, sig in enumerate(("v", "omega")):
+            for m, sig in enumerate(("v", "omega")):
                 got_sig = np.frombuffer(base64.b64decode(js["commands"][name][sig]), "<f8")
-                want = r.inputs[:, j + 1, k]
-                if got_sig.shape != want.shape or np.any(
-                        np.abs(got_sig - want) > TOL * np.maximum(1.0, np.abs(want))):
-                    problems.append(f"{where}: {name}'s filtered {sig} differs from Python's")
+                want = r.inputs[:, j + 1, m]
+                # a run reproduced whole stops (or ends) at the same sample in the twin
+                if (k == len(want) and got_sig.shape != want.shape) or len(got_sig) < k or \
+                        np.any(np.abs(got_sig[:k] - want[:k])
+                               > TOL * np.maximum(1.0, np.abs(want[:k]))):
+                    problems.append(f"{where}: {name}'s filtered {sig} differs from Python's "
+                                    f"within the first {k} samples")
         closest = float(np.min(r.min_distance))
-        if not math.isclose(js["closest"], closest, rel_tol=TOL):
-            problems.append(f"{where}: closest approach {js['closest']} vs {closest}")
-    # Runs whose filtered commands move when the start moves by PROBE (an active-set switch
-    # of the safety filter) are not compared sample by sample; since the filter splits each
-    # pair's constraint relative to the leader (chapter 5.3) about half the settings are
-    # such runs. At least 40 % must remain, so that the comparison never becomes vacuous.
-    print(f"safety twin: {exact} of {len(cases)} runs compared sample by sample at 1e-9")
-    assert exact >= 0.4 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
+        tol = max(TOL * closest, SENSITIVITY_FACTOR * closest_spread(r, probes))
+        if not abs(js["closest"] - closest) <= tol:
+            problems.append(f"{where}: closest approach {js['closest']} vs {closest} "
+                            f"(tolerance {tol:.2g})")
+    total = sum(len(python_safety(_safety_python(c["values"]))[0].t) for c in cases)
+    print(f"safety twin: {whole} of {len(cases)} runs compared whole, sample by sample at "
+          f"1e-9; {compared} of {total} samples in all")
+    # never vacuous: as before the probe ensemble, at least 40 % of the runs whole; and at
+    # least half of all samples
+    assert whole >= 0.4 * len(cases), f"only {whole} of {len(cases)} runs compared whole"
+    assert compared >= 0.5 * total, f"only {compared} of {total} samples compared"
     assert not problems, "\n".join(problems[:15])
 
 

@@ -85,7 +85,7 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
 
 def _check_safety(w, where: str) -> None:
     import numpy as np
-    from test_live_twins import _safety_python, python_safety
+    from test_live_twins import _safety_python, closest_spread, python_safety, safety_probes
 
     values = json.loads(w.get_attribute("data-values"))
     spec = json.loads(w.get_attribute("data-spec"))
@@ -97,27 +97,28 @@ def _check_safety(w, where: str) -> None:
     state = w.get_attribute("data-state")
     assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
     q = _quantities(w)
-    probe = json.loads(json.dumps(spec))
-    for f in probe["followers"]:
-        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
-    moved, _ = python_safety(probe)
+    if r is None or len(r.t) == 0:
+        assert not q, where
+        return
+    probes = safety_probes(spec)
     closest = float(np.min(r.min_distance))
-    if moved is None:
-        LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (Python's probe run "
-                                 "stopped)")
+    spread = closest_spread(r, probes)
+    if math.isinf(spread):
+        LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (a probe run of "
+                                 "Python's stopped)")
         return
-    spread = abs(float(np.min(moved.min_distance)) - closest)
-    tol = max(TOL * closest, 100 * spread)
-    if abs(q["closest"] - closest) > tol and values.get("rate_hz") not in (0, "0", None):
-        # A known disagreement, open in the every-panel-live issue: with a sampled controller
-        # the page's closest approach has differed from Python's since the filter splits each
-        # pair relative to the leader (0.219 m against 0.300 m at 50 Hz in one run). Printed
-        # at the end of the tier with its reason, not hidden; continuous runs must agree.
-        LOOSE_COMPARISONS.append(f"{where}: KNOWN DISAGREEMENT, sampled safety filter: closest "
-                                 f"approach shown {q['closest']!r}, Python {closest!r}")
-        return
+    # The usual rule, max(1e-9, 100 * spread), with the spread over one probe per follower and
+    # sign: a sampled controller with the filter on is chaotic (Python's own closest approach
+    # spans centimetres under 1e-15 m probes), and tests/test_live_twins.py compares those
+    # runs' commands sample by sample over the part Python reproduces.
+    tol = max(TOL * closest, SENSITIVITY_FACTOR * spread)
+    if SENSITIVITY_FACTOR * spread > TOL * closest:
+        LOOSE_COMPARISONS.append(f"{where}: closest approach compared at {tol:.2g} m (Python's "
+                                 f"own moves {spread:.2g} m under 1e-15 m probes): shown "
+                                 f"{q['closest']!r}, Python {closest!r}")
     assert abs(q["closest"] - closest) <= tol, \
-        f"{where}: closest approach shown {q['closest']!r}, Python {closest!r}"
+        (f"{where}: closest approach shown {q['closest']!r}, Python {closest!r} "
+         f"(tolerance {tol:.2g})")
 
 
 def exercise(page, w, check, min_moves: int) -> None:
