@@ -173,3 +173,55 @@ def test_an_open_bound_becomes_the_first_step():
     assert params.VALID_RANGES["sigma_d"].contains(lo)
     assert not params.VALID_RANGES["sigma_d"].contains(0.0)
     assert not math.isnan(hi)
+
+
+def _widget_message(widget: str, values: dict) -> str:
+    """Python's verdict on a chapter-1/2 widget's values: '' or the refusal's message."""
+    from formation_lib.interactive import _widgets_internal as w
+
+    if widget == "drive":
+        return w.drive_frame([(values["v"], values["omega"], values["T"])], c=values["c"],
+                             dpi=20.0).message
+    offset = w.GEOMETRY_OFFSET if values["perturb"] else None
+    return w.geometry_frame(values["sigma_d"], math.radians(values["phi_d_deg"]), values["c"],
+                            math.radians(values["heading_deg"]), follower_offset=offset,
+                            dpi=20.0).message
+
+
+def test_widget_slider_ends_are_valid():
+    """The chapter-1 drive and chapter-2 geometry widgets (Jupyter's and the book's live
+    ones): every slider at its minimum and maximum is a value Python draws; one step beyond
+    an open bound of VALID_RANGES (c = 0, sigma_d = 0) Python refuses, naming the key."""
+    from formation_lib.interactive import _widgets_internal as w
+
+    checked_outside = set()
+    for widget, controls in (("drive", w.drive_controls()), ("geometry", w.geometry_controls())):
+        own = {c.key: c.value for c in controls}
+        for c in controls:
+            if c.kind != "float":
+                continue
+            rng = params.VALID_RANGES[c.key]
+            assert rng.contains(c.min) and rng.contains(c.max), (widget, c)
+            for end in (c.min, c.max):
+                msg = _widget_message(widget, {**own, c.key: end})
+                assert msg == "", f"{widget} {c.key} = {end}: Python refuses it: {msg}"
+            if rng.low is not None and rng.low_open:
+                msg = _widget_message(widget, {**own, c.key: rng.low})
+                assert c.key in msg, f"{widget} {c.key} = {rng.low}: {msg!r}"
+                checked_outside.add(c.key)
+    assert checked_outside == {"c", "sigma_d"}
+
+
+def test_sliding_slider_ends_are_valid():
+    """Chapter 3's scalar sliding-mode panel: every slider end runs in Python."""
+    from formation_lib.studies import _sliding_internal as sl
+
+    controls = sl.scalar_smc_controls()
+    own = {c.key: c.value for c in controls}
+    for c in controls:
+        assert params.VALID_RANGES[c.key].contains(c.min), c
+        assert params.VALID_RANGES[c.key].contains(c.max), c
+        for end in (c.min, c.max):
+            v = {**own, c.key: end}
+            sl.simulate_scalar_smc(k=v["k"], epsilon=v["epsilon"], rate=10.0 ** v["log10_rate"],
+                                   disturbance=v["disturbance"], duration=0.5)

@@ -351,9 +351,10 @@ def drive_controls(v: float = 1.0, omega: float = 0.8, T: float = 2.0, c: float 
     Returns a tuple of :class:`formation_lib.interactive.params.Control` (keys ``v`` m/s, ``omega``
     rad/s, ``T`` s, ``c`` m).
     """
-    from .params import Control
+    from .params import Control, slider_bounds
 
     def s(key, label, value, lo, hi, step, unit):
+        lo, hi = slider_bounds(key, lo, hi, step, float(value))
         return Control(key, label, "float", float(value), lo, hi, step, unit=unit, group="drive")
 
     return (s("v", "v (m/s)", v, -2.0, 2.0, 0.1, "m/s"),
@@ -370,9 +371,10 @@ def geometry_controls(sigma_d: float = 1.5, phi_d_deg: float = 120.0, c: float =
     m, ``phi_d_deg`` deg, ``c`` m, ``heading_deg`` deg, and the checkbox ``perturb``:
     kind ``"bool"``, which moves the follower by :data:`GEOMETRY_OFFSET`).
     """
-    from .params import Control
+    from .params import Control, slider_bounds
 
     def s(key, label, value, lo, hi, step, unit):
+        lo, hi = slider_bounds(key, lo, hi, step, float(value))
         return Control(key, label, "float", float(value), lo, hi, step, unit=unit,
                        group="geometry")
 

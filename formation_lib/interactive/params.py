@@ -253,6 +253,13 @@ VALID_RANGES: dict[str, ValidRange] = {
     "d_safe": _POSITIVE, "log10_alpha": _FINITE, "duration": _POSITIVE,
     # chapter 5's scale explorer: the number of followers (at least 1), the leader's turn
     "n": ValidRange(1.0), "turn": _FINITE,
+    # the chapter-1 drive and chapter-2 geometry widgets: the front-point offset c > 0 (at
+    # c = 0 the front point is the axle centre and det F = c / sigma = 0), a segment's
+    # duration T >= 0, the leader's heading any angle
+    "c": _POSITIVE, "T": _NONNEGATIVE, "heading_deg": _FINITE,
+    # chapter 3's scalar sliding-mode panel: the disturbance amplitude D >= 0 and the rate
+    # 10 ** log10_rate between 1 and 100000 Hz (simulate_scalar_smc)
+    "disturbance": _NONNEGATIVE, "log10_rate": ValidRange(0.0, 5.0),
 }
 
 

@@ -317,9 +317,10 @@ def scalar_smc_controls(epsilon: float = 0.0, log10_rate: float = 2.0, k: float 
     log10_rate`` Hz), ``k`` (m/s^2, > 0), ``disturbance`` (m/s^2, >= 0). Every end is a
     value :func:`simulate_scalar_smc` accepts (tests/test_sliding_live.py runs them).
     """
-    from ..interactive.params import Control
+    from ..interactive.params import Control, slider_bounds
 
     def s(key, label, value, lo, hi, step, unit):
+        lo, hi = slider_bounds(key, lo, hi, step, float(value))
         return Control(key, label, "float", float(value), lo, hi, step, unit=unit,
                        group="sliding mode")
 
@@ -335,11 +336,12 @@ def ism_sampled_controls(epsilon: float = 0.01, rate: float | None = 1000.0):
     ``rate`` is a choice among :data:`ISM_RATES`, as the strings ``"continuous"`` and
     ``"1000"``, ``"500"``, ... (Hz).
     """
-    from ..interactive.params import Control
+    from ..interactive.params import Control, slider_bounds
 
     options = tuple("continuous" if r is None else f"{r:g}" for r in ISM_RATES)
     value = "continuous" if rate is None else f"{float(rate):g}"
-    return (Control("epsilon", "ε", "float", float(epsilon), 0.0, 0.1, 0.002,
+    lo, hi = slider_bounds("epsilon", 0.0, 0.1, 0.002, float(epsilon))
+    return (Control("epsilon", "ε", "float", float(epsilon), lo, hi, 0.002,
                     group="sliding mode"),
             Control("rate", "rate (Hz)", "choice", value, options=options,
                     group="sliding mode"))

@@ -540,8 +540,82 @@ def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
         assert q["phi"] == pytest.approx(float(phi), abs=1e-12)
         assert q["gamma"] == pytest.approx(float(geometry.relative_orientation(phi, thl, fp[2])),
                                            abs=1e-12)
-        # a singular value gives a message, not a figure
-        move(geo, "sigma_d", 0.0)
+        # no slider reaches a singular value (sigma_d's starts one step above 0); set
+        # directly, the widget's own guard gives a message, not a figure
+        assert float(geo.locator("input[name=sigma_d]").get_attribute("min")) > 0
+        n = int(geo.get_attribute("data-renders"))
+        geo.evaluate("(el) => { el.flLive.state.values.sigma_d = 0; el.flLive.draw(); }")
+        wait_render(geo, n)
         assert geo.get_attribute("data-state") == "error"
         assert "sigma_d must be > 0" in geo.locator(".fl-live-status").inner_text()
         assert not probe.problems(), probe.problems()
+
+
+def widget_pages(html_dir: Path) -> list[str]:
+    """Every page of a build with a live widget (``.fl-live-widget``)."""
+    out = []
+    for path in sorted(html_dir.rglob("*.html")):
+        if "_static" in path.parts or "_sources" in path.parts:
+            continue
+        if 'class="fl-live-widget"' in path.read_text(errors="replace"):
+            out.append(path.relative_to(html_dir).as_posix())
+    return out
+
+
+WIDGET_PAGES = widget_pages(BOOK_HTML) if BOOK_HTML.is_dir() else []
+
+
+@pytest.mark.parametrize("page_path", WIDGET_PAGES or [
+    pytest.param(None, id="no-live-widgets")])
+def test_every_widget_slider_end_is_valid(book_server, new_page, page_path):
+    """Every slider of every live widget of the page to both ends by keyboard (Home, End):
+    each end redraws, and none is a value the page refuses. A chapter-1/2 widget must draw
+    (its error state is a refusal: sigma_d or c at 0); a study widget may show a run that
+    stopped (it diverged, and says so), never a refused one ("cannot run: ..."). The
+    chapter-4 panels' ends are walked by test_book_live_panel."""
+    if page_path is None:
+        pytest.skip("the built book has no live widgets (make book)")
+    page, probe = new_page()
+    page.goto(book_server + page_path, wait_until="load")
+    widgets = page.locator(".fl-live-widget[data-model]")
+    n_sliders = 0
+    for i in range(widgets.count()):
+        w = widgets.nth(i)
+        w.scroll_into_view_if_needed()
+        page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                               arg=w.element_handle(), timeout=120_000)
+        kind = w.get_attribute("data-widget")
+        model = json.loads(w.get_attribute("data-model"))
+        for c in model["controls"]:
+            if c["kind"] != "float":
+                continue
+            control = w.locator(f"input[type=range][name='{c['key']}']")
+            assert float(control.get_attribute("min")) == c["min"], (kind, c["key"])
+            assert float(control.get_attribute("max")) == c["max"], (kind, c["key"])
+            n_sliders += 1
+            for key, want in (("Home", c["min"]), ("End", c["max"])):
+                where = f"{page_path} {kind} {c['key']} -> {key} ({want})"
+                n = int(w.get_attribute("data-renders"))
+                before = control.input_value()
+                control.focus()
+                page.keyboard.press(key)
+                assert float(control.input_value()) == pytest.approx(want), where
+                if control.input_value() != before:  # else already there: no input event
+                    try:
+                        page.wait_for_function(
+                            f"(el) => Number(el.dataset.renders || 0) > {n} && "
+                            "(!el.flLive.idle || el.flLive.idle())",
+                            arg=w.element_handle(), timeout=120_000)
+                    except Exception as exc:  # playwright TimeoutError
+                        raise AssertionError(f"{where}: no redraw within 120 s") from exc
+                state = w.get_attribute("data-state")
+                status = w.locator(".fl-live-status").first.inner_text().strip()
+                if kind in ("unicycle-drive", "formation-geometry"):
+                    assert state == "ok", f"{where}: refused: {status}"
+                else:
+                    assert not status.startswith("cannot run"), f"{where}: refused: {status}"
+                    assert state == "ok" or "stopped" in status, f"{where}: {state}: {status}"
+            page.evaluate("([el, k, v]) => el.flLive.set ? el.flLive.set(k, v) : null",
+                          [w.element_handle(), c["key"], c["value"]])
+    assert n_sliders, f"{page_path}: no slider in its widgets"
+    assert not probe.problems(), probe.problems()
