@@ -348,3 +348,104 @@ def test_scale_twin_agrees_with_python(tmp_path):
                             f"{msg!r} / {js['message']!r}")
     assert exact >= 0.5 * len(cases), f"only {exact} of {len(cases)} runs compared at 1e-9"
     assert not problems, "\n".join(problems[:15])
+
+
+def _tuning_cost(controller: str, gains: dict, effort: str, weight: float) -> float:
+    p = lt.tuning_problem(controller, weight, effort)
+    return float(p.evaluate_gains([gains]).cost[0])
+
+
+def _tuning_tolerance(controller: str, gains: dict, effort: str, weight: float,
+                      cost: float) -> float:
+    """The usual rule, ``max(1e-9, 100 * spread)`` relative, ``spread`` how far Python's own
+    J moves when the follower starts 1e-15 m off (either sign): the ISM at 50 Hz with a thin
+    layer chatters, and its J is then not reproducible to 1e-9 by Python itself."""
+    from formation_lib.studies import tuning as tu
+
+    spread = 0.0
+    for sign in (1.0, -1.0):
+        p = lt.tuning_problem(controller, weight, effort)
+        x, y, th = p.base.followers[0].pose
+        probe = tu.TuningProblem(p.base.with_follower(controller, pose=(x + sign * PROBE, y, th)),
+                                 controller, effort_weight=weight, effort=effort)
+        moved = float(probe.evaluate_gains([gains]).cost[0])
+        spread = max(spread, abs(moved - cost) / abs(cost))
+    return max(TOL, SENSITIVITY_FACTOR * spread)
+
+
+def test_tuning_twin_scores_as_python(tmp_path):
+    """The page's score of a gain vector is TuningProblem.evaluate_gains' cost: the same
+    scoring scenario (exactly) and J to 1e-9 relative, for each controller and effort
+    term, on the thesis' gains and on gains drawn across the search space (seeded), a run
+    that stops costing FAIL_COST in both."""
+    import numpy as np
+
+    from formation_lib.studies import tuning as tu
+
+    model = lt.tuning_model()
+    rng = np.random.default_rng(7)
+    cases = []
+    for ctrl in ("ISM", "PID", "BS"):
+        space = model["gains"][ctrl]
+        pts = [{g["name"]: g["thesis"] for g in space}]
+        for _ in range(4):
+            pts.append({g["name"]: float(10.0 ** rng.uniform(*g["log_bounds"])) for g in space})
+        for effort in lt.TUNING_EFFORTS:
+            for gains in pts:
+                cases.append({"id": str(len(cases)), "kind": "tuning-score", "model": model,
+                              "controller": ctrl, "gains": gains, "effort": effort,
+                              "weight": 0.05})
+    got = _node(cases, tmp_path)
+    problems, failed, exact = [], 0, 0
+    for c in cases:
+        js = got[c["id"]]
+        where = f"{c['controller']} {c['effort']} {c['gains']}"
+        assert "error" not in js, f"{where}: {js['error']}"
+        want = lt.tuning_spec(c["controller"], c["gains"])
+        assert scenario_from_dict(js["spec"]).to_dict() == want, where
+        py = _tuning_cost(c["controller"], c["gains"], c["effort"], c["weight"])
+        failed += py == tu.FAIL_COST
+        tol = _tuning_tolerance(c["controller"], c["gains"], c["effort"], c["weight"], py)
+        exact += tol == TOL
+        if not math.isclose(js["cost"], py, rel_tol=tol):
+            problems.append(f"{where}: J {js['cost']!r} vs Python {py!r} (tolerance {tol:.2g})")
+    print(f"tuning twin: {exact} of {len(cases)} scores compared at 1e-9")
+    assert failed < len(cases) // 2, "most scored runs stopped: the comparison is vacuous"
+    assert exact >= len(cases) // 2, f"only {exact} of {len(cases)} scores compared at 1e-9"
+    assert not problems, "\n".join(problems)
+
+
+def test_tuning_twin_optimiser_result_is_python_s(tmp_path):
+    """The page's optimiser (its own differential evolution, on explore_tuning's budget):
+    its best score, re-evaluated by Python on the gains it shows, equals the score it
+    shows (1e-9); it is no worse than the thesis' gains (its first member); each gain lies
+    in its bounds; the ISM result's guarantee verdict is tuning.ism_guarantee's."""
+    from formation_lib.studies import tuning as tu
+
+    model = lt.tuning_model()
+    cases = [{"id": f"{ctrl}-{seed}", "kind": "tuning-optimise", "model": model,
+              "controller": ctrl, "effort": "wheel_variation", "weight": 10.0 ** -1.25,
+              "seed": seed} for ctrl in ("ISM", "PID", "BS") for seed in (0, 3)]
+    got = _node(cases, tmp_path)
+    for c in cases:
+        js = got[c["id"]]
+        assert "error" not in js, f"{c['id']}: {js['error']}"
+        best = js["best"]
+        budget = lt.TUNING_BUDGET
+        assert js["nfev"] == (budget["maxiter"] + 1) * budget["popsize"] * 3
+        for g in model["gains"][c["controller"]]:
+            lo, hi = (10.0 ** b for b in g["log_bounds"])
+            assert lo * (1 - 1e-12) <= best["gains"][g["name"]] <= hi * (1 + 1e-12), (c["id"], g)
+        py = _tuning_cost(c["controller"], best["gains"], c["effort"], c["weight"])
+        tol = _tuning_tolerance(c["controller"], best["gains"], c["effort"], c["weight"], py)
+        print(f"tuning twin {c['id']}: J shown {best['cost']!r}, Python {py!r} "
+              f"(tolerance {tol:.2g})")
+        assert math.isclose(best["cost"], py, rel_tol=tol), \
+            f"{c['id']}: shown {best['cost']!r}, Python {py!r} (tolerance {tol:.2g})"
+        thesis = {g["name"]: g["thesis"] for g in model["gains"][c["controller"]]}
+        assert best["cost"] <= _tuning_cost(c["controller"], thesis, c["effort"],
+                                            c["weight"]) * (1 + TOL), c["id"]
+        assert js["history"] == sorted(js["history"], reverse=True), c["id"]
+        if c["controller"] == "ISM":
+            g = tu.ism_guarantee(best["gains"], lt.tuning_problem("ISM").base, "ISM")
+            assert tuple(js["failed"]) == g.failed, (c["id"], js["failed"], g.failed)

@@ -260,6 +260,9 @@ VALID_RANGES: dict[str, ValidRange] = {
     # chapter 3's scalar sliding-mode panel: the disturbance amplitude D >= 0 and the rate
     # 10 ** log10_rate between 1 and 100000 Hz (simulate_scalar_smc)
     "disturbance": _NONNEGATIVE, "log10_rate": ValidRange(0.0, 5.0),
+    # chapter 5's tuning explorer: the effort weight w = 10 ** log10_weight > 0 for any
+    # value, the optimiser's seed a whole number >= 0
+    "log10_weight": _FINITE, "seed": ValidRange(0.0),
 }
 
 

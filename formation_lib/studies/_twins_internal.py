@@ -17,6 +17,11 @@ both builders give the same scenario for every control end and choice.
   (:func:`formation_lib.studies._explore_internal.explore_scale`): a formation of up to 20
   followers through a turn. The page carries each formation's scenario at 20 followers
   (a smaller one is its first ``n``: tested) or, for the tree, at every ``n``.
+* :func:`tuning_controls` / :func:`tuning_problem` / :func:`tuning_model` -- section 5.4's
+  panel (:func:`formation_lib.studies._explore_internal.explore_tuning`): the page scores
+  gains with the cost of :meth:`~formation_lib.studies.tuning.TuningProblem.evaluate_gains`
+  and runs its own optimiser (a seeded differential evolution, not scipy's) on the same
+  budget; Python re-evaluates the best gains it shows (tests/test_live_twins.py).
 """
 
 from __future__ import annotations
@@ -31,7 +36,8 @@ from . import montecarlo as mc
 __all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "realism_dict",
            "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model",
            "SCALE_MAX", "PREFIX_KINDS", "scale_controls", "scale_dict", "scale_model",
-           "SCALE_RECORD_EVERY"]
+           "SCALE_RECORD_EVERY", "TUNING_BUDGET", "TUNING_EFFORTS", "tuning_controls",
+           "tuning_problem", "tuning_model", "tuning_spec"]
 
 #: The controller rates of the realism explorer (Hz; 0: continuous).
 REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
@@ -253,3 +259,89 @@ def scale_model() -> dict[str, Any]:
     return {"bases": bases, "max": SCALE_MAX, "record_every": SCALE_RECORD_EVERY,
             "controllers": {c: explore.THESIS[c].spec() for c in _CONTROLLERS},
             "limits": dict(explore.LIMITS["limits"])}
+
+
+#: The tuning explorer's optimiser budget, as explore_tuning runs it: ``maxiter``
+#: generations after the first, ``popsize`` times the number of gains per generation.
+TUNING_BUDGET: dict[str, int] = {"maxiter": 3, "popsize": 4}
+#: The effort terms the tuning explorer offers (``TuningProblem.effort``).
+TUNING_EFFORTS: tuple[str, ...] = ("wheel_variation", "energy")
+#: Where each gain of :data:`~formation_lib.studies.tuning.GAIN_SPACES` goes in the
+#: controller's table of the scenario (``lam`` is the file's ``lambda``).
+_GAIN_KEYS = {"lam": "lambda"}
+
+
+def tuning_controls() -> tuple[Control, ...]:
+    """The tuning explorer's controls: ``controller`` (choice), ``log10_weight`` (the effort
+    weight is ``10 ** log10_weight``, in :func:`~formation_lib.studies.tuning.effort_weight_unit`;
+    -1.25 to start, on the slider's grid, where the notebook's FloatLogSlider starts at
+    0.05), ``effort`` (choice of :data:`TUNING_EFFORTS`) and ``seed`` (the optimiser's)."""
+    g = "tuning"
+    return (Control("controller", "controller", "choice", "ISM", options=_CONTROLLERS, group=g),
+            _slider("log10_weight", "log₁₀ w", -1.25, -4.0, 1.0, 0.25, "", g),
+            Control("effort", "effort", "choice", TUNING_EFFORTS[0], options=TUNING_EFFORTS,
+                    group=g),
+            _slider("seed", "seed", 0.0, 0.0, 10.0, 1.0, "", g))
+
+
+def _tuning_base():
+    from ..scenario import load_scenario
+
+    return load_scenario("analysis-fixed").replace(dt=0.002, **mc.robot_profile(rate=50.0))
+
+
+def tuning_problem(controller: str = "ISM", weight: float = 0.05,
+                   effort: str = "wheel_variation"):
+    """The :class:`~formation_lib.studies.tuning.TuningProblem` of
+    :func:`~formation_lib.studies._explore_internal.explore_tuning` (``weight`` >= 0 in
+    its effort's unit)."""
+    from . import tuning as tu
+
+    if controller not in _CONTROLLERS:
+        raise ParameterError(f"controller must be one of {', '.join(_CONTROLLERS)}, "
+                             f"got {controller!r}")
+    return tu.TuningProblem(_tuning_base(), controller, effort_weight=float(weight),
+                            effort=effort)
+
+
+def tuning_spec(controller: str, gains: dict[str, float]) -> dict[str, Any]:
+    """The scoring scenario of ``controller`` with ``gains`` (as ``scenario_for`` builds it)."""
+    return tuning_problem(controller).scenario_for(gains).to_dict()
+
+
+def tuning_model() -> dict[str, Any]:
+    """What the tuning twin's page carries besides its controls: per controller the scoring
+    scenario (``bases``), its gains' scenario keys, log10 bounds and the thesis' gains;
+    ``half_track``, ``record_every``, ``fail_cost`` and ``budget`` (:data:`TUNING_BUDGET`);
+    and ``guarantee``, the ISM follower's numbers that
+    :func:`~formation_lib.studies.tuning.ism_guarantee` checks the gains against (the
+    leader's speed and turn rate, ``sigma_d``, the initial separation error and the leader
+    terms ``(L u_l)`` at the formation)."""
+    import sympy as sp
+
+    from ..symbolic.ism import ism_gain_bounds
+    from ..thesis.forensics import initial_errors
+    from . import tuning as tu
+
+    out: dict[str, Any] = {"bases": {}, "gains": {}, "half_track": HALF_TRACK,
+                           "record_every": 5, "fail_cost": tu.FAIL_COST,
+                           "budget": dict(TUNING_BUDGET)}
+    for c in _CONTROLLERS:
+        p = tuning_problem(c)
+        out["bases"][c] = p.base.to_dict()
+        out["gains"][c] = [{"name": n, "key": _GAIN_KEYS.get(n, n), "log_bounds": list(b),
+                            "thesis": tu.THESIS_GAINS[p.kind][n]}
+                           for n, b in zip(p.space.names, p.space.log_bounds)]
+    sc = tuning_problem("ISM").base
+    f = sc.followers[0]
+    motion = sc.leader.motion
+    b = ism_gain_bounds()
+    sym = {str(x): x for x in b.separation_term.free_symbols | b.bearing_term.free_symbols}
+    values = {"v_l": motion.v, "omega_l": motion.omega, "sigma": f.sigma_d, "phi": f.phi_d}
+    subs = {sym[n]: v for n, v in values.items() if n in sym}
+    out["guarantee"] = {
+        "v_max": abs(motion.v), "omega_max": abs(motion.omega), "sigma_d": f.sigma_d,
+        "e0": initial_errors(sc)[f.name]["separation"],
+        "leader_term": [float(sp.N(b.separation_term.subs(subs))),
+                        float(sp.N(b.bearing_term.subs(subs)))]}
+    return out

@@ -219,3 +219,56 @@ def test_scale_twin_live_and_equal_to_python(book_server, new_page):
     _check_scale(w, "initial")
     exercise(page, w, _check_scale, 8)
     assert not probe.problems(), probe.problems()
+
+
+def test_tuning_twin_runs_cancels_and_equals_python(book_server, new_page):
+    """Section 5.4's tuning explorer: Run fills the progress bar and shows the best gains;
+    Python re-scores them (TuningProblem.evaluate_gains) to the shown J at the usual rule;
+    the ISM's guarantee verdict is tuning.ism_guarantee's; Cancel stops a run, and Run
+    after it finishes again. No console error, no request off the machine."""
+    from test_live_twins import _tuning_cost, _tuning_tolerance
+
+    from formation_lib.studies import tuning as tu
+
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-4-tuning.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=tuning]")
+    assert w.count() == 1, "ch5-4: no tuning widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
+                           arg=w.element_handle(), timeout=60_000)
+    for controller in ("ISM", "PID"):
+        w.locator("select[name=controller]").select_option(controller)
+        n = int(w.get_attribute("data-renders") or 0)
+        w.locator("button[name=run]").click()
+        assert w.get_attribute("data-state") == "busy"
+        assert w.locator("button[name=cancel]").is_enabled()
+        _wait(page, w, n, f"Run ({controller})")
+        assert w.get_attribute("data-state") == "ok", w.locator(".fl-live-status").inner_text()
+        bar = w.locator("progress[name=progress]")
+        assert bar.get_attribute("value") == bar.get_attribute("max")
+        values = json.loads(w.get_attribute("data-values"))
+        gains = json.loads(w.get_attribute("data-gains"))
+        spec = json.loads(w.get_attribute("data-spec"))
+        assert values["controller"] == controller
+        assert scenario_from_dict(spec).to_dict() == lt.tuning_spec(controller, gains)
+        q = _quantities(w)
+        py = _tuning_cost(controller, gains, values["effort"], values["weight"])
+        tol = _tuning_tolerance(controller, gains, values["effort"], values["weight"], py)
+        assert math.isclose(q["cost"], py, rel_tol=tol), \
+            f"{controller}: J shown {q['cost']!r}, Python {py!r} (tolerance {tol:.2g})"
+        assert q["cost"] <= q["thesis_cost"]
+        if controller == "ISM":
+            g = tu.ism_guarantee(gains, lt.tuning_problem("ISM").base, "ISM")
+            assert tuple(json.loads(w.get_attribute("data-failed"))) == g.failed
+    # Cancel: the run stops, the page says so, and a new Run completes
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    w.locator("button[name=cancel]").click()
+    _wait(page, w, n, "Cancel")
+    assert w.get_attribute("data-state") == "cancelled"
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    _wait(page, w, n, "Run after Cancel")
+    assert w.get_attribute("data-state") == "ok"
+    assert not probe.problems(), probe.problems()

@@ -204,6 +204,13 @@ const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scal
 
 export function mountWidget(root) {
   if (root.flLive) return;
+  if (root.dataset.widget === "tuning") {
+    // chapter 5's tuning explorer: a Run button, its optimiser on Web Workers
+    import("./tuning.mjs").then((m) => m.mountTuning(root), (err) => {
+      root.textContent = `This live widget could not start: ${err.message}`;
+    });
+    return;
+  }
   if (STUDIES.has(root.dataset.widget)) {
     // chapter 3's sliding-mode panels: their own module (uPlot, the engine)
     import("./studies.mjs").then((m) => m.mountStudy(root), (err) => {

@@ -1,0 +1,256 @@
+// Chapter 5.4's tuning explorer on the static page: its controls come from Python
+// (data-model: studies._twins_internal.tuning_controls and tuning_model); Run starts the
+// page's optimiser (tuning-compute.mjs), whose runs are scored in Web Workers, one per
+// core (navigator.hardwareConcurrency), with a progress bar and Cancel, so the page never
+// freezes. Contract (book/live-panels.md): data-state idle | busy | ok | error |
+// cancelled; data-values the settings of the result shown, data-gains its best gains and
+// data-spec their scoring scenario (JSON, which Python re-scores); [data-quantity] cells
+// cost, itae, effort, nfev, thesis_cost and (ISM) guarantee; data-renders and the event
+// fl-live-render after each finished (or cancelled) run.
+import uPlot from "../vendor/uplot/uPlot.esm.js";
+import { formatNumber, TAB } from "./common.mjs";
+import { ismGuaranteeFailed, optimise, score, tuningSpec } from "./tuning-compute.mjs";
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "text") node.textContent = v;
+    else if (k === "class") node.className = v;
+    else node.setAttribute(k, v === true ? "" : String(v));
+  }
+  for (const c of children) if (c) node.append(c);
+  return node;
+}
+
+/** Workers that score gain lists, one per core; terminate() cancels whatever is running. */
+class Pool {
+  constructor(size) {
+    this.size = size;
+    this.workers = null;
+    this.seq = 0;
+    this.pending = new Map();
+  }
+
+  _start() {
+    if (this.workers !== null) return;
+    this.workers = [];
+    if (typeof Worker === "undefined") return;
+    try {
+      for (let i = 0; i < this.size; i++) {
+        const w = new Worker(new URL("./tuning-worker.mjs", import.meta.url), { type: "module" });
+        w.onmessage = (e) => {
+          const p = this.pending.get(e.data.id);
+          if (!p) return;
+          this.pending.delete(e.data.id);
+          if (e.data.error) p.reject(new Error(e.data.error));
+          else p.resolve(e.data.scores ?? e.data.curves);
+        };
+        w.onerror = (e) => {
+          e.preventDefault?.();
+          for (const p of this.pending.values()) p.reject(new Error(e.message || "the worker failed"));
+          this.pending.clear();
+        };
+        this.workers.push(w);
+      }
+    } catch {
+      this.workers = [];
+    }
+  }
+
+  /** Run `job` ({model, controller, effort, weight, curves?}) on `gains`, split over the workers. */
+  async run(job, gains) {
+    this._start();
+    if (!this.workers.length) {                   // no module workers: on the page
+      return gains.map((g) => score(job.model, job.controller, g, job.effort, job.weight));
+    }
+    const n = Math.min(this.workers.length, gains.length);
+    const chunk = Math.ceil(gains.length / n);
+    const parts = [];
+    for (let i = 0; i < n; i++) {
+      const part = gains.slice(i * chunk, (i + 1) * chunk);
+      if (!part.length) continue;
+      const id = ++this.seq;
+      parts.push(new Promise((resolve, reject) => {
+        this.pending.set(id, { resolve, reject });
+        this.workers[i].postMessage({ id, ...job, gains: part });
+      }));
+    }
+    const out = await Promise.all(parts);
+    return out.includes(null) ? null : out.flat();   // null: cancelled
+  }
+
+  terminate() {
+    for (const w of this.workers ?? []) w.terminate();
+    this.workers = null;
+    for (const p of this.pending.values()) p.resolve(null);
+    this.pending.clear();
+  }
+}
+
+const fixed = (c, v) => (c.key === "log10_weight" ? `${formatNumber(10 ** v, 3)}` : String(v));
+
+/** Mount the tuning explorer (.fl-live-widget[data-widget=tuning]). */
+export function mountTuning(root) {
+  if (root.flLive) return;
+  const model = JSON.parse(root.dataset.model);
+  const values = Object.fromEntries(model.controls.map((c) => [c.key, c.value]));
+  const cores = Math.max(1, Math.min(16, (typeof navigator !== "undefined" && navigator.hardwareConcurrency) || 2));
+  const pool = new Pool(cores);
+  const form = el("form", { class: "fl-live-controls", "aria-label": "controls: gain tuning" });
+  form.addEventListener("submit", (e) => e.preventDefault());
+  const fs = el("fieldset", {}, el("legend", { text: "tune one follower of the §4.5.1 run at 50 Hz, with the robot's limits: J = ITAE + w · effort" }));
+  const inputs = new Map();
+  for (const c of model.controls) {
+    const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
+    let input, out = null;
+    if (c.kind === "float") {
+      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
+                            value: c.value, "aria-valuetext": fixed(c, c.value) });
+      out = el("output", { for: id, text: fixed(c, c.value) });
+      input.addEventListener("input", () => {
+        values[c.key] = Number(input.value);
+        out.textContent = fixed(c, values[c.key]);
+        input.setAttribute("aria-valuetext", out.textContent);
+        stale();
+      });
+    } else {
+      input = el("select", { id, name: c.key });
+      for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
+      input.addEventListener("change", () => { values[c.key] = input.value; stale(); });
+    }
+    inputs.set(c.key, input);
+    fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
+  }
+  const run = el("button", { type: "button", name: "run", text: "Run" });
+  const cancel = el("button", { type: "button", name: "cancel", text: "Cancel", disabled: true });
+  const progress = el("progress", { name: "progress", max: 1, value: 0, "aria-label": "optimiser progress" });
+  const progressText = el("span", { class: "fl-live-progress-text", text: "" });
+  form.append(fs, el("div", { class: "fl-live-buttons" }, run, cancel, progress, progressText));
+  const status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite",
+                           text: "Press Run to tune the gains (one optimisation takes a few seconds)." });
+  const figs = el("div", { class: "fl-live-fig" });
+  const box = el("div", { role: "img", "aria-label": "position error |P_f − P_d| of the thesis' gains (solid) and the tuned gains (dashed), log scale" });
+  figs.append(box);
+  const readouts = el("dl", { class: "fl-live-quantities" });
+  root.textContent = "";
+  root.append(form, status, figs, readouts);
+  root.dataset.state = "idle";
+  let chart = null, renders = 0, current = null;
+
+  function stale() {
+    if (root.dataset.state === "ok") status.textContent = "The settings changed: press Run for their result.";
+  }
+
+  function finish(ok, line) {
+    status.textContent = line;
+    status.className = "fl-live-status " + (ok ? "fl-live-ok" : "fl-live-error");
+    run.disabled = false;
+    cancel.disabled = true;
+    renders += 1;
+    root.dataset.renders = String(renders);
+    root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders, ok } }));
+  }
+
+  async function start() {
+    const v = { ...values };
+    const token = {};
+    current = token;
+    const controller = v.controller;
+    const weight = 10 ** v.log10_weight;
+    const job = { model, controller, effort: v.effort, weight };
+    const gainsModel = model.gains[controller];
+    run.disabled = true;
+    cancel.disabled = false;
+    root.dataset.state = "busy";
+    progress.value = 0;
+    status.className = "fl-live-status";
+    status.textContent = `tuning ${controller} on ${cores} worker${cores > 1 ? "s" : ""} ...`;
+    const cancelled = () => current !== token;
+    let res;
+    try {
+      res = await optimise(gainsModel, { ...model.budget, seed: v.seed },
+        async (gains) => (await pool.run(job, gains)) ?? gains.map(() => ({ cost: Infinity })),
+        (done, total) => {
+          progress.max = total;
+          progress.value = done;
+          progressText.textContent = `${done} of ${total} runs`;
+        }, cancelled);
+    } catch (err) {
+      if (cancelled()) return;
+      current = null;
+      root.dataset.state = "error";
+      finish(false, `cannot run: ${err.message}`);
+      return;
+    }
+    if (cancelled() || res === null) return;
+    current = null;
+    const thesisGains = Object.fromEntries(gainsModel.map((g) => [g.name, g.thesis]));
+    const [thesis] = await pool.run(job, [thesisGains]);
+    const curves = await pool.run({ ...job, curves: true }, [thesisGains, res.best.gains]);
+    if (current !== null) return;                 // a newer run started meanwhile
+    const q = { cost: res.best.cost, itae: res.best.itae, effort: res.best.effort, nfev: res.nfev,
+                thesis_cost: thesis.cost };
+    let guarantee = "";
+    if (controller === "ISM") {
+      const failed = ismGuaranteeFailed(model.guarantee, res.best.gains);
+      q.guarantee = failed.length ? `fails: ${failed.join(", ")}` : "every condition holds";
+      root.dataset.failed = JSON.stringify(failed);
+      guarantee = `; chapter 3's guarantee: ${q.guarantee}`;
+    } else {
+      delete root.dataset.failed;
+    }
+    readouts.textContent = "";
+    for (const g of gainsModel) {
+      readouts.append(el("dt", { text: g.name }), el("dd", { "data-gain": g.name, "data-value": JSON.stringify(res.best.gains[g.name]),
+                                                             text: formatNumber(res.best.gains[g.name], 4) }));
+    }
+    for (const [k, x] of Object.entries(q)) {
+      const num = typeof x === "number" && Number.isFinite(x);
+      readouts.append(el("dt", { text: k.replaceAll("_", " ") }),
+                      el("dd", { "data-quantity": k, "data-value": typeof x === "string" ? JSON.stringify(x) : (num ? JSON.stringify(x) : "null"),
+                                 text: typeof x === "string" ? x : formatNumber(num ? x : null, 4) }));
+    }
+    root.dataset.values = JSON.stringify({ ...v, weight });
+    root.dataset.gains = JSON.stringify(res.best.gains);
+    root.dataset.spec = JSON.stringify(tuningSpec(model, controller, res.best.gains));
+    const [[t0, e0], [t1, e1]] = curves;
+    const n = Math.min(t0.length, t1.length);
+    const floor = (a) => Float64Array.from(a.subarray(0, n), (x) => Math.max(x, 1e-6));
+    const data = [t0.subarray(0, n), floor(e0), floor(e1)];
+    if (!chart) {
+      const width = Math.max(200, Math.min(520, (figs.clientWidth || root.clientWidth || 480) - 4));
+      const axis = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 }, size: 36 };
+      chart = new uPlot({ width, height: Math.round(width * 0.5), title: "|P_f − P_d|: thesis (solid), tuned (dashed)",
+                          legend: { show: false }, cursor: { drag: { x: false, y: false } },
+                          scales: { x: { time: false }, y: { distr: 3 } },
+                          axes: [{ ...axis, label: "t (s)" }, { ...axis, label: "|P_f − P_d| (m)", size: 52 }],
+                          series: [{}, { stroke: TAB["tab:blue"], width: 1 },
+                                   { stroke: TAB["tab:orange"], width: 1.5, dash: [6, 4] }] },
+                        data, box);
+    } else {
+      chart.setData(data);
+    }
+    root.dataset.state = "ok";
+    finish(true, `tuned ${controller}: J = ${formatNumber(res.best.cost, 4)} (thesis' gains `
+                 + `${formatNumber(thesis.cost, 4)}) after ${res.nfev} runs${guarantee}`);
+  }
+
+  run.addEventListener("click", () => { start(); });
+  cancel.addEventListener("click", () => {
+    if (current === null) return;
+    current = null;
+    pool.terminate();
+    root.dataset.state = "cancelled";
+    finish(false, "cancelled: press Run to start again");
+  });
+  root.flLive = {
+    values, model, run: start,
+    idle: () => current === null,
+    set(key, value) {
+      const input = inputs.get(key);
+      input.value = String(value);
+      input.dispatchEvent(new Event(input.tagName === "SELECT" ? "change" : "input", { bubbles: true }));
+    },
+  };
+}
