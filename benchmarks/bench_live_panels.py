@@ -11,7 +11,11 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    until the panel has drawn the new run (its figures and its metrics table; the panel's own
    ``fl-live-render`` event), then until the next frame is painted; p50 and p95 over the
    changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels;
-3. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
+3. **against a kernel**: one warm numba run of the same scenario in this process
+   (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing), p50
+   over ``--runs``, and the ratios page p50 / numba p50 and page p95 / numba p50 (issue 22's
+   targets: <= 0.5 and <= 1);
+4. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
    charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, against a
    plain canvas renderer written here (axes, grid, polylines joined per device pixel).
 
@@ -176,6 +180,23 @@ def line(name, values):
             f"min {min(values):7.1f} ms   (n={len(values)})")
 
 
+def numba_run_ms(scenario: str, runs: int) -> list[float]:
+    """Milliseconds of ``runs`` warm numba runs of ``scenario`` (simulate + follower_metrics)."""
+    import time
+
+    import formation_lib as fl
+
+    sc = fl.load_scenario(scenario)
+    for _ in range(2):                      # compile (or load from the disk cache) first
+        fl.follower_metrics(fl.simulate(sc))
+    out = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fl.follower_metrics(fl.simulate(sc))
+        out.append(1000.0 * (time.perf_counter() - t0))
+    return out
+
+
 def build_page(out: Path) -> None:
     import live_panels
 
@@ -235,6 +256,12 @@ def main(argv=None) -> int:
                       + "   targets p50 <= 30, p95 <= 60")
                 print(line(f"   ... -> next frame painted ({name})", m["painted"]))
                 print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
+                kernel = numba_run_ms(sc, args.runs)
+                print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
+                k50 = pct(kernel, 0.5)
+                print(f"   ratio page p50 / numba p50 = {pct(m['draw'], 0.5) / k50:.2f} (target "
+                      f"<= 0.5), page p95 / numba p50 = {pct(m['draw'], 0.95) / k50:.2f} "
+                      "(target <= 1)")
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
             print(line("redraw 5 charts, uPlot 1.6.32 (§4.5.1 run)", plots["uplot"]))
