@@ -1,0 +1,70 @@
+"""numpy's normal stream in the browser equals numpy's, draw for draw (issue 22, item 2).
+
+``book/_static/live/nprandom.mjs`` (PCG64 and numpy's ziggurat, with the tables and
+starts of ``formation_lib.studies._numpy_stream``) under Node against
+``np.random.default_rng(seed).standard_normal``: bit for bit (the same integer
+arithmetic, the same double operations; the tail's log1p and the rejection test's exp
+could differ in a last bit only on a draw within one rounding of a threshold), on seeds
+across numpy's range, enough draws for each layer's rejection test and the tail.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from formation_lib.studies import _numpy_stream as ns
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNNER = ROOT / "tests" / "js_nprandom_runner.mjs"
+NODE = shutil.which("node") or shutil.which("nodejs")
+
+
+def test_tables_are_numpy_s():
+    z = ns.ziggurat_tables()
+    assert len(z["ki"]) == len(z["wi"]) == len(z["fi"]) == 256
+    assert all(0 <= k < 2 ** 52 and k == int(k) for k in z["ki"])
+    # the layers' edges grow towards the base layer's edge r, where f(r) = fi[255]
+    edges = [w * 2.0 ** 52 for w in z["wi"][1:]]
+    assert edges == sorted(edges) and abs(edges[-1] - z["r"]) < 1e-12
+    assert z["inv_r"] == pytest.approx(1.0 / z["r"], rel=1e-15)
+
+
+def test_start_is_numpy_s():
+    start = ns.pcg64_start(42)
+    st = np.random.PCG64(42).state["state"]
+    assert int(start["state"], 16) == st["state"] and int(start["inc"], 16) == st["inc"]
+    with pytest.raises(ValueError, match="seed"):
+        ns.pcg64_start(-1)
+
+
+def test_browser_stream_is_numpy_s(tmp_path):
+    if NODE is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("node is not installed (CI=true)")
+        pytest.skip("node is not installed")
+    seeds = [0, 1, 7, 12345, 2 ** 31 - 2]
+    n = 200_000
+    z = ns.ziggurat_tables()
+    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
+    src.write_text(json.dumps({"tables": z, "starts": [ns.pcg64_start(s) for s in seeds],
+                               "n": n}))
+    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
+                          text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    tails = 0
+    for seed, b64 in zip(seeds, json.loads(dst.read_text()), strict=True):
+        got = np.frombuffer(base64.b64decode(b64), "<f8")
+        want = np.random.default_rng(seed).standard_normal(n)
+        bad = np.nonzero(got != want)[0]
+        assert not len(bad), f"seed {seed}: draw {bad[0]} is {got[bad[0]]!r}, numpy's " \
+                             f"{want[bad[0]]!r} ({len(bad)} differ)"
+        tails += int(np.sum(np.abs(want) > z["r"]))
+    assert tails > 100, f"only {tails} tail draws: the tail is not exercised"
