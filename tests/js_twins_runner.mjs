@@ -6,11 +6,12 @@
 // A case is {id, kind: "realism", bases, values, half_track} or {id, kind: "safety", bases,
 // limits, values} or {id, kind: "scale", model, values} or {id, kind: "tuning-score", model,
 // controller, gains, effort, weight} or {id, kind: "tuning-optimise", model, controller,
-// effort, weight, seed}; OUT.json gets, per case, {id, spec, message, ...numbers} (safety: each
+// effort, weight, seed} or {id, kind: "comparison", model, values}; OUT.json gets, per case, {id, spec, message, ...numbers} (safety: each
 // follower's commands v and omega, base64 little-endian Float64) or {id, error}.
 import fs from "node:fs";
 import { realismRun, safetyRun, scaleRun } from "../book/_static/live/explorers.mjs";
 import { ismGuaranteeFailed, optimise, score, tuningSpec } from "../book/_static/live/tuning-compute.mjs";
+import { comparisonRun, runSpec, singleFollower, summarise } from "../book/_static/live/comparison-compute.mjs";
 
 const b64 = (a) => Buffer.from(Float64Array.from(a).buffer).toString("base64");
 const [, , input, output] = process.argv;
@@ -21,6 +22,18 @@ for (const c of cases) {
     if (c.kind === "tuning-score") {
       const r = score(c.model, c.controller, c.gains, c.effort, c.weight);
       out.push({ id: c.id, spec: tuningSpec(c.model, c.controller, c.gains), ...r });
+      continue;
+    }
+    if (c.kind === "comparison-specs") {
+      out.push({ id: c.id, specs: Array.from({ length: c.model.n_runs }, (_, b) => runSpec(c.model, c.values, b)) });
+      continue;
+    }
+    if (c.kind === "comparison") {
+      const runs = Array.from({ length: c.model.n_runs }, (_, b) => comparisonRun(c.model, c.values, b));
+      const names = c.model.base.followers.map((f) => f.name);
+      const specs = Array.from({ length: c.model.n_runs }, (_, b) => runSpec(c.model, c.values, b));
+      out.push({ id: c.id, runs, summary: summarise(names, runs),
+                 specs: specs.map((s) => names.map((n) => singleFollower(s, n))) });
       continue;
     }
     if (c.kind === "tuning-optimise") {

@@ -449,3 +449,106 @@ def test_tuning_twin_optimiser_result_is_python_s(tmp_path):
         if c["controller"] == "ISM":
             g = tu.ism_guarantee(best["gains"], lt.tuning_problem("ISM").base, "ISM")
             assert tuple(js["failed"]) == g.failed, (c["id"], js["failed"], g.failed)
+
+
+COMPARISON_METRICS = ("ITAE_position", "tv_omega")
+
+
+def _comparison_python(values: dict, probe: float = 0.0):
+    """comparison_study on ``values``, every follower started ``probe`` m off along x."""
+    if not probe:
+        return lt.comparison_study(values["scale"], values["rate_hz"], values["limits"],
+                                   values["seed"])
+    base, u, extra = lt._comparison_setup(values["scale"], values["rate_hz"], values["limits"])
+    for f in base.followers:
+        x, y, th = f.pose
+        base = base.with_follower(f.name, pose=(x + probe, y, th))
+    return mc.run_monte_carlo(base, u, lt.COMPARISON_RUNS, seed=int(values["seed"]),
+                              extra=extra, record_every=5, tol=0.02, mode="absolute")
+
+
+def test_comparison_twin_equals_python(tmp_path):
+    """Section 5.2's Monte Carlo in the browser: the same 30 scenarios per controller as
+    montecarlo.sample_scenarios (exactly, noise seeds included), the same runs stopped, and
+    each run's ITAE_position and tv_omega and their medians equal Python's to
+    ``max(1e-9, 100 * spread)`` relative, ``spread`` how far Python's own number moves when
+    the followers start 1e-15 m off (either side); at least two thirds of the numbers at 1e-9 (the
+    sampled ISM chatters: its runs are chaotic, the others are not)."""
+    import numpy as np
+
+    model = lt.comparison_model()
+    settings = [dict(scale=1.0, rate_hz="50", limits=True, seed=0),
+                dict(scale=0.0, rate_hz="0", limits=False, seed=3),
+                dict(scale=3.0, rate_hz="500", limits=True, seed=20),
+                dict(scale=0.25, rate_hz="20", limits=False, seed=11)]
+    cases = [{"id": str(i), "kind": "comparison", "model": model, "values": v}
+             for i, v in enumerate(settings)]
+    got = _node(cases, tmp_path)
+    problems, exact, total = [], 0, 0
+
+    def compare(where, shown, want, moved):
+        nonlocal exact, total
+        if not np.isfinite(want):
+            if shown is not None and np.isfinite(shown):
+                problems.append(f"{where}: shown {shown!r}, Python stopped")
+            return
+        spread = max(abs(m - want) / abs(want) if np.isfinite(m) else math.inf for m in moved)
+        tol = max(TOL, SENSITIVITY_FACTOR * spread)
+        total += 1
+        exact += tol == TOL
+        if not math.isclose(shown, want, rel_tol=tol):
+            problems.append(f"{where}: {shown!r} vs Python {want!r} (tolerance {tol:.2g})")
+
+    for c in cases:
+        js = got[c["id"]]
+        v = c["values"]
+        assert "error" not in js, f"{v}: {js['error']}"
+        res = _comparison_python(v)
+        moved = [_comparison_python(v, PROBE), _comparison_python(v, -PROBE)]
+        for b in range(lt.COMPARISON_RUNS):
+            for j, name in enumerate(res.followers):
+                want_spec = mc.single_follower(res.scenarios[b], name).to_dict()
+                assert scenario_from_dict(js["specs"][b][j]).to_dict() == want_spec, (v, b, name)
+        summary = res.summary(COMPARISON_METRICS)
+        probe_summary = [m.summary(COMPARISON_METRICS) for m in moved]
+        for name in res.followers:
+            ok = [js["runs"][b][name]["ok"] for b in range(lt.COMPARISON_RUNS)]
+            if ok != res.ok[name].tolist():
+                problems.append(f"{v} {name}: stopped runs differ")
+                continue
+            assert js["summary"][name]["stopped"] == res.failures()[name]
+            for k in COMPARISON_METRICS:
+                for b in range(lt.COMPARISON_RUNS):
+                    compare(f"{v} {name} run {b} {k}", js["runs"][b][name][k],
+                            res.metrics[name][k][b], [m.metrics[name][k][b] for m in moved])
+                compare(f"{v} {name} median {k}", js["summary"][name][k], summary[name][k],
+                        [m[name][k] for m in probe_summary])
+    print(f"comparison twin: {exact} of {total} numbers compared at 1e-9")
+    assert exact >= 2 * total // 3, f"only {exact} of {total} numbers compared at 1e-9"
+    assert not problems, "\n".join(problems[:15])
+
+
+def test_run_widgets_slider_ends_are_valid(tmp_path):
+    """The tuning and fair-comparison explorers' slider ends (each with the other values
+    at their own) are settings Python runs and the page builds the same scenarios for."""
+    tc = {c.key: c for c in lt.tuning_controls()}
+    for w in (tc["log10_weight"].min, tc["log10_weight"].max):
+        lt.tuning_problem("PID", 10.0 ** w).evaluate_gains([{"kp": 2.0, "ki": 4.0, "kd": 0.2}])
+    model = lt.comparison_model()
+    controls = lt.comparison_controls()
+    own = {c.key: c.value for c in controls}
+    cases = []
+    for c in controls:
+        if c.kind == "float":
+            for end in (c.min, c.max):
+                cases.append({"id": str(len(cases)), "kind": "comparison-specs", "model": model,
+                              "values": {**own, c.key: end}})
+    got = _node(cases, tmp_path)
+    for c in cases:
+        js = got[c["id"]]
+        assert "error" not in js, f"{c['values']}: {js['error']}"
+        v = c["values"]
+        base, u, extra = lt._comparison_setup(v["scale"], v["rate_hz"], v["limits"])
+        scs, _ = mc.sample_scenarios(base, u, lt.COMPARISON_RUNS, int(v["seed"]), extra)
+        for b in (0, lt.COMPARISON_RUNS - 1):
+            assert scenario_from_dict(js["specs"][b]).to_dict() == scs[b].to_dict(), (v, b)

@@ -55,7 +55,7 @@ PANEL_CSS = "live/panel.css"
 #: uPlot's own stylesheet (vendored with it by tools/vendor_assets.py).
 UPLOT_CSS = "vendor/uplot/uPlot.min.css"
 WIDGETS = ("unicycle-drive", "formation-geometry", "scalar-smc", "ism-sampled", "realism",
-           "safety", "scale", "tuning")
+           "safety", "scale", "tuning", "comparison")
 
 
 def _attr(value: Any) -> str:
@@ -141,7 +141,8 @@ def widget_html(widget: str, values: dict | None = None) -> str:
     make = {"unicycle-drive": fg.drive_controls, "formation-geometry": fg.geometry_controls,
             "scalar-smc": sd.scalar_smc_controls, "ism-sampled": sd.ism_sampled_controls,
             "realism": lt.realism_controls, "safety": lt.safety_controls,
-            "scale": lt.scale_controls, "tuning": lt.tuning_controls}
+            "scale": lt.scale_controls, "tuning": lt.tuning_controls,
+            "comparison": lt.comparison_controls}
     controls = make[widget](**(values or {}))
     model = {"widget": widget, "controls": [_control_dict(c) for c in controls]}
     if widget == "ism-sampled":
@@ -155,6 +156,8 @@ def widget_html(widget: str, values: dict | None = None) -> str:
         model.update(lt.scale_model())
     if widget == "tuning":
         model.update(lt.tuning_model())
+    if widget == "comparison":
+        model.update(lt.comparison_model())
     return (f'<div class="fl-live-widget" data-widget="{_attr(widget)}" '
             f'data-model="{_attr(model)}"><p class="fl-live-loading">Live widget: it runs in '
             "your browser; it needs JavaScript and a page served over http.</p></div>")

@@ -263,6 +263,9 @@ VALID_RANGES: dict[str, ValidRange] = {
     # chapter 5's tuning explorer: the effort weight w = 10 ** log10_weight > 0 for any
     # value, the optimiser's seed a whole number >= 0
     "log10_weight": _FINITE, "seed": ValidRange(0.0),
+    # chapter 5's fair-comparison explorer: every spread times scale >= 0
+    # (precomputed.scaled_uncertainty)
+    "scale": _NONNEGATIVE,
 }
 
 

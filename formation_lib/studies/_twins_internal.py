@@ -17,6 +17,11 @@ both builders give the same scenario for every control end and choice.
   (:func:`formation_lib.studies._explore_internal.explore_scale`): a formation of up to 20
   followers through a turn. The page carries each formation's scenario at 20 followers
   (a smaller one is its first ``n``: tested) or, for the tree, at every ``n``.
+* :func:`comparison_controls` / :func:`comparison_model` / :func:`comparison_study` --
+  section 5.2's panel (:func:`formation_lib.studies._explore_internal.explore_comparison`):
+  a Monte Carlo of 30 runs. The page carries, per seed of its slider, the uniform draws
+  Python makes (``montecarlo._draws``) and each run's noise generator start, and draws the
+  noise itself with numpy's stream (``nprandom.mjs``, equal to numpy's draw for draw).
 * :func:`tuning_controls` / :func:`tuning_problem` / :func:`tuning_model` -- section 5.4's
   panel (:func:`formation_lib.studies._explore_internal.explore_tuning`): the page scores
   gains with the cost of :meth:`~formation_lib.studies.tuning.TuningProblem.evaluate_gains`
@@ -37,7 +42,9 @@ __all__ = ["REALISM_RATES", "HALF_TRACK", "realism_bases", "realism_controls", "
            "realism_model", "SAFETY_RATES", "safety_controls", "safety_dict", "safety_model",
            "SCALE_MAX", "PREFIX_KINDS", "scale_controls", "scale_dict", "scale_model",
            "SCALE_RECORD_EVERY", "TUNING_BUDGET", "TUNING_EFFORTS", "tuning_controls",
-           "tuning_problem", "tuning_model", "tuning_spec"]
+           "tuning_problem", "tuning_model", "tuning_spec", "COMPARISON_RATES",
+           "COMPARISON_RUNS", "COMPARISON_SEEDS", "comparison_controls", "comparison_model",
+           "comparison_study"]
 
 #: The controller rates of the realism explorer (Hz; 0: continuous).
 REALISM_RATES: tuple[int, ...] = (0, 1000, 500, 250, 200, 100, 50, 20)
@@ -345,3 +352,77 @@ def tuning_model() -> dict[str, Any]:
         "leader_term": [float(sp.N(b.separation_term.subs(subs))),
                         float(sp.N(b.bearing_term.subs(subs)))]}
     return out
+
+
+#: The controller rates of the fair-comparison explorer (Hz; 0: continuous, without noise).
+COMPARISON_RATES: tuple[int, ...] = (0, 500, 100, 50, 20)
+#: Runs per Monte Carlo of the fair-comparison explorer, as explore_comparison runs it.
+COMPARISON_RUNS = 30
+#: The seeds its slider offers (the notebook's: 0 to 20).
+COMPARISON_SEEDS: tuple[int, ...] = tuple(range(21))
+_SCALES = tuple(0.25 * i for i in range(13))
+
+
+def comparison_controls() -> tuple[Control, ...]:
+    """The fair-comparison explorer's controls: ``scale`` (every spread times it), ``rate_hz``
+    (choice of :data:`COMPARISON_RATES` as strings), ``limits`` (checkbox: ``ROBOT_LIMITS``)
+    and ``seed`` (:data:`COMPARISON_SEEDS`)."""
+    g = "comparison"
+    return (_slider("scale", "scale of every spread", 1.0, 0.0, 3.0, 0.25, "", g),
+            Control("rate_hz", "rate (Hz; 0: continuous, no noise)", "choice", "50",
+                    options=tuple(str(r) for r in COMPARISON_RATES), group=g),
+            Control("limits", "ROBOT_LIMITS", "bool", True, group=g),
+            _slider("seed", "seed", 0.0, 0.0, float(COMPARISON_SEEDS[-1]), 1.0, "", g))
+
+
+def _comparison_setup(scale: float, rate_hz: int | str, limits: bool):
+    from ..scenario import load_scenario
+    from .precomputed import UNCERTAINTY, scaled_uncertainty
+
+    rate = int(rate_hz)
+    if rate not in COMPARISON_RATES:
+        raise ParameterError(f"rate_hz must be one of {COMPARISON_RATES}, got {rate_hz!r}")
+    extra = mc.robot_profile(rate=float(rate) if rate else None)
+    if not limits:
+        extra.pop("limits")
+    u = scaled_uncertainty(UNCERTAINTY, scale)
+    if rate == 0:     # noise needs sampled-data control
+        u = mc.Uncertainty(**{**u.__dict__, "noise_position_std": 0.0, "noise_heading_std": 0.0})
+    return load_scenario("analysis-fixed").replace(dt=0.002), u, extra
+
+
+def comparison_study(scale: float = 1.0, rate_hz: int | str = 50, limits: bool = True,
+                     seed: int = 0) -> mc.MonteCarloResult:
+    """The Monte Carlo of :func:`~formation_lib.studies._explore_internal.explore_comparison`
+    (its arguments; :data:`COMPARISON_RUNS` runs)."""
+    base, u, extra = _comparison_setup(scale, rate_hz, limits)
+    return mc.run_monte_carlo(base, u, COMPARISON_RUNS, seed=int(seed), extra=extra,
+                              record_every=5, tol=0.02, mode="absolute")
+
+
+def comparison_model() -> dict[str, Any]:
+    """What the fair-comparison twin's page carries besides its controls: the base scenario
+    (``base``), ``ROBOT_LIMITS`` (``limits``), the scaled uncertainty of every scale on the
+    slider's grid (``uncertainty``, keyed by ``str(scale)``), per seed the uniform draws
+    and each run's noise start (``draws``: ``montecarlo._draws`` and
+    ``_numpy_stream.pcg64_start``), the ziggurat's tables (``ziggurat``), ``n_runs``,
+    ``record_every`` and ``half_track``."""
+    from dataclasses import asdict
+
+    from ._numpy_stream import pcg64_start, ziggurat_tables
+
+    base, _, _ = _comparison_setup(1.0, 50, True)
+    unc = {}
+    for sc in _SCALES:
+        u = _comparison_setup(sc, 50, True)[1]
+        unc[str(sc)] = {k: (list(v) if k == "frequency" else v) for k, v in asdict(u).items()}
+    draws = {}
+    for seed in COMPARISON_SEEDS:
+        raw = mc._draws(COMPARISON_RUNS, seed)
+        d = {k: v.tolist() for k, v in raw.items() if k != "noise_seed"}
+        d["noise"] = [pcg64_start(int(s)) for s in raw["noise_seed"]]
+        d["noise_seed"] = [int(s) for s in raw["noise_seed"]]
+        draws[str(seed)] = d
+    return {"base": base.to_dict(), "limits": dict(mc.ROBOT_LIMITS), "uncertainty": unc,
+            "draws": draws, "ziggurat": ziggurat_tables(), "n_runs": COMPARISON_RUNS,
+            "record_every": 5, "half_track": HALF_TRACK}

@@ -563,6 +563,8 @@ def widget_pages(html_dir: Path) -> list[str]:
 
 
 WIDGET_PAGES = widget_pages(BOOK_HTML) if BOOK_HTML.is_dir() else []
+#: Widgets that run on their Run button (a study of many runs), not on every move.
+RUN_WIDGETS = ("tuning", "comparison")
 
 
 @pytest.mark.parametrize("page_path", WIDGET_PAGES or [
@@ -579,12 +581,16 @@ def test_every_widget_slider_end_is_valid(book_server, new_page, page_path):
     page.goto(book_server + page_path, wait_until="load")
     widgets = page.locator(".fl-live-widget[data-model]")
     n_sliders = 0
+    from formation_lib.interactive.params import VALID_RANGES
+
     for i in range(widgets.count()):
         w = widgets.nth(i)
         w.scroll_into_view_if_needed()
-        page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
-                               arg=w.element_handle(), timeout=120_000)
         kind = w.get_attribute("data-widget")
+        on_demand = kind in RUN_WIDGETS
+        page.wait_for_function("(el) => el.dataset.state === 'idle'" if on_demand else
+                               "(el) => Number(el.dataset.renders || 0) >= 1",
+                               arg=w.element_handle(), timeout=120_000)
         model = json.loads(w.get_attribute("data-model"))
         for c in model["controls"]:
             if c["kind"] != "float":
@@ -600,6 +606,10 @@ def test_every_widget_slider_end_is_valid(book_server, new_page, page_path):
                 control.focus()
                 page.keyboard.press(key)
                 assert float(control.input_value()) == pytest.approx(want), where
+                if on_demand:
+                    # runs on its Run button (tests/test_live_twins.py runs these ends)
+                    assert VALID_RANGES[c["key"]].contains(want), where
+                    continue
                 if control.input_value() != before:  # else already there: no input event
                     try:
                         page.wait_for_function(

@@ -272,3 +272,52 @@ def test_tuning_twin_runs_cancels_and_equals_python(book_server, new_page):
     _wait(page, w, n, "Run after Cancel")
     assert w.get_attribute("data-state") == "ok"
     assert not probe.problems(), probe.problems()
+
+
+def test_comparison_twin_runs_cancels_and_equals_python(book_server, new_page):
+    """Section 5.2's Monte Carlo: Run fills the progress bar; the medians shown (and every
+    run's numbers) equal comparison_study's on the page's settings at the usual rule (two
+    probes 1e-15 m off); Cancel stops a run and Run completes after it."""
+    from test_live_twins import COMPARISON_METRICS, _comparison_python
+
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-2-fair-comparison.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=comparison]")
+    assert w.count() == 1, "ch5-2: no comparison widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
+                           arg=w.element_handle(), timeout=60_000)
+    page.evaluate("([el, k, v]) => el.flLive.set(k, v)", [w.element_handle(), "seed", 4])
+    n = int(w.get_attribute("data-renders") or 0)
+    w.locator("button[name=run]").click()
+    assert w.get_attribute("data-state") == "busy"
+    _wait(page, w, n, "Run")
+    assert w.get_attribute("data-state") == "ok", w.locator(".fl-live-status").inner_text()
+    bar = w.locator("progress[name=progress]")
+    assert bar.get_attribute("value") == bar.get_attribute("max") == str(lt.COMPARISON_RUNS)
+    values = json.loads(w.get_attribute("data-values"))
+    assert values["seed"] == 4
+    res = _comparison_python(values)
+    moved = [_comparison_python(values, p) for p in (1e-15, -1e-15)]
+    want, alt = res.summary(COMPARISON_METRICS), [m.summary(COMPARISON_METRICS) for m in moved]
+    q = _quantities(w)
+    for name in res.followers:
+        assert q[f"{name}/stopped"] == res.failures()[name]
+        for k in COMPARISON_METRICS:
+            spread = max(abs(a[name][k] - want[name][k]) / abs(want[name][k]) for a in alt)
+            tol = max(TOL, SENSITIVITY_FACTOR * spread)
+            assert math.isclose(q[f"{name}/{k}"], want[name][k], rel_tol=tol), \
+                f"{name} {k}: shown {q[f'{name}/{k}']!r}, Python {want[name][k]!r} ({tol:.2g})"
+            if tol > TOL:
+                LOOSE_COMPARISONS.append(f"ch5-2 {name} median {k}: compared at {tol:.2g} "
+                                         "(a chaotic sampled run: Python's own moves)")
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    w.locator("button[name=cancel]").click()
+    _wait(page, w, n, "Cancel")
+    assert w.get_attribute("data-state") == "cancelled"
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    _wait(page, w, n, "Run after Cancel")
+    assert w.get_attribute("data-state") == "ok"
+    assert not probe.problems(), probe.problems()

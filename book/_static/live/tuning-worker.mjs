@@ -1,7 +1,7 @@
 // A tuning explorer's Web Worker: scores gain vectors off the page's thread.
-// Message in: {id, model, controller, effort, weight, gains: [{name: value}, ...]};
-// out: {id, scores: [{itae, effort, ok, cost}, ...]}. With `curves: true` instead:
-// {id, curves: [[t, |P_f - P_d|] per gain vector]} (the figure's signals).
+// Message in: {id, model, controller, effort, weight, items: [{name: value}, ...] (gains)};
+// out: {id, results: [{itae, effort, ok, cost}, ...]}; with `curves: true`, results
+// [[t, |P_f - P_d|] per gain vector] (the figure's signals). See pool.mjs.
 import { simulate } from "./engine/index.mjs";
 import { positionError } from "./explorers.mjs";
 import { score, tuningSpec } from "./tuning-compute.mjs";
@@ -19,13 +19,13 @@ function curve(model, controller, gains) {
 }
 
 self.onmessage = (event) => {
-  const { id, model, controller, effort, weight, gains, curves } = event.data;
+  const { id, model, controller, effort, weight, items: gains, curves } = event.data;
   try {
     if (curves) {
-      self.postMessage({ id, curves: gains.map((g) => curve(model, controller, g)) });
+      self.postMessage({ id, results: gains.map((g) => curve(model, controller, g)) });
       return;
     }
-    self.postMessage({ id, scores: gains.map((g) => score(model, controller, g, effort, weight)) });
+    self.postMessage({ id, results: gains.map((g) => score(model, controller, g, effort, weight)) });
   } catch (err) {
     self.postMessage({ id, error: String(err && err.message || err) });
   }

@@ -9,6 +9,7 @@
 // fl-live-render after each finished (or cancelled) run.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { formatNumber, TAB } from "./common.mjs";
+import { Pool } from "./pool.mjs";
 import { ismGuaranteeFailed, optimise, score, tuningSpec } from "./tuning-compute.mjs";
 
 function el(tag, attrs = {}, ...children) {
@@ -23,71 +24,6 @@ function el(tag, attrs = {}, ...children) {
   return node;
 }
 
-/** Workers that score gain lists, one per core; terminate() cancels whatever is running. */
-class Pool {
-  constructor(size) {
-    this.size = size;
-    this.workers = null;
-    this.seq = 0;
-    this.pending = new Map();
-  }
-
-  _start() {
-    if (this.workers !== null) return;
-    this.workers = [];
-    if (typeof Worker === "undefined") return;
-    try {
-      for (let i = 0; i < this.size; i++) {
-        const w = new Worker(new URL("./tuning-worker.mjs", import.meta.url), { type: "module" });
-        w.onmessage = (e) => {
-          const p = this.pending.get(e.data.id);
-          if (!p) return;
-          this.pending.delete(e.data.id);
-          if (e.data.error) p.reject(new Error(e.data.error));
-          else p.resolve(e.data.scores ?? e.data.curves);
-        };
-        w.onerror = (e) => {
-          e.preventDefault?.();
-          for (const p of this.pending.values()) p.reject(new Error(e.message || "the worker failed"));
-          this.pending.clear();
-        };
-        this.workers.push(w);
-      }
-    } catch {
-      this.workers = [];
-    }
-  }
-
-  /** Run `job` ({model, controller, effort, weight, curves?}) on `gains`, split over the workers. */
-  async run(job, gains) {
-    this._start();
-    if (!this.workers.length) {                   // no module workers: on the page
-      return gains.map((g) => score(job.model, job.controller, g, job.effort, job.weight));
-    }
-    const n = Math.min(this.workers.length, gains.length);
-    const chunk = Math.ceil(gains.length / n);
-    const parts = [];
-    for (let i = 0; i < n; i++) {
-      const part = gains.slice(i * chunk, (i + 1) * chunk);
-      if (!part.length) continue;
-      const id = ++this.seq;
-      parts.push(new Promise((resolve, reject) => {
-        this.pending.set(id, { resolve, reject });
-        this.workers[i].postMessage({ id, ...job, gains: part });
-      }));
-    }
-    const out = await Promise.all(parts);
-    return out.includes(null) ? null : out.flat();   // null: cancelled
-  }
-
-  terminate() {
-    for (const w of this.workers ?? []) w.terminate();
-    this.workers = null;
-    for (const p of this.pending.values()) p.resolve(null);
-    this.pending.clear();
-  }
-}
-
 const fixed = (c, v) => (c.key === "log10_weight" ? `${formatNumber(10 ** v, 3)}` : String(v));
 
 /** Mount the tuning explorer (.fl-live-widget[data-widget=tuning]). */
@@ -96,7 +32,9 @@ export function mountTuning(root) {
   const model = JSON.parse(root.dataset.model);
   const values = Object.fromEntries(model.controls.map((c) => [c.key, c.value]));
   const cores = Math.max(1, Math.min(16, (typeof navigator !== "undefined" && navigator.hardwareConcurrency) || 2));
-  const pool = new Pool(cores);
+  const pool = new Pool(cores, new URL("./tuning-worker.mjs", import.meta.url),
+                        (job, gains) => gains.map((g) => (job.curves ? [new Float64Array(0), new Float64Array(0)]
+                          : score(job.model, job.controller, g, job.effort, job.weight))));
   const form = el("form", { class: "fl-live-controls", "aria-label": "controls: gain tuning" });
   form.addEventListener("submit", (e) => e.preventDefault());
   const fs = el("fieldset", {}, el("legend", { text: "tune one follower of the §4.5.1 run at 50 Hz, with the robot's limits: J = ITAE + w · effort" }));
@@ -186,9 +124,10 @@ export function mountTuning(root) {
     if (cancelled() || res === null) return;
     current = null;
     const thesisGains = Object.fromEntries(gainsModel.map((g) => [g.name, g.thesis]));
-    const [thesis] = await pool.run(job, [thesisGains]);
-    const curves = await pool.run({ ...job, curves: true }, [thesisGains, res.best.gains]);
-    if (current !== null) return;                 // a newer run started meanwhile
+    const thesisScores = await pool.run(job, [thesisGains]);
+    const curves = thesisScores && await pool.run({ ...job, curves: true }, [thesisGains, res.best.gains]);
+    if (current !== null || !curves) return;      // cancelled, or a newer run started meanwhile
+    const [thesis] = thesisScores;
     const q = { cost: res.best.cost, itae: res.best.itae, effort: res.best.effort, nfev: res.nfev,
                 thesis_cost: thesis.cost };
     let guarantee = "";

@@ -204,9 +204,11 @@ const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scal
 
 export function mountWidget(root) {
   if (root.flLive) return;
-  if (root.dataset.widget === "tuning") {
-    // chapter 5's tuning explorer: a Run button, its optimiser on Web Workers
-    import("./tuning.mjs").then((m) => m.mountTuning(root), (err) => {
+  if (root.dataset.widget === "tuning" || root.dataset.widget === "comparison") {
+    // chapter 5's tuning and fair-comparison explorers: a Run button, Web Workers
+    const [file, fn] = root.dataset.widget === "tuning" ? ["./tuning.mjs", "mountTuning"]
+      : ["./comparison.mjs", "mountComparison"];
+    import(file).then((m) => m[fn](root), (err) => {
       root.textContent = `This live widget could not start: ${err.message}`;
     });
     return;

@@ -170,7 +170,8 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
  * @param {object|string} spec  the scenario (an object or its JSON text)
  * @param {object} [options]  {tol, mode} of the convergence band (default 0.0066,
  *   "desired"), recordEvery (default: the scenario's record_every), maxRobotSteps,
- *   timeBudgetMs, metrics (false: skip them)
+ *   timeBudgetMs, metrics (false: skip them), noise (a function (nSamples, nRobots,
+ *   noise) giving the measurement noise of a scenario with [noise], else refused)
  * @returns {{t: Float64Array, robots: object, metrics: object, names: string[],
  *   followers: string[], scenario: string, dt: number}}
  * @throws {SimulationError} kind "invalid", "diverged" or "budget"
@@ -201,10 +202,18 @@ export function simulate(spec, options = {}) {
     }
     throw exc;
   }
-  if (sc.noise !== null) {
+  if (sc.noise !== null && !options.noise) {
     const msg = "noise: measurement noise is drawn from numpy's random generator, which the " +
       "browser engine cannot reproduce; run this scenario in Python (python -m formation_lib)";
     throw new SimulationError("invalid", msg, { reason: msg });
+  }
+  if (sc.noise !== null) {
+    // options.noise(nSamples, nRobots, noise) gives Noise.draw's array, flat in C order
+    // (live/nprandom.mjs draws numpy's stream); the count is formation_lib.simulator's
+    const nSamples = Math.trunc(sc.duration * sc.sampling_rate) + 2;
+    const draws = options.noise(nSamples, form.names.length, sc.noise);
+    draws.shape = [nSamples, form.names.length, 3];
+    form.noise = draws;
   }
   const recEvery = options.recordEvery ?? sc.record_every;
   const nSteps = sc.n_steps;
