@@ -57,7 +57,7 @@ for (const c of cases) {
                  samples: r.result.t.length });
       continue;
     }
-    const r = realismRun(c.bases, c.values, c.half_track);
+    const r = realismRun(c.bases, c.values, c.half_track, c.noise ?? null);
     const m = r.metrics && { ITAE_position: r.metrics.ITAE_position, tv_omega: r.metrics.tv_omega,
                              energy: r.metrics.energy };
     out.push({ id: c.id, spec: r.spec, message: r.message, metrics: m, samples: r.result.t.length });

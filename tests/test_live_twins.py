@@ -82,18 +82,20 @@ def realism_settings() -> list[dict]:
         for x in ends:
             for ctrl in ("ISM", "PID", "BS"):
                 out.append({**own, "controller": ctrl, c.key: x})
-    for ctrl, rate, delay, bias in itertools.product(("ISM", "PID", "BS"), ("0", "100", "20"),
-                                                     (0.0, 2.0), (0.0, -0.5)):
+    for ctrl, rate, delay, bias, noise in itertools.product(("ISM", "PID", "BS"),
+                                                            ("0", "100", "20"), (0.0, 2.0),
+                                                            (0.0, -0.5), (0.0, 10.0)):
         out.append({**own, "controller": ctrl, "rate_hz": rate, "delay_periods": delay,
-                    "omega_bias": bias, "v_max": 1.5, "omega_max": 4.0})
+                    "omega_bias": bias, "v_max": 1.5, "omega_max": 4.0, "noise_mm": noise})
     return out
 
 
 def test_realism_twin_agrees_with_python(tmp_path):
-    bases = lt.realism_bases()
+    model = lt.realism_model()
     settings = realism_settings()
-    cases = [{"id": str(i), "kind": "realism", "bases": bases, "values": v,
-              "half_track": lt.HALF_TRACK}
+    noise = {"start": model["noise_start"], "tables": model["ziggurat"]}
+    cases = [{"id": str(i), "kind": "realism", "bases": model["bases"], "values": v,
+              "half_track": lt.HALF_TRACK, "noise": noise}
              for i, v in enumerate(settings)]
     got = _node(cases, tmp_path)
     problems, exact = [], 0

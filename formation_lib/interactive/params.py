@@ -247,6 +247,7 @@ VALID_RANGES: dict[str, ValidRange] = {
     "x0": _FINITE, "y0": _FINITE, "theta0_deg": _FINITE,
     # chapter 5's realism explorer: limits (> 0), sampling delay in periods, bias, c_model
     "v_max": _POSITIVE, "omega_max": _POSITIVE, "delay_periods": _NONNEGATIVE,
+    "noise_mm": _NONNEGATIVE,
     "omega_bias": _FINITE, "c_model": _POSITIVE,
     # chapter 5's safety explorer: the filter's distance (> 0), its rate on a log scale
     # (alpha = 10 ** log10_alpha > 0 for any value), the run's duration

@@ -8,8 +8,9 @@ both builders give the same scenario for every control end and choice.
 * :func:`realism_controls` / :func:`realism_dict` -- section 5.1's panel
   (:func:`formation_lib.studies._explore_internal.explore_realism`): the 4.5.1 follower alone with
   actuator limits, a turn-rate bias, sampled-data control with a delay, and a model ``c``.
-  Measurement noise is not in the twin: its draws come from numpy's generator, which the
-  browser engine does not reproduce (the Jupyter panel has it).
+  Measurement noise (the notebook's seed 1) is drawn in the browser from numpy's stream
+  (``book/_static/live/nprandom.mjs``, equal to numpy's draw for draw), the generator's
+  start and the ziggurat's tables carried by the page.
 * :func:`safety_controls` / :func:`safety_dict` -- section 5.3's panel
   (:func:`formation_lib.studies._explore_internal.explore_safety`): the thesis' line formation from
   the reversed start, with or without the safety filter, limits and sampling.
@@ -59,7 +60,8 @@ def realism_controls() -> tuple[Control, ...]:
 
     Keys ``controller`` (choice), ``v_max`` (m/s), ``omega_max`` (rad/s), ``rate_hz``
     (choice of :data:`REALISM_RATES` as strings, ``"0"``: continuous), ``delay_periods``
-    (whole sampling periods), ``omega_bias`` (rad/s) and ``c_model`` (m); every slider's
+    (whole sampling periods), ``noise_mm`` (measurement noise, mm and mrad, with a sampled
+    controller only), ``omega_bias`` (rad/s) and ``c_model`` (m); every slider's
     ends are valid (:data:`formation_lib.interactive.params.VALID_RANGES`).
     """
     g = "realism"
@@ -70,6 +72,7 @@ def realism_controls() -> tuple[Control, ...]:
             Control("rate_hz", "rate (Hz; 0: continuous)", "choice", "0",
                     options=tuple(str(r) for r in REALISM_RATES), group=g),
             _slider("delay_periods", "delay (periods)", 0.0, 0.0, 3.0, 1.0, "", g),
+            _slider("noise_mm", "noise (mm, mrad; sampled only)", 0.0, 0.0, 20.0, 1.0, "mm", g),
             _slider("omega_bias", "ω bias", 0.0, -2.0, 2.0, 0.1, "rad/s", g),
             _slider("c_model", "c_model", 0.1, 0.02, 0.3, 0.01, "m", g))
 
@@ -81,9 +84,8 @@ def realism_bases() -> dict[str, dict]:
 
 def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float = 20.0,
                  rate_hz: int | str = 0, delay_periods: float = 0, omega_bias: float = 0.0,
-                 c_model: float = 0.1) -> dict[str, Any]:
-    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_realism`,
-    without noise.
+                 c_model: float = 0.1, noise_mm: float = 0.0) -> dict[str, Any]:
+    """The scenario of :func:`~formation_lib.studies._explore_internal.explore_realism`.
 
     Parameters
     ----------
@@ -98,6 +100,9 @@ def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float =
         Constant turn-rate disturbance (rad/s); 0: none.
     c_model : float
         The ``c`` the controller believes (m), > 0.
+    noise_mm : float
+        Measurement noise (mm on the position, mrad on the heading, seed 1), >= 0; with a
+        sampled controller only (ignored in continuous time, as the notebook's panel).
 
     Returns
     -------
@@ -115,15 +120,26 @@ def realism_dict(controller: str = "ISM", v_max: float = 3.0, omega_max: float =
         top["disturbance"] = {"omega_bias": float(omega_bias)}
     if rate:
         top["sampling"] = {"rate": float(rate), "delay": delay_periods / rate}
+        if noise_mm:
+            top["noise"] = {"position_std": noise_mm / 1000, "heading_std": noise_mm / 1000,
+                            "seed": 1}
     sc = explore.alone(controller).replace(**top).with_follower(controller,
                                                                  c_model=float(c_model))
     return sc.to_dict()
 
 
+#: The seed of the realism explorer's measurement noise (the notebook's).
+REALISM_NOISE_SEED = 1
+
+
 def realism_model() -> dict[str, Any]:
     """What the realism twin's page carries (``data-model``), besides its controls:
-    ``{"bases": realism_bases(), "half_track": HALF_TRACK}``."""
-    return {"bases": realism_bases(), "half_track": HALF_TRACK}
+    ``{"bases": realism_bases(), "half_track": HALF_TRACK, "noise_start": the noise
+    generator's start, "ziggurat": numpy's tables}`` (see :mod:`._numpy_stream`)."""
+    from ._numpy_stream import pcg64_start, ziggurat_tables
+
+    return {"bases": realism_bases(), "half_track": HALF_TRACK,
+            "noise_start": pcg64_start(REALISM_NOISE_SEED), "ziggurat": ziggurat_tables()}
 
 
 #: The controller rates of the safety explorer (Hz; 0: continuous).

@@ -601,7 +601,7 @@ def test_every_widget_slider_end_is_valid(book_server, new_page, page_path):
             n_sliders += 1
             for key, want in (("Home", c["min"]), ("End", c["max"])):
                 where = f"{page_path} {kind} {c['key']} -> {key} ({want})"
-                n = int(w.get_attribute("data-renders"))
+                n = int(w.get_attribute("data-renders") or 0)
                 before = control.input_value()
                 control.focus()
                 page.keyboard.press(key)

@@ -6,8 +6,7 @@
 // from numpy's stream (nprandom.mjs); the metrics are montecarlo.result_metrics'
 // ITAE_position and tv_omega, their medians MonteCarloResult.summary's.
 import { simulate } from "./engine/index.mjs";
-import { realismMetrics } from "./explorers.mjs";
-import { PCG64, standardNormal } from "./nprandom.mjs";
+import { noiseFrom, realismMetrics } from "./explorers.mjs";
 
 export const COMPARISON_METRICS = ["ITAE_position", "tv_omega"];
 
@@ -65,16 +64,7 @@ export function singleFollower(spec, name) {
 
 /** Noise.draw for run b: numpy's standard_normal from the run's generator start, scaled. */
 function noiseDraw(model, values, b) {
-  const start = model.draws[String(values.seed)].noise[b];
-  return (nSamples, nRobots, noise) => {
-    const z = standardNormal(new PCG64(start), model.ziggurat, nSamples * nRobots * 3);
-    for (let k = 0; k < nSamples * nRobots; k++) {
-      z[3 * k] *= noise.position_std;
-      z[3 * k + 1] *= noise.position_std;
-      z[3 * k + 2] *= noise.heading_std;
-    }
-    return z;
-  };
+  return noiseFrom(model.draws[String(values.seed)].noise[b], model.ziggurat);
 }
 
 /**

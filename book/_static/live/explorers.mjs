@@ -5,6 +5,7 @@
 // No DOM here.
 import { simulate } from "./engine/index.mjs";
 import { chattering, performanceIndices, trapezoidOf } from "./engine/metrics.mjs";
+import { PCG64, standardNormal } from "./nprandom.mjs";
 
 
 /**
@@ -20,9 +21,29 @@ export function realismSpec(bases, values) {
   delete spec.disturbance;
   if (values.omega_bias) spec.disturbance = { omega_bias: values.omega_bias };
   delete spec.sampling;
-  if (rate) spec.sampling = { rate, delay: values.delay_periods / rate };
+  delete spec.noise;
+  if (rate) {
+    spec.sampling = { rate, delay: values.delay_periods / rate };
+    if (values.noise_mm) {
+      spec.noise = { position_std: values.noise_mm / 1000, heading_std: values.noise_mm / 1000,
+                     seed: 1 };
+    }
+  }
   spec.followers[0].c_model = values.c_model;
   return spec;
+}
+
+/** Noise.draw from a generator start (numpy's stream, nprandom.mjs), for simulate's noise. */
+export function noiseFrom(start, tables) {
+  return (nSamples, nRobots, noise) => {
+    const z = standardNormal(new PCG64(start), tables, nSamples * nRobots * 3);
+    for (let k = 0; k < nSamples * nRobots; k++) {
+      z[3 * k] *= noise.position_std;
+      z[3 * k + 1] *= noise.position_std;
+      z[3 * k + 2] *= noise.heading_std;
+    }
+    return z;
+  };
 }
 
 /** |P_f - P_d| of a follower of an engine result, as numpy's norm over axis 1. */
@@ -58,11 +79,13 @@ export function realismMetrics(result, name, halfTrack) {
  * Run the realism explorer: {spec, result (or the valid part of a stopped run), message,
  * metrics (null when fewer than two samples)}.
  */
-export function realismRun(bases, values, halfTrack) {
+export function realismRun(bases, values, halfTrack, noise = null) {
   const spec = realismSpec(bases, values);
   let result, message = "";
   try {
-    result = simulate(spec, { metrics: false });
+    // noise: {start, tables} of the noise generator (the page's model)
+    result = simulate(spec, { metrics: false,
+                              noise: noise && noiseFrom(noise.start, noise.tables) });
   } catch (err) {
     if (err && err.kind === "diverged" && err.partial) {
       result = err.partial;

@@ -50,8 +50,8 @@ const KINDS = {
     readout: fixed,
   },
   realism: {
-    legend: "the 4.5.1 follower with limits, a turn-rate bias, sampling and delay, a model c "
-            + "(measurement noise: in Jupyter only, its draws are numpy's)",
+    legend: "the 4.5.1 follower with limits, sampling and delay, measurement noise, a "
+            + "turn-rate bias, a model c",
     charts: [["|P_f − P_d| (m)", "position error |P_f − P_d| (log scale)", true],
              ["ω (rad/s)", "angular velocity ω"]],
     readout: fixed,

@@ -44,7 +44,8 @@ const COMPUTE = {
   },
 
   realism(values, model) {
-    const run = realismRun(model.bases, values, model.half_track);
+    const run = realismRun(model.bases, values, model.half_track,
+                           { start: model.noise_start, tables: model.ziggurat });
     const r = run.result.robots[run.name];
     const m = run.metrics;
     const quantities = m ? { ITAE_position: m.ITAE_position, tv_omega: m.tv_omega, energy: m.energy } : {};
