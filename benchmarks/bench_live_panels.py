@@ -37,6 +37,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
 sys.path.insert(0, str(ROOT / "tests" / "browser"))
+sys.path.insert(0, str(ROOT / "tests"))          # browser_support imports tests/tiers.py
 
 PANELS = (("analysis-fixed", "ISM", "k"), ("figure-eight-ism", None, "k"))
 
@@ -202,7 +203,7 @@ def build_page(out: Path) -> None:
 
     static = out / "_static"
     static.mkdir(parents=True)
-    for name in ("live", "vendor"):
+    for name in ("live", "vendor", "fl-style.mjs"):
         os.symlink(ROOT / "book" / "_static" / name, static / name)
     body = "".join(live_panels.panel_html(sc, fol) for sc, fol, _k in PANELS)
     (static / "bench.html").write_text(
@@ -240,6 +241,12 @@ def main(argv=None) -> int:
             errors = []
             page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
             page.goto(base + "bench.html", wait_until="load")
+            try:
+                page.wait_for_function("() => globalThis.formationLive?.startAll",
+                                       timeout=60_000)
+            except Exception:
+                print("the panels' module did not load:", *errors, sep="\n  ")
+                raise
             page.evaluate("() => formationLive.startAll()")
             page.wait_for_function("() => [...document.querySelectorAll('.fl-live')]"
                                    ".every(e => Number(e.dataset.renders) >= 1)", timeout=120_000)
