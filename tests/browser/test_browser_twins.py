@@ -8,7 +8,10 @@ tests/test_live_twins.py compares them under Node: ``max(1e-9, 100 * spread)``
 relative, ``spread`` being how far Python's own number moves when the start moves by
 1e-15 m); a run Python stops is one the page reports as stopped; the scenario is the
 one ``_twins_internal`` builds for the page's ``data-values``; the safety explorer's closest
-approach equals Python's likewise. No console error, no request off the machine.
+approach equals Python's likewise (its spread over one 1e-15 m probe per follower and sign:
+a sampled run with the filter on is chaotic). Sections 5.2 and 5.4 (the Monte Carlo and the
+tuning): Run, the progress bar and Cancel work, and the medians and best score shown are
+Python's on the page's settings and gains. No console error, no request off the machine.
 """
 
 from __future__ import annotations
