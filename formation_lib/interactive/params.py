@@ -247,12 +247,26 @@ VALID_RANGES: dict[str, ValidRange] = {
     "x0": _FINITE, "y0": _FINITE, "theta0_deg": _FINITE,
     # chapter 5's realism explorer: limits (> 0), sampling delay in periods, bias, c_model
     "v_max": _POSITIVE, "omega_max": _POSITIVE, "delay_periods": _NONNEGATIVE,
+    "noise_mm": _NONNEGATIVE,
     "omega_bias": _FINITE, "c_model": _POSITIVE,
     # chapter 5's safety explorer: the filter's distance (> 0), its rate on a log scale
     # (alpha = 10 ** log10_alpha > 0 for any value), the run's duration
     "d_safe": _POSITIVE, "log10_alpha": _FINITE, "duration": _POSITIVE,
     # chapter 5's scale explorer: the number of followers (at least 1), the leader's turn
     "n": ValidRange(1.0), "turn": _FINITE,
+    # the chapter-1 drive and chapter-2 geometry widgets: the front-point offset c > 0 (at
+    # c = 0 the front point is the axle centre and det F = c / sigma = 0), a segment's
+    # duration T >= 0, the leader's heading any angle
+    "c": _POSITIVE, "T": _NONNEGATIVE, "heading_deg": _FINITE,
+    # chapter 3's scalar sliding-mode panel: the disturbance amplitude D >= 0 and the rate
+    # 10 ** log10_rate between 1 and 100000 Hz (simulate_scalar_smc)
+    "disturbance": _NONNEGATIVE, "log10_rate": ValidRange(0.0, 5.0),
+    # chapter 5's tuning explorer: the effort weight w = 10 ** log10_weight > 0 for any
+    # value, the optimiser's seed a whole number >= 0
+    "log10_weight": _FINITE, "seed": ValidRange(0.0),
+    # chapter 5's fair-comparison explorer: every spread times scale >= 0
+    # (precomputed.scaled_uncertainty)
+    "scale": _NONNEGATIVE,
 }
 
 

@@ -8,7 +8,10 @@ tests/test_live_twins.py compares them under Node: ``max(1e-9, 100 * spread)``
 relative, ``spread`` being how far Python's own number moves when the start moves by
 1e-15 m); a run Python stops is one the page reports as stopped; the scenario is the
 one ``_twins_internal`` builds for the page's ``data-values``; the safety explorer's closest
-approach equals Python's likewise. No console error, no request off the machine.
+approach equals Python's likewise (its spread over one 1e-15 m probe per follower and sign:
+a sampled run with the filter on is chaotic). Sections 5.2 and 5.4 (the Monte Carlo and the
+tuning): Run, the progress bar and Cancel work, and the medians and best score shown are
+Python's on the page's settings and gains. No console error, no request off the machine.
 """
 
 from __future__ import annotations
@@ -85,7 +88,7 @@ def test_realism_twin_live_and_equal_to_python(book_server, new_page):
 
 def _check_safety(w, where: str) -> None:
     import numpy as np
-    from test_live_twins import _safety_python, python_safety
+    from test_live_twins import _safety_python, closest_spread, python_safety, safety_probes
 
     values = json.loads(w.get_attribute("data-values"))
     spec = json.loads(w.get_attribute("data-spec"))
@@ -97,27 +100,28 @@ def _check_safety(w, where: str) -> None:
     state = w.get_attribute("data-state")
     assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
     q = _quantities(w)
-    probe = json.loads(json.dumps(spec))
-    for f in probe["followers"]:
-        f["pose"] = [f["pose"][0] + PROBE, f["pose"][1], f["pose"][2]]
-    moved, _ = python_safety(probe)
+    if r is None or len(r.t) == 0:
+        assert not q, where
+        return
+    probes = safety_probes(spec)
     closest = float(np.min(r.min_distance))
-    if moved is None:
-        LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (Python's probe run "
-                                 "stopped)")
+    spread = closest_spread(r, probes)
+    if math.isinf(spread):
+        LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (a probe run of "
+                                 "Python's stopped)")
         return
-    spread = abs(float(np.min(moved.min_distance)) - closest)
-    tol = max(TOL * closest, 100 * spread)
-    if abs(q["closest"] - closest) > tol and values.get("rate_hz") not in (0, "0", None):
-        # A known disagreement, open in the every-panel-live issue: with a sampled controller
-        # the page's closest approach has differed from Python's since the filter splits each
-        # pair relative to the leader (0.219 m against 0.300 m at 50 Hz in one run). Printed
-        # at the end of the tier with its reason, not hidden; continuous runs must agree.
-        LOOSE_COMPARISONS.append(f"{where}: KNOWN DISAGREEMENT, sampled safety filter: closest "
-                                 f"approach shown {q['closest']!r}, Python {closest!r}")
-        return
+    # The usual rule, max(1e-9, 100 * spread), with the spread over one probe per follower and
+    # sign: a sampled controller with the filter on is chaotic (Python's own closest approach
+    # spans centimetres under 1e-15 m probes), and tests/test_live_twins.py compares those
+    # runs' commands sample by sample over the part Python reproduces.
+    tol = max(TOL * closest, SENSITIVITY_FACTOR * spread)
+    if SENSITIVITY_FACTOR * spread > TOL * closest:
+        LOOSE_COMPARISONS.append(f"{where}: closest approach compared at {tol:.2g} m (Python's "
+                                 f"own moves {spread:.2g} m under 1e-15 m probes): shown "
+                                 f"{q['closest']!r}, Python {closest!r}")
     assert abs(q["closest"] - closest) <= tol, \
-        f"{where}: closest approach shown {q['closest']!r}, Python {closest!r}"
+        (f"{where}: closest approach shown {q['closest']!r}, Python {closest!r} "
+         f"(tolerance {tol:.2g})")
 
 
 def exercise(page, w, check, min_moves: int) -> None:
@@ -217,4 +221,106 @@ def test_scale_twin_live_and_equal_to_python(book_server, new_page):
                            arg=w.element_handle(), timeout=60_000)
     _check_scale(w, "initial")
     exercise(page, w, _check_scale, 8)
+    assert not probe.problems(), probe.problems()
+
+
+def test_tuning_twin_runs_cancels_and_equals_python(book_server, new_page):
+    """Section 5.4's tuning explorer: Run fills the progress bar and shows the best gains;
+    Python re-scores them (TuningProblem.evaluate_gains) to the shown J at the usual rule;
+    the ISM's guarantee verdict is tuning.ism_guarantee's; Cancel stops a run, and Run
+    after it finishes again. No console error, no request off the machine."""
+    from test_live_twins import _tuning_cost, _tuning_tolerance
+
+    from formation_lib.studies import tuning as tu
+
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-4-tuning.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=tuning]")
+    assert w.count() == 1, "ch5-4: no tuning widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
+                           arg=w.element_handle(), timeout=60_000)
+    for controller in ("ISM", "PID"):
+        w.locator("select[name=controller]").select_option(controller)
+        n = int(w.get_attribute("data-renders") or 0)
+        w.locator("button[name=run]").click()
+        assert w.get_attribute("data-state") == "busy"
+        assert w.locator("button[name=cancel]").is_enabled()
+        _wait(page, w, n, f"Run ({controller})")
+        assert w.get_attribute("data-state") == "ok", w.locator(".fl-live-status").inner_text()
+        bar = w.locator("progress[name=progress]")
+        assert bar.get_attribute("value") == bar.get_attribute("max")
+        values = json.loads(w.get_attribute("data-values"))
+        gains = json.loads(w.get_attribute("data-gains"))
+        spec = json.loads(w.get_attribute("data-spec"))
+        assert values["controller"] == controller
+        assert scenario_from_dict(spec).to_dict() == lt.tuning_spec(controller, gains)
+        q = _quantities(w)
+        py = _tuning_cost(controller, gains, values["effort"], values["weight"])
+        tol = _tuning_tolerance(controller, gains, values["effort"], values["weight"], py)
+        assert math.isclose(q["cost"], py, rel_tol=tol), \
+            f"{controller}: J shown {q['cost']!r}, Python {py!r} (tolerance {tol:.2g})"
+        assert q["cost"] <= q["thesis_cost"]
+        if controller == "ISM":
+            g = tu.ism_guarantee(gains, lt.tuning_problem("ISM").base, "ISM")
+            assert tuple(json.loads(w.get_attribute("data-failed"))) == g.failed
+    # Cancel: the run stops, the page says so, and a new Run completes
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    w.locator("button[name=cancel]").click()
+    _wait(page, w, n, "Cancel")
+    assert w.get_attribute("data-state") == "cancelled"
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    _wait(page, w, n, "Run after Cancel")
+    assert w.get_attribute("data-state") == "ok"
+    assert not probe.problems(), probe.problems()
+
+
+def test_comparison_twin_runs_cancels_and_equals_python(book_server, new_page):
+    """Section 5.2's Monte Carlo: Run fills the progress bar; the medians shown (and every
+    run's numbers) equal comparison_study's on the page's settings at the usual rule (two
+    probes 1e-15 m off); Cancel stops a run and Run completes after it."""
+    from test_live_twins import COMPARISON_METRICS, _comparison_python
+
+    page, probe = new_page()
+    page.goto(book_server + "notebooks/ch5-2-fair-comparison.html", wait_until="load")
+    w = page.locator(".fl-live-widget[data-widget=comparison]")
+    assert w.count() == 1, "ch5-2: no comparison widget"
+    w.scroll_into_view_if_needed()
+    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
+                           arg=w.element_handle(), timeout=60_000)
+    page.evaluate("([el, k, v]) => el.flLive.set(k, v)", [w.element_handle(), "seed", 4])
+    n = int(w.get_attribute("data-renders") or 0)
+    w.locator("button[name=run]").click()
+    assert w.get_attribute("data-state") == "busy"
+    _wait(page, w, n, "Run")
+    assert w.get_attribute("data-state") == "ok", w.locator(".fl-live-status").inner_text()
+    bar = w.locator("progress[name=progress]")
+    assert bar.get_attribute("value") == bar.get_attribute("max") == str(lt.COMPARISON_RUNS)
+    values = json.loads(w.get_attribute("data-values"))
+    assert values["seed"] == 4
+    res = _comparison_python(values)
+    moved = [_comparison_python(values, p) for p in (1e-15, -1e-15)]
+    want, alt = res.summary(COMPARISON_METRICS), [m.summary(COMPARISON_METRICS) for m in moved]
+    q = _quantities(w)
+    for name in res.followers:
+        assert q[f"{name}/stopped"] == res.failures()[name]
+        for k in COMPARISON_METRICS:
+            spread = max(abs(a[name][k] - want[name][k]) / abs(want[name][k]) for a in alt)
+            tol = max(TOL, SENSITIVITY_FACTOR * spread)
+            assert math.isclose(q[f"{name}/{k}"], want[name][k], rel_tol=tol), \
+                f"{name} {k}: shown {q[f'{name}/{k}']!r}, Python {want[name][k]!r} ({tol:.2g})"
+            if tol > TOL:
+                LOOSE_COMPARISONS.append(f"ch5-2 {name} median {k}: compared at {tol:.2g} "
+                                         "(a chaotic sampled run: Python's own moves)")
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    w.locator("button[name=cancel]").click()
+    _wait(page, w, n, "Cancel")
+    assert w.get_attribute("data-state") == "cancelled"
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    _wait(page, w, n, "Run after Cancel")
+    assert w.get_attribute("data-state") == "ok"
     assert not probe.problems(), probe.problems()

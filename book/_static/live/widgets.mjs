@@ -205,6 +205,15 @@ const STUDIES = new Set(["scalar-smc", "ism-sampled", "realism", "safety", "scal
 
 export function mountWidget(root) {
   if (root.flLive) return;
+  if (root.dataset.widget === "tuning" || root.dataset.widget === "comparison") {
+    // chapter 5's tuning and fair-comparison explorers: a Run button, Web Workers
+    const [file, fn] = root.dataset.widget === "tuning" ? ["./tuning.mjs", "mountTuning"]
+      : ["./comparison.mjs", "mountComparison"];
+    import(file).then((m) => m[fn](root), (err) => {
+      root.textContent = `This live widget could not start: ${err.message}`;
+    });
+    return;
+  }
   if (STUDIES.has(root.dataset.widget)) {
     // chapter 3's sliding-mode panels: their own module (uPlot, the engine)
     import("./studies.mjs").then((m) => m.mountStudy(root), (err) => {
