@@ -340,7 +340,7 @@ def ism_needed_gain(result: SimulationResult, since: float = 0.0
 def pid_outcome_markdown(check: ClaimCheck) -> str:
     """What a PID's separation error did, from
     :func:`~formation_lib.thesis.claim_pid_separation_not_converging`: "settles at 4.07 s"
-    or "does not settle (|e| up to 2.28 m, 1.42 m at the end)".
+    or "does not settle (``|e|`` up to 2.28 m, 1.42 m at the end)".
 
     Parameters
     ----------
