@@ -31,7 +31,8 @@ import numpy as np
 
 from . import _kernel as K
 from . import _laws as law
-from .errors import ParameterError, check_finite, check_nonnegative, check_positive
+from . import _rules
+from .errors import ParameterError, check_finite, check_positive
 
 __all__ = [
     "Controller",
@@ -210,25 +211,12 @@ def _pair(ctrl: Controller, leader_pose, follower_pose, leader_input, sigma_d, p
     return X, parent, kind, P, SD, PD, C
 
 
-def _odd_positive(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0 \
-            or value % 2 == 0:
-        raise ParameterError(f"{name} must be a positive odd integer, got {value!r}")
-    if value > _MAX_EXACT_INTEGER:  # beyond it float64 (and the browser engine) rounds q/p
-        raise ParameterError(f"{name} must be at most 2^53 = {_MAX_EXACT_INTEGER}, got "
-                             f"{value!r}")
-    return int(value)
-
-
-#: Largest integer float64 holds exactly (and JavaScript's Number.MAX_SAFE_INTEGER + 1).
-_MAX_EXACT_INTEGER = 2 ** 53
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ParameterError(f"{name} must be one of {', '.join(map(repr, allowed))}, "
-                             f"got {value!r}")
-    return value
+def _check_fields(ctrl: Controller) -> None:
+    """Check a controller's fields against the scenario rules of its kind (:mod:`._rules`)."""
+    table = _rules.CONTROLLERS[ctrl.spec_kind]
+    attrs = table.get("attrs", {})
+    for key, rule in table["fields"].items():
+        _rules.check(key, getattr(ctrl, attrs.get(key, key)), rule, ParameterError)
 
 
 @dataclass(frozen=True)
@@ -278,17 +266,10 @@ class IntegralSlidingMode(Controller):
     state_names: ClassVar[tuple[str, ...]] = ("integral_sigma", "integral_phi")
 
     def __post_init__(self):
-        check_positive("lambda", self.lam, "1/s")
-        check_positive("k", self.k)
-        check_nonnegative("epsilon", self.epsilon)
-        q = _odd_positive("q", self.q)
-        p = _odd_positive("p", self.p)
-        if q > p:
-            raise ParameterError(f"q/p must be <= 1 (q <= p), got q={q}, p={p}")
-        _choice("gain_matrix", self.gain_matrix, ("diagonal", "printed"))
-        if not isinstance(self.start_on_surface, (bool, np.bool_)):
-            raise ParameterError(
-                f"start_on_surface must be true or false, got {self.start_on_surface!r}")
+        _check_fields(self)
+        if self.q > self.p:
+            raise ParameterError(_rules.MESSAGES["ratio"].format(where="", q=int(self.q),
+                                                                 p=int(self.p)))
 
     @property
     def ratio(self) -> float:
@@ -381,15 +362,10 @@ class PID(Controller):
     internal_names: ClassVar[tuple[str, ...]] = ("E_tau", "E_v", "dE_tau", "dE_v")
     state_names: ClassVar[tuple[str, ...]] = ("integral_tau", "integral_v", "filter_tau",
                                               "filter_v")
-    _VARIANTS: ClassVar[tuple[str, ...]] = ("corrected", "printed", "structural",
-                                             "rescaled")
+    _VARIANTS: ClassVar[tuple[str, ...]] = _rules.CONTROLLERS["pid"]["fields"]["variant"][2]
 
     def __post_init__(self):
-        check_nonnegative("kp", self.kp, "1/s")
-        check_nonnegative("ki", self.ki, "1/s^2")
-        check_nonnegative("kd", self.kd)
-        check_positive("tau", self.tau, "s")
-        _choice("variant", self.variant, self._VARIANTS)
+        _check_fields(self)
 
     def params(self) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
@@ -431,10 +407,7 @@ class Backstepping(Controller):
     state_names: ClassVar[tuple[str, ...]] = ("theta_d",)
 
     def __post_init__(self):
-        check_positive("k1", self.k1, "1/s")
-        check_positive("k2", self.k2, "1/s")
-        check_positive("k3", self.k3, "m/(s rad)")
-        _choice("variant", self.variant, ("corrected", "printed"))
+        _check_fields(self)
 
     def params(self) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
@@ -447,13 +420,10 @@ CONTROLLER_KINDS: dict[str, type[Controller]] = {
     "pid": PID,
     "backstepping": Backstepping,
 }
-_ALIASES = {"bs": "backstepping", "smc": "ism", "itsm": "ism"}
-_SPEC_KEYS = {
-    "ism": {"lambda": "lam", "k": "k", "epsilon": "epsilon", "q": "q", "p": "p",
-            "gain_matrix": "gain_matrix", "start_on_surface": "start_on_surface"},
-    "pid": {"kp": "kp", "ki": "ki", "kd": "kd", "tau": "tau", "variant": "variant"},
-    "backstepping": {"k1": "k1", "k2": "k2", "k3": "k3", "variant": "variant"},
-}
+_ALIASES = _rules.CONTROLLER_ALIASES
+#: Scenario key -> dataclass field of each kind.
+_SPEC_KEYS = {kind: {key: table.get("attrs", {}).get(key, key) for key in table["keys"]}
+              for kind, table in _rules.CONTROLLERS.items()}
 
 
 def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> Controller:

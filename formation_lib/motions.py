@@ -18,10 +18,17 @@ import numpy as np
 
 from . import _kernel as K
 from . import _laws as law
-from .errors import ParameterError, check_finite, check_positive
+from . import _rules
+from .errors import ParameterError, check_finite
 
 __all__ = ["Motion", "ConstantMotion", "PiecewiseMotion", "SPathMotion", "TrackedPath",
            "motion_from_spec", "reference_path"]
+
+
+def _check_fields(motion: Motion) -> None:
+    """Check a motion's fields against the scenario rules of its kind (:mod:`._rules`)."""
+    for key, rule in _rules.MOTIONS[motion.spec_kind]["fields"].items():
+        _rules.check(f"motion.{key}", getattr(motion, key), rule, ParameterError)
 
 
 @dataclass(frozen=True)
@@ -55,8 +62,7 @@ class ConstantMotion(Motion):
     spec_kind: ClassVar[str] = "constant"
 
     def __post_init__(self):
-        check_finite("motion.v", self.v)
-        check_finite("motion.omega", self.omega)
+        _check_fields(self)
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
@@ -139,9 +145,7 @@ class SPathMotion(Motion):
     spec_kind: ClassVar[str] = "s_path"
 
     def __post_init__(self):
-        check_finite("motion.v", self.v)
-        check_finite("motion.omega_amplitude", self.omega_amplitude)
-        check_positive("motion.period", self.period, "s")
+        _check_fields(self)
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
@@ -158,7 +162,8 @@ class SPathMotion(Motion):
                 "period": self.period}
 
 
-_PATHS = {"line": 0, "circle": 1, "figure_eight": 2}
+#: Path name -> the kernel's path code (its index in the scenario rule).
+_PATHS = {name: code for code, name in enumerate(_rules.MOTIONS["track"]["fields"]["path"][2])}
 
 
 @dataclass(frozen=True)
@@ -188,16 +193,7 @@ class TrackedPath(Motion):
     spec_kind: ClassVar[str] = "track"
 
     def __post_init__(self):
-        if not isinstance(self.path, str) or self.path not in _PATHS:
-            raise ParameterError(f"motion.path must be one of {', '.join(_PATHS)}, "
-                                 f"got {self.path!r}")
-        check_positive("motion.size", self.size, "m")
-        check_positive("motion.period", self.period, "s")
-        check_positive("motion.speed", self.speed, "m/s")
-        check_positive("motion.radius", self.radius, "m")
-        check_positive("motion.kx", self.kx, "1/s")
-        check_positive("motion.ky", self.ky, "1/m^2")
-        check_positive("motion.ktheta", self.ktheta, "1/m")
+        _check_fields(self)
 
     def _path_params(self) -> tuple[int, float, float]:
         code = _PATHS[self.path]
@@ -248,12 +244,7 @@ def reference_path(code: int, p0: float, p1: float, t):
     return tuple(np.asarray(a, dtype=float) for a in f(t))
 
 
-_MOTION_KEYS = {
-    "constant": {"v", "omega"},
-    "piecewise": {"segments"},
-    "s_path": {"v", "omega_amplitude", "period"},
-    "track": {"path", "size", "period", "speed", "radius", "kx", "ky", "ktheta"},
-}
+_MOTION_KEYS = {kind: set(table["keys"]) for kind, table in _rules.MOTIONS.items()}
 
 
 def motion_from_spec(spec: Mapping[str, Any], where: str = "leader.motion") -> Motion:

@@ -54,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _rules
 from .errors import ScenarioError
 
 __all__ = ["Limits", "Disturbance", "Safety", "Noise", "Obstacle", "limits_from_spec",
@@ -61,17 +62,11 @@ __all__ = ["Limits", "Disturbance", "Safety", "Noise", "Obstacle", "limits_from_
            "obstacle_from_spec"]
 
 
-def _num(where: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where} must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(f"{where} must be finite, got {value!r}")
-    if positive and x <= 0:
-        raise ScenarioError(f"{where} must be > 0, got {value!r}")
-    if nonneg and x < 0:
-        raise ScenarioError(f"{where} must be >= 0, got {value!r}")
-    return x
+def _fields(table: str, where: str, spec: Mapping) -> dict:
+    """The values of a realism table's fields, each checked against its rule (:mod:`._rules`)."""
+    rules = _rules.REALISM[table]["fields"]
+    return {key: _rules.check(f"{where}.{key}", value, rules[key], ScenarioError)
+            for key, value in spec.items() if key in rules}
 
 
 def _field(where: str, value: Any, low: float | None = None, low_open: bool = True,
@@ -89,11 +84,11 @@ def _field(where: str, value: Any, low: float | None = None, low_open: bool = Tr
 
 def _table(where: str, spec: Any, allowed: set) -> Mapping:
     if not isinstance(spec, Mapping):
-        raise ScenarioError(f"{where} must be a table, got {spec!r}")
+        raise ScenarioError(_rules.MESSAGES["not_table"].format(where=where, got=repr(spec)))
     for key in spec:
         if key not in allowed:
-            raise ScenarioError(f"{where}.{key}: unknown key; allowed: "
-                                f"{', '.join(sorted(allowed))}")
+            raise ScenarioError(_rules.MESSAGES["unknown"].format(
+                where=f"{where}.", key=key, hint="", allowed=", ".join(sorted(allowed))))
     return spec
 
 
@@ -248,15 +243,13 @@ def limits_from_spec(spec: Any, where: str = "limits", base: Limits | None = Non
     base : Limits, optional
         The limits a follower's table refines (the scenario's top-level ones).
     """
-    keys = {"v_max", "omega_max", "wheel_radius", "track", "wheel_speed_max"}
-    spec = _table(where, spec, keys)
+    rules = _rules.REALISM["limits"]
+    spec = _table(where, spec, set(rules["keys"]))
     data = dict((base or Limits()).__dict__)
-    for key, value in spec.items():
-        data[key] = _num(f"{where}.{key}", value, positive=True)
-    wheel = [k for k in ("wheel_radius", "track", "wheel_speed_max") if k in spec]
+    data.update(_fields("limits", where, spec))
+    wheel = [k for k in rules["wheel"] if k in spec]
     if wheel and len(wheel) != 3 and not (base and base.wheel_radius > 0):
-        raise ScenarioError(f"{where}: wheel limits need wheel_radius, track and "
-                            f"wheel_speed_max together, got only {', '.join(wheel)}")
+        raise ScenarioError(_rules.MESSAGES["wheel"].format(where=where, given=", ".join(wheel)))
     return Limits(**data)
 
 
@@ -270,12 +263,8 @@ def disturbance_from_spec(spec: Any, where: str = "disturbance") -> Disturbance:
     where : str
         Where the table sits in the scenario, for error messages (a label, not a path).
     """
-    keys = {"v_bias", "v_amplitude", "omega_bias", "omega_amplitude", "frequency"}
-    spec = _table(where, spec, keys)
-    data = {}
-    for key, value in spec.items():
-        data[key] = _num(f"{where}.{key}", value, nonneg=(key == "frequency"))
-    return Disturbance(**data)
+    spec = _table(where, spec, set(_rules.REALISM["disturbance"]["keys"]))
+    return Disturbance(**_fields("disturbance", where, spec))
 
 
 def safety_from_spec(spec: Any, where: str = "safety") -> Safety:
@@ -288,9 +277,8 @@ def safety_from_spec(spec: Any, where: str = "safety") -> Safety:
     where : str
         Where the table sits in the scenario, for error messages (a label, not a path).
     """
-    spec = _table(where, spec, {"d_safe", "alpha"})
-    data = {k: _num(f"{where}.{k}", v, positive=True) for k, v in spec.items()}
-    return Safety(**data)
+    spec = _table(where, spec, set(_rules.REALISM["safety"]["keys"]))
+    return Safety(**_fields("safety", where, spec))
 
 
 def noise_from_spec(spec: Any, where: str = "noise") -> Noise:
@@ -303,16 +291,8 @@ def noise_from_spec(spec: Any, where: str = "noise") -> Noise:
     where : str
         Where the table sits in the scenario, for error messages (a label, not a path).
     """
-    spec = _table(where, spec, {"position_std", "heading_std", "seed"})
-    data: dict[str, Any] = {}
-    for key, value in spec.items():
-        if key == "seed":
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ScenarioError(f"{where}.seed must be an integer >= 0, got {value!r}")
-            data[key] = value
-        else:
-            data[key] = _num(f"{where}.{key}", value, nonneg=True)
-    return Noise(**data)
+    spec = _table(where, spec, set(_rules.REALISM["noise"]["keys"]))
+    return Noise(**_fields("noise", where, spec))
 
 
 def obstacle_from_spec(spec: Any, where: str = "obstacles[0]") -> Obstacle:
@@ -325,12 +305,14 @@ def obstacle_from_spec(spec: Any, where: str = "obstacles[0]") -> Obstacle:
     where : str
         Where the table sits in the scenario, for error messages (a label, not a path).
     """
-    spec = _table(where, spec, {"center", "radius"})
-    for key in ("center", "radius"):
+    rules = _rules.REALISM["obstacle"]
+    spec = _table(where, spec, set(rules["keys"]))
+    for key in rules["required"]:
         if key not in spec:
-            raise ScenarioError(f"{where}.{key} is missing")
+            raise ScenarioError(_rules.MESSAGES["missing"].format(where=f"{where}.", key=key))
     center = spec["center"]
     if not isinstance(center, (list, tuple)) or len(center) != 2:
-        raise ScenarioError(f"{where}.center must be [x, y], got {center!r}")
-    return Obstacle((_num(f"{where}.center[0]", center[0]), _num(f"{where}.center[1]", center[1])),
-                    _num(f"{where}.radius", spec["radius"], positive=True))
+        raise ScenarioError(_rules.MESSAGES["center"].format(where=where, got=repr(center)))
+    point = tuple(_rules.check(f"{where}.center[{n}]", x, ("finite", ""), ScenarioError)
+                  for n, x in enumerate(center))
+    return Obstacle(point, _fields("obstacle", where, spec)["radius"])

@@ -59,6 +59,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from . import _rules
 from .controllers import Controller, controller_from_spec
 from .errors import ParameterError, ScenarioError
 from .motions import Motion, motion_from_spec
@@ -88,15 +89,12 @@ MAX_STEPS = 50_000_000
 #: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
 MAX_NESTING = 32
 
-_TOP_KEYS = {"name", "description", "duration", "dt", "c", "leader", "followers",
-             "sigma_min", "record_every", "sampling", "notes", "thesis", "noise", "obstacles",
-             "limits", "disturbance", "safety"}
-_REQUIRED_TOP = ("name", "duration", "dt", "c", "leader", "followers")
-_LEADER_KEYS = {"pose", "motion"}
-_FOLLOWER_KEYS = {"name", "leader", "pose", "sigma_d", "phi_d", "controller", "c", "c_model",
-                  "limits", "disturbance", "safety"}
-_REQUIRED_FOLLOWER = ("name", "leader", "pose", "sigma_d", "phi_d", "controller")
-_SAMPLING_KEYS = {"rate", "delay"}
+_TOP_KEYS = set(_rules.TOP["keys"])
+_REQUIRED_TOP = tuple(_rules.TOP["required"])
+_LEADER_KEYS = set(_rules.LEADER["keys"])
+_FOLLOWER_KEYS = set(_rules.FOLLOWER["keys"])
+_REQUIRED_FOLLOWER = tuple(_rules.FOLLOWER["required"])
+_SAMPLING_KEYS = set(_rules.SAMPLING["keys"])
 
 
 @dataclass(frozen=True)
@@ -304,23 +302,28 @@ def _huge_integers(data: Mapping) -> None:
             stack.extend(reversed([(f"{where}[{n}]", v) for n, v in enumerate(value)]))
 
 
-def _number(where: str, value: Any, low: float | None = None, low_open: bool = True,
-            unit: str = "") -> float:
+def _number(where: str, value: Any, rule: tuple = ("finite", "")) -> float:
+    """A number checked against its rule (:mod:`._rules`): ``("positive", "m")``, ..."""
+    got = repr(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where} must be a number, got {value!r}")
+        raise ScenarioError(_rules.MESSAGES["number"].format(where=where, got=got))
     try:
         x = float(value)
     except OverflowError:
         raise ScenarioError(f"{where} must be finite, got a whole number of "
                             f"{_digits(value)} digits") from None
     if not math.isfinite(x):
-        raise ScenarioError(f"{where} must be finite, got {value!r}")
-    if low is not None:
-        if (low_open and x <= low) or (not low_open and x < low):
-            op = ">" if low_open else ">="
-            u = f" {unit}" if unit else ""
-            raise ScenarioError(f"{where} must be {op} {low:g}{u}, got {value!r}")
+        raise ScenarioError(_rules.MESSAGES["finite"].format(where=where, got=got))
+    message = _rules.number_message(where, value, rule[0], rule[1])
+    if message:
+        raise ScenarioError(message)
     return x
+
+
+def _field(table: dict, where: str, data: Mapping, key: str) -> float:
+    """Field ``key`` of ``data`` (or its default) checked against ``table``'s rule for it."""
+    value = data[key] if key in data else table["defaults"][key]
+    return _number(f"{where}{key}", value, table["fields"][key])
 
 
 def _pose(where: str, value: Any) -> tuple[float, float, float]:
@@ -383,13 +386,13 @@ def _check_leaders(followers: list, names: set) -> None:
 def _check_keys(where: str, data: Mapping, allowed: set, required: tuple) -> None:
     for key in required:
         if key not in data:
-            raise ScenarioError(f"{where}{key} is missing")
+            raise ScenarioError(_rules.MESSAGES["missing"].format(where=where, key=key))
     for key in data:
         if key not in allowed:
             hint = _closest(key, allowed)
-            extra = f" (did you mean {hint!r}?)" if hint else ""
-            raise ScenarioError(f"{where}{key}: unknown key{extra}; allowed: "
-                                f"{', '.join(sorted(allowed))}")
+            raise ScenarioError(_rules.MESSAGES["unknown"].format(
+                where=where, key=key, hint=f" (did you mean {hint!r}?)" if hint else "",
+                allowed=", ".join(sorted(allowed))))
 
 
 def _closest(key: str, allowed: set) -> str | None:
@@ -422,8 +425,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         raise ScenarioError(f"name must be a non-empty string, got {name!r}")
     if any(unicodedata.category(ch) == "Cc" for ch in name):
         raise ScenarioError(f"name must not contain control characters, got {name!r}")
-    duration = _number("duration", data["duration"], 0.0, unit="s")
-    dt = _number("dt", data["dt"], 0.0, unit="s")
+    duration = _field(_rules.TOP, "", data, "duration")
+    dt = _field(_rules.TOP, "", data, "dt")
     if dt > duration:
         raise ScenarioError(f"dt must be <= duration ({duration:g} s), got {dt!r}")
     steps = duration / dt
@@ -436,9 +439,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                             f"would end at {math.ceil(steps) * dt:g} s or "
                             f"{math.floor(steps) * dt:g} s)")
     n_steps = int(round(steps))
-    c = _number("c", data["c"], 0.0, unit="m")
-    sigma_min = _number("sigma_min", data.get("sigma_min", 1.0e-3), 0.0, unit="m")
-    record_every = data.get("record_every", 1)
+    c = _field(_rules.TOP, "", data, "c")
+    sigma_min = _field(_rules.TOP, "", data, "sigma_min")
+    record_every = data.get("record_every", _rules.TOP["defaults"]["record_every"])
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ScenarioError(f"record_every must be an integer >= 1, got {record_every!r}")
     if record_every > n_steps:
@@ -455,7 +458,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         if not isinstance(samp, Mapping):
             raise ScenarioError(f"sampling must be a table like {{ rate = 50.0 }}, got {samp!r}")
         _check_keys("sampling.", samp, _SAMPLING_KEYS, ("rate",))
-        sampling_rate = _number("sampling.rate", samp["rate"], 0.0, unit="Hz")
+        sampling_rate = _field(_rules.SAMPLING, "sampling.", samp, "rate")
         if sampling_rate * duration < 1.0:
             raise ScenarioError(f"sampling.rate must be >= 1/duration = {1 / duration:g} Hz "
                                 f"(at least one control period per run), got {sampling_rate!r}")
@@ -466,8 +469,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         if abs(per_step - round(per_step)) > 1e-6:
             raise ScenarioError(f"sampling.rate must make 1/(rate dt) a whole number of steps "
                                 f"(dt = {dt:g} s), got {sampling_rate!r} ({per_step:.4g} steps)")
-        sampling_delay = _number("sampling.delay", samp.get("delay", 0.0), 0.0, low_open=False,
-                                 unit="s")
+        sampling_delay = _field(_rules.SAMPLING, "sampling.", samp, "delay")
         period = 1.0 / sampling_rate
         n_delay = sampling_delay / period
         if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
@@ -531,14 +533,10 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
             raise ScenarioError(f"{where}leader must be a robot name, got {fleader!r}")
         fleader = unicodedata.normalize("NFC", fleader)
         pose = _pose(f"{where}pose", f["pose"])
-        sigma_d = _number(f"{where}sigma_d", f["sigma_d"], 0.0, unit="m")
-        phi_d = _number(f"{where}phi_d", f["phi_d"])
-        fc = None
-        if "c" in f:
-            fc = _number(f"{where}c", f["c"], 0.0, unit="m")
-        c_model = None
-        if "c_model" in f:
-            c_model = _number(f"{where}c_model", f["c_model"], 0.0, unit="m")
+        sigma_d = _field(_rules.FOLLOWER, where, f, "sigma_d")
+        phi_d = _field(_rules.FOLLOWER, where, f, "phi_d")
+        fc = _field(_rules.FOLLOWER, where, f, "c") if "c" in f else None
+        c_model = _field(_rules.FOLLOWER, where, f, "c_model") if "c_model" in f else None
         try:
             ctrl = controller_from_spec(f["controller"], f"{where}controller")
         except ParameterError as exc:
