@@ -451,23 +451,23 @@ def controller_from_spec(spec: Mapping[str, Any], where: str = "controller") -> 
                              f"got {spec!r}")
     kind = spec.get("kind")
     if kind is None:
-        raise ParameterError(f"{where}.kind is missing; allowed: "
-                             f"{', '.join(CONTROLLER_KINDS)}")
+        raise ParameterError(_rules.MESSAGES["kind_missing"].format(
+            where=where, allowed=", ".join(CONTROLLER_KINDS)))
     if not isinstance(kind, str):
-        raise ParameterError(f"{where}.kind must be one of {', '.join(CONTROLLER_KINDS)}, "
-                             f"got {kind!r}")
+        raise ParameterError(_rules.MESSAGES["kind"].format(
+            where=where, allowed=", ".join(CONTROLLER_KINDS), got=repr(kind)))
     kind = _ALIASES.get(kind.lower(), kind.lower())
     if kind not in CONTROLLER_KINDS:
-        raise ParameterError(f"{where}.kind must be one of {', '.join(CONTROLLER_KINDS)}, "
-                             f"got {spec.get('kind')!r}")
+        raise ParameterError(_rules.MESSAGES["kind"].format(
+            where=where, allowed=", ".join(CONTROLLER_KINDS), got=repr(spec.get("kind"))))
     keys = _SPEC_KEYS[kind]
     kwargs = {}
     for key, value in spec.items():
         if key == "kind":
             continue
         if key not in keys:
-            raise ParameterError(f"{where}: unknown key {key!r} for kind {kind!r}; "
-                                 f"allowed: {', '.join(keys)}")
+            raise ParameterError(_rules.MESSAGES["unknown_for_kind"].format(
+                where=where, key=repr(key), kind=repr(kind), allowed=", ".join(keys)))
         kwargs[keys[key]] = value
     try:
         return CONTROLLER_KINDS[kind](**kwargs)

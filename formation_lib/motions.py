@@ -262,16 +262,17 @@ def motion_from_spec(spec: Mapping[str, Any], where: str = "leader.motion") -> M
                              f"omega = 0.0 }}, got {spec!r}")
     kind = spec.get("kind")
     if not isinstance(kind, str) or kind not in _MOTION_KEYS:
-        raise ParameterError(f"{where}.kind must be one of {', '.join(_MOTION_KEYS)}, "
-                             f"got {kind!r}")
+        raise ParameterError(_rules.MESSAGES["kind"].format(
+            where=where, allowed=", ".join(_MOTION_KEYS), got=repr(kind)))
     extra = set(spec) - _MOTION_KEYS[kind] - {"kind"}
     if extra:
-        raise ParameterError(f"{where}: unknown key {sorted(extra)[0]!r} for kind {kind!r}; "
-                             f"allowed: {', '.join(sorted(_MOTION_KEYS[kind]))}")
+        raise ParameterError(_rules.MESSAGES["unknown_for_kind"].format(
+            where=where, key=repr(sorted(extra)[0]), kind=repr(kind),
+            allowed=", ".join(sorted(_MOTION_KEYS[kind]))))
     kwargs = {k: v for k, v in spec.items() if k != "kind"}
     try:
         if kind == "constant":
-            for key in ("v", "omega"):
+            for key in _rules.MOTIONS["constant"]["required"]:
                 if key not in kwargs:
                     raise ParameterError(f"motion.{key} is missing (a number)")
             return ConstantMotion(**kwargs)

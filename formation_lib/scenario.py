@@ -47,6 +47,7 @@ float (a 401-digit integer) is refused with its field named, as non-finite.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -88,6 +89,8 @@ MAX_SCENARIO_BYTES = 4 * 1024 * 1024
 MAX_STEPS = 50_000_000
 #: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
 MAX_NESTING = 32
+#: Most ``[[obstacles]]`` in one scenario (the kernel's safety filter checks each).
+MAX_OBSTACLES = 32
 
 _TOP_KEYS = set(_rules.TOP["keys"])
 _REQUIRED_TOP = tuple(_rules.TOP["required"])
@@ -490,8 +493,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                                 f"{data['obstacles']!r}")
         for n, o in enumerate(data["obstacles"]):
             obstacles.append(obstacle_from_spec(o, f"obstacles[{n}]"))
-        if len(obstacles) > 32:
-            raise ScenarioError(f"obstacles: at most 32 allowed, got {len(obstacles)}")
+        if len(obstacles) > MAX_OBSTACLES:
+            raise ScenarioError(f"obstacles: at most {MAX_OBSTACLES} allowed, got "
+                                f"{len(obstacles)}")
     default_limits = limits_from_spec(data["limits"], "limits") if "limits" in data else None
     default_dist = (disturbance_from_spec(data["disturbance"], "disturbance")
                     if "disturbance" in data else None)
@@ -557,6 +561,56 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                     sampling_rate=sampling_rate, sampling_delay=sampling_delay, noise=noise,
                     obstacles=tuple(obstacles), notes=dict(data.get("notes", {})),
                     thesis=dict(data.get("thesis", {})), source=source)
+
+
+def _defaults(cls, attrs: Mapping[str, str] | None = None) -> dict:
+    """Scenario key -> default of a dataclass's fields (``lambda`` for the field ``lam``)."""
+    keys = {attr: key for key, attr in (attrs or {}).items()}
+    return {keys.get(f.name, f.name): f.default for f in dataclasses.fields(cls)
+            if f.default is not dataclasses.MISSING}
+
+
+def engine_schema() -> dict:
+    """The scenario rules as data, for the book's in-browser engine.
+
+    The tables of ``formation_lib._rules`` (keys, required keys, field rules, message
+    templates), each with the defaults of the dataclass it builds, and this module's
+    limits. ``make js`` writes them to ``book/_static/live/engine/scenario.gen.mjs``,
+    which the engine validates with; ``make js-check`` fails when that file is stale.
+
+    Returns
+    -------
+    dict
+        JSON-ready, except that a default of no limit is ``inf`` (JavaScript ``Infinity``).
+    """
+    from .controllers import CONTROLLER_KINDS
+    from .motions import ConstantMotion, SPathMotion, TrackedPath
+    from .realism import Disturbance, Limits, Noise, Safety
+
+    def with_defaults(table: dict, defaults: dict) -> dict:
+        return {**table, "defaults": {k: v for k, v in defaults.items() if k in table["keys"]}}
+
+    motions = {"constant": ConstantMotion, "s_path": SPathMotion, "track": TrackedPath}
+    realism = {"limits": Limits, "disturbance": Disturbance, "safety": Safety, "noise": Noise}
+    return {
+        "messages": _rules.MESSAGES, "bounds": _rules.BOUNDS,
+        "limits": {"LEADER_NAME": LEADER_NAME, "MAX_STEPS": MAX_STEPS,
+                   "MAX_NESTING": MAX_NESTING, "MAX_OBSTACLES": MAX_OBSTACLES,
+                   "MAX_EXACT_INTEGER": _rules.MAX_EXACT_INTEGER},
+        "top": _rules.TOP, "sampling": _rules.SAMPLING, "leader": _rules.LEADER,
+        "follower": _rules.FOLLOWER, "controller_aliases": _rules.CONTROLLER_ALIASES,
+        "controllers": {kind: {**with_defaults(table, _defaults(CONTROLLER_KINDS[kind],
+                                                                table.get("attrs"))),
+                               "internal_names": list(CONTROLLER_KINDS[kind].internal_names),
+                               "state_names": list(CONTROLLER_KINDS[kind].state_names)}
+                        for kind, table in _rules.CONTROLLERS.items()},
+        "motions": {kind: with_defaults(table, _defaults(motions[kind]) if kind in motions
+                                        else {})
+                    for kind, table in _rules.MOTIONS.items()},
+        "realism": {kind: with_defaults(table, _defaults(realism[kind]) if kind in realism
+                                        else {})
+                    for kind, table in _rules.REALISM.items()},
+    }
 
 
 def _reject_constant(name: str):

@@ -1,18 +1,16 @@
-// Scenario JSON -> validated scenario -> kernel arrays. Hand-written port of
-// formation_lib.scenario.scenario_from_dict, controllers/motions/realism *_from_spec and
-// simulator.Formation.from_scenario: same keys, same defaults, same range rules, and
-// messages worded as the Python ones. The cross-check (tests/test_js_engine.py) runs the
-// same JSON through both.
+// Scenario JSON -> validated scenario -> kernel arrays: formation_lib.scenario_from_dict,
+// the controllers', motions' and realism *_from_spec and simulator.Formation.from_scenario.
+// The rules themselves (keys, required keys, defaults, ranges, units, message templates) are
+// data generated from Python (scenario.gen.mjs, from formation_lib/_rules.py); this file
+// holds only the walk over the tables and the cross-field rules. The cross-checks
+// (tests/test_js_engine.py, tests/test_invalid_corpus.py) run the same JSON through both.
 
 import * as K from "./kernel.gen.mjs";
 import { zeros, pyround, row } from "./runtime.mjs";
 import { isFloatLiteral } from "./json.mjs";
+import { SCHEMA as S } from "./scenario.gen.mjs";
 
-export const LEADER_NAME = "leader";
-/** Most integration steps duration / dt in one run (scenario.MAX_STEPS). */
-export const MAX_STEPS = 50000000;
-/** Deepest nesting of the free-form tables notes and thesis (scenario.MAX_NESTING). */
-export const MAX_NESTING = 32;
+export const { LEADER_NAME, MAX_STEPS, MAX_NESTING } = S.limits;
 
 /** A scenario that breaks the schema or a range rule (kind "invalid"). */
 export class ScenarioInvalid extends Error {
@@ -24,6 +22,9 @@ export class ScenarioInvalid extends Error {
 }
 
 function bad(message, robot = null) { throw new ScenarioInvalid(message, robot); }
+
+/** A message from its template in the rules, as Python's str.format fills it. */
+const msg = (name, args) => S.messages[name].replace(/\{(\w+)\}/g, (_, k) => String(args[k]));
 
 /** Python repr of a string: the same quotes and escapes, so a message never holds a raw
  * control character (a newline in a name stays "\\n", as Python prints it). */
@@ -79,35 +80,56 @@ const isTable = (v) => v !== null && typeof v === "object" && !Array.isArray(v);
 const has = (obj, key) => Object.hasOwn(obj, key);
 /** Python's ``int`` test of a JSON value: integral, and not written as "1.0" or "1e2". */
 const isInt = (holder, key) => Number.isInteger(holder[key]) && !isFloatLiteral(holder, key);
-/** 2^53: the largest integer float64 holds exactly (controllers._MAX_EXACT_INTEGER). */
-const MAX_EXACT_INTEGER = 2 ** 53;
-const isNumber = (v) => typeof v === "number";
 
-function number(where, value, low = null, lowOpen = true, unit = "") {
-  if (!isNumber(value)) bad(`${where} must be a number, got ${pyRepr(value)}`);
-  if (!Number.isFinite(value)) bad(`${where} must be finite, got ${pyRepr(value)}`);
-  if (low !== null && ((lowOpen && value <= low) || (!lowOpen && value < low))) {
-    const op = lowOpen ? ">" : ">=";
-    bad(`${where} must be ${op} ${fmtG(low)}${unit ? " " + unit : ""}, got ${pyRepr(value)}`);
+/** _rules.check: one field against its rule [check, unit, allowed]. */
+function check(where, value, [name, unit, allowed], holder, key) {
+  const got = pyRepr(value);
+  if (has(S.bounds, name)) {
+    if (typeof value !== "number") bad(msg("number", { where, got }));
+    if (!Number.isFinite(value)) bad(msg("finite", { where, got }));
+    const bound = S.bounds[name];
+    if (bound && (bound[1] ? value <= bound[0] : value < bound[0])) {
+      bad(msg("bound", { where, op: bound[1] ? ">" : ">=", low: fmtG(bound[0]),
+                         unit: unit ? " " + unit : "", got }));
+    }
+  } else if (name === "odd") {
+    if (!isInt(holder, key) || value <= 0 || value % 2 === 0) bad(msg("odd", { where, got }));
+    const max = S.limits.MAX_EXACT_INTEGER;
+    if (value > max) bad(msg("odd_max", { where, max, got }));
+  } else if (name === "count") {
+    if (!isInt(holder, key) || value < 0) bad(msg("count", { where, got }));
+  } else if (name === "bool") {
+    if (typeof value !== "boolean") bad(msg("bool", { where, got }));
+  } else if (typeof value !== "string" || !allowed.includes(value)) {
+    const shown = allowed.map(name === "choice" ? pyRepr : String).join(", ");
+    bad(msg("choice", { where, allowed: shown, got }));
   }
   return value;
 }
 
-// errors.check_finite / check_positive / check_nonnegative
-function finite(name, value) {
-  if (!isNumber(value)) bad(`${name} must be a number, got ${pyRepr(value)}`);
-  if (!Number.isFinite(value)) bad(`${name} must be finite, got ${pyRepr(value)}`);
-  return value;
+/** scenario._field: field ``key`` of ``holder`` (or its default) checked by its rule. */
+function field(table, prefix, holder, key) {
+  const given = has(holder, key);
+  return check(prefix + key, given ? holder[key] : table.defaults[key], table.fields[key],
+               given ? holder : table.defaults, key);
 }
-function positive(name, value, unit = "") {
-  finite(name, value);
-  if (value <= 0) bad(`${name} must be > 0${unit ? " " + unit : ""}, got ${pyRepr(value)}`);
-  return value;
+
+/** The table's defaults (or ``base``), overridden by the given fields, each checked. */
+function fields(prefix, spec, table, base = table.defaults) {
+  const out = { ...base };
+  for (const key of Object.keys(table.fields)) {
+    if (has(spec, key)) out[key] = field(table, prefix, spec, key);
+  }
+  return out;
 }
-function nonnegative(name, value, unit = "") {
-  finite(name, value);
-  if (value < 0) bad(`${name} must be >= 0${unit ? " " + unit : ""}, got ${pyRepr(value)}`);
-  return value;
+
+function checkKeys(where, data, allowed, required) {
+  for (const key of required) if (!has(data, key)) bad(msg("missing", { where, key }));
+  for (const key of Object.keys(data)) {
+    if (!allowed.includes(key)) {
+      bad(msg("unknown", { where, key, hint: "", allowed: [...allowed].sort().join(", ") }));
+    }
+  }
 }
 
 function pose(where, value) {
@@ -115,138 +137,56 @@ function pose(where, value) {
   if (value.length !== 3) {
     bad(`${where} must have 3 entries [x, y, theta], got ${value.length}`);
   }
-  return value.map((v, n) => number(`${where}[${n}]`, v));
-}
-
-function checkKeys(where, data, allowed, required) {
-  for (const key of required) if (!has(data, key)) bad(`${where}${key} is missing`);
-  for (const key of Object.keys(data)) {
-    if (!allowed.includes(key)) {
-      bad(`${where}${key}: unknown key; allowed: ${[...allowed].sort().join(", ")}`);
-    }
-  }
+  return value.map((v, n) => check(`${where}[${n}]`, v, ["finite", ""]));
 }
 
 // ------------------------------------------------------------------ controllers
 
-const CONTROLLER_DEFAULTS = {
-  ism: { lambda: 1.0, k: 7.0, epsilon: 0.01, q: 1, p: 1, gain_matrix: "diagonal",
-         start_on_surface: false },
-  pid: { kp: 2.0, ki: 4.0, kd: 0.2, tau: 0.01, variant: "corrected" },
-  backstepping: { k1: 10.0, k2: 2.0, k3: 1.0, variant: "corrected" },
-};
-const CONTROLLER_ALIASES = { bs: "backstepping", smc: "ism", itsm: "ism" };
-const PID_VARIANTS = ["corrected", "printed", "structural", "rescaled"];
 const CONTROLLER_KIND_CODE = { ism: K.KIND_ISM, pid: K.KIND_PID, backstepping: K.KIND_BS };
+const namesOf = (what) => Object.fromEntries(Object.entries(S.controllers)
+  .map(([kind, table]) => [kind, table[what]]));
 /** Names of the controller internals (AUX columns) and states, as controllers.py names them. */
-export const INTERNAL_NAMES = {
-  ism: ["S_sigma", "S_phi"], pid: ["E_tau", "E_v", "dE_tau", "dE_v"],
-  backstepping: ["x_fe", "y_fe", "theta_fe", "V"],
-};
-export const STATE_NAMES = {
-  ism: ["integral_sigma", "integral_phi"],
-  pid: ["integral_tau", "integral_v", "filter_tau", "filter_v"],
-  backstepping: ["theta_d"],
-};
-
-function choice(name, value, allowed) {
-  if (!allowed.includes(value)) {
-    bad(`${name} must be one of ${allowed.map(pyRepr).join(", ")}, got ${pyRepr(value)}`);
-  }
-  return value;
-}
-
-function oddPositive(name, holder, key) {
-  const value = holder[key];
-  if (!isInt(holder, key) || value <= 0 || value % 2 === 0) {
-    bad(`${name} must be a positive odd integer, got ${pyRepr(value)}`);
-  }
-  if (value > MAX_EXACT_INTEGER) {
-    bad(`${name} must be at most 2^53 = ${MAX_EXACT_INTEGER}, got ${pyRepr(value)}`);
-  }
-  return value;
-}
+export const INTERNAL_NAMES = namesOf("internal_names");
+export const STATE_NAMES = namesOf("state_names");
 
 /** controllers.controller_from_spec: the controller with every default filled in. */
 export function controllerFromSpec(spec, where = "controller") {
   if (!isTable(spec)) bad(`${where} must be a table like { kind = "ism", ... }, got ${pyRepr(spec)}`);
-  if (!has(spec, "kind") || spec.kind === null) {
-    bad(`${where}.kind is missing; allowed: ism, pid, backstepping`);
-  }
-  if (typeof spec.kind !== "string") {
-    bad(`${where}.kind must be one of ism, pid, backstepping, got ${pyRepr(spec.kind)}`);
-  }
-  let kind = spec.kind.toLowerCase();
-  if (has(CONTROLLER_ALIASES, kind)) kind = CONTROLLER_ALIASES[kind];
-  if (!has(CONTROLLER_DEFAULTS, kind)) {
-    bad(`${where}.kind must be one of ism, pid, backstepping, got ${pyRepr(spec.kind)}`);
-  }
-  const out = { kind, ...CONTROLLER_DEFAULTS[kind] };
-  const keys = Object.keys(CONTROLLER_DEFAULTS[kind]);
-  for (const [key, value] of Object.entries(spec)) {
-    if (key === "kind") continue;
-    if (!keys.includes(key)) {
-      bad(`${where}: unknown key '${key}' for kind '${kind}'; allowed: ${keys.join(", ")}`);
+  const allowed = Object.keys(S.controllers).join(", ");
+  if (!has(spec, "kind") || spec.kind === null) bad(msg("kind_missing", { where, allowed }));
+  let kind = typeof spec.kind === "string" ? spec.kind.toLowerCase() : null;
+  if (has(S.controller_aliases, kind)) kind = S.controller_aliases[kind];
+  if (!has(S.controllers, kind)) bad(msg("kind", { where, allowed, got: pyRepr(spec.kind) }));
+  const table = S.controllers[kind];
+  for (const key of Object.keys(spec)) {
+    if (key !== "kind" && !table.keys.includes(key)) {
+      bad(msg("unknown_for_kind", { where, key: pyRepr(key), kind: pyRepr(kind),
+                                    allowed: table.keys.join(", ") }));
     }
-    out[key] = value;
   }
-  const w = (name) => `${where}.${name}`;
-  if (kind === "ism") {
-    positive(w("lambda"), out.lambda, "1/s");
-    positive(w("k"), out.k);
-    nonnegative(w("epsilon"), out.epsilon);
-    oddPositive(w("q"), has(spec, "q") ? spec : out, "q");
-    oddPositive(w("p"), has(spec, "p") ? spec : out, "p");
-    if (out.q > out.p) bad(`${where}.q/p must be <= 1 (q <= p), got q=${out.q}, p=${out.p}`);
-    choice(w("gain_matrix"), out.gain_matrix, ["diagonal", "printed"]);
-    if (typeof out.start_on_surface !== "boolean") {
-      bad(`${where}.start_on_surface must be true or false, got ${pyRepr(out.start_on_surface)}`);
-    }
-  } else if (kind === "pid") {
-    nonnegative(w("kp"), out.kp, "1/s");
-    nonnegative(w("ki"), out.ki, "1/s^2");
-    nonnegative(w("kd"), out.kd);
-    positive(w("tau"), out.tau, "s");
-    choice(w("variant"), out.variant, PID_VARIANTS);
-  } else {
-    positive(w("k1"), out.k1, "1/s");
-    positive(w("k2"), out.k2, "1/s");
-    positive(w("k3"), out.k3, "m/(s rad)");
-    choice(w("variant"), out.variant, ["corrected", "printed"]);
-  }
+  const out = { kind, ...fields(`${where}.`, spec, table) };
+  if (kind === "ism" && out.q > out.p) bad(msg("ratio", { where: `${where}.`, q: out.q, p: out.p }));
   return out;
 }
 
 /** Controller.params(): the kernel's parameter row. */
 export function controllerParams(ctrl) {
   const out = new Float64Array(K.N_PARAMS);
+  const variants = S.controllers[ctrl.kind].fields.variant;
   if (ctrl.kind === "ism") {
     out.set([ctrl.lambda, ctrl.k, ctrl.epsilon, ctrl.q / ctrl.p,
              ctrl.gain_matrix === "printed" ? 1.0 : 0.0, ctrl.start_on_surface ? 1.0 : 0.0]);
-  } else if (ctrl.kind === "pid") {
-    out.set([ctrl.kp, ctrl.ki, ctrl.kd, ctrl.tau, PID_VARIANTS.indexOf(ctrl.variant)]);
   } else {
-    out.set([ctrl.k1, ctrl.k2, ctrl.k3, ctrl.variant === "printed" ? 1.0 : 0.0]);
+    const gains = ctrl.kind === "pid" ? [ctrl.kp, ctrl.ki, ctrl.kd, ctrl.tau]
+      : [ctrl.k1, ctrl.k2, ctrl.k3];
+    out.set([...gains, variants[2].indexOf(ctrl.variant)]);
   }
   return out;
 }
 
 // ------------------------------------------------------------------ motions
 
-const MOTION_KEYS = {
-  constant: ["v", "omega"],
-  piecewise: ["segments"],
-  s_path: ["v", "omega_amplitude", "period"],
-  track: ["path", "size", "period", "speed", "radius", "kx", "ky", "ktheta"],
-};
-const MOTION_DEFAULTS = {
-  constant: { v: 1.0, omega: 0.0 },
-  piecewise: {},
-  s_path: { v: 1.0, omega_amplitude: 1.0, period: 10.0 },
-  track: { path: "figure_eight", size: 4.0, period: 20.0, speed: 1.0, radius: 2.0, kx: 3.0,
-           ky: 10.0, ktheta: 4.0 },
-};
-const PATHS = { line: 0, circle: 1, figure_eight: 2 };
+const PATHS = S.motions.track.fields.path[2];
 
 /** motions.motion_from_spec, with defaults filled in. */
 export function motionFromSpec(spec, where = "leader.motion") {
@@ -254,61 +194,46 @@ export function motionFromSpec(spec, where = "leader.motion") {
     bad(`${where} must be a table like { kind = "constant", v = 1.0, omega = 0.0 }, got ${pyRepr(spec)}`);
   }
   const kind = spec.kind;
-  if (typeof kind !== "string" || !has(MOTION_KEYS, kind)) {
-    bad(`${where}.kind must be one of constant, piecewise, s_path, track, got ${pyRepr(kind)}`);
+  if (typeof kind !== "string" || !has(S.motions, kind)) {
+    bad(msg("kind", { where, allowed: Object.keys(S.motions).join(", "), got: pyRepr(kind) }));
   }
-  const extra = Object.keys(spec).filter((k) => k !== "kind" && !MOTION_KEYS[kind].includes(k));
+  const table = S.motions[kind];
+  const extra = Object.keys(spec).filter((k) => k !== "kind" && !table.keys.includes(k));
   if (extra.length) {
-    bad(`${where}: unknown key '${extra.sort()[0]}' for kind '${kind}'; allowed: ` +
-        `${[...MOTION_KEYS[kind]].sort().join(", ")}`);
+    bad(msg("unknown_for_kind", { where, key: pyRepr(extra.sort()[0]), kind: pyRepr(kind),
+                                  allowed: [...table.keys].sort().join(", ") }));
   }
-  const out = { kind, ...MOTION_DEFAULTS[kind] };
-  for (const [k, v] of Object.entries(spec)) if (k !== "kind") out[k] = v;
-  const w = (name) => `${where}.${name}`;
   if (kind === "constant") {
-    for (const key of ["v", "omega"]) if (!has(spec, key)) bad(`${where}.${key} is missing (a number)`);
-    finite(w("v"), out.v);
-    finite(w("omega"), out.omega);
-  } else if (kind === "piecewise") {
-    if (!has(spec, "segments")) bad(`${where}.segments is missing ([[t_start, v, omega], ...])`);
-    const segs = spec.segments;
-    if (!Array.isArray(segs)) {
-      bad(`${where}.segments must be a list of [t_start, v, omega], got ${pyRepr(segs)}`);
-    }
-    if (segs.length === 0) bad(`${where}.segments must have at least one [t_start, v, omega]`);
-    let last = -Infinity;
-    segs.forEach((row, n) => {
-      if (!Array.isArray(row) || row.length !== 3) {
-        bad(`${where}.segments[${n}] must be [t_start, v, omega], got ${pyRepr(row)}`);
-      }
-      const t0 = finite(`${where}.segments[${n}].t_start`, row[0]);
-      finite(`${where}.segments[${n}].v`, row[1]);
-      finite(`${where}.segments[${n}].omega`, row[2]);
-      if (n === 0 && t0 !== 0) bad(`${where}.segments[0].t_start must be 0, got ${pyRepr(t0)}`);
-      if (t0 <= last) {
-        bad(`${where}.segments[${n}].t_start must be > ${pyRepr(last)} (strictly increasing), ` +
-            `got ${pyRepr(t0)}`);
-      }
-      last = t0;
-    });
-    out.segments = segs.map((r) => r.slice());
-  } else if (kind === "s_path") {
-    finite(w("v"), out.v);
-    finite(w("omega_amplitude"), out.omega_amplitude);
-    positive(w("period"), out.period, "s");
-  } else {
-    if (typeof out.path !== "string" || !has(PATHS, out.path)) {
-      bad(`${where}.path must be one of line, circle, figure_eight, got ${pyRepr(out.path)}`);
-    }
-    positive(w("size"), out.size, "m");
-    positive(w("period"), out.period, "s");
-    positive(w("speed"), out.speed, "m/s");
-    positive(w("radius"), out.radius, "m");
-    positive(w("kx"), out.kx, "1/s");
-    positive(w("ky"), out.ky, "1/m^2");
-    positive(w("ktheta"), out.ktheta, "1/m");
+    for (const key of table.required) if (!has(spec, key)) bad(`${where}.${key} is missing (a number)`);
   }
+  const out = { kind, ...fields(`${where}.`, spec, table) };
+  if (kind === "piecewise") out.segments = segments(where, spec);
   return out;
+}
+
+/** PiecewiseMotion: rows [t_start, v, omega], starting at 0, strictly increasing. */
+function segments(where, spec) {
+  if (!has(spec, "segments")) bad(`${where}.segments is missing ([[t_start, v, omega], ...])`);
+  const segs = spec.segments;
+  if (!Array.isArray(segs)) {
+    bad(`${where}.segments must be a list of [t_start, v, omega], got ${pyRepr(segs)}`);
+  }
+  if (segs.length === 0) bad(`${where}.segments must have at least one [t_start, v, omega]`);
+  let last = -Infinity;
+  segs.forEach((r, n) => {
+    if (!Array.isArray(r) || r.length !== 3) {
+      bad(`${where}.segments[${n}] must be [t_start, v, omega], got ${pyRepr(r)}`);
+    }
+    const [t0] = ["t_start", "v", "omega"].map((k, i) => check(`${where}.segments[${n}].${k}`,
+                                                               r[i], ["finite", ""]));
+    if (n === 0 && t0 !== 0) bad(`${where}.segments[0].t_start must be 0, got ${pyRepr(t0)}`);
+    if (t0 <= last) {
+      bad(`${where}.segments[${n}].t_start must be > ${pyRepr(last)} (strictly increasing), ` +
+          `got ${pyRepr(t0)}`);
+    }
+    last = t0;
+  });
+  return segs.map((r) => r.slice());
 }
 
 /** Motion.params(segment_offset): the kernel's parameter row of the leader. */
@@ -318,7 +243,7 @@ export function motionParams(m, offset = 0) {
   else if (m.kind === "piecewise") out.set([K.MOTION_PIECEWISE, offset, m.segments.length]);
   else if (m.kind === "s_path") out.set([K.MOTION_S_PATH, m.v, m.omega_amplitude, m.period]);
   else {
-    const code = PATHS[m.path];
+    const code = PATHS.indexOf(m.path);
     const [p0, p1] = code === 0 ? [m.speed, 0.0] : code === 1 ? [m.radius, m.speed]
       : [m.size, m.period];
     out.set([K.MOTION_TRACK, code, p0, p1, m.kx, m.ky, m.ktheta]);
@@ -328,89 +253,27 @@ export function motionParams(m, offset = 0) {
 
 // ------------------------------------------------------------------ realism
 
-function num(where, value, { positive: pos = false, nonneg = false } = {}) {
-  if (!isNumber(value)) bad(`${where} must be a number, got ${pyRepr(value)}`);
-  if (!Number.isFinite(value)) bad(`${where} must be finite, got ${pyRepr(value)}`);
-  if (pos && value <= 0) bad(`${where} must be > 0, got ${pyRepr(value)}`);
-  if (nonneg && value < 0) bad(`${where} must be >= 0, got ${pyRepr(value)}`);
-  return value;
-}
-
-function table(where, spec, allowed) {
-  if (!isTable(spec)) bad(`${where} must be a table, got ${pyRepr(spec)}`);
-  for (const key of Object.keys(spec)) {
-    if (!allowed.includes(key)) {
-      bad(`${where}.${key}: unknown key; allowed: ${[...allowed].sort().join(", ")}`);
-    }
+/** realism.*_from_spec: limits, disturbance, safety, noise or an obstacle. */
+function realism(kind, where, spec, base = null) {
+  const table = S.realism[kind];
+  if (!isTable(spec)) bad(msg("not_table", { where, got: pyRepr(spec) }));
+  checkKeys(`${where}.`, spec, table.keys, []);
+  for (const key of table.required) if (!has(spec, key)) bad(msg("missing", { where: `${where}.`, key }));
+  if (kind === "obstacle") {
+    const c = spec.center;
+    if (!Array.isArray(c) || c.length !== 2) bad(msg("center", { where, got: pyRepr(c) }));
+    c.forEach((x, n) => check(`${where}.center[${n}]`, x, ["finite", ""]));
+    return { center: c.slice(), radius: field(table, `${where}.`, spec, "radius") };
   }
-  return spec;
-}
-
-const LIMIT_KEYS = ["v_max", "omega_max", "wheel_radius", "track", "wheel_speed_max"];
-
-function limitsFromSpec(spec, where, base = null) {
-  table(where, spec, LIMIT_KEYS);
-  const data = base ? { ...base } : { v_max: Infinity, omega_max: Infinity, wheel_radius: 0.0,
-                                      track: 0.0, wheel_speed_max: Infinity };
-  for (const [k, v] of Object.entries(spec)) data[k] = num(`${where}.${k}`, v, { positive: true });
-  const wheel = ["wheel_radius", "track", "wheel_speed_max"].filter((k) => has(spec, k));
+  const data = fields(`${where}.`, spec, table, base ?? table.defaults);
+  const wheel = (table.wheel ?? []).filter((k) => has(spec, k));
   if (wheel.length && wheel.length !== 3 && !(base && base.wheel_radius > 0)) {
-    bad(`${where}: wheel limits need wheel_radius, track and wheel_speed_max together, ` +
-        `got only ${wheel.join(", ")}`);
+    bad(msg("wheel", { where, given: wheel.join(", ") }));
   }
   return data;
-}
-
-const DIST_KEYS = ["v_bias", "v_amplitude", "omega_bias", "omega_amplitude", "frequency"];
-
-function disturbanceFromSpec(spec, where) {
-  table(where, spec, DIST_KEYS);
-  const data = Object.fromEntries(DIST_KEYS.map((k) => [k, 0.0]));
-  for (const [k, v] of Object.entries(spec)) {
-    data[k] = num(`${where}.${k}`, v, { nonneg: k === "frequency" });
-  }
-  return data;
-}
-
-function safetyFromSpec(spec, where) {
-  table(where, spec, ["d_safe", "alpha"]);
-  const data = { d_safe: 0.3, alpha: 5.0 };
-  for (const [k, v] of Object.entries(spec)) data[k] = num(`${where}.${k}`, v, { positive: true });
-  return data;
-}
-
-function noiseFromSpec(spec, where) {
-  table(where, spec, ["position_std", "heading_std", "seed"]);
-  const data = { position_std: 0.0, heading_std: 0.0, seed: 0 };
-  for (const [k, v] of Object.entries(spec)) {
-    if (k === "seed") {
-      if (!isInt(spec, k) || v < 0) bad(`${where}.seed must be an integer >= 0, got ${pyRepr(v)}`);
-      data.seed = v;
-    } else {
-      data[k] = num(`${where}.${k}`, v, { nonneg: true });
-    }
-  }
-  return data;
-}
-
-function obstacleFromSpec(spec, where) {
-  table(where, spec, ["center", "radius"]);
-  for (const key of ["center", "radius"]) if (!has(spec, key)) bad(`${where}.${key} is missing`);
-  const c = spec.center;
-  if (!Array.isArray(c) || c.length !== 2) bad(`${where}.center must be [x, y], got ${pyRepr(c)}`);
-  return { center: [num(`${where}.center[0]`, c[0]), num(`${where}.center[1]`, c[1])],
-           radius: num(`${where}.radius`, spec.radius, { positive: true }) };
 }
 
 // ------------------------------------------------------------------ scenario
-
-const TOP_KEYS = ["name", "description", "duration", "dt", "c", "leader", "followers",
-                  "sigma_min", "record_every", "sampling", "notes", "thesis", "noise",
-                  "obstacles", "limits", "disturbance", "safety"];
-const REQUIRED_TOP = ["name", "duration", "dt", "c", "leader", "followers"];
-const FOLLOWER_KEYS = ["name", "leader", "pose", "sigma_d", "phi_d", "controller", "c",
-                       "c_model", "limits", "disturbance", "safety"];
-const REQUIRED_FOLLOWER = ["name", "leader", "pose", "sigma_d", "phi_d", "controller"];
 
 /**
  * scenario.scenario_from_dict: validate a scenario (the TOML schema as JSON) and return it
@@ -418,12 +281,12 @@ const REQUIRED_FOLLOWER = ["name", "leader", "pose", "sigma_d", "phi_d", "contro
  */
 export function scenarioFromDict(data) {
   if (!isTable(data)) bad(`a scenario must be a table, got ${Array.isArray(data) ? "list" : typeof data}`);
-  checkKeys("", data, TOP_KEYS, REQUIRED_TOP);
+  checkKeys("", data, S.top.keys, S.top.required);
   const name = data.name;
   if (typeof name !== "string" || !name) bad(`name must be a non-empty string, got ${pyRepr(name)}`);
   if (/\p{Cc}/u.test(name)) bad(`name must not contain control characters, got ${pyRepr(name)}`);
-  const duration = number("duration", data.duration, 0.0, true, "s");
-  const dt = number("dt", data.dt, 0.0, true, "s");
+  const duration = field(S.top, "", data, "duration");
+  const dt = field(S.top, "", data, "dt");
   if (dt > duration) bad(`dt must be <= duration (${fmtG(duration)} s), got ${pyRepr(dt)}`);
   const steps = duration / dt;
   if (steps > MAX_STEPS) {
@@ -436,10 +299,9 @@ export function scenarioFromDict(data) {
         `${fmtG(Math.ceil(steps) * dt)} s or ${fmtG(Math.floor(steps) * dt)} s)`);
   }
   const nSteps = pyround(steps);
-  const c = number("c", data.c, 0.0, true, "m");
-  const sigma_min = number("sigma_min", has(data, "sigma_min") ? data.sigma_min : 1.0e-3, 0.0,
-                           true, "m");
-  const record_every = has(data, "record_every") ? data.record_every : 1;
+  const c = field(S.top, "", data, "c");
+  const sigma_min = field(S.top, "", data, "sigma_min");
+  const record_every = has(data, "record_every") ? data.record_every : S.top.defaults.record_every;
   if ((has(data, "record_every") && !isInt(data, "record_every")) || !(record_every >= 1)) {
     bad(`record_every must be an integer >= 1, got ${pyRepr(record_every)}`);
   }
@@ -447,7 +309,7 @@ export function scenarioFromDict(data) {
     bad(`record_every must be <= the number of steps (${nSteps} = duration / dt), got ` +
         `${pyRepr(record_every)}: a single sample would make every error index 0`);
   }
-  const description = has(data, "description") ? data.description : "";
+  const description = has(data, "description") ? data.description : S.top.defaults.description;
   if (typeof description !== "string") bad(`description must be a string, got ${pyRepr(description)}`);
 
   let sampling_rate = null;
@@ -455,8 +317,8 @@ export function scenarioFromDict(data) {
   if (has(data, "sampling")) {
     const samp = data.sampling;
     if (!isTable(samp)) bad(`sampling must be a table like {rate = 50.0}, got ${pyRepr(samp)}`);
-    checkKeys("sampling.", samp, ["rate", "delay"], ["rate"]);
-    sampling_rate = number("sampling.rate", samp.rate, 0.0, true, "Hz");
+    checkKeys("sampling.", samp, S.sampling.keys, S.sampling.required);
+    sampling_rate = field(S.sampling, "sampling.", samp, "rate");
     if (sampling_rate * duration < 1.0) {
       bad(`sampling.rate must be >= 1/duration = ${fmtG(1 / duration)} Hz (at least one ` +
           `control period per run), got ${pyRepr(sampling_rate)}`);
@@ -469,7 +331,7 @@ export function scenarioFromDict(data) {
       bad(`sampling.rate must make 1/(rate dt) a whole number of steps (dt = ${fmtG(dt)} s), ` +
           `got ${pyRepr(sampling_rate)} (${fmtG(perStep, 4)} steps)`);
     }
-    sampling_delay = number("sampling.delay", has(samp, "delay") ? samp.delay : 0.0, 0.0, false, "s");
+    sampling_delay = field(S.sampling, "sampling.", samp, "delay");
     const period = 1.0 / sampling_rate;
     const nDelay = sampling_delay / period;
     if (Math.abs(nDelay - pyround(nDelay)) > 1e-6 || nDelay > 1000) {
@@ -479,7 +341,7 @@ export function scenarioFromDict(data) {
   }
   let noise = null;
   if (has(data, "noise")) {
-    noise = noiseFromSpec(data.noise, "noise");
+    noise = realism("noise", "noise", data.noise);
     if (sampling_rate === null) {
       bad("noise needs sampled-data control: add [sampling] rate = ... (noise is drawn once " +
           "per control sample)");
@@ -490,13 +352,14 @@ export function scenarioFromDict(data) {
     if (!Array.isArray(data.obstacles)) {
       bad(`obstacles must be an array of tables ([[obstacles]]), got ${pyRepr(data.obstacles)}`);
     }
-    data.obstacles.forEach((o, n) => obstacles.push(obstacleFromSpec(o, `obstacles[${n}]`)));
-    if (obstacles.length > 32) bad(`obstacles: at most 32 allowed, got ${obstacles.length}`);
+    data.obstacles.forEach((o, n) => obstacles.push(realism("obstacle", `obstacles[${n}]`, o)));
+    const most = S.limits.MAX_OBSTACLES;
+    if (obstacles.length > most) bad(`obstacles: at most ${most} allowed, got ${obstacles.length}`);
   }
-  const defaultLimits = has(data, "limits") ? limitsFromSpec(data.limits, "limits") : null;
-  const defaultDist = has(data, "disturbance")
-    ? disturbanceFromSpec(data.disturbance, "disturbance") : null;
-  const defaultSafety = has(data, "safety") ? safetyFromSpec(data.safety, "safety") : null;
+  const defaults = {};
+  for (const kind of ["limits", "disturbance", "safety"]) {
+    defaults[kind] = has(data, kind) ? realism(kind, kind, data[kind]) : null;
+  }
   for (const free of ["notes", "thesis"]) {
     if (has(data, free) && !isTable(data[free])) bad(`${free} must be a table, got ${pyRepr(data[free])}`);
     if (has(data, free) && nesting(data[free]) > MAX_NESTING) {
@@ -506,7 +369,7 @@ export function scenarioFromDict(data) {
 
   const lead = data.leader;
   if (!isTable(lead)) bad(`leader must be a table with pose and motion, got ${pyRepr(lead)}`);
-  checkKeys("leader.", lead, ["pose", "motion"], ["pose", "motion"]);
+  checkKeys("leader.", lead, S.leader.keys, S.leader.required);
   const leaderPose = pose("leader.pose", lead.pose);
   const motion = motionFromSpec(lead.motion, "leader.motion");
 
@@ -519,7 +382,7 @@ export function scenarioFromDict(data) {
     if (!isTable(f)) bad(`followers[${n}] must be a table, got ${pyRepr(f)}`);
     const robot = typeof f.name === "string" ? f.name : null;
     try {
-      checkKeys(where, f, FOLLOWER_KEYS, REQUIRED_FOLLOWER);
+      checkKeys(where, f, S.follower.keys, S.follower.required);
       const fname = robotName(`${where}name`, f.name);
       if (names.has(fname)) {
         bad(`${where}name '${fname}' is used twice (or is the reserved name '${LEADER_NAME}')`);
@@ -528,17 +391,14 @@ export function scenarioFromDict(data) {
       if (typeof f.leader !== "string") bad(`${where}leader must be a robot name, got ${pyRepr(f.leader)}`);
       const fleader = f.leader.normalize("NFC");
       const fpose = pose(`${where}pose`, f.pose);
-      const sigma_d = number(`${where}sigma_d`, f.sigma_d, 0.0, true, "m");
-      const phi_d = number(`${where}phi_d`, f.phi_d);
-      const fc = has(f, "c") ? number(`${where}c`, f.c, 0.0, true, "m") : null;
-      const c_model = has(f, "c_model") ? number(`${where}c_model`, f.c_model, 0.0, true, "m")
-        : null;
+      const [sigma_d, phi_d] = ["sigma_d", "phi_d"].map((k) => field(S.follower, where, f, k));
+      const [fc, c_model] = ["c", "c_model"].map((k) => (has(f, k) ? field(S.follower, where, f, k)
+        : null));
       const controller = controllerFromSpec(f.controller, `${where}controller`);
-      const limits = has(f, "limits") ? limitsFromSpec(f.limits, `${where}limits`, defaultLimits)
-        : defaultLimits;
-      const disturbance = has(f, "disturbance")
-        ? disturbanceFromSpec(f.disturbance, `${where}disturbance`) : defaultDist;
-      const safety = has(f, "safety") ? safetyFromSpec(f.safety, `${where}safety`) : defaultSafety;
+      const limits = has(f, "limits") ? realism("limits", `${where}limits`, f.limits,
+                                                defaults.limits) : defaults.limits;
+      const [disturbance, safety] = ["disturbance", "safety"].map((k) => (has(f, k)
+        ? realism(k, `${where}${k}`, f[k]) : defaults[k]));
       followers.push({ name: fname, leader: fleader, pose: fpose, sigma_d, phi_d, controller,
                        c: fc, c_model, limits, disturbance, safety });
     } catch (exc) {
