@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+from . import _metric_core as core
 from .errors import ParameterError
 
 __all__ = ["IndexSet", "performance_indices", "convergence_time", "control_effort",
@@ -45,11 +46,15 @@ CHATTER_MIN_REVERSALS = 6
 #: slope a few times at the loops' own, slower rates.
 CHATTER_MAX_GAP = 0.025
 
-DEFAULT_TOLERANCE = 0.0066
+DEFAULT_TOLERANCE = core.DEFAULT_TOLERANCE
+#: ``mode`` of :func:`convergence_time` -> the band code of the shared core.
+_MODES = {"desired": core.MODE_DESIRED, "initial": core.MODE_INITIAL,
+          "absolute": core.MODE_ABSOLUTE}
 
 
 def _trapz(y, t):
-    return float(np.trapezoid(y, t)) if len(t) > 1 else 0.0
+    return float(core.trapezoid(np.ascontiguousarray(y, dtype=float),
+                                np.ascontiguousarray(t, dtype=float)))
 
 
 @dataclass(frozen=True)
@@ -104,10 +109,7 @@ def bearing_band_reference(phi_d: float) -> float:
     x = float(phi_d)
     if not np.isfinite(x):
         raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
-    ref = x % (2.0 * np.pi)
-    if ref < 1e-12 or 2.0 * np.pi - ref < 1e-12:
-        return 0.0
-    return float(ref)
+    return float(core.bearing_reference(x))
 
 
 def performance_indices(t, e) -> IndexSet:
@@ -144,28 +146,16 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
     t, e = _signal(t, e)
     if not tol > 0:
         raise ParameterError(f"tol must be > 0, got {tol!r}")
-    if mode == "desired":
-        if desired is None:
-            raise ParameterError("desired must be given for mode='desired'")
-        band = tol * abs(float(desired))
-    elif mode == "initial":
-        band = tol * abs(float(e[0]))
-    elif mode == "absolute":
-        band = float(tol)
-    else:
+    if mode not in _MODES:
         raise ParameterError(f"mode must be 'desired', 'initial' or 'absolute', got {mode!r}")
-    if band == 0.0:
-        # An empty band (a zero desired value or initial error): only an error that is zero
-        # throughout is inside it. A tail of exact zeros after a transient is rounding luck
-        # (it differs between two libms), so it does not count as converging.
-        return float(t[0]) if not np.any(e) else None
-    outside = np.abs(e) > band
-    if not outside.any():
-        return float(t[0])
-    last = int(np.nonzero(outside)[0][-1])
-    if last == len(t) - 1:
-        return None
-    return float(t[last + 1])
+    if mode == "desired" and desired is None:
+        raise ParameterError("desired must be given for mode='desired'")
+    # An empty band (a zero desired value or initial error) holds only an error that is zero
+    # throughout: a tail of exact zeros after a transient is rounding luck (it differs
+    # between two libms), so it does not count as converging.
+    width = core.band(_MODES[mode], float(tol), float(desired or 0.0), float(e[0]))
+    k = core.entry_index(np.ascontiguousarray(e), width)
+    return None if k < 0 else float(t[k])
 
 
 def control_effort(t, u) -> dict:
@@ -183,12 +173,13 @@ def control_effort(t, u) -> dict:
     """
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
-    return {"peak_v": float(np.max(np.abs(u[:, 0]))), "peak_omega": float(np.max(np.abs(u[:, 1]))),
-            "int_v2": _trapz(u[:, 0] ** 2, t), "int_omega2": _trapz(u[:, 1] ** 2, t)}
+    v, w = np.ascontiguousarray(u[:, 0]), np.ascontiguousarray(u[:, 1])
+    return {"peak_v": float(core.peak_abs(v)), "peak_omega": float(core.peak_abs(w)),
+            "int_v2": _trapz(v * v, t), "int_omega2": _trapz(w * w, t)}
 
 
-def chattering(t, w, t_start: float = 0.0, rel_threshold: float = 1e-6,
-               abs_threshold: float = 1e-9) -> dict:
+def chattering(t, w, t_start: float = 0.0, rel_threshold: float = core.REL_THRESHOLD,
+               abs_threshold: float = core.ABS_THRESHOLD) -> dict:
     """Chattering of a signal (usually omega) after ``t_start``.
 
     Returns ``total_variation`` (sum of ``abs(w[k+1] - w[k])``) and
@@ -211,14 +202,12 @@ def chattering(t, w, t_start: float = 0.0, rel_threshold: float = 1e-6,
         Smallest increment counted, in the signal's unit (rad/s for omega).
     """
     t = np.asarray(t, dtype=float)
-    w = np.asarray(w, dtype=float)[t >= t_start]
+    w = np.ascontiguousarray(np.asarray(w, dtype=float)[t >= t_start])
     if len(w) < 3:
         return {"total_variation": 0.0, "reversals": 0}
-    d = np.diff(w)
-    threshold = max(rel_threshold * float(np.max(np.abs(w))), abs_threshold)
-    d = d[np.abs(d) > threshold]
-    rev = int(np.count_nonzero(np.sign(d[1:]) != np.sign(d[:-1]))) if len(d) > 1 else 0
-    return {"total_variation": float(np.sum(np.abs(np.diff(w)))), "reversals": rev}
+    threshold = max(rel_threshold * float(core.peak_abs(w)), abs_threshold)
+    return {"total_variation": float(core.total_variation(w)),
+            "reversals": int(core.reversals(w, threshold))}
 
 
 def chatters(t, w, window: tuple[float, float] | None = None, reference=None,

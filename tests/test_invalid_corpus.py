@@ -29,8 +29,10 @@ import formation_lib as fl
 
 CORPUS = Path(__file__).resolve().parent / "fixtures" / "invalid_scenarios"
 CASES: dict[str, dict] = json.loads((CORPUS / "cases.json").read_text(encoding="utf-8"))
-# a field path as the loaders write it: followers[0].controller.kind, __proto__, dt
-_FIELD = re.compile(r"^([A-Za-z_]\w*(?:\[\d+\])?(?:\.\w+(?:\[\d+\])?)*)(?=[ :]|$)")
+# a field path as the loaders write it: followers[0].controller.kind, __proto__, dt; a
+# cross-field rule names its fields with a slash (duration/dt, followers[0].controller.q/p)
+_FIELD = re.compile(r"^([A-Za-z_]\w*(?:/\w+)?(?:\[\d+\])?(?:\.\w+(?:/\w+)?(?:\[\d+\])?)*)"
+                    r"(?=[ :]|$)")
 
 
 def _field(message: str) -> str | None:
@@ -51,6 +53,8 @@ def test_the_corpus_lists_every_file_and_only_them():
     on_disk = sorted(p.name for p in CORPUS.glob("*.json") if p.name != "cases.json")
     assert on_disk == sorted(CASES)
     assert len(CASES) >= 40
+    # the cross-field rules (q <= p, whole steps, sampling, wheel limits, leaders, names) too
+    assert sum(name.startswith("cross-") for name in CASES) >= 15
 
 
 @pytest.fixture(scope="module")

@@ -70,6 +70,7 @@ MODULES = (
     Module("formation_lib/_kernel.py", "kernel.gen.mjs",
            ("_motion_input", "_init_controller", "_safety_filter", "_rhs", "_check", "_run_one"),
            budget_in=("_run_one",), inline_functions=("_motion_input",)),
+    Module("formation_lib/_metric_core.py", "metrics.gen.mjs", None),
 )
 
 JS_RESERVED = {
