@@ -55,6 +55,41 @@ MESSAGES = {
     "wheel": "{where}: wheel limits need wheel_radius, track and wheel_speed_max together, "
              "got only {given}",
     "center": "{where}.center must be [x, y], got {got}",
+    # the scenario's own tables and cross-field rules (numbers arrive formatted as Python's
+    # format(x, "g"); {got} is a repr)
+    "scenario": "a scenario must be a table, got {got}",
+    "name": "name must be a non-empty string, got {got}",
+    "control": "{where} must not contain control characters, got {got}",
+    "robot_name": "{where} must be a non-empty string without commas, got {got}",
+    "pose": "{where} must be a list [x, y, theta], got {got}",
+    "pose_length": "{where} must have 3 entries [x, y, theta], got {n}",
+    "dt": "dt must be <= duration ({duration} s), got {got}",
+    "max_steps": "duration/dt must be <= {max} steps, got {steps} (duration {duration} s, "
+                 "dt {dt} s)",
+    "whole_steps": "duration must be a whole number of steps dt: duration {duration} s / dt "
+                   "{dt} s = {steps} steps (the run would end at {ceil} s or {floor} s)",
+    "record_every": "record_every must be an integer >= 1, got {got}",
+    "record_steps": "record_every must be <= the number of steps ({n} = duration / dt), got "
+                    "{got}: a single sample would make every error index 0",
+    "description": "description must be a string, got {got}",
+    "sampling": "sampling must be a table like {{ rate = 50.0 }}, got {got}",
+    "rate_low": "sampling.rate must be >= 1/duration = {inverse} Hz (at least one control "
+                "period per run), got {got}",
+    "rate_high": "sampling.rate must be <= 1/dt = {inverse} Hz, got {got}",
+    "rate_steps": "sampling.rate must make 1/(rate dt) a whole number of steps (dt = {dt} s), "
+                  "got {got} ({steps} steps)",
+    "delay": "sampling.delay must be a whole number (<= 1000) of control periods of "
+             "{period} s, got {got}",
+    "noise": "noise needs sampled-data control: add [sampling] rate = ... (noise is drawn "
+             "once per control sample)",
+    "array": "{where} must be an array of tables ([[{where}]]), got {got}",
+    "obstacles_max": "obstacles: at most {max} allowed, got {n}",
+    "nested": "{where} is nested too deeply: at most {max} levels of tables or arrays",
+    "leader": "leader must be a table with pose and motion, got {got}",
+    "name_twice": "{where}name {name} is used twice (or is the reserved name {leader})",
+    "leader_name": "{where}leader must be a robot name, got {got}",
+    "no_leader": "followers[{n}].leader {name} does not exist; robots: {robots}",
+    "cycle": "followers[{n}].leader: cycle of leaders {loop}; every chain must end at {leader}",
 }
 
 #: The bound of each numeric check: (lower bound, bound excluded); None: any finite number.

@@ -329,20 +329,25 @@ def _field(table: dict, where: str, data: Mapping, key: str) -> float:
     return _number(f"{where}{key}", value, table["fields"][key])
 
 
+def _bad(message: str, /, **args: Any) -> ScenarioError:
+    """The error of template ``message`` of the rules (``formation_lib._rules.MESSAGES``)."""
+    return ScenarioError(_rules.MESSAGES[message].format(**args))
+
+
 def _pose(where: str, value: Any) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f"{where} must be a list [x, y, theta], got {value!r}")
+        raise _bad("pose", where=where, got=repr(value))
     if len(value) != 3:
-        raise ScenarioError(f"{where} must have 3 entries [x, y, theta], got {len(value)}")
+        raise _bad("pose_length", where=where, n=len(value))
     return tuple(_number(f"{where}[{n}]", v) for n, v in enumerate(value))  # type: ignore
 
 
 def _robot_name(where: str, value: Any) -> str:
     """A robot name: a non-empty string without commas or control characters, NFC-normalised."""
     if not isinstance(value, str) or not value or "," in value:
-        raise ScenarioError(f"{where} must be a non-empty string without commas, got {value!r}")
+        raise _bad("robot_name", where=where, got=repr(value))
     if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in value):
-        raise ScenarioError(f"{where} must not contain control characters, got {value!r}")
+        raise _bad("control", where=where, got=repr(value))
     return unicodedata.normalize("NFC", value)
 
 
@@ -367,8 +372,7 @@ def _check_leaders(followers: list, names: set) -> None:
     by_name = {f.name: f for f in followers}
     for n, f in enumerate(followers):
         if f.leader != LEADER_NAME and f.leader not in by_name:
-            raise ScenarioError(f"followers[{n}].leader {f.leader!r} does not exist; robots: "
-                                f"{', '.join(sorted(names))}")
+            raise _bad("no_leader", n=n, name=repr(f.leader), robots=", ".join(sorted(names)))
     done = {LEADER_NAME}
     for n, f in enumerate(followers):
         path: list[str] = []
@@ -377,9 +381,7 @@ def _check_leaders(followers: list, names: set) -> None:
         while cur not in done:
             if cur in on_path:
                 loop = path[path.index(cur):] + [cur]
-                raise ScenarioError(f"followers[{n}].leader: cycle of leaders "
-                                    f"{' -> '.join(loop)}; every chain must end at "
-                                    f"{LEADER_NAME!r}")
+                raise _bad("cycle", n=n, loop=" -> ".join(loop), leader=repr(LEADER_NAME))
             path.append(cur)
             on_path.add(cur)
             cur = by_name[cur].leader
@@ -420,97 +422,86 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         With a one-line message naming the field and its allowed range.
     """
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
+        raise _bad("scenario", got=type(data).__name__)
     _check_keys("", data, _TOP_KEYS, _REQUIRED_TOP)
     _huge_integers(data)
     name = data["name"]
     if not isinstance(name, str) or not name:
-        raise ScenarioError(f"name must be a non-empty string, got {name!r}")
+        raise _bad("name", got=repr(name))
     if any(unicodedata.category(ch) == "Cc" for ch in name):
-        raise ScenarioError(f"name must not contain control characters, got {name!r}")
+        raise _bad("control", where="name", got=repr(name))
     duration = _field(_rules.TOP, "", data, "duration")
     dt = _field(_rules.TOP, "", data, "dt")
     if dt > duration:
-        raise ScenarioError(f"dt must be <= duration ({duration:g} s), got {dt!r}")
+        raise _bad("dt", duration=f"{duration:g}", got=repr(dt))
     steps = duration / dt
     if steps > MAX_STEPS:
-        raise ScenarioError(f"duration/dt must be <= {MAX_STEPS:.3g} steps, got {steps:.3g} "
-                            f"(duration {duration:g} s, dt {dt:g} s)")
+        raise _bad("max_steps", max=f"{MAX_STEPS:.3g}", steps=f"{steps:.3g}",
+                   duration=f"{duration:g}", dt=f"{dt:g}")
     if abs(steps - round(steps)) > 1e-9 * steps:
-        raise ScenarioError(f"duration must be a whole number of steps dt: duration "
-                            f"{duration:g} s / dt {dt:g} s = {steps:.6g} steps (the run "
-                            f"would end at {math.ceil(steps) * dt:g} s or "
-                            f"{math.floor(steps) * dt:g} s)")
+        raise _bad("whole_steps", duration=f"{duration:g}", dt=f"{dt:g}", steps=f"{steps:.6g}",
+                   ceil=f"{math.ceil(steps) * dt:g}", floor=f"{math.floor(steps) * dt:g}")
     n_steps = int(round(steps))
     c = _field(_rules.TOP, "", data, "c")
     sigma_min = _field(_rules.TOP, "", data, "sigma_min")
     record_every = data.get("record_every", _rules.TOP["defaults"]["record_every"])
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise ScenarioError(f"record_every must be an integer >= 1, got {record_every!r}")
+        raise _bad("record_every", got=repr(record_every))
     if record_every > n_steps:
-        raise ScenarioError(f"record_every must be <= the number of steps ({n_steps} = "
-                            f"duration / dt), got {record_every!r}: a single sample would "
-                            f"make every error index 0")
-    description = data.get("description", "")
+        raise _bad("record_steps", n=n_steps, got=repr(record_every))
+    description = data.get("description", _rules.TOP["defaults"]["description"])
     if not isinstance(description, str):
-        raise ScenarioError(f"description must be a string, got {description!r}")
+        raise _bad("description", got=repr(description))
 
     sampling_rate = None
     if "sampling" in data:
         samp = data["sampling"]
         if not isinstance(samp, Mapping):
-            raise ScenarioError(f"sampling must be a table like {{ rate = 50.0 }}, got {samp!r}")
-        _check_keys("sampling.", samp, _SAMPLING_KEYS, ("rate",))
+            raise _bad("sampling", got=repr(samp))
+        _check_keys("sampling.", samp, _SAMPLING_KEYS, _rules.SAMPLING["required"])
         sampling_rate = _field(_rules.SAMPLING, "sampling.", samp, "rate")
         if sampling_rate * duration < 1.0:
-            raise ScenarioError(f"sampling.rate must be >= 1/duration = {1 / duration:g} Hz "
-                                f"(at least one control period per run), got {sampling_rate!r}")
+            raise _bad("rate_low", inverse=f"{1 / duration:g}", got=repr(sampling_rate))
         if sampling_rate * dt > 1.0 + 1e-12:
-            raise ScenarioError(f"sampling.rate must be <= 1/dt = {1 / dt:g} Hz, "
-                                f"got {sampling_rate!r}")
+            raise _bad("rate_high", inverse=f"{1 / dt:g}", got=repr(sampling_rate))
         per_step = 1.0 / (sampling_rate * dt)
         if abs(per_step - round(per_step)) > 1e-6:
-            raise ScenarioError(f"sampling.rate must make 1/(rate dt) a whole number of steps "
-                                f"(dt = {dt:g} s), got {sampling_rate!r} ({per_step:.4g} steps)")
+            raise _bad("rate_steps", dt=f"{dt:g}", got=repr(sampling_rate),
+                       steps=f"{per_step:.4g}")
         sampling_delay = _field(_rules.SAMPLING, "sampling.", samp, "delay")
         period = 1.0 / sampling_rate
         n_delay = sampling_delay / period
         if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
-            raise ScenarioError(f"sampling.delay must be a whole number (<= 1000) of control "
-                                f"periods of {period:g} s, got {sampling_delay!r}")
+            raise _bad("delay", period=f"{period:g}", got=repr(sampling_delay))
     else:
         sampling_delay = 0.0
     noise = None
     if "noise" in data:
         noise = noise_from_spec(data["noise"], "noise")
         if sampling_rate is None:
-            raise ScenarioError("noise needs sampled-data control: add [sampling] rate = ... "
-                                "(noise is drawn once per control sample)")
+            raise _bad("noise")
     obstacles = []
     if "obstacles" in data:
         if not isinstance(data["obstacles"], (list, tuple)):
-            raise ScenarioError(f"obstacles must be an array of tables ([[obstacles]]), got "
-                                f"{data['obstacles']!r}")
+            raise _bad("array", where="obstacles", got=repr(data["obstacles"]))
         for n, o in enumerate(data["obstacles"]):
             obstacles.append(obstacle_from_spec(o, f"obstacles[{n}]"))
         if len(obstacles) > MAX_OBSTACLES:
-            raise ScenarioError(f"obstacles: at most {MAX_OBSTACLES} allowed, got "
-                                f"{len(obstacles)}")
+            raise _bad("obstacles_max", max=MAX_OBSTACLES, n=len(obstacles))
     default_limits = limits_from_spec(data["limits"], "limits") if "limits" in data else None
     default_dist = (disturbance_from_spec(data["disturbance"], "disturbance")
                     if "disturbance" in data else None)
     default_safety = safety_from_spec(data["safety"], "safety") if "safety" in data else None
     for free in ("notes", "thesis"):
         if free in data and not isinstance(data[free], Mapping):
-            raise ScenarioError(f"{free} must be a table, got {data[free]!r}")
+            raise _bad("not_table", where=free, got=repr(data[free]))
         if free in data and _nesting(data[free]) > MAX_NESTING:
-            raise ScenarioError(f"{free} is nested too deeply: at most {MAX_NESTING} levels of "
-                                f"tables or arrays")
+            raise _bad("nested", where=free, max=MAX_NESTING)
 
     lead = data["leader"]
     if not isinstance(lead, Mapping):
-        raise ScenarioError(f"leader must be a table with pose and motion, got {lead!r}")
-    _check_keys("leader.", lead, _LEADER_KEYS, ("pose", "motion"))
+        raise _bad("leader", got=repr(lead))
+    _check_keys("leader.", lead, _LEADER_KEYS, _rules.LEADER["required"])
     leader_pose = _pose("leader.pose", lead["pose"])
     try:
         motion = motion_from_spec(lead["motion"], "leader.motion")
@@ -519,22 +510,21 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
 
     raw = data["followers"]
     if not isinstance(raw, (list, tuple)):
-        raise ScenarioError(f"followers must be an array of tables ([[followers]]), got {raw!r}")
+        raise _bad("array", where="followers", got=repr(raw))
     followers = []
     names = {LEADER_NAME}
     for n, f in enumerate(raw):
         where = f"followers[{n}]."
         if not isinstance(f, Mapping):
-            raise ScenarioError(f"followers[{n}] must be a table, got {f!r}")
+            raise _bad("not_table", where=f"followers[{n}]", got=repr(f))
         _check_keys(where, f, _FOLLOWER_KEYS, _REQUIRED_FOLLOWER)
         fname = _robot_name(f"{where}name", f["name"])
         if fname in names:
-            raise ScenarioError(f"{where}name {fname!r} is used twice (or is the reserved "
-                                f"name {LEADER_NAME!r})")
+            raise _bad("name_twice", where=where, name=repr(fname), leader=repr(LEADER_NAME))
         names.add(fname)
         fleader = f["leader"]
         if not isinstance(fleader, str):
-            raise ScenarioError(f"{where}leader must be a robot name, got {fleader!r}")
+            raise _bad("leader_name", where=where, got=repr(fleader))
         fleader = unicodedata.normalize("NFC", fleader)
         pose = _pose(f"{where}pose", f["pose"])
         sigma_d = _field(_rules.FOLLOWER, where, f, "sigma_d")
