@@ -170,7 +170,19 @@ REALISM = {
 
 
 def number_message(where: str, value: Any, check_name: str, unit: str = "") -> str | None:
-    """The bound message of a finite float ``value`` that breaks ``check_name``, else None."""
+    """The bound message of a finite number ``value`` that breaks ``check_name``, else None.
+
+    Parameters
+    ----------
+    where : str
+        The field's path in the message.
+    value : float
+        The number given, in ``unit``.
+    check_name : {"finite", "positive", "nonnegative"}
+        The numeric check of the field's rule.
+    unit : str
+        The field's unit, printed after the bound ("s", "m", "1/s"; "" for none).
+    """
     bound = BOUNDS[check_name]
     if bound is None:
         return None

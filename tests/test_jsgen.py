@@ -37,6 +37,44 @@ def test_generated_modules_are_up_to_date():
     assert proc.returncode == 0, proc.stderr + proc.stdout
 
 
+#: Hand-written lines of the engine's scenario and metric modules, which the rules and the
+#: metric core generated from Python replaced in part (issue 21: 869 lines when both were
+#: hand ports; the target is half, 434). A ratchet: it may only go down.
+HAND_WRITTEN_MAX = 609
+HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
+
+
+def test_hand_written_scenario_and_metrics_code_stays_small():
+    lines = {name: len((jsgen.OUT_DIR / name).read_text(encoding="utf-8").splitlines())
+             for name in HAND_WRITTEN}
+    assert sum(lines.values()) <= HAND_WRITTEN_MAX, lines
+    # and the rules and the core are read from the generated modules, not written again
+    assert 'from "./scenario.gen.mjs"' in (jsgen.OUT_DIR / "scenario.mjs").read_text()
+    assert 'from "./metrics.gen.mjs"' in (jsgen.OUT_DIR / "metrics.mjs").read_text()
+
+
+def test_a_changed_scenario_rule_makes_the_generated_rules_stale(monkeypatch):
+    """``make js-check`` compares the rules file with a fresh export: a new range shows."""
+    from formation_lib import _rules
+    fresh = jsgen.schema_module()
+    assert fresh == (jsgen.OUT_DIR / jsgen.SCHEMA_TARGET).read_text(encoding="utf-8")
+    monkeypatch.setitem(_rules.TOP["fields"], "dt", ("nonnegative", "s"))
+    assert jsgen.schema_module() != fresh
+    monkeypatch.setitem(_rules.MESSAGES, "dt", "dt is too long")
+    assert '"dt is too long"' in jsgen.schema_module()
+
+
+def test_the_generated_rules_are_the_python_rules():
+    """scenario.gen.mjs holds engine_schema(): every default and range as Python has them."""
+    from formation_lib.scenario import engine_schema
+    text = (jsgen.OUT_DIR / jsgen.SCHEMA_TARGET).read_text(encoding="utf-8")
+    body = text[text.index("export const SCHEMA = ") + len("export const SCHEMA = "):]
+    data = json.loads(body.rstrip().rstrip(";"))  # json reads JavaScript's Infinity
+    assert data == json.loads(json.dumps(engine_schema()))
+    assert data["controllers"]["ism"]["defaults"]["lambda"] == 1.0  # IntegralSlidingMode.lam
+    assert data["realism"]["limits"]["defaults"]["v_max"] == math.inf
+
+
 def test_generated_modules_carry_header_and_digest():
     for spec in jsgen.MODULES:
         text = (jsgen.OUT_DIR / spec.target).read_text(encoding="utf-8")

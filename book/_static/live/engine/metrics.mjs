@@ -19,8 +19,10 @@ export const trapezoid = core.trapezoid;
 
 /** ISE, ITSE, IAE and ITAE of e(t), trapezoidal rule (metrics.performance_indices). */
 export function performanceIndices(t, e) {
-  return { ISE: trapezoidOf((i) => e[i] * e[i], t), ITSE: trapezoidOf((i) => t[i] * e[i] * e[i], t),
-           IAE: trapezoidOf((i) => Math.abs(e[i]), t), ITAE: trapezoidOf((i) => t[i] * Math.abs(e[i]), t) };
+  return { ISE: trapezoidOf((i) => e[i] * e[i], t),
+           ITSE: trapezoidOf((i) => t[i] * e[i] * e[i], t),
+           IAE: trapezoidOf((i) => Math.abs(e[i]), t),
+           ITAE: trapezoidOf((i) => t[i] * Math.abs(e[i]), t) };
 }
 
 /** First time after which |e| stays in the band to the end; null if never (metrics.convergence_time). */
@@ -29,7 +31,9 @@ export function convergenceTime(t, e, tol = DEFAULT_TOLERANCE, mode = "desired",
   if (!Object.hasOwn(MODES, mode)) {
     throw new RangeError(`mode must be 'desired', 'initial' or 'absolute', got '${mode}'`);
   }
-  if (mode === "desired" && desired === null) throw new RangeError("desired must be given for mode='desired'");
+  if (mode === "desired" && desired === null) {
+    throw new RangeError("desired must be given for mode='desired'");
+  }
   const k = core.entry_index(e, core.band(MODES[mode], tol, desired ?? 0.0, e[0]));
   return k < 0 ? null : t[k];
 }

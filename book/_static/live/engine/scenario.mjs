@@ -24,7 +24,8 @@ export class ScenarioInvalid extends Error {
 function bad(message, robot = null) { throw new ScenarioInvalid(message, robot); }
 
 /** A message from its template in the rules, as Python's str.format fills it. */
-const msg = (name, args) => S.messages[name].replace(/\{(\w+)\}/g, (_, k) => String(args[k]));
+const msg = (name, args = {}) => S.messages[name]
+  .replace(/\{\{|\}\}|\{(\w+)\}/g, (all, k) => (k ? String(args[k]) : all[0]));
 
 /** Python repr of a string: the same quotes and escapes, so a message never holds a raw
  * control character (a newline in a name stays "\\n", as Python prints it). */
@@ -133,10 +134,8 @@ function checkKeys(where, data, allowed, required) {
 }
 
 function pose(where, value) {
-  if (!Array.isArray(value)) bad(`${where} must be a list [x, y, theta], got ${pyRepr(value)}`);
-  if (value.length !== 3) {
-    bad(`${where} must have 3 entries [x, y, theta], got ${value.length}`);
-  }
+  if (!Array.isArray(value)) bad(msg("pose", { where, got: pyRepr(value) }));
+  if (value.length !== 3) bad(msg("pose_length", { where, n: value.length }));
   return value.map((v, n) => check(`${where}[${n}]`, v, ["finite", ""]));
 }
 
@@ -280,115 +279,92 @@ function realism(kind, where, spec, base = null) {
  * with every default filled in. Throws ScenarioInvalid with the Python wording.
  */
 export function scenarioFromDict(data) {
-  if (!isTable(data)) bad(`a scenario must be a table, got ${Array.isArray(data) ? "list" : typeof data}`);
+  if (!isTable(data)) bad(msg("scenario", { got: Array.isArray(data) ? "list" : typeof data }));
   checkKeys("", data, S.top.keys, S.top.required);
   const name = data.name;
-  if (typeof name !== "string" || !name) bad(`name must be a non-empty string, got ${pyRepr(name)}`);
-  if (/\p{Cc}/u.test(name)) bad(`name must not contain control characters, got ${pyRepr(name)}`);
-  const duration = field(S.top, "", data, "duration");
-  const dt = field(S.top, "", data, "dt");
-  if (dt > duration) bad(`dt must be <= duration (${fmtG(duration)} s), got ${pyRepr(dt)}`);
+  if (typeof name !== "string" || !name) bad(msg("name", { got: pyRepr(name) }));
+  if (/\p{Cc}/u.test(name)) bad(msg("control", { where: "name", got: pyRepr(name) }));
+  const [duration, dt] = ["duration", "dt"].map((k) => field(S.top, "", data, k));
+  const g = { duration: fmtG(duration), dt: fmtG(dt) };
+  if (dt > duration) bad(msg("dt", { ...g, got: pyRepr(dt) }));
   const steps = duration / dt;
-  if (steps > MAX_STEPS) {
-    bad(`duration/dt must be <= ${fmtG(MAX_STEPS, 3)} steps, got ${fmtG(steps, 3)} ` +
-        `(duration ${fmtG(duration)} s, dt ${fmtG(dt)} s)`);
-  }
+  if (steps > MAX_STEPS) bad(msg("max_steps", { ...g, max: fmtG(MAX_STEPS, 3), steps: fmtG(steps, 3) }));
   if (Math.abs(steps - pyround(steps)) > 1e-9 * steps) {
-    bad(`duration must be a whole number of steps dt: duration ${fmtG(duration)} s / dt ` +
-        `${fmtG(dt)} s = ${fmtG(steps)} steps (the run would end at ` +
-        `${fmtG(Math.ceil(steps) * dt)} s or ${fmtG(Math.floor(steps) * dt)} s)`);
+    bad(msg("whole_steps", { ...g, steps: fmtG(steps), ceil: fmtG(Math.ceil(steps) * dt),
+                             floor: fmtG(Math.floor(steps) * dt) }));
   }
   const nSteps = pyround(steps);
-  const c = field(S.top, "", data, "c");
-  const sigma_min = field(S.top, "", data, "sigma_min");
-  const record_every = has(data, "record_every") ? data.record_every : S.top.defaults.record_every;
+  const [c, sigma_min] = ["c", "sigma_min"].map((k) => field(S.top, "", data, k));
+  const [record_every, description] = ["record_every", "description"]
+    .map((k) => (has(data, k) ? data[k] : S.top.defaults[k]));
   if ((has(data, "record_every") && !isInt(data, "record_every")) || !(record_every >= 1)) {
-    bad(`record_every must be an integer >= 1, got ${pyRepr(record_every)}`);
+    bad(msg("record_every", { got: pyRepr(record_every) }));
   }
-  if (record_every > nSteps) {
-    bad(`record_every must be <= the number of steps (${nSteps} = duration / dt), got ` +
-        `${pyRepr(record_every)}: a single sample would make every error index 0`);
-  }
-  const description = has(data, "description") ? data.description : S.top.defaults.description;
-  if (typeof description !== "string") bad(`description must be a string, got ${pyRepr(description)}`);
+  if (record_every > nSteps) bad(msg("record_steps", { n: nSteps, got: pyRepr(record_every) }));
+  if (typeof description !== "string") bad(msg("description", { got: pyRepr(description) }));
 
   let sampling_rate = null;
   let sampling_delay = 0.0;
   if (has(data, "sampling")) {
     const samp = data.sampling;
-    if (!isTable(samp)) bad(`sampling must be a table like {rate = 50.0}, got ${pyRepr(samp)}`);
+    if (!isTable(samp)) bad(msg("sampling", { got: pyRepr(samp) }));
     checkKeys("sampling.", samp, S.sampling.keys, S.sampling.required);
     sampling_rate = field(S.sampling, "sampling.", samp, "rate");
-    if (sampling_rate * duration < 1.0) {
-      bad(`sampling.rate must be >= 1/duration = ${fmtG(1 / duration)} Hz (at least one ` +
-          `control period per run), got ${pyRepr(sampling_rate)}`);
-    }
-    if (sampling_rate * dt > 1.0 + 1e-12) {
-      bad(`sampling.rate must be <= 1/dt = ${fmtG(1 / dt)} Hz, got ${pyRepr(sampling_rate)}`);
-    }
+    const got = pyRepr(sampling_rate);
+    if (sampling_rate * duration < 1.0) bad(msg("rate_low", { inverse: fmtG(1 / duration), got }));
+    if (sampling_rate * dt > 1.0 + 1e-12) bad(msg("rate_high", { inverse: fmtG(1 / dt), got }));
     const perStep = 1.0 / (sampling_rate * dt);
     if (Math.abs(perStep - pyround(perStep)) > 1e-6) {
-      bad(`sampling.rate must make 1/(rate dt) a whole number of steps (dt = ${fmtG(dt)} s), ` +
-          `got ${pyRepr(sampling_rate)} (${fmtG(perStep, 4)} steps)`);
+      bad(msg("rate_steps", { dt: g.dt, got, steps: fmtG(perStep, 4) }));
     }
     sampling_delay = field(S.sampling, "sampling.", samp, "delay");
     const period = 1.0 / sampling_rate;
     const nDelay = sampling_delay / period;
     if (Math.abs(nDelay - pyround(nDelay)) > 1e-6 || nDelay > 1000) {
-      bad(`sampling.delay must be a whole number (<= 1000) of control periods of ` +
-          `${fmtG(period)} s, got ${pyRepr(sampling_delay)}`);
+      bad(msg("delay", { period: fmtG(period), got: pyRepr(sampling_delay) }));
     }
   }
-  let noise = null;
-  if (has(data, "noise")) {
-    noise = realism("noise", "noise", data.noise);
-    if (sampling_rate === null) {
-      bad("noise needs sampled-data control: add [sampling] rate = ... (noise is drawn once " +
-          "per control sample)");
-    }
-  }
+  const noise = has(data, "noise") ? realism("noise", "noise", data.noise) : null;
+  if (noise && sampling_rate === null) bad(msg("noise"));
   const obstacles = [];
   if (has(data, "obstacles")) {
-    if (!Array.isArray(data.obstacles)) {
-      bad(`obstacles must be an array of tables ([[obstacles]]), got ${pyRepr(data.obstacles)}`);
-    }
+    const got = pyRepr(data.obstacles);
+    if (!Array.isArray(data.obstacles)) bad(msg("array", { where: "obstacles", got }));
     data.obstacles.forEach((o, n) => obstacles.push(realism("obstacle", `obstacles[${n}]`, o)));
-    const most = S.limits.MAX_OBSTACLES;
-    if (obstacles.length > most) bad(`obstacles: at most ${most} allowed, got ${obstacles.length}`);
+    const max = S.limits.MAX_OBSTACLES;
+    if (obstacles.length > max) bad(msg("obstacles_max", { max, n: obstacles.length }));
   }
   const defaults = {};
   for (const kind of ["limits", "disturbance", "safety"]) {
     defaults[kind] = has(data, kind) ? realism(kind, kind, data[kind]) : null;
   }
   for (const free of ["notes", "thesis"]) {
-    if (has(data, free) && !isTable(data[free])) bad(`${free} must be a table, got ${pyRepr(data[free])}`);
-    if (has(data, free) && nesting(data[free]) > MAX_NESTING) {
-      bad(`${free} is nested too deeply: at most ${MAX_NESTING} levels of tables or arrays`);
-    }
+    if (!has(data, free)) continue;
+    if (!isTable(data[free])) bad(msg("not_table", { where: free, got: pyRepr(data[free]) }));
+    if (nesting(data[free]) > MAX_NESTING) bad(msg("nested", { where: free, max: MAX_NESTING }));
   }
 
   const lead = data.leader;
-  if (!isTable(lead)) bad(`leader must be a table with pose and motion, got ${pyRepr(lead)}`);
+  if (!isTable(lead)) bad(msg("leader", { got: pyRepr(lead) }));
   checkKeys("leader.", lead, S.leader.keys, S.leader.required);
   const leaderPose = pose("leader.pose", lead.pose);
   const motion = motionFromSpec(lead.motion, "leader.motion");
 
   const raw = data.followers;
-  if (!Array.isArray(raw)) bad(`followers must be an array of tables ([[followers]]), got ${pyRepr(raw)}`);
+  if (!Array.isArray(raw)) bad(msg("array", { where: "followers", got: pyRepr(raw) }));
   const followers = [];
   const names = new Set([LEADER_NAME]);
   raw.forEach((f, n) => {
     const where = `followers[${n}].`;
-    if (!isTable(f)) bad(`followers[${n}] must be a table, got ${pyRepr(f)}`);
+    if (!isTable(f)) bad(msg("not_table", { where: `followers[${n}]`, got: pyRepr(f) }));
     const robot = typeof f.name === "string" ? f.name : null;
     try {
       checkKeys(where, f, S.follower.keys, S.follower.required);
       const fname = robotName(`${where}name`, f.name);
-      if (names.has(fname)) {
-        bad(`${where}name '${fname}' is used twice (or is the reserved name '${LEADER_NAME}')`);
-      }
+      const leader = pyRepr(LEADER_NAME);
+      if (names.has(fname)) bad(msg("name_twice", { where, name: pyRepr(fname), leader }));
       names.add(fname);
-      if (typeof f.leader !== "string") bad(`${where}leader must be a robot name, got ${pyRepr(f.leader)}`);
+      if (typeof f.leader !== "string") bad(msg("leader_name", { where, got: pyRepr(f.leader) }));
       const fleader = f.leader.normalize("NFC");
       const fpose = pose(`${where}pose`, f.pose);
       const [sigma_d, phi_d] = ["sigma_d", "phi_d"].map((k) => field(S.follower, where, f, k));
@@ -414,12 +390,10 @@ export function scenarioFromDict(data) {
 
 /** scenario._robot_name: non-empty, no commas or control characters, NFC-normalised. */
 function robotName(where, value) {
-  if (typeof value !== "string" || !value || value.includes(",")) {
-    bad(`${where} must be a non-empty string without commas, got ${pyRepr(value)}`);
-  }
-  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}\p{Cs}]/u.test(value)) {  // Cs: a lone surrogate
-    bad(`${where} must not contain control characters, got ${pyRepr(value)}`);
-  }
+  const got = pyRepr(value);
+  if (typeof value !== "string" || !value || value.includes(",")) bad(msg("robot_name", { where, got }));
+  // Cs: a lone surrogate
+  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}\p{Cs}]/u.test(value)) bad(msg("control", { where, got }));
   return value.normalize("NFC");
 }
 
@@ -442,8 +416,7 @@ function checkLeaders(followers, names) {
   const byName = new Map(followers.map((f) => [f.name, f]));
   followers.forEach((f, n) => {
     if (f.leader !== LEADER_NAME && !byName.has(f.leader)) {
-      bad(`followers[${n}].leader '${f.leader}' does not exist; robots: ` +
-          `${[...names].sort().join(", ")}`, f.name);
+      bad(msg("no_leader", { n, name: pyRepr(f.leader), robots: [...names].sort().join(", ") }), f.name);
     }
   });
   const done = new Set([LEADER_NAME]);
@@ -454,8 +427,7 @@ function checkLeaders(followers, names) {
     while (!done.has(cur)) {
       if (onPath.has(cur)) {
         const loop = [...path.slice(path.indexOf(cur)), cur];
-        bad(`followers[${n}].leader: cycle of leaders ${loop.join(" -> ")}; every chain must ` +
-            `end at '${LEADER_NAME}'`, f.name);
+        bad(msg("cycle", { n, loop: loop.join(" -> "), leader: pyRepr(LEADER_NAME) }), f.name);
       }
       path.push(cur);
       onPath.add(cur);
