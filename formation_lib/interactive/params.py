@@ -87,6 +87,8 @@ from ..scenario import Scenario, load_scenario
 from .display import METRIC_COLUMNS, format_number
 
 __all__ = [
+    "CONTROL_HELP",
+    "control_help",
     "Control",
     "Binding",
     "BINDING_OPS",
@@ -404,7 +406,7 @@ def _controller_controls(ctrl) -> list[Control]:
         qp = f"{ctrl.q}/{ctrl.p}"
         return [_slider("lambda", "λ", ctrl.lam, 0.1, 10.0, 0.1, "1/s"),
                 _slider("k", "k", ctrl.k, 0.5, 25.0, 0.5, "m/s, rad/s"),
-                _slider("epsilon", "ε", ctrl.epsilon, 0.0, 0.2, 0.005),
+                _slider("epsilon", "ε", ctrl.epsilon, 0.0, 0.2, 0.005, "m, rad"),
                 Control("qp", "q/p", "choice", qp,
                         options=QP_PAIRS if qp in QP_PAIRS else (qp,) + QP_PAIRS),
                 Control("gain_matrix", "gain matrix", "choice", ctrl.gain_matrix,
@@ -531,7 +533,8 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
     dict
         ``{"scenario": name, "targets": [follower, ...], "controller": kind,
         "ops": BINDING_OPS, "controls": [{"key", "label", "kind" ("float" or
-        "choice"), "value", "min", "max", "step", "valid", "options", "unit", "group",
+        "choice"), "value", "min", "max", "step", "valid", "options", "unit", "help" (one
+        line: what the value means), "group",
         "bindings": [{"path": [...], "op": ...}]}]}``; ``valid`` is the control's
         :data:`VALID_RANGES` entry (:meth:`ValidRange.to_dict`), inside which ``min``
         and ``max`` lie.
@@ -539,9 +542,11 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
     sc = load_scenario(scenario)
     names = resolve_targets(sc, followers)
     controls = []
+    kind = sc.follower(names[0]).controller.spec_kind
     for c in panel_controls(sc, names):
         d = {"key": c.key, "label": c.label, "kind": c.kind, "value": c.value, "unit": c.unit,
-             "group": c.group, "bindings": [b.to_dict() for b in c.bindings]}
+             "help": control_help(c.key, kind), "group": c.group,
+             "bindings": [b.to_dict() for b in c.bindings]}
         if c.kind == "float":
             d.update(min=c.min, max=c.max, step=c.step, valid=VALID_RANGES[c.key].to_dict())
         else:
@@ -550,6 +555,57 @@ def panel_spec(scenario: Scenario | str, followers: str | Sequence[str] | None =
     return {"scenario": sc.name, "targets": list(names),
             "controller": sc.follower(names[0]).controller.spec_kind,
             "ops": dict(BINDING_OPS), "controls": controls}
+
+
+#: One line per control, printed beside it in the book's panels (what the value means and
+#: what changing it does); a key with a table depends on the controller kind.
+CONTROL_HELP: dict[str, str | dict[str, str]] = {
+    "lambda": "slope of the sliding surface: how fast the error decays once on it",
+    "k": "switching gain: how hard the law drives S back to the boundary layer",
+    "epsilon": "boundary-layer width of sat(S/ε); 0 is the discontinuous sgn (chattering)",
+    "qp": "exponent r = q/p of the surface: 1 integral sliding mode, < 1 terminal (finite time)",
+    "gain_matrix": "printed: K = [[k, 0], [k, 0]] as after (3.18), no switching on the "
+                   "bearing; diagonal: K = k I",
+    "kp": "proportional gain on the front-point error",
+    "ki": "integral gain: removes a steady offset",
+    "kd": "derivative gain (dimensionless), through a filter of time constant τ",
+    "variant": {
+        "pid": "corrected: the stable law; printed: (3.33)-(3.34), diverges; structural: "
+               "printed, signs flipped",
+        "backstepping": "printed keeps sin(φ_d + α) in ω of (3.40); corrected uses cos, "
+                        "which (3.41) needs",
+    },
+    "k1": "gain on the longitudinal error x_fe",
+    "k2": "gain on the lateral error y_fe",
+    "k3": "gain on the heading error θ_fe",
+    "sigma_d": "desired separation from the leader's front point",
+    "phi_d_deg": "desired bearing in the leader's frame (degrees; the scenario holds radians)",
+    "x0": "initial x of the (first) follower; the others move with it",
+    "y0": "initial y of the (first) follower; the others move with it",
+    "theta0_deg": "initial heading of the (first) follower, in degrees",
+    "v": "the leader's speed",
+    "omega": "the leader's turn rate (0: a straight line)",
+    "omega_scale": "factor on every turn rate of the leader's piecewise motion",
+    "omega_amplitude": "peak turn rate of the leader's S path",
+    "period": "period of the leader's path",
+    "size": "size of the figure eight the leader tracks",
+    "radius": "radius of the circle the leader tracks",
+    "speed": "speed along the path the leader tracks",
+}
+
+
+def control_help(key: str, controller: str) -> str:
+    """The one-line meaning of panel control ``key`` (:data:`CONTROL_HELP`), or ``""``.
+
+    Parameters
+    ----------
+    key : str
+        The control's key (``"lambda"``, ``"variant"``, ...).
+    controller : str
+        The controller kind of the panel's followers (``"ism"``, ``"pid"``, ...).
+    """
+    text = CONTROL_HELP.get(key, "")
+    return text.get(controller, "") if isinstance(text, dict) else text
 
 
 def thesis_values(controls: Sequence[Control]) -> dict[str, Any]:

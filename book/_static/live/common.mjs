@@ -110,7 +110,8 @@ export function errorLine(info) {
   const who = info.robot ? `, robot ${info.robot}` : "";
   const why = info.reason ? `: ${info.reason}` : "";
   const head = info.kind === "invalid" ? "invalid value" : `run stopped (${info.kind})`;
-  const tail = info.message && !why.includes(info.message) ? ` — ${info.message}` : "";
+  // a stopped run's message restates its time, robot and reason: say them once
+  const tail = info.message && !info.reason ? ` — ${info.message}` : "";
   return `${head}${when}${who}${why}${tail}`;
 }
 

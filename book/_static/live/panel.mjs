@@ -15,6 +15,7 @@ import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
 import { applyValues, errorInfo, errorLine, formatNumber, wrapAngle,
          packResult } from "./common.mjs";
+import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
 const METRIC_HEAD = { ISE: "ISE", ITSE: "ITSE", IAE: "IAE", ITAE: "ITAE",
@@ -145,13 +146,14 @@ const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
 function timeChart(title, ylabel, zeroLine) {
   return {
     title, ylabel, zeroLine,
-    opts: (width, series) => ({
+    // bands(): the convergence bands [{color, width}] drawn on an error chart, or null
+    opts: (width, series, bands = () => null) => ({
       width, height: Math.max(150, Math.round(width * 0.55)),
       title, legend: { show: false }, cursor: { drag: { x: false, y: false }, points: { show: false } },
       scales: { x: { time: false } },
       axes: [{ ...AXIS, label: "t (s)" }, { ...AXIS, label: ylabel, size: 48 }],
       series: [{}, ...series],
-      hooks: zeroLine ? { drawAxes: [(u) => drawZero(u)] } : {},
+      hooks: zeroLine ? { drawAxes: [(u) => { drawZero(u); drawBands(u, bands()); }] } : {},
     }),
   };
 }
@@ -167,6 +169,31 @@ function drawZero(u) {
   ctx.moveTo(u.bbox.left, y);
   ctx.lineTo(u.bbox.left + u.bbox.width, y);
   ctx.stroke();
+  ctx.restore();
+}
+
+/**
+ * The convergence band of each follower (thesis Table 4.1's ±0.66 % of the desired value,
+ * the band of t_c in the table): dashed lines at ±width in the follower's colour.
+ */
+function drawBands(u, bands) {
+  if (!bands) return;
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.lineWidth = 1 * devicePixelRatio;
+  ctx.setLineDash([4 * devicePixelRatio, 3 * devicePixelRatio]);
+  for (const { color, width } of bands) {
+    for (const y of [width, -width]) {
+      const py = u.valToPos(y, "y", true);
+      if (!Number.isFinite(py) || py < u.bbox.top || py > u.bbox.top + u.bbox.height) continue;
+      ctx.strokeStyle = color;
+      ctx.globalAlpha = 0.8;
+      ctx.beginPath();
+      ctx.moveTo(u.bbox.left, py);
+      ctx.lineTo(u.bbox.left + u.bbox.width, py);
+      ctx.stroke();
+    }
+  }
   ctx.restore();
 }
 
@@ -216,8 +243,16 @@ class Figures {
     this.pathBox = el("div", { class: "fl-live-fig fl-live-paths", role: "img",
                                "aria-label": "paths of the leader and the followers" });
     this.vBox = el("div", { class: "fl-live-fig", role: "img", "aria-label": "linear and angular velocities" });
-    this.eBox = el("div", { class: "fl-live-fig", role: "img", "aria-label": "bearing and separation errors" });
-    root.append(this.legend, el("div", { class: "fl-live-figs" }, this.pathBox, this.vBox, this.eBox));
+    this.eBox = el("div", { class: "fl-live-fig", role: "img",
+                            "aria-label": "bearing and separation errors, with each follower's "
+                              + "convergence band as dashed lines" });
+    const pct = formatNumber(100 * DEFAULT_TOLERANCE, 2);
+    this.bandNote = el("p", { class: "fl-live-band-note",
+                              text: `Dashed lines on the error plots: the convergence band, ±${pct} % `
+                                + "of each follower's desired value (where t_c in the table starts)." });
+    root.append(this.legend, el("div", { class: "fl-live-figs" }, this.pathBox, this.vBox, this.eBox,
+                                this.bandNote));
+    this.bands = null;
     this.specs = [
       [this.vBox, timeChart("(a) linear velocity", "v (m/s)", false), "v", true],
       [this.vBox, timeChart("(b) angular velocity", "omega (rad/s)", false), "omega", true],
@@ -267,13 +302,14 @@ class Figures {
       this.legend.append(el("span", { class: "fl-live-key" },
         el("i", { style: `border-top: 2px ${line} ${colors[k]}` }), n));
     });
-    for (const [box, spec, _sig, withLeader] of this.specs) {
+    for (const [box, spec, sig, withLeader] of this.specs) {
       const series = names.map((n, k) => ({ label: n, stroke: colors[k], width: 1,
                                             dash: dashes[k],
                                             points: { show: false }, spanGaps: false }))
                           .filter((_s, k) => withLeader || k > 0);
       const data = [[0, 1], ...series.map(() => [0, 0])];
-      this.charts.push(new uPlot(spec.opts(this._width(box, 2), series), data, box));
+      const bands = () => this.bands?.[sig] ?? null;
+      this.charts.push(new uPlot(spec.opts(this._width(box, 2), series, bands), data, box));
     }
     const pw = this._width(this.pathBox, 1);
     const self = this;
@@ -346,6 +382,15 @@ class Figures {
         sig[n].e_sigma = es;
         sig[n].e_phi = ep;
       }
+    }
+    // the band of "desired" mode (metrics.convergence_time): tol |sigma_d|, tol phi_d in [0, 2 pi)
+    this.bands = { e_sigma: [], e_phi: [] };
+    for (const [k, n] of names.entries()) {
+      const f = k > 0 ? spec.followers.find((ff) => ff.name === n) : null;
+      if (!f) continue;
+      const color = robotStyle(n, k - 1).color;
+      this.bands.e_sigma.push({ color, width: DEFAULT_TOLERANCE * Math.abs(f.sigma_d) });
+      this.bands.e_phi.push({ color, width: DEFAULT_TOLERANCE * bearingBandReference(f.phi_d) });
     }
     this.charts.forEach((chart, i) => {
       const [, , key, withLeader] = this.specs[i];
@@ -478,8 +523,12 @@ class LivePanel {
         for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
         input.addEventListener("change", () => this._changed(c, input.value, input, null));
       }
-      const label = el("label", { for: id, title: c.unit ? `${c.key} (${c.unit})` : c.key, text: c.label });
-      fieldsets[c.group]?.append(el("div", { class: "fl-live-control" }, label, input, readout));
+      // the unit and a one-line meaning are printed, not hidden in a tooltip (phones have none)
+      const label = el("label", { for: id, text: c.label },
+                       c.unit ? el("span", { class: "fl-live-unit", text: ` (${c.unit})` }) : "");
+      const help = c.help ? el("span", { class: "fl-live-help", id: `${id}-help`, text: c.help }) : null;
+      if (help) input.setAttribute("aria-describedby", help.id);
+      fieldsets[c.group]?.append(el("div", { class: "fl-live-control" }, label, input, readout, help));
       this.inputs.set(c.key, input);
     }
     const reset = el("button", { type: "button", class: "fl-live-reset", text: "reset to the thesis' values" });
@@ -730,6 +779,9 @@ function start(root) {
 
 function startAll() {
   document.querySelectorAll(".fl-live-group").forEach(setupTabs);
+  // the target of a page's "jump to the panel" link: its first panel
+  const first = document.querySelector(".fl-live-group, .fl-live");
+  if (first && !document.getElementById("live-panel")) first.id = "live-panel";
   // panels start when they come near the viewport (a page with many costs nothing up front)
   const io = typeof IntersectionObserver !== "undefined" ? new IntersectionObserver((entries) => {
     for (const e of entries) if (e.isIntersecting) { io.unobserve(e.target); start(e.target); }
