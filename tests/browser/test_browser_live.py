@@ -545,3 +545,70 @@ def test_fixture_widgets_agree_with_python(new_page, live_fixture_book):
         assert geo.get_attribute("data-state") == "error"
         assert "sigma_d must be > 0" in geo.locator(".fl-live-status").inner_text()
         assert not probe.problems(), probe.problems()
+
+
+#: Where each part of a panel is, in viewport pixels, after the error plots are scrolled in.
+LAYOUT_JS = """(el) => {
+  const box = (e) => { const r = e.getBoundingClientRect(); return [r.top, r.bottom, r.height]; };
+  const form = el.querySelector('.fl-live-controls');
+  const canvases = [...el.querySelectorAll('.fl-live-figs > .fl-live-fig:nth-child(3) canvas')];
+  const slider = [...form.querySelectorAll('input[type=range]')][0];
+  const help = form.querySelector('.fl-live-help');
+  return {form: box(form), slider: box(slider), plot: box(canvases[canvases.length - 1]),
+          viewport: window.innerHeight, unit: form.querySelector('.fl-live-unit')?.textContent,
+          help: help ? [help.textContent, help.getBoundingClientRect().height] : null,
+          note: el.querySelector('.fl-live-band-note')?.textContent || '',
+          anchor: document.getElementById('live-panel')?.contains(el) ?? false,
+          // a scrolling ancestor would hold a sticky box in place: named in a failure
+          clipping: (() => {
+            const out = [];
+            for (let a = form.parentElement; a; a = a.parentElement) {
+              const st = getComputedStyle(a);
+              const name = `${a.tagName.toLowerCase()}.${[...a.classList].join('.')}`;
+              if (st.overflowX !== 'visible' || st.overflowY !== 'visible') {
+                out.push(`${name} ${st.overflowX}/${st.overflowY}`);
+              }
+            }
+            return out;
+          })()};
+}"""
+
+
+@pytest.mark.parametrize("width, height", [(1280, 900), (390, 844)], ids=["laptop", "phone"])
+def test_fixture_panel_controls_and_plot_on_screen_together(browser, live_fixture_book,
+                                                            width, height):
+    """Issue 27 item 8: the error plot a slider changes and the slider are seen together.
+
+    The page is scrolled until the panel's last error plot is whole at the bottom of the
+    viewport; the controls (sticky) must then still show a whole slider, its unit and its
+    one-line meaning (printed, not a tooltip), and the band the plot draws is explained.
+    """
+    with static_server(live_fixture_book) as base:
+        ctx = browser.new_context(viewport={"width": width, "height": height},
+                                  service_workers="block")
+        try:
+            page = ctx.new_page()
+            page.goto(base + "book/live_page.html", wait_until="load")
+            panel = open_panel(page, 0, f"layout at {width}x{height}")
+            page.evaluate("""(el) => {
+              const sel = '.fl-live-figs > .fl-live-fig:nth-child(3) canvas';
+              const c = [...el.querySelectorAll(sel)];
+              const r = c[c.length - 1].getBoundingClientRect();
+              window.scrollBy(0, r.bottom - window.innerHeight + 8);
+            }""", panel.handle)
+            # two animation frames: the scroll and the sticky layout are applied
+            page.evaluate("() => new Promise((r) => requestAnimationFrame(() => "
+                          "requestAnimationFrame(r)))")
+            got = page.evaluate(LAYOUT_JS, panel.handle)
+            vh = got["viewport"]
+            top, bottom, h = got["plot"]
+            assert h > 100 and top >= 0 and bottom <= vh, f"error plot not whole on screen: {got}"
+            s_top, s_bottom, s_h = got["slider"]
+            assert s_h >= 44 and s_top >= 0 and s_bottom <= top + 1, \
+                f"no slider on screen above the plot it changes: {got}"
+            assert got["unit"] and got["unit"].startswith(" ("), got
+            assert got["help"] and got["help"][0] and got["help"][1] > 0, got
+            assert "convergence band" in got["note"] and "0.66" in got["note"], got
+            assert got["anchor"], "the page's first panel is not the target #live-panel"
+        finally:
+            ctx.close()
