@@ -6,7 +6,13 @@ on a phone); both come from ``panel_spec``. A control added without a line fails
 
 from __future__ import annotations
 
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
 import pytest
+from tiers import IN_CI
 
 import formation_lib as fl
 from formation_lib.interactive.params import CONTROL_HELP, control_help, panel_spec
@@ -28,3 +34,21 @@ def test_a_kind_dependent_meaning_is_the_kind_s_own():
     assert "(3.40)" in control_help("variant", "backstepping")
     assert control_help("no such control", "ism") == ""
     assert all(isinstance(v, str) or set(v) <= set(KINDS) for v in CONTROL_HELP.values())
+
+
+NODE = shutil.which("node") or shutil.which("nodejs")
+COMMON = Path(__file__).resolve().parent.parent / "book" / "_static" / "live" / "common.mjs"
+
+
+@pytest.mark.skipif(NODE is None and not IN_CI, reason="node is not installed")
+def test_a_stopped_run_is_said_once_with_when_and_why():
+    """The status line of a diverged run names its time, robot and reason, each once."""
+    reason = "its separation fell below sigma_min"
+    info = {"kind": "diverged", "time": 3.2, "robot": "F", "reason": reason,
+            "message": f"scenario 'x': robot 'F' stopped at t = 3.2 s: {reason}"}
+    script = (f"import({json.dumps(COMMON.as_uri())}).then((m) => "
+              f"console.log(m.errorLine({json.dumps(info)})));")
+    line = subprocess.run([NODE, "--input-type=module", "-e", script], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    assert line.count(reason) == 1 and line.count("3.2") == 1, line
+    assert "t = 3.2 s" in line and "robot F" in line, line
