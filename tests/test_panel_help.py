@@ -52,3 +52,20 @@ def test_a_stopped_run_is_said_once_with_when_and_why():
                           text=True, check=True).stdout.strip()
     assert line.count(reason) == 1 and line.count("3.2") == 1, line
     assert "t = 3.2 s" in line and "robot F" in line, line
+
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+
+@pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("ch4-*.ipynb")), ids=lambda p: p.stem)
+def test_a_chapter_4_page_with_a_panel_links_to_it_at_its_top(path):
+    """The cell after the title jumps to the panel (the page's first, #live-panel); a page
+    without a panel promises none."""
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    has_panel = any("fl-live" in c.get("metadata", {}).get("tags", []) for c in cells)
+    links = [i for i, c in enumerate(cells) if 'href="#live-panel"' in "".join(c["source"])]
+    if has_panel:
+        assert links == [1] and cells[1]["cell_type"] == "markdown", links
+        assert cells[0]["cell_type"] == "markdown" and "\n# " in "\n" + "".join(cells[0]["source"])
+    else:
+        assert not links, f"{path.name} links to a panel it does not have"
