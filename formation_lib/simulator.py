@@ -861,7 +861,8 @@ def warm_up() -> dict[str, float]:
     -------
     dict
         Seconds spent per entry point: ``"simulate"`` (one run), ``"simulate_batch"``
-        (the threaded batch kernel). Near zero when the cache was already warm.
+        (the threaded batch kernel), ``"metrics"`` (the compiled metric core). Near zero
+        when the cache was already warm.
     """
     import time
     from dataclasses import replace
@@ -876,4 +877,8 @@ def warm_up() -> dict[str, float]:
     start = time.perf_counter()
     simulate_batch([short, short])
     seconds["simulate_batch"] = time.perf_counter() - start
+    from .metrics import follower_metrics
+    start = time.perf_counter()
+    follower_metrics(simulate(short))
+    seconds["metrics"] = time.perf_counter() - start
     return seconds
