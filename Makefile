@@ -7,7 +7,7 @@
 #   make app    the chapter-4 notebooks as Voila dashboards on 127.0.0.1 (APP_PORT, default 8866)
 #   make browser  the built book and the live notebooks in headless Chromium (Playwright)
 #   make warm     compile the simulation kernels now (numba's disk cache)
-#   make js       regenerate the in-browser engine's kernel from the Python kernel
+#   make js       regenerate the in-browser engine (kernel, metric core, scenario rules) from Python
 #   make studies-data  recompute chapter 5's precomputed sweeps (formation_lib/studies/data)
 #   make test-slow-machine  make test pinned to one core (a machine 2-4x slower)
 #   make test-perturbed  the notebook tier and the studies recheck in another numerical
@@ -62,9 +62,10 @@ book: $(STAMP) vendor warm
 pdf: $(STAMP) vendor warm
 	$(BIN)/python tools/book_pdf.py
 
-# The book's in-browser engine: book/_static/live/engine/{laws,kernel}.gen.mjs are translated
-# from formation_lib/_laws.py and _kernel.py by tools/jsgen.py (committed; the unit tests
-# check they are fresh).
+# The book's in-browser engine: book/_static/live/engine/{laws,kernel,metrics}.gen.mjs are
+# translated from formation_lib/_laws.py, _kernel.py and _metric_core.py by tools/jsgen.py,
+# and scenario.gen.mjs holds the scenario rules of formation_lib/_rules.py as data
+# (committed; the unit tests check they are fresh).
 js: $(STAMP)
 	$(BIN)/python tools/jsgen.py
 

@@ -3,12 +3,15 @@
 The in-browser engine (``book/_static/live/engine/``) must integrate exactly
 what the Python package integrates. Rather than keeping two copies of the laws
 and of the closed loop, this script translates the numba-style Python of
-``formation_lib/_laws.py`` and ``formation_lib/_kernel.py`` with :mod:`ast`
-into JavaScript. It accepts only the small subset those files use (scalar
-float arithmetic, ``numpy`` ufuncs on scalars, indexing of 1-D to 3-D arrays,
-``for ... in range``, ``while``, ``if``, tuple returns and unpacking, module
-constants) and stops with ``file:line: message`` on anything else, so a change
-to the kernel that the translation cannot follow is noticed at once.
+``formation_lib/_laws.py``, ``formation_lib/_kernel.py`` and
+``formation_lib/_metric_core.py`` with :mod:`ast` into JavaScript, and writes the
+scenario rules (``formation_lib._rules`` with the dataclasses' defaults,
+``formation_lib.scenario.engine_schema``) as data to ``scenario.gen.mjs``. It
+accepts only the small subset those files use (scalar float arithmetic, ``numpy``
+ufuncs on scalars, indexing of 1-D to 3-D arrays, ``for ... in range``, ``while``,
+``if``, tuple returns and unpacking, module constants) and stops with
+``file:line: message`` on anything else, so a change to the kernel that the
+translation cannot follow is noticed at once.
 
 Semantics kept from Python (numba):
 
