@@ -524,8 +524,9 @@ class LivePanel {
         input.addEventListener("change", () => this._changed(c, input.value, input, null));
       }
       // the unit and a one-line meaning are printed, not hidden in a tooltip (phones have none)
+      const unitShown = c.unit && !/\(.*\)$/.test(c.label);  // "φ_d (°)" already says it
       const label = el("label", { for: id, text: c.label },
-                       c.unit ? el("span", { class: "fl-live-unit", text: ` (${c.unit})` }) : "");
+                       unitShown ? el("span", { class: "fl-live-unit", text: ` (${c.unit})` }) : "");
       const help = c.help ? el("span", { class: "fl-live-help", id: `${id}-help`, text: c.help }) : null;
       if (help) input.setAttribute("aria-describedby", help.id);
       fieldsets[c.group]?.append(el("div", { class: "fl-live-control" }, label, input, readout, help));
