@@ -47,6 +47,7 @@ float (a 401-digit integer) is refused with its field named, as non-finite.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -59,6 +60,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from . import _rules
 from .controllers import Controller, controller_from_spec
 from .errors import ParameterError, ScenarioError
 from .motions import Motion, motion_from_spec
@@ -87,16 +89,15 @@ MAX_SCENARIO_BYTES = 4 * 1024 * 1024
 MAX_STEPS = 50_000_000
 #: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
 MAX_NESTING = 32
+#: Most ``[[obstacles]]`` in one scenario (the kernel's safety filter checks each).
+MAX_OBSTACLES = 32
 
-_TOP_KEYS = {"name", "description", "duration", "dt", "c", "leader", "followers",
-             "sigma_min", "record_every", "sampling", "notes", "thesis", "noise", "obstacles",
-             "limits", "disturbance", "safety"}
-_REQUIRED_TOP = ("name", "duration", "dt", "c", "leader", "followers")
-_LEADER_KEYS = {"pose", "motion"}
-_FOLLOWER_KEYS = {"name", "leader", "pose", "sigma_d", "phi_d", "controller", "c", "c_model",
-                  "limits", "disturbance", "safety"}
-_REQUIRED_FOLLOWER = ("name", "leader", "pose", "sigma_d", "phi_d", "controller")
-_SAMPLING_KEYS = {"rate", "delay"}
+_TOP_KEYS = set(_rules.TOP["keys"])
+_REQUIRED_TOP = tuple(_rules.TOP["required"])
+_LEADER_KEYS = set(_rules.LEADER["keys"])
+_FOLLOWER_KEYS = set(_rules.FOLLOWER["keys"])
+_REQUIRED_FOLLOWER = tuple(_rules.FOLLOWER["required"])
+_SAMPLING_KEYS = set(_rules.SAMPLING["keys"])
 
 
 @dataclass(frozen=True)
@@ -304,39 +305,49 @@ def _huge_integers(data: Mapping) -> None:
             stack.extend(reversed([(f"{where}[{n}]", v) for n, v in enumerate(value)]))
 
 
-def _number(where: str, value: Any, low: float | None = None, low_open: bool = True,
-            unit: str = "") -> float:
+def _number(where: str, value: Any, rule: tuple = ("finite", "")) -> float:
+    """A number checked against its rule (:mod:`._rules`): ``("positive", "m")``, ..."""
+    got = repr(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where} must be a number, got {value!r}")
+        raise ScenarioError(_rules.MESSAGES["number"].format(where=where, got=got))
     try:
         x = float(value)
     except OverflowError:
         raise ScenarioError(f"{where} must be finite, got a whole number of "
                             f"{_digits(value)} digits") from None
     if not math.isfinite(x):
-        raise ScenarioError(f"{where} must be finite, got {value!r}")
-    if low is not None:
-        if (low_open and x <= low) or (not low_open and x < low):
-            op = ">" if low_open else ">="
-            u = f" {unit}" if unit else ""
-            raise ScenarioError(f"{where} must be {op} {low:g}{u}, got {value!r}")
+        raise ScenarioError(_rules.MESSAGES["finite"].format(where=where, got=got))
+    message = _rules.number_message(where, value, rule[0], rule[1])
+    if message:
+        raise ScenarioError(message)
     return x
+
+
+def _field(table: dict, where: str, data: Mapping, key: str) -> float:
+    """Field ``key`` of ``data`` (or its default) checked against ``table``'s rule for it."""
+    value = data[key] if key in data else table["defaults"][key]
+    return _number(f"{where}{key}", value, table["fields"][key])
+
+
+def _bad(message: str, /, **args: Any) -> ScenarioError:
+    """The error of template ``message`` of the rules (``formation_lib._rules.MESSAGES``)."""
+    return ScenarioError(_rules.MESSAGES[message].format(**args))
 
 
 def _pose(where: str, value: Any) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f"{where} must be a list [x, y, theta], got {value!r}")
+        raise _bad("pose", where=where, got=repr(value))
     if len(value) != 3:
-        raise ScenarioError(f"{where} must have 3 entries [x, y, theta], got {len(value)}")
+        raise _bad("pose_length", where=where, n=len(value))
     return tuple(_number(f"{where}[{n}]", v) for n, v in enumerate(value))  # type: ignore
 
 
 def _robot_name(where: str, value: Any) -> str:
     """A robot name: a non-empty string without commas or control characters, NFC-normalised."""
     if not isinstance(value, str) or not value or "," in value:
-        raise ScenarioError(f"{where} must be a non-empty string without commas, got {value!r}")
+        raise _bad("robot_name", where=where, got=repr(value))
     if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in value):
-        raise ScenarioError(f"{where} must not contain control characters, got {value!r}")
+        raise _bad("control", where=where, got=repr(value))
     return unicodedata.normalize("NFC", value)
 
 
@@ -361,8 +372,7 @@ def _check_leaders(followers: list, names: set) -> None:
     by_name = {f.name: f for f in followers}
     for n, f in enumerate(followers):
         if f.leader != LEADER_NAME and f.leader not in by_name:
-            raise ScenarioError(f"followers[{n}].leader {f.leader!r} does not exist; robots: "
-                                f"{', '.join(sorted(names))}")
+            raise _bad("no_leader", n=n, name=repr(f.leader), robots=", ".join(sorted(names)))
     done = {LEADER_NAME}
     for n, f in enumerate(followers):
         path: list[str] = []
@@ -371,9 +381,7 @@ def _check_leaders(followers: list, names: set) -> None:
         while cur not in done:
             if cur in on_path:
                 loop = path[path.index(cur):] + [cur]
-                raise ScenarioError(f"followers[{n}].leader: cycle of leaders "
-                                    f"{' -> '.join(loop)}; every chain must end at "
-                                    f"{LEADER_NAME!r}")
+                raise _bad("cycle", n=n, loop=" -> ".join(loop), leader=repr(LEADER_NAME))
             path.append(cur)
             on_path.add(cur)
             cur = by_name[cur].leader
@@ -383,13 +391,13 @@ def _check_leaders(followers: list, names: set) -> None:
 def _check_keys(where: str, data: Mapping, allowed: set, required: tuple) -> None:
     for key in required:
         if key not in data:
-            raise ScenarioError(f"{where}{key} is missing")
+            raise ScenarioError(_rules.MESSAGES["missing"].format(where=where, key=key))
     for key in data:
         if key not in allowed:
             hint = _closest(key, allowed)
-            extra = f" (did you mean {hint!r}?)" if hint else ""
-            raise ScenarioError(f"{where}{key}: unknown key{extra}; allowed: "
-                                f"{', '.join(sorted(allowed))}")
+            raise ScenarioError(_rules.MESSAGES["unknown"].format(
+                where=where, key=key, hint=f" (did you mean {hint!r}?)" if hint else "",
+                allowed=", ".join(sorted(allowed))))
 
 
 def _closest(key: str, allowed: set) -> str | None:
@@ -414,97 +422,86 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         With a one-line message naming the field and its allowed range.
     """
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
+        raise _bad("scenario", got=type(data).__name__)
     _check_keys("", data, _TOP_KEYS, _REQUIRED_TOP)
     _huge_integers(data)
     name = data["name"]
     if not isinstance(name, str) or not name:
-        raise ScenarioError(f"name must be a non-empty string, got {name!r}")
+        raise _bad("name", got=repr(name))
     if any(unicodedata.category(ch) == "Cc" for ch in name):
-        raise ScenarioError(f"name must not contain control characters, got {name!r}")
-    duration = _number("duration", data["duration"], 0.0, unit="s")
-    dt = _number("dt", data["dt"], 0.0, unit="s")
+        raise _bad("control", where="name", got=repr(name))
+    duration = _field(_rules.TOP, "", data, "duration")
+    dt = _field(_rules.TOP, "", data, "dt")
     if dt > duration:
-        raise ScenarioError(f"dt must be <= duration ({duration:g} s), got {dt!r}")
+        raise _bad("dt", duration=f"{duration:g}", got=repr(dt))
     steps = duration / dt
     if steps > MAX_STEPS:
-        raise ScenarioError(f"duration/dt must be <= {MAX_STEPS:.3g} steps, got {steps:.3g} "
-                            f"(duration {duration:g} s, dt {dt:g} s)")
+        raise _bad("max_steps", max=f"{MAX_STEPS:.3g}", steps=f"{steps:.3g}",
+                   duration=f"{duration:g}", dt=f"{dt:g}")
     if abs(steps - round(steps)) > 1e-9 * steps:
-        raise ScenarioError(f"duration must be a whole number of steps dt: duration "
-                            f"{duration:g} s / dt {dt:g} s = {steps:.6g} steps (the run "
-                            f"would end at {math.ceil(steps) * dt:g} s or "
-                            f"{math.floor(steps) * dt:g} s)")
+        raise _bad("whole_steps", duration=f"{duration:g}", dt=f"{dt:g}", steps=f"{steps:.6g}",
+                   ceil=f"{math.ceil(steps) * dt:g}", floor=f"{math.floor(steps) * dt:g}")
     n_steps = int(round(steps))
-    c = _number("c", data["c"], 0.0, unit="m")
-    sigma_min = _number("sigma_min", data.get("sigma_min", 1.0e-3), 0.0, unit="m")
-    record_every = data.get("record_every", 1)
+    c = _field(_rules.TOP, "", data, "c")
+    sigma_min = _field(_rules.TOP, "", data, "sigma_min")
+    record_every = data.get("record_every", _rules.TOP["defaults"]["record_every"])
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise ScenarioError(f"record_every must be an integer >= 1, got {record_every!r}")
+        raise _bad("record_every", got=repr(record_every))
     if record_every > n_steps:
-        raise ScenarioError(f"record_every must be <= the number of steps ({n_steps} = "
-                            f"duration / dt), got {record_every!r}: a single sample would "
-                            f"make every error index 0")
-    description = data.get("description", "")
+        raise _bad("record_steps", n=n_steps, got=repr(record_every))
+    description = data.get("description", _rules.TOP["defaults"]["description"])
     if not isinstance(description, str):
-        raise ScenarioError(f"description must be a string, got {description!r}")
+        raise _bad("description", got=repr(description))
 
     sampling_rate = None
     if "sampling" in data:
         samp = data["sampling"]
         if not isinstance(samp, Mapping):
-            raise ScenarioError(f"sampling must be a table like {{ rate = 50.0 }}, got {samp!r}")
-        _check_keys("sampling.", samp, _SAMPLING_KEYS, ("rate",))
-        sampling_rate = _number("sampling.rate", samp["rate"], 0.0, unit="Hz")
+            raise _bad("sampling", got=repr(samp))
+        _check_keys("sampling.", samp, _SAMPLING_KEYS, _rules.SAMPLING["required"])
+        sampling_rate = _field(_rules.SAMPLING, "sampling.", samp, "rate")
         if sampling_rate * duration < 1.0:
-            raise ScenarioError(f"sampling.rate must be >= 1/duration = {1 / duration:g} Hz "
-                                f"(at least one control period per run), got {sampling_rate!r}")
+            raise _bad("rate_low", inverse=f"{1 / duration:g}", got=repr(sampling_rate))
         if sampling_rate * dt > 1.0 + 1e-12:
-            raise ScenarioError(f"sampling.rate must be <= 1/dt = {1 / dt:g} Hz, "
-                                f"got {sampling_rate!r}")
+            raise _bad("rate_high", inverse=f"{1 / dt:g}", got=repr(sampling_rate))
         per_step = 1.0 / (sampling_rate * dt)
         if abs(per_step - round(per_step)) > 1e-6:
-            raise ScenarioError(f"sampling.rate must make 1/(rate dt) a whole number of steps "
-                                f"(dt = {dt:g} s), got {sampling_rate!r} ({per_step:.4g} steps)")
-        sampling_delay = _number("sampling.delay", samp.get("delay", 0.0), 0.0, low_open=False,
-                                 unit="s")
+            raise _bad("rate_steps", dt=f"{dt:g}", got=repr(sampling_rate),
+                       steps=f"{per_step:.4g}")
+        sampling_delay = _field(_rules.SAMPLING, "sampling.", samp, "delay")
         period = 1.0 / sampling_rate
         n_delay = sampling_delay / period
         if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
-            raise ScenarioError(f"sampling.delay must be a whole number (<= 1000) of control "
-                                f"periods of {period:g} s, got {sampling_delay!r}")
+            raise _bad("delay", period=f"{period:g}", got=repr(sampling_delay))
     else:
         sampling_delay = 0.0
     noise = None
     if "noise" in data:
         noise = noise_from_spec(data["noise"], "noise")
         if sampling_rate is None:
-            raise ScenarioError("noise needs sampled-data control: add [sampling] rate = ... "
-                                "(noise is drawn once per control sample)")
+            raise _bad("noise")
     obstacles = []
     if "obstacles" in data:
         if not isinstance(data["obstacles"], (list, tuple)):
-            raise ScenarioError(f"obstacles must be an array of tables ([[obstacles]]), got "
-                                f"{data['obstacles']!r}")
+            raise _bad("array", where="obstacles", got=repr(data["obstacles"]))
         for n, o in enumerate(data["obstacles"]):
             obstacles.append(obstacle_from_spec(o, f"obstacles[{n}]"))
-        if len(obstacles) > 32:
-            raise ScenarioError(f"obstacles: at most 32 allowed, got {len(obstacles)}")
+        if len(obstacles) > MAX_OBSTACLES:
+            raise _bad("obstacles_max", max=MAX_OBSTACLES, n=len(obstacles))
     default_limits = limits_from_spec(data["limits"], "limits") if "limits" in data else None
     default_dist = (disturbance_from_spec(data["disturbance"], "disturbance")
                     if "disturbance" in data else None)
     default_safety = safety_from_spec(data["safety"], "safety") if "safety" in data else None
     for free in ("notes", "thesis"):
         if free in data and not isinstance(data[free], Mapping):
-            raise ScenarioError(f"{free} must be a table, got {data[free]!r}")
+            raise _bad("not_table", where=free, got=repr(data[free]))
         if free in data and _nesting(data[free]) > MAX_NESTING:
-            raise ScenarioError(f"{free} is nested too deeply: at most {MAX_NESTING} levels of "
-                                f"tables or arrays")
+            raise _bad("nested", where=free, max=MAX_NESTING)
 
     lead = data["leader"]
     if not isinstance(lead, Mapping):
-        raise ScenarioError(f"leader must be a table with pose and motion, got {lead!r}")
-    _check_keys("leader.", lead, _LEADER_KEYS, ("pose", "motion"))
+        raise _bad("leader", got=repr(lead))
+    _check_keys("leader.", lead, _LEADER_KEYS, _rules.LEADER["required"])
     leader_pose = _pose("leader.pose", lead["pose"])
     try:
         motion = motion_from_spec(lead["motion"], "leader.motion")
@@ -513,32 +510,27 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
 
     raw = data["followers"]
     if not isinstance(raw, (list, tuple)):
-        raise ScenarioError(f"followers must be an array of tables ([[followers]]), got {raw!r}")
+        raise _bad("array", where="followers", got=repr(raw))
     followers = []
     names = {LEADER_NAME}
     for n, f in enumerate(raw):
         where = f"followers[{n}]."
         if not isinstance(f, Mapping):
-            raise ScenarioError(f"followers[{n}] must be a table, got {f!r}")
+            raise _bad("not_table", where=f"followers[{n}]", got=repr(f))
         _check_keys(where, f, _FOLLOWER_KEYS, _REQUIRED_FOLLOWER)
         fname = _robot_name(f"{where}name", f["name"])
         if fname in names:
-            raise ScenarioError(f"{where}name {fname!r} is used twice (or is the reserved "
-                                f"name {LEADER_NAME!r})")
+            raise _bad("name_twice", where=where, name=repr(fname), leader=repr(LEADER_NAME))
         names.add(fname)
         fleader = f["leader"]
         if not isinstance(fleader, str):
-            raise ScenarioError(f"{where}leader must be a robot name, got {fleader!r}")
+            raise _bad("leader_name", where=where, got=repr(fleader))
         fleader = unicodedata.normalize("NFC", fleader)
         pose = _pose(f"{where}pose", f["pose"])
-        sigma_d = _number(f"{where}sigma_d", f["sigma_d"], 0.0, unit="m")
-        phi_d = _number(f"{where}phi_d", f["phi_d"])
-        fc = None
-        if "c" in f:
-            fc = _number(f"{where}c", f["c"], 0.0, unit="m")
-        c_model = None
-        if "c_model" in f:
-            c_model = _number(f"{where}c_model", f["c_model"], 0.0, unit="m")
+        sigma_d = _field(_rules.FOLLOWER, where, f, "sigma_d")
+        phi_d = _field(_rules.FOLLOWER, where, f, "phi_d")
+        fc = _field(_rules.FOLLOWER, where, f, "c") if "c" in f else None
+        c_model = _field(_rules.FOLLOWER, where, f, "c_model") if "c_model" in f else None
         try:
             ctrl = controller_from_spec(f["controller"], f"{where}controller")
         except ParameterError as exc:
@@ -559,6 +551,56 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
                     sampling_rate=sampling_rate, sampling_delay=sampling_delay, noise=noise,
                     obstacles=tuple(obstacles), notes=dict(data.get("notes", {})),
                     thesis=dict(data.get("thesis", {})), source=source)
+
+
+def _defaults(cls, attrs: Mapping[str, str] | None = None) -> dict:
+    """Scenario key -> default of a dataclass's fields (``lambda`` for the field ``lam``)."""
+    keys = {attr: key for key, attr in (attrs or {}).items()}
+    return {keys.get(f.name, f.name): f.default for f in dataclasses.fields(cls)
+            if f.default is not dataclasses.MISSING}
+
+
+def engine_schema() -> dict:
+    """The scenario rules as data, for the book's in-browser engine.
+
+    The tables of ``formation_lib._rules`` (keys, required keys, field rules, message
+    templates), each with the defaults of the dataclass it builds, and this module's
+    limits. ``make js`` writes them to ``book/_static/live/engine/scenario.gen.mjs``,
+    which the engine validates with; ``make js-check`` fails when that file is stale.
+
+    Returns
+    -------
+    dict
+        JSON-ready, except that a default of no limit is ``inf`` (JavaScript ``Infinity``).
+    """
+    from .controllers import CONTROLLER_KINDS
+    from .motions import ConstantMotion, SPathMotion, TrackedPath
+    from .realism import Disturbance, Limits, Noise, Safety
+
+    def with_defaults(table: dict, defaults: dict) -> dict:
+        return {**table, "defaults": {k: v for k, v in defaults.items() if k in table["keys"]}}
+
+    motions = {"constant": ConstantMotion, "s_path": SPathMotion, "track": TrackedPath}
+    realism = {"limits": Limits, "disturbance": Disturbance, "safety": Safety, "noise": Noise}
+    return {
+        "messages": _rules.MESSAGES, "bounds": _rules.BOUNDS,
+        "limits": {"LEADER_NAME": LEADER_NAME, "MAX_STEPS": MAX_STEPS,
+                   "MAX_NESTING": MAX_NESTING, "MAX_OBSTACLES": MAX_OBSTACLES,
+                   "MAX_EXACT_INTEGER": _rules.MAX_EXACT_INTEGER},
+        "top": _rules.TOP, "sampling": _rules.SAMPLING, "leader": _rules.LEADER,
+        "follower": _rules.FOLLOWER, "controller_aliases": _rules.CONTROLLER_ALIASES,
+        "controllers": {kind: {**with_defaults(table, _defaults(CONTROLLER_KINDS[kind],
+                                                                table.get("attrs"))),
+                               "internal_names": list(CONTROLLER_KINDS[kind].internal_names),
+                               "state_names": list(CONTROLLER_KINDS[kind].state_names)}
+                        for kind, table in _rules.CONTROLLERS.items()},
+        "motions": {kind: with_defaults(table, _defaults(motions[kind]) if kind in motions
+                                        else {})
+                    for kind, table in _rules.MOTIONS.items()},
+        "realism": {kind: with_defaults(table, _defaults(realism[kind]) if kind in realism
+                                        else {})
+                    for kind, table in _rules.REALISM.items()},
+    }
 
 
 def _reject_constant(name: str):
