@@ -138,3 +138,14 @@ export function wrapAngle(a) {
   const twoPi = 2 * Math.PI;
   return ((((a + Math.PI) % twoPi) + twoPi) % twoPi) - Math.PI;
 }
+
+/**
+ * What a screen reader says for a slider: "k = 2.5 1/s" (issue 26). `label` loses a unit it
+ * carries in parentheses ("v (m/s)" -> "v"); `unit` is added unless `shown` has its own
+ * ("100 Hz" for a log-scale slider).
+ */
+export function valueText(label, shown, unit = "") {
+  const name = String(label).replace(/\s*\([^)]*\)\s*$/, "");
+  const bare = /^[-−]?[\d.]+(e[-+]?\d+)?$/.test(String(shown).trim());
+  return `${name} = ${shown}${unit && bare ? ` ${unit}` : ""}`;
+}

@@ -14,7 +14,7 @@
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
 import { applyValues, errorInfo, errorLine, formatNumber, wrapAngle,
-         packResult } from "./common.mjs";
+         packResult, valueText } from "./common.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
 const METRIC_HEAD = { ISE: "ISE", ITSE: "ITSE", IAE: "IAE", ITAE: "ITAE",
@@ -470,7 +470,7 @@ class LivePanel {
       if (c.kind === "float") {
         input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
                               value: c.value, "data-key": c.key,
-                              "aria-valuetext": `${c.value} ${c.unit}`.trim() });
+                              "aria-valuetext": valueText(c.label, c.value.toFixed(decimals(c.step)), c.unit) });
         readout = el("output", { for: id, text: c.value.toFixed(decimals(c.step)) });
         input.addEventListener("input", () => this._changed(c, Number(input.value), input, readout));
       } else {
@@ -478,7 +478,8 @@ class LivePanel {
         for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
         input.addEventListener("change", () => this._changed(c, input.value, input, null));
       }
-      const label = el("label", { for: id, title: c.unit ? `${c.key} (${c.unit})` : c.key, text: c.label });
+      // the unit in the label's text, not in a tooltip a phone never shows
+      const label = el("label", { for: id, text: c.unit ? `${c.label} (${c.unit})` : c.label });
       fieldsets[c.group]?.append(el("div", { class: "fl-live-control" }, label, input, readout));
       this.inputs.set(c.key, input);
     }
@@ -570,7 +571,10 @@ class LivePanel {
   _changed(control, value, input, readout) {
     this.values[control.key] = value;
     if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
-    if (input.type === "range") input.setAttribute("aria-valuetext", `${value} ${control.unit}`.trim());
+    if (input.type === "range") {
+      input.setAttribute("aria-valuetext",
+                         valueText(control.label, Number(value).toFixed(decimals(control.step)), control.unit));
+    }
     this._queue(performance.now());
   }
 
@@ -582,6 +586,7 @@ class LivePanel {
       input.value = String(c.value);
       const out = input.parentElement.querySelector("output");
       if (out) out.textContent = Number(c.value).toFixed(decimals(c.step));
+      if (input.type === "range") input.setAttribute("aria-valuetext", valueText(c.label, Number(c.value).toFixed(decimals(c.step)), c.unit));
     }
     this._queue(performance.now());
   }
@@ -643,7 +648,7 @@ class LivePanel {
       this._metrics(msg.result.metrics);
       const warn = this._formationWarning(msg.result, spec);
       const n = msg.result.t.length;
-      line = warn ? `run completed; ${warn}` : `run completed (${n} samples, simulated in ${msg.ms.toFixed(0)} ms)`;
+      line = warn ? `run completed; ${warn}` : `run completed: ${this._summary(msg.result.metrics)} (${n} samples)`;
       this.status.className = "fl-live-status " + (warn ? "fl-live-warn" : "fl-live-ok");
       this.root.dataset.state = "ok";
     } else {
@@ -674,6 +679,26 @@ class LivePanel {
       td.dataset.value = ok ? JSON.stringify(v) : "null";
       td.textContent = ok ? formatNumber(v) : "—";
     }
+  }
+
+  /**
+   * The metrics in one short phrase for the polite live region: the slowest target follower's
+   * settling times and final errors (the whole table is a Tab away).
+   */
+  _summary(metrics) {
+    const names = this.custom ? Object.keys(metrics ?? {}) : this.model.targets;
+    let worst = null;
+    for (const name of names) {
+      const m = metrics?.[name];
+      if (!m) continue;
+      const t = Math.max(m.separation?.convergence_time ?? Infinity, m.bearing?.convergence_time ?? Infinity);
+      if (worst === null || t > worst.t) worst = { name, t, m };
+    }
+    if (!worst) return "no follower metrics";
+    const tc = (e) => (Number.isFinite(e?.convergence_time) ? `${formatNumber(e.convergence_time, 3)} s` : "not within the run");
+    const { name, m } = worst;
+    return `${name} settles in ${tc(m.separation)} (separation) and ${tc(m.bearing)} (bearing), `
+      + `ITAE ${formatNumber(m.separation?.ITAE, 3)} and ${formatNumber(m.bearing?.ITAE, 3)}`;
   }
 
   _formationWarning(result, spec) {

@@ -9,7 +9,7 @@
 // number shown carries data-quantity=NAME and data-value (JSON, full precision, null when
 // undefined), and each redraw raises fl-live-render and increments data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB } from "./common.mjs";
+import { formatNumber, TAB, valueText } from "./common.mjs";
 
 const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
                ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
@@ -165,12 +165,12 @@ export function mountStudy(root) {
     let input, out = null;
     if (c.kind === "float") {
       input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": kind.readout(c, c.value) });
+                            value: c.value, "aria-valuetext": valueText(c.label, kind.readout(c, c.value), c.unit) });
       out = el("output", { for: id, text: kind.readout(c, c.value) });
       input.addEventListener("input", () => {
         values[c.key] = Number(input.value);
         out.textContent = kind.readout(c, values[c.key]);
-        input.setAttribute("aria-valuetext", out.textContent);
+        input.setAttribute("aria-valuetext", valueText(c.label, out.textContent, c.unit));
         schedule();
       });
     } else if (c.kind === "bool") {

@@ -8,7 +8,7 @@
 // (tests compare them with formation_lib).
 import * as law from "./engine/laws.gen.mjs";
 import { $R } from "./engine/runtime.mjs";
-import { formatNumber, TAB } from "./common.mjs";
+import { formatNumber, TAB, valueText } from "./common.mjs";
 
 const SVGNS = "http://www.w3.org/2000/svg";
 const SEGMENT_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
@@ -224,9 +224,15 @@ export function mountWidget(root) {
       input = el("input", { type: "checkbox", id, name: c.key, checked: c.value });
       input.addEventListener("change", () => { state.values[c.key] = input.checked; schedule(); });
     } else {
-      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step, value: c.value });
+      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step, value: c.value,
+                            "aria-valuetext": valueText(c.label, String(c.value), c.unit) });
       out = el("output", { for: id, text: String(c.value) });
-      input.addEventListener("input", () => { state.values[c.key] = Number(input.value); out.textContent = input.value; schedule(); });
+      input.addEventListener("input", () => {
+        state.values[c.key] = Number(input.value);
+        out.textContent = input.value;
+        input.setAttribute("aria-valuetext", valueText(c.label, input.value, c.unit));
+        schedule();
+      });
     }
     fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
   }
