@@ -99,3 +99,39 @@ def test_formation_animation_rejects_zero_frames():
     r = fl.simulate(short("circle-ism"))
     with pytest.raises(fl.ParameterError, match="n_frames"):
         formation_animation(r, n_frames=0)
+
+
+def test_player_states_its_smallest_text():
+    """data-min-text-px is the smallest font of the figure in frame pixels: size x dpi / 72
+    (the page sizes the player from it, so that the text is at least 10 px)."""
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
+
+    from formation_lib.interactive.animation import min_text_px, offline_jshtml
+
+    fig = Figure(figsize=(3, 2), dpi=40)
+    ax = fig.add_subplot()
+    ax.set_title("t", fontsize=9.0)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.text(0.5, 0.5, "small", fontsize=6.0)
+    ax.text(0.2, 0.2, "hidden", fontsize=2.0, visible=False)
+    line, = ax.plot([0, 1], [0, 1])
+    anim = FuncAnimation(fig, lambda i: (line,), frames=2)
+    assert min_text_px(fig) == pytest.approx(6.0 * 40 / 72)
+    text = offline_jshtml(anim, fps=1.0, name="t")
+    got = float(re.search(r'<div class="animation" data-min-text-px="([\d.]+)"', text).group(1))
+    assert got == pytest.approx(6.0 * 40 / 72, abs=0.005)
+
+
+def test_formation_animation_states_its_legend_size():
+    """The formation player's smallest text is its legend (matplotlib's "x-small": its
+    scaling of the base font size), at the player's dpi."""
+    import matplotlib as mpl
+    from matplotlib.font_manager import font_scalings
+
+    r = fl.simulate(short("circle-ism"))
+    text = formation_animation(r, n_frames=2, dpi=30, figsize=(4, 3))
+    got = float(re.search(r'data-min-text-px="([\d.]+)"', text).group(1))
+    want = font_scalings["x-small"] * mpl.rcParams["font.size"] * 30 / 72
+    assert got == pytest.approx(want, abs=0.005)

@@ -92,8 +92,48 @@
     }
   }
 
+  // A solution's header ("Solution to Exercise 3.6") holds sphinx-exercise's link to its
+  // exercise inside sphinx-togglebutton's toggle: a tap on the words followed the link, up
+  // to the exercise, and left the solution closed. The link now opens and closes the
+  // solution, as the rest of its header does (the exercise is just above it).
+  function solutionHeaders() {
+    document.addEventListener("click", (e) => {
+      const link = e.target.closest?.(".solution.toggle > .admonition-title a[href]");
+      if (!link) return;
+      e.preventDefault();
+      e.stopPropagation();
+      link.closest(".admonition-title").querySelector(".toggle-button")?.click();
+    }, true);
+  }
+
+  // An animation's frames carry matplotlib text a few px high (points drawn at 50-60 dpi).
+  // Each player made by formation_lib says how high its smallest text is in its frames'
+  // pixels (data-min-text-px, animation.min_text_px); it is shown wide enough for that
+  // text to be at least 10 px, and scrolls sideways in its box where the page is narrower.
+  const MIN_TEXT_PX = 10.5;
+  function sizePlayers() {
+    for (const box of document.querySelectorAll(".animation[data-min-text-px]")) {
+      const img = box.querySelector("img");
+      const px = Number(box.dataset.minTextPx);
+      if (!img || !(px > 0)) continue;
+      box.style.maxWidth = "100%";
+      box.style.overflowX = "auto";
+      const fit = () => {
+        if (!img.naturalWidth) return;
+        img.style.maxWidth = "none";
+        img.style.height = "auto";
+        img.style.width = `${Math.ceil(img.naturalWidth * Math.max(1, MIN_TEXT_PX / px))}px`;
+        later();
+      };
+      if (img.complete && img.naturalWidth) fit();
+      else img.addEventListener("load", fit, { once: true });
+    }
+  }
+
   function start() {
     forwardToggles();
+    solutionHeaders();
+    sizePlayers();
     mark();
     stillPlayers();
     window.addEventListener("resize", later);

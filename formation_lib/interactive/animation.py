@@ -101,6 +101,9 @@ def offline_jshtml(anim: FuncAnimation, fps: float, default_mode: str = "once",
         text = anim.to_jshtml(fps=fps, default_mode=default_mode)
     finally:
         del canvas.draw_idle
+    # the page scales the frames so that this text is shown at least 10 px high (a phone)
+    text = text.replace('<div class="animation"',
+                        f'<div class="animation" data-min-text-px="{min_text_px(anim._fig):.2f}"', 1)
     if colors:
         text = _FRAME.sub(lambda m: m.group(1) + _quantize_png(m.group(2), colors) + '"',
                           text)
@@ -114,6 +117,30 @@ def offline_jshtml(anim: FuncAnimation, fps: float, default_mode: str = "once",
     text = text.replace("ANIMID", digest)
     text = text.replace('name="state"', f'name="state{digest}"')
     return text
+
+
+def min_text_px(fig) -> float:
+    """Height of the smallest visible text of a figure, in pixels of its frames.
+
+    A font of ``size`` points drawn at ``fig.dpi`` is ``size * dpi / 72`` px high; the
+    smallest over every visible, non-empty :class:`matplotlib.text.Text` of the figure
+    (titles, labels, tick labels, legends). 0.0 for a figure without text.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, drawn at least once (tick labels exist after a draw).
+
+    Returns
+    -------
+    float
+        The height in px (at the frames' own resolution).
+    """
+    from matplotlib.text import Text
+
+    sizes = [t.get_fontsize() for t in fig.findobj(Text)
+             if t.get_visible() and t.get_text().strip()]
+    return min(sizes) * fig.dpi / 72.0 if sizes else 0.0
 
 
 def count_frames(html_text: str) -> int:
