@@ -102,8 +102,9 @@ def offline_jshtml(anim: FuncAnimation, fps: float, default_mode: str = "once",
     finally:
         del canvas.draw_idle
     # the page scales the frames so that this text is shown at least 10 px high (a phone)
+    smallest = f"{min_text_px(anim._fig):.2f}"
     text = text.replace('<div class="animation"',
-                        f'<div class="animation" data-min-text-px="{min_text_px(anim._fig):.2f}"', 1)
+                        f'<div class="animation" data-min-text-px="{smallest}"', 1)
     if colors:
         text = _FRAME.sub(lambda m: m.group(1) + _quantize_png(m.group(2), colors) + '"',
                           text)
