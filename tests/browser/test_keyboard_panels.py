@@ -56,7 +56,10 @@ MARK_JS = """([root, sel]) => {
                        && !e.closest('fieldset[disabled]') && e.getClientRects().length > 0
                        && getComputedStyle(e).visibility !== 'hidden';
   const all = [...root.querySelectorAll(sel)].filter(shown)
-     .filter((e) => !(e.getAttribute('role') === 'tab' && e.tabIndex < 0));
+     .filter((e) => !(e.getAttribute('role') === 'tab' && e.tabIndex < 0))
+     // a box made focusable because it scrolls (fl-a11y.js) comes and goes with its
+     // content's width: not a control (test_a11y.py holds it to axe's rule)
+     .filter((e) => !e.dataset.flScroll);
   all.forEach((e, i) => { if (!e.dataset.kbd) e.dataset.kbd = 'k' + i + '-' + e.tagName; });
   return all.map((e) => e.dataset.kbd);
 }"""
