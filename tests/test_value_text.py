@@ -1,0 +1,40 @@
+"""What a screen reader says for a live slider (book/_static/live/common.mjs' valueText),
+under Node: "name = value unit", the unit once (issue 26, item 3)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+NODE = shutil.which("node") or shutil.which("nodejs")
+
+CASES = [
+    # (label, value shown, unit, spoken)
+    ("k", "2.5", "1/s", "k = 2.5 1/s"),
+    ("v (m/s)", "1.0", "m/s", "v = 1.0 m/s"),              # the label's own unit, once
+    ("ε", "0.010", "", "ε = 0.010"),                        # no unit
+    ("log₁₀ rate (Hz)", "100 Hz", "log10 Hz", "log₁₀ rate = 100 Hz"),  # the readout's unit
+    ("leader ω", "-0.50", "rad/s", "leader ω = -0.50 rad/s"),
+    ("σ_d (m)", "1e-3", "m", "σ_d = 1e-3 m"),
+]
+
+
+def test_value_text():
+    if NODE is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("node is not installed (CI=true)")
+        pytest.skip("node is not installed")
+    script = ("import { valueText } from './book/_static/live/common.mjs';\n"
+              f"const cases = {json.dumps([c[:3] for c in CASES], ensure_ascii=False)};\n"
+              "console.log(JSON.stringify(cases.map(([l, v, u]) => valueText(l, v, u))));\n")
+    proc = subprocess.run([NODE, "--input-type=module", "-e", script], capture_output=True,
+                          text=True, cwd=ROOT, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got == [c[3] for c in CASES]
