@@ -9,13 +9,12 @@ asks the reader to drag something. Where it says "below" the element must follow
 within its section (before the next heading of the same or a higher level); "above", it
 must come before it on the page; with neither, anywhere on the page. "The first player" or
 "the second player" needs two players; "drag" needs something to drag (a player's or a
-panel's slider). When the book is built, the same check runs on the built pages' text.
+panel's slider). tests/browser/test_built_promises.py runs the same check on the built pages' text.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
@@ -23,8 +22,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
-#: The built book (``make book``); ``$BOOK_HTML`` names another build, as for the browser tests.
-BUILT = Path(os.environ.get("BOOK_HTML") or ROOT / "_build" / "html") / "notebooks"
 
 #: (kind, pattern): what a sentence points to. "figure" does not match "Figure 4.7" (a
 #: numbered reference is a link to its figure, wherever it is).
@@ -203,13 +200,3 @@ def built_events(path: Path) -> list[tuple]:
                     if s.strip():
                         events.append(("s", s.strip(), path.name))
     return events
-
-
-BUILT_PAGES = sorted(BUILT.glob("*.html")) if BUILT.is_dir() else []
-
-
-@pytest.mark.skipif(not BUILT_PAGES, reason="the book is not built (make book)")
-@pytest.mark.parametrize("page", BUILT_PAGES, ids=[p.stem for p in BUILT_PAGES])
-def test_built_page_keeps_its_promises(page):
-    problems = broken_promises(built_events(page))
-    assert not problems, "\n  ".join(["promises to nothing on the built page:"] + problems)
