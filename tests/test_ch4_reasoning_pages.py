@@ -35,8 +35,8 @@ def test_every_glue_reference_is_glued_on_its_page(page):
     ("ch4-2-line", "fastest and smoothest of the three", "{glue:md}`ch4-line-bs-first`"),
     # "large k_p damps them quickly": past the real roots, k_p slows the PID again
     ("ch4-2-line", "large $k_p$ damps them quickly", "lengthens it again"),
-    # the scrub players are removed from the static page
-    ("ch4-3-circle", "### Without a kernel: scrub", "### In Jupyter: scrub"),
+    # the scrub players are removed from the static page: the live panel stands in
+    ("ch4-3-circle", "### Without a kernel: scrub", "On the ISM tab of the panel above"),
     ("ch4-4-figure-eight", "in the scrub below.", "{glue:text}`ch4-eight-sgn-burst`"),
     ("ch4-3-circle", "lower $k$ below about\n4.5", "{glue:text}`ch4-circle-k-star:.2f`"),
     # the faster figure-eight: the needed gain, not faster leaders, grows down the chain

@@ -75,8 +75,12 @@ def test_widgets_build_and_redraw():
     assert len(w.segments) == 2
     w.undo()
     assert len(w.segments) == 1
+    # the slider cannot reach the singular c = 0 (its end is one step above it, from the
+    # parameter model's valid range); drive_frame itself still refuses c = 0 (above)
+    assert w.sliders["c"].min > 0
     w.sliders["c"].value = 0.0
-    assert "c must be > 0" in w.last_frame.message
+    assert w.sliders["c"].value == w.sliders["c"].min
+    assert w.last_frame.message == ""
     g = fg.FormationGeometryWidget()
     g.sliders["perturb"].value = True
     assert g.last_frame.message == ""

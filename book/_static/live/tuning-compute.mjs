@@ -5,7 +5,8 @@
 // returns, tests/test_live_twins.py). The ISM guarantee's conditions are those of
 // tuning.ism_guarantee, from the numbers the page carries (model.guarantee).
 import { simulate } from "./engine/index.mjs";
-import { pairwiseSum, performanceIndices } from "./engine/metrics.mjs";
+import { performanceIndices } from "./engine/metrics.mjs";
+import { pairwise_sum } from "./engine/metrics.gen.mjs";
 import { energy, positionError } from "./explorers.mjs";
 
 /** montecarlo.wheel_variation: sum of max(|dv|, b |domega|) over the increments (m/s). */
@@ -15,7 +16,7 @@ export function wheelVariation(v, w, halfTrack) {
   for (let i = 0; i < d.length; i++) {
     d[i] = Math.max(Math.abs(v[i + 1] - v[i]), halfTrack * Math.abs(w[i + 1] - w[i]));
   }
-  return pairwiseSum(d);
+  return pairwise_sum(d, 0, d.length);
 }
 
 /** The scoring scenario of `controller` with `gains` ({name: value}): TuningProblem.scenario_for. */
