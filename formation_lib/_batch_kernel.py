@@ -147,8 +147,8 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], SDi[b],
             PDi[b], _DISTINCT)
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
-            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[0, b], Pi[1, b],
-            Pi[2, b], 1.0, printed, c)
+            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
+            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -183,7 +183,8 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
             _DISTINCT)
         v, w, et, ev, d_t, d_v = vkernel._pid_step(
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
-            Xi[6, b], sd, pd, Pi[0, b], Pi[1, b], Pi[2, b], Pi[3, b], variant, c)
+            Xi[6, b], sd, pd, Pi[K.P_PID_KP, b], Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b],
+            Pi[K.P_PID_TAU, b], variant, c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -221,8 +222,8 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
             _DISTINCT)
         v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
-            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[0, b],
-            Pi[1, b], Pi[2, b], Pi[3, b], c)
+            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[K.P_BS_K1, b],
+            Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b], Pi[K.P_BS_PRINTED, b], c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -273,8 +274,8 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
     # own function (a call per member)
     if motion_const == 1:
         for b in range(nb):
-            v = P0[b, 1]
-            w = P0[b, 2]
+            v = P0[b, K.P_CONST_V]
+            w = P0[b, K.P_CONST_OMEGA]
             th = X[0, 2, b]
             U[0, 0, b] = v
             U[0, 1, b] = w

@@ -28,13 +28,50 @@ KIND_MOTION = 0
 KIND_ISM = 1
 KIND_PID = 2
 KIND_BS = 3
-# leader motion kinds (params[0] of a KIND_MOTION robot)
+# leader motion kinds (column P_MOTION_KIND of a KIND_MOTION robot)
 MOTION_CONSTANT = 0
 MOTION_PIECEWISE = 1
 MOTION_S_PATH = 2
 MOTION_TRACK = 3
 # sizes
 N_PARAMS = 8
+# Parameter columns (P[i, :], N_PARAMS wide), by what robot i runs: the one layout the
+# controllers' and motions' params() fill, both kernels read, and tools/jsgen.py exports
+# to the browser engine (tests/test_kernel_layout.py holds the three together). Flags
+# are stored as 0.0 / 1.0 and read as ``> 0.5``.
+# integral sliding mode
+P_ISM_LAMBDA = 0
+P_ISM_K = 1
+P_ISM_EPSILON = 2  # boundary layer; <= 0: the sign function
+P_ISM_RATIO = 3  # q / p
+P_ISM_PRINTED = 4  # flag: the printed gain matrix [[k, 0], [k, 0]]
+P_ISM_ON_SURFACE = 5  # flag: start on the surface, S(0) = 0
+# PID
+P_PID_KP = 0
+P_PID_KI = 1
+P_PID_KD = 2
+P_PID_TAU = 3
+P_PID_VARIANT = 4  # 0 task space, 1 printed, 2 structural, 3 rescaled
+# backstepping
+P_BS_K1 = 0
+P_BS_K2 = 1
+P_BS_K3 = 2
+P_BS_PRINTED = 3  # flag: the printed sin(phi_d + alpha) in omega_f
+# the root leader's motion: its kind, then the kind's own columns
+P_MOTION_KIND = 0
+P_CONST_V = 1
+P_CONST_OMEGA = 2
+P_PIECE_FIRST = 1  # first row of the motion in the segment table
+P_PIECE_COUNT = 2
+P_SPATH_V = 1
+P_SPATH_AMPLITUDE = 2
+P_SPATH_PERIOD = 3
+P_TRACK_PATH = 1  # reference path code (_laws.reference_state)
+P_TRACK_P0 = 2  # the path's two parameters (_laws.reference_state)
+P_TRACK_P1 = 3
+P_TRACK_KX = 4
+P_TRACK_KY = 5
+P_TRACK_KTHETA = 6
 N_CTRL = 4
 N_AUX = 4
 N_SIG = 6
@@ -83,14 +120,14 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
     four Runge-Kutta stages of a step see the same segment: a switch on a step
     boundary is then integrated exactly (left-continuous inputs).
     """
-    kind = int(p[0])
+    kind = int(p[P_MOTION_KIND])
     if kind == MOTION_CONSTANT:
-        return p[1], p[2]
+        return p[P_CONST_V], p[P_CONST_OMEGA]
     if kind == MOTION_PIECEWISE:
         # binary search for the last segment starting at or before t_seg (start times
         # strictly increase; before the first start the first segment holds)
-        lo = int(p[1])
-        hi = lo + int(p[2]) - 1
+        lo = int(p[P_PIECE_FIRST])
+        hi = lo + int(p[P_PIECE_COUNT]) - 1
         while lo < hi:
             mid = (lo + hi + 1) // 2
             if segments[mid, 0] <= t_seg:
@@ -99,9 +136,11 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
                 hi = mid - 1
         return segments[lo, 1], segments[lo, 2]
     if kind == MOTION_S_PATH:
-        return p[1], p[2] * np.cos(law.TWO_PI * t / p[3])
-    xr, yr, thr, vr, wr = law.reference_state(int(p[1]), p[2], p[3], t)
-    return law.tracking_law(x, y, th, xr, yr, thr, vr, wr, p[4], p[5], p[6])
+        return p[P_SPATH_V], p[P_SPATH_AMPLITUDE] * np.cos(law.TWO_PI * t / p[P_SPATH_PERIOD])
+    xr, yr, thr, vr, wr = law.reference_state(int(p[P_TRACK_PATH]), p[P_TRACK_P0],
+                                              p[P_TRACK_P1], t)
+    return law.tracking_law(x, y, th, xr, yr, thr, vr, wr, p[P_TRACK_KX], p[P_TRACK_KY],
+                            p[P_TRACK_KTHETA])
 
 
 @njit(cache=True, error_model="numpy")
@@ -113,9 +152,9 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
         sigma, phi = law.separation_bearing(X[j, 0], X[j, 1], X[j, 2],
                                             X[i, 0], X[i, 1], X[i, 2], EXT[i, X_CMODEL])
         if k == KIND_ISM:
-            if P[i, 5] > 0.5:  # start on the surface: S(0) = 0
-                X[i, 3] = -(SD[i] - sigma) / P[i, 0]
-                X[i, 4] = -law.wrap(PD[i] - phi) / P[i, 0]
+            if P[i, P_ISM_ON_SURFACE] > 0.5:  # S(0) = 0
+                X[i, 3] = -(SD[i] - sigma) / P[i, P_ISM_LAMBDA]
+                X[i, 4] = -law.wrap(PD[i] - phi) / P[i, P_ISM_LAMBDA]
         elif k == KIND_PID:
             et, ev = law.leader_frame_errors(sigma, phi, SD[i], PD[i])
             X[i, 5] = et
@@ -332,8 +371,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             SIG[i, 5] = 0.0
             if k == KIND_ISM:
                 v, w, r3, r4, a0, a1 = _ism_step(sigma, phi, e_s, e_p, thl, th, X[i, 3],
-                                                 X[i, 4], P[i, 0], P[i, 1], P[i, 2], P[i, 3],
-                                                 P[i, 4] > 0.5, c)
+                                                 X[i, 4], P[i, P_ISM_LAMBDA], P[i, P_ISM_K],
+                                                 P[i, P_ISM_EPSILON], P[i, P_ISM_RATIO],
+                                                 P[i, P_ISM_PRINTED] > 0.5, c)
                 dX[i, 3] = r3
                 dX[i, 4] = r4
                 AUX[i, 0] = a0
@@ -341,8 +381,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             elif k == KIND_PID:
                 v, w, et, ev, d_t, d_v = _pid_step(sigma, phi, thl, th, vl, wl, X[i, 3],
                                                    X[i, 4], X[i, 5], X[i, 6], SD[i], PD[i],
-                                                   P[i, 0], P[i, 1], P[i, 2], P[i, 3],
-                                                   int(P[i, 4]), c)
+                                                   P[i, P_PID_KP], P[i, P_PID_KI],
+                                                   P[i, P_PID_KD], P[i, P_PID_TAU],
+                                                   int(P[i, P_PID_VARIANT]), c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t
@@ -353,8 +394,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 3] = d_v
             else:
                 v, w, r3, a0, a1, a2, a3 = _bs_step(sigma, phi, thl, th, vl, wl, X[i, 3],
-                                                    SD[i], PD[i], P[i, 0], P[i, 1], P[i, 2],
-                                                    P[i, 3], c)
+                                                    SD[i], PD[i], P[i, P_BS_K1],
+                                                    P[i, P_BS_K2], P[i, P_BS_K3],
+                                                    P[i, P_BS_PRINTED], c)
                 dX[i, 3] = r3
                 AUX[i, 0] = a0
                 AUX[i, 1] = a1
@@ -553,7 +595,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                     if kind[i] == KIND_PID:
                         # exact discretisation of the derivative filter (Euler is unstable
                         # once the period exceeds 2 tau)
-                        tau = P[i, 3]
+                        tau = P[i, P_PID_TAU]
                         gain = (1.0 - np.exp(-t_s / tau)) * tau
                         for m in range(5, 7):
                             X[i, m] += (gain - t_s) * dXc[i, m]

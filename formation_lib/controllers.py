@@ -297,9 +297,12 @@ class IntegralSlidingMode(Controller):
 
     def params(self) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:6] = (self.lam, self.k, self.epsilon, self.ratio,
-                   1.0 if self.gain_matrix == "printed" else 0.0,
-                   1.0 if self.start_on_surface else 0.0)
+        out[K.P_ISM_LAMBDA] = self.lam
+        out[K.P_ISM_K] = self.k
+        out[K.P_ISM_EPSILON] = self.epsilon
+        out[K.P_ISM_RATIO] = self.ratio
+        out[K.P_ISM_PRINTED] = 1.0 if self.gain_matrix == "printed" else 0.0
+        out[K.P_ISM_ON_SURFACE] = 1.0 if self.start_on_surface else 0.0
         return out
 
     def spec(self) -> dict:
@@ -393,7 +396,11 @@ class PID(Controller):
 
     def params(self) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:5] = (self.kp, self.ki, self.kd, self.tau, self._VARIANTS.index(self.variant))
+        out[K.P_PID_KP] = self.kp
+        out[K.P_PID_KI] = self.ki
+        out[K.P_PID_KD] = self.kd
+        out[K.P_PID_TAU] = self.tau
+        out[K.P_PID_VARIANT] = self._VARIANTS.index(self.variant)
         return out
 
 
@@ -438,7 +445,10 @@ class Backstepping(Controller):
 
     def params(self) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:4] = (self.k1, self.k2, self.k3, 1.0 if self.variant == "printed" else 0.0)
+        out[K.P_BS_K1] = self.k1
+        out[K.P_BS_K2] = self.k2
+        out[K.P_BS_K3] = self.k3
+        out[K.P_BS_PRINTED] = 1.0 if self.variant == "printed" else 0.0
         return out
 
 

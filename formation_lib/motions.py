@@ -60,7 +60,9 @@ class ConstantMotion(Motion):
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:3] = (K.MOTION_CONSTANT, self.v, self.omega)
+        out[K.P_MOTION_KIND] = K.MOTION_CONSTANT
+        out[K.P_CONST_V] = self.v
+        out[K.P_CONST_OMEGA] = self.omega
         return out
 
     def input(self, t):
@@ -108,7 +110,9 @@ class PiecewiseMotion(Motion):
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:3] = (K.MOTION_PIECEWISE, segment_offset, len(self.segments_))
+        out[K.P_MOTION_KIND] = K.MOTION_PIECEWISE
+        out[K.P_PIECE_FIRST] = segment_offset
+        out[K.P_PIECE_COUNT] = len(self.segments_)
         return out
 
     def segments(self) -> np.ndarray:
@@ -145,7 +149,10 @@ class SPathMotion(Motion):
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
-        out[:4] = (K.MOTION_S_PATH, self.v, self.omega_amplitude, self.period)
+        out[K.P_MOTION_KIND] = K.MOTION_S_PATH
+        out[K.P_SPATH_V] = self.v
+        out[K.P_SPATH_AMPLITUDE] = self.omega_amplitude
+        out[K.P_SPATH_PERIOD] = self.period
         return out
 
     def input(self, t):
@@ -210,7 +217,13 @@ class TrackedPath(Motion):
     def params(self, segment_offset: int = 0) -> np.ndarray:
         out = np.zeros(K.N_PARAMS)
         code, p0, p1 = self._path_params()
-        out[:7] = (K.MOTION_TRACK, code, p0, p1, self.kx, self.ky, self.ktheta)
+        out[K.P_MOTION_KIND] = K.MOTION_TRACK
+        out[K.P_TRACK_PATH] = code
+        out[K.P_TRACK_P0] = p0
+        out[K.P_TRACK_P1] = p1
+        out[K.P_TRACK_KX] = self.kx
+        out[K.P_TRACK_KY] = self.ky
+        out[K.P_TRACK_KTHETA] = self.ktheta
         return out
 
     def reference(self, t):

@@ -685,18 +685,19 @@ def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
     C = np.stack([f.c for f in forms])
     if np.any(E[:, :, K.X_SAFE_ON] > 0.5):
         return None
-    motion = P[:, 0, 0].astype(np.int64)
+    motion = P[:, 0, K.P_MOTION_KIND].astype(np.int64)
     if np.any(motion != motion[0]):
         return None
     mode = np.zeros(len(f0.kind), dtype=np.int64)
     for i in range(1, len(f0.kind)):
         if f0.kind[i] == K.KIND_ISM:
-            if np.any(P[:, i, 3] != 1.0):  # terminal ISM: a power per member, not vectorised
+            # terminal ISM: a power per member, not vectorised
+            if np.any(P[:, i, K.P_ISM_RATIO] != 1.0):
                 return None
-            form = (np.where(P[:, i, 2] > 0.0, _BK.ISM_BOUNDARY, 0)
-                    + np.where(P[:, i, 4] > 0.5, _BK.ISM_PRINTED, 0))
+            form = (np.where(P[:, i, K.P_ISM_EPSILON] > 0.0, _BK.ISM_BOUNDARY, 0)
+                    + np.where(P[:, i, K.P_ISM_PRINTED] > 0.5, _BK.ISM_PRINTED, 0))
         elif f0.kind[i] == K.KIND_PID:
-            form = P[:, i, 4].astype(np.int64)
+            form = P[:, i, K.P_PID_VARIANT].astype(np.int64)
         else:
             continue
         if np.any(form != form[0]):

@@ -116,7 +116,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
     for i in user:
         kind[i] = K.KIND_MOTION
         params[i] = 0.0
-        params[i, 0] = K.MOTION_CONSTANT
+        params[i, K.P_MOTION_KIND] = K.MOTION_CONSTANT
     X = np.zeros((n, ns))
     X[:, :3] = form.poses
     K._init_controller(X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c,
@@ -146,8 +146,10 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
                 v, w = sat(float(u[0]), float(u[1]), ext[i, K.X_VMAX], ext[i, K.X_WMAX],
                            ext[i, K.X_WHEEL_R], ext[i, K.X_TRACK], ext[i, K.X_WHEEL_MAX])
                 phase = law.TWO_PI * ext[i, K.X_DIST_FREQ] * t
-                params[i, 1] = v + ext[i, K.X_DV_BIAS] + ext[i, K.X_DV_AMP] * np.sin(phase)
-                params[i, 2] = w + ext[i, K.X_DW_BIAS] + ext[i, K.X_DW_AMP] * np.sin(phase)
+                params[i, K.P_CONST_V] = (v + ext[i, K.X_DV_BIAS]
+                                          + ext[i, K.X_DV_AMP] * np.sin(phase))
+                params[i, K.P_CONST_OMEGA] = (w + ext[i, K.X_DW_BIAS]
+                                              + ext[i, K.X_DW_AMP] * np.sin(phase))
         K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
                form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, t_seg)
         for i in user:
