@@ -10,6 +10,7 @@ module is an implementation detail.
 
 from __future__ import annotations
 
+import types
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +101,22 @@ UNBOUNDED = 3
 TOO_FAST = 4
 TOO_FAST_TURN = 5
 
+# Compile flags, and why. ``_nrt=False`` on every function that takes arrays but allocates
+# none: numba otherwise increments and decrements the reference count of each array
+# argument at every call (an atomic operation each), and _rhs takes seventeen arrays,
+# four calls a step: that was 30 % of a run. ``inline="always"`` on the per-controller
+# steps (scalars in, scalars out): inlined into _rhs, their sines and cosines of the
+# follower's heading merge with the ones _rhs takes for the pose rates. Neither changes a
+# number: the same operations in the same order.
+
+#: Feature switches, constants to numba (it prunes a branch on them before it compiles the
+#: branch's calls). The kernels below have every feature; :data:`run_serial_plain` is the
+#: same code compiled with both 0, for the runs that use neither (continuous-time control,
+#: no safety filter): a first run in a fresh process then compiles neither the filter
+#: and its quadratic programme nor the sampled-data loop.
+WITH_SAFETY = 1
+WITH_SAMPLING = 1
+
 #: Divergence bounds (documented in :mod:`formation_lib.simulator`): a run stops when a
 #: robot's position leaves |x|, |y| <= STATE_BOUND (m), or its applied input leaves
 #: |v| <= SPEED_BOUND (m/s), |omega| <= TURN_RATE_BOUND (rad/s). They are far above any
@@ -112,7 +129,7 @@ SPEED_BOUND = 1.0e3
 TURN_RATE_BOUND = 1.0e6
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _motion_input(t, t_seg, x, y, th, p, segments):
     """Leader input at time ``t``; piecewise segments are looked up at ``t_seg``.
 
@@ -143,7 +160,7 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
                             p[P_TRACK_KTHETA])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
     """Initial controller states, from the initial poses (as the controller sees them)."""
     for i in range(1, X.shape[0]):
@@ -163,7 +180,7 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
             X[i, 3] = X[i, 2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _largest_barrier(A, m):
     """Slot (of the first ``m``) whose barrier value ``A[slot, 2]`` is largest."""
     best = 0
@@ -173,7 +190,7 @@ def _largest_barrier(A, m):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     """Control-barrier-function filter on the front point of follower ``i``.
 
@@ -249,7 +266,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     return vf, wf, changed
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     """What a follower's controller measures and what its signals record.
 
@@ -267,7 +284,7 @@ def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     return sigma, phi, e_s, e_p, sigma, phi, e_s, e_p
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, printed, c):
     """Integral sliding mode: ``(v, omega)``, the rates of its two integrals, and the
     sliding variables ``(S_sigma, S_phi)`` (its internals). ``printed``: the printed
@@ -288,7 +305,7 @@ def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, 
     return v, w, law.signed_power(e_s, ratio), law.signed_power(e_p, ratio), s_s, s_p
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, kp, ki, kd,
               tau, variant, c):
     """PID of the given variant (0 task space, 1 printed, 2 structural, 3 rescaled):
@@ -309,7 +326,7 @@ def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, k
     return v, w, et, ev, d_t, d_v
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, printed, c):
     """Backstepping: ``(v, omega)``, the reference-heading rate, and the follower-frame
     errors with the Lyapunov function ``(x_fe, y_fe, theta_fe, V)`` (its internals)."""
@@ -320,7 +337,7 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
                                                                       k3, c)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
     """Applied input = input + bias + amplitude sin(2 pi f t)."""
     if v_amp != 0.0 or w_amp != 0.0:
@@ -330,7 +347,7 @@ def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
     return v + v_bias, w + w_bias
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
          dX, U, AUX, SIG, A, b, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
@@ -402,7 +419,7 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 1] = a1
                 AUX[i, 2] = a2
                 AUX[i, 3] = a3
-            if EXT[i, X_SAFE_ON] > 0.5 and held == 0:
+            if WITH_SAFETY == 1 and EXT[i, X_SAFE_ON] > 0.5 and held == 0:
                 v, w, changed = _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b)
                 SIG[i, 5] = 1.0 if changed else 0.0
             if held == 1:
@@ -423,7 +440,7 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
         dX[i, 2] = w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _sort_by_key(order, key):
     """Insertion sort of the index array ``order`` by ``key[order]``, in place.
 
@@ -441,7 +458,7 @@ def _sort_by_key(order, key):
         order[s + 1] = q
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _distance2(FX, FY, i, q):
     """Squared distance between the front points of robots ``i`` and ``q``."""
     dx = FX[i] - FX[q]
@@ -449,7 +466,7 @@ def _distance2(FX, FY, i, q):
     return dx * dx + dy * dy
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
     """Closest approach of each follower's front point to any other robot's -> ``SIG[:, 4]``.
 
@@ -504,7 +521,7 @@ def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
         SIG[i, 4] = np.sqrt(d2min)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _check(X, U, SIG, kind, sigma_min):
     """Return (status, robot) for the state and inputs at the start of a step.
 
@@ -576,8 +593,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     rec = 0
     for step in range(n_steps + 1):
         t = step * dt
-        held = 0
-        if sampled == 1:
+        held = no_hold
+        if WITH_SAMPLING == 1 and sampled == 1:
             if step % ctrl_every == 0:
                 for i in range(n):
                     for m in range(ns):
@@ -615,7 +632,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             held = 1
         _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold, k1, U,
              AUX, SIG, A, b, t + 0.5 * dt)
-        if sampled == 1:  # the filter ran at the last sample; its flag holds with the input
+        # the filter ran at the last sample; its flag holds with the input
+        if WITH_SAMPLING == 1 and sampled == 1:
             for i in range(n):
                 SIG[i, 5] = filter_flag[i]
         code, robot = _check(X, U, SIG, kind, sigma_min)
@@ -687,6 +705,34 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
                  delay, segments, dt, n_steps,
                  ctrl_every, sampled, record_every, sigma_min, T_out[b], X_out[b], U_out[b],
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
+
+
+def _plain(fn, nrt: bool, **callees):
+    """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
+    :data:`WITH_SAMPLING` 0 and the given callees replaced (uncached: the cached
+    :func:`run_serial_plain` keeps the compiled copies)."""
+    glob = dict(globals())
+    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
+    py = fn.py_func
+    return njit(error_model="numpy", _nrt=nrt)(
+        types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
+
+
+_rhs_plain = _plain(_rhs, False)
+_run_one_plain = _plain(_run_one, True, _rhs=_rhs_plain)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
+                     dt, n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out,
+                     U_out, SIG_out, AUX_out, XC_out, status):
+    """:func:`run_serial` without the safety filter and sampled-data control: for runs
+    with neither (``sampled`` = 0, no ``EXT[:, X_SAFE_ON]``), the same numbers."""
+    for b in range(X0.shape[0]):
+        _run_one_plain(X0[b], parent, kind, P[b], SD[b], PD[b], C[b], EXT[b], OBS, n_obs,
+                       NOISE[b], delay, segments, dt, n_steps, ctrl_every, sampled,
+                       record_every, sigma_min, T_out[b], X_out[b], U_out[b], SIG_out[b],
+                       AUX_out[b], XC_out[b], status[b])
 
 
 @njit(cache=True, error_model="numpy")

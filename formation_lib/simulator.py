@@ -465,11 +465,18 @@ def _stop_messages(scenarios: Sequence[Scenario], names: Sequence[str], status) 
 
 
 def _outputs(B: int, n_rec: int, R: int):
-    """The kernels' output arrays (NaN where a stopped run records nothing) and status."""
-    return (np.full((B, n_rec), np.nan), np.full((B, n_rec, R, 3), np.nan),
-            np.full((B, n_rec, R, 2), np.nan), np.full((B, n_rec, R, K.N_SIG), np.nan),
-            np.full((B, n_rec, R, K.N_AUX), np.nan), np.full((B, n_rec, R, K.N_CTRL), np.nan),
-            np.zeros((B, 4), dtype=np.int64))
+    """The kernels' output arrays, uninitialised (a completed run writes every sample; NaN
+    first would write them twice), and status; then :func:`_blank_stopped`."""
+    return (np.empty((B, n_rec)), np.empty((B, n_rec, R, 3)), np.empty((B, n_rec, R, 2)),
+            np.empty((B, n_rec, R, K.N_SIG)), np.empty((B, n_rec, R, K.N_AUX)),
+            np.empty((B, n_rec, R, K.N_CTRL)), np.zeros((B, 4), dtype=np.int64))
+
+
+def _blank_stopped(status: np.ndarray, *outputs: np.ndarray) -> None:
+    """NaN in every sample from ``status[b, 3]`` on of each member ``b`` that stopped."""
+    for b in np.flatnonzero(status[:, 0] != K.OK):
+        for out in outputs:
+            out[b, int(status[b, 3]):] = np.nan
 
 
 def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
@@ -489,7 +496,8 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
         ctrl_every = max(1, int(round(1.0 / (s0.sampling_rate * s0.dt))))
         sampled = 1
     T, Xo, Uo, So, Ao, Co, status = _outputs(B, n_rec, R)
-    runner = K.run_batch if (parallel and B > 1) else K.run_serial
+    plain = sampled == 0 and not np.any(EXT[:, :, K.X_SAFE_ON] > 0.5)  # compiles less
+    runner = K.run_batch if parallel and B > 1 else K.run_serial_plain if plain else K.run_serial
 
     def run(b0: int, b1: int) -> None:
         m = slice(b0, b1)
@@ -499,6 +507,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
                Ao[m], Co[m], status[m])
 
     _run_kernel(run, B, runner is K.run_batch)
+    _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
@@ -742,6 +751,7 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
         _BK.min_distance(Xo[m], C[m], n_valid, So[m])
 
     _run_kernel(run, B, parallel)
+    _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
     return forms, t, Xo, Uo, So, Ao, Co, status, messages
@@ -862,7 +872,8 @@ def warm_up() -> dict[str, float]:
     -------
     dict
         Seconds spent per entry point: ``"simulate"`` (one run), ``"simulate_batch"``
-        (the threaded batch kernel). Near zero when the cache was already warm.
+        (the threaded batch kernel), ``"simulate_featured"`` (one run with sampled-data
+        control and a safety filter). Near zero when the cache was already warm.
     """
     import time
     from dataclasses import replace
@@ -877,4 +888,9 @@ def warm_up() -> dict[str, float]:
     start = time.perf_counter()
     simulate_batch([short, short])
     seconds["simulate_batch"] = time.perf_counter() - start
+    # the single-run kernel with every feature (a plain run, as above, compiles less)
+    featured = dict(short.to_dict(), sampling={"rate": 100.0}, safety={"d_safe": 0.2, "alpha": 1})
+    start = time.perf_counter()
+    simulate(featured)
+    seconds["simulate_featured"] = time.perf_counter() - start
     return seconds

@@ -376,5 +376,5 @@ def test_warm_compiles_both_kernels_and_says_so(capsys):
     assert [ln.split()[0] for ln in out[:2]] == ["simulate", "simulate_batch"]
     assert "cached" in out[-1]
     seconds = fl.simulator.warm_up()
-    assert set(seconds) == {"simulate", "simulate_batch"}
+    assert set(seconds) == {"simulate", "simulate_batch", "simulate_featured"}
     assert all(s >= 0.0 for s in seconds.values())

@@ -227,6 +227,7 @@ def test_an_error_in_the_kernel_thread_reaches_the_caller(monkeypatch):
         raise ZeroDivisionError("in the worker")
 
     monkeypatch.setattr(S.K, "run_serial", broken)
+    monkeypatch.setattr(S.K, "run_serial_plain", broken)
     with pytest.raises(ZeroDivisionError, match="in the worker"):
         fl.simulate("line-pid")
 
