@@ -41,22 +41,30 @@ PEERS = HERE / ".peers"
 CONTROL_PIN = "control==0.10.2"
 COLD_TARGET = 100.0
 
+# ENTRY is "simulate" (one run) or "simulate_batch" (eight members of the same run, the
+# lockstep kernel); CPU seconds beside wall-clock ones, as the machine may be loaded.
 _COLD_PROBE = textwrap.dedent("""
-    import json, time
+    import json, sys, time
     t0 = time.perf_counter()
     import formation_lib as fl
     t_import = time.perf_counter() - t0
     sc = fl.load_scenario("analysis-fixed")
+    entry = sys.argv[1]
+    run = (lambda: fl.simulate(sc)) if entry == "simulate" else \
+        (lambda: fl.simulate_batch([sc] * 8, record_every=100))
     t0 = time.perf_counter()
     c0 = time.process_time()
-    fl.simulate(sc)
+    run()
     first, cpu = time.perf_counter() - t0, time.process_time() - c0
-    warm = []
+    warm, warm_cpu = [], []
     for _ in range(5):
         t0 = time.perf_counter()
-        fl.simulate(sc)
+        c0 = time.process_time()
+        run()
         warm.append(time.perf_counter() - t0)
-    print(json.dumps({"import": t_import, "first": first, "cpu": cpu, "warm": sorted(warm)[2]}))
+        warm_cpu.append(time.process_time() - c0)
+    print(json.dumps({"import": t_import, "first": first, "cpu": cpu, "warm": sorted(warm)[2],
+                      "warm_cpu": sorted(warm_cpu)[2]}))
 """)
 
 
@@ -115,19 +123,29 @@ def control_peer(sc: fl.Scenario, one: float, result: fl.SimulationResult) -> No
           "(m or rad; the peer's own tolerance)")
 
 
-def cold_start() -> None:
+def cold_probe(entry: str) -> dict:
+    """Figures of ``_COLD_PROBE`` for ``entry`` in a fresh process with an empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        done = subprocess.run([sys.executable, "-c", _COLD_PROBE], env=env, capture_output=True,
-                              text=True, check=True)
-    f = json.loads(done.stdout.strip().splitlines()[-1])
-    ratio = f["first"] / f["warm"]
-    verdict = "meets" if ratio <= COLD_TARGET else "MISSES"
-    print(f"[3] cold start (fresh process, empty numba cache): import {f['import']:.2f} s, first "
-          f"simulate {f['first']:.2f} s ({f['cpu']:.2f} s CPU), warm run "
-          f"{f['warm'] * 1e3:.1f} ms")
-    by = f" (by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else ""
-    print(f"    first / warm = {ratio:.0f}x; target <= {COLD_TARGET:.0f}x: {verdict} target{by}")
+        done = subprocess.run([sys.executable, "-c", _COLD_PROBE, entry], env=env,
+                              capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def cold_start() -> None:
+    for entry, label in (("simulate", "first simulate"),
+                         ("simulate_batch", "first simulate_batch (8 members)")):
+        f = cold_probe(entry)
+        ratio = f["first"] / f["warm"]
+        cpu_ratio = f["cpu"] / f["warm_cpu"]
+        verdict = "meets" if ratio <= COLD_TARGET else "MISSES"
+        print(f"[3] cold start (fresh process, empty numba cache, load average "
+              f"{os.getloadavg()[0]:.2f}): import {f['import']:.2f} s, {label} "
+              f"{f['first']:.2f} s ({f['cpu']:.2f} s CPU), warm {f['warm'] * 1e3:.1f} ms "
+              f"({f['warm_cpu'] * 1e3:.1f} ms CPU)")
+        by = f" (by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else ""
+        print(f"    first / warm = {ratio:.0f}x ({cpu_ratio:.0f}x in CPU time); target <= "
+              f"{COLD_TARGET:.0f}x: {verdict} target{by}")
 
 
 def main(argv: list[str] | None = None) -> int:

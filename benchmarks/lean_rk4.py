@@ -4,9 +4,11 @@ Leader on a constant (v, omega), three followers of the leader (ISM, corrected P
 backstepping), fixed-step RK4 on the whole loop, and nothing else: no limits,
 disturbances, sampling, safety filter, divergence checks or signal recording
 (poses only). It calls the same law functions as the package (``_laws.py``), so the
-two must agree; the script checks that they do (poses to 1e-12) before it prints the
-timings: ``fl.simulate`` (every step recorded, as the panels run it, and every 100th)
-against this loop. The target of issue 13 is ``fl.simulate`` within 1.5x of it.
+two must agree; the script checks that they do (the same poses, bit for bit: the same
+operations in the same order) before it prints the timings: ``fl.simulate`` (every step
+recorded, as the panels run it, and every 100th) against this loop, as medians of
+wall-clock and of CPU time (the process's, every thread: steadier on a loaded machine).
+The target of issues 13 and 24 is ``fl.simulate`` within 1.5x of it.
 
 Usage: ``python benchmarks/lean_rk4.py [--repeat 21]``
 """
@@ -14,6 +16,7 @@ Usage: ``python benchmarks/lean_rk4.py [--repeat 21]``
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -99,14 +102,16 @@ def lean_run(X0, kind, P, SD, PD, C, dt, n_steps):
     return out
 
 
-def median_ms(fn, repeat: int) -> float:
+def median_ms(fn, repeat: int) -> tuple[float, float]:
+    """Medians (ms) of wall-clock and CPU time of ``fn()`` over ``repeat`` calls."""
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
 
 
 def main(argv=None) -> None:
@@ -121,20 +126,21 @@ def main(argv=None) -> None:
                  sc.n_steps)
     poses = lean_run(*args_lean)
     ref = fl.simulate(sc).poses
-    worst = float(np.max(np.abs(poses - ref)))
-    print(f"lean loop vs fl.simulate, largest pose difference: {worst:.2e} "
-          f"({'agrees' if worst <= 1e-12 else 'DISAGREES'} to 1e-12)")
+    same = np.array_equal(poses, ref)
+    print(f"lean loop vs fl.simulate, poses: {'the same bits' if same else 'DIFFERENT'} "
+          f"(largest difference {float(np.max(np.abs(poses - ref))):.2e})")
     lean = median_ms(lambda: lean_run(*args_lean), args.repeat)
     full = median_ms(lambda: fl.simulate(sc), args.repeat)
     coarse = median_ms(lambda: fl.simulate(sc, record_every=100), args.repeat)
     print(f"one section 4.5.1 run ({sc.n_steps} steps, {len(form.names)} robots), "
-          f"medians of {args.repeat}:")
-    print(f"  lean RK4 (poses recorded):            {lean:7.1f} ms")
+          f"medians of {args.repeat}, load average {os.getloadavg()[0]:.2f}:")
+    print(f"  lean RK4 (poses recorded):            {lean[0]:7.1f} ms wall, {lean[1]:7.1f} ms CPU")
     for label, ms in (("fl.simulate, every step recorded:", full),
                       ("fl.simulate, every 100th recorded:", coarse)):
-        ratio = ms / lean
-        print(f"  {label:37s}{ms:7.1f} ms = {ratio:.2f}x lean (target <= 1.5x: "
-              f"{'meets' if ratio <= 1.5 else 'MISSES'})")
+        ratios = [m / base for m, base in zip(ms, lean)]
+        verdict = "meets" if max(ratios) <= 1.5 else "MISSES"
+        print(f"  {label:37s}{ms[0]:7.1f} ms = {ratios[0]:.2f}x lean wall, {ms[1]:7.1f} ms = "
+              f"{ratios[1]:.2f}x lean CPU (target <= 1.5x: {verdict})")
 
 
 if __name__ == "__main__":
