@@ -127,6 +127,9 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
     return v, w
 
 
+# The member loops and _rhs_lockstep allocate nothing: compiled without reference counting
+# (``_nrt=False``), their array arguments and the per-robot views cost no atomic increments
+# (as in _kernel._rhs).
 # One function per controller kind, each looping over the members: the loop body is
 # the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
 # every store last, so that the body is one branch-free block once inlined. numba
@@ -135,7 +138,7 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # (``*_model_c``) serve the other batches.
 _DISTINCT = False
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
                  AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
@@ -168,7 +171,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         dXi[2, b] = w
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
                  AUXi, SIGi):
     """PID of one variant (``_kernel._pid_step``)."""
@@ -208,7 +211,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         dXi[2, b] = w
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui, AUXi,
                 SIGi):
     """Backstepping (``_kernel._bs_step``)."""
@@ -250,7 +253,7 @@ def _with_model_c(fn):
     glob = dict(globals())
     glob["_DISTINCT"] = True
     py = fn.py_func
-    return njit(error_model="numpy", fastmath=FASTMATH)(
+    return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(
         types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
 
 
@@ -259,7 +262,7 @@ _pid_members_model_c = _with_model_c(_pid_members)
 _bs_members_model_c = _with_model_c(_bs_members)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segments,
                   motion_const, lim_on, dist_on, cm_on, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`

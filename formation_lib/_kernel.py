@@ -710,12 +710,21 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
 def _plain(fn, nrt: bool, **callees):
     """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
     :data:`WITH_SAMPLING` 0 and the given callees replaced (uncached: the cached
-    :func:`run_serial_plain` keeps the compiled copies)."""
+    :func:`run_serial_plain` keeps the compiled copies).
+
+    The copy has a name of its own (``_rhs_plain``): its machine-code symbol is then
+    never the original's. With the same name, two cached kernels compiled in different
+    processes can carry the same symbol for the two versions, and a process that loads
+    both links the one it loaded first into the other (a run with a safety filter
+    that ran without it).
+    """
     glob = dict(globals())
     glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
     py = fn.py_func
-    return njit(error_model="numpy", _nrt=nrt)(
-        types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
+    copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                              py.__closure__)
+    copy.__qualname__ = copy.__name__
+    return njit(error_model="numpy", _nrt=nrt)(copy)
 
 
 _rhs_plain = _plain(_rhs, False)

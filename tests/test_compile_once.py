@@ -46,7 +46,9 @@ def test_first_simulate_compiles_each_function_once(tmp_path):
                           capture_output=True, text=True, check=True)
     compiles = json.loads(done.stdout.strip().splitlines()[-1])
     names = [name for name, _ in compiles]
-    assert "formation_lib._kernel._rhs" in names, "the probe compiled nothing: cache not empty?"
+    # section 4.5.1 has no safety filter and no sampling: the plain copy of the kernel
+    assert "formation_lib._kernel._rhs_plain" in names, \
+        "the probe compiled nothing: cache not empty?"
     literal = [(name, args) for name, args in compiles if any("Literal" in a for a in args)]
     assert not literal, f"compiled for a literal argument (compiled again for int64): {literal}"
     twice = sorted({name for name in names if names.count(name) > 1})
