@@ -16,6 +16,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 
 from formation_lib import _kernel as K
 
@@ -44,6 +45,7 @@ def test_the_copies_have_names_of_their_own():
         assert copy.py_func.__qualname__ != original.py_func.__qualname__
 
 
+@pytest.mark.slow  # two compiles into an empty cache, in fresh processes
 def test_a_plain_run_first_leaves_a_featured_run_unchanged(tmp_path):
     _run(tmp_path, "plain")  # compiles and caches run_serial_plain
     _run(tmp_path, "featured")  # run_serial, in another process
