@@ -127,6 +127,9 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
     return v, w
 
 
+# The member loops and _rhs_lockstep allocate nothing: compiled without reference counting
+# (``_nrt=False``), their array arguments and the per-robot views cost no atomic increments
+# (as in _kernel._rhs).
 # One function per controller kind, each looping over the members: the loop body is
 # the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
 # every store last, so that the body is one branch-free block once inlined. numba
@@ -135,7 +138,7 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # (``*_model_c``) serve the other batches.
 _DISTINCT = False
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
                  AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
@@ -147,8 +150,8 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], SDi[b],
             PDi[b], _DISTINCT)
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
-            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[0, b], Pi[1, b],
-            Pi[2, b], 1.0, printed, c)
+            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
+            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -168,7 +171,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         dXi[2, b] = w
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
                  AUXi, SIGi):
     """PID of one variant (``_kernel._pid_step``)."""
@@ -183,7 +186,8 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
             _DISTINCT)
         v, w, et, ev, d_t, d_v = vkernel._pid_step(
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
-            Xi[6, b], sd, pd, Pi[0, b], Pi[1, b], Pi[2, b], Pi[3, b], variant, c)
+            Xi[6, b], sd, pd, Pi[K.P_PID_KP, b], Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b],
+            Pi[K.P_PID_TAU, b], variant, c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -207,7 +211,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         dXi[2, b] = w
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui, AUXi,
                 SIGi):
     """Backstepping (``_kernel._bs_step``)."""
@@ -221,8 +225,8 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
             Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
             _DISTINCT)
         v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
-            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[0, b],
-            Pi[1, b], Pi[2, b], Pi[3, b], c)
+            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[K.P_BS_K1, b],
+            Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b], Pi[K.P_BS_PRINTED, b], c)
         v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                         EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
                         EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
@@ -249,7 +253,7 @@ def _with_model_c(fn):
     glob = dict(globals())
     glob["_DISTINCT"] = True
     py = fn.py_func
-    return njit(error_model="numpy", fastmath=FASTMATH)(
+    return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(
         types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
 
 
@@ -258,7 +262,7 @@ _pid_members_model_c = _with_model_c(_pid_members)
 _bs_members_model_c = _with_model_c(_bs_members)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segments,
                   motion_const, lim_on, dist_on, cm_on, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
@@ -273,8 +277,8 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
     # own function (a call per member)
     if motion_const == 1:
         for b in range(nb):
-            v = P0[b, 1]
-            w = P0[b, 2]
+            v = P0[b, K.P_CONST_V]
+            w = P0[b, K.P_CONST_OMEGA]
             th = X[0, 2, b]
             U[0, 0, b] = v
             U[0, 1, b] = w

@@ -10,6 +10,7 @@ module is an implementation detail.
 
 from __future__ import annotations
 
+import types
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +29,50 @@ KIND_MOTION = 0
 KIND_ISM = 1
 KIND_PID = 2
 KIND_BS = 3
-# leader motion kinds (params[0] of a KIND_MOTION robot)
+# leader motion kinds (column P_MOTION_KIND of a KIND_MOTION robot)
 MOTION_CONSTANT = 0
 MOTION_PIECEWISE = 1
 MOTION_S_PATH = 2
 MOTION_TRACK = 3
 # sizes
 N_PARAMS = 8
+# Parameter columns (P[i, :], N_PARAMS wide), by what robot i runs: the one layout the
+# controllers' and motions' params() fill, both kernels read, and tools/jsgen.py exports
+# to the browser engine (tests/test_kernel_layout.py holds the three together). Flags
+# are stored as 0.0 / 1.0 and read as ``> 0.5``.
+# integral sliding mode
+P_ISM_LAMBDA = 0
+P_ISM_K = 1
+P_ISM_EPSILON = 2  # boundary layer; <= 0: the sign function
+P_ISM_RATIO = 3  # q / p
+P_ISM_PRINTED = 4  # flag: the printed gain matrix [[k, 0], [k, 0]]
+P_ISM_ON_SURFACE = 5  # flag: start on the surface, S(0) = 0
+# PID
+P_PID_KP = 0
+P_PID_KI = 1
+P_PID_KD = 2
+P_PID_TAU = 3
+P_PID_VARIANT = 4  # 0 task space, 1 printed, 2 structural, 3 rescaled
+# backstepping
+P_BS_K1 = 0
+P_BS_K2 = 1
+P_BS_K3 = 2
+P_BS_PRINTED = 3  # flag: the printed sin(phi_d + alpha) in omega_f
+# the root leader's motion: its kind, then the kind's own columns
+P_MOTION_KIND = 0
+P_CONST_V = 1
+P_CONST_OMEGA = 2
+P_PIECE_FIRST = 1  # first row of the motion in the segment table
+P_PIECE_COUNT = 2
+P_SPATH_V = 1
+P_SPATH_AMPLITUDE = 2
+P_SPATH_PERIOD = 3
+P_TRACK_PATH = 1  # reference path code (_laws.reference_state)
+P_TRACK_P0 = 2  # the path's two parameters (_laws.reference_state)
+P_TRACK_P1 = 3
+P_TRACK_KX = 4
+P_TRACK_KY = 5
+P_TRACK_KTHETA = 6
 N_CTRL = 4
 N_AUX = 4
 N_SIG = 6
@@ -63,6 +101,22 @@ UNBOUNDED = 3
 TOO_FAST = 4
 TOO_FAST_TURN = 5
 
+# Compile flags, and why. ``_nrt=False`` on every function that takes arrays but allocates
+# none: numba otherwise increments and decrements the reference count of each array
+# argument at every call (an atomic operation each), and _rhs takes seventeen arrays,
+# four calls a step: that was 30 % of a run. ``inline="always"`` on the per-controller
+# steps (scalars in, scalars out): inlined into _rhs, their sines and cosines of the
+# follower's heading merge with the ones _rhs takes for the pose rates. Neither changes a
+# number: the same operations in the same order.
+
+#: Feature switches, constants to numba (it prunes a branch on them before it compiles the
+#: branch's calls). The kernels below have every feature; :data:`run_serial_plain` is the
+#: same code compiled with both 0, for the runs that use neither (continuous-time control,
+#: no safety filter): a first run in a fresh process then compiles neither the filter
+#: and its quadratic programme nor the sampled-data loop.
+WITH_SAFETY = 1
+WITH_SAMPLING = 1
+
 #: Divergence bounds (documented in :mod:`formation_lib.simulator`): a run stops when a
 #: robot's position leaves |x|, |y| <= STATE_BOUND (m), or its applied input leaves
 #: |v| <= SPEED_BOUND (m/s), |omega| <= TURN_RATE_BOUND (rad/s). They are far above any
@@ -75,7 +129,7 @@ SPEED_BOUND = 1.0e3
 TURN_RATE_BOUND = 1.0e6
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _motion_input(t, t_seg, x, y, th, p, segments):
     """Leader input at time ``t``; piecewise segments are looked up at ``t_seg``.
 
@@ -83,14 +137,14 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
     four Runge-Kutta stages of a step see the same segment: a switch on a step
     boundary is then integrated exactly (left-continuous inputs).
     """
-    kind = int(p[0])
+    kind = int(p[P_MOTION_KIND])
     if kind == MOTION_CONSTANT:
-        return p[1], p[2]
+        return p[P_CONST_V], p[P_CONST_OMEGA]
     if kind == MOTION_PIECEWISE:
         # binary search for the last segment starting at or before t_seg (start times
         # strictly increase; before the first start the first segment holds)
-        lo = int(p[1])
-        hi = lo + int(p[2]) - 1
+        lo = int(p[P_PIECE_FIRST])
+        hi = lo + int(p[P_PIECE_COUNT]) - 1
         while lo < hi:
             mid = (lo + hi + 1) // 2
             if segments[mid, 0] <= t_seg:
@@ -99,12 +153,14 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
                 hi = mid - 1
         return segments[lo, 1], segments[lo, 2]
     if kind == MOTION_S_PATH:
-        return p[1], p[2] * np.cos(law.TWO_PI * t / p[3])
-    xr, yr, thr, vr, wr = law.reference_state(int(p[1]), p[2], p[3], t)
-    return law.tracking_law(x, y, th, xr, yr, thr, vr, wr, p[4], p[5], p[6])
+        return p[P_SPATH_V], p[P_SPATH_AMPLITUDE] * np.cos(law.TWO_PI * t / p[P_SPATH_PERIOD])
+    xr, yr, thr, vr, wr = law.reference_state(int(p[P_TRACK_PATH]), p[P_TRACK_P0],
+                                              p[P_TRACK_P1], t)
+    return law.tracking_law(x, y, th, xr, yr, thr, vr, wr, p[P_TRACK_KX], p[P_TRACK_KY],
+                            p[P_TRACK_KTHETA])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
     """Initial controller states, from the initial poses (as the controller sees them)."""
     for i in range(1, X.shape[0]):
@@ -113,9 +169,9 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
         sigma, phi = law.separation_bearing(X[j, 0], X[j, 1], X[j, 2],
                                             X[i, 0], X[i, 1], X[i, 2], EXT[i, X_CMODEL])
         if k == KIND_ISM:
-            if P[i, 5] > 0.5:  # start on the surface: S(0) = 0
-                X[i, 3] = -(SD[i] - sigma) / P[i, 0]
-                X[i, 4] = -law.wrap(PD[i] - phi) / P[i, 0]
+            if P[i, P_ISM_ON_SURFACE] > 0.5:  # S(0) = 0
+                X[i, 3] = -(SD[i] - sigma) / P[i, P_ISM_LAMBDA]
+                X[i, 4] = -law.wrap(PD[i] - phi) / P[i, P_ISM_LAMBDA]
         elif k == KIND_PID:
             et, ev = law.leader_frame_errors(sigma, phi, SD[i], PD[i])
             X[i, 5] = et
@@ -124,7 +180,7 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
             X[i, 3] = X[i, 2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _largest_barrier(A, m):
     """Slot (of the first ``m``) whose barrier value ``A[slot, 2]`` is largest."""
     best = 0
@@ -134,7 +190,7 @@ def _largest_barrier(A, m):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     """Control-barrier-function filter on the front point of follower ``i``.
 
@@ -210,7 +266,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     return vf, wf, changed
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     """What a follower's controller measures and what its signals record.
 
@@ -228,7 +284,7 @@ def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     return sigma, phi, e_s, e_p, sigma, phi, e_s, e_p
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, printed, c):
     """Integral sliding mode: ``(v, omega)``, the rates of its two integrals, and the
     sliding variables ``(S_sigma, S_phi)`` (its internals). ``printed``: the printed
@@ -249,7 +305,7 @@ def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, 
     return v, w, law.signed_power(e_s, ratio), law.signed_power(e_p, ratio), s_s, s_p
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, kp, ki, kd,
               tau, variant, c):
     """PID of the given variant (0 task space, 1 printed, 2 structural, 3 rescaled):
@@ -270,7 +326,7 @@ def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, k
     return v, w, et, ev, d_t, d_v
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, printed, c):
     """Backstepping: ``(v, omega)``, the reference-heading rate, and the follower-frame
     errors with the Lyapunov function ``(x_fe, y_fe, theta_fe, V)`` (its internals)."""
@@ -281,7 +337,7 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
                                                                       k3, c)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
     """Applied input = input + bias + amplitude sin(2 pi f t)."""
     if v_amp != 0.0 or w_amp != 0.0:
@@ -291,7 +347,7 @@ def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
     return v + v_bias, w + w_bias
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
          dX, U, AUX, SIG, A, b, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
@@ -332,8 +388,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             SIG[i, 5] = 0.0
             if k == KIND_ISM:
                 v, w, r3, r4, a0, a1 = _ism_step(sigma, phi, e_s, e_p, thl, th, X[i, 3],
-                                                 X[i, 4], P[i, 0], P[i, 1], P[i, 2], P[i, 3],
-                                                 P[i, 4] > 0.5, c)
+                                                 X[i, 4], P[i, P_ISM_LAMBDA], P[i, P_ISM_K],
+                                                 P[i, P_ISM_EPSILON], P[i, P_ISM_RATIO],
+                                                 P[i, P_ISM_PRINTED] > 0.5, c)
                 dX[i, 3] = r3
                 dX[i, 4] = r4
                 AUX[i, 0] = a0
@@ -341,8 +398,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             elif k == KIND_PID:
                 v, w, et, ev, d_t, d_v = _pid_step(sigma, phi, thl, th, vl, wl, X[i, 3],
                                                    X[i, 4], X[i, 5], X[i, 6], SD[i], PD[i],
-                                                   P[i, 0], P[i, 1], P[i, 2], P[i, 3],
-                                                   int(P[i, 4]), c)
+                                                   P[i, P_PID_KP], P[i, P_PID_KI],
+                                                   P[i, P_PID_KD], P[i, P_PID_TAU],
+                                                   int(P[i, P_PID_VARIANT]), c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t
@@ -353,14 +411,15 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 3] = d_v
             else:
                 v, w, r3, a0, a1, a2, a3 = _bs_step(sigma, phi, thl, th, vl, wl, X[i, 3],
-                                                    SD[i], PD[i], P[i, 0], P[i, 1], P[i, 2],
-                                                    P[i, 3], c)
+                                                    SD[i], PD[i], P[i, P_BS_K1],
+                                                    P[i, P_BS_K2], P[i, P_BS_K3],
+                                                    P[i, P_BS_PRINTED], c)
                 dX[i, 3] = r3
                 AUX[i, 0] = a0
                 AUX[i, 1] = a1
                 AUX[i, 2] = a2
                 AUX[i, 3] = a3
-            if EXT[i, X_SAFE_ON] > 0.5 and held == 0:
+            if WITH_SAFETY == 1 and EXT[i, X_SAFE_ON] > 0.5 and held == 0:
                 v, w, changed = _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b)
                 SIG[i, 5] = 1.0 if changed else 0.0
             if held == 1:
@@ -381,7 +440,7 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
         dX[i, 2] = w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _sort_by_key(order, key):
     """Insertion sort of the index array ``order`` by ``key[order]``, in place.
 
@@ -399,7 +458,7 @@ def _sort_by_key(order, key):
         order[s + 1] = q
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _distance2(FX, FY, i, q):
     """Squared distance between the front points of robots ``i`` and ``q``."""
     dx = FX[i] - FX[q]
@@ -407,7 +466,7 @@ def _distance2(FX, FY, i, q):
     return dx * dx + dy * dy
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
     """Closest approach of each follower's front point to any other robot's -> ``SIG[:, 4]``.
 
@@ -462,7 +521,7 @@ def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
         SIG[i, 4] = np.sqrt(d2min)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _check(X, U, SIG, kind, sigma_min):
     """Return (status, robot) for the state and inputs at the start of a step.
 
@@ -534,8 +593,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     rec = 0
     for step in range(n_steps + 1):
         t = step * dt
-        held = 0
-        if sampled == 1:
+        held = no_hold
+        if WITH_SAMPLING == 1 and sampled == 1:
             if step % ctrl_every == 0:
                 for i in range(n):
                     for m in range(ns):
@@ -553,7 +612,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                     if kind[i] == KIND_PID:
                         # exact discretisation of the derivative filter (Euler is unstable
                         # once the period exceeds 2 tau)
-                        tau = P[i, 3]
+                        tau = P[i, P_PID_TAU]
                         gain = (1.0 - np.exp(-t_s / tau)) * tau
                         for m in range(5, 7):
                             X[i, m] += (gain - t_s) * dXc[i, m]
@@ -573,7 +632,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             held = 1
         _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold, k1, U,
              AUX, SIG, A, b, t + 0.5 * dt)
-        if sampled == 1:  # the filter ran at the last sample; its flag holds with the input
+        # the filter ran at the last sample; its flag holds with the input
+        if WITH_SAMPLING == 1 and sampled == 1:
             for i in range(n):
                 SIG[i, 5] = filter_flag[i]
         code, robot = _check(X, U, SIG, kind, sigma_min)
@@ -645,6 +705,43 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
                  delay, segments, dt, n_steps,
                  ctrl_every, sampled, record_every, sigma_min, T_out[b], X_out[b], U_out[b],
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
+
+
+def _plain(fn, nrt: bool, **callees):
+    """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
+    :data:`WITH_SAMPLING` 0 and the given callees replaced (uncached: the cached
+    :func:`run_serial_plain` keeps the compiled copies).
+
+    The copy has a name of its own (``_rhs_plain``): its machine-code symbol is then
+    never the original's. With the same name, two cached kernels compiled in different
+    processes can carry the same symbol for the two versions, and a process that loads
+    both links the one it loaded first into the other (a run with a safety filter
+    that ran without it).
+    """
+    glob = dict(globals())
+    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
+    py = fn.py_func
+    copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                              py.__closure__)
+    copy.__qualname__ = copy.__name__
+    return njit(error_model="numpy", _nrt=nrt)(copy)
+
+
+_rhs_plain = _plain(_rhs, False)
+_run_one_plain = _plain(_run_one, True, _rhs=_rhs_plain)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
+                     dt, n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out,
+                     U_out, SIG_out, AUX_out, XC_out, status):
+    """:func:`run_serial` without the safety filter and sampled-data control: for runs
+    with neither (``sampled`` = 0, no ``EXT[:, X_SAFE_ON]``), the same numbers."""
+    for b in range(X0.shape[0]):
+        _run_one_plain(X0[b], parent, kind, P[b], SD[b], PD[b], C[b], EXT[b], OBS, n_obs,
+                       NOISE[b], delay, segments, dt, n_steps, ctrl_every, sampled,
+                       record_every, sigma_min, T_out[b], X_out[b], U_out[b], SIG_out[b],
+                       AUX_out[b], XC_out[b], status[b])
 
 
 @njit(cache=True, error_model="numpy")
