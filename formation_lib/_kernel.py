@@ -338,13 +338,20 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
-    """Applied input = input + bias + amplitude sin(2 pi f t)."""
+def _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq):
+    """The input disturbance at time t: bias + amplitude sin(2 pi f t), on v and on omega."""
     if v_amp != 0.0 or w_amp != 0.0:
         phase = law.TWO_PI * freq * t
-        return v + (v_bias + v_amp * np.sin(phase)), w + (w_bias + w_amp * np.sin(phase))
-    # the same sums without a sine per stage: 0 * sin(phase) adds nothing
-    return v + v_bias, w + w_bias
+        return v_bias + v_amp * np.sin(phase), w_bias + w_amp * np.sin(phase)
+    # the same terms without a sine per stage: 0 * sin(phase) adds nothing
+    return v_bias, w_bias
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
+    """Applied input = input + bias + amplitude sin(2 pi f t)."""
+    dv, dw = _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq)
+    return v + dv, w + dw
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -618,8 +625,17 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                             X[i, m] += (gain - t_s) * dXc[i, m]
                 slot = sample % (delay + 1)
                 for i in range(n):
-                    queue[slot, i, 0] = U_cmd[i, 0]
-                    queue[slot, i, 1] = U_cmd[i, 1]
+                    # the held command is the controller's, without the disturbance that
+                    # _rhs added to it: every stage adds the disturbance of its own time to
+                    # the held input (left in U_cmd, it was applied twice)
+                    dv = 0.0
+                    dw = 0.0
+                    if kind[i] != KIND_MOTION:
+                        dv, dw = _disturbance(t, EXT[i, X_DV_BIAS], EXT[i, X_DV_AMP],
+                                              EXT[i, X_DW_BIAS], EXT[i, X_DW_AMP],
+                                              EXT[i, X_DIST_FREQ])
+                    queue[slot, i, 0] = U_cmd[i, 0] - dv
+                    queue[slot, i, 1] = U_cmd[i, 1] - dw
                 if sample >= delay:
                     old = (sample - delay) % (delay + 1)
                     for i in range(n):

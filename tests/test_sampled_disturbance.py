@@ -6,9 +6,8 @@ held, and every integration stage then adds the disturbance again to the held in
 bias ``b`` on omega moves the applied omega by ``2 b`` with a sampled controller and by
 ``b`` in continuous time. At ``t = 0`` both runs start from the same state and the same
 controller output, so the applied omega must differ from the undisturbed run by exactly
-``b`` in both. Marked ``xfail(strict=True)`` until the kernel is fixed (then it passes,
-and the strict mark fails the suite as a reminder to remove it); the kernel is another
-branch's file.
+``b`` in both. It failed (2 ``b``) until the held command was queued without the
+disturbance (``_kernel._run_one``).
 """
 
 from __future__ import annotations
@@ -30,8 +29,6 @@ def test_continuous_bias_is_applied_once():
                                                                                  abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="the kernel adds the disturbance to the held command "
-                   "and again to the applied input (sampled mode); open, formation_lib/_kernel.py")
 def test_sampled_bias_is_applied_once():
     sampling = {"rate": 50.0, "delay": 0.0}
     moved = _omega0(disturbance={"omega_bias": BIAS}, sampling=sampling)
