@@ -8,10 +8,8 @@ is glued by one of its own code cells. These tests fail on the earlier pages.
 
 from __future__ import annotations
 
-import re
-
 import pytest
-from test_reasoning_pages import GLUE_REF, _cells, _glued_patterns, _prose
+from test_reasoning_pages import GLUE_REF, _glued_patterns, _prose
 from test_typed_numbers import tool
 
 PAGES = ("ch4-2-line", "ch4-3-circle", "ch4-4-figure-eight", "ch4-5-1-fixed",
@@ -74,18 +72,7 @@ def test_wrong_sentence_replaced_by_its_claim(page, wrong, replacement):
     assert replacement in prose
 
 
-_CAPTION = re.compile(r"```\{glue:figure\}[^\n]*\n(?::[^\n]*\n)*\n(.*?)```", re.S)
-
-
-@pytest.mark.parametrize("page", PAGES)
-def test_every_figure_caption_states_a_result(page):
-    """Issue 26 item 2: a caption says what the figure shows and its main result."""
-    captions = [m.group(1).strip() for kind, src in _cells(page) if kind == "markdown"
-                for m in _CAPTION.finditer(src)]
-    assert captions, page
-    # the thesis' caption is one sentence; a result adds at least one more
-    bare = [c for c in captions if c.count(". ") == 0 and "{glue:" not in c]
-    assert not bare, f"{page}: captions without a result: {bare}"
+# The caption check of these pages is tests/test_captions_state_results.py (chapters 1-5).
 
 
 def test_the_scanner_reads_a_label_range_as_labels_but_not_a_result_after_a_label():
