@@ -15,7 +15,8 @@ from test_reasoning_pages import _cells
 PAGES = ("ch3-1-sliding-mode-basics", "ch3-2-integral-sliding-mode", "ch3-3-pid",
          "ch3-4-backstepping")
 HEADING = "## Where the thesis goes wrong"
-REF = re.compile(r"\{ref\}`([A-Za-z0-9_-]+)`")
+#: ``{ref}`label``` or ``{ref}`text <label>```
+REF = re.compile(r"\{ref\}`(?:[^`<]*<)?([A-Za-z0-9_-]+)>?`")
 LABEL = re.compile(r"^\(([A-Za-z0-9_-]+)\)=\s*$", re.M)
 
 
@@ -63,3 +64,7 @@ def test_each_error_names_the_thesis_and_links_its_derivation(page):
 def test_items_reads_a_wrapped_list():
     text = "intro\n\n- **a** one\n  two\n- b\n\nafter"
     assert items(text) == ["**a** one two", "b"]
+
+
+def test_ref_reads_both_forms():
+    assert REF.findall("({ref}`a-b`, {ref}`the text <c-d>`)") == ["a-b", "c-d"]
