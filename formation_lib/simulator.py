@@ -872,9 +872,8 @@ def warm_up() -> dict[str, float]:
     -------
     dict
         Seconds spent per entry point: ``"simulate"`` (one run), ``"simulate_batch"``
-        (the threaded batch kernel), ``"simulate_featured"`` (one run with sampled-data
-        control and a safety filter), ``"metrics"`` (the compiled metric core). Near zero
-        when the cache was already warm.
+        (the threaded batch kernel), ``"simulate_featured"`` (sampled, safety-filtered run),
+        ``"metrics"`` (the compiled metric core). Near zero when the cache was warm.
     """
     import time
     from dataclasses import replace

@@ -84,5 +84,8 @@ def test_widgets_build_and_redraw():
     g = fg.FormationGeometryWidget()
     g.sliders["perturb"].value = True
     assert g.last_frame.message == ""
+    # the slider ends one step above the singular sigma_d = 0 (geometry_frame refuses 0, above)
+    assert g.sliders["sigma_d"].min > 0
     g.sliders["sigma_d"].value = 0.0
-    assert "sigma_d" in g.last_frame.message
+    assert g.sliders["sigma_d"].value == g.sliders["sigma_d"].min
+    assert g.last_frame.message == ""
