@@ -26,11 +26,12 @@ A field rule is a tuple ``(check, unit)`` or ``(check, unit, allowed)``:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 __all__ = ["MESSAGES", "BOUNDS", "TOP", "SAMPLING", "LEADER", "FOLLOWER", "CONTROLLERS",
            "CONTROLLER_ALIASES", "MOTIONS", "REALISM", "MAX_EXACT_INTEGER", "check",
-           "number_message"]
+           "number_message", "column_value", "fill_row"]
 
 #: Largest integer float64 holds exactly (and JavaScript's Number.MAX_SAFE_INTEGER + 1).
 MAX_EXACT_INTEGER = 2 ** 53
@@ -245,3 +246,50 @@ def check(where: str, value: Any, rule: Rule, error: type[Exception]) -> Any:
         shown = ", ".join(map(repr, allowed)) if name == "choice" else ", ".join(allowed)
         raise error(MESSAGES["choice"].format(where=where, allowed=shown, got=repr(value)))
     return value
+
+
+def column_value(value: Any, data: Mapping[str, Any]) -> float:
+    """One entry of a kernel parameter row, from a controller's or motion's fields.
+
+    The rows are data (each class's ``ROW``, exported to the engine with the rules), so
+    Python's ``params()`` and the engine's rows are filled by the same table.
+
+    Parameters
+    ----------
+    value : str, float or list
+        A field name (the field's number), a number (itself), or ``("==", name, choice)``
+        (1.0 when the field equals ``choice``, else 0.0), ``("/", a, b)`` (the ratio of two
+        fields), ``("index", name, allowed)`` (the choice's place in ``allowed``),
+        ``("by", name, {choice: value})`` (the value the choice selects) or
+        ``("len", name)`` (the number of rows of a field).
+    data : mapping
+        Field name -> value (the scenario's names, units as the rules state them).
+
+    Returns
+    -------
+    float
+        The column's value.
+    """
+    if isinstance(value, str):
+        return float(data[value])
+    if isinstance(value, (int, float)):
+        return float(value)
+    op, name, *arg = value
+    if op == "==":
+        return 1.0 if data[name] == arg[0] else 0.0
+    if op == "/":
+        return float(data[name]) / float(data[arg[0]])
+    if op == "index":
+        return float(list(arg[0]).index(data[name]))
+    if op == "by":
+        return column_value(arg[0][data[name]], data)
+    if op == "len":
+        return float(len(data[name]))
+    raise ValueError(f"column rule {value!r}: op must be '==', '/', 'index', 'by' or 'len'")
+
+
+def fill_row(out: Any, row: tuple, data: Mapping[str, Any]) -> Any:
+    """Set ``out[column] = column_value(value, data)`` for each ``(column, value)`` of ``row``."""
+    for column, value in row:
+        out[column] = column_value(value, data)
+    return out

@@ -79,10 +79,13 @@ class Controller:
     n_states: ClassVar[int] = 0
     internal_names: ClassVar[tuple[str, ...]] = ()
     state_names: ClassVar[tuple[str, ...]] = ()
+    #: The kernel's parameter row, ``(column, value)`` pairs read by ``_rules.column_value``
+    #: from :meth:`spec`; exported to the engine, which fills its rows from the same table.
+    ROW: ClassVar[tuple] = ()
 
     def params(self) -> np.ndarray:
         """Parameter vector in the layout of the simulation kernel."""
-        raise NotImplementedError
+        return _rules.fill_row(np.zeros(K.N_PARAMS), self.ROW, self.spec())
 
     def spec(self) -> dict:
         """The scenario-file dictionary that rebuilds this controller."""
@@ -264,6 +267,10 @@ class IntegralSlidingMode(Controller):
     n_states: ClassVar[int] = 2
     internal_names: ClassVar[tuple[str, ...]] = ("S_sigma", "S_phi")
     state_names: ClassVar[tuple[str, ...]] = ("integral_sigma", "integral_phi")
+    ROW: ClassVar[tuple] = ((K.P_ISM_LAMBDA, "lambda"), (K.P_ISM_K, "k"),
+                            (K.P_ISM_EPSILON, "epsilon"), (K.P_ISM_RATIO, ("/", "q", "p")),
+                            (K.P_ISM_PRINTED, ("==", "gain_matrix", "printed")),
+                            (K.P_ISM_ON_SURFACE, ("==", "start_on_surface", True)))
 
     def __post_init__(self):
         _check_fields(self)
@@ -275,16 +282,6 @@ class IntegralSlidingMode(Controller):
     def ratio(self) -> float:
         """Exponent ``q/p``."""
         return self.q / self.p
-
-    def params(self) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_ISM_LAMBDA] = self.lam
-        out[K.P_ISM_K] = self.k
-        out[K.P_ISM_EPSILON] = self.epsilon
-        out[K.P_ISM_RATIO] = self.ratio
-        out[K.P_ISM_PRINTED] = 1.0 if self.gain_matrix == "printed" else 0.0
-        out[K.P_ISM_ON_SURFACE] = 1.0 if self.start_on_surface else 0.0
-        return out
 
     def spec(self) -> dict:
         out = super().spec()
@@ -366,18 +363,13 @@ class PID(Controller):
     state_names: ClassVar[tuple[str, ...]] = ("integral_tau", "integral_v", "filter_tau",
                                               "filter_v")
     _VARIANTS: ClassVar[tuple[str, ...]] = _rules.CONTROLLERS["pid"]["fields"]["variant"][2]
+    ROW: ClassVar[tuple] = ((K.P_PID_KP, "kp"), (K.P_PID_KI, "ki"), (K.P_PID_KD, "kd"),
+                            (K.P_PID_TAU, "tau"),
+                            (K.P_PID_VARIANT, ("index", "variant", _VARIANTS)))
 
     def __post_init__(self):
         _check_fields(self)
 
-    def params(self) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_PID_KP] = self.kp
-        out[K.P_PID_KI] = self.ki
-        out[K.P_PID_KD] = self.kd
-        out[K.P_PID_TAU] = self.tau
-        out[K.P_PID_VARIANT] = self._VARIANTS.index(self.variant)
-        return out
 
 
 @dataclass(frozen=True)
@@ -412,17 +404,12 @@ class Backstepping(Controller):
     n_states: ClassVar[int] = 1
     internal_names: ClassVar[tuple[str, ...]] = ("x_fe", "y_fe", "theta_fe", "V")
     state_names: ClassVar[tuple[str, ...]] = ("theta_d",)
+    ROW: ClassVar[tuple] = ((K.P_BS_K1, "k1"), (K.P_BS_K2, "k2"), (K.P_BS_K3, "k3"),
+                            (K.P_BS_PRINTED, ("==", "variant", "printed")))
 
     def __post_init__(self):
         _check_fields(self)
 
-    def params(self) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_BS_K1] = self.k1
-        out[K.P_BS_K2] = self.k2
-        out[K.P_BS_K3] = self.k3
-        out[K.P_BS_PRINTED] = 1.0 if self.variant == "printed" else 0.0
-        return out
 
 
 CONTROLLER_KINDS: dict[str, type[Controller]] = {

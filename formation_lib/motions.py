@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
@@ -36,10 +36,16 @@ class Motion:
     """Base class of leader motions."""
 
     spec_kind: ClassVar[str] = ""
+    #: The kernel's parameter row, ``(column, value)`` pairs read by ``_rules.column_value``
+    #: from the fields (``segments_`` as ``segments``) and ``segment_offset``; exported to
+    #: the engine, which fills its rows from the same table.
+    ROW: ClassVar[tuple] = ()
 
     def params(self, segment_offset: int = 0) -> np.ndarray:
         """Parameter vector in the layout of the simulation kernel."""
-        raise NotImplementedError
+        data = {f.name.rstrip("_"): getattr(self, f.name) for f in fields(self)}
+        data["segment_offset"] = segment_offset
+        return _rules.fill_row(np.zeros(K.N_PARAMS), self.ROW, data)
 
     def segments(self) -> np.ndarray:
         """Rows ``(t_start, v, omega)`` this motion adds to the kernel's segment table."""
@@ -60,16 +66,12 @@ class ConstantMotion(Motion):
     v: float = 1.0
     omega: float = 0.0
     spec_kind: ClassVar[str] = "constant"
+    ROW: ClassVar[tuple] = ((K.P_MOTION_KIND, K.MOTION_CONSTANT), (K.P_CONST_V, "v"),
+                            (K.P_CONST_OMEGA, "omega"))
 
     def __post_init__(self):
         _check_fields(self)
 
-    def params(self, segment_offset: int = 0) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_MOTION_KIND] = K.MOTION_CONSTANT
-        out[K.P_CONST_V] = self.v
-        out[K.P_CONST_OMEGA] = self.omega
-        return out
 
     def input(self, t):
         """Inputs ``(v, omega)`` at time(s) ``t``."""
@@ -94,6 +96,9 @@ class PiecewiseMotion(Motion):
 
     segments_: tuple = ((0.0, 1.0, 0.0),)
     spec_kind: ClassVar[str] = "piecewise"
+    ROW: ClassVar[tuple] = ((K.P_MOTION_KIND, K.MOTION_PIECEWISE),
+                            (K.P_PIECE_FIRST, "segment_offset"),
+                            (K.P_PIECE_COUNT, ("len", "segments")))
 
     def __post_init__(self):
         rows = self.segments_
@@ -113,13 +118,6 @@ class PiecewiseMotion(Motion):
                 raise ParameterError(f"motion.segments[{n}].t_start must be > "
                                      f"{last!r} (strictly increasing), got {t0!r}")
             last = t0
-
-    def params(self, segment_offset: int = 0) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_MOTION_KIND] = K.MOTION_PIECEWISE
-        out[K.P_PIECE_FIRST] = segment_offset
-        out[K.P_PIECE_COUNT] = len(self.segments_)
-        return out
 
     def segments(self) -> np.ndarray:
         return np.asarray(self.segments_, dtype=float).reshape(-1, 3)
@@ -147,17 +145,12 @@ class SPathMotion(Motion):
     omega_amplitude: float = 1.0
     period: float = 10.0
     spec_kind: ClassVar[str] = "s_path"
+    ROW: ClassVar[tuple] = ((K.P_MOTION_KIND, K.MOTION_S_PATH), (K.P_SPATH_V, "v"),
+                            (K.P_SPATH_AMPLITUDE, "omega_amplitude"),
+                            (K.P_SPATH_PERIOD, "period"))
 
     def __post_init__(self):
         _check_fields(self)
-
-    def params(self, segment_offset: int = 0) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        out[K.P_MOTION_KIND] = K.MOTION_S_PATH
-        out[K.P_SPATH_V] = self.v
-        out[K.P_SPATH_AMPLITUDE] = self.omega_amplitude
-        out[K.P_SPATH_PERIOD] = self.period
-        return out
 
     def input(self, t):
         """Inputs ``(v, omega)`` at time(s) ``t``."""
@@ -198,34 +191,22 @@ class TrackedPath(Motion):
     ky: float = 10.0
     ktheta: float = 4.0
     spec_kind: ClassVar[str] = "track"
+    #: The path's two parameters (_laws.reference_state) by path name.
+    ROW: ClassVar[tuple] = (
+        (K.P_MOTION_KIND, K.MOTION_TRACK), (K.P_TRACK_PATH, ("index", "path", tuple(_PATHS))),
+        (K.P_TRACK_P0, ("by", "path", {"line": "speed", "circle": "radius",
+                                       "figure_eight": "size"})),
+        (K.P_TRACK_P1, ("by", "path", {"line": 0.0, "circle": "speed",
+                                       "figure_eight": "period"})),
+        (K.P_TRACK_KX, "kx"), (K.P_TRACK_KY, "ky"), (K.P_TRACK_KTHETA, "ktheta"))
 
     def __post_init__(self):
         _check_fields(self)
 
-    def _path_params(self) -> tuple[int, float, float]:
-        code = _PATHS[self.path]
-        if code == 0:
-            return code, self.speed, 0.0
-        if code == 1:
-            return code, self.radius, self.speed
-        return code, self.size, self.period
-
-    def params(self, segment_offset: int = 0) -> np.ndarray:
-        out = np.zeros(K.N_PARAMS)
-        code, p0, p1 = self._path_params()
-        out[K.P_MOTION_KIND] = K.MOTION_TRACK
-        out[K.P_TRACK_PATH] = code
-        out[K.P_TRACK_P0] = p0
-        out[K.P_TRACK_P1] = p1
-        out[K.P_TRACK_KX] = self.kx
-        out[K.P_TRACK_KY] = self.ky
-        out[K.P_TRACK_KTHETA] = self.ktheta
-        return out
-
     def reference(self, t):
         """Reference ``(x, y, theta, v, omega)`` at time(s) ``t``."""
-        code, p0, p1 = self._path_params()
-        return reference_path(code, p0, p1, t)
+        row = self.params()
+        return reference_path(int(row[K.P_TRACK_PATH]), row[K.P_TRACK_P0], row[K.P_TRACK_P1], t)
 
     def spec(self) -> dict:
         out = {"kind": "track", "path": self.path, "kx": self.kx, "ky": self.ky,

@@ -49,11 +49,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import asdict, dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from . import _kernel as K
 from . import _rules
 from .errors import ScenarioError
 
@@ -114,6 +115,11 @@ class Limits:
     wheel_radius: float = 0.0
     track: float = 0.0
     wheel_speed_max: float = math.inf
+    #: Columns of the kernel's extension row (``_rules.column_value`` pairs), as the
+    #: engine fills them too.
+    EXT: ClassVar[tuple] = ((K.X_VMAX, "v_max"), (K.X_WMAX, "omega_max"),
+                            (K.X_WHEEL_R, "wheel_radius"), (K.X_TRACK, "track"),
+                            (K.X_WHEEL_MAX, "wheel_speed_max"))
 
     def __post_init__(self):
         for key in ("v_max", "omega_max", "wheel_speed_max"):
@@ -124,8 +130,9 @@ class Limits:
             raise ScenarioError(f"limits.track must be > 0 with a wheel_radius, got "
                                 f"{self.track!r}")
 
-    def columns(self) -> tuple[float, float, float, float, float]:
-        return (self.v_max, self.omega_max, self.wheel_radius, self.track, self.wheel_speed_max)
+    def fill_ext(self, row: np.ndarray) -> np.ndarray:
+        """Write this table's columns (:attr:`EXT`) into a kernel extension row."""
+        return _rules.fill_row(row, self.EXT, asdict(self))
 
     def spec(self) -> dict:
         out = {}
@@ -153,9 +160,10 @@ class Disturbance:
             _field(f"disturbance.{key}", getattr(self, key))
         _field("disturbance.frequency", self.frequency, 0.0, low_open=False)
 
-    def columns(self) -> tuple[float, float, float, float, float]:
-        return (self.v_bias, self.v_amplitude, self.omega_bias, self.omega_amplitude,
-                self.frequency)
+    EXT: ClassVar[tuple] = ((K.X_DV_BIAS, "v_bias"), (K.X_DV_AMP, "v_amplitude"),
+                            (K.X_DW_BIAS, "omega_bias"), (K.X_DW_AMP, "omega_amplitude"),
+                            (K.X_DIST_FREQ, "frequency"))
+    fill_ext = Limits.fill_ext
 
     def spec(self) -> dict:
         return {k: getattr(self, k) for k in ("v_bias", "v_amplitude", "omega_bias",
@@ -168,6 +176,9 @@ class Safety:
 
     d_safe: float = 0.3
     alpha: float = 5.0
+    EXT: ClassVar[tuple] = ((K.X_SAFE_ON, 1.0), (K.X_SAFE_D, "d_safe"),
+                            (K.X_SAFE_ALPHA, "alpha"))
+    fill_ext = Limits.fill_ext
 
     def __post_init__(self):
         _field("safety.d_safe", self.d_safe, 0.0)

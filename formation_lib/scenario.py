@@ -564,9 +564,10 @@ def engine_schema() -> dict:
     """The scenario rules as data, for the book's in-browser engine.
 
     The tables of ``formation_lib._rules`` (keys, required keys, field rules, message
-    templates), each with the defaults of the dataclass it builds, and this module's
-    limits. ``make js`` writes them to ``book/_static/live/engine/scenario.gen.mjs``,
-    which the engine validates with; ``make js-check`` fails when that file is stale.
+    templates), each with the defaults of the dataclass it builds and its columns of the
+    kernel's rows (``ROW``, ``EXT``), and this module's limits. ``make js`` writes them to
+    ``book/_static/live/engine/scenario.gen.mjs``, which the engine validates with and
+    fills its kernel rows from; ``make js-check`` fails when that file is stale.
 
     Returns
     -------
@@ -574,7 +575,7 @@ def engine_schema() -> dict:
         JSON-ready, except that a default of no limit is ``inf`` (JavaScript ``Infinity``).
     """
     from .controllers import CONTROLLER_KINDS
-    from .motions import ConstantMotion, SPathMotion, TrackedPath
+    from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
     from .realism import Disturbance, Limits, Noise, Safety
 
     def with_defaults(table: dict, defaults: dict) -> dict:
@@ -592,13 +593,17 @@ def engine_schema() -> dict:
         "controllers": {kind: {**with_defaults(table, _defaults(CONTROLLER_KINDS[kind],
                                                                 table.get("attrs"))),
                                "internal_names": list(CONTROLLER_KINDS[kind].internal_names),
-                               "state_names": list(CONTROLLER_KINDS[kind].state_names)}
+                               "state_names": list(CONTROLLER_KINDS[kind].state_names),
+                               "code": CONTROLLER_KINDS[kind].kind_code,
+                               "row": CONTROLLER_KINDS[kind].ROW}
                         for kind, table in _rules.CONTROLLERS.items()},
-        "motions": {kind: with_defaults(table, _defaults(motions[kind]) if kind in motions
-                                        else {})
+        "motions": {kind: {**with_defaults(table, _defaults(motions[kind]) if kind in motions
+                                           else {}),
+                           "row": {**motions, "piecewise": PiecewiseMotion}[kind].ROW}
                     for kind, table in _rules.MOTIONS.items()},
-        "realism": {kind: with_defaults(table, _defaults(realism[kind]) if kind in realism
-                                        else {})
+        "realism": {kind: {**with_defaults(table, _defaults(realism[kind]) if kind in realism
+                                           else {}),
+                           "ext": getattr(realism.get(kind), "EXT", ())}
                     for kind, table in _rules.REALISM.items()},
     }
 

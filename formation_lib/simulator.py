@@ -102,14 +102,9 @@ class Formation:
         for i, f in enumerate(order, start=1):
             if f.c_model is not None:
                 ext[i, K.X_CMODEL] = f.c_model
-            if f.limits is not None:
-                ext[i, K.X_VMAX:K.X_WHEEL_MAX + 1] = f.limits.columns()
-            if f.disturbance is not None:
-                ext[i, K.X_DV_BIAS:K.X_DIST_FREQ + 1] = f.disturbance.columns()
-            if f.safety is not None:
-                ext[i, K.X_SAFE_ON] = 1.0
-                ext[i, K.X_SAFE_D] = f.safety.d_safe
-                ext[i, K.X_SAFE_ALPHA] = f.safety.alpha
+            for table in (f.limits, f.disturbance, f.safety):
+                if table is not None:
+                    table.fill_ext(ext[i])
         obstacles = np.zeros((max(1, len(scenario.obstacles)), 3))
         for m, o in enumerate(scenario.obstacles):
             obstacles[m] = (o.center[0], o.center[1], o.radius)

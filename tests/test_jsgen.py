@@ -40,7 +40,7 @@ def test_generated_modules_are_up_to_date():
 #: Hand-written lines of the engine's scenario and metric modules, which the rules and the
 #: metric core generated from Python replaced in part (issue 21: 869 lines when both were
 #: hand ports; the target is half, 434). A ratchet: it may only go down.
-HAND_WRITTEN_MAX = 609
+HAND_WRITTEN_MAX = 587
 HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
 
 

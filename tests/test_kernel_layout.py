@@ -22,6 +22,7 @@ import pytest
 from formation_lib import _kernel as K
 from formation_lib import controllers as ctl
 from formation_lib import motions as mo
+from formation_lib import realism as re_
 from formation_lib.scenario import scenario_from_dict
 from formation_lib.simulator import Formation
 
@@ -120,6 +121,22 @@ def test_motion_params_fill_the_named_columns():
                                          "P_TRACK_KTHETA": 3.5})
 
 
+def test_realism_tables_fill_the_named_extension_columns():
+    ext = K.default_ext(np.array([0.25]))
+    # the kernel's "no realism" row is the Limits() defaults, as the engine fills it
+    assert np.array_equal(re_.Limits().fill_ext(ext[0].copy()), ext[0])
+    re_.Limits(v_max=1.5, omega_max=2.5, wheel_radius=0.125, track=0.5,
+               wheel_speed_max=9.0).fill_ext(ext[0])
+    re_.Disturbance(v_bias=0.5, v_amplitude=0.75, omega_bias=-0.25, omega_amplitude=0.375,
+                    frequency=2.0).fill_ext(ext[0])
+    re_.Safety(d_safe=0.625, alpha=3.0).fill_ext(ext[0])
+    want = {"X_CMODEL": 0.25, "X_VMAX": 1.5, "X_WMAX": 2.5, "X_WHEEL_R": 0.125,
+            "X_TRACK": 0.5, "X_WHEEL_MAX": 9.0, "X_DV_BIAS": 0.5, "X_DV_AMP": 0.75,
+            "X_DW_BIAS": -0.25, "X_DW_AMP": 0.375, "X_DIST_FREQ": 2.0, "X_SAFE_ON": 1.0,
+            "X_SAFE_D": 0.625, "X_SAFE_ALPHA": 3.0}
+    assert {n: ext[0, getattr(K, n)] for n in want} == want
+
+
 _MOTIONS = [
     {"kind": "constant", "v": 1.25, "omega": 0.125},
     {"kind": "piecewise", "segments": [[0.0, 1.0, 0.0], [1.0, 1.0, 0.25]]},
@@ -140,7 +157,11 @@ def _spec(motion: dict) -> dict:
                   "pose": [-1.0 - k, -1.0, 0.0], "controller": c}
                  for k, c in enumerate(_CONTROLLERS)]
     return {"name": "layout", "duration": 1.0, "dt": 0.01, "c": 0.1,
-            "leader": {"pose": [0.0, 0.0, 0.0], "motion": motion}, "followers": followers}
+            "leader": {"pose": [0.0, 0.0, 0.0], "motion": motion}, "followers": followers,
+            "limits": {"v_max": 1.5, "wheel_radius": 0.125, "track": 0.5,
+                       "wheel_speed_max": 9.0},
+            "disturbance": {"v_bias": 0.5, "omega_amplitude": 0.375, "frequency": 2.0},
+            "safety": {"d_safe": 0.625}}
 
 
 def test_the_engine_fills_the_same_parameter_rows_as_python(tmp_path):
@@ -153,13 +174,17 @@ def test_the_engine_fills_the_same_parameter_rows_as_python(tmp_path):
         f"import {{ scenarioFromDict, formationFromScenario }} from '{engine}';\n"
         "const specs = JSON.parse(fs.readFileSync(process.argv[1], 'utf8'));\n"
         "const rows = specs.map((s) => { const f = formationFromScenario(scenarioFromDict(s));\n"
-        "  return { shape: f.params.shape, data: Array.from(f.params) }; });\n"
+        "  return { shape: f.params.shape, data: Array.from(f.params),\n"
+        "           ext: Array.from(f.ext) }; });\n"
         "process.stdout.write(JSON.stringify(rows));\n")
     out = subprocess.run(["node", "--input-type=module", "-e", script, str(cases)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)
     for spec, row in zip(specs, rows):
-        py = Formation.from_scenario(scenario_from_dict(spec)).params
+        py = Formation.from_scenario(scenario_from_dict(spec))
         js = np.asarray(row["data"], dtype=float).reshape(row["shape"])
-        np.testing.assert_array_equal(js, py, err_msg=spec["leader"]["motion"]["kind"])
+        np.testing.assert_array_equal(js, py.params, err_msg=spec["leader"]["motion"]["kind"])
+        # JSON has no Infinity: JSON.stringify writes null for the unlimited omega_max
+        ext = np.array([np.inf if v is None else v for v in row["ext"]]).reshape(py.ext.shape)
+        np.testing.assert_array_equal(ext, py.ext)

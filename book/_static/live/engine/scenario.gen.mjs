@@ -261,6 +261,45 @@ export const SCHEMA = {
    "state_names": [
     "integral_sigma",
     "integral_phi"
+   ],
+   "code": 1,
+   "row": [
+    [
+     0,
+     "lambda"
+    ],
+    [
+     1,
+     "k"
+    ],
+    [
+     2,
+     "epsilon"
+    ],
+    [
+     3,
+     [
+      "/",
+      "q",
+      "p"
+     ]
+    ],
+    [
+     4,
+     [
+      "==",
+      "gain_matrix",
+      "printed"
+     ]
+    ],
+    [
+     5,
+     [
+      "==",
+      "start_on_surface",
+      true
+     ]
+    ]
    ]
   },
   "pid": {
@@ -318,6 +357,38 @@ export const SCHEMA = {
     "integral_v",
     "filter_tau",
     "filter_v"
+   ],
+   "code": 2,
+   "row": [
+    [
+     0,
+     "kp"
+    ],
+    [
+     1,
+     "ki"
+    ],
+    [
+     2,
+     "kd"
+    ],
+    [
+     3,
+     "tau"
+    ],
+    [
+     4,
+     [
+      "index",
+      "variant",
+      [
+       "corrected",
+       "printed",
+       "structural",
+       "rescaled"
+      ]
+     ]
+    ]
    ]
   },
   "backstepping": {
@@ -364,6 +435,29 @@ export const SCHEMA = {
    ],
    "state_names": [
     "theta_d"
+   ],
+   "code": 3,
+   "row": [
+    [
+     0,
+     "k1"
+    ],
+    [
+     1,
+     "k2"
+    ],
+    [
+     2,
+     "k3"
+    ],
+    [
+     3,
+     [
+      "==",
+      "variant",
+      "printed"
+     ]
+    ]
    ]
   }
  },
@@ -390,7 +484,21 @@ export const SCHEMA = {
    "defaults": {
     "v": 1.0,
     "omega": 0.0
-   }
+   },
+   "row": [
+    [
+     0,
+     0
+    ],
+    [
+     1,
+     "v"
+    ],
+    [
+     2,
+     "omega"
+    ]
+   ]
   },
   "piecewise": {
    "keys": [
@@ -400,7 +508,24 @@ export const SCHEMA = {
     "segments"
    ],
    "fields": {},
-   "defaults": {}
+   "defaults": {},
+   "row": [
+    [
+     0,
+     1
+    ],
+    [
+     1,
+     "segment_offset"
+    ],
+    [
+     2,
+     [
+      "len",
+      "segments"
+     ]
+    ]
+   ]
   },
   "s_path": {
    "keys": [
@@ -427,7 +552,25 @@ export const SCHEMA = {
     "v": 1.0,
     "omega_amplitude": 1.0,
     "period": 10.0
-   }
+   },
+   "row": [
+    [
+     0,
+     2
+    ],
+    [
+     1,
+     "v"
+    ],
+    [
+     2,
+     "omega_amplitude"
+    ],
+    [
+     3,
+     "period"
+    ]
+   ]
   },
   "track": {
    "keys": [
@@ -489,7 +632,61 @@ export const SCHEMA = {
     "kx": 3.0,
     "ky": 10.0,
     "ktheta": 4.0
-   }
+   },
+   "row": [
+    [
+     0,
+     3
+    ],
+    [
+     1,
+     [
+      "index",
+      "path",
+      [
+       "line",
+       "circle",
+       "figure_eight"
+      ]
+     ]
+    ],
+    [
+     2,
+     [
+      "by",
+      "path",
+      {
+       "line": "speed",
+       "circle": "radius",
+       "figure_eight": "size"
+      }
+     ]
+    ],
+    [
+     3,
+     [
+      "by",
+      "path",
+      {
+       "line": 0.0,
+       "circle": "speed",
+       "figure_eight": "period"
+      }
+     ]
+    ],
+    [
+     4,
+     "kx"
+    ],
+    [
+     5,
+     "ky"
+    ],
+    [
+     6,
+     "ktheta"
+    ]
+   ]
   }
  },
  "realism": {
@@ -535,7 +732,29 @@ export const SCHEMA = {
     "wheel_radius": 0.0,
     "track": 0.0,
     "wheel_speed_max": Infinity
-   }
+   },
+   "ext": [
+    [
+     1,
+     "v_max"
+    ],
+    [
+     2,
+     "omega_max"
+    ],
+    [
+     3,
+     "wheel_radius"
+    ],
+    [
+     4,
+     "track"
+    ],
+    [
+     5,
+     "wheel_speed_max"
+    ]
+   ]
   },
   "disturbance": {
    "keys": [
@@ -574,7 +793,29 @@ export const SCHEMA = {
     "omega_bias": 0.0,
     "omega_amplitude": 0.0,
     "frequency": 0.0
-   }
+   },
+   "ext": [
+    [
+     6,
+     "v_bias"
+    ],
+    [
+     7,
+     "v_amplitude"
+    ],
+    [
+     8,
+     "omega_bias"
+    ],
+    [
+     9,
+     "omega_amplitude"
+    ],
+    [
+     10,
+     "frequency"
+    ]
+   ]
   },
   "safety": {
    "keys": [
@@ -595,7 +836,21 @@ export const SCHEMA = {
    "defaults": {
     "d_safe": 0.3,
     "alpha": 5.0
-   }
+   },
+   "ext": [
+    [
+     11,
+     1.0
+    ],
+    [
+     12,
+     "d_safe"
+    ],
+    [
+     13,
+     "alpha"
+    ]
+   ]
   },
   "noise": {
    "keys": [
@@ -622,7 +877,8 @@ export const SCHEMA = {
     "position_std": 0.0,
     "heading_std": 0.0,
     "seed": 0
-   }
+   },
+   "ext": []
   },
   "obstacle": {
    "keys": [
@@ -639,7 +895,8 @@ export const SCHEMA = {
      ""
     ]
    },
-   "defaults": {}
+   "defaults": {},
+   "ext": []
   }
  }
 };

@@ -141,7 +141,6 @@ function pose(where, value) {
 
 // ------------------------------------------------------------------ controllers
 
-const CONTROLLER_KIND_CODE = { ism: K.KIND_ISM, pid: K.KIND_PID, backstepping: K.KIND_BS };
 const namesOf = (what) => Object.fromEntries(Object.entries(S.controllers)
   .map(([kind, table]) => [kind, table[what]]));
 /** Names of the controller internals (AUX columns) and states, as controllers.py names them. */
@@ -168,24 +167,30 @@ export function controllerFromSpec(spec, where = "controller") {
   return out;
 }
 
-/** Controller.params(): the kernel's parameter row. */
-export function controllerParams(ctrl) {
-  const out = new Float64Array(K.N_PARAMS);
-  const variants = S.controllers[ctrl.kind].fields.variant;
-  if (ctrl.kind === "ism") {
-    out.set([ctrl.lambda, ctrl.k, ctrl.epsilon, ctrl.q / ctrl.p,
-             ctrl.gain_matrix === "printed" ? 1.0 : 0.0, ctrl.start_on_surface ? 1.0 : 0.0]);
-  } else {
-    const gains = ctrl.kind === "pid" ? [ctrl.kp, ctrl.ki, ctrl.kd, ctrl.tau]
-      : [ctrl.k1, ctrl.k2, ctrl.k3];
-    out.set([...gains, variants[2].indexOf(ctrl.variant)]);
-  }
+/** _rules.column_value: one column of a kernel row, by the rule Python's params() reads. */
+function columnValue(rule, data) {
+  if (typeof rule === "string") return Number(data[rule]);
+  if (typeof rule === "number") return rule;
+  const [op, name, arg] = rule;
+  if (op === "==") return data[name] === arg ? 1.0 : 0.0;
+  if (op === "/") return data[name] / data[arg];
+  if (op === "index") return arg.indexOf(data[name]);
+  if (op === "by") return columnValue(arg[data[name]], data);
+  if (op === "len") return data[name].length;
+  throw new Error(`column rule ${JSON.stringify(rule)}: unknown op`);
+}
+
+/** _rules.fill_row: each (column, rule) of a ROW or EXT table into ``out``. */
+function fillRow(out, table, data) {
+  for (const [column, rule] of table) out[column] = columnValue(rule, data);
   return out;
 }
 
-// ------------------------------------------------------------------ motions
+/** Controller.params(): the kernel's parameter row. */
+export const controllerParams = (ctrl) => fillRow(new Float64Array(K.N_PARAMS),
+                                                  S.controllers[ctrl.kind].row, ctrl);
 
-const PATHS = S.motions.track.fields.path[2];
+// ------------------------------------------------------------------ motions
 
 /** motions.motion_from_spec, with defaults filled in. */
 export function motionFromSpec(spec, where = "leader.motion") {
@@ -236,19 +241,8 @@ function segments(where, spec) {
 }
 
 /** Motion.params(segment_offset): the kernel's parameter row of the leader. */
-export function motionParams(m, offset = 0) {
-  const out = new Float64Array(K.N_PARAMS);
-  if (m.kind === "constant") out.set([K.MOTION_CONSTANT, m.v, m.omega]);
-  else if (m.kind === "piecewise") out.set([K.MOTION_PIECEWISE, offset, m.segments.length]);
-  else if (m.kind === "s_path") out.set([K.MOTION_S_PATH, m.v, m.omega_amplitude, m.period]);
-  else {
-    const code = PATHS.indexOf(m.path);
-    const [p0, p1] = code === 0 ? [m.speed, 0.0] : code === 1 ? [m.radius, m.speed]
-      : [m.size, m.period];
-    out.set([K.MOTION_TRACK, code, p0, p1, m.kx, m.ky, m.ktheta]);
-  }
-  return out;
-}
+export const motionParams = (m, offset = 0) => fillRow(new Float64Array(K.N_PARAMS),
+  S.motions[m.kind].row, { ...m, segment_offset: offset });
 
 // ------------------------------------------------------------------ realism
 
@@ -481,7 +475,7 @@ export function formationFromScenario(sc) {
   order.forEach((f, k) => {
     const i = k + 1;
     parent[i] = index.get(f.leader);
-    kind[i] = CONTROLLER_KIND_CODE[f.controller.kind];
+    kind[i] = S.controllers[f.controller.kind].code;
     row(params, i).set(controllerParams(f.controller));
     sigma_d[i] = f.sigma_d;
     phi_d[i] = f.phi_d;
@@ -489,30 +483,14 @@ export function formationFromScenario(sc) {
     row(poses, i).set(f.pose);
   });
   const ext = zeros([n, K.N_EXT]);
-  for (let i = 0; i < n; i++) {
-    const e = row(ext, i);
-    e[K.X_CMODEL] = c[i];
-    e[K.X_VMAX] = Infinity;
-    e[K.X_WMAX] = Infinity;
-    e[K.X_WHEEL_MAX] = Infinity;
+  for (let i = 0; i < n; i++) {  // K.default_ext: no limit (the Limits() defaults), c_model = c
+    const e = fillRow(row(ext, i), S.realism.limits.ext, S.realism.limits.defaults);
+    const f = order[i - 1];
+    e[K.X_CMODEL] = f && f.c_model !== null ? f.c_model : c[i];
+    for (const table of ["limits", "disturbance", "safety"]) {
+      if (f && f[table] !== null) fillRow(e, S.realism[table].ext, f[table]);
+    }
   }
-  order.forEach((f, k) => {
-    const e = row(ext, k + 1);
-    if (f.c_model !== null) e[K.X_CMODEL] = f.c_model;
-    if (f.limits !== null) {
-      const L = f.limits;
-      e.set([L.v_max, L.omega_max, L.wheel_radius, L.track, L.wheel_speed_max], K.X_VMAX);
-    }
-    if (f.disturbance !== null) {
-      const D = f.disturbance;
-      e.set([D.v_bias, D.v_amplitude, D.omega_bias, D.omega_amplitude, D.frequency], K.X_DV_BIAS);
-    }
-    if (f.safety !== null) {
-      e[K.X_SAFE_ON] = 1.0;
-      e[K.X_SAFE_D] = f.safety.d_safe;
-      e[K.X_SAFE_ALPHA] = f.safety.alpha;
-    }
-  });
   const obstacles = zeros([Math.max(1, sc.obstacles.length), 3]);
   sc.obstacles.forEach((o, k) => row(obstacles, k).set([o.center[0], o.center[1], o.radius]));
   let delay = 0;
