@@ -80,12 +80,14 @@ class Controller:
     internal_names: ClassVar[tuple[str, ...]] = ()
     state_names: ClassVar[tuple[str, ...]] = ()
     #: The kernel's parameter row, ``(column, value)`` pairs read by ``_rules.column_value``
-    #: from :meth:`spec`; exported to the engine, which fills its rows from the same table.
+    #: by scenario key; exported to the engine, which fills its rows from the same table.
     ROW: ClassVar[tuple] = ()
 
     def params(self) -> np.ndarray:
         """Parameter vector in the layout of the simulation kernel."""
-        return _rules.fill_row(np.zeros(K.N_PARAMS), self.ROW, self.spec())
+        # by attribute, not through spec(): asdict costs ten times more, once per robot
+        data = {key: getattr(self, attr) for key, attr in _SPEC_KEYS[self.spec_kind].items()}
+        return _rules.fill_row(np.zeros(K.N_PARAMS), self.ROW, data)
 
     def spec(self) -> dict:
         """The scenario-file dictionary that rebuilds this controller."""

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
@@ -132,7 +132,7 @@ class Limits:
 
     def fill_ext(self, row: np.ndarray) -> np.ndarray:
         """Write this table's columns (:attr:`EXT`) into a kernel extension row."""
-        return _rules.fill_row(row, self.EXT, asdict(self))
+        return _rules.fill_row(row, self.EXT, {f.name: getattr(self, f.name) for f in fields(self)})
 
     def spec(self) -> dict:
         out = {}
