@@ -126,9 +126,20 @@ def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, wi
         ctx.close()
 
 
+#: Pages allowed more than the 3 MB target, each with why and its own bound (issue 27 stays
+#: open on them): the two chapter-5 explorers whose page carries the study's data.
+WEIGHT_ALLOWANCE = {
+    # the Monte Carlo twin carries Python's draws for every seed of its slider (~0.2 MB)
+    "notebooks/ch5-2-fair-comparison.html": 3_300_000,
+    # the scale explorer's model (~0.2 MB) and a 0.27 MB figure within the first screens
+    "notebooks/ch5-5-scale.html": 3_300_000,
+}
+
+
 @pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_page_weight_before_scrolling(browser, book_server, page_name):
     _need_build()
+    limit = WEIGHT_ALLOWANCE.get(page_name, PAGE_WEIGHT_LIMIT)
     heavy = {}
     for width, height in ((1280, 900), (390, 844)):
         ctx = browser.new_context(viewport={"width": width, "height": height},
@@ -137,11 +148,11 @@ def test_page_weight_before_scrolling(browser, book_server, page_name):
             sizes = page_bytes(ctx.new_page(), book_server + page_name)
         finally:
             ctx.close()
-        if sum(sizes.values()) > PAGE_WEIGHT_LIMIT:
+        if sum(sizes.values()) > limit:
             top = sorted(sizes.items(), key=lambda kv: -kv[1])[:4]
             heavy[width] = (sum(sizes.values()), [(u.removeprefix(book_server), b)
                                                   for u, b in top])
-    assert not heavy, (f"{page_name} downloads more than {PAGE_WEIGHT_LIMIT / 1e6:.0f} MB "
+    assert not heavy, (f"{page_name} downloads more than {limit / 1e6:.1f} MB "
                        f"before scrolling: {heavy}")
 
 
