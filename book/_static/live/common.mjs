@@ -150,3 +150,17 @@ export function valueText(label, shown, unit = "") {
   const bare = /^[-−]?[\d.]+(e[-+]?\d+)?$/.test(String(shown).trim());
   return `${name} = ${shown}${unit && bare ? ` ${unit}` : ""}`;
 }
+
+/** A DOM element: attributes (`text` sets its text, `class` its class; null, undefined and
+ * false are left out, true is an empty attribute) and children (falsy ones skipped). */
+export function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "text") node.textContent = v;
+    else if (k === "class") node.className = v;
+    else node.setAttribute(k, v === true ? "" : String(v));
+  }
+  for (const c of children) if (c) node.append(c);
+  return node;
+}

@@ -6,21 +6,9 @@
 // data-runs every run's metrics (JSON); [data-quantity="FOLLOWER/METRIC"] the medians
 // (ITAE_position, tv_omega) and "FOLLOWER/stopped"; data-renders and fl-live-render after
 // each finished (or cancelled) run.
-import { formatNumber } from "./common.mjs";
+import { formatNumber, el } from "./common.mjs";
 import { COMPARISON_METRICS, comparisonRun, summarise } from "./comparison-compute.mjs";
 import { Pool } from "./pool.mjs";
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === null || v === undefined || v === false) continue;
-    if (k === "text") node.textContent = v;
-    else if (k === "class") node.className = v;
-    else node.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c) node.append(c);
-  return node;
-}
 
 const LABELS = { ITAE_position: "median ITAE of |P_f − P_d| (m s²)", tv_omega: "median TV(ω) (rad/s)",
                  stopped: "stopped runs" };

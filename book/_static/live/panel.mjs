@@ -13,8 +13,8 @@
 // event "fl-live-render" on the panel and increments its data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
-import { applyValues, errorInfo, errorLine, formatNumber, wrapAngle,
-         packResult, valueText } from "./common.mjs";
+import { applyValues, el, errorInfo, errorLine, formatNumber, wrapAngle, packResult,
+         valueText } from "./common.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -119,18 +119,6 @@ class Runner {
 const runner = new Runner();
 
 // ---------------------------------------------------------------- small DOM helpers
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === null || v === undefined || v === false) continue;
-    if (k === "class") node.className = v;
-    else if (k === "text") node.textContent = v;
-    else node.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c) node.append(c);
-  return node;
-}
 
 function decimals(step) {
   for (let d = 0; d < 7; d++) if (Math.abs(Math.round(step * 10 ** d) - step * 10 ** d) < 1e-9) return d;

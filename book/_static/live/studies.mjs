@@ -9,25 +9,13 @@
 // number shown carries data-quantity=NAME and data-value (JSON, full precision, null when
 // undefined), and each redraw raises fl-live-render and increments data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB, valueText } from "./common.mjs";
+import { formatNumber, TAB, valueText, el } from "./common.mjs";
 
 const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
                ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
                font: "11px sans-serif", labelFont: "11px sans-serif", labelSize: 16 };
 const CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"].map((k) => TAB[k]);
 const DASHES = [[], [6, 4], [2, 3], [8, 3, 2, 3], [1, 2]];
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === null || v === undefined || v === false) continue;
-    if (k === "text") node.textContent = v;
-    else if (k === "class") node.className = v;
-    else node.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c) node.append(c);
-  return node;
-}
 
 function decimals(step) {
   for (let d = 0; d < 7; d++) if (Math.abs(Math.round(step * 10 ** d) - step * 10 ** d) < 1e-9) return d;

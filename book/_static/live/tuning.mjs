@@ -8,21 +8,9 @@
 // cost, itae, effort, nfev, thesis_cost and (ISM) guarantee; data-renders and the event
 // fl-live-render after each finished (or cancelled) run.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB } from "./common.mjs";
+import { formatNumber, TAB, el } from "./common.mjs";
 import { Pool } from "./pool.mjs";
 import { ismGuaranteeFailed, optimise, score, tuningSpec } from "./tuning-compute.mjs";
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === null || v === undefined || v === false) continue;
-    if (k === "text") node.textContent = v;
-    else if (k === "class") node.className = v;
-    else node.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c) node.append(c);
-  return node;
-}
 
 const fixed = (c, v) => (c.key === "log10_weight" ? `${formatNumber(10 ** v, 3)}` : String(v));
 

@@ -8,25 +8,13 @@
 // (tests compare them with formation_lib).
 import * as law from "./engine/laws.gen.mjs";
 import { $R } from "./engine/runtime.mjs";
-import { formatNumber, TAB, valueText } from "./common.mjs";
+import { formatNumber, TAB, valueText, el } from "./common.mjs";
 
 const SVGNS = "http://www.w3.org/2000/svg";
 const SEGMENT_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
                         "tab:brown", "tab:pink", "tab:olive", "tab:cyan"].map((k) => TAB[k]);
 /** formation_lib.interactive.widgets.GEOMETRY_OFFSET: (dx m, dy m, dtheta rad). */
 const GEOMETRY_OFFSET = [-0.3, 0.25, 0.6];
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (v === null || v === undefined || v === false) continue;
-    if (k === "text") node.textContent = v;
-    else if (k === "class") node.className = v;
-    else node.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c) node.append(c);
-  return node;
-}
 
 function svg(tag, attrs = {}) {
   const node = document.createElementNS(SVGNS, tag);
