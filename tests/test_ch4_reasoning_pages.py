@@ -2,26 +2,19 @@
 
 A second reader redid each page's readings against the thesis; the sentences found
 wrong or typed are gone, the sentences that replace them reference the glue of their
-claim (:mod:`formation_lib.thesis.ch4_claims`), and every glue key a page's prose uses
-is glued by one of its own code cells. These tests fail on the earlier pages.
+claim (:mod:`formation_lib.thesis.ch4_claims`); that every glue key a page's prose uses is
+glued by one of its own code cells is tested for every chapter in test_reasoning_pages.py.
+These tests fail on the earlier pages.
 """
 
 from __future__ import annotations
 
 import pytest
-from test_reasoning_pages import GLUE_REF, _glued_patterns, _prose
+from test_reasoning_pages import _prose
 from test_typed_numbers import tool
 
 PAGES = ("ch4-2-line", "ch4-3-circle", "ch4-4-figure-eight", "ch4-5-1-fixed",
          "ch4-5-2-variable")
-
-
-@pytest.mark.parametrize("page", PAGES)
-def test_every_glue_reference_is_glued_on_its_page(page):
-    patterns = _glued_patterns(page)
-    missing = sorted({key for key in GLUE_REF.findall(_prose(page))
-                      if not any(p.match(key) for p in patterns)})
-    assert not missing, f"{page}: prose uses glue keys no code cell glues: {missing}"
 
 
 @pytest.mark.parametrize(("page", "wrong", "replacement"), [

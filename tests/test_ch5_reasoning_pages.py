@@ -2,55 +2,22 @@
 
 A second reader redid the chapter's derivations and checked its verdict words against the
 numbers they rest on. These tests fail on the pages before that reading: each wrong
-sentence is gone and its replacement cites the glue of its claim; every glue key the
-prose uses is glued on its page; and a glued number printed after "at least" ("at most",
+sentence is gone and its replacement cites the glue of its claim (every glue key a page's
+prose uses is glued on that page: tests/test_reasoning_pages.py, for every chapter); and a
+glued number printed after "at least" ("at most",
 "exceeds") is glued as a bound rounded the safe way, never to nearest.
 """
 
 from __future__ import annotations
 
-import json
 import re
-from pathlib import Path
 
 import pytest
+from test_reasoning_pages import _code
+from test_reasoning_pages import _flat_prose as _prose
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 PAGES = ("ch5-1-realism", "ch5-2-fair-comparison", "ch5-3-safety", "ch5-4-tuning",
          "ch5-5-scale")
-GLUE_REF = re.compile(r"\{glue:(?:text|md)\}`([A-Za-z0-9_.-]+?)(?::[^`]*)?`")
-GLUE_CALL = re.compile(r"glue(?:_value|_markdown)?\(\s*(f?)\"([^\"]+)\"")
-
-
-def _cells(page: str):
-    nb = json.loads((NOTEBOOKS / f"{page}.ipynb").read_text(encoding="utf-8"))
-    return [(c["cell_type"], "".join(c["source"])) for c in nb["cells"]]
-
-
-def _prose(page: str) -> str:
-    return " ".join(" ".join(src.split()) for kind, src in _cells(page) if kind == "markdown")
-
-
-def _code(page: str) -> str:
-    return "\n".join(src for kind, src in _cells(page) if kind == "code")
-
-
-def _glued(page: str) -> list[re.Pattern]:
-    out = []
-    for is_f, key in GLUE_CALL.findall(_code(page)):
-        parts = re.split(r"\{[^}]*\}", key) if is_f else [key]
-        out.append(re.compile("^" + "[A-Za-z0-9_.-]+".join(map(re.escape, parts)) + "$"))
-    return out
-
-
-@pytest.mark.parametrize("page", PAGES)
-def test_every_glue_reference_is_glued_on_its_page(page):
-    patterns = _glued(page)
-    missing = sorted({k for k in GLUE_REF.findall(_prose(page))
-                      if not any(p.match(k) for p in patterns)})
-    assert not missing, f"{page}: prose uses glue keys no code cell glues: {missing}"
-
-
 BOUND_WORDS = {"at least": ("lower_bound",), "at most": ("upper_bound", "bounded_by"),
                "exceeds": ("upper_bound", "bounded_by")}
 

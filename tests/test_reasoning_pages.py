@@ -18,8 +18,9 @@ import pytest
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 PAGES = ("ch1-unicycle", "ch3-1-sliding-mode-basics", "ch3-2-integral-sliding-mode",
          "ch3-3-pid", "ch3-4-backstepping", "appendix-errata")
-GLUE_REF = re.compile(r"\{glue:(?:text|md)\}`([A-Za-z0-9_-]+)")
-GLUE_CALL = re.compile(r"glue(?:_value|_markdown)?\(\s*(f?)\"([^\"]+)\"")
+GLUE_REF = re.compile(r"\{glue:(?:text|md)\}`([A-Za-z0-9_.-]+?)(?::[^`]*)?`")
+#: A glue call's key: a literal, an f-string, or a literal prefix + an expression.
+GLUE_CALL = re.compile(r"glue(?:_value|_markdown)?\(\s*(f?)\"([^\"]+)\"(\s*\+)?")
 
 
 def _cells(page: str):
@@ -31,19 +32,30 @@ def _prose(page: str) -> str:
     return "\n".join(src for kind, src in _cells(page) if kind == "markdown")
 
 
+def _flat_prose(page: str) -> str:
+    """The page's Markdown with every run of whitespace one space (sentences across lines)."""
+    return " ".join(" ".join(src.split()) for kind, src in _cells(page) if kind == "markdown")
+
+
+def _code(page: str) -> str:
+    return "\n".join(src for kind, src in _cells(page) if kind == "code")
+
+
 def _glued_patterns(page: str) -> list[re.Pattern]:
-    code = "\n".join(src for kind, src in _cells(page) if kind == "code")
+    code = _code(page)
     out = []
-    for is_f, key in GLUE_CALL.findall(code):
-        if is_f:
-            parts = re.split(r"\{[^}]*\}", key)
-            out.append(re.compile("^" + "[A-Za-z0-9_.-]+".join(map(re.escape, parts)) + "$"))
-        else:
-            out.append(re.compile("^" + re.escape(key) + "$"))
+    for is_f, key, plus in GLUE_CALL.findall(code):
+        parts = re.split(r"\{[^}]*\}", key) if is_f else [key]
+        tail = "[A-Za-z0-9_.-]+" if plus else ""
+        out.append(re.compile("^" + "[A-Za-z0-9_.-]+".join(map(re.escape, parts)) + tail + "$"))
     return out
 
 
-@pytest.mark.parametrize("page", PAGES)
+#: Every chapter: a glue key the prose uses is glued by one of the page's own code cells.
+ALL_PAGES = sorted(p.stem for p in NOTEBOOKS.glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("page", ALL_PAGES)
 def test_every_glue_reference_is_glued_on_its_page(page):
     patterns = _glued_patterns(page)
     missing = sorted({key for key in GLUE_REF.findall(_prose(page))
