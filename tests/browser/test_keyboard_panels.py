@@ -228,8 +228,12 @@ def check_tabs(page, root, where: str) -> list[str]:
     return problems
 
 
-def announce_after_run(page, root, live, where: str, action: str | None) -> list[str]:
-    """A run started by the keyboard: the metrics shown change and the live region says so."""
+def announce_after_run(page, root, live, where: str, action: str | None,
+                       redraws_on_input: bool = True) -> list[str]:
+    """A run started by the keyboard: the metrics shown change and the live region says so.
+
+    ``redraws_on_input``: the panel re-runs on a slider move (a study panel waits for Run).
+    """
     rh = root.element_handle()
     before = page.evaluate(VALUES_JS, live)
     said = page.evaluate(LIVE_JS, rh)
@@ -239,7 +243,8 @@ def announce_after_run(page, root, live, where: str, action: str | None) -> list
     value = float(slider.input_value())
     hi = float(slider.get_attribute("max"))
     page.keyboard.press("Home" if math.isclose(value, hi) else "End")
-    _wait_idle(page, live, n, where, "End on the first slider")
+    if redraws_on_input:
+        _wait_idle(page, live, n, where, "End on the first slider")
     if action:
         button = root.locator(f"button[name={action}]")
         button.focus()
@@ -285,13 +290,25 @@ def test_panel_by_keyboard(book_server, new_page, name, page_path, selector, inn
     root = roots.first
     root.scroll_into_view_if_needed()
     live = (root.locator(inner).first if inner else root).element_handle()
+    where = f"{name} ({page_path})"
+    # A study panel (ch5-2, ch5-4) computes only when asked: its first result comes from
+    # Enter on its Run button, pressed by keyboard like everything else here.
+    runs_on_request = root.locator("button[name=run]").count() > 0
+    if runs_on_request:
+        try:
+            page.wait_for_function("(el) => el.dataset.state === 'idle'", arg=live,
+                                   timeout=120_000)
+        except Exception as exc:
+            raise AssertionError(f"{where}: the study panel was not ready within 120 s") from exc
+        root.locator("button[name=run]").focus()
+        page.keyboard.press("Enter")
+        _wait_idle(page, live, 0, where, "Enter on run")
     try:
         page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1 && "
                                "(el.flLive.idle ? el.flLive.idle() : true)",
                                arg=live, timeout=120_000)
     except Exception as exc:
         raise AssertionError(f"{name}: the panel did not draw within 120 s") from exc
-    where = f"{name} ({page_path})"
     expected = page.evaluate(MARK_JS, [root.element_handle(), CONTROLS])
     stops, problems = tab_through(page, root.element_handle(), where)
     expected = set(expected) | set(page.evaluate(MARK_JS, [root.element_handle(), CONTROLS]))
@@ -304,7 +321,8 @@ def test_panel_by_keyboard(book_server, new_page, name, page_path, selector, inn
     if inner:   # the chapter-4 panels: the scenario box's file input is a stop
         assert ("INPUT", "file") in kinds, f"{where}: Tab never reached the file input"
     problems += check_tabs(page, root, where)
-    action = "drive" if name == "ch1-drive" else None
-    problems += announce_after_run(page, root, live, where, action)
+    action = "drive" if name == "ch1-drive" else ("run" if runs_on_request else None)
+    problems += announce_after_run(page, root, live, where, action,
+                                   redraws_on_input=not runs_on_request)
     problems += probe.problems()
     assert not problems, "\n  ".join([f"{len(problems)} problems:"] + problems[:30])

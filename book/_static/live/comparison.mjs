@@ -6,7 +6,7 @@
 // data-runs every run's metrics (JSON); [data-quantity="FOLLOWER/METRIC"] the medians
 // (ITAE_position, tv_omega) and "FOLLOWER/stopped"; data-renders and fl-live-render after
 // each finished (or cancelled) run.
-import { formatNumber, el } from "./common.mjs";
+import { formatNumber, el, valueText } from "./common.mjs";
 import { COMPARISON_METRICS, comparisonRun, summarise } from "./comparison-compute.mjs";
 import { Pool } from "./pool.mjs";
 
@@ -31,12 +31,12 @@ export function mountComparison(root) {
     let input, out = null;
     if (c.kind === "float") {
       input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": String(c.value) });
+                            value: c.value, "aria-valuetext": valueText(c.label, String(c.value), c.unit) });
       out = el("output", { for: id, text: String(c.value) });
       input.addEventListener("input", () => {
         values[c.key] = Number(input.value);
         out.textContent = input.value;
-        input.setAttribute("aria-valuetext", input.value);
+        input.setAttribute("aria-valuetext", valueText(c.label, input.value, c.unit));
         stale();
       });
     } else if (c.kind === "bool") {
@@ -127,7 +127,7 @@ export function mountComparison(root) {
     root.dataset.state = "ok";
     const best = names.reduce((a, b) => (summary[b].ITAE_position < summary[a].ITAE_position ? b : a));
     finish(true, `${model.n_runs} runs in ${((performance.now() - t0) / 1000).toFixed(1)} s; `
-                 + `lowest median ITAE: ${best}`);
+                 + `lowest median ITAE: ${best}, ${formatNumber(summary[best].ITAE_position, 4)}`);
   }
 
   run.addEventListener("click", () => { start(); });

@@ -8,7 +8,7 @@
 // cost, itae, effort, nfev, thesis_cost and (ISM) guarantee; data-renders and the event
 // fl-live-render after each finished (or cancelled) run.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB, el } from "./common.mjs";
+import { formatNumber, TAB, el, valueText } from "./common.mjs";
 import { Pool } from "./pool.mjs";
 import { ismGuaranteeFailed, optimise, score, tuningSpec } from "./tuning-compute.mjs";
 
@@ -32,12 +32,12 @@ export function mountTuning(root) {
     let input, out = null;
     if (c.kind === "float") {
       input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": fixed(c, c.value) });
+                            value: c.value, "aria-valuetext": valueText(c.label, fixed(c, c.value), c.unit) });
       out = el("output", { for: id, text: fixed(c, c.value) });
       input.addEventListener("input", () => {
         values[c.key] = Number(input.value);
         out.textContent = fixed(c, values[c.key]);
-        input.setAttribute("aria-valuetext", out.textContent);
+        input.setAttribute("aria-valuetext", valueText(c.label, out.textContent, c.unit));
         stale();
       });
     } else {
