@@ -610,14 +610,16 @@ def test_every_widget_slider_end_is_valid(book_server, new_page, page_path):
                     # runs on its Run button (tests/test_live_twins.py runs these ends)
                     assert VALID_RANGES[c["key"]].contains(want), where
                     continue
-                if control.input_value() != before:  # else already there: no input event
-                    try:
-                        page.wait_for_function(
-                            f"(el) => Number(el.dataset.renders || 0) > {n} && "
-                            "(!el.flLive.idle || el.flLive.idle())",
-                            arg=w.element_handle(), timeout=120_000)
-                    except Exception as exc:  # playwright TimeoutError
-                        raise AssertionError(f"{where}: no redraw within 120 s") from exc
+                # Already at the end: no input event, so no new render to wait for; but the
+                # previous slider's reset may still be running, so wait for idle either way.
+                redrawn = (f"Number(el.dataset.renders || 0) > {n} && "
+                           if control.input_value() != before else "")
+                try:
+                    page.wait_for_function(
+                        f"(el) => {redrawn}(!el.flLive.idle || el.flLive.idle())",
+                        arg=w.element_handle(), timeout=120_000)
+                except Exception as exc:  # playwright TimeoutError
+                    raise AssertionError(f"{where}: no redraw within 120 s") from exc
                 state = w.get_attribute("data-state")
                 status = w.locator(".fl-live-status").first.inner_text().strip()
                 if kind in ("unicycle-drive", "formation-geometry"):
