@@ -21,36 +21,23 @@ Every slider end is a value Python accepts.
 from __future__ import annotations
 
 import base64
-import json
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from noderun import run_cases_by_id
 
 from formation_lib.studies import _ch3_internal as c3
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_ch3_runner.mjs"
-NODE = shutil.which("node") or shutil.which("nodejs")
 TOL = 1e-9
 TOL_ROOTS = 1e-7
 TOL_RESPONSE = 1e-6
 
 
 def _node(cases: list[dict], tmp_path: Path) -> dict[str, dict]:
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true)")
-        pytest.skip("node is not installed")
-    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
-    src.write_text(json.dumps(cases))
-    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    out = {r["id"]: r for r in json.loads(dst.read_text())}
+    out = run_cases_by_id(RUNNER, cases, tmp_path)
     errors = {k: v["error"] for k, v in out.items() if "error" in v}
     assert not errors, errors
     return out

@@ -22,12 +22,9 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
-import pytest
+from noderun import run_cases_by_id
 
 import formation_lib as fl
 from formation_lib.errors import SimulationDiverged
@@ -37,7 +34,6 @@ from formation_lib.studies import montecarlo as mc
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_twins_runner.mjs"
-NODE = shutil.which("node") or shutil.which("nodejs")
 TOL = 1e-9
 PROBE = 1e-15
 #: As the chapter-4 panels' browser test: a number may differ by this many times its
@@ -48,16 +44,7 @@ KEYS = ("ITAE_position", "tv_omega", "energy")
 
 
 def _node(cases: list[dict], tmp_path: Path) -> dict[str, dict]:
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true)")
-        pytest.skip("node is not installed")
-    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
-    src.write_text(json.dumps(cases))
-    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=900)
-    assert proc.returncode == 0, proc.stderr
-    return {r["id"]: r for r in json.loads(dst.read_text())}
+    return run_cases_by_id(RUNNER, cases, tmp_path, timeout=900)
 
 
 def python_metrics(spec: dict) -> tuple[dict | None, str]:

@@ -11,20 +11,16 @@ across numpy's range, enough draws for each layer's rejection test and the tail.
 from __future__ import annotations
 
 import base64
-import json
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from noderun import run_cases
 
 from formation_lib.studies import _numpy_stream as ns
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_nprandom_runner.mjs"
-NODE = shutil.which("node") or shutil.which("nodejs")
 
 
 def test_tables_are_numpy_s():
@@ -46,21 +42,13 @@ def test_start_is_numpy_s():
 
 
 def test_browser_stream_is_numpy_s(tmp_path):
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true)")
-        pytest.skip("node is not installed")
     seeds = [0, 1, 7, 12345, 2 ** 31 - 2]
     n = 200_000
     z = ns.ziggurat_tables()
-    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
-    src.write_text(json.dumps({"tables": z, "starts": [ns.pcg64_start(s) for s in seeds],
-                               "n": n}))
-    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    streams = run_cases(RUNNER, {"tables": z, "starts": [ns.pcg64_start(s) for s in seeds],
+                                 "n": n}, tmp_path)
     tails = 0
-    for seed, b64 in zip(seeds, json.loads(dst.read_text()), strict=True):
+    for seed, b64 in zip(seeds, streams, strict=True):
         got = np.frombuffer(base64.b64decode(b64), "<f8")
         want = np.random.default_rng(seed).standard_normal(n)
         bad = np.nonzero(got != want)[0]

@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
+from noderun import run_cases
 
 import formation_lib as fl
 from formation_lib.interactive import params
@@ -32,7 +30,6 @@ from formation_lib.scenario import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_validate_runner.mjs"
-NODE = shutil.which("node") or shutil.which("nodejs")
 
 
 def book_panels() -> list[tuple[str, str, str | None]]:
@@ -56,17 +53,9 @@ PANELS = book_panels()
 
 def _node_validate(specs: dict[str, dict], tmp_path: Path) -> dict[str, str]:
     """``{id: ""}`` for specs the engine accepts, ``{id: message}`` for those it refuses."""
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true: the engine's rules must be checked)")
-        pytest.skip("node is not installed")
-    cases = tmp_path / "cases.json"
-    out = tmp_path / "out.json"
-    cases.write_text(json.dumps([{"id": k, "spec": v} for k, v in specs.items()]))
-    proc = subprocess.run([NODE, str(RUNNER), str(cases), str(out)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return {r["id"]: r["message"] for r in json.loads(out.read_text())}
+    out = run_cases(RUNNER, [{"id": k, "spec": v} for k, v in specs.items()], tmp_path,
+                    timeout=300)
+    return {r["id"]: r["message"] for r in out}
 
 
 def test_the_book_has_panels():

@@ -29,35 +29,23 @@ import base64
 import itertools
 import json
 import math
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from noderun import run_cases_by_id
 
 from formation_lib.studies import _sliding_internal as sd
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNNER = ROOT / "tests" / "js_sliding_runner.mjs"
-NODE = shutil.which("node") or shutil.which("nodejs")
 TOL = 1e-9
 #: How far the sensitivity probe moves the start (m): a few units in the last place of 1.
 PROBE = 1e-15
 
 
 def _node(cases: list[dict], tmp_path: Path) -> dict[str, dict]:
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true)")
-        pytest.skip("node is not installed")
-    src, dst = tmp_path / "cases.json", tmp_path / "out.json"
-    src.write_text(json.dumps(cases))
-    proc = subprocess.run([NODE, str(RUNNER), str(src), str(dst)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return {r["id"]: r for r in json.loads(dst.read_text())}
+    return run_cases_by_id(RUNNER, cases, tmp_path, timeout=600)
 
 
 def _arr(b64: str) -> np.ndarray:

@@ -4,15 +4,8 @@ under Node: "name = value unit", the unit once (issue 26, item 3)."""
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import subprocess
-from pathlib import Path
 
-import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
-NODE = shutil.which("node") or shutil.which("nodejs")
+from noderun import run_module
 
 CASES = [
     # (label, value shown, unit, spoken)
@@ -26,15 +19,8 @@ CASES = [
 
 
 def test_value_text():
-    if NODE is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("node is not installed (CI=true)")
-        pytest.skip("node is not installed")
     script = ("import { valueText } from './book/_static/live/common.mjs';\n"
               f"const cases = {json.dumps([c[:3] for c in CASES], ensure_ascii=False)};\n"
               "console.log(JSON.stringify(cases.map(([l, v, u]) => valueText(l, v, u))));\n")
-    proc = subprocess.run([NODE, "--input-type=module", "-e", script], capture_output=True,
-                          text=True, cwd=ROOT, timeout=60)
-    assert proc.returncode == 0, proc.stderr
-    got = json.loads(proc.stdout)
+    got = json.loads(run_module(script))
     assert got == [c[3] for c in CASES]
