@@ -119,7 +119,28 @@ def closest_row(rows: Mapping[str, Sequence[float]]) -> dict[str, Any]:
             "runner_up": order[1] if len(order) > 1 else None}
 
 
-def claim_last(times: Mapping[str, float], controller: str, what: str = "") -> ClaimCheck:
+def _time_order(times: Mapping[str, float | None], controller: str, rank: str,
+                what: str) -> ClaimCheck:
+    """Whether ``controller`` is strictly first or last of ``times`` (None: never)."""
+    if controller not in times:
+        raise ParameterError(f"controller must be one of {list(times)}, got {controller!r}")
+
+    def late(t):
+        return math.inf if t is None else t
+
+    others = [late(t) for k, t in times.items() if k != controller]
+    mine = late(times[controller])
+    if rank == "first":      # never reaching it is never first, even against other nevers
+        holds = bool(others) and math.isfinite(mine) and mine < min(others)
+    else:
+        holds = bool(others) and mine > max(others)
+    order = sorted(times, key=lambda k: late(times[k]))
+    return ClaimCheck(f"{controller} is {rank}{' (' + what + ')' if what else ''}", holds,
+                      {"times": dict(times), "order": order})
+
+
+def claim_last(times: Mapping[str, float | None], controller: str,
+               what: str = "") -> ClaimCheck:
     """``controller`` is the last of ``times`` (strictly the largest).
 
     Parameters
@@ -131,20 +152,11 @@ def claim_last(times: Mapping[str, float], controller: str, what: str = "") -> C
     what : str
         What the times are (for the claim's text).
     """
-    if controller not in times:
-        raise ParameterError(f"controller must be one of {list(times)}, got {controller!r}")
-
-    def late(t):
-        return math.inf if t is None else t
-
-    others = [late(t) for k, t in times.items() if k != controller]
-    holds = bool(others) and late(times[controller]) > max(others)
-    order = sorted(times, key=lambda k: late(times[k]))
-    return ClaimCheck(f"{controller} is last{' (' + what + ')' if what else ''}", holds,
-                      {"times": dict(times), "order": order})
+    return _time_order(times, controller, "last", what)
 
 
-def claim_first(times: Mapping[str, float], controller: str, what: str = "") -> ClaimCheck:
+def claim_first(times: Mapping[str, float | None], controller: str,
+                what: str = "") -> ClaimCheck:
     """``controller`` is the first of ``times`` (strictly the smallest; None: never).
 
     Parameters
@@ -156,18 +168,7 @@ def claim_first(times: Mapping[str, float], controller: str, what: str = "") -> 
     what : str
         What the times are (for the claim's text).
     """
-    if controller not in times:
-        raise ParameterError(f"controller must be one of {list(times)}, got {controller!r}")
-
-    def late(t):
-        return math.inf if t is None else t
-
-    others = [late(t) for k, t in times.items() if k != controller]
-    mine = late(times[controller])
-    holds = bool(others) and math.isfinite(mine) and mine < min(others)
-    order = sorted(times, key=lambda k: late(times[k]))
-    return ClaimCheck(f"{controller} is first{' (' + what + ')' if what else ''}", holds,
-                      {"times": dict(times), "order": order})
+    return _time_order(times, controller, "first", what)
 
 
 def horizon_dependence(run: AnalysisRun | SimulationResult, number: str,
