@@ -27,6 +27,7 @@ numbers the book's browser widgets are compared with.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -487,6 +488,27 @@ def bs_gains_controls(k1: float = 10.0, k2: float = 2.0, k3: float = 1.0):
             s("k3", "k₃ (m/(s rad))", k3, 0.1, 5.0, 0.1, "m/(s rad)"))
 
 
+def _follower_alone(scenario: str, follower: str, duration: float,
+                    is_kind: Callable[[object], bool], kind: str, **gains: float) -> dict:
+    """The ``follower`` of ``scenario`` alone behind the leader, continuous, for
+    ``duration`` s, its controller's ``gains`` replaced; ``kind`` names the controller
+    ``is_kind`` accepts (for the error)."""
+    from ..scenario import load_scenario
+
+    check_positive("duration", duration, "s")
+    sc = load_scenario(scenario)
+    ctrl = sc.follower(follower).controller
+    if not is_kind(ctrl):
+        raise ParameterError(f"follower {follower!r} of {scenario!r} is not {kind} follower")
+    data = sc.to_dict()
+    data["followers"] = [f for f in data["followers"] if f["name"] == follower]
+    data["followers"][0]["leader"] = "leader"
+    data["followers"][0]["controller"] = ctrl.replace(**gains).spec()
+    data["duration"] = float(duration)
+    data.pop("sampling", None)
+    return data
+
+
 def bs_gains_spec(k1: float = 10.0, k2: float = 2.0, k3: float = 1.0,
                   scenario: str = "analysis-fixed", follower: str = "BS",
                   duration: float = 4.0) -> dict:
@@ -497,22 +519,10 @@ def bs_gains_spec(k1: float = 10.0, k2: float = 2.0, k3: float = 1.0,
     ``followers[0].controller.k1``, ``k2`` and ``k3``.
     """
     from ..controllers import Backstepping
-    from ..scenario import load_scenario
 
-    check_positive("duration", duration, "s")
-    sc = load_scenario(scenario)
-    ctrl = sc.follower(follower).controller
-    if not isinstance(ctrl, Backstepping):
-        raise ParameterError(f"follower {follower!r} of {scenario!r} is not a backstepping "
-                             "follower")
-    data = sc.to_dict()
-    data["followers"] = [f for f in data["followers"] if f["name"] == follower]
-    data["followers"][0]["leader"] = "leader"
-    data["followers"][0]["controller"] = ctrl.replace(k1=float(k1), k2=float(k2),
-                                                      k3=float(k3)).spec()
-    data["duration"] = float(duration)
-    data.pop("sampling", None)
-    return data
+    return _follower_alone(scenario, follower, duration,
+                           lambda ctrl: isinstance(ctrl, Backstepping), "a backstepping",
+                           k1=float(k1), k2=float(k2), k3=float(k3))
 
 
 def bs_gains_run(k1: float = 10.0, k2: float = 2.0, k3: float = 1.0,
@@ -556,21 +566,9 @@ def ism_layer_spec(k: float = 7.0, lam: float = 1.0, epsilon: float = 0.01,
     """The scenario :func:`ism_layer_run` runs: the ISM ``follower`` of ``scenario`` alone,
     continuous, with ``k``, ``lam`` and ``epsilon``; the book's twin changes only
     ``followers[0].controller.k``, ``lambda`` and ``epsilon``."""
-    from ..scenario import load_scenario
-
-    check_positive("duration", duration, "s")
-    sc = load_scenario(scenario)
-    ctrl = sc.follower(follower).controller
-    if getattr(ctrl, "spec_kind", "") != "ism":
-        raise ParameterError(f"follower {follower!r} of {scenario!r} is not an ISM follower")
-    data = sc.to_dict()
-    data["followers"] = [f for f in data["followers"] if f["name"] == follower]
-    data["followers"][0]["leader"] = "leader"
-    data["followers"][0]["controller"] = ctrl.replace(k=float(k), lam=float(lam),
-                                                      epsilon=float(epsilon)).spec()
-    data["duration"] = float(duration)
-    data.pop("sampling", None)
-    return data
+    return _follower_alone(scenario, follower, duration,
+                           lambda ctrl: getattr(ctrl, "spec_kind", "") == "ism", "an ISM",
+                           k=float(k), lam=float(lam), epsilon=float(epsilon))
 
 
 def ism_layer_run(k: float = 7.0, lam: float = 1.0, epsilon: float = 0.01,
