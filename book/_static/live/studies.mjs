@@ -9,7 +9,8 @@
 // number shown carries data-quantity=NAME and data-value (JSON, full precision, null when
 // undefined), and each redraw raises fl-live-render and increments data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB, valueText, el } from "./common.mjs";
+import { formatNumber, TAB, el } from "./common.mjs";
+import { controlForm } from "./controls.mjs";
 
 const AXIS = { stroke: "#222", grid: { stroke: "rgba(0,0,0,0.09)", width: 1 },
                ticks: { stroke: "rgba(0,0,0,0.25)", width: 1, size: 4 }, size: 36,
@@ -167,35 +168,8 @@ export function mountStudy(root) {
   if (!kind) throw new RangeError(`unknown study widget ${model.widget}`);
   const runner = new StudyRunner(model.widget, model);
   const values = Object.fromEntries(model.controls.map((c) => [c.key, c.value]));
-  const form = el("form", { class: "fl-live-controls", "aria-label": `controls: ${kind.legend}` });
-  form.addEventListener("submit", (e) => e.preventDefault());
-  const fs = el("fieldset", {}, el("legend", { text: kind.legend }));
-  const inputs = new Map();
-  for (const c of model.controls) {
-    const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
-    let input, out = null;
-    if (c.kind === "float") {
-      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": valueText(c.label, kind.readout(c, c.value), c.unit) });
-      out = el("output", { for: id, text: kind.readout(c, c.value) });
-      input.addEventListener("input", () => {
-        values[c.key] = Number(input.value);
-        out.textContent = kind.readout(c, values[c.key]);
-        input.setAttribute("aria-valuetext", valueText(c.label, out.textContent, c.unit));
-        schedule();
-      });
-    } else if (c.kind === "bool") {
-      input = el("input", { type: "checkbox", id, name: c.key, checked: c.value });
-      input.addEventListener("change", () => { values[c.key] = input.checked; schedule(); });
-    } else {
-      input = el("select", { id, name: c.key });
-      for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
-      input.addEventListener("change", () => { values[c.key] = input.value; schedule(); });
-    }
-    inputs.set(c.key, input);
-    fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
-  }
-  form.append(fs);
+  const { form, set } = controlForm({ legend: kind.legend, label: `controls: ${kind.legend}`, values,
+                                     controls: model.controls, readout: kind.readout, onChange: () => schedule() });
   const status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite" });
   const figs = el("div", { class: "fl-live-fig" });
   const readouts = el("dl", { class: "fl-live-quantities" });
@@ -248,13 +222,7 @@ export function mountStudy(root) {
   root.flLive = {
     values, draw,
     idle: () => !scheduled && inFlight === 0,
-    set(key, value) {
-      const input = inputs.get(key);
-      if (input.type === "checkbox") input.checked = Boolean(value);
-      else input.value = String(value);
-      input.dispatchEvent(new Event(input.tagName === "SELECT" || input.type === "checkbox"
-        ? "change" : "input", { bubbles: true }));
-    },
+    set,
   };
   draw();
 }

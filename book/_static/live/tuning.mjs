@@ -8,7 +8,8 @@
 // cost, itae, effort, nfev, thesis_cost and (ISM) guarantee; data-renders and the event
 // fl-live-render after each finished (or cancelled) run.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { formatNumber, TAB, el, valueText } from "./common.mjs";
+import { formatNumber, TAB, el } from "./common.mjs";
+import { controlForm, runOnRequest } from "./controls.mjs";
 import { Pool } from "./pool.mjs";
 import { ismGuaranteeFailed, optimise, score, tuningSpec } from "./tuning-compute.mjs";
 
@@ -23,98 +24,47 @@ export function mountTuning(root) {
   const pool = new Pool(cores, new URL("./tuning-worker.mjs", import.meta.url),
                         (job, gains) => gains.map((g) => (job.curves ? [new Float64Array(0), new Float64Array(0)]
                           : score(job.model, job.controller, g, job.effort, job.weight))));
-  const form = el("form", { class: "fl-live-controls", "aria-label": "controls: gain tuning" });
-  form.addEventListener("submit", (e) => e.preventDefault());
-  const fs = el("fieldset", {}, el("legend", { text: "tune one follower of the §4.5.1 run at 50 Hz, with the robot's limits: J = ITAE + w · effort" }));
-  const inputs = new Map();
-  for (const c of model.controls) {
-    const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
-    let input, out = null;
-    if (c.kind === "float") {
-      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step,
-                            value: c.value, "aria-valuetext": valueText(c.label, fixed(c, c.value), c.unit) });
-      out = el("output", { for: id, text: fixed(c, c.value) });
-      input.addEventListener("input", () => {
-        values[c.key] = Number(input.value);
-        out.textContent = fixed(c, values[c.key]);
-        input.setAttribute("aria-valuetext", valueText(c.label, out.textContent, c.unit));
-        stale();
-      });
-    } else {
-      input = el("select", { id, name: c.key });
-      for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
-      input.addEventListener("change", () => { values[c.key] = input.value; stale(); });
-    }
-    inputs.set(c.key, input);
-    fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
-  }
-  const run = el("button", { type: "button", name: "run", text: "Run" });
-  const cancel = el("button", { type: "button", name: "cancel", text: "Cancel", disabled: true });
-  const progress = el("progress", { name: "progress", max: 1, value: 0, "aria-label": "optimiser progress" });
-  const progressText = el("span", { class: "fl-live-progress-text", text: "" });
-  form.append(fs, el("div", { class: "fl-live-buttons" }, run, cancel, progress, progressText));
-  const status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite",
-                           text: "Press Run to tune the gains (one optimisation takes a few seconds)." });
+  const bar = runOnRequest(root, { progressLabel: "optimiser progress", pool,
+                                  idleText: "Press Run to tune the gains (one optimisation takes a few seconds)." });
+  const { form, set } = controlForm({
+    label: "controls: gain tuning", values, controls: model.controls, readout: fixed, onChange: bar.stale,
+    legend: "tune one follower of the §4.5.1 run at 50 Hz, with the robot's limits: J = ITAE + w · effort",
+  });
+  form.append(bar.buttons);
   const figs = el("div", { class: "fl-live-fig" });
   const box = el("div", { role: "img", "aria-label": "position error |P_f − P_d| of the thesis' gains (solid) and the tuned gains (dashed), log scale" });
   figs.append(box);
   const readouts = el("dl", { class: "fl-live-quantities" });
   root.textContent = "";
-  root.append(form, status, figs, readouts);
-  root.dataset.state = "idle";
-  let chart = null, renders = 0, current = null;
-
-  function stale() {
-    if (root.dataset.state === "ok") status.textContent = "The settings changed: press Run for their result.";
-  }
-
-  function finish(ok, line) {
-    status.textContent = line;
-    status.className = "fl-live-status " + (ok ? "fl-live-ok" : "fl-live-error");
-    run.disabled = false;
-    cancel.disabled = true;
-    renders += 1;
-    root.dataset.renders = String(renders);
-    root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders, ok } }));
-  }
+  root.append(form, bar.status, figs, readouts);
+  let chart = null;
 
   async function start() {
     const v = { ...values };
-    const token = {};
-    current = token;
     const controller = v.controller;
     const weight = 10 ** v.log10_weight;
     const job = { model, controller, effort: v.effort, weight };
     const gainsModel = model.gains[controller];
-    run.disabled = true;
-    cancel.disabled = false;
-    root.dataset.state = "busy";
-    progress.value = 0;
-    status.className = "fl-live-status";
-    status.textContent = `tuning ${controller} on ${cores} worker${cores > 1 ? "s" : ""} ...`;
-    const cancelled = () => current !== token;
+    const token = bar.begin(`tuning ${controller} on ${cores} worker${cores > 1 ? "s" : ""} ...`);
+    const cancelled = () => !bar.current(token);
     let res;
     try {
       res = await optimise(gainsModel, { ...model.budget, seed: v.seed },
         async (gains) => (await pool.run(job, gains)) ?? gains.map(() => ({ cost: Infinity })),
         (done, total) => {
-          progress.max = total;
-          progress.value = done;
-          progressText.textContent = `${done} of ${total} runs`;
+          bar.progress.max = total;
+          bar.progress.value = done;
+          bar.progressText.textContent = `${done} of ${total} runs`;
         }, cancelled);
     } catch (err) {
-      if (cancelled()) return;
-      current = null;
-      root.dataset.state = "error";
-      finish(false, `cannot run: ${err.message}`);
+      bar.finish(token, "error", `cannot run: ${err.message}`);
       return;
     }
     if (cancelled() || res === null) return;
-    current = null;
     const thesisGains = Object.fromEntries(gainsModel.map((g) => [g.name, g.thesis]));
     const thesisScores = await pool.run(job, [thesisGains]);
     const curves = thesisScores && await pool.run({ ...job, curves: true }, [thesisGains, res.best.gains]);
-    if (current !== null || !curves) return;      // cancelled, or a newer run started meanwhile
+    if (cancelled() || !curves) return;      // cancelled, or a newer run started meanwhile
     const [thesis] = thesisScores;
     const q = { cost: res.best.cost, itae: res.best.itae, effort: res.best.effort, nfev: res.nfev,
                 thesis_cost: thesis.cost };
@@ -158,26 +108,10 @@ export function mountTuning(root) {
     } else {
       chart.setData(data);
     }
-    root.dataset.state = "ok";
-    finish(true, `tuned ${controller}: J = ${formatNumber(res.best.cost, 4)} (thesis' gains `
+    bar.finish(token, "ok", `tuned ${controller}: J = ${formatNumber(res.best.cost, 4)} (thesis' gains `
                  + `${formatNumber(thesis.cost, 4)}) after ${res.nfev} runs${guarantee}`);
   }
 
-  run.addEventListener("click", () => { start(); });
-  cancel.addEventListener("click", () => {
-    if (current === null) return;
-    current = null;
-    pool.terminate();
-    root.dataset.state = "cancelled";
-    finish(false, "cancelled: press Run to start again");
-  });
-  root.flLive = {
-    values, model, run: start,
-    idle: () => current === null,
-    set(key, value) {
-      const input = inputs.get(key);
-      input.value = String(value);
-      input.dispatchEvent(new Event(input.tagName === "SELECT" ? "change" : "input", { bubbles: true }));
-    },
-  };
+  bar.run.addEventListener("click", () => { start(); });
+  root.flLive = { values, model, run: start, idle: bar.idle, set };
 }

@@ -8,7 +8,8 @@
 // (tests compare them with formation_lib).
 import * as law from "./engine/laws.gen.mjs";
 import { $R } from "./engine/runtime.mjs";
-import { formatNumber, TAB, valueText, el } from "./common.mjs";
+import { formatNumber, TAB, el } from "./common.mjs";
+import { controlForm } from "./controls.mjs";
 
 const SVGNS = "http://www.w3.org/2000/svg";
 const SEGMENT_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
@@ -212,29 +213,9 @@ export function mountWidget(root) {
   const model = JSON.parse(root.dataset.model);
   const state = { values: {}, segments: [] };
   for (const c of model.controls) state.values[c.key] = c.value;
-  const form = el("form", { class: "fl-live-controls" });
-  form.addEventListener("submit", (e) => e.preventDefault());
-  const fs = el("fieldset", {}, el("legend", { text: model.widget === "unicycle-drive" ? "next segment" : "formation" }));
-  for (const c of model.controls) {
-    const id = `fl-${Math.random().toString(36).slice(2, 9)}`;
-    let input, out = null;
-    if (c.kind === "bool") {
-      input = el("input", { type: "checkbox", id, name: c.key, checked: c.value });
-      input.addEventListener("change", () => { state.values[c.key] = input.checked; schedule(); });
-    } else {
-      input = el("input", { type: "range", id, name: c.key, min: c.min, max: c.max, step: c.step, value: c.value,
-                            "aria-valuetext": valueText(c.label, String(c.value), c.unit) });
-      out = el("output", { for: id, text: String(c.value) });
-      input.addEventListener("input", () => {
-        state.values[c.key] = Number(input.value);
-        out.textContent = input.value;
-        input.setAttribute("aria-valuetext", valueText(c.label, input.value, c.unit));
-        schedule();
-      });
-    }
-    fs.append(el("div", { class: "fl-live-control" }, el("label", { for: id, text: c.label }), input, out));
-  }
-  form.append(fs);
+  const { form, set } = controlForm({
+    legend: model.widget === "unicycle-drive" ? "next segment" : "formation",
+    values: state.values, controls: model.controls, onChange: () => schedule() });
   if (model.widget === "unicycle-drive") {
     const buttons = el("div", { class: "fl-live-buttons" });
     for (const [name, act] of [["drive", () => state.segments.push([state.values.v, state.values.omega, state.values.T])],
@@ -280,6 +261,6 @@ export function mountWidget(root) {
     root.dataset.renders = String(renders);
     root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders } }));
   }
-  root.flLive = { state, draw };
+  root.flLive = { state, draw, set };
   draw();
 }
