@@ -39,14 +39,25 @@ def _quantities(w) -> dict:
             for q in w.locator("[data-quantity]").all()}
 
 
-def _check(w, where: str) -> None:
+def _ran(w, where: str, build) -> tuple[dict, dict]:
+    """The page's values and scenario, its scenario being the one ``build(values)`` makes."""
     values = json.loads(w.get_attribute("data-values"))
     spec = json.loads(w.get_attribute("data-spec"))
-    assert scenario_from_dict(spec).to_dict() == lt.realism_dict(**values), \
+    assert scenario_from_dict(spec).to_dict() == build(values), \
         f"{where}: the page ran another scenario than Python builds for its values"
-    py, msg = python_metrics(spec)
+    return values, spec
+
+
+def _stops_alike(w, where: str, msg: str) -> None:
+    """The page reports a stopped run exactly when Python's stops."""
     state = w.get_attribute("data-state")
     assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+
+
+def _check(w, where: str) -> None:
+    _, spec = _ran(w, where, lambda values: lt.realism_dict(**values))
+    py, msg = python_metrics(spec)
+    _stops_alike(w, where, msg)
     q = _quantities(w)
     if py is None:
         assert not q, where
@@ -73,32 +84,43 @@ def _wait(page, w, after: int, what: str) -> None:
         raise AssertionError(f"no redraw within 60 s after {what}") from exc
 
 
-def test_realism_twin_live_and_equal_to_python(book_server, new_page):
+def _open(book_server, new_page, path: str, widget: str, ready: str):
+    """The page at ``path``, its one ``widget`` scrolled in and ``ready`` (a JS predicate)."""
     page, probe = new_page()
-    page.goto(book_server + PAGE, wait_until="load")
-    w = page.locator(".fl-live-widget[data-widget=realism]")
-    assert w.count() == 1, f"{PAGE}: no realism widget"
+    page.goto(book_server + path, wait_until="load")
+    w = page.locator(f".fl-live-widget[data-widget={widget}]")
+    assert w.count() == 1, f"{path}: no {widget} widget"
     w.scroll_into_view_if_needed()
-    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
-                           arg=w.element_handle(), timeout=60_000)
-    _check(w, "initial")
-    exercise(page, w, _check, 12)
-    assert not probe.problems(), probe.problems()
+    page.wait_for_function(f"(el) => {ready}", arg=w.element_handle(), timeout=60_000)
+    return page, probe, w
+
+
+#: A widget that ran on its own (it runs on every change), and one that waits for Run.
+DRAWN, WAITING = "Number(el.dataset.renders || 0) >= 1", "el.flLive && el.dataset.state === 'idle'"
+
+
+def _cancel_then_run(page, w) -> None:
+    """Cancel stops a run and the page says so; a new Run then completes."""
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    w.locator("button[name=cancel]").click()
+    _wait(page, w, n, "Cancel")
+    assert w.get_attribute("data-state") == "cancelled"
+    n = int(w.get_attribute("data-renders"))
+    w.locator("button[name=run]").click()
+    _wait(page, w, n, "Run after Cancel")
+    assert w.get_attribute("data-state") == "ok"
 
 
 def _check_safety(w, where: str) -> None:
     import numpy as np
     from test_live_twins import _safety_python, closest_spread, python_safety, safety_probes
 
-    values = json.loads(w.get_attribute("data-values"))
-    spec = json.loads(w.get_attribute("data-spec"))
+    values, spec = _ran(w, where, lambda values: _safety_python(
+        {k: v for k, v in values.items() if k != "alpha"}))
     assert values["alpha"] == 10.0 ** values["log10_alpha"]
-    want = _safety_python({k: v for k, v in values.items() if k != "alpha"})
-    assert scenario_from_dict(spec).to_dict() == want, \
-        f"{where}: the page ran another scenario than Python builds for its values"
     r, msg = python_safety(spec)
-    state = w.get_attribute("data-state")
-    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    _stops_alike(w, where, msg)
     q = _quantities(w)
     if r is None or len(r.t) == 0:
         assert not q, where
@@ -168,31 +190,13 @@ def exercise(page, w, check, min_moves: int) -> None:
     assert moves >= min_moves, moves
 
 
-def test_safety_twin_live_and_equal_to_python(book_server, new_page):
-    page, probe = new_page()
-    page.goto(book_server + "notebooks/ch5-3-safety.html", wait_until="load")
-    w = page.locator(".fl-live-widget[data-widget=safety]")
-    assert w.count() == 1, "ch5-3: no safety widget"
-    w.scroll_into_view_if_needed()
-    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
-                           arg=w.element_handle(), timeout=60_000)
-    _check_safety(w, "initial")
-    exercise(page, w, _check_safety, 10)
-    assert not probe.problems(), probe.problems()
-
-
 def _check_scale(w, where: str) -> None:
     import numpy as np
     from test_live_twins import python_scale
 
-    values = json.loads(w.get_attribute("data-values"))
-    spec = json.loads(w.get_attribute("data-spec"))
-    values["n"] = int(values["n"])
-    assert scenario_from_dict(spec).to_dict() == lt.scale_dict(**values), \
-        f"{where}: the page ran another scenario than Python builds for its values"
+    _, spec = _ran(w, where, lambda values: lt.scale_dict(**{**values, "n": int(values["n"])}))
     peaks, closest, msg = python_scale(spec)
-    state = w.get_attribute("data-state")
-    assert (state == "error") == bool(msg), f"{where}: page {state}, Python {msg or 'completes'}"
+    _stops_alike(w, where, msg)
     if peaks is None:
         return
     probe = json.loads(json.dumps(spec))
@@ -211,16 +215,21 @@ def _check_scale(w, where: str) -> None:
             f"{where}: {k} shown {q[k]!r}, Python {want!r} (tolerance {tol:.2g})"
 
 
-def test_scale_twin_live_and_equal_to_python(book_server, new_page):
-    page, probe = new_page()
-    page.goto(book_server + "notebooks/ch5-5-scale.html", wait_until="load")
-    w = page.locator(".fl-live-widget[data-widget=scale]")
-    assert w.count() == 1, "ch5-5: no scale widget"
-    w.scroll_into_view_if_needed()
-    page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
-                           arg=w.element_handle(), timeout=60_000)
-    _check_scale(w, "initial")
-    exercise(page, w, _check_scale, 8)
+#: The explorers that run on every change: (page, widget, check of one state, fewest moves).
+EXPLORERS = [
+    (PAGE, "realism", _check, 12),
+    ("notebooks/ch5-3-safety.html", "safety", _check_safety, 10),
+    ("notebooks/ch5-5-scale.html", "scale", _check_scale, 8),
+]
+
+
+@pytest.mark.parametrize(("path", "widget", "check", "min_moves"), EXPLORERS,
+                         ids=[e[1] for e in EXPLORERS])
+def test_explorer_twin_live_and_equal_to_python(book_server, new_page, path, widget, check,
+                                                min_moves):
+    page, probe, w = _open(book_server, new_page, path, widget, DRAWN)
+    check(w, "initial")
+    exercise(page, w, check, min_moves)
     assert not probe.problems(), probe.problems()
 
 
@@ -233,13 +242,8 @@ def test_tuning_twin_runs_cancels_and_equals_python(book_server, new_page):
 
     from formation_lib.studies import tuning as tu
 
-    page, probe = new_page()
-    page.goto(book_server + "notebooks/ch5-4-tuning.html", wait_until="load")
-    w = page.locator(".fl-live-widget[data-widget=tuning]")
-    assert w.count() == 1, "ch5-4: no tuning widget"
-    w.scroll_into_view_if_needed()
-    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
-                           arg=w.element_handle(), timeout=60_000)
+    page, probe, w = _open(book_server, new_page, "notebooks/ch5-4-tuning.html", "tuning",
+                           WAITING)
     for controller in ("ISM", "PID"):
         w.locator("select[name=controller]").select_option(controller)
         n = int(w.get_attribute("data-renders") or 0)
@@ -265,15 +269,7 @@ def test_tuning_twin_runs_cancels_and_equals_python(book_server, new_page):
             g = tu.ism_guarantee(gains, lt.tuning_problem("ISM").base, "ISM")
             assert tuple(json.loads(w.get_attribute("data-failed"))) == g.failed
     # Cancel: the run stops, the page says so, and a new Run completes
-    n = int(w.get_attribute("data-renders"))
-    w.locator("button[name=run]").click()
-    w.locator("button[name=cancel]").click()
-    _wait(page, w, n, "Cancel")
-    assert w.get_attribute("data-state") == "cancelled"
-    n = int(w.get_attribute("data-renders"))
-    w.locator("button[name=run]").click()
-    _wait(page, w, n, "Run after Cancel")
-    assert w.get_attribute("data-state") == "ok"
+    _cancel_then_run(page, w)
     assert not probe.problems(), probe.problems()
 
 
@@ -283,13 +279,8 @@ def test_comparison_twin_runs_cancels_and_equals_python(book_server, new_page):
     probes 1e-15 m off); Cancel stops a run and Run completes after it."""
     from test_live_twins import COMPARISON_METRICS, _comparison_python
 
-    page, probe = new_page()
-    page.goto(book_server + "notebooks/ch5-2-fair-comparison.html", wait_until="load")
-    w = page.locator(".fl-live-widget[data-widget=comparison]")
-    assert w.count() == 1, "ch5-2: no comparison widget"
-    w.scroll_into_view_if_needed()
-    page.wait_for_function("(el) => el.flLive && el.dataset.state === 'idle'",
-                           arg=w.element_handle(), timeout=60_000)
+    page, probe, w = _open(book_server, new_page, "notebooks/ch5-2-fair-comparison.html",
+                           "comparison", WAITING)
     page.evaluate("([el, k, v]) => el.flLive.set(k, v)", [w.element_handle(), "seed", 4])
     n = int(w.get_attribute("data-renders") or 0)
     w.locator("button[name=run]").click()
@@ -314,13 +305,5 @@ def test_comparison_twin_runs_cancels_and_equals_python(book_server, new_page):
             if tol > TOL:
                 LOOSE_COMPARISONS.append(f"ch5-2 {name} median {k}: compared at {tol:.2g} "
                                          "(a chaotic sampled run: Python's own moves)")
-    n = int(w.get_attribute("data-renders"))
-    w.locator("button[name=run]").click()
-    w.locator("button[name=cancel]").click()
-    _wait(page, w, n, "Cancel")
-    assert w.get_attribute("data-state") == "cancelled"
-    n = int(w.get_attribute("data-renders"))
-    w.locator("button[name=run]").click()
-    _wait(page, w, n, "Run after Cancel")
-    assert w.get_attribute("data-state") == "ok"
+    _cancel_then_run(page, w)
     assert not probe.problems(), probe.problems()
