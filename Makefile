@@ -70,13 +70,16 @@ site: book pdf
 
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel,metrics}.gen.mjs are
 # translated from formation_lib/_laws.py, _kernel.py and _metric_core.py by tools/jsgen.py,
-# and scenario.gen.mjs holds the scenario rules of formation_lib/_rules.py as data
-# (committed; the unit tests check they are fresh).
+# and scenario.gen.mjs holds the scenario rules of formation_lib/_rules.py as data;
+# live/ziggurat.gen.mjs numpy's normal tables (tools/ziggurat_js.py) (committed; the unit
+# tests check they are fresh).
 js: $(STAMP)
 	$(BIN)/python tools/jsgen.py
+	$(BIN)/python tools/ziggurat_js.py
 
 js-check: $(STAMP)
 	$(BIN)/python tools/jsgen.py --check
+	$(BIN)/python tools/ziggurat_js.py --check
 
 lint: $(STAMP)
 	$(TIER) lint -- $(BIN)/ruff check formation_lib tests benchmarks tools book/_ext

@@ -11,11 +11,13 @@ across numpy's range, enough draws for each layer's rejection test and the tail.
 from __future__ import annotations
 
 import base64
+import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from noderun import run_cases
+from noderun import run_cases, run_module
 
 from formation_lib.studies import _numpy_stream as ns
 
@@ -56,3 +58,55 @@ def test_browser_stream_is_numpy_s(tmp_path):
                              f"{want[bad[0]]!r} ({len(bad)} differ)"
         tails += int(np.sum(np.abs(want) > z["r"]))
     assert tails > 100, f"only {tails} tail draws: the tail is not exercised"
+
+
+#: Seeds of one to five 32-bit words: every loop of SeedSequence's mixing runs.
+SEEDS = [0, 1, 42, 2 ** 32 - 1, 2 ** 32, 2 ** 53 - 1, 2 ** 64 + 5, 2 ** 96 + 3, 2 ** 160 + 1,
+         123456789012345678901234567890]
+
+
+def test_browser_seed_sequence_is_numpy_s():
+    """live/nprandom.mjs's pcg64Start (a port of numpy's SeedSequence) gives numpy's PCG64
+    start for seeds of one to five words, so a reader's own seed draws numpy's stream."""
+    script = ("import { pcg64Start } from './book/_static/live/nprandom.mjs';\n"
+              f"const seeds = {json.dumps([str(s) for s in SEEDS])};\n"
+              "console.log(JSON.stringify(seeds.map((s) => pcg64Start(BigInt(s)))));\n")
+    got = json.loads(run_module(script))
+    for seed, start in zip(SEEDS, got, strict=True):
+        assert start == ns.pcg64_start(seed), f"seed {seed}"
+
+
+def test_browser_refuses_an_inexact_seed():
+    script = ("import { pcg64Start } from './book/_static/live/nprandom.mjs';\n"
+              "for (const s of [2 ** 53, -1, 1.5]) {\n"
+              "  try { pcg64Start(s); console.log('accepted', s); }\n"
+              "  catch (e) { console.log(e.message); } }\n")
+    lines = run_module(script).splitlines()
+    assert len(lines) == 3 and all("seed must be an integer >= 0" in x for x in lines), lines
+
+
+def test_browser_noise_is_noise_draw():
+    """The engine's noise option (numpyNoise, the tables of live/ziggurat.gen.mjs) draws
+    realism.Noise.draw's array exactly, for a seed no page carries."""
+    from formation_lib.realism import Noise
+
+    noise = Noise(position_std=0.01, heading_std=0.003, seed=2 ** 40 + 7)
+    shape = (301, 4)
+    script = ("import { numpyNoise } from './book/_static/live/nprandom.mjs';\n"
+              "const draw = await numpyNoise();\n"
+              f"const z = draw({shape[0]}, {shape[1]}, {json.dumps(noise.spec())});\n"
+              "console.log(Buffer.from(z.buffer).toString('base64'));\n")
+    got = np.frombuffer(base64.b64decode(run_module(script).strip()), "<f8")
+    want = noise.draw(*shape).ravel()
+    assert np.array_equal(got, want), f"{int(np.sum(got != want))} of {want.size} draws differ"
+
+
+def test_ziggurat_module_is_fresh():
+    """The committed tables are numpy's (tools/ziggurat_js.py --check's rule)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import ziggurat_js
+    finally:
+        sys.path.pop(0)
+    stored = ziggurat_js.read(ziggurat_js.OUT.read_text())
+    assert not ziggurat_js.differences(stored, ns.ziggurat_tables()), "run make js"

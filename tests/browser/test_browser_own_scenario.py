@@ -9,7 +9,8 @@ On the §4.5.1 ISM panel:
 * **load it back**: the exported file, loaded through the panel's file input, runs to the
   same cells, bit for bit (the same engine on the same scenario);
 * **paste TOML**: a built-in scenario's TOML file pasted and run shows Python's metrics;
-* **drop a file**: a JSON file dropped on the panel runs likewise;
+* **drop a file**: a JSON file dropped on the panel runs likewise, also one with measurement
+  noise under a seed no page carries (the browser draws numpy's stream for it);
 * **an invalid scenario** (``sigma_d = 0``) is refused with a message that names the field
   and its range, as Python's ``load_scenario`` refuses it;
 * **back**: the panel's own scenario and controls come back.
@@ -100,6 +101,23 @@ def test_export_load_paste_drop_and_refuse(book_server, new_page, tmp_path):
     st = panel.state()
     assert st["state"] == "ok" and json.loads(st["spec"])["name"] == "circle-bs"
     compare_with_python(_cells(panel), st["spec"], "ok", f"{PAGE} dropped JSON")
+
+    # a scenario with measurement noise (numpy's stream for a seed no page carries)
+    noisy = fl.load_scenario("analysis-fixed").to_dict()
+    noisy.update(name="noisy-own", duration=6.0, sampling={"rate": 50.0},
+                 noise={"position_std": 0.005, "heading_std": 0.002, "seed": 2 ** 40 + 7})
+    n = panel.renders()
+    page.evaluate("""([el, text]) => {
+        const dt = new DataTransfer();
+        dt.items.add(new File([text], "noisy-own.json", {type: "application/json"}));
+        el.dispatchEvent(new DragEvent("drop", {dataTransfer: dt, bubbles: true,
+                                                cancelable: true}));
+    }""", [panel.handle, fl.scenario_from_dict(noisy).to_json()])
+    _wait(panel, n, "dropping a scenario with noise")
+    st = panel.state()
+    assert st["state"] == "ok", st["status"]
+    assert json.loads(st["spec"])["noise"]["seed"] == 2 ** 40 + 7
+    compare_with_python(_cells(panel), st["spec"], "ok", f"{PAGE} dropped noisy JSON")
 
     # an invalid scenario: refused, the field and its range named, as Python refuses it
     bad = toml_text.replace("sigma_d = 0.5", "sigma_d = 0.0", 1)

@@ -89,10 +89,10 @@ class Runner {
       return;
     }
     this.busy = { id, resolve, timer: null };
-    mainThreadEngine().then((engine) => {
+    Promise.all([mainThreadEngine(), spec?.noise != null ? import("./nprandom.mjs").then((m) => m.numpyNoise()) : null]).then(([engine, noise]) => {
       const t0 = performance.now();
       try {
-        const { result } = packResult(engine.simulate(spec));
+        const { result } = packResult(engine.simulate(spec, noise ? { noise } : {}));
         this._done({ id, ok: true, result, ms: performance.now() - t0 });
       } catch (err) {
         const partial = err?.partial?.t?.length > 1 ? packResult(err.partial).result : null;

@@ -7,14 +7,18 @@
 //              Float64Arrays (no copy).
 import { simulate } from "./engine/index.mjs";
 import { packResult, errorInfo } from "./common.mjs";
+import { numpyNoise } from "./nprandom.mjs";
 
-self.onmessage = (event) => {
+self.onmessage = async (event) => {
   const { id, spec, budgetMs } = event.data;
   const t0 = performance.now();
   try {
     // Off the main thread a long run freezes nothing: the engine's own budget (meant for
     // runs on the page's thread) is raised to the panel's limit.
-    const raw = simulate(spec, budgetMs ? { timeBudgetMs: budgetMs } : {});
+    const options = budgetMs ? { timeBudgetMs: budgetMs } : {};
+    // a reader's scenario with [noise]: numpy's draws for its seed (tables loaded once)
+    if (spec && spec.noise != null) options.noise = await numpyNoise();
+    const raw = simulate(spec, options);
     const ms = performance.now() - t0;
     const { result, buffers } = packResult(raw);
     self.postMessage({ id, ok: true, result, ms }, buffers);

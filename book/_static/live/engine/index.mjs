@@ -171,7 +171,8 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
  * @param {object} [options]  {tol, mode} of the convergence band (default 0.0066,
  *   "desired"), recordEvery (default: the scenario's record_every), maxRobotSteps,
  *   timeBudgetMs, metrics (false: skip them), noise (a function (nSamples, nRobots,
- *   noise) giving the measurement noise of a scenario with [noise], else refused)
+ *   noise) giving the measurement noise of a scenario with [noise], else refused;
+ *   nprandom.mjs' numpyNoise() gives numpy's for any seed)
  * @returns {{t: Float64Array, robots: object, metrics: object, names: string[],
  *   followers: string[], scenario: string, dt: number}}
  * @throws {SimulationError} kind "invalid", "diverged" or "budget"
