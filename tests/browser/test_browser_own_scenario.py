@@ -37,6 +37,16 @@ def _wait(panel, n: int, what: str) -> None:
     panel.wait_render(n, what)
 
 
+def _drop(page, panel, filename: str, text: str) -> None:
+    """Drop a JSON file named ``filename`` holding ``text`` on the panel, as a reader does."""
+    page.evaluate("""([el, name, text]) => {
+        const dt = new DataTransfer();
+        dt.items.add(new File([text], name, {type: "application/json"}));
+        el.dispatchEvent(new DragEvent("drop", {dataTransfer: dt, bubbles: true,
+                                                cancelable: true}));
+    }""", [panel.handle, filename, text])
+
+
 def test_export_load_paste_drop_and_refuse(book_server, new_page, tmp_path):
     import formation_lib as fl
 
@@ -91,12 +101,7 @@ def test_export_load_paste_drop_and_refuse(book_server, new_page, tmp_path):
     # drop a JSON file on the panel
     circle = fl.load_scenario("circle-bs").to_json()
     n = panel.renders()
-    page.evaluate("""([el, text]) => {
-        const dt = new DataTransfer();
-        dt.items.add(new File([text], "circle-bs.json", {type: "application/json"}));
-        el.dispatchEvent(new DragEvent("drop", {dataTransfer: dt, bubbles: true,
-                                                cancelable: true}));
-    }""", [panel.handle, circle])
+    _drop(page, panel, "circle-bs.json", circle)
     _wait(panel, n, "dropping circle-bs.json")
     st = panel.state()
     assert st["state"] == "ok" and json.loads(st["spec"])["name"] == "circle-bs"
@@ -107,12 +112,7 @@ def test_export_load_paste_drop_and_refuse(book_server, new_page, tmp_path):
     noisy.update(name="noisy-own", duration=6.0, sampling={"rate": 50.0},
                  noise={"position_std": 0.005, "heading_std": 0.002, "seed": 2 ** 40 + 7})
     n = panel.renders()
-    page.evaluate("""([el, text]) => {
-        const dt = new DataTransfer();
-        dt.items.add(new File([text], "noisy-own.json", {type: "application/json"}));
-        el.dispatchEvent(new DragEvent("drop", {dataTransfer: dt, bubbles: true,
-                                                cancelable: true}));
-    }""", [panel.handle, fl.scenario_from_dict(noisy).to_json()])
+    _drop(page, panel, "noisy-own.json", fl.scenario_from_dict(noisy).to_json())
     _wait(panel, n, "dropping a scenario with noise")
     st = panel.state()
     assert st["state"] == "ok", st["status"]
