@@ -115,7 +115,8 @@ export function errorLine(info) {
   return `${head}${when}${who}${why}${tail}`;
 }
 
-const SIGNALS = ["x", "y", "theta", "v", "omega", "sigma", "phi"];
+/** The robots' signals a panel draws or checks (and its worker transfers). */
+export const SIGNALS = ["x", "y", "theta", "v", "omega", "sigma", "phi", "e_sigma", "e_phi"];
 
 /** The engine's result with every signal as a Float64Array, and the buffers to transfer. */
 export function packResult(raw) {
@@ -129,7 +130,7 @@ export function packResult(raw) {
   const robots = {};
   for (const [name, sig] of Object.entries(raw.robots)) {
     robots[name] = {};
-    for (const k of SIGNALS) if (sig[k] !== undefined) robots[name][k] = arr(sig[k]);
+    for (const k of SIGNALS) if (sig[k] !== undefined && sig[k] !== null) robots[name][k] = arr(sig[k]);
   }
   return { result: { t: arr(raw.t), robots, metrics: raw.metrics }, buffers };
 }
@@ -163,4 +164,64 @@ export function el(tag, attrs = {}, ...children) {
   }
   for (const c of children) if (c) node.append(c);
   return node;
+}
+
+/**
+ * The samples a time chart needs to draw `series` (arrays over the increasing times `t`) as
+ * the full series would look `columns` pixel columns wide: the chart's x range, t[0] to
+ * t[last], cut into `columns` equal columns; in each column, for every series, its first and
+ * last sample and the samples of its minimum and maximum (and any non-finite sample, so that
+ * a gap stays a gap). Drawing only changes between samples of one column, which a 1 px
+ * column does not show; every kept point is a sample itself (no averaging), and the metrics
+ * never see this, they use every sample.
+ *
+ * @param {Float64Array} t  sample times (s), increasing
+ * @param {Float64Array[]} series  one array per curve, each as long as `t`
+ * @param {number} columns  pixel columns of the plot area (device pixels), >= 1
+ * @returns {Int32Array} the kept sample indices, increasing (all of them when there are
+ *   fewer samples than four per column)
+ */
+export function decimationIndices(t, series, columns) {
+  const n = t.length;
+  if (!Number.isInteger(columns) || columns < 1) {
+    throw new RangeError(`columns must be an integer >= 1 (pixel columns), got ${columns}`);
+  }
+  const all = () => Int32Array.from({ length: n }, (_, i) => i);
+  const span = t[n - 1] - t[0];
+  if (n <= 4 * columns || !(span > 0)) return all();
+  // starts[k]: the first sample of the k-th column that holds any (then n, the end)
+  const scale = columns / span;
+  const starts = [0];
+  for (let i = 1, prev = 0; i < n; i++) {
+    const c = Math.min(columns - 1, Math.floor((t[i] - t[0]) * scale));
+    if (c !== prev) { starts.push(i); prev = c; }
+  }
+  starts.push(n);
+  const keep = new Uint8Array(n);
+  for (const y of series) {
+    for (let c = 0; c + 1 < starts.length; c++) {
+      const first = starts[c], last = starts[c + 1] - 1;
+      let lo = -1, hi = -1;
+      for (let i = first; i <= last; i++) {
+        const v = y[i];
+        if (!Number.isFinite(v)) { keep[i] = 1; continue; }
+        if (lo < 0 || v < y[lo]) lo = i;
+        if (hi < 0 || v > y[hi]) hi = i;
+      }
+      keep[first] = keep[last] = 1;
+      if (lo >= 0) keep[lo] = keep[hi] = 1;
+    }
+  }
+  let count = 0;
+  for (let i = 0; i < n; i++) count += keep[i];
+  const out = new Int32Array(count);
+  for (let i = 0, j = 0; i < n; i++) if (keep[i]) out[j++] = i;
+  return out;
+}
+
+/** `a` at the indices `idx` (a Float64Array). */
+export function pick(a, idx) {
+  const out = new Float64Array(idx.length);
+  for (let j = 0; j < idx.length; j++) out[j] = a[idx[j]];
+  return out;
 }

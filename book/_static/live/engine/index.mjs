@@ -102,23 +102,31 @@ function lazy(obj, names, compute) {
   });
 }
 
-function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
+/** The signals of a follower that come from the kernel's SIG output, by column. */
+const SIG_COLUMNS = ["sigma", "phi", "e_sigma", "e_phi", "min_distance", "filter_active"];
+
+function collect(sc, form, t, Xo, Uo, So, Ao, Co, count, only) {
   const n = form.names.length;
   const robots = {};
   const tt = t.subarray(0, count);
+  // `only` (a Set of signal names, or null for all): the columns left out are never copied
+  // out of the kernel's output, which the next run overwrites, so they read as null
+  const keep = (name) => only === null || only.has(name);
   const follower = (i) => i > 0;
-  const X = unpack(Xo, count, n, 3, () => true);
-  const U = unpack(Uo, count, n, 2, () => true);
-  const S = unpack(So, count, n, K.N_SIG, follower);
+  const X = unpack(Xo, count, n, 3, (_i, m) => keep(["x", "y", "theta"][m]));
+  const U = unpack(Uo, count, n, 2, (_i, m) => keep(["v", "omega"][m]));
+  const S = unpack(So, count, n, K.N_SIG, (i, m) => follower(i) && keep(SIG_COLUMNS[m]));
   const kinds = form.controllers.map((ctrl) => (ctrl ? ctrl.kind : null));
-  const A = unpack(Ao, count, n, K.N_AUX,
-                   (i, m) => i > 0 && m < INTERNAL_NAMES[kinds[i]].length);
-  const C = unpack(Co, count, n, K.N_CTRL, (i, m) => i > 0 && m < STATE_NAMES[kinds[i]].length);
+  const A = unpack(Ao, count, n, K.N_AUX, (i, m) => i > 0 && keep("internals")
+                   && m < INTERNAL_NAMES[kinds[i]].length);
+  const C = unpack(Co, count, n, K.N_CTRL, (i, m) => i > 0 && keep("controller_state")
+                   && m < STATE_NAMES[kinds[i]].length);
   for (let i = 0; i < n; i++) {
     const r = { x: X(i, 0), y: X(i, 1), theta: X(i, 2), v: U(i, 0), omega: U(i, 1),
                 sigma: null, phi: null, c: form.c[i], leader: null };
     const c = form.c[i];
     lazy(r, ["front_x", "front_y"], () => {
+      if (!r.x || !r.y || !r.theta) return [null, null];
       const fx = new Float64Array(count);
       const fy = new Float64Array(count);
       for (let k = 0; k < count; k++) {
@@ -149,6 +157,7 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
       const ly = X(j, 1);
       const lth = X(j, 2);
       lazy(r, ["desired_x", "desired_y"], () => {
+        if (!lx || !ly || !lth) return [null, null];
         const dx = new Float64Array(count);
         const dy = new Float64Array(count);
         for (let k = 0; k < count; k++) {
@@ -171,7 +180,11 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
  * @param {object} [options]  {tol, mode} of the convergence band (default 0.0066,
  *   "desired"), recordEvery (default: the scenario's record_every), maxRobotSteps,
  *   timeBudgetMs, metrics (false: skip them), noise (a function (nSamples, nRobots,
- *   noise) giving the measurement noise of a scenario with [noise], else refused)
+ *   noise) giving the measurement noise of a scenario with [noise], else refused),
+ *   signals (the names of the robots' signals to return, e.g. ["x", "y", "v"]; the others
+ *   are null; the metrics' own, e_sigma, e_phi, v and omega, are always kept unless
+ *   metrics is false; default: all), timings (an object that receives the milliseconds
+ *   of each stage: validate, kernel, collect, metrics)
  * @returns {{t: Float64Array, robots: object, metrics: object, names: string[],
  *   followers: string[], scenario: string, dt: number}}
  * @throws {SimulationError} kind "invalid", "diverged" or "budget"
@@ -179,6 +192,21 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count) {
 export function simulate(spec, options = {}) {
   const tol = options.tol ?? DEFAULT_TOLERANCE;
   const mode = options.mode ?? "desired";
+  const timings = options.timings ?? {};
+  let mark = performance.now();
+  const lap = (stage) => {
+    const now = performance.now();
+    timings[stage] = now - mark;
+    mark = now;
+  };
+  let only = null;
+  if (options.signals !== undefined) {
+    if (!Array.isArray(options.signals)) {
+      throw new TypeError("options.signals must be an array of signal names, e.g. ['x', 'y']");
+    }
+    only = new Set(options.signals);
+    if (options.metrics !== false) for (const k of ["e_sigma", "e_phi", "v", "omega"]) only.add(k);
+  }
   let sc;
   let form;
   try {
@@ -241,6 +269,7 @@ export function simulate(spec, options = {}) {
   }
   const { T, Xo, Uo, So, Ao, Co } = outputs(nRec, n);
   const status = new Float64Array(4);
+  lap("validate");
   startBudget(options.timeBudgetMs ?? TIME_BUDGET_MS);
   try {
     K._run_one(form.poses, form.parent, form.kind, form.params, form.sigma_d, form.phi_d,
@@ -258,11 +287,13 @@ export function simulate(spec, options = {}) {
   } finally {
     startBudget(Infinity);
   }
+  lap("kernel");
   const t = new Float64Array(nRec);
   for (let k = 0; k < nRec; k++) t[k] = k * (recEvery * sc.dt);
   const code = status[0];
   const count = code === K.OK ? nRec : status[3];
-  const result = collect(sc, form, t, Xo, Uo, So, Ao, Co, count);
+  const result = collect(sc, form, t, Xo, Uo, So, Ao, Co, count, only);
+  lap("collect");
   if (code !== K.OK) {
     const robot = form.names[status[2]];
     const when = status[1] * sc.dt;
@@ -272,6 +303,7 @@ export function simulate(spec, options = {}) {
     throw new SimulationError("diverged", msg, { time: when, robot, reason, partial: result });
   }
   result.metrics = options.metrics === false ? null : followerMetrics(result, tol, mode);
+  lap("metrics");
   return result;
 }
 
