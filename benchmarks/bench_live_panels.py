@@ -100,7 +100,7 @@ MEASURE_JS = r"""async ([index, key, changes]) => {
   const control = panel.model.controls.find(c => c.key === key);
   const input = root.querySelector(`input[name='${key}']`);
   const frame = () => new Promise(r => requestAnimationFrame(() => r()));
-  const out = {draw: [], painted: [], engine: [], roundTrip: []};
+  const out = {draw: [], painted: [], engine: [], roundTrip: [], stages: [], commit: []};
   const values = [];
   for (let i = 0; i < changes; i++) {
     const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
@@ -109,8 +109,10 @@ MEASURE_JS = r"""async ([index, key, changes]) => {
   }
   for (const v of values) {
     await frame();
-    const done = new Promise(
-      r => root.addEventListener('fl-live-render', e => r(e.detail), {once: true}));
+    let tEvent = 0;
+    const done = new Promise(r => root.addEventListener('fl-live-render', e => {
+      tEvent = performance.now(); r(e.detail);
+    }, {once: true}));
     const t0 = performance.now();
     input.value = String(v);
     input.dispatchEvent(new Event('input', {bubbles: true}));
@@ -120,6 +122,8 @@ MEASURE_JS = r"""async ([index, key, changes]) => {
     const t2 = performance.now();
     out.draw.push(t1 - t0); out.painted.push(t2 - t0);
     out.engine.push(detail.timings.engine); out.roundTrip.push(detail.timings.roundTrip);
+    // uPlot draws its canvases in microtasks queued by setData, which run before this one
+    out.stages.push(detail.timings.stages); out.commit.push(t1 - tEvent);
   }
   return out;
 }"""
@@ -140,16 +144,19 @@ PLOT_JS = r"""async ([runs]) => {
   const spec = JSON.parse(root.dataset.spec);
   const engine = await import('./live/engine/index.mjs');
   const common = await import('./live/common.mjs');
-  const result = common.packResult(engine.simulate(spec)).result;
+  const result = common.packResult(engine.simulate(spec, {signals: common.SIGNALS})).result;
   const names = ['leader', ...spec.followers.map(f => f.name)];
   const colors = names.map((n, k) => common.robotColor(n, k));
-  const up = [], plain = [];
-  for (let i = 0; i < runs + 3; i++) {
-    const t0 = performance.now();
-    panel.figures.draw(result, spec);
-    await null;   // uPlot commits its redraw in a microtask queued by setData: let it run
-    const t1 = performance.now();
-    if (i >= 3) up.push(t1 - t0);
+  const up = [], full = [], plain = [];
+  for (const [decimate, out] of [[false, full], [true, up]]) {
+    panel.figures.decimate = decimate;
+    for (let i = 0; i < runs + 3; i++) {
+      const t0 = performance.now();
+      panel.figures.draw(result, spec);
+      await null;   // uPlot commits its redraw in a microtask queued by setData: let it run
+      const t1 = performance.now();
+      if (i >= 3) out.push(t1 - t0);
+    }
   }
   const host = document.createElement('div'); document.body.append(host);
   const charts = window.plainCharts(host, 5);
@@ -167,7 +174,7 @@ PLOT_JS = r"""async ([runs]) => {
     const t1 = performance.now();
     if (i >= 3) plain.push(t1 - t0);
   }
-  return {uplot: up, plain};
+  return {uplot: up, full, plain};
 }"""
 
 
@@ -179,6 +186,31 @@ def pct(values, q):
 def line(name, values):
     return (f"{name:<44s} p50 {pct(values, 0.5):7.1f} ms   p95 {pct(values, 0.95):7.1f} ms   "
             f"min {min(values):7.1f} ms   (n={len(values)})")
+
+
+#: The stages of one redraw, in order, as the panel reports them (timings.stages).
+STAGES = (("wait", "input -> run started"), ("validate", "worker: validate, build spec"),
+          ("kernel", "worker: kernel"), ("collect", "worker: copy signals out"),
+          ("metrics", "worker: follower metrics"), ("pack", "worker: pack for transfer"),
+          ("transfer", "reply worker -> page"), ("figures", "figures (setData, decimation)"),
+          ("commit", "uPlot canvas drawing"), ("dom", "metric cells, status (DOM)"))
+
+
+def stage_lines(m: dict) -> str:
+    """p50 and p95 of every stage of the redraws in ``m``, and what the stages leave out."""
+    rows = []
+    total = [0.0] * len(m["draw"])
+    for key, what in STAGES:
+        vals = m["commit"] if key == "commit" else [st.get(key) for st in m["stages"]]
+        if any(v is None for v in vals):
+            continue
+        total = [a + b for a, b in zip(total, vals)]
+        rows.append(f"      {what:<38s} p50 {pct(vals, 0.5):7.2f} ms   "
+                    f"p95 {pct(vals, 0.95):7.2f} ms")
+    rest = [d - s for d, s in zip(m["draw"], total)]
+    rows.append(f"      {'the rest (messages, event loop)':<38s} p50 {pct(rest, 0.5):7.2f} ms   "
+                f"p95 {pct(rest, 0.95):7.2f} ms")
+    return "\n".join(rows)
 
 
 def numba_run_ms(scenario: str, runs: int) -> list[float]:
@@ -263,6 +295,7 @@ def main(argv=None) -> int:
                       + "   targets p50 <= 30, p95 <= 60")
                 print(line(f"   ... -> next frame painted ({name})", m["painted"]))
                 print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
+                print(stage_lines(m))
                 kernel = numba_run_ms(sc, args.runs)
                 print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
                 k50 = pct(kernel, 0.5)
@@ -271,7 +304,9 @@ def main(argv=None) -> int:
                       "(target <= 1)")
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
-            print(line("redraw 5 charts, uPlot 1.6.32 (§4.5.1 run)", plots["uplot"]))
+            print(line("redraw 5 charts, uPlot, every sample (§4.5.1 run)", plots["full"]))
+            print(line("redraw 5 charts, uPlot, per-column decimated (the panel)",
+                       plots["uplot"]))
             print(line("redraw 5 charts, plain canvas renderer", plots["plain"]))
             if errors:
                 print("\nconsole errors:", *errors, sep="\n  ")

@@ -13,8 +13,8 @@
 // event "fl-live-render" on the panel and increments its data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
-import { applyValues, el, errorInfo, errorLine, formatNumber, wrapAngle, packResult,
-         valueText } from "./common.mjs";
+import { applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick, wrapAngle,
+         packResult, SIGNALS, valueText } from "./common.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -36,14 +36,15 @@ async function mainThreadEngine() {
 }
 
 /**
- * Runs specs in a Web Worker, one at a time, always the newest one next (older waiting
- * requests are dropped). Falls back to the main thread where module workers are missing.
+ * Runs specs in a Web Worker, one at a time; of each panel's waiting requests only the
+ * newest is kept (an older one is dropped), and the panels' waiting requests run in the
+ * order they came. Falls back to the main thread where module workers are missing.
  */
 class Runner {
   constructor() {
     this.worker = null;
     this.busy = null;     // {id, resolve, timer}
-    this.next = null;     // {spec, resolve}
+    this.waiting = new Map();   // owner (a panel) -> {spec, resolve}, oldest first
     this.seq = 0;
     this.useWorker = typeof Worker !== "undefined";
   }
@@ -64,19 +65,23 @@ class Runner {
     return this.worker;
   }
 
-  /** Resolves with {ok, result | error, ms}; a request superseded while waiting resolves null. */
-  run(spec) {
+  /**
+   * Resolves with {ok, result | error, ms}; a request superseded while waiting by a newer
+   * one of the same `owner` resolves null (another panel's request never supersedes it).
+   */
+  run(spec, owner = null) {
     return new Promise((resolve) => {
-      if (this.next) this.next.resolve(null);
-      this.next = { spec, resolve };
+      this.waiting.get(owner)?.resolve(null);
+      this.waiting.delete(owner);
+      this.waiting.set(owner, { spec, resolve });
       this._pump();
     });
   }
 
   _pump() {
-    if (this.busy || !this.next) return;
-    const { spec, resolve } = this.next;
-    this.next = null;
+    if (this.busy || !this.waiting.size) return;
+    const [owner, { spec, resolve }] = this.waiting.entries().next().value;
+    this.waiting.delete(owner);
     const id = ++this.seq;
     if (this.useWorker && this._spawn()) {
       const timer = setTimeout(() => {
@@ -92,7 +97,7 @@ class Runner {
     mainThreadEngine().then((engine) => {
       const t0 = performance.now();
       try {
-        const { result } = packResult(engine.simulate(spec));
+        const { result } = packResult(engine.simulate(spec, { signals: SIGNALS }));
         this._done({ id, ok: true, result, ms: performance.now() - t0 });
       } catch (err) {
         const partial = err?.partial?.t?.length > 1 ? packResult(err.partial).result : null;
@@ -104,6 +109,8 @@ class Runner {
   _done(msg) {
     const busy = this.busy;
     if (!busy || msg.id !== busy.id) return;
+    // when the reply arrived (absolute time, as the worker's stages.posted): the transfer's share
+    msg.received = performance.timeOrigin + performance.now();
     clearTimeout(busy.timer);
     this.busy = null;
     busy.resolve(msg);
@@ -188,13 +195,18 @@ function drawBands(u, bands) {
 /**
  * Path builder for x-y curves (uPlot's own builders decimate per pixel column, which
  * assumes x increases): every point that moves at least one device pixel is joined.
+ * Positions as uPlot's valToPos(v, key, true) gives them on these linear scales, computed
+ * here: a call per sample was most of a redraw.
  */
 function xyPath(u, seriesIdx) {
   const [xs, ys] = u.data[seriesIdx];
   const stroke = new Path2D();
+  const { left, top, width, height } = u.bbox;
+  const x0 = u.scales.x.min, y0 = u.scales.y.min;
+  const kx = width / (u.scales.x.max - x0), ky = height / (u.scales.y.max - y0);
   let lx = NaN, ly = NaN;
   for (let i = 0; i < xs.length; i++) {
-    const X = u.valToPos(xs[i], "x", true), Y = u.valToPos(ys[i], "y", true);
+    const X = left + (xs[i] - x0) * kx, Y = top + height - (ys[i] - y0) * ky;
     if (!Number.isFinite(X) || !Number.isFinite(Y)) { lx = NaN; continue; }
     if (Number.isNaN(lx)) stroke.moveTo(X, Y);
     else if (Math.abs(X - lx) + Math.abs(Y - ly) < 1 && i < xs.length - 1) continue;
@@ -248,6 +260,8 @@ class Figures {
       [this.eBox, timeChart("(b) separation error", "separation error (m)", true), "e_sigma", false],
     ];
     this.charts = [];
+    this.full = null;
+    this.decimate = true;   // false: every sample to uPlot (benchmarks/bench_live_panels.py)
     this.path = null;
     this.names = null;
     this.draws = 0;
@@ -269,7 +283,22 @@ class Figures {
       const box = this.specs[i][0];
       const w = this._width(box, 2);
       c.setSize({ width: w, height: Math.max(150, Math.round(w * 0.55)) });
+      // the samples kept for drawing depend on the width: choose them again
+      if (this.full?.[i]) this._setChart(i);
     });
+  }
+
+  /**
+   * Chart i's full series (this.full[i]: [t, ...rows]), given to uPlot as the samples that
+   * draw the same at its plot width (decimationIndices: every pixel column's first, last,
+   * lowest and highest sample of each curve). uPlot would visit every sample on each draw.
+   */
+  _setChart(i) {
+    const chart = this.charts[i];
+    const [t, ...rows] = this.full[i];
+    const columns = Math.max(1, Math.round(chart.bbox?.width || chart.width * devicePixelRatio || 600));
+    const idx = this.decimate ? decimationIndices(t, rows, columns) : t;
+    chart.setData(idx.length === t.length ? [t, ...rows] : [pick(t, idx), ...rows.map((r) => pick(r, idx))]);
   }
 
   _build(names) {
@@ -279,6 +308,7 @@ class Figures {
     this.vBox.textContent = "";
     this.eBox.textContent = "";
     this.charts = [];
+    this.full = null;
     this.names = names;
     // one style table with the matplotlib figures (formation_lib.plotting.ROBOT_STYLES)
     const styles = names.map((n, k) => robotStyle(n, Math.max(0, k - 1)));
@@ -320,7 +350,13 @@ class Figures {
 
   _pathRange(u) {
     const paths = this.pathData ?? [];
-    return equalBounds(paths, u.bbox.width ? u.bbox : { width: 4, height: 3 });
+    const box = u.bbox.width ? u.bbox : { width: 4, height: 3 };
+    // uPlot asks once per scale: one pass over the paths for both
+    const key = this.rangeKey;
+    if (key?.paths !== paths || key.width !== box.width || key.height !== box.height) {
+      this.rangeKey = { paths, width: box.width, height: box.height, range: equalBounds(paths, box) };
+    }
+    return this.rangeKey.range;
   }
 
   _glyphs(u) {
@@ -360,7 +396,11 @@ class Figures {
     for (const [k, n] of names.entries()) {
       const r = result.robots[n];
       sig[n] = { v: r.v, omega: r.omega };
-      if (k > 0) {
+      if (k > 0 && r.e_sigma && r.e_phi) {
+        // the engine's own errors: sigma_d - sigma, wrap(phi_d - phi), as computed below
+        sig[n].e_sigma = r.e_sigma;
+        sig[n].e_phi = r.e_phi;
+      } else if (k > 0) {
         const f = spec.followers.find((ff) => ff.name === n);
         const es = new Float64Array(t.length), ep = new Float64Array(t.length);
         for (let i = 0; i < t.length; i++) {
@@ -380,11 +420,11 @@ class Figures {
       this.bands.e_sigma.push({ color, width: DEFAULT_TOLERANCE * Math.abs(f.sigma_d) });
       this.bands.e_phi.push({ color, width: DEFAULT_TOLERANCE * bearingBandReference(f.phi_d) });
     }
-    this.charts.forEach((chart, i) => {
+    this.full = this.charts.map((_chart, i) => {
       const [, , key, withLeader] = this.specs[i];
-      const rows = names.filter((_n, k) => withLeader || k > 0).map((n) => sig[n][key]);
-      chart.setData([t, ...rows]);
+      return [t, ...names.filter((_n, k) => withLeader || k > 0).map((n) => sig[n][key])];
     });
+    this.charts.forEach((_chart, i) => this._setChart(i));
     // glyphs every 2 s and at the end, as LiveFigure(glyph_every=2)
     const dt = t.length > 1 ? t[1] - t[0] : 1;
     const every = Math.max(1, Math.round(2.0 / dt));
@@ -403,6 +443,7 @@ class Figures {
 
   clear() {
     if (!this.names) return;
+    this.full = null;
     this.glyphs = null;
     this.pathData = this.names.map(() => [[], []]);
     this.path.setData([null, ...this.pathData]);
@@ -637,12 +678,14 @@ class LivePanel {
     input.dispatchEvent(new Event(c.kind === "float" ? "input" : "change", { bubbles: true }));
   }
 
-  // input events are coalesced: one simulation per animation frame at most, the newest values
+  // A move starts its run at once (a microtask: after the input's own handlers), not at the
+  // next frame; moves that come while a run is computing are coalesced by the runner, which
+  // keeps only the newest waiting request.
   _queue(since) {
     if (since !== null && this.pendingSince === null) this.pendingSince = since;
     if (this.scheduled) return;
     this.scheduled = true;
-    requestAnimationFrame(() => {
+    queueMicrotask(() => {
       this.scheduled = false;
       this._run();
     });
@@ -666,13 +709,15 @@ class LivePanel {
     this.root.dataset.state = "busy";
     this.inFlight += 1;
     const t0 = performance.now();
+    const waited = since === null ? null : t0 - since;
     let msg;
     try {
-      msg = await runner.run(spec);
+      msg = await runner.run(spec, this);
     } finally {
       this.inFlight -= 1;
     }
     if (msg === null) return;          // superseded by a newer request
+    msg.waited = waited;
     this._show(msg, spec, since, performance.now() - t0);
   }
 
@@ -680,8 +725,10 @@ class LivePanel {
     const t0 = performance.now();
     if (spec) this.root.dataset.spec = JSON.stringify(spec);
     let line;
+    let tFig = t0;
     if (msg.ok) {
       this.figures.draw(msg.result, spec);
+      tFig = performance.now();
       this._metrics(msg.result.metrics);
       const warn = this._formationWarning(msg.result, spec);
       const n = msg.result.t.length;
@@ -701,8 +748,18 @@ class LivePanel {
     this.status.textContent = line;
     const now = performance.now();
     this.renders += 1;
+    // stages of this redraw (ms), for benchmarks/bench_live_panels.py: the worker's own
+    // (validate, kernel, collect, metrics, pack), the reply's transfer, the figures (uPlot's
+    // canvas work follows in a microtask, the benchmark counts it) and the table and status
+    const st = msg.stages ?? {};
+    const stages = { validate: st.validate ?? null, kernel: st.kernel ?? null,
+                     collect: st.collect ?? null, metrics: st.metrics ?? null,
+                     pack: st.pack ?? null,
+                     transfer: st.posted && msg.received ? msg.received - st.posted : null,
+                     figures: tFig - t0, dom: now - tFig };
+    stages.wait = msg.waited ?? null;
     const timings = { engine: msg.ms, roundTrip, draw: now - t0,
-                      inputToDraw: since === null ? null : now - since };
+                      inputToDraw: since === null ? null : now - since, stages };
     this.lastTimings = timings;
     this.root.dataset.renders = String(this.renders);
     this.root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders: this.renders, ok: msg.ok, timings } }));
