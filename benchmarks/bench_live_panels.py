@@ -10,14 +10,19 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
 2. **slider input to redrawn figures and metrics**: an ``input`` event on a gain slider
    until the panel has drawn the new run (its figures and its metrics table; the panel's own
    ``fl-live-render`` event), then until the next frame is painted; p50 and p95 over the
-   changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels;
+   changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels, and where the time goes:
+   each stage's p50 and p95 as the panel and its worker report them (``timings.stages``:
+   validation, kernel, copying the signals out, metrics, packing, the reply's transfer,
+   the figures, uPlot's canvas work, the table and status), and the rest;
 3. **against a kernel**: one warm numba run of the same scenario in this process
-   (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing), p50
-   over ``--runs``, and the ratios page p50 / numba p50 and page p95 / numba p50 (issue 22's
-   targets: <= 0.5 and <= 1);
+   (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing) after
+   each slider change, so that both see the same load of the machine; the ratios page p50 /
+   numba p50 and page p95 / numba p50 (issue 22's targets: <= 0.5 and <= 1);
 4. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
-   charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, against a
-   plain canvas renderer written here (axes, grid, polylines joined per device pixel).
+   charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, given
+   every sample and given the panel's per-pixel-column selection (``decimationIndices``),
+   against a plain canvas renderer written here (axes, grid, polylines joined per device
+   pixel).
 
 Usage: ``python benchmarks/bench_live_panels.py [--changes 40] [--runs 20]``. Needs the
 vendored assets (``make vendor``). A figure, never a test verdict. Compare with the Voilà
@@ -94,20 +99,17 @@ window.plainDraw = function (canvas, xs, series, colors) {
 };
 """
 
-MEASURE_JS = r"""async ([index, key, changes]) => {
+# One slider change (the i-th of `changes`), timed; the measurements alternate with numba runs
+MEASURE_JS = r"""async ([index, key, changes, i]) => {
   const root = document.querySelectorAll('.fl-live')[index];
   const panel = root.flLive;
   const control = panel.model.controls.find(c => c.key === key);
   const input = root.querySelector(`input[name='${key}']`);
   const frame = () => new Promise(r => requestAnimationFrame(() => r()));
   const out = {draw: [], painted: [], engine: [], roundTrip: [], stages: [], commit: []};
-  const values = [];
-  for (let i = 0; i < changes; i++) {
-    const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
-    const n = Math.round(f * (control.max - control.min) / control.step);
-    values.push(control.min + n * control.step);
-  }
-  for (const v of values) {
+  const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
+  const n = Math.round(f * (control.max - control.min) / control.step);
+  for (const v of [control.min + n * control.step]) {
     await frame();
     let tEvent = 0;
     const done = new Promise(r => root.addEventListener('fl-live-render', e => {
@@ -213,8 +215,8 @@ def stage_lines(m: dict) -> str:
     return "\n".join(rows)
 
 
-def numba_run_ms(scenario: str, runs: int) -> list[float]:
-    """Milliseconds of ``runs`` warm numba runs of ``scenario`` (simulate + follower_metrics)."""
+def numba_run(scenario: str):
+    """A function timing one warm numba run of ``scenario`` (simulate + follower_metrics), ms."""
     import time
 
     import formation_lib as fl
@@ -222,12 +224,12 @@ def numba_run_ms(scenario: str, runs: int) -> list[float]:
     sc = fl.load_scenario(scenario)
     for _ in range(2):                      # compile (or load from the disk cache) first
         fl.follower_metrics(fl.simulate(sc))
-    out = []
-    for _ in range(runs):
+
+    def once() -> float:
         t0 = time.perf_counter()
         fl.follower_metrics(fl.simulate(sc))
-        out.append(1000.0 * (time.perf_counter() - t0))
-    return out
+        return 1000.0 * (time.perf_counter() - t0)
+    return once
 
 
 def build_page(out: Path) -> None:
@@ -289,14 +291,20 @@ def main(argv=None) -> int:
             print(line("engine alone: §4.5.1 (3 followers, 10 s, 1 ms)", engine)
                   + "   target <= 10 ms")
             for i, (sc, fol, key) in enumerate(PANELS):
-                m = page.evaluate(MEASURE_JS, [i, key, args.changes])
+                # side by side: each slider change is followed by one numba run, so that
+                # both see the same load of the machine (other processes come and go)
+                numba = numba_run(sc)
+                m, kernel = {}, []
+                for j in range(args.changes):
+                    for k, v in page.evaluate(MEASURE_JS, [i, key, args.changes, j]).items():
+                        m.setdefault(k, []).extend(v)
+                    kernel.append(numba())
                 name = f"{sc}{':' + fol if fol else ''}"
                 print(line(f"slider {key} -> figures+metrics drawn ({name})", m["draw"])
                       + "   targets p50 <= 30, p95 <= 60")
                 print(line(f"   ... -> next frame painted ({name})", m["painted"]))
                 print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
                 print(stage_lines(m))
-                kernel = numba_run_ms(sc, args.runs)
                 print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
                 k50 = pct(kernel, 0.5)
                 print(f"   ratio page p50 / numba p50 = {pct(m['draw'], 0.5) / k50:.2f} (target "
