@@ -200,6 +200,8 @@ STAGES = (("wait", "input -> run started"), ("validate", "worker: validate, buil
 
 def stage_lines(m: dict) -> str:
     """p50 and p95 of every stage of the redraws in ``m``, and what the stages leave out."""
+    if any(st is None for st in m["stages"]):
+        return "      (this panel reports no stage times)"
     rows = []
     total = [0.0] * len(m["draw"])
     for key, what in STAGES:
