@@ -283,9 +283,10 @@ class Figures {
       const box = this.specs[i][0];
       const w = this._width(box, 2);
       c.setSize({ width: w, height: Math.max(150, Math.round(w * 0.55)) });
-      // the samples kept for drawing depend on the width: choose them again
-      if (this.full?.[i]) this._setChart(i);
     });
+    // the samples kept for drawing depend on the plot's width, which uPlot applies in a
+    // microtask: choose them again after it
+    queueMicrotask(() => this.charts.forEach((_c, i) => { if (this.full?.[i]) this._setChart(i); }));
   }
 
   /**
