@@ -10,14 +10,19 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
 2. **slider input to redrawn figures and metrics**: an ``input`` event on a gain slider
    until the panel has drawn the new run (its figures and its metrics table; the panel's own
    ``fl-live-render`` event), then until the next frame is painted; p50 and p95 over the
-   changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels;
+   changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels, and where the time goes:
+   each stage's p50 and p95 as the panel and its worker report them (``timings.stages``:
+   validation, kernel, copying the signals out, metrics, packing, the reply's transfer,
+   the figures, uPlot's canvas work, the table and status), and the rest;
 3. **against a kernel**: one warm numba run of the same scenario in this process
-   (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing), p50
-   over ``--runs``, and the ratios page p50 / numba p50 and page p95 / numba p50 (issue 22's
-   targets: <= 0.5 and <= 1);
+   (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing) after
+   each slider change, so that both see the same load of the machine; the ratios page p50 /
+   numba p50 and page p95 / numba p50 (issue 22's targets: <= 0.5 and <= 1);
 4. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
-   charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, against a
-   plain canvas renderer written here (axes, grid, polylines joined per device pixel).
+   charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, given
+   every sample and given the panel's per-pixel-column selection (``decimationIndices``),
+   against a plain canvas renderer written here (axes, grid, polylines joined per device
+   pixel).
 
 Usage: ``python benchmarks/bench_live_panels.py [--changes 40] [--runs 20]``. Needs the
 vendored assets (``make vendor``). A figure, never a test verdict. Compare with the Voilà
@@ -94,23 +99,22 @@ window.plainDraw = function (canvas, xs, series, colors) {
 };
 """
 
-MEASURE_JS = r"""async ([index, key, changes]) => {
+# One slider change (the i-th of `changes`), timed; the measurements alternate with numba runs
+MEASURE_JS = r"""async ([index, key, changes, i]) => {
   const root = document.querySelectorAll('.fl-live')[index];
   const panel = root.flLive;
   const control = panel.model.controls.find(c => c.key === key);
   const input = root.querySelector(`input[name='${key}']`);
   const frame = () => new Promise(r => requestAnimationFrame(() => r()));
-  const out = {draw: [], painted: [], engine: [], roundTrip: []};
-  const values = [];
-  for (let i = 0; i < changes; i++) {
-    const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
-    const n = Math.round(f * (control.max - control.min) / control.step);
-    values.push(control.min + n * control.step);
-  }
-  for (const v of values) {
+  const out = {draw: [], painted: [], engine: [], roundTrip: [], stages: [], commit: []};
+  const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
+  const n = Math.round(f * (control.max - control.min) / control.step);
+  for (const v of [control.min + n * control.step]) {
     await frame();
-    const done = new Promise(
-      r => root.addEventListener('fl-live-render', e => r(e.detail), {once: true}));
+    let tEvent = 0;
+    const done = new Promise(r => root.addEventListener('fl-live-render', e => {
+      tEvent = performance.now(); r(e.detail);
+    }, {once: true}));
     const t0 = performance.now();
     input.value = String(v);
     input.dispatchEvent(new Event('input', {bubbles: true}));
@@ -120,6 +124,8 @@ MEASURE_JS = r"""async ([index, key, changes]) => {
     const t2 = performance.now();
     out.draw.push(t1 - t0); out.painted.push(t2 - t0);
     out.engine.push(detail.timings.engine); out.roundTrip.push(detail.timings.roundTrip);
+    // uPlot draws its canvases in microtasks queued by setData, which run before this one
+    out.stages.push(detail.timings.stages); out.commit.push(t1 - tEvent);
   }
   return out;
 }"""
@@ -140,16 +146,19 @@ PLOT_JS = r"""async ([runs]) => {
   const spec = JSON.parse(root.dataset.spec);
   const engine = await import('./live/engine/index.mjs');
   const common = await import('./live/common.mjs');
-  const result = common.packResult(engine.simulate(spec)).result;
+  const result = common.packResult(engine.simulate(spec, {signals: common.SIGNALS})).result;
   const names = ['leader', ...spec.followers.map(f => f.name)];
   const colors = names.map((n, k) => common.robotColor(n, k));
-  const up = [], plain = [];
-  for (let i = 0; i < runs + 3; i++) {
-    const t0 = performance.now();
-    panel.figures.draw(result, spec);
-    await null;   // uPlot commits its redraw in a microtask queued by setData: let it run
-    const t1 = performance.now();
-    if (i >= 3) up.push(t1 - t0);
+  const up = [], full = [], plain = [];
+  for (const [decimate, out] of [[false, full], [true, up]]) {
+    panel.figures.decimate = decimate;
+    for (let i = 0; i < runs + 3; i++) {
+      const t0 = performance.now();
+      panel.figures.draw(result, spec);
+      await null;   // uPlot commits its redraw in a microtask queued by setData: let it run
+      const t1 = performance.now();
+      if (i >= 3) out.push(t1 - t0);
+    }
   }
   const host = document.createElement('div'); document.body.append(host);
   const charts = window.plainCharts(host, 5);
@@ -167,7 +176,7 @@ PLOT_JS = r"""async ([runs]) => {
     const t1 = performance.now();
     if (i >= 3) plain.push(t1 - t0);
   }
-  return {uplot: up, plain};
+  return {uplot: up, full, plain};
 }"""
 
 
@@ -181,8 +190,35 @@ def line(name, values):
             f"min {min(values):7.1f} ms   (n={len(values)})")
 
 
-def numba_run_ms(scenario: str, runs: int) -> list[float]:
-    """Milliseconds of ``runs`` warm numba runs of ``scenario`` (simulate + follower_metrics)."""
+#: The stages of one redraw, in order, as the panel reports them (timings.stages).
+STAGES = (("wait", "input -> run started"), ("validate", "worker: validate, build spec"),
+          ("kernel", "worker: kernel"), ("collect", "worker: copy signals out"),
+          ("metrics", "worker: follower metrics"), ("pack", "worker: pack for transfer"),
+          ("transfer", "reply worker -> page"), ("figures", "figures (setData, decimation)"),
+          ("commit", "uPlot canvas drawing"), ("dom", "metric cells, status (DOM)"))
+
+
+def stage_lines(m: dict) -> str:
+    """p50 and p95 of every stage of the redraws in ``m``, and what the stages leave out."""
+    if any(st is None for st in m["stages"]):
+        return "      (this panel reports no stage times)"
+    rows = []
+    total = [0.0] * len(m["draw"])
+    for key, what in STAGES:
+        vals = m["commit"] if key == "commit" else [st.get(key) for st in m["stages"]]
+        if any(v is None for v in vals):
+            continue
+        total = [a + b for a, b in zip(total, vals)]
+        rows.append(f"      {what:<38s} p50 {pct(vals, 0.5):7.2f} ms   "
+                    f"p95 {pct(vals, 0.95):7.2f} ms")
+    rest = [d - s for d, s in zip(m["draw"], total)]
+    rows.append(f"      {'the rest (messages, event loop)':<38s} p50 {pct(rest, 0.5):7.2f} ms   "
+                f"p95 {pct(rest, 0.95):7.2f} ms")
+    return "\n".join(rows)
+
+
+def numba_run(scenario: str):
+    """A function timing one warm numba run of ``scenario`` (simulate + follower_metrics), ms."""
     import time
 
     import formation_lib as fl
@@ -190,12 +226,12 @@ def numba_run_ms(scenario: str, runs: int) -> list[float]:
     sc = fl.load_scenario(scenario)
     for _ in range(2):                      # compile (or load from the disk cache) first
         fl.follower_metrics(fl.simulate(sc))
-    out = []
-    for _ in range(runs):
+
+    def once() -> float:
         t0 = time.perf_counter()
         fl.follower_metrics(fl.simulate(sc))
-        out.append(1000.0 * (time.perf_counter() - t0))
-    return out
+        return 1000.0 * (time.perf_counter() - t0)
+    return once
 
 
 def build_page(out: Path) -> None:
@@ -257,13 +293,20 @@ def main(argv=None) -> int:
             print(line("engine alone: §4.5.1 (3 followers, 10 s, 1 ms)", engine)
                   + "   target <= 10 ms")
             for i, (sc, fol, key) in enumerate(PANELS):
-                m = page.evaluate(MEASURE_JS, [i, key, args.changes])
+                # side by side: each slider change is followed by one numba run, so that
+                # both see the same load of the machine (other processes come and go)
+                numba = numba_run(sc)
+                m, kernel = {}, []
+                for j in range(args.changes):
+                    for k, v in page.evaluate(MEASURE_JS, [i, key, args.changes, j]).items():
+                        m.setdefault(k, []).extend(v)
+                    kernel.append(numba())
                 name = f"{sc}{':' + fol if fol else ''}"
                 print(line(f"slider {key} -> figures+metrics drawn ({name})", m["draw"])
                       + "   targets p50 <= 30, p95 <= 60")
                 print(line(f"   ... -> next frame painted ({name})", m["painted"]))
                 print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
-                kernel = numba_run_ms(sc, args.runs)
+                print(stage_lines(m))
                 print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
                 k50 = pct(kernel, 0.5)
                 print(f"   ratio page p50 / numba p50 = {pct(m['draw'], 0.5) / k50:.2f} (target "
@@ -271,7 +314,9 @@ def main(argv=None) -> int:
                       "(target <= 1)")
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
-            print(line("redraw 5 charts, uPlot 1.6.32 (§4.5.1 run)", plots["uplot"]))
+            print(line("redraw 5 charts, uPlot, every sample (§4.5.1 run)", plots["full"]))
+            print(line("redraw 5 charts, uPlot, per-column decimated (the panel)",
+                       plots["uplot"]))
             print(line("redraw 5 charts, plain canvas renderer", plots["plain"]))
             if errors:
                 print("\nconsole errors:", *errors, sep="\n  ")
