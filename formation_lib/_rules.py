@@ -274,15 +274,15 @@ def column_value(value: Any, data: Mapping[str, Any]) -> float:
         return float(data[value])
     if isinstance(value, (int, float)):
         return float(value)
-    op, name, *arg = value
+    op, name = value[0], value[1]
     if op == "==":
-        return 1.0 if data[name] == arg[0] else 0.0
+        return 1.0 if data[name] == value[2] else 0.0
     if op == "/":
-        return float(data[name]) / float(data[arg[0]])
+        return float(data[name]) / float(data[value[2]])
     if op == "index":
-        return float(list(arg[0]).index(data[name]))
+        return float(list(value[2]).index(data[name]))
     if op == "by":
-        return column_value(arg[0][data[name]], data)
+        return column_value(value[2][data[name]], data)
     if op == "len":
         return float(len(data[name]))
     raise ValueError(f"column rule {value!r}: op must be '==', '/', 'index', 'by' or 'len'")

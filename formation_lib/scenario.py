@@ -61,6 +61,17 @@ from pathlib import Path
 from typing import Any
 
 from . import _rules
+from ._checks import (
+    LEADER_NAME,
+    MAX_NESTING,
+    MAX_OBSTACLES,
+    MAX_STEPS,
+    check_delay,
+    check_leaders,
+    check_rate,
+    nesting,
+    whole_steps,
+)
 from .controllers import Controller, controller_from_spec
 from .errors import ParameterError, ScenarioError
 from .motions import Motion, motion_from_spec
@@ -80,17 +91,11 @@ from .realism import (
 __all__ = ["Scenario", "LeaderSpec", "FollowerSpec", "load_scenario", "scenario_from_dict",
            "builtin_scenarios", "LEADER_NAME"]
 
-LEADER_NAME = "leader"
-
 #: Largest scenario file :func:`load_scenario` reads (bytes); override with its
 #: ``max_bytes`` argument. Real scenarios are a few kB.
 MAX_SCENARIO_BYTES = 4 * 1024 * 1024
-#: Most integration steps ``duration / dt`` in one run.
-MAX_STEPS = 50_000_000
-#: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
-MAX_NESTING = 32
-#: Most ``[[obstacles]]`` in one scenario (the kernel's safety filter checks each).
-MAX_OBSTACLES = 32
+# MAX_STEPS, MAX_NESTING and MAX_OBSTACLES live in ._checks, beside the rules that read them
+# (the engine's translation of those rules reads the same values).
 
 _TOP_KEYS = set(_rules.TOP["keys"])
 _REQUIRED_TOP = tuple(_rules.TOP["required"])
@@ -351,43 +356,6 @@ def _robot_name(where: str, value: Any) -> str:
     return unicodedata.normalize("NFC", value)
 
 
-def _nesting(value: Any) -> int:
-    """Depth of nested tables and arrays (iterative: no recursion limit)."""
-    deepest = 0
-    stack = [(value, 0)]
-    while stack:
-        item, depth = stack.pop()
-        deepest = max(deepest, depth)
-        if depth > MAX_NESTING:
-            break
-        if isinstance(item, Mapping):
-            stack.extend((v, depth + 1) for v in item.values())
-        elif isinstance(item, (list, tuple)):
-            stack.extend((v, depth + 1) for v in item)
-    return deepest
-
-
-def _check_leaders(followers: list, names: set) -> None:
-    """Every leader exists and every chain of leaders ends at the root (linear time)."""
-    by_name = {f.name: f for f in followers}
-    for n, f in enumerate(followers):
-        if f.leader != LEADER_NAME and f.leader not in by_name:
-            raise _bad("no_leader", n=n, name=repr(f.leader), robots=", ".join(sorted(names)))
-    done = {LEADER_NAME}
-    for n, f in enumerate(followers):
-        path: list[str] = []
-        on_path: set[str] = set()
-        cur = f.name
-        while cur not in done:
-            if cur in on_path:
-                loop = path[path.index(cur):] + [cur]
-                raise _bad("cycle", n=n, loop=" -> ".join(loop), leader=repr(LEADER_NAME))
-            path.append(cur)
-            on_path.add(cur)
-            cur = by_name[cur].leader
-        done.update(path)
-
-
 def _check_keys(where: str, data: Mapping, allowed: set, required: tuple) -> None:
     for key in required:
         if key not in data:
@@ -432,16 +400,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         raise _bad("control", where="name", got=repr(name))
     duration = _field(_rules.TOP, "", data, "duration")
     dt = _field(_rules.TOP, "", data, "dt")
-    if dt > duration:
-        raise _bad("dt", duration=f"{duration:g}", got=repr(dt))
-    steps = duration / dt
-    if steps > MAX_STEPS:
-        raise _bad("max_steps", max=f"{MAX_STEPS:.3g}", steps=f"{steps:.3g}",
-                   duration=f"{duration:g}", dt=f"{dt:g}")
-    if abs(steps - round(steps)) > 1e-9 * steps:
-        raise _bad("whole_steps", duration=f"{duration:g}", dt=f"{dt:g}", steps=f"{steps:.6g}",
-                   ceil=f"{math.ceil(steps) * dt:g}", floor=f"{math.floor(steps) * dt:g}")
-    n_steps = int(round(steps))
+    n_steps = whole_steps(duration, dt)
     c = _field(_rules.TOP, "", data, "c")
     sigma_min = _field(_rules.TOP, "", data, "sigma_min")
     record_every = data.get("record_every", _rules.TOP["defaults"]["record_every"])
@@ -460,19 +419,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
             raise _bad("sampling", got=repr(samp))
         _check_keys("sampling.", samp, _SAMPLING_KEYS, _rules.SAMPLING["required"])
         sampling_rate = _field(_rules.SAMPLING, "sampling.", samp, "rate")
-        if sampling_rate * duration < 1.0:
-            raise _bad("rate_low", inverse=f"{1 / duration:g}", got=repr(sampling_rate))
-        if sampling_rate * dt > 1.0 + 1e-12:
-            raise _bad("rate_high", inverse=f"{1 / dt:g}", got=repr(sampling_rate))
-        per_step = 1.0 / (sampling_rate * dt)
-        if abs(per_step - round(per_step)) > 1e-6:
-            raise _bad("rate_steps", dt=f"{dt:g}", got=repr(sampling_rate),
-                       steps=f"{per_step:.4g}")
+        check_rate(sampling_rate, duration, dt)
         sampling_delay = _field(_rules.SAMPLING, "sampling.", samp, "delay")
-        period = 1.0 / sampling_rate
-        n_delay = sampling_delay / period
-        if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
-            raise _bad("delay", period=f"{period:g}", got=repr(sampling_delay))
+        check_delay(sampling_delay, sampling_rate)
     else:
         sampling_delay = 0.0
     noise = None
@@ -495,7 +444,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
     for free in ("notes", "thesis"):
         if free in data and not isinstance(data[free], Mapping):
             raise _bad("not_table", where=free, got=repr(data[free]))
-        if free in data and _nesting(data[free]) > MAX_NESTING:
+        if free in data and nesting(data[free]) > MAX_NESTING:
             raise _bad("nested", where=free, max=MAX_NESTING)
 
     lead = data["leader"]
@@ -543,7 +492,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         followers.append(FollowerSpec(fname, fleader, pose, sigma_d, phi_d, ctrl, fc, c_model,
                                       flimits, fdist, fsafe))
 
-    _check_leaders(followers, names)
+    check_leaders(followers, names)
 
     return Scenario(name=name, duration=duration, dt=dt, c=c,
                     leader=LeaderSpec(leader_pose, motion), followers=tuple(followers),

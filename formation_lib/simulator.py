@@ -35,6 +35,7 @@ import numpy as np
 from . import _batch_kernel as _BK
 from . import _kernel as K
 from . import user_laws
+from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
 from .errors import ParameterError, ScenarioError, SimulationDiverged
@@ -73,7 +74,7 @@ class Formation:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Formation:
-        order = _topological(scenario.followers)
+        order = topological(scenario.followers)
         names = (LEADER_NAME,) + tuple(f.name for f in order)
         index = {n: i for i, n in enumerate(names)}
         n = len(names)
@@ -118,33 +119,6 @@ class Formation:
         return cls(names, parent, kind, params, sigma_d, phi_d, c, poses, segments,
                    (None,) + tuple(f.controller for f in order), ext, obstacles,
                    len(scenario.obstacles), noise, delay)
-
-
-def _topological(followers) -> list:
-    """Followers in topological order, stable in file order, in linear time.
-
-    The order is that of repeated passes over the file that place a follower once
-    its leader is placed: a follower goes in its leader's pass if it comes after its
-    leader in the file, else in the next pass.
-    """
-    position = {f.name: n for n, f in enumerate(followers)}
-    by_name = {f.name: f for f in followers}
-    rank: dict[str, int] = {LEADER_NAME: 0}
-    for f in followers:
-        path = []
-        cur = f
-        while cur.name not in rank:  # walk up to a ranked robot, then rank the way down
-            path.append(cur)
-            if cur.leader in rank:
-                break
-            if len(path) > len(followers) or cur.leader not in by_name:
-                raise ScenarioError("followers: every chain of leaders must end at "
-                                    f"{LEADER_NAME!r}")
-            cur = by_name[cur.leader]
-        for g in reversed(path):
-            late = g.leader != LEADER_NAME and position[g.leader] > position[g.name]
-            rank[g.name] = rank[g.leader] + (1 if late else 0)
-    return sorted(followers, key=lambda f: (rank[f.name], position[f.name]))
 
 
 @dataclass(frozen=True)

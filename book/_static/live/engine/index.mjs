@@ -5,8 +5,9 @@
 import * as K from "./kernel.gen.mjs";
 import * as law from "./laws.gen.mjs";
 import { BudgetExceeded, pyround, startBudget, zeros } from "./runtime.mjs";
-import { ScenarioInvalid, scenarioFromDict, formationFromScenario, fmtG, INTERNAL_NAMES,
+import { ScenarioInvalid, scenarioFromDict, formationFromScenario, INTERNAL_NAMES,
          MAX_NESTING, STATE_NAMES } from "./scenario.mjs";
+import { format } from "./py.mjs";
 import { followerMetrics, DEFAULT_TOLERANCE } from "./metrics.mjs";
 import { DuplicateKey, TooDeep, parseJSON } from "./json.mjs";
 
@@ -32,9 +33,9 @@ export const REASONS = {
   [K.NON_FINITE]: "its state or input became non-finite (NaN or infinity)",
   [K.SINGULAR]: "its separation fell below sigma_min, where F^-1 loses rank and the " +
     "bearing is undefined",
-  [K.UNBOUNDED]: `its position left the box |x|, |y| <= ${fmtG(K.STATE_BOUND)} m (diverged)`,
-  [K.TOO_FAST]: `its speed exceeded |v| <= ${fmtG(K.SPEED_BOUND)} m/s (diverged)`,
-  [K.TOO_FAST_TURN]: `its turn rate exceeded |omega| <= ${fmtG(K.TURN_RATE_BOUND)} rad/s ` +
+  [K.UNBOUNDED]: `its position left the box |x|, |y| <= ${format(K.STATE_BOUND, "g")} m (diverged)`,
+  [K.TOO_FAST]: `its speed exceeded |v| <= ${format(K.SPEED_BOUND, "g")} m/s (diverged)`,
+  [K.TOO_FAST_TURN]: `its turn rate exceeded |omega| <= ${format(K.TURN_RATE_BOUND, "g")} rad/s ` +
     "(diverged)",
 };
 
@@ -220,8 +221,8 @@ export function simulate(spec, options = {}) {
   const n = form.names.length;
   const maxWork = options.maxRobotSteps ?? MAX_ROBOT_STEPS;
   if (nSteps * n > maxWork) {
-    const msg = `the run has ${nSteps} steps x ${n} robots = ${fmtG(nSteps * n, 3)} ` +
-      `robot-steps, more than the ${fmtG(maxWork, 3)} the browser engine runs; shorten the ` +
+    const msg = `the run has ${nSteps} steps x ${n} robots = ${format(nSteps * n, ".3g")} ` +
+      `robot-steps, more than the ${format(maxWork, ".3g")} the browser engine runs; shorten the ` +
       `duration or enlarge dt`;
     throw new SimulationError("budget", msg, { reason: msg });
   }
@@ -229,7 +230,7 @@ export function simulate(spec, options = {}) {
   const maxRec = options.maxRecorded ?? MAX_RECORDED;
   if (nRec * n > maxRec) {
     const msg = `the run would record ${nRec} samples x ${n} robots, more than the ` +
-      `${fmtG(maxRec, 3)} the browser engine keeps; shorten the duration, enlarge dt or ` +
+      `${format(maxRec, ".3g")} the browser engine keeps; shorten the duration, enlarge dt or ` +
       "record_every";
     throw new SimulationError("budget", msg, { reason: msg });
   }
@@ -250,7 +251,7 @@ export function simulate(spec, options = {}) {
   } catch (exc) {
     if (exc instanceof BudgetExceeded) {
       const ms = options.timeBudgetMs ?? TIME_BUDGET_MS;
-      const msg = `the run was cut off after ${fmtG(ms, 3)} ms of computing time; shorten ` +
+      const msg = `the run was cut off after ${format(ms, ".3g")} ms of computing time; shorten ` +
         "the duration or enlarge dt";
       throw new SimulationError("budget", msg, { reason: msg });
     }
@@ -267,7 +268,7 @@ export function simulate(spec, options = {}) {
     const robot = form.names[status[2]];
     const when = status[1] * sc.dt;
     const reason = REASONS[code] ?? `status code ${code} of the kernel (not known to the engine)`;
-    const msg = `scenario '${sc.name}': robot '${robot}' stopped at t = ${fmtG(when, 4)} s: ` +
+    const msg = `scenario '${sc.name}': robot '${robot}' stopped at t = ${format(when, ".4g")} s: ` +
       reason;
     throw new SimulationError("diverged", msg, { time: when, robot, reason, partial: result });
   }

@@ -1,14 +1,19 @@
 // Scenario JSON -> validated scenario -> kernel arrays: formation_lib.scenario_from_dict,
 // the controllers', motions' and realism *_from_spec and simulator.Formation.from_scenario.
-// The rules themselves (keys, required keys, defaults, ranges, units, message templates) are
-// data generated from Python (scenario.gen.mjs, from formation_lib/_rules.py); this file
-// holds only the walk over the tables and the cross-field rules. The cross-checks
-// (tests/test_js_engine.py, tests/test_invalid_corpus.py) run the same JSON through both.
+// The rules are generated from Python: the tables (keys, defaults, ranges, units, message
+// templates) as data (scenario.gen.mjs, from formation_lib/_rules.py), the cross-field
+// rules, the leader tree and the kernel rows as code translated from the Python functions
+// (checks.gen.mjs, rules.gen.mjs, by tools/pyjs.py). This file holds the walk over the
+// tables. The cross-checks (tests/test_js_engine.py, tests/test_invalid_corpus.py) run the
+// same JSON through both.
 
 import * as K from "./kernel.gen.mjs";
-import { zeros, pyround, row } from "./runtime.mjs";
+import { zeros, row } from "./runtime.mjs";
 import { isFloatLiteral } from "./json.mjs";
 import { SCHEMA as S } from "./scenario.gen.mjs";
+import * as C from "./checks.gen.mjs";
+import * as R from "./rules.gen.mjs";
+import * as $py from "./py.mjs";
 
 export const { LEADER_NAME, MAX_STEPS, MAX_NESTING } = S.limits;
 
@@ -24,57 +29,8 @@ export class ScenarioInvalid extends Error {
 function bad(message, robot = null) { throw new ScenarioInvalid(message, robot); }
 
 /** A message from its template in the rules, as Python's str.format fills it. */
-const msg = (name, args = {}) => S.messages[name]
-  .replace(/\{\{|\}\}|\{(\w+)\}/g, (all, k) => (k ? String(args[k]) : all[0]));
-
-/** Python repr of a string: the same quotes and escapes, so a message never holds a raw
- * control character (a newline in a name stays "\\n", as Python prints it). */
-function pyStr(v) {
-  const quote = v.includes("'") && !v.includes('"') ? '"' : "'";
-  let out = "";
-  for (const ch of v) {
-    const code = ch.codePointAt(0);
-    if (ch === "\\") out += "\\\\";
-    else if (ch === quote) out += "\\" + ch;
-    else if (ch === "\n") out += "\\n";
-    else if (ch === "\r") out += "\\r";
-    else if (ch === "\t") out += "\\t";
-    else if (code < 0x20 || code === 0x7f) out += "\\x" + code.toString(16).padStart(2, "0");
-    else if (code >= 0x80 && code < 0xa0) out += "\\x" + code.toString(16).padStart(2, "0");
-    else out += ch;
-  }
-  return quote + out + quote;
-}
-
-/** Python repr of a JSON value, for messages. */
-export function pyRepr(v) {
-  if (v === null || v === undefined) return "None";
-  if (v === true) return "True";
-  if (v === false) return "False";
-  if (typeof v === "number") {
-    if (Number.isNaN(v)) return "nan";
-    if (!Number.isFinite(v)) return v > 0 ? "inf" : "-inf";
-    return String(v);
-  }
-  if (typeof v === "string") return pyStr(v);
-  if (Array.isArray(v)) return "[" + v.map(pyRepr).join(", ") + "]";
-  return "{" + Object.entries(v).map(([k, x]) => `'${k}': ${pyRepr(x)}`).join(", ") + "}";
-}
-
-/** Python's ``format(x, 'g')`` with ``p`` significant digits. */
-export function fmtG(x, p = 6) {
-  if (x === 0) return Object.is(x, -0) ? "-0" : "0";
-  if (!Number.isFinite(x)) return Number.isNaN(x) ? "nan" : (x > 0 ? "inf" : "-inf");
-  const e = x.toExponential(p - 1);
-  const exp = parseInt(e.slice(e.indexOf("e") + 1), 10);
-  const strip = (s) => (s.includes(".") ? s.replace(/0+$/, "").replace(/\.$/, "") : s);
-  if (exp < -4 || exp >= p) {
-    const mant = strip(e.slice(0, e.indexOf("e")));
-    const sign = exp < 0 ? "-" : "+";
-    return `${mant}e${sign}${String(Math.abs(exp)).padStart(2, "0")}`;
-  }
-  return strip(x.toFixed(Math.max(0, p - 1 - exp)));
-}
+const msg = (name, args = {}) => $py.formatMap(S.messages[name], args);
+const pyRepr = $py.repr;
 
 const isTable = (v) => v !== null && typeof v === "object" && !Array.isArray(v);
 // own properties only: "toString", "constructor" or "__proto__" are not kinds or keys
@@ -88,11 +44,8 @@ function check(where, value, [name, unit, allowed], holder, key) {
   if (has(S.bounds, name)) {
     if (typeof value !== "number") bad(msg("number", { where, got }));
     if (!Number.isFinite(value)) bad(msg("finite", { where, got }));
-    const bound = S.bounds[name];
-    if (bound && (bound[1] ? value <= bound[0] : value < bound[0])) {
-      bad(msg("bound", { where, op: bound[1] ? ">" : ">=", low: fmtG(bound[0]),
-                         unit: unit ? " " + unit : "", got }));
-    }
+    const message = R.number_message(where, value, name, unit);
+    if (message) bad(message);
   } else if (name === "odd") {
     if (!isInt(holder, key) || value <= 0 || value % 2 === 0) bad(msg("odd", { where, got }));
     const max = S.limits.MAX_EXACT_INTEGER;
@@ -167,28 +120,9 @@ export function controllerFromSpec(spec, where = "controller") {
   return out;
 }
 
-/** _rules.column_value: one column of a kernel row, by the rule Python's params() reads. */
-function columnValue(rule, data) {
-  if (typeof rule === "string") return Number(data[rule]);
-  if (typeof rule === "number") return rule;
-  const [op, name, arg] = rule;
-  if (op === "==") return data[name] === arg ? 1.0 : 0.0;
-  if (op === "/") return data[name] / data[arg];
-  if (op === "index") return arg.indexOf(data[name]);
-  if (op === "by") return columnValue(arg[data[name]], data);
-  if (op === "len") return data[name].length;
-  throw new Error(`column rule ${JSON.stringify(rule)}: unknown op`);
-}
-
-/** _rules.fill_row: each (column, rule) of a ROW or EXT table into ``out``. */
-function fillRow(out, table, data) {
-  for (const [column, rule] of table) out[column] = columnValue(rule, data);
-  return out;
-}
-
 /** Controller.params(): the kernel's parameter row. */
-export const controllerParams = (ctrl) => fillRow(new Float64Array(K.N_PARAMS),
-                                                  S.controllers[ctrl.kind].row, ctrl);
+export const controllerParams = (ctrl) => R.fill_row(new Float64Array(K.N_PARAMS),
+                                                    S.controllers[ctrl.kind].row, ctrl);
 
 // ------------------------------------------------------------------ motions
 
@@ -241,7 +175,7 @@ function segments(where, spec) {
 }
 
 /** Motion.params(segment_offset): the kernel's parameter row of the leader. */
-export const motionParams = (m, offset = 0) => fillRow(new Float64Array(K.N_PARAMS),
+export const motionParams = (m, offset = 0) => R.fill_row(new Float64Array(K.N_PARAMS),
   S.motions[m.kind].row, { ...m, segment_offset: offset });
 
 // ------------------------------------------------------------------ realism
@@ -279,15 +213,7 @@ export function scenarioFromDict(data) {
   if (typeof name !== "string" || !name) bad(msg("name", { got: pyRepr(name) }));
   if (/\p{Cc}/u.test(name)) bad(msg("control", { where: "name", got: pyRepr(name) }));
   const [duration, dt] = ["duration", "dt"].map((k) => field(S.top, "", data, k));
-  const g = { duration: fmtG(duration), dt: fmtG(dt) };
-  if (dt > duration) bad(msg("dt", { ...g, got: pyRepr(dt) }));
-  const steps = duration / dt;
-  if (steps > MAX_STEPS) bad(msg("max_steps", { ...g, max: fmtG(MAX_STEPS, 3), steps: fmtG(steps, 3) }));
-  if (Math.abs(steps - pyround(steps)) > 1e-9 * steps) {
-    bad(msg("whole_steps", { ...g, steps: fmtG(steps), ceil: fmtG(Math.ceil(steps) * dt),
-                             floor: fmtG(Math.floor(steps) * dt) }));
-  }
-  const nSteps = pyround(steps);
+  const nSteps = C.whole_steps(duration, dt);
   const [c, sigma_min] = ["c", "sigma_min"].map((k) => field(S.top, "", data, k));
   const [record_every, description] = ["record_every", "description"]
     .map((k) => (has(data, k) ? data[k] : S.top.defaults[k]));
@@ -304,19 +230,9 @@ export function scenarioFromDict(data) {
     if (!isTable(samp)) bad(msg("sampling", { got: pyRepr(samp) }));
     checkKeys("sampling.", samp, S.sampling.keys, S.sampling.required);
     sampling_rate = field(S.sampling, "sampling.", samp, "rate");
-    const got = pyRepr(sampling_rate);
-    if (sampling_rate * duration < 1.0) bad(msg("rate_low", { inverse: fmtG(1 / duration), got }));
-    if (sampling_rate * dt > 1.0 + 1e-12) bad(msg("rate_high", { inverse: fmtG(1 / dt), got }));
-    const perStep = 1.0 / (sampling_rate * dt);
-    if (Math.abs(perStep - pyround(perStep)) > 1e-6) {
-      bad(msg("rate_steps", { dt: g.dt, got, steps: fmtG(perStep, 4) }));
-    }
+    C.check_rate(sampling_rate, duration, dt);
     sampling_delay = field(S.sampling, "sampling.", samp, "delay");
-    const period = 1.0 / sampling_rate;
-    const nDelay = sampling_delay / period;
-    if (Math.abs(nDelay - pyround(nDelay)) > 1e-6 || nDelay > 1000) {
-      bad(msg("delay", { period: fmtG(period), got: pyRepr(sampling_delay) }));
-    }
+    C.check_delay(sampling_delay, sampling_rate);
   }
   const noise = has(data, "noise") ? realism("noise", "noise", data.noise) : null;
   if (noise && sampling_rate === null) bad(msg("noise"));
@@ -335,7 +251,7 @@ export function scenarioFromDict(data) {
   for (const free of ["notes", "thesis"]) {
     if (!has(data, free)) continue;
     if (!isTable(data[free])) bad(msg("not_table", { where: free, got: pyRepr(data[free]) }));
-    if (nesting(data[free]) > MAX_NESTING) bad(msg("nested", { where: free, max: MAX_NESTING }));
+    if (C.nesting(data[free]) > MAX_NESTING) bad(msg("nested", { where: free, max: MAX_NESTING }));
   }
 
   const lead = data.leader;
@@ -376,7 +292,13 @@ export function scenarioFromDict(data) {
       throw exc;
     }
   });
-  checkLeaders(followers, names);
+  try {
+    C.check_leaders(followers, names);
+  } catch (exc) {  // the follower the message names, for the panel's "robot ..."
+    const n = /^followers\[(\d+)\]/.exec(exc.message);
+    if (exc instanceof ScenarioInvalid && n) exc.robot = followers[Number(n[1])].name;
+    throw exc;
+  }
   return { name, duration, dt, c, sigma_min, record_every, description, sampling_rate,
            sampling_delay, noise, obstacles, leader: { pose: leaderPose, motion }, followers,
            n_steps: nSteps };
@@ -391,46 +313,6 @@ function robotName(where, value) {
   return value.normalize("NFC");
 }
 
-/** Depth of nested tables and arrays (scenario._nesting). */
-function nesting(value) {
-  let deepest = 0;
-  const stack = [[value, 0]];
-  while (stack.length) {
-    const [item, depth] = stack.pop();
-    deepest = Math.max(deepest, depth);
-    if (depth > MAX_NESTING) break;
-    if (Array.isArray(item)) for (const v of item) stack.push([v, depth + 1]);
-    else if (isTable(item)) for (const v of Object.values(item)) stack.push([v, depth + 1]);
-  }
-  return deepest;
-}
-
-/** scenario._check_leaders: every leader exists, every chain ends at the root. */
-function checkLeaders(followers, names) {
-  const byName = new Map(followers.map((f) => [f.name, f]));
-  followers.forEach((f, n) => {
-    if (f.leader !== LEADER_NAME && !byName.has(f.leader)) {
-      bad(msg("no_leader", { n, name: pyRepr(f.leader), robots: [...names].sort().join(", ") }), f.name);
-    }
-  });
-  const done = new Set([LEADER_NAME]);
-  followers.forEach((f, n) => {
-    const path = [];
-    const onPath = new Set();
-    let cur = f.name;
-    while (!done.has(cur)) {
-      if (onPath.has(cur)) {
-        const loop = [...path.slice(path.indexOf(cur)), cur];
-        bad(msg("cycle", { n, loop: loop.join(" -> "), leader: pyRepr(LEADER_NAME) }), f.name);
-      }
-      path.push(cur);
-      onPath.add(cur);
-      cur = byName.get(cur).leader;
-    }
-    for (const p of path) done.add(p);
-  });
-}
-
 function rows2(list, width) {
   const out = zeros([list.length, width]);
   list.forEach((r, i) => row(out, i).set(r));
@@ -442,22 +324,7 @@ function rows2(list, width) {
  * topological order (stable in file order), the root leader first.
  */
 export function formationFromScenario(sc) {
-  const order = [];
-  const placed = new Set([LEADER_NAME]);
-  let pending = sc.followers.slice();
-  while (pending.length) {
-    const rest = [];
-    for (const f of pending) {
-      if (placed.has(f.leader)) {
-        order.push(f);
-        placed.add(f.name);
-      } else {
-        rest.push(f);
-      }
-    }
-    if (rest.length === pending.length) bad("followers: cycle of leaders");
-    pending = rest;
-  }
+  const order = C.topological(sc.followers);
   const names = [LEADER_NAME, ...order.map((f) => f.name)];
   const index = new Map(names.map((n, i) => [n, i]));
   const n = names.length;
@@ -484,17 +351,17 @@ export function formationFromScenario(sc) {
   });
   const ext = zeros([n, K.N_EXT]);
   for (let i = 0; i < n; i++) {  // K.default_ext: no limit (the Limits() defaults), c_model = c
-    const e = fillRow(row(ext, i), S.realism.limits.ext, S.realism.limits.defaults);
+    const e = R.fill_row(row(ext, i), S.realism.limits.ext, S.realism.limits.defaults);
     const f = order[i - 1];
     e[K.X_CMODEL] = f && f.c_model !== null ? f.c_model : c[i];
     for (const table of ["limits", "disturbance", "safety"]) {
-      if (f && f[table] !== null) fillRow(e, S.realism[table].ext, f[table]);
+      if (f && f[table] !== null) R.fill_row(e, S.realism[table].ext, f[table]);
     }
   }
   const obstacles = zeros([Math.max(1, sc.obstacles.length), 3]);
   sc.obstacles.forEach((o, k) => row(obstacles, k).set([o.center[0], o.center[1], o.radius]));
   let delay = 0;
-  if (sc.sampling_rate !== null) delay = Math.trunc(pyround(sc.sampling_delay * sc.sampling_rate));
+  if (sc.sampling_rate !== null) delay = Math.trunc($py.round(sc.sampling_delay * sc.sampling_rate));
   const noise = zeros([0, n, 3]);
   return { names, parent, kind, params, sigma_d, phi_d, c, poses, segments, ext, obstacles,
            n_obstacles: sc.obstacles.length, noise, delay_samples: delay,

@@ -1,0 +1,169 @@
+"""The scenario's cross-field rules and leader tree, for Python and the in-browser engine.
+
+:mod:`~formation_lib.scenario` and :mod:`~formation_lib.simulator` call these functions;
+``make js`` translates this file (``tools/pyjs.py``) to
+``book/_static/live/engine/checks.gen.mjs``, which the engine calls. A rule changed here
+changes in both. The functions keep to the plain subset the translator documents
+(numbers, strings, lists, dicts and sets; f-strings with ``!r`` and ``g`` formats; ``for``,
+``while``, ``if``; ``raise ScenarioError(...)``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from ._rules import MESSAGES
+from .errors import ScenarioError
+
+__all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
+           "check_rate", "check_delay", "nesting", "check_leaders", "topological"]
+
+LEADER_NAME = "leader"
+#: Most integration steps ``duration / dt`` in one run.
+MAX_STEPS = 50_000_000
+#: Deepest nesting of the free-form tables ``[notes]`` and ``[thesis]``.
+MAX_NESTING = 32
+#: Most ``[[obstacles]]`` in one scenario (the kernel's safety filter checks each).
+MAX_OBSTACLES = 32
+
+
+def whole_steps(duration: float, dt: float) -> int:
+    """The number of steps ``duration / dt``: at least 1, whole, at most :data:`MAX_STEPS`.
+
+    Parameters
+    ----------
+    duration : float
+        Length of the run (s), > 0.
+    dt : float
+        Integration step (s), > 0.
+    """
+    if dt > duration:
+        raise ScenarioError(MESSAGES["dt"].format(duration=f"{duration:g}", got=repr(dt)))
+    steps = duration / dt
+    if steps > MAX_STEPS:
+        raise ScenarioError(MESSAGES["max_steps"].format(
+            max=f"{MAX_STEPS:.3g}", steps=f"{steps:.3g}", duration=f"{duration:g}",
+            dt=f"{dt:g}"))
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise ScenarioError(MESSAGES["whole_steps"].format(
+            duration=f"{duration:g}", dt=f"{dt:g}", steps=f"{steps:.6g}",
+            ceil=f"{math.ceil(steps) * dt:g}", floor=f"{math.floor(steps) * dt:g}"))
+    return int(round(steps))
+
+
+def check_rate(rate: float, duration: float, dt: float) -> None:
+    """A control rate with one period per run at least, and a whole number of steps per period.
+
+    Parameters
+    ----------
+    rate : float
+        Control rate (Hz), > 0.
+    duration, dt : float
+        Length of the run and integration step (s).
+    """
+    if rate * duration < 1.0:
+        raise ScenarioError(MESSAGES["rate_low"].format(inverse=f"{1 / duration:g}",
+                                                        got=repr(rate)))
+    if rate * dt > 1.0 + 1e-12:
+        raise ScenarioError(MESSAGES["rate_high"].format(inverse=f"{1 / dt:g}", got=repr(rate)))
+    per_step = 1.0 / (rate * dt)
+    if abs(per_step - round(per_step)) > 1e-6:
+        raise ScenarioError(MESSAGES["rate_steps"].format(dt=f"{dt:g}", got=repr(rate),
+                                                          steps=f"{per_step:.4g}"))
+
+
+def check_delay(delay: float, rate: float) -> None:
+    """A measurement delay of a whole number (at most 1000) of control periods.
+
+    Parameters
+    ----------
+    delay : float
+        The delay (s), >= 0.
+    rate : float
+        Control rate (Hz), > 0.
+    """
+    period = 1.0 / rate
+    n_delay = delay / period
+    if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
+        raise ScenarioError(MESSAGES["delay"].format(period=f"{period:g}", got=repr(delay)))
+
+
+def nesting(value: Any) -> int:
+    """Depth of nested tables and arrays, counted up to ``MAX_NESTING + 1`` (no recursion)."""
+    deepest = 0
+    stack = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > MAX_NESTING:
+            break
+        if isinstance(item, Mapping):
+            stack.extend([(v, depth + 1) for v in item.values()])
+        elif isinstance(item, (list, tuple)):
+            stack.extend([(v, depth + 1) for v in item])
+    return deepest
+
+
+def check_leaders(followers: list, names: set) -> None:
+    """Every leader exists and every chain of leaders ends at the root (linear time).
+
+    Parameters
+    ----------
+    followers : list
+        The followers (each with ``name`` and ``leader``), in file order.
+    names : set of str
+        Every robot's name, the root leader's included.
+    """
+    by_name = {f.name: f for f in followers}
+    for n, f in enumerate(followers):
+        if f.leader != LEADER_NAME and f.leader not in by_name:
+            raise ScenarioError(MESSAGES["no_leader"].format(n=n, name=repr(f.leader),
+                                                             robots=", ".join(sorted(names))))
+    done = {LEADER_NAME}
+    for n, f in enumerate(followers):
+        path: list[str] = []
+        on_path: set[str] = set()
+        cur = f.name
+        while cur not in done:
+            if cur in on_path:
+                loop = path[path.index(cur):] + [cur]
+                raise ScenarioError(MESSAGES["cycle"].format(n=n, loop=" -> ".join(loop),
+                                                             leader=repr(LEADER_NAME)))
+            path.append(cur)
+            on_path.add(cur)
+            cur = by_name[cur].leader
+        done.update(path)
+
+
+def topological(followers: list) -> list:
+    """Followers in topological order, stable in file order, in linear time.
+
+    The order is that of repeated passes over the file that place a follower once
+    its leader is placed: a follower goes in its leader's pass if it comes after its
+    leader in the file, else in the next pass.
+
+    Parameters
+    ----------
+    followers : list
+        The followers (each with ``name`` and ``leader``), in file order.
+    """
+    position = {f.name: n for n, f in enumerate(followers)}
+    by_name = {f.name: f for f in followers}
+    rank = {LEADER_NAME: 0}
+    for f in followers:
+        path = []
+        cur = f
+        while cur.name not in rank:  # walk up to a ranked robot, then rank the way down
+            path.append(cur)
+            if cur.leader in rank:
+                break
+            if len(path) > len(followers) or cur.leader not in by_name:
+                raise ScenarioError("followers: every chain of leaders must end at "
+                                    f"{LEADER_NAME!r}")
+            cur = by_name[cur.leader]
+        for g in reversed(path):
+            late = g.leader != LEADER_NAME and position[g.leader] > position[g.name]
+            rank[g.name] = rank[g.leader] + (1 if late else 0)
+    return sorted(followers, key=lambda f: (rank[f.name], position[f.name]))
