@@ -70,7 +70,8 @@ site: book pdf
 
 # The book's in-browser engine: book/_static/live/engine/{laws,kernel,metrics}.gen.mjs are
 # translated from formation_lib/_laws.py, _kernel.py and _metric_core.py by tools/jsgen.py,
-# and scenario.gen.mjs holds the scenario rules of formation_lib/_rules.py as data
+# scenario.gen.mjs holds the scenario rules of formation_lib/_rules.py as data, and
+# {checks,rules}.gen.mjs the plain-Python checks of _checks.py and _rules.py (tools/pyjs.py)
 # (committed; the unit tests check they are fresh).
 js: $(STAMP)
 	$(BIN)/python tools/jsgen.py

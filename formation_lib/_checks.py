@@ -15,10 +15,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from ._rules import MESSAGES
-from .errors import ScenarioError
+from .errors import ParameterError, ScenarioError
 
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
-           "check_rate", "check_delay", "nesting", "check_leaders", "topological"]
+           "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
+           "piecewise_segments"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -167,3 +168,57 @@ def topological(followers: list) -> list:
             late = g.leader != LEADER_NAME and position[g.leader] > position[g.name]
             rank[g.name] = rank[g.leader] + (1 if late else 0)
     return sorted(followers, key=lambda f: (rank[f.name], position[f.name]))
+
+
+def finite(where: str, value: Any) -> float:
+    """``value`` as a float if it is a finite number (not a bool), else the rules' error.
+
+    Parameters
+    ----------
+    where : str
+        The field's path in the message.
+    value : object
+        The value given (any unit).
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(MESSAGES["number"].format(where=where, got=repr(value)))
+    if not math.isfinite(value):
+        raise ParameterError(MESSAGES["finite"].format(where=where, got=repr(value)))
+    return float(value)
+
+
+def piecewise_segments(where: str, spec: Mapping) -> list:
+    """The rows ``[t_start, v, omega]`` of a piecewise motion: from 0, strictly increasing.
+
+    Parameters
+    ----------
+    where : str
+        Where the motion table sits (``leader.motion``), for messages.
+    spec : mapping
+        The motion table, with ``segments``: rows of the start time (s), speed (m/s) and
+        turn rate (rad/s) that hold until the next row's start.
+    """
+    if "segments" not in spec:
+        raise ParameterError(f"{where}.segments is missing ([[t_start, v, omega], ...])")
+    segs = spec["segments"]
+    if not isinstance(segs, (list, tuple)):
+        raise ParameterError(f"{where}.segments must be a list of [t_start, v, omega], "
+                             f"got {segs!r}")
+    if len(segs) == 0:
+        raise ParameterError(f"{where}.segments must have at least one [t_start, v, omega]")
+    rows = []
+    last = -math.inf
+    for n, row in enumerate(segs):
+        if not isinstance(row, (list, tuple)) or len(row) != 3:
+            raise ParameterError(f"{where}.segments[{n}] must be [t_start, v, omega], "
+                                 f"got {row!r}")
+        t0 = finite(f"{where}.segments[{n}].t_start", row[0])
+        rows.append([t0, finite(f"{where}.segments[{n}].v", row[1]),
+                     finite(f"{where}.segments[{n}].omega", row[2])])
+        if n == 0 and t0 != 0.0:
+            raise ParameterError(f"{where}.segments[0].t_start must be 0, got {t0!r}")
+        if t0 <= last:
+            raise ParameterError(f"{where}.segments[{n}].t_start must be > {last!r} (strictly "
+                                 f"increasing), got {t0!r}")
+        last = t0
+    return rows

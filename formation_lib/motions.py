@@ -19,6 +19,7 @@ import numpy as np
 from . import _kernel as K
 from . import _laws as law
 from . import _rules
+from ._checks import piecewise_segments
 from .errors import ParameterError, check_finite
 
 __all__ = ["Motion", "ConstantMotion", "PiecewiseMotion", "SPathMotion", "TrackedPath",
@@ -264,26 +265,14 @@ def motion_from_spec(spec: Mapping[str, Any], where: str = "leader.motion") -> M
             where=where, key=repr(sorted(extra)[0]), kind=repr(kind),
             allowed=", ".join(sorted(_MOTION_KEYS[kind]))))
     kwargs = {k: v for k, v in spec.items() if k != "kind"}
+    if kind == "piecewise":  # its messages name ``where`` already (and so do the engine's)
+        return PiecewiseMotion(segments_=tuple(map(tuple, piecewise_segments(where, spec))))
     try:
         if kind == "constant":
             for key in _rules.MOTIONS["constant"]["required"]:
                 if key not in kwargs:
                     raise ParameterError(f"motion.{key} is missing (a number)")
             return ConstantMotion(**kwargs)
-        if kind == "piecewise":
-            if "segments" not in kwargs:
-                raise ParameterError("motion.segments is missing ([[t_start, v, omega], ...])")
-            segs = kwargs["segments"]
-            if not isinstance(segs, (list, tuple)):
-                raise ParameterError(f"motion.segments must be a list of [t_start, v, omega], "
-                                     f"got {segs!r}")
-            rows = []
-            for n, row in enumerate(segs):
-                if not isinstance(row, (list, tuple)):
-                    raise ParameterError(f"motion.segments[{n}] must be [t_start, v, omega], "
-                                         f"got {row!r}")
-                rows.append(tuple(row))
-            return PiecewiseMotion(segments_=tuple(rows))
         if kind == "s_path":
             return SPathMotion(**kwargs)
         return TrackedPath(**kwargs)

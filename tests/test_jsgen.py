@@ -37,10 +37,12 @@ def test_generated_modules_are_up_to_date():
     assert proc.returncode == 0, proc.stderr + proc.stdout
 
 
-#: Hand-written lines of the engine's scenario and metric modules, which the rules and the
-#: metric core generated from Python replaced in part (issue 21: 869 lines when both were
-#: hand ports; the target is half, 434). A ratchet: it may only go down.
-HAND_WRITTEN_MAX = 587
+#: Hand-written lines of the engine's scenario and metric modules, which the rules, the
+#: metric core and the cross-field checks generated from Python replaced in part (issue 21:
+#: 869 lines when both were hand ports; the target is half, 434). A ratchet: it may only go
+#: down. The Python builtins the translated checks call (py.mjs) are the translator's
+#: runtime, like runtime.mjs for the kernel, and are tested against Python below.
+HAND_WRITTEN_MAX = 428
 HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
 
 
@@ -275,3 +277,187 @@ def test_unsupported_constructs_fail_with_file_and_line(case, tmp_path):
     assert msg.startswith("jsgen: bad.py:"), msg
     line = int(msg.split(":")[2])
     assert 4 <= line <= 4 + body.count("\n"), msg
+
+
+# ---------------------------------------------------------------- plain Python (tools/pyjs.py)
+
+PLAIN_SAMPLE = '''
+import math
+
+GREETING = "it's"
+TABLE = {"a": 1, "b": [1, 2, 3]}
+
+
+class Refused(ValueError):
+    pass
+
+
+def reprs(x):
+    return repr(x)
+
+
+def formats(x):
+    return [f"{x:g}", f"{x:.3g}", f"{x:.6g}", f"{x:.4g}", f"<{x!r}>", f"{x}"]
+
+
+def truth(x):
+    return 1 if x else 0
+
+
+def contains(x, c):
+    return [x in c, x not in c]
+
+
+def items(xs):
+    return [xs[-1], xs[0], xs[1:], xs[:-1], xs[1:-1], len(xs), xs.index(xs[-1])]
+
+
+def order(xs):
+    return sorted(xs, key=lambda p: (p[1], p[0]))
+
+
+def text_order(xs):
+    return [sorted(xs), ", ".join(reversed(xs)), min(xs[0], xs[-1]), max(xs[0], xs[-1])]
+
+
+def loops(n):
+    out = []
+    for i, v in enumerate(range(n)):
+        if i % 2 == 0 and v > 0:
+            continue
+        out.append(i * v)
+        if len(out) > 3:
+            break
+    total = 0
+    while total < 10 and n > 0:
+        total += n
+    seen = {v % 3 for v in range(n)}
+    keyed = {k: TABLE[k] for k in sorted(TABLE)}
+    both = n > 2 and n < 9
+    return [out, total, len(seen), keyed["a"], GREETING + "!", [1, 2] + [n], both,
+            [v for v in range(n) if v > 1], -n // 4, -n % 4, 2 ** n]
+
+
+def raises(x):
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise Refused(f"x must be a number, got {x!r}")
+    if not math.isfinite(x):
+        raise Refused("x must be finite, got {got}".format(got=repr(x)))
+    if x < 0:
+        raise Refused(f"x must be >= 0, got {x:g}")
+    return [math.floor(x), math.ceil(x), round(x), int(x), float(x), abs(-x)]
+'''
+
+# ints as ints, floats not whole: JSON does not say which a whole number was written as
+NUMBERS = [0, 1, -7, 123456, 10 ** 15, 0.1, -2.25, 1.5e-7, 1e-5, 0.0001, 2.5e-300, 1e20,
+           -1.5e22, 1000000000000000.5, 123456789.125, 0.5, 1.5, 2.5, -0.5, 3.14159265358979]
+STRINGS = ["", "a", "it's", 'say "hi"', "it's \"both\"", "tab\there", "new\nline", "back\\",
+           "\x01\x7f\x85", "é ü", "\u200b", "\u2028", "\xa0", "\ud800", "😀", "A\u0301"]
+
+
+def _plain_calls():
+    calls = [("reprs", [v]) for v in NUMBERS + STRINGS + [None, True, False, [1, "a"],
+                                                         {"k": [0.5, None]}]]
+    calls += [("formats", [v]) for v in NUMBERS]
+    calls += [("truth", [v]) for v in [0, 1, 0.5, "", "a", [], [0], {}, {"a": 1}, None]]
+    calls += [("contains", [x, c]) for x, c in [("a", "cat"), ("x", "cat"), (1, [1, 2]),
+                                                (3, [1, 2]), ("k", {"k": 1}),
+                                                ("toString", {"k": 1})]]
+    calls += [("items", [xs]) for xs in [[1, 2, 3], "abcd", [0.5], [[1], [2]]]]
+    calls += [("order", [[[2, "b"], [1, "b"], [3, "a"], [0, "c"], [1, "a"]]])]
+    calls += [("text_order", [xs]) for xs in [["b", "a", "B", "é", "😀", "\uffff"],
+                                              ["ab", "a", "abc"]]]
+    calls += [("loops", [n]) for n in range(0, 10)]
+    calls += [("raises", [v]) for v in NUMBERS + ["7", True, None, -1, -0.5]]
+    return calls
+
+
+def _python_outcome(module, name, args):
+    try:
+        return ["ok", getattr(module, name)(*args)]
+    except ValueError as exc:
+        return ["raised", type(exc).__name__, str(exc)]
+
+
+@NEED_NODE
+def test_plain_translation_keeps_python_semantics(tmp_path):
+    """repr, format specs, truth, ``in``, indexing, slicing, sorting, loops and raise: each
+    translated function gives in node what the same function gives in Python."""
+    import pyjs
+    (tmp_path / "plain.py").write_text(PLAIN_SAMPLE, encoding="utf-8")
+    names = ("reprs", "formats", "truth", "contains", "items", "order", "text_order",
+             "loops", "raises")
+    spec = pyjs.DynModule("plain.py", "plain.gen.mjs", names,
+                          errors={"Refused": ("./py.mjs", "ValueError")})
+    engine = tmp_path / "engine"
+    engine.mkdir()
+    for helper in ("py.mjs", "runtime.mjs"):
+        shutil.copy(jsgen.OUT_DIR / helper, engine / helper)
+    (engine / "plain.gen.mjs").write_text(pyjs.translate(spec, tmp_path), encoding="utf-8")
+    calls = _plain_calls()
+    (tmp_path / "calls.json").write_text(json.dumps(calls), encoding="utf-8")
+    (tmp_path / "run.mjs").write_text('''
+import fs from "node:fs";
+import * as m from "./engine/plain.gen.mjs";
+import { ValueError } from "./engine/py.mjs";
+const calls = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
+const out = calls.map(([name, args]) => {
+  try {
+    return ["ok", m[name](...args)];
+  } catch (exc) {
+    if (!(exc instanceof ValueError)) throw exc;
+    return ["raised", "Refused", exc.message];
+  }
+});
+fs.writeFileSync(process.argv[3], JSON.stringify(out));
+''', encoding="utf-8")
+    proc = subprocess.run([NODE, str(tmp_path / "run.mjs"), str(tmp_path / "calls.json"),
+                           str(tmp_path / "out.json")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    js = json.loads((tmp_path / "out.json").read_text(encoding="utf-8"))
+    module = importlib.util.module_from_spec(
+        importlib.util.spec_from_file_location("plain_sample", tmp_path / "plain.py"))
+    module.__spec__.loader.exec_module(module)
+    for (name, args), got in zip(calls, js):
+        want = json.loads(json.dumps(_python_outcome(module, name, args)))
+        assert got == want, f"{name}{tuple(args)!r}: Python {want!r}, JavaScript {got!r}"
+
+
+PLAIN_UNSUPPORTED = {
+    "try": "def f(x):\n    try:\n        return x\n    except ValueError:\n        return 0\n",
+    "or of values": "def f(x):\n    return x or 1\n",
+    "chained comparison": "def f(x):\n    return 0 < x < 1\n",
+    "unknown name": "def f(x):\n    return x + undefined_name\n",
+    "keyword call": "def f(x):\n    return sorted(x, reverse=True)\n",
+    "other exception": "def f(x):\n    raise KeyError(x)\n",
+    "computed format": "def f(x, n):\n    return f'{x:.{n}g}'\n",
+    "method": "def f(x):\n    return x.upper()\n",
+}
+
+
+@pytest.mark.parametrize("case", sorted(PLAIN_UNSUPPORTED))
+def test_plain_unsupported_constructs_are_refused(case, tmp_path):
+    import pyjs
+    (tmp_path / "bad.py").write_text(PLAIN_UNSUPPORTED[case], encoding="utf-8")
+    spec = pyjs.DynModule("bad.py", "bad.gen.mjs", ("f",),
+                          errors={"ValueError": ("./py.mjs", "ValueError")})
+    with pytest.raises(pyjs.Unsupported) as info:
+        pyjs.translate(spec, tmp_path)
+    assert info.value.node is not None and info.value.node.lineno >= 1
+
+
+def test_the_engine_calls_the_translated_rules():
+    """The cross-field rules, leader tree, segments and kernel rows are not written again."""
+    text = (jsgen.OUT_DIR / "scenario.mjs").read_text(encoding="utf-8")
+    for module in ("checks.gen.mjs", "rules.gen.mjs"):
+        assert f'from "./{module}"' in text
+    for call in ("C.whole_steps(", "C.check_rate(", "C.check_delay(", "C.nesting(",
+                 "C.check_leaders(", "C.topological(", "C.piecewise_segments(",
+                 "R.number_message(", "R.fill_row("):
+        assert call in text, call
+    for spec in jsgen.DYN_MODULES:
+        generated = (jsgen.OUT_DIR / spec.target).read_text(encoding="utf-8")
+        assert generated.startswith(f"// generated by tools/jsgen.py (tools/pyjs.py) from "
+                                    f"{spec.source}; do not edit")
+        for name in spec.functions:
+            assert f"export function {name}(" in generated

@@ -6,7 +6,9 @@ and of the closed loop, this script translates the numba-style Python of
 ``formation_lib/_laws.py``, ``formation_lib/_kernel.py`` and
 ``formation_lib/_metric_core.py`` with :mod:`ast` into JavaScript, and writes the
 scenario rules (``formation_lib._rules`` with the dataclasses' defaults,
-``formation_lib.scenario.engine_schema``) as data to ``scenario.gen.mjs``. It
+``formation_lib.scenario.engine_schema``) as data to ``scenario.gen.mjs``; the scenario
+rules that are plain-Python code (``formation_lib/_checks.py``, parts of ``_rules.py``) go
+through ``tools/pyjs.py`` to ``checks.gen.mjs`` and ``rules.gen.mjs``. It
 accepts only the small subset those files use (scalar float arithmetic, ``numpy``
 ufuncs on scalars, indexing of 1-D to 3-D arrays, ``for ... in range``, ``while``,
 ``if``, tuple returns and unpacking, module constants) and stops with
@@ -1232,8 +1234,9 @@ DYN_MODULES = (
                    errors={"ValueError": ("./py.mjs", "ValueError")}),
     pyjs.DynModule("formation_lib/_checks.py", "checks.gen.mjs",
                    ("whole_steps", "check_rate", "check_delay", "nesting", "check_leaders",
-                    "topological"),
-                   errors={"ScenarioError": ("./scenario.mjs", "ScenarioInvalid")}),
+                    "topological", "finite", "piecewise_segments"),
+                   errors={"ScenarioError": ("./scenario.mjs", "ScenarioInvalid"),
+                           "ParameterError": ("./scenario.mjs", "ScenarioInvalid")}),
 )
 
 

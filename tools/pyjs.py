@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -454,6 +455,16 @@ def _constant_value(value):
     raise Unsupported(None, f"constant of type {type(value).__name__} is not translated")
 
 
+def _load(path: Path, source: str, root: Path):
+    """The Python module itself (its constants are written with the values Python holds)."""
+    if (root / Path(source).parts[0] / "__init__.py").is_file():  # in a package: by name
+        return importlib.import_module(source[:-3].replace("/", "."))
+    loader = importlib.util.spec_from_file_location(f"pyjs_{path.stem}", path)
+    module = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(module)
+    return module
+
+
 def translate(spec: DynModule, root: Path = ROOT) -> str:
     """The JavaScript module of ``spec``'s functions (and the constants they read)."""
     path = root / spec.source
@@ -463,7 +474,7 @@ def translate(spec: DynModule, root: Path = ROOT) -> str:
     missing = [n for n in spec.functions if n not in defs]
     if missing:
         raise Unsupported(None, f"{spec.source}: no function {', '.join(missing)}")
-    module = importlib.import_module(spec.source[:-3].replace("/", "."))
+    module = _load(path, spec.source, root)
     consts = {n for n, v in vars(module).items()
               if not n.startswith("__") and not callable(v) and not isinstance(v, type)
               and not hasattr(v, "__path__") and type(v).__name__ != "module"}

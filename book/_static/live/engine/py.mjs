@@ -6,6 +6,12 @@
 /** Python's ValueError (and its KeyError/IndexError cousins), thrown by translated code. */
 export class ValueError extends Error {}
 
+// what Python's str.isprintable refuses: other (Cc, Cf, Cs, Co, Cn) and separators but " "
+const NOT_PRINTABLE = /^[\p{C}\p{Z}]$/u;
+const escape = (code) => (code < 0x100 ? "\\x" + code.toString(16).padStart(2, "0")
+  : code < 0x10000 ? "\\u" + code.toString(16).padStart(4, "0")
+    : "\\U" + code.toString(16).padStart(8, "0"));
+
 /** Python repr of a string: the same quotes and escapes (a newline stays "\\n"). */
 function reprStr(v) {
   const quote = v.includes("'") && !v.includes('"') ? '"' : "'";
@@ -17,7 +23,7 @@ function reprStr(v) {
     else if (ch === "\n") out += "\\n";
     else if (ch === "\r") out += "\\r";
     else if (ch === "\t") out += "\\t";
-    else if (code < 0x20 || (code >= 0x7f && code < 0xa0)) out += "\\x" + code.toString(16).padStart(2, "0");
+    else if (ch !== " " && NOT_PRINTABLE.test(ch)) out += escape(code);
     else out += ch;
   }
   return quote + out + quote;

@@ -42,8 +42,7 @@ const isInt = (holder, key) => Number.isInteger(holder[key]) && !isFloatLiteral(
 function check(where, value, [name, unit, allowed], holder, key) {
   const got = pyRepr(value);
   if (has(S.bounds, name)) {
-    if (typeof value !== "number") bad(msg("number", { where, got }));
-    if (!Number.isFinite(value)) bad(msg("finite", { where, got }));
+    C.finite(where, value);
     const message = R.number_message(where, value, name, unit);
     if (message) bad(message);
   } else if (name === "odd") {
@@ -145,33 +144,8 @@ export function motionFromSpec(spec, where = "leader.motion") {
     for (const key of table.required) if (!has(spec, key)) bad(`${where}.${key} is missing (a number)`);
   }
   const out = { kind, ...fields(`${where}.`, spec, table) };
-  if (kind === "piecewise") out.segments = segments(where, spec);
+  if (kind === "piecewise") out.segments = C.piecewise_segments(where, spec);
   return out;
-}
-
-/** PiecewiseMotion: rows [t_start, v, omega], starting at 0, strictly increasing. */
-function segments(where, spec) {
-  if (!has(spec, "segments")) bad(`${where}.segments is missing ([[t_start, v, omega], ...])`);
-  const segs = spec.segments;
-  if (!Array.isArray(segs)) {
-    bad(`${where}.segments must be a list of [t_start, v, omega], got ${pyRepr(segs)}`);
-  }
-  if (segs.length === 0) bad(`${where}.segments must have at least one [t_start, v, omega]`);
-  let last = -Infinity;
-  segs.forEach((r, n) => {
-    if (!Array.isArray(r) || r.length !== 3) {
-      bad(`${where}.segments[${n}] must be [t_start, v, omega], got ${pyRepr(r)}`);
-    }
-    const [t0] = ["t_start", "v", "omega"].map((k, i) => check(`${where}.segments[${n}].${k}`,
-                                                               r[i], ["finite", ""]));
-    if (n === 0 && t0 !== 0) bad(`${where}.segments[0].t_start must be 0, got ${pyRepr(t0)}`);
-    if (t0 <= last) {
-      bad(`${where}.segments[${n}].t_start must be > ${pyRepr(last)} (strictly increasing), ` +
-          `got ${pyRepr(t0)}`);
-    }
-    last = t0;
-  });
-  return segs.map((r) => r.slice());
 }
 
 /** Motion.params(segment_offset): the kernel's parameter row of the leader. */
