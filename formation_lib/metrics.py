@@ -23,6 +23,7 @@ is zero at every sample: then the time is the first sample, otherwise ``None``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Literal
 
@@ -106,8 +107,9 @@ def bearing_band_reference(phi_d: float) -> float:
     >>> bearing_band_reference(2 * math.pi)
     0.0
     """
+    # plain Python: the engine runs this function's translation (tools/pyjs.py)
     x = float(phi_d)
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
     return float(core.bearing_reference(x))
 
@@ -144,6 +146,27 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
         ``mode="desired"``.
     """
     t, e = _signal(t, e)
+    width = _band_width(tol, mode, desired, float(e[0]))
+    k = core.entry_index(np.ascontiguousarray(e), width)
+    return None if k < 0 else float(t[k])
+
+
+def _band_width(tol: float, mode: str, desired: float | None, e0: float) -> float:
+    """The half-width of the band of :func:`convergence_time`, its arguments checked.
+
+    Plain Python: the in-browser engine runs this function's translation (tools/pyjs.py).
+
+    Parameters
+    ----------
+    tol : float
+        Relative tolerance (``mode`` "desired" or "initial") or absolute band, > 0.
+    mode : {"desired", "initial", "absolute"}
+    desired : float or None
+        The desired value (``sigma_d`` in m or ``phi_d`` in rad), needed for
+        ``mode="desired"``.
+    e0 : float
+        The first error sample (the error's unit).
+    """
     if not tol > 0:
         raise ParameterError(f"tol must be > 0, got {tol!r}")
     if mode not in _MODES:
@@ -153,9 +176,8 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
     # An empty band (a zero desired value or initial error) holds only an error that is zero
     # throughout: a tail of exact zeros after a transient is rounding luck (it differs
     # between two libms), so it does not count as converging.
-    width = core.band(_MODES[mode], float(tol), float(desired or 0.0), float(e[0]))
-    k = core.entry_index(np.ascontiguousarray(e), width)
-    return None if k < 0 else float(t[k])
+    return core.band(_MODES[mode], float(tol), 0.0 if desired is None else float(desired),
+                     float(e0))
 
 
 def control_effort(t, u) -> dict:

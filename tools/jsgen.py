@@ -1237,6 +1237,10 @@ DYN_MODULES = (
                     "topological", "finite", "piecewise_segments"),
                    errors={"ScenarioError": ("./scenario.mjs", "ScenarioInvalid"),
                            "ParameterError": ("./scenario.mjs", "ScenarioInvalid")}),
+    pyjs.DynModule("formation_lib/metrics.py", "metric_args.gen.mjs",
+                   ("bearing_band_reference", "_band_width"),
+                   errors={"ParameterError": (None, "RangeError")},
+                   modules={"core": "./metrics.gen.mjs"}),
 )
 
 

@@ -22,7 +22,9 @@ The subset, and what each construct becomes (helpers of ``engine/py.mjs``, ``$py
 * the builtins and methods in ``BUILTINS``/``METHODS``; ``math.ceil/floor/isfinite``;
 * ``def`` with positional parameters and constant defaults, ``if``/``elif``/``else``,
   ``for`` (with tuple targets), ``while``, ``break``, ``continue``, ``return``,
-  ``raise E(message)`` (``throw new E(message)``, ``E`` from ``errors``).
+  ``raise E(message)`` (``throw new E(message)``, ``E`` from ``errors``);
+* ``alias.f(...)`` of a module the kernel translation already writes (``modules``: the
+  numba metric core, ``metrics.gen.mjs``) calls its translation.
 
 A JSON number does not say whether it was written ``1`` or ``1.0``: ``isinstance(x, int)``
 is true of a whole number, and ``repr`` prints it without ``.0``. Module constants the
@@ -50,6 +52,7 @@ class DynModule:
     target: str                  # file name in the engine's folder
     functions: tuple             # names of the translated functions
     errors: dict = field(default_factory=dict)  # Python exception -> (JS module, JS name)
+    modules: dict = field(default_factory=dict)  # imported module alias -> translated JS module
 
 
 JS_RESERVED = {"arguments", "await", "break", "case", "catch", "class", "const", "continue",
@@ -346,7 +349,7 @@ class Writer:
     def name(self, e: ast.Name) -> str:
         if e.id in self.locals:
             return js_name(e.id)
-        if e.id in self.funcs:
+        if e.id in self.funcs or e.id in self.module.modules:
             return e.id
         if e.id in self.consts:
             self.used_consts.add(e.id)
@@ -426,6 +429,8 @@ class Writer:
                 if f.attr not in MATH:
                     fail(e, f"math.{f.attr} is not translated")
                 return f"{MATH[f.attr]}({', '.join(args)})"
+            if isinstance(f.value, ast.Name) and f.value.id in self.module.modules:
+                return f"{f.value.id}.{f.attr}({', '.join(args)})"  # a translated module's
             if f.attr not in METHODS:
                 fail(e, f"method .{f.attr}() is not translated")
             obj = self.expr(f.value)
@@ -490,6 +495,8 @@ def translate(spec: DynModule, root: Path = ROOT) -> str:
             imports.setdefault(js_module, []).append(js)
     for js_module, names in sorted(imports.items()):
         lines.append(f"import {{ {', '.join(sorted(set(names)))} }} from \"{js_module}\";")
+    for alias, js_module in sorted(spec.modules.items()):
+        lines.append(f"import * as {alias} from \"{js_module}\";")
     lines.append("")
     for name in sorted(used):
         data = json.dumps(_constant_value(getattr(module, name)), indent=1, ensure_ascii=True,

@@ -1,13 +1,14 @@
 // Performance indices, convergence times, effort and chattering, keyed as
 // `python -m formation_lib metrics --json` keys them. The per-sample core (numpy's pairwise
 // sums, the band rule, the reversal count) is translated from formation_lib/_metric_core.py,
-// which formation_lib.metrics calls too (metrics.gen.mjs); this file only shapes the results.
+// which formation_lib.metrics calls too (metrics.gen.mjs), and the argument checks of the
+// band and the bearing reference are translated from formation_lib/metrics.py
+// (metric_args.gen.mjs); this file only shapes the results.
 
 import * as core from "./metrics.gen.mjs";
+import { _band_width as bandWidth, bearing_band_reference } from "./metric_args.gen.mjs";
 
 export const DEFAULT_TOLERANCE = core.DEFAULT_TOLERANCE;
-const MODES = { desired: core.MODE_DESIRED, initial: core.MODE_INITIAL,
-                absolute: core.MODE_ABSOLUTE };
 
 /** np.trapezoid(y, t) with y[i] = f(i). */
 export function trapezoidOf(f, t) {
@@ -27,14 +28,7 @@ export function performanceIndices(t, e) {
 
 /** First time after which |e| stays in the band to the end; null if never (metrics.convergence_time). */
 export function convergenceTime(t, e, tol = DEFAULT_TOLERANCE, mode = "desired", desired = null) {
-  if (!(tol > 0)) throw new RangeError(`tol must be > 0, got ${tol}`);
-  if (!Object.hasOwn(MODES, mode)) {
-    throw new RangeError(`mode must be 'desired', 'initial' or 'absolute', got '${mode}'`);
-  }
-  if (mode === "desired" && desired === null) {
-    throw new RangeError("desired must be given for mode='desired'");
-  }
-  const k = core.entry_index(e, core.band(MODES[mode], tol, desired ?? 0.0, e[0]));
+  const k = core.entry_index(e, bandWidth(tol, mode, desired, e[0]));
   return k < 0 ? null : t[k];
 }
 
@@ -54,10 +48,7 @@ export function chattering(t, w, tStart = 0.0, relThreshold = core.REL_THRESHOLD
 }
 
 /** The representative of a desired bearing in [0, 2 pi) (metrics.bearing_band_reference). */
-export function bearingBandReference(phiD) {
-  if (!Number.isFinite(phiD)) throw new RangeError(`phi_d must be a finite angle (rad), got ${phiD}`);
-  return core.bearing_reference(phiD);
-}
+export const bearingBandReference = bearing_band_reference;
 
 /**
  * Metrics of every follower, keyed as `metrics --json` keys them:
