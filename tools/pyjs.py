@@ -263,6 +263,8 @@ class Writer:
                 return "null"
             if isinstance(v, bool):
                 return "true" if v else "false"
+            if isinstance(v, float) and v == float("inf"):  # a literal like 1e999
+                return "Infinity"
             if isinstance(v, (int, float)):
                 return repr(v) if v >= 0 else f"({v!r})"
             if isinstance(v, str):
