@@ -122,3 +122,15 @@ def test_integers_written_as_integers_are_still_accepted(tmp_path):
     fl.scenario_from_dict(json.loads(text))
     js = run_js([{"id": 0, "spec": text}], tmp_path)[0]
     assert js["ok"], js
+
+
+def test_a_leader_tree_error_names_its_follower_in_the_engine(tmp_path):
+    """The translated leader-tree rules raise without a robot; the engine adds the follower
+    the message names (followers[n]), for the panel's "robot ..." line."""
+    cases = [{"id": n, "spec": json.loads((CORPUS / n).read_text(encoding="utf-8"))}
+             for n in ("cross-leader-cycle.json", "cross-leader-does-not-exist.json")]
+    results = run_js(cases, tmp_path)
+    for case in cases:
+        js = results[case["id"]]
+        n = int(re.match(r"followers\[(\d+)\]", js["message"]).group(1))
+        assert js["robot"] == case["spec"]["followers"][n]["name"], (case["id"], js)
