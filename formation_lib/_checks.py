@@ -11,7 +11,9 @@ changes in both. The functions keep to the plain subset the translator documents
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
+from numbers import Real
 from typing import Any
 
 from ._rules import MESSAGES
@@ -28,6 +30,8 @@ MAX_STEPS = 50_000_000
 MAX_NESTING = 32
 #: Most ``[[obstacles]]`` in one scenario (the kernel's safety filter checks each).
 MAX_OBSTACLES = 32
+#: The largest finite float (an integer beyond it has no float).
+MAX_FLOAT = sys.float_info.max
 
 
 def whole_steps(duration: float, dt: float) -> int:
@@ -180,9 +184,13 @@ def finite(where: str, value: Any) -> float:
     value : object
         The value given (any unit).
     """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, Real):  # numpy's numbers are Real
         raise ParameterError(MESSAGES["number"].format(where=where, got=repr(value)))
-    if not math.isfinite(value):
+    if isinstance(value, int):  # compared, not converted: float() of a huge one overflows
+        huge = abs(value) > MAX_FLOAT
+    else:
+        huge = not math.isfinite(value)
+    if huge:
         raise ParameterError(MESSAGES["finite"].format(where=where, got=repr(value)))
     return float(value)
 

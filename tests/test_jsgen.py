@@ -463,3 +463,85 @@ def test_the_engine_calls_the_translated_rules():
                                     f"{spec.source}; do not edit")
         for name in spec.functions:
             assert f"export function {name}(" in generated
+
+
+def _follower_objects(pairs):
+    from types import SimpleNamespace
+    return [SimpleNamespace(name=n, leader=lead) for n, lead in pairs]
+
+
+CHECK_CALLS = [
+    ("whole_steps", [10, 0.001]), ("whole_steps", [1, 0.3]), ("whole_steps", [1, 2]),
+    ("whole_steps", [1000000, 0.00001]), ("whole_steps", [0.3, 0.1]), ("whole_steps", [0.7, 0.1]),
+    ("check_rate", [50, 10, 0.001]), ("check_rate", [0.05, 10, 0.001]),
+    ("check_rate", [2000, 10, 0.001]), ("check_rate", [300, 10, 0.001]),
+    ("check_delay", [0.02, 50]), ("check_delay", [0.013, 50]), ("check_delay", [30, 50]),
+    ("finite", ["x", 1.5]), ("finite", ["x", "1.5"]), ("finite", ["x", True]),
+    ("finite", ["x", None]), ("finite", ["x", [1]]),
+    ("piecewise_segments", ["m", {"segments": [[0, 1, 0], [2.5, 0.5, 0.25]]}]),
+    ("piecewise_segments", ["m", {}]), ("piecewise_segments", ["m", {"segments": 3}]),
+    ("piecewise_segments", ["m", {"segments": []}]),
+    ("piecewise_segments", ["m", {"segments": [[0, 1]]}]),
+    ("piecewise_segments", ["m", {"segments": [[0.5, 1, 0]]}]),
+    # (no whole float is printed: JSON's 1.0 is JavaScript's 1, whose repr has no ".0")
+    ("piecewise_segments", ["m", {"segments": [[0, 1, 0], [0.5, 1, 0], [0.5, 1, 0]]}]),
+    ("piecewise_segments", ["m", {"segments": [[0, 1, "fast"]]}]),
+    ("nesting", [[[[]], {"a": {"b": [1, [2]]}}]]), ("nesting", [5]),
+    ("nesting", [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]),
+    ("check_leaders", [[["A", "leader"], ["B", "A"]], ["leader", "A", "B"]]),
+    ("check_leaders", [[["A", "C"], ["B", "A"]], ["leader", "A", "B"]]),
+    ("check_leaders", [[["A", "leader"], ["B", "C"], ["C", "B"]], ["leader", "A", "B", "C"]]),
+    ("topological", [[["D", "C"], ["C", "A"], ["A", "leader"], ["B", "leader"], ["E", "D"]]]),
+    ("topological", [[["A", "B"], ["B", "A"]]]),
+]
+
+
+def _check_outcome(name, args):
+    from formation_lib import _checks
+    if name in ("check_leaders", "topological"):
+        args = [_follower_objects(args[0])] + ([set(args[1])] if len(args) > 1 else [])
+    try:
+        out = getattr(_checks, name)(*args)
+    except ValueError as exc:
+        return ["raised", str(exc)]
+    if name == "topological":
+        out = [f.name for f in out]
+    return ["ok", out]
+
+
+@NEED_NODE
+def test_the_shipped_checks_give_what_python_gives(tmp_path):
+    """checks.gen.mjs as the engine loads it, beside formation_lib._checks: the same values
+    and the same messages, on valid and invalid inputs of every function."""
+    (tmp_path / "calls.json").write_text(json.dumps(CHECK_CALLS), encoding="utf-8")
+    (tmp_path / "run.mjs").write_text('''
+import fs from "node:fs";
+const C = await import(process.argv[4]);
+const calls = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
+const out = calls.map(([name, args]) => {
+  if (name === "check_leaders" || name === "topological") {
+    const fs = args[0].map(([n, leader]) => ({ name: n, leader }));
+    args = [fs].concat(args.length > 1 ? [new Set(args[1])] : []);
+  }
+  try {
+    const r = C[name](...args);
+    return ["ok", name === "topological" ? r.map((f) => f.name) : (r === undefined ? null : r)];
+  } catch (exc) {
+    if (exc.name !== "ScenarioInvalid") throw exc;
+    return ["raised", exc.message];
+  }
+});
+fs.writeFileSync(process.argv[3], JSON.stringify(out));
+''', encoding="utf-8")
+    proc = subprocess.run([NODE, str(tmp_path / "run.mjs"), str(tmp_path / "calls.json"),
+                           str(tmp_path / "out.json"),
+                           (jsgen.OUT_DIR / "checks.gen.mjs").as_uri()],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    js = json.loads((tmp_path / "out.json").read_text(encoding="utf-8"))
+    raised = 0
+    for (name, args), got in zip(CHECK_CALLS, js):
+        want = json.loads(json.dumps(_check_outcome(name, args)))
+        raised += want[0] == "raised"
+        assert got == want, f"{name}{tuple(args)!r}: Python {want!r}, JavaScript {got!r}"
+    assert raised >= 15  # the invalid inputs were refused, not only the valid ones accepted

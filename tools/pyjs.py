@@ -74,7 +74,7 @@ MATH = {"ceil": "Math.ceil", "floor": "Math.floor", "isfinite": "Number.isFinite
 METHODS = {"append": ".push", "add": ".add", "pop": ".pop", "update": "$py.update",
            "extend": "$py.extend", "index": "$py.indexOf", "join": "$py.join",
            "values": "$py.values", "format": "$py.formatMap"}
-TYPES = {"str", "int", "float", "bool", "list", "tuple", "dict", "set", "Mapping"}
+TYPES = {"str", "int", "float", "bool", "list", "tuple", "dict", "set", "Mapping", "Real"}
 COMPARE = {ast.Eq: "===", ast.NotEq: "!==", ast.Is: "===", ast.IsNot: "!==", ast.Lt: "<",
            ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
 BINOPS = {ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}

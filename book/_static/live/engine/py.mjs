@@ -212,6 +212,7 @@ const TYPES = {
   // bool is an int in Python; a JSON number is an int when whole (see json.mjs for "1.0")
   int: (v) => typeof v === "boolean" || Number.isInteger(v),
   float: (v) => typeof v === "number" && !Number.isInteger(v),
+  Real: (v) => typeof v === "number" || typeof v === "boolean",  // numbers.Real holds bool
   list: Array.isArray, tuple: Array.isArray,
   dict: isMap, Mapping: isMap,
   set: (v) => v instanceof Set,
