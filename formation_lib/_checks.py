@@ -21,7 +21,7 @@ from .errors import ParameterError, ScenarioError
 
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
            "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
-           "piecewise_segments"]
+           "piecewise_segments", "check_ratio", "check_wheel"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -93,6 +93,36 @@ def check_delay(delay: float, rate: float) -> None:
     n_delay = delay / period
     if abs(n_delay - round(n_delay)) > 1e-6 or n_delay > 1000:
         raise ScenarioError(MESSAGES["delay"].format(period=f"{period:g}", got=repr(delay)))
+
+
+def check_ratio(where: str, q: int, p: int) -> None:
+    """The exponent ratio ``q/p`` of the integral sliding mode is at most 1.
+
+    Parameters
+    ----------
+    where : str
+        The controller's path with its dot (``followers[0].controller.``), or "".
+    q, p : int
+        The odd numerator and denominator of the exponent (dimensionless).
+    """
+    if q > p:
+        raise ParameterError(MESSAGES["ratio"].format(where=where, q=q, p=p))
+
+
+def check_wheel(where: str, given: list, refined: bool) -> None:
+    """Wheel limits come as a set (wheel_radius, track, wheel_speed_max).
+
+    Parameters
+    ----------
+    where : str
+        The limits table's path (``limits``, ``followers[0].limits``).
+    given : list of str
+        The wheel keys the table gives.
+    refined : bool
+        Whether the table refines limits that have a wheel radius already.
+    """
+    if given and len(given) != 3 and not refined:
+        raise ScenarioError(MESSAGES["wheel"].format(where=where, given=", ".join(given)))
 
 
 def nesting(value: Any) -> int:

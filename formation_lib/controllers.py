@@ -32,6 +32,7 @@ import numpy as np
 from . import _kernel as K
 from . import _laws as law
 from . import _rules
+from ._checks import check_ratio
 from .errors import ParameterError, check_finite, check_positive
 
 __all__ = [
@@ -276,9 +277,7 @@ class IntegralSlidingMode(Controller):
 
     def __post_init__(self):
         _check_fields(self)
-        if self.q > self.p:
-            raise ParameterError(_rules.MESSAGES["ratio"].format(where="", q=int(self.q),
-                                                                 p=int(self.p)))
+        check_ratio("", int(self.q), int(self.p))
 
     @property
     def ratio(self) -> float:

@@ -56,6 +56,7 @@ import numpy as np
 
 from . import _kernel as K
 from . import _rules
+from ._checks import check_wheel
 from .errors import ScenarioError
 
 __all__ = ["Limits", "Disturbance", "Safety", "Noise", "Obstacle", "limits_from_spec",
@@ -258,9 +259,8 @@ def limits_from_spec(spec: Any, where: str = "limits", base: Limits | None = Non
     spec = _table(where, spec, set(rules["keys"]))
     data = dict((base or Limits()).__dict__)
     data.update(_fields("limits", where, spec))
-    wheel = [k for k in rules["wheel"] if k in spec]
-    if wheel and len(wheel) != 3 and not (base and base.wheel_radius > 0):
-        raise ScenarioError(_rules.MESSAGES["wheel"].format(where=where, given=", ".join(wheel)))
+    check_wheel(where, [k for k in rules["wheel"] if k in spec],
+                base is not None and base.wheel_radius > 0)
     return Limits(**data)
 
 

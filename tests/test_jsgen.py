@@ -42,7 +42,7 @@ def test_generated_modules_are_up_to_date():
 #: 869 lines when both were hand ports; the target is half, 434). A ratchet: it may only go
 #: down. The Python builtins the translated checks call (py.mjs) are the translator's
 #: runtime, like runtime.mjs for the kernel, and are tested against Python below.
-HAND_WRITTEN_MAX = 419
+HAND_WRITTEN_MAX = 417
 HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
 
 
@@ -453,6 +453,7 @@ def test_the_engine_calls_the_translated_rules():
         assert f'from "./{module}"' in text
     for call in ("C.whole_steps(", "C.check_rate(", "C.check_delay(", "C.nesting(",
                  "C.check_leaders(", "C.topological(", "C.piecewise_segments(",
+                 "C.check_ratio(", "C.check_wheel(", "C.finite(",
                  "R.number_message(", "R.fill_row("):
         assert call in text, call
     metrics = (jsgen.OUT_DIR / "metrics.mjs").read_text(encoding="utf-8")
@@ -493,6 +494,10 @@ CHECK_CALLS = [
     ("check_leaders", [[["A", "leader"], ["B", "C"], ["C", "B"]], ["leader", "A", "B", "C"]]),
     ("topological", [[["D", "C"], ["C", "A"], ["A", "leader"], ["B", "leader"], ["E", "D"]]]),
     ("topological", [[["A", "B"], ["B", "A"]]]),
+    ("check_ratio", ["c.", 1, 3]), ("check_ratio", ["c.", 5, 3]),
+    ("check_wheel", ["limits", [], False]), ("check_wheel", ["limits", ["track"], False]),
+    ("check_wheel", ["limits", ["track"], True]),
+    ("check_wheel", ["limits", ["wheel_radius", "track", "wheel_speed_max"], False]),
 ]
 
 

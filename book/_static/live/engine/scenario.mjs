@@ -115,7 +115,7 @@ export function controllerFromSpec(spec, where = "controller") {
     }
   }
   const out = { kind, ...fields(`${where}.`, spec, table) };
-  if (kind === "ism" && out.q > out.p) bad(msg("ratio", { where: `${where}.`, q: out.q, p: out.p }));
+  if (kind === "ism") C.check_ratio(`${where}.`, out.q, out.p);
   return out;
 }
 
@@ -167,10 +167,8 @@ function realism(kind, where, spec, base = null) {
     return { center: c.slice(), radius: field(table, `${where}.`, spec, "radius") };
   }
   const data = fields(`${where}.`, spec, table, base ?? table.defaults);
-  const wheel = (table.wheel ?? []).filter((k) => has(spec, k));
-  if (wheel.length && wheel.length !== 3 && !(base && base.wheel_radius > 0)) {
-    bad(msg("wheel", { where, given: wheel.join(", ") }));
-  }
+  C.check_wheel(where, (table.wheel ?? []).filter((k) => has(spec, k)),
+                Boolean(base && base.wheel_radius > 0));
   return data;
 }
 
