@@ -550,3 +550,19 @@ fs.writeFileSync(process.argv[3], JSON.stringify(out));
         raised += want[0] == "raised"
         assert got == want, f"{name}{tuple(args)!r}: Python {want!r}, JavaScript {got!r}"
     assert raised >= 15  # the invalid inputs were refused, not only the valid ones accepted
+
+
+def test_every_translated_function_is_one_python_runs():
+    """No function exists only to be translated: the package itself calls each one (an
+    honest single source, not JavaScript kept in Python clothes)."""
+    import ast as _ast
+    calls: dict[str, int] = {}
+    for path in (ROOT / "formation_lib").rglob("*.py"):
+        for node in _ast.walk(_ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, _ast.Call):
+                f = node.func
+                name = f.id if isinstance(f, _ast.Name) else getattr(f, "attr", None)
+                calls[name] = calls.get(name, 0) + 1
+    for spec in jsgen.DYN_MODULES:
+        for name in spec.functions:
+            assert calls.get(name, 0) >= 1, f"{spec.source}: {name} is not called in Python"
