@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import sys
+import unicodedata
 from collections.abc import Mapping
 from numbers import Real
 from typing import Any
@@ -21,7 +22,7 @@ from .errors import ParameterError, ScenarioError
 
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
            "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
-           "piecewise_segments", "check_ratio", "check_wheel"]
+           "piecewise_segments", "check_ratio", "check_wheel", "robot_name"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -123,6 +124,24 @@ def check_wheel(where: str, given: list, refined: bool) -> None:
     """
     if given and len(given) != 3 and not refined:
         raise ScenarioError(MESSAGES["wheel"].format(where=where, given=", ".join(given)))
+
+
+def robot_name(where: str, value: Any) -> str:
+    """A robot name: non-empty, without commas, control or format characters, NFC-normalised.
+
+    Parameters
+    ----------
+    where : str
+        The field's path (``followers[0].name``).
+    value : object
+        The name given.
+    """
+    if not isinstance(value, str) or not value or "," in value:
+        raise ScenarioError(MESSAGES["robot_name"].format(where=where, got=repr(value)))
+    # Cs: a lone surrogate (JSON can carry one; UTF-8 cannot)
+    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in value):
+        raise ScenarioError(MESSAGES["control"].format(where=where, got=repr(value)))
+    return unicodedata.normalize("NFC", value)
 
 
 def nesting(value: Any) -> int:

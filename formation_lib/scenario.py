@@ -70,6 +70,7 @@ from ._checks import (
     check_leaders,
     check_rate,
     nesting,
+    robot_name,
     whole_steps,
 )
 from .controllers import Controller, controller_from_spec
@@ -347,15 +348,6 @@ def _pose(where: str, value: Any) -> tuple[float, float, float]:
     return tuple(_number(f"{where}[{n}]", v) for n, v in enumerate(value))  # type: ignore
 
 
-def _robot_name(where: str, value: Any) -> str:
-    """A robot name: a non-empty string without commas or control characters, NFC-normalised."""
-    if not isinstance(value, str) or not value or "," in value:
-        raise _bad("robot_name", where=where, got=repr(value))
-    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in value):
-        raise _bad("control", where=where, got=repr(value))
-    return unicodedata.normalize("NFC", value)
-
-
 def _check_keys(where: str, data: Mapping, allowed: set, required: tuple) -> None:
     for key in required:
         if key not in data:
@@ -467,7 +459,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         if not isinstance(f, Mapping):
             raise _bad("not_table", where=f"followers[{n}]", got=repr(f))
         _check_keys(where, f, _FOLLOWER_KEYS, _REQUIRED_FOLLOWER)
-        fname = _robot_name(f"{where}name", f["name"])
+        fname = robot_name(f"{where}name", f["name"])
         if fname in names:
             raise _bad("name_twice", where=where, name=repr(fname), leader=repr(LEADER_NAME))
         names.add(fname)

@@ -42,7 +42,7 @@ def test_generated_modules_are_up_to_date():
 #: 869 lines when both were hand ports; the target is half, 434). A ratchet: it may only go
 #: down. The Python builtins the translated checks call (py.mjs) are the translator's
 #: runtime, like runtime.mjs for the kernel, and are tested against Python below.
-HAND_WRITTEN_MAX = 417
+HAND_WRITTEN_MAX = 408
 HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
 
 
@@ -453,7 +453,7 @@ def test_the_engine_calls_the_translated_rules():
         assert f'from "./{module}"' in text
     for call in ("C.whole_steps(", "C.check_rate(", "C.check_delay(", "C.nesting(",
                  "C.check_leaders(", "C.topological(", "C.piecewise_segments(",
-                 "C.check_ratio(", "C.check_wheel(", "C.finite(",
+                 "C.check_ratio(", "C.check_wheel(", "C.finite(", "C.robot_name(",
                  "R.number_message(", "R.fill_row("):
         assert call in text, call
     metrics = (jsgen.OUT_DIR / "metrics.mjs").read_text(encoding="utf-8")
@@ -498,6 +498,10 @@ CHECK_CALLS = [
     ("check_wheel", ["limits", [], False]), ("check_wheel", ["limits", ["track"], False]),
     ("check_wheel", ["limits", ["track"], True]),
     ("check_wheel", ["limits", ["wheel_radius", "track", "wheel_speed_max"], False]),
+    ("robot_name", ["n", "F1"]), ("robot_name", ["n", ""]), ("robot_name", ["n", "a,b"]),
+    ("robot_name", ["n", 5]), ("robot_name", ["n", "a\u200bb"]), ("robot_name", ["n", "e\u0301"]),
+    ("robot_name", ["n", "\ud800x"]), ("robot_name", ["n", "tab\t"]),
+    ("robot_name", ["n", "line\u2028"]), ("robot_name", ["n", "Λ-1 ü"]),
 ]
 
 

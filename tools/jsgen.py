@@ -1235,7 +1235,7 @@ DYN_MODULES = (
     pyjs.DynModule("formation_lib/_checks.py", "checks.gen.mjs",
                    ("whole_steps", "check_rate", "check_delay", "nesting", "check_leaders",
                     "topological", "finite", "piecewise_segments", "check_ratio",
-                    "check_wheel"),
+                    "check_wheel", "robot_name"),
                    errors={"ScenarioError": ("./scenario.mjs", "ScenarioInvalid"),
                            "ParameterError": ("./scenario.mjs", "ScenarioInvalid")}),
     pyjs.DynModule("formation_lib/metrics.py", "metric_args.gen.mjs",

@@ -20,6 +20,7 @@ The subset, and what each construct becomes (helpers of ``engine/py.mjs``, ``$py
 * f-strings: ``{x!r}`` is ``$py.repr``, ``{x:.3g}`` is ``$py.format``, ``{x}`` is
   ``$py.str``; ``template.format(name=...)`` is ``$py.formatMap``;
 * the builtins and methods in ``BUILTINS``/``METHODS``; ``math.ceil/floor/isfinite``;
+  ``unicodedata.category`` and ``normalize`` (the engine's Unicode version may differ);
 * ``def`` with positional parameters and constant defaults, ``if``/``elif``/``else``,
   ``for`` (with tuple targets), ``while``, ``break``, ``continue``, ``return``,
   ``raise E(message)`` (``throw new E(message)``, ``E`` from ``errors``);
@@ -67,9 +68,10 @@ BUILTINS = {"len": "$py.len", "abs": "Math.abs", "round": "$py.round", "int": "$
             "float": "$py.float", "repr": "$py.repr", "str": "$py.str", "sorted": "$py.sorted",
             "reversed": "$py.reversed", "enumerate": "$py.enumerate", "range": "$py.range",
             "list": "$py.list", "tuple": "$py.list", "set": "$py.set", "max": "$py.max",
-            "min": "$py.min", "format": "$py.format", "isinstance": None}
+            "min": "$py.min", "format": "$py.format", "any": "$py.any", "isinstance": None}
 MATH = {"ceil": "Math.ceil", "floor": "Math.floor", "isfinite": "Number.isFinite",
         "sqrt": "Math.sqrt"}
+UNICODEDATA = {"category": "$py.category", "normalize": "$py.normalize"}
 #: Method -> (JavaScript helper taking the object first, or ".name" for the method itself).
 METHODS = {"append": ".push", "add": ".add", "pop": ".pop", "update": "$py.update",
            "extend": "$py.extend", "index": "$py.indexOf", "join": "$py.join",
@@ -431,6 +433,10 @@ class Writer:
                 if f.attr not in MATH:
                     fail(e, f"math.{f.attr} is not translated")
                 return f"{MATH[f.attr]}({', '.join(args)})"
+            if isinstance(f.value, ast.Name) and f.value.id == "unicodedata":
+                if f.attr not in UNICODEDATA:
+                    fail(e, f"unicodedata.{f.attr} is not translated")
+                return f"{UNICODEDATA[f.attr]}({', '.join(args)})"
             if isinstance(f.value, ast.Name) and f.value.id in self.module.modules:
                 return f"{f.value.id}.{f.attr}({', '.join(args)})"  # a translated module's
             if f.attr not in METHODS:

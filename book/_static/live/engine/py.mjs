@@ -225,3 +225,12 @@ export const values = (obj) => (obj instanceof Map ? [...obj.values()] : Object.
 export function extend(target, items) { for (const v of iter(items)) target.push(v); }
 export const max = (a, b) => (b > a ? b : a);
 export const min = (a, b) => (b < a ? b : a);
+export const any = (items) => list(items).some(bool);
+
+const CATEGORIES = ["Lu", "Ll", "Lt", "Lm", "Lo", "Mn", "Mc", "Me", "Nd", "Nl", "No", "Pc", "Pd",
+  "Ps", "Pe", "Pi", "Pf", "Po", "Sm", "Sc", "Sk", "So", "Zs", "Zl", "Zp", "Cc", "Cf", "Cs", "Co",
+  "Cn"].map((c) => [c, new RegExp(`^\\p{${c}}$`, "u")]);
+/** unicodedata.category of one character (code point), by the engine's Unicode tables. */
+export const category = (ch) => CATEGORIES.find(([, re]) => re.test(ch))[0];
+/** unicodedata.normalize(form, text). */
+export const normalize = (form, text) => text.normalize(form);

@@ -242,7 +242,7 @@ export function scenarioFromDict(data) {
     const robot = typeof f.name === "string" ? f.name : null;
     try {
       checkKeys(where, f, S.follower.keys, S.follower.required);
-      const fname = robotName(`${where}name`, f.name);
+      const fname = C.robot_name(`${where}name`, f.name);
       const leader = pyRepr(LEADER_NAME);
       if (names.has(fname)) bad(msg("name_twice", { where, name: pyRepr(fname), leader }));
       names.add(fname);
@@ -274,15 +274,6 @@ export function scenarioFromDict(data) {
   return { name, duration, dt, c, sigma_min, record_every, description, sampling_rate,
            sampling_delay, noise, obstacles, leader: { pose: leaderPose, motion }, followers,
            n_steps: nSteps };
-}
-
-/** scenario._robot_name: non-empty, no commas or control characters, NFC-normalised. */
-function robotName(where, value) {
-  const got = pyRepr(value);
-  if (typeof value !== "string" || !value || value.includes(",")) bad(msg("robot_name", { where, got }));
-  // Cs: a lone surrogate
-  if (/[\p{Cc}\p{Cf}\p{Zl}\p{Zp}\p{Cs}]/u.test(value)) bad(msg("control", { where, got }));
-  return value.normalize("NFC");
 }
 
 function rows2(list, width) {
