@@ -12,7 +12,9 @@ export const DEFAULT_TOLERANCE = core.DEFAULT_TOLERANCE;
 
 /** np.trapezoid(y, t) with y[i] = f(i). */
 export function trapezoidOf(f, t) {
-  return core.trapezoid(Float64Array.from(t, (_, i) => f(i)), t);
+  const y = new Float64Array(t.length);     // a loop: Float64Array.from(t, fn) is 3-4x slower
+  for (let i = 0; i < y.length; i++) y[i] = f(i);
+  return core.trapezoid(y, t);
 }
 
 /** np.trapezoid(y, t). */
