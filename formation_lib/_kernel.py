@@ -723,16 +723,19 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-def _plain(fn, nrt: bool, **callees):
+def _plain(fn, nrt: bool, entry: bool = False, **callees):
     """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
-    :data:`WITH_SAMPLING` 0 and the given callees replaced (uncached: the cached
-    :func:`run_serial_plain` keeps the compiled copies).
+    :data:`WITH_SAMPLING` 0 and the given callees replaced.
 
     The copy has a name of its own (``_rhs_plain``): its machine-code symbol is then
     never the original's. With the same name, two cached kernels compiled in different
     processes can carry the same symbol for the two versions, and a process that loads
     both links the one it loaded first into the other (a run with a safety filter
     that ran without it).
+
+    ``entry``: the copy is called from Python (cached on disk, GIL released); otherwise it
+    is only called from compiled code, and numba builds neither of the wrappers a Python
+    caller needs (a tenth of a function's compile time).
     """
     glob = dict(globals())
     glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
@@ -740,14 +743,18 @@ def _plain(fn, nrt: bool, **callees):
     copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
                               py.__closure__)
     copy.__qualname__ = copy.__name__
-    return njit(error_model="numpy", _nrt=nrt)(copy)
+    if entry:
+        return njit(cache=True, error_model="numpy", _nrt=nrt, nogil=True)(copy)
+    return njit(error_model="numpy", _nrt=nrt, no_cpython_wrapper=True,
+                no_cfunc_wrapper=True)(copy)
 
 
 _rhs_plain = _plain(_rhs, False)
-_run_one_plain = _plain(_run_one, True, _rhs=_rhs_plain)
+# The entry point itself, cached: a compiled loop over the members around it would be one
+# more level whose compile optimises and emits the machine code of everything below again.
+_run_one_plain = _plain(_run_one, True, entry=True, _rhs=_rhs_plain)
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
 def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
                      dt, n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out,
                      U_out, SIG_out, AUX_out, XC_out, status):
