@@ -723,36 +723,57 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-def _plain(fn, nrt: bool, entry: bool = False, **callees):
-    """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
-    :data:`WITH_SAMPLING` 0 and the given callees replaced.
+def _copies(functions, glob: dict, names) -> dict:
+    """The njit functions ``names`` of ``functions`` compiled again from their own code,
+    with the globals ``glob`` (which receives them under their own names) and the
+    same options, for compiled callers only.
 
-    The copy has a name of its own (``_rhs_plain``): its machine-code symbol is then
-    never the original's. With the same name, two cached kernels compiled in different
-    processes can carry the same symbol for the two versions, and a process that loads
-    both links the one it loaded first into the other (a run with a safety filter
-    that ran without it).
-
-    ``entry``: the copy is called from Python (cached on disk, GIL released); otherwise it
-    is only called from compiled code, and numba builds neither of the wrappers a Python
-    caller needs (a tenth of a function's compile time).
+    Each copy's name has ``_plain`` appended (``_rhs_plain``): its machine-code symbol is
+    then never the original's. With the same name, two cached kernels compiled in
+    different processes can carry the same symbol for the two versions, and a process
+    that loads both links the one it loaded first into the other (a run with a safety
+    filter that ran without it). A copy is neither cached on its own (the entry point's
+    cache holds it) nor given the two wrappers a call from Python needs: a tenth of a
+    small function's compile time.
     """
+    out = {}
+    for name in names:
+        original = functions[name]
+        py = original.py_func
+        copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                                  py.__closure__)
+        copy.__qualname__ = copy.__name__
+        options = {k: v for k, v in original.targetoptions.items() if k != "nopython"}
+        out[name] = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(copy)
+    glob.update(out)
+    return out
+
+
+def _plain_kernel():
+    """:func:`_run_one` and everything it calls compiled again with :data:`WITH_SAFETY`
+    and :data:`WITH_SAMPLING` 0; returns the entry point, cached on disk, GIL released.
+
+    The entry point is ``_run_one``'s copy itself: a compiled loop over the members
+    around it would be one more level whose compile optimises and emits the machine code
+    of everything below it again (a third of a first run).
+    """
+    laws = {name: obj for name, obj in vars(law).items() if hasattr(obj, "py_func")}
+    law_glob = dict(vars(law))
+    plain_law = types.ModuleType(law.__name__ + "_plain")  # numba types a module's attributes
+    vars(plain_law).update(_copies(laws, law_glob, laws), TWO_PI=law.TWO_PI)
     glob = dict(globals())
-    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
-    py = fn.py_func
-    copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
-                              py.__closure__)
-    copy.__qualname__ = copy.__name__
-    if entry:
-        return njit(cache=True, error_model="numpy", _nrt=nrt, nogil=True)(copy)
-    return njit(error_model="numpy", _nrt=nrt, no_cpython_wrapper=True,
-                no_cfunc_wrapper=True)(copy)
+    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, law=plain_law)
+    _copies(globals(), glob, ("_motion_input", "_init_controller", "_measure", "_ism_step",
+                              "_pid_step", "_bs_step", "_disturbance", "_disturbed", "_rhs",
+                              "_sort_by_key", "_distance2", "_min_distances", "_check"))
+    py = _run_one.py_func
+    entry = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                               py.__closure__)
+    entry.__qualname__ = entry.__name__
+    return glob["_rhs"], njit(cache=True, error_model="numpy", nogil=True)(entry)
 
 
-_rhs_plain = _plain(_rhs, False)
-# The entry point itself, cached: a compiled loop over the members around it would be one
-# more level whose compile optimises and emits the machine code of everything below again.
-_run_one_plain = _plain(_run_one, True, entry=True, _rhs=_rhs_plain)
+_rhs_plain, _run_one_plain = _plain_kernel()
 
 
 def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
