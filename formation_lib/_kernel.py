@@ -553,7 +553,7 @@ def _check(X, U, SIG, kind, sigma_min):
     return OK, -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
              n_steps, ctrl_every, sampled, record_every, sigma_min,
              T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
@@ -564,18 +564,21 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
         for m in range(3):
             X[i, m] = X0[i, m]
     _init_controller(X, parent, kind, P, SD, PD, C, EXT)
+    # Every array is allocated by np.zeros of a 1- or 2-tuple shape: numba compiles an
+    # allocator per function and shape type (empty, empty_like and a 3-D zeros were five
+    # more of them in a first run), and zeroing a few hundred numbers once costs nothing.
     Xm = np.zeros((n, ns))
-    A = np.empty((MAX_CONSTRAINTS, 3))
-    b = np.empty(MAX_CONSTRAINTS)
+    A = np.zeros((MAX_CONSTRAINTS, 3))
+    b = np.zeros(MAX_CONSTRAINTS)
     U_cmd = np.zeros((n, 2))
     filter_flag = np.zeros(n)
-    queue = np.zeros((delay + 1, n, 2))
+    queue = np.zeros(((delay + 1) * n, 2))  # row slot * n + i: robot i's command of a slot
     sample = 0
-    Xs = np.empty_like(X)
-    k1 = np.empty_like(X)
-    k2 = np.empty_like(X)
-    k3 = np.empty_like(X)
-    k4 = np.empty_like(X)
+    Xs = np.zeros((n, ns))
+    k1 = np.zeros((n, ns))
+    k2 = np.zeros((n, ns))
+    k3 = np.zeros((n, ns))
+    k4 = np.zeros((n, ns))
     U = np.zeros((n, 2))
     Us = np.zeros((n, 2))
     U_hold = np.zeros((n, 2))
@@ -634,14 +637,15 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                         dv, dw = _disturbance(t, EXT[i, X_DV_BIAS], EXT[i, X_DV_AMP],
                                               EXT[i, X_DW_BIAS], EXT[i, X_DW_AMP],
                                               EXT[i, X_DIST_FREQ])
-                    queue[slot, i, 0] = U_cmd[i, 0] - dv
-                    queue[slot, i, 1] = U_cmd[i, 1] - dw
+                    queue[slot * n + i, 0] = U_cmd[i, 0] - dv
+                    queue[slot * n + i, 1] = U_cmd[i, 1] - dw
                 if sample >= delay:
                     old = (sample - delay) % (delay + 1)
                     for i in range(n):
                         v_h, w_h = law.saturate_inputs(
-                            queue[old, i, 0], queue[old, i, 1], EXT[i, X_VMAX], EXT[i, X_WMAX],
-                            EXT[i, X_WHEEL_R], EXT[i, X_TRACK], EXT[i, X_WHEEL_MAX])
+                            queue[old * n + i, 0], queue[old * n + i, 1], EXT[i, X_VMAX],
+                            EXT[i, X_WMAX], EXT[i, X_WHEEL_R], EXT[i, X_TRACK],
+                            EXT[i, X_WHEEL_MAX])
                         U_hold[i, 0] = v_h
                         U_hold[i, 1] = w_h
                 sample += 1
@@ -711,11 +715,14 @@ def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, seg
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
 def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
                n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
                SIG_out, AUX_out, XC_out, status):
-    """Same as :func:`run_batch` without threads (lower latency for one run)."""
+    """Same as :func:`run_batch` without threads (lower latency for one run).
+
+    The loop over the members is Python's: compiled, it would be one more level whose
+    compile optimises and emits the machine code of everything below it again.
+    """
     for b in range(X0.shape[0]):
         _run_one(X0[b], parent, kind, P[b], SD[b], PD[b], C[b], EXT[b], OBS, n_obs, NOISE[b],
                  delay, segments, dt, n_steps,
