@@ -70,6 +70,8 @@ sphinx:
     # A page downloads what it shows: no widget manager without widget views, figures
     # loaded as they scroll into view (page weight, issue 27).
     lean_pages: book/_ext
+    # Numbers of the live panels' models that the prose quotes, as MyST substitutions.
+    model_values: book/_ext
   config:
     # The theme's asset macros without its Font Awesome script (book/_ext/lean_pages.py).
     templates_path: ["book/_templates"]
