@@ -7,6 +7,7 @@
 * Searching "Routh", "string stability" and "chattering" lists a chapter page first (the
   API reference after the prose: ``book/_ext/search_scorer.js``).
 * At 390 px no equation number covers its equation.
+* At 390 px no inline code runs past the screen's edge (a long literal wraps inside itself).
 * At 390 px every button, toggle and navigation link is at least 44 x 44 px (WCAG 2.5.5):
   inline links inside sentences are exempt, as WCAG exempts them.
 * No page downloads more than 3 MB before the reader scrolls, at 1280 px or at 390 px
@@ -63,6 +64,21 @@ EQNO_JS = """() => [...document.querySelectorAll('div.math')].flatMap(d => {
   const overlap = a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
   return overlap && a.width > 0 ? [n.textContent.trim() + ' ' + (d.id || '')] : [];
 })"""
+
+
+#: Inline code of the article that reaches past the screen's right edge, unless a box
+#: around it scrolls sideways (tables and code blocks scroll by design, fl-layout.css).
+#: The page itself may not be wider than the screen (test_browser_layout.py) while such
+#: code is cut off at the edge of the article: this catches that.
+CUT_CODE_JS = """() => [...document.querySelectorAll('.bd-article code')].filter(c => {
+  for (let e = c.parentElement; e && e !== document.body; e = e.parentElement) {
+    const ox = getComputedStyle(e).overflowX;
+    if (ox === 'auto' || ox === 'scroll') return false;
+  }
+  const r = c.getBoundingClientRect();
+  return r.width > 0 && r.right > document.documentElement.clientWidth + 1;
+}).map(c => `${c.textContent.trim().slice(0, 60)} (${Math.round(c.getBoundingClientRect().width)}`
+            + ' px wide)')"""
 
 
 def raw_tables(text: str) -> list[str]:
@@ -233,3 +249,15 @@ def test_equation_numbers_clear_of_equations_on_a_phone(new_page, book_server, p
     covered = page.evaluate(EQNO_JS)
     assert not covered, f"{page_name}: equation numbers over their equation at 390 px: " \
         + ", ".join(covered[:8])
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_inline_code_wraps_on_a_phone(new_page, book_server, page_name):
+    """A long inline literal (a module path) breaks inside itself at 390 px rather than
+    running past the screen's edge (fl-a11y.css lets Sphinx's ``span.pre`` wrap)."""
+    _need_build()
+    page, _probe = new_page({"width": 390, "height": 844})
+    page.goto(book_server + page_name, wait_until="load")
+    cut = page.evaluate(CUT_CODE_JS)
+    assert not cut, f"{page_name}: inline code past the right edge at 390 px: " \
+        + "; ".join(cut[:6])
