@@ -21,7 +21,16 @@ in files that the page did not use or did not need yet:
    ``_static/anim/<digest>.js``, which ``_static/fl-lazy-anim.js`` fetches when the player
    nears the viewport or a control of it takes focus, and then builds the player as
    matplotlib does. The single-page build (the PDF) keeps its frames inline.
-5. **Figures below the fold.** Every ``<img>`` of a page's body is marked
+5. **The live panels' code (0.25 MB: panel.mjs, uPlot, the engine).** Every panel of the
+   book sits screens below the top, yet its module loaded with the page. The page loads
+   ``_static/fl-lazy-live.mjs`` instead, which imports ``live/panel.mjs`` when a panel nears
+   the viewport or takes focus (a tap on a panel group's tab before then is replayed). The
+   single-page build (the PDF) keeps the module.
+6. **Figures carry an alpha channel they do not use.** matplotlib saves RGBA PNGs; the
+   book's figures are opaque (every alpha 255), so each is re-encoded as RGB with the same
+   pixels once the build has copied it (about 12 % fewer bytes; a figure with any
+   transparency is left as it is).
+7. **Figures below the fold.** Every ``<img>`` of a page's body is marked
    ``loading="lazy"`` and ``decoding="async"``: the browser fetches a figure as it nears
    the viewport. Printing (``tools/book_pdf.py``) and the browser tests that check every
    image switch them to eager first.
@@ -30,6 +39,7 @@ in files that the page did not use or did not need yet:
 from __future__ import annotations
 
 import hashlib
+import io
 import posixpath
 import re
 from pathlib import Path
@@ -134,6 +144,25 @@ def lazy_animations(app: Sphinx, doctree: nodes.document, docname: str) -> None:
         node += nodes.Text(lazy)
 
 
+#: The live panels' entry module (as ``live_panels.py`` adds it) and its lazy loader.
+PANEL_MODULE = "_static/live/panel.mjs"
+LAZY_LIVE = "fl-lazy-live.mjs"
+
+
+def lazy_live_panels(app: Sphinx, pagename: str, templatename: str,
+                     context: dict, doctree: Any) -> None:
+    """Put ``fl-lazy-live.mjs`` in place of the live panels' module on a page (not in the
+    single-page build, which is printed whole)."""
+    scripts = context.get("script_files")
+    if not isinstance(scripts, list) or getattr(app.builder, "name", "html") != "html":
+        return
+    for i, js in enumerate(scripts):
+        if getattr(js, "filename", None) == PANEL_MODULE:
+            attrs = dict(getattr(js, "attributes", {}) or {})
+            scripts[i] = type(js)(posixpath.join("_static", LAZY_LIVE),
+                                  priority=getattr(js, "priority", 500), **attrs)
+
+
 def add_lazy_loader(app: Sphinx, pagename: str, templatename: str,
                     context: dict, doctree: Any) -> None:
     """Load ``fl-lazy-anim.js`` (in the head, before the players call it) where needed."""
@@ -141,9 +170,50 @@ def add_lazy_loader(app: Sphinx, pagename: str, templatename: str,
         app.add_js_file(LAZY_LOADER)
 
 
+def opaque_png_as_rgb(path: Path) -> bool:
+    """Re-encode ``path``, an RGBA PNG whose every pixel is opaque, as an RGB PNG.
+
+    The decoded pixels are the same (the alpha channel was 255 everywhere); the file is
+    rewritten only when that makes it smaller. Returns True when it was rewritten.
+    """
+    from PIL import Image
+
+    with Image.open(path) as im:
+        if im.format != "PNG" or im.mode != "RGBA":
+            return False
+        if im.getchannel("A").getextrema() != (255, 255):
+            return False
+        buf = io.BytesIO()
+        extra = {"dpi": im.info["dpi"]} if "dpi" in im.info else {}
+        im.convert("RGB").save(buf, "PNG", optimize=True, **extra)
+    data = buf.getvalue()
+    if len(data) >= path.stat().st_size:
+        return False
+    path.write_bytes(data)
+    return True
+
+
+def lean_figures(app: Sphinx, exception: Exception | None) -> None:
+    """After a successful build: every opaque figure of ``_images`` as RGB."""
+    images = Path(app.outdir) / "_images"
+    if exception is not None or not images.is_dir():
+        return
+    before = after = 0
+    for png in sorted(images.glob("*.png")):
+        size = png.stat().st_size
+        if opaque_png_as_rgb(png):
+            before, after = before + size, after + png.stat().st_size
+    if before:
+        logger.info(f"lean_pages: opaque figures as RGB, {before / 1e6:.2f} MB -> "
+                    f"{after / 1e6:.2f} MB")
+
+
 def setup(app: Sphinx) -> dict:
     app.connect("html-page-context", drop_unused_widget_manager, priority=900)
     app.connect("html-page-context", lazy_images, priority=900)
+    # after live_panels.add_assets (priority 500), which adds the panels' module
+    app.connect("html-page-context", lazy_live_panels, priority=900)
     app.connect("doctree-resolved", lazy_animations)
     app.connect("html-page-context", add_lazy_loader)
+    app.connect("build-finished", lean_figures)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

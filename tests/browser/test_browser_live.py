@@ -417,7 +417,8 @@ def test_fixture_live_panels(new_page, live_fixture_book):
     html = (live_fixture_book / "book/live_page.html").read_text()
     assert "in Jupyter this cell shows" in html           # the input is still there
     assert "widget-view+json" not in html                 # the stored output is not
-    assert 'type="module"' in html and "live/panel.mjs" in html
+    # the panels' module loads when a panel nears the viewport (book/_ext/lean_pages.py)
+    assert 'type="module"' in html and "fl-lazy-live.mjs" in html
     with static_server(live_fixture_book) as base:
         for i in range(3):
             run_page_panel(new_page, base, "book/live_page.html", i)

@@ -91,3 +91,57 @@ def test_a_player_s_frames_move_to_a_file_of_their_own(tmp_path):
 def test_html_without_an_embedded_player_is_left_alone(tmp_path):
     assert lean_pages.lazy_player("<p>new Animation(frames</p>", "p", tmp_path) is None
     assert not (tmp_path / "_static").exists()
+
+
+def test_the_live_panels_module_gives_way_to_its_lazy_loader():
+    html_app = SimpleNamespace(config=APP.config, builder=SimpleNamespace(name="html"))
+    context = {"script_files": _scripts()}
+    lean_pages.lazy_live_panels(html_app, "p", "page.html", context, None)
+    (loader,) = [js for js in context["script_files"] if "live" in (js.filename or "")]
+    assert loader.filename == "_static/" + lean_pages.LAZY_LIVE
+    assert loader.attributes.get("type") == "module"
+    assert (ROOT / "book" / "_static" / lean_pages.LAZY_LIVE).is_file()
+    # the single-page build (printed whole) keeps the module itself
+    single = SimpleNamespace(config=APP.config, builder=SimpleNamespace(name="singlehtml"))
+    context = {"script_files": _scripts()}
+    lean_pages.lazy_live_panels(single, "p", "page.html", context, None)
+    assert _names(context["script_files"]) == _names(_scripts())
+
+
+def _png(tmp_path, name, alpha):
+    import numpy as np
+    from PIL import Image
+
+    rng = np.random.default_rng(7)
+    rgba = np.zeros((40, 60, 4), dtype=np.uint8)
+    rgba[..., :3] = rng.integers(0, 256, size=(40, 60, 3), dtype=np.uint8) // 64 * 64
+    rgba[..., 3] = alpha
+    path = tmp_path / name
+    Image.fromarray(rgba, "RGBA").save(path, dpi=(100, 100))
+    return path, rgba
+
+
+def test_an_opaque_figure_keeps_its_pixels_without_an_alpha_channel(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    path, rgba = _png(tmp_path, "opaque.png", 255)
+    size = path.stat().st_size
+    assert lean_pages.opaque_png_as_rgb(path)
+    assert path.stat().st_size < size
+    with Image.open(path) as im:
+        assert im.mode == "RGB"
+        assert np.array_equal(np.asarray(im), rgba[..., :3])
+        assert round(im.info["dpi"][0]) == 100
+    assert not lean_pages.opaque_png_as_rgb(path)       # once is enough
+
+
+def test_a_figure_with_any_transparency_is_left_alone(tmp_path):
+    import numpy as np
+
+    alpha = np.full((40, 60), 255, dtype=np.uint8)
+    alpha[3, 5] = 254
+    path, _ = _png(tmp_path, "clear.png", alpha)
+    before = path.read_bytes()
+    assert not lean_pages.opaque_png_as_rgb(path)
+    assert path.read_bytes() == before

@@ -12,7 +12,8 @@
   inline links inside sentences are exempt, as WCAG exempts them.
 * No page downloads more than 3 MB before the reader scrolls, at 1280 px or at 390 px
   (bytes of every response until the network is idle; ``benchmarks/page_weight.py`` prints
-  them per file). A byte count, the same on every machine.
+  them per file). A byte count, the same on every machine. The GitHub icon does not fetch
+  Font Awesome's brands webfont.
 """
 
 from __future__ import annotations
@@ -142,20 +143,10 @@ def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, wi
         ctx.close()
 
 
-#: Pages allowed more than the 3 MB target, each with why and its own bound (issue 27 stays
-#: open on them): the two chapter-5 explorers whose page carries the study's data.
-WEIGHT_ALLOWANCE = {
-    # the Monte Carlo twin carries Python's draws for every seed of its slider (~0.2 MB)
-    "notebooks/ch5-2-fair-comparison.html": 3_300_000,
-    # the scale explorer's model (~0.2 MB) and a 0.27 MB figure within the first screens
-    "notebooks/ch5-5-scale.html": 3_300_000,
-}
-
-
 @pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_page_weight_before_scrolling(browser, book_server, page_name):
     _need_build()
-    limit = WEIGHT_ALLOWANCE.get(page_name, PAGE_WEIGHT_LIMIT)
+    limit = PAGE_WEIGHT_LIMIT
     heavy = {}
     for width, height in ((1280, 900), (390, 844)):
         ctx = browser.new_context(viewport={"width": width, "height": height},
@@ -174,8 +165,10 @@ def test_page_weight_before_scrolling(browser, book_server, page_name):
 
 def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
     """The theme's icons are drawn by its stylesheet and the vendored webfonts (the 1.5 MB
-    script is left out by book/_templates/static/webpack-macros.html), and a page other than
-    the search page does not load the search index."""
+    script is left out by book/_templates/static/webpack-macros.html); the GitHub icon, the
+    one glyph of the brands webfont, is drawn from its outline as a mask (fl-layout.css), so
+    that font is never fetched; and a page other than the search page does not load the
+    search index."""
     _need_build()
     page, probe = new_page()
     requested = []
@@ -185,15 +178,27 @@ def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
       await document.fonts.ready;
       return [...document.querySelectorAll('i.fa-solid, i.fas, i.fab, i.fa-brands')]
         .filter(i => i.getBoundingClientRect().width > 0)
-        .map(i => ({cls: i.className, before: getComputedStyle(i, '::before').content,
-                    font: getComputedStyle(i).fontFamily}));
+        .map(i => {
+          const b = getComputedStyle(i, '::before');
+          return {cls: i.className, before: b.content, font: getComputedStyle(i).fontFamily,
+                  mask: b.maskImage || b.webkitMaskImage, w: parseFloat(b.width),
+                  h: parseFloat(b.height), paint: b.backgroundColor,
+                  color: getComputedStyle(i).color};
+        });
     }""")
-    assert icons, "no visible theme icon on the page"
-    blank = [i for i in icons if i["before"] in ("none", "normal", '""')]
+    glyphs = [i for i in icons if "fa-github" not in i["cls"]]
+    github = [i for i in icons if "fa-github" in i["cls"]]
+    assert glyphs, "no visible theme icon on the page"
+    blank = [i for i in glyphs if i["before"] in ("none", "normal", '""')]
     assert not blank, f"icons with no glyph: {blank}"
-    assert all("Font Awesome 6" in i["font"] for i in icons), icons
+    assert all("Font Awesome 6" in i["font"] for i in glyphs), glyphs
+    assert github, "no visible GitHub icon in the header"
+    for i in github:
+        assert i["mask"].startswith('url("data:image/svg+xml') and i["w"] > 8 and i["h"] > 8, i
+        assert i["paint"] == i["color"], f"the GitHub icon is not in the text colour: {i}"
     assert page.evaluate("() => document.fonts.check('900 16px \"Font Awesome 6 Free\"')")
-    assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u]
+    assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u
+                or "fa-brands" in u]
     assert not probe.problems(), probe.problems()
 
 
