@@ -289,6 +289,14 @@ def test_panel_by_keyboard(book_server, new_page, name, page_path, selector, inn
                     "are precomputed; the live version is another branch's work)")
     root = roots.first
     root.scroll_into_view_if_needed()
+    # the panels' code loads as a panel nears the viewport (book/_ext/lean_pages.py): the
+    # panel is built, controls and all, only then
+    try:
+        page.wait_for_function("(el) => el.querySelector('input, select') !== null",
+                               arg=root.element_handle(), timeout=120_000)
+    except Exception as exc:
+        raise AssertionError(f"{name}: the panel's controls were not built within 120 s") \
+            from exc
     live = (root.locator(inner).first if inner else root).element_handle()
     where = f"{name} ({page_path})"
     # A study panel (ch5-2, ch5-4) computes only when asked: its first result comes from
