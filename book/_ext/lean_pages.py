@@ -30,7 +30,13 @@ in files that the page did not use or did not need yet:
    book's figures are opaque (every alpha 255), so each is re-encoded as RGB with the same
    pixels once the build has copied it (about 12 % fewer bytes; a figure with any
    transparency is left as it is).
-7. **Figures below the fold.** Every ``<img>`` of a page's body is marked
+7. **Font Awesome's solid webfont (0.16 MB) for about twenty icons.** Once the book is
+   built, the glyphs it can show (the ``fa-*`` classes of its pages and scripts, and the
+   icons the stylesheets draw themselves, admonitions and toggles) are cut from the theme's
+   font into ``_static/fl-fa-solid.woff`` (a few kB), which ``_static/fl-icons.css``
+   declares in its place; when the cut cannot be made, that stylesheet is empty and the
+   theme's font is used.
+8. **Figures below the fold.** Every ``<img>`` of a page's body is marked
    ``loading="lazy"`` and ``decoding="async"``: the browser fetches a figure as it nears
    the viewport. Printing (``tools/book_pdf.py``) and the browser tests that check every
    image switch them to eager first.
@@ -208,6 +214,96 @@ def lean_figures(app: Sphinx, exception: Exception | None) -> None:
                     f"{after / 1e6:.2f} MB")
 
 
+#: The theme's solid icon font (the TrueType copy: fontTools reads it without brotli).
+FA_SOLID = Path("_static") / "vendor" / "fontawesome" / "webfonts" / "fa-solid-900.ttf"
+FA_SUBSET = "fl-fa-solid.woff"
+ICONS_CSS = "fl-icons.css"
+_CSS_RULE = re.compile(r"([^{}]+)\{([^{}]*)\}")
+_FA_BEFORE = re.compile(r"\s*\.fa-([a-z0-9-]+)::?before\s*")
+_FA_NAME = re.compile(r"\bfa-([a-z0-9]+(?:-[a-z0-9]+)*)")
+_CSS_ESCAPE = re.compile(r"\\([0-9a-fA-F]{4,5})")
+
+
+def _private_use(code: int) -> bool:
+    return 0xE000 <= code <= 0xF8FF
+
+
+def icon_codepoints(outdir: Path) -> set[int]:
+    """The Font Awesome code points a page of the built book ``outdir`` can show.
+
+    The ``fa-NAME`` classes named by its pages and scripts (the vendored bundles, Font
+    Awesome's own script and the page sources aside), mapped through the stylesheets'
+    ``.fa-NAME:before`` rules; and every private-use character the stylesheets draw
+    themselves (any other rule's ``content`` or custom property: admonition and toggle
+    icons).
+    """
+    static = outdir / "_static"
+    names: dict[str, int] = {}
+    drawn: set[int] = set()
+    for css in static.rglob("*.css"):
+        if "vendor" in css.relative_to(static).parts:
+            continue
+        text = css.read_text(encoding="utf-8", errors="replace")
+        drawn |= {ord(c) for c in text if _private_use(ord(c))}
+        for selectors, body in _CSS_RULE.findall(text):
+            codes = [int(h, 16) for h in _CSS_ESCAPE.findall(body)]
+            codes = [c for c in codes if _private_use(c)]
+            if not codes:
+                continue
+            classes = [_FA_BEFORE.fullmatch(sel) for sel in selectors.split(",")]
+            if all(classes):
+                for m in classes:
+                    names[m.group(1)] = codes[0]
+            else:
+                drawn.update(codes)
+    used: set[str] = set()
+    for path in outdir.rglob("*"):
+        rel = path.relative_to(outdir).parts
+        if (path.suffix not in (".html", ".js", ".mjs") or "vendor" in rel
+                or "_sources" in rel or path.name == "fontawesome.js"):
+            continue
+        used.update(_FA_NAME.findall(path.read_text(encoding="utf-8", errors="replace")))
+    return drawn | {names[n] for n in used if n in names}
+
+
+def subset_icon_font(app: Sphinx, exception: Exception | None) -> None:
+    """After a successful build: the solid icon font cut to the book's icons, declared by
+    ``_static/fl-icons.css`` (left empty, so the theme's own font serves, when the theme's
+    font is not where it was)."""
+    if exception is not None or app.builder is None or app.builder.format != "html":
+        return
+    outdir = Path(app.outdir)
+    sheet = outdir / "_static" / ICONS_CSS
+    rule = ""
+    source = outdir / FA_SOLID
+    if source.is_file():
+        from fontTools import subset
+
+        options = subset.Options()
+        options.flavor = "woff"          # zlib: woff2 would need brotli
+        options.layout_features = ["*"]
+        font = subset.load_font(str(source), options)
+        cutter = subset.Subsetter(options)
+        cutter.populate(unicodes=sorted(icon_codepoints(outdir)))
+        cutter.subset(font)
+        subset.save_font(font, str(outdir / "_static" / FA_SUBSET), options)
+        rule = ("/* Font Awesome Free 6 solid (SIL OFL 1.1), cut to the book's icons by "
+                "book/_ext/lean_pages.py */\n"
+                '@font-face { font-family: "Font Awesome 6 Free"; font-style: normal; '
+                f'font-weight: 900; font-display: block; src: url({FA_SUBSET}) '
+                'format("woff"); }\n')
+    else:
+        logger.warning(f"lean_pages: no {FA_SOLID} in the build (the theme moved it?): the "
+                       "icons use the theme's full font", type="lean_pages", subtype="icons")
+    sheet.write_text(rule, encoding="utf-8")
+
+
+def add_icons_css(app: Sphinx, pagename: str, templatename: str,
+                  context: dict, doctree: Any) -> None:
+    """Link ``fl-icons.css`` (written once the build is done) from every page."""
+    app.add_css_file(ICONS_CSS)
+
+
 def setup(app: Sphinx) -> dict:
     app.connect("html-page-context", drop_unused_widget_manager, priority=900)
     app.connect("html-page-context", lazy_images, priority=900)
@@ -216,4 +312,6 @@ def setup(app: Sphinx) -> dict:
     app.connect("doctree-resolved", lazy_animations)
     app.connect("html-page-context", add_lazy_loader)
     app.connect("build-finished", lean_figures)
+    app.connect("html-page-context", add_icons_css)
+    app.connect("build-finished", subset_icon_font)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -145,3 +145,19 @@ def test_a_figure_with_any_transparency_is_left_alone(tmp_path):
     before = path.read_bytes()
     assert not lean_pages.opaque_png_as_rgb(path)
     assert path.read_bytes() == before
+
+
+def test_the_icon_font_keeps_the_glyphs_the_book_uses(tmp_path):
+    static = tmp_path / "_static"
+    (static / "styles").mkdir(parents=True)
+    (static / "vendor").mkdir()
+    (static / "styles" / "theme.css").write_text(
+        '.fa-sun:before{content:"\\f185"}.fa-moon:before,.fa-x:before{content:"\\f186"}'
+        '.fa-unused:before{content:"\\f000"}'
+        '.admonition-title:after{content:"\\f0f3"}:root{--icon:"\uf05a"}', encoding="utf-8")
+    (static / "vendor" / "other.css").write_text('.a:after{content:"\\f111"}')
+    (static / "vendor" / "bundle.js").write_text('"fa-unused"')
+    (tmp_path / "page.html").write_text('<i class="fa-solid fa-sun"></i>')
+    (static / "theme.js").write_text('el.className = "fa-solid fa-moon";')
+    got = lean_pages.icon_codepoints(tmp_path)
+    assert got == {0xF185, 0xF186, 0xF0F3, 0xF05A}

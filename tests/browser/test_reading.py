@@ -13,7 +13,8 @@
 * No page downloads more than 3 MB before the reader scrolls, at 1280 px or at 390 px
   (bytes of every response until the network is idle; ``benchmarks/page_weight.py`` prints
   them per file). A byte count, the same on every machine. The GitHub icon does not fetch
-  Font Awesome's brands webfont.
+  Font Awesome's brands webfont, and the solid icon font served is cut to the book's icons:
+  every icon a page draws has its glyph in it.
 """
 
 from __future__ import annotations
@@ -196,10 +197,56 @@ def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
     for i in github:
         assert i["mask"].startswith('url("data:image/svg+xml') and i["w"] > 8 and i["h"] > 8, i
         assert i["paint"] == i["color"], f"the GitHub icon is not in the text colour: {i}"
-    assert page.evaluate("() => document.fonts.check('900 16px \"Font Awesome 6 Free\"')")
+    # the solid icon font has loaded (the cut one: the theme's full face, declared too, stays
+    # unloaded, so document.fonts.check() of the family is false by design)
+    assert page.evaluate("() => [...document.fonts].some(f => f.family.includes("
+                         "'Font Awesome 6 Free') && f.weight === '900' && "
+                         "f.status === 'loaded')")
     assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u
                 or "fa-brands" in u]
     assert not probe.problems(), probe.problems()
+
+
+#: The characters every ``::before`` and ``::after`` of the page draws in the solid icon
+#: font (Font Awesome 6 Free, weight 900), shown or not.
+ICON_CHARS_JS = """() => {
+  const out = new Set();
+  for (const e of document.querySelectorAll('body *')) {
+    for (const pseudo of ['::before', '::after']) {
+      const cs = getComputedStyle(e, pseudo);
+      if (!cs.fontFamily.includes('Font Awesome 6 Free') || cs.fontWeight !== '900') continue;
+      const m = /^"(.*)"$/.exec(cs.content);
+      if (m) for (const ch of m[1]) out.add(ch.codePointAt(0));
+    }
+  }
+  return [...out];
+}"""
+
+
+@pytest.fixture(scope="module")
+def icon_font_codepoints() -> set[int]:
+    """The code points of the solid icon font the book serves (lean_pages cuts it)."""
+    from fontTools.ttLib import TTFont
+
+    font = BOOK_HTML / "_static" / "fl-fa-solid.woff"
+    require(font.is_file(), "no cut icon font in the build (make book)")
+    return set(TTFont(str(font)).getBestCmap())
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_every_icon_has_its_glyph(new_page, book_server, page_name, icon_font_codepoints):
+    """The icon font is cut to the icons the book uses (book/_ext/lean_pages.py): every icon
+    a page draws in it, shown or not, has its glyph there, and the full font is not fetched."""
+    _need_build()
+    page, _probe = new_page()
+    requested = []
+    page.on("request", lambda r: requested.append(r.url))
+    page.goto(book_server + page_name, wait_until="networkidle")
+    drawn = {c for c in page.evaluate(ICON_CHARS_JS) if 0xE000 <= c <= 0xF8FF}
+    assert drawn, f"{page_name}: no icon drawn in the solid icon font"
+    missing = sorted(hex(c) for c in drawn - icon_font_codepoints)
+    assert not missing, f"{page_name}: icons whose glyph the cut font lacks: {missing}"
+    assert not [u for u in requested if "fa-solid-900" in u], requested
 
 
 @pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
