@@ -7,11 +7,14 @@
 * Searching "Routh", "string stability" and "chattering" lists a chapter page first (the
   API reference after the prose: ``book/_ext/search_scorer.js``).
 * At 390 px no equation number covers its equation.
+* At 390 px no inline code runs past the screen's edge (a long literal wraps inside itself).
 * At 390 px every button, toggle and navigation link is at least 44 x 44 px (WCAG 2.5.5):
   inline links inside sentences are exempt, as WCAG exempts them.
 * No page downloads more than 3 MB before the reader scrolls, at 1280 px or at 390 px
   (bytes of every response until the network is idle; ``benchmarks/page_weight.py`` prints
-  them per file). A byte count, the same on every machine.
+  them per file). A byte count, the same on every machine. The GitHub icon does not fetch
+  Font Awesome's brands webfont, and the solid icon font served is cut to the book's icons:
+  every icon a page draws has its glyph in it.
 """
 
 from __future__ import annotations
@@ -63,6 +66,21 @@ EQNO_JS = """() => [...document.querySelectorAll('div.math')].flatMap(d => {
   const overlap = a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
   return overlap && a.width > 0 ? [n.textContent.trim() + ' ' + (d.id || '')] : [];
 })"""
+
+
+#: Inline code of the article that reaches past the screen's right edge, unless a box
+#: around it scrolls sideways (tables and code blocks scroll by design, fl-layout.css).
+#: The page itself may not be wider than the screen (test_browser_layout.py) while such
+#: code is cut off at the edge of the article: this catches that.
+CUT_CODE_JS = """() => [...document.querySelectorAll('.bd-article code')].filter(c => {
+  for (let e = c.parentElement; e && e !== document.body; e = e.parentElement) {
+    const ox = getComputedStyle(e).overflowX;
+    if (ox === 'auto' || ox === 'scroll') return false;
+  }
+  const r = c.getBoundingClientRect();
+  return r.width > 0 && r.right > document.documentElement.clientWidth + 1;
+}).map(c => `${c.textContent.trim().slice(0, 60)} (${Math.round(c.getBoundingClientRect().width)}`
+            + ' px wide)')"""
 
 
 def raw_tables(text: str) -> list[str]:
@@ -126,20 +144,10 @@ def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, wi
         ctx.close()
 
 
-#: Pages allowed more than the 3 MB target, each with why and its own bound (issue 27 stays
-#: open on them): the two chapter-5 explorers whose page carries the study's data.
-WEIGHT_ALLOWANCE = {
-    # the Monte Carlo twin carries Python's draws for every seed of its slider (~0.2 MB)
-    "notebooks/ch5-2-fair-comparison.html": 3_300_000,
-    # the scale explorer's model (~0.2 MB) and a 0.27 MB figure within the first screens
-    "notebooks/ch5-5-scale.html": 3_300_000,
-}
-
-
 @pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_page_weight_before_scrolling(browser, book_server, page_name):
     _need_build()
-    limit = WEIGHT_ALLOWANCE.get(page_name, PAGE_WEIGHT_LIMIT)
+    limit = PAGE_WEIGHT_LIMIT
     heavy = {}
     for width, height in ((1280, 900), (390, 844)):
         ctx = browser.new_context(viewport={"width": width, "height": height},
@@ -158,8 +166,10 @@ def test_page_weight_before_scrolling(browser, book_server, page_name):
 
 def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
     """The theme's icons are drawn by its stylesheet and the vendored webfonts (the 1.5 MB
-    script is left out by book/_templates/static/webpack-macros.html), and a page other than
-    the search page does not load the search index."""
+    script is left out by book/_templates/static/webpack-macros.html); the GitHub icon, the
+    one glyph of the brands webfont, is drawn from its outline as a mask (fl-layout.css), so
+    that font is never fetched; and a page other than the search page does not load the
+    search index."""
     _need_build()
     page, probe = new_page()
     requested = []
@@ -169,16 +179,74 @@ def test_icons_draw_without_the_font_awesome_script(new_page, book_server):
       await document.fonts.ready;
       return [...document.querySelectorAll('i.fa-solid, i.fas, i.fab, i.fa-brands')]
         .filter(i => i.getBoundingClientRect().width > 0)
-        .map(i => ({cls: i.className, before: getComputedStyle(i, '::before').content,
-                    font: getComputedStyle(i).fontFamily}));
+        .map(i => {
+          const b = getComputedStyle(i, '::before');
+          return {cls: i.className, before: b.content, font: getComputedStyle(i).fontFamily,
+                  mask: b.maskImage || b.webkitMaskImage, w: parseFloat(b.width),
+                  h: parseFloat(b.height), paint: b.backgroundColor,
+                  color: getComputedStyle(i).color};
+        });
     }""")
-    assert icons, "no visible theme icon on the page"
-    blank = [i for i in icons if i["before"] in ("none", "normal", '""')]
+    glyphs = [i for i in icons if "fa-github" not in i["cls"]]
+    github = [i for i in icons if "fa-github" in i["cls"]]
+    assert glyphs, "no visible theme icon on the page"
+    blank = [i for i in glyphs if i["before"] in ("none", "normal", '""')]
     assert not blank, f"icons with no glyph: {blank}"
-    assert all("Font Awesome 6" in i["font"] for i in icons), icons
-    assert page.evaluate("() => document.fonts.check('900 16px \"Font Awesome 6 Free\"')")
-    assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u]
+    assert all("Font Awesome 6" in i["font"] for i in glyphs), glyphs
+    assert github, "no visible GitHub icon in the header"
+    for i in github:
+        assert i["mask"].startswith('url("data:image/svg+xml') and i["w"] > 8 and i["h"] > 8, i
+        assert i["paint"] == i["color"], f"the GitHub icon is not in the text colour: {i}"
+    # the solid icon font has loaded (the cut one: the theme's full face, declared too, stays
+    # unloaded, so document.fonts.check() of the family is false by design)
+    assert page.evaluate("() => [...document.fonts].some(f => f.family.includes("
+                         "'Font Awesome 6 Free') && f.weight === '900' && "
+                         "f.status === 'loaded')")
+    assert not [u for u in requested if "fontawesome.js" in u or "searchindex.js" in u
+                or "fa-brands" in u]
     assert not probe.problems(), probe.problems()
+
+
+#: The characters every ``::before`` and ``::after`` of the page draws in the solid icon
+#: font (Font Awesome 6 Free, weight 900), shown or not.
+ICON_CHARS_JS = """() => {
+  const out = new Set();
+  for (const e of document.querySelectorAll('body *')) {
+    for (const pseudo of ['::before', '::after']) {
+      const cs = getComputedStyle(e, pseudo);
+      if (!cs.fontFamily.includes('Font Awesome 6 Free') || cs.fontWeight !== '900') continue;
+      const m = /^"(.*)"$/.exec(cs.content);
+      if (m) for (const ch of m[1]) out.add(ch.codePointAt(0));
+    }
+  }
+  return [...out];
+}"""
+
+
+@pytest.fixture(scope="module")
+def icon_font_codepoints() -> set[int]:
+    """The code points of the solid icon font the book serves (lean_pages cuts it)."""
+    from fontTools.ttLib import TTFont
+
+    font = BOOK_HTML / "_static" / "fl-fa-solid.woff"
+    require(font.is_file(), "no cut icon font in the build (make book)")
+    return set(TTFont(str(font)).getBestCmap())
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_every_icon_has_its_glyph(new_page, book_server, page_name, icon_font_codepoints):
+    """The icon font is cut to the icons the book uses (book/_ext/lean_pages.py): every icon
+    a page draws in it, shown or not, has its glyph there, and the full font is not fetched."""
+    _need_build()
+    page, _probe = new_page()
+    requested = []
+    page.on("request", lambda r: requested.append(r.url))
+    page.goto(book_server + page_name, wait_until="networkidle")
+    drawn = {c for c in page.evaluate(ICON_CHARS_JS) if 0xE000 <= c <= 0xF8FF}
+    assert drawn, f"{page_name}: no icon drawn in the solid icon font"
+    missing = sorted(hex(c) for c in drawn - icon_font_codepoints)
+    assert not missing, f"{page_name}: icons whose glyph the cut font lacks: {missing}"
+    assert not [u for u in requested if "fa-solid-900" in u], requested
 
 
 @pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
@@ -233,3 +301,15 @@ def test_equation_numbers_clear_of_equations_on_a_phone(new_page, book_server, p
     covered = page.evaluate(EQNO_JS)
     assert not covered, f"{page_name}: equation numbers over their equation at 390 px: " \
         + ", ".join(covered[:8])
+
+
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
+def test_inline_code_wraps_on_a_phone(new_page, book_server, page_name):
+    """A long inline literal (a module path) breaks inside itself at 390 px rather than
+    running past the screen's edge (fl-a11y.css lets Sphinx's ``span.pre`` wrap)."""
+    _need_build()
+    page, _probe = new_page({"width": 390, "height": 844})
+    page.goto(book_server + page_name, wait_until="load")
+    cut = page.evaluate(CUT_CODE_JS)
+    assert not cut, f"{page_name}: inline code past the right edge at 390 px: " \
+        + "; ".join(cut[:6])
