@@ -376,7 +376,14 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for i in range(n):
             for m in range(ns):
                 X[i, m, bb] = Xi[i, m]
-    Xs = np.empty_like(X)
+    # columns a robot integrates: its pose and its controller's states (ISM two, PID
+    # four, backstepping one); the rest keep their initial zeros, so the stage states
+    # start as copies of X and those columns are never touched again
+    ncol = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        ncol[i] = 3 + (2 if kind[i] == K.KIND_ISM else 4 if kind[i] == K.KIND_PID
+                       else 1 if kind[i] == K.KIND_BS else 0)
+    Xs = X.copy()
     k1 = np.zeros_like(X)
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
@@ -407,7 +414,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for bb in range(nb):
             good[bb] = True
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     good[bb] = good[bb] & np.isfinite(X[i, m, bb])
             for bb in range(nb):
@@ -454,25 +461,25 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         if step == n_steps:
             break
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k2, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k3, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k4, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
                                                    + 2.0 * k3[i, m, bb] + k4[i, m, bb])
