@@ -29,6 +29,12 @@ member, a call in the loop) and the same PID variant. Gains, poses,
 formation geometry, ``c``, a model ``c``, actuator limits and disturbances may
 differ between members.
 
+Each controller kind's member loop is compiled twice: lean, for batches without
+actuator limits, disturbances or a model ``c`` (tuning and gain sweeps; a loop that
+selected between the two sides of a per-member branch would pay for both), and general
+for every other batch. Each robot integrates only its own columns (pose and its
+controller's states); the unused ones keep their zeros.
+
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
 function of the recorded poses, computed after the run by :func:`min_distance`.
 No array is allocated inside the time loop. This module is an implementation detail.
@@ -62,9 +68,10 @@ from . import _laws as law  # noqa: E402
 from . import _vecmath as V  # noqa: E402
 
 #: Batch members stepped together by one thread: enough vector iterations per loop to
-#: pay for its set-up and run-time overlap checks (64 members: 270 ns per member and
-#: step for section 4.5.1, 256: 185 ns), while the working set of a chunk (about 2 kB
-#: per member for four robots) stays in the L2 cache.
+#: pay for its set-up and run-time overlap checks (section 4.5.1, CPU time on a 2-core
+#: AVX-512 machine: 128 members about 145 ns per member and step, 256 about 130 ns, 512
+#: no faster within the noise), while the working set of a chunk (about 2 kB per member
+#: for four robots) stays in the L2 cache, and a batch of 512 still fills two threads.
 CHUNK = 256
 
 # ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
