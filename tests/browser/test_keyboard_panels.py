@@ -235,6 +235,13 @@ def announce_after_run(page, root, live, where: str, action: str | None,
     ``redraws_on_input``: the panel re-runs on a slider move (a study panel waits for Run).
     """
     rh = root.element_handle()
+    # tab_through's own key presses may have left a run (its reset) in flight: the numbers
+    # "before" are the settled ones
+    try:
+        page.wait_for_function("(el) => !el.flLive || !el.flLive.idle || el.flLive.idle()",
+                               arg=live, timeout=120_000)
+    except Exception as exc:  # playwright TimeoutError
+        raise AssertionError(f"{where}: the panel did not settle within 120 s") from exc
     before = page.evaluate(VALUES_JS, live)
     said = page.evaluate(LIVE_JS, rh)
     slider = root.locator("input[type=range]").first
