@@ -187,7 +187,9 @@ def nested(x, y):
 '''
 
 INPUTS = [-7.5, -3.0, -2.0, -1.0, -0.5, -0.0, 0.0, 0.3, 1.0, 2.5, 3.0, 7.25,
-          math.pi, -math.pi, 1e-300, -1e300]
+          math.pi, -math.pi, 1e-300, -1e300,
+          # the modulo's fast paths for b <= |a| < 2b and their ends (b = 0.3, 2 pi)
+          0.45, 0.6, -0.6, -0.3, -0.45, 4.0, -4.0, 3 * math.pi, -3 * math.pi, -2.0 * math.pi]
 
 
 def _numba_module(path: Path):

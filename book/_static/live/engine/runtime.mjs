@@ -7,10 +7,17 @@ export const $R = new Float64Array(16);
 
 /** Python's floored modulo of floats (CPython float_rem; numba implements the same). */
 export function mod(a, b) {
-  // Fast exact paths (float % is a slow fmod call in V8): for |a| < b, fmod(a, b) is a.
+  // Fast exact paths (float % is a slow fmod call in V8): for |a| < b, fmod(a, b) is a;
+  // for b <= |a| < 2b it is a -/+ b, which Sterbenz's lemma makes exact (a wrapped angle
+  // lands there about half the time). Each path returns what the general one would.
   if (b > 0) {
     if (a > 0 && a < b) return a;
     if (a < 0 && a > -b) return a + b;
+    if (a >= b && a < 2 * b) return a - b;
+    if (a <= -b && a > -2 * b) {
+      const m = a + b;
+      return m === 0 ? 0 : m + b;
+    }
   }
   let m = a % b;
   if (m !== 0) {
