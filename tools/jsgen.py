@@ -77,7 +77,11 @@ MODULES = (
     Module("formation_lib/_laws.py", "laws.gen.mjs", None, inline=True),
     Module("formation_lib/_kernel.py", "kernel.gen.mjs",
            ("_motion_input", "_init_controller", "_safety_filter", "_rhs", "_check", "_run_one"),
-           budget_in=("_run_one",), inline_functions=("_motion_input",)),
+           budget_in=("_run_one",),
+           # inlined: V8 does not inline functions this large into _rhs, and a call boxes
+           # each double argument (a heap number per argument per call)
+           inline_functions=("_motion_input", "_measure", "_ism_step", "_pid_step",
+                             "_bs_step", "_disturbed", "_disturbance")),
     Module("formation_lib/_metric_core.py", "metrics.gen.mjs", None),
 )
 
