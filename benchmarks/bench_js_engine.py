@@ -3,7 +3,8 @@
 One section 4.5.1 run (scenario ``analysis-fixed``: leader and 3 followers,
 10 s at dt = 1 ms, 10 001 samples) through ``simulate`` of
 ``book/_static/live/engine/index.mjs``: validation, the translated kernel,
-recording and the metrics, as a live panel calls it. The target of issue 10 is
+recording and the metrics, as a live panel calls it; the kernel stage alone (the
+engine's ``timings.kernel``) is printed beside the whole. The target of issue 10 is
 <= 10 ms in Chromium on a reader's machine; node runs the same V8. The numba
 kernel's time for the same run (``formation_lib.simulate`` plus
 ``follower_metrics``) is printed beside it, measured on the same machine, since
@@ -40,18 +41,21 @@ const spec = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
 const runs = Number(process.argv[3]);
 const times = [];
 const cpu = [];
+const kernel = [];
 for (let k = 0; k < runs + 5; k++) {   // the first runs include compilation
+  const stages = {};
   const c0 = process.cpuUsage();
   const t0 = performance.now();
-  simulate(spec, { timeBudgetMs: Infinity });
+  simulate(spec, { timeBudgetMs: Infinity, timings: stages });
   const t1 = performance.now();
   const c1 = process.cpuUsage(c0);
   if (k >= 5) {
     times.push(t1 - t0);
     cpu.push((c1.user + c1.system) / 1000);
+    kernel.push(stages.kernel);
   }
 }
-console.log(JSON.stringify({ times, cpu }));
+console.log(JSON.stringify({ times, cpu, kernel }));
 """
 
 
@@ -134,7 +138,7 @@ def main(argv=None) -> int:
         proc = subprocess.run([node, str(script), str(spec), str(args.runs)],
                               capture_output=True, text=True, check=True)
     out = json.loads(proc.stdout)
-    js, js_cpu = out["times"], out["cpu"]
+    js, js_cpu, js_kernel = out["times"], out["cpu"], out["kernel"]
     fl.simulate(sc)  # compile / load the numba cache
     py, py_cpu = [], []
     for _ in range(max(5, args.runs // 3)):
@@ -149,6 +153,8 @@ def main(argv=None) -> int:
     med = statistics.median
     print(f"  JS engine (node {version}): wall median {med(js):.1f} ms (min {min(js):.1f}), "
           f"CPU median {med(js_cpu):.1f} ms (min {min(js_cpu):.1f}) over {len(js)} runs")
+    print(f"    of which the translated kernel (_run_one): wall median {med(js_kernel):.1f} ms "
+          f"(min {min(js_kernel):.1f})")
     print(f"  numba kernel + metrics:  wall median {med(py):.1f} ms (min {min(py):.1f}), "
           f"CPU median {med(py_cpu):.1f} ms (min {min(py_cpu):.1f}) over {len(py)} runs")
     if args.chromium:

@@ -40,8 +40,9 @@ def test_generated_modules_are_up_to_date():
 #: Hand-written lines of the engine's scenario and metric modules, which the rules, the
 #: metric core and the cross-field checks generated from Python replaced in part (issue 21:
 #: 869 lines when both were hand ports; the target is half, 434). A ratchet: it may only go
-#: down (it rose once, 408 -> 410, for the loop that made the panels' metrics 3-4x faster). The Python builtins the translated checks call (py.mjs) are the translator's
-#: runtime, like runtime.mjs for the kernel, and are tested against Python below.
+#: down (it rose once, 408 -> 410, for the loop that made the panels' metrics 3-4x faster).
+#: The Python builtins the translated checks call (py.mjs) are the translator's runtime,
+#: like runtime.mjs for the kernel, and are tested against Python below.
 HAND_WRITTEN_MAX = 410
 HAND_WRITTEN = ("scenario.mjs", "metrics.mjs")
 
