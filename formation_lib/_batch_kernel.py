@@ -465,7 +465,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             status[b0 + bb, 3] = rec
 
 
-@njit(cache=True, parallel=True, error_model="numpy", nogil=True)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=False, nogil=True)
 def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const, lim_on,
                  dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
                  T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
@@ -490,7 +490,7 @@ def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_con
                    T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status)
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def min_distance(X_out, C, n_valid, SIG_out):
     """Fill ``SIG_out[b, k, i, 4]`` for every follower ``i`` and valid sample ``k``.
 
@@ -519,7 +519,7 @@ def min_distance(X_out, C, n_valid, SIG_out):
                 SIG_out[b, k, i, 4] = np.sqrt(d2min)
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_lockstep_serial(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
                         lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
                         T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):

@@ -107,7 +107,8 @@ TOO_FAST_TURN = 5
 # four calls a step: that was 30 % of a run. ``inline="always"`` on the per-controller
 # steps (scalars in, scalars out): inlined into _rhs, their sines and cosines of the
 # follower's heading merge with the ones _rhs takes for the pose rates. Neither changes a
-# number: the same operations in the same order.
+# number: the same operations in the same order. ``fastmath=False`` everywhere, written
+# out, so that no function inherits the batch kernel's flags (see ``_laws.py``).
 
 #: Feature switches, constants to numba (it prunes a branch on them before it compiles the
 #: branch's calls). The kernels below have every feature; :data:`run_serial_plain` is the
@@ -129,7 +130,7 @@ SPEED_BOUND = 1.0e3
 TURN_RATE_BOUND = 1.0e6
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _motion_input(t, t_seg, x, y, th, p, segments):
     """Leader input at time ``t``; piecewise segments are looked up at ``t_seg``.
 
@@ -160,7 +161,7 @@ def _motion_input(t, t_seg, x, y, th, p, segments):
                             p[P_TRACK_KTHETA])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
     """Initial controller states, from the initial poses (as the controller sees them)."""
     for i in range(1, X.shape[0]):
@@ -180,7 +181,7 @@ def _init_controller(X, parent, kind, P, SD, PD, C, EXT):
             X[i, 3] = X[i, 2]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _largest_barrier(A, m):
     """Slot (of the first ``m``) whose barrier value ``A[slot, 2]`` is largest."""
     best = 0
@@ -190,7 +191,7 @@ def _largest_barrier(A, m):
     return best
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     """Control-barrier-function filter on the front point of follower ``i``.
 
@@ -266,7 +267,7 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
     return vf, wf, changed
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     """What a follower's controller measures and what its signals record.
 
@@ -284,7 +285,7 @@ def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
     return sigma, phi, e_s, e_p, sigma, phi, e_s, e_p
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, printed, c):
     """Integral sliding mode: ``(v, omega)``, the rates of its two integrals, and the
     sliding variables ``(S_sigma, S_phi)`` (its internals). ``printed``: the printed
@@ -305,7 +306,7 @@ def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, 
     return v, w, law.signed_power(e_s, ratio), law.signed_power(e_p, ratio), s_s, s_p
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, kp, ki, kd,
               tau, variant, c):
     """PID of the given variant (0 task space, 1 printed, 2 structural, 3 rescaled):
@@ -326,7 +327,7 @@ def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, k
     return v, w, et, ev, d_t, d_v
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, printed, c):
     """Backstepping: ``(v, omega)``, the reference-heading rate, and the follower-frame
     errors with the Lyapunov function ``(x_fe, y_fe, theta_fe, V)`` (its internals)."""
@@ -337,7 +338,7 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
                                                                       k3, c)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq):
     """The input disturbance at time t: bias + amplitude sin(2 pi f t), on v and on omega."""
     if v_amp != 0.0 or w_amp != 0.0:
@@ -347,14 +348,14 @@ def _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq):
     return v_bias, w_bias
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
     """Applied input = input + bias + amplitude sin(2 pi f t)."""
     dv, dw = _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq)
     return v + dv, w + dw
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
          dX, U, AUX, SIG, A, b, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
@@ -447,7 +448,7 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
         dX[i, 2] = w
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _sort_by_key(order, key):
     """Insertion sort of the index array ``order`` by ``key[order]``, in place.
 
@@ -465,7 +466,7 @@ def _sort_by_key(order, key):
         order[s + 1] = q
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _distance2(FX, FY, i, q):
     """Squared distance between the front points of robots ``i`` and ``q``."""
     dx = FX[i] - FX[q]
@@ -473,7 +474,7 @@ def _distance2(FX, FY, i, q):
     return dx * dx + dy * dy
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
     """Closest approach of each follower's front point to any other robot's -> ``SIG[:, 4]``.
 
@@ -528,7 +529,7 @@ def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
         SIG[i, 4] = np.sqrt(d2min)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _check(X, U, SIG, kind, sigma_min):
     """Return (status, robot) for the state and inputs at the start of a step.
 
@@ -553,7 +554,7 @@ def _check(X, U, SIG, kind, sigma_min):
     return OK, -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
              n_steps, ctrl_every, sampled, record_every, sigma_min,
              T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
@@ -699,7 +700,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     status[3] = rec
 
 
-@njit(cache=True, parallel=True, error_model="numpy", nogil=True)
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=False, nogil=True)
 def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
               n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
               SIG_out, AUX_out, XC_out, status):
@@ -711,7 +712,7 @@ def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, seg
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
                n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
                SIG_out, AUX_out, XC_out, status):
@@ -740,14 +741,14 @@ def _plain(fn, nrt: bool, **callees):
     copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
                               py.__closure__)
     copy.__qualname__ = copy.__name__
-    return njit(error_model="numpy", _nrt=nrt)(copy)
+    return njit(error_model="numpy", fastmath=False, _nrt=nrt)(copy)
 
 
 _rhs_plain = _plain(_rhs, False)
 _run_one_plain = _plain(_run_one, True, _rhs=_rhs_plain)
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
                      dt, n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out,
                      U_out, SIG_out, AUX_out, XC_out, status):
@@ -760,7 +761,7 @@ def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, del
                        AUX_out[b], XC_out[b], status[b])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def closed_loop_rhs(t, state, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments):
     """Flat closed-loop derivative, for cross-checking with ``scipy.integrate.solve_ivp``."""
     n = parent.shape[0]
@@ -775,7 +776,7 @@ def closed_loop_rhs(t, state, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segme
     return dX.reshape(-1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def initial_state(X0, parent, kind, P, SD, PD, C, EXT):
     """Flat initial closed-loop state (poses and controller states)."""
     n = X0.shape[0]

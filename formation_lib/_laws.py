@@ -28,8 +28,15 @@ from numba import njit
 
 TWO_PI = 2.0 * np.pi
 
+# ``fastmath=False`` is written out on every function: numba gives a function that is
+# first compiled as the callee of another the caller's flags it does not set itself
+# (``Flags.inherit_if_not_set``). A law first compiled inside the batch kernel
+# (``fastmath={'contract'}``: fused multiply-adds) would keep them for every later
+# call in that process, and in the cache for every later process: the single runs'
+# numbers would depend on which run came first.
 
-@njit(cache=True, error_model="numpy")
+
+@njit(cache=True, error_model="numpy", fastmath=False)
 def wrap(angle):
     """Wrap an angle to [-pi, pi)."""
     w = (angle + np.pi) % TWO_PI - np.pi
@@ -38,27 +45,27 @@ def wrap(angle):
     return w - TWO_PI * (w >= np.pi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def front_point(x, y, theta, c):
     """Front point ``(x + c cos theta, y + c sin theta)``."""
     return x + c * np.cos(theta), y + c * np.sin(theta)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def front_point_velocity(theta, v, omega, c):
     """Velocity of the front point, ``M(theta, c) @ (v, omega)``."""
     return (v * np.cos(theta) - c * omega * np.sin(theta),
             v * np.sin(theta) + c * omega * np.cos(theta))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def front_point_inverse(theta, px_dot, py_dot, c):
     """Inputs ``(v, omega)`` that give the front point velocity ``(px_dot, py_dot)``."""
     return (np.cos(theta) * px_dot + np.sin(theta) * py_dot,
             (-np.sin(theta) * px_dot + np.cos(theta) * py_dot) / c)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def exact_step(x, y, theta, v, omega, dt):
     """Exact unicycle motion under constant ``(v, omega)`` for ``dt`` seconds.
 
@@ -70,7 +77,7 @@ def exact_step(x, y, theta, v, omega, dt):
     return x + chord * np.cos(heading), y + chord * np.sin(heading), theta + omega * dt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def separation_bearing(xl, yl, thl, xf, yf, thf, c):
     """Separation ``sigma`` (m) and bearing ``phi`` (rad, wrapped) of a follower."""
     sx = xl - xf - c * np.cos(thf)
@@ -80,26 +87,26 @@ def separation_bearing(xl, yl, thl, xf, yf, thf, c):
     return sigma, phi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def relative_gamma(phi, thl, thf):
     """Relative orientation ``gamma = phi + theta_l - theta_f`` (wrapped)."""
     return wrap(phi + thl - thf)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def desired_point(xl, yl, thl, sigma_d, phi_d):
     """Desired position of the follower's front point, eq. (2.1) with the definitions of (2.12)."""
     return (xl + sigma_d * np.cos(phi_d + thl), yl + sigma_d * np.sin(phi_d + thl))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def desired_point_velocity(thl, vl, wl, sigma_d, phi_d):
     """Velocity of the desired point for constant ``sigma_d``, ``phi_d``."""
     return (vl * np.cos(thl) - wl * sigma_d * np.sin(phi_d + thl),
             vl * np.sin(thl) + wl * sigma_d * np.cos(phi_d + thl))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def follower_frame_errors(sigma, phi, sigma_d, phi_d, thl, thf, thd):
     """Backstepping errors (3.36): desired minus actual front point, in the follower frame.
 
@@ -111,34 +118,34 @@ def follower_frame_errors(sigma, phi, sigma_d, phi_d, thl, thf, thd):
     return x_fe, y_fe, wrap(thd - thf)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def leader_frame_errors(sigma, phi, sigma_d, phi_d):
     """PID errors (3.35): actual minus desired front point, in the leader frame."""
     return (sigma * np.cos(phi) - sigma_d * np.cos(phi_d),
             sigma * np.sin(phi) - sigma_d * np.sin(phi_d))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def model_F(sigma, gamma, c):
     """Entries ``(F11, F12, F21, F22)`` of ``F(sigma, gamma)`` in (2.14)."""
     return (np.cos(gamma), c * np.sin(gamma),
             -np.sin(gamma) / sigma, c * np.cos(gamma) / sigma)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def model_F_inverse(sigma, gamma, c):
     """Entries of ``F^{-1}``; ``det F = c / sigma``."""
     return (np.cos(gamma), -sigma * np.sin(gamma),
             np.sin(gamma) / c, sigma * np.cos(gamma) / c)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def model_L(sigma, phi):
     """Entries of ``L(sigma, phi)``; the printed (2.13) has the sign of ``L11`` wrong."""
     return (-np.cos(phi), 0.0 * phi, np.sin(phi) / sigma, -1.0 + 0.0 * phi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def model_zdot(sigma, phi, gamma, vf, wf, vl, wl, c):
     """Separation-bearing model ``z_dot = F u_f + L u_l``."""
     f11, f12, f21, f22 = model_F(sigma, gamma, c)
@@ -147,7 +154,7 @@ def model_zdot(sigma, phi, gamma, vf, wf, vl, wl, c):
             f21 * vf + f22 * wf + l21 * vl + l22 * wl)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def signed_power(e, ratio):
     """``sign(e) |e|**ratio``: the real odd root ``e**(q/p)`` for odd ``q``, ``p``."""
     if ratio == 1.0:  # the ISM of the thesis: skip the power
@@ -155,13 +162,13 @@ def signed_power(e, ratio):
     return np.sign(e) * np.abs(e) ** ratio
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def saturation(s, epsilon):
     """Boundary-layer saturation ``sat(s / epsilon)`` (3.19), for ``epsilon > 0``."""
     return np.minimum(np.maximum(s / epsilon, -1.0), 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def ism_law(sigma, phi, gamma, e_sigma, e_phi, s_sigma, s_phi, lam, k_sigma, k_phi,
             switch_sigma, switch_phi, ratio, c):
     """Integral (terminal) sliding-mode control (3.20) with ``z_d`` constant.
@@ -176,7 +183,7 @@ def ism_law(sigma, phi, gamma, e_sigma, e_phi, s_sigma, s_phi, lam, k_sigma, k_p
     return g11 * a + g12 * b, g21 * a + g22 * b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def backstepping_law(x_fe, y_fe, th_fe, alpha, vl, wl, sigma_d, phi_d, k1, k2, k3, c,
                      printed):
     """Backstepping control (3.40) and the reference-heading rate (3.38).
@@ -193,13 +200,13 @@ def backstepping_law(x_fe, y_fe, th_fe, alpha, vl, wl, sigma_d, phi_d, k1, k2, k
     return v, w, thd_dot
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c):
     """``V = (x^2 + y^2)/2 + c k3 theta^2 / (2 k2)``: (3.42) with its ``d`` read as ``c``."""
     return 0.5 * (x_fe * x_fe + y_fe * y_fe) + c * k3 * th_fe * th_fe / (2.0 * k2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def pid_task_space_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, thl, thf, vl, wl,
                        sigma_d, phi_d, c):
     """Corrected PID: PID on the leader-frame front-point error, mapped through ``M^{-1}``.
@@ -217,7 +224,7 @@ def pid_task_space_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, thl, thf,
     return front_point_inverse(thf, cx, cy, c)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def pid_printed_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, sign):
     """PID (3.33)-(3.34) with sums read as integrals and differences as derivatives.
 
@@ -229,7 +236,7 @@ def pid_printed_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, sign):
     return v, w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def pid_rescaled_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, c):
     """The structural PID with the ``1/c`` of ``M^{-1}`` restored.
 
@@ -243,7 +250,7 @@ def pid_rescaled_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, c):
     return v, w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def reference_state(path, p0, p1, t):
     """Reference ``(x, y, theta, v, omega)`` of a leader path at time ``t``.
 
@@ -267,7 +274,7 @@ def reference_state(path, p0, p1, t):
             np.sqrt(speed2), (xd * ydd - yd * xdd) / speed2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def tracking_law(x, y, th, xr, yr, thr, vr, wr, kx, ky, kth):
     """Kanayama-type tracking law for the leader (a backstepping design).
 
@@ -282,7 +289,7 @@ def tracking_law(x, y, th, xr, yr, thr, vr, wr, kx, ky, kth):
     return vr * np.cos(eth) + kx * ex, wr + vr * (ky * ey + kth * np.sin(eth))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def saturate_inputs(v, w, v_max, w_max, wheel_radius, track, wheel_max):
     """Actuator limits: ``|v| <= v_max``, ``|omega| <= w_max``, then wheel-speed limits.
 
@@ -304,7 +311,7 @@ def saturate_inputs(v, w, v_max, w_max, wheel_radius, track, wheel_max):
     return v, w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def min_norm_qp_2d(ux, uy, A, b, m):
     """Solve ``min |u - u_nom|^2`` s.t. ``A[k] . u >= b[k]`` for ``k < m``, ``u`` in R^2.
 

@@ -32,7 +32,7 @@ REL_THRESHOLD = 1e-6
 ABS_THRESHOLD = 1e-9
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def block_sum(a, start, n):
     """numpy's sum of at most 128 values: eight running lanes, then the rest in order."""
     if n < 8:
@@ -68,7 +68,7 @@ def block_sum(a, start, n):
     return res
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def pairwise_sum(a, start, n):
     """Sum of ``a[start:start + n]`` in numpy's pairwise order.
 
@@ -113,7 +113,7 @@ def pairwise_sum(a, start, n):
     return ret
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def trapezoid(y, t):
     """``np.trapezoid(y, t)``: the pairwise sum of ``(t[i+1] - t[i]) (y[i+1] + y[i]) / 2``."""
     n = t.shape[0]
@@ -125,7 +125,7 @@ def trapezoid(y, t):
     return pairwise_sum(terms, 0, n - 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def band(mode, tol, desired, e0):
     """Half-width of the convergence band: ``tol |desired|``, ``tol |e(0)|`` or ``tol``."""
     if mode == MODE_DESIRED:
@@ -135,7 +135,7 @@ def band(mode, tol, desired, e0):
     return tol
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def entry_index(e, width):
     """First sample after which ``|e| <= width`` to the end: -1 if the last is outside.
 
@@ -153,7 +153,7 @@ def entry_index(e, width):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def peak_abs(a):
     """``max |a|`` (``-inf`` for no samples)."""
     out = -np.inf
@@ -162,7 +162,7 @@ def peak_abs(a):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def total_variation(w):
     """``sum |w[k+1] - w[k]|``, pairwise-summed as ``np.sum``."""
     n = w.shape[0]
@@ -174,7 +174,7 @@ def total_variation(w):
     return pairwise_sum(steps, 0, n - 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def reversals(w, threshold):
     """Sign changes between consecutive increments of ``w`` larger than ``threshold``."""
     count = 0
@@ -189,7 +189,7 @@ def reversals(w, threshold):
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def bearing_reference(phi_d):
     """The representative of a bearing in ``[0, 2 pi)``; 0 within ANGLE_EPS of 2 pi k (rad)."""
     ref = phi_d % (2.0 * np.pi)
