@@ -12,7 +12,9 @@ Run with ``python benchmarks/bench_peers.py`` (``--skip-control`` without python
    own that git ignores, and imports it from there.
 3. Cold start: the first ``simulate`` of ``analysis-fixed`` in a fresh process with an empty
    numba cache (a fresh install, a Colab or Binder session), against a warm run. Issue 13's
-   target: at most 100 times a warm run.
+   target: at most 100 times a warm run. The first ``simulate_batch`` too.
+4. The ahead-of-time route: the same first run once the cache was filled by another process
+   (what ``make warm`` does for a Binder image).
 
 The other figures of issue 13 come from ``lean_rk4.py`` (the lean limit), ``bench_core.py``
 (the ``solve_ivp`` peer), ``bench_speed.py`` (batches), ``bench_scaling.py`` (cost per
@@ -123,12 +125,15 @@ def control_peer(sc: fl.Scenario, one: float, result: fl.SimulationResult) -> No
           "(m or rad; the peer's own tolerance)")
 
 
-def cold_probe(entry: str) -> dict:
-    """Figures of ``_COLD_PROBE`` for ``entry`` in a fresh process with an empty numba cache."""
+def cold_probe(entry: str, filled: bool = False) -> dict:
+    """Figures of ``_COLD_PROBE`` for ``entry`` in a fresh process with an empty numba cache,
+    or (``filled``) in a second fresh process once the first has filled the cache: the
+    ahead-of-time route, as ``make warm`` fills a Binder image's cache on the same CPU."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        done = subprocess.run([sys.executable, "-c", _COLD_PROBE, entry], env=env,
-                              capture_output=True, text=True, check=True)
+        for _ in range(2 if filled else 1):
+            done = subprocess.run([sys.executable, "-c", _COLD_PROBE, entry], env=env,
+                                  capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -146,6 +151,11 @@ def cold_start() -> None:
         by = f" (by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else ""
         print(f"    first / warm = {ratio:.0f}x ({cpu_ratio:.0f}x in CPU time); target <= "
               f"{COLD_TARGET:.0f}x: {verdict} target{by}")
+    f = cold_probe("simulate", filled=True)
+    print(f"[4] first simulate in a fresh process with the cache filled ahead of time (make warm, "
+          f"the Binder image; numba compiles again on another CPU): {f['first']:.2f} s "
+          f"({f['cpu']:.2f} s CPU) = {f['first'] / f['warm']:.0f}x a warm run "
+          f"({f['cpu'] / f['warm_cpu']:.0f}x in CPU time)")
 
 
 def main(argv: list[str] | None = None) -> int:

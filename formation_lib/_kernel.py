@@ -554,7 +554,7 @@ def _check(X, U, SIG, kind, sigma_min):
     return OK, -1
 
 
-@njit(cache=True, error_model="numpy", fastmath=False)
+@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
              n_steps, ctrl_every, sampled, record_every, sigma_min,
              T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
@@ -565,18 +565,21 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
         for m in range(3):
             X[i, m] = X0[i, m]
     _init_controller(X, parent, kind, P, SD, PD, C, EXT)
+    # Every array is allocated by np.zeros of a 1- or 2-tuple shape: numba compiles an
+    # allocator per function and shape type (empty, empty_like and a 3-D zeros were five
+    # more of them in a first run), and zeroing a few hundred numbers once costs nothing.
     Xm = np.zeros((n, ns))
-    A = np.empty((MAX_CONSTRAINTS, 3))
-    b = np.empty(MAX_CONSTRAINTS)
+    A = np.zeros((MAX_CONSTRAINTS, 3))
+    b = np.zeros(MAX_CONSTRAINTS)
     U_cmd = np.zeros((n, 2))
     filter_flag = np.zeros(n)
-    queue = np.zeros((delay + 1, n, 2))
+    queue = np.zeros(((delay + 1) * n, 2))  # row slot * n + i: robot i's command of a slot
     sample = 0
-    Xs = np.empty_like(X)
-    k1 = np.empty_like(X)
-    k2 = np.empty_like(X)
-    k3 = np.empty_like(X)
-    k4 = np.empty_like(X)
+    Xs = np.zeros((n, ns))
+    k1 = np.zeros((n, ns))
+    k2 = np.zeros((n, ns))
+    k3 = np.zeros((n, ns))
+    k4 = np.zeros((n, ns))
     U = np.zeros((n, 2))
     Us = np.zeros((n, 2))
     U_hold = np.zeros((n, 2))
@@ -635,14 +638,15 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                         dv, dw = _disturbance(t, EXT[i, X_DV_BIAS], EXT[i, X_DV_AMP],
                                               EXT[i, X_DW_BIAS], EXT[i, X_DW_AMP],
                                               EXT[i, X_DIST_FREQ])
-                    queue[slot, i, 0] = U_cmd[i, 0] - dv
-                    queue[slot, i, 1] = U_cmd[i, 1] - dw
+                    queue[slot * n + i, 0] = U_cmd[i, 0] - dv
+                    queue[slot * n + i, 1] = U_cmd[i, 1] - dw
                 if sample >= delay:
                     old = (sample - delay) % (delay + 1)
                     for i in range(n):
                         v_h, w_h = law.saturate_inputs(
-                            queue[old, i, 0], queue[old, i, 1], EXT[i, X_VMAX], EXT[i, X_WMAX],
-                            EXT[i, X_WHEEL_R], EXT[i, X_TRACK], EXT[i, X_WHEEL_MAX])
+                            queue[old * n + i, 0], queue[old * n + i, 1], EXT[i, X_VMAX],
+                            EXT[i, X_WMAX], EXT[i, X_WHEEL_R], EXT[i, X_TRACK],
+                            EXT[i, X_WHEEL_MAX])
                         U_hold[i, 0] = v_h
                         U_hold[i, 1] = w_h
                 sample += 1
@@ -712,11 +716,14 @@ def run_batch(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, seg
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments, dt,
                n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out, U_out,
                SIG_out, AUX_out, XC_out, status):
-    """Same as :func:`run_batch` without threads (lower latency for one run)."""
+    """Same as :func:`run_batch` without threads (lower latency for one run).
+
+    The loop over the members is Python's: compiled, it would be one more level whose
+    compile optimises and emits the machine code of everything below it again.
+    """
     for b in range(X0.shape[0]):
         _run_one(X0[b], parent, kind, P[b], SD[b], PD[b], C[b], EXT[b], OBS, n_obs, NOISE[b],
                  delay, segments, dt, n_steps,
@@ -724,31 +731,59 @@ def run_serial(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, se
                  SIG_out[b], AUX_out[b], XC_out[b], status[b])
 
 
-def _plain(fn, nrt: bool, **callees):
-    """``fn`` compiled again from its own code with :data:`WITH_SAFETY` and
-    :data:`WITH_SAMPLING` 0 and the given callees replaced (uncached: the cached
-    :func:`run_serial_plain` keeps the compiled copies).
+def _copies(functions, glob: dict, names) -> dict:
+    """The njit functions ``names`` of ``functions`` compiled again from their own code,
+    with the globals ``glob`` (which receives them under their own names) and the
+    same options, for compiled callers only.
 
-    The copy has a name of its own (``_rhs_plain``): its machine-code symbol is then
-    never the original's. With the same name, two cached kernels compiled in different
-    processes can carry the same symbol for the two versions, and a process that loads
-    both links the one it loaded first into the other (a run with a safety filter
-    that ran without it).
+    Each copy's name has ``_plain`` appended (``_rhs_plain``): its machine-code symbol is
+    then never the original's. With the same name, two cached kernels compiled in
+    different processes can carry the same symbol for the two versions, and a process
+    that loads both links the one it loaded first into the other (a run with a safety
+    filter that ran without it). A copy is neither cached on its own (the entry point's
+    cache holds it) nor given the two wrappers a call from Python needs: a tenth of a
+    small function's compile time.
     """
+    out = {}
+    for name in names:
+        original = functions[name]
+        py = original.py_func
+        copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                                  py.__closure__)
+        copy.__qualname__ = copy.__name__
+        options = {k: v for k, v in original.targetoptions.items() if k != "nopython"}
+        out[name] = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(copy)
+    glob.update(out)
+    return out
+
+
+def _plain_kernel():
+    """:func:`_run_one` and everything it calls compiled again with :data:`WITH_SAFETY`
+    and :data:`WITH_SAMPLING` 0; returns the entry point, cached on disk, GIL released.
+
+    The entry point is ``_run_one``'s copy itself: a compiled loop over the members
+    around it would be one more level whose compile optimises and emits the machine code
+    of everything below it again (a third of a first run).
+    """
+    laws = {name: obj for name, obj in vars(law).items() if hasattr(obj, "py_func")}
+    law_glob = dict(vars(law))
+    plain_law = types.ModuleType(law.__name__ + "_plain")  # numba types a module's attributes
+    vars(plain_law).update(_copies(laws, law_glob, laws), TWO_PI=law.TWO_PI)
     glob = dict(globals())
-    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, **callees)
-    py = fn.py_func
-    copy = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
-                              py.__closure__)
-    copy.__qualname__ = copy.__name__
-    return njit(error_model="numpy", fastmath=False, _nrt=nrt)(copy)
+    glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, law=plain_law)
+    _copies(globals(), glob, ("_motion_input", "_init_controller", "_measure", "_ism_step",
+                              "_pid_step", "_bs_step", "_disturbance", "_disturbed", "_rhs",
+                              "_sort_by_key", "_distance2", "_min_distances", "_check"))
+    py = _run_one.py_func
+    entry = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
+                               py.__closure__)
+    entry.__qualname__ = entry.__name__
+    return glob["_rhs"], njit(cache=True, error_model="numpy", fastmath=False, nogil=True)(entry)
 
 
-_rhs_plain = _plain(_rhs, False)
-_run_one_plain = _plain(_run_one, True, _rhs=_rhs_plain)
+_rhs_plain, _run_one_plain = _plain_kernel()
 
 
-@njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_serial_plain(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segments,
                      dt, n_steps, ctrl_every, sampled, record_every, sigma_min, T_out, X_out,
                      U_out, SIG_out, AUX_out, XC_out, status):

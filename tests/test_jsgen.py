@@ -172,6 +172,15 @@ def early(x):
 
 
 @njit
+def compound_index(k):
+    q = np.zeros((6, 2))
+    for r in range(6):
+        q[r, 0] = r
+        q[r, 1] = 10.0 + r
+    return q[(k % 2) * 3 + 1, 1] - q[k + 1, 0]
+
+
+@njit
 def nested(x, y):
     a, b = swap(x, y)
     c, d = early(a)
@@ -205,6 +214,8 @@ def _calls():
             out += [("pymin_max", [a, b]), ("swap", [a, b]), ("nested", [a, b])]
     out += [("pymin_max", [math.nan, 1.0]), ("pymin_max", [1.0, math.nan])]
     out += [("last_index", [k]) for k in (0, 3, 4, 9)]
+    # a compound index times its stride: (k % 2) * 3 + 1 is not (k % 2) * 3 + 1 * stride
+    out += [("compound_index", [k]) for k in (0, 1, 2, 3)]
     return out
 
 

@@ -18,6 +18,7 @@ import textwrap
 import numpy as np
 import pytest
 
+import formation_lib as fl
 from formation_lib import _kernel as K
 
 _SCENARIOS = textwrap.dedent("""
@@ -54,3 +55,52 @@ def test_a_plain_run_first_leaves_a_featured_run_unchanged(tmp_path):
     assert alone["filtered"] > 0
     assert after_plain["filtered"] == alone["filtered"]
     np.testing.assert_array_equal(after_plain["poses"], alone["poses"])
+
+
+
+def _plain_cases():
+    """Runs the plain kernel takes: every built-in without sampling or a safety filter
+    (all three controllers, the leader motions), shortened, and section 4.5.1 with limits,
+    a disturbance and a model ``c``, and one that diverges."""
+    from formation_lib.scenario import builtin_scenarios
+    from formation_lib.simulator import Formation
+
+    cases = []
+    for name in builtin_scenarios():
+        sc = fl.load_scenario(name)
+        safety = Formation.from_scenario(sc).ext[:, K.X_SAFE_ON] > 0.5
+        if sc.sampling_rate is None and not safety.any():
+            cases.append(sc.replace(duration=min(sc.duration, 2.0)))
+    base = fl.load_scenario("analysis-fixed").replace(duration=2.0)
+    realistic = base.replace(limits={"v_max": 1.2, "omega_max": 2.0},
+                             disturbance={"v_bias": 0.05, "v_amplitude": 0.04,
+                                          "omega_bias": -0.1, "omega_amplitude": 0.2,
+                                          "frequency": 1.5})
+    d = realistic.to_dict()
+    d["followers"][0]["c_model"] = 0.12
+    cases.append(fl.scenario_from_dict(d))
+    d = base.to_dict()
+    d["followers"][0]["controller"]["k"] = 1e9  # the ISM follower diverges
+    cases.append(fl.scenario_from_dict(d))
+    return cases
+
+
+def test_the_plain_kernel_gives_the_full_kernels_numbers(monkeypatch):
+    # The full kernel (both features compiled in) is the second method: a plain run takes
+    # none of its feature branches and must give its bits, a diverging run included.
+    from formation_lib import simulator
+
+    cases = _plain_cases()
+    assert len(cases) >= 8
+    plain = [simulator._execute([sc], None, False) for sc in cases]
+    monkeypatch.setattr(K, "run_serial_plain", K.run_serial)
+    full = [simulator._execute([sc], None, False) for sc in cases]
+    assert any(out[7][0, 0] != K.OK for out in plain), "no case diverged"
+    for sc, a, b in zip(cases, plain, full):
+        # t, poses, inputs, signals, internals, controller states, status, messages
+        for name, x, y in zip(("t", "poses", "inputs", "signals", "internals", "states",
+                               "status", "messages"), a[1:], b[1:]):
+            if name == "messages":
+                assert x == y, sc.name
+            else:
+                np.testing.assert_array_equal(x, y, err_msg=f"{sc.name}: {name}")

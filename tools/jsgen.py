@@ -553,7 +553,7 @@ class FunctionWriter:
                     fail(a, "only rows (all indices but the last) can be passed to a function")
                 base = self.name_load(a.value)
                 strides = self.stride_names(base, d)
-                offset = " + ".join(f"{self.expr(q)[0]} * {st}" for q, st in zip(parts, strides))
+                offset = " + ".join(f"{self.factor(q)} * {st}" for q, st in zip(parts, strides))
                 views[p] = (base, offset, strides[-1])
                 args.append(None)
             else:
@@ -730,6 +730,11 @@ class FunctionWriter:
             return parts[0], PREC["cmp"]
         return " && ".join(f"({p})" for p in parts), PREC["&&"]
 
+    def factor(self, e: ast.expr) -> str:
+        """``e`` as the left operand of a product: in parentheses unless it binds tighter."""
+        js, prec = self.expr(e)
+        return js if prec > PREC["*"] else f"({js})"
+
     def subscript(self, e: ast.Subscript) -> str:
         v = e.value
         if isinstance(v, ast.Attribute) and v.attr == "shape" and isinstance(v.value, ast.Name):
@@ -748,6 +753,8 @@ class FunctionWriter:
         name = v.id
         d = self.dims(name)
         idx = [self.expr(p)[0] for p in parts]
+        # an index times a stride: a compound index (slot * n + i) in parentheses
+        factors = [self.factor(p) for p in parts[:-1]]
         if name in self.views:
             base, offset, _ = self.views[name]
             return f"{base}[{offset} + {idx[0]}]"
@@ -758,7 +765,7 @@ class FunctionWriter:
             fail(e, f"{name} has {d} dimensions: index all of them (got {len(idx)}), or pass "
                     f"the row to a function that is inlined")
         # flat C-order array with a shape property; strides bound at function entry
-        terms = [f"{i} * {st}" for i, st in zip(idx[:-1], self.stride_names(js, d))]
+        terms = [f"{i} * {st}" for i, st in zip(factors, self.stride_names(js, d))]
         return f"{js}[{' + '.join(terms + [idx[-1]])}]"
 
     def call(self, e: ast.Call, allow_tuple: bool = False) -> tuple[str, int]:
