@@ -63,18 +63,25 @@ def _timed(kernel):
     return run
 
 
+CPU_SECONDS: list[float] = []
+
+
 def timed_batch(scenarios, lockstep: bool, parallel: bool = True):
     """Seconds of one ``simulate_batch`` call, the batch, and the seconds spent in the
-    lockstep kernel itself (0 on the per-member path)."""
+    lockstep kernel itself (0 on the per-member path); the call's CPU seconds (all
+    threads) are appended to :data:`CPU_SECONDS`."""
     S._LOCKSTEP = lockstep
     kernels = (BK.run_lockstep, BK.run_lockstep_serial)
     BK.run_lockstep, BK.run_lockstep_serial = (_timed(k) for k in kernels)
     try:
         fl.simulate_batch(scenarios[:4], record_every=RECORD_EVERY, parallel=parallel)  # warm
         KERNEL_SECONDS.clear()
+        c0 = time.process_time()
         t0 = time.perf_counter()
         batch = fl.simulate_batch(scenarios, record_every=RECORD_EVERY, parallel=parallel)
-        return time.perf_counter() - t0, batch, sum(KERNEL_SECONDS)
+        wall = time.perf_counter() - t0
+        CPU_SECONDS.append(time.process_time() - c0)
+        return wall, batch, sum(KERNEL_SECONDS)
     finally:
         S._LOCKSTEP = True
         BK.run_lockstep, BK.run_lockstep_serial = kernels
@@ -106,12 +113,15 @@ def main() -> None:
           f"python {platform.python_version()}")
     sc = fl.load_scenario("analysis-fixed")
     fl.simulate(sc, record_every=RECORD_EVERY)
-    times = []
+    times, cpu = [], []
     for _ in range(args.repeats):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         fl.simulate(sc, record_every=RECORD_EVERY)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     one = statistics.median(times)
+    one_cpu = statistics.median(cpu)
     print(f"[1] one warm run of {sc.name} ({sc.n_steps} steps, record every {RECORD_EVERY}): "
           f"median {one * 1e3:.1f} ms over {args.repeats} (min {min(times) * 1e3:.1f})")
 
@@ -130,6 +140,12 @@ def main() -> None:
           f"run per 1,000; the rest ({new - kernel:.2f} s) is Python: validating and stacking "
           f"the scenarios, the distances, the messages")
     print(f"    lockstep speed-up over the per-member kernel: {old / new:.2f}x")
+    # on a shared machine other processes take the cores from the two batch threads more
+    # than from one single run: CPU seconds (both threads summed) are the steadier figure
+    print(f"    CPU seconds (all threads): lockstep batch {CPU_SECONDS[-1]:.2f} s = "
+          f"{CPU_SECONDS[-1] / one_cpu * scale:.0f}x one run's CPU per 1,000, i.e. "
+          f"{CPU_SECONDS[-1] / one_cpu * scale / numba.get_num_threads():.0f}x wall on "
+          f"{numba.get_num_threads()} idle cores")
     verdict = "meets" if new / one * scale <= TARGET_RATIO else "MISSES"
     print(f"    target: 1,000 gain sets <= {TARGET_RATIO:.0f}x one run: {verdict} target")
     diff = largest_difference(b_new, b_old)

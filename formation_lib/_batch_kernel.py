@@ -29,6 +29,12 @@ member, a call in the loop) and the same PID variant. Gains, poses,
 formation geometry, ``c``, a model ``c``, actuator limits and disturbances may
 differ between members.
 
+Each controller kind's member loop is compiled twice: lean, for batches without
+actuator limits, disturbances or a model ``c`` (tuning and gain sweeps; a loop that
+selected between the two sides of a per-member branch would pay for both), and general
+for every other batch. Each robot integrates only its own columns (pose and its
+controller's states); the unused ones keep their zeros.
+
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
 function of the recorded poses, computed after the run by :func:`min_distance`.
 No array is allocated inside the time loop. This module is an implementation detail.
@@ -62,9 +68,10 @@ from . import _laws as law  # noqa: E402
 from . import _vecmath as V  # noqa: E402
 
 #: Batch members stepped together by one thread: enough vector iterations per loop to
-#: pay for its set-up and run-time overlap checks (64 members: 270 ns per member and
-#: step for section 4.5.1, 256: 185 ns), while the working set of a chunk (about 2 kB
-#: per member for four robots) stays in the L2 cache.
+#: pay for its set-up and run-time overlap checks (section 4.5.1, CPU time on a 2-core
+#: AVX-512 machine: 128 members about 145 ns per member and step, 256 about 130 ns, 512
+#: no faster within the noise), while the working set of a chunk (about 2 kB per member
+#: for four robots) stays in the L2 cache, and a batch of 512 still fills two threads.
 CHUNK = 256
 
 # ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
@@ -133,10 +140,17 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # One function per controller kind, each looping over the members: the loop body is
 # the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
 # every store last, so that the body is one branch-free block once inlined. numba
-# reads a global as a constant: with _DISTINCT False (no member has a model c) the
-# second separation and bearing are not computed; the copies made below with it True
-# (``*_model_c``) serve the other batches.
+# reads a global as a constant, so the functions as written here are the lean case of
+# most batches (tuning, the gain sweeps): with _DISTINCT False (no member has a model c)
+# the second separation and bearing are not computed, and with _FEATURES False (no
+# member has actuator limits or an input disturbance) neither the limits' divisions,
+# nor the disturbance's sine, nor their eleven loads per member are. A branch-free loop
+# computes both sides of a branch on a run-time flag, so these cost the lean case
+# about a sixth of a member-step when compiled in. The copies made below with both
+# True (``*_general``) serve every other batch; with equal model and robot ``c`` the
+# second separation is the first one's bits, so one general copy per kind suffices.
 _DISTINCT = False
+_FEATURES = False
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
@@ -152,10 +166,13 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
             sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
             Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
-        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
-                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
-                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
-                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        if _FEATURES:
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        else:  # the default columns of every member: _applied's own else branch
+            v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
         SIGi[0, b] = s0
         SIGi[1, b] = s1
         SIGi[2, b] = s2
@@ -188,10 +205,13 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
             Xi[6, b], sd, pd, Pi[K.P_PID_KP, b], Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b],
             Pi[K.P_PID_TAU, b], variant, c)
-        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
-                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
-                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
-                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        if _FEATURES:
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        else:  # the default columns of every member: _applied's own else branch
+            v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
         SIGi[0, b] = s0
         SIGi[1, b] = s1
         SIGi[2, b] = s2
@@ -227,10 +247,13 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
         v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
             sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[K.P_BS_K1, b],
             Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b], Pi[K.P_BS_PRINTED, b], c)
-        v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
-                        EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
-                        EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
-                        EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        if _FEATURES:
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
+        else:  # the default columns of every member: _applied's own else branch
+            v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
         SIGi[0, b] = s0
         SIGi[1, b] = s1
         SIGi[2, b] = s2
@@ -247,19 +270,20 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
         dXi[2, b] = w
 
 
-def _with_model_c(fn):
-    """``fn`` compiled again from its own code with ``_DISTINCT`` True (its cached caller
-    keeps the compiled copy, so this one needs no cache of its own)."""
+def _general(fn):
+    """``fn`` compiled again from its own code with ``_DISTINCT`` and ``_FEATURES`` True
+    (its cached caller keeps the compiled copy, so this one needs no cache of its own)."""
     glob = dict(globals())
     glob["_DISTINCT"] = True
+    glob["_FEATURES"] = True
     py = fn.py_func
     return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(
         types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
 
 
-_ism_members_model_c = _with_model_c(_ism_members)
-_pid_members_model_c = _with_model_c(_pid_members)
-_bs_members_model_c = _with_model_c(_bs_members)
+_ism_members_general = _general(_ism_members)
+_pid_members_general = _general(_pid_members)
+_bs_members_general = _general(_bs_members)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
@@ -294,26 +318,27 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
             dX[0, 0, b] = v * np.cos(th)
             dX[0, 1, b] = v * np.sin(th)
             dX[0, 2, b] = w
+    general = cm_on == 1 or lim_on == 1 or dist_on == 1
     for i in range(1, X.shape[0]):
         # one robot's rows as arrays of their own: LLVM then checks at run time that
         # the leader's inputs and the follower's outputs do not overlap, where one
         # array indexed by two robots would stop it from vectorising at all
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
-        if kind[i] == K.KIND_ISM and cm_on == 1:
-            _ism_members_model_c(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
+        if kind[i] == K.KIND_ISM and general:
+            _ism_members_general(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
                                  EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif kind[i] == K.KIND_ISM:
             _ism_members(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
                          lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
-        elif kind[i] == K.KIND_PID and cm_on == 1:
-            _pid_members_model_c(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
+        elif kind[i] == K.KIND_PID and general:
+            _pid_members_general(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
                                  EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif kind[i] == K.KIND_PID:
             _pid_members(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
                          lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
-        elif cm_on == 1:
-            _bs_members_model_c(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
+        elif general:
+            _bs_members_general(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
                                 dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         else:
             _bs_members(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on, dist_on,
@@ -358,7 +383,14 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for i in range(n):
             for m in range(ns):
                 X[i, m, bb] = Xi[i, m]
-    Xs = np.empty_like(X)
+    # columns a robot integrates: its pose and its controller's states (ISM two, PID
+    # four, backstepping one); the rest keep their initial zeros, so the stage states
+    # start as copies of X and those columns are never touched again
+    ncol = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        ncol[i] = 3 + (2 if kind[i] == K.KIND_ISM else 4 if kind[i] == K.KIND_PID
+                       else 1 if kind[i] == K.KIND_BS else 0)
+    Xs = X.copy()
     k1 = np.zeros_like(X)
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
@@ -389,7 +421,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for bb in range(nb):
             good[bb] = True
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     good[bb] = good[bb] & np.isfinite(X[i, m, bb])
             for bb in range(nb):
@@ -436,25 +468,25 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         if step == n_steps:
             break
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k2, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k3, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, k4, Us, AUXs, SIGs)
         for i in range(n):
-            for m in range(ns):
+            for m in range(ncol[i]):
                 for bb in range(nb):
                     new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
                                                    + 2.0 * k3[i, m, bb] + k4[i, m, bb])

@@ -130,7 +130,11 @@ def _atan_unit(a):
     ``atan(1/2)`` or ``pi/4``, with selects in place of its branches."""
     mid = a >= 0.4375
     high = a >= 0.6875
-    t = (a - 1.0) / (a + 1.0) if high else ((2.0 * a - 1.0) / (2.0 + a) if mid else a)
+    # one division of selected operands, not one per branch (a select keeps both): the
+    # same quotient bits, since a / 1 is a exactly
+    num = a - 1.0 if high else (2.0 * a - 1.0 if mid else a)
+    den = a + 1.0 if high else (2.0 + a if mid else 1.0)
+    t = num / den
     base_hi = _PIO4_HI if high else (_ATAN_HALF_HI if mid else 0.0)
     base_lo = _PIO4_LO if high else (_ATAN_HALF_LO if mid else 0.0)
     z = t * t

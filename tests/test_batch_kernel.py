@@ -140,6 +140,25 @@ def test_realism_columns_equal_single_runs(fixed, path):
     assert path == ["lockstep"]
 
 
+@pytest.mark.parametrize("feature", ["limits", "disturbance", "model c", "none"])
+def test_each_realism_flag_alone_equals_single_runs(fixed, path, feature):
+    """One flag on (the general member loops) or none (the lean ones, which skip the
+    limits, the disturbance and the second separation): the single runs' results."""
+    scs = gain_sets(fixed.replace(duration=1.0), 2, seed=9)
+    change = {"limits": ("BS", {"limits": {"v_max": 1.2, "omega_max": 2.0}}),
+              "disturbance": ("ISM", {"disturbance": {"omega_bias": 0.1,
+                                                      "v_amplitude": 0.05,
+                                                      "frequency": 1.0}}),
+              "model c": ("ISM", {"c_model": 0.11})}.get(feature)
+    if change is not None:
+        scs[1] = scs[1].with_follower(change[0], **change[1])
+    check_batch(scs, record_every=4)
+    assert path == ["lockstep"]
+    plan = S._lockstep_plan([S.Formation.from_scenario(s) for s in scs], scs)
+    assert plan[2:] == {"limits": (1, 0, 0), "disturbance": (0, 1, 0), "model c": (0, 0, 1),
+                        "none": (0, 0, 0)}[feature]
+
+
 def test_diverging_member_stops_alone(fixed, path):
     """The printed PID diverges at kp = 8 (speed bound near 0.6 s), not at kp = 0.5 or 2."""
     scs = [fixed.with_follower("PID", controller=fl.PID(kp=kp, ki=4.0, kd=0.2,

@@ -426,6 +426,31 @@ def test_scenarios_built_by_hand_are_validated(field, value):
         fl.simulate(sc)
 
 
+def test_loaded_scenarios_are_validated_once(monkeypatch):
+    """What scenario_from_dict built carries its mark (a batch of 1,000 gain sets skips
+    1,000 second rounds); a copy by dataclasses.replace does not, in a batch too."""
+    import dataclasses
+
+    from formation_lib import scenario as scenario_module
+
+    sc = fl.load_scenario("analysis-fixed").replace(duration=0.01)
+    bad = dataclasses.replace(sc, dt=-1.0)
+    rounds = []
+    original = scenario_module.scenario_from_dict
+
+    def counted(*args, **kwargs):
+        rounds.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(scenario_module, "scenario_from_dict", counted)
+    assert fl.load_scenario(sc) is sc and rounds == []
+    fl.simulate_batch([sc, sc], record_every=5)
+    assert rounds == []
+    with pytest.raises(fl.ScenarioError, match="dt"):
+        fl.simulate_batch([sc, bad], record_every=5)
+    assert rounds == [1]
+
+
 def test_outputs_that_cannot_fit_are_refused_up_front():
     """5e7 steps of 5 robots need ~38 GB of outputs: refused before allocating, naming
     duration, dt, record_every, the robot count, the estimate and the limit."""
