@@ -193,13 +193,17 @@ bench: $(STAMP)
 # Every speed figure of issue 13 with its peer or limit and its target, one after another:
 # the lean loop, solve_ivp, python-control (installed into benchmarks/.peers, never a
 # dependency of the book), the cold start, batches, cost per robot-step, Jupyter sliders.
+# Every benchmark in turn, then one table of the speed targets (benchmarks/_summary.py).
 bench-all: $(STAMP)
-	$(BIN)/python benchmarks/lean_rk4.py
-	$(BIN)/python benchmarks/bench_core.py
-	$(BIN)/python benchmarks/bench_peers.py
-	$(BIN)/python benchmarks/bench_speed.py
-	$(BIN)/python benchmarks/bench_scaling.py
-	$(BIN)/python benchmarks/bench_slider.py
+	mkdir -p _build && rm -f _build/bench-summary.jsonl
+	export FL_BENCH_SUMMARY=_build/bench-summary.jsonl && \
+	  $(BIN)/python benchmarks/lean_rk4.py && \
+	  $(BIN)/python benchmarks/bench_core.py && \
+	  $(BIN)/python benchmarks/bench_peers.py && \
+	  $(BIN)/python benchmarks/bench_speed.py && \
+	  $(BIN)/python benchmarks/bench_scaling.py && \
+	  $(BIN)/python benchmarks/bench_slider.py
+	$(BIN)/python benchmarks/_summary.py _build/bench-summary.jsonl
 
 # The live panels in headless Chromium: engine time, slider -> redrawn figures, uPlot vs canvas.
 bench-live: $(STAMP) vendor

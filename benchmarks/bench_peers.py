@@ -138,6 +138,8 @@ def cold_probe(entry: str, filled: bool = False) -> dict:
 
 
 def cold_start() -> None:
+    from _summary import record  # benchmarks/ is on the path of a script run from it
+
     for entry, label in (("simulate", "first simulate"),
                          ("simulate_batch", "first simulate_batch (8 members)")):
         f = cold_probe(entry)
@@ -151,11 +153,15 @@ def cold_start() -> None:
         by = f" (by {ratio / COLD_TARGET:.1f}x)" if ratio > COLD_TARGET else ""
         print(f"    first / warm = {ratio:.0f}x ({cpu_ratio:.0f}x in CPU time); target <= "
               f"{COLD_TARGET:.0f}x: {verdict} target{by}")
+        record(f"{label}, empty numba cache", f["first"], "s", "warm run", f["warm"],
+               COLD_TARGET)
     f = cold_probe("simulate", filled=True)
     print(f"[4] first simulate in a fresh process with the cache filled ahead of time (make warm, "
           f"the Binder image; numba compiles again on another CPU): {f['first']:.2f} s "
           f"({f['cpu']:.2f} s CPU) = {f['first'] / f['warm']:.0f}x a warm run "
           f"({f['cpu'] / f['warm_cpu']:.0f}x in CPU time)")
+    record("first simulate, cache filled ahead of time", f["first"], "s", "warm run",
+           f["warm"], COLD_TARGET)
 
 
 def main(argv: list[str] | None = None) -> int:

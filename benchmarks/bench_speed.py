@@ -148,6 +148,9 @@ def main() -> None:
           f"{numba.get_num_threads()} idle cores")
     verdict = "meets" if new / one * scale <= TARGET_RATIO else "MISSES"
     print(f"    target: 1,000 gain sets <= {TARGET_RATIO:.0f}x one run: {verdict} target")
+    from _summary import record  # benchmarks/ is on the path of a script run from it
+    record("1,000 gain sets of 4.5.1, simulate_batch", new * scale, "s", "one run", one,
+           TARGET_RATIO, note=f"record every {RECORD_EVERY}, {numba.get_num_threads()} threads")
     diff = largest_difference(b_new, b_old)
     print(f"    largest difference between the two paths (relative, all recorded signals): "
           f"{diff:.1e} (rule: <= 1e-9: {'holds' if diff <= 1e-9 else 'BROKEN'})")

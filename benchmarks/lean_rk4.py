@@ -118,6 +118,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=21)
     args = ap.parse_args(argv)
+    from _summary import record  # benchmarks/ is on the path of a script run from it
     sc = fl.load_scenario("analysis-fixed")
     form = Formation.from_scenario(sc)
     X0 = K.initial_state(form.poses, form.parent, form.kind, form.params, form.sigma_d,
@@ -141,6 +142,8 @@ def main(argv=None) -> None:
         verdict = "meets" if max(ratios) <= 1.5 else "MISSES"
         print(f"  {label:37s}{ms[0]:7.1f} ms = {ratios[0]:.2f}x lean wall, {ms[1]:7.1f} ms = "
               f"{ratios[1]:.2f}x lean CPU (target <= 1.5x: {verdict})")
+        record(f"one 4.5.1 run, {label.removeprefix('fl.simulate, ').rstrip(':')}", ms[1],
+               "ms", "lean numba RK4", lean[1], 1.5, note="CPU time")
 
 
 if __name__ == "__main__":
