@@ -20,7 +20,7 @@ from . import _kernel as K
 from . import _laws as law
 from . import _rules
 from ._checks import piecewise_segments
-from .errors import ParameterError, check_finite
+from .errors import ParameterError
 
 __all__ = ["Motion", "ConstantMotion", "PiecewiseMotion", "SPathMotion", "TrackedPath",
            "motion_from_spec", "reference_path"]
@@ -102,23 +102,13 @@ class PiecewiseMotion(Motion):
                             (K.P_PIECE_COUNT, ("len", "segments")))
 
     def __post_init__(self):
+        # the scenario file's rule, whether the rows are tuples, lists or numpy rows
         rows = self.segments_
-        if len(rows) == 0:
-            raise ParameterError("motion.segments must have at least one [t_start, v, omega]")
-        last = -np.inf
-        for n, row in enumerate(rows):
-            if len(row) != 3:
-                raise ParameterError(f"motion.segments[{n}] must be [t_start, v, omega], "
-                                     f"got {list(row)!r}")
-            t0 = check_finite(f"motion.segments[{n}].t_start", row[0])
-            check_finite(f"motion.segments[{n}].v", row[1])
-            check_finite(f"motion.segments[{n}].omega", row[2])
-            if n == 0 and t0 != 0.0:
-                raise ParameterError(f"motion.segments[0].t_start must be 0, got {t0!r}")
-            if t0 <= last:
-                raise ParameterError(f"motion.segments[{n}].t_start must be > "
-                                     f"{last!r} (strictly increasing), got {t0!r}")
-            last = t0
+        if isinstance(rows, np.ndarray):
+            rows = rows.tolist()
+        if isinstance(rows, (list, tuple)):
+            rows = [list(r) if isinstance(r, (tuple, np.ndarray)) else r for r in rows]
+        piecewise_segments("motion", {"segments": rows})
 
     def segments(self) -> np.ndarray:
         return np.asarray(self.segments_, dtype=float).reshape(-1, 3)

@@ -549,3 +549,25 @@ def test_replace_and_with_follower_validate_again():
     changed = sc.with_follower("BS", controller=fl.Backstepping(k1=3.0))
     assert changed.follower("BS").controller.k1 == 3.0
     assert sc.follower("BS").controller.k1 == 10.0  # the original is untouched
+
+
+@pytest.mark.parametrize("rows", [((0.0, 1.0, 0.0), (2.0, 1.0, 0.5)),
+                                  [[0.0, 1.0, 0.0], [2.0, 1.0, 0.5]],
+                                  np.array([[0.0, 1.0, 0.0], [2.0, 1.0, 0.5]])])
+def test_a_piecewise_motion_in_python_accepts_the_file_rows_in_any_container(rows):
+    assert fl.PiecewiseMotion(segments_=rows).segments().tolist() == [[0.0, 1.0, 0.0],
+                                                                        [2.0, 1.0, 0.5]]
+
+
+@pytest.mark.parametrize("spec", [[[0.0, 1.0, 0.0], [0.0, 1.0, 0.5]], [[0.1, 1.0, 0.0]], [],
+                                  [[0.0, 1.0]], [[0.0, 1.0, float("nan")]], 5,
+                                  [[0.0, "fast", 0.0]], [[0.0, 1.0, 0.0], 3]])
+def test_a_piecewise_motion_in_python_is_refused_as_its_scenario_file_is(spec):
+    """One rule (``_checks.piecewise_segments``), so one message, both ways in."""
+    with pytest.raises(fl.ParameterError) as from_file:
+        fl.motions.motion_from_spec({"kind": "piecewise", "segments": spec}, "motion")
+    rows = tuple(map(tuple, spec)) if isinstance(spec, list) and all(
+        isinstance(r, list) for r in spec) else spec
+    with pytest.raises(fl.ParameterError) as from_python:
+        fl.PiecewiseMotion(segments_=rows)
+    assert str(from_python.value) == str(from_file.value)
