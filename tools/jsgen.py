@@ -118,16 +118,9 @@ NUMPY_ALIASES = {"np", "numpy"}
 IGNORED_KWARGS = {"dtype"}
 
 
-class Unsupported(Exception):
-    """A construct outside the translatable subset."""
-
-    def __init__(self, node: ast.AST | None, message: str):
-        super().__init__(message)
-        self.node = node
-
-
-def fail(node, message: str):
-    raise Unsupported(node, message)
+# one error for both translators: a construct outside the translatable subset
+Unsupported = pyjs.Unsupported
+fail = pyjs.fail
 
 
 # ---------------------------------------------------------------- module analysis
