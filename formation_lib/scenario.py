@@ -535,7 +535,7 @@ def engine_schema() -> dict:
     motions = {"constant": ConstantMotion, "s_path": SPathMotion, "track": TrackedPath}
     realism = {"limits": Limits, "disturbance": Disturbance, "safety": Safety, "noise": Noise}
     return {
-        "messages": _rules.MESSAGES, "bounds": _rules.BOUNDS,
+        "bounds": _rules.BOUNDS,  # the messages: rules.gen.mjs, translated from _rules
         "limits": {"LEADER_NAME": LEADER_NAME, "MAX_STEPS": MAX_STEPS,
                    "MAX_NESTING": MAX_NESTING, "MAX_OBSTACLES": MAX_OBSTACLES,
                    "MAX_EXACT_INTEGER": _rules.MAX_EXACT_INTEGER},

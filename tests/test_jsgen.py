@@ -64,7 +64,10 @@ def test_a_changed_scenario_rule_makes_the_generated_rules_stale(monkeypatch):
     monkeypatch.setitem(_rules.TOP["fields"], "dt", ("nonnegative", "s"))
     assert jsgen.schema_module() != fresh
     monkeypatch.setitem(_rules.MESSAGES, "dt", "dt is too long")
-    assert '"dt is too long"' in jsgen.schema_module()
+    modules = jsgen.dyn_modules()
+    assert '"dt is too long"' in modules["rules.gen.mjs"]  # the one copy of the templates
+    assert "dt is too long" not in modules["checks.gen.mjs"]  # it imports them
+    assert 'import { MESSAGES } from "./rules.gen.mjs";' in modules["checks.gen.mjs"]
 
 
 def test_the_generated_rules_are_the_python_rules():
@@ -584,3 +587,14 @@ def test_every_translated_function_is_one_python_runs():
     for spec in jsgen.DYN_MODULES:
         for name in spec.functions:
             assert calls.get(name, 0) >= 1, f"{spec.source}: {name} is not called in Python"
+
+
+def test_a_shared_constant_must_be_the_other_modules_own():
+    """A constant imported from another translated module is imported in JavaScript too,
+    only when it is that module's object (not a copy that could drift)."""
+    spec = jsgen.pyjs.DynModule("formation_lib/_checks.py", "x.mjs", ("finite",),
+                                errors={"ParameterError": ("./scenario.mjs", "ScenarioInvalid")},
+                                shared={"MESSAGES": ("./rules.gen.mjs",
+                                                     "formation_lib.scenario")})
+    with pytest.raises(jsgen.pyjs.Unsupported, match="MESSAGES is not formation_lib.scenario"):
+        jsgen.pyjs.translate(spec)

@@ -54,6 +54,9 @@ class DynModule:
     functions: tuple             # names of the translated functions
     errors: dict = field(default_factory=dict)  # Python exception -> (JS module, JS name)
     modules: dict = field(default_factory=dict)  # imported module alias -> translated JS module
+    # constant imported from another translated module -> (its JS module, its Python module):
+    # imported in JavaScript too, not written a second time
+    shared: dict = field(default_factory=dict)
 
 
 JS_RESERVED = {"arguments", "await", "break", "case", "catch", "class", "const", "continue",
@@ -505,8 +508,13 @@ def translate(spec: DynModule, root: Path = ROOT) -> str:
         lines.append(f"import {{ {', '.join(sorted(set(names)))} }} from \"{js_module}\";")
     for alias, js_module in sorted(spec.modules.items()):
         lines.append(f"import * as {alias} from \"{js_module}\";")
+    for name, (js_module, py_module) in sorted(spec.shared.items()):
+        if getattr(module, name) is not getattr(importlib.import_module(py_module), name, None):
+            raise Unsupported(None, f"{spec.source}: {name} is not {py_module}.{name}")
+        if name in used:
+            lines.append(f"import {{ {name} }} from \"{js_module}\";")
     lines.append("")
-    for name in sorted(used):
+    for name in sorted(used - set(spec.shared)):
         data = json.dumps(_constant_value(getattr(module, name)), indent=1, ensure_ascii=True,
                           allow_nan=True)
         lines.append(f"export const {name} = {data};")

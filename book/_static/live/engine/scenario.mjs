@@ -1,9 +1,9 @@
 // Scenario JSON -> validated scenario -> kernel arrays: formation_lib.scenario_from_dict,
 // the controllers', motions' and realism *_from_spec and simulator.Formation.from_scenario.
-// The rules are generated from Python: the tables (keys, defaults, ranges, units, message
-// templates) as data (scenario.gen.mjs, from formation_lib/_rules.py), the cross-field
+// The rules are generated from Python: the tables (keys, defaults, ranges, units) as data
+// (scenario.gen.mjs, from formation_lib/_rules.py), the message templates, the cross-field
 // rules, the leader tree and the kernel rows as code translated from the Python functions
-// (checks.gen.mjs, rules.gen.mjs, by tools/pyjs.py). This file holds the walk over the
+// (rules.gen.mjs, checks.gen.mjs, by tools/pyjs.py). This file holds the walk over the
 // tables. The cross-checks (tests/test_js_engine.py, tests/test_invalid_corpus.py) run the
 // same JSON through both.
 
@@ -29,7 +29,7 @@ export class ScenarioInvalid extends Error {
 function bad(message, robot = null) { throw new ScenarioInvalid(message, robot); }
 
 /** A message from its template in the rules, as Python's str.format fills it. */
-const msg = (name, args = {}) => $py.formatMap(S.messages[name], args);
+const msg = (name, args = {}) => $py.formatMap(R.MESSAGES[name], args);
 const pyRepr = $py.repr;
 
 const isTable = (v) => v !== null && typeof v === "object" && !Array.isArray(v);
