@@ -175,6 +175,53 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count, only) {
 }
 
 /**
+ * The formation ``form`` cut down to the robots ``robots`` (increasing indices, 0 first,
+ * every robot's leader included): its per-robot arrays, the measurement noise's robot axis
+ * included, keep those robots' rows in the same order; ``parent`` is renumbered.
+ */
+function subFormation(form, robots) {
+  const n = form.names.length;
+  if (!Array.isArray(robots) || robots.length < 1 || robots[0] !== 0
+      || robots.some((i, k) => !Number.isInteger(i) || i >= n || (k > 0 && i <= robots[k - 1]))) {
+    throw new RangeError(`options.robots must be increasing robot indices from 0 (the root ` +
+                         `leader) to ${n - 1}, got ${JSON.stringify(robots)}`);
+  }
+  const at = new Map(robots.map((i, k) => [i, k]));
+  for (const i of robots) {
+    if (i > 0 && !at.has(form.parent[i])) {
+      throw new RangeError(`options.robots must hold the leader of every robot it holds: ` +
+                           `${form.names[i]} follows ${form.names[form.parent[i]]}, left out`);
+    }
+  }
+  const m = robots.length;
+  const rows = (a, width) => {
+    const out = zeros([m, width]);
+    robots.forEach((i, k) => out.set(a.subarray(i * width, (i + 1) * width), k * width));
+    return out;
+  };
+  const pick = (a) => a.constructor.from(robots, (i) => a[i]);
+  let noise = form.noise;
+  if (noise.shape[0] > 0) {
+    const [samples, , w] = noise.shape;
+    noise = zeros([samples, m, w]);
+    for (let s = 0; s < samples; s++) {
+      robots.forEach((i, k) => {
+        const from = (s * n + i) * w;
+        noise.set(form.noise.subarray(from, from + w), (s * m + k) * w);
+      });
+    }
+  } else {
+    noise = zeros([0, m, 3]);
+  }
+  const parent = Int32Array.from(robots, (i) => (i === 0 ? -1 : at.get(form.parent[i])));
+  return { ...form, names: robots.map((i) => form.names[i]), parent, kind: pick(form.kind),
+           params: rows(form.params, K.N_PARAMS), sigma_d: pick(form.sigma_d),
+           phi_d: pick(form.phi_d), c: pick(form.c), poses: rows(form.poses, 3),
+           ext: rows(form.ext, K.N_EXT), noise,
+           controllers: robots.map((i) => form.controllers[i]) };
+}
+
+/**
  * Simulate a scenario given as JSON (the keys of the TOML schema).
  *
  * @param {object|string} spec  the scenario (an object or its JSON text)
@@ -186,7 +233,11 @@ function collect(sc, form, t, Xo, Uo, So, Ao, Co, count, only) {
  *   signals (the names of the robots' signals to return, e.g. ["x", "y", "v"]; the others
  *   are null; the metrics' own, e_sigma, e_phi, v and omega, are always kept unless
  *   metrics is false; default: all), timings (an object that receives the milliseconds
- *   of each stage: validate, kernel, collect, metrics)
+ *   of each stage: validate, kernel, collect, metrics), robots (the indices, in the
+ *   formation's topological order, of the robots to run: 0 and every robot's leader
+ *   included; the others are left out of the run and of the result, which is then the
+ *   whole run's for these robots when nothing couples them to the others: see
+ *   ../split.mjs)
  * @returns {{t: Float64Array, robots: object, metrics: object, names: string[],
  *   followers: string[], scenario: string, dt: number}}
  * @throws {SimulationError} kind "invalid", "diverged" or "budget"
@@ -263,13 +314,16 @@ export function simulate(spec, options = {}) {
       "record_every";
     throw new SimulationError("budget", msg, { reason: msg });
   }
+  // a part of the formation (split.mjs): the limits above are the whole run's, so that a
+  // split run is refused exactly when the whole run is
+  if (options.robots !== undefined) form = subFormation(form, options.robots);
   let ctrlEvery = 1;
   let sampled = 0;
   if (sc.sampling_rate !== null) {
     ctrlEvery = Math.max(1, Math.trunc(pyround(1.0 / (sc.sampling_rate * sc.dt))));
     sampled = 1;
   }
-  const { T, Xo, Uo, So, Ao, Co } = outputs(nRec, n);
+  const { T, Xo, Uo, So, Ao, Co } = outputs(nRec, form.names.length);
   const status = new Float64Array(4);
   lap("validate");
   startBudget(options.timeBudgetMs ?? TIME_BUDGET_MS);
