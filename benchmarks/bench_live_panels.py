@@ -13,7 +13,10 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    changes (targets p50 <= 30 ms, p95 <= 60 ms) on both panels, and where the time goes:
    each stage's p50 and p95 as the panel and its worker report them (``timings.stages``:
    validation, kernel, copying the signals out, metrics, packing, the reply's transfer,
-   the figures, uPlot's canvas work, the table and status), and the rest;
+   the figures, uPlot's canvas work, the table and status; of a split run, each stage's
+   longest part), and the rest; each change is measured twice, alternately: with the run
+   split across the page's workers where its robots are independent given the leader
+   (live/split.mjs), and whole in one worker;
 3. **against a kernel**: one warm numba run of the same scenario in this process
    (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing) after
    each slider change, so that both see the same load of the machine; the ratios page p50 /
@@ -180,6 +183,14 @@ PLOT_JS = r"""async ([runs]) => {
 }"""
 
 
+#: The runner's modes, measured alternately: a run split across up to 8 workers (as many
+#: as the page has: navigator.hardwareConcurrency, at least 2) where its robots allow it,
+#: and every run whole in one worker.
+MODES = {"split": 8, "whole": 1}
+MODE_TEXT = {"split": "runs split across the workers where the robots allow",
+             "whole": "every run whole in one worker"}
+
+
 def pct(values, q):
     v = sorted(values)
     return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
@@ -190,12 +201,16 @@ def line(name, values):
             f"min {min(values):7.1f} ms   (n={len(values)})")
 
 
-#: The stages of one redraw, in order, as the panel reports them (timings.stages).
+#: The stages of one redraw, in order, as the panel reports them (timings.stages). The
+#: workers' metrics run while the page draws (the page waits for them in metricsWait), so
+#: they are not added to the others.
 STAGES = (("wait", "input -> run started"), ("validate", "worker: validate, build spec"),
           ("kernel", "worker: kernel"), ("collect", "worker: copy signals out"),
-          ("metrics", "worker: follower metrics"), ("pack", "worker: pack for transfer"),
-          ("transfer", "reply worker -> page"), ("figures", "figures (setData, decimation)"),
-          ("commit", "uPlot canvas drawing"), ("dom", "metric cells, status (DOM)"))
+          ("pack", "worker: pack for transfer"), ("transfer", "reply worker -> page"),
+          ("figures", "figures (setData, decimation)"),
+          ("metricsWait", "wait for metrics (uPlot draws meanwhile)"),
+          ("commit", "uPlot canvas drawing after that"), ("dom", "metric cells, status (DOM)"))
+PARALLEL = (("metrics", "worker: follower metrics (in parallel)"),)
 
 
 def stage_lines(m: dict) -> str:
@@ -204,15 +219,16 @@ def stage_lines(m: dict) -> str:
         return "      (this panel reports no stage times)"
     rows = []
     total = [0.0] * len(m["draw"])
-    for key, what in STAGES:
+    for key, what in STAGES + PARALLEL:
         vals = m["commit"] if key == "commit" else [st.get(key) for st in m["stages"]]
         if any(v is None for v in vals):
             continue
-        total = [a + b for a, b in zip(total, vals)]
-        rows.append(f"      {what:<38s} p50 {pct(vals, 0.5):7.2f} ms   "
+        if (key, what) not in PARALLEL:
+            total = [a + b for a, b in zip(total, vals)]
+        rows.append(f"      {what:<40s} p50 {pct(vals, 0.5):7.2f} ms   "
                     f"p95 {pct(vals, 0.95):7.2f} ms")
     rest = [d - s for d, s in zip(m["draw"], total)]
-    rows.append(f"      {'the rest (messages, event loop)':<38s} p50 {pct(rest, 0.5):7.2f} ms   "
+    rows.append(f"      {'the rest (messages, event loop)':<40s} p50 {pct(rest, 0.5):7.2f} ms   "
                 f"p95 {pct(rest, 0.95):7.2f} ms")
     return "\n".join(rows)
 
@@ -292,26 +308,39 @@ def main(argv=None) -> int:
                   "book/_static/live/engine\n")
             print(line("engine alone: §4.5.1 (3 followers, 10 s, 1 ms)", engine)
                   + "   target <= 10 ms")
+            cores = page.evaluate("() => navigator.hardwareConcurrency")
+            print(f"navigator.hardwareConcurrency {cores}; load average "
+                  f"{' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min)")
             for i, (sc, fol, key) in enumerate(PANELS):
-                # side by side: each slider change is followed by one numba run, so that
-                # both see the same load of the machine (other processes come and go)
+                # side by side: each slider change is made with the run split across the
+                # workers (where its robots allow it) and whole, then one numba run, so
+                # that all three see the same load of the machine (other processes come
+                # and go)
                 numba = numba_run(sc)
-                m, kernel = {}, []
+                modes = {mode: {} for mode in MODES}
+                kernel = []
                 for j in range(args.changes):
-                    for k, v in page.evaluate(MEASURE_JS, [i, key, args.changes, j]).items():
-                        m.setdefault(k, []).extend(v)
+                    for mode, parts in MODES.items():
+                        page.evaluate("(n) => formationLive.setRunParts(n)", parts)
+                        for k, v in page.evaluate(MEASURE_JS, [i, key, args.changes, j]).items():
+                            modes[mode].setdefault(k, []).extend(v)
                     kernel.append(numba())
+                page.evaluate("(n) => formationLive.setRunParts(n)", MODES["split"])
                 name = f"{sc}{':' + fol if fol else ''}"
-                print(line(f"slider {key} -> figures+metrics drawn ({name})", m["draw"])
-                      + "   targets p50 <= 30, p95 <= 60")
-                print(line(f"   ... -> next frame painted ({name})", m["painted"]))
-                print(line(f"   of which engine (in the worker) ({name})", m["engine"]))
-                print(stage_lines(m))
-                print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
                 k50 = pct(kernel, 0.5)
-                print(f"   ratio page p50 / numba p50 = {pct(m['draw'], 0.5) / k50:.2f} (target "
-                      f"<= 0.5), page p95 / numba p50 = {pct(m['draw'], 0.95) / k50:.2f} "
-                      "(target <= 1)")
+                for mode, m in modes.items():
+                    parts = [st.get("parts", 1) if st else 1 for st in m["stages"]]
+                    print(f"{name}, {MODE_TEXT[mode]} (parts: {min(parts)}-{max(parts)})")
+                    print(line(f"slider {key} -> figures+metrics drawn", m["draw"])
+                          + "   targets p50 <= 30, p95 <= 60")
+                    print(line("   ... -> next frame painted", m["painted"]))
+                    print(line("   of which engine (in the workers)", m["engine"]))
+                    print(stage_lines(m))
+                    print(f"   ratio page p50 / numba p50 = {pct(m['draw'], 0.5) / k50:.2f} "
+                          f"(target <= 0.5), page p95 / numba p50 = "
+                          f"{pct(m['draw'], 0.95) / k50:.2f} (target <= 1)")
+                print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
+            print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
             print(line("redraw 5 charts, uPlot, every sample (§4.5.1 run)", plots["full"]))

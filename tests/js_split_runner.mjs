@@ -6,7 +6,8 @@
 import fs from "node:fs";
 import { simulate } from "../book/_static/live/engine/index.mjs";
 import { numpyNoise } from "../book/_static/live/nprandom.mjs";
-import { splitPlan, runMessage, mergeReplies } from "../book/_static/live/split.mjs";
+import { splitPlan, runMessage, runInTwo, metricsOf, mergeReplies, mergeMetrics }
+  from "../book/_static/live/split.mjs";
 
 const noise = await numpyNoise();
 
@@ -36,15 +37,45 @@ function differences(a, b, path, out) {
 }
 
 const outcome = (m) => (m.ok ? "ok" : m.error.kind);
+
+/**
+ * The page's way (live/panel.mjs): each part's signals first (runInTwo), merged, then the
+ * metrics, each part's own followers' split in `shares` shares, the first computed where
+ * the part ran, the others from the signals sent (metricsOf).
+ */
+function inTwoSteps(spec, options, groups, names, shares) {
+  const replies = groups.map((robots) => runInTwo(
+    () => simulate(spec, { ...options, ...(robots ? { robots } : {}), metrics: false }),
+    (_name, i) => i % shares === 0));
+  const plan = { names, groups: groups.map((g) => g ?? names.map((_n, i) => i)) };
+  const merged = mergeReplies(plan, replies.map((r) => r.message));
+  if (!merged.ok) return merged;
+  const parts = [];
+  for (const r of replies) {
+    parts.push(r.metrics());
+    const followers = Object.keys(r.message.result.robots).slice(1);
+    for (let j = 1; j < shares; j++) {
+      parts.push(metricsOf(r.message.result, followers.filter((_n, i) => i % shares === j)));
+    }
+  }
+  merged.result.metrics = mergeMetrics(plan, parts);
+  return merged;
+}
 const cases = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
 const out = cases.map(({ id, spec, parts, signals }) => {
   const options = { noise, ...(signals ? { signals } : {}) };
   const plan = splitPlan(spec, parts, signals ?? undefined);
   const whole = runMessage(() => simulate(spec, options)).message;
-  if (plan === null) return { id, plan, whole: outcome(whole) };
+  // the whole run, its metrics shared out to two and three workers
+  const names = whole.ok ? Object.keys(whole.result.robots) : null;
+  const shared = !names ? [] : [2, 3].map((m) => differences(
+    inTwoSteps(spec, options, [null], names, m), whole, `shared/${m}`, []));
+  if (plan === null) return { id, plan, whole: outcome(whole), shared };
   const replies = plan.groups.map((robots) => runMessage(() => simulate(spec, { ...options, robots })).message);
   const merged = mergeReplies(plan, replies);
-  return { id, plan, whole: outcome(whole), merged: outcome(merged),
+  const twoSteps = inTwoSteps(spec, options, plan.groups, plan.names, 1);
+  return { id, plan, whole: outcome(whole), merged: outcome(merged), shared,
+           twoSteps: differences(twoSteps, whole, "twoSteps", []),
            error: whole.ok ? null : whole.error,
            samples: (whole.ok ? whole.result : whole.partial)?.t.length ?? 0,
            differences: differences(merged, whole, "reply", []) };

@@ -8,7 +8,9 @@ of every signal and every metric with ``Object.is`` (so -0 and NaN count too), o
 the panels never show: trees of followers with all three laws, input limits, disturbances,
 a model mismatch, sampled-data control with delay and measurement noise, a run that stops
 (its error and partial run), and two followers that stop at the same step in different
-parts (the kernel names the one first in the whole run's order). Scenarios whose robots are
+parts (the kernel names the one first in the whole run's order). Also the page's own way
+(live/panel.mjs): the signals first, then the metrics, computed by the workers while the page
+draws, a whole run's shared out to the workers it leaves idle. Scenarios whose robots are
 coupled (a safety filter, obstacles, the minimum distance asked for), a chain (one subtree)
 and an invalid scenario are not split.
 """
@@ -127,6 +129,17 @@ def test_a_split_run_merges_into_the_whole_run_bit_for_bit(replies, case):
     assert got["merged"] == got["whole"]
     assert got["differences"] == [], got["differences"]
     assert got["samples"] > 1
+    # as the page gets it: the signals first, the metrics after (live/panel.mjs)
+    assert got["twoSteps"] == [], got["twoSteps"]
+    assert all(d == [] for d in got["shared"]), got["shared"]
+
+
+@pytest.mark.parametrize("cid", ["star/2", "tree/2", "sampled/2", "chain", "obstacles"])
+def test_a_whole_runs_metrics_shared_out_to_workers_equal_its_own(replies, cid):
+    """The metrics of a run kept whole, computed in two or three shares (panel.mjs)."""
+    got = replies[cid]
+    assert got["whole"] == "ok" and len(got["shared"]) == 2
+    assert all(d == [] for d in got["shared"]), got["shared"]
 
 
 def test_the_stopped_runs_stop_and_name_the_robot_first_in_order(replies):

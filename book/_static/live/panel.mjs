@@ -35,34 +35,44 @@ async function mainThreadEngine() {
   return engineModule;
 }
 
+/** Workers a run may be split across: one per core, at least two. */
+const WORKERS = Math.max(2, Math.min(8, Math.floor(globalThis.navigator?.hardwareConcurrency || 2)));
+
 /**
- * Runs specs in a Web Worker, one at a time; of each panel's waiting requests only the
+ * Runs specs in Web Workers, one run at a time; of each panel's waiting requests only the
  * newest is kept (an older one is dropped), and the panels' waiting requests run in the
- * order they came. Falls back to the main thread where module workers are missing.
+ * order they came. A run whose robots are independent given the leader is split across
+ * the workers (split.mjs: each runs the leader and some of its subtrees, and the replies
+ * merge into the whole run's, bit for bit); any other runs whole in the first. Falls back
+ * to the main thread where module workers are missing.
  */
 class Runner {
   constructor() {
-    this.worker = null;
-    this.busy = null;     // {id, resolve, timer}
+    this.workers = [];
+    this.busy = null;     // {id, resolve, timer, plan, replies, left, later, metrics}
     this.waiting = new Map();   // owner (a panel) -> {spec, resolve}, oldest first
     this.seq = 0;
     this.useWorker = typeof Worker !== "undefined";
+    this.split = null;    // split.mjs, once loaded (until then every run is whole)
+    this.parts = WORKERS; // the most parts of a run (1: every run whole; the benchmark's other mode)
+    import("./split.mjs").then((m) => { this.split = m; }, () => {});
   }
 
-  _spawn() {
-    if (this.worker) return this.worker;
+  _spawn(k) {
+    if (this.workers[k]) return this.workers[k];
     try {
-      this.worker = new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
-      this.worker.onmessage = (e) => this._done(e.data);
-      this.worker.onerror = (e) => {
+      const w = new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
+      w.onmessage = (e) => this._reply(k, e.data);
+      w.onerror = (e) => {
         e.preventDefault?.();
         this._fail({ kind: "error", message: `the simulation worker failed: ${e.message || "load error"}` });
       };
+      this.workers[k] = w;
     } catch (err) {
-      this.useWorker = false;
-      this.worker = null;
+      if (k === 0) this.useWorker = false;
+      return null;
     }
-    return this.worker;
+    return this.workers[k];
   }
 
   /**
@@ -78,22 +88,47 @@ class Runner {
     });
   }
 
+  /** The parts of a run of `spec`: [null] (whole) or split.mjs' plan's robot groups. */
+  _plan(spec) {
+    let plan = null;
+    try {
+      plan = this.split?.splitPlan(spec, this.parts, SIGNALS) ?? null;
+    } catch {
+      plan = null;
+    }
+    // every part needs its own worker: with fewer, the run stays whole
+    if (plan && !plan.groups.every((_g, k) => this._spawn(k))) plan = null;
+    return plan;
+  }
+
   _pump() {
     if (this.busy || !this.waiting.size) return;
     const [owner, { spec, resolve }] = this.waiting.entries().next().value;
     this.waiting.delete(owner);
     const id = ++this.seq;
-    if (this.useWorker && this._spawn()) {
+    if (this.useWorker && this._spawn(0)) {
+      const plan = this._plan(spec);
+      const groups = plan ? plan.groups : [null];
+      // a whole run's metrics are shared out to the workers the run leaves idle
+      let shares = 1;
+      while (!plan && shares < this.parts && this._spawn(shares)) shares += 1;
       const timer = setTimeout(() => {
-        this.worker.terminate();
-        this.worker = null;
+        for (const w of this.workers) w?.terminate();
+        this.workers = [];
         this._fail({ kind: "timeout", message: `the run took longer than ${RUN_LIMIT_MS / 1000} s and was cut off` });
       }, RUN_LIMIT_MS);
-      this.busy = { id, resolve, timer };
-      this.worker.postMessage({ id, spec, budgetMs: RUN_BUDGET_MS });
+      this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
+                    left: groups.length, later: null, metrics: groups.map(() => null) };
+      groups.forEach((robots, k) => {
+        const job = { id, spec, budgetMs: RUN_BUDGET_MS };
+        if (robots) job.robots = robots;
+        if (shares > 1) job.share = [0, shares];
+        this.workers[k].postMessage(job);
+      });
       return;
     }
-    this.busy = { id, resolve, timer: null };
+    this.busy = { id, resolve, timer: null, plan: null, replies: [null], left: 1, later: null,
+                   metrics: [null] };
     Promise.all([mainThreadEngine(), spec?.noise != null ? import("./nprandom.mjs").then((m) => m.numpyNoise()) : null]).then(([engine, noise]) => {
       const t0 = performance.now();
       try {
@@ -106,20 +141,110 @@ class Runner {
     }, (err) => this._fail({ kind: "error", message: `the engine did not load: ${err.message}` }));
   }
 
+  /**
+   * A message of worker k (part k of the busy run). Its signals first: once every part's
+   * are in, the run's promise resolves with them merged, and `metrics`, a promise of the
+   * merged metrics, which the parts compute while the page draws; the run ends with them.
+   */
+  _reply(k, msg) {
+    const busy = this.busy;
+    if (!busy || msg.id !== busy.id) return;
+    if (msg.phase === "metrics") {
+      // a part's metrics may come before another part's signals
+      if (!busy.metrics[k]) {
+        busy.metrics[k] = msg;
+        this._metricsIn();
+      }
+      return;
+    }
+    if (busy.replies[k]) return;
+    busy.replies[k] = msg;
+    if (--busy.left > 0) return;
+    let reply = msg;
+    if (busy.plan) {
+      // the run took as long as its slowest part: each stage's longest, the last reply's post
+      const stages = {};
+      for (const r of busy.replies) {
+        for (const [key, v] of Object.entries(r.stages ?? {})) stages[key] = Math.max(stages[key] ?? v, v);
+      }
+      stages.parts = busy.replies.length;
+      reply = { id: busy.id, ...this.split.mergeReplies(busy.plan, busy.replies),
+                ms: Math.max(...busy.replies.map((r) => r.ms)), stages };
+    }
+    reply.received = performance.timeOrigin + performance.now();
+    if (reply.ok && reply.result.metrics === null) {
+      busy.names = Object.keys(reply.result.robots);
+      if (busy.shares > 1) this._shareMetrics(reply.result);
+      reply.metrics = new Promise((resolve) => { busy.later = { resolve }; });
+      busy.resolve(reply);
+      this._metricsIn();
+      return;
+    }
+    this._done(reply);
+  }
+
+  /**
+   * The metrics of followers j, j + m, ... (m shares) to worker j, for each j >= 1 that has
+   * any: the first worker computes share 0 itself (runInTwo). The signals are copied to
+   * the worker (the page draws them meanwhile).
+   */
+  _shareMetrics(result) {
+    const busy = this.busy;
+    const followers = Object.keys(result.robots).slice(1);
+    busy.metrics = [null];
+    for (let j = 1; j < busy.shares && j < followers.length; j++) {
+      const robots = {};
+      const desired = {};
+      for (let i = j; i < followers.length; i += busy.shares) {
+        const { e_sigma, e_phi, v, omega } = result.robots[followers[i]];
+        robots[followers[i]] = { e_sigma, e_phi, v, omega };
+        desired[followers[i]] = result.desired[followers[i]];
+      }
+      busy.metrics.push(null);
+      this.workers[j].postMessage({ id: busy.id, phase: "metrics", part: { t: result.t, robots, desired } });
+    }
+  }
+
+  /** Once the signals are out and every part's metrics are in: the metrics, merged. */
+  _metricsIn() {
+    const busy = this.busy;
+    if (!busy.later || busy.metrics.some((m) => !m)) return;
+    const failed = busy.metrics.find((m) => m.error);
+    const stages = { metrics: Math.max(...busy.metrics.map((m) => m.stages.metrics)) };
+    // each follower's from the share that computed it, in the run's order
+    const order = { names: busy.plan?.names ?? busy.names };
+    busy.later.resolve(failed ? { error: failed.error, stages }
+      : { metrics: this.split.mergeMetrics(order, busy.metrics.map((m) => m.metrics)), stages });
+    this._finish();
+  }
+
+  /** The busy run is over: clear it, start the next. */
+  _finish() {
+    clearTimeout(this.busy.timer);
+    this.busy = null;
+    this._pump();
+  }
+
   _done(msg) {
     const busy = this.busy;
     if (!busy || msg.id !== busy.id) return;
     // when the reply arrived (absolute time, as the worker's stages.posted): the transfer's share
-    msg.received = performance.timeOrigin + performance.now();
-    clearTimeout(busy.timer);
-    this.busy = null;
+    msg.received ??= performance.timeOrigin + performance.now();
     busy.resolve(msg);
-    this._pump();
+    this._finish();
   }
 
   _fail(error) {
-    if (!this.busy) return;
-    this._done({ id: this.busy.id, ok: false, error: { time: null, robot: null, reason: null, ...error }, ms: 0 });
+    const busy = this.busy;
+    if (!busy) return;
+    const info = { time: null, robot: null, reason: null, ...error };
+    if (busy.later) {
+      // the signals are shown already: the metrics that never came say why
+      busy.later.resolve({ error: info, stages: {} });
+      this._finish();
+      return;
+    }
+    this._done({ id: busy.id, ok: false, error: info, ms: 0 });
   }
 }
 
@@ -711,31 +836,50 @@ class LivePanel {
     this.inFlight += 1;
     const t0 = performance.now();
     const waited = since === null ? null : t0 - since;
-    let msg;
     try {
-      msg = await runner.run(spec, this);
+      const msg = await runner.run(spec, this);
+      if (msg === null) return;          // superseded by a newer request
+      msg.waited = waited;
+      await this._show(msg, spec, since, performance.now() - t0);
     } finally {
       this.inFlight -= 1;
     }
-    if (msg === null) return;          // superseded by a newer request
-    msg.waited = waited;
-    this._show(msg, spec, since, performance.now() - t0);
   }
 
-  _show(msg, spec, since, roundTrip) {
+  async _show(msg, spec, since, roundTrip) {
     const t0 = performance.now();
     if (spec) this.root.dataset.spec = JSON.stringify(spec);
     let line;
     let tFig = t0;
+    let metricsWait = null;
+    let metricsMs = null;
     if (msg.ok) {
       this.figures.draw(msg.result, spec);
       tFig = performance.now();
+      // the workers compute the metrics while uPlot draws (its microtasks run in this wait)
+      if (msg.metrics) {
+        const later = await msg.metrics;
+        metricsWait = performance.now() - tFig;
+        metricsMs = later.stages?.metrics ?? null;
+        if (later.error) msg = { ...msg, ok: false, error: later.error, partial: null };
+        else msg.result.metrics = later.metrics;
+      }
+    }
+    const tDom = performance.now();
+    if (msg.ok) {
       this._metrics(msg.result.metrics);
       const warn = this._formationWarning(msg.result, spec);
       const n = msg.result.t.length;
       line = warn ? `run completed; ${warn}` : `run completed: ${this._summary(msg.result.metrics)} (${n} samples)`;
       this.status.className = "fl-live-status " + (warn ? "fl-live-warn" : "fl-live-ok");
       this.root.dataset.state = "ok";
+    } else if (metricsWait !== null) {
+      // the run's figures stand; its metrics failed
+      this._metrics(null);
+      line = errorLine(msg.error);
+      this.status.className = "fl-live-status fl-live-error";
+      this.root.dataset.state = "error";
+      this.root.dataset.error = JSON.stringify(msg.error);
     } else {
       if (msg.partial && spec) this.figures.draw(msg.partial, spec);
       else this.figures.clear();
@@ -749,15 +893,16 @@ class LivePanel {
     this.status.textContent = line;
     const now = performance.now();
     this.renders += 1;
-    // stages of this redraw (ms), for benchmarks/bench_live_panels.py: the worker's own
-    // (validate, kernel, collect, metrics, pack), the reply's transfer, the figures (uPlot's
-    // canvas work follows in a microtask, the benchmark counts it) and the table and status
+    // stages of this redraw (ms), for benchmarks/bench_live_panels.py: the workers' own
+    // (validate, kernel, collect, pack; of a split run, each stage's longest part), the
+    // reply's transfer, the figures, the wait for the metrics (computed by the workers
+    // meanwhile, while uPlot's canvas work runs in microtasks) and the table and status
     const st = msg.stages ?? {};
     const stages = { validate: st.validate ?? null, kernel: st.kernel ?? null,
-                     collect: st.collect ?? null, metrics: st.metrics ?? null,
-                     pack: st.pack ?? null,
+                     collect: st.collect ?? null, metrics: metricsMs ?? st.metrics ?? null,
+                     metricsWait, pack: st.pack ?? null, parts: st.parts ?? 1,
                      transfer: st.posted && msg.received ? msg.received - st.posted : null,
-                     figures: tFig - t0, dom: now - tFig };
+                     figures: tFig - t0, dom: now - tDom };
     stages.wait = msg.waited ?? null;
     const timings = { engine: msg.ms, roundTrip, draw: now - t0,
                       inputToDraw: since === null ? null : now - since, stages };
@@ -871,6 +1016,11 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   /** Start every panel now (tests and embedding pages that do not scroll). */
   startAll: () => document.querySelectorAll(".fl-live").forEach(start),
   start,
+  /** At most `n` workers per run from now on (1: whole runs only); for benchmarks. */
+  setRunParts: (n) => {
+    if (!Number.isInteger(n) || n < 1) throw new RangeError(`n must be an integer >= 1 (workers), got ${n}`);
+    runner.parts = Math.min(n, WORKERS);
+  },
 });
 mainThreadEngine().then((engine) => {
   globalThis.formationLive.simulate ??= engine.simulate;

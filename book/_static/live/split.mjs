@@ -7,6 +7,7 @@
 // the minimum distance to another robot (computed from the unwrapped headings, which the
 // record does not keep, so a merge could not recompute it bit for bit).
 import { scenarioFromDict, formationFromScenario } from "./engine/index.mjs";
+import { followerMetrics } from "./engine/metrics.mjs";
 import { errorInfo, packResult } from "./common.mjs";
 import { X_SAFE_ON, N_EXT } from "./engine/kernel.gen.mjs";
 
@@ -68,12 +69,66 @@ export function runMessage(run) {
     const { result, buffers } = packResult(run());
     return { message: { ok: true, result }, buffers };
   } catch (err) {
-    if (err && err.partial && err.partial.t && err.partial.t.length > 1) {
-      const { result, buffers } = packResult(err.partial);
-      return { message: { ok: false, error: errorInfo(err), partial: result }, buffers };
-    }
-    return { message: { ok: false, error: errorInfo(err), partial: null }, buffers: [] };
+    return stopped(err);
   }
+}
+
+function stopped(err) {
+  if (err && err.partial && err.partial.t && err.partial.t.length > 1) {
+    const { result, buffers } = packResult(err.partial);
+    return { message: { ok: false, error: errorInfo(err), partial: result }, buffers };
+  }
+  return { message: { ok: false, error: errorInfo(err), partial: null }, buffers: [] };
+}
+
+/**
+ * A run replied in two steps, so that the page draws the signals while the worker computes
+ * the metrics: runMessage's reply with `result.metrics` null, and `metrics`, a function
+ * giving the metrics of the followers `share` picks (followerMetrics of the engine's
+ * defaults, what simulate() computes; share(name, k): follower k, named name, in the
+ * run's order), or null for a stopped run. Every signal is transferred; the metrics'
+ * inputs are copied first (in the worker, off the page's thread), for the metrics after.
+ *
+ * @param {function} run  () => the engine's result, computed without metrics
+ *   (simulate(spec, {metrics: false, ...}))
+ * @param {function} [share]  which followers' metrics this worker computes (default: all)
+ */
+export function runInTwo(run, share = () => true) {
+  let raw;
+  try {
+    raw = run();
+  } catch (err) {
+    return { ...stopped(err), metrics: null };
+  }
+  const followers = raw.followers.filter(share);
+  const own = { t: raw.t.slice(), followers, robots: {} };
+  for (const name of followers) {
+    const r = raw.robots[name];
+    own.robots[name] = { sigma_d: r.sigma_d, phi_d: r.phi_d, e_sigma: r.e_sigma.slice(),
+                         e_phi: r.e_phi.slice(), v: r.v.slice(), omega: r.omega.slice() };
+  }
+  const { result, buffers } = packResult(raw);
+  result.metrics = null;
+  // the desired values as the engine read them, for another worker's share (metricsOf)
+  result.desired = {};
+  for (const name of raw.followers) {
+    result.desired[name] = { sigma_d: raw.robots[name].sigma_d, phi_d: raw.robots[name].phi_d };
+  }
+  return { message: { ok: true, result }, buffers, metrics: () => followerMetrics(own) };
+}
+
+/**
+ * The metrics of some followers of a completed run, from the signals the page received
+ * (another worker's share of runInTwo's reply).
+ *
+ * @param {{t: Float64Array, robots: object, desired: object}} result  runInTwo's result,
+ *   or its part: t, and the followers' e_sigma, e_phi, v, omega and desired values
+ * @param {string[]} names  the followers, in the run's order
+ */
+export function metricsOf(result, names) {
+  const robots = {};
+  for (const name of names) robots[name] = { ...result.robots[name], ...result.desired[name] };
+  return followerMetrics({ t: result.t, followers: names, robots });
 }
 
 /** The signals of `parts` (packed results, in the plan's group order) as one result. */
@@ -88,6 +143,16 @@ function mergeSignals(plan, parts, count) {
   });
   const t = parts[0].t;
   return { t: t.length === count ? t : t.slice(0, count), robots };
+}
+
+/**
+ * The whole run's follower metrics from its parts' (in the plan's group order): each
+ * follower's from the part that ran it, in the whole run's order.
+ */
+export function mergeMetrics(plan, parts) {
+  const out = {};
+  for (const name of plan.names.slice(1)) out[name] = parts.find((m) => name in m)[name];
+  return out;
 }
 
 /**
@@ -110,10 +175,7 @@ export function mergeReplies(plan, replies) {
     const result = mergeSignals(plan, replies.map((m) => m.result), count);
     result.metrics = null;
     if (replies.every((m) => m.result.metrics)) {
-      result.metrics = {};
-      for (const name of plan.names.slice(1)) {
-        result.metrics[name] = replies.find((m) => name in m.result.metrics).result.metrics[name];
-      }
+      result.metrics = mergeMetrics(plan, replies.map((m) => m.result.metrics));
     }
     return { ok: true, result };
   }
