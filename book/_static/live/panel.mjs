@@ -111,7 +111,7 @@ class Runner {
       const groups = plan ? plan.groups : [null];
       // a whole run's metrics are shared out to the workers the run leaves idle
       let shares = 1;
-      while (!plan && shares < this.parts && this._spawn(shares)) shares += 1;
+      while (!plan && this.split && shares < this.parts && this._spawn(shares)) shares += 1;
       const timer = setTimeout(() => {
         for (const w of this.workers) w?.terminate();
         this.workers = [];
@@ -213,8 +213,9 @@ class Runner {
     const stages = { metrics: Math.max(...busy.metrics.map((m) => m.stages.metrics)) };
     // each follower's from the share that computed it, in the run's order
     const order = { names: busy.plan?.names ?? busy.names };
-    busy.later.resolve(failed ? { error: failed.error, stages }
-      : { metrics: this.split.mergeMetrics(order, busy.metrics.map((m) => m.metrics)), stages });
+    const metrics = busy.metrics.length === 1 ? busy.metrics[0].metrics
+      : this.split.mergeMetrics(order, busy.metrics.map((m) => m.metrics));
+    busy.later.resolve(failed ? { error: failed.error, stages } : { metrics, stages });
     this._finish();
   }
 
