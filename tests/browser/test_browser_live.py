@@ -424,6 +424,23 @@ def test_fixture_live_panels(new_page, live_fixture_book):
             run_page_panel(new_page, base, "book/live_page.html", i)
 
 
+def test_fixture_runs_split_across_workers_where_the_robots_allow(new_page, live_fixture_book):
+    """§4.5.1's three followers of the leader run in two workers (live/split.mjs), to
+    Python's numbers; line-bs's chain (one subtree of the leader) runs whole."""
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        cores = page.evaluate("() => navigator.hardwareConcurrency")
+        for index, parts in [(0, 2), (2, 1)]:
+            where = f"book/live_page.html panel {index}"
+            panel = open_panel(page, index, where)
+            got = panel.loc.evaluate("(el) => el.flLive.lastTimings.stages.parts")
+            assert got == parts, f"{where}: a run in {got} parts (hardwareConcurrency {cores})"
+            first = panel.state()
+            compare_with_python(panel.metrics(), first["spec"], "ok", f"{where}, split")
+        assert not probe.problems()
+
+
 def test_fixture_unsupported_panel_says_so(live_fixture_book):
     """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
     html = (live_fixture_book / "book/live_page.html").read_text()

@@ -53,9 +53,10 @@ class Runner {
     this.waiting = new Map();   // owner (a panel) -> {spec, resolve}, oldest first
     this.seq = 0;
     this.useWorker = typeof Worker !== "undefined";
-    this.split = null;    // split.mjs, once loaded (until then every run is whole)
+    this.split = null;    // split.mjs, once loaded (runs wait for it; whole if it fails)
     this.parts = WORKERS; // the most parts of a run (1: every run whole; the benchmark's other mode)
-    import("./split.mjs").then((m) => { this.split = m; }, () => {});
+    this.loading = import("./split.mjs").then((m) => { this.split = m; }, () => {})
+      .finally(() => { this.loading = null; this._pump(); });
   }
 
   _spawn(k) {
@@ -102,7 +103,7 @@ class Runner {
   }
 
   _pump() {
-    if (this.busy || !this.waiting.size) return;
+    if (this.busy || this.loading || !this.waiting.size) return;
     const [owner, { spec, resolve }] = this.waiting.entries().next().value;
     this.waiting.delete(owner);
     const id = ++this.seq;
