@@ -66,16 +66,21 @@ const out = cases.map(({ id, spec, parts, signals }) => {
   const options = { noise, ...(signals ? { signals } : {}) };
   const plan = splitPlan(spec, parts, signals ?? undefined);
   const whole = runMessage(() => simulate(spec, options)).message;
-  // the whole run, its metrics shared out to two and three workers
+  // the whole run, its metrics shared out to one, two and three workers, against the whole
+  // run's metrics that a panel shows (panelMetrics: separation and bearing)
   const names = whole.ok ? Object.keys(whole.result.robots) : null;
-  const shared = !names ? [] : [2, 3].map((m) => differences(
-    inTwoSteps(spec, options, [null], names, m), whole, `shared/${m}`, []));
+  const shown = whole.ok ? { ...whole, result: { ...whole.result, metrics: {} } } : whole;
+  for (const [name, m] of Object.entries(whole.ok ? whole.result.metrics : {})) {
+    shown.result.metrics[name] = { separation: m.separation, bearing: m.bearing };
+  }
+  const shared = !names ? [] : [1, 2, 3].map((m) => differences(
+    inTwoSteps(spec, options, [null], names, m), shown, `shared/${m}`, []));
   if (plan === null) return { id, plan, whole: outcome(whole), shared };
   const replies = plan.groups.map((robots) => runMessage(() => simulate(spec, { ...options, robots })).message);
   const merged = mergeReplies(plan, replies);
   const twoSteps = inTwoSteps(spec, options, plan.groups, plan.names, 1);
   return { id, plan, whole: outcome(whole), merged: outcome(merged), shared,
-           twoSteps: differences(twoSteps, whole, "twoSteps", []),
+           twoSteps: differences(twoSteps, shown, "twoSteps", []),
            error: whole.ok ? null : whole.error,
            samples: (whole.ok ? whole.result : whole.partial)?.t.length ?? 0,
            differences: differences(merged, whole, "reply", []) };

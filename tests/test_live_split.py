@@ -136,9 +136,10 @@ def test_a_split_run_merges_into_the_whole_run_bit_for_bit(replies, case):
 
 @pytest.mark.parametrize("cid", ["star/2", "tree/2", "sampled/2", "chain", "obstacles"])
 def test_a_whole_runs_metrics_shared_out_to_workers_equal_its_own(replies, cid):
-    """The metrics of a run kept whole, computed in two or three shares (panel.mjs)."""
+    """The metrics a panel shows of a run kept whole, computed in one, two or three shares
+    (panel.mjs), equal the whole run's (simulate's followerMetrics)."""
     got = replies[cid]
-    assert got["whole"] == "ok" and len(got["shared"]) == 2
+    assert got["whole"] == "ok" and len(got["shared"]) == 3
     assert all(d == [] for d in got["shared"]), got["shared"]
 
 

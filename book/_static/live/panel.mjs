@@ -197,8 +197,8 @@ class Runner {
       const robots = {};
       const desired = {};
       for (let i = j; i < followers.length; i += busy.shares) {
-        const { e_sigma, e_phi, v, omega } = result.robots[followers[i]];
-        robots[followers[i]] = { e_sigma, e_phi, v, omega };
+        const { e_sigma, e_phi } = result.robots[followers[i]];
+        robots[followers[i]] = { e_sigma, e_phi };
         desired[followers[i]] = result.desired[followers[i]];
       }
       busy.metrics.push(null);

@@ -7,7 +7,7 @@
 // the minimum distance to another robot (computed from the unwrapped headings, which the
 // record does not keep, so a merge could not recompute it bit for bit).
 import { scenarioFromDict, formationFromScenario } from "./engine/index.mjs";
-import { followerMetrics } from "./engine/metrics.mjs";
+import { DEFAULT_TOLERANCE, followerMetrics } from "./engine/metrics.mjs";
 import { errorInfo, packResult } from "./common.mjs";
 import { X_SAFE_ON, N_EXT } from "./engine/kernel.gen.mjs";
 
@@ -84,10 +84,10 @@ function stopped(err) {
 /**
  * A run replied in two steps, so that the page draws the signals while the worker computes
  * the metrics: runMessage's reply with `result.metrics` null, and `metrics`, a function
- * giving the metrics of the followers `share` picks (followerMetrics of the engine's
- * defaults, what simulate() computes; share(name, k): follower k, named name, in the
- * run's order), or null for a stopped run. Every signal is transferred; the metrics'
- * inputs are copied first (in the worker, off the page's thread), for the metrics after.
+ * giving the metrics a panel shows (panelMetrics) of the followers `share` picks
+ * (share(name, k): follower k, named name, in the run's order), or null for a stopped
+ * run. Every signal is transferred; the metrics' inputs are copied first (in the worker,
+ * off the page's thread), for the metrics after.
  *
  * @param {function} run  () => the engine's result, computed without metrics
  *   (simulate(spec, {metrics: false, ...}))
@@ -105,7 +105,7 @@ export function runInTwo(run, share = () => true) {
   for (const name of followers) {
     const r = raw.robots[name];
     own.robots[name] = { sigma_d: r.sigma_d, phi_d: r.phi_d, e_sigma: r.e_sigma.slice(),
-                         e_phi: r.e_phi.slice(), v: r.v.slice(), omega: r.omega.slice() };
+                         e_phi: r.e_phi.slice() };
   }
   const { result, buffers } = packResult(raw);
   result.metrics = null;
@@ -114,7 +114,19 @@ export function runInTwo(run, share = () => true) {
   for (const name of raw.followers) {
     result.desired[name] = { sigma_d: raw.robots[name].sigma_d, phi_d: raw.robots[name].phi_d };
   }
-  return { message: { ok: true, result }, buffers, metrics: () => followerMetrics(own) };
+  return { message: { ok: true, result }, buffers, metrics: () => panelMetrics(own) };
+}
+
+/**
+ * The metrics a panel shows: each follower's separation and bearing indices, convergence
+ * times and final errors, as simulate() computes them (followerMetrics with the engine's
+ * defaults; the effort and chattering, which no panel shows, are left out).
+ *
+ * @param {{t: Float64Array, followers: string[], robots: object}} result  a run: t, and
+ *   each follower's e_sigma, e_phi, sigma_d and phi_d
+ */
+export function panelMetrics(result) {
+  return followerMetrics(result, DEFAULT_TOLERANCE, "desired", true);
 }
 
 /**
@@ -122,13 +134,13 @@ export function runInTwo(run, share = () => true) {
  * (another worker's share of runInTwo's reply).
  *
  * @param {{t: Float64Array, robots: object, desired: object}} result  runInTwo's result,
- *   or its part: t, and the followers' e_sigma, e_phi, v, omega and desired values
+ *   or its part: t, and the followers' e_sigma, e_phi and desired values
  * @param {string[]} names  the followers, in the run's order
  */
 export function metricsOf(result, names) {
   const robots = {};
   for (const name of names) robots[name] = { ...result.robots[name], ...result.desired[name] };
-  return followerMetrics({ t: result.t, followers: names, robots });
+  return panelMetrics({ t: result.t, followers: names, robots });
 }
 
 /** The signals of `parts` (packed results, in the plan's group order) as one result. */

@@ -55,9 +55,9 @@ export const bearingBandReference = bearing_band_reference;
 /**
  * Metrics of every follower, keyed as `metrics --json` keys them:
  * {NAME: {separation: {ISE, ITSE, IAE, ITAE, convergence_time, final_error}, bearing: {...},
- *  effort: {peak_v, peak_omega, int_v2, int_omega2}, chattering: {total_variation, reversals}}}.
- */
-export function followerMetrics(result, tol = DEFAULT_TOLERANCE, mode = "desired") {
+ *  effort: {peak_v, peak_omega, int_v2, int_omega2}, chattering: {total_variation, reversals}}}
+ * (errorsOnly: separation and bearing only, what a live panel shows). */
+export function followerMetrics(result, tol = DEFAULT_TOLERANCE, mode = "desired", errorsOnly = false) {
   const out = {};
   const t = result.t;
   for (const name of result.followers) {
@@ -70,8 +70,8 @@ export function followerMetrics(result, tol = DEFAULT_TOLERANCE, mode = "desired
       d.final_error = e[e.length - 1];
       entry[key] = d;
     }
-    entry.effort = controlEffort(t, r.v, r.omega);
-    entry.chattering = chattering(t, r.omega);
+    if (!errorsOnly) entry.effort = controlEffort(t, r.v, r.omega);
+    if (!errorsOnly) entry.chattering = chattering(t, r.omega);
     out[name] = entry;
   }
   return out;
