@@ -57,16 +57,26 @@ export class SimulationError extends Error {
   }
 }
 
-// The kernel's output arrays, kept for the next run of the same size (a slider drag runs
-// the same scenario again and again); the result copies out of them.
-let lastOutputs = null;
+// The kernel's output arrays, kept for the next runs of the same sizes (a slider drag runs
+// the same scenario again and again; a worker runs a whole formation or a part of it, a
+// page has panels of several sizes); the result copies out of them. The last few sizes
+// are kept, the least recently used dropped.
+const OUTPUT_SIZES = 4;
+const lastOutputs = new Map();
 
 function outputs(nRec, n) {
-  if (lastOutputs && lastOutputs.nRec === nRec && lastOutputs.n === n) return lastOutputs;
-  lastOutputs = { nRec, n, T: new Float64Array(nRec), Xo: zeros([nRec, n, 3]),
-                  Uo: zeros([nRec, n, 2]), So: zeros([nRec, n, K.N_SIG]),
-                  Ao: zeros([nRec, n, K.N_AUX]), Co: zeros([nRec, n, K.N_CTRL]) };
-  return lastOutputs;
+  const key = `${nRec} ${n}`;
+  let out = lastOutputs.get(key);
+  if (out) {
+    lastOutputs.delete(key);
+  } else {
+    out = { T: new Float64Array(nRec), Xo: zeros([nRec, n, 3]), Uo: zeros([nRec, n, 2]),
+            So: zeros([nRec, n, K.N_SIG]), Ao: zeros([nRec, n, K.N_AUX]),
+            Co: zeros([nRec, n, K.N_CTRL]) };
+    if (lastOutputs.size >= OUTPUT_SIZES) lastOutputs.delete(lastOutputs.keys().next().value);
+  }
+  lastOutputs.set(key, out);
+  return out;
 }
 
 /**
