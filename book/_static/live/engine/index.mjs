@@ -59,9 +59,9 @@ export class SimulationError extends Error {
 
 // The kernel's output arrays, kept for the next runs of the same sizes (a slider drag runs
 // the same scenario again and again; a worker runs a whole formation or a part of it, a
-// page has panels of several sizes); the result copies out of them. The last few sizes
-// are kept, the least recently used dropped.
-const OUTPUT_SIZES = 4;
+// page has panels of several sizes); the result copies out of them. The last two sizes
+// are kept (a few MB each, per worker), the least recently used dropped.
+const OUTPUT_SIZES = 2;
 const lastOutputs = new Map();
 
 function outputs(nRec, n) {
