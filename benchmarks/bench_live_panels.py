@@ -6,7 +6,9 @@ rendered by ``book/_ext/live_panels.py`` exactly as in the book, serves it on 12
 measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
 
 1. **engine alone**: ``simulate(spec)`` of §4.5.1 (leader and 3 followers, 10 s, dt 1 ms) on
-   the page's main thread, after warm-up runs (target <= 10 ms);
+   the page's main thread, after warm-up runs (target <= 10 ms), and its kernel whole and
+   of each part of its split (live/split.mjs), one after the other: the largest part is a
+   split run's kernel where the cores are idle;
 2. **slider input to redrawn figures and metrics**: an ``input`` event on a gain slider
    until the panel has drawn the new run (its figures and its metrics table; the panel's own
    ``fl-live-render`` event), then until the next frame is painted; p50 and p95 over the
@@ -141,6 +143,31 @@ ENGINE_JS = r"""async ([spec, runs]) => {
     const t0 = performance.now(); engine.simulate(spec); ms.push(performance.now() - t0);
   }
   return ms;
+}"""
+
+# The kernel of the whole run and of each part of its split (live/split.mjs, two parts), one
+# after the other on the page's thread: the largest part is what a split run's kernel takes
+# where the cores are idle (in the panel the parts run at once, in two workers).
+PARTS_JS = r"""async ([spec, runs]) => {
+  const engine = await import('./live/engine/index.mjs');
+  const { splitPlan } = await import('./live/split.mjs');
+  const { SIGNALS } = await import('./live/common.mjs');
+  const plan = splitPlan(spec, 2, SIGNALS);
+  const kernel = (robots) => {
+    const timings = {};
+    const options = { signals: SIGNALS, metrics: false, timings };
+    engine.simulate(spec, robots ? { ...options, robots } : options);
+    return timings.kernel;
+  };
+  const out = { whole: [], parts: plan.groups.map(() => []), groups: plan.groups };
+  for (let i = 0; i < runs + 3; i++) {
+    const w = kernel(null);
+    const p = plan.groups.map((g) => kernel(g));
+    if (i < 3) continue;
+    out.whole.push(w);
+    p.forEach((v, k) => out.parts[k].push(v));
+  }
+  return out;
 }"""
 
 PLOT_JS = r"""async ([runs]) => {
@@ -308,6 +335,10 @@ def main(argv=None) -> int:
                   "book/_static/live/engine\n")
             print(line("engine alone: §4.5.1 (3 followers, 10 s, 1 ms)", engine)
                   + "   target <= 10 ms")
+            parts = page.evaluate(PARTS_JS, [spec, max(args.runs, 10)])
+            print(line("   its kernel, whole run (4 robots)", parts["whole"]))
+            for g, vals in zip(parts["groups"], parts["parts"]):
+                print(line(f"   its kernel, split part of robots {g}", vals))
             cores = page.evaluate("() => navigator.hardwareConcurrency")
             print(f"navigator.hardwareConcurrency {cores}; load average "
                   f"{' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min)")
