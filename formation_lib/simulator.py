@@ -435,10 +435,27 @@ def _stop_messages(scenarios: Sequence[Scenario], names: Sequence[str], status) 
 
 def _outputs(B: int, n_rec: int, R: int):
     """The kernels' output arrays, uninitialised (a completed run writes every sample; NaN
-    first would write them twice), and status; then :func:`_blank_stopped`."""
-    return (np.empty((B, n_rec)), np.empty((B, n_rec, R, 3)), np.empty((B, n_rec, R, 2)),
-            np.empty((B, n_rec, R, K.N_SIG)), np.empty((B, n_rec, R, K.N_AUX)),
-            np.empty((B, n_rec, R, K.N_CTRL)), np.zeros((B, 4), dtype=np.int64))
+    first would write them twice), and status; then :func:`_blank_stopped`.
+
+    The six float arrays are views of one block. glibc's malloc adapts its mmap
+    threshold to the largest block freed (and its trim threshold to twice that): six
+    blocks of a few MB come from the heap after the first run, but freed together they
+    exceed the trim threshold, the heap is handed back to the system, and the next run
+    page-faults every page of its outputs again (1,400 faults, a tenth of a 4.5.1 run
+    recorded at every step). One block of the same total is reused from the heap by the
+    next run of the same size, without faults.
+    """
+    widths = (3, 2, K.N_SIG, K.N_AUX, K.N_CTRL)
+    per_sample = 1 + R * sum(widths)
+    block = np.empty(B * n_rec * per_sample)
+    T = block[:B * n_rec].reshape(B, n_rec)
+    arrays = [T]
+    start = B * n_rec
+    for w in widths:
+        size = B * n_rec * R * w
+        arrays.append(block[start:start + size].reshape(B, n_rec, R, w))
+        start += size
+    return (*arrays, np.zeros((B, 4), dtype=np.int64))
 
 
 def _blank_stopped(status: np.ndarray, *outputs: np.ndarray) -> None:
