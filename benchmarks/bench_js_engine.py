@@ -4,9 +4,10 @@ One section 4.5.1 run (scenario ``analysis-fixed``: leader and 3 followers,
 10 s at dt = 1 ms, 10 001 samples) through ``simulate`` of
 ``book/_static/live/engine/index.mjs``: validation, the translated kernel,
 recording and the metrics, as a live panel calls it; the kernel stage alone (the
-engine's ``timings.kernel``) is printed beside the whole. The target of issue 10 is
-<= 10 ms in Chromium on a reader's machine; node runs the same V8. The numba
-kernel's time for the same run (``formation_lib.simulate`` plus
+engine's ``timings.kernel``) is printed beside the whole, and the calls of ``Math.cos``,
+``sin``, ``atan2`` and ``sqrt`` (the engine's ``hypot``) per step in one more run. The
+target of issue 10 is <= 10 ms in Chromium on a reader's machine; node runs the same
+V8. The numba kernel's time for the same run (``formation_lib.simulate`` plus
 ``follower_metrics``) is printed beside it, measured on the same machine, since
 absolute times vary 3-4x between machines; wall-clock and CPU times are both
 printed (on a shared machine the wall clock includes waiting for a core).
@@ -55,7 +56,16 @@ for (let k = 0; k < runs + 5; k++) {   // the first runs include compilation
     kernel.push(stages.kernel);
   }
 }
-console.log(JSON.stringify({ times, cpu, kernel }));
+// Calls of the engine's transcendental functions in one more run (counted by wrapping
+// Math's, after the timed runs: the wrappers would slow them).
+const calls = {};
+for (const name of ["cos", "sin", "atan2", "sqrt", "hypot", "exp", "pow"]) {
+  const f = Math[name];
+  calls[name] = 0;
+  Math[name] = (...a) => { calls[name] += 1; return f(...a); };
+}
+simulate(spec, { timeBudgetMs: Infinity });
+console.log(JSON.stringify({ times, cpu, kernel, calls }));
 """
 
 
@@ -155,6 +165,9 @@ def main(argv=None) -> int:
           f"CPU median {med(js_cpu):.1f} ms (min {min(js_cpu):.1f}) over {len(js)} runs")
     print(f"    of which the translated kernel (_run_one): wall median {med(js_kernel):.1f} ms "
           f"(min {min(js_kernel):.1f})")
+    per_step = ", ".join(f"{name} {count / sc.n_steps:.1f}"
+                         for name, count in out["calls"].items() if count)
+    print(f"    Math calls per step (one whole run: validation, kernel, metrics): {per_step}")
     print(f"  numba kernel + metrics:  wall median {med(py):.1f} ms (min {min(py):.1f}), "
           f"CPU median {med(py_cpu):.1f} ms (min {min(py_cpu):.1f}) over {len(py)} runs")
     if args.chromium:

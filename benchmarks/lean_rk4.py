@@ -3,11 +3,13 @@
 Leader on a constant (v, omega), three followers of the leader (ISM, corrected PID,
 backstepping), fixed-step RK4 on the whole loop, and nothing else: no limits,
 disturbances, sampling, safety filter, divergence checks or signal recording
-(poses only). It calls the same law functions as the package (``_laws.py``), so the
-two must agree; the script checks that they do (the same poses, bit for bit: the same
-operations in the same order) before it prints the timings: ``fl.simulate`` (every step
-recorded, as the panels run it, and every 100th) against this loop, as medians of
-wall-clock and of CPU time (the process's, every thread: steadier on a loaded machine).
+(poses only). It calls the same law functions as the package (``_laws.py``), with one
+cosine and sine of each heading per stage and of each desired bearing per run as the
+kernel takes them, so the two must agree; the script checks that they do (the same
+poses, bit for bit: the same operations in the same order) before it prints the timings:
+``fl.simulate`` (every step recorded, as the panels run it, and every 100th) against this
+loop, as medians of wall-clock and of CPU time (the process's, every thread: steadier on
+a loaded machine).
 The target of issues 13 and 24 is ``fl.simulate`` within 1.5x of it.
 
 Usage: ``python benchmarks/lean_rk4.py [--repeat 21]``
@@ -29,19 +31,28 @@ from formation_lib import _laws as law
 from formation_lib.simulator import Formation
 
 
-@njit(cache=True, error_model="numpy")
-def _rates(X, kind, P, SD, PD, C, dX, U):
+@njit(cache=True, error_model="numpy", fastmath=False)
+def _rates(X, kind, P, SD, PD, C, dX, U, TRIG):
     n = X.shape[0]
     U[0, 0] = P[0, 1]
     U[0, 1] = P[0, 2]
+    for i in range(n):  # one cosine and sine of each heading per stage, as fl.simulate does
+        TRIG[i, 0] = np.cos(X[i, 2])
+        TRIG[i, 1] = np.sin(X[i, 2])
     for i in range(n):
         th = X[i, 2]
+        cth = TRIG[i, 0]
+        sth = TRIG[i, 1]
         if i > 0:
             thl = X[0, 2]
+            cthl = TRIG[0, 0]
+            sthl = TRIG[0, 1]
             c = C[i]
-            sigma, phi = law.separation_bearing(X[0, 0], X[0, 1], thl, X[i, 0], X[i, 1], th, c)
+            sx, sy = law.separation_vector(X[0, 0], X[0, 1], X[i, 0], X[i, 1], cth, sth, c)
+            sigma = np.hypot(sx, sy)
+            phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
             e_s = SD[i] - sigma
-            e_p = law.wrap(PD[i] - phi)
+            e_p = law.wrap_scalar(PD[i] - phi)
             if kind[i] == K.KIND_ISM:
                 lam = P[i, 0]
                 s_s = e_s + lam * X[i, 3]
@@ -52,31 +63,29 @@ def _rates(X, kind, P, SD, PD, C, dX, U):
                 dX[i, 3] = law.signed_power(e_s, P[i, 3])
                 dX[i, 4] = law.signed_power(e_p, P[i, 3])
             elif kind[i] == K.KIND_PID:
-                et, ev = law.leader_frame_errors(sigma, phi, SD[i], PD[i])
-                d_t = (et - X[i, 5]) / P[i, 3]
-                d_v = (ev - X[i, 6]) / P[i, 3]
-                v, w = law.pid_task_space_law(et, ev, X[i, 3], X[i, 4], d_t, d_v, P[i, 0],
-                                              P[i, 1], P[i, 2], thl, th, U[0, 0], U[0, 1],
-                                              SD[i], PD[i], c)
+                cphi, sphi = law.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
+                v, w, et, ev, d_t, d_v = law.pid_step_cs(
+                    sigma, cphi, sphi, cthl, sthl, cth, sth, U[0, 0], U[0, 1], X[i, 3], X[i, 4],
+                    X[i, 5], X[i, 6], SD[i], TRIG[i, 2], TRIG[i, 3], P[i, 0], P[i, 1], P[i, 2],
+                    P[i, 3], 0, c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t
                 dX[i, 6] = d_v
             else:
-                x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, SD[i], PD[i], thl, th,
-                                                              X[i, 3])
-                v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, U[0, 0],
-                                                     U[0, 1], SD[i], PD[i], P[i, 0], P[i, 1],
-                                                     P[i, 2], c, P[i, 3])
+                cphi, sphi = law.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
+                v, w, thd_dot, _, _, _, _ = law.backstepping_step_cs(
+                    sigma, cphi, sphi, cthl, sthl, th, cth, sth, U[0, 0], U[0, 1], X[i, 3],
+                    SD[i], TRIG[i, 2], TRIG[i, 3], P[i, 0], P[i, 1], P[i, 2], P[i, 3], c)
                 dX[i, 3] = thd_dot
             U[i, 0] = v
             U[i, 1] = w
-        dX[i, 0] = U[i, 0] * np.cos(th)
-        dX[i, 1] = U[i, 0] * np.sin(th)
+        dX[i, 0] = U[i, 0] * cth
+        dX[i, 1] = U[i, 0] * sth
         dX[i, 2] = U[i, 1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=False)
 def lean_run(X0, kind, P, SD, PD, C, dt, n_steps):
     """Poses (n_steps + 1, n, 3), headings wrapped; ``X0`` holds the initial states."""
     n, ns = X0.shape
@@ -87,17 +96,21 @@ def lean_run(X0, kind, P, SD, PD, C, dt, n_steps):
     k3 = np.zeros((n, ns))
     k4 = np.zeros((n, ns))
     U = np.zeros((n, 2))
+    TRIG = np.zeros((n, 4))
+    for i in range(n):  # the desired bearings' cosines and sines, once per run
+        TRIG[i, 2] = np.cos(PD[i])
+        TRIG[i, 3] = np.sin(PD[i])
     for step in range(n_steps + 1):
         for i in range(n):
             out[step, i, 0] = X[i, 0]
             out[step, i, 1] = X[i, 1]
-            out[step, i, 2] = law.wrap(X[i, 2])
+            out[step, i, 2] = law.wrap_scalar(X[i, 2])
         if step == n_steps:
             break
-        _rates(X, kind, P, SD, PD, C, k1, U)
-        _rates(X + 0.5 * dt * k1, kind, P, SD, PD, C, k2, U)
-        _rates(X + 0.5 * dt * k2, kind, P, SD, PD, C, k3, U)
-        _rates(X + dt * k3, kind, P, SD, PD, C, k4, U)
+        _rates(X, kind, P, SD, PD, C, k1, U, TRIG)
+        _rates(X + 0.5 * dt * k1, kind, P, SD, PD, C, k2, U, TRIG)
+        _rates(X + 0.5 * dt * k2, kind, P, SD, PD, C, k3, U, TRIG)
+        _rates(X + dt * k3, kind, P, SD, PD, C, k4, U, TRIG)
         X += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return out
 

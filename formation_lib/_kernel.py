@@ -338,6 +338,32 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
                                                                       k3, c)
 
 
+# The single run's steps (_measure_cs, _laws.pid_step_cs, backstepping_step_cs): every
+# cosine and sine from _rhs's table TRIG (one pair per heading and stage, phi_d's once per
+# run) and the angle identities of _laws; a PID or backstepping follower costs one hypot
+# and one arctan2, where the steps above (the batch kernel's) take ten or twelve calls.
+# The ISM keeps _ism_step: its sign form is chaotic.
+
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
+def _measure_cs(xl, yl, thl, cthl, sthl, x, y, th, cth, sth, c, c_true, sigma_d, phi_d,
+                distinct):
+    """:func:`_measure` from the headings' cosines and sines, with ``cos phi, sin phi``
+    of the measured bearing after its ``(sigma, phi, e_sigma, e_phi)``."""
+    sx, sy = law.separation_vector(xl, yl, x, y, cth, sth, c)
+    sigma = np.hypot(sx, sy)
+    phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
+    cphi, sphi = law.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
+    e_s = sigma_d - sigma
+    e_p = law.wrap_scalar(phi_d - phi)
+    if distinct:
+        tx, ty = law.separation_vector(xl, yl, x, y, cth, sth, c_true)
+        true_sigma = np.hypot(tx, ty)
+        true_phi = law.wrap_scalar(law.bearing_unwrapped(tx, ty, thl))
+        return (sigma, phi, e_s, e_p, cphi, sphi, true_sigma, true_phi, sigma_d - true_sigma,
+                law.wrap_scalar(phi_d - true_phi))
+    return sigma, phi, e_s, e_p, cphi, sphi, sigma, phi, e_s, e_p
+
+
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _disturbance(t, v_bias, v_amp, w_bias, w_amp, freq):
     """The input disturbance at time t: bias + amplitude sin(2 pi f t), on v and on omega."""
@@ -356,8 +382,16 @@ def _disturbed(v, w, t, v_bias, v_amp, w_bias, w_amp, freq):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
+def _fill_phi_d_trig(PD, TRIG):
+    """``TRIG[:, 2:4]`` = the cosine and sine of each desired bearing ``PD`` (once per run)."""
+    for i in range(PD.shape[0]):
+        TRIG[i, 2] = np.cos(PD[i])
+        TRIG[i, 3] = np.sin(PD[i])
+
+
+@njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-         dX, U, AUX, SIG, A, b, t_seg=-1.0):
+         dX, U, AUX, SIG, A, b, TRIG, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
 
     SIG holds (sigma, phi, e_sigma, e_phi, min distance to another robot,
@@ -365,9 +399,14 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
     recorded steps need it, and :func:`_min_distances` fills it there. ``held`` = 1 (sampled-data
     mode): followers apply ``U_hold`` and their controller states do not evolve
     between samples.
-    Applied input = saturate(command) + disturbance(t).
+    Applied input = saturate(command) + disturbance(t). ``TRIG`` (n, 4): columns 0 and 1
+    receive the cosine and sine of every heading, taken once here for every use; columns
+    2 and 3 hold those of ``PD`` (:func:`_fill_phi_d_trig`).
     """
     n = X.shape[0]
+    for i in range(n):
+        TRIG[i, 0] = np.cos(X[i, 2])
+        TRIG[i, 1] = np.sin(X[i, 2])
     for i in range(n):
         x = X[i, 0]
         y = X[i, 1]
@@ -387,8 +426,13 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             thl = X[j, 2]
             vl = U[j, 0]
             wl = U[j, 1]
-            sigma, phi, e_s, e_p, s0, s1, s2, s3 = _measure(X[j, 0], X[j, 1], thl, x, y, th,
-                                                            c, C[i], SD[i], PD[i], c != C[i])
+            cthl = TRIG[j, 0]
+            sthl = TRIG[j, 1]
+            cth = TRIG[i, 0]
+            sth = TRIG[i, 1]
+            sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = _measure_cs(
+                X[j, 0], X[j, 1], thl, cthl, sthl, x, y, th, cth, sth, c, C[i], SD[i], PD[i],
+                c != C[i])
             SIG[i, 0] = s0
             SIG[i, 1] = s1
             SIG[i, 2] = s2
@@ -404,11 +448,10 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 0] = a0
                 AUX[i, 1] = a1
             elif k == KIND_PID:
-                v, w, et, ev, d_t, d_v = _pid_step(sigma, phi, thl, th, vl, wl, X[i, 3],
-                                                   X[i, 4], X[i, 5], X[i, 6], SD[i], PD[i],
-                                                   P[i, P_PID_KP], P[i, P_PID_KI],
-                                                   P[i, P_PID_KD], P[i, P_PID_TAU],
-                                                   int(P[i, P_PID_VARIANT]), c)
+                v, w, et, ev, d_t, d_v = law.pid_step_cs(
+                    sigma, cphi, sphi, cthl, sthl, cth, sth, vl, wl, X[i, 3], X[i, 4], X[i, 5],
+                    X[i, 6], SD[i], TRIG[i, 2], TRIG[i, 3], P[i, P_PID_KP], P[i, P_PID_KI],
+                    P[i, P_PID_KD], P[i, P_PID_TAU], int(P[i, P_PID_VARIANT]), c)
                 dX[i, 3] = et
                 dX[i, 4] = ev
                 dX[i, 5] = d_t
@@ -418,10 +461,10 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                 AUX[i, 2] = d_t
                 AUX[i, 3] = d_v
             else:
-                v, w, r3, a0, a1, a2, a3 = _bs_step(sigma, phi, thl, th, vl, wl, X[i, 3],
-                                                    SD[i], PD[i], P[i, P_BS_K1],
-                                                    P[i, P_BS_K2], P[i, P_BS_K3],
-                                                    P[i, P_BS_PRINTED], c)
+                v, w, r3, a0, a1, a2, a3 = law.backstepping_step_cs(
+                    sigma, cphi, sphi, cthl, sthl, th, cth, sth, vl, wl, X[i, 3], SD[i],
+                    TRIG[i, 2], TRIG[i, 3], P[i, P_BS_K1], P[i, P_BS_K2], P[i, P_BS_K3],
+                    P[i, P_BS_PRINTED], c)
                 dX[i, 3] = r3
                 AUX[i, 0] = a0
                 AUX[i, 1] = a1
@@ -443,8 +486,8 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
                               EXT[i, X_DW_AMP], EXT[i, X_DIST_FREQ])
         U[i, 0] = v
         U[i, 1] = w
-        dX[i, 0] = v * np.cos(th)
-        dX[i, 1] = v * np.sin(th)
+        dX[i, 0] = v * TRIG[i, 0]
+        dX[i, 1] = v * TRIG[i, 1]
         dX[i, 2] = w
 
 
@@ -475,7 +518,7 @@ def _distance2(FX, FY, i, q):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
-def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
+def _min_distances(X, TRIG, C, kind, SIG, FX, FY, order_x, order_y):
     """Closest approach of each follower's front point to any other robot's -> ``SIG[:, 4]``.
 
     Front points ``p = (x + c cos theta, y + c sin theta)``. A sort-and-sweep
@@ -485,7 +528,8 @@ def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
     The result equals the all-pairs minimum (a pair is skipped only when its
     axis gap already exceeds a distance found). ``order_x``/``order_y`` keep
     their sorted orders between calls; fill them with ``0 .. n-1`` before the
-    first one. A lone robot has no neighbour: its distance is ``inf``.
+    first one. A lone robot has no neighbour: its distance is ``inf``. ``TRIG`` holds the
+    cosine and sine of each heading of ``X``, as :func:`_rhs` left them for ``X``.
     """
     n = X.shape[0]
     lo_x = np.inf
@@ -493,8 +537,8 @@ def _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y):
     lo_y = np.inf
     hi_y = -np.inf
     for q in range(n):
-        FX[q] = X[q, 0] + C[q] * np.cos(X[q, 2])
-        FY[q] = X[q, 1] + C[q] * np.sin(X[q, 2])
+        FX[q] = X[q, 0] + C[q] * TRIG[q, 0]
+        FY[q] = X[q, 1] + C[q] * TRIG[q, 1]
         lo_x = min(lo_x, FX[q])
         hi_x = max(hi_x, FX[q])
         lo_y = min(lo_y, FY[q])
@@ -588,6 +632,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
     SIG = np.zeros((n, N_SIG))
     SIGs = np.zeros((n, N_SIG))
     dXc = np.zeros((n, ns))
+    TRIG = np.zeros((n, 4))
+    _fill_phi_d_trig(PD, TRIG)
     FX = np.zeros(n)
     FY = np.zeros(n)
     order_x = np.zeros(n)
@@ -614,7 +660,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                         for m in range(3):
                             Xm[i, m] += NOISE[sample, i, m]
                 _rhs(t, Xm, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, no_hold, U_hold,
-                     dXc, U_cmd, AUX, SIG, A, b, t + 0.5 * dt)
+                     dXc, U_cmd, AUX, SIG, A, b, TRIG, t + 0.5 * dt)
                 for i in range(n):
                     filter_flag[i] = SIG[i, 5]
                     if kind[i] != KIND_MOTION:
@@ -652,7 +698,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                 sample += 1
             held = 1
         _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold, k1, U,
-             AUX, SIG, A, b, t + 0.5 * dt)
+             AUX, SIG, A, b, TRIG, t + 0.5 * dt)
         # the filter ran at the last sample; its flag holds with the input
         if WITH_SAMPLING == 1 and sampled == 1:
             for i in range(n):
@@ -665,12 +711,12 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             status[3] = rec
             return
         if step % record_every == 0:
-            _min_distances(X, C, kind, SIG, FX, FY, order_x, order_y)
+            _min_distances(X, TRIG, C, kind, SIG, FX, FY, order_x, order_y)
             T_out[rec] = t
             for i in range(n):
                 X_out[rec, i, 0] = X[i, 0]
                 X_out[rec, i, 1] = X[i, 1]
-                X_out[rec, i, 2] = law.wrap(X[i, 2])
+                X_out[rec, i, 2] = law.wrap_scalar(X[i, 2])
                 U_out[rec, i, 0] = U[i, 0]
                 U_out[rec, i, 1] = U[i, 1]
                 for m in range(N_SIG):
@@ -687,17 +733,17 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k1[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k2, Us, AUXs, SIGs, A, b, t + 0.5 * h)
+             U_hold, k2, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k2[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k3, Us, AUXs, SIGs, A, b, t + 0.5 * h)
+             U_hold, k3, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + h * k3[i, m]
         _rhs(t + h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-             k4, Us, AUXs, SIGs, A, b, t + 0.5 * h)
+             k4, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 X[i, m] += h / 6.0 * (k1[i, m] + 2.0 * k2[i, m] + 2.0 * k3[i, m] + k4[i, m])
@@ -772,7 +818,8 @@ def _plain_kernel():
     glob = dict(globals())
     glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, law=plain_law)
     _copies(globals(), glob, ("_motion_input", "_init_controller", "_measure", "_ism_step",
-                              "_pid_step", "_bs_step", "_disturbance", "_disturbed", "_rhs",
+                              "_pid_step", "_bs_step", "_measure_cs", "_disturbance",
+                              "_disturbed", "_fill_phi_d_trig", "_rhs",
                               "_sort_by_key", "_distance2", "_min_distances", "_check"))
     py = _run_one.py_func
     entry = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,
@@ -807,7 +854,10 @@ def closed_loop_rhs(t, state, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segme
     SIG = np.zeros((n, N_SIG))
     A = np.empty((MAX_CONSTRAINTS, 3))
     b = np.empty(MAX_CONSTRAINTS)
-    _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U, dX, U, AUX, SIG, A, b)
+    TRIG = np.zeros((n, 4))
+    _fill_phi_d_trig(PD, TRIG)
+    _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U, dX, U, AUX, SIG, A, b,
+         TRIG)
     return dX.reshape(-1)
 
 

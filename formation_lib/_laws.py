@@ -34,6 +34,10 @@ TWO_PI = 2.0 * np.pi
 # (``fastmath={'contract'}``: fused multiply-adds) would keep them for every later
 # call in that process, and in the cache for every later process: the single runs'
 # numbers would depend on which run came first.
+#
+# The two kernel steps (``pid_step_cs``, ``backstepping_step_cs``) are ``inline="always"``:
+# inlined into their callers before compilation, as the kernel's own steps are, rather than
+# called (a call with some twenty arguments and a tuple returned cost a quarter of a run).
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -46,6 +50,30 @@ def wrap(angle):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
+def wrap_scalar(angle):
+    """:func:`wrap` of a scalar, bit for bit, without the C library's ``fmod`` near 0.
+
+    The floored remainder ``x % 2 pi`` of ``x = angle + pi`` is ``x`` on [0, 2 pi),
+    ``x - 2 pi`` on [2 pi, 4 pi) (exact: Sterbenz's lemma) and ``x + 2 pi`` on
+    [-2 pi, 0), rounded as Python's remainder rounds it; other angles (NaN and
+    infinities included) take the remainder itself. The kernel wraps a few angles per
+    robot and stage, nearly all within those ranges, where the call was the largest
+    single cost of a run.
+    """
+    x = angle + np.pi
+    if x >= 0.0 and x < TWO_PI:
+        r = x
+    elif x >= TWO_PI and x < 2.0 * TWO_PI:
+        r = x - TWO_PI
+    elif x < 0.0 and x >= -TWO_PI:
+        r = x + TWO_PI
+    else:
+        r = x % TWO_PI
+    w = r - np.pi
+    return w - TWO_PI * (w >= np.pi)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
 def front_point(x, y, theta, c):
     """Front point ``(x + c cos theta, y + c sin theta)``."""
     return x + c * np.cos(theta), y + c * np.sin(theta)
@@ -54,15 +82,38 @@ def front_point(x, y, theta, c):
 @njit(cache=True, error_model="numpy", fastmath=False)
 def front_point_velocity(theta, v, omega, c):
     """Velocity of the front point, ``M(theta, c) @ (v, omega)``."""
-    return (v * np.cos(theta) - c * omega * np.sin(theta),
-            v * np.sin(theta) + c * omega * np.cos(theta))
+    ct = np.cos(theta)
+    st = np.sin(theta)
+    return v * ct - c * omega * st, v * st + c * omega * ct
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def front_point_inverse(theta, px_dot, py_dot, c):
     """Inputs ``(v, omega)`` that give the front point velocity ``(px_dot, py_dot)``."""
-    return (np.cos(theta) * px_dot + np.sin(theta) * py_dot,
-            (-np.sin(theta) * px_dot + np.cos(theta) * py_dot) / c)
+    return front_point_inverse_cs(np.cos(theta), np.sin(theta), px_dot, py_dot, c)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def front_point_inverse_cs(cos_theta, sin_theta, px_dot, py_dot, c):
+    """:func:`front_point_inverse` from ``cos theta`` and ``sin theta``."""
+    return (cos_theta * px_dot + sin_theta * py_dot,
+            (-sin_theta * px_dot + cos_theta * py_dot) / c)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def angle_sum_cs(cos_a, sin_a, cos_b, sin_b):
+    """``(cos(a + b), sin(a + b))`` from the cosines and sines of ``a`` and ``b``.
+
+    The simulation kernel takes one cosine and sine of each heading per stage and
+    builds the other angles' from them (a few ulps from a direct ``cos``, no call).
+    """
+    return cos_a * cos_b - sin_a * sin_b, sin_a * cos_b + cos_a * sin_b
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def angle_difference_cs(cos_a, sin_a, cos_b, sin_b):
+    """``(cos(a - b), sin(a - b))`` from the cosines and sines of ``a`` and ``b``."""
+    return cos_a * cos_b + sin_a * sin_b, sin_a * cos_b - cos_a * sin_b
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -80,11 +131,43 @@ def exact_step(x, y, theta, v, omega, dt):
 @njit(cache=True, error_model="numpy", fastmath=False)
 def separation_bearing(xl, yl, thl, xf, yf, thf, c):
     """Separation ``sigma`` (m) and bearing ``phi`` (rad, wrapped) of a follower."""
-    sx = xl - xf - c * np.cos(thf)
-    sy = yl - yf - c * np.sin(thf)
-    sigma = np.hypot(sx, sy)
-    phi = wrap(np.arctan2(sy, sx) + np.pi - thl)
-    return sigma, phi
+    sx, sy = separation_vector(xl, yl, xf, yf, np.cos(thf), np.sin(thf), c)
+    return np.hypot(sx, sy), bearing(sx, sy, thl)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def separation_vector(xl, yl, xf, yf, cos_thf, sin_thf, c):
+    """``(s_x, s_y)`` (m): from the follower's front point to the leader's axle centre.
+
+    Its length is ``sigma`` and its direction ``phi + theta_l - pi``.
+    """
+    return xl - xf - c * cos_thf, yl - yf - c * sin_thf
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def bearing(sx, sy, thl):
+    """Bearing ``phi`` (rad, wrapped) of the separation vector ``(sx, sy)``."""
+    return wrap(bearing_unwrapped(sx, sy, thl))
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def bearing_unwrapped(sx, sy, thl):
+    """:func:`bearing` before it is wrapped (rad, within [-2 pi, 3 pi])."""
+    return np.arctan2(sy, sx) + np.pi - thl
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def bearing_cos_sin(sx, sy, sigma, cos_thl, sin_thl):
+    """``(cos phi, sin phi)`` of the bearing without the angle itself.
+
+    ``(sx, sy) = sigma (cos b, sin b)`` and ``phi = b + pi - theta_l``, so
+    ``cos phi = -cos(b - theta_l)``, ``sin phi = -sin(b - theta_l)``: no ``arctan2``,
+    ``cos`` or ``sin``. At ``sigma = 0`` it is ``b = 0``, as ``arctan2(0, 0)`` gives.
+    """
+    at_zero = sigma == 0.0
+    cb = (sx + at_zero) / (sigma + at_zero)
+    sb = sy / (sigma + at_zero)
+    return -(cb * cos_thl + sb * sin_thl), cb * sin_thl - sb * cos_thl
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -102,8 +185,15 @@ def desired_point(xl, yl, thl, sigma_d, phi_d):
 @njit(cache=True, error_model="numpy", fastmath=False)
 def desired_point_velocity(thl, vl, wl, sigma_d, phi_d):
     """Velocity of the desired point for constant ``sigma_d``, ``phi_d``."""
-    return (vl * np.cos(thl) - wl * sigma_d * np.sin(phi_d + thl),
-            vl * np.sin(thl) + wl * sigma_d * np.cos(phi_d + thl))
+    return desired_point_velocity_cs(np.cos(thl), np.sin(thl), vl, wl, sigma_d,
+                                     np.cos(phi_d + thl), np.sin(phi_d + thl))
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def desired_point_velocity_cs(cos_thl, sin_thl, vl, wl, sigma_d, cos_dl, sin_dl):
+    """:func:`desired_point_velocity` from the cosines and sines of ``theta_l`` and of
+    ``phi_d + theta_l`` (``cos_dl``, ``sin_dl``)."""
+    return (vl * cos_thl - wl * sigma_d * sin_dl, vl * sin_thl + wl * sigma_d * cos_dl)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -113,30 +203,46 @@ def follower_frame_errors(sigma, phi, sigma_d, phi_d, thl, thf, thd):
     ``thd`` is the backstepping reference heading; returns ``(x_fe, y_fe, theta_fe)``.
     """
     alpha = thl - thf
-    x_fe = sigma_d * np.cos(phi_d + alpha) - sigma * np.cos(phi + alpha)
-    y_fe = sigma_d * np.sin(phi_d + alpha) - sigma * np.sin(phi + alpha)
+    x_fe, y_fe = follower_frame_errors_cs(sigma, np.cos(phi + alpha), np.sin(phi + alpha),
+                                          sigma_d, np.cos(phi_d + alpha), np.sin(phi_d + alpha))
     return x_fe, y_fe, wrap(thd - thf)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def follower_frame_errors_cs(sigma, cos_pa, sin_pa, sigma_d, cos_da, sin_da):
+    """``(x_fe, y_fe)`` of :func:`follower_frame_errors` from the cosines and sines of
+    ``phi + alpha`` (``cos_pa``, ``sin_pa``) and ``phi_d + alpha`` (``cos_da``,
+    ``sin_da``), with ``alpha = theta_l - theta_f``."""
+    return sigma_d * cos_da - sigma * cos_pa, sigma_d * sin_da - sigma * sin_pa
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def leader_frame_errors(sigma, phi, sigma_d, phi_d):
     """PID errors (3.35): actual minus desired front point, in the leader frame."""
-    return (sigma * np.cos(phi) - sigma_d * np.cos(phi_d),
-            sigma * np.sin(phi) - sigma_d * np.sin(phi_d))
+    return leader_frame_errors_cs(sigma, np.cos(phi), np.sin(phi), sigma_d, np.cos(phi_d),
+                                  np.sin(phi_d))
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def leader_frame_errors_cs(sigma, cos_phi, sin_phi, sigma_d, cos_phi_d, sin_phi_d):
+    """:func:`leader_frame_errors` from the cosines and sines of ``phi`` and ``phi_d``."""
+    return sigma * cos_phi - sigma_d * cos_phi_d, sigma * sin_phi - sigma_d * sin_phi_d
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def model_F(sigma, gamma, c):
     """Entries ``(F11, F12, F21, F22)`` of ``F(sigma, gamma)`` in (2.14)."""
-    return (np.cos(gamma), c * np.sin(gamma),
-            -np.sin(gamma) / sigma, c * np.cos(gamma) / sigma)
+    cg = np.cos(gamma)
+    sg = np.sin(gamma)
+    return cg, c * sg, -sg / sigma, c * cg / sigma
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
 def model_F_inverse(sigma, gamma, c):
     """Entries of ``F^{-1}``; ``det F = c / sigma``."""
-    return (np.cos(gamma), -sigma * np.sin(gamma),
-            np.sin(gamma) / c, sigma * np.cos(gamma) / c)
+    cg = np.cos(gamma)
+    sg = np.sin(gamma)
+    return cg, -sigma * sg, sg / c, sigma * cg / c
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -191,10 +297,20 @@ def backstepping_law(x_fe, y_fe, th_fe, alpha, vl, wl, sigma_d, phi_d, k1, k2, k
     ``printed`` = 1 uses ``sin(phi_d + alpha)`` in omega_f as printed; 0 uses the
     ``cos`` that makes (3.41) follow. Returns ``(v_f, omega_f, theta_d_dot)``.
     """
-    feed = vl * np.sin(alpha) + sigma_d * wl * np.cos(phi_d + alpha)
-    printed_feed = vl * np.sin(alpha) + sigma_d * wl * np.sin(phi_d + alpha)
+    return backstepping_law_cs(x_fe, y_fe, th_fe, np.cos(alpha), np.sin(alpha),
+                               np.cos(phi_d + alpha), np.sin(phi_d + alpha), vl, wl, sigma_d,
+                               k1, k2, k3, c, printed)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def backstepping_law_cs(x_fe, y_fe, th_fe, cos_a, sin_a, cos_da, sin_da, vl, wl, sigma_d, k1,
+                        k2, k3, c, printed):
+    """:func:`backstepping_law` from the cosines and sines of ``alpha`` and of
+    ``phi_d + alpha`` (``cos_da``, ``sin_da``)."""
+    feed = vl * sin_a + sigma_d * wl * cos_da
+    printed_feed = vl * sin_a + sigma_d * wl * sin_da
     used = printed * printed_feed + (1.0 - printed) * feed
-    v = k1 * x_fe + vl * np.cos(alpha) - sigma_d * wl * np.sin(phi_d + alpha)
+    v = k1 * x_fe + vl * cos_a - sigma_d * wl * sin_da
     w = (used + k2 * y_fe + k3 * th_fe) / c
     thd_dot = (feed + 2.0 * k2 * y_fe) / c
     return v, w, thd_dot
@@ -216,12 +332,22 @@ def pid_task_space_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, thl, thf,
     the rotation of the leader frame so that ``E_dot = -(kp E + ki I + kd D)``.
     Returns ``(v_f, omega_f)``.
     """
+    return pid_task_space_law_cs(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, np.cos(thl),
+                                 np.sin(thl), np.cos(thf), np.sin(thf), vl, wl, sigma_d,
+                                 np.cos(phi_d + thl), np.sin(phi_d + thl), c)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def pid_task_space_law_cs(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, cos_thl, sin_thl,
+                          cos_thf, sin_thf, vl, wl, sigma_d, cos_dl, sin_dl, c):
+    """:func:`pid_task_space_law` from the cosines and sines of ``theta_l``, ``theta_f``
+    and ``phi_d + theta_l`` (``cos_dl``, ``sin_dl``)."""
     wx = -(kp * e_tau + ki * i_tau + kd * d_tau) - wl * e_v
     wy = -(kp * e_v + ki * i_v + kd * d_v) + wl * e_tau
-    pdx, pdy = desired_point_velocity(thl, vl, wl, sigma_d, phi_d)
-    cx = pdx + np.cos(thl) * wx - np.sin(thl) * wy
-    cy = pdy + np.sin(thl) * wx + np.cos(thl) * wy
-    return front_point_inverse(thf, cx, cy, c)
+    pdx, pdy = desired_point_velocity_cs(cos_thl, sin_thl, vl, wl, sigma_d, cos_dl, sin_dl)
+    cx = pdx + cos_thl * wx - sin_thl * wy
+    cy = pdy + sin_thl * wx + cos_thl * wy
+    return front_point_inverse_cs(cos_thf, sin_thf, cx, cy, c)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -248,6 +374,53 @@ def pid_rescaled_law(e_tau, e_v, i_tau, i_v, d_tau, d_v, kp, ki, kd, vl, c):
     v = vl - (kp * e_tau + ki * i_tau + kd * d_tau)
     w = -(kp * e_v + ki * i_v + kd * d_v) / c
     return v, w
+
+
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
+def pid_step_cs(sigma, cphi, sphi, cthl, sthl, cth, sth, vl, wl, i_t, i_v, f_t, f_v, sigma_d,
+                cpd, spd, kp, ki, kd, tau, variant, c):
+    """The simulation kernel's PID step of the given variant (0 task space, 1 printed,
+    2 structural, 3 rescaled), from the cosines and sines of the bearing (``cphi``,
+    ``sphi``), the leader's and the follower's headings and ``phi_d`` (``cpd``, ``spd``).
+
+    Returns ``(v, omega)`` and the leader-frame errors and their filtered derivatives
+    ``(e_tau, e_v, d_tau, d_v)`` (the rates of the PID's four states); the batch kernel's
+    ``_kernel._pid_step`` is the same step from the angles.
+    """
+    et, ev = leader_frame_errors_cs(sigma, cphi, sphi, sigma_d, cpd, spd)
+    d_t = (et - f_t) / tau
+    d_v = (ev - f_v) / tau
+    if variant == 0:
+        cdl, sdl = angle_sum_cs(cpd, spd, cthl, sthl)
+        v, w = pid_task_space_law_cs(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, cthl, sthl, cth,
+                                     sth, vl, wl, sigma_d, cdl, sdl, c)
+    elif variant == 1:
+        v, w = pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, 1.0)
+    elif variant == 2:
+        v, w = pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, -1.0)
+    else:
+        v, w = pid_rescaled_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, c)
+    return v, w, et, ev, d_t, d_v
+
+
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
+def backstepping_step_cs(sigma, cphi, sphi, cthl, sthl, thf, cthf, sthf, vl, wl, thd, sigma_d,
+                         cpd, spd, k1, k2, k3, printed, c):
+    """The simulation kernel's backstepping step, from the cosines and sines of the
+    bearing, both headings and ``phi_d`` (``alpha = theta_l - theta_f`` and the sums by
+    the angle identities).
+
+    Returns ``(v, omega)``, the reference-heading rate and ``(x_fe, y_fe, theta_fe, V)``;
+    the batch kernel's ``_kernel._bs_step`` is the same step from the angles.
+    """
+    ca, sa = angle_difference_cs(cthl, sthl, cthf, sthf)
+    cda, sda = angle_sum_cs(cpd, spd, ca, sa)
+    cpa, spa = angle_sum_cs(cphi, sphi, ca, sa)
+    x_fe, y_fe = follower_frame_errors_cs(sigma, cpa, spa, sigma_d, cda, sda)
+    th_fe = wrap_scalar(thd - thf)
+    v, w, thd_dot = backstepping_law_cs(x_fe, y_fe, th_fe, ca, sa, cda, sda, vl, wl, sigma_d,
+                                        k1, k2, k3, c, printed)
+    return v, w, thd_dot, x_fe, y_fe, th_fe, backstepping_lyapunov(x_fe, y_fe, th_fe, k2, k3, c)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -283,8 +456,10 @@ def tracking_law(x, y, th, xr, yr, thr, vr, wr, kx, ky, kth):
     """
     dx = xr - x
     dy = yr - y
-    ex = np.cos(th) * dx + np.sin(th) * dy
-    ey = -np.sin(th) * dx + np.cos(th) * dy
+    ct = np.cos(th)
+    st = np.sin(th)
+    ex = ct * dx + st * dy
+    ey = -st * dx + ct * dy
     eth = wrap(thr - th)
     return vr * np.cos(eth) + kx * ex, wr + vr * (ky * ey + kth * np.sin(eth))
 

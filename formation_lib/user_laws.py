@@ -126,6 +126,8 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
     A = np.empty((K.MAX_CONSTRAINTS, 3))
     b = np.empty(K.MAX_CONSTRAINTS)
     held = np.zeros((n, 2))
+    trig = np.zeros((n, 4))
+    K._fill_phi_d_trig(form.phi_d, trig)
     ext = form.ext
     sat = law.saturate_inputs.py_func
     sep = law.separation_bearing.py_func
@@ -136,7 +138,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
         rates = {}
         for level in levels:
             K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, t_seg)
+                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, t_seg)
             for i in level:
                 j = int(form.parent[i])
                 ctrl = form.controllers[i]
@@ -151,7 +153,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
                 params[i, K.P_CONST_OMEGA] = (w + ext[i, K.X_DW_BIAS]
                                               + ext[i, K.X_DW_AMP] * np.sin(phase))
         K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, t_seg)
+               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, t_seg)
         for i in user:
             j = int(form.parent[i])
             dX[i, 3:] = 0.0
@@ -184,7 +186,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
             status[:] = (code, step, robot, rec)
             break
         if step % record_every == 0:
-            K._min_distances(X, form.c, form.kind, SIG, FX, FY, order_x, order_y)
+            K._min_distances(X, trig, form.c, form.kind, SIG, FX, FY, order_x, order_y)
             T[rec] = t
             Xo[rec] = X[:, :3]
             Xo[rec, :, 2] = law.wrap.py_func(X[:, 2])

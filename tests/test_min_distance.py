@@ -30,7 +30,8 @@ def sweep(X, C, kind, orders=None):
     SIG = np.zeros((n, K.N_SIG))
     if orders is None:
         orders = (np.arange(n, dtype=float), np.arange(n, dtype=float))
-    K._min_distances(X, C, kind, SIG, np.zeros(n), np.zeros(n), *orders)
+    trig = np.stack([np.cos(X[:, 2]), np.sin(X[:, 2])], axis=1)  # as _rhs leaves it
+    K._min_distances(X, trig, C, kind, SIG, np.zeros(n), np.zeros(n), *orders)
     return SIG[:, 4]
 
 

@@ -80,8 +80,8 @@ MODULES = (
            budget_in=("_run_one",),
            # inlined: V8 does not inline functions this large into _rhs, and a call boxes
            # each double argument (a heap number per argument per call)
-           inline_functions=("_motion_input", "_measure", "_ism_step", "_pid_step",
-                             "_bs_step", "_disturbed", "_disturbance")),
+           inline_functions=("_motion_input", "_measure_cs", "_ism_step", "_disturbed",
+                             "_disturbance")),
     Module("formation_lib/_metric_core.py", "metrics.gen.mjs", None),
 )
 

@@ -1,0 +1,139 @@
+"""The single run's trigonometry shortcuts equal what they replace.
+
+The kernel takes one cosine and sine of each heading per stage and builds the other
+angles' from them (``_laws.angle_sum_cs``, ``bearing_cos_sin``), and wraps angles with
+``wrap_scalar`` instead of a remainder call. Each shortcut is compared here with the
+direct formula it stands for: ``wrap_scalar`` bit for bit with ``wrap`` (the same
+numbers, by Sterbenz's lemma), the identities with ``np.cos``/``np.sin`` of the angle
+itself at a few ulps, and the kernel's steps (``_measure_cs``, ``_laws.pid_step_cs``,
+``backstepping_step_cs``) with the angle-taking steps that the batch kernel compiles
+(checked against the sympy derivations in ``tests/test_symbolic_*.py``) at 1e-12.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba import njit
+
+from formation_lib import _kernel as K
+from formation_lib import _laws as law
+
+N = 2000
+
+
+@pytest.fixture(scope="module")
+def rng():
+    return np.random.default_rng(20261224)
+
+
+@njit(cache=False, fastmath=False)
+def _both_wraps(a):
+    out = np.empty((a.size, 2))
+    for k in range(a.size):
+        out[k, 0] = law.wrap(a[k])
+        out[k, 1] = law.wrap_scalar(a[k])
+    return out
+
+
+def _edges():
+    """Angles at and an ulp or a few around every boundary of the shortcut's ranges."""
+    pts = []
+    for m in range(-7, 8):
+        base = m * np.pi
+        for direction in (np.inf, -np.inf):
+            x = base
+            for _ in range(6):
+                pts.append(x)
+                x = np.nextafter(x, direction)
+    pts += [-law.TWO_PI - np.pi, law.TWO_PI - np.pi, 2 * law.TWO_PI - np.pi, 0.0, -0.0,
+            5e-324, -5e-324, 1e300, -1e300, np.inf, -np.inf, np.nan]
+    return np.array(pts)
+
+
+def test_wrap_scalar_is_wrap_bit_for_bit(rng):
+    a = np.concatenate([rng.uniform(-30.0, 30.0, 200_000), _edges()])
+    got = _both_wraps(a)
+    nan = np.isnan(got[:, 0])
+    assert np.array_equal(nan, np.isnan(got[:, 1]))
+    assert np.array_equal(got[~nan, 0].view(np.int64), got[~nan, 1].view(np.int64))
+    # and the result lies in [-pi, pi) wherever it is finite
+    fin = np.isfinite(got[:, 1])
+    assert np.all((got[fin, 1] >= -np.pi) & (got[fin, 1] < np.pi))
+
+
+def test_angle_identities_match_direct_trigonometry(rng):
+    a = rng.uniform(-10.0, 10.0, N)
+    b = rng.uniform(-10.0, 10.0, N)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    cs, ss = law.angle_sum_cs(ca, sa, cb, sb)
+    np.testing.assert_allclose(cs, np.cos(a + b), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(ss, np.sin(a + b), rtol=0, atol=2e-15)
+    cd, sd = law.angle_difference_cs(ca, sa, cb, sb)
+    np.testing.assert_allclose(cd, np.cos(a - b), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(sd, np.sin(a - b), rtol=0, atol=2e-15)
+
+
+def test_bearing_cos_sin_is_cos_sin_of_the_bearing(rng):
+    xl, yl, xf, yf = rng.uniform(-5.0, 5.0, (4, N))
+    thl, thf = rng.uniform(-7.0, 7.0, (2, N))
+    c = rng.uniform(0.05, 0.5, N)
+    sigma, phi = law.separation_bearing.py_func(xl, yl, thl, xf, yf, thf, c)
+    sx, sy = law.separation_vector.py_func(xl, yl, xf, yf, np.cos(thf), np.sin(thf), c)
+    np.testing.assert_array_equal(np.hypot(sx, sy), sigma)
+    cphi, sphi = law.bearing_cos_sin.py_func(sx, sy, sigma, np.cos(thl), np.sin(thl))
+    keep = sigma > 1e-3  # the two formulas meet where the bearing is defined
+    np.testing.assert_allclose(cphi[keep], np.cos(phi[keep]), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sphi[keep], np.sin(phi[keep]), rtol=0, atol=1e-14)
+
+
+def _scenario_point(rng):
+    xl, yl, x, y = rng.uniform(-5.0, 5.0, 4)
+    thl, th = rng.uniform(-7.0, 7.0, 2)
+    c = rng.uniform(0.05, 0.5)
+    c_true = c if rng.random() < 0.5 else rng.uniform(0.05, 0.5)
+    return xl, yl, thl, x, y, th, c, c_true, rng.uniform(0.5, 3.0), rng.uniform(-np.pi, np.pi)
+
+
+def test_measure_cs_equals_measure(rng):
+    for _ in range(300):
+        xl, yl, thl, x, y, th, c, c_true, sd, pd = _scenario_point(rng)
+        old = K._measure(xl, yl, thl, x, y, th, c, c_true, sd, pd, c != c_true)
+        new = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th, np.cos(th),
+                            np.sin(th), c, c_true, sd, pd, c != c_true)
+        # the measured and true signals: the same operations, the same bits
+        assert new[:4] == old[:4] and new[6:] == old[4:]
+        np.testing.assert_allclose(new[4:6], (np.cos(old[1]), np.sin(old[1])), rtol=0,
+                                   atol=1e-14)
+
+
+@pytest.mark.parametrize("variant", [0, 1, 2, 3])
+def test_pid_step_cs_equals_pid_step(rng, variant):
+    for _ in range(200):
+        xl, yl, thl, x, y, th, c, _, sd, pd = _scenario_point(rng)
+        sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
+        cphi, sphi = np.cos(phi), np.sin(phi)
+        vl, wl, i_t, i_v, f_t, f_v = rng.uniform(-2.0, 2.0, 6)
+        kp, ki, kd = rng.uniform(0.1, 5.0, 3)
+        tau = rng.uniform(0.005, 0.05)
+        old = K._pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sd, pd, kp, ki, kd,
+                          tau, variant, c)
+        new = law.pid_step_cs(sigma, cphi, sphi, np.cos(thl), np.sin(thl), np.cos(th),
+                              np.sin(th), vl, wl, i_t, i_v, f_t, f_v, sd, np.cos(pd), np.sin(pd),
+                              kp, ki, kd, tau, variant, c)
+        np.testing.assert_allclose(new, old, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("printed", [0.0, 1.0])
+def test_bs_step_cs_equals_bs_step(rng, printed):
+    for _ in range(200):
+        xl, yl, thl, x, y, th, c, _, sd, pd = _scenario_point(rng)
+        sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
+        vl, wl = rng.uniform(-2.0, 2.0, 2)
+        thd = rng.uniform(-7.0, 7.0)
+        k1, k2, k3 = rng.uniform(0.1, 10.0, 3)
+        old = K._bs_step(sigma, phi, thl, th, vl, wl, thd, sd, pd, k1, k2, k3, printed, c)
+        new = law.backstepping_step_cs(sigma, np.cos(phi), np.sin(phi), np.cos(thl),
+                                       np.sin(thl), th, np.cos(th), np.sin(th), vl, wl, thd, sd,
+                                       np.cos(pd), np.sin(pd), k1, k2, k3, printed, c)
+        np.testing.assert_allclose(new, old, rtol=1e-12, atol=1e-11)
