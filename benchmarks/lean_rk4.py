@@ -50,10 +50,10 @@ def _rates(X, kind, P, SD, PD, C, dX, U, TRIG):
             c = C[i]
             sx, sy = law.separation_vector(X[0, 0], X[0, 1], X[i, 0], X[i, 1], cth, sth, c)
             sigma = np.hypot(sx, sy)
-            phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
-            e_s = SD[i] - sigma
-            e_p = law.wrap_scalar(PD[i] - phi)
-            if kind[i] == K.KIND_ISM:
+            if kind[i] == K.KIND_ISM:  # the only controller that needs the bearing itself
+                phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
+                e_s = SD[i] - sigma
+                e_p = law.wrap_scalar(PD[i] - phi)
                 lam = P[i, 0]
                 s_s = e_s + lam * X[i, 3]
                 s_p = e_p + lam * X[i, 4]

@@ -346,16 +346,20 @@ def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, print
 
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _measure_cs(xl, yl, thl, cthl, sthl, x, y, th, cth, sth, c, c_true, sigma_d, phi_d,
-                distinct):
+                distinct, bearing):
     """:func:`_measure` from the headings' cosines and sines, with ``cos phi, sin phi``
-    of the measured bearing after its ``(sigma, phi, e_sigma, e_phi)``."""
+    of the measured bearing after its ``(sigma, phi, e_sigma, e_phi)``. With ``bearing``
+    false, ``phi`` and ``e_phi`` (an arctan2) are 0 and the true values not taken."""
     sx, sy = law.separation_vector(xl, yl, x, y, cth, sth, c)
     sigma = np.hypot(sx, sy)
-    phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
     cphi, sphi = law.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
     e_s = sigma_d - sigma
-    e_p = law.wrap_scalar(phi_d - phi)
-    if distinct:
+    phi = 0.0
+    e_p = 0.0
+    if bearing:
+        phi = law.wrap_scalar(law.bearing_unwrapped(sx, sy, thl))
+        e_p = law.wrap_scalar(phi_d - phi)
+    if distinct and bearing:
         tx, ty = law.separation_vector(xl, yl, x, y, cth, sth, c_true)
         true_sigma = np.hypot(tx, ty)
         true_phi = law.wrap_scalar(law.bearing_unwrapped(tx, ty, thl))
@@ -391,7 +395,7 @@ def _fill_phi_d_trig(PD, TRIG):
 
 @njit(cache=True, error_model="numpy", fastmath=False, _nrt=False)
 def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-         dX, U, AUX, SIG, A, b, TRIG, t_seg=-1.0):
+         dX, U, AUX, SIG, A, b, TRIG, signals, t_seg=-1.0):
     """Closed-loop right-hand side; fills dX, U (applied inputs), AUX and SIG.
 
     SIG holds (sigma, phi, e_sigma, e_phi, min distance to another robot,
@@ -401,7 +405,9 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
     between samples.
     Applied input = saturate(command) + disturbance(t). ``TRIG`` (n, 4): columns 0 and 1
     receive the cosine and sine of every heading, taken once here for every use; columns
-    2 and 3 hold those of ``PD`` (:func:`_fill_phi_d_trig`).
+    2 and 3 hold those of ``PD`` (:func:`_fill_phi_d_trig`). ``signals`` = 0 (the inner
+    RK4 stages, whose signals nobody reads) leaves SIG's bearing columns unwritten and skips
+    the arctan2 of every follower whose controller needs no bearing (PID, backstepping).
     """
     n = X.shape[0]
     for i in range(n):
@@ -432,12 +438,13 @@ def _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_ho
             sth = TRIG[i, 1]
             sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = _measure_cs(
                 X[j, 0], X[j, 1], thl, cthl, sthl, x, y, th, cth, sth, c, C[i], SD[i], PD[i],
-                c != C[i])
-            SIG[i, 0] = s0
-            SIG[i, 1] = s1
-            SIG[i, 2] = s2
-            SIG[i, 3] = s3
-            SIG[i, 5] = 0.0
+                c != C[i], signals == 1 or k == KIND_ISM)
+            if signals == 1:
+                SIG[i, 0] = s0
+                SIG[i, 1] = s1
+                SIG[i, 2] = s2
+                SIG[i, 3] = s3
+                SIG[i, 5] = 0.0
             if k == KIND_ISM:
                 v, w, r3, r4, a0, a1 = _ism_step(sigma, phi, e_s, e_p, thl, th, X[i, 3],
                                                  X[i, 4], P[i, P_ISM_LAMBDA], P[i, P_ISM_K],
@@ -642,8 +649,10 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
         order_x[i] = i
         order_y[i] = i
     t_s = dt * ctrl_every
-    # typed int64, not a literal 0, so that numba compiles _rhs once, not once per type
+    # typed int64, not literals, so that numba compiles _rhs once, not once per type
     no_hold = np.int64(0)
+    signals = np.int64(1)
+    inner = np.int64(0)  # the inner RK4 stages: their signals are not read
     status[0] = OK
     status[1] = -1
     status[2] = -1
@@ -660,7 +669,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                         for m in range(3):
                             Xm[i, m] += NOISE[sample, i, m]
                 _rhs(t, Xm, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, no_hold, U_hold,
-                     dXc, U_cmd, AUX, SIG, A, b, TRIG, t + 0.5 * dt)
+                     dXc, U_cmd, AUX, SIG, A, b, TRIG, signals, t + 0.5 * dt)
                 for i in range(n):
                     filter_flag[i] = SIG[i, 5]
                     if kind[i] != KIND_MOTION:
@@ -698,7 +707,7 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
                 sample += 1
             held = 1
         _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold, k1, U,
-             AUX, SIG, A, b, TRIG, t + 0.5 * dt)
+             AUX, SIG, A, b, TRIG, signals, t + 0.5 * dt)
         # the filter ran at the last sample; its flag holds with the input
         if WITH_SAMPLING == 1 and sampled == 1:
             for i in range(n):
@@ -733,17 +742,17 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k1[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k2, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
+             U_hold, k2, Us, AUXs, SIGs, A, b, TRIG, inner, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + 0.5 * h * k2[i, m]
         _rhs(t + 0.5 * h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held,
-             U_hold, k3, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
+             U_hold, k3, Us, AUXs, SIGs, A, b, TRIG, inner, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 Xs[i, m] = X[i, m] + h * k3[i, m]
         _rhs(t + h, Xs, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, held, U_hold,
-             k4, Us, AUXs, SIGs, A, b, TRIG, t + 0.5 * h)
+             k4, Us, AUXs, SIGs, A, b, TRIG, inner, t + 0.5 * h)
         for i in range(n):
             for m in range(ns):
                 X[i, m] += h / 6.0 * (k1[i, m] + 2.0 * k2[i, m] + 2.0 * k3[i, m] + k4[i, m])
@@ -857,7 +866,7 @@ def closed_loop_rhs(t, state, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segme
     TRIG = np.zeros((n, 4))
     _fill_phi_d_trig(PD, TRIG)
     _rhs(t, X, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, segments, 0, U, dX, U, AUX, SIG, A, b,
-         TRIG)
+         TRIG, np.int64(1))
     return dX.reshape(-1)
 
 

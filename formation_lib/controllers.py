@@ -174,7 +174,7 @@ class Controller:
         K._fill_phi_d_trig(PD, trig)
         K._rhs(0.0, full, parent, kind, P, SD, PD, C, K.default_ext(C), _NO_OBSTACLES, 0,
                _NO_SEGMENTS, 0, U, dX, U, AUX, SIG, np.empty((K.MAX_CONSTRAINTS, 3)),
-               np.empty(K.MAX_CONSTRAINTS), trig)
+               np.empty(K.MAX_CONSTRAINTS), trig, 1)
         internals = {name: float(AUX[1, m]) for m, name in enumerate(self.internal_names)}
         return ControlOutput(u=U[1].copy(), state_rate=dX[1, 3:3 + self.n_states].copy(),
                              internals=internals, sigma=float(SIG[1, 0]), phi=float(SIG[1, 1]))

@@ -138,7 +138,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
         rates = {}
         for level in levels:
             K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, t_seg)
+                   form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, 1, t_seg)
             for i in level:
                 j = int(form.parent[i])
                 ctrl = form.controllers[i]
@@ -153,7 +153,7 @@ def integrate(form, scenario, record_every: int, n_rec: int) -> tuple[np.ndarray
                 params[i, K.P_CONST_OMEGA] = (w + ext[i, K.X_DW_BIAS]
                                               + ext[i, K.X_DW_AMP] * np.sin(phase))
         K._rhs(t, X, form.parent, kind, params, form.sigma_d, form.phi_d, form.c, ext,
-               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, t_seg)
+               form.obstacles, 0, form.segments, 0, held, dX, U, AUX, SIG, A, b, trig, 1, t_seg)
         for i in user:
             j = int(form.parent[i])
             dX[i, 3:] = 0.0

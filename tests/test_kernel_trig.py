@@ -100,11 +100,16 @@ def test_measure_cs_equals_measure(rng):
         xl, yl, thl, x, y, th, c, c_true, sd, pd = _scenario_point(rng)
         old = K._measure(xl, yl, thl, x, y, th, c, c_true, sd, pd, c != c_true)
         new = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th, np.cos(th),
-                            np.sin(th), c, c_true, sd, pd, c != c_true)
+                            np.sin(th), c, c_true, sd, pd, c != c_true, True)
         # the measured and true signals: the same operations, the same bits
         assert new[:4] == old[:4] and new[6:] == old[4:]
         np.testing.assert_allclose(new[4:6], (np.cos(old[1]), np.sin(old[1])), rtol=0,
                                    atol=1e-14)
+        # without the bearing: the same separation and cosines, phi and e_phi left 0
+        lean = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th, np.cos(th),
+                             np.sin(th), c, c_true, sd, pd, c != c_true, False)
+        assert lean[0] == new[0] and lean[2] == new[2] and lean[4:6] == new[4:6]
+        assert lean[1] == 0.0 and lean[3] == 0.0
 
 
 @pytest.mark.parametrize("variant", [0, 1, 2, 3])
