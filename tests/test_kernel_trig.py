@@ -142,3 +142,32 @@ def test_bs_step_cs_equals_bs_step(rng, printed):
                                        np.sin(thl), th, np.cos(th), np.sin(th), vl, wl, thd, sd,
                                        np.cos(pd), np.sin(pd), k1, k2, k3, printed, c)
         np.testing.assert_allclose(new, old, rtol=1e-12, atol=1e-11)
+
+
+def test_inner_stages_without_signals_give_the_same_rates(rng):
+    """``_rhs`` with ``signals`` = 0 (the inner RK4 stages) skips the bearing of PID and
+    backstepping followers: the rates and inputs must be the same bits as with it."""
+    from formation_lib import load_scenario
+    from formation_lib.simulator import Formation
+
+    form = Formation.from_scenario(load_scenario("analysis-fixed"))
+    n = len(form.names)
+    X0 = K.initial_state(form.poses, form.parent, form.kind, form.params, form.sigma_d,
+                         form.phi_d, form.c, form.ext).reshape(n, -1)
+    for _ in range(50):
+        X = X0.copy()
+        X[:, :3] += rng.normal(0.0, 0.5, (n, 3))
+        X[1:, 3:] += rng.normal(0.0, 0.1, (n - 1, X.shape[1] - 3))
+        out = []
+        for signals in (1, 0):
+            trig = np.zeros((n, 4))
+            K._fill_phi_d_trig(form.phi_d, trig)
+            dX, U = np.zeros_like(X), np.zeros((n, 2))
+            AUX, SIG = np.zeros((n, K.N_AUX)), np.zeros((n, K.N_SIG))
+            K._rhs(0.25, X, form.parent, form.kind, form.params, form.sigma_d, form.phi_d,
+                   form.c, form.ext, form.obstacles, 0, form.segments, 0, U, dX, U, AUX, SIG,
+                   np.empty((K.MAX_CONSTRAINTS, 3)), np.empty(K.MAX_CONSTRAINTS), trig,
+                   signals)
+            out.append((dX, U, SIG))
+        assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+        assert np.all(out[0][2][1:, 0] > 0.0) and np.all(out[1][2][1:, :4] == 0.0)
