@@ -21,6 +21,7 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -28,7 +29,13 @@ from numba import njit
 import formation_lib as fl
 from formation_lib import _kernel as K
 from formation_lib import _laws as law
+from formation_lib._jitcache import prepare_cache
 from formation_lib.simulator import Formation
+
+# numba keys this script's cache on its own source: a loop compiled into its cache against
+# an older _laws.py (whose functions it compiles in) would be reused, the old laws' code
+# timed. Drop the cache when either source changed, as the package does for its kernel.
+prepare_cache(Path(__file__), Path(law.__file__), Path(K.__file__))
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
