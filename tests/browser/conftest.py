@@ -21,16 +21,25 @@ def pytest_collection_modifyitems(items):
     """Every test in this folder is in the browser tier (``make test-fast`` skips it).
 
     Under ``pytest -n N --dist loadgroup`` (``make browser``) the tests are spread over N
-    workers one by one, except that the tests of one Voilà dashboard share its page (a
-    module-scoped fixture): they form one group, run by one worker.
+    workers one by one, except where tests share a module-scoped page: the tests of one
+    Voilà dashboard (parameter ``dashboard``), and those of one book page in a module that
+    names the parameter they share it by (``XDIST_GROUP_PARAM``). Each such set forms one
+    group, run by one worker, so the page is loaded once.
     """
     here = __file__.rsplit("/", 1)[0]
     for item in items:
         if str(item.fspath).startswith(here):
             item.add_marker(pytest.mark.browser)
             spec = getattr(item, "callspec", None)
-            if spec is not None and "dashboard" in spec.params:
+            if spec is None:
+                continue
+            if "dashboard" in spec.params:
                 name = f"voila-{spec.params['dashboard'].stem}"
+                item.add_marker(pytest.mark.xdist_group(name))
+                continue
+            shared = getattr(item.module, "XDIST_GROUP_PARAM", None)
+            if shared and shared in spec.params:
+                name = f"{item.module.__name__}-{spec.params[shared]}"
                 item.add_marker(pytest.mark.xdist_group(name))
 
 

@@ -15,11 +15,18 @@
   them per file). A byte count, the same on every machine. The GitHub icon does not fetch
   Font Awesome's brands webfont, and the solid icon font served is cut to the book's icons:
   every icon a page draws has its glyph in it.
+
+Each page is loaded twice, once at 1280 px and once at 390 px, each in a fresh browser
+context (so the byte count starts from an empty cache), and the checks of that width read
+that one load (module-scoped fixtures ``laptop`` and ``phone``): none of them changes the
+page, so they see what a fresh load of their own would show once the network is idle.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
+from dataclasses import dataclass
 
 import pytest
 from browser_support import BOOK_HTML, PAGE_WEIGHT_LIMIT, built_pages, page_bytes, require
@@ -28,8 +35,14 @@ PAGES = [p for p in built_pages(BOOK_HTML)
          if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
          .lower()]
 CONTENT = [p for p in PAGES if p not in ("genindex.html", "search.html", "py-modindex.html")]
+#: Every page, the content pages first and in the same order: pytest groups the tests of one
+#: page by the page's index in its parameter list, so it must be the same in every list.
+WEIGHED = CONTENT + [p for p in PAGES if p not in CONTENT]
 PIPE_RULE = re.compile(r"\|\s*:?-{3,}:?\s*(\|\s*:?-{3,}:?\s*)*\|")
 TAP = 44
+#: The tests of one page share its two loads (``laptop``, ``phone``): under xdist they form
+#: one group (tests/browser/conftest.py), run by one worker.
+XDIST_GROUP_PARAM = "page_name"
 
 #: The page's visible text, without the source of code cells, code in prose, scripts.
 TEXT_JS = """() => {
@@ -144,18 +157,52 @@ def test_table_of_contents_opens_and_leads_to_a_chapter(browser, book_server, wi
         ctx.close()
 
 
-@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
-def test_page_weight_before_scrolling(browser, book_server, page_name):
+@dataclass
+class View:
+    """One fresh load of a page at one viewport: the page (left open for the checks that
+    read it), the bytes of each response until the network was idle, every request."""
+
+    page: object
+    sizes: dict[str, int]
+    requested: list[str]
+
+
+LAPTOP = {"width": 1280, "height": 900}
+PHONE = {"width": 390, "height": 844}
+
+
+def _view(browser, url: str, viewport: dict) -> Iterator[View]:
+    ctx = browser.new_context(viewport=viewport, service_workers="block")
+    try:
+        page = ctx.new_page()
+        page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
+        requested: list[str] = []
+        page.on("request", lambda r: requested.append(r.url))
+        yield View(page, page_bytes(page, url), requested)
+    finally:
+        ctx.close()
+
+
+@pytest.fixture(scope="module")
+def laptop(browser, book_server, page_name) -> Iterator[View]:
+    """``page_name`` loaded once at 1280 x 900 px (fresh context), network idle."""
     _need_build()
+    yield from _view(browser, book_server + page_name, LAPTOP)
+
+
+@pytest.fixture(scope="module")
+def phone(browser, book_server, page_name) -> Iterator[View]:
+    """``page_name`` loaded once at 390 x 844 px (fresh context), network idle."""
+    _need_build()
+    yield from _view(browser, book_server + page_name, PHONE)
+
+
+@pytest.mark.parametrize("page_name", WEIGHED or ["(no build)"], scope="module")
+def test_page_weight_before_scrolling(laptop, phone, book_server, page_name):
     limit = PAGE_WEIGHT_LIMIT
     heavy = {}
-    for width, height in ((1280, 900), (390, 844)):
-        ctx = browser.new_context(viewport={"width": width, "height": height},
-                                  service_workers="block")
-        try:
-            sizes = page_bytes(ctx.new_page(), book_server + page_name)
-        finally:
-            ctx.close()
+    for width, view in ((LAPTOP["width"], laptop), (PHONE["width"], phone)):
+        sizes = view.sizes
         if sum(sizes.values()) > limit:
             top = sorted(sizes.items(), key=lambda kv: -kv[1])[:4]
             heavy[width] = (sum(sizes.values()), [(u.removeprefix(book_server), b)
@@ -233,28 +280,20 @@ def icon_font_codepoints() -> set[int]:
     return set(TTFont(str(font)).getBestCmap())
 
 
-@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
-def test_every_icon_has_its_glyph(new_page, book_server, page_name, icon_font_codepoints):
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"], scope="module")
+def test_every_icon_has_its_glyph(laptop, page_name, icon_font_codepoints):
     """The icon font is cut to the icons the book uses (book/_ext/lean_pages.py): every icon
     a page draws in it, shown or not, has its glyph there, and the full font is not fetched."""
-    _need_build()
-    page, _probe = new_page()
-    requested = []
-    page.on("request", lambda r: requested.append(r.url))
-    page.goto(book_server + page_name, wait_until="networkidle")
-    drawn = {c for c in page.evaluate(ICON_CHARS_JS) if 0xE000 <= c <= 0xF8FF}
+    drawn = {c for c in laptop.page.evaluate(ICON_CHARS_JS) if 0xE000 <= c <= 0xF8FF}
     assert drawn, f"{page_name}: no icon drawn in the solid icon font"
     missing = sorted(hex(c) for c in drawn - icon_font_codepoints)
     assert not missing, f"{page_name}: icons whose glyph the cut font lacks: {missing}"
-    assert not [u for u in requested if "fa-solid-900" in u], requested
+    assert not [u for u in laptop.requested if "fa-solid-900" in u], laptop.requested
 
 
-@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
-def test_no_markdown_table_shown_as_text(new_page, book_server, page_name):
-    _need_build()
-    page, _probe = new_page()
-    page.goto(book_server + page_name, wait_until="domcontentloaded")
-    found = raw_tables(page.evaluate(TEXT_JS))
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"], scope="module")
+def test_no_markdown_table_shown_as_text(laptop, page_name):
+    found = raw_tables(laptop.page.evaluate(TEXT_JS))
     assert not found, f"{page_name}: {len(found)} Markdown tables shown as text:\n  " + \
         "\n  ".join(found[:5])
 
@@ -277,12 +316,9 @@ def test_search_lists_a_chapter_first(new_page, book_server, query):
         f"(first five: {hrefs[:5]})"
 
 
-@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
-def test_tap_targets_on_a_phone(new_page, book_server, page_name):
-    _need_build()
-    page, _probe = new_page({"width": 390, "height": 844})
-    page.goto(book_server + page_name, wait_until="load")
-    small = [t for t in page.evaluate(TARGETS_JS) if t["w"] < TAP or t["h"] < TAP]
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"], scope="module")
+def test_tap_targets_on_a_phone(phone, page_name):
+    small = [t for t in phone.page.evaluate(TARGETS_JS) if t["w"] < TAP or t["h"] < TAP]
     kinds = {}
     for t in small:
         kinds.setdefault(t["what"], t)
@@ -291,11 +327,9 @@ def test_tap_targets_on_a_phone(new_page, book_server, page_name):
                                      for t in list(kinds.values())[:12])
 
 
-@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
-def test_equation_numbers_clear_of_equations_on_a_phone(new_page, book_server, page_name):
-    _need_build()
-    page, _probe = new_page({"width": 390, "height": 844})
-    page.goto(book_server + page_name, wait_until="load")
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"], scope="module")
+def test_equation_numbers_clear_of_equations_on_a_phone(phone, page_name):
+    page = phone.page
     page.evaluate("async () => { if (window.MathJax?.startup?.promise) "
                   "await MathJax.startup.promise; }")
     covered = page.evaluate(EQNO_JS)
@@ -303,13 +337,10 @@ def test_equation_numbers_clear_of_equations_on_a_phone(new_page, book_server, p
         + ", ".join(covered[:8])
 
 
-@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"])
-def test_inline_code_wraps_on_a_phone(new_page, book_server, page_name):
+@pytest.mark.parametrize("page_name", CONTENT or ["(no build)"], scope="module")
+def test_inline_code_wraps_on_a_phone(phone, page_name):
     """A long inline literal (a module path) breaks inside itself at 390 px rather than
     running past the screen's edge (fl-a11y.css lets Sphinx's ``span.pre`` wrap)."""
-    _need_build()
-    page, _probe = new_page({"width": 390, "height": 844})
-    page.goto(book_server + page_name, wait_until="load")
-    cut = page.evaluate(CUT_CODE_JS)
+    cut = phone.page.evaluate(CUT_CODE_JS)
     assert not cut, f"{page_name}: inline code past the right edge at 390 px: " \
         + "; ".join(cut[:6])
