@@ -43,6 +43,35 @@ def pytest_collection_modifyitems(items):
                 item.add_marker(pytest.mark.xdist_group(name))
 
 
+class _SharedPagesTogether:
+    """Runs the tests of one shared page one after another (see ``pytest_configure``)."""
+
+    @pytest.hookimpl(trylast=True)  # after pytest's own reordering by fixture parameters
+    def pytest_collection_modifyitems(self, items):
+        """In a module that names ``XDIST_GROUP_PARAM``, put the tests of each value of that
+        parameter together, in their order, where its first test was.
+
+        pytest orders the tests of a module-scoped parameter to share its fixtures, but
+        with several parametrised tests in a module its greedy order can interleave them
+        (an axe scan of one page, then an image check of the next), and each change of page
+        would load the pages again.
+        """
+        def key(pair):
+            index, item = pair
+            spec = getattr(item, "callspec", None)
+            shared = getattr(item.module, "XDIST_GROUP_PARAM", None)
+            if spec is None or not shared or shared not in spec.params:
+                return (index, index)
+            return (first.setdefault((item.module.__name__, spec.params[shared]), index), index)
+
+        first: dict[tuple[str, object], int] = {}
+        items[:] = [item for _i, item in sorted(enumerate(items), key=key)]
+
+
+def pytest_configure(config):
+    config.pluginmanager.register(_SharedPagesTogether(), "browser-shared-pages")
+
+
 #: The key under which an xdist worker hands its figures to the controller.
 _FIGURES_KEY = "formation_lib_browser_figures"
 

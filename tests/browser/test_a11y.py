@@ -22,6 +22,7 @@ which a screen reader would read out.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Iterator
 
 import pytest
 from browser_support import BOOK_HTML, ROOT, built_pages, require
@@ -37,6 +38,9 @@ SHOWN = 4
 PAGES = [p for p in built_pages(BOOK_HTML)
          if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
          .lower()]
+#: The tests of one page share its scans (``scans``): under xdist they form one group
+#: (tests/browser/conftest.py), run by one worker.
+XDIST_GROUP_PARAM = "page_name"
 
 #: Wait until every live panel of the page has drawn (or reported) its first run. A panel in
 #: a tab that is not shown starts only when its tab is selected: each such tab is selected
@@ -141,25 +145,46 @@ def test_file_name_detector():
     assert not looks_like_file_name("Paths of the leader and three followers")
 
 
-@pytest.mark.parametrize("width", WIDTHS)
-@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
-def test_axe_core(new_page, book_server, page_name, width):
-    """No axe-core violation of the WCAG 2.0/2.1 A and AA rules, live panels drawn."""
+@pytest.fixture(scope="module")
+def scans(browser, book_server, page_name) -> Iterator[Callable[[int], tuple]]:
+    """``scans(width) -> (page, violations)``: ``page_name`` loaded and scanned once per
+    width (a fresh context each), the page left open, live panels drawn, for every test of
+    this page that reads it."""
     require(PAGES, "the book is not built: run `make book` before the browser tests")
-    require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
-    page, _probe = new_page({"width": width, "height": 900})
-    violations = scan(page, book_server + page_name, width)
+    done: dict[int, tuple] = {}
+    contexts = []
+
+    def scan_at(width: int) -> tuple:
+        if width not in done:
+            require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
+            ctx = browser.new_context(viewport={"width": width, "height": 900},
+                                      service_workers="block")
+            contexts.append(ctx)
+            page = ctx.new_page()
+            page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
+            done[width] = (page, scan(page, book_server + page_name, width))
+        return done[width]
+
+    yield scan_at
+    for ctx in contexts:
+        ctx.close()
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+@pytest.mark.parametrize("page_name", PAGES or ["(no build)"], scope="module")
+def test_axe_core(scans, page_name, width):
+    """No axe-core violation of the WCAG 2.0/2.1 A and AA rules, live panels drawn."""
+    _page, violations = scans(width)
     assert not violations, "axe-core violations:\n" + format_violations(violations, page_name,
                                                                           width)
 
 
-@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
-def test_images_described(new_page, book_server, page_name):
+@pytest.mark.parametrize("page_name", PAGES or ["(no build)"], scope="module")
+def test_images_described(scans, page_name):
     """Every content image (figures, animation frames) has a text alternative that is
-    neither empty nor its file name."""
-    require(PAGES, "the book is not built: run `make book` before the browser tests")
-    page, _probe = new_page()
-    page.goto(book_server + page_name, wait_until="load")
+    neither empty nor its file name (read at 1280 px, on the page test_axe_core scanned:
+    the scan changes no image, and every live panel has drawn by then)."""
+    page, _violations = scans(WIDTHS[0])
     bad = [i for i in page.evaluate(IMAGES_JS)
            if not ((i["alt"] or "").strip() or (i["label"] or "").strip())
            or looks_like_file_name(i["alt"])]
