@@ -15,6 +15,11 @@ from browser_support import (  # noqa: F401 - fixtures are found by name
     voila_server,
 )
 
+#: Session fixtures that build a fixture book (jupyter-book, executing its page): the tests
+#: that use one run on one worker, which builds it once.
+BUILT_FIXTURES = ("fixture_book", "live_fixture_book", "ch3_fixture_book",
+                  "keyboard_fixture_book")
+
 
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(items):
@@ -23,13 +28,19 @@ def pytest_collection_modifyitems(items):
     Under ``pytest -n N --dist loadgroup`` (``make browser``) the tests are spread over N
     workers one by one, except where tests share a module-scoped page: the tests of one
     Voilà dashboard (parameter ``dashboard``), and those of one book page in a module that
-    names the parameter they share it by (``XDIST_GROUP_PARAM``). Each such set forms one
-    group, run by one worker, so the page is loaded once.
+    names the parameter they share it by (``XDIST_GROUP_PARAM``), and the tests of one
+    fixture book that a session fixture builds with jupyter-book (``BUILT_FIXTURES``: each
+    build executes its page, tens of seconds). Each such set forms one group, run by one
+    worker, so the page is loaded, or the book built, once.
     """
     here = __file__.rsplit("/", 1)[0]
     for item in items:
         if str(item.fspath).startswith(here):
             item.add_marker(pytest.mark.browser)
+            built = [f for f in BUILT_FIXTURES if f in getattr(item, "fixturenames", ())]
+            if built:
+                item.add_marker(pytest.mark.xdist_group(f"built-{built[0]}"))
+                continue
             spec = getattr(item, "callspec", None)
             if spec is None:
                 continue
