@@ -163,6 +163,59 @@ def new_page(browser):
         ctx.close()
 
 
+@dataclass
+class SharedPage:
+    """A book page loaded once at one viewport and left open for the checks that read it;
+    ``results`` holds what a check computed on it once (an axe-core scan), by name."""
+
+    page: object
+    url: str
+    results: dict = field(default_factory=dict)
+
+
+class SharedBookPages:
+    """The book pages this worker holds open, by ``(page, width, height)``: the checks of
+    several modules that only read a page share one load of it (each with a fresh context;
+    the two most recent kept). The tests of one page run one after another on one worker
+    (``XDIST_GROUP_PARAM``, tests/browser/conftest.py)."""
+
+    KEEP = 2
+
+    def __init__(self, browser, base_url: str):
+        self.browser, self.base_url = browser, base_url
+        self.open: dict[tuple, tuple[object, SharedPage]] = {}
+
+    def get(self, page_name: str, width: int, height: int = 900) -> SharedPage:
+        """The page loaded (``load`` event) at ``width`` x ``height``; loaded now if needed."""
+        key = (page_name, width, height)
+        if key not in self.open:
+            while len(self.open) >= self.KEEP:
+                ctx, _shared = self.open.pop(next(iter(self.open)))
+                ctx.close()
+            ctx = self.browser.new_context(viewport={"width": width, "height": height},
+                                           service_workers="block")
+            page = ctx.new_page()
+            page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
+            url = self.base_url + page_name
+            page.goto(url, wait_until="load")
+            self.open[key] = (ctx, SharedPage(page, url))
+        self.open[key] = self.open.pop(key)   # the most recent last
+        return self.open[key][1]
+
+    def close(self) -> None:
+        for ctx, _shared in self.open.values():
+            ctx.close()
+        self.open.clear()
+
+
+@pytest.fixture(scope="session")
+def shared_book_pages(browser, book_server) -> Iterator[SharedBookPages]:
+    """This worker's :class:`SharedBookPages` of the built book."""
+    pages = SharedBookPages(browser, book_server)
+    yield pages
+    pages.close()
+
+
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
     def log_message(self, format, *args):  # noqa: A002 - signature of the base class
         pass

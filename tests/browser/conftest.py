@@ -12,6 +12,7 @@ from browser_support import (  # noqa: F401 - fixtures are found by name
     calibration,
     fixture_book,
     new_page,
+    shared_book_pages,
     voila_server,
 )
 
@@ -26,9 +27,10 @@ def pytest_collection_modifyitems(items):
     """Every test in this folder is in the browser tier (``make test-fast`` skips it).
 
     Under ``pytest -n N --dist loadgroup`` (``make browser``) the tests are spread over N
-    workers one by one, except where tests share a module-scoped page: the tests of one
-    Voilà dashboard (parameter ``dashboard``), and those of one book page in a module that
-    names the parameter they share it by (``XDIST_GROUP_PARAM``), and the tests of one
+    workers one by one, except where tests share a page: the tests of one Voilà dashboard
+    (parameter ``dashboard``), those of one book page in every module that names the
+    parameter they share it by (``XDIST_GROUP_PARAM``; module-scoped pages, and the pages
+    of ``shared_book_pages``), and the tests of one
     fixture book that a session fixture builds with jupyter-book (``BUILT_FIXTURES``: each
     build executes its page, tens of seconds). Each such set forms one group, run by one
     worker, so the page is loaded, or the book built, once.
@@ -50,8 +52,7 @@ def pytest_collection_modifyitems(items):
                 continue
             shared = getattr(item.module, "XDIST_GROUP_PARAM", None)
             if shared and shared in spec.params:
-                name = f"{item.module.__name__}-{spec.params[shared]}"
-                item.add_marker(pytest.mark.xdist_group(name))
+                item.add_marker(pytest.mark.xdist_group(f"page-{spec.params[shared]}"))
 
 
 class _SharedPagesTogether:
@@ -59,13 +60,15 @@ class _SharedPagesTogether:
 
     @pytest.hookimpl(trylast=True)  # after pytest's own reordering by fixture parameters
     def pytest_collection_modifyitems(self, items):
-        """In a module that names ``XDIST_GROUP_PARAM``, put the tests of each value of that
-        parameter together, in their order, where its first test was.
+        """Put the tests of each book page together, in their order, where its first test
+        was: every test whose module names ``XDIST_GROUP_PARAM`` by the value of that
+        parameter (the page), across modules.
 
         pytest orders the tests of a module-scoped parameter to share its fixtures, but
         with several parametrised tests in a module its greedy order can interleave them
-        (an axe scan of one page, then an image check of the next), and each change of page
-        would load the pages again.
+        (an axe scan of one page, then an image check of the next), and it never brings
+        the tests of one page in several modules together (``shared_book_pages``): each
+        change of page would load the pages again.
         """
         def key(pair):
             index, item = pair
@@ -73,9 +76,9 @@ class _SharedPagesTogether:
             shared = getattr(item.module, "XDIST_GROUP_PARAM", None)
             if spec is None or not shared or shared not in spec.params:
                 return (index, index)
-            return (first.setdefault((item.module.__name__, spec.params[shared]), index), index)
+            return (first.setdefault(spec.params[shared], index), index)
 
-        first: dict[tuple[str, object], int] = {}
+        first: dict[object, int] = {}
         items[:] = [item for _i, item in sorted(enumerate(items), key=key)]
 
 

@@ -22,7 +22,7 @@ which a screen reader would read out.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import pytest
 from browser_support import BOOK_HTML, ROOT, built_pages, require
@@ -38,8 +38,8 @@ SHOWN = 4
 PAGES = [p for p in built_pages(BOOK_HTML)
          if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
          .lower()]
-#: The tests of one page share its scans (``scans``): under xdist they form one group
-#: (tests/browser/conftest.py), run by one worker.
+#: The tests of one page share its loads and scans (``scans``, with test_browser_layout.py):
+#: under xdist they form one group (tests/browser/conftest.py), run by one worker.
 XDIST_GROUP_PARAM = "page_name"
 
 #: Wait until every live panel of the page has drawn (or reported) its first run. A panel in
@@ -101,10 +101,9 @@ def format_violations(violations: list[dict], page: str, width: int) -> str:
     return "\n".join(lines)
 
 
-def scan(page, url: str, width: int) -> list[dict]:
-    """axe-core's violations on ``url`` at ``width``, live panels drawn (every tab)."""
-    page.set_viewport_size({"width": width, "height": 900})
-    page.goto(url, wait_until="load")
+def scan(page, url: str) -> list[dict]:
+    """axe-core's violations on the page (``url``) just loaded, once its live panels have
+    drawn (every tab)."""
     page.evaluate("async () => { if (window.MathJax?.startup?.promise) "
                   "await MathJax.startup.promise; }")
     page.add_script_tag(path=str(AXE))
@@ -145,33 +144,25 @@ def test_file_name_detector():
     assert not looks_like_file_name("Paths of the leader and three followers")
 
 
-@pytest.fixture(scope="module")
-def scans(browser, book_server, page_name) -> Iterator[Callable[[int], tuple]]:
-    """``scans(width) -> (page, violations)``: ``page_name`` loaded and scanned once per
-    width (a fresh context each), the page left open, live panels drawn, for every test of
-    this page that reads it."""
+@pytest.fixture
+def scans(shared_book_pages, page_name) -> Callable[[int], tuple]:
+    """``scans(width) -> (page, violations)``: ``page_name`` loaded at ``width`` x 900 px
+    and scanned once (``shared_book_pages``: the page stays open, live panels drawn, for
+    every test of this page that reads it, here and in test_browser_layout.py)."""
     require(PAGES, "the book is not built: run `make book` before the browser tests")
-    done: dict[int, tuple] = {}
-    contexts = []
 
     def scan_at(width: int) -> tuple:
-        if width not in done:
+        shared = shared_book_pages.get(page_name, width, 900)
+        if "axe" not in shared.results:
             require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
-            ctx = browser.new_context(viewport={"width": width, "height": 900},
-                                      service_workers="block")
-            contexts.append(ctx)
-            page = ctx.new_page()
-            page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
-            done[width] = (page, scan(page, book_server + page_name, width))
-        return done[width]
+            shared.results["axe"] = scan(shared.page, shared.url)
+        return shared.page, shared.results["axe"]
 
-    yield scan_at
-    for ctx in contexts:
-        ctx.close()
+    return scan_at
 
 
 @pytest.mark.parametrize("width", WIDTHS)
-@pytest.mark.parametrize("page_name", PAGES or ["(no build)"], scope="module")
+@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_axe_core(scans, page_name, width):
     """No axe-core violation of the WCAG 2.0/2.1 A and AA rules, live panels drawn."""
     _page, violations = scans(width)
@@ -179,7 +170,7 @@ def test_axe_core(scans, page_name, width):
                                                                           width)
 
 
-@pytest.mark.parametrize("page_name", PAGES or ["(no build)"], scope="module")
+@pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_images_described(scans, page_name):
     """Every content image (figures, animation frames) has a text alternative that is
     neither empty nor its file name (read at 1280 px, on the page test_axe_core scanned:

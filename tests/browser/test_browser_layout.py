@@ -97,20 +97,24 @@ def test_doubled_caption_detector():
 
 
 PAGES = built_pages(BOOK_HTML)
+#: The tests of one page share its loads with test_a11y.py (``shared_book_pages``): under
+#: xdist they form one group (tests/browser/conftest.py), run by one worker.
+XDIST_GROUP_PARAM = "page_path"
 EQUATIONS_THAT_SCROLL: dict[str, list[str]] = {}
 
 
 @pytest.mark.parametrize("width", WIDTHS)
 @pytest.mark.parametrize("page_path", PAGES or [pytest.param(None, id="book-not-built")])
-def test_page_layout(book_server, new_page, page_path, width):
+def test_page_layout(shared_book_pages, page_path, width):
     """No doubled caption number, no sideways page scroll, no equation cut off."""
     if page_path is None:
         pytest.skip("the book is not built: run `make book`")
     source = (BOOK_HTML / page_path).read_text(errors="replace")
     if re.search(r'<meta[^>]+http-equiv="refresh"', source, re.IGNORECASE):
         pytest.skip("a redirect page")
-    page, _probe = new_page(viewport={"width": width, "height": 900})
-    page.goto(book_server + page_path, wait_until="load")
+    # The load test_a11y.py scanned, when it ran first (a scan leaves the first tab of each
+    # panel group shown and the page at its top, as loaded, its live panels drawn).
+    page = shared_book_pages.get(page_path, width, 900).page
     page.evaluate("async () => { if (window.MathJax && MathJax.startup && MathJax.startup.promise)"
                   " await MathJax.startup.promise; }")
     # Figures load lazily (book/_ext/lean_pages.py): fetch them all now, then check them.
