@@ -26,6 +26,8 @@ from collections import Counter
 from pathlib import Path
 
 TIERS = Path(__file__).resolve().parent.parent / "_build" / "tiers"
+#: How many of a pytest tier's slowest test files the table names.
+TOP_FILES = 5
 
 
 def run(name: str, command: list[str]) -> int:
@@ -39,6 +41,15 @@ def run(name: str, command: list[str]) -> int:
     return code
 
 
+def _module(classname: str) -> str:
+    """The test file of a JUnit ``classname`` (``tests.browser.test_a11y``, or with a test
+    class after it), by its last module name."""
+    parts = classname.split(".")
+    if len(parts) > 1 and parts[-1][:1].isupper():
+        parts = parts[:-1]
+    return parts[-1]
+
+
 def _junit(name: str) -> dict | None:
     path = TIERS / f"{name}.xml"
     if not path.is_file():
@@ -47,6 +58,7 @@ def _junit(name: str) -> dict | None:
     suites = [root] if root.tag == "testsuite" else list(root.iter("testsuite"))
     counts = Counter()
     reasons: Counter[str] = Counter()
+    by_file: Counter[str] = Counter()
     for suite in suites:
         for key in ("tests", "failures", "errors", "skipped"):
             counts[key] += int(suite.get(key, 0))
@@ -54,8 +66,10 @@ def _junit(name: str) -> dict | None:
             skip = case.find("skipped")
             if skip is not None:
                 reasons[(skip.get("message") or "").strip()[:160]] += 1
+            # a test's time in JUnit includes its fixtures' set-up and tear-down
+            by_file[_module(case.get("classname") or "?")] += float(case.get("time") or 0.0)
     counts["passed"] = counts["tests"] - counts["failures"] - counts["errors"] - counts["skipped"]
-    return {"counts": counts, "reasons": reasons}
+    return {"counts": counts, "reasons": reasons, "by_file": by_file}
 
 
 def report() -> int:
@@ -70,7 +84,7 @@ def report() -> int:
     skipped_any = []
     for r in records:
         total += r["seconds"]
-        line = f"{r['name']:<12} {r['seconds'] / 60:6.1f} min  exit {r['exit']}"
+        line = f"{r['name']:<12} {r['seconds'] / 60:6.1f} min {r['seconds']:5.0f} s  exit {r['exit']}"
         junit = _junit(r["name"])
         if junit:
             c = junit["counts"]
@@ -78,7 +92,12 @@ def report() -> int:
                      f"{c['skipped']} skipped")
             skipped_any += [(r["name"], n, why) for why, n in junit["reasons"].items()]
         print(line)
-    print(f"{'total':<12} {total / 60:6.1f} min")
+        if junit and junit["by_file"]:
+            # summed over the workers: more than the tier's time under pytest-xdist
+            top = junit["by_file"].most_common(TOP_FILES)
+            print(" " * 13 + "slowest files (test time summed over workers): " +
+                  ", ".join(f"{name} {sec:.0f} s" for name, sec in top))
+    print(f"{'total':<12} {total / 60:6.1f} min {total:5.0f} s")
     if skipped_any:
         print("skipped (tier, count, reason):")
         for tier, n, why in skipped_any:
