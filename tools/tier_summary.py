@@ -84,7 +84,8 @@ def report() -> int:
     skipped_any = []
     for r in records:
         total += r["seconds"]
-        line = f"{r['name']:<12} {r['seconds'] / 60:6.1f} min {r['seconds']:5.0f} s  exit {r['exit']}"
+        sec = r["seconds"]
+        line = f"{r['name']:<12} {sec / 60:6.1f} min {sec:5.0f} s  exit {r['exit']}"
         junit = _junit(r["name"])
         if junit:
             c = junit["counts"]
