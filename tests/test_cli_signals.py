@@ -51,9 +51,14 @@ controller = {{ kind = "pid" }}
 """ for i in range(5))
 
 # The child: the command line, with a hook that says on stdout when the stage the test
-# aims at has begun.
+# aims at has begun. It starts with the three signals at their defaults, as from a
+# terminal: under nohup or in a background job the test runner's own SIGHUP (or SIGINT)
+# is ignored, and an ignored signal stays ignored by design (the nohup test below).
 _CHILD = textwrap.dedent("""
-    import sys, time
+    import signal, sys, time
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signal.signal(getattr(signal, name), signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     import formation_lib.simulator as S
     from formation_lib import __main__ as M
     from formation_lib.thesis import reproduce as R

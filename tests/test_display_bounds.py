@@ -34,3 +34,29 @@ def test_a_value_on_a_step_is_refused_not_guessed():
         upper_bound(1.0, -1)
     with pytest.raises(ValueError, match="not finite"):
         lower_bound(math.nan, 2)
+
+
+@pytest.mark.parametrize("x, spec", [(1.007487299737352, ".1f"), (0.6611341249209434, ".2f"),
+                                     (8.768963538836466e-08, ".0e"), (-0.0004, ".3f"),
+                                     (2.026287986222352, ".3g")])
+def test_glue_shown_stores_what_the_text_prints(monkeypatch, x, spec):
+    from formation_lib.interactive import display
+
+    glued = {}
+    monkeypatch.setattr(display, "_glue", lambda key, value: glued.__setitem__(key, value))
+    shown = display.glue_shown("k", x, spec)
+    assert glued == {"k": shown}
+    # the page formats the glued figure with the same spec: the same text as the value,
+    # and the same text after a change in the sixth digit
+    assert format(shown, spec) == display.stable_format(x, spec)
+    assert display.glue_shown("k", x * (1 + 5e-7), spec) == shown
+
+
+def test_glue_shown_refuses_a_value_at_a_rounding_boundary_and_an_unknown_spec(monkeypatch):
+    from formation_lib.interactive import display
+
+    monkeypatch.setattr(display, "_glue", lambda key, value: None)
+    with pytest.raises(ValueError, match="rounding boundary"):
+        display.glue_shown("k", 1.2850000001, ".2f")
+    with pytest.raises(ValueError, match="spec"):
+        display.glue_shown("k", 0.5, ".1%")

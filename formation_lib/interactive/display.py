@@ -15,6 +15,7 @@ from ..thesis.claims import claims_html
 __all__ = [
     "claims_html",
     "glue_value",
+    "glue_shown",
     "glue_markdown",
     "convergence_summary",
     "scenario_markdown",
@@ -388,6 +389,45 @@ def glue_value(key: str, value: Any) -> None:
     if hasattr(value, "item") and getattr(value, "ndim", 0) == 0:
         value = value.item()
     _glue(key, value)
+
+
+def glue_shown(key: str, value: float, spec: str, rtol: float = 1e-6) -> float:
+    """Glue ``value`` as the page shows it: rounded to the digits of ``spec``.
+
+    For a value that moves in its sixth or seventh digit with the last bits of a run (a
+    run with actuator limits amplifies them): the stored output is then the figure the
+    reader sees, equal on every machine, and a value near a rounding boundary of
+    ``spec`` fails loudly (:func:`stable_format`) instead of printing other digits
+    elsewhere. The text must cite ``key`` with ``spec`` (or fewer digits).
+
+    Parameters
+    ----------
+    key : str
+        The glue key the book's text refers to.
+    value : float
+        The value, in the unit the text gives it.
+    spec : str
+        The format the text cites it with: fixed (``".3f"``), exponent (``".0e"``) or
+        general (``".3g"``).
+    rtol : float, optional
+        Relative change (dimensionless) the shown digits must survive; default 1e-6.
+
+    Returns
+    -------
+    float
+        The value glued.
+
+    Examples
+    --------
+    >>> glue_shown("x", 1.2345678, ".2f")
+    1.23
+    """
+    if not spec or spec[-1] not in "efg":
+        raise ValueError(f"spec must be a fixed, exponent or general format such as '.3f', "
+                         f"got {spec!r}")
+    shown = float(stable_format(value, spec, rtol))
+    glue_value(key, shown)
+    return shown
 
 
 def glue_markdown(key: str, text: str) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from .. import metrics
 from ..controllers import PID, Backstepping, IntegralSlidingMode
 from ..errors import ParameterError
-from ..scenario import load_scenario
+from ..scenario import load_scenario, scenario_from_dict
 from ..simulator import SimulationResult
 from .data import TABLE_CAPTIONS
 from .report import claims_html  # noqa: F401  (kept importable from here)
@@ -39,6 +39,7 @@ from .variants import (
 
 __all__ = [
     "chattering_markdown",
+    "chatter_sensitivity",
     "ClaimCheck",
     "FASTEST_DEFINITIONS",
     "response_times",
@@ -732,15 +733,91 @@ def claim_verdict_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]], key: 
     return f"holds under {names(v['holds'])}; fails under {names(v['fails'])}"
 
 
+CHATTER_WINDOWS: tuple[tuple[float, float] | None, ...] = ((0.0, 0.1), (0.0, 0.5), None)
+
+
+def _shifted_start(scenario, shift: float):
+    """``scenario`` with every follower's initial position ``shift`` m further along x."""
+    data = scenario.to_dict()
+    for f in data["followers"]:
+        f["pose"] = [f["pose"][0] + shift, *f["pose"][1:]]
+    return scenario_from_dict(data, source=scenario.source)
+
+
+def chatter_sensitivity(runs: Mapping[str, AnalysisRun | SimulationResult], *,
+                        shift: float = 1e-9,
+                        shifted: Mapping[str, AnalysisRun | SimulationResult] | None = None,
+                        windows: Sequence[tuple[float, float] | None] = CHATTER_WINDOWS,
+                        ) -> ClaimCheck:
+    """Whether the burst counts of :func:`chattering_markdown` belong to the controllers.
+
+    A count that moves when the start moves by a nanometre is set by this run's rounding
+    (a sampled loop near a limit cycle, an increment at the counting threshold), not by the
+    controller: another CPU or libm may print another count. The claim "every count and
+    every verdict is unchanged when every follower starts ``shift`` m further along x"
+    holds when nothing moves.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{label: run}`` as given to :func:`chattering_markdown`.
+    shift : float, optional
+        How far (m) every follower's initial position is moved along x, default 1e-9 m;
+        finite and > 0.
+    shifted : mapping, optional
+        The moved runs, ``{label: run}`` with the labels of ``runs``; simulated from each
+        run's scenario with its followers moved by ``shift`` when omitted.
+    windows : sequence of (float, float) or None, optional
+        Windows (s) as in :func:`chattering_markdown` (``None``: the whole run).
+
+    Returns
+    -------
+    ClaimCheck
+        ``evidence``: ``entries`` (one dict per label, controller and window that both
+        runs completed: ``label``, ``controller``, ``window``, ``burst``,
+        ``shifted_burst``, ``chatters``, ``shifted_chatters``), ``moved`` (the entries
+        whose count differs), ``flipped`` (those whose verdict differs), ``shift`` (m).
+    """
+    if not (isinstance(shift, (int, float)) and not isinstance(shift, bool)
+            and math.isfinite(shift) and shift > 0):
+        raise ParameterError(f"shift must be a finite number of metres > 0, got {shift!r}")
+    if shifted is not None and set(shifted) != set(runs):
+        raise ParameterError(f"shifted must have the labels of runs {sorted(runs)}, got "
+                             f"{sorted(shifted)}")
+    entries = []
+    for label, run in runs.items():
+        run = _as_run(run, "analysis-fixed")
+        other = _as_run(shifted[label], "analysis-fixed") if shifted is not None else \
+            run_scenario(_shifted_start(run.scenario, float(shift)))
+        for w in windows:
+            ev = claim_chatter(run, controllers=CONTROLLERS, window=w).evidence
+            ev2 = claim_chatter(other, controllers=CONTROLLERS, window=w).evidence
+            for name in CONTROLLERS:
+                a, b = ev[name], ev2[name]
+                if a is None or b is None:
+                    continue
+                entries.append({"label": label, "controller": name, "window": w,
+                                "burst": a["burst"], "shifted_burst": b["burst"],
+                                "chatters": a["chatters"], "shifted_chatters": b["chatters"]})
+    moved = [e for e in entries if e["burst"] != e["shifted_burst"]]
+    flipped = [e for e in entries if e["chatters"] != e["shifted_chatters"]]
+    return ClaimCheck(f"every burst count and chattering verdict is unchanged when every "
+                      f"follower starts {shift:g} m further along x", not moved and not flipped,
+                      {"entries": entries, "moved": moved, "flipped": flipped,
+                       "shift": float(shift)})
+
+
 def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
-                        windows: Sequence[tuple[float, float] | None] = ((0.0, 0.1), (0.0, 0.5),
-                                                                         None)) -> str:
+                        windows: Sequence[tuple[float, float] | None] = CHATTER_WINDOWS,
+                        sensitivity: ClaimCheck | None = None) -> str:
     """Chattering of each follower's omega in each window, for several runs.
 
     A Markdown table: one row per run, one column per (controller, window; ``None`` is the
     whole run). Each entry is the longest burst of fast slope reversals
     (:func:`formation_lib.metrics.chatters`); bold: the follower chatters; "div.": it
-    diverged.
+    diverged. With ``sensitivity``, an entry whose count a shifted start moves shows what
+    both runs agree on, marked "†": "≥ n" (both chatter, ``n`` the reversals that make
+    chattering), "< n" (neither does), or "varies" (the verdict itself moved).
 
     Parameters
     ----------
@@ -748,20 +825,32 @@ def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
         ``{label: run}`` (AnalysisRun or SimulationResult), one row each.
     windows : sequence of (float, float) or None
         Windows (s), one column per controller and window; ``None``: the whole run.
+    sensitivity : ClaimCheck, optional
+        :func:`chatter_sensitivity` of the same ``runs`` and ``windows``.
     """
     def span(w):
         return "run" if w is None else f"{w[0]:g}-{w[1]:g} s"
 
-    head = [f"{n} {span(w)}" for n in CONTROLLERS for w in windows]
+    n = metrics.CHATTER_MIN_REVERSALS
+    moved = {} if sensitivity is None else {
+        (e["label"], e["controller"], e["window"]): e for e in sensitivity.evidence["moved"]}
+    head = [f"{name} {span(w)}" for name in CONTROLLERS for w in windows]
     lines = ["| Run | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
     for label, run in runs.items():
         run = _as_run(run, "analysis-fixed")
         evs = [claim_chatter(run, controllers=CONTROLLERS, window=w).evidence for w in windows]
         cells = []
-        for n in CONTROLLERS:
-            for ev in evs:
-                e = ev[n]
-                cells.append("div." if e is None else
-                             f"**{e['burst']}**" if e["chatters"] else str(e["burst"]))
+        for name in CONTROLLERS:
+            for w, ev in zip(windows, evs, strict=True):
+                e = ev[name]
+                m = moved.get((label, name, w))
+                if e is None:
+                    cells.append("div.")
+                elif m is not None:
+                    cells.append(f"**≥ {n}**†" if m["chatters"] and m["shifted_chatters"] else
+                                 f"< {n}†" if not (m["chatters"] or m["shifted_chatters"]) else
+                                 "varies†")
+                else:
+                    cells.append(f"**{e['burst']}**" if e["chatters"] else str(e["burst"]))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
