@@ -8,8 +8,9 @@ cosine and sine of each heading per stage and of each desired bearing per run as
 kernel takes them, so the two must agree; the script checks that they do (the same
 poses, bit for bit: the same operations in the same order) before it prints the timings:
 ``fl.simulate`` (every step recorded, as the panels run it, and every 100th) against this
-loop, as medians of wall-clock and of CPU time (the process's, every thread: steadier on
-a loaded machine).
+loop, in interleaved rounds (each round runs every contender once, back to back), as
+medians of wall-clock and of CPU time (the process's, every thread: steadier on a loaded
+machine) and the median of the rounds' ratios.
 The target of issues 13 and 24 is ``fl.simulate`` within 1.5x of it.
 
 Usage: ``python benchmarks/lean_rk4.py [--repeat 21]``
@@ -122,16 +123,26 @@ def lean_run(X0, kind, P, SD, PD, C, dt, n_steps):
     return out
 
 
-def median_ms(fn, repeat: int) -> tuple[float, float]:
-    """Medians (ms) of wall-clock and CPU time of ``fn()`` over ``repeat`` calls."""
-    fn()
-    wall, cpu = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
+def interleaved_ms(fns: dict, repeat: int) -> dict:
+    """CPU times (ms) of each of ``fns`` over ``repeat`` rounds, the calls interleaved.
+
+    Each round calls every function once, in an order rotated from round to round, so a
+    drift of the machine's speed (this kind of machine moves by 1.5x within a minute,
+    quiet) reaches every contender alike; a ratio is then the median of the rounds'
+    ratios, not a ratio of medians taken minutes apart.
+    """
+    names = list(fns)
+    for fn in fns.values():
         fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
+    cpu: dict = {name: [] for name in names}
+    wall: dict = {name: [] for name in names}
+    for r in range(repeat):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            t0, c0 = time.perf_counter(), time.process_time()
+            fns[name]()
+            wall[name].append((time.perf_counter() - t0) * 1e3)
+            cpu[name].append((time.process_time() - c0) * 1e3)
+    return {"cpu": cpu, "wall": wall}
 
 
 def main(argv=None) -> None:
@@ -150,20 +161,30 @@ def main(argv=None) -> None:
     same = np.array_equal(poses, ref)
     print(f"lean loop vs fl.simulate, poses: {'the same bits' if same else 'DIFFERENT'} "
           f"(largest difference {float(np.max(np.abs(poses - ref))):.2e})")
-    lean = median_ms(lambda: lean_run(*args_lean), args.repeat)
-    full = median_ms(lambda: fl.simulate(sc), args.repeat)
-    coarse = median_ms(lambda: fl.simulate(sc, record_every=100), args.repeat)
+    times = interleaved_ms({"lean": lambda: lean_run(*args_lean),
+                            "full": lambda: fl.simulate(sc),
+                            "coarse": lambda: fl.simulate(sc, record_every=100)}, args.repeat)
     print(f"one section 4.5.1 run ({sc.n_steps} steps, {len(form.names)} robots), "
-          f"medians of {args.repeat}, load average {os.getloadavg()[0]:.2f}:")
-    print(f"  lean RK4 (poses recorded):            {lean[0]:7.1f} ms wall, {lean[1]:7.1f} ms CPU")
-    for label, ms in (("fl.simulate, every step recorded:", full),
-                      ("fl.simulate, every 100th recorded:", coarse)):
-        ratios = [m / base for m, base in zip(ms, lean)]
+          f"{args.repeat} interleaved rounds, load average {os.getloadavg()[0]:.2f}:")
+
+    def med(kind, name):
+        return statistics.median(times[kind][name])
+
+    print(f"  lean RK4 (poses recorded):            {med('wall', 'lean'):7.1f} ms wall, "
+          f"{med('cpu', 'lean'):7.1f} ms CPU")
+    for label, name in (("fl.simulate, every step recorded:", "full"),
+                        ("fl.simulate, every 100th recorded:", "coarse")):
+        # the median of the rounds' ratios: each round's contenders ran back to back
+        ratios = [statistics.median(a / b for a, b in zip(times[kind][name], times[kind]["lean"],
+                                                           strict=True))
+                  for kind in ("wall", "cpu")]
         verdict = "meets" if max(ratios) <= 1.5 else "MISSES"
-        print(f"  {label:37s}{ms[0]:7.1f} ms = {ratios[0]:.2f}x lean wall, {ms[1]:7.1f} ms = "
-              f"{ratios[1]:.2f}x lean CPU (target <= 1.5x: {verdict})")
-        record(f"one 4.5.1 run, {label.removeprefix('fl.simulate, ').rstrip(':')}", ms[1],
-               "ms", "lean numba RK4", lean[1], 1.5, note="CPU time")
+        print(f"  {label:37s}{med('wall', name):7.1f} ms = {ratios[0]:.2f}x lean wall, "
+              f"{med('cpu', name):7.1f} ms = {ratios[1]:.2f}x lean CPU (target <= 1.5x: "
+              f"{verdict}; ratios: median of the rounds')")
+        record(f"one 4.5.1 run, {label.removeprefix('fl.simulate, ').rstrip(':')}",
+               med("cpu", name), "ms", "lean numba RK4", med("cpu", name) / ratios[1], 1.5,
+               note="CPU time, interleaved rounds")
 
 
 if __name__ == "__main__":
