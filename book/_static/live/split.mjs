@@ -6,27 +6,25 @@
 // keeps a run whole: a safety filter (it reads the other robots' poses), obstacles, and
 // the minimum distance to another robot (computed from the unwrapped headings, which the
 // record does not keep, so a merge could not recompute it bit for bit).
+// The same independence lets a panel keep its last run subtree by subtree (PartCache) and
+// rerun only the subtrees a new scenario changes (tests/test_live_partcache.py).
 import { scenarioFromDict, formationFromScenario } from "./engine/index.mjs";
 import { DEFAULT_TOLERANCE, followerMetrics } from "./engine/metrics.mjs";
 import { errorInfo, packResult } from "./common.mjs";
 import { X_SAFE_ON, N_EXT } from "./engine/kernel.gen.mjs";
 
 /**
- * How to split a run of `spec` into at most `parts` parts, or null when it stays whole.
+ * The subtrees of the root leader in a run of `spec`, when they can run apart: null for an
+ * invalid scenario (the whole run reports it), coupled robots (a safety filter, obstacles,
+ * the minimum distance asked for, all signals asked for) or fewer than two subtrees.
  *
  * @param {object} spec  the scenario JSON
- * @param {number} parts  the most parts (workers) wanted, >= 1
  * @param {string[]|undefined} signals  the signals the run returns (undefined: all)
- * @returns {{names: string[], groups: number[][]}|null}  names: the whole run's robots
- *   in its order; groups: each part's robot indices, increasing, 0 (the root leader) first.
- *   null for one part, an invalid scenario (the whole run reports it), coupled robots or
- *   fewer than two subtrees of the root leader.
+ * @returns {{names: string[], trees: number[][]}|null}  names: the whole run's robots in
+ *   its order; trees: each subtree's robot indices, increasing, in the order of their roots
  */
-export function splitPlan(spec, parts, signals) {
-  if (!Number.isInteger(parts) || parts < 1) {
-    throw new RangeError(`parts must be an integer >= 1 (workers), got ${parts}`);
-  }
-  if (parts < 2 || signals === undefined || signals.includes("min_distance")) return null;
+export function subtreesOf(spec, signals) {
+  if (signals === undefined || signals.includes("min_distance")) return null;
   let form;
   try {
     form = formationFromScenario(scenarioFromDict(spec));
@@ -45,17 +43,48 @@ export function splitPlan(spec, parts, signals) {
     subtrees.get(top[i]).push(i);
   }
   if (subtrees.size < 2) return null;
-  // largest subtree first to the part with fewest robots: the parts' kernels take about as
-  // long as they have robots (every part also runs the leader)
-  const groups = Array.from({ length: Math.min(parts, subtrees.size) }, () => [0]);
-  const bySize = [...subtrees.values()].sort((a, b) => b.length - a.length || a[0] - b[0]);
+  return { names: form.names.slice(), trees: [...subtrees.values()] };
+}
+
+/**
+ * Subtrees packed into at most `parts` groups, each [0, its robots...] increasing: the
+ * largest subtree first to the group with fewest robots (the parts' kernels take about as
+ * long as they have robots, and every part also runs the leader).
+ */
+function packTrees(trees, parts) {
+  const groups = Array.from({ length: Math.min(parts, trees.length) }, () => [0]);
+  const bySize = [...trees].sort((a, b) => b.length - a.length || a[0] - b[0]);
   for (const tree of bySize) {
     let g = groups[0];
     for (const h of groups) if (h.length < g.length) g = h;
     g.push(...tree);
   }
   for (const g of groups) g.sort((a, b) => a - b);
-  return { names: form.names.slice(), groups };
+  return groups;
+}
+
+/**
+ * How to split a run of `spec` into at most `parts` parts, or null when it stays whole.
+ *
+ * @param {object} spec  the scenario JSON
+ * @param {number} parts  the most parts (workers) wanted, >= 1
+ * @param {string[]|undefined} signals  the signals the run returns (undefined: all)
+ * @returns {{names: string[], groups: number[][]}|null}  names: the whole run's robots
+ *   in its order; groups: each part's robot indices, increasing, 0 (the root leader) first.
+ *   null for one part, an invalid scenario (the whole run reports it), coupled robots or
+ *   fewer than two subtrees of the root leader.
+ */
+export function splitPlan(spec, parts, signals) {
+  checkParts(parts);
+  if (parts < 2) return null;
+  const sub = subtreesOf(spec, signals);
+  return sub && { names: sub.names, groups: packTrees(sub.trees, parts) };
+}
+
+function checkParts(parts) {
+  if (!Number.isInteger(parts) || parts < 1) {
+    throw new RangeError(`parts must be an integer >= 1 (workers), got ${parts}`);
+  }
 }
 
 /**
@@ -207,4 +236,134 @@ export function mergeReplies(plan, replies) {
   const partial = mergeSignals(plan, samples, count);
   partial.metrics = first.partial.metrics;    // a stopped run has none (packResult's)
   return { ok: false, error: first.error, partial };
+}
+
+// ---------------------------------------------------------------- the part cache
+
+/**
+ * What the result of subtree `tree` of a run of `spec` depends on, as a string: every field
+ * of the scenario but the followers (leader, duration, dt, c, sampling, noise, ...), the
+ * whole run's robots in their order (the measurement noise of a robot is drawn by its index
+ * among them, and the run's limits count them), the subtree's robot indices, and its
+ * followers' entries. Two runs whose keys of a subtree are equal compute the same closed
+ * loop for its robots, bit for bit (the engine is deterministic).
+ *
+ * @param {object} spec  the scenario JSON
+ * @param {string[]} names  the whole run's robots, in its order (subtreesOf's)
+ * @param {number[]} tree  the subtree's robot indices ([0]: the root leader alone)
+ */
+export function subtreeKey(spec, names, tree) {
+  const { followers, ...rest } = spec;
+  const byName = new Map(followers.map((f) => [f.name, f]));
+  return JSON.stringify([rest, names, tree, tree.map((i) => byName.get(names[i]) ?? null)]);
+}
+
+/**
+ * The last completed run of one panel, subtree by subtree, so that a new scenario reruns
+ * only the subtrees of the root leader whose inputs changed (a gain slider of one follower:
+ * its subtree alone), and takes the others' signals and metrics from here. Given the
+ * leader's motion, a subtree's closed loop reads nothing of the others (splitPlan), so a
+ * reused subtree is what a whole run of the new scenario computes for its robots.
+ *
+ * Use: plan(spec) -> run plan.groups (as splitPlan's, the changed subtrees only) -> merge()
+ * their replies with the cached subtrees -> mergeMetrics() -> store() a completed run;
+ * clear() after a refusal. Only completed runs are stored: a run that stopped keeps the
+ * last completed run's subtrees, which its keys still describe.
+ */
+export class PartCache {
+  /**
+   * @param {function} [keyOf]  (spec, names, tree) => the subtree's key (subtreeKey; a
+   *   test passes one that leaves an input out, to see the comparison fail)
+   */
+  constructor(keyOf = subtreeKey) {
+    this.keyOf = keyOf;
+    this.last = null;   // {leaderKey, t, leader, entries: Map(key -> {robots, metrics})}
+  }
+
+  /**
+   * How to run `spec` with the cache: null when the run cannot be split (it runs whole,
+   * splitPlan's rules), else {names, trees, keys, leaderKey, groups, cached, merge}:
+   * groups, the parts to run (each [0, robots...] increasing, at most `parts`; empty when
+   * every subtree is cached), cached [{tree, entry}], and merge, the plan of the merged
+   * reply (the parts run, then one group per cached subtree).
+   *
+   * @param {object} spec  the scenario JSON
+   * @param {number} parts  the most parts (workers), >= 1 (1: null, a whole run)
+   * @param {string[]|undefined} signals  the signals the run returns (undefined: all)
+   */
+  plan(spec, parts, signals) {
+    checkParts(parts);
+    if (parts < 2) return null;
+    const sub = subtreesOf(spec, signals);
+    if (!sub) return null;
+    const { names, trees } = sub;
+    const keys = trees.map((tree) => this.keyOf(spec, names, tree));
+    const leaderKey = this.keyOf(spec, names, [0]);
+    const entries = this.last?.entries ?? new Map();
+    let hit = keys.map((k) => entries.has(k));
+    // nothing to run: then the leader is the last run's too, if its key is unchanged
+    if (hit.every(Boolean) && this.last.leaderKey !== leaderKey) hit = hit.map(() => false);
+    const cached = trees.flatMap((tree, j) => (hit[j] ? [{ tree, entry: entries.get(keys[j]) }]
+      : []));
+    const fresh = trees.filter((_tree, j) => !hit[j]);
+    const groups = fresh.length ? packTrees(fresh, parts) : [];
+    return { names, trees, keys, leaderKey, groups, cached,
+             merge: { names, groups: [...groups, ...cached.map((c) => c.tree)] } };
+  }
+
+  /**
+   * The whole run's reply (mergeReplies'): the replies of plan.groups (runMessage's or
+   * runInTwo's messages, in order) with the cached subtrees, in the whole run's robot order;
+   * a stopped part's reply stops the run, and the cached subtrees, which completed, are cut
+   * to its samples. The metrics are merged when every part carries them, else null.
+   */
+  merge(plan, replies) {
+    if (replies.length !== plan.groups.length) {
+      throw new RangeError(`replies must hold one reply per part run (${plan.groups.length}), ` +
+                           `got ${replies.length}`);
+    }
+    const cachedReplies = plan.cached.map((c) => ({
+      ok: true, result: { t: this.last.t, robots: c.entry.robots, metrics: c.entry.metrics } }));
+    if (plan.groups.length) return mergeReplies(plan.merge, [...replies, ...cachedReplies]);
+    const robots = {};
+    for (const [i, name] of plan.names.entries()) {
+      robots[name] = i === 0 ? this.last.leader
+        : plan.cached.find((c) => c.tree.includes(i)).entry.robots[name];
+    }
+    return { ok: true, result: { t: this.last.t, robots,
+                                 metrics: this.mergeMetrics(plan, []) } };
+  }
+
+  /** The whole run's follower metrics: the parts' (in plan.groups' order) and the cached. */
+  mergeMetrics(plan, parts) {
+    return mergeMetrics(plan.merge, [...parts, ...plan.cached.map((c) => c.entry.metrics)]);
+  }
+
+  /**
+   * Keep a completed run of `plan` (merge's result and its follower metrics, a panel's:
+   * panelMetrics) for the next: every subtree under its key, the leader and the times.
+   */
+  store(plan, result, metrics) {
+    const entries = new Map();
+    plan.trees.forEach((tree, j) => {
+      const robots = {};
+      const own = {};
+      for (const i of tree) {
+        const name = plan.names[i];
+        if (!result.robots[name] || !metrics[name]) {
+          throw new RangeError(`store: the run has no signals or metrics of ${name}`);
+        }
+        robots[name] = result.robots[name];
+        own[name] = metrics[name];
+      }
+      entries.set(plan.keys[j], { robots, metrics: own });
+    });
+    this.last = { leaderKey: plan.leaderKey, t: result.t, leader: result.robots[plan.names[0]],
+                  entries };
+  }
+
+  /** Forget every run (a refusal, a failed worker, a run that could not be split). */
+  clear() {
+    this.last = null;
+  }
 }
