@@ -441,6 +441,37 @@ def test_fixture_runs_split_across_workers_where_the_robots_allow(new_page, live
         assert not probe.problems()
 
 
+def test_fixture_a_followers_gain_reruns_its_subtree_only(new_page, live_fixture_book):
+    """§4.5.1's panel (the ISM targeted): the ISM's gain k reruns the ISM's subtree alone
+    (live/split.mjs' part cache: PID and BS from the last run), the leader's speed all
+    three, and the metric cells equal Python's either way; with the cache off
+    (formationLive.setPartCache(false)) the gain reruns all three."""
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        where = "book/live_page.html panel 0"
+        panel = open_panel(page, 0, where)
+
+        def ran() -> list:
+            return panel.loc.evaluate("(el) => [el.dataset.ran, "
+                                      "el.flLive.lastTimings.stages.cached]")
+
+        assert ran() == ["ISM PID BS", 0], f"{where}: the first run: {ran()}"
+        steps = [(True, "k", 9.0, "ISM", 2), (True, "v", 1.5, "ISM PID BS", 0),
+                 (False, "k", 6.0, "ISM PID BS", 0), (True, "k", 8.0, "ISM", 2)]
+        for cache, key, value, want, cached in steps:
+            page.evaluate("(on) => formationLive.setPartCache(on)", cache)
+            n = panel.renders()
+            panel.page.evaluate("([el, k, v]) => el.flLive.set(k, v)", [panel.handle, key, value])
+            panel.wait_render(n, f"{key} = {value}")
+            what = f"{key} = {value}, cache {'on' if cache else 'off'}"
+            assert ran() == [want, cached], f"{where}, {what}: ran {ran()}"
+            state = panel.state()
+            compare_with_python(panel.metrics(), state["spec"], state["state"], f"{where}, {what}")
+        page.evaluate("() => formationLive.setPartCache(true)")
+        assert not probe.problems()
+
+
 def test_fixture_unsupported_panel_says_so(live_fixture_book):
     """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
     html = (live_fixture_book / "book/live_page.html").read_text()

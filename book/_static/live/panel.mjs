@@ -43,8 +43,11 @@ const WORKERS = Math.max(2, Math.min(8, Math.floor(globalThis.navigator?.hardwar
  * newest is kept (an older one is dropped), and the panels' waiting requests run in the
  * order they came. A run whose robots are independent given the leader is split across
  * the workers (split.mjs: each runs the leader and some of its subtrees, and the replies
- * merge into the whole run's, bit for bit); any other runs whole in the first. Falls back
- * to the main thread where module workers are missing.
+ * merge into the whole run's, bit for bit); any other runs whole in the first. Such a run
+ * also goes through its panel's part cache (split.mjs' PartCache): the subtrees whose
+ * inputs are those of the panel's last completed run are taken from it, and only the
+ * others run (a follower's gain slider: its subtree). Falls back to the main thread where
+ * module workers are missing.
  */
 class Runner {
   constructor() {
@@ -55,6 +58,8 @@ class Runner {
     this.useWorker = typeof Worker !== "undefined";
     this.split = null;    // split.mjs, once loaded (runs wait for it; whole if it fails)
     this.parts = WORKERS; // the most parts of a run (1: every run whole; the benchmark's other mode)
+    this.cacheOn = true;  // false: every subtree runs (and no cache is read or written)
+    this.caches = new Map();   // owner -> its PartCache (the last completed run)
     this.loading = import("./split.mjs").then((m) => { this.split = m; }, () => {})
       .finally(() => { this.loading = null; this._pump(); });
   }
@@ -102,13 +107,42 @@ class Runner {
     return plan;
   }
 
+  /**
+   * The run of `spec` through `owner`'s part cache: {cache, plan} (PartCache's plan; every
+   * part with its own worker), or {cache, plan: null}, a run that is not split (the cache is
+   * cleared: it is kept only across runs it planned), or null with the cache off or one part.
+   */
+  _cached(spec, owner) {
+    if (!this.cacheOn || this.parts < 2 || !this.split) return null;
+    if (!this.caches.has(owner)) this.caches.set(owner, new this.split.PartCache());
+    const cache = this.caches.get(owner);
+    let plan = null;
+    try {
+      plan = cache.plan(spec, this.parts, SIGNALS);
+    } catch {
+      plan = null;
+    }
+    if (plan && !plan.groups.every((_g, k) => this._spawn(k))) plan = null;
+    if (!plan) cache.clear();
+    return { cache, plan };
+  }
+
   _pump() {
     if (this.busy || this.loading || !this.waiting.size) return;
     const [owner, { spec, resolve }] = this.waiting.entries().next().value;
     this.waiting.delete(owner);
     const id = ++this.seq;
     if (this.useWorker && this._spawn(0)) {
-      const plan = this._plan(spec);
+      const cached = this._cached(spec, owner);
+      if (cached?.plan && !cached.plan.groups.length) {
+        // the scenario of the last completed run: nothing to compute
+        this.busy = { id, resolve, timer: null, plan: null, replies: [], left: 0, later: null,
+                      metrics: [] };
+        this._done({ id, ...cached.cache.merge(cached.plan, []), ms: 0,
+                     stages: { parts: 0, cached: cached.plan.cached.length, ran: [] } });
+        return;
+      }
+      const plan = cached?.plan ?? (cached ? null : this._plan(spec));
       const groups = plan ? plan.groups : [null];
       // a whole run's metrics are shared out to the workers the run leaves idle
       let shares = 1;
@@ -119,7 +153,8 @@ class Runner {
         this._fail({ kind: "timeout", message: `the run took longer than ${RUN_LIMIT_MS / 1000} s and was cut off` });
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
-                    left: groups.length, later: null, metrics: groups.map(() => null) };
+                    left: groups.length, later: null, metrics: groups.map(() => null),
+                    cache: cached?.cache ?? null, cached: cached?.plan ?? null };
       groups.forEach((robots, k) => {
         const job = { id, spec, budgetMs: RUN_BUDGET_MS };
         if (robots) job.robots = robots;
@@ -169,11 +204,21 @@ class Runner {
         for (const [key, v] of Object.entries(r.stages ?? {})) stages[key] = Math.max(stages[key] ?? v, v);
       }
       stages.parts = busy.replies.length;
-      reply = { id: busy.id, ...this.split.mergeReplies(busy.plan, busy.replies),
-                ms: Math.max(...busy.replies.map((r) => r.ms)), stages };
+      stages.cached = busy.cached?.cached.length ?? 0;
+      stages.ran = busy.plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)
+        .map((i) => busy.plan.names[i]);
+      const merged = busy.cached ? busy.cache.merge(busy.cached, busy.replies)
+        : this.split.mergeReplies(busy.plan, busy.replies);
+      reply = { id: busy.id, ...merged, ms: Math.max(...busy.replies.map((r) => r.ms)), stages };
+    } else {
+      const robots = (reply.ok ? reply.result : reply.partial)?.robots;
+      reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [] };
     }
+    // a refusal, not a run that stopped, empties the cache
+    if (!reply.ok && reply.error.kind !== "diverged") busy.cache?.clear();
     reply.received = performance.timeOrigin + performance.now();
     if (reply.ok && reply.result.metrics === null) {
+      busy.result = reply.result;
       busy.names = Object.keys(reply.result.robots);
       if (busy.shares > 1) this._shareMetrics(reply.result);
       reply.metrics = new Promise((resolve) => { busy.later = { resolve }; });
@@ -214,8 +259,19 @@ class Runner {
     const stages = { metrics: Math.max(...busy.metrics.map((m) => m.stages.metrics)) };
     // each follower's from the share that computed it, in the run's order
     const order = { names: busy.plan?.names ?? busy.names };
-    const metrics = busy.metrics.length === 1 ? busy.metrics[0].metrics
-      : this.split.mergeMetrics(order, busy.metrics.map((m) => m.metrics));
+    const parts = busy.metrics.map((m) => m.metrics);
+    let metrics = null;
+    if (failed) busy.cache?.clear();
+    else if (busy.cached) {
+      metrics = busy.cache.mergeMetrics(busy.cached, parts);
+      try {
+        busy.cache.store(busy.cached, busy.result, metrics);
+      } catch {
+        busy.cache.clear();    // a run it cannot keep: the next runs every subtree
+      }
+    } else {
+      metrics = parts.length === 1 ? parts[0] : this.split.mergeMetrics(order, parts);
+    }
     busy.later.resolve(failed ? { error: failed.error, stages } : { metrics, stages });
     this._finish();
   }
@@ -239,6 +295,7 @@ class Runner {
   _fail(error) {
     const busy = this.busy;
     if (!busy) return;
+    busy.cache?.clear();
     const info = { time: null, robot: null, reason: null, ...error };
     if (busy.later) {
       // the signals are shown already: the metrics that never came say why
@@ -903,6 +960,7 @@ class LivePanel {
     const stages = { validate: st.validate ?? null, kernel: st.kernel ?? null,
                      collect: st.collect ?? null, metrics: metricsMs ?? st.metrics ?? null,
                      metricsWait, pack: st.pack ?? null, parts: st.parts ?? 1,
+                     cached: st.cached ?? 0, ran: st.ran ?? null,
                      transfer: st.posted && msg.received ? msg.received - st.posted : null,
                      figures: tFig - t0, dom: now - tDom };
     stages.wait = msg.waited ?? null;
@@ -910,6 +968,9 @@ class LivePanel {
                       inputToDraw: since === null ? null : now - since, stages };
     this.lastTimings = timings;
     this.root.dataset.renders = String(this.renders);
+    // the followers this run computed (the others came from the part cache)
+    if (stages.ran) this.root.dataset.ran = stages.ran.join(" ");
+    else delete this.root.dataset.ran;
     this.root.dispatchEvent(new CustomEvent("fl-live-render", { detail: { renders: this.renders, ok: msg.ok, timings } }));
   }
 
@@ -1022,6 +1083,15 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   setRunParts: (n) => {
     if (!Number.isInteger(n) || n < 1) throw new RangeError(`n must be an integer >= 1 (workers), got ${n}`);
     runner.parts = Math.min(n, WORKERS);
+  },
+  /**
+   * The part cache on (the default) or off: off, every subtree of every run is computed
+   * and no cache is read or written (the caches are kept for when it is on again); for
+   * benchmarks.
+   */
+  setPartCache: (on) => {
+    if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
+    runner.cacheOn = on;
   },
 });
 mainThreadEngine().then((engine) => {
