@@ -16,9 +16,11 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    each stage's p50 and p95 as the panel and its worker report them (``timings.stages``:
    validation, kernel, copying the signals out, metrics, packing, the reply's transfer,
    the figures, uPlot's canvas work, the table and status; of a split run, each stage's
-   longest part), and the rest; each change is measured twice, alternately: with the run
-   split across the page's workers where its robots are independent given the leader
-   (live/split.mjs), and whole in one worker;
+   longest part), and the rest; each change is measured three times, alternately: with
+   the run split across the page's workers where its robots are independent given the
+   leader (live/split.mjs), through the panel's part cache (only the subtrees of the
+   leader whose inputs changed since the previous change run; the others come from that
+   run), the same split without the cache, and whole in one worker;
 3. **against a kernel**: one warm numba run of the same scenario in this process
    (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing) after
    each slider change, so that both see the same load of the machine; the ratios page p50 /
@@ -112,8 +114,11 @@ MEASURE_JS = r"""async ([index, key, changes, i]) => {
   const input = root.querySelector(`input[name='${key}']`);
   const frame = () => new Promise(r => requestAnimationFrame(() => r()));
   const out = {draw: [], painted: [], engine: [], roundTrip: [], stages: [], commit: []};
-  const f = 0.3 + 0.4 * ((i * 7919) % changes) / changes;   // distinct values mid-range
-  const n = Math.round(f * (control.max - control.min) / control.step);
+  // mid-range values, each unlike the one before (so that the part cache, which holds the
+  // previous change's run, always has a subtree to rerun)
+  const steps = Math.round((control.max - control.min) / control.step);
+  const span = Math.max(2, Math.floor(0.4 * steps));
+  const n = Math.round(0.3 * steps) + (i * (span % 7 ? 7 : 1)) % span;
   for (const v of [control.min + n * control.step]) {
     await frame();
     let tEvent = 0;
@@ -210,12 +215,16 @@ PLOT_JS = r"""async ([runs]) => {
 }"""
 
 
-#: The runner's modes, measured alternately: a run split across up to 8 workers (as many
-#: as the page has: navigator.hardwareConcurrency, at least 2) where its robots allow it,
-#: and every run whole in one worker.
-MODES = {"split": 8, "whole": 1}
-MODE_TEXT = {"split": "runs split across the workers where the robots allow",
+#: The runner's modes, measured alternately, each (parts, part cache): a run split across
+#: up to 8 workers (as many as the page has: navigator.hardwareConcurrency, at least 2)
+#: where its robots allow it, with the part cache (only the changed subtrees run; the cache
+#: is read and written only in this mode, so it holds this mode's previous change) and
+#: without it, and every run whole in one worker.
+MODES = {"cached": (8, True), "split": (8, False), "whole": (1, False)}
+MODE_TEXT = {"cached": "split, only the changed subtrees run (part cache)",
+             "split": "runs split across the workers where the robots allow, no cache",
              "whole": "every run whole in one worker"}
+SET_MODE_JS = "([n, c]) => { formationLive.setRunParts(n); formationLive.setPartCache(c); }"
 
 
 def pct(values, q):
@@ -351,17 +360,19 @@ def main(argv=None) -> int:
                 modes = {mode: {} for mode in MODES}
                 kernel = []
                 for j in range(args.changes):
-                    for mode, parts in MODES.items():
-                        page.evaluate("(n) => formationLive.setRunParts(n)", parts)
+                    for mode, setting in MODES.items():
+                        page.evaluate(SET_MODE_JS, list(setting))
                         for k, v in page.evaluate(MEASURE_JS, [i, key, args.changes, j]).items():
                             modes[mode].setdefault(k, []).extend(v)
                     kernel.append(numba())
-                page.evaluate("(n) => formationLive.setRunParts(n)", MODES["split"])
+                page.evaluate(SET_MODE_JS, list(MODES["cached"]))
                 name = f"{sc}{':' + fol if fol else ''}"
                 k50 = pct(kernel, 0.5)
                 for mode, m in modes.items():
                     parts = [st.get("parts", 1) if st else 1 for st in m["stages"]]
-                    print(f"{name}, {MODE_TEXT[mode]} (parts: {min(parts)}-{max(parts)})")
+                    cached = [st.get("cached", 0) if st else 0 for st in m["stages"]]
+                    print(f"{name}, {MODE_TEXT[mode]} (parts run: {min(parts)}-{max(parts)}, "
+                          f"subtrees cached: {min(cached)}-{max(cached)})")
                     print(line(f"slider {key} -> figures+metrics drawn", m["draw"])
                           + "   targets p50 <= 30, p95 <= 60")
                     print(line("   ... -> next frame painted", m["painted"]))
@@ -371,7 +382,7 @@ def main(argv=None) -> int:
                           f"(target <= 0.5), page p95 / numba p50 = "
                           f"{pct(m['draw'], 0.95) / k50:.2f} (target <= 1)")
                 print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
-            print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+                print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
             print(line("redraw 5 charts, uPlot, every sample (§4.5.1 run)", plots["full"]))
