@@ -3,10 +3,10 @@
 // out.json. Each case {id, specs, parts, blind} runs its specs one after the other through
 // one cache, the page's way (live/panel.mjs: the changed subtrees' parts run in two steps,
 // signals then metrics, merged with the cached subtrees; a completed run is stored, a
-// refusal clears the cache), and answers, per spec, {split, ran, cached, outcome,
+// refusal clears the cache), and answers, per spec, {split, ran, cached, parts, outcome,
 // differences}: whether the cache planned the run, the followers it ran, the subtrees it
-// took from the cache, and the first differences (Object.is on every sample, signal and
-// metric) between its reply and the whole run's. `blind` names an input the cache's key
+// took from the cache, the parts it ran, and the first differences (Object.is on every
+// sample, signal and metric) between its reply and the whole run's. `blind` names an input the cache's key
 // leaves out ("leader", "dt", "noise", "order": the robots' order and indices), to see the
 // comparison fail where the key matters.
 import fs from "node:fs";
@@ -69,7 +69,7 @@ function cachedRun(cache, spec, parts) {
   const plan = cache.plan(spec, parts, SIGNALS);
   if (plan === null) {
     cache.clear();
-    return { split: false, ran: null, cached: 0, reply: wholeRun(spec) };
+    return { split: false, ran: null, cached: 0, parts: 1, reply: wholeRun(spec) };
   }
   const replies = plan.groups.map((robots) => runInTwo(
     () => simulate(spec, { noise, signals: SIGNALS, robots, metrics: false })));
@@ -81,16 +81,16 @@ function cachedRun(cache, spec, parts) {
   else if (reply.error.kind !== "diverged") cache.clear();
   const ran = plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)
     .map((i) => plan.names[i]);
-  return { split: true, ran, cached: plan.cached.length, reply };
+  return { split: true, ran, cached: plan.cached.length, parts: plan.groups.length, reply };
 }
 
 const cases = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
 const out = cases.map(({ id, specs, parts, blind }) => {
   const cache = new PartCache(blind ? BLIND[blind] : undefined);
   const steps = specs.map((spec) => {
-    const { split, ran, cached, reply } = cachedRun(cache, spec, parts);
+    const { split, ran, cached, parts: run, reply } = cachedRun(cache, spec, parts);
     const whole = wholeRun(spec);
-    return { split, ran, cached, outcome: reply.ok ? "ok" : reply.error.kind,
+    return { split, ran, cached, parts: run, outcome: reply.ok ? "ok" : reply.error.kind,
              whole: whole.ok ? "ok" : whole.error.kind,
              samples: (reply.ok ? reply.result : reply.partial)?.t.length ?? 0,
              differences: differences(reply, whole, "reply", []) };

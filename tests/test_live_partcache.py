@@ -101,8 +101,14 @@ def _tree() -> list[tuple[str, dict, list[str] | None]]:
     ]
     s1 = _changed(s0, lambda s: _follower(s, "C1")["controller"].update(k=5.0))
     s2 = _changed(s1, lambda s: _follower(s, "A2").update(c_model=0.12))
+
+    def two(s):         # two subtrees at once: two parts run (of two workers), B cached
+        _follower(s, "A1")["controller"].update(kp=3.0)
+        _follower(s, "C")["controller"].update(k1=8.0)
+    s3 = _changed(s2, two)
     return [("a tree", s0, ["A", "A1", "A2", "B", "C", "C1"]), ("C1's gain", s1, ["C", "C1"]),
-            ("A2's model", s2, ["A", "A1", "A2"])]
+            ("A2's model", s2, ["A", "A1", "A2"]),
+            ("A1's and C's gains", s3, ["A", "A1", "A2", "C", "C1"])]
 
 
 SEQUENCES = {"star": (_star(), 2), "sampled": (_sampled(), 2), "tree": (_tree(), 3),
@@ -175,3 +181,11 @@ def test_the_cache_refuses_a_bad_part_count():
         'try { new PartCache().plan({}, 1.5, []); } '
         'catch (e) { console.log(e.name + ": " + e.message); }\n')
     assert out.strip() == "RangeError: parts must be an integer >= 1 (workers), got 1.5"
+
+
+def test_two_changed_subtrees_run_in_two_parts_beside_the_cached_one(replies):
+    step = replies["tree-2"]["steps"][-1]
+    assert step["ran"] == ["A", "A1", "A2", "C", "C1"] and step["cached"] == 1
+    assert step["parts"] == 2 and step["differences"] == []
+    # one changed subtree runs in one part, whatever the workers
+    assert [s["parts"] for s in replies["tree"]["steps"][1:3]] == [1, 1]
