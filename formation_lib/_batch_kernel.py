@@ -7,12 +7,15 @@ over robots, controller kinds and feature flags sit outside the loop over member
 that loop has no branches and LLVM vectorises it (four or eight members per
 instruction).
 
-One source: a follower's step is the controller-kind step of the single-run kernel
-(:func:`formation_lib._kernel._ism_step`, ``_pid_step``, ``_bs_step``, ``_measure``,
-``_disturbed``) and the law functions of :mod:`formation_lib._laws`, compiled a second
-time from their own code, inlined, with the branch-free trigonometry of
-:mod:`formation_lib._vecmath` in place of the C library's (which no loop with a call in
-it can vectorise) and fused multiply-adds (``fastmath={'contract'}``, nothing else).
+One source: a follower's step is the one of the single-run kernel's ``_rhs``
+(:func:`formation_lib._kernel._measure_cs`, ``_ism_step``, ``_disturbed`` and the
+cosine-and-sine forms :func:`formation_lib._laws.pid_step_cs` and
+``backstepping_step_cs``), compiled a second time from its own code, inlined, with the
+branch-free trigonometry of :mod:`formation_lib._vecmath` in place of the C library's
+(which no loop with a call in it can vectorise) and fused multiply-adds
+(``fastmath={'contract'}``, nothing else). As in ``_rhs``, every heading's cosine and
+sine is taken once per stage (the table ``TR``) and shared by the measurement, the law
+and the pose rates ``v cos(theta)``; those of ``phi_d`` once per chunk.
 The results therefore differ from the single runs' in the last bits, amplified by the
 dynamics (the boundary layer of the ISM most): the tests hold every recorded signal of
 every member to its single run within 1e-9 relative (1e-9 absolute near zero), and a
@@ -111,8 +114,9 @@ def _recompiled(module, names, replace) -> types.ModuleType:
     return mod
 
 
-vlaw = _recompiled(law, None, {"np": V.np, "wrap": V.wrap})
-vkernel = _recompiled(K, ("_measure", "_ism_step", "_pid_step", "_bs_step", "_disturbed"),
+# wrap_scalar is wrap's bits with branches and a remainder call: V.wrap for both
+vlaw = _recompiled(law, None, {"np": V.np, "wrap": V.wrap, "wrap_scalar": V.wrap})
+vkernel = _recompiled(K, ("_measure_cs", "_ism_step", "_disturbance", "_disturbed"),
                       {"np": V.np, "law": vlaw})
 
 
@@ -153,16 +157,18 @@ _DISTINCT = False
 _FEATURES = False
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
-                 AUXi, SIGi):
+def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
         thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
         c = EXTi[K.X_CMODEL, b]
-        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
-            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], SDi[b],
-            PDi[b], _DISTINCT)
+        sigma, phi, e_s, e_p, _, _, s0, s1, s2, s3 = vkernel._measure_cs(
+            Xj[0, b], Xj[1, b], thl, TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], th, cth, sth,
+            c, Ci[b], SDi[b], PDi[b], _DISTINCT, True)
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
             sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
             Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
@@ -183,28 +189,31 @@ def _ism_members(printed, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         AUXi[1, b] = a1
         Ui[0, b] = v
         Ui[1, b] = w
-        dXi[0, b] = v * V.cos(th)
-        dXi[1, b] = v * V.sin(th)
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
         dXi[2, b] = w
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui,
-                 AUXi, SIGi):
-    """PID of one variant (``_kernel._pid_step``)."""
+def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
+                 cm_on, dXi, Ui, AUXi, SIGi):
+    """PID of one variant (``_laws.pid_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
         thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
+        cthl = TRj[0, b]
+        sthl = TRj[1, b]
         c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
-        pd = PDi[b]
-        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
-            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
-            _DISTINCT)
-        v, w, et, ev, d_t, d_v = vkernel._pid_step(
-            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b], Xi[5, b],
-            Xi[6, b], sd, pd, Pi[K.P_PID_KP, b], Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b],
-            Pi[K.P_PID_TAU, b], variant, c)
+        sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
+            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
+            sd, PDi[b], _DISTINCT, True)
+        v, w, et, ev, d_t, d_v = vlaw.pid_step_cs(
+            sigma, cphi, sphi, cthl, sthl, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b],
+            Xi[5, b], Xi[6, b], sd, PTi[0, b], PTi[1, b], Pi[K.P_PID_KP, b],
+            Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b], Pi[K.P_PID_TAU, b], variant, c)
         if _FEATURES:
             v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                             EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
@@ -226,27 +235,31 @@ def _pid_members(variant, t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on
         AUXi[3, b] = d_v
         Ui[0, b] = v
         Ui[1, b] = w
-        dXi[0, b] = v * V.cos(th)
-        dXi[1, b] = v * V.sin(th)
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
         dXi[2, b] = w
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, dXi, Ui, AUXi,
-                SIGi):
-    """Backstepping (``_kernel._bs_step``)."""
+def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on, cm_on,
+                dXi, Ui, AUXi, SIGi):
+    """Backstepping (``_laws.backstepping_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
         thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
+        cthl = TRj[0, b]
+        sthl = TRj[1, b]
         c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
-        pd = PDi[b]
-        sigma, phi, e_s, e_p, s0, s1, s2, s3 = vkernel._measure(
-            Xj[0, b], Xj[1, b], thl, Xi[0, b], Xi[1, b], th, c, Ci[b], sd, pd,
-            _DISTINCT)
-        v, w, r3, a0, a1, a2, a3 = vkernel._bs_step(
-            sigma, phi, thl, th, Uj[0, b], Uj[1, b], Xi[3, b], sd, pd, Pi[K.P_BS_K1, b],
-            Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b], Pi[K.P_BS_PRINTED, b], c)
+        sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
+            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
+            sd, PDi[b], _DISTINCT, True)
+        v, w, r3, a0, a1, a2, a3 = vlaw.backstepping_step_cs(
+            sigma, cphi, sphi, cthl, sthl, th, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], sd,
+            PTi[0, b], PTi[1, b], Pi[K.P_BS_K1, b], Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b],
+            Pi[K.P_BS_PRINTED, b], c)
         if _FEATURES:
             v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                             EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
@@ -265,8 +278,8 @@ def _bs_members(t, Xi, Xj, Uj, Pi, SDi, PDi, Ci, EXTi, lim_on, dist_on, cm_on, d
         AUXi[3, b] = a3
         Ui[0, b] = v
         Ui[1, b] = w
-        dXi[0, b] = v * V.cos(th)
-        dXi[1, b] = v * V.sin(th)
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
         dXi[2, b] = w
 
 
@@ -287,28 +300,47 @@ _bs_members_general = _general(_bs_members)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segments,
-                  motion_const, lim_on, dist_on, cm_on, dX, U, AUX, SIG):
+def _trig_members(Xi, TRi):
+    """``TRi[0, b], TRi[1, b]``: the cosine and sine of every member's heading ``Xi[2, b]``."""
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        TRi[0, b] = V.cos(th)
+        TRi[1, b] = V.sin(th)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _constant_members(Pi, TRi, dXi, Ui):
+    """A root leader with constant inputs: every member's inputs and pose rates."""
+    for b in range(Pi.shape[1]):
+        v = Pi[K.P_CONST_V, b]
+        w = Pi[K.P_CONST_OMEGA, b]
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * TRi[0, b]
+        dXi[1, b] = v * TRi[1, b]
+        dXi[2, b] = w
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
+                  motion_const, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
-    Columns that ``_rhs`` sets to zero (unused controller rates, internals and signals,
-    everything of the leader but its pose rates) are zero from allocation and never
-    written here.
+    ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
+    ``PT`` holds those of ``PD``. Columns that ``_rhs`` sets to zero (unused controller
+    rates, internals and signals, everything of the leader but its pose rates) are zero
+    from allocation and never written here.
     """
     nb = X.shape[2]
+    # per robot, through its rows as arrays of their own (see below): the same loop over
+    # X[i, 2, b] and TR[i, :, b] is not vectorised (ten times slower)
+    for i in range(X.shape[0]):
+        _trig_members(X[i], TR[i])
     # root leader; a motion other than constant inputs through the single-run kernel's
     # own function (a call per member)
     if motion_const == 1:
-        for b in range(nb):
-            v = P0[b, K.P_CONST_V]
-            w = P0[b, K.P_CONST_OMEGA]
-            th = X[0, 2, b]
-            U[0, 0, b] = v
-            U[0, 1, b] = w
-            dX[0, 0, b] = v * V.cos(th)
-            dX[0, 1, b] = v * V.sin(th)
-            dX[0, 2, b] = w
+        _constant_members(P[0], TR[0], dX[0], U[0])
     else:
         for b in range(nb):
             th = X[0, 2, b]
@@ -326,23 +358,25 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, C, EXT, segmen
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
         if kind[i] == K.KIND_ISM and general:
-            _ism_members_general(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
-                                 EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _ism_members_general(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
+                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
+                                 SIG[i])
         elif kind[i] == K.KIND_ISM:
-            _ism_members(printed, t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
-                         lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _ism_members(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
+                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif kind[i] == K.KIND_PID and general:
-            _pid_members_general(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i],
-                                 EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _pid_members_general(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
+                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
+                                 SIG[i])
         elif kind[i] == K.KIND_PID:
-            _pid_members(mode[i], t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i],
-                         lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _pid_members(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
+                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif general:
-            _bs_members_general(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on,
-                                dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _bs_members_general(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i],
+                                EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         else:
-            _bs_members(t, X[i], X[j], U[j], P[i], SD[i], PD[i], C[i], EXT[i], lim_on, dist_on,
-                        cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _bs_members(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
+                        lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -360,6 +394,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     SDl = np.empty((n, nb))
     PDl = np.empty((n, nb))
     Cl = np.empty((n, nb))
+    PTl = np.empty((n, 2, nb))  # cos, sin of phi_d: _kernel._fill_phi_d_trig, per member
     EXTl = np.empty((n, K.N_EXT, nb))
     X = np.zeros((n, ns, nb))
     Xi = np.zeros((n, ns))
@@ -372,6 +407,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                 EXTl[i, m, bb] = EXT[b, i, m]
             SDl[i, bb] = SD[b, i]
             PDl[i, bb] = PD[b, i]
+            PTl[i, 0, bb] = np.cos(PD[b, i])
+            PTl[i, 1, bb] = np.sin(PD[b, i])
             Cl[i, bb] = C[b, i]
             for m in range(ns):
                 Xi[i, m] = 0.0
@@ -401,6 +438,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     AUXs = np.zeros((n, K.N_AUX, nb))
     SIG = np.zeros((n, K.N_SIG, nb))
     SIGs = np.zeros((n, K.N_SIG, nb))
+    TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
     good = np.ones(nb, dtype=np.bool_)
     n_alive = nb
@@ -413,8 +451,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     for step in range(n_steps + 1):
         t = step * dt
         t_mid = t + 0.5 * dt
-        _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl, segments,
-                      motion_const, lim_on, dist_on, cm_on, k1, U, AUX, SIG)
+        _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k1, U, AUX, SIG)
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
         # (a bound on |v| or |omega| fails for a non-finite input too)
@@ -471,20 +509,20 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
-        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, k2, Us, AUXs, SIGs)
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k2, Us, AUXs, SIGs)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
-        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, k3, Us, AUXs, SIGs)
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k3, Us, AUXs, SIGs)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
-        _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, k4, Us, AUXs, SIGs)
+        _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k4, Us, AUXs, SIGs)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):

@@ -268,24 +268,6 @@ def _safety_filter(i, X, U, C, EXT, OBS, n_obs, kind, v, w, A, b):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
-def _measure(xl, yl, thl, x, y, th, c, c_true, sigma_d, phi_d, distinct):
-    """What a follower's controller measures and what its signals record.
-
-    Returns ``(sigma, phi, e_sigma, e_phi)`` as the controller sees them (model ``c``)
-    and the true ``(sigma, phi, e_sigma, e_phi)`` (robot ``c_true``); ``distinct``
-    says whether the two offsets differ (when not, the true values are the same ones).
-    """
-    sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
-    e_s = sigma_d - sigma
-    e_p = law.wrap(phi_d - phi)
-    if distinct:
-        true_sigma, true_phi = law.separation_bearing(xl, yl, thl, x, y, th, c_true)
-        return (sigma, phi, e_s, e_p, true_sigma, true_phi, sigma_d - true_sigma,
-                law.wrap(phi_d - true_phi))
-    return sigma, phi, e_s, e_p, sigma, phi, e_s, e_p
-
-
-@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, printed, c):
     """Integral sliding mode: ``(v, omega)``, the rates of its two integrals, and the
     sliding variables ``(S_sigma, S_phi)`` (its internals). ``printed``: the printed
@@ -306,50 +288,25 @@ def _ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, eps, ratio, 
     return v, w, law.signed_power(e_s, ratio), law.signed_power(e_p, ratio), s_s, s_p
 
 
-@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
-def _pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sigma_d, phi_d, kp, ki, kd,
-              tau, variant, c):
-    """PID of the given variant (0 task space, 1 printed, 2 structural, 3 rescaled):
-    ``(v, omega)`` and the leader-frame errors and their filtered derivatives
-    ``(e_tau, e_v, d_tau, d_v)``, which are also the rates of its four states."""
-    et, ev = law.leader_frame_errors(sigma, phi, sigma_d, phi_d)
-    d_t = (et - f_t) / tau
-    d_v = (ev - f_v) / tau
-    if variant == 0:
-        v, w = law.pid_task_space_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, thl, th, vl, wl,
-                                      sigma_d, phi_d, c)
-    elif variant == 1:
-        v, w = law.pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, 1.0)
-    elif variant == 2:
-        v, w = law.pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, -1.0)
-    else:
-        v, w = law.pid_rescaled_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, c)
-    return v, w, et, ev, d_t, d_v
-
-
-@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
-def _bs_step(sigma, phi, thl, th, vl, wl, thd, sigma_d, phi_d, k1, k2, k3, printed, c):
-    """Backstepping: ``(v, omega)``, the reference-heading rate, and the follower-frame
-    errors with the Lyapunov function ``(x_fe, y_fe, theta_fe, V)`` (its internals)."""
-    x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, sigma_d, phi_d, thl, th, thd)
-    v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, vl, wl, sigma_d, phi_d,
-                                         k1, k2, k3, c, printed)
-    return v, w, thd_dot, x_fe, y_fe, th_fe, law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2,
-                                                                      k3, c)
-
-
-# The single run's steps (_measure_cs, _laws.pid_step_cs, backstepping_step_cs): every
-# cosine and sine from _rhs's table TRIG (one pair per heading and stage, phi_d's once per
-# run) and the angle identities of _laws; a PID or backstepping follower costs one hypot
-# and one arctan2, where the steps above (the batch kernel's) take ten or twelve calls.
-# The ISM keeps _ism_step: its sign form is chaotic.
+# _rhs's steps (_measure_cs, _laws.pid_step_cs, backstepping_step_cs): every cosine and
+# sine from _rhs's table TRIG (one pair per heading and stage, phi_d's once per run) and the
+# angle identities of _laws; a PID or backstepping follower costs one hypot and one arctan2
+# (the angle-taking laws of _laws, which tests/test_kernel_trig.py compares them with, take
+# ten or twelve calls). The ISM keeps _ism_step above (its gamma from the angles): its sign
+# form is chaotic. The batch kernel compiles these same steps a second time.
 
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _measure_cs(xl, yl, thl, cthl, sthl, x, y, th, cth, sth, c, c_true, sigma_d, phi_d,
                 distinct, bearing):
-    """:func:`_measure` from the headings' cosines and sines, with ``cos phi, sin phi``
-    of the measured bearing after its ``(sigma, phi, e_sigma, e_phi)``. With ``bearing``
-    false, ``phi`` and ``e_phi`` (an arctan2) are 0 and the true values not taken."""
+    """What a follower's controller measures and what its signals record, from the cosines
+    and sines of the headings.
+
+    Returns ``(sigma, phi, e_sigma, e_phi)`` as the controller sees them (model ``c``),
+    ``cos phi, sin phi`` of that bearing, and the true ``(sigma, phi, e_sigma, e_phi)``
+    (robot ``c_true``); ``distinct`` says whether the two offsets differ (when not, the
+    true values are the same ones). With ``bearing`` false, ``phi`` and ``e_phi`` (an
+    arctan2) are 0 and the true values not taken.
+    """
     sx, sy = law.separation_vector(xl, yl, x, y, cth, sth, c)
     sigma = np.hypot(sx, sy)
     cphi, sphi = law.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
@@ -826,9 +783,8 @@ def _plain_kernel():
     vars(plain_law).update(_copies(laws, law_glob, laws), TWO_PI=law.TWO_PI)
     glob = dict(globals())
     glob.update(WITH_SAFETY=0, WITH_SAMPLING=0, law=plain_law)
-    _copies(globals(), glob, ("_motion_input", "_init_controller", "_measure", "_ism_step",
-                              "_pid_step", "_bs_step", "_measure_cs", "_disturbance",
-                              "_disturbed", "_fill_phi_d_trig", "_rhs",
+    _copies(globals(), glob, ("_motion_input", "_init_controller", "_ism_step", "_measure_cs",
+                              "_disturbance", "_disturbed", "_fill_phi_d_trig", "_rhs",
                               "_sort_by_key", "_distance2", "_min_distances", "_check"))
     py = _run_one.py_func
     entry = types.FunctionType(py.__code__, glob, py.__name__ + "_plain", py.__defaults__,

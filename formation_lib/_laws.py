@@ -384,8 +384,8 @@ def pid_step_cs(sigma, cphi, sphi, cthl, sthl, cth, sth, vl, wl, i_t, i_v, f_t, 
     ``sphi``), the leader's and the follower's headings and ``phi_d`` (``cpd``, ``spd``).
 
     Returns ``(v, omega)`` and the leader-frame errors and their filtered derivatives
-    ``(e_tau, e_v, d_tau, d_v)`` (the rates of the PID's four states); the batch kernel's
-    ``_kernel._pid_step`` is the same step from the angles.
+    ``(e_tau, e_v, d_tau, d_v)`` (the rates of the PID's four states). The lockstep batch
+    kernel compiles this same step again (:mod:`formation_lib._batch_kernel`).
     """
     et, ev = leader_frame_errors_cs(sigma, cphi, sphi, sigma_d, cpd, spd)
     d_t = (et - f_t) / tau
@@ -410,8 +410,8 @@ def backstepping_step_cs(sigma, cphi, sphi, cthl, sthl, thf, cthf, sthf, vl, wl,
     bearing, both headings and ``phi_d`` (``alpha = theta_l - theta_f`` and the sums by
     the angle identities).
 
-    Returns ``(v, omega)``, the reference-heading rate and ``(x_fe, y_fe, theta_fe, V)``;
-    the batch kernel's ``_kernel._bs_step`` is the same step from the angles.
+    Returns ``(v, omega)``, the reference-heading rate and ``(x_fe, y_fe, theta_fe, V)``.
+    The lockstep batch kernel compiles this same step again (:mod:`formation_lib._batch_kernel`).
     """
     ca, sa = angle_difference_cs(cthl, sthl, cthf, sthf)
     cda, sda = angle_sum_cs(cpd, spd, ca, sa)

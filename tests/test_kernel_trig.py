@@ -6,8 +6,10 @@ angles' from them (``_laws.angle_sum_cs``, ``bearing_cos_sin``), and wraps angle
 direct formula it stands for: ``wrap_scalar`` bit for bit with ``wrap`` (the same
 numbers, by Sterbenz's lemma), the identities with ``np.cos``/``np.sin`` of the angle
 itself at a few ulps, and the kernel's steps (``_measure_cs``, ``_laws.pid_step_cs``,
-``backstepping_step_cs``) with the angle-taking steps that the batch kernel compiles
-(checked against the sympy derivations in ``tests/test_symbolic_*.py``) at 1e-12.
+``backstepping_step_cs``) with the same steps composed from the angle-taking laws of
+``_laws`` (``separation_bearing``, ``leader_frame_errors``, ``pid_task_space_law``,
+``follower_frame_errors``, ``backstepping_law``, ..., each checked against its sympy
+derivation in ``tests/test_symbolic_*.py``) at 1e-12.
 """
 
 from __future__ import annotations
@@ -95,10 +97,20 @@ def _scenario_point(rng):
     return xl, yl, thl, x, y, th, c, c_true, rng.uniform(0.5, 3.0), rng.uniform(-np.pi, np.pi)
 
 
-def test_measure_cs_equals_measure(rng):
+def _measure_from_angles(xl, yl, thl, x, y, th, c, c_true, sd, pd):
+    """``(sigma, phi, e_sigma, e_phi)`` measured (offset ``c``) and true (``c_true``), from
+    ``_laws.separation_bearing`` of the poses."""
+    out = []
+    for offset in (c, c_true):
+        sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, offset)
+        out += [sigma, phi, sd - sigma, law.wrap(pd - phi)]
+    return tuple(out)
+
+
+def test_measure_cs_equals_the_separation_and_bearing_of_the_poses(rng):
     for _ in range(300):
         xl, yl, thl, x, y, th, c, c_true, sd, pd = _scenario_point(rng)
-        old = K._measure(xl, yl, thl, x, y, th, c, c_true, sd, pd, c != c_true)
+        old = _measure_from_angles(xl, yl, thl, x, y, th, c, c_true, sd, pd)
         new = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th, np.cos(th),
                             np.sin(th), c, c_true, sd, pd, c != c_true, True)
         # the measured and true signals: the same operations, the same bits
@@ -112,8 +124,26 @@ def test_measure_cs_equals_measure(rng):
         assert lean[1] == 0.0 and lean[3] == 0.0
 
 
+def _pid_from_angles(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sd, pd, kp, ki, kd, tau,
+                     variant, c):
+    """The PID step from the angles: the errors (3.35), their filtered derivatives and
+    the variant's law, as ``_laws`` writes them."""
+    et, ev = law.leader_frame_errors(sigma, phi, sd, pd)
+    d_t = (et - f_t) / tau
+    d_v = (ev - f_v) / tau
+    if variant == 0:
+        v, w = law.pid_task_space_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, thl, th, vl, wl,
+                                      sd, pd, c)
+    elif variant in (1, 2):
+        v, w = law.pid_printed_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl,
+                                   1.0 if variant == 1 else -1.0)
+    else:
+        v, w = law.pid_rescaled_law(et, ev, i_t, i_v, d_t, d_v, kp, ki, kd, vl, c)
+    return v, w, et, ev, d_t, d_v
+
+
 @pytest.mark.parametrize("variant", [0, 1, 2, 3])
-def test_pid_step_cs_equals_pid_step(rng, variant):
+def test_pid_step_cs_equals_the_laws_from_the_angles(rng, variant):
     for _ in range(200):
         xl, yl, thl, x, y, th, c, _, sd, pd = _scenario_point(rng)
         sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
@@ -121,23 +151,33 @@ def test_pid_step_cs_equals_pid_step(rng, variant):
         vl, wl, i_t, i_v, f_t, f_v = rng.uniform(-2.0, 2.0, 6)
         kp, ki, kd = rng.uniform(0.1, 5.0, 3)
         tau = rng.uniform(0.005, 0.05)
-        old = K._pid_step(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sd, pd, kp, ki, kd,
-                          tau, variant, c)
+        old = _pid_from_angles(sigma, phi, thl, th, vl, wl, i_t, i_v, f_t, f_v, sd, pd, kp, ki,
+                               kd, tau, variant, c)
         new = law.pid_step_cs(sigma, cphi, sphi, np.cos(thl), np.sin(thl), np.cos(th),
                               np.sin(th), vl, wl, i_t, i_v, f_t, f_v, sd, np.cos(pd), np.sin(pd),
                               kp, ki, kd, tau, variant, c)
         np.testing.assert_allclose(new, old, rtol=1e-12, atol=1e-12)
 
 
+def _bs_from_angles(sigma, phi, thl, th, vl, wl, thd, sd, pd, k1, k2, k3, printed, c):
+    """The backstepping step from the angles: the errors (3.36), the law (3.40) with the
+    reference-heading rate (3.38) and the Lyapunov function, as ``_laws`` writes them."""
+    x_fe, y_fe, th_fe = law.follower_frame_errors(sigma, phi, sd, pd, thl, th, thd)
+    v, w, thd_dot = law.backstepping_law(x_fe, y_fe, th_fe, thl - th, vl, wl, sd, pd, k1, k2,
+                                         k3, c, printed)
+    return v, w, thd_dot, x_fe, y_fe, th_fe, law.backstepping_lyapunov(x_fe, y_fe, th_fe, k2,
+                                                                      k3, c)
+
+
 @pytest.mark.parametrize("printed", [0.0, 1.0])
-def test_bs_step_cs_equals_bs_step(rng, printed):
+def test_bs_step_cs_equals_the_laws_from_the_angles(rng, printed):
     for _ in range(200):
         xl, yl, thl, x, y, th, c, _, sd, pd = _scenario_point(rng)
         sigma, phi = law.separation_bearing(xl, yl, thl, x, y, th, c)
         vl, wl = rng.uniform(-2.0, 2.0, 2)
         thd = rng.uniform(-7.0, 7.0)
         k1, k2, k3 = rng.uniform(0.1, 10.0, 3)
-        old = K._bs_step(sigma, phi, thl, th, vl, wl, thd, sd, pd, k1, k2, k3, printed, c)
+        old = _bs_from_angles(sigma, phi, thl, th, vl, wl, thd, sd, pd, k1, k2, k3, printed, c)
         new = law.backstepping_step_cs(sigma, np.cos(phi), np.sin(phi), np.cos(thl),
                                        np.sin(thl), th, np.cos(th), np.sin(th), vl, wl, thd, sd,
                                        np.cos(pd), np.sin(pd), k1, k2, k3, printed, c)
