@@ -71,10 +71,11 @@ from . import _laws as law  # noqa: E402
 from . import _vecmath as V  # noqa: E402
 
 #: Batch members stepped together by one thread: enough vector iterations per loop to
-#: pay for its set-up and run-time overlap checks (section 4.5.1, CPU time on a 2-core
-#: AVX-512 machine: 128 members about 145 ns per member and step, 256 about 130 ns, 512
-#: no faster within the noise), while the working set of a chunk (about 2 kB per member
-#: for four robots) stays in the L2 cache, and a batch of 512 still fills two threads.
+#: pay for its set-up and run-time overlap checks (section 4.5.1, CPU time of one thread
+#: on a 2-core AVX-512 machine, before the PID and backstepping loops dropped the bearing:
+#: 64 members 207 ns per member and step, 128 123 ns, 256 105 ns, 512 101 ns), while the
+#: working set of a chunk (about 3 kB per member for four robots) stays in the L2 cache,
+#: and a batch of 512 still fills two threads.
 CHUNK = 256
 
 # ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
@@ -153,6 +154,10 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # about a sixth of a member-step when compiled in. The copies made below with both
 # True (``*_general``) serve every other batch; with equal model and robot ``c`` the
 # second separation is the first one's bits, so one general copy per kind suffices.
+# The PID and backstepping loops take no bearing (``_measure_cs`` with ``bearing`` false:
+# their laws use its cosine and sine only), as _rhs's inner stages do: the signals (the
+# bearing, and the true separation of a member with a model c) come from
+# :func:`_signal_members` on the stages that need them.
 _DISTINCT = False
 _FEATURES = False
 
@@ -209,7 +214,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
         sd = SDi[b]
         sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
             Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
-            sd, PDi[b], _DISTINCT, True)
+            sd, PDi[b], _DISTINCT, False)
         v, w, et, ev, d_t, d_v = vlaw.pid_step_cs(
             sigma, cphi, sphi, cthl, sthl, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b],
             Xi[5, b], Xi[6, b], sd, PTi[0, b], PTi[1, b], Pi[K.P_PID_KP, b],
@@ -255,7 +260,7 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
         sd = SDi[b]
         sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
             Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
-            sd, PDi[b], _DISTINCT, True)
+            sd, PDi[b], _DISTINCT, False)
         v, w, r3, a0, a1, a2, a3 = vlaw.backstepping_step_cs(
             sigma, cphi, sphi, cthl, sthl, th, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], sd,
             PTi[0, b], PTi[1, b], Pi[K.P_BS_K1, b], Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b],
@@ -281,6 +286,31 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
         dXi[0, b] = v * cth
         dXi[1, b] = v * sth
         dXi[2, b] = w
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _signal_members(Xi, Xj, TRi, TRj, SDi, PDi, Ci, SIGi):
+    """The signals ``SIGi[0:4]`` (true separation, bearing and their errors) of a PID or
+    backstepping follower, whose member loop takes no bearing: ``_measure_cs``'s true
+    values, from the robot's own ``c``, the same operations as with ``bearing`` true."""
+    for b in range(Xi.shape[1]):
+        c = Ci[b]
+        _, _, _, _, _, _, s0, s1, s2, s3 = vkernel._measure_cs(
+            Xj[0, b], Xj[1, b], Xj[2, b], TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], Xi[2, b],
+            TRi[0, b], TRi[1, b], c, c, SDi[b], PDi[b], False, True)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _signals(X, parent, kind, SD, PD, C, TR, SIG):
+    """:func:`_signal_members` of every PID and backstepping follower (``TR`` of ``X``)."""
+    for i in range(1, X.shape[0]):
+        if kind[i] == K.KIND_PID or kind[i] == K.KIND_BS:
+            j = parent[i]
+            _signal_members(X[i], X[j], TR[i], TR[j], SD[i], PD[i], C[i], SIG[i])
 
 
 def _general(fn):
@@ -453,6 +483,10 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, TR, k1, U, AUX, SIG)
+        # the signals of PID and backstepping followers where they are read: a recorded
+        # step, and the true separation of the check below when a member has a model c
+        if cm_on == 1 or step % record_every == 0:
+            _signals(X, parent, kind, SDl, PDl, Cl, TR, SIG)
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
         # (a bound on |v| or |omega| fails for a non-finite input too)

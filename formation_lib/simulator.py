@@ -606,7 +606,8 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
         every member is stepped in the same position as in process.
     chunk_size : int, optional
         Members per executor task, rounded up to a multiple of the lockstep chunk
-        (64); default: the batch split in about 8 tasks.
+        (:data:`formation_lib._batch_kernel.CHUNK`, 256); default: the batch split in
+        about 8 tasks.
     """
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
