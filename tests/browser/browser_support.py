@@ -478,17 +478,65 @@ def voila_server(tmp_path_factory) -> Iterator[str]:
             proc.wait()
 
 
-_IDLE = re.compile(rb'"execution_state":\s*"idle"')
 _ERROR = re.compile(rb'"msg_type":\s*"error"')
 _ANSI = re.compile(r"\\u001b\[[0-9;]*m|\x1b\[[0-9;]*m")
 _STDERR_TB = re.compile(rb'"name":\s*"stderr".{0,200}Traceback', re.DOTALL)
 
+#: Counts the frames the page sends on its kernel websockets (installed before the page's
+#: own scripts), so that :meth:`KernelMonitor.settle` knows when it has seen them all.
+_COUNT_SENT_JS = """(() => {
+  const send = WebSocket.prototype.send;
+  window.__flKernelFramesSent = 0;
+  WebSocket.prototype.send = function (data) {
+    const counted = this.readyState === WebSocket.OPEN
+      && String(this.url).includes('/api/kernels/');
+    const out = send.call(this, data);
+    if (counted) window.__flKernelFramesSent += 1;
+    return out;
+  };
+})()"""
+
+#: Resolves once the page has run its pending tasks and drawn a frame (the widget manager
+#: applies a kernel message in promise chains and Lumino messages after the frame arrived),
+#: with the number of kernel frames it has sent by then.
+_FLUSH_JS = """() => new Promise(resolve => requestAnimationFrame(
+  () => setTimeout(() => resolve(window.__flKernelFramesSent || 0), 0)))"""
+
+
+def kernel_message(payload: str | bytes) -> tuple[str, dict, dict, bytes | None] | None:
+    """``(channel, header, parent_header, content)`` of a kernel websocket frame.
+
+    A frame is JSON text (Jupyter's legacy websocket protocol) or binary
+    (``v1.kernel.websocket.jupyter.org``: the number of offsets and the offsets, 64-bit
+    little-endian, then the channel and the header, parent header, metadata and content
+    JSON parts). ``content`` is the raw JSON part (parsed only where needed); None when the
+    frame is neither.
+    """
+    try:
+        if isinstance(payload, str):
+            msg = json.loads(payload)
+            return (msg.get("channel", ""), msg.get("header") or {},
+                    msg.get("parent_header") or {}, json.dumps(msg.get("content", {})).encode())
+        data = bytes(payload)
+        n = int.from_bytes(data[:8], "little")
+        if not 6 <= n <= 4096 or len(data) < 8 * (n + 1):
+            return None
+        off = [int.from_bytes(data[8 * (i + 1):8 * (i + 2)], "little") for i in range(n)]
+        part = [data[off[i]:off[i + 1]] for i in range(5)]
+        return (part[0].decode(), json.loads(part[1] or b"{}"), json.loads(part[2] or b"{}"),
+                part[4])
+    except (ValueError, UnicodeDecodeError, AttributeError):
+        return None
+
 
 class KernelMonitor:
-    """Watches the kernel websocket of a Voilà page: idle states and errors.
+    """Watches the kernel websocket of a Voilà page: requests, busy and idle states, errors.
 
     An exception raised in a widget callback reaches the page only as an iopub ``error``
-    message (Voilà shows nothing), so the tests read the messages themselves.
+    message (Voilà shows nothing), so the tests read the messages themselves. Every request
+    the page sends on the shell channel (a widget's change, a state request) is answered by
+    the kernel with ``busy`` ... ``idle`` status messages naming it as their parent: the
+    kernel has finished what the page asked once every such request has had its ``idle``.
     """
 
     def __init__(self, page):
@@ -497,6 +545,14 @@ class KernelMonitor:
         self.errors: list[str] = []
         self.last_frame = 0.0
         self.kernel_id: str | None = None
+        #: shell requests sent and not yet answered by an ``idle`` (msg_id -> send time)
+        self.pending: dict[str, float] = {}
+        #: requests (by msg_id) the kernel reported ``busy`` for and not yet ``idle``
+        self.busy: set[str] = set()
+        self._answered: set[str] = set()
+        self.frames_sent = 0
+        self.closed_at: float | None = None
+        page.add_init_script(_COUNT_SENT_JS)
         page.on("websocket", self._socket)
 
     def _socket(self, ws) -> None:
@@ -504,13 +560,34 @@ class KernelMonitor:
             found = re.search(r"/api/kernels/([0-9a-f-]+)", ws.url)
             self.kernel_id = found.group(1) if found else self.kernel_id
             ws.on("framereceived", self._frame)
+            ws.on("framesent", self._sent)
+
+    def _sent(self, payload) -> None:
+        self.frames_sent += 1
+        msg = kernel_message(payload)
+        if msg is None:
+            return
+        channel, header, _parent, _content = msg
+        msg_id = header.get("msg_id")
+        if channel == "shell" and msg_id and msg_id not in self._answered:
+            self.pending[msg_id] = time.monotonic()
 
     def _frame(self, payload) -> None:
         data = payload if isinstance(payload, bytes) else str(payload).encode()
         now = time.monotonic()
         self.last_frame = now
-        if _IDLE.search(data):
-            self.idle.append(now)
+        msg = kernel_message(payload)
+        if msg is not None and msg[1].get("msg_type") == "status":
+            parent = msg[2].get("msg_id")
+            state = json.loads(msg[3] or b"{}").get("execution_state")
+            if state == "busy" and parent:
+                self.busy.add(parent)
+            elif state == "idle":
+                self.idle.append(now)
+                if parent:
+                    self.busy.discard(parent)
+                    self.pending.pop(parent, None)
+                    self._answered.add(parent)
         if _ERROR.search(data) or _STDERR_TB.search(data):
             text = data.decode("utf-8", "replace")
             found = re.search(r'"ename":\s*"([^"]*)",\s*"evalue":\s*"((?:[^"\\]|\\.)*)"', text)
@@ -520,33 +597,59 @@ class KernelMonitor:
                 at = max(text.find('"text"'), 0)
                 self.errors.append(_ANSI.sub("", text[at:at + 1500]))
 
-    def settle(self, since: float, timeout: Timeout | float = 90.0, quiet: float = 0.1) -> None:
-        """Wait for the kernel to go idle after ``since`` and the socket to stay quiet.
+    def _done(self, since: float) -> bool:
+        return (bool(self.idle) and self.idle[-1] > since and not self.pending
+                and not self.busy)
+
+    def settle(self, since: float, timeout: Timeout | float = 90.0) -> None:
+        """Wait until the kernel has answered everything the page asked of it.
+
+        That is: an ``idle`` came after ``since``, every shell request the page sent has
+        had its ``idle``, no request is still ``busy``, and the page, having run its
+        pending tasks and drawn a frame (it applies the kernel's messages there), sent
+        nothing new (a widget sends a change it held back while the kernel was busy once
+        the ``idle`` comes). Event-driven: no fixed pause.
 
         ``timeout``: a calibrated :class:`Timeout`, or seconds (an ample bound).
         """
         seconds = timeout.seconds if isinstance(timeout, Timeout) else float(timeout)
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            if any(t > since for t in self.idle) and time.monotonic() - self.last_frame > quiet:
-                return
-            self.page.wait_for_timeout(25)
+            if self._done(since):
+                sent_by_page = self.page.evaluate(_FLUSH_JS)
+                # the page's count comes back before the websocket events of its last
+                # frames may have: wait for those events too
+                while self.frames_sent < sent_by_page and time.monotonic() < deadline:
+                    self.page.wait_for_timeout(10)
+                if self._done(since):
+                    return
+                continue
+            self.page.wait_for_timeout(10)
         if isinstance(timeout, Timeout):
-            raise AssertionError(timeout.message("the kernel going idle"))
+            raise AssertionError(timeout.message("the kernel going idle") + self._state())
         raise AssertionError(f"the kernel did not go idle within {seconds:.0f} s (an ample "
-                             "bound, not calibrated)")
+                             f"bound, not calibrated){self._state()}")
 
-    def shutdown(self, base_url: str, timeout: float = 120.0) -> None:
-        """Close the page as a reader does (Voilà's ``beforeunload`` handler shuts the
-        kernel down) and wait until the server no longer knows the kernel."""
+    def _state(self) -> str:
+        return (f" [{len(self.pending)} request(s) unanswered, {len(self.busy)} busy, "
+                f"frames sent {self.frames_sent}]")
+
+    def close(self) -> None:
+        """Close the page as a reader does: Voilà's ``beforeunload`` handler asks the
+        server to shut the kernel down (see :meth:`wait_gone`)."""
+        self.closed_at = time.monotonic()
+        self.page.close(run_before_unload=True)
+
+    def wait_gone(self, base_url: str, timeout: float = 120.0) -> None:
+        """Wait until the server no longer knows the kernel, up to ``timeout`` seconds
+        after :meth:`close` (an ample bound: a process ending)."""
         import urllib.error
         import urllib.request
 
-        self.page.close(run_before_unload=True)
         if self.kernel_id is None:
             return
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        deadline = (self.closed_at or time.monotonic()) + timeout
+        while True:
             try:
                 urllib.request.urlopen(f"{base_url}api/kernels/{self.kernel_id}", timeout=5)
             except urllib.error.HTTPError as exc:
@@ -554,9 +657,15 @@ class KernelMonitor:
                     return
             except OSError:
                 pass
+            if time.monotonic() > deadline:
+                raise AssertionError(f"kernel {self.kernel_id} still runs {timeout:.0f} s after "
+                                     "its page closed (an ample bound, not calibrated)")
             time.sleep(0.2)
-        raise AssertionError(f"kernel {self.kernel_id} still runs {timeout:.0f} s after its "
-                             "page closed (an ample bound, not calibrated)")
+
+    def shutdown(self, base_url: str, timeout: float = 120.0) -> None:
+        """:meth:`close`, then :meth:`wait_gone`."""
+        self.close()
+        self.wait_gone(base_url, timeout)
 
 
 #: Issue 27's bound on what a page downloads before the reader scrolls, in bytes.

@@ -19,9 +19,12 @@ Timeouts (see ``browser_support``): the server's start and the page's first byte
 start, waiting for a free kernel: ``MAX_KERNELS`` run at a time) are events, waited for;
 everything else is bounded by a reference time on the reference machine x the machine's
 slowness, measured at the start of the run (a warm 4.5.1 run) x ``MARGIN``. A failure says
-which bound it hit and how it was derived. Each page is closed as a reader closes it, and
-the test waits until its kernel is gone. The time from opening a page to its first control
-is printed at the end of the run (``benchmarks/bench_dashboards.py`` prints it too).
+which bound it hit and how it was derived. A wait for the kernel is no pause: it ends when
+the kernel has answered every request the page sent (``KernelMonitor.settle``). Each page
+is closed as a reader closes it, and its kernel must then end (checked once the next
+dashboard has loaded, and at the end of the module). The time from opening a page to its
+first control is printed at the end of the run (``benchmarks/bench_dashboards.py`` prints
+it too).
 """
 
 from __future__ import annotations
@@ -133,8 +136,12 @@ def dashboard(request, browser, voila_server, calibration: Calibration):
     to_controls = calibration.timeout(TO_CONTROLS_S, f"the first control of {_rel(nb)}")
     BOUNDS["callback"] = calibration.timeout(CALLBACK_S, "a panel callback")
     BOUNDS["page"] = calibration.timeout(PAGE_WAIT_S, "a page update")
+    # A reader who asked for reduced motion: the offline template then keeps the cell
+    # placeholders still. Their shimmer (a background animation under every cell still
+    # running) repaints the page every frame: measured, it nearly doubled Chromium's CPU
+    # time while a chapter-3 notebook executed, CPU the kernel then lacks on two cores.
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000},
-                              service_workers="block")
+                              service_workers="block", reduced_motion="reduce")
     page = ctx.new_page()
     page.set_default_timeout(BOUNDS["page"].ms)
     probe = PageProbe().attach(page)
@@ -162,25 +169,53 @@ def dashboard(request, browser, voila_server, calibration: Calibration):
     except Exception as exc:  # playwright's TimeoutError
         raise AssertionError(to_controls.message(f"the last cell of {_rel(nb)}")) from exc
     kernel.settle(since=t0, timeout=BOUNDS["callback"])
+    # The previous dashboard's kernel ended while this page loaded (its check, below).
+    _closed_kernels_gone()
     yield nb, page, probe, kernel
-    kernel.shutdown(voila_server)
+    kernel.close()
+    CLOSED.append((kernel, voila_server))
     ctx.close()
+
+
+#: Kernels of closed dashboards not yet seen gone: each must end within the bound of
+#: ``KernelMonitor.wait_gone`` from its page's closing. They are checked once the next
+#: dashboard has loaded (the kernel ends meanwhile) and at the end of the module.
+CLOSED: list[tuple[KernelMonitor, str]] = []
+
+
+def _closed_kernels_gone() -> None:
+    while CLOSED:
+        kernel, base_url = CLOSED[0]
+        kernel.wait_gone(base_url)
+        CLOSED.pop(0)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _every_kernel_gone():
+    """At the end of the module: the last dashboard's kernel ended too."""
+    yield
+    _closed_kernels_gone()
+
+
+#: Label, readout and range of every slider, read in one call (the handle's ARIA values are
+#: in the slider's own scale).
+SLIDERS_JS = """() => [...document.querySelectorAll('SLIDER')].map((s, index) => {
+  const handle = s.querySelector('.noUi-handle');
+  const text = sel => { const e = s.querySelector(sel); return e ? e.innerText.trim() : ''; };
+  const num = name => {
+    const v = handle && handle.getAttribute(name);
+    if (v === null || v === '' || !Number.isFinite(Number(v)))
+      throw new Error(`slider ${index} (${text('.widget-label')}): no numeric ${name}`);
+    return Number(v);
+  };
+  return {index, label: text('.widget-label'), readout: text('.widget-readout'),
+          min: num('aria-valuemin'), max: num('aria-valuemax'), value: num('aria-valuenow')};
+})""".replace("SLIDER", SLIDER)
 
 
 def sliders(page):
     """The sliders of the page with label, range and current value."""
-    out = []
-    loc = page.locator(SLIDER)
-    for i in range(loc.count()):
-        s = loc.nth(i)
-        handle = s.locator(".noUi-handle").first
-        label = s.locator(".widget-label").first.inner_text().strip()
-        readout = s.locator(".widget-readout").first.inner_text().strip()
-        out.append({"index": i, "label": label, "readout": readout,
-                    "min": float(handle.get_attribute("aria-valuemin")),
-                    "max": float(handle.get_attribute("aria-valuemax")),
-                    "value": float(handle.get_attribute("aria-valuenow"))})
-    return out
+    return page.evaluate(SLIDERS_JS)
 
 
 def reveal(page, index: int) -> None:
@@ -264,11 +299,30 @@ def assert_healthy(nb: Path, page, probe, kernel, what: str) -> None:
     assert not problems, f"{_rel(nb)} {what}:\n  " + "\n  ".join(problems)
 
 
+#: The animation of a cell placeholder (and of the loading spinner) as the page styles it,
+#: read on a placeholder added for the purpose (the page's own are gone once it is complete).
+STILL_JS = """() => {
+  const post = document.createElement('div');
+  post.className = 'voila-skeleton-post';
+  post.innerHTML = '<div class="voila-skeleton-avatar"></div>'
+                 + '<div class="voila-skeleton-line"></div>';
+  const spin = document.createElement('div');
+  spin.className = 'spinner';
+  document.body.append(post, spin);
+  const names = [...post.children, spin].map(e => getComputedStyle(e).animationName);
+  post.remove(); spin.remove();
+  return names;
+}"""
+
+
 def test_page_loads_offline(dashboard):
-    """The dashboard renders its panel with no error, offline."""
+    """The dashboard renders its panel with no error, offline; for a reader who asked for
+    reduced motion, its placeholders and spinner are still."""
     nb, page, probe, kernel = dashboard
     assert page.locator(SLIDER).count() >= 1, "no slider in the dashboard"
     assert_healthy(nb, page, probe, kernel, "after loading")
+    assert page.evaluate("matchMedia('(prefers-reduced-motion: reduce)').matches")
+    assert page.evaluate(STILL_JS) == ["none"] * 3, "placeholders animate under reduced motion"
 
 
 def test_gain_slider_redraws_figure_and_table(dashboard):
