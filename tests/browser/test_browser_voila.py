@@ -173,21 +173,23 @@ def dashboard(request, browser, voila_server, calibration: Calibration):
     _closed_kernels_gone()
     yield nb, page, probe, kernel
     kernel.close()
-    CLOSED.append((kernel, voila_server))
+    CLOSED.append((nb, kernel, voila_server))
     ctx.close()
 
 
 #: Kernels of closed dashboards not yet seen gone: each must end within the bound of
 #: ``KernelMonitor.wait_gone`` from its page's closing. They are checked once the next
 #: dashboard has loaded (the kernel ends meanwhile) and at the end of the module.
-CLOSED: list[tuple[KernelMonitor, str]] = []
+CLOSED: list[tuple[Path, KernelMonitor, str]] = []
 
 
 def _closed_kernels_gone() -> None:
     while CLOSED:
-        kernel, base_url = CLOSED[0]
-        kernel.wait_gone(base_url)
-        CLOSED.pop(0)
+        nb, kernel, base_url = CLOSED.pop(0)
+        try:
+            kernel.wait_gone(base_url)
+        except AssertionError as exc:
+            raise AssertionError(f"the dashboard closed before, {_rel(nb)}: {exc}") from None
 
 
 @pytest.fixture(scope="module", autouse=True)
