@@ -20,7 +20,7 @@ PAGES = ("ch4-6-1-readings", "ch4-6-2-slip", "ch4-6-3-claims")
 MAX_WORDS = 4000
 GLUE_REF = re.compile(r"\{glue:(?:text|md)\}`([A-Za-z0-9_-]+)"
                       r"|```\{glue:(?:figure|md)\} ([A-Za-z0-9_-]+)")
-GLUE_CALL = re.compile(r"glue(?:_value|_markdown)\(\s*(f?)\"([^\"]+)\"")
+GLUE_CALL = re.compile(r"glue(?:_value|_markdown|_shown)\(\s*(f?)\"([^\"]+)\"")
 #: A key built by concatenation, ``"ch4-6-slip-" + name``: any key with that prefix.
 GLUE_PREFIX = re.compile(r"\"(ch4-6-[A-Za-z0-9_-]*)\"\s*\+")
 

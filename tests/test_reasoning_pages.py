@@ -20,7 +20,7 @@ PAGES = ("ch1-unicycle", "ch3-1-sliding-mode-basics", "ch3-2-integral-sliding-mo
          "ch3-3-pid", "ch3-4-backstepping", "appendix-errata")
 GLUE_REF = re.compile(r"\{glue:(?:text|md)\}`([A-Za-z0-9_.-]+?)(?::[^`]*)?`")
 #: A glue call's key: a literal, an f-string, or a literal prefix + an expression.
-GLUE_CALL = re.compile(r"glue(?:_value|_markdown)?\(\s*(f?)\"([^\"]+)\"(\s*\+)?")
+GLUE_CALL = re.compile(r"glue(?:_value|_markdown|_shown)?\(\s*(f?)\"([^\"]+)\"(\s*\+)?")
 
 
 def _cells(page: str):
