@@ -14,33 +14,9 @@ import { simulate } from "../book/_static/live/engine/index.mjs";
 import { numpyNoise } from "../book/_static/live/nprandom.mjs";
 import { SIGNALS } from "../book/_static/live/common.mjs";
 import { PartCache, runInTwo, runMessage, subtreeKey } from "../book/_static/live/split.mjs";
+import { differences } from "./js_compare.mjs";
 
 const noise = await numpyNoise();
-
-function differences(a, b, path, out) {
-  if (out.length >= 5) return out;
-  if (ArrayBuffer.isView(a) || ArrayBuffer.isView(b)) {
-    if (!ArrayBuffer.isView(a) || !ArrayBuffer.isView(b) || a.length !== b.length) {
-      out.push(`${path}: lengths ${a?.length} and ${b?.length}`);
-      return out;
-    }
-    for (let i = 0; i < a.length; i++) {
-      if (!Object.is(a[i], b[i])) { out.push(`${path}[${i}]: ${a[i]} and ${b[i]}`); break; }
-    }
-    return out;
-  }
-  if (a && b && typeof a === "object" && typeof b === "object") {
-    const ka = Object.keys(a), kb = Object.keys(b);
-    if (ka.join(",") !== kb.join(",")) {
-      out.push(`${path}: keys ${ka.join(",")} and ${kb.join(",")}`);
-      return out;
-    }
-    for (const k of ka) differences(a[k], b[k], `${path}.${k}`, out);
-    return out;
-  }
-  if (!Object.is(a, b)) out.push(`${path}: ${JSON.stringify(a)} and ${JSON.stringify(b)}`);
-  return out;
-}
 
 /** Keys that leave one input out: a cache that ignores it. */
 const BLIND = {
