@@ -16,7 +16,6 @@ import pytest
 import formation_lib as fl
 from formation_lib import thesis as T
 from formation_lib.errors import ParameterError
-from formation_lib.thesis.claims import _shifted_start
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +55,7 @@ def test_another_run_in_place_of_the_shifted_one_is_reported(smooth, sign_law):
 
 
 def test_the_shifted_start_moves_only_the_followers_along_x(scenario):
-    moved = _shifted_start(scenario, 1e-9)
+    moved = T.shifted_start(scenario, 1e-9)
     assert moved.leader.pose == scenario.leader.pose
     for a, b in zip(scenario.followers, moved.followers, strict=True):
         assert b.pose[0] == a.pose[0] + 1e-9 and b.pose[0] != a.pose[0]
@@ -68,6 +67,24 @@ def test_the_shifted_start_moves_only_the_followers_along_x(scenario):
 def test_a_bad_shift_is_named(smooth, shift):
     with pytest.raises(ParameterError, match="shift"):
         T.chatter_sensitivity({"smooth": smooth}, shift=shift)
+
+
+@pytest.mark.parametrize("shift", [math.nan, -math.inf, "1e-9", True])
+def test_shifted_start_names_a_bad_shift(scenario, shift):
+    with pytest.raises(ParameterError, match="shift"):
+        T.shifted_start(scenario, shift)
+
+
+def test_a_table_refuses_a_sensitivity_of_other_windows_or_runs(smooth):
+    check = T.chatter_sensitivity({"a": smooth}, shifted={"a": smooth},
+                                  windows=[(0.0, 0.1)])
+    # the table's own windows: two of its three columns per controller were never compared
+    with pytest.raises(ParameterError, match="compared the windows"):
+        T.chattering_markdown({"a": smooth}, sensitivity=check)
+    with pytest.raises(ParameterError, match="compared the labels"):
+        T.chattering_markdown({"b": smooth}, windows=[(0.0, 0.1)], sensitivity=check)
+    # the same runs and windows: accepted
+    T.chattering_markdown({"a": smooth}, windows=[(0.0, 0.1)], sensitivity=check)
 
 
 def test_shifted_runs_need_the_same_labels(smooth):

@@ -58,5 +58,10 @@ def test_glue_shown_refuses_a_value_at_a_rounding_boundary_and_an_unknown_spec(m
     monkeypatch.setattr(display, "_glue", lambda key, value: None)
     with pytest.raises(ValueError, match="rounding boundary"):
         display.glue_shown("k", 1.2850000001, ".2f")
+    # by default a move of 1e-5 relative must keep the digits: 3e-6 above a boundary is
+    # too close (runs with actuator limits have moved by 1.2e-6 with the kernel's last bits)
+    with pytest.raises(ValueError, match="rounding boundary"):
+        display.glue_shown("k", 1.285 * (1 + 3e-6), ".2f")
+    assert display.glue_shown("k", 1.285 * (1 + 3e-6), ".2f", rtol=1e-6) == 1.29
     with pytest.raises(ValueError, match="spec"):
         display.glue_shown("k", 0.5, ".1%")

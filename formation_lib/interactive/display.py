@@ -391,7 +391,7 @@ def glue_value(key: str, value: Any) -> None:
     _glue(key, value)
 
 
-def glue_shown(key: str, value: float, spec: str, rtol: float = 1e-6) -> float:
+def glue_shown(key: str, value: float, spec: str, rtol: float = 1e-5) -> float:
     """Glue ``value`` as the page shows it: rounded to the digits of ``spec``.
 
     For a value that moves in its sixth or seventh digit with the last bits of a run (a
@@ -410,7 +410,9 @@ def glue_shown(key: str, value: float, spec: str, rtol: float = 1e-6) -> float:
         The format the text cites it with: fixed (``".3f"``), exponent (``".0e"``) or
         general (``".3g"``).
     rtol : float, optional
-        Relative change (dimensionless) the shown digits must survive; default 1e-6.
+        Relative change (dimensionless) the shown digits must survive; default 1e-5
+        (ten times the 1.2e-6 by which a run with actuator limits moved when the
+        kernel's trigonometry changed).
 
     Returns
     -------

@@ -16,7 +16,7 @@ import numpy as np
 from .. import metrics
 from ..controllers import PID, Backstepping, IntegralSlidingMode
 from ..errors import ParameterError
-from ..scenario import load_scenario, scenario_from_dict
+from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..simulator import SimulationResult
 from .data import TABLE_CAPTIONS
 from .report import claims_html  # noqa: F401  (kept importable from here)
@@ -40,6 +40,7 @@ from .variants import (
 __all__ = [
     "chattering_markdown",
     "chatter_sensitivity",
+    "shifted_start",
     "ClaimCheck",
     "FASTEST_DEFINITIONS",
     "response_times",
@@ -736,8 +737,34 @@ def claim_verdict_markdown(matrix: Mapping[str, Mapping[str, ClaimCheck]], key: 
 CHATTER_WINDOWS: tuple[tuple[float, float] | None, ...] = ((0.0, 0.1), (0.0, 0.5), None)
 
 
-def _shifted_start(scenario, shift: float):
-    """``scenario`` with every follower's initial position ``shift`` m further along x."""
+def shifted_start(scenario: Scenario, shift: float) -> Scenario:
+    """``scenario`` with every follower's initial position ``shift`` m further along x.
+
+    The perturbation of :func:`chatter_sensitivity`: the leader, every gain, desired
+    separation and bearing stay as they are.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to move.
+    shift : float
+        How far (m) every follower starts further along x; finite.
+
+    Returns
+    -------
+    Scenario
+        A new scenario (``scenario`` is not changed).
+
+    Examples
+    --------
+    >>> import formation_lib as fl
+    >>> s = fl.load_scenario("analysis-fixed")
+    >>> shifted_start(s, 0.5).followers[0].pose[0] - s.followers[0].pose[0]
+    0.5
+    """
+    if not (isinstance(shift, (int, float)) and not isinstance(shift, bool)
+            and math.isfinite(shift)):
+        raise ParameterError(f"shift must be a finite number of metres, got {shift!r}")
     data = scenario.to_dict()
     for f in data["followers"]:
         f["pose"] = [f["pose"][0] + shift, *f["pose"][1:]]
@@ -776,7 +803,8 @@ def chatter_sensitivity(runs: Mapping[str, AnalysisRun | SimulationResult], *,
         ``evidence``: ``entries`` (one dict per label, controller and window that both
         runs completed: ``label``, ``controller``, ``window``, ``burst``,
         ``shifted_burst``, ``chatters``, ``shifted_chatters``), ``moved`` (the entries
-        whose count differs), ``flipped`` (those whose verdict differs), ``shift`` (m).
+        whose count differs), ``flipped`` (those whose verdict differs), ``shift`` (m),
+        ``labels`` and ``windows`` (what was compared, for :func:`chattering_markdown`).
     """
     if not (isinstance(shift, (int, float)) and not isinstance(shift, bool)
             and math.isfinite(shift) and shift > 0):
@@ -788,7 +816,7 @@ def chatter_sensitivity(runs: Mapping[str, AnalysisRun | SimulationResult], *,
     for label, run in runs.items():
         run = _as_run(run, "analysis-fixed")
         other = _as_run(shifted[label], "analysis-fixed") if shifted is not None else \
-            run_scenario(_shifted_start(run.scenario, float(shift)))
+            run_scenario(shifted_start(run.scenario, float(shift)))
         for w in windows:
             ev = claim_chatter(run, controllers=CONTROLLERS, window=w).evidence
             ev2 = claim_chatter(other, controllers=CONTROLLERS, window=w).evidence
@@ -804,7 +832,8 @@ def chatter_sensitivity(runs: Mapping[str, AnalysisRun | SimulationResult], *,
     return ClaimCheck(f"every burst count and chattering verdict is unchanged when every "
                       f"follower starts {shift:g} m further along x", not moved and not flipped,
                       {"entries": entries, "moved": moved, "flipped": flipped,
-                       "shift": float(shift)})
+                       "shift": float(shift), "labels": list(runs),
+                       "windows": list(windows)})
 
 
 def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
@@ -832,6 +861,14 @@ def chattering_markdown(runs: Mapping[str, AnalysisRun | SimulationResult],
         return "run" if w is None else f"{w[0]:g}-{w[1]:g} s"
 
     n = metrics.CHATTER_MIN_REVERSALS
+    # an entry the sensitivity did not compare would print unmarked, as if a nanometre kept it
+    if sensitivity is not None:
+        for what, ours in (("labels", list(runs)), ("windows", list(windows))):
+            theirs = sensitivity.evidence.get(what)
+            if theirs != ours:
+                raise ParameterError(
+                    f"sensitivity must come from chatter_sensitivity of the same runs and "
+                    f"windows: it compared the {what} {theirs}, the table has {ours}")
     moved = {} if sensitivity is None else {
         (e["label"], e["controller"], e["window"]): e for e in sensitivity.evidence["moved"]}
     head = [f"{name} {span(w)}" for name in CONTROLLERS for w in windows]
