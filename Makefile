@@ -127,8 +127,14 @@ browser: $(STAMP) vendor
 tiers-clear:
 	rm -rf _build/tiers
 
-# Each tier in turn; the last lines are every tier's time, counts and skip reasons.
-test: tiers-clear lint unit wheel notebooks book-check browser
+# The tiers in turn, except three that keep one core busy each (nbval runs one notebook at a
+# time, the wheel tier one pip and one venv, the book build one Sphinx process): those run
+# side by side (output kept per tier, -O), after the unit tier and before the browser tier
+# (which needs the built book). The last lines are every tier's time, counts and skip
+# reasons, and the wall time of them all.
+test: tiers-clear lint unit
+	$(MAKE) --no-print-directory -j3 -Otarget wheel notebooks book-check
+	$(MAKE) --no-print-directory browser
 	$(PYTHON) tools/tier_summary.py report
 
 # The nearest we get, on one machine, to a machine of another CPU type: numba compiles for

@@ -33,12 +33,28 @@ TOP_FILES = 5
 def run(name: str, command: list[str]) -> int:
     """Run ``command``, record its wall time and exit code as tier ``name``."""
     TIERS.mkdir(parents=True, exist_ok=True)
+    began = time.time()
     start = time.perf_counter()
     code = subprocess.call(command)
     (TIERS / f"{name}.json").write_text(json.dumps(
         {"name": name, "seconds": time.perf_counter() - start, "exit": code,
-         "order": time.time()}))
+         "began": began, "order": time.time()}))
     return code
+
+
+def wall_seconds(records: list[dict]) -> float:
+    """Seconds from the first tier's start to the last one's end: the sum of the tiers'
+    times when they ran one after another, less when some ran side by side (``make test``
+    runs the one-core tiers together). A record without a start time counts its own time."""
+    spans = [(r.get("began", r["order"] - r["seconds"]), r["order"]) for r in records]
+    merged = 0.0
+    end = -float("inf")
+    for a, b in sorted(spans):
+        if b <= end:
+            continue
+        merged += b - max(a, end)
+        end = b
+    return merged
 
 
 def _module(classname: str) -> str:
@@ -98,7 +114,12 @@ def report() -> int:
             top = junit["by_file"].most_common(TOP_FILES)
             print(" " * 13 + "slowest files (test time summed over workers): " +
                   ", ".join(f"{name} {sec:.0f} s" for name, sec in top))
-    print(f"{'total':<12} {total / 60:6.1f} min {total:5.0f} s")
+    wall = wall_seconds(records)
+    line = f"{'total':<12} {wall / 60:6.1f} min {wall:5.0f} s"
+    if total - wall > 1.0:
+        line += (f"  (wall time; the tiers' own times add up to {total:.0f} s: some ran "
+                 f"side by side)")
+    print(line)
     if skipped_any:
         print("skipped (tier, count, reason):")
         for tier, n, why in skipped_any:

@@ -1,0 +1,37 @@
+"""tools/tier_summary.py: the wall time of tiers that ran one after another or side by side."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+_spec = importlib.util.spec_from_file_location(
+    "tier_summary", Path(__file__).resolve().parent.parent / "tools" / "tier_summary.py")
+tier_summary = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(tier_summary)
+
+
+def _record(began, seconds):
+    return {"name": f"t{began}", "seconds": seconds, "exit": 0, "began": began,
+            "order": began + seconds}
+
+
+def test_tiers_one_after_another_add_up():
+    records = [_record(0.0, 10.0), _record(10.0, 5.0), _record(20.0, 1.0)]
+    assert tier_summary.wall_seconds(records) == pytest.approx(16.0)
+
+
+def test_tiers_side_by_side_count_once():
+    # unit 0-100, then three tiers together 100-160 (the longest), then browser 160-200
+    records = [_record(0.0, 100.0), _record(100.0, 60.0), _record(100.0, 30.0),
+               _record(101.0, 20.0), _record(160.0, 40.0)]
+    assert tier_summary.wall_seconds(records) == pytest.approx(200.0)
+    assert sum(r["seconds"] for r in records) == pytest.approx(250.0)
+
+
+def test_a_tier_inside_another_and_a_record_without_a_start():
+    inner = _record(5.0, 2.0)
+    old = {"name": "old", "seconds": 3.0, "exit": 0, "order": 30.0}  # before "began" existed
+    assert tier_summary.wall_seconds([_record(0.0, 10.0), inner, old]) == pytest.approx(13.0)
