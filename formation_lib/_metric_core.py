@@ -51,7 +51,8 @@ def block_sum(a, start, n):
     r6 = a[start + 6]
     r7 = a[start + 7]
     i = 8
-    while i < n - n % 8:
+    end = n - n % 8  # hoisted: the engine's translation of % is a call, not an operator
+    while i < end:
         r0 += a[start + i]
         r1 += a[start + i + 1]
         r2 += a[start + i + 2]
@@ -123,6 +124,36 @@ def trapezoid(y, t):
     for i in range(n - 1):
         terms[i] = (t[i + 1] - t[i]) * (y[i + 1] + y[i]) / 2.0
     return pairwise_sum(terms, 0, n - 1)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def error_indices(t, e, terms, out):
+    """ISE, ITSE, IAE and ITAE of ``e(t)`` into ``out[0:4]``, in one pass over the samples.
+
+    Each is :func:`trapezoid` of ``e e``, ``t e e``, ``|e|`` and ``t |e|`` to the last bit
+    (the same products in the same order, the same pairwise sums): the in-browser engine
+    computes a panel's metrics with it, where four trapezoids and their integrands were
+    eight arrays allocated per error signal. ``terms`` is scratch of at least
+    ``4 (N - 1)`` values, so that a caller reuses one buffer for every signal; ``t`` (s)
+    and ``e`` have ``N`` samples, the indices the units of ``e^2 s``, ``e^2 s^2``,
+    ``e s`` and ``e s^2``.
+    """
+    n = t.shape[0]
+    for k in range(4):
+        out[k] = 0.0
+    if n <= 1:
+        return
+    m = n - 1
+    for i in range(m):
+        h = t[i + 1] - t[i]
+        a = e[i]
+        b = e[i + 1]
+        terms[i] = h * (b * b + a * a) / 2.0
+        terms[m + i] = h * (t[i + 1] * b * b + t[i] * a * a) / 2.0
+        terms[2 * m + i] = h * (abs(b) + abs(a)) / 2.0
+        terms[3 * m + i] = h * (t[i + 1] * abs(b) + t[i] * abs(a)) / 2.0
+    for k in range(4):
+        out[k] = pairwise_sum(terms, k * m, m)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)

@@ -221,3 +221,56 @@ def test_an_empty_band_holds_only_an_error_that_is_zero_throughout():
     assert M.convergence_time(t, np.zeros(5), mode="desired", desired=0.0) == 0.0
     assert M.convergence_time(t, [0.0, 0.0, 0.1, 0.0, 0.0], mode="initial") is None
     assert M.convergence_time(t, [0.3, 0.1, 0.0, 0.0, 0.0], mode="desired", desired=1.0) == 0.5
+
+
+def _index_cases():
+    """Signals of awkward lengths (empty, one sample, below and above numpy's blocks of 8
+    and 128), irregular times and sign changes, longest first (so that the engine's reused
+    scratch holds a longer signal's terms when it meets a shorter one)."""
+    rng = np.random.default_rng(22)
+    cases = []
+    for n in (10001, 1000, 257, 129, 128, 9, 8, 7, 2, 1, 0):
+        t = np.cumsum(rng.uniform(0.0005, 0.0015, n))
+        e = rng.normal(0.0, 0.3, n) * np.exp(-t)
+        cases.append((t, e))
+    return cases
+
+
+def test_fused_error_indices_are_the_four_trapezoids():
+    """_metric_core.error_indices (the engine's one pass) gives performance_indices' four
+    trapezoids to the last bit: the same products and the same pairwise sums, on this
+    machine; its scratch may be longer than the signal and hold another's terms."""
+    from formation_lib import _metric_core as core
+
+    terms = np.full(4 * 10000, 123.0)
+    out = np.empty(4)
+    for t, e in _index_cases():
+        core.error_indices(t, e, terms, out)
+        ref = M.performance_indices(t, e).as_dict()
+        np.testing.assert_array_equal(out, [ref[k] for k in ("ISE", "ITSE", "IAE", "ITAE")],
+                                      err_msg=f"n = {t.size}")
+
+
+def test_engine_indices_are_pythons(tmp_path):
+    """The engine's performanceIndices (metrics.mjs, the fused core with a scratch buffer
+    kept between calls) equals Python's on the same samples, bit for bit: no elementary
+    function is involved, only the same IEEE products and sums in the same order."""
+    import json
+
+    from noderun import run_module
+
+    cases = [c for c in _index_cases() if c[0].size >= 2]
+    src = tmp_path / "signals.json"
+    src.write_text(json.dumps([[t.tolist(), e.tolist()] for t, e in cases]))
+    script = (
+        "import { readFileSync } from 'node:fs';\n"
+        "import { performanceIndices } from './book/_static/live/engine/metrics.mjs';\n"
+        f"const cases = JSON.parse(readFileSync({json.dumps(str(src))}, 'utf8'));\n"
+        "const out = cases.map(([t, e]) => performanceIndices(Float64Array.from(t),\n"
+        "                                                     Float64Array.from(e)));\n"
+        "console.log(JSON.stringify(out));\n")
+    got = json.loads(run_module(script))
+    assert len(got) == len(cases)
+    for (t, e), js in zip(cases, got):
+        py = M.performance_indices(t, e).as_dict()
+        assert js == py, t.size

@@ -17,15 +17,14 @@ export function trapezoidOf(f, t) {
   return core.trapezoid(y, t);
 }
 
-/** np.trapezoid(y, t). */
-export const trapezoid = core.trapezoid;
+// kept per worker: allocating four arrays per signal was most of a panel's metrics time
+const scratch = { terms: new Float64Array(0), out: new Float64Array(4) };
 
 /** ISE, ITSE, IAE and ITAE of e(t), trapezoidal rule (metrics.performance_indices). */
 export function performanceIndices(t, e) {
-  return { ISE: trapezoidOf((i) => e[i] * e[i], t),
-           ITSE: trapezoidOf((i) => t[i] * e[i] * e[i], t),
-           IAE: trapezoidOf((i) => Math.abs(e[i]), t),
-           ITAE: trapezoidOf((i) => t[i] * Math.abs(e[i]), t) };
+  if (scratch.terms.length < 4 * (t.length - 1)) scratch.terms = new Float64Array(4 * (t.length - 1));
+  core.error_indices(t, e, scratch.terms, scratch.out);
+  return { ISE: scratch.out[0], ITSE: scratch.out[1], IAE: scratch.out[2], ITAE: scratch.out[3] };
 }
 
 /** First time after which |e| stays in the band to the end; null if never (metrics.convergence_time). */
