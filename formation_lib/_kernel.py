@@ -117,6 +117,10 @@ TOO_FAST_TURN = 5
 #: and its quadratic programme nor the sampled-data loop.
 WITH_SAFETY = 1
 WITH_SAMPLING = 1
+#: 1: record each follower's minimum distance to another robot (SIG column 4). Always 1 in
+#: Python (numba prunes the test); the in-browser engine turns it off for a run whose
+#: caller reads no minimum distance (a live panel), where it was a twentieth of the kernel.
+WITH_MIN_DISTANCE = 1
 
 #: Divergence bounds (documented in :mod:`formation_lib.simulator`): a run stops when a
 #: robot's position leaves |x|, |y| <= STATE_BOUND (m), or its applied input leaves
@@ -677,7 +681,8 @@ def _run_one(X0, parent, kind, P, SD, PD, C, EXT, OBS, n_obs, NOISE, delay, segm
             status[3] = rec
             return
         if step % record_every == 0:
-            _min_distances(X, TRIG, C, kind, SIG, FX, FY, order_x, order_y)
+            if WITH_MIN_DISTANCE == 1:
+                _min_distances(X, TRIG, C, kind, SIG, FX, FY, order_x, order_y)
             T_out[rec] = t
             for i in range(n):
                 X_out[rec, i, 0] = X[i, 0]

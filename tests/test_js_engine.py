@@ -584,3 +584,49 @@ def test_a_slot_straight_ahead_has_no_convergence_time_in_either_engine(tmp_path
         assert entry["bearing"]["convergence_time"] is None
         assert js[name]["bearing"]["convergence_time"] is None
         assert np.any(res[name].e_phi != 0.0)
+
+
+def test_a_run_without_minimum_distances_differs_only_there(tmp_path):
+    """A caller that reads no minimum distance (a live panel: signals without
+    "min_distance") runs the kernel with its WITH_MIN_DISTANCE switch off: every signal it
+    returns is the full run's, bit for bit; a run asking for all signals afterwards computes
+    the distances again (the switch is set back, also after a run that stops), equal to the
+    first full run's and to Python's."""
+    from noderun import run_module
+
+    spec = json.loads(fl.load_scenario("analysis-fixed").to_json())
+    bad = json.loads(fl.load_scenario("analysis-fixed").to_json())
+    bad["followers"][0]["pose"] = [-0.1, 0.0, 0.0]   # its front point on the leader: it stops
+    src = tmp_path / "spec.json"
+    src.write_text(json.dumps({"spec": spec, "bad": bad}))
+    script = (
+        "import { readFileSync } from 'node:fs';\n"
+        "import { simulate, kernel } from './book/_static/live/engine/index.mjs';\n"
+        f"const {{ spec, bad }} = JSON.parse(readFileSync({json.dumps(str(src))}, 'utf8'));\n"
+        "const lean = ['x', 'y', 'theta', 'v', 'omega', 'sigma', 'phi', 'e_sigma', 'e_phi'];\n"
+        "const full = simulate(spec, { metrics: false });\n"
+        "const part = simulate(spec, { metrics: false, signals: lean });\n"
+        "const switchAfter = kernel.SWITCHES.WITH_MIN_DISTANCE;\n"
+        "let stopped = null;\n"
+        "try { simulate(bad, { metrics: false, signals: lean }); } catch (e) { stopped = e.kind; }\n"
+        "const again = simulate(spec, { metrics: false });\n"
+        "const same = (a, b) => a.length === b.length && a.every((x, i) => Object.is(x, b[i]));\n"
+        "const out = { switchAfter, stopped, switchAfterStop: kernel.SWITCHES.WITH_MIN_DISTANCE,\n"
+        "              leanEqual: {}, minAgain: {}, leanMin: {}, min: {} };\n"
+        "for (const f of full.followers) {\n"
+        "  out.leanEqual[f] = lean.every((k) => same(full.robots[f][k], part.robots[f][k]));\n"
+        "  out.leanMin[f] = part.robots[f].min_distance;\n"
+        "  out.minAgain[f] = same(full.robots[f].min_distance, again.robots[f].min_distance);\n"
+        "  out.min[f] = Array.from(full.robots[f].min_distance.slice(0, 2000));\n"
+        "}\n"
+        "console.log(JSON.stringify(out));\n")
+    got = json.loads(run_module(script))
+    assert got["switchAfter"] == 1 and got["switchAfterStop"] == 1
+    assert got["stopped"] == "diverged"
+    py = fl.simulate(fl.load_scenario("analysis-fixed"))
+    for name in py.followers:
+        assert got["leanEqual"][name], name
+        assert got["leanMin"][name] is None, name          # not computed, not returned
+        assert got["minAgain"][name], name
+        np.testing.assert_allclose(got["min"][name], py[name].min_distance[:2000],
+                                   rtol=SIGNAL_TOL, atol=SIGNAL_TOL, err_msg=name)

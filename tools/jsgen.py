@@ -71,6 +71,9 @@ class Module:
     budget_in: tuple = ()  # functions whose outermost loops tick the wall-clock budget
     inline: bool = False   # inline this module's functions into their callers
     inline_functions: tuple = ()  # or only these (pure) functions
+    # module constants the engine may change per run: read from `export const SWITCHES`
+    # (an object) instead of written in as their values; Python's stay constants to numba
+    switches: tuple = ()
 
 
 MODULES = (
@@ -81,7 +84,8 @@ MODULES = (
            # inlined: V8 does not inline functions this large into _rhs, and a call boxes
            # each double argument (a heap number per argument per call)
            inline_functions=("_motion_input", "_measure_cs", "_ism_step", "_disturbed",
-                             "_disturbance")),
+                             "_disturbance"),
+           switches=("WITH_MIN_DISTANCE",)),
     Module("formation_lib/_metric_core.py", "metrics.gen.mjs", None),
 )
 
@@ -495,7 +499,12 @@ class FunctionWriter:
             self.emit(f"{keyword}{name} = {value};")
 
     def const_ref(self, module: ModuleInfo, name: str) -> str:
-        """A module constant, as its value: V8 loads module bindings at every use."""
+        """A module constant, as its value: V8 loads module bindings at every use. A switch
+        (Module.switches) of the module being written is read from its SWITCHES object."""
+        if name in module.spec.switches:
+            if module is not self.shared.out:
+                fail(None, f"switch {name} of {module.spec.source} read from another module")
+            return f"SWITCHES.{name}"
         return _literal(module.values[name])
 
     def const_binding(self, module: ModuleInfo, name: str) -> str:
@@ -1191,6 +1200,13 @@ def _module_text(info: ModuleInfo) -> str:
         w = FunctionWriter(FuncInfo(name, ast.FunctionDef(), info, [], [], True), False)
         lines.append(f"export const {name} = {_literal(info.values[name])};"
                      + ("" if isinstance(value, ast.Constant) else f"  // {ast.unparse(value)}"))
+    missing = [name for name in spec.switches if name not in info.consts]
+    if missing:
+        raise SystemExit(f"jsgen: {spec.source} has no module constant {', '.join(missing)}")
+    if spec.switches:
+        items = ", ".join(f"{name}: {_literal(info.values[name])}" for name in spec.switches)
+        lines.append("/** Switches a caller may set for its runs (the Python constants' values). */")
+        lines.append(f"export const SWITCHES = {{ {items} }};")
     lines.append("")
     refs: dict[str, str] = {}
     body: list[str] = []

@@ -242,7 +242,8 @@ function subFormation(form, robots) {
  *   nprandom.mjs' numpyNoise() gives numpy's for any seed),
  *   signals (the names of the robots' signals to return, e.g. ["x", "y", "v"]; the others
  *   are null; the metrics' own, e_sigma, e_phi, v and omega, are always kept unless
- *   metrics is false; default: all), timings (an object that receives the milliseconds
+ *   metrics is false; default: all; without "min_distance" the kernel skips computing
+ *   it), timings (an object that receives the milliseconds
  *   of each stage: validate, kernel, collect, metrics), robots (the indices, in the
  *   formation's topological order, of the robots to run: 0 and every robot's leader
  *   included; the others are left out of the run and of the result, which is then the
@@ -337,6 +338,8 @@ export function simulate(spec, options = {}) {
   const status = new Float64Array(4);
   lap("validate");
   startBudget(options.timeBudgetMs ?? TIME_BUDGET_MS);
+  // the minimum distances only for a caller that reads them (they are all-pairs work)
+  K.SWITCHES.WITH_MIN_DISTANCE = only === null || only.has("min_distance") ? 1 : 0;
   try {
     K._run_one(form.poses, form.parent, form.kind, form.params, form.sigma_d, form.phi_d,
                form.c, form.ext, form.obstacles, form.n_obstacles, form.noise,
@@ -352,6 +355,7 @@ export function simulate(spec, options = {}) {
     throw exc;
   } finally {
     startBudget(Infinity);
+    K.SWITCHES.WITH_MIN_DISTANCE = 1;
   }
   lap("kernel");
   const t = new Float64Array(nRec);
