@@ -1205,7 +1205,8 @@ def _module_text(info: ModuleInfo) -> str:
         raise SystemExit(f"jsgen: {spec.source} has no module constant {', '.join(missing)}")
     if spec.switches:
         items = ", ".join(f"{name}: {_literal(info.values[name])}" for name in spec.switches)
-        lines.append("/** Switches a caller may set for its runs (the Python constants' values). */")
+        lines.append("/** Switches a caller may set for its runs "
+                     "(the Python constants' values). */")
         lines.append(f"export const SWITCHES = {{ {items} }};")
     lines.append("")
     refs: dict[str, str] = {}
