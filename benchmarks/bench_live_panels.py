@@ -237,16 +237,18 @@ def line(name, values):
             f"min {min(values):7.1f} ms   (n={len(values)})")
 
 
-#: The stages of one redraw, in order, as the panel reports them (timings.stages). The
-#: workers' metrics run while the page draws (the page waits for them in metricsWait), so
-#: they are not added to the others.
+#: The stages of one redraw, in order, as the panel reports them (timings.stages). Each
+#: worker computes its followers' metrics before it replies, with the signals (worker.mjs);
+#: a run whose metrics come in a second message (a share of another worker's) reports the
+#: page's wait for them (metricsWait), while which they were computed in parallel.
 STAGES = (("wait", "input -> run started"), ("validate", "worker: validate, build spec"),
           ("kernel", "worker: kernel"), ("collect", "worker: copy signals out"),
+          ("metrics", "worker: follower metrics"),
           ("pack", "worker: pack for transfer"), ("transfer", "reply worker -> page"),
           ("figures", "figures (setData, decimation)"),
           ("metricsWait", "wait for metrics (uPlot draws meanwhile)"),
           ("commit", "uPlot canvas drawing after that"), ("dom", "metric cells, status (DOM)"))
-PARALLEL = (("metrics", "worker: follower metrics (in parallel)"),)
+PARALLEL = ()
 
 
 def stage_lines(m: dict) -> str:

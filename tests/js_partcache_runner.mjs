@@ -1,8 +1,8 @@
 // A sequence of scenarios through a panel's part cache (book/_static/live/split.mjs'
 // PartCache) against whole runs, under Node: node tests/js_partcache_runner.mjs cases.json
 // out.json. Each case {id, specs, parts, blind} runs its specs one after the other through
-// one cache, the page's way (live/panel.mjs: the changed subtrees' parts run in two steps,
-// signals then metrics, merged with the cached subtrees; a completed run is stored, a
+// one cache, the page's way (live/panel.mjs: the changed subtrees' parts run, each replying
+// its metrics with its signals, merged with the cached subtrees; a completed run is stored, a
 // refusal clears the cache), and answers, per spec, {split, ran, cached, parts, outcome,
 // differences}: whether the cache planned the run, the followers it ran, the subtrees it
 // took from the cache, the parts it ran, and the first differences (Object.is on every
@@ -13,7 +13,7 @@ import fs from "node:fs";
 import { simulate } from "../book/_static/live/engine/index.mjs";
 import { numpyNoise } from "../book/_static/live/nprandom.mjs";
 import { SIGNALS } from "../book/_static/live/common.mjs";
-import { PartCache, runInTwo, runMessage, subtreeKey } from "../book/_static/live/split.mjs";
+import { PartCache, runWithMetrics, runMessage, subtreeKey } from "../book/_static/live/split.mjs";
 import { differences } from "./js_compare.mjs";
 
 const noise = await numpyNoise();
@@ -47,12 +47,10 @@ function cachedRun(cache, spec, parts) {
     cache.clear();
     return { split: false, ran: null, cached: 0, parts: 1, reply: wholeRun(spec) };
   }
-  const replies = plan.groups.map((robots) => runInTwo(
+  const replies = plan.groups.map((robots) => runWithMetrics(
     () => simulate(spec, { noise, signals: SIGNALS, robots, metrics: false })));
   const reply = cache.merge(plan, replies.map((r) => r.message));
-  if (reply.ok && reply.result.metrics === null) {
-    reply.result.metrics = cache.mergeMetrics(plan, replies.map((r) => r.metrics()));
-  }
+  if (reply.ok && reply.result.metrics === null) throw new Error("merged without metrics");
   if (reply.ok) cache.store(plan, reply.result, reply.result.metrics);
   else if (reply.error.kind !== "diverged") cache.clear();
   const ran = plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)

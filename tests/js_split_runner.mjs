@@ -6,8 +6,8 @@
 import fs from "node:fs";
 import { simulate } from "../book/_static/live/engine/index.mjs";
 import { numpyNoise } from "../book/_static/live/nprandom.mjs";
-import { splitPlan, runMessage, runInTwo, metricsOf, mergeReplies, mergeMetrics }
-  from "../book/_static/live/split.mjs";
+import { splitPlan, runMessage, runInTwo, runWithMetrics, metricsOf, mergeReplies,
+         mergeMetrics } from "../book/_static/live/split.mjs";
 import { differences } from "./js_compare.mjs";
 
 const noise = await numpyNoise();
@@ -37,6 +37,15 @@ function inTwoSteps(spec, options, groups, names, shares) {
   merged.result.metrics = mergeMetrics(plan, parts);
   return merged;
 }
+/** The page's way since the metrics are cheap (worker.mjs): each part's metrics with its
+ * signals in one message (runWithMetrics), the replies merged (mergeReplies). */
+function inOneMessage(spec, options, groups, names) {
+  const replies = groups.map((robots) => runWithMetrics(
+    () => simulate(spec, { ...options, ...(robots ? { robots } : {}), metrics: false })));
+  const plan = { names, groups: groups.map((g) => g ?? names.map((_n, i) => i)) };
+  return mergeReplies(plan, replies.map((r) => r.message));
+}
+
 const cases = JSON.parse(fs.readFileSync(process.argv[2], "utf8"));
 const out = cases.map(({ id, spec, parts, signals }) => {
   const options = { noise, ...(signals ? { signals } : {}) };
@@ -51,12 +60,16 @@ const out = cases.map(({ id, spec, parts, signals }) => {
   }
   const shared = !names ? [] : [1, 2, 3].map((m) => differences(
     inTwoSteps(spec, options, [null], names, m), shown, `shared/${m}`, []));
-  if (plan === null) return { id, plan, whole: outcome(whole), shared };
+  const oneWhole = !names ? []
+    : differences(inOneMessage(spec, options, [null], names), shown, "oneWhole", []);
+  if (plan === null) return { id, plan, whole: outcome(whole), shared, oneWhole };
   const replies = plan.groups.map((robots) => runMessage(() => simulate(spec, { ...options, robots })).message);
   const merged = mergeReplies(plan, replies);
   const twoSteps = inTwoSteps(spec, options, plan.groups, plan.names, 1);
   return { id, plan, whole: outcome(whole), merged: outcome(merged), shared,
-           twoSteps: differences(twoSteps, shown, "twoSteps", []),
+           twoSteps: differences(twoSteps, shown, "twoSteps", []), oneWhole,
+           oneMessage: differences(inOneMessage(spec, options, plan.groups, plan.names), shown,
+                                   "oneMessage", []),
            error: whole.ok ? null : whole.error,
            samples: (whole.ok ? whole.result : whole.partial)?.t.length ?? 0,
            differences: differences(merged, whole, "reply", []) };

@@ -132,6 +132,9 @@ def test_a_split_run_merges_into_the_whole_run_bit_for_bit(replies, case):
     # as the page gets it: the signals first, the metrics after (live/panel.mjs)
     assert got["twoSteps"] == [], got["twoSteps"]
     assert all(d == [] for d in got["shared"]), got["shared"]
+    # as the page gets it now: each part's metrics with its signals (worker.mjs)
+    assert got["oneMessage"] == [], got["oneMessage"]
+    assert got["oneWhole"] == [], got["oneWhole"]
 
 
 @pytest.mark.parametrize("cid", ["star/2", "tree/2", "sampled/2", "chain", "obstacles"])
@@ -141,6 +144,7 @@ def test_a_whole_runs_metrics_shared_out_to_workers_equal_its_own(replies, cid):
     got = replies[cid]
     assert got["whole"] == "ok" and len(got["shared"]) == 3
     assert all(d == [] for d in got["shared"]), got["shared"]
+    assert got["oneWhole"] == [], got["oneWhole"]      # and with its signals, in one message
 
 
 def test_the_stopped_runs_stop_and_name_the_robot_first_in_order(replies):

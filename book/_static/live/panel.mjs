@@ -144,9 +144,10 @@ class Runner {
       }
       const plan = cached?.plan ?? (cached ? null : this._plan(spec));
       const groups = plan ? plan.groups : [null];
-      // a whole run's metrics are shared out to the workers the run leaves idle
-      let shares = 1;
-      while (!plan && this.split && shares < this.parts && this._spawn(shares)) shares += 1;
+      // each worker replies its followers' metrics with its signals (worker.mjs: they take
+      // a fraction of a millisecond); a share of them in other workers (`share`) would
+      // cost a message more than it saves
+      const shares = 1;
       const timer = setTimeout(() => {
         for (const w of this.workers) w?.terminate();
         this.workers = [];
@@ -216,6 +217,13 @@ class Runner {
     }
     // a refusal, not a run that stopped, empties the cache
     if (!reply.ok && reply.error.kind !== "diverged") busy.cache?.clear();
+    if (reply.ok && reply.result.metrics !== null && busy.cached) {
+      try {
+        busy.cache.store(busy.cached, reply.result, reply.result.metrics);
+      } catch {
+        busy.cache.clear();    // a run it cannot keep: the next runs every subtree
+      }
+    }
     reply.received = performance.timeOrigin + performance.now();
     if (reply.ok && reply.result.metrics === null) {
       busy.result = reply.result;

@@ -147,6 +147,30 @@ export function runInTwo(run, share = () => true) {
 }
 
 /**
+ * A run replied in one message, its followers' metrics with its signals: runInTwo's reply
+ * with `result.metrics` filled (panelMetrics of every follower it ran), or a stopped run's
+ * (runMessage's). The metrics are one pass over each error signal, a fraction of a
+ * millisecond; sent apart, they reached the page only after the browser had drawn a frame
+ * between the two messages, which made a third of a panel's move.
+ *
+ * @param {function} run  () => the engine's result, computed without metrics
+ * @param {object} [timings]  receives `metrics`, their milliseconds
+ */
+export function runWithMetrics(run, timings = {}) {
+  const reply = runInTwo(run);
+  if (!reply.metrics) return reply;
+  const t0 = performance.now();
+  try {
+    reply.message.result.metrics = reply.metrics();
+  } catch (err) {
+    return { ...stopped(err), metrics: null };
+  } finally {
+    timings.metrics = performance.now() - t0;
+  }
+  return { message: reply.message, buffers: reply.buffers, metrics: null };
+}
+
+/**
  * The metrics a panel shows: each follower's separation and bearing indices, convergence
  * times and final errors, as simulate() computes them (followerMetrics with the engine's
  * defaults; the effort and chattering, which no panel shows, are left out).

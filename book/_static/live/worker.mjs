@@ -8,19 +8,20 @@
 //              all; share [k, m]: compute the metrics of followers k, k + m, ... only), or
 //              {id, phase: "metrics", part}: the metrics of the followers of `part` (t, the
 //              followers' signals and desired values of another worker's run)
-// Messages out: first {id, ok: true, result, ms, stages} (result.metrics null) or {id,
-//              ok: false, error: {kind, time, robot, reason, message}, partial, ms, stages};
-//              then, of a completed run, {id, phase: "metrics", metrics, stages: {metrics}},
-//              computed while the page draws the signals. The result's signals travel as
+// Messages out: {id, ok: true, result, ms, stages} (result.metrics: the followers'
+//              metrics, or null with a share) or {id, ok: false, error: {kind, time, robot,
+//              reason, message}, partial, ms, stages}; with a share, then, of a completed
+//              run, {id, phase: "metrics", metrics, stages: {metrics}}, computed while the
+//              page draws the signals. The result's signals travel as
 //              transferred Float64Arrays (no copy; the worker keeps copies of its metrics'
 //              inputs); stages:
-//              the milliseconds of each stage (validate, kernel, collect, pack) and
+//              the milliseconds of each stage (validate, kernel, collect, metrics, pack) and
 //              `posted`, the absolute time of the reply (performance.timeOrigin + now),
 //              for the transfer's share.
 import { simulate } from "./engine/index.mjs";
 import { errorInfo, SIGNALS } from "./common.mjs";
 import { numpyNoise } from "./nprandom.mjs";
-import { metricsOf, runInTwo } from "./split.mjs";
+import { metricsOf, runInTwo, runWithMetrics } from "./split.mjs";
 
 const now = () => performance.timeOrigin + performance.now();
 
@@ -60,19 +61,21 @@ self.onmessage = async (event) => {
     // share [k, m]: this worker's metrics are those of every m-th follower from the k-th;
     // the page hands the others to other workers
     const mine = share ? (_name, i) => i % share[1] === share[0] : undefined;
-    reply = runInTwo(() => {
+    const run = () => {
       try {
         return simulate(spec, options);
       } finally {
         ran = performance.now();
       }
-    }, mine);
+    };
+    // without a share, the metrics go with the signals (runWithMetrics)
+    delete stages.metrics;
+    reply = share ? runInTwo(run, mine) : runWithMetrics(run, stages);
   } catch (err) {
     reply = { message: { ok: false, error: errorInfo(err), partial: null }, buffers: [],
               metrics: null };
   }
-  delete stages.metrics;
-  stages.pack = performance.now() - ran;
+  stages.pack = performance.now() - ran - (stages.metrics ?? 0);
   stages.posted = now();
   self.postMessage({ id, ...reply.message, ms: performance.now() - t0, stages }, reply.buffers);
   if (reply.metrics) {
