@@ -68,9 +68,9 @@ self.onmessage = async (event) => {
         ran = performance.now();
       }
     };
-    // without a share, the metrics go with the signals (runWithMetrics)
-    delete stages.metrics;
+    // without a share, the metrics go with the signals (runWithMetrics sets their stage)
     reply = share ? runInTwo(run, mine) : runWithMetrics(run, stages);
+    if (share) delete stages.metrics;
   } catch (err) {
     reply = { message: { ok: false, error: errorInfo(err), partial: null }, buffers: [],
               metrics: null };
