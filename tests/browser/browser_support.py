@@ -163,13 +163,24 @@ def new_page(browser):
         ctx.close()
 
 
+#: The viewport height the shared pages of each width are loaded at: a laptop's 1280 x 900
+#: px and a phone's 390 x 844 px (the checks of test_reading.py read the same loads).
+SHARED_HEIGHTS = {1280: 900, 390: 844}
+
+
 @dataclass
 class SharedPage:
-    """A book page loaded once at one viewport and left open for the checks that read it;
-    ``results`` holds what a check computed on it once (an axe-core scan), by name."""
+    """A book page loaded once at one viewport and left open for the checks that read it.
+
+    ``sizes`` holds the bytes of each response until the network was first idle (the
+    context is fresh, so they start from an empty cache: test_reading.py's page weight),
+    ``requested`` every URL the page asked for since it was opened, and ``results`` what a
+    check computed on it once (an axe-core scan), by name."""
 
     page: object
     url: str
+    sizes: dict[str, int] = field(default_factory=dict)
+    requested: list[str] = field(default_factory=list)
     results: dict = field(default_factory=dict)
 
 
@@ -185,8 +196,10 @@ class SharedBookPages:
         self.browser, self.base_url = browser, base_url
         self.open: dict[tuple, tuple[object, SharedPage]] = {}
 
-    def get(self, page_name: str, width: int, height: int = 900) -> SharedPage:
-        """The page loaded (``load`` event) at ``width`` x ``height``; loaded now if needed."""
+    def get(self, page_name: str, width: int, height: int | None = None) -> SharedPage:
+        """The page loaded at ``width`` x ``height`` (by default ``SHARED_HEIGHTS[width]``)
+        until the network was idle (:func:`page_bytes`); loaded now if needed."""
+        height = height or SHARED_HEIGHTS.get(width, 900)
         key = (page_name, width, height)
         if key not in self.open:
             while len(self.open) >= self.KEEP:
@@ -196,9 +209,10 @@ class SharedBookPages:
                                            service_workers="block")
             page = ctx.new_page()
             page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
-            url = self.base_url + page_name
-            page.goto(url, wait_until="load")
-            self.open[key] = (ctx, SharedPage(page, url))
+            shared = SharedPage(page, self.base_url + page_name)
+            page.on("request", lambda r, seen=shared.requested: seen.append(r.url))
+            shared.sizes = page_bytes(page, shared.url)
+            self.open[key] = (ctx, shared)
         self.open[key] = self.open.pop(key)   # the most recent last
         return self.open[key][1]
 

@@ -146,13 +146,14 @@ def test_file_name_detector():
 
 @pytest.fixture
 def scans(shared_book_pages, page_name) -> Callable[[int], tuple]:
-    """``scans(width) -> (page, violations)``: ``page_name`` loaded at ``width`` x 900 px
-    and scanned once (``shared_book_pages``: the page stays open, live panels drawn, for
+    """``scans(width) -> (page, violations)``: ``page_name`` loaded at ``width`` px (1280 x
+    900, 390 x 844: ``SHARED_HEIGHTS``) and scanned once (``shared_book_pages``: the page
+    stays open, live panels drawn, for
     every test of this page that reads it, here and in test_browser_layout.py)."""
     require(PAGES, "the book is not built: run `make book` before the browser tests")
 
     def scan_at(width: int) -> tuple:
-        shared = shared_book_pages.get(page_name, width, 900)
+        shared = shared_book_pages.get(page_name, width)
         if "axe" not in shared.results:
             require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
             shared.results["axe"] = scan(shared.page, shared.url)

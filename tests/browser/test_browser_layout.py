@@ -114,7 +114,7 @@ def test_page_layout(shared_book_pages, page_path, width):
         pytest.skip("a redirect page")
     # The load test_a11y.py scanned, when it ran first (a scan leaves the first tab of each
     # panel group shown and the page at its top, as loaded, its live panels drawn).
-    page = shared_book_pages.get(page_path, width, 900).page
+    page = shared_book_pages.get(page_path, width).page
     page.evaluate("async () => { if (window.MathJax && MathJax.startup && MathJax.startup.promise)"
                   " await MathJax.startup.promise; }")
     # Figures load lazily (book/_ext/lean_pages.py): fetch them all now, then check them.

@@ -16,20 +16,22 @@
   Font Awesome's brands webfont, and the solid icon font served is cut to the book's icons:
   every icon a page draws has its glyph in it.
 
-Each page is loaded twice, once at 1280 px and once at 390 px, each in a fresh browser
-context (so the byte count starts from an empty cache), and the checks of that width read
-that one load (module-scoped fixtures ``laptop`` and ``phone``): none of them changes the
-page, so they see what a fresh load of their own would show once the network is idle.
+Each page is loaded twice, once at 1280 x 900 px and once at 390 x 844 px, each in a fresh
+browser context (so the byte count starts from an empty cache), until the network is idle:
+the loads of ``shared_book_pages``, which test_a11y.py scans and test_browser_layout.py
+reads too (one load of a page per width for all of them). The byte counts are those of
+that first load, taken before any check ran; the other checks read the page as they find
+it (live panels drawn, every image loaded, the first tab of each panel group shown), and
+none of them needs it untouched.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import pytest
-from browser_support import BOOK_HTML, PAGE_WEIGHT_LIMIT, built_pages, page_bytes, require
+from browser_support import BOOK_HTML, PAGE_WEIGHT_LIMIT, SHARED_HEIGHTS, built_pages, require
 
 PAGES = [p for p in built_pages(BOOK_HTML)
          if 'http-equiv="refresh"' not in (BOOK_HTML / p).read_text(errors="replace")[:2000]
@@ -167,34 +169,27 @@ class View:
     requested: list[str]
 
 
-LAPTOP = {"width": 1280, "height": 900}
-PHONE = {"width": 390, "height": 844}
+LAPTOP = {"width": 1280, "height": SHARED_HEIGHTS[1280]}
+PHONE = {"width": 390, "height": SHARED_HEIGHTS[390]}
 
 
-def _view(browser, url: str, viewport: dict) -> Iterator[View]:
-    ctx = browser.new_context(viewport=viewport, service_workers="block")
-    try:
-        page = ctx.new_page()
-        page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
-        requested: list[str] = []
-        page.on("request", lambda r: requested.append(r.url))
-        yield View(page, page_bytes(page, url), requested)
-    finally:
-        ctx.close()
+def _view(shared_book_pages, page_name: str, viewport: dict) -> View:
+    shared = shared_book_pages.get(page_name, viewport["width"], viewport["height"])
+    return View(shared.page, shared.sizes, shared.requested)
 
 
-@pytest.fixture(scope="module")
-def laptop(browser, book_server, page_name) -> Iterator[View]:
+@pytest.fixture
+def laptop(shared_book_pages, page_name) -> View:
     """``page_name`` loaded once at 1280 x 900 px (fresh context), network idle."""
     _need_build()
-    yield from _view(browser, book_server + page_name, LAPTOP)
+    return _view(shared_book_pages, page_name, LAPTOP)
 
 
-@pytest.fixture(scope="module")
-def phone(browser, book_server, page_name) -> Iterator[View]:
+@pytest.fixture
+def phone(shared_book_pages, page_name) -> View:
     """``page_name`` loaded once at 390 x 844 px (fresh context), network idle."""
     _need_build()
-    yield from _view(browser, book_server + page_name, PHONE)
+    return _view(shared_book_pages, page_name, PHONE)
 
 
 @pytest.mark.parametrize("page_name", WEIGHED or ["(no build)"], scope="module")
