@@ -18,6 +18,8 @@ A pytest tier writes ``_build/tiers/NAME.xml`` (``--junitxml``); the times go to
 from __future__ import annotations
 
 import json
+import os
+import resource
 import subprocess
 import sys
 import time
@@ -30,14 +32,30 @@ TIERS = Path(__file__).resolve().parent.parent / "_build" / "tiers"
 TOP_FILES = 5
 
 
+def _children_cpu_s() -> float:
+    """User and system CPU seconds of every finished child process and its descendants."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run(name: str, command: list[str]) -> int:
-    """Run ``command``, record its wall time and exit code as tier ``name``."""
+    """Run ``command``, record its wall time, CPU time, the load average before and after,
+    and its exit code as tier ``name``.
+
+    The CPU time counts the command and every process it started and waited for (pytest's
+    workers, Chromium, Voila and its kernels): CPU over wall time near the number of cores
+    means the tier is bound by CPU, well below it that it waits.
+    """
     TIERS.mkdir(parents=True, exist_ok=True)
+    load0 = os.getloadavg()[0]
+    cpu0 = _children_cpu_s()
     start = time.perf_counter()
     code = subprocess.call(command)
+    seconds = time.perf_counter() - start
     (TIERS / f"{name}.json").write_text(json.dumps(
-        {"name": name, "seconds": time.perf_counter() - start, "exit": code,
-         "order": time.time()}))
+        {"name": name, "seconds": seconds, "cpu_seconds": _children_cpu_s() - cpu0,
+         "load": [load0, os.getloadavg()[0]], "cores": len(os.sched_getaffinity(0)),
+         "exit": code, "order": time.time()}))
     return code
 
 
@@ -86,6 +104,9 @@ def report() -> int:
         total += r["seconds"]
         sec = r["seconds"]
         line = f"{r['name']:<12} {sec / 60:6.1f} min {sec:5.0f} s  exit {r['exit']}"
+        if "cpu_seconds" in r:   # records of an older run lack it
+            line += (f"  cpu {r['cpu_seconds']:5.0f} s ({r['cpu_seconds'] / max(sec, 1e-9):.1f}"
+                     f" of {r['cores']} cores), load {r['load'][0]:.1f}->{r['load'][1]:.1f}")
         junit = _junit(r["name"])
         if junit:
             c = junit["counts"]
