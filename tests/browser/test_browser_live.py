@@ -37,6 +37,7 @@ from browser_support import (
     FIXTURES,
     LOOSE_COMPARISONS,
     ROOT,
+    PageProbe,
     _vendor_module,
     require,
     static_server,
@@ -110,9 +111,7 @@ def _run(spec: dict):
 
 @lru_cache(maxsize=512)
 def python_metrics(spec_json: str) -> dict | str:
-    """formation_lib's metrics on a panel's data-spec (or the message of a stopped run),
-    and how much they move when every follower starts PROBE m away (the run's own
-    sensitivity to last-bit differences, which sets the tolerance of the comparison)."""
+    """formation_lib's metrics on a panel's data-spec (or the message of a stopped run)."""
     from formation_lib.errors import SimulationDiverged
 
     spec = json.loads(spec_json)
@@ -122,18 +121,26 @@ def python_metrics(spec_json: str) -> dict | str:
         return f"stopped: {exc}"
     except ValueError as exc:
         return f"invalid: {exc}"
+    fractional = any(f["controller"].get("kind") == "ism"
+                     and f["controller"].get("q", 1) != f["controller"].get("p", 1)
+                     for f in spec["followers"])
+    return {"dt": sc.dt, "metrics": metrics, "unstable": warning, "fractional": fractional}
+
+
+@lru_cache(maxsize=512)
+def python_probe(spec_json: str) -> dict | None:
+    """The metrics when every follower starts PROBE m away (the run's own sensitivity to
+    last-bit differences, which sets the tolerance of the comparison); None when that run
+    stops."""
+    from formation_lib.errors import SimulationDiverged
+
     probe = json.loads(spec_json)
     for f in probe["followers"]:
         f["pose"] = [f["pose"][0] + PROBE, f["pose"][1] - PROBE, f["pose"][2]]
     try:
-        _sc, moved, _w = _run(probe)
+        return _run(probe)[1]
     except (SimulationDiverged, ValueError):
-        moved = None
-    fractional = any(f["controller"].get("kind") == "ism"
-                     and f["controller"].get("q", 1) != f["controller"].get("p", 1)
-                     for f in spec["followers"])
-    return {"dt": sc.dt, "metrics": metrics, "moved": moved, "unstable": warning,
-            "fractional": fractional}
+        return None
 
 
 #: Relative tolerance on runs of an ISM with q/p < 1: |e|^(q/p) is not Lipschitz at e = 0,
@@ -152,13 +159,53 @@ def _tolerance(want, moved) -> float | None:
     return max(1e-9, SENSITIVITY_FACTOR * spread)
 
 
+def _disagreements(shown: dict[str, str], py: dict, probed: dict | None,
+                   with_probe: bool) -> tuple[list[str], int, list[str]]:
+    """``(problems, values compared looser than 1e-9, values not compared)``.
+
+    Without the probe (``with_probe`` false) every value is held to the tightest rule:
+    1e-9 relative (FRACTIONAL_TOLERANCE for a fractional ISM) and convergence times within
+    one step. Each tolerance with the probe is at least that wide, so a panel that passes
+    this passes the rule with the probe too, and the probe run is needed only when it fails.
+    """
+    problems, loose, skipped = [], 0, []
+    for cell, raw in shown.items():
+        name, err, key = cell.split("/")
+        want = py["metrics"][name][err][key]
+        moved = probed[name][err][key] if with_probe and probed is not None else None
+        got = json.loads(raw)
+        if key == "convergence_time":
+            if with_probe and probed is not None and (moved is None) != (want is None):
+                loose += 1
+                continue                     # the probe flips it: not a reliable number
+            slack = 1.0001 * py["dt"] + (0.0 if moved is None or want is None
+                                         else SENSITIVITY_FACTOR * abs(moved - want))
+            if (want is None) != (got is None) or (want is not None and abs(got - want) > slack):
+                problems.append(f"{cell}: shown {got}, Python {want} (allowed {slack:g} s)")
+            continue
+        tol = _tolerance(want, moved) if with_probe else 1e-9
+        if tol is None:
+            skipped.append(cell)
+            continue
+        if py["fractional"]:
+            tol = max(tol, FRACTIONAL_TOLERANCE)
+        loose += tol > 1e-9
+        if got is None or not math.isclose(got, want, rel_tol=tol, abs_tol=1e-12):
+            problems.append(f"{cell}: shown {got!r}, Python {want!r} (relative tolerance "
+                            f"{tol:.2g}" + (f" from the probe: {moved!r})" if with_probe
+                                            else ")"))
+    return problems, loose, skipped
+
+
 def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where: str) -> None:
     """Every metric cell equals formation_lib's value on the same scenario.
 
     Within 1e-9 relative on a well-conditioned run; where Python's own result moves when
     the start moves by a few units in the last place (a stiff transient, a diverging law),
     within 100 times that movement; with a fractional-power ISM, within FRACTIONAL_TOLERANCE.
-    Convergence times within one step (or the probe's spread).
+    Convergence times within one step (or the probe's spread). The probe run (a second
+    simulation) is made only when a value misses the tightest of these rules: the verdict
+    is the same, and most moves need one simulation, not two.
     """
     py = python_metrics(spec_json)
     if isinstance(py, str):
@@ -170,40 +217,19 @@ def compare_with_python(shown: dict[str, str], spec_json: str, state: str, where
     if py["unstable"]:
         status = panel_status.get(where.split(", ")[0], "")
         assert "not kept" in status, f"{where}: Python: {py['unstable']}; panel: {status!r}"
-    problems, loose = [], 0
-    for cell, raw in shown.items():
-        name, err, key = cell.split("/")
-        want = py["metrics"][name][err][key]
-        moved = None if py["moved"] is None else py["moved"][name][err][key]
-        got = json.loads(raw)
-        if key == "convergence_time":
-            if py["moved"] is not None and (moved is None) != (want is None):
-                loose += 1
-                continue                     # the probe flips it: not a reliable number
-            slack = 1.0001 * py["dt"] + (0.0 if moved is None or want is None
-                                         else SENSITIVITY_FACTOR * abs(moved - want))
-            if (want is None) != (got is None) or (want is not None and abs(got - want) > slack):
-                problems.append(f"{cell}: shown {got}, Python {want} (allowed {slack:g} s)")
-            continue
-        tol = _tolerance(want, moved)
-        if tol is None:
-            LOOSE_COMPARISONS.append(f"{where}, {cell}: not compared (Python's probe run, "
-                                     "its start moved by a few ulps, stopped)")
-            continue
-        if py["fractional"]:
-            tol = max(tol, FRACTIONAL_TOLERANCE)
-        loose += tol > 1e-9
-        if got is None or not math.isclose(got, want, rel_tol=tol, abs_tol=1e-12):
-            problems.append(f"{cell}: shown {got!r}, Python {want!r} (relative tolerance "
-                            f"{tol:.2g} from the probe: {moved!r})")
+    problems, loose, skipped = _disagreements(shown, py, None, with_probe=False)
+    if problems:
+        problems, loose, skipped = _disagreements(shown, py, python_probe(spec_json),
+                                                  with_probe=True)
+    for cell in skipped:
+        LOOSE_COMPARISONS.append(f"{where}, {cell}: not compared (Python's probe run, "
+                                 "its start moved by a few ulps, stopped)")
     if loose:
         LOOSE_COMPARISONS.append(f"{where}: {loose} values compared at the run's own "
                                  f"sensitivity (100 x Python's spread under a probe of the "
                                  f"start, or {FRACTIONAL_TOLERANCE:g} for a fractional ISM)")
     assert not problems, f"{where}: the panel disagrees with formation_lib:\n  " + \
         "\n  ".join(problems[:12])
-
-
 
 
 # ------------------------------------------------------------------ driving a panel
@@ -379,9 +405,48 @@ def exercise_panel(page, panel: Panel) -> int:
     return moves
 
 
-def run_page_panel(new_page, base: str, page_path: str, index: int) -> None:
-    page, probe = new_page()
-    page.goto(base + page_path, wait_until="load")
+class PanelPages:
+    """The page whose panels the tests exercise, loaded once for all of them: the tests of
+    one page (one per panel) run one after another on one worker (``XDIST_GROUP_PARAM``,
+    tests/browser/conftest.py), and each exercises its own panel on the same load. A panel
+    is only started when it is first shown, and every control is set back to the
+    scenario's value after its moves, so each panel starts from the thesis' values as on a
+    fresh load; the page's probe holds everything the page did since it was loaded."""
+
+    def __init__(self, browser):
+        self.browser = browser
+        self.url: str | None = None
+        self.ctx = self.page = self.probe = None
+
+    def get(self, url: str):
+        """``(page, probe)`` of ``url`` (fresh context, ``load`` event), loaded if needed."""
+        if url != self.url:
+            self.close()
+            self.ctx = self.browser.new_context(viewport={"width": 1280, "height": 900},
+                                                service_workers="block")
+            self.page = self.ctx.new_page()
+            self.page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
+            self.probe = PageProbe().attach(self.page)
+            self.page.goto(url, wait_until="load")
+            self.url = url
+        return self.page, self.probe
+
+    def close(self) -> None:
+        if self.ctx is not None:
+            self.ctx.close()
+        self.url = self.ctx = self.page = self.probe = None
+
+
+@pytest.fixture(scope="module")
+def panel_pages(browser):
+    """This module's :class:`PanelPages` (one page open at a time)."""
+    pages = PanelPages(browser)
+    yield pages
+    pages.close()
+
+
+def run_page_panel(panel_pages: PanelPages, base: str, page_path: str, index: int) -> None:
+    page, probe = panel_pages.get(base + page_path)
     where = f"{page_path} panel {index}"
     panel = open_panel(page, index, where)
     first = panel.state()
@@ -398,19 +463,22 @@ def run_page_panel(new_page, base: str, page_path: str, index: int) -> None:
 
 BOOK_PANELS = [(p, i) for p, n in live_pages(BOOK_HTML) for i in range(n)] \
     if BOOK_HTML.is_dir() else []
+#: The tests of one book page share its load (``panel_pages``): under xdist they form one
+#: group (tests/browser/conftest.py), run by one worker.
+XDIST_GROUP_PARAM = "page_path"
 
 
 @pytest.mark.parametrize("page_path, index", BOOK_PANELS or [
     pytest.param(None, None, id="no-live-panels")])
-def test_book_live_panel(book_server, new_page, page_path, index):
+def test_book_live_panel(book_server, panel_pages, page_path, index):
     """Every live panel of the built book: every control at its ends and middle (by mouse
     and by keyboard), each run equal to Python's."""
     if page_path is None:
         pytest.skip("the built book has no live panels (make book)")
-    run_page_panel(new_page, book_server, page_path, index)
+    run_page_panel(panel_pages, book_server, page_path, index)
 
 
-def test_fixture_live_panels(new_page, live_fixture_book):
+def test_fixture_live_panels(panel_pages, live_fixture_book):
     """The fixture page: a tagged cell with two tabs and a directive, each panel exercised."""
     pages = dict(live_pages(live_fixture_book))
     assert pages.get("book/live_page.html") == 3
@@ -420,8 +488,11 @@ def test_fixture_live_panels(new_page, live_fixture_book):
     # the panels' module loads when a panel nears the viewport (book/_ext/lean_pages.py)
     assert 'type="module"' in html and "fl-lazy-live.mjs" in html
     with static_server(live_fixture_book) as base:
-        for i in range(3):
-            run_page_panel(new_page, base, "book/live_page.html", i)
+        try:
+            for i in range(3):
+                run_page_panel(panel_pages, base, "book/live_page.html", i)
+        finally:
+            panel_pages.close()   # the server goes with this block
 
 
 def test_fixture_runs_split_across_workers_where_the_robots_allow(new_page, live_fixture_book):
