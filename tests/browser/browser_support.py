@@ -137,11 +137,20 @@ class PageProbe:
         if response.status >= 400:
             self.failed.append(f"{response.url} (HTTP {response.status})")
 
-    def problems(self) -> list[str]:
-        out = [f"console error: {m}" for m in self.console_errors]
-        out += [f"page error: {m}" for m in self.page_errors]
-        out += [f"request outside localhost: {u}" for u in self.external]
-        out += [f"failed request: {u}" for u in self.failed]
+    def mark(self) -> tuple[int, int, int, int]:
+        """Where the record stands now (for :meth:`problems` of a stretch of time)."""
+        return (len(self.console_errors), len(self.page_errors), len(self.external),
+                len(self.failed))
+
+    def problems(self, start: tuple | None = None, end: tuple | None = None) -> list[str]:
+        """Everything recorded, or from mark ``start`` to mark ``end``."""
+        start, end = start or (0, 0, 0, 0), end or (None,) * 4
+        lists = (self.console_errors, self.page_errors, self.external, self.failed)
+        kept = [items[a:b] for items, a, b in zip(lists, start, end)]
+        out = [f"console error: {m}" for m in kept[0]]
+        out += [f"page error: {m}" for m in kept[1]]
+        out += [f"request outside localhost: {u}" for u in kept[2]]
+        out += [f"failed request: {u}" for u in kept[3]]
         return out
 
 
@@ -174,11 +183,13 @@ class SharedPage:
 
     ``sizes`` holds the bytes of each response until the network was first idle (the
     context is fresh, so they start from an empty cache: test_reading.py's page weight),
-    ``requested`` every URL the page asked for since it was opened, and ``results`` what a
-    check computed on it once (an axe-core scan), by name."""
+    ``requested`` every URL the page asked for since it was opened, ``probe`` everything
+    it did since then that a test may object to, and ``results`` what a check computed on
+    it once (an axe-core scan), by name."""
 
     page: object
     url: str
+    probe: PageProbe = field(default_factory=PageProbe)
     sizes: dict[str, int] = field(default_factory=dict)
     requested: list[str] = field(default_factory=list)
     results: dict = field(default_factory=dict)
@@ -210,6 +221,7 @@ class SharedBookPages:
             page = ctx.new_page()
             page.set_default_timeout(120_000)   # a hang bound: no verdict on speed
             shared = SharedPage(page, self.base_url + page_name)
+            shared.probe.attach(page)
             page.on("request", lambda r, seen=shared.requested: seen.append(r.url))
             shared.sizes = page_bytes(page, shared.url)
             self.open[key] = (ctx, shared)

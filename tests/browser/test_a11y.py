@@ -156,6 +156,9 @@ def scans(shared_book_pages, page_name) -> Callable[[int], tuple]:
         shared = shared_book_pages.get(page_name, width)
         if "axe" not in shared.results:
             require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
+            # what the page did until now is its own; axe's fetches are the test's (its
+            # preload of the style sheets asks for an @import by the page's address)
+            shared.results["probe before axe"] = shared.probe.mark()
             shared.results["axe"] = scan(shared.page, shared.url)
         return shared.page, shared.results["axe"]
 

@@ -69,13 +69,16 @@ class PageReport:
     animations: int
 
 
-def check_page(page, probe, url: str, redirects: bool = False) -> PageReport:
+def check_page(page, probe, url: str, redirects: bool = False,
+               loaded: bool = False) -> PageReport:
     """Load ``url`` and assert everything the module docstring promises; return counts.
 
     ``redirects``: the page is a meta-refresh redirect (the book's index.html); the page it
-    leads to is checked.
+    leads to is checked. ``loaded``: the page is loaded already, ``probe`` attached since
+    before it was (a page of ``shared_book_pages``).
     """
-    page.goto(url, wait_until="load")
+    if not loaded:
+        page.goto(url, wait_until="load")
     if redirects:
         page.wait_for_url(lambda u: u.split("#")[0] != url)
         page.wait_for_load_state("load")
@@ -141,16 +144,43 @@ def play_animations(page) -> int:
 
 
 PAGES = built_pages(BOOK_HTML)
+#: The tests of one page share its load at 1280 px with test_a11y.py, test_browser_layout.py
+#: and test_reading.py (``shared_book_pages``): under xdist they form one group
+#: (tests/browser/conftest.py), run by one worker.
+XDIST_GROUP_PARAM = "page_path"
 
 
 @pytest.mark.parametrize("page_path", PAGES or [pytest.param(None, id="book-not-built")])
-def test_book_page_offline(book_server, new_page, page_path):
-    """Every page of the built book: offline, error-free, typeset, images, widgets, players."""
+def test_book_page_offline(book_server, new_page, shared_book_pages, page_path):
+    """Every page of the built book: offline, error-free, typeset, images, widgets, players.
+
+    A page is read on its shared load at 1280 px (its probe attached before it loaded, so
+    it holds everything the page did since, but axe-core's scan: see ``_OwnDoings``); a
+    redirect (the book's index.html) is loaded on its own, to follow it."""
     assert page_path is not None, "no pages in _build/html"
-    page, probe = new_page()
     source = (BOOK_HTML / page_path).read_text(errors="replace")
     redirects = bool(re.search(r'<meta[^>]+http-equiv="refresh"', source, re.IGNORECASE))
-    check_page(page, probe, book_server + page_path, redirects=redirects)
+    if redirects:
+        page, probe = new_page()
+        check_page(page, probe, book_server + page_path, redirects=True)
+        return
+    shared = shared_book_pages.get(page_path, 1280)
+    check_page(shared.page, _OwnDoings(shared), shared.url, loaded=True)
+
+
+class _OwnDoings:
+    """The problems of a shared page that are the page's own: from its load until an
+    axe-core scan (when test_a11y.py scanned it), and from now on, the checks of this
+    module running (axe's own requests, made by the test, are not the page's)."""
+
+    def __init__(self, shared):
+        self.probe, self.now = shared.probe, shared.probe.mark()
+        self.before_axe = shared.results.get("probe before axe")
+
+    def problems(self) -> list[str]:
+        if self.before_axe is None:
+            return self.probe.problems()
+        return self.probe.problems(end=self.before_axe) + self.probe.problems(start=self.now)
 
 
 def test_raw_tex_detector():
