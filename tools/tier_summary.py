@@ -1,7 +1,8 @@
 """Time each tier of ``make test`` and print one summary of them all at the end.
 
 ``make test`` runs several tiers (lint, unit, notebooks, book build, browser), each its
-own command; pytest's own summary shows only the last. This records each tier's time and,
+own command; pytest's own summary shows only the last. This records each tier's time (wall
+and CPU, the CPU of every process the tier started, with the load average) and,
 for the pytest tiers, its JUnit report, and prints one table: every tier's time, its
 counts, and every distinct reason a test was skipped (so a tier that could not run, for
 want of Node.js or Chromium, is visible in the last lines of the run, not only in its own).
@@ -19,9 +20,9 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
+import threading
 import time
 import xml.etree.ElementTree as ET
 from collections import Counter
@@ -32,28 +33,87 @@ TIERS = Path(__file__).resolve().parent.parent / "_build" / "tiers"
 TOP_FILES = 5
 
 
-def _children_cpu_s() -> float:
-    """User and system CPU seconds of every finished child process and its descendants."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+#: How often the CPU time of a tier's processes is read (s): a process that lives less than
+#: this between two readings is missed, and the last part of each one's life.
+SAMPLE_S = 0.5
+
+
+def _cpu_by_process() -> tuple[dict[int, int], dict[tuple[int, str], float]]:
+    """Every process's parent, and its CPU seconds so far (user and system) by (pid, start)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    parents, cpu = {}, {}
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry.name}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:     # it ended meanwhile
+            continue
+        pid = int(entry.name)
+        parents[pid] = int(fields[1])
+        cpu[(pid, fields[19])] = (int(fields[11]) + int(fields[12])) / tick
+    return parents, cpu
+
+
+class _TreeCPU(threading.Thread):
+    """Reads, every SAMPLE_S, the CPU time of a process and all its descendants (pytest's
+    workers, Chromium, Voila and its kernels: processes that ``getrusage`` does not count
+    unless each parent waits for its children), keeping each process's last reading."""
+
+    def __init__(self, root: int):
+        super().__init__(daemon=True)
+        self.root, self.seen, self.stop = root, {}, threading.Event()
+
+    def read(self) -> None:
+        if not os.path.isdir("/proc"):
+            return
+        parents, cpu = _cpu_by_process()
+        tree = {self.root}
+        changed = True
+        while changed:
+            changed = False
+            for pid, parent in parents.items():
+                if parent in tree and pid not in tree:
+                    tree.add(pid)
+                    changed = True
+        for (pid, start), seconds in cpu.items():
+            if pid in tree:
+                self.seen[(pid, start)] = seconds
+
+    def run(self) -> None:
+        while not self.stop.wait(SAMPLE_S):
+            self.read()
+
+    def total(self) -> float:
+        return sum(self.seen.values())
 
 
 def run(name: str, command: list[str]) -> int:
     """Run ``command``, record its wall time, CPU time, the load average before and after,
     and its exit code as tier ``name``.
 
-    The CPU time counts the command and every process it started and waited for (pytest's
-    workers, Chromium, Voila and its kernels): CPU over wall time near the number of cores
-    means the tier is bound by CPU, well below it that it waits.
+    The CPU time is that of the command and every process it started (read every
+    SAMPLE_S, so a little low): CPU over wall time near the number of cores means the tier
+    is bound by CPU, well below it that it waits.
     """
     TIERS.mkdir(parents=True, exist_ok=True)
     load0 = os.getloadavg()[0]
-    cpu0 = _children_cpu_s()
     start = time.perf_counter()
-    code = subprocess.call(command)
+    proc = subprocess.Popen(command)
+    meter = _TreeCPU(proc.pid)
+    meter.start()
+    try:
+        code = proc.wait()
+    except KeyboardInterrupt:
+        proc.wait()
+        raise
+    finally:
+        meter.stop.set()
+        meter.join()
     seconds = time.perf_counter() - start
     (TIERS / f"{name}.json").write_text(json.dumps(
-        {"name": name, "seconds": seconds, "cpu_seconds": _children_cpu_s() - cpu0,
+        {"name": name, "seconds": seconds, "cpu_seconds": meter.total(),
          "load": [load0, os.getloadavg()[0]], "cores": len(os.sched_getaffinity(0)),
          "exit": code, "order": time.time()}))
     return code
