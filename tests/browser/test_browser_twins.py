@@ -62,6 +62,10 @@ def _check(w, where: str) -> None:
     if py is None:
         assert not q, where
         return
+    # Every tolerance below is at least TOL: a page that agrees to TOL passes, and the probe
+    # run (a second simulation) is needed only where it does not (the same verdict).
+    if all(math.isclose(q[k], py[k], rel_tol=TOL, abs_tol=1e-12) for k in KEYS):
+        return
     probe = json.loads(json.dumps(spec))
     pose = probe["followers"][0]["pose"]
     probe["followers"][0]["pose"] = [pose[0] + PROBE, pose[1], pose[2]]
@@ -125,8 +129,12 @@ def _check_safety(w, where: str) -> None:
     if r is None or len(r.t) == 0:
         assert not q, where
         return
-    probes = safety_probes(spec)
     closest = float(np.min(r.min_distance))
+    # The tolerance below is at least TOL * closest: a page that agrees to that passes, and
+    # the probe runs (two per follower) are needed only where it does not (the same verdict).
+    if abs(q["closest"] - closest) <= TOL * closest:
+        return
+    probes = safety_probes(spec)
     spread = closest_spread(r, probes)
     if math.isinf(spread):
         LOOSE_COMPARISONS.append(f"{where}: closest approach not compared (a probe run of "

@@ -30,6 +30,17 @@ PLAYER_PAGES = [p for p in CONTENT
                 if 'class="animation"' in (BOOK_HTML / p).read_text(errors="replace")]
 
 
+#: Resolves once MathJax has typeset the page, its fonts have loaded and two animation frames
+#: have been drawn (the page marks its scroll boxes on the next frame after a change).
+SETTLED_JS = """async () => {
+  if (window.MathJax?.startup?.promise) await MathJax.startup.promise;
+  await document.fonts.ready;
+  await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+}"""
+#: A hang bound on a toggle's transition (no verdict on speed: the wait ends when it is done).
+TOGGLE_BOUND_MS = 30_000
+
+
 def _phone(browser):
     ctx = browser.new_context(viewport=PHONE, has_touch=True, is_mobile=True,
                               service_workers="block")
@@ -53,19 +64,27 @@ def test_solution_header_opens_the_solution(browser, book_server, page_path):
         url = page.url
         assert not body.is_visible(), f"{page_path}: the solution starts open"
         link.tap()
-        page.wait_for_timeout(400)   # the toggle's own transition
+        # the toggle's own transition: waited for until it ends (or the bound, on a hang)
+        assert _becomes(body, "visible"), \
+            f"{page_path}: a tap on the header did not open the solution"
         assert page.url == url, f"{page_path}: the tap went to {page.url}"
-        assert body.is_visible(), f"{page_path}: a tap on the header did not open the solution"
         link.tap()
-        page.wait_for_timeout(400)
-        assert not body.is_visible(), f"{page_path}: a second tap did not close it"
+        assert _becomes(body, "hidden"), f"{page_path}: a second tap did not close it"
         link.focus()
         page.keyboard.press("Enter")
-        page.wait_for_timeout(400)
-        assert page.url == url and body.is_visible(), \
+        assert _becomes(body, "visible") and page.url == url, \
             f"{page_path}: Enter on the header's link did not open the solution"
     finally:
         ctx.close()
+
+
+def _becomes(locator, state: str) -> bool:
+    """Whether ``locator`` reaches ``state`` ("visible", "hidden") within the hang bound."""
+    try:
+        locator.wait_for(state=state, timeout=TOGGLE_BOUND_MS)
+    except Exception:  # noqa: BLE001 - playwright's TimeoutError: the verdict is the caller's
+        return False
+    return True
 
 
 FIT_JS = """() => {
@@ -100,7 +119,7 @@ def test_captions_and_tables_fit_or_scroll(browser, book_server, page_path):
     ctx, page = _phone(browser)
     try:
         page.goto(book_server + page_path, wait_until="load")
-        page.wait_for_timeout(300)   # MathJax and the scroll-box marking settle
+        page.evaluate(SETTLED_JS)   # MathJax, the fonts and the scroll-box marking
         bad = page.evaluate(FIT_JS)
         assert not bad, f"{page_path} at 390 px: cut off:\n  " + "\n  ".join(bad[:8])
     finally:
@@ -134,7 +153,7 @@ def test_animation_text_at_least_10px(browser, book_server, page_path):
             box.scroll_into_view_if_needed()
             page.wait_for_function("(b) => b.querySelector('img')?.naturalWidth > 0",
                                    arg=box.element_handle())
-            page.wait_for_timeout(100)
+            page.evaluate(SETTLED_JS)
             p = page.evaluate(PLAYER_JS, box.element_handle())
             where = f"{page_path} player {i}"
             if p["px"] is None:
