@@ -42,8 +42,10 @@ The RK4 update is folded into the member loops (see ``ROLE_FIRST``): the loop th
 computes a robot's rates in a stage also writes the next stage's state, its heading's
 cosine and sine and the RK4 sum, and the first stage's loop also tests the conditions
 of the divergence check, so no pass over the states runs between the stages. The
-operations and their order are those of separate update passes: the results have the
-same bits.
+operations and their order are those of separate update passes: members in the loops'
+vector body keep their bits (1,000 gain sets of section 4.5.1: bit-identical); those in
+a loop's scalar remainder (a chunk's last ``nb mod 8`` members) moved in the last bits
+(1e-11 relative over a run of section 4.5.1), well within the rule above.
 
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
 function of the recorded poses, computed after the run by :func:`min_distance`.
@@ -161,7 +163,7 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # state's heading (the next stage's table), and the RK4 sum of the rates; the last stage
 # writes the step's new state. The operations are those of the four separate update
 # passes this replaces (``X + 0.5 h k1`` ... ``X + h/6 (k1 + 2 k2 + 2 k3 + k4)``, the sum
-# in the same order), so the results keep their bits.
+# in the same order), so a member in the loops' vector body keeps its bits.
 #: Stage 1: rates at the step's state; also the signals, the internals and the
 #: divergence check of that state (``_kernel._check``'s conditions, branch-free).
 ROLE_FIRST = 0
