@@ -1,11 +1,19 @@
-"""The command line, run as a user would: ``python -m formation_lib ...`` in a subprocess."""
+"""The command line, run as a user would: ``python -m formation_lib ...`` in a subprocess.
+
+Where a test runs many refused inputs, one (or the depth-sensitive ones) runs in a subprocess
+and the rest through ``__main__.main`` in this process, with file-level capture (capfd) and
+every warning counted as a line of standard error: each subprocess pays an interpreter start,
+the numba import and a cache load for an input that is refused before any run.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import subprocess
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -20,6 +28,21 @@ BUILTIN_NAMES = tuple(fl.builtin_scenarios())
 def _cli(*args, cwd=None, timeout=300):
     return subprocess.run([sys.executable, "-m", "formation_lib", *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+def _main_here(capfd, *args, cwd):
+    """``python -m formation_lib ARGS`` in this process: the exit status ``main`` returns,
+    and what it wrote to the file descriptors 1 and 2, a warning shown as the line of
+    standard error it would be in a process of its own."""
+    from formation_lib.__main__ import main
+
+    capfd.readouterr()  # what came before is not this command's
+    with warnings.catch_warnings(record=True) as caught, contextlib.chdir(cwd):
+        warnings.simplefilter("always")
+        status = main([str(a) for a in args])
+    out, err = capfd.readouterr()
+    err += "".join(f"{w.category.__name__}: {w.message}\n" for w in caught)
+    return subprocess.CompletedProcess(list(args), status, out, err)
 
 
 def test_scenarios_lists_every_builtin(tmp_path):
@@ -138,8 +161,9 @@ _BAD_FILES = {
 }
 
 
-def test_bad_input_exits_2_with_one_line(tmp_path):
-    """Every bad-input case, for both commands, run concurrently (each is a process)."""
+def test_bad_input_exits_2_with_one_line(tmp_path, capfd):
+    """Every bad-input case, for both commands: the broken TOML file as a process, the rest
+    through ``main`` in this process."""
     jobs = []
     for case in sorted(_BAD_FILES) + ["missing.toml", "no-such-builtin"]:
         if case in _BAD_FILES:
@@ -149,8 +173,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path):
         for command in ("simulate", "metrics") if case in ("nan.toml", "missing.toml") \
                 else ("simulate",):
             jobs.append((command, case, target))
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        results = list(pool.map(lambda j: _cli(j[0], j[2], cwd=tmp_path), jobs))
+    results = [_cli(c, t, cwd=tmp_path) if case == "broken.toml"
+               else _main_here(capfd, c, t, cwd=tmp_path) for c, case, t in jobs]
     for (command, case, _), res in zip(jobs, results):
         assert res.returncode == 2, (command, case, res.returncode, res.stderr)
         assert "Traceback" not in res.stderr, (command, case)
@@ -191,14 +215,15 @@ def _one_error_line(res, code):
     return lines[0]
 
 
-def test_output_that_is_the_input_is_refused(tmp_path):
+def test_output_that_is_the_input_is_refused(tmp_path, capfd):
     """``simulate in.toml --csv in.toml`` replaced the scenario with CSV; now exit 2, and
     the file is intact (also through a link to it)."""
     src = tmp_path / "in.toml"
     src.write_text(_SHORT)
     (tmp_path / "link.csv").symlink_to(src)
-    for out in ("in.toml", "./in.toml", "link.csv", src):
-        line = _one_error_line(_cli("simulate", "in.toml", "--csv", out, cwd=tmp_path), 2)
+    for out in ("in.toml", "./in.toml", "link.csv", src):  # the first as a process
+        run = _cli if out == "in.toml" else lambda *a, cwd: _main_here(capfd, *a, cwd=cwd)
+        line = _one_error_line(run("simulate", "in.toml", "--csv", out, cwd=tmp_path), 2)
         assert "scenario file itself" in line
         assert src.read_text() == _SHORT
 
@@ -277,14 +302,22 @@ _LOOSE = {
 }
 
 
-def test_loose_input_exits_2_with_one_line(tmp_path):
+def test_loose_input_exits_2_with_one_line(tmp_path, capfd):
+    # the nesting cases as processes (how deep a parse may go depends on the stack below
+    # it, and pytest's is deeper), the rest in this process
     jobs = []
     for n, (case, text) in enumerate(sorted(_LOOSE.items())):
         path = tmp_path / f"case{n}.toml"
         path.write_text(text)
         jobs.append((case, path))
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        results = list(pool.map(lambda j: _cli("simulate", j[1], cwd=tmp_path), jobs))
+    deep = [j for j in jobs if "nested" in j[0]]
+    assert len(deep) == 2
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        alone = dict(zip((c for c, _ in deep),
+                         pool.map(lambda j: _cli("simulate", j[1], cwd=tmp_path), deep)))
+    results = [alone[case] if case in alone else _main_here(capfd, "simulate", path,
+                                                             cwd=tmp_path)
+               for case, path in jobs]
     for (case, _), res in zip(jobs, results):
         assert res.returncode == 2, (case, res.returncode, res.stderr)
         assert "Traceback" not in res.stderr, case
@@ -309,7 +342,7 @@ def test_oversized_scenario_file_exits_2(tmp_path):
     assert "exceeds the limit" in line and str(path) in line
 
 
-def test_unbounded_runs_exit_3_when_who_why(tmp_path):
+def test_unbounded_runs_exit_3_when_who_why(tmp_path, capfd):
     """The printed PID for 30 s and a model offset of 1e-300 used to exit 0 (a follower
     km away at 1e5 m/s; omega = 2.6e301 rad/s and a RuntimeWarning); now exit 3."""
     pid = tmp_path / "pid.toml"
@@ -320,8 +353,10 @@ def test_unbounded_runs_exit_3_when_who_why(tmp_path):
     tiny = tmp_path / "tiny.toml"
     tiny.write_text(_SHORT.replace('name = "F"', 'name = "F"\nc_model = 1e-300'))
     for path, bound in ((pid, "|v| <= 1000 m/s"), (tiny, "|omega| <= 1e+06 rad/s")):
-        for command in ("simulate", "metrics"):
-            line = _one_error_line(_cli(command, path, "--json" if command == "metrics"
+        for command in ("simulate", "metrics"):  # simulate as a process, metrics here
+            run = _cli if command == "simulate" else \
+                lambda *a, cwd: _main_here(capfd, *a, cwd=cwd)
+            line = _one_error_line(run(command, path, "--json" if command == "metrics"
                                         else "--csv", *(() if command == "metrics"
                                                         else (tmp_path / "o.csv",)),
                                         cwd=tmp_path), 3)

@@ -49,7 +49,8 @@ def test_the_copies_have_names_of_their_own():
 @pytest.mark.slow  # two compiles into an empty cache, in fresh processes
 def test_a_plain_run_first_leaves_a_featured_run_unchanged(tmp_path):
     _run(tmp_path, "plain")  # compiles and caches run_serial_plain
-    _run(tmp_path, "featured")  # run_serial, in another process
+    # run_serial, compiled in another process: its numbers are the featured run alone (a
+    # load from the cache must give a compile's bits, so a third process adds no power)
     alone = _run(tmp_path, "featured")
     after_plain = _run(tmp_path, "plain", "featured")
     assert alone["filtered"] > 0
