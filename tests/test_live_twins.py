@@ -219,6 +219,7 @@ def test_safety_twin_agrees_with_python(tmp_path):
               "limits": model["limits"], "values": v} for i, v in enumerate(settings)]
     got = _node(cases, tmp_path)
     problems, whole, compared = [], 0, 0
+    runs = {}  # Python's run of each case, computed once for the comparison and the total
     for c in cases:
         js = got[c["id"]]
         where = json.dumps(c["values"])
@@ -227,7 +228,7 @@ def test_safety_twin_agrees_with_python(tmp_path):
         if scenario_from_dict(js["spec"]).to_dict() != want_spec:
             problems.append(f"{where}: the twin builds another scenario")
             continue
-        r, msg = python_safety(want_spec)
+        r, msg = runs[c["id"]] = python_safety(want_spec)
         if bool(msg) != bool(js["message"]):
             problems.append(f"{where}: Python {msg or 'completes'}; twin "
                             f"{js['message'] or 'completes'}")
@@ -251,7 +252,8 @@ def test_safety_twin_agrees_with_python(tmp_path):
         if not abs(js["closest"] - closest) <= tol:
             problems.append(f"{where}: closest approach {js['closest']} vs {closest} "
                             f"(tolerance {tol:.2g})")
-    total = sum(len(python_safety(_safety_python(c["values"]))[0].t) for c in cases)
+    total = sum(len((runs.get(c["id"]) or python_safety(_safety_python(c["values"])))[0].t)
+                for c in cases)
     print(f"safety twin: {whole} of {len(cases)} runs compared whole, sample by sample at "
           f"1e-9; {compared} of {total} samples in all")
     # never vacuous: as before the probe ensemble, at least 40 % of the runs whole; and at
