@@ -71,24 +71,27 @@ def test_generated_scenarios_round_trip_through_json(spec):
     _same_run(sc, back)
 
 
-def test_json_files_are_read_by_every_command(tmp_path):
+def test_json_files_are_read_by_every_command(tmp_path, capfd):
+    # `simulate` as a process, as a user runs it; the others through the same `main` in this
+    # process (each process would pay an interpreter start and the numba import again)
+    from formation_lib.__main__ import main
+
+    def here(*args):
+        capfd.readouterr()
+        status = main(list(args))
+        out, err = capfd.readouterr()
+        assert status == 0, err
+        return out
+
     sc = fl.load_scenario("line-bs").replace(duration=0.2)
     path = tmp_path / "short.json"
     env_cmd = [sys.executable, "-m", "formation_lib"]
-    export = subprocess.run(env_cmd + ["export", "line-bs"], capture_output=True, text=True,
-                            cwd=ROOT)
-    assert export.returncode == 0, export.stderr
-    assert json.loads(export.stdout) == fl.load_scenario("line-bs").to_dict()
+    assert json.loads(here("export", "line-bs")) == fl.load_scenario("line-bs").to_dict()
     path.write_text(sc.to_json(), encoding="utf-8")
     out = tmp_path / "copy.json"
-    res = subprocess.run(env_cmd + ["export", str(path), "--out", str(out)], capture_output=True,
-                         text=True, cwd=ROOT)
-    assert res.returncode == 0, res.stderr
+    here("export", str(path), "--out", str(out))
     assert json.loads(out.read_text()) == sc.to_dict()
-    metrics = subprocess.run(env_cmd + ["metrics", str(path), "--json"], capture_output=True,
-                             text=True, cwd=ROOT)
-    assert metrics.returncode == 0, metrics.stderr
-    assert json.loads(metrics.stdout)["scenario"] == "line-bs"
+    assert json.loads(here("metrics", str(path), "--json"))["scenario"] == "line-bs"
     sim = subprocess.run(env_cmd + ["simulate", str(path)], capture_output=True, text=True,
                          cwd=ROOT)
     assert sim.returncode == 0, sim.stderr
