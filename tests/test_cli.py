@@ -183,11 +183,11 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capfd):
         assert res.stdout == "", (command, case)
 
 
-def test_bad_option_and_command_exit_2_without_traceback(tmp_path):
+def test_bad_option_and_command_exit_2_without_traceback(tmp_path, capfd):
     res = _cli("metrics", "analysis-fixed", "--tol", "0", cwd=tmp_path)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip() == "error: --tol must be a finite number > 0, got 0.0"
-    res = _cli("fly", cwd=tmp_path)
+    res = _main_here(capfd, "fly", cwd=tmp_path)  # argparse's refusal, in this process
     assert res.returncode == 2 and "Traceback" not in res.stderr
 
 
