@@ -13,6 +13,7 @@ Usage: ``python benchmarks/_summary.py FILE``
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import sys
@@ -57,15 +58,30 @@ def record(figure: str, value: float, unit: str, peer: str, peer_value: float,
         f.write(json.dumps(row) + "\n")
 
 
+def _tier_summary():
+    """tools/tier_summary.py, the one definition of a run's wall time."""
+    path = Path(__file__).resolve().parents[1] / "tools" / "tier_summary.py"
+    spec = importlib.util.spec_from_file_location("tier_summary", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _test_row() -> str | None:
-    times = {}
+    records = {}
     for name in TEST_TIERS:
         f = TIERS / f"{name}.json"
         if f.is_file():
-            times[name] = json.loads(f.read_text())["seconds"]
-    if set(times) != set(TEST_TIERS):
+            records[name] = json.loads(f.read_text())
+    if set(records) != set(TEST_TIERS):
         return None
-    minutes = sum(times.values()) / 60
+    times = {name: r["seconds"] for name, r in records.items()}
+    # the wall time where the records say when each tier ran (some run side by side),
+    # else (older records) the sum of the tiers' times
+    if all("order" in r for r in records.values()):
+        minutes = _tier_summary().wall_seconds(list(records.values())) / 60
+    else:
+        minutes = sum(times.values()) / 60
     when = time.strftime("%Y-%m-%d %H:%M", time.localtime(max(
         (TIERS / f"{n}.json").stat().st_mtime for n in TEST_TIERS)))
     verdict = "meets" if minutes <= TEST_TARGET_MINUTES else "MISSES"

@@ -47,3 +47,17 @@ def test_the_make_test_line_sums_the_tiers(tmp_path, monkeypatch):
     assert "15.0 min" in line and "meets" in line  # 900 s: the target itself
     (tmp_path / "browser.json").write_text('{"name": "browser", "seconds": 700}')
     assert "MISSES" in summary.report(tmp_path / "none.jsonl").splitlines()[-1]
+
+
+def test_the_make_test_line_is_the_wall_time_of_tiers_side_by_side(tmp_path, monkeypatch):
+    summary = _module()
+    # lint, unit one after the other; wheel, notebooks, book together; then the browser
+    spans = {"lint": (0, 1), "unit": (1, 141), "wheel": (141, 221), "notebooks": (141, 261),
+             "book": (141, 201), "browser": (261, 870)}
+    for name, (a, b) in spans.items():
+        (tmp_path / f"{name}.json").write_text(
+            f'{{"name": "{name}", "seconds": {b - a}, "began": {a}, "order": {b}}}')
+    monkeypatch.setattr(summary, "TIERS", tmp_path)
+    line = summary.report(tmp_path / "none.jsonl").splitlines()[-1]
+    # 870 s of wall time (the tiers' own times add up to 1010 s: 16.8 min, a miss)
+    assert "14.5 min" in line and "meets" in line
