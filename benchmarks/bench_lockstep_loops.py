@@ -1,7 +1,7 @@
 """Where a lockstep batch step goes: prints figures, asserts nothing.
 
-Run with ``python benchmarks/bench_lockstep_loops.py`` (one full chunk of
-:data:`formation_lib._batch_kernel.CHUNK` members per call).
+Run with ``python benchmarks/bench_lockstep_loops.py`` (``--members 256`` members per
+call, one chunk of :data:`formation_lib._batch_kernel.CHUNK` by default).
 
 Each member loop of :mod:`formation_lib._batch_kernel` (the ISM, PID and backstepping
 followers, the cosines and sines of the headings) and the whole right-hand side of one
@@ -69,57 +69,33 @@ def _states(nb: int, seed: int = 1) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--members", type=int, default=BK.CHUNK, help="members per call")
     parser.add_argument("--calls", type=int, default=2000, help="calls per round (2000)")
     args = parser.parse_args()
-    nb = BK.W  # the loops' row length: one full chunk
+    nb = args.members
     s = _states(nb)
-    X, U, TR = s["X"], s["U"], s["TR"]
+    X, U, dX, TR = s["X"], s["U"], s["dX"], s["TR"]
     Uo = np.zeros_like(U)
 
-    # the step's state, the next stage's and the RK4 sum: arrays of their own, as in the
-    # kernel (an array passed twice fails the loops' run-time overlap checks)
-    X0, XN, TRN, ACC = X.copy(), np.zeros_like(X), np.zeros_like(TR), np.zeros_like(X)
-    alive = np.ones(nb, dtype=np.bool_)
-    good = np.ones(nb, dtype=np.bool_)
-
-    def flat(A):
-        """``A[robot]`` as the member loops take it: its rows as one flat array."""
-        return A.reshape(A.shape[0], -1)
-
-    fX, fX0, fXN, fTR, fTRN, fACC = map(flat, (X, X0, XN, TR, TRN, ACC))
-    fU, fUo, fP, fPT, fEXT = map(flat, (U, Uo, s["P"], s["PT"], s["EXT"]))
-    fAUX, fSIG = flat(s["AUX"]), flat(s["SIG"])
-
     def member(i):
-        return (0.5, 0.0005, 1e-3, alive, fX[i], fX[0], fU[0], fTR[i], fTR[0], fP[i], s["SD"][i],
-                s["PD"][i], fPT[i], s["C"][i], fEXT[i], 0, 0, 0, fX0[i], fXN[i], fTRN[i],
-                fACC[i], good, fUo[i], fAUX[i], fSIG[i])
+        return (X[i], X[0], U[0], TR[i], TR[0], s["P"][i], s["SD"][i], s["PD"][i], s["PT"][i],
+                s["C"][i], s["EXT"][i], 0, 0, 0, dX[i], Uo[i], s["AUX"][i], s["SIG"][i])
 
-    def roles(label, fn, head, i):
-        """The loop in each RK4 role (the first: as written; the others: its copies)."""
-        out = {}
-        for role, name in ((BK.ROLE_FIRST, "stage 1"), (BK.ROLE_MID, "stage 2-3"),
-                           (BK.ROLE_LAST, "stage 4")):
-            f = fn if role == BK.ROLE_FIRST else BK._variant(fn, role, False)
-            out[f"{label}, {name}"] = (f, head + member(i))
-        return out
-
-    cases = {}
-    cases.update(roles("ISM (boundary layer)", BK._ism_members, (False,), 1))
-    cases.update(roles("PID (task space)", BK._pid_members, (0,), 2))
-    cases.update(roles("backstepping", BK._bs_members, (), 3))
-    cases.update({
+    cases = {
+        "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1)),
+        "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2)),
+        "backstepping member loop": (BK._bs_members, (0.5,) + member(3)),
         "signals of one PID or BS follower": (BK._signal_members,
-                                              (nb, fX[2], fX[0], fTR[2], fTR[0], s["SD"][2],
-                                               s["PD"][2], s["C"][2], fSIG[2])),
+                                              (X[2], X[0], TR[2], TR[0], s["SD"][2],
+                                               s["PD"][2], s["C"][2], s["SIG"][2])),
         "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1])),
-        "one stage, stage 1 (4 robots)": (
+        "right-hand side of one stage (4 robots)": (
             BK._rhs_lockstep,
-            (0.5, 0.5, 0.0005, 1e-3, alive, fX, fTR, np.zeros(4, np.int64),
-             np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID, K.KIND_BS]),
-             np.array([0, BK.ISM_BOUNDARY, 0, 0]), fP, s["P0"], s["SD"], s["PD"], fPT, s["C"],
-             fEXT, np.zeros((1, 3)), 1, 0, 0, 0, fX0, fXN, fTRN, fACC, good, fUo, fAUX, fSIG)),
-    })
+            (0.5, 0.5, X, np.zeros(4, np.int64), np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID,
+                                                           K.KIND_BS]),
+             np.array([0, BK.ISM_BOUNDARY, 0, 0]), s["P"], s["P0"], s["SD"], s["PD"], s["PT"],
+             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, TR, dX, Uo, s["AUX"], s["SIG"])),
+    }
     drivers = {}
     for label, (fn, fargs) in cases.items():
         d = _driver(fn)

@@ -38,15 +38,6 @@ selected between the two sides of a per-member branch would pay for both), and g
 for every other batch. Each robot integrates only its own columns (pose and its
 controller's states); the unused ones keep their zeros.
 
-The RK4 update is folded into the member loops (see ``ROLE_FIRST``): the loop that
-computes a robot's rates in a stage also writes the next stage's state, its heading's
-cosine and sine and the RK4 sum, and the first stage's loop also tests the conditions
-of the divergence check, so no pass over the states runs between the stages. The
-operations and their order are those of separate update passes: members in the loops'
-vector body keep their bits (1,000 gain sets of section 4.5.1: bit-identical); those in
-a loop's scalar remainder (a chunk's last ``nb mod 8`` members) moved in the last bits
-(1e-11 relative over a run of section 4.5.1), well within the rule above.
-
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
 function of the recorded poses, computed after the run by :func:`min_distance`.
 No array is allocated inside the time loop. This module is an implementation detail.
@@ -69,7 +60,7 @@ from ._jitcache import prepare_cache
 # checks run once per loop and chunk (a few ns per member), and the option changes
 # only that decision (never a result: without fast-math flags a vectorised loop does
 # the same operations on each member), for whatever numba compiles in this process.
-_llvm.set_option("", "--vectorize-memory-check-threshold=4000")
+_llvm.set_option("", "--vectorize-memory-check-threshold=1000")
 
 # The functions below call into _laws.py, _kernel.py and _vecmath.py: their changes
 # invalidate the cache.
@@ -86,14 +77,6 @@ from . import _vecmath as V  # noqa: E402
 #: working set of a chunk (about 3 kB per member for four robots) stays in the L2 cache,
 #: and a batch of 512 still fills two threads.
 CHUNK = 256
-
-#: Row length of the member arrays inside a chunk (a chunk of fewer members leaves the rest
-#: of each row unused). The member loops index a robot's rows as one flat array,
-#: ``A[m * W + b]``: with the distance between rows a constant, LLVM checks each array
-#: once for overlap with the others before it runs a loop vectorised, where with the
-#: run-time row stride of a 2-D array it checked every pair of rows (1,350 comparisons
-#: per call of the PID loop, a third of its time).
-W = CHUNK
 
 # ISM switching form (bits of ``mode``): boundary layer epsilon > 0, printed gain matrix
 ISM_BOUNDARY = 1
@@ -156,422 +139,194 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
     return v, w
 
 
-# RK4 stage roles of a member loop. Each loop that computes a robot's rates k_s also
-# advances the stage in the same pass, while the rates are in registers: it writes the
-# next stage's state (X + a k_s, into the other of two stage buffers, since the robot's
-# children read its state of the same stage after it), the cosine and sine of that
-# state's heading (the next stage's table), and the RK4 sum of the rates; the last stage
-# writes the step's new state. The operations are those of the four separate update
-# passes this replaces (``X + 0.5 h k1`` ... ``X + h/6 (k1 + 2 k2 + 2 k3 + k4)``, the sum
-# in the same order), so a member in the loops' vector body keeps its bits.
-#: Stage 1: rates at the step's state; also the signals, the internals and the
-#: divergence check of that state (``_kernel._check``'s conditions, branch-free).
-ROLE_FIRST = 0
-#: Stages 2 and 3: rates at a stage state, ``acc += 2 k``.
-ROLE_MID = 1
-#: Stage 4: the new state ``X + h/6 (acc + k4)`` (a stopped member keeps its state).
-ROLE_LAST = 2
-
-
-@njit(error_model="numpy", inline="always")
-def _advance(x0, acc, r, a, live, role):
-    """``(next state, RK4 sum)`` of one column from its rate ``r``: see the roles above
-    (``a`` is ``h/2``, ``h`` or ``h/6``; the last role returns ``r`` for the sum's row)."""
-    if role == ROLE_FIRST:
-        return x0 + a * r, r
-    if role == ROLE_MID:
-        return x0 + a * r, acc + 2.0 * r
-    new = x0 + a * (acc + r)
-    # r returned to be stored (the sum's row is free after the last stage): a product with
-    # a second use is not fused into the sum, so acc + r adds the rounded rate, as the
-    # separate final pass did with the stored k4 (the same bits)
-    return (new if live else x0), r
-
-
-@njit(error_model="numpy", inline="always")
-def _pose_ok(x, y, th, v, w):
-    """``_kernel._check``'s bounds on a pose and its applied input (a bound fails for a
-    non-finite value too)."""
-    return ((abs(x) <= K.STATE_BOUND) & (abs(y) <= K.STATE_BOUND) & np.isfinite(th)
-            & (abs(v) <= K.SPEED_BOUND) & (abs(w) <= K.TURN_RATE_BOUND))
-
-
 # The member loops and _rhs_lockstep allocate nothing: compiled without reference counting
 # (``_nrt=False``), their array arguments and the per-robot views cost no atomic increments
 # (as in _kernel._rhs).
 # One function per controller kind, each looping over the members: the loop body is
-# the kind's step of _kernel._rhs (held = 0, no safety filter), then the stage's update
-# of its role. Every load comes first, every store last, so that the body is one
-# branch-free block once inlined. numba reads a global as a constant, so the functions
-# as written here are the lean case of most batches (tuning, the gain sweeps) in the
-# role of stage 1: with _DISTINCT False (no member has a model c) the second separation
-# and bearing are not computed, and with _FEATURES False (no member has actuator limits
-# or an input disturbance) neither the limits' divisions, nor the disturbance's sine,
-# nor their eleven loads per member are. A branch-free loop computes both sides of a
-# branch on a run-time flag, so these cost the lean case about a sixth of a member-step
-# when compiled in. The copies made below (:func:`_variant`) serve the other roles and,
-# with both flags True (``general``), every other batch; with equal model and robot
-# ``c`` the second separation is the first one's bits, so one general copy per kind and
-# role suffices.
+# the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
+# every store last, so that the body is one branch-free block once inlined. numba
+# reads a global as a constant, so the functions as written here are the lean case of
+# most batches (tuning, the gain sweeps): with _DISTINCT False (no member has a model c)
+# the second separation and bearing are not computed, and with _FEATURES False (no
+# member has actuator limits or an input disturbance) neither the limits' divisions,
+# nor the disturbance's sine, nor their eleven loads per member are. A branch-free loop
+# computes both sides of a branch on a run-time flag, so these cost the lean case
+# about a sixth of a member-step when compiled in. The copies made below with both
+# True (``*_general``) serve every other batch; with equal model and robot ``c`` the
+# second separation is the first one's bits, so one general copy per kind suffices.
 # The PID and backstepping loops take no bearing (``_measure_cs`` with ``bearing`` false:
 # their laws use its cosine and sine only), as _rhs's inner stages do: the signals (the
 # bearing, and the true separation of a member with a model c) come from
-# :func:`_signal_members` on the stages that need them, and so does the check of the
-# true separation of a general batch (:func:`_sigma_check`).
-# Arguments: ``Xi``, ``Xj``, ``TRi``, ``TRj`` the stage state and its table (robot and
-# parent), ``X0i`` the step's state (written by the last role), ``XNi``, ``TRNi`` the next
-# stage's state and table, ``ACCi`` the RK4 sum, ``good`` the check's verdicts.
+# :func:`_signal_members` on the stages that need them.
 _DISTINCT = False
 _FEATURES = False
-_ROLE = ROLE_FIRST
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _ism_members(printed, t, a, sigma_min, alive, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci,
-                 EXTi, lim_on, dist_on, cm_on, X0i, XNi, TRNi, ACCi, good, Ui, AUXi, SIGi):
+def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
-    for b in range(alive.shape[0]):
-        th = Xi[2 * W + b]
-        thl = Xj[2 * W + b]
-        cth = TRi[b]
-        sth = TRi[W + b]
-        c = EXTi[K.X_CMODEL * W + b]
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
+        c = EXTi[K.X_CMODEL, b]
         sigma, phi, e_s, e_p, _, _, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[b], Xj[W + b], thl, TRj[b], TRj[W + b], Xi[b], Xi[W + b], th, cth, sth,
+            Xj[0, b], Xj[1, b], thl, TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], th, cth, sth,
             c, Ci[b], SDi[b], PDi[b], _DISTINCT, True)
         v, w, r3, r4, a0, a1 = vkernel._ism_step(
-            sigma, phi, e_s, e_p, thl, th, Xi[3 * W + b], Xi[4 * W + b], Pi[K.P_ISM_LAMBDA * W + b],
-            Pi[K.P_ISM_K * W + b], Pi[K.P_ISM_EPSILON * W + b], 1.0, printed, c)
+            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
+            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
         if _FEATURES:
-            v, w = _applied(v, w, t, EXTi[K.X_VMAX * W + b], EXTi[K.X_WMAX * W + b],
-                            EXTi[K.X_WHEEL_R * W + b], EXTi[K.X_TRACK * W + b],
-                            EXTi[K.X_WHEEL_MAX * W + b], EXTi[K.X_DV_BIAS * W + b],
-                            EXTi[K.X_DV_AMP * W + b], EXTi[K.X_DW_BIAS * W + b],
-                            EXTi[K.X_DW_AMP * W + b], EXTi[K.X_DIST_FREQ * W + b], lim_on,
-                            dist_on)
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        live = alive[b]
-        # stage 1's state is the step's: one array fewer to check for overlaps
-        Bi = Xi if _ROLE == ROLE_FIRST else X0i
-        x0, q0 = _advance(Bi[b], ACCi[b], v * cth, a, live, _ROLE)
-        x1, q1 = _advance(Bi[W + b], ACCi[W + b], v * sth, a, live, _ROLE)
-        x2, q2 = _advance(Bi[2 * W + b], ACCi[2 * W + b], w, a, live, _ROLE)
-        x3, q3 = _advance(Bi[3 * W + b], ACCi[3 * W + b], r3, a, live, _ROLE)
-        x4, q4 = _advance(Bi[4 * W + b], ACCi[4 * W + b], r4, a, live, _ROLE)
-        if _ROLE == ROLE_FIRST:
-            good[b] = (good[b] & _pose_ok(Xi[b], Xi[W + b], th, v, w)
-                       & np.isfinite(Xi[3 * W + b]) & np.isfinite(Xi[4 * W + b])
-                       & (s0 >= sigma_min))
-            SIGi[b] = s0
-            SIGi[W + b] = s1
-            SIGi[2 * W + b] = s2
-            SIGi[3 * W + b] = s3
-            AUXi[b] = a0
-            AUXi[W + b] = a1
-        Ui[b] = v
-        Ui[W + b] = w
-        if _ROLE == ROLE_LAST:
-            X0i[b] = x0
-            X0i[W + b] = x1
-            X0i[2 * W + b] = x2
-            X0i[3 * W + b] = x3
-            X0i[4 * W + b] = x4
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-            ACCi[4 * W + b] = q4
-        else:
-            XNi[b] = x0
-            XNi[W + b] = x1
-            XNi[2 * W + b] = x2
-            XNi[3 * W + b] = x3
-            XNi[4 * W + b] = x4
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-            ACCi[4 * W + b] = q4
-        TRNi[b] = V.cos(x2)
-        TRNi[W + b] = V.sin(x2)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = r3
+        dXi[4, b] = r4
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
+        dXi[2, b] = w
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _pid_members(variant, t, a, sigma_min, alive, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci,
-                 EXTi, lim_on, dist_on, cm_on, X0i, XNi, TRNi, ACCi, good, Ui, AUXi, SIGi):
+def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """PID of one variant (``_laws.pid_step_cs``)."""
-    for b in range(alive.shape[0]):
-        th = Xi[2 * W + b]
-        thl = Xj[2 * W + b]
-        cth = TRi[b]
-        sth = TRi[W + b]
-        cthl = TRj[b]
-        sthl = TRj[W + b]
-        c = EXTi[K.X_CMODEL * W + b]
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
+        cthl = TRj[0, b]
+        sthl = TRj[1, b]
+        c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
         sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[b], Xj[W + b], thl, cthl, sthl, Xi[b], Xi[W + b], th, cth, sth, c, Ci[b],
+            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
             sd, PDi[b], _DISTINCT, False)
         v, w, et, ev, d_t, d_v = vlaw.pid_step_cs(
-            sigma, cphi, sphi, cthl, sthl, cth, sth, Uj[b], Uj[W + b], Xi[3 * W + b], Xi[4 * W + b],
-            Xi[5 * W + b], Xi[6 * W + b], sd, PTi[b], PTi[W + b], Pi[K.P_PID_KP * W + b],
-            Pi[K.P_PID_KI * W + b], Pi[K.P_PID_KD * W + b], Pi[K.P_PID_TAU * W + b], variant, c)
+            sigma, cphi, sphi, cthl, sthl, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b],
+            Xi[5, b], Xi[6, b], sd, PTi[0, b], PTi[1, b], Pi[K.P_PID_KP, b],
+            Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b], Pi[K.P_PID_TAU, b], variant, c)
         if _FEATURES:
-            v, w = _applied(v, w, t, EXTi[K.X_VMAX * W + b], EXTi[K.X_WMAX * W + b],
-                            EXTi[K.X_WHEEL_R * W + b], EXTi[K.X_TRACK * W + b],
-                            EXTi[K.X_WHEEL_MAX * W + b], EXTi[K.X_DV_BIAS * W + b],
-                            EXTi[K.X_DV_AMP * W + b], EXTi[K.X_DW_BIAS * W + b],
-                            EXTi[K.X_DW_AMP * W + b], EXTi[K.X_DIST_FREQ * W + b], lim_on,
-                            dist_on)
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        live = alive[b]
-        # stage 1's state is the step's: one array fewer to check for overlaps
-        Bi = Xi if _ROLE == ROLE_FIRST else X0i
-        x0, q0 = _advance(Bi[b], ACCi[b], v * cth, a, live, _ROLE)
-        x1, q1 = _advance(Bi[W + b], ACCi[W + b], v * sth, a, live, _ROLE)
-        x2, q2 = _advance(Bi[2 * W + b], ACCi[2 * W + b], w, a, live, _ROLE)
-        x3, q3 = _advance(Bi[3 * W + b], ACCi[3 * W + b], et, a, live, _ROLE)
-        x4, q4 = _advance(Bi[4 * W + b], ACCi[4 * W + b], ev, a, live, _ROLE)
-        x5, q5 = _advance(Bi[5 * W + b], ACCi[5 * W + b], d_t, a, live, _ROLE)
-        x6, q6 = _advance(Bi[6 * W + b], ACCi[6 * W + b], d_v, a, live, _ROLE)
-        if _ROLE == ROLE_FIRST:
-            ok = (good[b] & _pose_ok(Xi[b], Xi[W + b], th, v, w) & np.isfinite(Xi[3 * W + b])
-                  & np.isfinite(Xi[4 * W + b]) & np.isfinite(Xi[5 * W + b])
-                  & np.isfinite(Xi[6 * W + b]))
-            # the true separation of a general batch: _sigma_check, after _signals
-            good[b] = ok if _DISTINCT else ok & (s0 >= sigma_min)
-            SIGi[b] = s0
-            SIGi[W + b] = s1
-            SIGi[2 * W + b] = s2
-            SIGi[3 * W + b] = s3
-            AUXi[b] = et
-            AUXi[W + b] = ev
-            AUXi[2 * W + b] = d_t
-            AUXi[3 * W + b] = d_v
-        Ui[b] = v
-        Ui[W + b] = w
-        if _ROLE == ROLE_LAST:
-            X0i[b] = x0
-            X0i[W + b] = x1
-            X0i[2 * W + b] = x2
-            X0i[3 * W + b] = x3
-            X0i[4 * W + b] = x4
-            X0i[5 * W + b] = x5
-            X0i[6 * W + b] = x6
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-            ACCi[4 * W + b] = q4
-            ACCi[5 * W + b] = q5
-            ACCi[6 * W + b] = q6
-        else:
-            XNi[b] = x0
-            XNi[W + b] = x1
-            XNi[2 * W + b] = x2
-            XNi[3 * W + b] = x3
-            XNi[4 * W + b] = x4
-            XNi[5 * W + b] = x5
-            XNi[6 * W + b] = x6
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-            ACCi[4 * W + b] = q4
-            ACCi[5 * W + b] = q5
-            ACCi[6 * W + b] = q6
-        TRNi[b] = V.cos(x2)
-        TRNi[W + b] = V.sin(x2)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = et
+        dXi[4, b] = ev
+        dXi[5, b] = d_t
+        dXi[6, b] = d_v
+        AUXi[0, b] = et
+        AUXi[1, b] = ev
+        AUXi[2, b] = d_t
+        AUXi[3, b] = d_v
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
+        dXi[2, b] = w
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _bs_members(t, a, sigma_min, alive, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi,
-                lim_on, dist_on, cm_on, X0i, XNi, TRNi, ACCi, good, Ui, AUXi, SIGi):
+def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on, cm_on,
+                dXi, Ui, AUXi, SIGi):
     """Backstepping (``_laws.backstepping_step_cs``)."""
-    for b in range(alive.shape[0]):
-        th = Xi[2 * W + b]
-        thl = Xj[2 * W + b]
-        cth = TRi[b]
-        sth = TRi[W + b]
-        cthl = TRj[b]
-        sthl = TRj[W + b]
-        c = EXTi[K.X_CMODEL * W + b]
+    for b in range(Xi.shape[1]):
+        th = Xi[2, b]
+        thl = Xj[2, b]
+        cth = TRi[0, b]
+        sth = TRi[1, b]
+        cthl = TRj[0, b]
+        sthl = TRj[1, b]
+        c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
         sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[b], Xj[W + b], thl, cthl, sthl, Xi[b], Xi[W + b], th, cth, sth, c, Ci[b],
+            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
             sd, PDi[b], _DISTINCT, False)
         v, w, r3, a0, a1, a2, a3 = vlaw.backstepping_step_cs(
-            sigma, cphi, sphi, cthl, sthl, th, cth, sth, Uj[b], Uj[W + b], Xi[3 * W + b], sd,
-            PTi[b], PTi[W + b], Pi[K.P_BS_K1 * W + b], Pi[K.P_BS_K2 * W + b], Pi[K.P_BS_K3 * W + b],
-            Pi[K.P_BS_PRINTED * W + b], c)
+            sigma, cphi, sphi, cthl, sthl, th, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], sd,
+            PTi[0, b], PTi[1, b], Pi[K.P_BS_K1, b], Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b],
+            Pi[K.P_BS_PRINTED, b], c)
         if _FEATURES:
-            v, w = _applied(v, w, t, EXTi[K.X_VMAX * W + b], EXTi[K.X_WMAX * W + b],
-                            EXTi[K.X_WHEEL_R * W + b], EXTi[K.X_TRACK * W + b],
-                            EXTi[K.X_WHEEL_MAX * W + b], EXTi[K.X_DV_BIAS * W + b],
-                            EXTi[K.X_DV_AMP * W + b], EXTi[K.X_DW_BIAS * W + b],
-                            EXTi[K.X_DW_AMP * W + b], EXTi[K.X_DIST_FREQ * W + b], lim_on,
-                            dist_on)
+            v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
+                            EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
+                            EXTi[K.X_DV_BIAS, b], EXTi[K.X_DV_AMP, b], EXTi[K.X_DW_BIAS, b],
+                            EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        live = alive[b]
-        # stage 1's state is the step's: one array fewer to check for overlaps
-        Bi = Xi if _ROLE == ROLE_FIRST else X0i
-        x0, q0 = _advance(Bi[b], ACCi[b], v * cth, a, live, _ROLE)
-        x1, q1 = _advance(Bi[W + b], ACCi[W + b], v * sth, a, live, _ROLE)
-        x2, q2 = _advance(Bi[2 * W + b], ACCi[2 * W + b], w, a, live, _ROLE)
-        x3, q3 = _advance(Bi[3 * W + b], ACCi[3 * W + b], r3, a, live, _ROLE)
-        if _ROLE == ROLE_FIRST:
-            ok = good[b] & _pose_ok(Xi[b], Xi[W + b], th, v, w) & np.isfinite(Xi[3 * W + b])
-            good[b] = ok if _DISTINCT else ok & (s0 >= sigma_min)
-            SIGi[b] = s0
-            SIGi[W + b] = s1
-            SIGi[2 * W + b] = s2
-            SIGi[3 * W + b] = s3
-            AUXi[b] = a0
-            AUXi[W + b] = a1
-            AUXi[2 * W + b] = a2
-            AUXi[3 * W + b] = a3
-        Ui[b] = v
-        Ui[W + b] = w
-        if _ROLE == ROLE_LAST:
-            X0i[b] = x0
-            X0i[W + b] = x1
-            X0i[2 * W + b] = x2
-            X0i[3 * W + b] = x3
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-        else:
-            XNi[b] = x0
-            XNi[W + b] = x1
-            XNi[2 * W + b] = x2
-            XNi[3 * W + b] = x3
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-            ACCi[3 * W + b] = q3
-        TRNi[b] = V.cos(x2)
-        TRNi[W + b] = V.sin(x2)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
+        dXi[3, b] = r3
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        AUXi[2, b] = a2
+        AUXi[3, b] = a3
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * cth
+        dXi[1, b] = v * sth
+        dXi[2, b] = w
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _constant_members(t, a, alive, Pi, Xi, TRi, X0i, XNi, TRNi, ACCi, good, Ui):
-    """A root leader with constant inputs: every member's inputs, the stage's update of its
-    pose and, in the first role, the check of its pose and inputs."""
-    for b in range(alive.shape[0]):
-        v = Pi[K.P_CONST_V * W + b]
-        w = Pi[K.P_CONST_OMEGA * W + b]
-        live = alive[b]
-        # stage 1's state is the step's: one array fewer to check for overlaps
-        Bi = Xi if _ROLE == ROLE_FIRST else X0i
-        x0, q0 = _advance(Bi[b], ACCi[b], v * TRi[b], a, live, _ROLE)
-        x1, q1 = _advance(Bi[W + b], ACCi[W + b], v * TRi[W + b], a, live, _ROLE)
-        x2, q2 = _advance(Bi[2 * W + b], ACCi[2 * W + b], w, a, live, _ROLE)
-        if _ROLE == ROLE_FIRST:
-            good[b] = good[b] & _pose_ok(Xi[b], Xi[W + b], Xi[2 * W + b], v, w)
-        Ui[b] = v
-        Ui[W + b] = w
-        if _ROLE == ROLE_LAST:
-            X0i[b] = x0
-            X0i[W + b] = x1
-            X0i[2 * W + b] = x2
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-        else:
-            XNi[b] = x0
-            XNi[W + b] = x1
-            XNi[2 * W + b] = x2
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-        TRNi[b] = V.cos(x2)
-        TRNi[W + b] = V.sin(x2)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _motion_members(t, t_seg, a, alive, Pi0, segments, Xi, X0i, XNi, TRNi, ACCi, good, Ui):
-    """A root leader on another motion: the single-run kernel's own ``_motion_input``
-    per member (a call, not vectorised), then the stage's update as in the loops above."""
-    for b in range(alive.shape[0]):
-        th = Xi[2 * W + b]
-        v, w = K._motion_input(t, t_seg, Xi[b], Xi[W + b], th, Pi0[b], segments)
-        live = alive[b]
-        # stage 1's state is the step's: one array fewer to check for overlaps
-        Bi = Xi if _ROLE == ROLE_FIRST else X0i
-        x0, q0 = _advance(Bi[b], ACCi[b], v * np.cos(th), a, live, _ROLE)
-        x1, q1 = _advance(Bi[W + b], ACCi[W + b], v * np.sin(th), a, live, _ROLE)
-        x2, q2 = _advance(Bi[2 * W + b], ACCi[2 * W + b], w, a, live, _ROLE)
-        if _ROLE == ROLE_FIRST:
-            good[b] = good[b] & _pose_ok(Xi[b], Xi[W + b], th, v, w)
-        Ui[b] = v
-        Ui[W + b] = w
-        if _ROLE == ROLE_LAST:
-            X0i[b] = x0
-            X0i[W + b] = x1
-            X0i[2 * W + b] = x2
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-        else:
-            XNi[b] = x0
-            XNi[W + b] = x1
-            XNi[2 * W + b] = x2
-            ACCi[b] = q0
-            ACCi[W + b] = q1
-            ACCi[2 * W + b] = q2
-        TRNi[b] = V.cos(x2)
-        TRNi[W + b] = V.sin(x2)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _signal_members(nb, Xi, Xj, TRi, TRj, SDi, PDi, Ci, SIGi):
+def _signal_members(Xi, Xj, TRi, TRj, SDi, PDi, Ci, SIGi):
     """The signals ``SIGi[0:4]`` (true separation, bearing and their errors) of a PID or
     backstepping follower, whose member loop takes no bearing: ``_measure_cs``'s true
     values, from the robot's own ``c``, the same operations as with ``bearing`` true."""
-    for b in range(nb):
+    for b in range(Xi.shape[1]):
         c = Ci[b]
         _, _, _, _, _, _, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[b], Xj[W + b], Xj[2 * W + b], TRj[b], TRj[W + b], Xi[b], Xi[W + b], Xi[2 * W + b],
-            TRi[b], TRi[W + b], c, c, SDi[b], PDi[b], False, True)
-        SIGi[b] = s0
-        SIGi[W + b] = s1
-        SIGi[2 * W + b] = s2
-        SIGi[3 * W + b] = s3
+            Xj[0, b], Xj[1, b], Xj[2, b], TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], Xi[2, b],
+            TRi[0, b], TRi[1, b], c, c, SDi[b], PDi[b], False, True)
+        SIGi[0, b] = s0
+        SIGi[1, b] = s1
+        SIGi[2, b] = s2
+        SIGi[3, b] = s3
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _signals(nb, X, parent, kind, SD, PD, C, TR, SIG):
+def _signals(X, parent, kind, SD, PD, C, TR, SIG):
     """:func:`_signal_members` of every PID and backstepping follower (``TR`` of ``X``)."""
     for i in range(1, X.shape[0]):
         if kind[i] == K.KIND_PID or kind[i] == K.KIND_BS:
             j = parent[i]
-            _signal_members(nb, X[i], X[j], TR[i], TR[j], SD[i], PD[i], C[i], SIG[i])
+            _signal_members(X[i], X[j], TR[i], TR[j], SD[i], PD[i], C[i], SIG[i])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _sigma_check(kind, sigma_min, SIG, good):
-    """The separation bound of ``_kernel._check`` on the recorded (true) separation of
-    every PID and backstepping follower: their general loops leave it to this."""
-    for i in range(1, SIG.shape[0]):
-        if kind[i] == K.KIND_PID or kind[i] == K.KIND_BS:
-            for b in range(good.shape[0]):
-                good[b] = good[b] & (SIG[i, 0, b] >= sigma_min)
-
-
-def _variant(fn, role, general):
-    """``fn`` compiled again from its own code in ``role``, and with ``_DISTINCT`` and
-    ``_FEATURES`` True when ``general`` (its cached caller keeps the compiled copy, so
-    this one needs no cache of its own)."""
+def _general(fn):
+    """``fn`` compiled again from its own code with ``_DISTINCT`` and ``_FEATURES`` True
+    (its cached caller keeps the compiled copy, so this one needs no cache of its own)."""
     glob = dict(globals())
-    glob["_ROLE"] = role
-    glob["_DISTINCT"] = general
-    glob["_FEATURES"] = general
+    glob["_DISTINCT"] = True
+    glob["_FEATURES"] = True
     py = fn.py_func
     return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(
         types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
+
+
+_ism_members_general = _general(_ism_members)
+_pid_members_general = _general(_pid_members)
+_bs_members_general = _general(_bs_members)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
@@ -584,24 +339,47 @@ def _trig_members(Xi, TRi):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _rhs_lockstep(t, t_seg, a, sigma_min, alive, X, TR, parent, kind, mode, P, P0, SD, PD, PT,
-                  C, EXT, segments, motion_const, lim_on, dist_on, cm_on, X0, XN, TRN, ACC,
-                  good, U, AUX, SIG):
-    """One RK4 stage of every member, in the role of its copy (the function as written:
-    stage 1; ``_rhs_mid``, ``_rhs_last``: the others): the closed-loop right-hand side of
-    :func:`formation_lib._kernel._rhs` (``held`` = 0, no safety filter, no distance) at the
-    stage state ``X`` (its table of cosines and sines ``TR``), and the stage's update into
-    ``XN``, ``TRN``, ``ACC`` or ``X0``; arrays ``[robot, column, member]``.
+def _constant_members(Pi, TRi, dXi, Ui):
+    """A root leader with constant inputs: every member's inputs and pose rates."""
+    for b in range(Pi.shape[1]):
+        v = Pi[K.P_CONST_V, b]
+        w = Pi[K.P_CONST_OMEGA, b]
+        Ui[0, b] = v
+        Ui[1, b] = w
+        dXi[0, b] = v * TRi[0, b]
+        dXi[1, b] = v * TRi[1, b]
+        dXi[2, b] = w
 
-    ``PT`` holds the cosines and sines of ``PD``. Columns that ``_rhs`` sets to zero
-    (unused controller states, internals and signals) are zero from allocation and never
-    written here.
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
+                  motion_const, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
+    """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
+    with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
+
+    ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
+    ``PT`` holds those of ``PD``. Columns that ``_rhs`` sets to zero (unused controller
+    rates, internals and signals, everything of the leader but its pose rates) are zero
+    from allocation and never written here.
     """
+    nb = X.shape[2]
+    # per robot, through its rows as arrays of their own (see below): the same loop over
+    # X[i, 2, b] and TR[i, :, b] is not vectorised (ten times slower)
+    for i in range(X.shape[0]):
+        _trig_members(X[i], TR[i])
+    # root leader; a motion other than constant inputs through the single-run kernel's
+    # own function (a call per member)
     if motion_const == 1:
-        _lead_const(t, a, alive, P[0], X[0], TR[0], X0[0], XN[0], TRN[0], ACC[0], good, U[0])
+        _constant_members(P[0], TR[0], dX[0], U[0])
     else:
-        _lead_motion(t, t_seg, a, alive, P0, segments, X[0], X0[0], XN[0], TRN[0], ACC[0], good,
-                     U[0])
+        for b in range(nb):
+            th = X[0, 2, b]
+            v, w = K._motion_input(t, t_seg, X[0, 0, b], X[0, 1, b], th, P0[b], segments)
+            U[0, 0, b] = v
+            U[0, 1, b] = w
+            dX[0, 0, b] = v * np.cos(th)
+            dX[0, 1, b] = v * np.sin(th)
+            dX[0, 2, b] = w
     general = cm_on == 1 or lim_on == 1 or dist_on == 1
     for i in range(1, X.shape[0]):
         # one robot's rows as arrays of their own: LLVM then checks at run time that
@@ -610,53 +388,25 @@ def _rhs_lockstep(t, t_seg, a, sigma_min, alive, X, TR, parent, kind, mode, P, P
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
         if kind[i] == K.KIND_ISM and general:
-            _ism_g(printed, t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i],
-                   PD[i], PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i],
-                   ACC[i], good, U[i], AUX[i], SIG[i])
+            _ism_members_general(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
+                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
+                                 SIG[i])
         elif kind[i] == K.KIND_ISM:
-            _ism(printed, t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i],
-                 PD[i], PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i],
-                 ACC[i], good, U[i], AUX[i], SIG[i])
+            _ism_members(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
+                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif kind[i] == K.KIND_PID and general:
-            _pid_g(mode[i], t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i],
-                   PD[i], PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i],
-                   ACC[i], good, U[i], AUX[i], SIG[i])
+            _pid_members_general(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
+                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
+                                 SIG[i])
         elif kind[i] == K.KIND_PID:
-            _pid(mode[i], t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i],
-                 PD[i], PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i],
-                 ACC[i], good, U[i], AUX[i], SIG[i])
+            _pid_members(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
+                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         elif general:
-            _bs_g(t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
-                  PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i], ACC[i],
-                  good, U[i], AUX[i], SIG[i])
+            _bs_members_general(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i],
+                                EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         else:
-            _bs(t, a, sigma_min, alive, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
-                C[i], EXT[i], lim_on, dist_on, cm_on, X0[i], XN[i], TRN[i], ACC[i], good, U[i],
-                AUX[i], SIG[i])
-
-
-def _stage(role):
-    """:func:`_rhs_lockstep` calling the member loops of ``role`` (for ROLE_FIRST the
-    function itself, whose globals are the loops as written and their general copies)."""
-    glob = dict(globals())
-    glob.update(_ism=_variant(_ism_members, role, False), _ism_g=_variant(_ism_members, role, True),
-                _pid=_variant(_pid_members, role, False), _pid_g=_variant(_pid_members, role, True),
-                _bs=_variant(_bs_members, role, False), _bs_g=_variant(_bs_members, role, True),
-                _lead_const=_variant(_constant_members, role, False),
-                _lead_motion=_variant(_motion_members, role, False))
-    py = _rhs_lockstep.py_func
-    return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(
-        types.FunctionType(py.__code__, glob, py.__name__, py.__defaults__, py.__closure__))
-
-
-# stage 1 as written (the loops themselves; the general ones compiled again)
-_ism, _pid, _bs = _ism_members, _pid_members, _bs_members
-_lead_const, _lead_motion = _constant_members, _motion_members
-_ism_g = _variant(_ism_members, ROLE_FIRST, True)
-_pid_g = _variant(_pid_members, ROLE_FIRST, True)
-_bs_g = _variant(_bs_members, ROLE_FIRST, True)
-_rhs_mid = _stage(ROLE_MID)
-_rhs_last = _stage(ROLE_LAST)
+            _bs_members(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
+                        lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -669,14 +419,14 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     ns = 3 + K.N_CTRL
     nb = b1 - b0
     # batch-innermost copies of the member arrays
-    Pl = np.zeros((n, K.N_PARAMS, W))
+    Pl = np.empty((n, K.N_PARAMS, nb))
     P0 = np.empty((nb, K.N_PARAMS))
-    SDl = np.zeros((n, W))
-    PDl = np.zeros((n, W))
-    Cl = np.zeros((n, W))
-    PTl = np.zeros((n, 2, W))  # cos, sin of phi_d: _kernel._fill_phi_d_trig, per member
-    EXTl = np.zeros((n, K.N_EXT, W))
-    X = np.zeros((n, ns, W))
+    SDl = np.empty((n, nb))
+    PDl = np.empty((n, nb))
+    Cl = np.empty((n, nb))
+    PTl = np.empty((n, 2, nb))  # cos, sin of phi_d: _kernel._fill_phi_d_trig, per member
+    EXTl = np.empty((n, K.N_EXT, nb))
+    X = np.zeros((n, ns, nb))
     Xi = np.zeros((n, ns))
     for bb in range(nb):
         b = b0 + bb
@@ -700,44 +450,28 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for i in range(n):
             for m in range(ns):
                 X[i, m, bb] = Xi[i, m]
-    # two stage buffers: a robot writes the next stage's state into one while its children
-    # read its state of this stage from the other. A robot integrates only its pose and
-    # its controller's states; the other columns keep their initial zeros.
-    XA = X.copy()
-    XB = X.copy()
-    ACC = np.zeros_like(X)
-    TR = np.zeros((n, 2, W))  # the table of X, then of each stage state
-    TA = np.zeros((n, 2, W))
-    TB = np.zeros((n, 2, W))
+    # columns a robot integrates: its pose and its controller's states (ISM two, PID
+    # four, backstepping one); the rest keep their initial zeros, so the stage states
+    # start as copies of X and those columns are never touched again
+    ncol = np.empty(n, dtype=np.int64)
     for i in range(n):
-        _trig_members(X[i], TR[i])
-    U = np.zeros((n, 2, W))
-    Us = np.zeros((n, 2, W))
-    AUX = np.zeros((n, K.N_AUX, W))
-    AUXs = np.zeros((n, K.N_AUX, W))
-    SIG = np.zeros((n, K.N_SIG, W))
-    SIGs = np.zeros((n, K.N_SIG, W))
-    # the member loops' views: a robot's rows as one flat array (see W)
-    Xf = X.reshape((n, ns * W))
-    XAf = XA.reshape((n, ns * W))
-    XBf = XB.reshape((n, ns * W))
-    ACCf = ACC.reshape((n, ns * W))
-    TRf = TR.reshape((n, 2 * W))
-    TAf = TA.reshape((n, 2 * W))
-    TBf = TB.reshape((n, 2 * W))
-    Uf = U.reshape((n, 2 * W))
-    Usf = Us.reshape((n, 2 * W))
-    AUXf = AUX.reshape((n, K.N_AUX * W))
-    AUXsf = AUXs.reshape((n, K.N_AUX * W))
-    SIGf = SIG.reshape((n, K.N_SIG * W))
-    SIGsf = SIGs.reshape((n, K.N_SIG * W))
-    Pf = Pl.reshape((n, K.N_PARAMS * W))
-    PTf = PTl.reshape((n, 2 * W))
-    EXTf = EXTl.reshape((n, K.N_EXT * W))
+        ncol[i] = 3 + (2 if kind[i] == K.KIND_ISM else 4 if kind[i] == K.KIND_PID
+                       else 1 if kind[i] == K.KIND_BS else 0)
+    Xs = X.copy()
+    k1 = np.zeros_like(X)
+    k2 = np.zeros_like(X)
+    k3 = np.zeros_like(X)
+    k4 = np.zeros_like(X)
+    U = np.zeros((n, 2, nb))
+    Us = np.zeros((n, 2, nb))
+    AUX = np.zeros((n, K.N_AUX, nb))
+    AUXs = np.zeros((n, K.N_AUX, nb))
+    SIG = np.zeros((n, K.N_SIG, nb))
+    SIGs = np.zeros((n, K.N_SIG, nb))
+    TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
     good = np.ones(nb, dtype=np.bool_)
     n_alive = nb
-    general = cm_on == 1 or lim_on == 1 or dist_on == 1
     for bb in range(nb):
         status[b0 + bb, 0] = K.OK
         status[b0 + bb, 1] = -1
@@ -747,19 +481,29 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     for step in range(n_steps + 1):
         t = step * dt
         t_mid = t + 0.5 * dt
-        for bb in range(nb):
-            good[bb] = True
-        # stage 1 at X (table TR): rates, inputs, signals, the check; next stage into XA
-        _rhs_lockstep(t, t_mid, 0.5 * h, sigma_min, alive, Xf, TRf, parent, kind, mode, Pf, P0,
-                      SDl, PDl, PTf, Cl, EXTf, segments, motion_const, lim_on, dist_on, cm_on,
-                      Xf, XAf, TAf, ACCf, good, Uf, AUXf, SIGf)
+        _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k1, U, AUX, SIG)
         # the signals of PID and backstepping followers where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or step % record_every == 0:
-            _signals(nb, Xf, parent, kind, SDl, PDl, Cl, TRf, SIGf)
-        if general:
-            _sigma_check(kind, sigma_min, SIG, good)
-        # _check itself names the reason and the robot of a member that fails
+            _signals(X, parent, kind, SDl, PDl, Cl, TR, SIG)
+        # the conditions of _kernel._check, branch-free over the members; _check itself
+        # names the reason and the robot of a member that fails
+        # (a bound on |v| or |omega| fails for a non-finite input too)
+        for bb in range(nb):
+            good[bb] = True
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    good[bb] = good[bb] & np.isfinite(X[i, m, bb])
+            for bb in range(nb):
+                good[bb] = (good[bb] & (abs(X[i, 0, bb]) <= K.STATE_BOUND)
+                            & (abs(X[i, 1, bb]) <= K.STATE_BOUND)
+                            & (abs(U[i, 0, bb]) <= K.SPEED_BOUND)
+                            & (abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND))
+            if kind[i] != K.KIND_MOTION:
+                for bb in range(nb):
+                    good[bb] = good[bb] & (SIG[i, 0, bb] >= sigma_min)
         for bb in range(nb):
             if alive[bb] and not good[bb]:
                 code, robot = K._check(X[:, :, bb], U[:, :, bb], SIG[:, :, bb], kind,
@@ -795,16 +539,31 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             rec += 1
         if step == n_steps:
             break
-        # stage 2 at XA into XB, stage 3 at XB into XA, stage 4 at XA into X (and TR)
-        _rhs_mid(t + 0.5 * h, t_mid, 0.5 * h, sigma_min, alive, XAf, TAf, parent, kind, mode,
-                 Pf, P0, SDl, PDl, PTf, Cl, EXTf, segments, motion_const, lim_on, dist_on, cm_on,
-                 Xf, XBf, TBf, ACCf, good, Usf, AUXsf, SIGsf)
-        _rhs_mid(t + 0.5 * h, t_mid, h, sigma_min, alive, XBf, TBf, parent, kind, mode, Pf, P0,
-                 SDl, PDl, PTf, Cl, EXTf, segments, motion_const, lim_on, dist_on, cm_on,
-                 Xf, XAf, TAf, ACCf, good, Usf, AUXsf, SIGsf)
-        _rhs_last(t + h, t_mid, h / 6.0, sigma_min, alive, XAf, TAf, parent, kind, mode, Pf, P0,
-                  SDl, PDl, PTf, Cl, EXTf, segments, motion_const, lim_on, dist_on, cm_on,
-                  Xf, Xf, TRf, ACCf, good, Usf, AUXsf, SIGsf)
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k2, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
+        _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k3, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
+        _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
+                      segments, motion_const, lim_on, dist_on, cm_on, TR, k4, Us, AUXs, SIGs)
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+                    # a stopped member keeps its last state (finite work, never recorded)
+                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
