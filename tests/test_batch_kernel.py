@@ -172,6 +172,28 @@ def test_diverging_member_stops_alone(fixed, path):
     assert np.all(np.isnan(batch.poses[1, batch.n_valid[1]:]))
 
 
+@pytest.mark.parametrize("general", [False, True])
+def test_members_stopping_on_the_separation_bound(fixed, path, general):
+    """The separation bound of the check, in the lean loops (in the first stage's loop)
+    and in a general batch (a limit in one member), where the PID's and backstepping's
+    true separation is checked after the signals (and a model c makes it differ from
+    the measured one). The PID at kp = 0.5 comes to 1.25 m of its leader within 2 s, at
+    kp = 4 to 1.44 m: with sigma_min = 1.3 m the first stops mid-run, the second not."""
+    base = fixed.replace(sigma_min=1.3)
+    scs = [base.with_follower("PID", controller=fl.PID(kp=kp, ki=4.0, kd=0.2))
+           for kp in (0.5, 4.0, 0.5)]
+    if general:
+        scs[1] = scs[1].with_follower("ISM", limits={"v_max": 2.5})
+        scs[2] = scs[2].with_follower("PID", c_model=0.12)
+    batch = check_batch(scs, record_every=3)
+    assert path == ["lockstep"]
+    assert list(batch.ok) == [False, True, False]
+    assert batch.status[0] == batch.status[2] == fl._kernel.SINGULAR
+    assert 0 < batch.n_valid[0] < batch.n_valid[1] == len(batch.t)
+    assert S._lockstep_plan([S.Formation.from_scenario(s) for s in scs], scs)[2:] == (
+        (1, 0, 1) if general else (0, 0, 0))
+
+
 def test_member_stopped_at_the_first_step(fixed, path):
     scs = [fixed, fixed.with_follower("ISM", controller=fl.IntegralSlidingMode(lam=1.0, k=2e3))]
     batch = check_batch(scs, record_every=10)
