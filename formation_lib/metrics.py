@@ -125,8 +125,13 @@ def performance_indices(t, e) -> IndexSet:
         Error samples (in the error's unit: m or rad).
     """
     t, e = _signal(t, e)
-    return IndexSet(ISE=_trapz(e * e, t), ITSE=_trapz(t * e * e, t), IAE=_trapz(np.abs(e), t),
-                    ITAE=_trapz(t * np.abs(e), t))
+    # one pass, no integrand arrays: the trapezoids of e e, t e e, |e| and t |e| to the
+    # last bit (the engine's metrics call the same core)
+    out = np.empty(4)
+    core.error_indices(np.ascontiguousarray(t), np.ascontiguousarray(e),
+                       np.empty(4 * max(t.size - 1, 0)), out)
+    return IndexSet(ISE=float(out[0]), ITSE=float(out[1]), IAE=float(out[2]),
+                    ITAE=float(out[3]))
 
 
 def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,

@@ -237,18 +237,25 @@ def _index_cases():
 
 
 def test_fused_error_indices_are_the_four_trapezoids():
-    """_metric_core.error_indices (the engine's one pass) gives performance_indices' four
-    trapezoids to the last bit: the same products and the same pairwise sums, on this
-    machine; its scratch may be longer than the signal and hold another's terms."""
+    """_metric_core.error_indices (the one pass of performance_indices and of the engine)
+    gives the four trapezoids of ``_metric_core.trapezoid`` to the last bit (the same
+    products and pairwise sums, on this machine) and numpy's to rounding; its scratch may
+    be longer than the signal and hold another's terms."""
     from formation_lib import _metric_core as core
 
     terms = np.full(4 * 10000, 123.0)
     out = np.empty(4)
     for t, e in _index_cases():
         core.error_indices(t, e, terms, out)
+        four = [core.trapezoid(np.ascontiguousarray(y), t)
+                for y in (e * e, t * e * e, np.abs(e), t * np.abs(e))]
+        np.testing.assert_array_equal(out, four, err_msg=f"n = {t.size}")
         ref = M.performance_indices(t, e).as_dict()
         np.testing.assert_array_equal(out, [ref[k] for k in ("ISE", "ITSE", "IAE", "ITAE")],
                                       err_msg=f"n = {t.size}")
+        if t.size >= 2:  # numpy's own trapezoid: another summation order, to rounding
+            np.testing.assert_allclose(out, [np.trapezoid(y, t) for y in (
+                e * e, t * e * e, np.abs(e), t * np.abs(e))], rtol=1e-12, atol=1e-15)
 
 
 def test_engine_indices_are_pythons(tmp_path):
