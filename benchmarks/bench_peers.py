@@ -155,13 +155,15 @@ def cold_start() -> None:
               f"{COLD_TARGET:.0f}x: {verdict} target{by}")
         record(f"{label}, empty numba cache", f["first"], "s", "warm run", f["warm"],
                COLD_TARGET)
-    f = cold_probe("simulate", filled=True)
-    print(f"[4] first simulate in a fresh process with the cache filled ahead of time (make warm, "
-          f"the Binder image; numba compiles again on another CPU): {f['first']:.2f} s "
-          f"({f['cpu']:.2f} s CPU) = {f['first'] / f['warm']:.0f}x a warm run "
-          f"({f['cpu'] / f['warm_cpu']:.0f}x in CPU time)")
-    record("first simulate, cache filled ahead of time", f["first"], "s", "warm run",
-           f["warm"], COLD_TARGET)
+    for entry, label in (("simulate", "first simulate"),
+                         ("simulate_batch", "first simulate_batch (8 members)")):
+        f = cold_probe(entry, filled=True)
+        print(f"[4] {label} in a fresh process with the cache filled ahead of time (make "
+              f"warm, the Binder image; numba compiles again on another CPU): "
+              f"{f['first']:.2f} s ({f['cpu']:.2f} s CPU) = {f['first'] / f['warm']:.0f}x a "
+              f"warm run ({f['cpu'] / f['warm_cpu']:.0f}x in CPU time)")
+        record(f"{label}, cache filled ahead of time", f["first"], "s", "warm run",
+               f["warm"], COLD_TARGET)
 
 
 def main(argv: list[str] | None = None) -> int:
