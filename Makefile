@@ -52,8 +52,10 @@ vendor:
 	$(PYTHON) tools/vendor_assets.py
 
 # Compile the simulation kernels once (cached on disk), so no reader's first cell waits for it.
+# Timed as a tier: from a fresh clone it is the kernels' first compile, part of make test's
+# wall time. Two processes on two cores (the batch kernel's compile in the second).
 warm: $(STAMP)
-	$(BIN)/python -m formation_lib warm
+	$(TIER) warm -- $(BIN)/python -m formation_lib warm --jobs $(WARM_JOBS)
 
 book: $(STAMP) vendor warm
 	$(BIN)/jupyter-book build . -W -n --keep-going
@@ -92,7 +94,9 @@ lint: $(STAMP)
 # took 2.5x longer on two cores (5.1 min against 2.0), for a reason not yet found. The
 # kernels are compiled (warm) before the workers start, so that they load them, not each
 # compile them.
-XDIST := -n $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
+CORES := $(shell $(PYTHON) -c "import os; print(len(os.sched_getaffinity(0)))")
+XDIST := -n $(CORES)
+WARM_JOBS := $(shell [ $(CORES) -ge 2 ] && echo 2 || echo 1)
 unit: $(STAMP) warm
 	$(TIER) unit -- $(BIN)/python -m pytest tests -q --ignore=tests/browser \
 	  --ignore=tests/test_wheel.py $(XDIST) --dist loadscope $(JUNIT)

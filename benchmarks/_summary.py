@@ -23,7 +23,7 @@ from pathlib import Path
 ENV = "FL_BENCH_SUMMARY"
 TIERS = Path(__file__).resolve().parents[1] / "_build" / "tiers"
 #: The tiers ``make test`` runs (the perturbed ones are ``make test-perturbed``).
-TEST_TIERS = ("lint", "unit", "wheel", "notebooks", "book", "browser")
+TEST_TIERS = ("lint", "warm", "unit", "wheel", "notebooks", "book", "browser")
 #: Issue 24: ``make test`` from a fresh clone within 15 minutes on a quiet 2-core machine.
 TEST_TARGET_MINUTES = 15.0
 

@@ -22,7 +22,7 @@ The package is layered; each layer imports only the ones below it:
   :mod:`~formation_lib.motions`, :mod:`~formation_lib.realism`,
   :mod:`~formation_lib.scenario`, :mod:`~formation_lib.simulator`,
   :mod:`~formation_lib.metrics`, :mod:`~formation_lib.plotting`,
-  :mod:`~formation_lib.cli`;
+  :mod:`~formation_lib.warmup`, :mod:`~formation_lib.cli`;
 * :mod:`formation_lib.symbolic` -- the sympy derivations (needs ``sympy``);
 * :mod:`formation_lib.thesis` -- the thesis' figures and tables, recomputed and examined;
 * :mod:`formation_lib.interactive` -- the parameter model, panels and display helpers
@@ -46,6 +46,7 @@ from . import (
     signals,
     simulator,
     user_laws,
+    warmup,
 )
 from ._version import __version__ as __version__
 from .controllers import (
@@ -79,5 +80,5 @@ __all__ = [
     "SimulationResult", "simulate", "simulate_batch", "solve_ivp_reference",
     "FunctionLaw", "follower_metrics", "performance_indices", "convergence_time", "metrics_table",
     "controllers", "errors", "geometry", "kinematics", "metrics", "model", "motions",
-    "plotting", "realism", "scenario", "signals", "simulator", "user_laws",
+    "plotting", "realism", "scenario", "signals", "simulator", "user_laws", "warmup",
 ]

@@ -148,9 +148,9 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_warm(args) -> int:
-    from .simulator import warm_up
+    from .warmup import warm_up
 
-    seconds = warm_up()
+    seconds = warm_up(jobs=args.jobs)
     for entry, sec in seconds.items():
         print(f"{entry:15s} ready in {sec:6.2f} s")
     print("the compiled kernels are cached; later runs start at once")
@@ -208,6 +208,9 @@ def build_parser(commands: Sequence[Command] = ()) -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_export)
     s = sub.add_parser("warm", help="compile the simulation kernels now (cached on disk), "
                                     "so the first notebook cell does not wait")
+    s.add_argument("--jobs", type=int, choices=(1, 2), default=1,
+                   help="processes compiling at once: 2 compiles the batch kernel in a "
+                        "second process (default: 1)")
     s.set_defaults(func=_cmd_warm)
     for command in commands:
         s = sub.add_parser(command.name, help=command.help)

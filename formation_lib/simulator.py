@@ -43,7 +43,7 @@ from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals
 
 __all__ = ["SimulationResult", "BatchResult", "simulate", "simulate_batch",
-           "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes", "warm_up"]
+           "solve_ivp_reference", "Formation", "MAX_OUTPUT_BYTES", "output_bytes"]
 
 #: Largest memory (bytes) the recorded histories of one call may take; override with the
 #: ``memory_limit`` argument of :func:`simulate` and :func:`simulate_batch`.
@@ -845,43 +845,3 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
                                  robot="?", reason=str(sol.message))
     states = sol.y.T.reshape(len(sol.t), len(f.names), 3 + K.N_CTRL)
     return sol.t, states[:, :, :3]
-
-
-def warm_up() -> dict[str, float]:
-    """Compile the kernels now (or load them from numba's cache), so no reader waits later.
-
-    A fresh environment compiles the closed loop the first time it runs: tens of
-    seconds, paid once, after which the compiled code is cached on disk (see
-    :mod:`formation_lib._jitcache` for where). ``make book``, ``make lab`` and
-    ``make app`` call this (``python -m formation_lib warm``) before they start.
-
-    Returns
-    -------
-    dict
-        Seconds spent per entry point: ``"simulate"`` (one run), ``"simulate_batch"``
-        (the threaded batch kernel), ``"simulate_featured"`` (sampled, safety-filtered run),
-        ``"metrics"`` (the compiled metric core). Near zero when the cache was warm.
-    """
-    import time
-    from dataclasses import replace
-
-    from .scenario import load_scenario
-
-    short = replace(load_scenario("analysis-fixed"), duration=0.01)
-    seconds = {}
-    start = time.perf_counter()
-    simulate(short)
-    seconds["simulate"] = time.perf_counter() - start
-    start = time.perf_counter()
-    simulate_batch([short, short])
-    seconds["simulate_batch"] = time.perf_counter() - start
-    # the single-run kernel with every feature (a plain run, as above, compiles less)
-    featured = dict(short.to_dict(), sampling={"rate": 100.0}, safety={"d_safe": 0.2, "alpha": 1})
-    start = time.perf_counter()
-    simulate(featured)
-    seconds["simulate_featured"] = time.perf_counter() - start
-    from .metrics import follower_metrics
-    start = time.perf_counter()
-    follower_metrics(simulate(short))
-    seconds["metrics"] = time.perf_counter() - start
-    return seconds

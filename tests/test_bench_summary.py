@@ -40,7 +40,9 @@ def test_nothing_is_written_without_the_variable(tmp_path, monkeypatch):
 
 def test_the_make_test_line_sums_the_tiers(tmp_path, monkeypatch):
     summary = _module()
-    for name, seconds in zip(summary.TEST_TIERS, (1, 120, 40, 100, 30, 609)):
+    assert summary.TEST_TIERS == ("lint", "warm", "unit", "wheel", "notebooks", "book",
+                                  "browser")
+    for name, seconds in zip(summary.TEST_TIERS, (1, 60, 60, 40, 100, 30, 609)):
         (tmp_path / f"{name}.json").write_text(f'{{"name": "{name}", "seconds": {seconds}}}')
     monkeypatch.setattr(summary, "TIERS", tmp_path)
     line = summary.report(tmp_path / "none.jsonl").splitlines()[-1]
@@ -51,8 +53,9 @@ def test_the_make_test_line_sums_the_tiers(tmp_path, monkeypatch):
 
 def test_the_make_test_line_is_the_wall_time_of_tiers_side_by_side(tmp_path, monkeypatch):
     summary = _module()
-    # lint, unit one after the other; wheel, notebooks, book together; then the browser
-    spans = {"lint": (0, 1), "unit": (1, 141), "wheel": (141, 221), "notebooks": (141, 261),
+    # lint, warm, unit one after the other; wheel, notebooks, book together; then the browser
+    spans = {"lint": (0, 1), "warm": (1, 41), "unit": (41, 141), "wheel": (141, 221),
+             "notebooks": (141, 261),
              "book": (141, 201), "browser": (261, 870)}
     for name, (a, b) in spans.items():
         (tmp_path / f"{name}.json").write_text(

@@ -410,6 +410,21 @@ def test_warm_compiles_both_kernels_and_says_so(capsys):
     out = capsys.readouterr().out.splitlines()
     assert [ln.split()[0] for ln in out[:2]] == ["simulate", "simulate_batch"]
     assert "cached" in out[-1]
-    seconds = fl.simulator.warm_up()
+    seconds = fl.warmup.warm_up()
     assert set(seconds) == {"simulate", "simulate_batch", "simulate_featured", "metrics"}
     assert all(s >= 0.0 for s in seconds.values())
+
+
+def test_warm_in_two_processes_reports_every_entry_in_order(capsys):
+    """``warm --jobs 2`` compiles the batch kernel in a second process: every entry is
+    still reported, in the order of one process; other job counts are refused by name."""
+    from formation_lib import cli
+
+    seconds = fl.warmup.warm_up(jobs=2)
+    assert list(seconds) == list(fl.warmup.WARM_ENTRIES)
+    assert all(s >= 0.0 for s in seconds.values())
+    for bad in (0, 3, True, 1.5):
+        with pytest.raises(fl.ParameterError, match="jobs must be 1 or 2"):
+            fl.warmup.warm_up(jobs=bad)
+    assert cli.main(["warm", "--jobs", "3"]) == 2
+    assert "argument --jobs: invalid choice: 3" in capsys.readouterr().err
