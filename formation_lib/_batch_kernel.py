@@ -8,11 +8,13 @@ that loop has no branches and LLVM vectorises it (four or eight members per
 instruction).
 
 One source: a follower's step is the one of the single-run kernel's ``_rhs``
-(:func:`formation_lib._kernel._measure_cs`, ``_ism_step``, ``_disturbed`` and the
-cosine-and-sine forms :func:`formation_lib._laws.pid_step_cs` and
-``backstepping_step_cs``), compiled a second time from its own code, inlined, with the
-branch-free trigonometry of :mod:`formation_lib._vecmath` in place of the C library's
-(which no loop with a call in it can vectorise) and fused multiply-adds
+(:func:`formation_lib._kernel._measure_cs`, ``_disturbed`` and the cosine-and-sine
+forms :func:`formation_lib._laws.pid_step_cs` and ``backstepping_step_cs``; for the ISM,
+whose single-run step ``_ism_step`` takes ``gamma`` as an angle, the cosine-and-sine form
+:func:`formation_lib._laws.ism_step_cs` of the same law, which the tests hold to
+``_ism_step`` and to its sympy derivation), compiled a second time from its own code,
+inlined, with the branch-free trigonometry of :mod:`formation_lib._vecmath` in place of
+the C library's (which no loop with a call in it can vectorise) and fused multiply-adds
 (``fastmath={'contract'}``, nothing else). As in ``_rhs``, every heading's cosine and
 sine is taken once per stage (the table ``TR``) and shared by the measurement, the law
 and the pose rates ``v cos(theta)``; those of ``phi_d`` once per chunk.
@@ -154,29 +156,56 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # about a sixth of a member-step when compiled in. The copies made below with both
 # True (``*_general``) serve every other batch; with equal model and robot ``c`` the
 # second separation is the first one's bits, so one general copy per kind suffices.
-# The PID and backstepping loops take no bearing (``_measure_cs`` with ``bearing`` false:
-# their laws use its cosine and sine only), as _rhs's inner stages do: the signals (the
-# bearing, and the true separation of a member with a model c) come from
+# No member loop takes the bearing itself: the PID and backstepping loops call
+# ``_measure_cs`` with ``bearing`` false (their laws use its cosine and sine only), as
+# _rhs's inner stages do, and the ISM loop measures with :func:`_ism_measure`. The signals
+# (the bearing, and the true separation of a member with a model c) come from
 # :func:`_signal_members` on the stages that need them.
 _DISTINCT = False
 _FEATURES = False
 
+@njit(error_model="numpy", inline="always")
+def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
+    """What an ISM follower's law needs, from the cosines and sines of the headings and
+    of ``phi_d``: ``(sigma, e_sigma, e_phi, cos gamma, sin gamma)``, model ``c``.
+
+    ``_kernel._measure_cs`` and ``_ism_step`` take the bearing ``phi`` (an arctan2 and a
+    wrap), ``e_phi = wrap(phi_d - phi)`` (a wrap) and ``gamma = wrap(phi + theta_l -
+    theta_f)`` (a wrap, a cosine and a sine). Here ``gamma``'s cosine and sine come from
+    the separation vector by the angle identities (``_laws.relative_gamma_cos_sin``), and
+    ``e_phi`` is the angle of the cosine and sine of ``phi_d - phi``: one arctan2, no wrap,
+    no polynomial cosine or sine. The same values to a few ulps (``e_phi`` in ``(-pi,
+    pi]`` rather than ``[-pi, pi)``, the two ends being the same bearing); the signals
+    that record ``phi`` come from :func:`_signal_members`.
+    """
+    sx, sy = vlaw.separation_vector(xl, yl, x, y, cth, sth, c)
+    sigma = V.hypot(sx, sy)
+    cphi, sphi = vlaw.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
+    cgam, sgam = vlaw.relative_gamma_cos_sin(sx, sy, sigma, cth, sth)
+    cep, sep = vlaw.angle_difference_cs(cpd, spd, cphi, sphi)
+    return sigma, sigma_d - sigma, V.arctan2(sep, cep), cgam, sgam
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
                  cm_on, dXi, Ui, AUXi, SIGi):
-    """Integral sliding mode, ``q = p`` (``_kernel._ism_step`` with the exponent 1)."""
+    """Integral sliding mode, ``q = p`` (``_laws.ism_step_cs``: ``_kernel._ism_step`` with
+    the exponent 1 and ``gamma``'s cosine and sine from :func:`_ism_measure`).
+
+    Its signals are the controller's separation and errors, the bearing 0: with a model
+    ``c``, and on recorded steps, :func:`_signals` writes the true ones over them, as for
+    the PID and backstepping followers.
+    """
     for b in range(Xi.shape[1]):
-        th = Xi[2, b]
-        thl = Xj[2, b]
         cth = TRi[0, b]
         sth = TRi[1, b]
         c = EXTi[K.X_CMODEL, b]
-        sigma, phi, e_s, e_p, _, _, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[0, b], Xj[1, b], thl, TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], th, cth, sth,
-            c, Ci[b], SDi[b], PDi[b], _DISTINCT, True)
-        v, w, r3, r4, a0, a1 = vkernel._ism_step(
-            sigma, phi, e_s, e_p, thl, th, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
-            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], 1.0, printed, c)
+        sigma, e_s, e_p, cgam, sgam = _ism_measure(
+            Xj[0, b], Xj[1, b], TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], cth, sth, c, SDi[b],
+            PTi[0, b], PTi[1, b])
+        v, w, a0, a1 = vlaw.ism_step_cs(
+            sigma, cgam, sgam, e_s, e_p, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
+            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], printed, c)
         if _FEATURES:
             v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                             EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
@@ -184,12 +213,12 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = s0
-        SIGi[1, b] = s1
-        SIGi[2, b] = s2
-        SIGi[3, b] = s3
-        dXi[3, b] = r3
-        dXi[4, b] = r4
+        SIGi[0, b] = sigma
+        SIGi[1, b] = 0.0
+        SIGi[2, b] = e_s
+        SIGi[3, b] = e_p
+        dXi[3, b] = e_s
+        dXi[4, b] = e_p
         AUXi[0, b] = a0
         AUXi[1, b] = a1
         Ui[0, b] = v
@@ -290,8 +319,8 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _signal_members(Xi, Xj, TRi, TRj, SDi, PDi, Ci, SIGi):
-    """The signals ``SIGi[0:4]`` (true separation, bearing and their errors) of a PID or
-    backstepping follower, whose member loop takes no bearing: ``_measure_cs``'s true
+    """The signals ``SIGi[0:4]`` (true separation, bearing and their errors) of a
+    follower, whose member loop takes no bearing: ``_measure_cs``'s true
     values, from the robot's own ``c``, the same operations as with ``bearing`` true."""
     for b in range(Xi.shape[1]):
         c = Ci[b]
@@ -306,9 +335,9 @@ def _signal_members(Xi, Xj, TRi, TRj, SDi, PDi, Ci, SIGi):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _signals(X, parent, kind, SD, PD, C, TR, SIG):
-    """:func:`_signal_members` of every PID and backstepping follower (``TR`` of ``X``)."""
+    """:func:`_signal_members` of every follower (``TR`` of ``X``)."""
     for i in range(1, X.shape[0]):
-        if kind[i] == K.KIND_PID or kind[i] == K.KIND_BS:
+        if kind[i] == K.KIND_PID or kind[i] == K.KIND_BS or kind[i] == K.KIND_ISM:
             j = parent[i]
             _signal_members(X[i], X[j], TR[i], TR[j], SD[i], PD[i], C[i], SIG[i])
 
@@ -483,7 +512,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, TR, k1, U, AUX, SIG)
-        # the signals of PID and backstepping followers where they are read: a recorded
+        # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or step % record_every == 0:
             _signals(X, parent, kind, SDl, PDl, Cl, TR, SIG)

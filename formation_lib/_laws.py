@@ -35,9 +35,9 @@ TWO_PI = 2.0 * np.pi
 # call in that process, and in the cache for every later process: the single runs'
 # numbers would depend on which run came first.
 #
-# The two kernel steps (``pid_step_cs``, ``backstepping_step_cs``) are ``inline="always"``:
-# inlined into their callers before compilation, as the kernel's own steps are, rather than
-# called (a call with some twenty arguments and a tuple returned cost a quarter of a run).
+# The kernel steps (``pid_step_cs``, ``backstepping_step_cs``, ``ism_step_cs``) are
+# ``inline="always"``: inlined into their callers before compilation, as the kernel's own
+# steps are, rather than called (twenty arguments and a tuple returned cost a quarter of a run).
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
@@ -550,3 +550,48 @@ def min_norm_qp_2d(ux, uy, A, b, m):
     if best_cost < np.inf:
         return best_x, best_y, 0
     return lv_x, lv_y, 1
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)
+def relative_gamma_cos_sin(sx, sy, sigma, cos_thf, sin_thf):
+    """``(cos gamma, sin gamma)`` of :func:`relative_gamma` without an angle.
+
+    The separation vector ``(sx, sy) = sigma (cos b, sin b)`` has ``phi = b + pi -
+    theta_l``, so ``gamma = phi + theta_l - theta_f = b + pi - theta_f``: the
+    :func:`bearing_cos_sin` of the follower's heading ``theta_f`` in place of the
+    leader's (a few multiplies, no ``arctan2``, ``cos`` or ``sin``).
+    """
+    return bearing_cos_sin(sx, sy, sigma, cos_thf, sin_thf)
+
+
+@njit(cache=True, error_model="numpy", fastmath=False, inline="always")
+def ism_step_cs(sigma, cos_gamma, sin_gamma, e_sigma, e_phi, xi_sigma, xi_phi, lam, gain,
+                epsilon, printed, c):
+    """Integral sliding-mode step (3.20) with ``q = p`` from the cosine and sine of
+    ``gamma``: ``(v_f, omega_f, S_sigma, S_phi)``.
+
+    :func:`ism_law` with the exponent 1 (``e^{q/p} = e``, so the rates of the two
+    integrals ``xi`` are the errors themselves), the gain matrix ``diag(k, k)``
+    (``printed``: ``[[k, 0], [k, 0]]``), ``sat(S / epsilon)`` for ``epsilon > 0`` and
+    ``sign(S)`` otherwise, and :func:`model_F_inverse`'s entries in the same order of
+    operations. ``sigma``, ``e_sigma``, ``xi_sigma`` in m, ``e_phi`` in rad,
+    ``xi_phi`` in rad s, ``lam`` in 1/s, ``gain`` in m/s and rad/s, ``c`` in m.
+    The lockstep batch kernel's ISM (:mod:`formation_lib._batch_kernel`): no angle,
+    so no ``cos``, ``sin`` or ``wrap`` of ``gamma`` per member and stage.
+    """
+    s_s = e_sigma + lam * xi_sigma
+    s_p = e_phi + lam * xi_phi
+    if epsilon > 0.0:
+        sw_s = saturation(s_s, epsilon)
+        sw_p = saturation(s_p, epsilon)
+    else:
+        sw_s = np.sign(s_s)
+        sw_p = np.sign(s_p)
+    if printed:
+        sw_p = sw_s
+    a = lam * e_sigma + gain * sw_s
+    b = lam * e_phi + gain * sw_p
+    g12 = -sigma * sin_gamma
+    g21 = sin_gamma / c
+    g22 = sigma * cos_gamma / c
+    return cos_gamma * a + g12 * b, g21 * a + g22 * b, s_s, s_p

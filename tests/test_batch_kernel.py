@@ -128,6 +128,47 @@ def test_tree_of_followers_and_tracking_leader(path):
     assert parents["F3b"] == parents["F3"] and len(batch.robots) == 6
 
 
+@pytest.mark.parametrize("form", ["sign function", "printed gain matrix", "both"])
+def test_ism_switching_forms_equal_single_runs(fixed, path, form):
+    """The ISM loop's other switching forms (the bits of ``mode``): epsilon = 0 and the
+    printed gain matrix, in every member, each member its own gains. The sign function
+    chatters, so its runs are short (the rule holds while the chattering stays in step)."""
+    eps = 0.0 if form != "printed gain matrix" else 0.05
+    matrix = "diagonal" if form == "sign function" else "printed"
+    base = fixed.replace(duration=0.3 if eps == 0.0 else 2.0)
+    scs = [base.with_follower("ISM", controller=fl.IntegralSlidingMode(
+        lam=lam, k=k, epsilon=eps, gain_matrix=matrix)) for lam, k in ((1.0, 7.0), (1.6, 4.5))]
+    batch = check_batch(scs, record_every=3)
+    assert path == ["lockstep"]
+    assert batch.ok.all()
+    assert np.max(np.abs(batch.inputs[0] - batch.inputs[1])) > 1e-3
+
+
+def test_ism_measure_equals_the_single_runs_measurement():
+    """The ISM loop's separation, errors and gamma (its cosine and sine, and e_phi as
+    the angle of phi_d - phi's) against ``_kernel._measure_cs`` and ``relative_gamma``
+    of the same poses, at 1e-12 (e_phi modulo 2 pi: the two ends of (-pi, pi])."""
+    rng = np.random.default_rng(11)
+    K = fl._kernel
+    for _ in range(400):
+        xl, yl, x, y = rng.uniform(-5.0, 5.0, 4)
+        thl, th = rng.uniform(-7.0, 7.0, 2)
+        c, sd, pd = rng.uniform(0.05, 0.5), rng.uniform(0.5, 3.0), rng.uniform(-np.pi, np.pi)
+        if rng.random() < 0.2:  # near-singular: the follower's front point at the leader
+            x, y = xl - c * np.cos(th) + 1e-7 * rng.normal(), yl - c * np.sin(th)
+        sigma, phi, e_s, e_p = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th,
+                                             np.cos(th), np.sin(th), c, c, sd, pd, False,
+                                             True)[:4]
+        gamma = fl._laws.relative_gamma(phi, thl, th)
+        got = BK._ism_measure(xl, yl, np.cos(thl), np.sin(thl), x, y, np.cos(th), np.sin(th),
+                              c, sd, np.cos(pd), np.sin(pd))
+        np.testing.assert_allclose(got[:2], (sigma, e_s), rtol=1e-12, atol=1e-15)
+        d = (got[2] - e_p + np.pi) % (2 * np.pi) - np.pi
+        assert abs(d) <= 1e-12 * max(1.0, 1e-7 / sigma)
+        np.testing.assert_allclose(got[3:], (np.cos(gamma), np.sin(gamma)), rtol=0,
+                                   atol=1e-12 * max(1.0, 1e-7 / sigma))
+
+
 def test_realism_columns_equal_single_runs(fixed, path):
     """Limits, a disturbance and a model c in some members (the lockstep kernel's flags)."""
     scs = gain_sets(fixed, 3, seed=3)

@@ -89,6 +89,23 @@ def test_bearing_cos_sin_is_cos_sin_of_the_bearing(rng):
     np.testing.assert_allclose(sphi[keep], np.sin(phi[keep]), rtol=0, atol=1e-14)
 
 
+def test_relative_gamma_cos_sin_is_cos_sin_of_gamma(rng):
+    xl, yl, xf, yf = rng.uniform(-5.0, 5.0, (4, N))
+    thl, thf = rng.uniform(-7.0, 7.0, (2, N))
+    c = rng.uniform(0.05, 0.5, N)
+    sigma, phi = law.separation_bearing.py_func(xl, yl, thl, xf, yf, thf, c)
+    sx, sy = law.separation_vector.py_func(xl, yl, xf, yf, np.cos(thf), np.sin(thf), c)
+    gamma = law.relative_gamma.py_func(phi, thl, thf)
+    cg, sg = law.relative_gamma_cos_sin.py_func(sx, sy, sigma, np.cos(thf), np.sin(thf))
+    keep = sigma > 1e-3
+    np.testing.assert_allclose(cg[keep], np.cos(gamma[keep]), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sg[keep], np.sin(gamma[keep]), rtol=0, atol=1e-14)
+    # at sigma = 0 both take the bearing arctan2(0, 0) = 0 gives: gamma = pi - theta_f
+    z = np.zeros(3)
+    cg0, sg0 = law.relative_gamma_cos_sin.py_func(z, z, z, np.cos(thf[:3]), np.sin(thf[:3]))
+    np.testing.assert_allclose([cg0, sg0], [-np.cos(thf[:3]), np.sin(thf[:3])], atol=1e-15)
+
+
 def _scenario_point(rng):
     xl, yl, x, y = rng.uniform(-5.0, 5.0, 4)
     thl, th = rng.uniform(-7.0, 7.0, 2)
@@ -211,3 +228,28 @@ def test_inner_stages_without_signals_give_the_same_rates(rng):
             out.append((dX, U, SIG))
         assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
         assert np.all(out[0][2][1:, 0] > 0.0) and np.all(out[1][2][1:, :4] == 0.0)
+
+
+@pytest.mark.parametrize("epsilon", [0.05, 0.0])
+@pytest.mark.parametrize("printed", [False, True])
+def test_ism_step_cs_equals_the_ism_step_from_the_angles(rng, epsilon, printed):
+    """The batch kernel's ISM step from gamma's cosine and sine against the single run's
+    ``_kernel._ism_step`` (gamma from the angles, :func:`_laws.ism_law` with the exponent
+    1), down to the singular separation: sigma from 3 m to 1e-9 m, and 0."""
+    sigmas = np.concatenate([rng.uniform(0.2, 3.0, 150), 10.0 ** rng.uniform(-9.0, -1.0, 50),
+                             [0.0]])
+    for sigma in sigmas:
+        phi, thl, th = rng.uniform(-np.pi, np.pi), rng.uniform(-7.0, 7.0), rng.uniform(-7, 7)
+        e_s, e_p = rng.uniform(-1.5, 1.5), rng.uniform(-np.pi, np.pi)
+        xi_s, xi_p = rng.uniform(-0.5, 0.5, 2)
+        lam, gain, c = rng.uniform(0.1, 3.0), rng.uniform(0.5, 10.0), rng.uniform(0.05, 0.3)
+        old = K._ism_step(sigma, phi, e_s, e_p, thl, th, xi_s, xi_p, lam, gain, epsilon, 1.0,
+                          printed, c)
+        gamma = law.relative_gamma(phi, thl, th)
+        new = law.ism_step_cs(sigma, np.cos(gamma), np.sin(gamma), e_s, e_p, xi_s, xi_p, lam,
+                              gain, epsilon, printed, c)
+        # (v, omega) at 1e-12; the sliding variables are the same operations, the same
+        # bits; the rates of the integrals are the errors (the exponent 1)
+        np.testing.assert_allclose(new[:2], old[:2], rtol=1e-12, atol=1e-12)
+        assert new[2:] == old[4:]
+        assert old[2:4] == (e_s, e_p)

@@ -163,6 +163,30 @@ def test_ism_law_equals_numeric_formula(ism, rng):
         np.testing.assert_allclose(sym.reshape(2, -1), np.array(num), rtol=1e-11, atol=1e-11)
 
 
+@pytest.mark.parametrize("printed", [False, True])
+def test_ism_step_cs_equals_symbolic(ism, rng, printed):
+    """The batch kernel's ISM step (``_laws.ism_step_cs``: gamma's cosine and sine in place
+    of gamma, q = p) is (3.20) with the library's choices, down to a near-singular sigma;
+    with ``printed`` the gain matrix [[k, 0], [k, 0]] (both rows switch on S_sigma)."""
+    f, _ = _ism_library_law(ism)
+    n = N
+    sigma = np.concatenate([rng.uniform(0.2, 3, n - 40), 10.0 ** rng.uniform(-9, -1, 40)])
+    phi, gam = rng.uniform(-3, 3, n), rng.uniform(-np.pi, np.pi, n)
+    es, ep = rng.uniform(-1, 1, n), rng.uniform(-np.pi, np.pi, n)
+    xs, xp = rng.uniform(-0.5, 0.5, (2, n))
+    lam, k, c = rng.uniform(0.1, 3, n), rng.uniform(0.5, 10, n), rng.uniform(0.05, 0.3, n)
+    S = np.array([es + lam * xs, ep + lam * xp])
+    for eps in (0.05, 0.0):
+        sw = np.clip(S / eps, -1, 1) if eps > 0 else np.sign(S)
+        swp = sw[0] if printed else sw[1]
+        sym = np.array(f(sigma, phi, gam, es, ep, lam, k, sw[0], swp, 1.0, c), dtype=float)
+        num = law.ism_step_cs.py_func(sigma, np.cos(gam), np.sin(gam), es, ep, xs, xp, lam, k,
+                                      eps, printed, c)
+        np.testing.assert_allclose(np.array(num[:2]), sym.reshape(2, -1), rtol=1e-11,
+                                   atol=1e-11)
+        np.testing.assert_allclose(np.array(num[2:]), S, rtol=1e-12, atol=1e-12)
+
+
 def test_ism_controller_equals_symbolic(ism, rng, geometry_funcs):
     f, _ = _ism_library_law(ism)
     g = random_configs(rng, 60)
