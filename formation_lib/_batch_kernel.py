@@ -171,18 +171,27 @@ def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
 
     ``_kernel._measure_cs`` and ``_ism_step`` take the bearing ``phi`` (an arctan2 and a
     wrap), ``e_phi = wrap(phi_d - phi)`` (a wrap) and ``gamma = wrap(phi + theta_l -
-    theta_f)`` (a wrap, a cosine and a sine). Here ``gamma``'s cosine and sine come from
-    the separation vector by the angle identities (``_laws.relative_gamma_cos_sin``), and
-    ``e_phi`` is the angle of the cosine and sine of ``phi_d - phi``: one arctan2, no wrap,
-    no polynomial cosine or sine. The same values to a few ulps (``e_phi`` in ``(-pi,
-    pi]`` rather than ``[-pi, pi)``, the two ends being the same bearing); the signals
-    that record ``phi`` come from :func:`_signal_members`.
+    theta_f)`` (a wrap, a cosine and a sine). Here, with the separation vector
+    ``(sx, sy) = sigma (cos b, sin b)``, ``phi = b + pi - theta_l`` and ``gamma = b + pi -
+    theta_f`` (as in ``_laws.bearing_cos_sin``), ``e_phi`` is the
+    angle of ``sigma`` times the cosine and sine of ``phi_d - phi`` (arctan2 takes no
+    scale, so no division by ``sigma``), and ``gamma``'s cosine and sine take one
+    reciprocal of ``sigma``: one arctan2, two divisions, no wrap, cosine or sine. The
+    same values to a few ulps (``e_phi`` in ``(-pi, pi]`` rather than ``[-pi, pi)``, the
+    two ends being the same bearing); at ``sigma = 0`` the bearing ``b = 0`` of
+    ``arctan2(0, 0)``, as there. The signals that record ``phi`` come from
+    :func:`_signal_members`.
     """
     sx, sy = vlaw.separation_vector(xl, yl, x, y, cth, sth, c)
     sigma = V.hypot(sx, sy)
-    cphi, sphi = vlaw.bearing_cos_sin(sx, sy, sigma, cthl, sthl)
-    cgam, sgam = vlaw.relative_gamma_cos_sin(sx, sy, sigma, cth, sth)
+    at_zero = sigma == 0.0
+    ux = sx + at_zero  # (1, 0) at sigma = 0: b = 0
+    inv = 1.0 / (sigma + at_zero)
+    # sigma (cos phi, sin phi), then sigma (cos, sin) of phi_d - phi
+    cphi, sphi = -(ux * cthl + sy * sthl), ux * sthl - sy * cthl
     cep, sep = vlaw.angle_difference_cs(cpd, spd, cphi, sphi)
+    cgam = -(ux * cth + sy * sth) * inv
+    sgam = (ux * sth - sy * cth) * inv
     return sigma, sigma_d - sigma, V.arctan2(sep, cep), cgam, sgam
 
 

@@ -552,18 +552,6 @@ def min_norm_qp_2d(ux, uy, A, b, m):
     return lv_x, lv_y, 1
 
 
-@njit(cache=True, error_model="numpy", fastmath=False)
-def relative_gamma_cos_sin(sx, sy, sigma, cos_thf, sin_thf):
-    """``(cos gamma, sin gamma)`` of :func:`relative_gamma` without an angle.
-
-    The separation vector ``(sx, sy) = sigma (cos b, sin b)`` has ``phi = b + pi -
-    theta_l``, so ``gamma = phi + theta_l - theta_f = b + pi - theta_f``: the
-    :func:`bearing_cos_sin` of the follower's heading ``theta_f`` in place of the
-    leader's (a few multiplies, no ``arctan2``, ``cos`` or ``sin``).
-    """
-    return bearing_cos_sin(sx, sy, sigma, cos_thf, sin_thf)
-
-
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def ism_step_cs(sigma, cos_gamma, sin_gamma, e_sigma, e_phi, xi_sigma, xi_phi, lam, gain,
                 epsilon, printed, c):
@@ -573,11 +561,11 @@ def ism_step_cs(sigma, cos_gamma, sin_gamma, e_sigma, e_phi, xi_sigma, xi_phi, l
     :func:`ism_law` with the exponent 1 (``e^{q/p} = e``, so the rates of the two
     integrals ``xi`` are the errors themselves), the gain matrix ``diag(k, k)``
     (``printed``: ``[[k, 0], [k, 0]]``), ``sat(S / epsilon)`` for ``epsilon > 0`` and
-    ``sign(S)`` otherwise, and :func:`model_F_inverse`'s entries in the same order of
-    operations. ``sigma``, ``e_sigma``, ``xi_sigma`` in m, ``e_phi`` in rad,
-    ``xi_phi`` in rad s, ``lam`` in 1/s, ``gain`` in m/s and rad/s, ``c`` in m.
-    The lockstep batch kernel's ISM (:mod:`formation_lib._batch_kernel`): no angle,
-    so no ``cos``, ``sin`` or ``wrap`` of ``gamma`` per member and stage.
+    ``sign(S)`` otherwise, and :func:`model_F_inverse`'s rows, the second divided by
+    ``c`` once (``det F = c / sigma``). ``sigma``, ``e_sigma``, ``xi_sigma`` in m,
+    ``e_phi`` in rad, ``xi_phi`` in rad s, ``lam`` in 1/s, ``gain`` in m/s and rad/s,
+    ``c`` in m. The lockstep batch kernel's ISM (:mod:`formation_lib._batch_kernel`): no
+    angle, so no ``cos``, ``sin`` or ``wrap`` of ``gamma`` per member and stage.
     """
     s_s = e_sigma + lam * xi_sigma
     s_p = e_phi + lam * xi_phi
@@ -591,7 +579,6 @@ def ism_step_cs(sigma, cos_gamma, sin_gamma, e_sigma, e_phi, xi_sigma, xi_phi, l
         sw_p = sw_s
     a = lam * e_sigma + gain * sw_s
     b = lam * e_phi + gain * sw_p
-    g12 = -sigma * sin_gamma
-    g21 = sin_gamma / c
-    g22 = sigma * cos_gamma / c
-    return cos_gamma * a + g12 * b, g21 * a + g22 * b, s_s, s_p
+    v = cos_gamma * a - sigma * sin_gamma * b
+    w = (sin_gamma * a + sigma * cos_gamma * b) / c
+    return v, w, s_s, s_p

@@ -125,15 +125,22 @@ def cos(x):
 
 
 @njit(error_model="numpy", inline="always")
-def _atan_unit(a):
-    """``atan(a)`` for ``0 <= a <= 1``: fdlibm's reduction to ``|t| < 7/16`` about
-    ``atan(1/2)`` or ``pi/4``, with selects in place of its branches."""
-    mid = a >= 0.4375
-    high = a >= 0.6875
-    # one division of selected operands, not one per branch (a select keeps both): the
-    # same quotient bits, since a / 1 is a exactly
-    num = a - 1.0 if high else (2.0 * a - 1.0 if mid else a)
-    den = a + 1.0 if high else (2.0 + a if mid else 1.0)
+def _atan_ratio(small, big):
+    """``atan(small / big)`` for ``0 <= small <= big``, ``big > 0``: fdlibm's reduction of
+    ``a = small / big`` to ``|t| < 7/16`` about ``atan(1/2)`` or ``pi/4``, with selects in
+    place of its branches and one division.
+
+    fdlibm takes ``t = (a - 1) / (a + 1)`` or ``(2 a - 1) / (2 + a)`` from the rounded
+    quotient ``a``: two divisions in a row. Here ``t = (small - big) / (small + big)`` or
+    ``(2 small - big) / (2 big + small)``, the same ratio without ``a``'s rounding, and
+    the interval of ``a`` is told by ``small`` against ``7/16 big`` and ``11/16 big``
+    (near either end both reductions are within fdlibm's range).
+    """
+    mid = small >= 0.4375 * big
+    high = small >= 0.6875 * big
+    # one division of selected operands, not one per branch (a select keeps both)
+    num = small - big if high else (2.0 * small - big if mid else small)
+    den = small + big if high else (2.0 * big + small if mid else big)
     t = num / den
     base_hi = _PIO4_HI if high else (_ATAN_HALF_HI if mid else 0.0)
     base_lo = _PIO4_LO if high else (_ATAN_HALF_LO if mid else 0.0)
@@ -151,7 +158,7 @@ def arctan2(y, x):
     ay = abs(y)
     big = max(ax, ay)
     small = min(ax, ay)
-    r = _atan_unit(small / (big if big > 0.0 else 1.0))  # atan of a ratio in [0, 1]
+    r = _atan_ratio(small, big if big > 0.0 else 1.0)  # atan of a ratio in [0, 1]
     r = (_PIO2_1 - r) + _PIO2_2 if ay > ax else r
     r = _PI_HI - (r - _PI_LO) if x < 0.0 else r
     return -r if y < 0.0 else r

@@ -89,23 +89,6 @@ def test_bearing_cos_sin_is_cos_sin_of_the_bearing(rng):
     np.testing.assert_allclose(sphi[keep], np.sin(phi[keep]), rtol=0, atol=1e-14)
 
 
-def test_relative_gamma_cos_sin_is_cos_sin_of_gamma(rng):
-    xl, yl, xf, yf = rng.uniform(-5.0, 5.0, (4, N))
-    thl, thf = rng.uniform(-7.0, 7.0, (2, N))
-    c = rng.uniform(0.05, 0.5, N)
-    sigma, phi = law.separation_bearing.py_func(xl, yl, thl, xf, yf, thf, c)
-    sx, sy = law.separation_vector.py_func(xl, yl, xf, yf, np.cos(thf), np.sin(thf), c)
-    gamma = law.relative_gamma.py_func(phi, thl, thf)
-    cg, sg = law.relative_gamma_cos_sin.py_func(sx, sy, sigma, np.cos(thf), np.sin(thf))
-    keep = sigma > 1e-3
-    np.testing.assert_allclose(cg[keep], np.cos(gamma[keep]), rtol=0, atol=1e-14)
-    np.testing.assert_allclose(sg[keep], np.sin(gamma[keep]), rtol=0, atol=1e-14)
-    # at sigma = 0 both take the bearing arctan2(0, 0) = 0 gives: gamma = pi - theta_f
-    z = np.zeros(3)
-    cg0, sg0 = law.relative_gamma_cos_sin.py_func(z, z, z, np.cos(thf[:3]), np.sin(thf[:3]))
-    np.testing.assert_allclose([cg0, sg0], [-np.cos(thf[:3]), np.sin(thf[:3])], atol=1e-15)
-
-
 def _scenario_point(rng):
     xl, yl, x, y = rng.uniform(-5.0, 5.0, 4)
     thl, th = rng.uniform(-7.0, 7.0, 2)
