@@ -148,21 +148,35 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # the kind's step of _kernel._rhs (held = 0, no safety filter). Every load comes first,
 # every store last, so that the body is one branch-free block once inlined. numba
 # reads a global as a constant, so the functions as written here are the lean case of
-# most batches (tuning, the gain sweeps): with _DISTINCT False (no member has a model c)
-# the second separation and bearing are not computed, and with _FEATURES False (no
-# member has actuator limits or an input disturbance) neither the limits' divisions,
-# nor the disturbance's sine, nor their eleven loads per member are. A branch-free loop
-# computes both sides of a branch on a run-time flag, so these cost the lean case
-# about a sixth of a member-step when compiled in. The copies made below with both
-# True (``*_general``) serve every other batch; with equal model and robot ``c`` the
-# second separation is the first one's bits, so one general copy per kind suffices.
-# No member loop takes the bearing itself: the PID and backstepping loops call
-# ``_measure_cs`` with ``bearing`` false (their laws use its cosine and sine only), as
-# _rhs's inner stages do, and the ISM loop measures with :func:`_ism_measure`. The signals
-# (the bearing, and the true separation of a member with a model c) come from
+# most batches (tuning, the gain sweeps): with _FEATURES False (no member has actuator
+# limits or an input disturbance) neither the limits' divisions, nor the disturbance's
+# sine, nor their eleven loads per member are computed. A branch-free loop computes both
+# sides of a branch on a run-time flag, so these cost the lean case about a sixth of a
+# member-step when compiled in. The copies made below with it True (``*_general``)
+# serve every other batch.
+# No member loop takes the bearing itself, nor the true separation of a member with a
+# model c: the PID and backstepping loops measure with :func:`_lean_measure` (their laws
+# use the bearing's cosine and sine only, as in _rhs's inner stages), the ISM loop with
+# :func:`_ism_measure`. The signals (the bearing, and the true separation) come from
 # :func:`_signal_members` on the stages that need them.
-_DISTINCT = False
 _FEATURES = False
+
+@njit(error_model="numpy", inline="always")
+def _lean_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d):
+    """What a PID or backstepping follower's law needs: ``(sigma, e_sigma, sigma cos phi,
+    sigma sin phi)``, model ``c``; no division.
+
+    ``_kernel._measure_cs`` with ``bearing`` false gives ``cos phi`` and ``sin phi`` (two
+    divisions by ``sigma``), and ``pid_step_cs`` and ``backstepping_step_cs`` use them only
+    multiplied by ``sigma`` (``leader_frame_errors_cs``, ``follower_frame_errors_cs`` of
+    their angle sums, linear in the two). The loops therefore pass these products, and 1
+    for ``sigma`` (a product by 1 is exact): the same formulas to a few ulps, and at
+    ``sigma = 0`` the same zero products.
+    """
+    sx, sy = vlaw.separation_vector(xl, yl, x, y, cth, sth, c)
+    sigma = V.hypot(sx, sy)
+    return sigma, sigma_d - sigma, -(sx * cthl + sy * sthl), sx * sthl - sy * cthl
+
 
 @njit(error_model="numpy", inline="always")
 def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
@@ -242,19 +256,16 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                  cm_on, dXi, Ui, AUXi, SIGi):
     """PID of one variant (``_laws.pid_step_cs``)."""
     for b in range(Xi.shape[1]):
-        th = Xi[2, b]
-        thl = Xj[2, b]
         cth = TRi[0, b]
         sth = TRi[1, b]
         cthl = TRj[0, b]
         sthl = TRj[1, b]
         c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
-        sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
-            sd, PDi[b], _DISTINCT, False)
-        v, w, et, ev, d_t, d_v = vlaw.pid_step_cs(
-            sigma, cphi, sphi, cthl, sthl, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b],
+        sigma, e_s, scphi, ssphi = _lean_measure(Xj[0, b], Xj[1, b], cthl, sthl, Xi[0, b],
+                                                 Xi[1, b], cth, sth, c, sd)
+        v, w, et, ev, d_t, d_v = vlaw.pid_step_cs(  # sigma 1: see _lean_measure
+            1.0, scphi, ssphi, cthl, sthl, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], Xi[4, b],
             Xi[5, b], Xi[6, b], sd, PTi[0, b], PTi[1, b], Pi[K.P_PID_KP, b],
             Pi[K.P_PID_KI, b], Pi[K.P_PID_KD, b], Pi[K.P_PID_TAU, b], variant, c)
         if _FEATURES:
@@ -264,10 +275,10 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = s0
-        SIGi[1, b] = s1
-        SIGi[2, b] = s2
-        SIGi[3, b] = s3
+        SIGi[0, b] = sigma
+        SIGi[1, b] = 0.0
+        SIGi[2, b] = e_s
+        SIGi[3, b] = 0.0
         dXi[3, b] = et
         dXi[4, b] = ev
         dXi[5, b] = d_t
@@ -289,18 +300,16 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
     """Backstepping (``_laws.backstepping_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
-        thl = Xj[2, b]
         cth = TRi[0, b]
         sth = TRi[1, b]
         cthl = TRj[0, b]
         sthl = TRj[1, b]
         c = EXTi[K.X_CMODEL, b]
         sd = SDi[b]
-        sigma, phi, e_s, e_p, cphi, sphi, s0, s1, s2, s3 = vkernel._measure_cs(
-            Xj[0, b], Xj[1, b], thl, cthl, sthl, Xi[0, b], Xi[1, b], th, cth, sth, c, Ci[b],
-            sd, PDi[b], _DISTINCT, False)
-        v, w, r3, a0, a1, a2, a3 = vlaw.backstepping_step_cs(
-            sigma, cphi, sphi, cthl, sthl, th, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], sd,
+        sigma, e_s, scphi, ssphi = _lean_measure(Xj[0, b], Xj[1, b], cthl, sthl, Xi[0, b],
+                                                 Xi[1, b], cth, sth, c, sd)
+        v, w, r3, a0, a1, a2, a3 = vlaw.backstepping_step_cs(  # sigma 1: see _lean_measure
+            1.0, scphi, ssphi, cthl, sthl, th, cth, sth, Uj[0, b], Uj[1, b], Xi[3, b], sd,
             PTi[0, b], PTi[1, b], Pi[K.P_BS_K1, b], Pi[K.P_BS_K2, b], Pi[K.P_BS_K3, b],
             Pi[K.P_BS_PRINTED, b], c)
         if _FEATURES:
@@ -310,10 +319,10 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = s0
-        SIGi[1, b] = s1
-        SIGi[2, b] = s2
-        SIGi[3, b] = s3
+        SIGi[0, b] = sigma
+        SIGi[1, b] = 0.0
+        SIGi[2, b] = e_s
+        SIGi[3, b] = 0.0
         dXi[3, b] = r3
         AUXi[0, b] = a0
         AUXi[1, b] = a1
@@ -352,10 +361,9 @@ def _signals(X, parent, kind, SD, PD, C, TR, SIG):
 
 
 def _general(fn):
-    """``fn`` compiled again from its own code with ``_DISTINCT`` and ``_FEATURES`` True
+    """``fn`` compiled again from its own code with ``_FEATURES`` True
     (its cached caller keeps the compiled copy, so this one needs no cache of its own)."""
     glob = dict(globals())
-    glob["_DISTINCT"] = True
     glob["_FEATURES"] = True
     py = fn.py_func
     return njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(

@@ -144,10 +144,12 @@ def test_ism_switching_forms_equal_single_runs(fixed, path, form):
     assert np.max(np.abs(batch.inputs[0] - batch.inputs[1])) > 1e-3
 
 
-def test_ism_measure_equals_the_single_runs_measurement():
+def test_member_measurements_equal_the_single_runs():
     """The ISM loop's separation, errors and gamma (its cosine and sine, and e_phi as
     the angle of phi_d - phi's) against ``_kernel._measure_cs`` and ``relative_gamma``
-    of the same poses, at 1e-12 (e_phi modulo 2 pi: the two ends of (-pi, pi])."""
+    of the same poses, at 1e-12 (e_phi modulo 2 pi: the two ends of (-pi, pi]); the PID
+    and backstepping loops' sigma times the bearing's cosine and sine against its
+    cosine and sine."""
     rng = np.random.default_rng(11)
     K = fl._kernel
     for _ in range(400):
@@ -167,6 +169,13 @@ def test_ism_measure_equals_the_single_runs_measurement():
         assert abs(d) <= 1e-12 * max(1.0, 1e-7 / sigma)
         np.testing.assert_allclose(got[3:], (np.cos(gamma), np.sin(gamma)), rtol=0,
                                    atol=1e-12 * max(1.0, 1e-7 / sigma))
+        cphi, sphi = K._measure_cs(xl, yl, thl, np.cos(thl), np.sin(thl), x, y, th,
+                                   np.cos(th), np.sin(th), c, c, sd, pd, False, False)[4:6]
+        lean = BK._lean_measure(xl, yl, np.cos(thl), np.sin(thl), x, y, np.cos(th),
+                                np.sin(th), c, sd)
+        np.testing.assert_allclose(lean[:2], (sigma, e_s), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(lean[2:], (sigma * cphi, sigma * sphi), rtol=0,
+                                   atol=1e-12 * max(1.0, sigma))
 
 
 def test_realism_columns_equal_single_runs(fixed, path):
