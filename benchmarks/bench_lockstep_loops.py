@@ -85,7 +85,7 @@ def main() -> None:
         "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1)),
         "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2)),
         "backstepping member loop": (BK._bs_members, (0.5,) + member(3)),
-        "signals of one PID or BS follower": (BK._signal_members,
+        "signals of one follower (recorded steps)": (BK._signal_members,
                                               (X[2], X[0], TR[2], TR[0], s["SD"][2],
                                                s["PD"][2], s["C"][2], s["SIG"][2])),
         "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1])),
