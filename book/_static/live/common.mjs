@@ -225,3 +225,66 @@ export function pick(a, idx) {
   for (let j = 0; j < idx.length; j++) out[j] = a[idx[j]];
   return out;
 }
+
+/** The decimals of a number as written (0.25: 2), at most 9. */
+function decimalsOf(x) {
+  for (let d = 0; d < 9; d++) if (Math.abs(Math.round(x * 10 ** d) - x * 10 ** d) < 1e-9) return d;
+  return 9;
+}
+
+/**
+ * The value a key press gives a range input with `control`'s min, max and step (Chromium's
+ * RangeInputType: ArrowRight/ArrowUp one step up, ArrowLeft/ArrowDown one down, PageUp and
+ * PageDown a tenth of the range (at least a step), Home the minimum, End the maximum; the
+ * result clamped to the range and to a whole number of steps from the minimum), as the
+ * number Number(input.value) reads; null for another key.
+ *
+ * @param {{min: number, max: number, step: number}} control  the slider (min < max, step > 0)
+ * @param {number} value  the slider's value now (Number(input.value))
+ * @param {string} key  KeyboardEvent.key
+ */
+export function keyValue(control, value, key) {
+  const { min, max, step } = control;
+  if (!(step > 0) || !(max > min)) {
+    throw new RangeError(`control needs min < max and step > 0, got min ${min}, max ${max}, step ${step}`);
+  }
+  const big = Math.max((max - min) / 10, step);
+  const moves = { ArrowRight: step, ArrowUp: step, ArrowLeft: -step, ArrowDown: -step,
+                  PageUp: big, PageDown: -big };
+  let v;
+  if (key === "Home") v = min;
+  else if (key === "End") v = max;
+  else if (key in moves) v = value + moves[key];
+  else return null;
+  v = Math.min(max, Math.max(min, v));
+  // a whole number of steps, as Chromium rounds its decimals (half away from zero)
+  let n = Math.round(Number(((v - min) / step).toFixed(6)));
+  if (min + n * step > max + 1e-9 * step) n -= 1;
+  const d = Math.max(decimalsOf(min), decimalsOf(step));
+  return Number((min + n * step).toFixed(d));
+}
+
+/**
+ * The values a reader's next keyboard moves give a slider at `value`, the likeliest first:
+ * one step on in the direction of its last move, one step back, a page step on, a page step
+ * back, then the far end and the near end; each once, none equal to `value`, at most `count`.
+ *
+ * @param {{min: number, max: number, step: number}} control  the slider
+ * @param {number} value  its value now
+ * @param {number} [direction]  its last move's sign (+1 up, -1 down)
+ * @param {number} [count]  the most values (>= 0)
+ */
+export function aheadValues(control, value, direction = 1, count = 4) {
+  if (!Number.isInteger(count) || count < 0) {
+    throw new RangeError(`count must be an integer >= 0 (values), got ${count}`);
+  }
+  const [on, back, pageOn, pageBack, far, near] = direction < 0
+    ? ["ArrowLeft", "ArrowRight", "PageDown", "PageUp", "Home", "End"]
+    : ["ArrowRight", "ArrowLeft", "PageUp", "PageDown", "End", "Home"];
+  const out = [];
+  for (const key of [on, back, pageOn, pageBack, far, near]) {
+    const v = keyValue(control, value, key);
+    if (out.length < count && v !== value && !out.includes(v)) out.push(v);
+  }
+  return out;
+}

@@ -13,8 +13,9 @@
 // event "fl-live-render" on the panel and increments its data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
-import { applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick, wrapAngle,
-         packResult, SIGNALS, valueText } from "./common.mjs";
+import { aheadValues, applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick,
+         wrapAngle, packResult, SIGNALS, valueText } from "./common.mjs";
+import { AheadPool } from "./pool.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -26,6 +27,12 @@ const GROUPS = ["controller", "formation", "leader", "initial pose"];
 const RUN_BUDGET_MS = 20000;
 /** A worker that has not answered after this long is terminated (the last resort). */
 const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
+/** Runs computed ahead per settled move: a step either way, then a page step either way. */
+const AHEAD_RUNS = 4;
+/** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
+const AHEAD_BUDGET_MS = 3000;
+/** Runs computed ahead kept per panel, and the bytes of their signals. */
+const AHEAD_KEEP = { entries: 8, bytes: 32e6 };
 
 // ---------------------------------------------------------------- engine runner
 
@@ -60,6 +67,18 @@ class Runner {
     this.parts = WORKERS; // the most parts of a run (1: every run whole; the benchmark's other mode)
     this.cacheOn = true;  // false: every subtree runs (and no cache is read or written)
     this.caches = new Map();   // owner -> its PartCache (the last completed run)
+    // runs computed ahead (the next keyboard moves of the slider in use): none for a reader
+    // who asked for reduced data
+    this.aheadOn = !globalThis.navigator?.connection?.saveData;
+    this.results = new Map();  // owner -> its ResultCache (runs computed ahead)
+    this.ahead = null;         // AheadPool: workers of their own, preempted by a real run
+    this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
+    this.aheadSoon = false;
+    this.aheadStats = { runs: 0, hits: 0, preempted: 0 };
+    globalThis.document?.addEventListener?.("visibilitychange", () => {
+      if (document.visibilityState === "hidden") this.ahead?.preempt();
+      else this._aheadLater();
+    });
     this.loading = import("./split.mjs").then((m) => { this.split = m; }, () => {})
       .finally(() => { this.loading = null; this._pump(); });
   }
@@ -132,6 +151,20 @@ class Runner {
     const [owner, { spec, resolve }] = this.waiting.entries().next().value;
     this.waiting.delete(owner);
     const id = ++this.seq;
+    const hit = this._computedAhead(spec, owner);
+    if (hit) {
+      // computed ahead: the same engine run as a real one, shown at once
+      this.busy = { id, resolve, timer: null, plan: null, replies: [], left: 0, later: null,
+                    metrics: [] };
+      this._keep(owner, hit);
+      this.aheadStats.hits += 1;
+      this._done({ id, ok: true, result: { ...hit.result }, ms: 0,
+                   stages: { parts: 0, cached: hit.cached, ran: hit.ran, ahead: true } });
+      return;
+    }
+    // a real run never waits for one computed ahead: those are stopped, their workers freed
+    const preempted = this.ahead?.preempt() ?? 0;
+    this.aheadStats.preempted += preempted;
     if (this.useWorker && this._spawn(0)) {
       const cached = this._cached(spec, owner);
       if (cached?.plan && !cached.plan.groups.length) {
@@ -155,7 +188,7 @@ class Runner {
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
                     left: groups.length, later: null, metrics: groups.map(() => null),
-                    cache: cached?.cache ?? null, cached: cached?.plan ?? null };
+                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, preempted };
       groups.forEach((robots, k) => {
         const job = { id, spec, budgetMs: RUN_BUDGET_MS };
         if (robots) job.robots = robots;
@@ -205,6 +238,7 @@ class Runner {
         for (const [key, v] of Object.entries(r.stages ?? {})) stages[key] = Math.max(stages[key] ?? v, v);
       }
       stages.parts = busy.replies.length;
+      stages.preempted = busy.preempted;
       stages.cached = busy.cached?.cached.length ?? 0;
       stages.ran = busy.plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)
         .map((i) => busy.plan.names[i]);
@@ -213,7 +247,8 @@ class Runner {
       reply = { id: busy.id, ...merged, ms: Math.max(...busy.replies.map((r) => r.ms)), stages };
     } else {
       const robots = (reply.ok ? reply.result : reply.partial)?.robots;
-      reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [] };
+      reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [],
+                       preempted: busy.preempted };
     }
     // a refusal, not a run that stopped, empties the cache
     if (!reply.ok && reply.error.kind !== "diverged") busy.cache?.clear();
@@ -284,11 +319,113 @@ class Runner {
     this._finish();
   }
 
-  /** The busy run is over: clear it, start the next. */
+  /** The busy run is over: clear it, start the next (or, idle, compute ahead). */
   _finish() {
     clearTimeout(this.busy.timer);
     this.busy = null;
     this._pump();
+    if (!this.busy && !this.waiting.size) this._aheadLater();
+  }
+
+  // ------------------------------------------------------------ runs computed ahead
+
+  /** `owner`'s run of `spec` computed ahead ({result, ran, cached, plan}), or null. */
+  _computedAhead(spec, owner) {
+    if (!this.aheadOn || !this.cacheOn || !this.split) return null;
+    try {
+      return this.results.get(owner)?.get(spec) ?? null;
+    } catch {
+      return null;
+    }
+  }
+
+  /** The part cache holds the run shown, as after a real run (a run not split: empty). */
+  _keep(owner, hit) {
+    const cache = this.caches.get(owner);
+    if (!cache) return;
+    try {
+      if (hit.plan) cache.store(hit.plan, hit.result, hit.result.metrics);
+      else cache.clear();
+    } catch {
+      cache.clear();
+    }
+  }
+
+  /** The panel whose slider a reader is using (focus, a move, the pointer over it). */
+  hint(owner) {
+    this.hinted = owner;
+    if (!this.busy && !this.waiting.size) this._aheadLater();
+  }
+
+  /**
+   * Compute ahead once the page has painted (after the next frame, in a task of its own, so
+   * that neither the move shown nor its frame waits for the planning); a hidden page draws
+   * no frame, and computes nothing ahead.
+   */
+  _aheadLater() {
+    if (this.aheadSoon || typeof requestAnimationFrame === "undefined") return;
+    this.aheadSoon = true;
+    requestAnimationFrame(() => setTimeout(() => {
+      this.aheadSoon = false;
+      this._computeAhead();
+    }, 0));
+  }
+
+  /**
+   * While no real run waits: the runs of the hinted panel's next keyboard moves
+   * (panel.aheadSpecs) that are not kept yet, in its own workers (AheadPool). Nothing for a
+   * hidden page, a reader who asked for reduced data (navigator.connection.saveData) or a
+   * panel off screen.
+   */
+  _computeAhead() {
+    const owner = this.hinted;
+    if (!this.aheadOn || !this.cacheOn || !this.split || !this.useWorker || !owner) return;
+    if (this.busy || this.waiting.size || this.loading) return;
+    if (globalThis.document?.visibilityState === "hidden") return;
+    if (globalThis.navigator?.connection?.saveData || !owner.onScreen) return;
+    this.ahead ??= new AheadPool(WORKERS, () => {
+      try {
+        return new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
+      } catch {
+        return null;
+      }
+    });
+    if (!this.results.has(owner)) this.results.set(owner, new this.split.ResultCache(AHEAD_KEEP));
+    const kept = this.results.get(owner);
+    const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
+    const jobs = [];
+    for (const spec of owner.aheadSpecs(AHEAD_RUNS)) {
+      let ahead;
+      try {
+        if (kept.has(spec)) continue;
+        ahead = this.split.aheadPlan(partCache, spec, SIGNALS);
+      } catch {
+        continue;
+      }
+      const { plan, cache } = ahead;
+      if (plan && !plan.groups.length) continue;    // the last run's: the part cache has it
+      const message = { spec, budgetMs: AHEAD_BUDGET_MS };
+      if (plan) message.robots = plan.groups[0];
+      jobs.push({ key: this.split.scenarioKey(spec), message,
+                  done: (reply) => this._aheadDone(kept, spec, plan, cache, reply) });
+    }
+    this.ahead.submit(jobs);
+  }
+
+  /** A run computed ahead is in: kept when it completed (signals and metrics), else dropped. */
+  _aheadDone(kept, spec, plan, cache, reply) {
+    if (!reply?.ok) return;
+    try {
+      const merged = plan ? cache.merge(plan, [reply]) : { ok: true, result: reply.result };
+      if (!merged.ok || !merged.result.metrics) return;
+      const ran = plan
+        ? plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b).map((i) => plan.names[i])
+        : Object.keys(merged.result.robots).slice(1);
+      kept.set(spec, { result: merged.result, ran, cached: plan?.cached.length ?? 0, plan });
+      this.aheadStats.runs += 1;
+    } catch {
+      // a reply it cannot merge is not kept: the move runs as any other
+    }
   }
 
   _done(msg) {
@@ -708,6 +845,13 @@ class LivePanel {
     root.dataset.state = "idle";
     root.textContent = "";
     this.custom = null;   // a reader's own scenario (dropped, pasted or loaded), or null
+    // the slider whose next moves are computed ahead: the focused one, else the one moved
+    // last, else the one under the pointer; and each slider's last direction (+1, -1)
+    this.focusKey = null;
+    this.lastKey = null;
+    this.hoverKey = null;
+    this.direction = {};
+    this.onScreen = typeof IntersectionObserver === "undefined";
     this._buildControls();
     this.status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite" });
     this.figures = new Figures(el("div", { class: "fl-live-figures" }));
@@ -717,7 +861,37 @@ class LivePanel {
     root.append(this.controls, this._buildScenarioBox(), this.status, this.figures.root,
                 this.tableBox);
     this.root.flLive = this;
+    if (!this.onScreen) {
+      // nothing is computed ahead for a panel off screen
+      this.seen = new IntersectionObserver((entries) => {
+        this.onScreen = entries[entries.length - 1].isIntersecting;
+        if (this.onScreen && runner.hinted === this) runner.hint(this);
+        else if (!this.onScreen && runner.hinted === this) runner.ahead?.preempt();
+      });
+      this.seen.observe(root);
+    }
     this._queue(null);
+  }
+
+  /**
+   * The scenarios of the next keyboard moves of the slider in use (common.mjs'
+   * aheadValues: a step either way, then a page step), the likeliest first, at most `count`;
+   * none for a reader's own scenario.
+   */
+  aheadSpecs(count) {
+    const key = this.focusKey ?? this.lastKey ?? this.hoverKey;
+    const control = key && this.model.controls.find((c) => c.key === key);
+    if (this.custom || !control || control.kind !== "float") return [];
+    const value = Number(this.inputs.get(key).value);
+    const out = [];
+    for (const v of aheadValues(control, value, this.direction[key] ?? 1, count)) {
+      try {
+        out.push(applyValues(this.base, this.model, { ...this.values, [key]: v }));
+      } catch {
+        // a value the bindings refuse is not computed ahead (its move says why)
+      }
+    }
+    return out;
   }
 
   _buildControls() {
@@ -740,6 +914,9 @@ class LivePanel {
                               "aria-valuetext": valueText(c.label, c.value.toFixed(decimals(c.step)), c.unit) });
         readout = el("output", { for: id, text: c.value.toFixed(decimals(c.step)) });
         input.addEventListener("input", () => this._changed(c, Number(input.value), input, readout));
+        input.addEventListener("focus", () => { this.focusKey = c.key; runner.hint(this); });
+        input.addEventListener("blur", () => { if (this.focusKey === c.key) this.focusKey = null; });
+        input.addEventListener("pointerenter", () => { this.hoverKey = c.key; runner.hint(this); });
       } else {
         input = el("select", { id, name: c.key, "data-key": c.key });
         for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
@@ -840,6 +1017,10 @@ class LivePanel {
   }
 
   _changed(control, value, input, readout) {
+    const before = this.values[control.key] ?? control.value;
+    if (control.kind === "float" && value !== before) this.direction[control.key] = Math.sign(value - before);
+    this.lastKey = control.key;
+    runner.hinted = this;
     this.values[control.key] = value;
     if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
     if (input.type === "range") {
@@ -968,7 +1149,8 @@ class LivePanel {
     const stages = { validate: st.validate ?? null, kernel: st.kernel ?? null,
                      collect: st.collect ?? null, metrics: metricsMs ?? st.metrics ?? null,
                      metricsWait, pack: st.pack ?? null, parts: st.parts ?? 1,
-                     cached: st.cached ?? 0, ran: st.ran ?? null,
+                     cached: st.cached ?? 0, ran: st.ran ?? null, ahead: st.ahead ?? false,
+                     preempted: st.preempted ?? 0,
                      transfer: st.posted && msg.received ? msg.received - st.posted : null,
                      figures: tFig - t0, dom: now - tDom };
     stages.wait = msg.waited ?? null;
@@ -1101,6 +1283,26 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
     if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
     runner.cacheOn = on;
   },
+  /**
+   * Computing ahead on (the default, unless navigator.connection.saveData) or off: off,
+   * nothing is computed ahead, nothing is served from what was, and what runs is stopped;
+   * for benchmarks. With the part cache off nothing is computed ahead either.
+   */
+  setAhead: (on) => {
+    if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
+    runner.aheadOn = on;
+    if (!on) runner.ahead?.preempt();
+  },
+  /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
+  clearAhead: () => runner.results.forEach((c) => c.clear()),
+  /**
+   * {runs, hits, preempted, running, idle}: runs computed ahead and kept, moves served
+   * from them, runs stopped by a real one, runs computing now, and whether nothing is
+   * computing or about to be; for tests.
+   */
+  aheadState: () => ({ ...runner.aheadStats, running: runner.ahead?.running ?? 0,
+                       idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy
+                         && !runner.waiting.size }),
 });
 mainThreadEngine().then((engine) => {
   globalThis.formationLive.simulate ??= engine.simulate;

@@ -76,3 +76,116 @@ export class Pool {
     this.pending.clear();
   }
 }
+
+/**
+ * Web Workers for runs computed ahead (a panel's likely next scenarios), apart from the
+ * workers of real runs, so that a reader's input never waits behind one: preempt()
+ * terminates every worker computing ahead (its run is dropped, never half-used) and the
+ * real run goes to its own warm workers at once. A worker that was terminated is replaced
+ * when work comes again; an idle one is kept (warm). Jobs: {key, message, done}: `message`
+ * is posted with an `id`, done(reply) gets the worker's reply (null: the worker failed).
+ */
+export class AheadPool {
+  /**
+   * @param {number} size  the most workers computing at once (>= 1)
+   * @param {function} spawn  () => a worker ({postMessage, terminate, onmessage, onerror}),
+   *   or null where none can start
+   */
+  constructor(size, spawn) {
+    if (!Number.isInteger(size) || size < 1) {
+      throw new RangeError(`size must be an integer >= 1 (workers), got ${size}`);
+    }
+    this.size = size;
+    this.spawn = spawn;
+    this.slots = Array.from({ length: size }, () => null);   // {worker, job|null}
+    this.queue = [];
+    this.seq = 0;
+    this.preempted = 0;     // runs terminated by preempt(), for benchmarks and tests
+  }
+
+  /** How many workers are computing now. */
+  get running() {
+    return this.slots.filter((s) => s?.job).length;
+  }
+
+  /** Whether the job of `key` is computing now or waiting. */
+  pending(key) {
+    return this.queue.some((j) => j.key === key) || this.slots.some((s) => s?.job?.key === key);
+  }
+
+  /**
+   * Compute `jobs` ahead, in order, on the idle workers: they replace the jobs still
+   * waiting (not the ones computing); a job whose key is computing or waiting is skipped.
+   */
+  submit(jobs) {
+    this.queue = [];
+    for (const job of jobs) if (!this.pending(job.key)) this.queue.push(job);
+    this._fill();
+  }
+
+  _fill() {
+    for (let k = 0; k < this.size && this.queue.length; k++) {
+      if (this.slots[k]?.job) continue;
+      if (!this.slots[k]) {
+        const worker = this.spawn();
+        if (!worker) { this.queue = []; return; }
+        this.slots[k] = { worker, job: null };
+        worker.onmessage = (e) => this._reply(worker, e.data);
+        worker.onerror = (e) => {
+          e?.preventDefault?.();
+          this._lost(worker);
+        };
+      }
+      const job = this.queue.shift();
+      job.id = ++this.seq;
+      this.slots[k].job = job;
+      this.slots[k].worker.postMessage({ ...job.message, id: job.id });
+    }
+  }
+
+  _slotOf(worker) {
+    return this.slots.findIndex((s) => s?.worker === worker);
+  }
+
+  _reply(worker, data) {
+    const k = this._slotOf(worker);
+    const job = k >= 0 ? this.slots[k].job : null;
+    if (!job || data?.id !== job.id) return;
+    this.slots[k].job = null;
+    this._fill();
+    job.done(data);
+  }
+
+  _lost(worker) {
+    const k = this._slotOf(worker);
+    if (k < 0) return;
+    const job = this.slots[k].job;
+    worker.terminate();
+    this.slots[k] = null;
+    job?.done(null);
+  }
+
+  /**
+   * Stop computing ahead now: every busy worker is terminated (its run dropped) and the
+   * waiting jobs are forgotten. Returns how many runs were terminated.
+   */
+  preempt() {
+    this.queue = [];
+    let n = 0;
+    this.slots.forEach((s, k) => {
+      if (!s?.job) return;
+      s.worker.terminate();
+      this.slots[k] = null;
+      n += 1;
+    });
+    this.preempted += n;
+    return n;
+  }
+
+  /** Terminate every worker (the idle ones too). */
+  terminate() {
+    this.preempt();
+    this.slots.forEach((s) => s?.worker.terminate());
+    this.slots = this.slots.map(() => null);
+  }
+}

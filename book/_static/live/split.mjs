@@ -391,3 +391,125 @@ export class PartCache {
     this.last = null;
   }
 }
+
+// ---------------------------------------------------------------- runs computed ahead
+
+/**
+ * A scenario as a string that two equal scenarios share, whatever the order of their keys
+ * (JSON with every object's keys sorted): the key of a run computed ahead (ResultCache).
+ *
+ * @param {object} spec  the scenario JSON
+ */
+export function scenarioKey(spec) {
+  return JSON.stringify(spec, (_k, v) => (v && typeof v === "object" && !Array.isArray(v)
+    ? Object.fromEntries(Object.keys(v).sort().map((k) => [k, v[k]])) : v));
+}
+
+/** The bytes of a result's signals (its typed arrays), for ResultCache's budget. */
+export function resultBytes(result) {
+  let n = result.t?.byteLength ?? 0;
+  for (const r of Object.values(result.robots ?? {})) {
+    for (const a of Object.values(r)) n += a?.byteLength ?? 0;
+  }
+  return n;
+}
+
+/**
+ * Completed runs of one panel computed ahead (the values a reader's next keyboard move
+ * gives), keyed by the whole scenario: a bounded cache, the least recently used run
+ * evicted first, at most `entries` runs and `bytes` bytes of signals. A value is what the
+ * panel shows, {result (signals and metrics), ran, cached}, exactly a fresh run's.
+ */
+export class ResultCache {
+  /**
+   * @param {{entries?: number, bytes?: number}} [limits]  the most runs kept (>= 1) and
+   *   the most bytes of their signals (> 0)
+   */
+  constructor({ entries = 8, bytes = 32e6 } = {}) {
+    if (!Number.isInteger(entries) || entries < 1) {
+      throw new RangeError(`entries must be an integer >= 1 (runs kept), got ${entries}`);
+    }
+    if (!(bytes > 0)) throw new RangeError(`bytes must be > 0 (bytes of signals kept), got ${bytes}`);
+    this.entries = entries;
+    this.bytes = bytes;
+    this.map = new Map();   // key -> {value, bytes}, least recently used first
+    this.used = 0;
+  }
+
+  get size() {
+    return this.map.size;
+  }
+
+  has(spec) {
+    return this.map.has(scenarioKey(spec));
+  }
+
+  /** The run of `spec` (moved to the most recently used), or null. */
+  get(spec) {
+    const key = scenarioKey(spec);
+    const hit = this.map.get(key);
+    if (!hit) return null;
+    this.map.delete(key);
+    this.map.set(key, hit);
+    return hit.value;
+  }
+
+  /**
+   * Keep `value` ({result, ...}) as the run of `spec`, evicting the least recently used
+   * runs beyond the limits; a run larger than the whole byte budget is not kept.
+   *
+   * @returns {boolean} whether it was kept
+   */
+  set(spec, value) {
+    const key = scenarioKey(spec);
+    const size = resultBytes(value.result);
+    this.delete(key);
+    if (size > this.bytes) return false;
+    this.map.set(key, { value, bytes: size });
+    this.used += size;
+    for (const [k, e] of this.map) {
+      if (this.map.size <= this.entries && this.used <= this.bytes) break;
+      this.map.delete(k);
+      this.used -= e.bytes;
+    }
+    return true;
+  }
+
+  /** Forget the run under `key` (scenarioKey's), if any. */
+  delete(key) {
+    const e = this.map.get(key);
+    if (!e) return;
+    this.map.delete(key);
+    this.used -= e.bytes;
+  }
+
+  clear() {
+    this.map.clear();
+    this.used = 0;
+  }
+}
+
+/**
+ * How to compute `spec` ahead in one worker, against the part cache as it stands: {plan,
+ * cache}, where cache is a copy of `partCache` that holds its last run (the subtrees
+ * planned as cached come from it, whatever the part cache keeps meanwhile) and plan
+ * PartCache.plan's with every subtree to run in one part (groups: [] or one group); or
+ * {plan: null, cache: null}: the run is not split (it runs whole). Its reply, merged by
+ * cache.merge(plan, [reply]), is the whole run's, bit for bit, as a real run's.
+ *
+ * @param {PartCache|null} partCache  the panel's (null: every run whole)
+ * @param {object} spec  the scenario JSON
+ * @param {string[]|undefined} signals  the signals the run returns (undefined: all)
+ */
+export function aheadPlan(partCache, spec, signals) {
+  if (!partCache) return { plan: null, cache: null };
+  const cache = new PartCache(partCache.keyOf);
+  cache.last = partCache.last;
+  const plan = cache.plan(spec, 2, signals);
+  if (!plan) return { plan: null, cache: null };
+  if (plan.groups.length > 1) {
+    plan.groups = [[...new Set(plan.groups.flat())].sort((a, b) => a - b)];
+    plan.merge = { names: plan.names, groups: [...plan.groups, ...plan.cached.map((c) => c.tree)] };
+  }
+  return { plan, cache };
+}
