@@ -25,13 +25,26 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    (``simulate`` + ``follower_metrics``, what a Jupyter slider costs before drawing) after
    each slider change, so that both see the same load of the machine; the ratios page p50 /
    numba p50 and page p95 / numba p50 (issue 22's targets: <= 0.5 and <= 1);
-4. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
+4. **computed ahead** (live/panel.mjs: while the workers are idle, the runs of the next
+   keyboard moves of the slider in use, kept and shown at once), two figures side by side,
+   each with its own verdict, against numba runs made at the same moments: (i) keyboard
+   steps, ArrowRight presses (ArrowLeft back from the end) at a reader's pace, one every
+   ``--pace`` ms (200), in blocks of five with computing ahead on and off alternately; (ii)
+   jumps to random values (seeded) with nothing kept (``formationLive.clearAhead()`` before
+   each), 0-150 ms after the previous move's redraw so that runs computed ahead may be
+   computing, each jump made with computing ahead on and off alternately: what runs
+   computed ahead cost a move that was not foreseen (a real run starts nothing more
+   ahead; one computing finishes beside it). Both are input
+   event -> metric cells updated and canvases drawn (``timings.inputToDraw`` and uPlot's
+   microtasks after it, as section 2 counts them); ``--only ahead`` measures just these;
+5. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
    charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, given
    every sample and given the panel's per-pixel-column selection (``decimationIndices``),
    against a plain canvas renderer written here (axes, grid, polylines joined per device
    pixel).
 
-Usage: ``python benchmarks/bench_live_panels.py [--changes 40] [--runs 20]``. Needs the
+Usage: ``python benchmarks/bench_live_panels.py [--changes 40] [--runs 20] [--pace 200]
+[--only ahead]``. Needs the
 vendored assets (``make vendor``). A figure, never a test verdict. Compare with the Voilà
 round trip of the ipywidgets panel (``python benchmarks/bench_slider.py`` for the kernel
 side; ``make browser`` prints the Voilà round trips).
@@ -224,7 +237,57 @@ MODES = {"cached": (8, True), "split": (8, False), "whole": (1, False)}
 MODE_TEXT = {"cached": "split, only the changed subtrees run (part cache)",
              "split": "runs split across the workers where the robots allow, no cache",
              "whole": "every run whole in one worker"}
-SET_MODE_JS = "([n, c]) => { formationLive.setRunParts(n); formationLive.setPartCache(c); }"
+# (section 2 measures the runner's modes without computing ahead: section 4 measures that)
+SET_MODE_JS = ("([n, c]) => { formationLive.setRunParts(n); formationLive.setPartCache(c); "
+               "formationLive.setAhead(false); }")
+
+# A panel's slider focused and on screen, at `value`, its run drawn; computing ahead `on`.
+FOCUS_JS = r"""async ([index, key, value, on]) => {
+  formationLive.setAhead(on);
+  const root = document.querySelectorAll('.fl-live')[index];
+  const input = root.querySelector(`input[name='${key}']`);
+  root.scrollIntoView({block: 'start'});
+  input.focus();
+  if (value !== null && Number(input.value) !== value) {
+    const n = Number(root.dataset.renders);
+    root.flLive.set(key, value);
+    while (Number(root.dataset.renders) <= n || !root.flLive.idle()) {
+      await new Promise(r => setTimeout(r, 5));
+    }
+  }
+  return document.activeElement === input;
+}"""
+
+# Arm panel `index`: its next redraw is recorded with uPlot's canvas work (microtasks queued
+# by setData, which run before this promise's continuation), as section 2 measures it.
+ARM_JS = r"""(index) => {
+  const root = document.querySelectorAll('.fl-live')[index];
+  window.__next = new Promise(r => root.addEventListener('fl-live-render', (e) => {
+    const tEvent = performance.now();
+    r([e.detail, tEvent]);
+  }, {once: true})).then(([detail, tEvent]) => ({detail, commit: performance.now() - tEvent}));
+  return Number(root.dataset.renders);
+}"""
+
+# The armed redraw: input event -> metric cells updated and canvases drawn (ms).
+RENDER_JS = r"""async ([index, n]) => {
+  const root = document.querySelectorAll('.fl-live')[index];
+  const {detail, commit} = await window.__next;
+  while (!root.flLive.idle()) await new Promise(r => setTimeout(r, 2));
+  const t = detail.timings;
+  return {ms: t.inputToDraw + commit, ahead: t.stages.ahead, overlap: t.stages.overlap,
+          value: Number(root.querySelector('input:focus')?.value ?? NaN)};
+}"""
+
+# A jump of panel `index`'s slider `key` to `value`, nothing computed ahead kept.
+JUMP_JS = r"""([index, key, value]) => {
+  const root = document.querySelectorAll('.fl-live')[index];
+  formationLive.clearAhead();
+  const input = root.querySelector(`input[name='${key}']`);
+  input.value = String(value);
+  input.dispatchEvent(new Event('input', {bubbles: true}));
+  return Number(root.dataset.renders) - 1;
+}"""
 
 
 def pct(values, q):
@@ -288,6 +351,88 @@ def numba_run(scenario: str):
     return once
 
 
+def verdict(name: str, values: list, k50: float) -> str:
+    """One figure's ratios to numba's p50 and its own verdict against issue 22's targets."""
+    r50, r95 = pct(values, 0.5) / k50, pct(values, 0.95) / k50
+    met = "met" if r50 <= 0.5 and r95 <= 1.0 else "NOT met"
+    return (f"   verdict, {name}: page p50 / numba p50 = {r50:.2f} (target <= 0.5), "
+            f"page p95 / numba p50 = {r95:.2f} (target <= 1): {met}")
+
+
+def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_ms: float,
+                  seed: int = 22) -> None:
+    """Section 4: keyboard steps and jumps with computing ahead on and off, and numba."""
+    import random
+    import time
+
+    rng = random.Random(seed)
+    numba = numba_run(scenario)
+    control = page.evaluate("([i, k]) => document.querySelectorAll('.fl-live')[i].flLive.model"
+                            ".controls.find(c => c.key === k)", [index, key])
+    steps = round((control["max"] - control["min"]) / control["step"])
+    start = control["min"] + round(0.3 * steps) * control["step"]
+    keys = {True: [], False: []}
+    served = {True: 0, False: 0}
+    kernel = []
+    arrow = "ArrowRight"
+    on = True
+    page.evaluate(FOCUS_JS, [index, key, start, on])
+    # warm-up (not measured): the workers computing ahead start cold, as on a reader's page
+    for _j in range(10):
+        page.keyboard.press("ArrowRight" if _j % 2 == 0 else "ArrowLeft")
+        time.sleep(pace_ms / 1000)
+    for j in range(changes):
+        if j % 5 == 0:
+            on = (j // 5) % 2 == 0
+            page.evaluate(FOCUS_JS, [index, key, start if j == 0 else None, on])
+            time.sleep(pace_ms / 1000)
+        t0 = time.perf_counter()
+        n = page.evaluate(ARM_JS, index)
+        page.keyboard.press(arrow)
+        got = page.evaluate(RENDER_JS, [index, n])
+        keys[on].append(got["ms"])
+        served[on] += bool(got["ahead"])
+        if got["value"] >= control["max"] - 1.5 * control["step"]:
+            arrow = "ArrowLeft"
+        elif got["value"] <= control["min"] + 1.5 * control["step"]:
+            arrow = "ArrowRight"
+        kernel.append(numba())
+        time.sleep(max(0.0, pace_ms / 1000 - (time.perf_counter() - t0)))
+    jumps = {True: [], False: []}
+    overlap = 0
+    for _j in range(changes):
+        for on in (True, False):
+            page.evaluate("(on) => formationLive.setAhead(on)", on)
+            v = control["min"] + rng.randint(round(0.2 * steps), round(0.8 * steps)) \
+                * control["step"]
+            v = round(v, 9)
+            page.evaluate(ARM_JS, index)
+            n = page.evaluate(JUMP_JS, [index, key, v])
+            got = page.evaluate(RENDER_JS, [index, n])
+            jumps[on].append(got["ms"])
+            overlap += bool(got["overlap"]) if on else 0
+            # the next jump comes while runs computed ahead (on) may be computing
+            time.sleep(rng.uniform(0.0, 0.15))
+        kernel.append(numba())
+    page.evaluate("() => formationLive.setAhead(true)")
+    k50 = pct(kernel, 0.5)
+    print(f"{scenario}, computed ahead (slider {key}; load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
+    for on in (True, False):
+        print(line(f"(i) keyboard step, one per {pace_ms:.0f} ms, ahead {'on' if on else 'off'}",
+                   keys[on]) + f"   served ahead {served[on]}/{len(keys[on])}")
+    for on in (True, False):
+        print(line(f"(ii) jump, nothing kept, ahead {'on' if on else 'off'}", jumps[on])
+              + (f"   met a run ahead computing: {overlap}" if on else ""))
+    print(line(f"   warm numba run, simulate + follower_metrics ({scenario})", kernel))
+    print(verdict("(i) keyboard steps, ahead on", keys[True], k50))
+    print(verdict("(i) keyboard steps, ahead off", keys[False], k50))
+    print(verdict("(ii) jumps, ahead on", jumps[True], k50))
+    print(verdict("(ii) jumps, ahead off", jumps[False], k50))
+    print("   (the issue's target counts only when both (i) and (ii) meet it; (i) alone is "
+          "the reader who steps with the keyboard)")
+
+
 def build_page(out: Path) -> None:
     import live_panels
 
@@ -310,6 +455,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--changes", type=int, default=40, help="slider changes per panel")
     parser.add_argument("--runs", type=int, default=20, help="engine / plot repetitions")
+    parser.add_argument("--pace", type=float, default=200.0,
+                        help="ms between keyboard steps (a reader's pace)")
+    parser.add_argument("--only", choices=["ahead"], default=None,
+                        help="measure only the runs computed ahead (section 4)")
     args = parser.parse_args(argv)
     import live_panels
     from browser_support import CHROMIUM_ARGS, chromium_path, static_server
@@ -341,6 +490,13 @@ def main(argv=None) -> int:
             page.wait_for_function("() => [...document.querySelectorAll('.fl-live')]"
                                    ".every(e => Number(e.dataset.renders) >= 1)", timeout=120_000)
             version = browser.version
+            if args.only == "ahead":
+                print(f"Chromium {version}; navigator.hardwareConcurrency "
+                      f"{page.evaluate('() => navigator.hardwareConcurrency')}\n")
+                for i, (sc, _fol, key) in enumerate(PANELS):
+                    measure_ahead(page, i, sc, key, args.changes, args.pace)
+                browser.close()
+                return 0
             engine = page.evaluate(ENGINE_JS, [spec, args.runs])
             print(f"Chromium {version}; live panels (book/_static/live), engine "
                   "book/_static/live/engine\n")
@@ -385,6 +541,9 @@ def main(argv=None) -> int:
                           f"{pct(m['draw'], 0.95) / k50:.2f} (target <= 1)")
                 print(line(f"   warm numba run, simulate + follower_metrics ({sc})", kernel))
                 print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+            print()
+            for i, (sc, _fol, key) in enumerate(PANELS):
+                measure_ahead(page, i, sc, key, args.changes, args.pace)
             plots = page.evaluate(PLOT_JS, [args.runs])
             print()
             print(line("redraw 5 charts, uPlot, every sample (§4.5.1 run)", plots["full"]))

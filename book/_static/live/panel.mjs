@@ -31,6 +31,12 @@ const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
 const AHEAD_RUNS = 4;
 /** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
 const AHEAD_BUDGET_MS = 3000;
+/**
+ * A move has settled when no run was asked for this long (ms): then the next moves are
+ * computed ahead. A drag asks every frame, and a run computed ahead would only be stopped
+ * (and its worker, replaced, starts cold); a reader's keyboard steps come 150-250 ms apart.
+ */
+const AHEAD_SETTLE_MS = 50;
 /** Runs computed ahead kept per panel, and the bytes of their signals. */
 const AHEAD_KEEP = { entries: 8, bytes: 32e6 };
 
@@ -61,6 +67,7 @@ class Runner {
     this.workers = [];
     this.busy = null;     // {id, resolve, timer, plan, replies, left, later, metrics}
     this.waiting = new Map();   // owner (a panel) -> {spec, resolve}, oldest first
+    this.asked = 0;             // performance.now() of the newest request
     this.seq = 0;
     this.useWorker = typeof Worker !== "undefined";
     this.split = null;    // split.mjs, once loaded (runs wait for it; whole if it fails)
@@ -71,10 +78,10 @@ class Runner {
     // who asked for reduced data
     this.aheadOn = !globalThis.navigator?.connection?.saveData;
     this.results = new Map();  // owner -> its ResultCache (runs computed ahead)
-    this.ahead = null;         // AheadPool: workers of their own, preempted by a real run
+    this.ahead = null;         // AheadPool: workers of their own; a real run starts nothing more there
     this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
     this.aheadSoon = false;
-    this.aheadStats = { runs: 0, hits: 0, preempted: 0 };
+    this.aheadStats = { runs: 0, hits: 0, overlapped: 0 };
     globalThis.document?.addEventListener?.("visibilitychange", () => {
       if (document.visibilityState === "hidden") this.ahead?.preempt();
       else this._aheadLater();
@@ -105,6 +112,7 @@ class Runner {
    * one of the same `owner` resolves null (another panel's request never supersedes it).
    */
   run(spec, owner = null) {
+    this.asked = performance.now();
     return new Promise((resolve) => {
       this.waiting.get(owner)?.resolve(null);
       this.waiting.delete(owner);
@@ -162,9 +170,10 @@ class Runner {
                    stages: { parts: 0, cached: hit.cached, ran: hit.ran, ahead: true } });
       return;
     }
-    // a real run never waits for one computed ahead: those are stopped, their workers freed
-    const preempted = this.ahead?.preempt() ?? 0;
-    this.aheadStats.preempted += preempted;
+    // a real run never waits for one computed ahead: it runs in its own workers at once,
+    // nothing more is started ahead, and a run ahead computing finishes (pool.mjs' drop)
+    const overlap = this.ahead?.drop() ?? 0;
+    this.aheadStats.overlapped += overlap;
     if (this.useWorker && this._spawn(0)) {
       const cached = this._cached(spec, owner);
       if (cached?.plan && !cached.plan.groups.length) {
@@ -188,7 +197,7 @@ class Runner {
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
                     left: groups.length, later: null, metrics: groups.map(() => null),
-                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, preempted };
+                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, overlap };
       groups.forEach((robots, k) => {
         const job = { id, spec, budgetMs: RUN_BUDGET_MS };
         if (robots) job.robots = robots;
@@ -238,7 +247,7 @@ class Runner {
         for (const [key, v] of Object.entries(r.stages ?? {})) stages[key] = Math.max(stages[key] ?? v, v);
       }
       stages.parts = busy.replies.length;
-      stages.preempted = busy.preempted;
+      stages.overlap = busy.overlap;
       stages.cached = busy.cached?.cached.length ?? 0;
       stages.ran = busy.plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)
         .map((i) => busy.plan.names[i]);
@@ -248,7 +257,7 @@ class Runner {
     } else {
       const robots = (reply.ok ? reply.result : reply.partial)?.robots;
       reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [],
-                       preempted: busy.preempted };
+                       overlap: busy.overlap };
     }
     // a refusal, not a run that stopped, empties the cache
     if (!reply.ok && reply.error.kind !== "diverged") busy.cache?.clear();
@@ -359,16 +368,23 @@ class Runner {
 
   /**
    * Compute ahead once the page has painted (after the next frame, in a task of its own, so
-   * that neither the move shown nor its frame waits for the planning); a hidden page draws
-   * no frame, and computes nothing ahead.
+   * that neither the move shown nor its frame waits for the planning) and the move has
+   * settled (AHEAD_SETTLE_MS without a request); a hidden page draws no frame, and
+   * computes nothing ahead.
    */
   _aheadLater() {
     if (this.aheadSoon || typeof requestAnimationFrame === "undefined") return;
     this.aheadSoon = true;
-    requestAnimationFrame(() => setTimeout(() => {
+    const settled = () => {
+      const left = this.asked + AHEAD_SETTLE_MS - performance.now();
+      if (left > 0) {
+        setTimeout(settled, left);
+        return;
+      }
       this.aheadSoon = false;
       this._computeAhead();
-    }, 0));
+    };
+    requestAnimationFrame(() => setTimeout(settled, 0));
   }
 
   /**
@@ -383,7 +399,8 @@ class Runner {
     if (this.busy || this.waiting.size || this.loading) return;
     if (globalThis.document?.visibilityState === "hidden") return;
     if (globalThis.navigator?.connection?.saveData || !owner.onScreen) return;
-    this.ahead ??= new AheadPool(WORKERS, () => {
+    // one core fewer than the real runs' workers: the page's thread keeps one
+    this.ahead ??= new AheadPool(Math.max(1, WORKERS - 1), () => {
       try {
         return new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
       } catch {
@@ -866,7 +883,7 @@ class LivePanel {
       this.seen = new IntersectionObserver((entries) => {
         this.onScreen = entries[entries.length - 1].isIntersecting;
         if (this.onScreen && runner.hinted === this) runner.hint(this);
-        else if (!this.onScreen && runner.hinted === this) runner.ahead?.preempt();
+        else if (!this.onScreen && runner.hinted === this) runner.ahead?.drop();
       });
       this.seen.observe(root);
     }
@@ -1150,7 +1167,7 @@ class LivePanel {
                      collect: st.collect ?? null, metrics: metricsMs ?? st.metrics ?? null,
                      metricsWait, pack: st.pack ?? null, parts: st.parts ?? 1,
                      cached: st.cached ?? 0, ran: st.ran ?? null, ahead: st.ahead ?? false,
-                     preempted: st.preempted ?? 0,
+                     overlap: st.overlap ?? 0,
                      transfer: st.posted && msg.received ? msg.received - st.posted : null,
                      figures: tFig - t0, dom: now - tDom };
     stages.wait = msg.waited ?? null;
@@ -1285,20 +1302,21 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   },
   /**
    * Computing ahead on (the default, unless navigator.connection.saveData) or off: off,
-   * nothing is computed ahead, nothing is served from what was, and what runs is stopped;
+   * nothing more is computed ahead and nothing is served from what was;
    * for benchmarks. With the part cache off nothing is computed ahead either.
    */
   setAhead: (on) => {
     if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
     runner.aheadOn = on;
-    if (!on) runner.ahead?.preempt();
+    if (!on) runner.ahead?.drop();
+    else if (runner.hinted) runner.hint(runner.hinted);
   },
   /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
   clearAhead: () => runner.results.forEach((c) => c.clear()),
   /**
-   * {runs, hits, preempted, running, idle}: runs computed ahead and kept, moves served
-   * from them, runs stopped by a real one, runs computing now, and whether nothing is
-   * computing or about to be; for tests.
+   * {runs, hits, overlapped, running, idle}: runs computed ahead and kept, moves served
+   * from them, runs ahead still computing when a real run started, runs computing now,
+   * and whether nothing is computing or about to be; for tests.
    */
   aheadState: () => ({ ...runner.aheadStats, running: runner.ahead?.running ?? 0,
                        idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy

@@ -166,6 +166,17 @@ export class AheadPool {
   }
 
   /**
+   * Start nothing more: the waiting jobs are forgotten, the runs computing finish (at most
+   * one per worker) and are kept. Returns how many are computing. What a real run does:
+   * terminating would leave a cold worker, whose first runs take several times a warm
+   * one's, and at a reader's pace it would be stopped again before it warms up.
+   */
+  drop() {
+    this.queue = [];
+    return this.running;
+  }
+
+  /**
    * Stop computing ahead now: every busy worker is terminated (its run dropped) and the
    * waiting jobs are forgotten. Returns how many runs were terminated.
    */
