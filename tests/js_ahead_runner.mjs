@@ -80,6 +80,11 @@ async function pool(c) {
   p.submit([job("f")]);                 // w2 is idle and warm: it takes f, no new worker
   workers[2].onerror({ preventDefault() {} });  // the worker fails: f done with null
   log.push(`workers ${workers.length} running ${p.running} preempted ${p.preempted}`);
+  // a real run's way (drop): nothing more starts, the run computing finishes and is kept
+  p.submit([job("g"), job("h"), job("i")]);   // two new workers (w2 failed): g, h computing
+  log.push(`dropped, computing ${p.drop()} pending-i ${p.pending("i")}`);
+  answer(workers[3], 4);
+  log.push(`running ${p.running} workers ${workers.length}`);
   return { log };
 }
 

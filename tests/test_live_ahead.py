@@ -10,8 +10,9 @@ a move whose scenario is kept is shown from it. Here, through ``tests/js_ahead_r
 * the cache: least recently used evicted first, by count and by bytes;
 * the keys' values (``common.mjs``' ``keyValue``, ``aheadValues``), against the values
   written out by hand from Chromium's rules (step, a tenth of the range, the ends);
-* preemption (``pool.mjs``' ``AheadPool``, fake workers): a real run terminates every
-  worker computing ahead, a terminated worker's late reply is ignored, an idle one stays;
+* preemption (``pool.mjs``' ``AheadPool``, fake workers): ``preempt`` (a hidden page)
+  terminates every worker computing ahead, a terminated worker's late reply is ignored, an
+  idle one stays; ``drop`` (a real run) starts nothing more, and a run computing finishes;
 * a move served from a run computed ahead (one part, against a copy of the part cache,
   which meanwhile keeps another run) shows bit for bit what a fresh run of that scenario
   shows (``Object.is`` on every sample and metric), and its metrics equal Python's
@@ -123,7 +124,7 @@ def test_key_values_follow_chromiums_range_input(replies):
     assert replies["quarters"]["ahead"] == [0.25, 1.0]
 
 
-def test_a_real_run_preempts_every_run_computed_ahead(replies):
+def test_runs_computed_ahead_are_preempted_or_dropped(replies):
     assert replies["pool"]["log"] == [
         "post w0 a", "post w1 b", "running 2",
         "post w0 c", "done a 1",
@@ -132,6 +133,8 @@ def test_a_real_run_preempts_every_run_computed_ahead(replies):
         "post w2 e", "done e 3",
         "post w2 f", "terminate w2", "done f null",
         "workers 3 running 0 preempted 2",
+        "post w3 g", "post w4 h", "dropped, computing 2 pending-i false",
+        "done g 4", "running 1 workers 5",
     ]
 
 

@@ -543,6 +543,64 @@ def test_fixture_a_followers_gain_reruns_its_subtree_only(new_page, live_fixture
         assert not probe.problems()
 
 
+#: The page's own fresh run of a panel's data-spec: the engine's whole run and its metrics,
+#: each as the JSON a metric cell holds (full precision), keyed as the cells are.
+FRESH_RUN_JS = """async (el) => {
+  const live = document.querySelector('script[src*="fl-lazy-live"]').src;
+  const engine = await import(new URL('live/engine/index.mjs', live).href);
+  const {SIGNALS} = await import(new URL('live/common.mjs', live).href);
+  const run = engine.simulate(JSON.parse(el.dataset.spec), {signals: SIGNALS});
+  const out = {};
+  for (const td of el.querySelectorAll('td[data-metric]')) {
+    const [name, err, key] = td.dataset.metric.split('/');
+    const v = run.metrics[name]?.[err]?.[key];
+    out[td.dataset.metric] = typeof v === 'number' && Number.isFinite(v)
+      ? JSON.stringify(v) : 'null';
+  }
+  return out;
+}"""
+
+
+def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, live_fixture_book):
+    """§4.5.1's panel, its gain k focused: the next keyboard moves (live/common.mjs'
+    keyValue, Chromium's own values for ArrowRight, ArrowLeft, PageUp and PageDown) are
+    computed ahead while the panel is idle, and each press is shown from them
+    (stages.ahead), with the metric cells bit for bit those of a fresh run of the panel's
+    data-spec in the page and equal to Python's."""
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        where = "book/live_page.html panel 0"
+        panel = open_panel(page, 0, where)
+        slider = panel.loc.locator("input[name='k']")
+        slider.focus()
+        for key in ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]:
+            try:
+                page.wait_for_function("() => formationLive.aheadState().idle",
+                                       timeout=panel.limit_ms)
+            except Exception as exc:
+                raise AssertionError(f"{where}: computing ahead did not settle") from exc
+            want = panel.loc.evaluate("""async (el, key) => {
+                const live = document.querySelector('script[src*="fl-lazy-live"]').src;
+                const {keyValue} = await import(new URL('live/common.mjs', live).href);
+                const c = el.flLive.model.controls.find(cc => cc.key === 'k');
+                return keyValue(c, Number(el.querySelector("input[name='k']").value), key);
+            }""", key)
+            n = panel.renders()
+            page.keyboard.press(key)
+            panel.wait_render(n, key)
+            got = panel.loc.evaluate("""(el) => [Number(el.querySelector("input[name='k']")
+                .value), el.flLive.lastTimings.stages.ahead]""")
+            assert got[0] == want, f"{where}, {key}: the slider went to {got[0]}, keyValue {want}"
+            assert got[1] is True, f"{where}, {key}: not served from a run computed ahead"
+            shown = panel.metrics()
+            assert shown == panel.loc.evaluate(FRESH_RUN_JS), \
+                f"{where}, {key}: the cells differ from a fresh run of the same scenario"
+            state = panel.state()
+            compare_with_python(shown, state["spec"], state["state"], f"{where}, {key}")
+        assert not probe.problems()
+
+
 def test_fixture_unsupported_panel_says_so(live_fixture_book):
     """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
     html = (live_fixture_book / "book/live_page.html").read_text()

@@ -59,8 +59,11 @@ const WORKERS = Math.max(2, Math.min(8, Math.floor(globalThis.navigator?.hardwar
  * merge into the whole run's, bit for bit); any other runs whole in the first. Such a run
  * also goes through its panel's part cache (split.mjs' PartCache): the subtrees whose
  * inputs are those of the panel's last completed run are taken from it, and only the
- * others run (a follower's gain slider: its subtree). Falls back to the main thread where
- * module workers are missing.
+ * others run (a follower's gain slider: its subtree). While nothing waits, the runs of the
+ * next keyboard moves of the slider in use are computed ahead in workers of their own
+ * (AheadPool) and kept per panel (split.mjs' ResultCache); a move whose scenario is kept is
+ * shown from it (book/live-panels.md, "Runs computed ahead"). Falls back to the main
+ * thread where module workers are missing.
  */
 class Runner {
   constructor() {
