@@ -31,12 +31,14 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    steps, ArrowRight presses (ArrowLeft back from the end) at a reader's pace, one every
    ``--pace`` ms (200), in blocks of five with computing ahead on and off alternately; (ii)
    jumps to random values (seeded) with nothing kept (``formationLive.clearAhead()`` before
-   each), 0-150 ms after the previous move's redraw so that runs computed ahead may be
-   computing, each jump made with computing ahead on and off alternately: what runs
-   computed ahead cost a move that was not foreseen (a real run starts nothing more
-   ahead; one computing finishes beside it). Both are input
-   event -> metric cells updated and canvases drawn (``timings.inputToDraw`` and uPlot's
-   microtasks after it, as section 2 counts them); ``--only ahead`` measures just these;
+   each), each made with computing ahead on and off alternately, 0-150 ms after the
+   previous move's redraw, so that with computing ahead on its runs ahead of the previous
+   value may be computing (with it off, none is): what computing ahead costs a move it did
+   not foresee (a real run starts nothing more ahead and stops a run ahead where a warm
+   spare worker is left, else that run finishes beside it).
+   Both are input event -> metric cells updated and canvases drawn (``timings.inputToDraw``
+   and uPlot's microtasks after it, as section 2 counts them); ``--only ahead`` measures
+   just these;
 5. **plotting library**: redrawing the panel's figures (paths, velocities, errors: five
    charts, every robot, 10^4 samples per curve) with uPlot, the vendored library, given
    every sample and given the panel's per-pixel-column selection (``decimationIndices``),
@@ -400,9 +402,16 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
         time.sleep(max(0.0, pace_ms / 1000 - (time.perf_counter() - t0)))
     jumps = {True: [], False: []}
     overlap = 0
+    stopped = page.evaluate("() => formationLive.aheadState().preempted")
     for _j in range(changes):
         for on in (True, False):
             page.evaluate("(on) => formationLive.setAhead(on)", on)
+            if not on:
+                # as before computing ahead: no run ahead still computing beside the jump
+                page.wait_for_function("() => formationLive.aheadState().running === 0")
+            # the jump comes 0-150 ms after the previous move settled: with computing ahead
+            # on, its runs ahead (of the previous value) may be computing
+            time.sleep(rng.uniform(0.0, 0.15))
             v = control["min"] + rng.randint(round(0.2 * steps), round(0.8 * steps)) \
                 * control["step"]
             v = round(v, 9)
@@ -411,10 +420,9 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
             got = page.evaluate(RENDER_JS, [index, n])
             jumps[on].append(got["ms"])
             overlap += bool(got["overlap"]) if on else 0
-            # the next jump comes while runs computed ahead (on) may be computing
-            time.sleep(rng.uniform(0.0, 0.15))
         kernel.append(numba())
     page.evaluate("() => formationLive.setAhead(true)")
+    stopped = page.evaluate("() => formationLive.aheadState().preempted") - stopped
     k50 = pct(kernel, 0.5)
     print(f"{scenario}, computed ahead (slider {key}; load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
@@ -423,7 +431,8 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
                    keys[on]) + f"   served ahead {served[on]}/{len(keys[on])}")
     for on in (True, False):
         print(line(f"(ii) jump, nothing kept, ahead {'on' if on else 'off'}", jumps[on])
-              + (f"   met a run ahead computing: {overlap}" if on else ""))
+              + (f"   runs ahead stopped {stopped}, left computing beside {overlap}"
+                 if on else ""))
     print(line(f"   warm numba run, simulate + follower_metrics ({scenario})", kernel))
     print(verdict("(i) keyboard steps, ahead on", keys[True], k50))
     print(verdict("(i) keyboard steps, ahead off", keys[False], k50))

@@ -85,7 +85,42 @@ async function pool(c) {
   log.push(`dropped, computing ${p.drop()} pending-i ${p.pending("i")}`);
   answer(workers[3], 4);
   log.push(`running ${p.running} workers ${workers.length}`);
-  return { log };
+  return { log, spares: spares() };
+}
+
+/** An AheadPool of one worker and one spare (warm after one run): what yieldTo stops. */
+function spares() {
+  const log = [];
+  const workers = [];
+  const spawn = () => {
+    const w = { n: workers.length, posted: [],
+                postMessage(m) { this.posted.push(m); log.push(`post w${this.n} ${m.what}`); },
+                terminate() { log.push(`terminate w${this.n}`); } };
+    workers.push(w);
+    return w;
+  };
+  const p = new AheadPool(1, spawn, { spares: 1, warmRuns: 1 });
+  const job = (what) => ({ key: what, message: { what }, done: (r) => log.push(`done ${what} ${r.v}`) });
+  const answer = (w, v) => w.onmessage({ data: { id: w.posted[w.posted.length - 1].id, v } });
+  const yielded = () => { const y = p.yieldTo(); log.push(`yield ${y.terminated} ${y.computing}`); };
+  p.submit([job("a"), job("b")]);
+  answer(workers[0], 1);                // w0 warm: b next on it, one at a time
+  answer(workers[0], 2);                // nothing to compute: a spare (w1) warms up on b
+  yielded();                            // the warm-up is cold: stopped
+  p.submit([job("c")]);                 // on w0, the warmest
+  yielded();                            // w0 is the only warm worker: c finishes
+  answer(workers[0], 3);                // then a new spare (w2) warms up
+  answer(workers[2], 4);                // its reply is dropped: w2 warm
+  p.submit([job("d")]);                 // on w0 (two runs more than w2)
+  yielded();                            // w2 is warm and idle: d is stopped
+  p.submit([job("e")]);                 // on w2
+  log.push(`warm ${p.warm} running ${p.running} preempted ${p.preempted}`);
+  // no warm worker yet: the first run finishes (stopped, the worker would stay cold)
+  const q = new AheadPool(1, spawn, { spares: 1, warmRuns: 3 });
+  q.submit([job("x")]);
+  const y = q.yieldTo();
+  log.push(`cold yield ${y.terminated} ${y.computing}`);
+  return log;
 }
 
 const noise = undefined;

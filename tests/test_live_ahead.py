@@ -12,7 +12,9 @@ a move whose scenario is kept is shown from it. Here, through ``tests/js_ahead_r
   written out by hand from Chromium's rules (step, a tenth of the range, the ends);
 * preemption (``pool.mjs``' ``AheadPool``, fake workers): ``preempt`` (a hidden page)
   terminates every worker computing ahead, a terminated worker's late reply is ignored, an
-  idle one stays; ``drop`` (a real run) starts nothing more, and a run computing finishes;
+  idle one stays; ``drop`` starts nothing more, and a run computing finishes; ``yieldTo``
+  (a real run) stops a run ahead while a warm worker is idle to replace it, else lets it
+  finish (with no warm worker left, every worker would stay cold);
 * a move served from a run computed ahead (one part, against a copy of the part cache,
   which meanwhile keeps another run) shows bit for bit what a fresh run of that scenario
   shows (``Object.is`` on every sample and metric), and its metrics equal Python's
@@ -135,6 +137,19 @@ def test_runs_computed_ahead_are_preempted_or_dropped(replies):
         "workers 3 running 0 preempted 2",
         "post w3 g", "post w4 h", "dropped, computing 2 pending-i false",
         "done g 4", "running 1 workers 5",
+    ]
+
+
+def test_a_real_run_stops_runs_ahead_that_a_warm_worker_can_replace(replies):
+    assert replies["pool"]["spares"] == [
+        "post w0 a", "post w0 b", "done a 1",
+        "post w1 b", "done b 2",            # the spare's warm-up: a repeat of b
+        "terminate w1", "yield 1 0",
+        "post w0 c", "yield 0 1",
+        "post w2 c", "done c 3",
+        "post w0 d", "terminate w0", "yield 1 0",
+        "post w2 e", "warm 1 running 1 preempted 2",
+        "post w3 x", "cold yield 0 1",
     ]
 
 

@@ -27,8 +27,15 @@ const GROUPS = ["controller", "formation", "leader", "initial pose"];
 const RUN_BUDGET_MS = 20000;
 /** A worker that has not answered after this long is terminated (the last resort). */
 const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
-/** Runs computed ahead per settled move: a step either way, then a page step either way. */
+/** Runs computed ahead per settled move, at most: a step either way, then a page step. */
 const AHEAD_RUNS = 4;
+/**
+ * The computing time (ms) the runs ahead of one settled move may take, one after the other:
+ * a reader's keyboard steps come 150-250 ms apart, less the settling. A panel whose runs take
+ * longer computes fewer ahead (at least the step on), so that its next move, when it is not
+ * one computed ahead, rarely finds one still computing beside it.
+ */
+const AHEAD_WINDOW_MS = 100;
 /** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
 const AHEAD_BUDGET_MS = 3000;
 /**
@@ -84,7 +91,8 @@ class Runner {
     this.ahead = null;         // AheadPool: workers of their own; a real run starts nothing more there
     this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
     this.aheadSoon = false;
-    this.aheadStats = { runs: 0, hits: 0, overlapped: 0 };
+    this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
+    this.aheadMs = new Map();  // owner -> milliseconds of its last run computed ahead
     globalThis.document?.addEventListener?.("visibilitychange", () => {
       if (document.visibilityState === "hidden") this.ahead?.preempt();
       else this._aheadLater();
@@ -174,8 +182,11 @@ class Runner {
       return;
     }
     // a real run never waits for one computed ahead: it runs in its own workers at once,
-    // nothing more is started ahead, and a run ahead computing finishes (pool.mjs' drop)
-    const overlap = this.ahead?.drop() ?? 0;
+    // nothing more is started ahead, and a run ahead computing is stopped where a warm
+    // spare can take its place, else it finishes beside this one (pool.mjs' yieldTo)
+    const { terminated, computing: overlap } = this.ahead?.yieldTo()
+      ?? { terminated: 0, computing: 0 };
+    this.aheadStats.preempted += terminated;
     this.aheadStats.overlapped += overlap;
     if (this.useWorker && this._spawn(0)) {
       const cached = this._cached(spec, owner);
@@ -402,19 +413,23 @@ class Runner {
     if (this.busy || this.waiting.size || this.loading) return;
     if (globalThis.document?.visibilityState === "hidden") return;
     if (globalThis.navigator?.connection?.saveData || !owner.onScreen) return;
-    // one core fewer than the real runs' workers: the page's thread keeps one
+    // one core fewer than the real runs' workers (the page's thread keeps one), and a warm
+    // spare, so that a real run can stop a run ahead and leave a warm worker
     this.ahead ??= new AheadPool(Math.max(1, WORKERS - 1), () => {
       try {
         return new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
       } catch {
         return null;
       }
-    });
+    }, { spares: 1 });
     if (!this.results.has(owner)) this.results.set(owner, new this.split.ResultCache(AHEAD_KEEP));
     const kept = this.results.get(owner);
     const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
     const jobs = [];
-    for (const spec of owner.aheadSpecs(AHEAD_RUNS)) {
+    const ms = this.aheadMs.get(owner);
+    const count = ms > 0 ? Math.max(1, Math.min(AHEAD_RUNS, Math.floor(AHEAD_WINDOW_MS / ms)))
+      : AHEAD_RUNS;
+    for (const spec of owner.aheadSpecs(count)) {
       let ahead;
       try {
         if (kept.has(spec)) continue;
@@ -427,13 +442,14 @@ class Runner {
       const message = { spec, budgetMs: AHEAD_BUDGET_MS };
       if (plan) message.robots = plan.groups[0];
       jobs.push({ key: this.split.scenarioKey(spec), message,
-                  done: (reply) => this._aheadDone(kept, spec, plan, cache, reply) });
+                  done: (reply) => this._aheadDone(owner, kept, spec, plan, cache, reply) });
     }
     this.ahead.submit(jobs);
   }
 
   /** A run computed ahead is in: kept when it completed (signals and metrics), else dropped. */
-  _aheadDone(kept, spec, plan, cache, reply) {
+  _aheadDone(owner, kept, spec, plan, cache, reply) {
+    if (Number.isFinite(reply?.ms)) this.aheadMs.set(owner, reply.ms);
     if (!reply?.ok) return;
     try {
       const merged = plan ? cache.merge(plan, [reply]) : { ok: true, result: reply.result };
@@ -1317,9 +1333,10 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
   clearAhead: () => runner.results.forEach((c) => c.clear()),
   /**
-   * {runs, hits, overlapped, running, idle}: runs computed ahead and kept, moves served
-   * from them, runs ahead still computing when a real run started, runs computing now,
-   * and whether nothing is computing or about to be; for tests.
+   * {runs, hits, preempted, overlapped, running, idle}: runs computed ahead and kept,
+   * moves served from them, runs ahead stopped by a real run, runs ahead left computing
+   * beside a real run, runs computing now, and whether nothing is computing or about to
+   * be (a spare's warm-up counts); for tests.
    */
   aheadState: () => ({ ...runner.aheadStats, running: runner.ahead?.running ?? 0,
                        idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy

@@ -79,33 +79,51 @@ export class Pool {
 
 /**
  * Web Workers for runs computed ahead (a panel's likely next scenarios), apart from the
- * workers of real runs, so that a reader's input never waits behind one: preempt()
- * terminates every worker computing ahead (its run is dropped, never half-used) and the
- * real run goes to its own warm workers at once. A worker that was terminated is replaced
- * when work comes again; an idle one is kept (warm). Jobs: {key, message, done}: `message`
- * is posted with an `id`, done(reply) gets the worker's reply (null: the worker failed).
+ * workers of real runs, so that a reader's input never waits behind one: it runs in its own
+ * warm workers at once. At most `size` compute at once; `spares` more are kept warm so that
+ * a real run can stop a run ahead (terminate its worker) without leaving only cold workers:
+ * a cold worker's first runs take several times a warm one's, and at a reader's pace one
+ * that is stopped at every move never warms up. Jobs: {key, message, done}: `message` is
+ * posted with an `id`, done(reply) gets the worker's reply (null: the worker failed).
  */
 export class AheadPool {
   /**
    * @param {number} size  the most workers computing at once (>= 1)
    * @param {function} spawn  () => a worker ({postMessage, terminate, onmessage, onerror}),
    *   or null where none can start
+   * @param {{spares?: number, warmRuns?: number}} [options]  spares: workers kept beyond
+   *   `size` (>= 0), warmed with a repeat of the last job while nothing else computes;
+   *   warmRuns: the runs after which a worker counts as warm (>= 1)
    */
-  constructor(size, spawn) {
+  constructor(size, spawn, { spares = 0, warmRuns = 3 } = {}) {
     if (!Number.isInteger(size) || size < 1) {
       throw new RangeError(`size must be an integer >= 1 (workers), got ${size}`);
     }
+    if (!Number.isInteger(spares) || spares < 0) {
+      throw new RangeError(`spares must be an integer >= 0 (workers), got ${spares}`);
+    }
+    if (!Number.isInteger(warmRuns) || warmRuns < 1) {
+      throw new RangeError(`warmRuns must be an integer >= 1 (runs), got ${warmRuns}`);
+    }
     this.size = size;
+    this.spares = spares;
+    this.warmRuns = warmRuns;
     this.spawn = spawn;
-    this.slots = Array.from({ length: size }, () => null);   // {worker, job|null}
+    this.slots = Array.from({ length: size + spares }, () => null);  // {worker, job, runs}
     this.queue = [];
+    this.last = null;       // the message of the last job answered (a spare's warm-up)
     this.seq = 0;
-    this.preempted = 0;     // runs terminated by preempt(), for benchmarks and tests
+    this.preempted = 0;     // runs terminated by preempt() and yieldTo(), for benchmarks
   }
 
   /** How many workers are computing now. */
   get running() {
     return this.slots.filter((s) => s?.job).length;
+  }
+
+  /** How many workers are warm (warmRuns runs answered). */
+  get warm() {
+    return this.slots.filter((s) => s && s.runs >= this.warmRuns).length;
   }
 
   /** Whether the job of `key` is computing now or waiting. */
@@ -123,23 +141,51 @@ export class AheadPool {
     this._fill();
   }
 
+  /** Slot k's worker, started if it has none; null where none can start. */
+  _worker(k) {
+    if (this.slots[k]) return this.slots[k];
+    const worker = this.spawn();
+    if (!worker) return null;
+    this.slots[k] = { worker, job: null, runs: 0 };
+    worker.onmessage = (e) => this._reply(worker, e.data);
+    worker.onerror = (e) => {
+      e?.preventDefault?.();
+      this._lost(worker);
+    };
+    return this.slots[k];
+  }
+
+  /** The idle slot a job goes to: the warmest worker, else a new one (or -1). */
+  _idleSlot(cold) {
+    let best = -1;
+    this.slots.forEach((s, k) => {
+      if (!s || s.job || (cold && s.runs >= this.warmRuns)) return;
+      if (best < 0 || s.runs > this.slots[best].runs) best = k;
+    });
+    if (best >= 0) return best;
+    return this.slots.findIndex((s) => !s);     // a new worker (or -1)
+  }
+
   _fill() {
-    for (let k = 0; k < this.size && this.queue.length; k++) {
-      if (this.slots[k]?.job) continue;
-      if (!this.slots[k]) {
-        const worker = this.spawn();
-        if (!worker) { this.queue = []; return; }
-        this.slots[k] = { worker, job: null };
-        worker.onmessage = (e) => this._reply(worker, e.data);
-        worker.onerror = (e) => {
-          e?.preventDefault?.();
-          this._lost(worker);
-        };
+    while (this.running < this.size) {
+      let job = this.queue[0];
+      let k;
+      if (job) {
+        k = this._idleSlot(false);
+        if (k < 0) return;
+        this.queue.shift();
+      } else {
+        // nothing to compute: warm a spare (a repeat of the last job, its reply dropped)
+        if (!this.spares || !this.last || this.warm >= this.size + this.spares) return;
+        k = this._idleSlot(true);
+        if (k < 0) return;
+        job = { key: null, message: this.last, done: () => {}, warmup: true };
       }
-      const job = this.queue.shift();
+      const slot = this._worker(k);
+      if (!slot) { this.queue = []; return; }
       job.id = ++this.seq;
-      this.slots[k].job = job;
-      this.slots[k].worker.postMessage({ ...job.message, id: job.id });
+      slot.job = job;
+      slot.worker.postMessage({ ...job.message, id: job.id });
     }
   }
 
@@ -152,6 +198,8 @@ export class AheadPool {
     const job = k >= 0 ? this.slots[k].job : null;
     if (!job || data?.id !== job.id) return;
     this.slots[k].job = null;
+    this.slots[k].runs += 1;
+    if (!job.warmup) this.last = job.message;
     this._fill();
     job.done(data);
   }
@@ -167,9 +215,7 @@ export class AheadPool {
 
   /**
    * Start nothing more: the waiting jobs are forgotten, the runs computing finish (at most
-   * one per worker) and are kept. Returns how many are computing. What a real run does:
-   * terminating would leave a cold worker, whose first runs take several times a warm
-   * one's, and at a reader's pace it would be stopped again before it warms up.
+   * one per worker) and are kept. Returns how many are computing.
    */
   drop() {
     this.queue = [];
@@ -177,8 +223,29 @@ export class AheadPool {
   }
 
   /**
-   * Stop computing ahead now: every busy worker is terminated (its run dropped) and the
-   * waiting jobs are forgotten. Returns how many runs were terminated.
+   * What a real run does: start nothing more, and stop every run computing while a warm
+   * worker is idle to take the next jobs (a spare's warm-up, or a run whose worker a warm
+   * one replaces); with no warm worker idle, a run finishes beside the real run (stopping
+   * it would leave only cold workers, and at every move). Returns {terminated, computing}:
+   * the runs stopped, and those left computing.
+   */
+  yieldTo() {
+    this.queue = [];
+    let terminated = 0;
+    this.slots.forEach((s, k) => {
+      if (!s?.job) return;
+      if (!this.slots.some((o) => o && !o.job && o.runs >= this.warmRuns)) return;
+      s.worker.terminate();
+      this.slots[k] = null;
+      terminated += 1;
+    });
+    this.preempted += terminated;
+    return { terminated, computing: this.running };
+  }
+
+  /**
+   * Stop computing ahead now (a hidden page): every busy worker is terminated (its run
+   * dropped) and the waiting jobs are forgotten. Returns how many runs were terminated.
    */
   preempt() {
     this.queue = [];
