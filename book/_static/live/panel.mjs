@@ -374,10 +374,15 @@ class Runner {
     }
   }
 
-  /** The panel whose slider a reader is using (focus, a move, the pointer over it). */
-  hint(owner) {
+  /**
+   * The panel whose slider a reader is using (focus, the pointer over it); with `compute`
+   * false (a move), the runs ahead wait for the move's own run. Only that panel keeps its
+   * runs computed ahead: another panel's are forgotten when the reader turns to this one.
+   */
+  hint(owner, compute = true) {
+    if (this.hinted && this.hinted !== owner) this.results.get(this.hinted)?.clear();
     this.hinted = owner;
-    if (!this.busy && !this.waiting.size) this._aheadLater();
+    if (compute && !this.busy && !this.waiting.size) this._aheadLater();
   }
 
   /**
@@ -1056,7 +1061,7 @@ class LivePanel {
     const before = this.values[control.key] ?? control.value;
     if (control.kind === "float" && value !== before) this.direction[control.key] = Math.sign(value - before);
     this.lastKey = control.key;
-    runner.hinted = this;
+    runner.hint(this, false);
     this.values[control.key] = value;
     if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
     if (input.type === "range") {
