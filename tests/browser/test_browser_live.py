@@ -564,9 +564,10 @@ FRESH_RUN_JS = """async (el) => {
 def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, live_fixture_book):
     """§4.5.1's panel, its gain k focused: the next keyboard moves (live/common.mjs'
     keyValue, Chromium's own values for ArrowRight, ArrowLeft, PageUp and PageDown) are
-    computed ahead while the panel is idle, and each press is shown from them
-    (stages.ahead), with the metric cells bit for bit those of a fresh run of the panel's
-    data-spec in the page and equal to Python's."""
+    computed ahead while the panel is idle; a press whose scenario was kept is shown from
+    it (stages.ahead), the step on always (how many more are computed depends on how fast
+    they run, not checked here), and every press shows the metric cells bit for bit of a
+    fresh run of the panel's data-spec in the page, equal to Python's."""
     with static_server(live_fixture_book) as base:
         page, probe = new_page()
         page.goto(base + "book/live_page.html", wait_until="load")
@@ -574,17 +575,22 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
         panel = open_panel(page, 0, where)
         slider = panel.loc.locator("input[name='k']")
         slider.focus()
+        served = []
         for key in ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]:
             try:
                 page.wait_for_function("() => formationLive.aheadState().idle",
                                        timeout=panel.limit_ms)
             except Exception as exc:
                 raise AssertionError(f"{where}: computing ahead did not settle") from exc
-            want = panel.loc.evaluate("""async (el, key) => {
+            want, kept = panel.loc.evaluate("""async (el, key) => {
                 const live = document.querySelector('script[src*="fl-lazy-live"]').src;
-                const {keyValue} = await import(new URL('live/common.mjs', live).href);
-                const c = el.flLive.model.controls.find(cc => cc.key === 'k');
-                return keyValue(c, Number(el.querySelector("input[name='k']").value), key);
+                const {applyValues, keyValue} = await import(new URL('live/common.mjs',
+                                                                     live).href);
+                const p = el.flLive;
+                const c = p.model.controls.find(cc => cc.key === 'k');
+                const v = keyValue(c, Number(el.querySelector("input[name='k']").value), key);
+                const spec = applyValues(p.base, p.model, {...p.values, k: v});
+                return [v, formationLive.aheadHas(el, spec)];
             }""", key)
             n = panel.renders()
             page.keyboard.press(key)
@@ -592,12 +598,15 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
             got = panel.loc.evaluate("""(el) => [Number(el.querySelector("input[name='k']")
                 .value), el.flLive.lastTimings.stages.ahead]""")
             assert got[0] == want, f"{where}, {key}: the slider went to {got[0]}, keyValue {want}"
-            assert got[1] is True, f"{where}, {key}: not served from a run computed ahead"
+            assert got[1] == kept, f"{where}, {key}: kept {kept}, served from it {got[1]}"
+            served.append(got[1])
             shown = panel.metrics()
             assert shown == panel.loc.evaluate(FRESH_RUN_JS), \
                 f"{where}, {key}: the cells differ from a fresh run of the same scenario"
             state = panel.state()
             compare_with_python(shown, state["spec"], state["state"], f"{where}, {key}")
+        # the step on (ArrowRight, the direction of the last move) is always computed ahead
+        assert served[:2] == [True, True], f"{where}: served from runs computed ahead: {served}"
         assert not probe.problems()
 
 

@@ -1335,6 +1335,8 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
     if (!on) runner.ahead?.drop();
     else if (runner.hinted) runner.hint(runner.hinted);
   },
+  /** Whether the panel `el` keeps a run computed ahead of the scenario `spec`; for tests. */
+  aheadHas: (el, spec) => runner.results.get(el.flLive)?.has(spec) ?? false,
   /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
   clearAhead: () => runner.results.forEach((c) => c.clear()),
   /**
