@@ -36,6 +36,14 @@ const AHEAD_RUNS = 4;
  * one computed ahead, rarely finds one still computing beside it.
  */
 const AHEAD_WINDOW_MS = 100;
+/**
+ * A panel whose runs take longer than this (ms, its last real run's or run ahead's engine
+ * time) computes nothing ahead: on two cores a run that long, started between a reader's
+ * keyboard steps, more often delays the next real run than serves it (measured on the
+ * figure-eight panel, about 70 ms a run, on a busy two-core machine: 5 of 20 steps served,
+ * jumps 118 -> 173 ms p50).
+ */
+const AHEAD_MAX_RUN_MS = AHEAD_WINDOW_MS / 2;
 /** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
 const AHEAD_BUDGET_MS = 3000;
 /**
@@ -93,6 +101,7 @@ class Runner {
     this.aheadSoon = false;
     this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
     this.aheadMs = new Map();  // owner -> milliseconds of its last run computed ahead
+    this.realMs = new Map();   // owner -> milliseconds of its last real run in the workers
     globalThis.document?.addEventListener?.("visibilitychange", () => {
       if (document.visibilityState === "hidden") this.ahead?.preempt();
       else this._aheadLater();
@@ -211,7 +220,8 @@ class Runner {
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
                     left: groups.length, later: null, metrics: groups.map(() => null),
-                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, overlap };
+                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, overlap,
+                    owner };
       groups.forEach((robots, k) => {
         const job = { id, spec, budgetMs: RUN_BUDGET_MS };
         if (robots) job.robots = robots;
@@ -431,7 +441,8 @@ class Runner {
     const kept = this.results.get(owner);
     const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
     const jobs = [];
-    const ms = this.aheadMs.get(owner);
+    const ms = Math.max(this.aheadMs.get(owner) ?? 0, this.realMs.get(owner) ?? 0);
+    if (ms > AHEAD_MAX_RUN_MS) return;
     const count = ms > 0 ? Math.max(1, Math.min(AHEAD_RUNS, Math.floor(AHEAD_WINDOW_MS / ms)))
       : AHEAD_RUNS;
     for (const spec of owner.aheadSpecs(count)) {
@@ -474,6 +485,7 @@ class Runner {
     if (!busy || msg.id !== busy.id) return;
     // when the reply arrived (absolute time, as the worker's stages.posted): the transfer's share
     msg.received ??= performance.timeOrigin + performance.now();
+    if (busy.owner && msg.ms > 0) this.realMs.set(busy.owner, msg.ms);
     busy.resolve(msg);
     this._finish();
   }
