@@ -567,21 +567,30 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
     computed ahead while the panel is idle; a press whose scenario was kept is shown from
     it (stages.ahead), the step on always (how many more are computed depends on how fast
     they run, not checked here), and every press shows the metric cells bit for bit of a
-    fresh run of the panel's data-spec in the page, equal to Python's."""
+    fresh run of the panel's data-spec in the page, equal to Python's. The panel computes
+    ahead only while its runs are fast (``setAhead``'s ``maxRunMs``): lifted here, so that
+    the verdict does not depend on the machine's speed, and then set to 0, after which no
+    press is served from a run computed ahead."""
     with static_server(live_fixture_book) as base:
         page, probe = new_page()
         page.goto(base + "book/live_page.html", wait_until="load")
         where = "book/live_page.html panel 0"
         panel = open_panel(page, 0, where)
+        page.evaluate("() => formationLive.setAhead(true, {maxRunMs: Infinity})")
         slider = panel.loc.locator("input[name='k']")
         slider.focus()
         served = []
-        for key in ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]:
+        keys = ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]
+        for i, key in enumerate(keys + ["ArrowRight", "ArrowRight"]):
+            if i == len(keys):  # from now on nothing is computed ahead, nothing kept
+                page.evaluate("() => formationLive.setAhead(true, {maxRunMs: 0})")
             try:
                 page.wait_for_function("() => formationLive.aheadState().idle",
                                        timeout=panel.limit_ms)
             except Exception as exc:
                 raise AssertionError(f"{where}: computing ahead did not settle") from exc
+            if i == len(keys):
+                page.evaluate("() => formationLive.clearAhead()")
             want, kept = panel.loc.evaluate("""async (el, key) => {
                 const live = document.querySelector('script[src*="fl-lazy-live"]').src;
                 const {applyValues, keyValue} = await import(new URL('live/common.mjs',
@@ -607,6 +616,8 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
             compare_with_python(shown, state["spec"], state["state"], f"{where}, {key}")
         # the step on (ArrowRight, the direction of the last move) is always computed ahead
         assert served[:2] == [True, True], f"{where}: served from runs computed ahead: {served}"
+        assert served[len(keys):] == [False, False], \
+            f"{where}: served from runs computed ahead with maxRunMs 0: {served}"
         assert not probe.problems()
 
 

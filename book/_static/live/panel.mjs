@@ -102,6 +102,7 @@ class Runner {
     this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
     this.aheadMs = new Map();  // owner -> milliseconds of its last run computed ahead
     this.realMs = new Map();   // owner -> milliseconds of its last real run in the workers
+    this.aheadMaxRunMs = AHEAD_MAX_RUN_MS;
     globalThis.document?.addEventListener?.("visibilitychange", () => {
       if (document.visibilityState === "hidden") this.ahead?.preempt();
       else this._aheadLater();
@@ -442,7 +443,7 @@ class Runner {
     const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
     const jobs = [];
     const ms = Math.max(this.aheadMs.get(owner) ?? 0, this.realMs.get(owner) ?? 0);
-    if (ms > AHEAD_MAX_RUN_MS) return;
+    if (ms > this.aheadMaxRunMs || this.aheadMaxRunMs <= 0) return;
     const count = ms > 0 ? Math.max(1, Math.min(AHEAD_RUNS, Math.floor(AHEAD_WINDOW_MS / ms)))
       : AHEAD_RUNS;
     for (const spec of owner.aheadSpecs(count)) {
@@ -1339,11 +1340,15 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   /**
    * Computing ahead on (the default, unless navigator.connection.saveData) or off: off,
    * nothing more is computed ahead and nothing is served from what was;
-   * for benchmarks. With the part cache off nothing is computed ahead either.
+   * for benchmarks. With the part cache off nothing is computed ahead either. `maxRunMs`:
+   * a panel whose last run took longer computes nothing ahead (default 50 ms; 0: none at
+   * all; tests set it so that their verdict does not depend on the machine's speed).
    */
-  setAhead: (on) => {
+  setAhead: (on, { maxRunMs = AHEAD_MAX_RUN_MS } = {}) => {
     if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
+    if (!(maxRunMs >= 0)) throw new RangeError(`maxRunMs must be >= 0 (ms), got ${maxRunMs}`);
     runner.aheadOn = on;
+    runner.aheadMaxRunMs = maxRunMs;
     if (!on) runner.ahead?.drop();
     else if (runner.hinted) runner.hint(runner.hinted);
   },
