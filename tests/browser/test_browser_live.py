@@ -543,6 +543,84 @@ def test_fixture_a_followers_gain_reruns_its_subtree_only(new_page, live_fixture
         assert not probe.problems()
 
 
+#: The page's own fresh run of a panel's data-spec: the engine's whole run and its metrics,
+#: each as the JSON a metric cell holds (full precision), keyed as the cells are.
+FRESH_RUN_JS = """async (el) => {
+  const live = document.querySelector('script[src*="fl-lazy-live"]').src;
+  const engine = await import(new URL('live/engine/index.mjs', live).href);
+  const {SIGNALS} = await import(new URL('live/common.mjs', live).href);
+  const run = engine.simulate(JSON.parse(el.dataset.spec), {signals: SIGNALS});
+  const out = {};
+  for (const td of el.querySelectorAll('td[data-metric]')) {
+    const [name, err, key] = td.dataset.metric.split('/');
+    const v = run.metrics[name]?.[err]?.[key];
+    out[td.dataset.metric] = typeof v === 'number' && Number.isFinite(v)
+      ? JSON.stringify(v) : 'null';
+  }
+  return out;
+}"""
+
+
+def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, live_fixture_book):
+    """§4.5.1's panel, its gain k focused: the next keyboard moves (live/common.mjs'
+    keyValue, Chromium's own values for ArrowRight, ArrowLeft, PageUp and PageDown) are
+    computed ahead while the panel is idle; a press whose scenario was kept is shown from
+    it (stages.ahead), the step on always (how many more are computed depends on how fast
+    they run, not checked here), and every press shows the metric cells bit for bit of a
+    fresh run of the panel's data-spec in the page, equal to Python's. The panel computes
+    ahead only while its runs are fast (``setAhead``'s ``maxRunMs``): lifted here, so that
+    the verdict does not depend on the machine's speed, and then set to 0, after which no
+    press is served from a run computed ahead."""
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        where = "book/live_page.html panel 0"
+        panel = open_panel(page, 0, where)
+        page.evaluate("() => formationLive.setAhead(true, {maxRunMs: Infinity})")
+        slider = panel.loc.locator("input[name='k']")
+        slider.focus()
+        served = []
+        keys = ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]
+        for i, key in enumerate(keys + ["ArrowRight", "ArrowRight"]):
+            if i == len(keys):  # from now on nothing is computed ahead, nothing kept
+                page.evaluate("() => formationLive.setAhead(true, {maxRunMs: 0})")
+            try:
+                page.wait_for_function("() => formationLive.aheadState().idle",
+                                       timeout=panel.limit_ms)
+            except Exception as exc:
+                raise AssertionError(f"{where}: computing ahead did not settle") from exc
+            if i == len(keys):
+                page.evaluate("() => formationLive.clearAhead()")
+            want, kept = panel.loc.evaluate("""async (el, key) => {
+                const live = document.querySelector('script[src*="fl-lazy-live"]').src;
+                const {applyValues, keyValue} = await import(new URL('live/common.mjs',
+                                                                     live).href);
+                const p = el.flLive;
+                const c = p.model.controls.find(cc => cc.key === 'k');
+                const v = keyValue(c, Number(el.querySelector("input[name='k']").value), key);
+                const spec = applyValues(p.base, p.model, {...p.values, k: v});
+                return [v, formationLive.aheadHas(el, spec)];
+            }""", key)
+            n = panel.renders()
+            page.keyboard.press(key)
+            panel.wait_render(n, key)
+            got = panel.loc.evaluate("""(el) => [Number(el.querySelector("input[name='k']")
+                .value), el.flLive.lastTimings.stages.ahead]""")
+            assert got[0] == want, f"{where}, {key}: the slider went to {got[0]}, keyValue {want}"
+            assert got[1] == kept, f"{where}, {key}: kept {kept}, served from it {got[1]}"
+            served.append(got[1])
+            shown = panel.metrics()
+            assert shown == panel.loc.evaluate(FRESH_RUN_JS), \
+                f"{where}, {key}: the cells differ from a fresh run of the same scenario"
+            state = panel.state()
+            compare_with_python(shown, state["spec"], state["state"], f"{where}, {key}")
+        # the step on (ArrowRight, the direction of the last move) is always computed ahead
+        assert served[:2] == [True, True], f"{where}: served from runs computed ahead: {served}"
+        assert served[len(keys):] == [False, False], \
+            f"{where}: served from runs computed ahead with maxRunMs 0: {served}"
+        assert not probe.problems()
+
+
 def test_fixture_unsupported_panel_says_so(live_fixture_book):
     """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
     html = (live_fixture_book / "book/live_page.html").read_text()

@@ -13,8 +13,9 @@
 // event "fl-live-render" on the panel and increments its data-renders.
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
-import { applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick, wrapAngle,
-         packResult, SIGNALS, valueText } from "./common.mjs";
+import { aheadValues, applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick,
+         wrapAngle, packResult, SIGNALS, valueText } from "./common.mjs";
+import { AheadPool } from "./pool.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -26,6 +27,33 @@ const GROUPS = ["controller", "formation", "leader", "initial pose"];
 const RUN_BUDGET_MS = 20000;
 /** A worker that has not answered after this long is terminated (the last resort). */
 const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
+/** Runs computed ahead per settled move, at most: a step either way, then a page step. */
+const AHEAD_RUNS = 4;
+/**
+ * The computing time (ms) the runs ahead of one settled move may take, one after the other:
+ * a reader's keyboard steps come 150-250 ms apart, less the settling. A panel whose runs take
+ * longer computes fewer ahead (at least the step on), so that its next move, when it is not
+ * one computed ahead, rarely finds one still computing beside it.
+ */
+const AHEAD_WINDOW_MS = 100;
+/**
+ * A panel whose runs take longer than this (ms, its last real run's or run ahead's engine
+ * time) computes nothing ahead: on two cores a run that long, started between a reader's
+ * keyboard steps, more often delays the next real run than serves it (measured on the
+ * figure-eight panel, about 70 ms a run, on a busy two-core machine: 5 of 20 steps served,
+ * jumps 118 -> 173 ms p50).
+ */
+const AHEAD_MAX_RUN_MS = AHEAD_WINDOW_MS / 2;
+/** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
+const AHEAD_BUDGET_MS = 3000;
+/**
+ * A move has settled when no run was asked for this long (ms): then the next moves are
+ * computed ahead. A drag asks every frame, and a run computed ahead would only be stopped
+ * (and its worker, replaced, starts cold); a reader's keyboard steps come 150-250 ms apart.
+ */
+const AHEAD_SETTLE_MS = 50;
+/** Runs computed ahead kept per panel, and the bytes of their signals. */
+const AHEAD_KEEP = { entries: 8, bytes: 32e6 };
 
 // ---------------------------------------------------------------- engine runner
 
@@ -46,20 +74,39 @@ const WORKERS = Math.max(2, Math.min(8, Math.floor(globalThis.navigator?.hardwar
  * merge into the whole run's, bit for bit); any other runs whole in the first. Such a run
  * also goes through its panel's part cache (split.mjs' PartCache): the subtrees whose
  * inputs are those of the panel's last completed run are taken from it, and only the
- * others run (a follower's gain slider: its subtree). Falls back to the main thread where
- * module workers are missing.
+ * others run (a follower's gain slider: its subtree). While nothing waits, the runs of the
+ * next keyboard moves of the slider in use are computed ahead in workers of their own
+ * (AheadPool) and kept per panel (split.mjs' ResultCache); a move whose scenario is kept is
+ * shown from it (book/live-panels.md, "Runs computed ahead"). Falls back to the main
+ * thread where module workers are missing.
  */
 class Runner {
   constructor() {
     this.workers = [];
     this.busy = null;     // {id, resolve, timer, plan, replies, left, later, metrics}
     this.waiting = new Map();   // owner (a panel) -> {spec, resolve}, oldest first
+    this.asked = 0;             // performance.now() of the newest request
     this.seq = 0;
     this.useWorker = typeof Worker !== "undefined";
     this.split = null;    // split.mjs, once loaded (runs wait for it; whole if it fails)
     this.parts = WORKERS; // the most parts of a run (1: every run whole; the benchmark's other mode)
     this.cacheOn = true;  // false: every subtree runs (and no cache is read or written)
     this.caches = new Map();   // owner -> its PartCache (the last completed run)
+    // runs computed ahead (the next keyboard moves of the slider in use): none for a reader
+    // who asked for reduced data
+    this.aheadOn = !globalThis.navigator?.connection?.saveData;
+    this.results = new Map();  // owner -> its ResultCache (runs computed ahead)
+    this.ahead = null;         // AheadPool: workers of their own; a real run starts nothing more there
+    this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
+    this.aheadSoon = false;
+    this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
+    this.aheadMs = new Map();  // owner -> milliseconds of its last run computed ahead
+    this.realMs = new Map();   // owner -> milliseconds of its last real run in the workers
+    this.aheadMaxRunMs = AHEAD_MAX_RUN_MS;
+    globalThis.document?.addEventListener?.("visibilitychange", () => {
+      if (document.visibilityState === "hidden") this.ahead?.preempt();
+      else this._aheadLater();
+    });
     this.loading = import("./split.mjs").then((m) => { this.split = m; }, () => {})
       .finally(() => { this.loading = null; this._pump(); });
   }
@@ -86,6 +133,7 @@ class Runner {
    * one of the same `owner` resolves null (another panel's request never supersedes it).
    */
   run(spec, owner = null) {
+    this.asked = performance.now();
     return new Promise((resolve) => {
       this.waiting.get(owner)?.resolve(null);
       this.waiting.delete(owner);
@@ -132,6 +180,24 @@ class Runner {
     const [owner, { spec, resolve }] = this.waiting.entries().next().value;
     this.waiting.delete(owner);
     const id = ++this.seq;
+    const hit = this._computedAhead(spec, owner);
+    if (hit) {
+      // computed ahead: the same engine run as a real one, shown at once
+      this.busy = { id, resolve, timer: null, plan: null, replies: [], left: 0, later: null,
+                    metrics: [] };
+      this._keep(owner, hit);
+      this.aheadStats.hits += 1;
+      this._done({ id, ok: true, result: { ...hit.result }, ms: 0,
+                   stages: { parts: 0, cached: hit.cached, ran: hit.ran, ahead: true } });
+      return;
+    }
+    // a real run never waits for one computed ahead: it runs in its own workers at once,
+    // nothing more is started ahead, and a run ahead computing is stopped where a warm
+    // spare can take its place, else it finishes beside this one (pool.mjs' yieldTo)
+    const { terminated, computing: overlap } = this.ahead?.yieldTo()
+      ?? { terminated: 0, computing: 0 };
+    this.aheadStats.preempted += terminated;
+    this.aheadStats.overlapped += overlap;
     if (this.useWorker && this._spawn(0)) {
       const cached = this._cached(spec, owner);
       if (cached?.plan && !cached.plan.groups.length) {
@@ -155,7 +221,8 @@ class Runner {
       }, RUN_LIMIT_MS);
       this.busy = { id, resolve, timer, plan, shares, replies: groups.map(() => null),
                     left: groups.length, later: null, metrics: groups.map(() => null),
-                    cache: cached?.cache ?? null, cached: cached?.plan ?? null };
+                    cache: cached?.cache ?? null, cached: cached?.plan ?? null, overlap,
+                    owner };
       groups.forEach((robots, k) => {
         const job = { id, spec, budgetMs: RUN_BUDGET_MS };
         if (robots) job.robots = robots;
@@ -205,6 +272,7 @@ class Runner {
         for (const [key, v] of Object.entries(r.stages ?? {})) stages[key] = Math.max(stages[key] ?? v, v);
       }
       stages.parts = busy.replies.length;
+      stages.overlap = busy.overlap;
       stages.cached = busy.cached?.cached.length ?? 0;
       stages.ran = busy.plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b)
         .map((i) => busy.plan.names[i]);
@@ -213,7 +281,8 @@ class Runner {
       reply = { id: busy.id, ...merged, ms: Math.max(...busy.replies.map((r) => r.ms)), stages };
     } else {
       const robots = (reply.ok ? reply.result : reply.partial)?.robots;
-      reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [] };
+      reply.stages = { ...reply.stages, ran: robots ? Object.keys(robots).slice(1) : [],
+                       overlap: busy.overlap };
     }
     // a refusal, not a run that stopped, empties the cache
     if (!reply.ok && reply.error.kind !== "diverged") busy.cache?.clear();
@@ -284,11 +353,132 @@ class Runner {
     this._finish();
   }
 
-  /** The busy run is over: clear it, start the next. */
+  /** The busy run is over: clear it, start the next (or, idle, compute ahead). */
   _finish() {
     clearTimeout(this.busy.timer);
     this.busy = null;
     this._pump();
+    if (!this.busy && !this.waiting.size) this._aheadLater();
+  }
+
+  // ------------------------------------------------------------ runs computed ahead
+
+  /** `owner`'s run of `spec` computed ahead ({result, ran, cached, plan}), or null. */
+  _computedAhead(spec, owner) {
+    if (!this.aheadOn || !this.cacheOn || !this.split) return null;
+    try {
+      return this.results.get(owner)?.get(spec) ?? null;
+    } catch {
+      return null;
+    }
+  }
+
+  /** The part cache holds the run shown, as after a real run (a run not split: empty). */
+  _keep(owner, hit) {
+    const cache = this.caches.get(owner);
+    if (!cache) return;
+    try {
+      if (hit.plan) cache.store(hit.plan, hit.result, hit.result.metrics);
+      else cache.clear();
+    } catch {
+      cache.clear();
+    }
+  }
+
+  /**
+   * The panel whose slider a reader is using (focus, the pointer over it); with `compute`
+   * false (a move), the runs ahead wait for the move's own run. Only that panel keeps its
+   * runs computed ahead: another panel's are forgotten when the reader turns to this one.
+   */
+  hint(owner, compute = true) {
+    if (this.hinted && this.hinted !== owner) this.results.get(this.hinted)?.clear();
+    this.hinted = owner;
+    if (compute && !this.busy && !this.waiting.size) this._aheadLater();
+  }
+
+  /**
+   * Compute ahead once the page has painted (after the next frame, in a task of its own, so
+   * that neither the move shown nor its frame waits for the planning) and the move has
+   * settled (AHEAD_SETTLE_MS without a request); a hidden page draws no frame, and
+   * computes nothing ahead.
+   */
+  _aheadLater() {
+    if (this.aheadSoon || typeof requestAnimationFrame === "undefined") return;
+    this.aheadSoon = true;
+    const settled = () => {
+      const left = this.asked + AHEAD_SETTLE_MS - performance.now();
+      if (left > 0) {
+        setTimeout(settled, left);
+        return;
+      }
+      this.aheadSoon = false;
+      this._computeAhead();
+    };
+    requestAnimationFrame(() => setTimeout(settled, 0));
+  }
+
+  /**
+   * While no real run waits: the runs of the hinted panel's next keyboard moves
+   * (panel.aheadSpecs) that are not kept yet, in its own workers (AheadPool). Nothing for a
+   * hidden page, a reader who asked for reduced data (navigator.connection.saveData) or a
+   * panel off screen.
+   */
+  _computeAhead() {
+    const owner = this.hinted;
+    if (!this.aheadOn || !this.cacheOn || !this.split || !this.useWorker || !owner) return;
+    if (this.busy || this.waiting.size || this.loading) return;
+    if (globalThis.document?.visibilityState === "hidden") return;
+    if (globalThis.navigator?.connection?.saveData || !owner.onScreen) return;
+    // one core fewer than the real runs' workers (the page's thread keeps one), and a warm
+    // spare, so that a real run can stop a run ahead and leave a warm worker
+    this.ahead ??= new AheadPool(Math.max(1, WORKERS - 1), () => {
+      try {
+        return new Worker(new URL("./worker.mjs", import.meta.url), { type: "module" });
+      } catch {
+        return null;
+      }
+    }, { spares: 1 });
+    if (!this.results.has(owner)) this.results.set(owner, new this.split.ResultCache(AHEAD_KEEP));
+    const kept = this.results.get(owner);
+    const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
+    const jobs = [];
+    const ms = Math.max(this.aheadMs.get(owner) ?? 0, this.realMs.get(owner) ?? 0);
+    if (ms > this.aheadMaxRunMs || this.aheadMaxRunMs <= 0) return;
+    const count = ms > 0 ? Math.max(1, Math.min(AHEAD_RUNS, Math.floor(AHEAD_WINDOW_MS / ms)))
+      : AHEAD_RUNS;
+    for (const spec of owner.aheadSpecs(count)) {
+      let ahead;
+      try {
+        if (kept.has(spec)) continue;
+        ahead = this.split.aheadPlan(partCache, spec, SIGNALS);
+      } catch {
+        continue;
+      }
+      const { plan, cache } = ahead;
+      if (plan && !plan.groups.length) continue;    // the last run's: the part cache has it
+      const message = { spec, budgetMs: AHEAD_BUDGET_MS };
+      if (plan) message.robots = plan.groups[0];
+      jobs.push({ key: this.split.scenarioKey(spec), message,
+                  done: (reply) => this._aheadDone(owner, kept, spec, plan, cache, reply) });
+    }
+    this.ahead.submit(jobs);
+  }
+
+  /** A run computed ahead is in: kept when it completed (signals and metrics), else dropped. */
+  _aheadDone(owner, kept, spec, plan, cache, reply) {
+    if (Number.isFinite(reply?.ms)) this.aheadMs.set(owner, reply.ms);
+    if (!reply?.ok) return;
+    try {
+      const merged = plan ? cache.merge(plan, [reply]) : { ok: true, result: reply.result };
+      if (!merged.ok || !merged.result.metrics) return;
+      const ran = plan
+        ? plan.groups.flatMap((g) => g.slice(1)).sort((a, b) => a - b).map((i) => plan.names[i])
+        : Object.keys(merged.result.robots).slice(1);
+      kept.set(spec, { result: merged.result, ran, cached: plan?.cached.length ?? 0, plan });
+      this.aheadStats.runs += 1;
+    } catch {
+      // a reply it cannot merge is not kept: the move runs as any other
+    }
   }
 
   _done(msg) {
@@ -296,6 +486,7 @@ class Runner {
     if (!busy || msg.id !== busy.id) return;
     // when the reply arrived (absolute time, as the worker's stages.posted): the transfer's share
     msg.received ??= performance.timeOrigin + performance.now();
+    if (busy.owner && msg.ms > 0) this.realMs.set(busy.owner, msg.ms);
     busy.resolve(msg);
     this._finish();
   }
@@ -708,6 +899,13 @@ class LivePanel {
     root.dataset.state = "idle";
     root.textContent = "";
     this.custom = null;   // a reader's own scenario (dropped, pasted or loaded), or null
+    // the slider whose next moves are computed ahead: the focused one, else the one moved
+    // last, else the one under the pointer; and each slider's last direction (+1, -1)
+    this.focusKey = null;
+    this.lastKey = null;
+    this.hoverKey = null;
+    this.direction = {};
+    this.onScreen = typeof IntersectionObserver === "undefined";
     this._buildControls();
     this.status = el("p", { class: "fl-live-status", role: "status", "aria-live": "polite" });
     this.figures = new Figures(el("div", { class: "fl-live-figures" }));
@@ -717,7 +915,37 @@ class LivePanel {
     root.append(this.controls, this._buildScenarioBox(), this.status, this.figures.root,
                 this.tableBox);
     this.root.flLive = this;
+    if (!this.onScreen) {
+      // nothing is computed ahead for a panel off screen
+      this.seen = new IntersectionObserver((entries) => {
+        this.onScreen = entries[entries.length - 1].isIntersecting;
+        if (this.onScreen && runner.hinted === this) runner.hint(this);
+        else if (!this.onScreen && runner.hinted === this) runner.ahead?.drop();
+      });
+      this.seen.observe(root);
+    }
     this._queue(null);
+  }
+
+  /**
+   * The scenarios of the next keyboard moves of the slider in use (common.mjs'
+   * aheadValues: a step either way, then a page step), the likeliest first, at most `count`;
+   * none for a reader's own scenario.
+   */
+  aheadSpecs(count) {
+    const key = this.focusKey ?? this.lastKey ?? this.hoverKey;
+    const control = key && this.model.controls.find((c) => c.key === key);
+    if (this.custom || !control || control.kind !== "float") return [];
+    const value = Number(this.inputs.get(key).value);
+    const out = [];
+    for (const v of aheadValues(control, value, this.direction[key] ?? 1, count)) {
+      try {
+        out.push(applyValues(this.base, this.model, { ...this.values, [key]: v }));
+      } catch {
+        // a value the bindings refuse is not computed ahead (its move says why)
+      }
+    }
+    return out;
   }
 
   _buildControls() {
@@ -740,6 +968,9 @@ class LivePanel {
                               "aria-valuetext": valueText(c.label, c.value.toFixed(decimals(c.step)), c.unit) });
         readout = el("output", { for: id, text: c.value.toFixed(decimals(c.step)) });
         input.addEventListener("input", () => this._changed(c, Number(input.value), input, readout));
+        input.addEventListener("focus", () => { this.focusKey = c.key; runner.hint(this); });
+        input.addEventListener("blur", () => { if (this.focusKey === c.key) this.focusKey = null; });
+        input.addEventListener("pointerenter", () => { this.hoverKey = c.key; runner.hint(this); });
       } else {
         input = el("select", { id, name: c.key, "data-key": c.key });
         for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));
@@ -840,6 +1071,10 @@ class LivePanel {
   }
 
   _changed(control, value, input, readout) {
+    const before = this.values[control.key] ?? control.value;
+    if (control.kind === "float" && value !== before) this.direction[control.key] = Math.sign(value - before);
+    this.lastKey = control.key;
+    runner.hint(this, false);
     this.values[control.key] = value;
     if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
     if (input.type === "range") {
@@ -968,7 +1203,8 @@ class LivePanel {
     const stages = { validate: st.validate ?? null, kernel: st.kernel ?? null,
                      collect: st.collect ?? null, metrics: metricsMs ?? st.metrics ?? null,
                      metricsWait, pack: st.pack ?? null, parts: st.parts ?? 1,
-                     cached: st.cached ?? 0, ran: st.ran ?? null,
+                     cached: st.cached ?? 0, ran: st.ran ?? null, ahead: st.ahead ?? false,
+                     overlap: st.overlap ?? 0,
                      transfer: st.posted && msg.received ? msg.received - st.posted : null,
                      figures: tFig - t0, dom: now - tDom };
     stages.wait = msg.waited ?? null;
@@ -1101,6 +1337,34 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
     if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
     runner.cacheOn = on;
   },
+  /**
+   * Computing ahead on (the default, unless navigator.connection.saveData) or off: off,
+   * nothing more is computed ahead and nothing is served from what was;
+   * for benchmarks. With the part cache off nothing is computed ahead either. `maxRunMs`:
+   * a panel whose last run took longer computes nothing ahead (default 50 ms; 0: none at
+   * all; tests set it so that their verdict does not depend on the machine's speed).
+   */
+  setAhead: (on, { maxRunMs = AHEAD_MAX_RUN_MS } = {}) => {
+    if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
+    if (!(maxRunMs >= 0)) throw new RangeError(`maxRunMs must be >= 0 (ms), got ${maxRunMs}`);
+    runner.aheadOn = on;
+    runner.aheadMaxRunMs = maxRunMs;
+    if (!on) runner.ahead?.drop();
+    else if (runner.hinted) runner.hint(runner.hinted);
+  },
+  /** Whether the panel `el` keeps a run computed ahead of the scenario `spec`; for tests. */
+  aheadHas: (el, spec) => runner.results.get(el.flLive)?.has(spec) ?? false,
+  /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
+  clearAhead: () => runner.results.forEach((c) => c.clear()),
+  /**
+   * {runs, hits, preempted, overlapped, running, idle}: runs computed ahead and kept,
+   * moves served from them, runs ahead stopped by a real run, runs ahead left computing
+   * beside a real run, runs computing now, and whether nothing is computing or about to
+   * be (a spare's warm-up counts); for tests.
+   */
+  aheadState: () => ({ ...runner.aheadStats, running: runner.ahead?.running ?? 0,
+                       idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy
+                         && !runner.waiting.size }),
 });
 mainThreadEngine().then((engine) => {
   globalThis.formationLive.simulate ??= engine.simulate;
