@@ -35,3 +35,30 @@ def test_a_tier_inside_another_and_a_record_without_a_start():
     inner = _record(5.0, 2.0)
     old = {"name": "old", "seconds": 3.0, "exit": 0, "order": 30.0}  # before "began" existed
     assert tier_summary.wall_seconds([_record(0.0, 10.0), inner, old]) == pytest.approx(13.0)
+
+
+@pytest.mark.parametrize("cmdline, kind", [
+    (["/usr/lib/chromium/chromium", "--type=renderer", "--lang=en"], "chromium renderer"),
+    (["/usr/lib/chromium/chromium", "--type=gpu-process"], "chromium gpu-process"),
+    (["/usr/lib/chromium/chromium", "--headless", "--no-sandbox"], "chromium browser"),
+    ([".venv/bin/python", "-m", "ipykernel_launcher", "-f", "k.json"], "kernel (ipykernel)"),
+    ([".venv/bin/python", ".venv/bin/voila", "--no-browser"], "voila server"),
+    (["/x/playwright/driver/node", "/x/playwright/driver/package/cli.js", "run-driver"],
+     "playwright driver"),
+    ([".venv/bin/python", "-m", "pytest", "tests/browser"], "pytest"),
+    ([".venv/bin/python", "-c", "import sys;exec(eval(sys.stdin.readline()))"],
+     "pytest worker"),
+    ([".venv/bin/python", ".venv/bin/jupyter-book", "build", "."], "book build"),
+    (["/usr/bin/make", "browser"], "make"),
+])
+def test_process_kinds(cmdline, kind):
+    assert tier_summary.process_kind(cmdline) == kind
+
+
+def test_cpu_by_kind_adds_up_processes_of_one_kind():
+    meter = tier_summary._TreeCPU(root=1)
+    meter.seen = {(10, "1"): 2.0, (11, "2"): 3.5, (12, "3"): 1.0}
+    meter.kinds = {(10, "1"): "chromium renderer", (11, "2"): "chromium renderer",
+                   (12, "3"): "pytest"}
+    assert meter.by_kind() == {"chromium renderer": 5.5, "pytest": 1.0}
+    assert sum(meter.by_kind().values()) == pytest.approx(meter.total())

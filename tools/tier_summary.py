@@ -31,11 +31,43 @@ from pathlib import Path
 TIERS = Path(__file__).resolve().parent.parent / "_build" / "tiers"
 #: How many of a pytest tier's slowest test files the table names.
 TOP_FILES = 5
+#: How many kinds of process the table names with their CPU time.
+TOP_KINDS = 8
 
 
 #: How often the CPU time of a tier's processes is read (s): a process that lives less than
 #: this between two readings is missed, and the last part of each one's life.
 SAMPLE_S = 0.5
+
+
+def process_kind(cmdline: list[str], comm: str = "") -> str:
+    """What a process of a tier is, from its command line: Chromium's processes by their
+    ``--type`` (browser, renderer, gpu-process, utility, zygote), Voilà's server and its
+    kernels, the Playwright driver (Node), pytest's controller and its xdist workers, a
+    Jupyter Book build; else the program's name. The summary adds the CPU up by kind, so
+    a slow tier shows which kind of process spent it."""
+    prog = os.path.basename(cmdline[0]) if cmdline else comm
+    text = " ".join(cmdline)
+    if "chrom" in prog or "chrom" in comm:
+        kind = next((a.split("=", 1)[1] for a in cmdline if a.startswith("--type=")), "browser")
+        return f"chromium {kind}"
+    if "ipykernel_launcher" in text or "ipykernel" in text:
+        return "kernel (ipykernel)"
+    if prog == "voila" or "/voila " in text + " ":
+        return "voila server"
+    if prog == "node" and "playwright" in text:
+        return "playwright driver"
+    if "jupyter-book" in text or "sphinx" in text:
+        return "book build"
+    if prog.startswith("python") or prog in ("pytest", "ruff"):
+        if "pytest" in text:
+            return "pytest"
+        if "exec(eval(sys.stdin.readline()))" in text:   # an execnet (xdist) worker
+            return "pytest worker"
+        if "tier_summary.py" in text:
+            return "tier summary"
+        return "python"
+    return prog or comm or "?"
 
 
 def _cpu_by_process() -> tuple[dict[int, int], dict[tuple[int, str], float]]:
@@ -64,6 +96,8 @@ class _TreeCPU(threading.Thread):
     def __init__(self, root: int):
         super().__init__(daemon=True)
         self.root, self.seen, self.stop = root, {}, threading.Event()
+        #: each process's kind (``process_kind``), read once, when it is first seen
+        self.kinds: dict[tuple[int, str], str] = {}
 
     def read(self) -> None:
         if not os.path.isdir("/proc"):
@@ -80,6 +114,8 @@ class _TreeCPU(threading.Thread):
         for (pid, start), seconds in cpu.items():
             if pid in tree:
                 self.seen[(pid, start)] = seconds
+                if (pid, start) not in self.kinds:
+                    self.kinds[(pid, start)] = _kind_of(pid)
 
     def run(self) -> None:
         while not self.stop.wait(SAMPLE_S):
@@ -87,6 +123,24 @@ class _TreeCPU(threading.Thread):
 
     def total(self) -> float:
         return sum(self.seen.values())
+
+    def by_kind(self) -> dict[str, float]:
+        """CPU seconds by process kind, largest first."""
+        out: Counter[str] = Counter()
+        for key, seconds in self.seen.items():
+            out[self.kinds.get(key, "?")] += seconds
+        return {k: round(v, 1) for k, v in out.most_common()}
+
+
+def _kind_of(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            cmdline = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+        with open(f"/proc/{pid}/comm") as f:
+            comm = f.read().strip()
+    except OSError:     # it ended meanwhile
+        return "?"
+    return process_kind(cmdline, comm)
 
 
 def run(name: str, command: list[str]) -> int:
@@ -115,6 +169,7 @@ def run(name: str, command: list[str]) -> int:
     seconds = time.perf_counter() - start
     (TIERS / f"{name}.json").write_text(json.dumps(
         {"name": name, "seconds": seconds, "cpu_seconds": meter.total(),
+         "cpu_by_kind": meter.by_kind(),
          "load": [load0, os.getloadavg()[0]], "cores": len(os.sched_getaffinity(0)),
          "exit": code, "began": began, "order": time.time()}))
     return code
@@ -190,6 +245,10 @@ def report() -> int:
                      f"{c['skipped']} skipped")
             skipped_any += [(r["name"], n, why) for why, n in junit["reasons"].items()]
         print(line)
+        kinds = [(k, v) for k, v in r.get("cpu_by_kind", {}).items() if v >= 1.0]
+        if kinds:
+            print(" " * 13 + "cpu by process: " +
+                  ", ".join(f"{k} {v:.0f} s" for k, v in kinds[:TOP_KINDS]))
         if junit and junit["by_file"]:
             # summed over the workers: more than the tier's time under pytest-xdist
             top = junit["by_file"].most_common(TOP_FILES)
