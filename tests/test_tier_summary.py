@@ -40,6 +40,9 @@ def test_a_tier_inside_another_and_a_record_without_a_start():
 @pytest.mark.parametrize("cmdline, kind", [
     (["/usr/lib/chromium/chromium", "--type=renderer", "--lang=en"], "chromium renderer"),
     (["/usr/lib/chromium/chromium", "--type=gpu-process"], "chromium gpu-process"),
+    # Chromium's children show their command line as one string
+    (["/usr/lib/chromium/chromium --type=utility --utility-sub-type=network.mojom.x"],
+     "chromium utility"),
     (["/usr/lib/chromium/chromium", "--headless", "--no-sandbox"], "chromium browser"),
     ([".venv/bin/python", "-m", "ipykernel_launcher", "-f", "k.json"], "kernel (ipykernel)"),
     ([".venv/bin/python", ".venv/bin/voila", "--no-browser"], "voila server"),

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -46,11 +47,12 @@ def process_kind(cmdline: list[str], comm: str = "") -> str:
     kernels, the Playwright driver (Node), pytest's controller and its xdist workers, a
     Jupyter Book build; else the program's name. The summary adds the CPU up by kind, so
     a slow tier shows which kind of process spent it."""
-    prog = os.path.basename(cmdline[0]) if cmdline else comm
     text = " ".join(cmdline)
+    # Chromium's child processes rewrite their command line as one string
+    prog = os.path.basename(text.split(" ", 1)[0]) if text else comm
     if "chrom" in prog or "chrom" in comm:
-        kind = next((a.split("=", 1)[1] for a in cmdline if a.startswith("--type=")), "browser")
-        return f"chromium {kind}"
+        found = re.search(r"(?:^| )--type=(\S+)", text)
+        return f"chromium {found.group(1) if found else 'browser'}"
     if "ipykernel_launcher" in text or "ipykernel" in text:
         return "kernel (ipykernel)"
     if prog == "voila" or "/voila " in text + " ":
