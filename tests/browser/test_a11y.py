@@ -251,7 +251,8 @@ def test_memoised_colour_parse_changes_no_result(new_page):
     failed = sorted(target for target, _data in plain["violations"])
     assert failed == ["div:nth-child(4) > p", "div:nth-child(5) > p", "p:nth-child(2)",
                       "p:nth-child(3)"], plain
-    # WCAG's (L1 + 0.05) / (L2 + 0.05) for #888, #1a1a1a on #369 and #777, as axe rounds it
+    # WCAG's (L1 + 0.05) / (L2 + 0.05) for #888, #1a1a1a on #369 and #777 on white (3.545,
+    # 2.902, 4.478), cut to two decimals as axe prints them
     ratios = sorted(json.loads(data)[0][1]["contrastRatio"] for _t, data in plain["violations"])
     assert ratios == [2.9, 3.54, 3.54, 4.47], ratios
     assert sorted(t for t, _d in plain["passes"]) == ["h1", "p:nth-child(6)"], plain
