@@ -22,7 +22,7 @@ The package is layered; each layer imports only the ones below it:
   :mod:`~formation_lib.motions`, :mod:`~formation_lib.realism`,
   :mod:`~formation_lib.scenario`, :mod:`~formation_lib.simulator`,
   :mod:`~formation_lib.metrics`, :mod:`~formation_lib.plotting`,
-  :mod:`~formation_lib.warmup`, :mod:`~formation_lib.cli`;
+  :mod:`~formation_lib.resolution`, :mod:`~formation_lib.warmup`, :mod:`~formation_lib.cli`;
 * :mod:`formation_lib.symbolic` -- the sympy derivations (needs ``sympy``);
 * :mod:`formation_lib.thesis` -- the thesis' figures and tables, recomputed and examined;
 * :mod:`formation_lib.interactive` -- the parameter model, panels and display helpers
@@ -42,6 +42,7 @@ from . import (
     motions,
     plotting,
     realism,
+    resolution,
     scenario,
     signals,
     simulator,
@@ -58,7 +59,13 @@ from .controllers import (
     IntegralSlidingMode,
     controller_from_spec,
 )
-from .errors import ParameterError, ScenarioError, SimulationDiverged, SingularConfiguration
+from .errors import (
+    ParameterError,
+    ResolutionWarning,
+    ScenarioError,
+    SimulationDiverged,
+    SingularConfiguration,
+)
 from .metrics import convergence_time, follower_metrics, metrics_table, performance_indices
 from .motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath, motion_from_spec
 from .scenario import (
@@ -73,12 +80,14 @@ from .simulator import BatchResult, SimulationResult, simulate, simulate_batch, 
 
 __all__ = [
     "PID", "Backstepping", "Controller", "ControlOutput", "IntegralSlidingMode",
-    "controller_from_spec", "ParameterError", "ScenarioError", "SimulationDiverged",
+    "controller_from_spec", "ParameterError", "ResolutionWarning", "ScenarioError",
+    "SimulationDiverged",
     "SingularConfiguration", "ConstantMotion", "PiecewiseMotion", "SPathMotion",
     "TrackedPath", "motion_from_spec", "FollowerSpec", "LeaderSpec", "Scenario",
     "builtin_scenarios", "load_scenario", "scenario_from_dict", "BatchResult",
     "SimulationResult", "simulate", "simulate_batch", "solve_ivp_reference",
     "FunctionLaw", "follower_metrics", "performance_indices", "convergence_time", "metrics_table",
     "controllers", "errors", "geometry", "kinematics", "metrics", "model", "motions",
-    "plotting", "realism", "scenario", "signals", "simulator", "user_laws", "warmup",
+    "plotting", "realism", "resolution", "scenario", "signals", "simulator", "user_laws",
+    "warmup",
 ]

@@ -22,7 +22,8 @@ from .errors import ParameterError, ScenarioError
 
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
            "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
-           "piecewise_segments", "check_ratio", "check_wheel", "robot_name"]
+           "piecewise_segments", "check_ratio", "check_wheel", "robot_name",
+           "RK4_STABILITY_LIMIT", "unresolved_layer_message"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -33,6 +34,11 @@ MAX_NESTING = 32
 MAX_OBSTACLES = 32
 #: The largest finite float (an integer beyond it has no float).
 MAX_FLOAT = sys.float_info.max
+#: ``-z`` at the negative real root of ``R(z) = 1``, RK4's stability polynomial
+#: ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`` (``tests/test_resolution.py`` solves it with
+#: sympy): the largest ``(k / epsilon) dt`` at which RK4 does not amplify an ISM
+#: boundary layer's mode (:mod:`formation_lib.resolution`).
+RK4_STABILITY_LIMIT = 2.7852935634052816
 
 
 def whole_steps(duration: float, dt: float) -> int:
@@ -279,3 +285,20 @@ def piecewise_segments(where: str, spec: Mapping) -> list:
                                  f"increasing), got {t0!r}")
         last = t0
     return rows
+
+
+def unresolved_layer_message(names: str, dt: float, rate: float) -> str:
+    """The warning for boundary layers of decay rate ``rate`` that ``dt`` does not resolve.
+
+    Parameters
+    ----------
+    names : str
+        The followers, as they are to be named (quoted, comma-separated).
+    dt : float
+        Integration step (s), > 0.
+    rate : float
+        The fastest of their layers' rates ``k / epsilon`` (1/s), > 0.
+    """
+    return MESSAGES["unresolved_layer"].format(
+        names=names, dt=f"{dt:g}", ratio=f"{rate * dt:.3g}", limit=f"{RK4_STABILITY_LIMIT:.5g}",
+        largest_dt=f"{RK4_STABILITY_LIMIT / rate:.3g}")

@@ -70,6 +70,10 @@ MESSAGES = {
     "whole_steps": "duration must be a whole number of steps dt: duration {duration} s / dt "
                    "{dt} s = {steps} steps (the run would end at {ceil} s or {floor} s)",
     "record_every": "record_every must be an integer >= 1, got {got}",
+    "unresolved_layer": "the ISM boundary layer of {names} is not resolved by dt = {dt} s: "
+                        "(k / epsilon) dt = {ratio} exceeds RK4's stability limit {limit}, so "
+                        "the run chatters numerically and its numbers depend on dt; use dt <= "
+                        "{largest_dt} s or a wider epsilon (>= k dt / {limit})",
     "record_steps": "record_every must be <= the number of steps ({n} = duration / dt), got "
                     "{got}: a single sample would make every error index 0",
     "description": "description must be a string, got {got}",

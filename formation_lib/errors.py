@@ -6,7 +6,8 @@ one-line message that names the offending field and its allowed range.
 
 from __future__ import annotations
 
-__all__ = ["ScenarioError", "ParameterError", "SingularConfiguration", "SimulationDiverged"]
+__all__ = ["ScenarioError", "ParameterError", "SingularConfiguration", "SimulationDiverged",
+           "ResolutionWarning"]
 
 
 class ScenarioError(ValueError):
@@ -78,3 +79,13 @@ def check_nonnegative(name: str, value: float, unit: str = "") -> float:
         suffix = f" {unit}" if unit else ""
         raise ParameterError(f"{name} must be >= 0{suffix}, got {value!r}")
     return out
+
+
+class ResolutionWarning(UserWarning):
+    """A run's time step does not resolve a fast mode of its controller.
+
+    Issued by :func:`~formation_lib.simulator.simulate` and
+    :func:`~formation_lib.simulator.simulate_batch` for an ISM boundary layer that RK4
+    cannot hold at the scenario's ``dt`` (:mod:`formation_lib.resolution`): the run
+    completes, but it chatters numerically and its numbers depend on ``dt``.
+    """

@@ -27,6 +27,7 @@ shrinks and agree with :func:`scipy.integrate.solve_ivp` (see
 from __future__ import annotations
 
 import csv
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -38,7 +39,8 @@ from . import user_laws
 from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
-from .errors import ParameterError, ScenarioError, SimulationDiverged
+from .errors import ParameterError, ResolutionWarning, ScenarioError, SimulationDiverged
+from .resolution import unresolved_message
 from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals
 
@@ -526,8 +528,18 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
     ScenarioError
         If the scenario or ``record_every`` is invalid, or the outputs would
         exceed ``memory_limit``.
+
+    Warns
+    -----
+    ResolutionWarning
+        If ``dt`` does not resolve an ISM boundary layer
+        (:func:`formation_lib.resolution.boundary_layer_resolution`): the run completes,
+        but it chatters numerically and its numbers depend on ``dt``.
     """
     scenario = load_scenario(scenario)
+    unresolved = unresolved_message(scenario)
+    if unresolved is not None:
+        warnings.warn(unresolved, ResolutionWarning, stacklevel=2)
     if user_laws.uses_function_laws(scenario):
         return _simulate_function_laws(scenario, record_every, memory_limit)
     forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
@@ -581,7 +593,13 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
 
     A batch with continuous-time control, no safety filter and no obstacles runs in the
     lockstep kernel (:mod:`formation_lib._batch_kernel`, see :func:`_lockstep_plan`);
-    any other batch runs one kernel per member. Both give the single runs' results.
+    any other batch runs one kernel per member. The per-member kernel gives the single
+    runs' results bit for bit; the lockstep kernel's differ from them in the last bits,
+    which the dynamics amplify: the tests hold every recorded signal of every member to
+    its single run within 1e-9 relative. A member whose ISM boundary layer ``dt`` does not
+    resolve (:mod:`formation_lib.resolution`, warned as for :func:`simulate`) chatters,
+    and its signals move with any last bit, its single run's included: no such bound holds
+    for it.
 
     Parameters
     ----------
@@ -612,6 +630,7 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     scs = tuple(load_scenario(s) for s in scenarios)
     if not scs:
         raise ScenarioError("simulate_batch needs at least one scenario")
+    _warn_unresolved(scs)
     if executor is not None:
         return _simulate_on(executor, scs, record_every, parallel, memory_limit, chunk_size)
     if chunk_size is not None:
@@ -625,6 +644,15 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
                        status[:, 0].copy(), n_valid, tuple(messages), So[:, :, 1:, 4],
                        So[:, :, 1:, 5] > 0.5)
+
+
+def _warn_unresolved(scs: Sequence[Scenario]) -> None:
+    """One :class:`ResolutionWarning` for the members whose boundary layer ``dt`` misses."""
+    found = [(b, m) for b, m in enumerate(map(unresolved_message, scs)) if m is not None]
+    if found:
+        b, first = found[0]
+        warnings.warn(f"{len(found)} of {len(scs)} batch members are not resolved by their "
+                      f"dt; the first, member {b}: {first}", ResolutionWarning, stacklevel=3)
 
 
 def _simulate_on(executor, scs: tuple[Scenario, ...], record_every, parallel: bool,

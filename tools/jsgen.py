@@ -1256,7 +1256,7 @@ DYN_MODULES = (
     pyjs.DynModule("formation_lib/_checks.py", "checks.gen.mjs",
                    ("whole_steps", "check_rate", "check_delay", "nesting", "check_leaders",
                     "topological", "finite", "piecewise_segments", "check_ratio",
-                    "check_wheel", "robot_name"),
+                    "check_wheel", "robot_name", "unresolved_layer_message"),
                    errors={"ScenarioError": ("./scenario.mjs", "ScenarioInvalid"),
                            "ParameterError": ("./scenario.mjs", "ScenarioInvalid")},
                    shared={"MESSAGES": ("./rules.gen.mjs", "formation_lib._rules")}),

@@ -113,7 +113,8 @@ class PanelModel:
         except ValueError as exc:  # metrics of a degenerate partial run
             self.figure.clear(out.message or str(exc))
             table = ""
-        warning = formation_warning(out.result) if out.ok else ""
+        warning = "; ".join(w for w in ((formation_warning(out.result) if out.ok else ""),
+                                        out.caveat) if w)
         t2 = time.perf_counter()
         png = self.figure.to_png()
         t3 = time.perf_counter()

@@ -75,12 +75,13 @@ from __future__ import annotations
 import html
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 from ..controllers import PID, Backstepping, IntegralSlidingMode
-from ..errors import ParameterError, SimulationDiverged, check_finite
+from ..errors import ParameterError, ResolutionWarning, SimulationDiverged, check_finite
 from ..metrics import DEFAULT_TOLERANCE, follower_metrics
 from ..motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
 from ..scenario import Scenario, load_scenario
@@ -667,12 +668,16 @@ class PanelOutcome:
         Empty if the run completed, else one line saying what went wrong.
     seconds : float
         Wall time of build plus simulation (s).
+    caveat : str
+        Empty, or the :class:`~formation_lib.errors.ResolutionWarning` the run gave: it
+        completed, but ``dt`` does not resolve a boundary layer.
     """
 
     scenario: Scenario | None
     result: Any
     message: str = ""
     seconds: float = 0.0
+    caveat: str = ""
 
     @property
     def ok(self) -> bool:
@@ -703,14 +708,21 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
         sc = build_scenario(scenario, values, followers)
     except (ValueError, TypeError, OverflowError) as exc:  # whatever a caller passes
         return PanelOutcome(None, None, f"invalid value: {exc}", time.perf_counter() - t0)
-    try:
-        result = sim(sc)
-    except SimulationDiverged as exc:
-        partial = exc.partial if exc.partial is not None and len(exc.partial.t) > 1 else None
-        return PanelOutcome(sc, partial, f"run stopped: {exc}", time.perf_counter() - t0)
-    except ValueError as exc:
-        return PanelOutcome(sc, None, f"cannot simulate: {exc}", time.perf_counter() - t0)
-    return PanelOutcome(sc, result, "", time.perf_counter() - t0)
+    # the panel shows a ResolutionWarning as a caveat instead of printing it
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResolutionWarning)
+        try:
+            result = sim(sc)
+        except SimulationDiverged as exc:
+            partial = exc.partial if exc.partial is not None and len(exc.partial.t) > 1 else None
+            return PanelOutcome(sc, partial, f"run stopped: {exc}", time.perf_counter() - t0)
+        except ValueError as exc:
+            return PanelOutcome(sc, None, f"cannot simulate: {exc}", time.perf_counter() - t0)
+    for w in caught:
+        if not issubclass(w.category, ResolutionWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    caveat = "; ".join(str(w.message) for w in caught if issubclass(w.category, ResolutionWarning))
+    return PanelOutcome(sc, result, "", time.perf_counter() - t0, caveat)
 
 
 def metrics_rows(result, tol: float = DEFAULT_TOLERANCE) -> list[tuple[str, list[float | None]]]:

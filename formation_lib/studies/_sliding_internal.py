@@ -21,7 +21,10 @@ what those experiments show: with ``sgn`` the sliding variable rattles in a
 band of width about ``(k + D) Ts``; with a boundary layer, the sampled loop
 inside the layer is ``s_{n+1} = (1 - k Ts / epsilon) s_n + ...``, smooth for
 ``k Ts / epsilon <= 1`` (dead-beat at 1), a decaying zig-zag for
-``1 < k Ts / epsilon < 2`` and chattering from ``k Ts / epsilon = 2`` on.
+``1 < k Ts / epsilon < 2`` and chattering from ``k Ts / epsilon = 2`` on. In
+continuous time the integrator's step plays the sampling's part with another rule
+(:func:`continuous_layer_regime`): RK4 never zig-zags, and holds the layer up to
+``k dt / epsilon`` = 2.785 (:mod:`formation_lib.resolution`).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import numpy as np
 from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 __all__ = ["ScalarSMCRun", "simulate_scalar_smc", "sign_band", "layer_ratio", "layer_regime",
+           "continuous_layer_regime",
            "ISMSampledRun", "ism_sampled_run", "ism_sampled_spec", "scalar_smc_controls",
            "ism_sampled_controls", "ISM_RATES"]
 
@@ -112,6 +116,35 @@ def layer_regime(k: float, epsilon: float, rate: float) -> str:
         return "chattering"
     kappa = layer_ratio(k, epsilon, rate)
     return "smooth" if kappa <= 1 else ("zig-zag" if kappa < 2 else "chattering")
+
+
+def continuous_layer_regime(k: float, epsilon: float, dt: float) -> str:
+    """``"smooth"`` while RK4 at step ``dt`` holds the layer, else ``"numerical chattering"``.
+
+    In continuous time (no sampling) the only "sampling" is the integrator's: each RK4
+    step multiplies the layer's mode by ``R(-kappa)``, ``kappa = k dt / epsilon``, and
+    ``R`` (:data:`formation_lib.resolution.RK4_STABILITY_LIMIT`) is positive on the whole
+    real axis, so unlike the held control of :func:`layer_regime` it never zig-zags: it
+    decays up to the limit and grows beyond it, where the run chatters numerically.
+    ``epsilon = 0`` (the sign function) is always ``"chattering"``.
+
+    Parameters
+    ----------
+    k : float
+        Switching gain (m/s, rad/s), > 0.
+    epsilon : float
+        Boundary-layer width (m, rad), >= 0.
+    dt : float
+        Integration step (s), > 0.
+    """
+    from ..resolution import RK4_STABILITY_LIMIT
+
+    check_positive("k", k)
+    check_nonnegative("epsilon", epsilon)
+    check_positive("dt", dt)
+    if epsilon == 0:
+        return "chattering"
+    return "smooth" if k * dt / epsilon <= RK4_STABILITY_LIMIT else "numerical chattering"
 
 
 def simulate_scalar_smc(k: float = 2.0, lam: float = 1.0, epsilon: float = 0.0,
@@ -220,7 +253,8 @@ class ISMSampledRun:
     S_band : float
         ``max(|S_sigma|, |S_phi|)`` after ``t_settle``.
     regime : str
-        :func:`layer_regime` for the ISM gain ``k`` at this ``epsilon`` and rate.
+        :func:`layer_regime` for the ISM gain ``k`` at this ``epsilon`` and rate;
+        :func:`continuous_layer_regime` at the scenario's ``dt`` for ``rate = None``.
     """
 
     result: object
@@ -261,7 +295,8 @@ def ism_sampled_run(epsilon: float = 0.01, rate: float | None = 100.0,
     data = ism_sampled_spec(epsilon, rate, scenario, follower, duration)
     run = scenario_from_dict(data)
     k = float(data["followers"][0]["controller"]["k"])
-    regime = layer_regime(k, float(epsilon), float(rate) if rate else 1.0 / run.dt)
+    regime = (layer_regime(k, float(epsilon), float(rate)) if rate
+              else continuous_layer_regime(k, float(epsilon), run.dt))
     try:
         r = simulate(run)
     except SimulationDiverged as exc:

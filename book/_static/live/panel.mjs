@@ -16,6 +16,7 @@ import { robotStyle } from "../fl-style.mjs";
 import { aheadValues, applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick,
          wrapAngle, packResult, SIGNALS, valueText } from "./common.mjs";
 import { AheadPool } from "./pool.mjs";
+import { unresolvedMessageOfSpec } from "./engine/resolution.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -1170,7 +1171,8 @@ class LivePanel {
     const tDom = performance.now();
     if (msg.ok) {
       this._metrics(msg.result.metrics);
-      const warn = this._formationWarning(msg.result, spec);
+      const warn = [this._formationWarning(msg.result, spec), this._resolutionWarning(spec)]
+        .filter(Boolean).join("; ");
       const n = msg.result.t.length;
       line = warn ? `run completed; ${warn}` : `run completed: ${this._summary(msg.result.metrics)} (${n} samples)`;
       this.status.className = "fl-live-status " + (warn ? "fl-live-warn" : "fl-live-ok");
@@ -1246,6 +1248,16 @@ class LivePanel {
     const { name, m } = worst;
     return `${name} settles in ${tc(m.separation)} (separation) and ${tc(m.bearing)} (bearing), `
       + `ITAE ${formatNumber(m.separation?.ITAE, 3)} and ${formatNumber(m.bearing?.ITAE, 3)}`;
+  }
+
+  /** formation_lib.resolution's warning for a scenario that ran; "" if it has none. */
+  _resolutionWarning(spec) {
+    try {
+      return unresolvedMessageOfSpec(spec) ?? "";
+    } catch (exc) {   // the run was valid, so this is a bug: say so, and keep the panel
+      console.error("resolution check failed", exc);
+      return "";
+    }
   }
 
   _formationWarning(result, spec) {

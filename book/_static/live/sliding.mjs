@@ -1,11 +1,12 @@
 // Chapter 3's sliding-mode demonstrations in the browser: a line-for-line port of
 // formation_lib/studies/sliding_demos.py (simulate_scalar_smc, sign_band, layer_ratio,
-// layer_regime, ism_sampled_run), the same operations in the same order, so the numbers
+// layer_regime, continuous_layer_regime, ism_sampled_run), the same operations in the same order, so the numbers
 // are Python's to rounding (tests/test_sliding_live.py compares them under Node). The
 // sampled ISM runs the book's engine (engine/index.mjs), itself generated from Python.
 // No DOM here.
 import { simulate } from "./engine/index.mjs";
 import { chattering } from "./engine/metrics.mjs";
+import { RK4_STABILITY_LIMIT } from "./engine/checks.gen.mjs";
 
 function invalid(message) {
   const err = new RangeError(message);
@@ -47,6 +48,15 @@ export function layerRegime(k, epsilon, rate) {
   if (epsilon === 0) return "chattering";
   const kappa = layerRatio(k, epsilon, rate);
   return kappa <= 1 ? "smooth" : (kappa < 2 ? "zig-zag" : "chattering");
+}
+
+/** "smooth" or "numerical chattering" (sliding_demos.continuous_layer_regime). */
+export function continuousLayerRegime(k, epsilon, dt) {
+  positive("k", k);
+  nonnegative("epsilon", epsilon);
+  positive("dt", dt, "s");
+  if (epsilon === 0) return "chattering";
+  return k * dt / epsilon <= RK4_STABILITY_LIMIT ? "smooth" : "numerical chattering";
 }
 
 const sign = (x) => (x > 0 ? 1 : (x < 0 ? -1 : 0));   // numpy's sign on a finite float
@@ -139,7 +149,7 @@ export function ismSampledRun(base, epsilon = 0.01, rate = 100.0, tSettle = 2.0)
   const duration = spec.duration;
   if (!(tSettle >= 0 && tSettle < duration)) throw invalid(`t_settle must be in [0, duration), got ${tSettle}`);
   const k = spec.followers[0].controller.k;
-  const regime = layerRegime(k, epsilon, rate !== null ? rate : 1.0 / spec.dt);
+  const regime = rate !== null ? layerRegime(k, epsilon, rate) : continuousLayerRegime(k, epsilon, spec.dt);
   let r;
   try {
     r = simulate(spec, { metrics: false, timeBudgetMs: Infinity });
