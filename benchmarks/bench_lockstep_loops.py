@@ -77,24 +77,29 @@ def main() -> None:
     X, U, dX, TR = s["X"], s["U"], s["dX"], s["TR"]
     Uo = np.zeros_like(U)
 
-    def member(i):
+    def member(i, store):
         return (X[i], X[0], U[0], TR[i], TR[0], s["P"][i], s["SD"][i], s["PD"][i], s["PT"][i],
-                s["C"][i], s["EXT"][i], 0, 0, 0, dX[i], Uo[i], s["AUX"][i], s["SIG"][i])
+                s["C"][i], s["EXT"][i], 0, 0, 0, store, dX[i], Uo[i], s["AUX"][i], s["SIG"][i])
 
+    # store 0: RK4 stages 2-4 (no signal stores); 2: stage 1 of a recorded step
     cases = {
-        "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1)),
-        "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2)),
-        "backstepping member loop": (BK._bs_members, (0.5,) + member(3)),
+        "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1, 0)),
+        "ISM member loop, recorded stage": (BK._ism_members, (False, 0.5) + member(1, 2)),
+        "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2, 0)),
+        "PID member loop, recorded stage": (BK._pid_members, (0, 0.5) + member(2, 2)),
+        "backstepping member loop": (BK._bs_members, (0.5,) + member(3, 0)),
+        "backstepping member loop, recorded stage": (BK._bs_members, (0.5,) + member(3, 2)),
         "signals of one follower (recorded steps)": (BK._signal_members,
                                               (X[2], X[0], TR[2], TR[0], s["SD"][2],
                                                s["PD"][2], s["C"][2], s["SIG"][2])),
         "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1])),
-        "right-hand side of one stage (4 robots)": (
+        "right-hand side of stages 2-4 (4 robots)": (
             BK._rhs_lockstep,
             (0.5, 0.5, X, np.zeros(4, np.int64), np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID,
                                                            K.KIND_BS]),
              np.array([0, BK.ISM_BOUNDARY, 0, 0]), s["P"], s["P0"], s["SD"], s["PD"], s["PT"],
-             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, TR, dX, Uo, s["AUX"], s["SIG"])),
+             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
+             s["SIG"])),
     }
     drivers = {}
     for label, (fn, fargs) in cases.items():

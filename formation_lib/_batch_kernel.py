@@ -159,6 +159,12 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # use the bearing's cosine and sine only, as in _rhs's inner stages), the ISM loop with
 # :func:`_ism_measure`. The signals (the bearing, and the true separation) come from
 # :func:`_signal_members` on the stages that need them.
+# What a stage stores besides the rates and inputs is what its step reads (``store``):
+# the separation ``SIGi[0]`` on stage 1 (the divergence check), the internals ``AUXi``
+# on stage 1 of a recorded step, nothing on stages 2 to 4 (their signals were never
+# read). The other signals are :func:`_signals`'s wherever they are read, and a PID's
+# internals are its four rates, taken from ``k1`` when recorded. A run-time flag under
+# which only stores sit keeps the loop vectorised (masked stores): no second copy.
 _FEATURES = False
 
 @njit(error_model="numpy", inline="always")
@@ -211,13 +217,13 @@ def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, dXi, Ui, AUXi, SIGi):
+                 cm_on, store, dXi, Ui, AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_laws.ism_step_cs``: ``_kernel._ism_step`` with
     the exponent 1 and ``gamma``'s cosine and sine from :func:`_ism_measure`).
 
-    Its signals are the controller's separation and errors, the bearing 0: with a model
-    ``c``, and on recorded steps, :func:`_signals` writes the true ones over them, as for
-    the PID and backstepping followers.
+    Its signal is the controller's separation (``store`` >= 1): with a model ``c``, and
+    on recorded steps, :func:`_signals` writes the true signals over it, as for the PID
+    and backstepping followers.
     """
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -236,14 +242,13 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = sigma
-        SIGi[1, b] = 0.0
-        SIGi[2, b] = e_s
-        SIGi[3, b] = e_p
+        if store >= 1:
+            SIGi[0, b] = sigma
+        if store == 2:
+            AUXi[0, b] = a0
+            AUXi[1, b] = a1
         dXi[3, b] = e_s
         dXi[4, b] = e_p
-        AUXi[0, b] = a0
-        AUXi[1, b] = a1
         Ui[0, b] = v
         Ui[1, b] = w
         dXi[0, b] = v * cth
@@ -253,7 +258,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, dXi, Ui, AUXi, SIGi):
+                 cm_on, store, dXi, Ui, AUXi, SIGi):
     """PID of one variant (``_laws.pid_step_cs``)."""
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -275,18 +280,12 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = sigma
-        SIGi[1, b] = 0.0
-        SIGi[2, b] = e_s
-        SIGi[3, b] = 0.0
+        if store >= 1:
+            SIGi[0, b] = sigma
         dXi[3, b] = et
         dXi[4, b] = ev
         dXi[5, b] = d_t
         dXi[6, b] = d_v
-        AUXi[0, b] = et
-        AUXi[1, b] = ev
-        AUXi[2, b] = d_t
-        AUXi[3, b] = d_v
         Ui[0, b] = v
         Ui[1, b] = w
         dXi[0, b] = v * cth
@@ -296,7 +295,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on, cm_on,
-                dXi, Ui, AUXi, SIGi):
+                store, dXi, Ui, AUXi, SIGi):
     """Backstepping (``_laws.backstepping_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
@@ -319,15 +318,14 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = sigma
-        SIGi[1, b] = 0.0
-        SIGi[2, b] = e_s
-        SIGi[3, b] = 0.0
+        if store >= 1:
+            SIGi[0, b] = sigma
+        if store == 2:
+            AUXi[0, b] = a0
+            AUXi[1, b] = a1
+            AUXi[2, b] = a2
+            AUXi[3, b] = a3
         dXi[3, b] = r3
-        AUXi[0, b] = a0
-        AUXi[1, b] = a1
-        AUXi[2, b] = a2
-        AUXi[3, b] = a3
         Ui[0, b] = v
         Ui[1, b] = w
         dXi[0, b] = v * cth
@@ -399,12 +397,15 @@ def _constant_members(Pi, TRi, dXi, Ui):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
-                  motion_const, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
+                  motion_const, lim_on, dist_on, cm_on, store, TR, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
     ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
-    ``PT`` holds those of ``PD``. Columns that ``_rhs`` sets to zero (unused controller
+    ``PT`` holds those of ``PD``. ``store``: 0 writes neither ``AUX`` nor ``SIG``
+    (RK4 stages 2 to 4), 1 the followers' separations ``SIG[i, 0]`` (stage 1, for the
+    divergence check), 2 those and the ISM and backstepping internals ``AUX`` (stage 1
+    of a recorded step). Columns that ``_rhs`` sets to zero (unused controller
     rates, internals and signals, everything of the leader but its pose rates) are zero
     from allocation and never written here.
     """
@@ -433,26 +434,20 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
         # array indexed by two robots would stop it from vectorising at all
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
+        args = (t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
+                lim_on, dist_on, cm_on, store, dX[i], U[i], AUX[i], SIG[i])
         if kind[i] == K.KIND_ISM and general:
-            _ism_members_general(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
-                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
-                                 SIG[i])
+            _ism_members_general(printed, *args)
         elif kind[i] == K.KIND_ISM:
-            _ism_members(printed, t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
-                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _ism_members(printed, *args)
         elif kind[i] == K.KIND_PID and general:
-            _pid_members_general(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i],
-                                 PT[i], C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i],
-                                 SIG[i])
+            _pid_members_general(mode[i], *args)
         elif kind[i] == K.KIND_PID:
-            _pid_members(mode[i], t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i],
-                         C[i], EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _pid_members(mode[i], *args)
         elif general:
-            _bs_members_general(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i],
-                                EXT[i], lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _bs_members_general(*args)
         else:
-            _bs_members(t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
-                        lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
+            _bs_members(*args)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -511,9 +506,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     U = np.zeros((n, 2, nb))
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
-    AUXs = np.zeros((n, K.N_AUX, nb))
     SIG = np.zeros((n, K.N_SIG, nb))
-    SIGs = np.zeros((n, K.N_SIG, nb))
     TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
     good = np.ones(nb, dtype=np.bool_)
@@ -527,11 +520,13 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     for step in range(n_steps + 1):
         t = step * dt
         t_mid = t + 0.5 * dt
+        recorded = step % record_every == 0
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, TR, k1, U, AUX, SIG)
+                      segments, motion_const, lim_on, dist_on, cm_on, 2 if recorded else 1, TR,
+                      k1, U, AUX, SIG)
         # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
-        if cm_on == 1 or step % record_every == 0:
+        if cm_on == 1 or recorded:
             _signals(X, parent, kind, SDl, PDl, Cl, TR, SIG)
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
@@ -564,7 +559,13 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                     n_alive -= 1
         if n_alive == 0:
             return
-        if step % record_every == 0:
+        if recorded:
+            # a PID's internals are its states' rates (pid_step_cs), stored once in k1
+            for i in range(n):
+                if kind[i] == K.KIND_PID:
+                    for m in range(4):
+                        for bb in range(nb):
+                            AUX[i, m, bb] = k1[i, 3 + m, bb]
             for bb in range(nb):
                 if not alive[bb]:
                     continue
@@ -590,19 +591,19 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, TR, k2, Us, AUXs, SIGs)
+                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k2, Us, AUX, SIG)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, TR, k3, Us, AUXs, SIGs)
+                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k3, Us, AUX, SIG)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, TR, k4, Us, AUXs, SIGs)
+                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k4, Us, AUX, SIG)
         for i in range(n):
             for m in range(ncol[i]):
                 for bb in range(nb):
