@@ -6,10 +6,9 @@ call, one chunk of :data:`formation_lib._batch_kernel.CHUNK` by default).
 Each member loop of :mod:`formation_lib._batch_kernel` (the ISM, PID and backstepping
 followers, the cosines and sines of the headings) and the whole right-hand side of one
 of RK4 stages 2 to 4 (section 4.5.1: leader on constant inputs, one follower of each
-kind) is
-called repeatedly from a compiled loop on random states of one chunk; the figure is CPU
-nanoseconds per member and call (the median of five rounds), so that a change to one
-loop shows in that loop's figure. A member loop runs as on stages 2 to 4 (``store`` 0:
+kind) is called repeatedly from a compiled loop on random states of one chunk; the
+figure is CPU nanoseconds per member and call (the median of five rounds), so that a
+change to one loop shows in that loop's figure. A member loop runs as on stages 2 to 4 (``store`` 0:
 no signal stores) and as on stage 1 of a recorded step (``store`` 2). The batch figure
 itself (1,000 gain sets against one run) is :mod:`benchmarks.bench_speed`'s.
 """
