@@ -153,13 +153,13 @@ PACKAGES: tuple[Package, ...] = (
         licence="package/LICENSE",
     ),
     # axe-core runs only in the accessibility test (tests/browser/test_a11y.py injects it
-    # into each built page); no page of the book loads it. 4.10.2: the version the
-    # accessibility issue was measured with.
+    # into each built page); no page of the book loads it. 4.14.1: it caches its colour
+    # parse (axe-core issue 5295), which took most of a scan on the large pages in 4.10.
     Package(
         name="axe-core",
-        version="4.10.2",
-        integrity="sha512-RE3mdQ7P3FRSe7eqCWoeQ/Z9QXrtniSjp1wUjt5nRC3WIpz5rSCve6o3fsZ2aCpJtrZj"
-        "SZgjwXAoTO5k4tEI0w==",
+        version="4.14.1",
+        integrity="sha512-FHfa+lmNjQZfJz1q8wKqIDwC6DExcHt/pkjNQb09a3NPjCKg2rhu5qb2S4r76ASy"
+        "FNNtuFooJpZe37OgudVGtQ==",
         dest="axe-core",
         strip="package/",
         include=("axe.min.js",),
