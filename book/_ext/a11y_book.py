@@ -24,7 +24,10 @@ Loaded from ``_config.yml`` (``sphinx.local_extensions``); the browser test
 4. **Side-bar toggles named.** pydata-sphinx-theme's navigation wraps each sub-list in
    ``<details>`` whose ``<summary>`` holds only a decorative chevron: a button with no name.
    Each such summary gets ``aria-label="Sections of <page title>"`` (the theme's
-   ``generate_toctree_html`` is wrapped; the theme itself is unchanged).
+   ``generate_toctree_html`` is wrapped; the theme itself is unchanged). A hidden cell's
+   ``<summary>`` is named by the prompt it shows, not myst-nb's "Toggle hidden content"
+   (WCAG 2.5.3, Label in Name; :func:`named_by_prompt`); the search button's override is
+   ``book/_templates/search-button-field.html``, for the same reason.
 5. **Scroll boxes and contrast.** ``fl-a11y.js`` makes every box that scrolls (wide tables,
    code, equations) reachable by keyboard; ``fl-a11y.css`` fixes colour contrast.
 
@@ -332,6 +335,47 @@ def search_scorer(app: Sphinx, config: Any) -> None:
         config.html_search_scorer = str(Path(__file__).with_name("search_scorer.js"))
 
 
+#: myst-nb's ``<summary>`` of a hidden cell (tags hide-input, hide-output, hide-cell).
+HIDDEN_CELL_SUMMARY = '<summary aria-label="Toggle hidden content">'
+
+
+def named_by_prompt(visit: Any) -> Any:
+    """Wrap myst-nb's HTML visitor of a hidden cell so that its ``<summary>`` is named by
+    the prompt it shows ("Show code cell source", "Hide code cell source").
+
+    myst-nb names every such summary "Toggle hidden content", which does not contain the
+    words the reader sees: WCAG 2.5.3 (Label in Name; axe-core's
+    label-content-name-mismatch) fails, and a speech user who says "click show code cell
+    source" reaches nothing. Without the ``aria-label`` the summary's name is its visible
+    prompt (the other one is not displayed). A visitor that no longer writes that summary
+    is a build warning, so a change of myst-nb's markup does not pass unnoticed.
+    """
+    def visit_hidden_cell(self: Any, node: Any) -> None:
+        start = len(self.body)
+        visit(self, node)
+        written = "".join(self.body[start:])
+        if HIDDEN_CELL_SUMMARY not in written:
+            if "<summary" in written and "aria-label" in written:
+                logger.warning("myst-nb's hidden-cell summary changed: its aria-label was "
+                               "not removed (a11y_book.named_by_prompt)", location=node,
+                               type="a11y_book", subtype="summary")
+            return
+        self.body[start:] = [part.replace(HIDDEN_CELL_SUMMARY, "<summary>")
+                             for part in self.body[start:]]
+
+    visit_hidden_cell._fl_a11y = True  # type: ignore[attr-defined]
+    return visit_hidden_cell
+
+
+def hidden_cell_summaries(app: Sphinx) -> None:
+    """Replace myst-nb's visitor of hidden cells (``HideCodeCellNode``) by
+    :func:`named_by_prompt` of it, for every builder it is registered for."""
+    for handlers in app.registry.translation_handlers.values():
+        pair = handlers.get("HideCodeCellNode")
+        if pair and not getattr(pair[0], "_fl_a11y", False):
+            handlers["HideCodeCellNode"] = (named_by_prompt(pair[0]), pair[1])
+
+
 def single_page_visitors(app: Sphinx) -> None:
     """Let the single-page HTML build (``make pdf``) render what the HTML build renders.
 
@@ -350,6 +394,7 @@ def single_page_visitors(app: Sphinx) -> None:
 def setup(app: Sphinx) -> dict:
     app.add_transform(AccessibleOutputs)
     app.connect("config-inited", search_scorer)
+    app.connect("builder-inited", hidden_cell_summaries)
     app.connect("builder-inited", single_page_visitors)
     app.connect("html-page-context", wrap_toctree, priority=900)
     app.connect("html-page-context", citation_roles)

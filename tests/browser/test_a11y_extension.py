@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import re
 import sys
+from pathlib import Path
 
 import pytest
 from browser_support import ROOT
@@ -73,3 +75,87 @@ def test_player_alt_and_label():
     done = '<img id="_anim_img0a1b" alt="x"><input id="_anim_slider0a1b" type="range" ' \
            'aria-label="Animation frame">'
     assert not a11y_book.ANIM_IMG.search(done) and not a11y_book.ANIM_SLIDER.search(done)
+
+
+def _label_in_name(html: str, tag: str) -> bool:
+    """WCAG 2.5.3 on the first ``<tag>`` of ``html``: its visible text (each shown prompt on
+    its own) is part of its accessible name, its ``aria-label`` when it has one (the names
+    are compared as axe-core does, ignoring case and spacing)."""
+    m = re.search(rf"<{tag}\b([^>]*)>(.*?)</{tag}>", html, flags=re.S)
+    assert m, f"no <{tag}> in {html!r}"
+    label = re.search(r'aria-label="([^"]*)"', m.group(1))
+    if label is None:
+        return True   # named by its content: the visible text is the name
+
+    def norm(s: str) -> str:
+        return " ".join(re.sub(r"<[^>]+>", " ", s).split()).lower()
+
+    name = norm(label.group(1))
+    # the prompts of a hidden cell are shown one at a time: each must be in the name
+    shown = re.findall(r"<p [^>]*>(.*?)</p>", m.group(2), flags=re.S) or [m.group(2)]
+    return all(norm(text) in name for text in shown)
+
+
+class _Translator:
+    def __init__(self):
+        self.body: list[str] = []
+
+
+def _hidden_cell_node():
+    from myst_nb.sphinx_ import HideCodeCellNode
+    return HideCodeCellNode(classes=["above-input"], prompt_show="Show code cell source",
+                            prompt_hide="Hide code cell source")
+
+
+def test_hidden_cell_summary_is_named_by_its_prompt():
+    from myst_nb.sphinx_ import visit_HideCellInput
+    plain = _Translator()
+    visit_HideCellInput(plain, _hidden_cell_node())
+    # myst-nb's own summary fails the rule (the check has power) ...
+    assert not _label_in_name("".join(plain.body), "summary"), "".join(plain.body)
+    wrapped = _Translator()
+    wrapped.body.append("<p>before</p>")
+    a11y_book.named_by_prompt(visit_HideCellInput)(wrapped, _hidden_cell_node())
+    out = "".join(wrapped.body)
+    # ... ours passes: no aria-label, the prompts kept, what came before untouched
+    assert _label_in_name(out, "summary") and "aria-label" not in out, out
+    assert out.startswith("<p>before</p>") and "Show code cell source" in out \
+        and "Hide code cell source" in out
+
+
+def test_hidden_cell_visitor_replaced_for_every_builder():
+    from myst_nb.sphinx_ import depart_HideCellInput, visit_HideCellInput
+
+    class _App:
+        class registry:  # noqa: N801 - the attribute name Sphinx uses
+            translation_handlers = {
+                "html": {"HideCodeCellNode": (visit_HideCellInput, depart_HideCellInput)},
+                "singlehtml": {"HideCodeCellNode": (visit_HideCellInput,
+                                                    depart_HideCellInput)}}
+
+    a11y_book.hidden_cell_summaries(_App)
+    a11y_book.hidden_cell_summaries(_App)   # a second call wraps nothing twice
+    for handlers in _App.registry.translation_handlers.values():
+        visit, depart = handlers["HideCodeCellNode"]
+        assert getattr(visit, "_fl_a11y", False) and depart is depart_HideCellInput
+        t = _Translator()
+        visit(t, _hidden_cell_node())
+        assert "".join(t.body).count("<summary>") == 1
+
+
+def test_search_button_is_named_by_its_text():
+    """The book's override of the theme's search button: its name contains what it shows
+    ("Search Ctrl+K"); the theme's own (aria-label "Search") does not."""
+    import jinja2
+    import pydata_sphinx_theme
+
+    def render(path):
+        return jinja2.Template(path.read_text()).render(_=lambda s: s)
+
+    ours = render(ROOT / "book" / "_templates" / "search-button-field.html")
+    assert _label_in_name(ours, "button"), ours
+    assert "Search" in re.sub(r"<[^>]+>", "", ours) and 'title="Search"' in ours
+    theme = (Path(pydata_sphinx_theme.__file__).parent / "theme" / "pydata_sphinx_theme"
+             / "components" / "search-button-field.html")
+    if theme.is_file():
+        assert not _label_in_name(render(theme), "button")
