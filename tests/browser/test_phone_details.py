@@ -21,6 +21,14 @@ import pytest
 from browser_support import BOOK_HTML, built_pages
 
 PHONE = {"width": 390, "height": 844}
+#: The checks that only read a page (captions and tables, players) read the 390 x 844 px load
+#: test_a11y.py scanned and test_browser_layout.py read (``shared_book_pages``): under xdist
+#: the tests of one page form one group (tests/browser/conftest.py), run by one worker. That
+#: context is not a touch screen (no ``is_mobile``): with the book's ``width=device-width``
+#: viewport the layout is the same (every table, caption and player at the same place, size
+#: and overflow on every content page, the day the loads were shared); the solution's tap
+#: needs a touch screen and keeps its own load.
+XDIST_GROUP_PARAM = "page_path"
 CONTENT = [p for p in built_pages(BOOK_HTML)
            if (p.startswith("notebooks/") or p.startswith("book/"))
            and not p.startswith("book/api")] if BOOK_HTML.is_dir() else []
@@ -113,17 +121,13 @@ FIT_JS = """() => {
 
 
 @pytest.mark.parametrize("page_path", CONTENT or ["(none)"])
-def test_captions_and_tables_fit_or_scroll(browser, book_server, page_path):
+def test_captions_and_tables_fit_or_scroll(shared_book_pages, page_path):
     if page_path == "(none)":
         pytest.skip("the book is not built")
-    ctx, page = _phone(browser)
-    try:
-        page.goto(book_server + page_path, wait_until="load")
-        page.evaluate(SETTLED_JS)   # MathJax, the fonts and the scroll-box marking
-        bad = page.evaluate(FIT_JS)
-        assert not bad, f"{page_path} at 390 px: cut off:\n  " + "\n  ".join(bad[:8])
-    finally:
-        ctx.close()
+    page = shared_book_pages.get(page_path, PHONE["width"], PHONE["height"]).page
+    page.evaluate(SETTLED_JS)   # MathJax, the fonts and the scroll-box marking
+    bad = page.evaluate(FIT_JS)
+    assert not bad, f"{page_path} at 390 px: cut off:\n  " + "\n  ".join(bad[:8])
 
 
 PLAYER_JS = """(box) => {
@@ -138,16 +142,15 @@ PLAYER_JS = """(box) => {
 
 
 @pytest.mark.parametrize("page_path", PLAYER_PAGES or ["(none)"])
-def test_animation_text_at_least_10px(browser, book_server, page_path):
+def test_animation_text_at_least_10px(shared_book_pages, page_path):
     if page_path == "(none)":
         pytest.skip("no animation player in this build")
     html = (BOOK_HTML / page_path).read_text(errors="replace")
     if not re.search(r'class="animation" data-min-text-px=', html):
         pytest.skip(f"{page_path}: its players predate data-min-text-px: re-execute the "
                     "notebook (make execute) and rebuild")
-    ctx, page = _phone(browser)
+    page = shared_book_pages.get(page_path, PHONE["width"], PHONE["height"]).page
     try:
-        page.goto(book_server + page_path, wait_until="load")
         problems = []
         for i, box in enumerate(page.locator(".animation").all()):
             box.scroll_into_view_if_needed()
@@ -175,4 +178,5 @@ def test_animation_text_at_least_10px(browser, book_server, page_path):
                                 f"(overflow-x {p['overflow']})")
         assert not problems, "\n  ".join(problems)
     finally:
-        ctx.close()
+        # the shared page goes back to its top, as the next check of it expects
+        page.evaluate("() => window.scrollTo(0, 0)")
