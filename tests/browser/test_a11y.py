@@ -21,7 +21,6 @@ which a screen reader would read out.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Callable
 
@@ -70,30 +69,6 @@ SELECT_TAB_JS = """([g, t]) => {
   return group.querySelectorAll(':scope > [role=tabpanel]')[t];
 }"""
 
-#: axe-core 4.10's colour-contrast parses every colour string it meets (several per text
-#: element and ancestor) into a new colour object through colorjs.io, whose private class
-#: fields Babel turned into WeakMap look-ups: on the API pages that was most of a scan's
-#: time (a CPU profile; axe-core issue 5295, fixed upstream by caching the parse in 4.14,
-#: which this test does not vendor yet). A page repeats a handful of colour strings, so the
-#: parse is memoised here, per string, keeping exactly the fields parseString sets (r, g, b
-#: in 0-1 and alpha): a colour that does not parse still throws every time.
-#: ``test_memoised_colour_parse_changes_no_result`` holds the results equal with and without.
-MEMO_COLOUR_PARSE_JS = """() => {
-  const Color = axe.commons.color.Color;
-  if (Color.prototype.parseString.flMemo) return;
-  const parse = Color.prototype.parseString;
-  const memo = new Map();
-  const memoised = function (text) {
-    const hit = memo.get(text);
-    if (hit) { [this.r, this.g, this.b, this.alpha] = hit; return this; }
-    parse.call(this, text);
-    memo.set(text, [this.r, this.g, this.b, this.alpha]);
-    return this;
-  };
-  memoised.flMemo = true;
-  Color.prototype.parseString = memoised;
-}"""
-
 AXE_RUN_JS = """async ([context, tags]) => {
   // the page marks its scroll boxes on the next animation frame after a change
   await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
@@ -132,7 +107,6 @@ def scan(page, url: str) -> list[dict]:
     page.evaluate("async () => { if (window.MathJax?.startup?.promise) "
                   "await MathJax.startup.promise; }")
     page.add_script_tag(path=str(AXE))
-    page.evaluate(MEMO_COLOUR_PARSE_JS)
     violations: list[dict] = []
 
     def wait_panels(where: str) -> None:
@@ -211,48 +185,3 @@ def test_images_described(scans, page_name):
            or looks_like_file_name(i["alt"])]
     assert not bad, f"{page_name}: {len(bad)} images without a real text alternative:\n  " + \
         "\n  ".join(f"{i['id'] or i['src']}: alt={i['alt']!r}" for i in bad[:8])
-
-
-#: Four texts of too little contrast (4.5:1 required for their size), colours given as hex,
-#: rgb(), hsl() and names, one pair the same colours twice (the memo's hits), one over a
-#: transparent box (the page's white shows through), and two that pass.
-PLANTED_FAULTS = """<!doctype html><html lang="en"><head><title>contrast</title></head><body>
-<main><h1>Planted faults</h1>
-<p style="color: #888; background: #fff">grey on white, too faint</p>
-<p style="color: rgb(136, 136, 136); background: white">the same grey again</p>
-<div style="background: hsl(210, 50%, 40%)"><p style="color: #1a1a1a">dark on blue</p></div>
-<div style="background: rgba(0, 0, 0, 0)"><p style="color: #777">grey, no box</p></div>
-<p style="color: #000; background: #fff">black on white passes</p>
-</main></body></html>"""
-#: Everything axe reports of a colour-contrast check, per element (the colours, the ratio).
-CONTRAST_RESULTS_JS = """async () => {
-  const r = await axe.run(document, {runOnly: {type: 'rule', values: ['color-contrast']}});
-  const pick = (xs) => xs.flatMap(v => v.nodes.map(n => [n.target.join(' '),
-    JSON.stringify([...n.any, ...n.all, ...n.none].map(c => [c.id, c.data]))]));
-  return {violations: pick(r.violations), passes: pick(r.passes),
-          incomplete: pick(r.incomplete)};
-}"""
-
-
-def test_memoised_colour_parse_changes_no_result(new_page):
-    """axe-core's colour-contrast reports the same elements, colours and ratios with the
-    memoised colour parse as without, and with the memo filled: on a page of planted
-    faults, each of the four fails (ratios 3.54, 3.54, 2.9 and 4.47 for 4.5:1)."""
-    require(AXE.is_file(), "axe-core is not vendored: run `make vendor`")
-    page, _probe = new_page()
-    page.set_content(PLANTED_FAULTS)
-    page.add_script_tag(path=str(AXE))
-    plain = page.evaluate(CONTRAST_RESULTS_JS)
-    page.evaluate(MEMO_COLOUR_PARSE_JS)
-    assert page.evaluate("() => axe.commons.color.Color.prototype.parseString.flMemo")
-    memoised = page.evaluate(CONTRAST_RESULTS_JS)
-    again = page.evaluate(CONTRAST_RESULTS_JS)   # now from the memo's entries
-    assert memoised == plain and again == plain
-    failed = sorted(target for target, _data in plain["violations"])
-    assert failed == ["div:nth-child(4) > p", "div:nth-child(5) > p", "p:nth-child(2)",
-                      "p:nth-child(3)"], plain
-    # WCAG's (L1 + 0.05) / (L2 + 0.05) for #888, #1a1a1a on #369 and #777 on white (3.545,
-    # 2.902, 4.478), cut to two decimals as axe prints them
-    ratios = sorted(json.loads(data)[0][1]["contrastRatio"] for _t, data in plain["violations"])
-    assert ratios == [2.9, 3.54, 3.54, 4.47], ratios
-    assert sorted(t for t, _d in plain["passes"]) == ["h1", "p:nth-child(6)"], plain
