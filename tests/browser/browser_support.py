@@ -578,6 +578,8 @@ class KernelMonitor:
         self._answered: set[str] = set()
         self.frames_sent = 0
         self.closed_at: float | None = None
+        #: the page's kernel websocket (the last one opened)
+        self._ws = None
         page.add_init_script(_COUNT_SENT_JS)
         page.on("websocket", self._socket)
 
@@ -585,6 +587,7 @@ class KernelMonitor:
         if "/api/kernels/" in ws.url:
             found = re.search(r"/api/kernels/([0-9a-f-]+)", ws.url)
             self.kernel_id = found.group(1) if found else self.kernel_id
+            self._ws = ws
             ws.on("framereceived", self._frame)
             ws.on("framesent", self._sent)
 
@@ -646,15 +649,38 @@ class KernelMonitor:
                 # the page's count comes back before the websocket events of its last
                 # frames may have: wait for those events too
                 while self.frames_sent < sent_by_page and time.monotonic() < deadline:
-                    self.page.wait_for_timeout(10)
+                    self._next_frame("framesent", deadline)
                 if self._done(since):
                     return
                 continue
-            self.page.wait_for_timeout(10)
+            self._next_frame("framereceived", deadline)
         if isinstance(timeout, Timeout):
             raise AssertionError(timeout.message("the kernel going idle") + self._state())
         raise AssertionError(f"the kernel did not go idle within {seconds:.0f} s (an ample "
                              f"bound, not calibrated){self._state()}")
+
+    def _next_frame(self, event: str, deadline: float) -> None:
+        """Wait for the kernel websocket's next ``event`` ("framereceived", "framesent"),
+        at most until ``deadline`` and 0.1 s at a time.
+
+        Only a frame changes what :meth:`_done` reads, so this waits for one rather than
+        polling: a 10 ms poll was a Python-to-Playwright round trip every 10 ms while a
+        kernel computed, CPU (the test, Playwright's driver) the kernel lacks on two cores.
+        The 0.1 s cap bounds the delay should a frame be dispatched just before the
+        listener is in place (its handler has then already updated the state).
+        """
+        from playwright.sync_api import Error as PlaywrightError
+
+        left = min(0.1, deadline - time.monotonic())
+        if left <= 0:
+            return
+        if self._ws is None or self._ws.is_closed():
+            self.page.wait_for_timeout(10)
+            return
+        try:
+            self._ws.wait_for_event(event, timeout=1000.0 * left)
+        except PlaywrightError:     # no frame within ``left``, or the socket closed
+            pass
 
     def _state(self) -> str:
         return (f" [{len(self.pending)} request(s) unanswered, {len(self.busy)} busy, "

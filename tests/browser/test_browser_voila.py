@@ -164,8 +164,10 @@ def dashboard(request, browser, voila_server, calibration: Calibration):
     # Voilà renders progressively: the later cells are still running. Each waits for its
     # output under a skeleton placeholder; the page is complete once none is left.
     try:
+        # polled every 100 ms, not every frame: a frame requested for each check kept
+        # Chromium drawing while the kernel executed the notebook
         page.wait_for_function("() => !document.querySelector('.voila-skeleton-container')",
-                               timeout=to_controls.ms)
+                               timeout=to_controls.ms, polling=100)
     except Exception as exc:  # playwright's TimeoutError
         raise AssertionError(to_controls.message(f"the last cell of {_rel(nb)}")) from exc
     kernel.settle(since=t0, timeout=BOUNDS["callback"])
@@ -290,13 +292,21 @@ def panel_state(page, index: int) -> dict:
     return page.locator(SLIDER).nth(index).evaluate(STATE_JS)
 
 
+#: The page's text around the first match of ``TRACEBACK`` (300 characters each side), or
+#: null. Searched in the page: after every slider move, the whole text of a long chapter
+#: page was sent to the test to find nothing.
+TRACEBACK_JS = """(pattern) => {
+  const text = document.body.innerText;
+  const tb = new RegExp(pattern).exec(text);
+  return tb ? text.slice(Math.max(0, tb.index - 300), tb.index + tb[0].length + 300) : null;
+}"""
+
+
 def assert_healthy(nb: Path, page, probe, kernel, what: str) -> None:
     problems = list(probe.problems())
     problems += [f"kernel error: {e[:600]}" for e in kernel.errors]
-    text = page.locator("body").inner_text()
-    tb = TRACEBACK.search(text)
-    if tb:
-        around = text[max(0, tb.start() - 300):tb.end() + 300]
+    around = page.evaluate(TRACEBACK_JS, TRACEBACK.pattern)
+    if around is not None:
         problems.append(f"traceback on the page: ...{around}")
     assert not problems, f"{_rel(nb)} {what}:\n  " + "\n  ".join(problems)
 
