@@ -7,11 +7,15 @@ manager makes a new page wait (up to ``wait_s``) until fewer than ``max_kernels`
 run; then it refuses with an HTTP 503 that names the limit. The browser tests start Voilà
 with ``--VoilaConfiguration.multi_kernel_manager_class=voila_kernels.BoundedKernelManager``
 (this folder on ``PYTHONPATH``).
+
+With ``FL_VOILA_PROFILE`` set (a log file), each kernel starts with the profile of
+``voila_profile`` installed: it logs every cell's and widget message's CPU and wall time.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
 import time
 
 from jupyter_server.services.kernels.kernelmanager import AsyncMappingKernelManager
@@ -33,4 +37,11 @@ class BoundedKernelManager(AsyncMappingKernelManager):
                                          f"the test server allows {self.max_kernels}; none "
                                          f"ended within {self.wait_s:g} s")
             await asyncio.sleep(0.1)
+        log = os.environ.get("FL_VOILA_PROFILE")
+        if log:
+            import voila_profile
+
+            env = dict(kwargs.get("env") or os.environ)
+            env["IPYTHONDIR"] = str(voila_profile.startup_dir(log))
+            kwargs["env"] = env
         return await super().start_kernel(*args, **kwargs)
