@@ -11,16 +11,23 @@
 //                  (a real run, runs ahead in one part against a copy of the part cache, a
 //                  real run of another value meanwhile, then moves served from what was
 //                  computed ahead), each served move against a fresh run and a whole run
+//   kind "pace":   {sequences: [[ms, ...], ...], options} -> {values: [paceEstimate], error}
+//   kind "gate":   {cases: [aheadCount's arguments]} -> {counts, errors: [bad arguments']}
+//   kind "backoff": {covered: [bool, ...], moves} -> {states: [backOff's state after each]}
+//   kind "reader": {settleMs, script: [[op, ...args], ...]} -> {after: [a ReaderPace's
+//                  state after each op]}
+// The string "Infinity" in a case stands for Infinity (JSON has none).
 import fs from "node:fs";
 import { simulate } from "../book/_static/live/engine/index.mjs";
 import { aheadValues, applyValues, keyValue, SIGNALS } from "../book/_static/live/common.mjs";
+import { aheadCount, backOff, paceEstimate, ReaderPace } from "../book/_static/live/ahead.mjs";
 import { AheadPool } from "../book/_static/live/pool.mjs";
 import { aheadPlan, PartCache, ResultCache, runMessage, runWithMetrics,
          scenarioKey } from "../book/_static/live/split.mjs";
 import { differences } from "./js_compare.mjs";
 
 const [src, dst] = process.argv.slice(2);
-const cases = JSON.parse(fs.readFileSync(src, "utf8"));
+const cases = JSON.parse(fs.readFileSync(src, "utf8"), (_k, v) => (v === "Infinity" ? Infinity : v));
 
 function keys(c) {
   return { equal: c.pairs.map(([a, b]) => scenarioKey(a) === scenarioKey(b)) };
@@ -191,7 +198,48 @@ function hit(c) {
   return { steps };
 }
 
-const KINDS = { keys, cache, "keys-of-control": keysOfControl, pool, hit };
+function errorOf(f) {
+  try {
+    f();
+  } catch (err) {
+    return err.message;
+  }
+  return null;
+}
+
+function pace(c) {
+  return { values: c.sequences.map((s) => paceEstimate(s, c.options)),
+           error: errorOf(() => paceEstimate([], { last: 0 })) };
+}
+
+function gate(c) {
+  return { counts: c.cases.map((a) => aheadCount(a)), errors: c.bad.map((a) => errorOf(() => aheadCount(a))) };
+}
+
+function backoff(c) {
+  let state = { misses: 0, off: false };
+  const states = [];
+  for (const covered of c.covered) {
+    state = backOff(state, covered, c.moves);
+    states.push(state);
+  }
+  return { states, error: errorOf(() => backOff(state, false, 0)) };
+}
+
+function reader(c) {
+  const r = new ReaderPace({ settleMs: c.settleMs });
+  const after = [];
+  for (const [op, ...args] of c.script) {
+    if (op === "predict") r.predicted = new Set(args[0]);
+    else r[op](...args);
+    after.push({ intervals: [...r.intervals], pace: r.pace(), runMs: r.runMs(), lastAct: r.lastAct,
+                 misses: r.state.misses, off: r.off, backOffs: r.backOffs,
+                 predicted: r.predicted !== null });
+  }
+  return { after, error: errorOf(() => new ReaderPace({ settleMs: -1 })) };
+}
+
+const KINDS = { keys, cache, "keys-of-control": keysOfControl, pool, hit, pace, gate, backoff, reader };
 const out = [];
 for (const c of cases) out.push({ id: c.id, ...(await KINDS[c.kind](c)) });
 fs.writeFileSync(dst, JSON.stringify(out));

@@ -15,6 +15,13 @@ a move whose scenario is kept is shown from it. Here, through ``tests/js_ahead_r
   idle one stays; ``drop`` starts nothing more, and a run computing finishes; ``yieldTo``
   (a real run) stops a run ahead while a warm worker is idle to replace it, else lets it
   finish (with no warm worker left, every worker would stay cold);
+* when, and how many (``ahead.mjs``): the reader's pace is the median of the last five
+  intervals between settled moves (200 ms before any; a pause of more than 2 s is not a
+  pace; bounded below by the settling time); the runs ahead of a move must be done, one
+  after the other on each worker, by three quarters of that pace after the reader's last
+  act; after three settled moves in a row that land on none of the values predicted,
+  nothing is computed ahead until a move lands on one. The expected values are worked out
+  by hand from those rules;
 * a move served from a run computed ahead (one part, against a copy of the part cache,
   which meanwhile keeps another run) shows bit for bit what a fresh run of that scenario
   shows (``Object.is`` on every sample and metric), and its metrics equal Python's
@@ -65,6 +72,73 @@ KEYS = ["ArrowRight", "ArrowUp", "ArrowLeft", "ArrowDown", "PageUp", "PageDown",
         "Enter"]
 
 
+
+def _gate(pace, since, run, parallel=1, most=4, fraction=None):
+    case = {"paceMs": pace, "sinceMs": since, "runMs": run, "parallel": parallel, "most": most}
+    if fraction is not None:
+        case["fraction"] = fraction
+    return case
+
+
+INF = "Infinity"
+#: (aheadCount's arguments, its count by hand): the runs ahead must be done by 0.75 of the
+#: pace after the reader's last act, one after the other per worker.
+GATE = [
+    (_gate(200, 60, 20), 4),       # 150 - 60 = 90 ms left: 4 runs of 20 ms (at most 4)
+    (_gate(200, 60, 40), 2),       # 90 // 40
+    (_gate(200, 60, 90), 1),
+    (_gate(200, 60, 91), 0),       # one run would end after the deadline
+    (_gate(400, 60, 91), 2),       # a slower reader: 300 - 60 = 240 ms left
+    (_gate(200, 160, 1), 0),       # the deadline has passed
+    (_gate(200, 60, 40, parallel=3), 4),   # 2 rounds of 3 workers, at most 4
+    (_gate(200, 60, 40, most=1), 1),
+    (_gate(200, 60, None), 1),     # run time unknown: one run, which measures it
+    (_gate(INF, 60, 1e6), 4),      # no limit (setAhead's paceMs Infinity)
+    (_gate(INF, 60, None), 4),
+    (_gate(0, 0, 0), 0),           # paceMs 0: none
+    (_gate(200, 60, 0), 4),
+    (_gate(200, 60, 20, fraction=0.5), 2),  # 100 - 60 = 40 ms left
+]
+GATE_CASES = [case for case, _ in GATE]
+GATE_BAD = [_gate(-1, 0, 1), _gate(200, -5, 1), _gate(200, 0, -1), _gate(200, 0, 1, parallel=0),
+            _gate(200, 0, 1, most=1.5), _gate(200, 0, 1, fraction=0)]
+#: Settled moves that land on a predicted value (True) or not, and the back-off after each
+#: (misses in a row, off) with three moves.
+BACKOFF_COVERED = [False, False, True, False, False, False, False, True, False]
+BACKOFF_STATES = [(1, False), (2, False), (0, False), (1, False), (2, False), (3, True),
+                  (4, True), (0, False), (1, False)]
+#: A ReaderPace (settling 50 ms) scripted, and what each op leaves:
+#: (intervals, pace, runMs, lastAct, misses, off, backOffs, a prediction pending).
+READER = [
+    (["asked", 0], ([], 200, None, 0, 0, False, 0, False)),         # the first: no interval
+    (["asked", 30], ([], 200, None, 30, 0, False, 0, False)),       # a drag's frame: not settled
+    (["asked", 230], ([200], 200, None, 230, 0, False, 0, False)),
+    (["asked", 530], ([200, 300], 250, None, 530, 0, False, 0, False)),
+    (["asked", 3530], ([200, 300], 250, None, 3530, 0, False, 0, False)),  # a pause
+    (["asked", 3630], ([200, 300, 100], 200, None, 3630, 0, False, 0, False)),
+    (["ran", 30], ([200, 300, 100], 200, 30, 3630, 0, False, 0, False)),
+    (["ran", 0], ([200, 300, 100], 200, 30, 3630, 0, False, 0, False)),   # served: not a run
+    (["ran", 90], ([200, 300, 100], 200, 60, 3630, 0, False, 0, False)),
+    (["ran", 40], ([200, 300, 100], 200, 40, 3630, 0, False, 0, False)),
+    (["ran", 200], ([200, 300, 100], 200, 90, 3630, 0, False, 0, False)),  # [90, 40, 200]
+    (["acted", 3700], ([200, 300, 100], 200, 90, 3700, 0, False, 0, False)),
+    (["acted", 3650], ([200, 300, 100], 200, 90, 3700, 0, False, 0, False)),
+    (["landed", "x"], ([200, 300, 100], 200, 90, 3700, 0, False, 0, False)),  # none predicted
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 0, False, 0, True)),
+    (["landed", "c"], ([200, 300, 100], 200, 90, 3700, 1, False, 0, False)),
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 1, False, 0, True)),
+    (["landed", "c"], ([200, 300, 100], 200, 90, 3700, 2, False, 0, False)),
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 2, False, 0, True)),
+    (["landed", "d"], ([200, 300, 100], 200, 90, 3700, 3, True, 1, False)),
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 3, True, 1, True)),
+    (["landed", "e"], ([200, 300, 100], 200, 90, 3700, 4, True, 1, False)),
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 4, True, 1, True)),
+    (["landed", "a"], ([200, 300, 100], 200, 90, 3700, 0, False, 1, False)),
+    (["predict", ["a", "b"]], ([200, 300, 100], 200, 90, 3700, 0, False, 1, True)),
+    (["landed", "z", True], ([200, 300, 100], 200, 90, 3700, 0, False, 1, False)),  # served
+]
+
+
 @pytest.fixture(scope="module")
 def replies(tmp_path_factory):
     ism_base, ism_model = _panel("analysis-fixed", "ISM")
@@ -90,6 +164,13 @@ def replies(tmp_path_factory):
          "parts": 2, "between": 0.7},
         {"id": "eight", "kind": "hit", "base": eight_base, "model": eight_model, "key": "k",
          "parts": 2, "between": 7.0},
+        {"id": "pace", "kind": "pace", "options": {"min": 50},
+         "sequences": [[], [180], [100, 300, 200], [100, 200, 300, 400],
+                       [1000, 1000, 150, 160, 170, 180, 190], [10, 20, 30], [5000]]},
+        {"id": "gate", "kind": "gate", "cases": GATE_CASES, "bad": GATE_BAD},
+        {"id": "backoff", "kind": "backoff", "moves": 3, "covered": BACKOFF_COVERED},
+        {"id": "never", "kind": "backoff", "moves": "Infinity", "covered": [False] * 5},
+        {"id": "reader", "kind": "reader", "settleMs": 50, "script": [op for op, _ in READER]},
     ]
     return run_cases_by_id(RUNNER, cases, tmp_path_factory.mktemp("ahead"))
 
@@ -196,3 +277,35 @@ def test_only_the_changed_subtree_is_computed_ahead(replies):
     ism = 1 + next(i for i, f in enumerate(names) if f["name"] == "ISM")
     assert all(s["group"] == [0, ism] for s in replies["ism"]["steps"])
     assert all(s["group"] == [0, 1, 2, 3] for s in replies["leader"]["steps"])
+
+
+def test_the_pace_is_the_median_of_the_last_intervals_bounded(replies):
+    got = replies["pace"]
+    # none: the prior; the median (of an even count: the middle two's mean); the last five
+    # only; bounded below (here 50 ms) and above (2 s)
+    assert got["values"] == [200, 180, 200, 250, 170, 50, 2000]
+    assert "last must be an integer >= 1" in got["error"]
+
+
+def test_the_runs_ahead_are_as_many_as_finish_well_before_the_next_move(replies):
+    got = replies["gate"]
+    assert got["counts"] == [count for _, count in GATE]
+    errors = got["errors"]
+    for name, err in zip(["paceMs", "sinceMs", "runMs", "parallel", "most", "fraction"], errors):
+        assert err is not None and err.startswith(f"{name} must be"), (name, err)
+
+
+def test_three_moves_not_foreseen_stop_computing_ahead_until_one_is(replies):
+    got = replies["backoff"]["states"]
+    assert [(s["misses"], s["off"]) for s in got] == BACKOFF_STATES
+    assert not any(s["off"] for s in replies["never"]["states"])
+    assert "moves must be an integer >= 1 or Infinity" in replies["backoff"]["error"]
+
+
+def test_a_readers_pace_run_times_and_back_off(replies):
+    got = replies["reader"]["after"]
+    assert len(got) == len(READER)
+    keys = ["intervals", "pace", "runMs", "lastAct", "misses", "off", "backOffs", "predicted"]
+    for (op, want), state in zip(READER, got):
+        assert [state[k] for k in keys] == list(want), (op, state)
+    assert replies["reader"]["error"].startswith("settleMs must be")

@@ -568,22 +568,25 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
     it (stages.ahead), the step on always (how many more are computed depends on how fast
     they run, not checked here), and every press shows the metric cells bit for bit of a
     fresh run of the panel's data-spec in the page, equal to Python's. The panel computes
-    ahead only while its runs are fast (``setAhead``'s ``maxRunMs``): lifted here, so that
-    the verdict does not depend on the machine's speed, and then set to 0, after which no
-    press is served from a run computed ahead."""
+    ahead only the runs that finish well before the reader's next move is likely (its pace,
+    measured; ``setAhead``'s ``paceMs``): taken here as unbounded, so that the verdict does
+    not depend on the machine's speed (nor on how long this test waits between presses),
+    and then as 0, after which no press is served from a run computed ahead. Every press is
+    a keyboard step, so the back-off (moves that land on no value computed ahead) never
+    stops it."""
     with static_server(live_fixture_book) as base:
         page, probe = new_page()
         page.goto(base + "book/live_page.html", wait_until="load")
         where = "book/live_page.html panel 0"
         panel = open_panel(page, 0, where)
-        page.evaluate("() => formationLive.setAhead(true, {maxRunMs: Infinity})")
+        page.evaluate("() => formationLive.setAhead(true, {paceMs: Infinity})")
         slider = panel.loc.locator("input[name='k']")
         slider.focus()
         served = []
         keys = ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]
         for i, key in enumerate(keys + ["ArrowRight", "ArrowRight"]):
             if i == len(keys):  # from now on nothing is computed ahead, nothing kept
-                page.evaluate("() => formationLive.setAhead(true, {maxRunMs: 0})")
+                page.evaluate("() => formationLive.setAhead(true, {paceMs: 0})")
             try:
                 page.wait_for_function("() => formationLive.aheadState().idle",
                                        timeout=panel.limit_ms)
@@ -617,7 +620,9 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
         # the step on (ArrowRight, the direction of the last move) is always computed ahead
         assert served[:2] == [True, True], f"{where}: served from runs computed ahead: {served}"
         assert served[len(keys):] == [False, False], \
-            f"{where}: served from runs computed ahead with maxRunMs 0: {served}"
+            f"{where}: served from runs computed ahead with paceMs 0: {served}"
+        assert not page.evaluate("() => formationLive.aheadState().backedOff"), \
+            f"{where}: keyboard steps only, yet computing ahead backed off"
         assert not probe.problems()
 
 

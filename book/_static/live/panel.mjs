@@ -15,6 +15,7 @@ import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { robotStyle } from "../fl-style.mjs";
 import { aheadValues, applyValues, decimationIndices, el, errorInfo, errorLine, formatNumber, pick,
          wrapAngle, packResult, SIGNALS, valueText } from "./common.mjs";
+import { aheadCount, ReaderPace } from "./ahead.mjs";
 import { AheadPool } from "./pool.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
@@ -29,21 +30,6 @@ const RUN_BUDGET_MS = 20000;
 const RUN_LIMIT_MS = RUN_BUDGET_MS + 10000;
 /** Runs computed ahead per settled move, at most: a step either way, then a page step. */
 const AHEAD_RUNS = 4;
-/**
- * The computing time (ms) the runs ahead of one settled move may take, one after the other:
- * a reader's keyboard steps come 150-250 ms apart, less the settling. A panel whose runs take
- * longer computes fewer ahead (at least the step on), so that its next move, when it is not
- * one computed ahead, rarely finds one still computing beside it.
- */
-const AHEAD_WINDOW_MS = 100;
-/**
- * A panel whose runs take longer than this (ms, its last real run's or run ahead's engine
- * time) computes nothing ahead: on two cores a run that long, started between a reader's
- * keyboard steps, more often delays the next real run than serves it (measured on the
- * figure-eight panel, about 70 ms a run, on a busy two-core machine: 5 of 20 steps served,
- * jumps 118 -> 173 ms p50).
- */
-const AHEAD_MAX_RUN_MS = AHEAD_WINDOW_MS / 2;
 /** A run computed ahead that takes longer is dropped (the reader may never ask for it). */
 const AHEAD_BUDGET_MS = 3000;
 /**
@@ -100,9 +86,8 @@ class Runner {
     this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
     this.aheadSoon = false;
     this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
-    this.aheadMs = new Map();  // owner -> milliseconds of its last run computed ahead
-    this.realMs = new Map();   // owner -> milliseconds of its last real run in the workers
-    this.aheadMaxRunMs = AHEAD_MAX_RUN_MS;
+    this.readers = new Map();  // owner -> its ReaderPace (pace, run times, back-off)
+    this.aheadPaceMs = null;   // the reader's pace, fixed (setAhead; tests), or null: measured
     globalThis.document?.addEventListener?.("visibilitychange", () => {
       if (document.visibilityState === "hidden") this.ahead?.preempt();
       else this._aheadLater();
@@ -134,6 +119,7 @@ class Runner {
    */
   run(spec, owner = null) {
     this.asked = performance.now();
+    if (owner) this._landed(owner, spec);
     return new Promise((resolve) => {
       this.waiting.get(owner)?.resolve(null);
       this.waiting.delete(owner);
@@ -363,6 +349,35 @@ class Runner {
 
   // ------------------------------------------------------------ runs computed ahead
 
+  /** `owner`'s reader: its pace, run times and back-off (ahead.mjs' ReaderPace). */
+  _reader(owner) {
+    if (!this.readers.has(owner)) this.readers.set(owner, new ReaderPace({ settleMs: AHEAD_SETTLE_MS }));
+    return this.readers.get(owner);
+  }
+
+  /**
+   * A request of `owner` for `spec`: its interval since the panel's last request (the
+   * reader's pace), and, the first after the values of the next keyboard moves were
+   * predicted, whether it landed on one (the back-off). With computing ahead off, no move
+   * counts for the back-off.
+   */
+  _landed(owner, spec) {
+    const reader = this._reader(owner);
+    reader.asked(this.asked);
+    if (reader.predicted === null) return;
+    if (!this.aheadOn || !this.split) {
+      reader.predicted = null;
+      return;
+    }
+    let key = null;
+    try {
+      key = this.split.scenarioKey(spec);
+    } catch {
+      key = null;     // a scenario without a key lands on nothing predicted
+    }
+    reader.landed(key, this._computedAhead(spec, owner) !== null);
+  }
+
   /** `owner`'s run of `spec` computed ahead ({result, ran, cached, plan}), or null. */
   _computedAhead(spec, owner) {
     if (!this.aheadOn || !this.cacheOn || !this.split) return null;
@@ -393,6 +408,7 @@ class Runner {
   hint(owner, compute = true) {
     if (this.hinted && this.hinted !== owner) this.results.get(this.hinted)?.clear();
     this.hinted = owner;
+    if (compute) this._reader(owner).acted(performance.now());
     if (compute && !this.busy && !this.waiting.size) this._aheadLater();
   }
 
@@ -442,14 +458,36 @@ class Runner {
     const kept = this.results.get(owner);
     const partCache = this.parts >= 2 ? this.caches.get(owner) ?? null : null;
     const jobs = [];
-    const ms = Math.max(this.aheadMs.get(owner) ?? 0, this.realMs.get(owner) ?? 0);
-    if (ms > this.aheadMaxRunMs || this.aheadMaxRunMs <= 0) return;
-    const count = ms > 0 ? Math.max(1, Math.min(AHEAD_RUNS, Math.floor(AHEAD_WINDOW_MS / ms)))
-      : AHEAD_RUNS;
-    for (const spec of owner.aheadSpecs(count)) {
+    const reader = this._reader(owner);
+    let specs = [];
+    try {
+      specs = owner.aheadSpecs(AHEAD_RUNS).map((spec) => ({ spec, key: this.split.scenarioKey(spec) }));
+    } catch {
+      specs = [];
+    }
+    // the values the next keyboard moves give, computed or not: a move that lands on
+    // none counts towards the back-off, one that lands on one ends it
+    reader.predicted = new Set(specs.map((s) => s.key));
+    if (reader.off) {
+      this.ahead.drop();
+      return;
+    }
+    // as many as finish well before the reader's next move is likely (ahead.mjs)
+    const now = performance.now();
+    const count = aheadCount({ paceMs: this.aheadPaceMs ?? reader.pace(),
+                               sinceMs: Math.max(0, now - (reader.lastAct ?? now)),
+                               runMs: reader.runMs(), parallel: this.ahead.size,
+                               most: AHEAD_RUNS });
+    if (count === 0) {
+      // none would finish in time: nothing starts, not even a spare's warm-up
+      this.ahead.drop();
+      return;
+    }
+    for (const { spec, key } of specs) {
+      if (jobs.length >= count) break;
       let ahead;
       try {
-        if (kept.has(spec)) continue;
+        if (kept.has(spec)) continue;     // kept already: it costs nothing
         ahead = this.split.aheadPlan(partCache, spec, SIGNALS);
       } catch {
         continue;
@@ -458,7 +496,7 @@ class Runner {
       if (plan && !plan.groups.length) continue;    // the last run's: the part cache has it
       const message = { spec, budgetMs: AHEAD_BUDGET_MS };
       if (plan) message.robots = plan.groups[0];
-      jobs.push({ key: this.split.scenarioKey(spec), message,
+      jobs.push({ key, message,
                   done: (reply) => this._aheadDone(owner, kept, spec, plan, cache, reply) });
     }
     this.ahead.submit(jobs);
@@ -466,7 +504,7 @@ class Runner {
 
   /** A run computed ahead is in: kept when it completed (signals and metrics), else dropped. */
   _aheadDone(owner, kept, spec, plan, cache, reply) {
-    if (Number.isFinite(reply?.ms)) this.aheadMs.set(owner, reply.ms);
+    if (Number.isFinite(reply?.ms)) this._reader(owner).ran(reply.ms);
     if (!reply?.ok) return;
     try {
       const merged = plan ? cache.merge(plan, [reply]) : { ok: true, result: reply.result };
@@ -486,7 +524,7 @@ class Runner {
     if (!busy || msg.id !== busy.id) return;
     // when the reply arrived (absolute time, as the worker's stages.posted): the transfer's share
     msg.received ??= performance.timeOrigin + performance.now();
-    if (busy.owner && msg.ms > 0) this.realMs.set(busy.owner, msg.ms);
+    if (busy.owner && msg.ms > 0) this._reader(busy.owner).ran(msg.ms);
     busy.resolve(msg);
     this._finish();
   }
@@ -1339,16 +1377,19 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   },
   /**
    * Computing ahead on (the default, unless navigator.connection.saveData) or off: off,
-   * nothing more is computed ahead and nothing is served from what was;
-   * for benchmarks. With the part cache off nothing is computed ahead either. `maxRunMs`:
-   * a panel whose last run took longer computes nothing ahead (default 50 ms; 0: none at
-   * all; tests set it so that their verdict does not depend on the machine's speed).
+   * nothing more is computed ahead, nothing is served from what was and no move counts for
+   * the back-off; for benchmarks. With the part cache off nothing is computed ahead either.
+   * `paceMs`: the reader's pace taken as this (ms between settled moves; Infinity: every
+   * run ahead fits, 0: none does) instead of measured (null, the default); tests set it so
+   * that their verdict does not depend on the machine's speed.
    */
-  setAhead: (on, { maxRunMs = AHEAD_MAX_RUN_MS } = {}) => {
+  setAhead: (on, { paceMs = null } = {}) => {
     if (typeof on !== "boolean") throw new TypeError(`on must be true or false, got ${on}`);
-    if (!(maxRunMs >= 0)) throw new RangeError(`maxRunMs must be >= 0 (ms), got ${maxRunMs}`);
+    if (paceMs !== null && !(paceMs >= 0)) {
+      throw new RangeError(`paceMs must be null (measured) or >= 0 (ms), got ${paceMs}`);
+    }
     runner.aheadOn = on;
-    runner.aheadMaxRunMs = maxRunMs;
+    runner.aheadPaceMs = paceMs;
     if (!on) runner.ahead?.drop();
     else if (runner.hinted) runner.hint(runner.hinted);
   },
@@ -1357,14 +1398,22 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
   clearAhead: () => runner.results.forEach((c) => c.clear()),
   /**
-   * {runs, hits, preempted, overlapped, running, idle}: runs computed ahead and kept,
-   * moves served from them, runs ahead stopped by a real run, runs ahead left computing
-   * beside a real run, runs computing now, and whether nothing is computing or about to
-   * be (a spare's warm-up counts); for tests.
+   * {runs, hits, preempted, overlapped, running, idle, backedOff, backOffs, paceMs, runMs}:
+   * runs computed ahead and kept, moves served from them, runs ahead stopped by a real run,
+   * runs ahead left computing beside a real run, runs computing now, whether nothing is
+   * computing or about to be (a spare's warm-up counts), whether the panel in use has backed
+   * off, how often panels did, and its reader's pace and run time estimate (ms); for tests.
    */
-  aheadState: () => ({ ...runner.aheadStats, running: runner.ahead?.running ?? 0,
-                       idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy
-                         && !runner.waiting.size }),
+  aheadState: () => {
+    const reader = runner.hinted ? runner.readers.get(runner.hinted) : null;
+    let backOffs = 0;
+    runner.readers.forEach((r) => { backOffs += r.backOffs; });
+    return { ...runner.aheadStats, running: runner.ahead?.running ?? 0,
+             idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy
+               && !runner.waiting.size,
+             backedOff: reader?.off ?? false, backOffs,
+             paceMs: reader ? reader.pace() : null, runMs: reader?.runMs() ?? null };
+  },
 });
 mainThreadEngine().then((engine) => {
   globalThis.formationLive.simulate ??= engine.simulate;
