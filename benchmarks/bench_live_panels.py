@@ -35,7 +35,10 @@ measures in Debian's Chromium (``/usr/bin/chromium``, or ``$CHROMIUM``):
    previous move's redraw, so that with computing ahead on its runs ahead of the previous
    value may be computing (with it off, none is): what computing ahead costs a move it did
    not foresee (a real run starts nothing more ahead and stops a run ahead where a warm
-   spare worker is left, else that run finishes beside it).
+   spare worker is left, else that run finishes beside it). How many runs ahead a move gets
+   depends on the reader's pace the panel measured (the steps' ``--pace``) against its runs'
+   time (live/ahead.mjs), printed after the steps; jumps that land on no value computed
+   ahead make it back off (three in a row), printed after the jumps.
    Both are input event -> metric cells updated and canvases drawn (``timings.inputToDraw``
    and uPlot's microtasks after it, as section 2 counts them); ``--only ahead`` measures
    just these;
@@ -400,6 +403,7 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
             arrow = "ArrowRight"
         kernel.append(numba())
         time.sleep(max(0.0, pace_ms / 1000 - (time.perf_counter() - t0)))
+    paced = page.evaluate("() => formationLive.aheadState()")
     jumps = {True: [], False: []}
     overlap = 0
     stopped = page.evaluate("() => formationLive.aheadState().preempted")
@@ -422,17 +426,26 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
             overlap += bool(got["overlap"]) if on else 0
         kernel.append(numba())
     page.evaluate("() => formationLive.setAhead(true)")
-    stopped = page.evaluate("() => formationLive.aheadState().preempted") - stopped
+    after = page.evaluate("() => formationLive.aheadState()")
+    stopped = after["preempted"] - stopped
     k50 = pct(kernel, 0.5)
     print(f"{scenario}, computed ahead (slider {key}; load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     for on in (True, False):
         print(line(f"(i) keyboard step, one per {pace_ms:.0f} ms, ahead {'on' if on else 'off'}",
                    keys[on]) + f"   served ahead {served[on]}/{len(keys[on])}")
+    if paced.get("paceMs") is not None:
+        # the panel's own estimates after the steps (panel.mjs, ahead.mjs), which its rule
+        # compares: the reader's pace and a run's time
+        print(f"   after the steps: the reader's pace {paced['paceMs']:.0f} ms, a run "
+              f"{paced['runMs'] or 0:.1f} ms, backed off {paced['backOffs']} times")
     for on in (True, False):
         print(line(f"(ii) jump, nothing kept, ahead {'on' if on else 'off'}", jumps[on])
               + (f"   runs ahead stopped {stopped}, left computing beside {overlap}"
                  if on else ""))
+    if "backOffs" in after:
+        print(f"   after the jumps: backed off {after['backOffs'] - paced['backOffs']} times "
+              f"during them, off at the end: {after['backedOff']}")
     print(line(f"   warm numba run, simulate + follower_metrics ({scenario})", kernel))
     print(verdict("(i) keyboard steps, ahead on", keys[True], k50))
     print(verdict("(i) keyboard steps, ahead off", keys[False], k50))
