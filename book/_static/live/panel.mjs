@@ -62,9 +62,10 @@ const WORKERS = Math.max(2, Math.min(8, Math.floor(globalThis.navigator?.hardwar
  * inputs are those of the panel's last completed run are taken from it, and only the
  * others run (a follower's gain slider: its subtree). While nothing waits, the runs of the
  * next keyboard moves of the slider in use are computed ahead in workers of their own
- * (AheadPool) and kept per panel (split.mjs' ResultCache); a move whose scenario is kept is
- * shown from it (book/live-panels.md, "Runs computed ahead"). Falls back to the main
- * thread where module workers are missing.
+ * (AheadPool), as many as the reader's pace leaves time for and none for a reader whose
+ * moves they do not foresee (ahead.mjs), and kept per panel (split.mjs' ResultCache); a
+ * move whose scenario is kept is shown from it (book/live-panels.md, "Runs computed
+ * ahead"). Falls back to the main thread where module workers are missing.
  */
 class Runner {
   constructor() {
@@ -466,8 +467,9 @@ class Runner {
       specs = [];
     }
     // the values the next keyboard moves give, computed or not: a move that lands on
-    // none counts towards the back-off, one that lands on one ends it
-    reader.predicted = new Set(specs.map((s) => s.key));
+    // none counts towards the back-off, one that lands on one ends it (none predicted, for
+    // a reader's own scenario or a control without steps: no move counts)
+    reader.predicted = specs.length ? new Set(specs.map((s) => s.key)) : null;
     if (reader.off) {
       this.ahead.drop();
       return;
