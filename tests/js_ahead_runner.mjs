@@ -116,7 +116,9 @@ function spares() {
   yielded();                            // the warm-up is cold: stopped
   p.submit([job("c")]);                 // on w0, the warmest
   yielded();                            // w0 is the only warm worker: c finishes
-  answer(workers[0], 3);                // then a new spare (w2) warms up
+  answer(workers[0], 3);                // beside the real run: no warm-up starts
+  log.push(`held running ${p.running}`);
+  p.submit([]);                         // idle again: a new spare (w2) warms up
   answer(workers[2], 4);                // its reply is dropped: w2 warm
   p.submit([job("d")]);                 // on w0 (two runs more than w2)
   yielded();                            // w2 is warm and idle: d is stopped

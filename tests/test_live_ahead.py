@@ -14,7 +14,8 @@ a move whose scenario is kept is shown from it. Here, through ``tests/js_ahead_r
   terminates every worker computing ahead, a terminated worker's late reply is ignored, an
   idle one stays; ``drop`` starts nothing more, and a run computing finishes; ``yieldTo``
   (a real run) stops a run ahead while a warm worker is idle to replace it, else lets it
-  finish (with no warm worker left, every worker would stay cold);
+  finish (with no warm worker left, every worker would stay cold); after ``drop`` and
+  ``yieldTo`` no spare warms up until the next ``submit``;
 * when, and how many (``ahead.mjs``): the reader's pace is the median of the last five
   intervals between settled moves (200 ms before any; a pause of more than 2 s is not a
   pace; bounded below by the settling time); the runs ahead of a move must be done, one
@@ -227,7 +228,8 @@ def test_a_real_run_stops_runs_ahead_that_a_warm_worker_can_replace(replies):
         "post w1 b", "done b 2",            # the spare's warm-up: a repeat of b
         "terminate w1", "yield 1 0",
         "post w0 c", "yield 0 1",
-        "post w2 c", "done c 3",
+        "done c 3", "held running 0",   # no spare warms up beside the real run
+        "post w2 c",                    # the next submit: it does
         "post w0 d", "terminate w0", "yield 1 0",
         "post w2 e", "warm 1 running 1 preempted 2",
         "post w3 x", "cold yield 0 1",

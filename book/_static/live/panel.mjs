@@ -1393,7 +1393,8 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
     runner.aheadOn = on;
     runner.aheadPaceMs = paceMs;
     if (!on) runner.ahead?.drop();
-    else if (runner.hinted) runner.hint(runner.hinted);
+    // not a reader's act: the time since the last one still counts against the pace
+    else if (runner.hinted && !runner.busy && !runner.waiting.size) runner._aheadLater();
   },
   /** Whether the panel `el` keeps a run computed ahead of the scenario `spec`; for tests. */
   aheadHas: (el, spec) => runner.results.get(el.flLive)?.has(spec) ?? false,
@@ -1403,17 +1404,16 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
    * {runs, hits, preempted, overlapped, running, idle, backedOff, backOffs, paceMs, runMs}:
    * runs computed ahead and kept, moves served from them, runs ahead stopped by a real run,
    * runs ahead left computing beside a real run, runs computing now, whether nothing is
-   * computing or about to be (a spare's warm-up counts), whether the panel in use has backed
-   * off, how often panels did, and its reader's pace and run time estimate (ms); for tests.
+   * computing or about to be (a spare's warm-up counts), and of the panel in use: whether
+   * it has backed off, how often it did, its reader's pace and its run time estimate (ms);
+   * for tests and benchmarks.
    */
   aheadState: () => {
     const reader = runner.hinted ? runner.readers.get(runner.hinted) : null;
-    let backOffs = 0;
-    runner.readers.forEach((r) => { backOffs += r.backOffs; });
     return { ...runner.aheadStats, running: runner.ahead?.running ?? 0,
              idle: !runner.aheadSoon && !(runner.ahead?.running) && !runner.busy
                && !runner.waiting.size,
-             backedOff: reader?.off ?? false, backOffs,
+             backedOff: reader?.off ?? false, backOffs: reader?.backOffs ?? 0,
              paceMs: reader ? reader.pace() : null, runMs: reader?.runMs() ?? null };
   },
 });

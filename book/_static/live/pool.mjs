@@ -114,6 +114,9 @@ export class AheadPool {
     this.last = null;       // the message of the last job answered (a spare's warm-up)
     this.seq = 0;
     this.preempted = 0;     // runs terminated by preempt() and yieldTo(), for benchmarks
+    // after drop() and yieldTo(), until the next submit(): no spare warms up either (a
+    // warm-up is a run like any other, and would compute beside the move that asked)
+    this.held = false;
   }
 
   /** How many workers are computing now. */
@@ -137,6 +140,7 @@ export class AheadPool {
    */
   submit(jobs) {
     this.queue = [];
+    this.held = false;
     for (const job of jobs) if (!this.pending(job.key)) this.queue.push(job);
     this._fill();
   }
@@ -176,7 +180,7 @@ export class AheadPool {
         this.queue.shift();
       } else {
         // nothing to compute: warm a spare (a repeat of the last job, its reply dropped)
-        if (!this.spares || !this.last || this.warm >= this.size + this.spares) return;
+        if (this.held || !this.spares || !this.last || this.warm >= this.size + this.spares) return;
         k = this._idleSlot(true);
         if (k < 0) return;
         job = { key: null, message: this.last, done: () => {}, warmup: true };
@@ -214,16 +218,19 @@ export class AheadPool {
   }
 
   /**
-   * Start nothing more: the waiting jobs are forgotten, the runs computing finish (at most
-   * one per worker) and are kept. Returns how many are computing.
+   * Start nothing more until the next submit (a spare's warm-up neither): the waiting jobs
+   * are forgotten, the runs computing finish (at most one per worker) and are kept.
+   * Returns how many are computing.
    */
   drop() {
     this.queue = [];
+    this.held = true;
     return this.running;
   }
 
   /**
-   * What a real run does: start nothing more, and stop every run computing while a warm
+   * What a real run does: start nothing more until the next submit (a spare's warm-up
+   * neither), and stop every run computing while a warm
    * worker is idle to take the next jobs (a spare's warm-up, or a run whose worker a warm
    * one replaces); with no warm worker idle, a run finishes beside the real run (stopping
    * it would leave only cold workers, and at every move). Returns {terminated, computing}:
@@ -231,6 +238,7 @@ export class AheadPool {
    */
   yieldTo() {
     this.queue = [];
+    this.held = true;
     let terminated = 0;
     this.slots.forEach((s, k) => {
       if (!s?.job) return;
