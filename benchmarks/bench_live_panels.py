@@ -382,6 +382,7 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
     arrow = "ArrowRight"
     on = True
     page.evaluate(FOCUS_JS, [index, key, start, on])
+    begun = page.evaluate("() => formationLive.aheadState()")
     # warm-up (not measured): the workers computing ahead start cold, as on a reader's page
     for _j in range(10):
         page.keyboard.press("ArrowRight" if _j % 2 == 0 else "ArrowLeft")
@@ -438,7 +439,9 @@ def measure_ahead(page, index: int, scenario: str, key: str, changes: int, pace_
         # the panel's own estimates after the steps (panel.mjs, ahead.mjs), which its rule
         # compares: the reader's pace and a run's time
         print(f"   after the steps: the reader's pace {paced['paceMs']:.0f} ms, a run "
-              f"{paced['runMs'] or 0:.1f} ms, backed off {paced['backOffs']} times")
+              f"{paced['runMs'] or 0:.1f} ms, backed off {paced['backOffs']} times; runs "
+              f"ahead kept {paced['runs'] - begun['runs']}, stopped "
+              f"{paced['preempted'] - begun['preempted']} (warm-up included)")
     for on in (True, False):
         print(line(f"(ii) jump, nothing kept, ahead {'on' if on else 'off'}", jumps[on])
               + (f"   runs ahead stopped {stopped}, left computing beside {overlap}"
