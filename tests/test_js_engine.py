@@ -356,26 +356,31 @@ def ill_conditioned(spec: dict, py_outcome) -> bool:
     """Whether rounding alone moves this Python run by more than the engine may differ.
 
     The engine and the kernel differ by rounding only (V8's elementary functions
-    are not glibc's). Two probes measure how much rounding-sized changes move
+    are not glibc's). Three probes measure how much rounding-sized changes move
     the Python run itself:
 
     * the whole formation translated by (0.3, -0.7) m (and its obstacles):
       the closed loop is exactly translation invariant unless the leader tracks
       a fixed reference path, so whatever moves is rounding, amplified (a
       follower passing close to its leader, where F^-1 is near singular, say);
-    * the followers' initial poses shifted by 1e-12 (m, m, rad), amplified by the dynamics
-      (chaotic chattering of a discontinuous or too finely sampled sliding
+    * the followers' initial poses shifted by 1e-12 and by 1e-15 (m, m, rad), amplified by
+      the dynamics (chaotic chattering of a discontinuous or too finely sampled sliding
       mode, say).
 
-    A run that the first moves by more than 1e-10, or the second by more than
-    1e-8 (an amplification of 1e4), or whose outcome either changes, cannot be
-    expected to agree to 1e-9 between two correct implementations.
+    A run that the first moves by more than 1e-10, the second by more than 1e-8 (an
+    amplification of 1e4) or by more than the engine's tolerance at 1e-15, or whose
+    outcome any of them changes, cannot be expected to agree to 1e-9 between two
+    correct implementations.
     """
     ref = _py_signals(py_outcome[1]) if py_outcome[0] == "ok" else None
-    shifted = copy.deepcopy(spec)
-    for f in shifted["followers"]:
-        f["pose"] = [f["pose"][0] + 1e-12, f["pose"][1] - 1e-12, f["pose"][2] + 1e-12]
-    probes = [(shifted, (0.0, 0.0), 1e-8)]
+    probes = []
+    # a switching loop can land a probe of one size on the same side of every switch by
+    # chance (a sampled terminal ISM moved 7.5e-9 for 1e-12 but 2.2e-7 for 1e-15): two sizes
+    for size, limit in ((1e-12, 1e-8), (1e-15, SIGNAL_TOL)):
+        shifted = copy.deepcopy(spec)
+        for f in shifted["followers"]:
+            f["pose"] = [f["pose"][0] + size, f["pose"][1] - size, f["pose"][2] + size]
+        probes.append((shifted, (0.0, 0.0), limit))
     if spec["leader"]["motion"]["kind"] != "track":
         dx, dy = 0.3, -0.7  # not dyadic: every coordinate rounds differently
         moved = copy.deepcopy(spec)
