@@ -186,9 +186,16 @@ def test_tabs_by_keyboard(keyboard_fixture_book, new_page):
         s = page.evaluate(state_js, handle)
         assert s["focused"] == 0 and s["selected"] == ["true", "false"], s
         assert s["outline"] != "none", f"no focus ring on the tab: {s}"
+        # a key pressed before the page's panel code has loaded is replayed once it has
+        # (fl-lazy-live.mjs), so the state is waited for rather than read at once
         for key, want in (("ArrowRight", 1), ("ArrowLeft", 0), ("End", 1), ("Home", 0),
                           ("ArrowLeft", 1)):
             page.keyboard.press(key)
+            try:
+                page.wait_for_function(f"(el) => ({state_js})(el).focused === {want}",
+                                       arg=handle, timeout=30_000)
+            except Exception:  # playwright TimeoutError: the assertion below reports the state
+                pass
             s = page.evaluate(state_js, handle)
             assert s["focused"] == want, f"{key}: {s}"
             assert s["selected"] == ["true" if i == want else "false" for i in range(2)], s
