@@ -7,7 +7,9 @@ sliding variable obey ``dS/dt = -(k / epsilon) S``: a linear decay at the rate
 ``|R(z)| <= 1`` on the negative real axis only down to ``z = -RK4_STABILITY_LIMIT``. Beyond
 it the integrator throws the state out of the layer at every step: the run chatters
 numerically, and its signals and efforts are an artefact of ``dt``, not of the law (a
-change of 1e-15 m in an initial position can then move an effort by tens of per cent).
+change of 1e-15 m in an initial position can then move an effort far beyond rounding:
+``tests/test_resolution.py`` finds more than 1e-3 relative where a resolved run moves by
+less than 1e-8).
 The limit is where the layer turns unstable, not where the run becomes accurate: the
 error of a run grows with ``(k / epsilon) dt`` inside the limit already
 (``tests/test_resolution.py`` measures both against a run at ``dt / 8``).

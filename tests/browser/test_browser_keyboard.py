@@ -205,3 +205,43 @@ def test_tabs_by_keyboard(keyboard_fixture_book, new_page):
         page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
                                arg=pane.element_handle(), timeout=60_000)
         assert not probe.problems(), probe.problems()
+
+
+def test_a_tab_key_before_the_panel_code_has_loaded_is_replayed(keyboard_fixture_book,
+                                                                new_page):
+    # the page's live code (live/panel.mjs) loads only when a panel nears the viewport or
+    # takes focus; a key on a tab before it is there must not be lost. The request for it
+    # is held until the key was pressed, so the key always comes first.
+    with static_server(keyboard_fixture_book) as url:
+        page, probe = new_page()
+        held = []
+        page.route("**/live/panel.mjs", lambda route: held.append(route))
+        page.goto(url + "book/keyboard_page.html", wait_until="load")
+        group = page.locator(".fl-live-group").first
+        handle = group.element_handle()
+        group.locator("[role=tab]").first.focus()
+        page.keyboard.press("End")
+        for _ in range(600):    # until the page asks for its code (a condition, not a pace)
+            if held:
+                break
+            page.wait_for_timeout(50)
+        assert held, "focusing a tab did not start loading the panel code"
+        state_js = """(el) => { const tabs = [...el.querySelectorAll('[role=tab]')];
+            return {focused: tabs.indexOf(document.activeElement),
+                    selected: tabs.map(t => t.getAttribute('aria-selected'))}; }"""
+        early = page.evaluate(state_js, handle)
+        assert early == {"focused": 0, "selected": ["true", "false"]}, \
+            f"the key acted before the code was there: {early}"
+        for route in held:
+            route.continue_()
+        try:
+            page.wait_for_function(f"(el) => ({state_js})(el).focused === 1", arg=handle,
+                                   timeout=60_000)
+        except Exception as exc:  # playwright TimeoutError
+            raise AssertionError("the key pressed before the code loaded was lost: "
+                                 f"{page.evaluate(state_js, handle)}") from exc
+        assert page.evaluate(state_js, handle) == {"focused": 1, "selected": ["false", "true"]}
+        pane = group.locator("[role=tabpanel]").nth(1).locator(".fl-live")
+        page.wait_for_function("(el) => Number(el.dataset.renders || 0) >= 1",
+                               arg=pane.element_handle(), timeout=60_000)
+        assert not probe.problems(), probe.problems()
