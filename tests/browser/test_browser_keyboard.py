@@ -13,6 +13,9 @@ directions, Home to the minimum, End to the maximum. Checked at each key:
 * the polite live region (``role=status``, ``aria-live=polite``) announces the run in
   one short sentence (one line, at most 240 characters), different after a change.
 
+The tab list of a panel group moves by arrows, Home and End, also when a key comes before
+the page's live code has loaded (``book/_static/fl-lazy-live.mjs`` replays it).
+
 No console error, no request off the machine.
 """
 
