@@ -18,7 +18,14 @@ error of a run grows with ``(k / epsilon) dt`` inside the limit already
 :func:`~formation_lib.simulator.simulate_batch` warn
 (:class:`~formation_lib.errors.ResolutionWarning`) when it exceeds the limit.
 
-Only continuous-time control is checked. With ``[sampling]`` the law is evaluated once
+The terminal forms (``q < p``) meet the step in another way. On the surface the error obeys
+``de/dt = -lambda sig(e)^r``, ``r = q/p < 1``, whose right-hand side is not Lipschitz at
+``e = 0``: the theorem's solution reaches zero in finite time, but RK4 with a fixed step
+cannot. Its step has a positive fixed point, and the error stops there, at
+:func:`terminal_error_floor` ``= x_r (lambda dt)^(1 / (1 - r))``, with the dimensionless
+:func:`rk4_terminal_fixed_point` ``x_r`` (section 3.2 shows it in a run).
+
+Only continuous-time control is checked for the layer. With ``[sampling]`` the law is evaluated once
 per sampling period and held, so a chattering band there is the sampled controller's
 own behaviour (section 5.1), which RK4 integrates exactly between samples. The sign
 function (``epsilon = 0``) has no layer to resolve, and the terminal forms (``q < p``)
@@ -27,14 +34,19 @@ no linear layer rate; neither is reported.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
 
 from ._checks import RK4_STABILITY_LIMIT, unresolved_layer_message
 from .controllers import IntegralSlidingMode
 from .scenario import Scenario
 
 __all__ = ["RK4_STABILITY_LIMIT", "LayerResolution", "boundary_layer_resolution",
-           "unresolved_message"]
+           "rk4_terminal_fixed_point", "terminal_error_floor", "unresolved_message"]
+
 
 @dataclass(frozen=True)
 class LayerResolution:
@@ -115,3 +127,94 @@ def unresolved_message(scenario: Scenario) -> str | None:
     worst = max(bad, key=lambda r: r.step_ratio)
     names = ", ".join(repr(r.follower) for r in bad)
     return f"scenario {scenario.name!r}: " + unresolved_layer_message(names, worst.dt, worst.rate)
+
+
+def _rk4_increment(x, ratio: float):
+    """One RK4 step of ``x' = -sig(x)^ratio`` in units where ``lambda dt = 1``, minus ``x``."""
+    def rate(y):
+        return -np.sign(y) * np.abs(y) ** ratio
+    k1 = rate(x)
+    k2 = rate(x + 0.5 * k1)
+    k3 = rate(x + 0.5 * k2)
+    k4 = rate(x + k3)
+    return (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+def rk4_terminal_fixed_point(ratio: float) -> float:
+    """The positive fixed point ``x_r`` of RK4's step for ``x' = -sig(x)^r``, ``lambda dt = 1``.
+
+    With ``e = s x`` and ``s = (lambda dt)^(1 / (1 - r))`` one RK4 step of
+    ``de/dt = -lambda sig(e)^r`` becomes ``x -> x + Phi(x)`` with no parameter left, and
+    ``Phi(x_r) = 0``: the step from ``x_r`` lands on ``x_r``. ``Phi`` is positive just below
+    ``x_r`` (the stages overshoot zero) and negative above it, so the step draws the error
+    in and holds it there. For small ``r`` (1/5 and below) ``Phi`` has further roots far
+    below (``x`` near 1e-20 and less); they repel, and ``x_r`` is the largest root.
+
+    Parameters
+    ----------
+    ratio : float
+        The exponent ``r = q/p``, in (0, 1) (dimensionless).
+
+    Returns
+    -------
+    float
+        ``x_r`` (dimensionless), to about 1e-15 relative.
+
+    Examples
+    --------
+    >>> round(rk4_terminal_fixed_point(1 / 3), 6)
+    0.095909
+    """
+    ratio = float(ratio)
+    if not 0.0 < ratio < 1.0:
+        raise ValueError(f"ratio must be in (0, 1) (q/p of a terminal ISM), got {ratio!r}")
+    # Phi < 0 from x = 1 on (every stage is then negative); a log grid down to 1e-300 finds
+    # its last sign change below, however near zero it lies
+    grid = np.logspace(-300.0, 0.0, 3001)
+    values = _rk4_increment(grid, ratio)
+    change = np.nonzero(np.diff(np.sign(values)) != 0)[0]
+    if not len(change) or not (values[change[-1]] > 0.0 > values[change[-1] + 1]):
+        raise ArithmeticError(f"RK4's step for ratio {ratio!r} has no attracting positive "
+                              "fixed point on the grid")
+    i = int(change[-1])
+    return float(brentq(_rk4_increment, grid[i], grid[i + 1], args=(ratio,),
+                        xtol=1e-300, rtol=4.0 * np.finfo(float).eps))
+
+
+def terminal_error_floor(controller: IntegralSlidingMode, dt: float) -> float:
+    """Where RK4 with step ``dt`` holds the error of a terminal ISM on its surface.
+
+    ``e* = x_r (lambda dt)^(1 / (1 - r))`` with ``x_r`` from
+    :func:`rk4_terminal_fixed_point` and ``r = q/p``: on the surface,
+    ``de/dt = -lambda sig(e)^r`` reaches zero in finite time, and the fixed-step run stops
+    at ``e*`` instead. Zero for ``q = p``, where the step shrinks the error geometrically.
+
+    Parameters
+    ----------
+    controller : IntegralSlidingMode
+        The ISM: its ``q``, ``p`` and ``lam`` (the error's unit to the power ``1 - r``,
+        per s).
+    dt : float
+        The integration step (s), > 0.
+
+    Returns
+    -------
+    float
+        ``e*``, in the error's unit: m for the separation channel, rad for the bearing.
+
+    Examples
+    --------
+    >>> from formation_lib import IntegralSlidingMode
+    >>> f"{terminal_error_floor(IntegralSlidingMode(lam=1.0, k=7.0, q=1, p=3), 1e-3):.3e}"
+    '3.033e-06'
+    """
+    if not isinstance(controller, IntegralSlidingMode):
+        raise TypeError("controller must be an IntegralSlidingMode, got "
+                        f"{type(controller).__name__}")
+    dt = float(dt)
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be a finite number > 0 (s), got {dt!r}")
+    if controller.q == controller.p:
+        return 0.0
+    ratio = controller.q / controller.p
+    return rk4_terminal_fixed_point(ratio) * (controller.lam * dt) ** (1.0 / (1.0 - ratio))

@@ -2,6 +2,8 @@
 
 The limit comes from sympy (the stability polynomial), not from a run. That a flagged
 run is an artefact is shown by a second method: the same scenario at a finer step.
+The terminal ISM's error floor (a root of RK4's scaled step) is checked against the
+scalar RK4 iteration itself and against the simulator's runs at two steps.
 """
 
 import warnings
@@ -15,6 +17,8 @@ import formation_lib as fl
 from formation_lib.resolution import (
     RK4_STABILITY_LIMIT,
     boundary_layer_resolution,
+    rk4_terminal_fixed_point,
+    terminal_error_floor,
     unresolved_message,
 )
 
@@ -189,3 +193,77 @@ def test_continuous_regime_of_chapter_3_follows_rk4_not_the_held_control():
         beyond = sliding.ism_sampled_run(epsilon=k * dt / 3.5, rate=None)
     assert inside.regime == "smooth" and beyond.regime == "numerical chattering"
     assert inside.omega_reversals_per_second < 1.0 < 100.0 < beyond.omega_reversals_per_second
+
+
+# ------------------------------------------------------------ the terminal ISM's error floor
+
+def _rk4_scalar_limit(lam: float, ratio: float, dt: float, e0: float = 0.3) -> float:
+    """Where plain RK4 on de/dt = -lam sig(e)^ratio ends: the second method (iteration)."""
+    def rate(e):
+        return -lam * np.sign(e) * abs(e) ** ratio
+    e = e0
+    for _ in range(20_000):
+        k1 = rate(e)
+        k2 = rate(e + 0.5 * dt * k1)
+        k3 = rate(e + 0.5 * dt * k2)
+        k4 = rate(e + dt * k3)
+        e, before = e + dt * (k1 + 2 * k2 + 2 * k3 + k4) / 6, e
+        if e == before:
+            break
+    return e
+
+
+@pytest.mark.parametrize("q, p, lam, dt", [(1, 3, 1.0, 1e-3), (1, 3, 2.5, 2e-3),
+                                           (3, 5, 1.0, 1e-3), (1, 5, 0.7, 5e-4),
+                                           (7, 9, 3.0, 1e-3)])
+def test_the_terminal_floor_is_where_the_rk4_iteration_stops(q, p, lam, dt):
+    law = fl.IntegralSlidingMode(lam=lam, k=7.0, q=q, p=p)
+    floor = terminal_error_floor(law, dt)
+    reached = _rk4_scalar_limit(lam, q / p, dt)
+    assert floor > 0.0
+    assert reached == pytest.approx(floor, rel=1e-9)
+
+
+def test_the_floor_scaling_follows_from_the_step():
+    # e = s x with s = (lam dt)^(1 / (1 - r)) turns a stage's argument e + c dt k, with
+    # k = -lam e^r (e > 0), into s (x - c x^r): the step in x has no parameter left
+    lam, dt, x, c = sp.symbols("lambda dt x c", positive=True)
+    for r in (sp.Rational(1, 3), sp.Rational(3, 5), sp.Rational(1, 5)):
+        s = (lam * dt) ** (1 / (1 - r))
+        stage = s * x + c * dt * (-lam * (s * x) ** r)
+        assert sp.simplify(sp.powsimp(stage / s - (x - c * x ** r), force=True)) == 0
+    # numerically: the unscaled step's fixed point moves with (lam dt)^(1 / (1 - r))
+    for ratio, (q, p) in ((1 / 3, (1, 3)), (3 / 5, (3, 5))):
+        a = terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0, q=q, p=p), 1e-3)
+        b = terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0, q=q, p=p), 5e-4)
+        assert a / b == pytest.approx(2.0 ** (1.0 / (1.0 - ratio)), rel=1e-12)
+        assert a == pytest.approx(rk4_terminal_fixed_point(ratio) * 1e-3 ** (1 / (1 - ratio)),
+                                  rel=1e-12)
+
+
+def test_a_plain_ism_has_no_floor_and_bad_input_is_named():
+    assert terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0), 1e-3) == 0.0
+    with pytest.raises(ValueError, match="dt must be"):
+        terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0, q=1, p=3), 0.0)
+    with pytest.raises(ValueError, match="ratio must be in"):
+        rk4_terminal_fixed_point(1.0)
+    with pytest.raises(TypeError, match="controller must be"):
+        terminal_error_floor(fl.PID(kp=1.0, ki=0.0, kd=0.0), 1e-3)
+
+
+def test_a_terminal_run_on_its_surface_stops_at_the_floor():
+    # The thesis' circle, the ISM started on its surface with q/p = 1/3: there its
+    # separation error obeys the theorem's ODE, so the run's tail sits at the scalar
+    # floor (within the loop's other terms, a few per cent), and halving dt divides it by
+    # 2^(1 / (1 - r)) = 2^1.5.
+    sc = fl.load_scenario(BASE)
+    law = sc.follower("ISM").controller.replace(q=1, p=3, start_on_surface=True)
+    tails = {}
+    for dt in (1e-3, 5e-4):
+        run = fl.simulate(sc.with_follower("ISM", controller=law).replace(duration=6.0, dt=dt))
+        e = run.e_sigma[run.t > 4.0, run.followers.index("ISM")]
+        assert np.ptp(e) < 1e-3 * abs(e).max(), "the tail is not held at one value"
+        tails[dt] = abs(float(e[-1]))
+    for dt, tail in tails.items():
+        assert tail == pytest.approx(terminal_error_floor(law, dt), rel=0.05)
+    assert tails[1e-3] / tails[5e-4] == pytest.approx(2.0 ** 1.5, rel=0.05)
