@@ -38,7 +38,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ._checks import RK4_STABILITY_LIMIT, unresolved_layer_message
 from .controllers import IntegralSlidingMode
@@ -177,6 +176,8 @@ def rk4_terminal_fixed_point(ratio: float) -> float:
         raise ArithmeticError(f"RK4's step for ratio {ratio!r} has no attracting positive "
                               "fixed point on the grid")
     i = int(change[-1])
+    from scipy.optimize import brentq  # here: scipy.optimize would add ~0.5 s to every import
+
     return float(brentq(_rk4_increment, grid[i], grid[i + 1], args=(ratio,),
                         xtol=1e-300, rtol=4.0 * np.finfo(float).eps))
 

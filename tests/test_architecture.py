@@ -188,7 +188,9 @@ def test_core_imports_without_the_layers():
             "bad = [m for m in sys.modules if m.split('.')[1:2] and m.split('.')[1] in "
             "('thesis', 'interactive', 'studies', 'symbolic') and m.startswith('formation_lib.')]; "
             "assert not bad, bad; "
-            "assert 'ipywidgets' not in sys.modules and 'sympy' not in sys.modules")
+            "assert 'ipywidgets' not in sys.modules and 'sympy' not in sys.modules; "
+            # scipy.optimize alone costs about half a second of every import
+            "assert 'scipy.optimize' not in sys.modules, 'scipy.optimize'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=PACKAGE.parent)
 
 
