@@ -23,7 +23,7 @@ from .errors import ParameterError, ScenarioError
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
            "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
            "piecewise_segments", "check_ratio", "check_wheel", "robot_name",
-           "RK4_STABILITY_LIMIT", "unresolved_layer_message"]
+           "RK4_STABILITY_LIMIT", "layer_rate", "layer_resolved", "unresolved_layer_message"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -285,6 +285,41 @@ def piecewise_segments(where: str, spec: Mapping) -> list:
                                  f"increasing), got {t0!r}")
         last = t0
     return rows
+
+
+def layer_rate(kind: str, epsilon: float, k: float, q: int, p: int) -> float:
+    """The boundary layer's decay rate ``k / epsilon`` (1/s) of a controller, or 0.0.
+
+    Only an ISM (``kind`` "ism") with a layer (``epsilon > 0``) and ``q == p`` has one:
+    the sign function has no layer, and a terminal form no linear rate.
+
+    Parameters
+    ----------
+    kind : str
+        The controller's kind ("ism", "pid", "backstepping", ...).
+    epsilon : float
+        The layer's width (the channel's unit), >= 0.
+    k : float
+        The switching gain (the channel's unit per s), > 0.
+    q, p : int
+        The odd numerator and denominator of the exponent (dimensionless).
+    """
+    if kind == "ism" and epsilon > 0 and q == p:
+        return k / epsilon
+    return 0.0
+
+
+def layer_resolved(rate: float, dt: float) -> bool:
+    """Whether RK4 at step ``dt`` (s) holds a layer of decay rate ``rate`` (1/s).
+
+    Parameters
+    ----------
+    rate : float
+        The layer's decay rate ``k / epsilon`` (1/s), >= 0.
+    dt : float
+        Integration step (s), > 0.
+    """
+    return rate * dt <= RK4_STABILITY_LIMIT
 
 
 def unresolved_layer_message(names: str, dt: float, rate: float) -> str:

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import RK4_STABILITY_LIMIT, unresolved_layer_message
+from ._checks import RK4_STABILITY_LIMIT, layer_rate, layer_resolved, unresolved_layer_message
 from .controllers import IntegralSlidingMode
 from .scenario import Scenario
 
@@ -73,7 +73,7 @@ class LayerResolution:
     @property
     def resolved(self) -> bool:
         """Whether ``step_ratio <= RK4_STABILITY_LIMIT``."""
-        return self.step_ratio <= RK4_STABILITY_LIMIT
+        return layer_resolved(self.rate, self.dt)
 
     @property
     def largest_dt(self) -> float:
@@ -106,9 +106,12 @@ def boundary_layer_resolution(scenario: Scenario) -> tuple[LayerResolution, ...]
     out = []
     for follower in scenario.followers:
         law = follower.controller
-        if isinstance(law, IntegralSlidingMode) and law.epsilon > 0 and law.q == law.p:
-            out.append(LayerResolution(follower.name, float(law.k) / float(law.epsilon),
-                                       float(scenario.dt)))
+        if not isinstance(law, IntegralSlidingMode):
+            continue
+        # the rule is _checks.layer_rate's, which the in-browser engine shares
+        rate = layer_rate(law.spec_kind, float(law.epsilon), float(law.k), int(law.q), int(law.p))
+        if rate > 0.0:
+            out.append(LayerResolution(follower.name, rate, float(scenario.dt)))
     return tuple(out)
 
 

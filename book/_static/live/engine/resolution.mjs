@@ -1,9 +1,10 @@
 // formation_lib/resolution.py on a validated scenario (scenarioFromDict): whether dt resolves
-// each continuous-time ISM follower's boundary layer. The limit and the message are
-// translated from formation_lib/_checks.py (checks.gen.mjs); tests/test_resolution.py holds
-// this file's messages to Python's.
+// each continuous-time ISM follower's boundary layer. Which controller has a layer, its rate,
+// the limit and the message are translated from formation_lib/_checks.py (checks.gen.mjs);
+// tests/test_resolution.py holds this file's messages to Python's.
 
-import { RK4_STABILITY_LIMIT, unresolved_layer_message } from "./checks.gen.mjs";
+import { RK4_STABILITY_LIMIT, layer_rate, layer_resolved, unresolved_layer_message }
+  from "./checks.gen.mjs";
 import { repr } from "./py.mjs";
 import { controllerFromSpec } from "./scenario.mjs";
 
@@ -13,14 +14,18 @@ export { RK4_STABILITY_LIMIT };
 export function boundaryLayerResolution(sc) {
   if (sc.sampling_rate !== null) return [];
   return sc.followers
-    .filter((f) => f.controller.kind === "ism" && f.controller.epsilon > 0
-      && f.controller.q === f.controller.p)
-    .map((f) => ({ follower: f.name, rate: f.controller.k / f.controller.epsilon, dt: sc.dt }));
+    .map((f) => {
+      const c = f.controller;
+      // another kind has no epsilon, k, q or p: layer_rate tests the kind first
+      const rate = layer_rate(c.kind, c.epsilon, c.k, c.q, c.p);
+      return { follower: f.name, rate, dt: sc.dt };
+    })
+    .filter((r) => r.rate > 0);
 }
 
 /** Python's unresolved_message: one line, or null when every layer is resolved. */
 export function unresolvedMessage(sc) {
-  const bad = boundaryLayerResolution(sc).filter((r) => r.rate * r.dt > RK4_STABILITY_LIMIT);
+  const bad = boundaryLayerResolution(sc).filter((r) => !layer_resolved(r.rate, r.dt));
   if (!bad.length) return null;
   const worst = bad.reduce((a, b) => (b.rate * b.dt > a.rate * a.dt ? b : a));
   const names = bad.map((r) => repr(r.follower)).join(", ");
