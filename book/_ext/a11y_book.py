@@ -7,7 +7,10 @@ Loaded from ``_config.yml`` (``sphinx.local_extensions``); the browser test
    alternative, and the HTML writer then writes the image's hashed file name as its ``alt``,
    which a screen reader reads out. Each such image takes its figure's caption as its
    alternative (the caption's numbers are ``{glue:text}`` values, computed with the figure).
-   An explicit ``:alt:`` wins. An image left without one is a build warning.
+   The caption's mathematics is read as text, not as its LaTeX source (``\\omega \\in`` would be
+   read out letter by letter): :func:`math_as_text` writes it with Unicode symbols
+   (``ω ∈``), by pylatexenc. An explicit ``:alt:`` wins. An image left without one is a
+   build warning.
 2. **Animations described, labelled, still.** matplotlib's HTML animation player
    (``to_jshtml``) shows its frames in an ``<img>`` without ``alt`` and has a range input
    without a label. The frame image takes the cell's ``fl_alt`` metadata (where
@@ -45,6 +48,9 @@ from pathlib import Path
 from typing import Any
 
 from docutils import nodes
+from pylatexenc import latexwalker
+from pylatexenc.latex2text import LatexNodes2Text, MacroTextSpec, get_default_latex_context_db
+from pylatexenc.macrospec import MacroSpec
 from sphinx.application import Sphinx
 from sphinx.transforms import SphinxTransform
 from sphinx.util import logging
@@ -194,6 +200,79 @@ def _glued_markdown(nb: dict, cell_index: int) -> set[str]:
             if "text/markdown" in v and re.search(rf"\b{re.escape(key)}\b", prose)}
 
 
+# ------------------------------------------------------------------ mathematics as text
+
+#: A fraction as text: its parts in parentheses, so that ``1/(1-r)`` keeps its grouping.
+_FRACTION = "(%(1)s)/(%(2)s)"
+#: LaTeX's named functions (``\cos``), written as words between spaces.
+_FUNCTIONS = ("sin", "cos", "tan", "cot", "sec", "csc", "arcsin", "arccos", "arctan", "sinh",
+              "cosh", "tanh", "exp", "log", "ln", "det", "min", "max", "sup", "inf", "lim",
+              "arg", "sgn")
+
+
+def _math_converter() -> tuple[Any, LatexNodes2Text]:
+    """pylatexenc's parser context and text converter, with the book's few additions."""
+    parsing = latexwalker.get_default_latex_context_db()
+    # \tfrac and \dfrac take two arguments, as \frac does (pylatexenc knows only \frac)
+    parsing.add_context_category("fl", prepend=True,
+                                 macros=[MacroSpec("tfrac", "{{"), MacroSpec("dfrac", "{{")])
+    text = get_default_latex_context_db()
+    text.add_context_category("fl", prepend=True, macros=[
+        MacroTextSpec(name, simplify_repl=_FRACTION) for name in ("frac", "tfrac", "dfrac")]
+        + [MacroTextSpec("|", simplify_repl="\u2016")]
+        # a function's name stands apart: 2 v_l cos φ, not 2v_lcosφ
+        + [MacroTextSpec(name, simplify_repl=f" {name} ") for name in _FUNCTIONS])
+    # a group of two or more characters keeps its braces: x^{q/p} is not x^q/p
+    return parsing, LatexNodes2Text(latex_context=text, math_mode="text",
+                                    keep_braced_groups=True, keep_braced_groups_minlen=2)
+
+
+_PARSING, _TO_TEXT = _math_converter()
+
+
+def math_as_text(latex: str) -> str:
+    r"""The LaTeX of an inline formula as plain text a screen reader reads.
+
+    Symbols become Unicode (``\omega`` -> ``ω``, ``\le`` -> ``≤``), fractions
+    ``(a)/(b)``, and a braced exponent or index keeps its grouping in parentheses
+    (``x^{q/p}`` -> ``x^(q/p)``).
+
+    Parameters
+    ----------
+    latex : str
+        The formula's source, without its ``$`` delimiters.
+
+    Examples
+    --------
+    >>> math_as_text(r"\omega \in \{-1.5, 0\}, \ x^{1/(1-r)}")
+    'ω∈{-1.5, 0}, x^(1/(1-r))'
+    """
+    walker = latexwalker.LatexWalker(latex, latex_context=_PARSING, tolerant_parsing=True)
+    parsed, _, _ = walker.get_latex_nodes()
+    text = _TO_TEXT.nodelist_to_text(parsed)
+    # the braces kept after ^ and _ become parentheses (a set's braces, \{ \}, stay)
+    out, closing = [], []
+    for i, ch in enumerate(text):
+        if ch == "{":
+            grouped = i > 0 and text[i - 1] in "^_"
+            closing.append(")" if grouped else "}")
+            out.append("(" if grouped else "{")
+        elif ch == "}" and closing:
+            out.append(closing.pop())
+        else:
+            out.append(ch)
+    return " ".join("".join(out).split())
+
+
+def _caption_text(node: nodes.Node) -> str:
+    """A caption's text with its inline mathematics as text (:func:`math_as_text`)."""
+    if isinstance(node, nodes.math):
+        return math_as_text(node.astext())
+    if isinstance(node, nodes.Text):
+        return str(node)
+    return "".join(_caption_text(child) for child in node.children)
+
+
 # ------------------------------------------------------------------ the transform
 
 
@@ -217,7 +296,7 @@ class AccessibleOutputs(SphinxTransform):
             if figure is not None:
                 caption = next(iter(figure.findall(nodes.caption)), None)
             if caption is not None and caption.astext().strip():
-                image["alt"] = " ".join(caption.astext().split())
+                image["alt"] = " ".join(_caption_text(caption).split())
             else:
                 logger.warning("image %s has no text alternative: give its figure a caption "
                                "or an :alt:, or its cell mystnb.image.alt metadata",

@@ -129,6 +129,12 @@ def scan(page, url: str) -> list[dict]:
     return page.evaluate(AXE_RUN_JS, [None, TAGS]) + violations
 
 
+def looks_like_latex(text: str | None) -> bool:
+    """True for an alternative text that holds LaTeX source (``\\omega``), read letter by
+    letter; a caption's mathematics must reach the alt as text (book/_ext/a11y_book.py)."""
+    return bool(text and re.search(r"\\[A-Za-z]{2,}", text))
+
+
 def looks_like_file_name(text: str | None) -> bool:
     """True for an alternative text that is an image's address or file name."""
     if not text:
@@ -177,11 +183,12 @@ def test_axe_core(scans, page_name, width):
 @pytest.mark.parametrize("page_name", PAGES or ["(no build)"])
 def test_images_described(scans, page_name):
     """Every content image (figures, animation frames) has a text alternative that is
-    neither empty nor its file name (read at 1280 px, on the page test_axe_core scanned:
-    the scan changes no image, and every live panel has drawn by then)."""
+    neither empty, nor its file name, nor LaTeX source (read at 1280 px, on the page
+    test_axe_core scanned: the scan changes no image, and every live panel has drawn by
+    then)."""
     page, _violations = scans(WIDTHS[0])
     bad = [i for i in page.evaluate(IMAGES_JS)
            if not ((i["alt"] or "").strip() or (i["label"] or "").strip())
-           or looks_like_file_name(i["alt"])]
+           or looks_like_file_name(i["alt"]) or looks_like_latex(i["alt"])]
     assert not bad, f"{page_name}: {len(bad)} images without a real text alternative:\n  " + \
         "\n  ".join(f"{i['id'] or i['src']}: alt={i['alt']!r}" for i in bad[:8])

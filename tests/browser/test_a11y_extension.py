@@ -159,3 +159,27 @@ def test_search_button_is_named_by_its_text():
              / "components" / "search-button-field.html")
     if theme.is_file():
         assert not _label_in_name(render(theme), "button")
+
+
+@pytest.mark.parametrize("latex, text", [
+    (r"\omega \in \{-1.5, 0\}", "ω∈{-1.5, 0}"),
+    (r"|S| \le \epsilon", "|S| ≤ϵ"),
+    (r"e^* = x_r\,(\lambda\,\Delta t)^{1/(1-r)}", "e^* = x_r (λ Δt)^(1/(1-r))"),
+    (r"\tfrac25\lambda t", "(2)/(5)λt"),
+    (r"\|S\|_1", "‖S‖_1"),
+    (r"\dot S_\varphi", "Ṡ_φ"),
+    (r"\{a, \{b\}\}_{ij}", "{a, {b}}_(ij)"),
+    (r"2v_l\cos\varphi", "2v_l cos φ"),
+])
+def test_caption_mathematics_is_written_as_text(latex, text):
+    assert a11y_book.math_as_text(latex) == text
+
+
+def test_a_figure_alt_reads_its_caption_mathematics_as_text():
+    from docutils import nodes
+
+    caption = nodes.caption("", "", nodes.Text("at "), nodes.math(r"\Delta t = 1", r"\Delta t = 1"),
+                            nodes.Text(" ms, "), nodes.math(r"\sigma_d", r"\sigma_d"))
+    alt = a11y_book._caption_text(caption)
+    assert alt == "at Δt = 1 ms, σ_d"
+    assert "\\" not in alt
