@@ -79,9 +79,20 @@ def _pip_install(python: Path, *requirements, cwd: Path) -> None:
     if first.returncode == 0:
         return
     WHEELHOUSE.mkdir(parents=True, exist_ok=True)
-    _run([python, "-m", "pip", "wheel", "--quiet", "-c", ROOT / "requirements.txt",
-          "--wheel-dir", WHEELHOUSE, *requirements], cwd=cwd)
+    # the project's own wheel never stays in the wheelhouse: pip wheel would take a stale
+    # copy of the same version for the new one, and with it the old extras
+    _drop_own_wheels()
+    try:
+        _run([python, "-m", "pip", "wheel", "--quiet", "-c", ROOT / "requirements.txt",
+              "--wheel-dir", WHEELHOUSE, *requirements], cwd=cwd)
+    finally:
+        _drop_own_wheels()
     _run(install, cwd=cwd)
+
+
+def _drop_own_wheels() -> None:
+    for stale in WHEELHOUSE.glob("formation_lib-*.whl"):
+        stale.unlink()
 
 
 def _tracked_copy(dest: Path) -> None:
@@ -217,6 +228,6 @@ def test_the_extras_install_and_import(venv_env, built, outside):
                  cwd=outside)
     modules = ("formation_lib.symbolic", "formation_lib.interactive", "formation_lib.studies",
                "sympy", "ipywidgets", "PIL", "jupyter_book", "myst_nb", "nbval", "sphinx_proof",
-               "sphinx_exercise", "sphinxcontrib.bibtex", "jupyterlab", "voila")
+               "sphinx_exercise", "sphinxcontrib.bibtex", "pylatexenc", "jupyterlab", "voila")
     code = f"import importlib; [importlib.import_module(m) for m in {modules!r}]; print('ok')"
     assert _run([venv, "-c", code], cwd=outside, env=_env()).strip() == "ok"
