@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib.util
+import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -65,3 +67,21 @@ def test_cpu_by_kind_adds_up_processes_of_one_kind():
                    (12, "3"): "pytest"}
     assert meter.by_kind() == {"chromium renderer": 5.5, "pytest": 1.0}
     assert sum(meter.by_kind().values()) == pytest.approx(meter.total())
+
+
+def test_cpu_counts_a_short_lived_grandchild(tmp_path, monkeypatch):
+    """A grandchild that burns CPU and ends between two readings of the sampler is still
+    counted: its parent reaps it, and the run adds what was reaped. The grandchild burns
+    until its own CPU clock reads BURN_S, so the tier's CPU is at least that much."""
+    burn_s = 0.3
+    monkeypatch.setattr(tier_summary, "TIERS", tmp_path)
+    monkeypatch.setattr(tier_summary, "SAMPLE_S", 60.0)   # the sampler sees it at most once
+    grandchild = ("import time\nt = time.process_time()\n"
+                  f"while time.process_time() - t < {burn_s}: pass")
+    child = f"import subprocess, sys; subprocess.run([sys.executable, '-c', {grandchild!r}])"
+    code = tier_summary.run("burn", [sys.executable, "-c", child])
+    assert code == 0
+    record = json.loads((tmp_path / "burn.json").read_text())
+    # a clock tick (10 ms) of rounding in the kernel's accounting
+    assert record["cpu_reaped_seconds"] >= burn_s - 0.02, record
+    assert record["cpu_seconds"] >= record["cpu_reaped_seconds"]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import resource
 import subprocess
 import sys
 import threading
@@ -145,17 +146,31 @@ def _kind_of(pid: int) -> str:
     return process_kind(cmdline, comm)
 
 
+def _reaped_cpu() -> float:
+    """CPU seconds (user + system) of every ended descendant of this process that was
+    waited for, each by its parent in turn (``getrusage(RUSAGE_CHILDREN)``).
+
+    Exact where the sampling is not: a Chromium renderer closed with its context, a
+    kernel shut down, a process that lived less than ``SAMPLE_S``. A process left to init
+    by a parent that ended first is not counted (the sampling sees its life so far)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run(name: str, command: list[str]) -> int:
     """Run ``command``, record its wall time, CPU time, the load average before and after,
     and its exit code as tier ``name``.
 
-    The CPU time is that of the command and every process it started (read every
-    SAMPLE_S, so a little low): CPU over wall time near the number of cores means the tier
-    is bound by CPU, well below it that it waits.
+    The CPU time is that of the command and every process it started: the larger of the
+    CPU read every SAMPLE_S (a little low: a process's last part between two readings is
+    missed) and what the ended processes' parents reaped (``_reaped_cpu``); the CPU by
+    process kind is the sampled one. CPU over wall time near the number of cores means the
+    tier is bound by CPU, well below it that it waits.
     """
     TIERS.mkdir(parents=True, exist_ok=True)
     began = time.time()
     load0 = os.getloadavg()[0]
+    reaped0 = _reaped_cpu()
     start = time.perf_counter()
     proc = subprocess.Popen(command)
     meter = _TreeCPU(proc.pid)
@@ -169,8 +184,10 @@ def run(name: str, command: list[str]) -> int:
         meter.stop.set()
         meter.join()
     seconds = time.perf_counter() - start
+    reaped = _reaped_cpu() - reaped0
     (TIERS / f"{name}.json").write_text(json.dumps(
-        {"name": name, "seconds": seconds, "cpu_seconds": meter.total(),
+        {"name": name, "seconds": seconds, "cpu_seconds": max(meter.total(), reaped),
+         "cpu_sampled_seconds": meter.total(), "cpu_reaped_seconds": reaped,
          "cpu_by_kind": meter.by_kind(),
          "load": [load0, os.getloadavg()[0]], "cores": len(os.sched_getaffinity(0)),
          "exit": code, "began": began, "order": time.time()}))
@@ -240,6 +257,8 @@ def report() -> int:
         if "cpu_seconds" in r:   # records of an older run lack it
             line += (f"  cpu {r['cpu_seconds']:5.0f} s ({r['cpu_seconds'] / max(sec, 1e-9):.1f}"
                      f" of {r['cores']} cores), load {r['load'][0]:.1f}->{r['load'][1]:.1f}")
+            if "cpu_sampled_seconds" in r:
+                line += f" (sampled {r['cpu_sampled_seconds']:.0f} s)"
         junit = _junit(r["name"])
         if junit:
             c = junit["counts"]
