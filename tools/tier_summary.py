@@ -150,9 +150,13 @@ def _reaped_cpu() -> float:
     """CPU seconds (user + system) of every ended descendant of this process that was
     waited for, each by its parent in turn (``getrusage(RUSAGE_CHILDREN)``).
 
-    Exact where the sampling is not: a Chromium renderer closed with its context, a
-    kernel shut down, a process that lived less than ``SAMPLE_S``. A process left to init
-    by a parent that ended first is not counted (the sampling sees its life so far)."""
+    It counts what the sampling misses (a process that lived less than ``SAMPLE_S``, the
+    last part of every life) but only along a chain of parents that each waited for their
+    children: a process whose parent ended first, or was not waited for, is lost. Both
+    figures are lower bounds; the run keeps the larger. Measured on the browser tier (one
+    file, test_a11y.py): reaped 88 CPU s, sampled 352 (the xdist workers and Playwright's
+    driver do not hand Chromium's CPU up the chain), so the sampled figure decides there;
+    on a tier of short-lived processes the reaped one does."""
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     return usage.ru_utime + usage.ru_stime
 
@@ -161,9 +165,9 @@ def run(name: str, command: list[str]) -> int:
     """Run ``command``, record its wall time, CPU time, the load average before and after,
     and its exit code as tier ``name``.
 
-    The CPU time is that of the command and every process it started: the larger of the
-    CPU read every SAMPLE_S (a little low: a process's last part between two readings is
-    missed) and what the ended processes' parents reaped (``_reaped_cpu``); the CPU by
+    The CPU time is that of the command and every process it started: the larger of two
+    lower bounds, the CPU read every SAMPLE_S (a process's last part between two readings
+    is missed) and what the ended processes' parents reaped (``_reaped_cpu``); the CPU by
     process kind is the sampled one. CPU over wall time near the number of cores means the
     tier is bound by CPU, well below it that it waits.
     """
