@@ -29,7 +29,7 @@ from __future__ import annotations
 import csv
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -39,7 +39,10 @@ from . import user_laws
 from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
+from ._rules import column_value
+from .controllers import _SPEC_KEYS, Controller
 from .errors import ParameterError, ResolutionWarning, ScenarioError, SimulationDiverged
+from .motions import Motion
 from .resolution import unresolved_message
 from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals
@@ -328,31 +331,143 @@ _REASONS = {
 }
 
 
-def _stack(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
-    first, s0 = forms[0], scenarios[0]
-    for f, s in zip(forms[1:], scenarios[1:]):
-        if f.names != first.names or not np.array_equal(f.parent, first.parent):
-            raise ScenarioError("simulate_batch: every scenario must have the same robots "
-                                "and leaders")
-        if not np.array_equal(f.kind, first.kind):
-            raise ScenarioError("simulate_batch: every scenario must use the same "
-                                "controller kinds")
-        if (s.dt, s.n_steps, s.sampling_rate) != (s0.dt, s0.n_steps, s0.sampling_rate):
-            raise ScenarioError("simulate_batch: every scenario must share dt, duration "
-                                "and sampling rate")
-        if f.segments.shape != first.segments.shape or not np.array_equal(f.segments,
-                                                                          first.segments):
-            raise ScenarioError("simulate_batch: piecewise leader segments must be equal")
-        if not np.array_equal(f.obstacles, first.obstacles) or \
-                f.delay_samples != first.delay_samples:
-            raise ScenarioError("simulate_batch: obstacles and sampling delay must be equal")
-    n_noise = max(f.noise.shape[0] for f in forms)
-    noise = np.zeros((len(forms), n_noise, len(first.names), 3))
-    for b, f in enumerate(forms):
-        noise[b, :f.noise.shape[0]] = f.noise
-    return (np.stack([f.poses for f in forms]), np.stack([f.params for f in forms]),
-            np.stack([f.sigma_d for f in forms]), np.stack([f.phi_d for f in forms]),
-            np.stack([f.c for f in forms]), np.stack([f.ext for f in forms]), noise)
+class _Fields(Mapping):
+    """An object's fields by scenario key, for :func:`_rules.column_value`: the mapping
+    that ``Controller.params`` and ``Motion.params`` build, read lazily (only the keys a
+    column uses)."""
+
+    __slots__ = ("obj", "attrs", "extra")
+
+    def __init__(self, obj, attrs: Mapping[str, str], extra: Mapping[str, object]):
+        self.obj, self.attrs, self.extra = obj, attrs, extra
+
+    def __getitem__(self, key: str):
+        if key in self.extra:
+            return self.extra[key]
+        return getattr(self.obj, self.attrs[key])
+
+    def __iter__(self):
+        return iter((*self.attrs, *self.extra))
+
+    def __len__(self) -> int:
+        return len(self.attrs) + len(self.extra)
+
+
+def _rows(P: np.ndarray, i: int, objects: Sequence, base: type) -> None:
+    """``P[b, i] = objects[b].params()`` for every member ``b``, column by column.
+
+    Members of a tuning or Monte Carlo batch share the class of a robot's controller
+    (and of the leader's motion): when it keeps ``base.params``, its ``ROW`` is read
+    once per column for all members, through the same :func:`_rules.column_value` (a
+    field's column is ``float`` of the field, as there); otherwise each member's own
+    ``params()``.
+    """
+    cls = type(objects[0])
+    if cls.params is not base.params or any(type(o) is not cls for o in objects):
+        for b, obj in enumerate(objects):
+            P[b, i] = obj.params()
+        return
+    if base is Motion:  # Motion.params: every field (segments_ as segments) and the offset
+        attrs = {f.name.rstrip("_"): f.name for f in fields(cls)}
+        extra = {"segment_offset": 0}
+    else:
+        attrs, extra = _SPEC_KEYS[cls.spec_kind], {}
+    for column, value in cls.ROW:
+        if isinstance(value, str) and value not in extra:
+            name = attrs[value]
+            P[:, i, column] = [float(getattr(o, name)) for o in objects]
+        else:
+            P[:, i, column] = [column_value(value, _Fields(o, attrs, extra)) for o in objects]
+
+
+def _members(scenarios: Sequence[Scenario]):
+    """The first member's :class:`Formation` and every member's kernel arrays, stacked
+    ``(X0, P, SD, PD, C, EXT, NOISE)``, after checking that the members share what a batch
+    shares (robots and leaders, controller kinds, dt, duration and sampling rate, leader
+    segments, obstacles and delay); a member that does not is named in the error.
+
+    The arrays equal ``np.stack`` of each member's :meth:`Formation.from_scenario` (the
+    tests hold them bit for bit), built without one Formation per member: what members
+    share is computed once, what differs (gains, poses, geometry, realism tables) is
+    written into the stacked arrays directly.
+    """
+    s0 = scenarios[0]
+    f0 = Formation.from_scenario(s0)
+    B, n = len(scenarios), len(f0.names)
+    layout0 = tuple((f.name, f.leader) for f in s0.followers)
+    position = {name: k for k, (name, _) in enumerate(layout0)}
+    perm = [position[name] for name in f0.names[1:]]
+    topo0 = tuple(layout0[k] for k in perm)
+    kinds0 = tuple(int(k) for k in f0.kind[1:])
+    run0 = (s0.dt, s0.n_steps, s0.sampling_rate)
+    seg0 = f0.segments
+    ordered, draws = [], []
+    for b, s in enumerate(scenarios):
+        fs = s.followers
+        if tuple((f.name, f.leader) for f in fs) == layout0:
+            order = [fs[k] for k in perm]
+        else:  # another file order may still give the same tree in topological order
+            order = topological(fs)
+            if tuple((f.name, f.leader) for f in order) != topo0:
+                raise ScenarioError(f"simulate_batch: every scenario must have the same robots "
+                                    f"and leaders (member {b}, {s.name!r}, differs from "
+                                    f"member 0)")
+        if tuple(f.controller.kind_code for f in order) != kinds0:
+            raise ScenarioError(f"simulate_batch: every scenario must use the same controller "
+                                f"kinds (member {b}, {s.name!r}, differs from member 0)")
+        if (s.dt, s.n_steps, s.sampling_rate) != run0:
+            raise ScenarioError(f"simulate_batch: every scenario must share dt, duration and "
+                                f"sampling rate (member {b}, {s.name!r}: dt {s.dt:g} s, "
+                                f"{s.n_steps} steps, member 0: dt {s0.dt:g} s, "
+                                f"{s0.n_steps} steps)")
+        seg = s.leader.motion.segments() if b else seg0
+        seg = seg if len(seg) else np.zeros((1, 3))
+        if seg is not seg0 and (seg.shape != seg0.shape or (
+                seg.tobytes() != seg0.tobytes() and not np.array_equal(seg, seg0))):
+            raise ScenarioError(f"simulate_batch: piecewise leader segments must be equal "
+                                f"(member {b}, {s.name!r}, differs from member 0)")
+        if s.obstacles is not s0.obstacles or s.sampling_rate is not None:
+            # rare in a batch: the obstacle table, delay and noise of a whole Formation
+            form = f0 if b == 0 else Formation.from_scenario(s)
+            if not np.array_equal(form.obstacles, f0.obstacles) or \
+                    form.delay_samples != f0.delay_samples:
+                raise ScenarioError(f"simulate_batch: obstacles and sampling delay must be "
+                                    f"equal (member {b}, {s.name!r}, differs from member 0)")
+            if s.sampling_rate is not None:  # then every member is
+                draws.append(form.noise)
+        ordered.append(order)
+    X0 = np.zeros((B, n, 3))
+    P = np.zeros((B, n, K.N_PARAMS))
+    SD = np.zeros((B, n))
+    PD = np.zeros((B, n))
+    C = np.empty((B, n))
+    X0[:, 0] = [s.leader.pose for s in scenarios]
+    _rows(P, 0, [s.leader.motion for s in scenarios], Motion)
+    C[:] = np.array([s.c for s in scenarios], dtype=float)[:, None]
+    for i in range(1, n):
+        col = [order[i - 1] for order in ordered]
+        X0[:, i] = [f.pose for f in col]
+        SD[:, i] = [f.sigma_d for f in col]
+        PD[:, i] = [f.phi_d for f in col]
+        for b, f in enumerate(col):
+            if f.c is not None:
+                C[b, i] = f.c
+        _rows(P, i, [f.controller for f in col], Controller)
+    EXT = np.zeros((B, n, K.N_EXT))
+    EXT[:] = K.default_ext(np.zeros(n))
+    EXT[:, :, K.X_CMODEL] = C
+    for b, order in enumerate(ordered):
+        for i, f in enumerate(order, start=1):
+            if f.c_model is not None:
+                EXT[b, i, K.X_CMODEL] = f.c_model
+            for table in (f.limits, f.disturbance, f.safety):
+                if table is not None:
+                    table.fill_ext(EXT[b, i])
+    # sampled members all have their draws (possibly empty); unsampled ones no noise
+    NOISE = np.zeros((B, max((d.shape[0] for d in draws), default=0), n, 3))
+    for b, d in enumerate(draws):
+        NOISE[b, :d.shape[0]] = d
+    return f0, X0, P, SD, PD, C, EXT, NOISE
 
 
 def output_bytes(n_runs: int, n_robots: int, n_steps: int, record_every: int) -> int:
@@ -472,9 +587,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     s0 = scenarios[0]
     rec_every = _record_every(record_every, s0)
     _check_memory(scenarios, rec_every, memory_limit)
-    forms = [Formation.from_scenario(s) for s in scenarios]
-    X0, P, SD, PD, C, EXT, NOISE = _stack(forms, scenarios)
-    f0 = forms[0]
+    f0, X0, P, SD, PD, C, EXT, NOISE = _members(scenarios)
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -498,7 +611,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
-    return forms, t, Xo, Uo, So, Ao, Co, status, messages
+    return f0, t, Xo, Uo, So, Ao, Co, status, messages
 
 
 def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None,
@@ -542,17 +655,17 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
         warnings.warn(unresolved, ResolutionWarning, stacklevel=2)
     if user_laws.uses_function_laws(scenario):
         return _simulate_function_laws(scenario, record_every, memory_limit)
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
-                                                              memory_limit)
+    form, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
+                                                             memory_limit)
     n = int(status[0, 3]) if status[0, 0] != K.OK else len(t)
-    result = SimulationResult(scenario, t[:n], forms[0].names, Xo[0, :n], Uo[0, :n],
+    result = SimulationResult(scenario, t[:n], form.names, Xo[0, :n], Uo[0, :n],
                               So[0, :n, 1:, 0], So[0, :n, 1:, 1], So[0, :n, 1:, 2],
-                              So[0, :n, 1:, 3], Ao[0, :n, 1:], Co[0, :n, 1:], forms[0],
+                              So[0, :n, 1:, 3], Ao[0, :n, 1:], Co[0, :n, 1:], form,
                               So[0, :n, 1:, 4], So[0, :n, 1:, 5] > 0.5)
     if status[0, 0] != K.OK:
         code = int(status[0, 0])
         raise SimulationDiverged(messages[0], time=int(status[0, 1]) * scenario.dt,
-                                 robot=forms[0].names[int(status[0, 2])], reason=_REASONS[code],
+                                 robot=form.names[int(status[0, 2])], reason=_REASONS[code],
                                  partial=result)
     return result
 
@@ -638,9 +751,9 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     out = _execute_lockstep(scs, record_every, parallel, memory_limit) if _LOCKSTEP else None
     if out is None:  # a batch the lockstep kernel does not support: one kernel per member
         out = _execute(scs, record_every, parallel, memory_limit)
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = out
+    f0, t, Xo, Uo, So, Ao, Co, status, messages = out
     n_valid = np.where(status[:, 0] == K.OK, len(t), status[:, 3])
-    return BatchResult(scs, t, forms[0].names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
+    return BatchResult(scs, t, f0.names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
                        status[:, 0].copy(), n_valid, tuple(messages), So[:, :, 1:, 4],
                        So[:, :, 1:, 5] > 0.5)
@@ -661,7 +774,7 @@ def _simulate_on(executor, scs: tuple[Scenario, ...], record_every, parallel: bo
     from ._batch_kernel import CHUNK
 
     _check_memory(scs, _record_every(record_every, scs[0]), memory_limit)
-    _stack([Formation.from_scenario(s) for s in scs], scs)  # one topology, before any task
+    _members(scs)  # one topology, before any task
     if chunk_size is None:
         chunk_size = -(-len(scs) // 8)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -698,15 +811,18 @@ def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
     Returns ``(mode, motion_const, lim_on, dist_on, cm_on)`` (see
     :func:`_batch_kernel.run_lockstep`).
     """
-    s0, f0 = scenarios[0], forms[0]
-    if s0.sampling_rate is not None or any(f.n_obstacles for f in forms):
+    if scenarios[0].sampling_rate is not None or any(f.n_obstacles for f in forms):
         return None
+    return _plan(forms[0], np.stack([f.params for f in forms]), np.stack([f.c for f in forms]),
+                 np.stack([f.ext for f in forms]))
+
+
+def _plan(f0: Formation, P: np.ndarray, C: np.ndarray, E: np.ndarray):
+    """:func:`_lockstep_plan` from the stacked arrays of a batch without sampling or
+    obstacles (``P`` (B, R, N_PARAMS), ``C`` (B, R), ``E`` (B, R, N_EXT))."""
     if f0.kind[0] != K.KIND_MOTION or not np.all(np.isin(f0.kind[1:], (K.KIND_ISM, K.KIND_PID,
                                                                        K.KIND_BS))):
         return None
-    P = np.stack([f.params for f in forms])
-    E = np.stack([f.ext for f in forms])
-    C = np.stack([f.c for f in forms])
     if np.any(E[:, :, K.X_SAFE_ON] > 0.5):
         return None
     motion = P[:, 0, K.P_MOTION_KIND].astype(np.int64)
@@ -744,13 +860,11 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
         return None
     rec_every = _record_every(record_every, s0)
     _check_memory(scenarios, rec_every, memory_limit)
-    forms = [Formation.from_scenario(s) for s in scenarios]
-    X0, P, SD, PD, C, EXT, _ = _stack(forms, scenarios)  # also checks the shared topology
-    plan = _lockstep_plan(forms, scenarios)
+    f0, X0, P, SD, PD, C, EXT, _ = _members(scenarios)  # also checks the shared topology
+    plan = _plan(f0, P, C, EXT)
     if plan is None:
         return None
     mode, motion_const, lim_on, dist_on, cm_on = plan
-    f0 = forms[0]
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -769,7 +883,7 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
-    return forms, t, Xo, Uo, So, Ao, Co, status, messages
+    return f0, t, Xo, Uo, So, Ao, Co, status, messages
 
 
 class _IvpStop(Exception):
