@@ -41,7 +41,7 @@ for every other batch. Each robot integrates only its own columns (pose and its
 controller's states); the unused ones keep their zeros.
 
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
-function of the recorded poses, computed after the run by :func:`min_distance`.
+function of the recorded poses, computed by :func:`min_distance` at the end of each chunk.
 No array is allocated inside the time loop. This module is an implementation detail.
 """
 
@@ -455,7 +455,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
                T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
     """Members ``b0 <= b < b1`` in lockstep: ``_run_one`` of :mod:`formation_lib._kernel`
-    with ``sampled`` = 0, each member stopping (and freezing) at its own divergence."""
+    with ``sampled`` = 0, each member stopping (and freezing) at its own divergence;
+    then :func:`min_distance` of the chunk's members."""
     n = X0.shape[1]
     ns = 3 + K.N_CTRL
     nb = b1 - b0
@@ -558,7 +559,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                     alive[bb] = False
                     n_alive -= 1
         if n_alive == 0:
-            return
+            break
         if recorded:
             # a PID's internals are its states' rates (pid_step_cs), stored once in k1
             for i in range(n):
@@ -614,6 +615,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
+    # the distances of the chunk's recorded poses, in the chunk's thread
+    min_distance(X_out[b0:b1], C[b0:b1], status[b0:b1, 3].copy(), SIG_out[b0:b1])
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=False, nogil=True)
@@ -629,7 +632,7 @@ def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_con
     (bits ``ISM_BOUNDARY``, ``ISM_PRINTED``) or the PID variant; ``motion_const``,
     ``lim_on``, ``dist_on``, ``cm_on`` (0 or 1) say whether the leader moves with constant
     inputs and whether any member has limits, disturbances or a model ``c``.
-    ``SIG_out[..., 4]`` is left to :func:`min_distance`.
+    ``SIG_out[..., 4]`` is :func:`min_distance`'s, computed by each chunk's thread.
     """
     B = X0.shape[0]
     n_chunks = (B + chunk - 1) // chunk

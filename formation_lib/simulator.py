@@ -742,8 +742,6 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
         runner(X0[m], f0.parent, f0.kind, mode, P[m], SD[m], PD[m], C[m], EXT[m], f0.segments,
                motion_const, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min,
                _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
-        n_valid = np.where(status[m, 0] == K.OK, n_rec, status[m, 3]).astype(np.int64)
-        _BK.min_distance(Xo[m], C[m], n_valid, So[m])
 
     _run_kernel(run, B, parallel)
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
