@@ -136,9 +136,9 @@ def main() -> None:
           f"({old / one * scale:.0f}x per 1,000); {int(b_old.ok.sum())} completed")
     print(f"    lockstep kernel:   {new:.2f} s = {new / one:.0f}x one run "
           f"({new / one * scale:.0f}x per 1,000); {int(b_new.ok.sum())} completed")
-    print(f"    of which in the lockstep kernel: {kernel:.2f} s = {kernel / one * scale:.0f}x one "
-          f"run per 1,000; the rest ({new - kernel:.2f} s) is Python: validating and stacking "
-          f"the scenarios, the distances, the messages")
+    print(f"    of which in the lockstep kernel (with the distances): {kernel:.2f} s = "
+          f"{kernel / one * scale:.0f}x one run per 1,000; the rest ({new - kernel:.2f} s) is "
+          f"Python: checking and stacking the scenarios, the outputs, the messages")
     print(f"    lockstep speed-up over the per-member kernel: {old / new:.2f}x")
     # on a shared machine other processes take the cores from the two batch threads more
     # than from one single run: CPU seconds (both threads summed) are the steadier figure
