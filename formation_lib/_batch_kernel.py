@@ -504,15 +504,14 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
     k4 = np.zeros_like(X)
-    # the RK4 sums run over each robot's integrated columns as one run of ncol * nb
-    # values (rows [robot, column * member]): one vectorised loop per robot instead of
-    # one per column (a quarter faster), the same expression per value
+    # the RK4 stages' sums run over each robot's integrated columns as one run of
+    # ncol * nb values (rows [robot, column * member]): one vectorised loop per robot
+    # instead of one per column (a quarter faster), the same expression per value
     Xf = X.reshape(n, ns * nb)
     Xsf = Xs.reshape(n, ns * nb)
     k1f = k1.reshape(n, ns * nb)
     k2f = k2.reshape(n, ns * nb)
     k3f = k3.reshape(n, ns * nb)
-    k4f = k4.reshape(n, ns * nb)
     U = np.zeros((n, 2, nb))
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
@@ -611,20 +610,13 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                 Xsf[i, e] = Xf[i, e] + h * k3f[i, e]
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k4, Us, AUX, SIG)
-        if n_alive == nb:
-            for i in range(n):
-                for e in range(ncol[i] * nb):
-                    Xf[i, e] = Xf[i, e] + h / 6.0 * (k1f[i, e] + 2.0 * k2f[i, e]
-                                                     + 2.0 * k3f[i, e] + k4f[i, e])
-        else:
-            for i in range(n):
-                for m in range(ncol[i]):
-                    for bb in range(nb):
-                        new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
-                                                       + 2.0 * k3[i, m, bb] + k4[i, m, bb])
-                        # a stopped member keeps its last state (finite work, never
-                        # recorded)
-                        X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+        for i in range(n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+                    # a stopped member keeps its last state (finite work, never recorded)
+                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
