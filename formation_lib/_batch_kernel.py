@@ -41,7 +41,7 @@ for every other batch. Each robot integrates only its own columns (pose and its
 controller's states); the unused ones keep their zeros.
 
 The minimum distance of the signals (``SIG[..., 4]``) is not integrated: it is a
-function of the recorded poses, computed after the run by :func:`min_distance`.
+function of the recorded poses, computed by :func:`min_distance` at the end of each chunk.
 No array is allocated inside the time loop. This module is an implementation detail.
 """
 
@@ -455,7 +455,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
                T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
     """Members ``b0 <= b < b1`` in lockstep: ``_run_one`` of :mod:`formation_lib._kernel`
-    with ``sampled`` = 0, each member stopping (and freezing) at its own divergence."""
+    with ``sampled`` = 0, each member stopping (and freezing) at its own divergence;
+    then :func:`min_distance` of the chunk's members."""
     n = X0.shape[1]
     ns = 3 + K.N_CTRL
     nb = b1 - b0
@@ -503,6 +504,14 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
     k4 = np.zeros_like(X)
+    # the RK4 stages' sums run over each robot's integrated columns as one run of
+    # ncol * nb values (rows [robot, column * member]): one vectorised loop per robot
+    # instead of one per column (a quarter faster), the same expression per value
+    Xf = X.reshape(n, ns * nb)
+    Xsf = Xs.reshape(n, ns * nb)
+    k1f = k1.reshape(n, ns * nb)
+    k2f = k2.reshape(n, ns * nb)
+    k3f = k3.reshape(n, ns * nb)
     U = np.zeros((n, 2, nb))
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
@@ -558,7 +567,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                     alive[bb] = False
                     n_alive -= 1
         if n_alive == 0:
-            return
+            break
         if recorded:
             # a PID's internals are its states' rates (pid_step_cs), stored once in k1
             for i in range(n):
@@ -587,21 +596,18 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         if step == n_steps:
             break
         for i in range(n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k1[i, m, bb]
+            for e in range(ncol[i] * nb):
+                Xsf[i, e] = Xf[i, e] + 0.5 * h * k1f[i, e]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k2, Us, AUX, SIG)
         for i in range(n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    Xs[i, m, bb] = X[i, m, bb] + 0.5 * h * k2[i, m, bb]
+            for e in range(ncol[i] * nb):
+                Xsf[i, e] = Xf[i, e] + 0.5 * h * k2f[i, e]
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k3, Us, AUX, SIG)
         for i in range(n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    Xs[i, m, bb] = X[i, m, bb] + h * k3[i, m, bb]
+            for e in range(ncol[i] * nb):
+                Xsf[i, e] = Xf[i, e] + h * k3f[i, e]
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k4, Us, AUX, SIG)
         for i in range(n):
@@ -614,6 +620,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
+    # the distances of the chunk's recorded poses, in the chunk's thread
+    min_distance(X_out[b0:b1], C[b0:b1], status[b0:b1, 3].copy(), SIG_out[b0:b1])
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=False, nogil=True)
@@ -629,7 +637,7 @@ def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_con
     (bits ``ISM_BOUNDARY``, ``ISM_PRINTED``) or the PID variant; ``motion_const``,
     ``lim_on``, ``dist_on``, ``cm_on`` (0 or 1) say whether the leader moves with constant
     inputs and whether any member has limits, disturbances or a model ``c``.
-    ``SIG_out[..., 4]`` is left to :func:`min_distance`.
+    ``SIG_out[..., 4]`` is :func:`min_distance`'s, computed by each chunk's thread.
     """
     B = X0.shape[0]
     n_chunks = (B + chunk - 1) // chunk

@@ -39,6 +39,7 @@ from . import user_laws
 from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
+from ._stacking import stack_members
 from .errors import ParameterError, ResolutionWarning, ScenarioError, SimulationDiverged
 from .resolution import unresolved_message
 from .scenario import LEADER_NAME, Scenario, load_scenario
@@ -328,31 +329,11 @@ _REASONS = {
 }
 
 
-def _stack(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
-    first, s0 = forms[0], scenarios[0]
-    for f, s in zip(forms[1:], scenarios[1:]):
-        if f.names != first.names or not np.array_equal(f.parent, first.parent):
-            raise ScenarioError("simulate_batch: every scenario must have the same robots "
-                                "and leaders")
-        if not np.array_equal(f.kind, first.kind):
-            raise ScenarioError("simulate_batch: every scenario must use the same "
-                                "controller kinds")
-        if (s.dt, s.n_steps, s.sampling_rate) != (s0.dt, s0.n_steps, s0.sampling_rate):
-            raise ScenarioError("simulate_batch: every scenario must share dt, duration "
-                                "and sampling rate")
-        if f.segments.shape != first.segments.shape or not np.array_equal(f.segments,
-                                                                          first.segments):
-            raise ScenarioError("simulate_batch: piecewise leader segments must be equal")
-        if not np.array_equal(f.obstacles, first.obstacles) or \
-                f.delay_samples != first.delay_samples:
-            raise ScenarioError("simulate_batch: obstacles and sampling delay must be equal")
-    n_noise = max(f.noise.shape[0] for f in forms)
-    noise = np.zeros((len(forms), n_noise, len(first.names), 3))
-    for b, f in enumerate(forms):
-        noise[b, :f.noise.shape[0]] = f.noise
-    return (np.stack([f.poses for f in forms]), np.stack([f.params for f in forms]),
-            np.stack([f.sigma_d for f in forms]), np.stack([f.phi_d for f in forms]),
-            np.stack([f.c for f in forms]), np.stack([f.ext for f in forms]), noise)
+def _members(scenarios: Sequence[Scenario]):
+    """The first member's :class:`Formation` and the batch's stacked kernel arrays
+    ``(X0, P, SD, PD, C, EXT, NOISE)``, checked to share one structure
+    (:func:`formation_lib._stacking.stack_members`)."""
+    return stack_members(scenarios, Formation.from_scenario)
 
 
 def output_bytes(n_runs: int, n_robots: int, n_steps: int, record_every: int) -> int:
@@ -472,9 +453,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     s0 = scenarios[0]
     rec_every = _record_every(record_every, s0)
     _check_memory(scenarios, rec_every, memory_limit)
-    forms = [Formation.from_scenario(s) for s in scenarios]
-    X0, P, SD, PD, C, EXT, NOISE = _stack(forms, scenarios)
-    f0 = forms[0]
+    f0, X0, P, SD, PD, C, EXT, NOISE = _members(scenarios)
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -498,7 +477,7 @@ def _execute(scenarios: Sequence[Scenario], record_every: int | None, parallel: 
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
-    return forms, t, Xo, Uo, So, Ao, Co, status, messages
+    return f0, t, Xo, Uo, So, Ao, Co, status, messages
 
 
 def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None,
@@ -542,17 +521,17 @@ def simulate(scenario: Scenario | str | Mapping, record_every: int | None = None
         warnings.warn(unresolved, ResolutionWarning, stacklevel=2)
     if user_laws.uses_function_laws(scenario):
         return _simulate_function_laws(scenario, record_every, memory_limit)
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
-                                                              memory_limit)
+    form, t, Xo, Uo, So, Ao, Co, status, messages = _execute([scenario], record_every, False,
+                                                             memory_limit)
     n = int(status[0, 3]) if status[0, 0] != K.OK else len(t)
-    result = SimulationResult(scenario, t[:n], forms[0].names, Xo[0, :n], Uo[0, :n],
+    result = SimulationResult(scenario, t[:n], form.names, Xo[0, :n], Uo[0, :n],
                               So[0, :n, 1:, 0], So[0, :n, 1:, 1], So[0, :n, 1:, 2],
-                              So[0, :n, 1:, 3], Ao[0, :n, 1:], Co[0, :n, 1:], forms[0],
+                              So[0, :n, 1:, 3], Ao[0, :n, 1:], Co[0, :n, 1:], form,
                               So[0, :n, 1:, 4], So[0, :n, 1:, 5] > 0.5)
     if status[0, 0] != K.OK:
         code = int(status[0, 0])
         raise SimulationDiverged(messages[0], time=int(status[0, 1]) * scenario.dt,
-                                 robot=forms[0].names[int(status[0, 2])], reason=_REASONS[code],
+                                 robot=form.names[int(status[0, 2])], reason=_REASONS[code],
                                  partial=result)
     return result
 
@@ -638,9 +617,9 @@ def simulate_batch(scenarios: Sequence[Scenario | str | Mapping],
     out = _execute_lockstep(scs, record_every, parallel, memory_limit) if _LOCKSTEP else None
     if out is None:  # a batch the lockstep kernel does not support: one kernel per member
         out = _execute(scs, record_every, parallel, memory_limit)
-    forms, t, Xo, Uo, So, Ao, Co, status, messages = out
+    f0, t, Xo, Uo, So, Ao, Co, status, messages = out
     n_valid = np.where(status[:, 0] == K.OK, len(t), status[:, 3])
-    return BatchResult(scs, t, forms[0].names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
+    return BatchResult(scs, t, f0.names, Xo, Uo, So[:, :, 1:, 0], So[:, :, 1:, 1],
                        So[:, :, 1:, 2], So[:, :, 1:, 3], Ao[:, :, 1:], Co[:, :, 1:],
                        status[:, 0].copy(), n_valid, tuple(messages), So[:, :, 1:, 4],
                        So[:, :, 1:, 5] > 0.5)
@@ -661,7 +640,7 @@ def _simulate_on(executor, scs: tuple[Scenario, ...], record_every, parallel: bo
     from ._batch_kernel import CHUNK
 
     _check_memory(scs, _record_every(record_every, scs[0]), memory_limit)
-    _stack([Formation.from_scenario(s) for s in scs], scs)  # one topology, before any task
+    _members(scs)  # one topology, before any task
     if chunk_size is None:
         chunk_size = -(-len(scs) // 8)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -698,15 +677,18 @@ def _lockstep_plan(forms: Sequence[Formation], scenarios: Sequence[Scenario]):
     Returns ``(mode, motion_const, lim_on, dist_on, cm_on)`` (see
     :func:`_batch_kernel.run_lockstep`).
     """
-    s0, f0 = scenarios[0], forms[0]
-    if s0.sampling_rate is not None or any(f.n_obstacles for f in forms):
+    if scenarios[0].sampling_rate is not None or any(f.n_obstacles for f in forms):
         return None
+    return _plan(forms[0], np.stack([f.params for f in forms]), np.stack([f.c for f in forms]),
+                 np.stack([f.ext for f in forms]))
+
+
+def _plan(f0: Formation, P: np.ndarray, C: np.ndarray, E: np.ndarray):
+    """:func:`_lockstep_plan` from the stacked arrays of a batch without sampling or
+    obstacles (``P`` (B, R, N_PARAMS), ``C`` (B, R), ``E`` (B, R, N_EXT))."""
     if f0.kind[0] != K.KIND_MOTION or not np.all(np.isin(f0.kind[1:], (K.KIND_ISM, K.KIND_PID,
                                                                        K.KIND_BS))):
         return None
-    P = np.stack([f.params for f in forms])
-    E = np.stack([f.ext for f in forms])
-    C = np.stack([f.c for f in forms])
     if np.any(E[:, :, K.X_SAFE_ON] > 0.5):
         return None
     motion = P[:, 0, K.P_MOTION_KIND].astype(np.int64)
@@ -744,13 +726,11 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
         return None
     rec_every = _record_every(record_every, s0)
     _check_memory(scenarios, rec_every, memory_limit)
-    forms = [Formation.from_scenario(s) for s in scenarios]
-    X0, P, SD, PD, C, EXT, _ = _stack(forms, scenarios)  # also checks the shared topology
-    plan = _lockstep_plan(forms, scenarios)
+    f0, X0, P, SD, PD, C, EXT, _ = _members(scenarios)  # also checks the shared topology
+    plan = _plan(f0, P, C, EXT)
     if plan is None:
         return None
     mode, motion_const, lim_on, dist_on, cm_on = plan
-    f0 = forms[0]
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -762,14 +742,12 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
         runner(X0[m], f0.parent, f0.kind, mode, P[m], SD[m], PD[m], C[m], EXT[m], f0.segments,
                motion_const, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min,
                _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
-        n_valid = np.where(status[m, 0] == K.OK, n_rec, status[m, 3]).astype(np.int64)
-        _BK.min_distance(Xo[m], C[m], n_valid, So[m])
 
     _run_kernel(run, B, parallel)
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)
     t = np.arange(n_rec) * (rec_every * s0.dt)
     messages = _stop_messages(scenarios, f0.names, status)
-    return forms, t, Xo, Uo, So, Ao, Co, status, messages
+    return f0, t, Xo, Uo, So, Ao, Co, status, messages
 
 
 class _IvpStop(Exception):
