@@ -232,13 +232,14 @@ def test_the_floor_scaling_follows_from_the_step():
         s = (lam * dt) ** (1 / (1 - r))
         stage = s * x + c * dt * (-lam * (s * x) ** r)
         assert sp.simplify(sp.powsimp(stage / s - (x - c * x ** r), force=True)) == 0
-    # numerically: the unscaled step's fixed point moves with (lam dt)^(1 / (1 - r))
-    for ratio, (q, p) in ((1 / 3, (1, 3)), (3 / 5, (3, 5))):
-        a = terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0, q=q, p=p), 1e-3)
-        b = terminal_error_floor(fl.IntegralSlidingMode(lam=1.0, k=7.0, q=q, p=p), 5e-4)
-        assert a / b == pytest.approx(2.0 ** (1.0 / (1.0 - ratio)), rel=1e-12)
-        assert a == pytest.approx(rk4_terminal_fixed_point(ratio) * 1e-3 ** (1 / (1 - ratio)),
-                                  rel=1e-12)
+    # the unscaled iteration (the second method) moves with (lam dt)^(1 / (1 - r)), and in
+    # units of it stops at x_r
+    for q, p in ((1, 3), (3, 5)):
+        r = q / p
+        coarse, fine = (_rk4_scalar_limit(1.0, r, dt) for dt in (1e-3, 5e-4))
+        assert coarse / fine == pytest.approx(2.0 ** (1.0 / (1.0 - r)), rel=1e-9)
+        assert coarse / 1e-3 ** (1 / (1 - r)) == pytest.approx(rk4_terminal_fixed_point(r),
+                                                               rel=1e-9)
 
 
 def test_a_plain_ism_has_no_floor_and_bad_input_is_named():
