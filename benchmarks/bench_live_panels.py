@@ -247,11 +247,16 @@ SET_MODE_JS = ("([n, c]) => { formationLive.setRunParts(n); formationLive.setPar
                "formationLive.setAhead(false); }")
 
 # A panel's slider focused and on screen, at `value`, its run drawn; computing ahead `on`.
+# The slider is focused afresh (blurred first): a block of steps starts as a reader's does,
+# with the act of turning to the slider. Toggling computing ahead is not a reader's act
+# (setAhead), so without a fresh focus the block's first step would find nothing computed
+# ahead for a reason no reader meets: a reader does not switch computing ahead on and off.
 FOCUS_JS = r"""async ([index, key, value, on]) => {
   formationLive.setAhead(on);
   const root = document.querySelectorAll('.fl-live')[index];
   const input = root.querySelector(`input[name='${key}']`);
   root.scrollIntoView({block: 'start'});
+  input.blur();
   input.focus();
   if (value !== null && Number(input.value) !== value) {
     const n = Number(root.dataset.renders);

@@ -79,6 +79,11 @@ def _signal(t, e):
                              f"{e.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(e))):
         raise ParameterError("t and e must be finite (a stopped run has no indices)")
+    # a time that goes back would enter the trapezoids with a negative width
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        k = int(np.argmin(np.diff(t) > 0))
+        raise ParameterError(f"t must be strictly increasing (s), got t[{k}] = {float(t[k])!r} "
+                             f"then t[{k + 1}] = {float(t[k + 1])!r}")
     return t, e
 
 
@@ -151,6 +156,8 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
         ``mode="desired"``.
     """
     t, e = _signal(t, e)
+    if t.size == 0:  # an empty signal integrates to zero, but enters no band
+        raise ParameterError("t and e must hold at least one sample, got none")
     width = _band_width(tol, mode, desired, float(e[0]))
     k = core.entry_index(np.ascontiguousarray(e), width)
     return None if k < 0 else float(t[k])

@@ -76,6 +76,23 @@ def test_indices_reject_bad_input():
     assert M.performance_indices(t[:1], np.ones(1)).ISE == 0.0
 
 
+@pytest.mark.parametrize("fn", [M.performance_indices,
+                                lambda t, e: M.convergence_time(t, e, mode="initial")])
+def test_indices_and_convergence_time_need_increasing_times_and_a_sample(fn):
+    # a time that goes back would enter a trapezoid with a negative width: ISE < 0
+    t = np.array([0.0, 2.0, 1.0, 3.0])
+    with pytest.raises(M.ParameterError, match=r"t must be strictly increasing.*t\[1\] = 2.0"):
+        fn(t, np.ones(4))
+    with pytest.raises(M.ParameterError, match="strictly increasing"):
+        fn(np.array([0.0, 1.0, 1.0]), np.ones(3))
+
+
+def test_convergence_time_needs_a_sample():
+    # (the indices of an empty signal are zero: test_fused_error_indices_are_the_four_trapezoids)
+    with pytest.raises(M.ParameterError, match="at least one sample"):
+        M.convergence_time(np.array([]), np.array([]), mode="initial")
+
+
 # --------------------------------------------------------------------- convergence time
 
 def test_convergence_time_of_an_exponential_in_each_mode():
