@@ -93,13 +93,13 @@ def main() -> None:
         "signals of one follower (recorded steps)": (BK._signal_members,
                                               (X[2], X[0], TR[2], TR[0], s["SD"][2],
                                                s["PD"][2], s["C"][2], s["SIG"][2])),
-        "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1])),
+        "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1], nb)),
         "right-hand side of stages 2-4 (4 robots)": (
             BK._rhs_lockstep,
             (0.5, 0.5, X, np.zeros(4, np.int64), np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID,
                                                            K.KIND_BS]),
              np.array([0, BK.ISM_BOUNDARY, 0, 0]), s["P"], s["P0"], s["SD"], s["PD"], s["PT"],
-             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
+             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
              s["SIG"])),
     }
     drivers = {}

@@ -22,7 +22,11 @@ The results therefore differ from the single runs' in the last bits, amplified b
 dynamics (the boundary layer of the ISM most): the tests hold every recorded signal of
 every member to its single run within 1e-9 relative (1e-9 absolute near zero), and a
 repeated batch to the same bits. The root leader is stepped with the single-run
-kernel's own functions, so its signals equal the single runs'.
+kernel's own functions, so its signals equal the single runs'. When every member has
+the same root leader (a gain sweep: the same pose and motion parameters, bit for bit),
+each chunk steps it in its first lane alone and broadcasts its pose, the cosine and
+sine of its heading and its inputs to the other lanes: the same operations on the same
+values, so the same bits as stepping it in every lane.
 
 Supported batches (:func:`formation_lib.simulator.simulate_batch` checks them and
 falls back to the per-member kernel otherwise): the same robot tree, controller
@@ -374,18 +378,20 @@ _bs_members_general = _general(_bs_members)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _trig_members(Xi, TRi):
-    """``TRi[0, b], TRi[1, b]``: the cosine and sine of every member's heading ``Xi[2, b]``."""
-    for b in range(Xi.shape[1]):
+def _trig_members(Xi, TRi, nb):
+    """``TRi[0, b], TRi[1, b]``: the cosine and sine of the heading ``Xi[2, b]`` of the
+    members ``b < nb``."""
+    for b in range(nb):
         th = Xi[2, b]
         TRi[0, b] = V.cos(th)
         TRi[1, b] = V.sin(th)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _constant_members(Pi, TRi, dXi, Ui):
-    """A root leader with constant inputs: every member's inputs and pose rates."""
-    for b in range(Pi.shape[1]):
+def _constant_members(Pi, TRi, dXi, Ui, nb):
+    """A root leader with constant inputs: the inputs and pose rates of the members
+    ``b < nb``."""
+    for b in range(nb):
         v = Pi[K.P_CONST_V, b]
         w = Pi[K.P_CONST_OMEGA, b]
         Ui[0, b] = v
@@ -396,8 +402,33 @@ def _constant_members(Pi, TRi, dXi, Ui):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _broadcast_leader(TRi, Ui):
+    """A shared root leader's heading cosine and sine and its inputs, from lane 0 into
+    every other member's lane (the rows the followers and the divergence check read)."""
+    c = TRi[0, 0]
+    s = TRi[1, 0]
+    v = Ui[0, 0]
+    w = Ui[1, 0]
+    for b in range(1, TRi.shape[1]):
+        TRi[0, b] = c
+        TRi[1, b] = s
+        Ui[0, b] = v
+        Ui[1, b] = w
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _broadcast_pose(x, y, th, Xi):
+    """A shared root leader's pose into every member's lane of its rows ``Xi[0:3]``."""
+    for b in range(Xi.shape[1]):
+        Xi[0, b] = x
+        Xi[1, b] = y
+        Xi[2, b] = th
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
-                  motion_const, lim_on, dist_on, cm_on, store, TR, dX, U, AUX, SIG):
+                  motion_const, leader_shared, lim_on, dist_on, cm_on, store, TR, dX, U, AUX,
+                  SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
@@ -408,18 +439,25 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
     of a recorded step). Columns that ``_rhs`` sets to zero (unused controller
     rates, internals and signals, everything of the leader but its pose rates) are zero
     from allocation and never written here.
+
+    ``leader_shared`` 1: every member's root leader is the same (its pose rows hold the
+    same values in every lane): the same loops step it in lane 0 alone, and its ``TR``
+    and ``U`` rows are broadcast to the other lanes; only lane 0 of its rates ``dX[0]``
+    is written.
     """
     nb = X.shape[2]
+    nl = 1 if leader_shared == 1 else nb  # the leader's lanes
     # per robot, through its rows as arrays of their own (see below): the same loop over
     # X[i, 2, b] and TR[i, :, b] is not vectorised (ten times slower)
-    for i in range(X.shape[0]):
-        _trig_members(X[i], TR[i])
+    _trig_members(X[0], TR[0], nl)
+    for i in range(1, X.shape[0]):
+        _trig_members(X[i], TR[i], nb)
     # root leader; a motion other than constant inputs through the single-run kernel's
     # own function (a call per member)
     if motion_const == 1:
-        _constant_members(P[0], TR[0], dX[0], U[0])
+        _constant_members(P[0], TR[0], dX[0], U[0], nl)
     else:
-        for b in range(nb):
+        for b in range(nl):
             th = X[0, 2, b]
             v, w = K._motion_input(t, t_seg, X[0, 0, b], X[0, 1, b], th, P0[b], segments)
             U[0, 0, b] = v
@@ -427,6 +465,8 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
             dX[0, 0, b] = v * np.cos(th)
             dX[0, 1, b] = v * np.sin(th)
             dX[0, 2, b] = w
+    if leader_shared == 1:
+        _broadcast_leader(TR[0], U[0])
     general = cm_on == 1 or lim_on == 1 or dist_on == 1
     for i in range(1, X.shape[0]):
         # one robot's rows as arrays of their own: LLVM then checks at run time that
@@ -452,11 +492,18 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
-               lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
+               leader_shared, lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
                T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
     """Members ``b0 <= b < b1`` in lockstep: ``_run_one`` of :mod:`formation_lib._kernel`
     with ``sampled`` = 0, each member stopping (and freezing) at its own divergence;
-    then :func:`min_distance` of the chunk's members."""
+    then :func:`min_distance` of the chunk's members.
+
+    With ``leader_shared`` 1 (every member has the same root leader) the leader is
+    integrated once, in lane 0, and its pose broadcast to every lane after each stage:
+    the same operations on the same values, hence the same bits in every live member. A
+    stopped member's leader rows then move on with the others' (its own are frozen); they
+    are never read for it again (neither recorded nor checked).
+    """
     n = X0.shape[1]
     ns = 3 + K.N_CTRL
     nb = b1 - b0
@@ -531,8 +578,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         recorded = step % record_every == 0
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, 2 if recorded else 1, TR,
-                      k1, U, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on,
+                      2 if recorded else 1, TR, k1, U, AUX, SIG)
         # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or recorded:
@@ -540,9 +587,15 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
         # (a bound on |v| or |omega| fails for a non-finite input too)
+        # a shared leader: its conditions once, on lane 0 (ncol[0] = 3)
+        g0 = True
+        if leader_shared == 1:
+            g0 = (np.isfinite(X[0, 0, 0]) & np.isfinite(X[0, 1, 0]) & np.isfinite(X[0, 2, 0])
+                  & (abs(X[0, 0, 0]) <= K.STATE_BOUND) & (abs(X[0, 1, 0]) <= K.STATE_BOUND)
+                  & (abs(U[0, 0, 0]) <= K.SPEED_BOUND) & (abs(U[0, 1, 0]) <= K.TURN_RATE_BOUND))
         for bb in range(nb):
-            good[bb] = True
-        for i in range(n):
+            good[bb] = g0
+        for i in range(leader_shared, n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     good[bb] = good[bb] & np.isfinite(X[i, m, bb])
@@ -595,28 +648,51 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             rec += 1
         if step == n_steps:
             break
-        for i in range(n):
+        for i in range(leader_shared, n):
             for e in range(ncol[i] * nb):
                 Xsf[i, e] = Xf[i, e] + 0.5 * h * k1f[i, e]
+        if leader_shared == 1:
+            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k1[0, 0, 0],
+                            X[0, 1, 0] + 0.5 * h * k1[0, 1, 0],
+                            X[0, 2, 0] + 0.5 * h * k1[0, 2, 0], Xs[0])
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k2, Us, AUX, SIG)
-        for i in range(n):
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k2,
+                      Us, AUX, SIG)
+        for i in range(leader_shared, n):
             for e in range(ncol[i] * nb):
                 Xsf[i, e] = Xf[i, e] + 0.5 * h * k2f[i, e]
+        if leader_shared == 1:
+            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k2[0, 0, 0],
+                            X[0, 1, 0] + 0.5 * h * k2[0, 1, 0],
+                            X[0, 2, 0] + 0.5 * h * k2[0, 2, 0], Xs[0])
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k3, Us, AUX, SIG)
-        for i in range(n):
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k3,
+                      Us, AUX, SIG)
+        for i in range(leader_shared, n):
             for e in range(ncol[i] * nb):
                 Xsf[i, e] = Xf[i, e] + h * k3f[i, e]
+        if leader_shared == 1:
+            _broadcast_pose(X[0, 0, 0] + h * k3[0, 0, 0],
+                            X[0, 1, 0] + h * k3[0, 1, 0],
+                            X[0, 2, 0] + h * k3[0, 2, 0], Xs[0])
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, lim_on, dist_on, cm_on, 0, TR, k4, Us, AUX, SIG)
-        for i in range(n):
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k4,
+                      Us, AUX, SIG)
+        for i in range(leader_shared, n):
             for m in range(ncol[i]):
                 for bb in range(nb):
                     new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
                                                    + 2.0 * k3[i, m, bb] + k4[i, m, bb])
                     # a stopped member keeps its last state (finite work, never recorded)
                     X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+        if leader_shared == 1:  # the loop's expression, on lane 0
+            _broadcast_pose(
+                X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
+                                        + k4[0, 0, 0]),
+                X[0, 1, 0] + h / 6.0 * (k1[0, 1, 0] + 2.0 * k2[0, 1, 0] + 2.0 * k3[0, 1, 0]
+                                        + k4[0, 1, 0]),
+                X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
+                                        + k4[0, 2, 0]), X[0])
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
@@ -625,8 +701,9 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=False, nogil=True)
-def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const, lim_on,
-                 dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
+def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
+                 leader_shared, lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
+                 chunk,
                  T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
     """Integrate ``B`` members (leading axis of the per-member inputs and outputs).
 
@@ -635,8 +712,10 @@ def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_con
     (``X0`` (B, R, 3), ``P`` (B, R, N_PARAMS), ..., ``X_out`` (B, n_rec, R, 3),
     ``status`` (B, 4)); ``mode`` (R,) holds the per-robot switching form of the ISM
     (bits ``ISM_BOUNDARY``, ``ISM_PRINTED``) or the PID variant; ``motion_const``,
-    ``lim_on``, ``dist_on``, ``cm_on`` (0 or 1) say whether the leader moves with constant
-    inputs and whether any member has limits, disturbances or a model ``c``.
+    ``leader_shared``, ``lim_on``, ``dist_on``, ``cm_on`` (0 or 1) say whether the leader
+    moves with constant inputs, whether every member's root leader is the same (pose and
+    motion parameters, bit for bit: each chunk then steps it in one lane, see
+    :func:`_run_chunk`) and whether any member has limits, disturbances or a model ``c``.
     ``SIG_out[..., 4]`` is :func:`min_distance`'s, computed by each chunk's thread.
     """
     B = X0.shape[0]
@@ -645,7 +724,7 @@ def run_lockstep(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_con
         b0 = q * chunk
         b1 = min(B, b0 + chunk)
         _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
-                   lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
+                   leader_shared, lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min,
                    T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status)
 
 
@@ -680,12 +759,13 @@ def min_distance(X_out, C, n_valid, SIG_out):
 
 @njit(cache=True, error_model="numpy", fastmath=False, nogil=True)
 def run_lockstep_serial(X0, parent, kind, mode, P, SD, PD, C, EXT, segments, motion_const,
-                        lim_on, dist_on, cm_on, dt, n_steps, record_every, sigma_min, chunk,
+                        leader_shared, lim_on, dist_on, cm_on, dt, n_steps, record_every,
+                        sigma_min, chunk,
                         T_out, X_out, U_out, SIG_out, AUX_out, XC_out, status):
     """Same as :func:`run_lockstep` in the calling thread."""
     B = X0.shape[0]
     for b0 in range(0, B, chunk):
         _run_chunk(b0, min(B, b0 + chunk), X0, parent, kind, mode, P, SD, PD, C, EXT,
-                   segments, motion_const, lim_on, dist_on, cm_on, dt, n_steps,
+                   segments, motion_const, leader_shared, lim_on, dist_on, cm_on, dt, n_steps,
                    record_every, sigma_min, T_out, X_out, U_out, SIG_out, AUX_out, XC_out,
                    status)

@@ -716,6 +716,22 @@ def _plan(f0: Formation, P: np.ndarray, C: np.ndarray, E: np.ndarray):
     return mode, int(motion[0] == K.MOTION_CONSTANT), lim_on, dist_on, cm_on
 
 
+def _leader_shared(X0: np.ndarray, P: np.ndarray, E: np.ndarray) -> int:
+    """1 when every member's root leader is the same, bit for bit, else 0.
+
+    The leader's path is a function of its initial pose ``X0[:, 0]``, its motion
+    parameters ``P[:, 0]`` and the batch's one table of segments: equal bits there give
+    equal bits all along, so the lockstep kernel steps it in one lane of each chunk (see
+    :func:`_batch_kernel.run_lockstep`). The bits are compared, not the values: a leader
+    starting at ``y = -0.0`` records ``-0.0`` where one at ``0.0`` records ``0.0``. Its
+    ``EXT`` row (``E[:, 0]``), which the lockstep kernel does not read, is compared too,
+    so that a leader with limits or a disturbance of its own would not be shared by
+    mistake.
+    """
+    lead = np.concatenate([X0[:, 0], P[:, 0], E[:, 0]], axis=1).view(np.uint64)
+    return int(np.all(lead == lead[:1]))
+
+
 def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, parallel: bool,
                       memory_limit=None):
     """:func:`_execute` through the lockstep kernel, or ``None`` for a batch it does not
@@ -731,6 +747,7 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     if plan is None:
         return None
     mode, motion_const, lim_on, dist_on, cm_on = plan
+    leader_shared = _leader_shared(X0, P, EXT)
     n_steps = s0.n_steps
     n_rec = n_steps // rec_every + 1
     B, R = X0.shape[:2]
@@ -740,8 +757,8 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     def run(b0: int, b1: int) -> None:
         m = slice(b0, b1)
         runner(X0[m], f0.parent, f0.kind, mode, P[m], SD[m], PD[m], C[m], EXT[m], f0.segments,
-               motion_const, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every, s0.sigma_min,
-               _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
+               motion_const, leader_shared, lim_on, dist_on, cm_on, s0.dt, n_steps, rec_every,
+               s0.sigma_min, _BK.CHUNK, T[m], Xo[m], Uo[m], So[m], Ao[m], Co[m], status[m])
 
     _run_kernel(run, B, parallel)
     _blank_stopped(status, T, Xo, Uo, So, Ao, Co)

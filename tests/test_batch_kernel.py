@@ -312,3 +312,65 @@ def test_tuning_and_monte_carlo_take_the_lockstep_kernel(path):
     assert path == ["lockstep"]
     mc.run_monte_carlo(base, mc.Uncertainty(position_spread=0.1), 3, seed=1)
     assert path == ["lockstep"] * 4  # one batch per follower
+
+
+def _with_leader(scenario, **changes):
+    data = scenario.to_dict()
+    data["leader"].update(changes)
+    return fl.scenario_from_dict(data)
+
+
+def _leader_flag(scs):
+    """:func:`simulator._leader_shared` of the stacked batch ``scs``."""
+    _, X0, P, _, _, _, EXT, _ = S._members(scs)
+    return S._leader_shared(X0, P, EXT)
+
+
+def test_shared_leader_is_detected_bit_for_bit(fixed):
+    scs = gain_sets(fixed, 4, seed=9)
+    assert _leader_flag(scs) == 1
+    for changed in (_with_leader(scs[2], pose=[0.1, 0.0, 0.0]),
+                    _with_leader(scs[2], pose=[0.0, -0.0, 0.0]),  # only a sign bit
+                    _with_leader(scs[2], motion={"kind": "constant", "v": 2.5, "omega": 1.0})):
+        assert _leader_flag(scs[:2] + [changed] + scs[3:]) == 0
+
+
+@pytest.mark.parametrize("scenario", ["analysis-fixed", "analysis-variable", "s-path"])
+def test_shared_leader_gives_the_per_member_leaders_bits(fixed, monkeypatch, scenario):
+    """A batch whose members share their leader (stepped once per chunk) gives the bits of
+    the per-member path: the same members followed by one whose leader starts elsewhere
+    (no leader shared), compared member by member. More than a chunk, and a member that
+    diverges mid-run (its leader's rows move on after it stops) and one at the first step."""
+    base = fixed if scenario == "analysis-fixed" else (
+        fl.load_scenario("analysis-variable").replace(duration=2.0) if scenario != "s-path"
+        else _with_leader(fixed, motion={"kind": "s_path", "v": 1.5, "omega_amplitude": 0.8,
+                                         "period": 1.5}))
+    # the printed PID in every member (a batch has one PID variant), diverging in one
+    scs = [s.with_follower("PID", controller=s.follower("PID").controller.replace(
+        variant="printed")) for s in gain_sets(base.replace(duration=1.0), BK.CHUNK + 3,
+                                               seed=10)]
+    scs[1] = scs[1].with_follower("PID", controller=fl.PID(kp=12.0, ki=4.0, kd=0.2,
+                                                            variant="printed"))
+    scs[BK.CHUNK + 1] = scs[BK.CHUNK + 1].with_follower(
+        "ISM", controller=fl.IntegralSlidingMode(lam=1.0, k=2e3))
+    flags = []
+    run = BK.run_lockstep
+
+    def spy(*args):
+        flags.append(args[11])  # leader_shared
+        return run(*args)
+
+    monkeypatch.setattr(BK, "run_lockstep", spy)
+    shared = fl.simulate_batch(scs, record_every=10)
+    apart = fl.simulate_batch(scs + [_with_leader(scs[0], pose=[0.1, 0.0, 0.0])],
+                              record_every=10)
+    assert flags == [1, 0]
+    assert not shared.ok[1] and 0 < shared.n_valid[1] < len(shared.t)
+    assert not shared.ok[BK.CHUNK + 1] and shared.n_valid[BK.CHUNK + 1] == 0
+    assert list(shared.status) == list(apart.status[:-1])
+    assert shared.messages == apart.messages[:-1]
+    for name in FIELDS:
+        x = np.asarray(getattr(shared, name), dtype=float)
+        y = np.asarray(getattr(apart, name), dtype=float)
+        y = y if name == "t" else y[:-1]
+        assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
