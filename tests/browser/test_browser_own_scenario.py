@@ -107,10 +107,18 @@ def test_export_load_paste_drop_and_refuse(book_server, new_page, tmp_path):
     assert st["state"] == "ok" and json.loads(st["spec"])["name"] == "circle-bs"
     compare_with_python(_cells(panel), st["spec"], "ok", f"{PAGE} dropped JSON")
 
-    # a scenario with measurement noise (numpy's stream for a seed no page carries)
+    # a scenario with measurement noise (numpy's stream for a seed no page carries). Its ISM
+    # layer is widened so that the sampled layer is stable: a = T k / epsilon below 2
+    # (ch5-1, "Sampled-data control and the sliding mode's limit"). Beyond it the layer
+    # chatters, the formation is lost, and the run's numbers hang on the last bits of the
+    # libm (the engine's and Python's differed by 2 % in ITSE on one machine): a test of
+    # the chattering, not of the noise stream this part checks.
     noisy = fl.load_scenario("analysis-fixed").to_dict()
     noisy.update(name="noisy-own", duration=6.0, sampling={"rate": 50.0},
                  noise={"position_std": 0.005, "heading_std": 0.002, "seed": 2 ** 40 + 7})
+    ism = next(f for f in noisy["followers"] if f["controller"]["kind"] == "ism")
+    ism["controller"]["epsilon"] = 0.2
+    assert ism["controller"]["k"] / ism["controller"]["epsilon"] / noisy["sampling"]["rate"] < 2
     n = panel.renders()
     _drop(page, panel, "noisy-own.json", fl.scenario_from_dict(noisy).to_json())
     _wait(panel, n, "dropping a scenario with noise")
