@@ -23,7 +23,9 @@ from .errors import ParameterError, ScenarioError
 __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_steps",
            "check_rate", "check_delay", "nesting", "check_leaders", "topological", "finite",
            "piecewise_segments", "check_ratio", "check_wheel", "robot_name",
-           "RK4_STABILITY_LIMIT", "layer_rate", "layer_resolved", "unresolved_layer_message"]
+           "RK4_STABILITY_LIMIT", "layer_rate", "layer_resolved", "unresolved_layer_message",
+           "sampled_layer_rate", "sampled_layer_limit", "sampled_layer_stable",
+           "unstable_sampled_layer_message"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -337,3 +339,83 @@ def unresolved_layer_message(names: str, dt: float, rate: float) -> str:
     return MESSAGES["unresolved_layer"].format(
         names=names, dt=f"{dt:g}", ratio=f"{rate * dt:.3g}", limit=f"{RK4_STABILITY_LIMIT:.5g}",
         largest_dt=f"{RK4_STABILITY_LIMIT / rate:.3g}")
+
+
+def sampled_layer_rate(kind: str, epsilon: float, k: float) -> float:
+    """The boundary layer's loop gain ``k / epsilon`` (1/s) of a sampled controller, or 0.0.
+
+    Every ISM with a layer (``epsilon > 0``) has one, the terminal forms (``q < p``)
+    included: inside the layer the switching term is ``k S / epsilon`` whatever the
+    surface, and a held command moves ``S`` by ``T k / epsilon`` times itself per period.
+    The sign function has no layer.
+
+    Parameters
+    ----------
+    kind : str
+        The controller's kind ("ism", "pid", "backstepping", ...).
+    epsilon : float
+        The layer's width (the channel's unit), >= 0.
+    k : float
+        The switching gain (the channel's unit per s), > 0.
+    """
+    if kind == "ism" and epsilon > 0:
+        return k / epsilon
+    return 0.0
+
+
+def sampled_layer_limit(delay_periods: int) -> float:
+    """The largest stable ``a = T k / epsilon`` of a sampled boundary layer, dimensionless.
+
+    Held over a period ``T`` and measured ``n`` periods late, the layer is the map
+    ``S[j + 1] = S[j] - a S[j - n]``, with the characteristic polynomial
+    ``z^(n + 1) - z^n + a``. Its roots leave the unit circle at
+    ``a = 2 sin(pi / (4 n + 2))``: 2 without delay, 1 with one period, 0.618 with two.
+
+    Parameters
+    ----------
+    delay_periods : int
+        The measurement delay ``n`` in whole control periods, >= 0.
+    """
+    if delay_periods < 0:
+        raise ParameterError(f"delay_periods must be a whole number >= 0, got {delay_periods!r}")
+    return 2.0 * math.sin(math.pi / (4 * delay_periods + 2))
+
+
+def sampled_layer_stable(rate: float, period: float, delay_periods: int) -> bool:
+    """Whether a layer of loop gain ``rate`` (1/s), held over ``period`` (s), is stable.
+
+    Strictly below :func:`sampled_layer_limit`: at the limit a root lies on the unit
+    circle and the layer's mode does not decay.
+
+    Parameters
+    ----------
+    rate : float
+        The layer's loop gain ``k / epsilon`` (1/s), >= 0.
+    period : float
+        The control period ``T`` (s), > 0.
+    delay_periods : int
+        The measurement delay in whole control periods, >= 0.
+    """
+    return rate * period < sampled_layer_limit(delay_periods)
+
+
+def unstable_sampled_layer_message(names: str, sampling_rate: float, delay_periods: int,
+                                   rate: float) -> str:
+    """The caveat for sampled boundary layers of loop gain ``rate`` beyond their limit.
+
+    Parameters
+    ----------
+    names : str
+        The followers, as they are to be named (quoted, comma-separated).
+    sampling_rate : float
+        The control rate ``1 / T`` (Hz), > 0.
+    delay_periods : int
+        The measurement delay in whole control periods, >= 0.
+    rate : float
+        The largest of their layers' loop gains ``k / epsilon`` (1/s), > 0.
+    """
+    limit = sampled_layer_limit(delay_periods)
+    return MESSAGES["unstable_sampled_layer"].format(
+        names=names, rate=f"{sampling_rate:g}", delay=f"{delay_periods:g}",
+        ratio=f"{rate / sampling_rate:.3g}", limit=f"{limit:.4g}",
+        lowest_rate=f"{rate / limit:.3g}")

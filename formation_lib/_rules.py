@@ -74,6 +74,12 @@ MESSAGES = {
                         "(k / epsilon) dt = {ratio} exceeds RK4's stability limit {limit}, so "
                         "the run chatters numerically and its numbers depend on dt; use dt <= "
                         "{largest_dt} s or a wider epsilon (>= k dt / {limit})",
+    "unstable_sampled_layer": "the ISM boundary layer of {names} is unstable at {rate} Hz with "
+                              "{delay} period(s) of delay: a = T k / epsilon = {ratio} is at "
+                              "least the sampled layer's limit 2 sin(pi / (4 n + 2)) = {limit}, "
+                              "so each sample throws S across the layer and the control "
+                              "chatters (section 5.1); sample above {lowest_rate} Hz or widen "
+                              "epsilon (>= T k / {limit})",
     "record_steps": "record_every must be <= the number of steps ({n} = duration / dt), got "
                     "{got}: a single sample would make every error index 0",
     "description": "description must be a string, got {got}",

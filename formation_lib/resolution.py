@@ -25,11 +25,22 @@ cannot. Its step has a positive fixed point, and the error stops there, at
 :func:`terminal_error_floor` ``= x_r (lambda dt)^(1 / (1 - r))``, with the dimensionless
 :func:`rk4_terminal_fixed_point` ``x_r`` (section 3.2 shows it in a run).
 
-Only continuous-time control is checked for the layer. With ``[sampling]`` the law is evaluated once
-per sampling period and held, so a chattering band there is the sampled controller's
-own behaviour (section 5.1), which RK4 integrates exactly between samples. The sign
-function (``epsilon = 0``) has no layer to resolve, and the terminal forms (``q < p``)
-no linear layer rate; neither is reported.
+Only continuous-time control is checked against RK4's limit. With ``[sampling]`` the law
+is evaluated once per sampling period and held, and RK4 integrates a smooth held input
+between samples: a chattering band there is the sampled controller's own behaviour
+(section 5.1), not an artefact of ``dt``, so :func:`~formation_lib.simulator.simulate`
+does not warn. Its layer has a limit of its own, though: held over a period ``T`` and
+measured ``n`` periods late, ``S[j + 1] = S[j] - a S[j - n]`` with ``a = T k / epsilon``,
+stable only for ``a < 2 sin(pi / (4 n + 2))`` (:func:`~formation_lib._checks.sampled_layer_limit`:
+2, 1, 0.618, ...). :func:`sampled_layer_stability` reports ``a`` for every sampled ISM
+follower, and the panels show :func:`unstable_sampled_message` as a caveat. The limit is
+that of the layer's map alone, so beyond it the layer is unstable; below it a slow
+controller can still chatter, because the map leaves out what the held command does to
+the robot within a period (``tests/test_resolution.py`` finds the ISM loop of section
+4.5.1 at 50 Hz smooth at ``a`` = 1 and chattering at ``a`` = 1.3, and at 500 Hz the limit
+where it is predicted; section 5.1 measures the boundary's approach to the limit).
+The sign function (``epsilon = 0``) has no layer to resolve, and the terminal forms
+(``q < p``) no linear layer rate in continuous time; neither is reported there.
 """
 
 from __future__ import annotations
@@ -39,12 +50,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import RK4_STABILITY_LIMIT, layer_rate, layer_resolved, unresolved_layer_message
+from ._checks import (
+    RK4_STABILITY_LIMIT,
+    layer_rate,
+    layer_resolved,
+    sampled_layer_limit,
+    sampled_layer_rate,
+    sampled_layer_stable,
+    unresolved_layer_message,
+    unstable_sampled_layer_message,
+)
 from .controllers import IntegralSlidingMode
 from .scenario import Scenario
 
-__all__ = ["RK4_STABILITY_LIMIT", "LayerResolution", "boundary_layer_resolution",
-           "rk4_terminal_fixed_point", "terminal_error_floor", "unresolved_message"]
+__all__ = ["RK4_STABILITY_LIMIT", "LayerResolution", "SampledLayer", "boundary_layer_resolution",
+           "rk4_terminal_fixed_point", "sampled_layer_stability", "terminal_error_floor",
+           "unresolved_message", "unstable_sampled_message"]
 
 
 @dataclass(frozen=True)
@@ -129,6 +150,103 @@ def unresolved_message(scenario: Scenario) -> str | None:
     worst = max(bad, key=lambda r: r.step_ratio)
     names = ", ".join(repr(r.follower) for r in bad)
     return f"scenario {scenario.name!r}: " + unresolved_layer_message(names, worst.dt, worst.rate)
+
+
+@dataclass(frozen=True)
+class SampledLayer:
+    """How one sampled ISM follower's boundary layer compares with the control period.
+
+    Attributes
+    ----------
+    follower : str
+        The follower's name.
+    rate : float
+        The layer's loop gain ``k / epsilon`` (1/s).
+    period : float
+        The control period ``T = 1 / sampling_rate`` (s).
+    delay_periods : int
+        The measurement delay in whole control periods.
+    """
+
+    follower: str
+    rate: float
+    period: float
+    delay_periods: int
+
+    @property
+    def ratio(self) -> float:
+        """``a = T k / epsilon``, dimensionless."""
+        return self.rate * self.period
+
+    @property
+    def limit(self) -> float:
+        """The largest stable ``a`` with this delay, ``2 sin(pi / (4 n + 2))``."""
+        return sampled_layer_limit(self.delay_periods)
+
+    @property
+    def stable(self) -> bool:
+        """Whether ``ratio < limit``: the layer's map alone is stable."""
+        return sampled_layer_stable(self.rate, self.period, self.delay_periods)
+
+    @property
+    def lowest_sampling_rate(self) -> float:
+        """The control rate (Hz) at which ``a`` would equal the limit."""
+        return self.rate / self.limit
+
+
+def sampled_layer_stability(scenario: Scenario) -> tuple[SampledLayer, ...]:
+    """The sampled boundary layer of every ISM follower of a sampled scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario; one without ``[sampling]`` has nothing to report (its layers meet
+        RK4's limit instead, :func:`boundary_layer_resolution`).
+
+    Returns
+    -------
+    tuple of SampledLayer
+        One per follower with an :class:`~formation_lib.controllers.IntegralSlidingMode`
+        controller and ``epsilon > 0`` (terminal forms included), in the scenario's order.
+
+    Examples
+    --------
+    >>> from formation_lib import load_scenario
+    >>> sc = load_scenario("line-ism").replace(sampling={"rate": 50.0, "delay": 0.02})
+    >>> [(round(r.ratio, 6), r.stable) for r in sampled_layer_stability(sc)][:2]
+    [(17.0, False), (17.0, False)]
+    """
+    if scenario.sampling_rate is None:
+        return ()
+    period = 1.0 / float(scenario.sampling_rate)
+    delay_periods = round(float(scenario.sampling_delay) / period)
+    out = []
+    for follower in scenario.followers:
+        law = follower.controller
+        if not isinstance(law, IntegralSlidingMode):
+            continue
+        # the rule is _checks.sampled_layer_rate's, which the in-browser engine shares
+        rate = sampled_layer_rate(law.spec_kind, float(law.epsilon), float(law.k))
+        if rate > 0.0:
+            out.append(SampledLayer(follower.name, rate, period, delay_periods))
+    return tuple(out)
+
+
+def unstable_sampled_message(scenario: Scenario) -> str | None:
+    """A one-line caveat if some sampled boundary layer is unstable, else ``None``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to check (one without ``[sampling]`` gives ``None``).
+    """
+    bad = [r for r in sampled_layer_stability(scenario) if not r.stable]
+    if not bad:
+        return None
+    worst = max(bad, key=lambda r: r.rate)
+    names = ", ".join(repr(r.follower) for r in bad)
+    return f"scenario {scenario.name!r}: " + unstable_sampled_layer_message(
+        names, float(scenario.sampling_rate), worst.delay_periods, worst.rate)
 
 
 def _rk4_increment(x, ratio: float):

@@ -543,3 +543,40 @@ def test_run_widgets_slider_ends_are_valid(tmp_path):
         scs, _ = mc.sample_scenarios(base, u, lt.COMPARISON_RUNS, int(v["seed"]), extra)
         for b in (0, lt.COMPARISON_RUNS - 1):
             assert scenario_from_dict(js["specs"][b]).to_dict() == scs[b].to_dict(), (v, b)
+
+
+def test_realism_twin_shows_pythons_caveat_for_an_unstable_sampled_layer(tmp_path):
+    from noderun import run_cases
+
+    from formation_lib.resolution import unstable_sampled_message
+
+    model = lt.realism_model()
+    own = {c.key: c.value for c in lt.realism_controls()}
+    # the ISM's a = T k / epsilon: 14 and 14 (delay 1) at 50 Hz, 0.7 at 1000 Hz; 7 at 100 Hz
+    # with two periods; a PID and a continuous ISM have no sampled layer
+    settings = [{**own, "controller": "ISM", "rate_hz": "50", "delay_periods": 0.0},
+                {**own, "controller": "ISM", "rate_hz": "50", "delay_periods": 1.0},
+                {**own, "controller": "ISM", "rate_hz": "1000", "delay_periods": 0.0},
+                {**own, "controller": "ISM", "rate_hz": "100", "delay_periods": 2.0},
+                {**own, "controller": "PID", "rate_hz": "50", "delay_periods": 0.0},
+                {**own, "controller": "ISM", "rate_hz": "0", "delay_periods": 0.0}]
+    runner = tmp_path / "run.mjs"
+    runner.write_text(
+        'import { readFileSync, writeFileSync } from "node:fs";\n'
+        f'import {{ compute }} from "{ROOT}/book/_static/live/study-compute.mjs";\n'
+        'const c = JSON.parse(readFileSync(process.argv[2], "utf8"));\n'
+        'writeFileSync(process.argv[3], JSON.stringify(c.settings.map((v) => {\n'
+        '  const out = compute("realism", v, c.model);\n'
+        '  return { ok: out.ok, warn: out.warn, line: out.line };\n'
+        '})));\n')
+    got = run_cases(runner, {"settings": settings, "model": model}, tmp_path)
+    want = [unstable_sampled_message(scenario_from_dict(lt.realism_dict(**v))) for v in settings]
+    assert len(settings) >= 5 and sum(w is not None for w in want) >= 2
+    assert any(w is None for w in want)
+    for v, g, w in zip(settings, got, want):
+        assert g["ok"], v
+        assert g["warn"] == (w is not None), (v, g["line"])
+        if w is not None:
+            assert g["line"].endswith(f"; caveat: {w}"), (v, g["line"])
+        else:
+            assert "caveat" not in g["line"], (v, g["line"])

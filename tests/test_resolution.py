@@ -6,6 +6,7 @@ The terminal ISM's error floor (a root of RK4's scaled step) is checked against 
 scalar RK4 iteration itself and against the simulator's runs at two steps.
 """
 
+import math
 import warnings
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from formation_lib.resolution import (
     rk4_terminal_fixed_point,
     terminal_error_floor,
     unresolved_message,
+    unstable_sampled_message,
 )
 
 #: The scenario of the tests below: the 5.4 tuning's follower, one robot, no limits hit
@@ -150,22 +152,64 @@ def test_the_in_browser_engine_gives_pythons_messages(tmp_path):
         three = three.with_follower(f.name, controller=f.controller.replace(epsilon=eps))
     cases.append(three)
     cases.append(_ism(6.0).replace(sampling_rate=50.0))
+    n_continuous = len(cases)
+    # sampled: stable and unstable layers, with and without delay, a terminal form, a PID
+    for a, rate, delay in ((0.9, 500.0, 0), (2.2, 500.0, 0), (0.99, 250.0, 1), (1.01, 250.0, 1),
+                           (0.6, 100.0, 2), (14.0, 50.0, 3)):
+        cases.append(_sampled_ism(a, rate, delay))
+    cases.append(_sampled_ism(2.5, 200.0, 0, q=1, p=3))
+    cases.append(three.replace(sampling={"rate": 50.0, "delay": 0.02}))
+    cases.append(fl.load_scenario("line-pid").replace(sampling_rate=50.0))
     runner = tmp_path / "run.mjs"
     runner.write_text(
         'import { readFileSync, writeFileSync } from "node:fs";\n'
         'import { scenarioFromDict } from "../book/_static/live/engine/scenario.mjs";\n'
-        'import { unresolvedMessage, unresolvedMessageOfSpec }'
-        ' from "../book/_static/live/engine/resolution.mjs";\n'
+        'import { unresolvedMessage, unresolvedMessageOfSpec, unstableSampledMessage,'
+        ' caveatOfSpec } from "../book/_static/live/engine/resolution.mjs";\n'
         'const specs = JSON.parse(readFileSync(process.argv[2], "utf8"));\n'
-        'writeFileSync(process.argv[3], JSON.stringify(specs.map((s) =>'
-        ' [unresolvedMessage(scenarioFromDict(s)), unresolvedMessageOfSpec(s)])));\n'
+        'writeFileSync(process.argv[3], JSON.stringify(specs.map((s) => {\n'
+        '  const sc = scenarioFromDict(s);\n'
+        '  return [unresolvedMessage(sc), unresolvedMessageOfSpec(s), unstableSampledMessage(sc),'
+        ' caveatOfSpec(s)];\n'
+        '})));\n'
         .replace("../book", f"{ROOT}/book"))
     got = run_cases(runner, [sc.to_dict() for sc in cases], tmp_path)
     want = [unresolved_message(sc) for sc in cases]
-    assert [validated for validated, _ in got] == want
-    assert [of_spec for _, of_spec in got] == want     # the panel's shortcut (the table ran)
-    assert [m is not None for m in want] == [False] * 5 + [True] * 3 + [False]
-    assert "of 'F2', 'F3' is not resolved" in want[-2] and "= 8.5 exceeds" in want[-2]
+    want_sampled = [unstable_sampled_message(sc) for sc in cases]
+    assert [g[0] for g in got] == want
+    assert [g[1] for g in got] == want     # the panel's shortcut (the table ran)
+    assert [g[2] for g in got] == want_sampled
+    # the panel's caveat: run_values' (the two never meet: a run is sampled or it is not)
+    assert [g[3] for g in got] == [m or s for m, s in zip(want, want_sampled)]
+    assert [m is not None for m in want[:n_continuous]] == [False] * 5 + [True] * 3 + [False]
+    assert "of 'F2', 'F3' is not resolved" in want[n_continuous - 2]
+    assert "= 8.5 exceeds" in want[n_continuous - 2]
+    # the last of the first group is sampled too: a = 3000 1/s / 50 Hz = 60
+    assert [m is not None for m in want_sampled] == (
+        [False] * (n_continuous - 1) + [True]
+        + [False, True, False, True, False, True, True, True, False])
+    assert "a = T k / epsilon = 60 is at least" in want_sampled[n_continuous - 1]
+    assert "of 'F1', 'F2', 'F3', 'F4' is unstable at 50 Hz with 1 period(s)" in want_sampled[-2]
+
+
+def test_the_in_browser_engine_has_pythons_sampled_limits(tmp_path):
+    from noderun import run_cases
+
+    from formation_lib._checks import sampled_layer_limit
+
+    runner = tmp_path / "run.mjs"
+    runner.write_text(
+        'import { readFileSync, writeFileSync } from "node:fs";\n'
+        'import { sampled_layer_limit } from "../book/_static/live/engine/checks.gen.mjs";\n'
+        'const ns = JSON.parse(readFileSync(process.argv[2], "utf8"));\n'
+        'writeFileSync(process.argv[3], JSON.stringify(ns.map(sampled_layer_limit)));\n'
+        .replace("../book", f"{ROOT}/book"))
+    ns = list(range(1001))                    # every delay check_delay accepts
+    got = run_cases(runner, ns, tmp_path)
+    # the engine's Math.sin and the C library's may differ in the last bit
+    for n, g in zip(ns, got):
+        want = sampled_layer_limit(n)
+        assert abs(g - want) <= math.ulp(want), n
 
 
 def test_continuous_regime_of_chapter_3_follows_rk4_not_the_held_control():
@@ -268,3 +312,121 @@ def test_a_terminal_run_on_its_surface_stops_at_the_floor():
     for dt, tail in tails.items():
         assert tail == pytest.approx(terminal_error_floor(law, dt), rel=0.05)
     assert tails[1e-3] / tails[5e-4] == pytest.approx(2.0 ** 1.5, rel=0.05)
+
+
+# --------------------------------------------------------------------------- sampled layer
+
+
+def _sampled_ism(a: float, rate: float, delay_periods: int = 0, **law) -> fl.Scenario:
+    """Section 4.5.1's ISM follower alone, sampled at ``rate`` (Hz) with ``delay_periods``
+    periods of delay, its ``epsilon`` chosen so that ``T k / epsilon = a``."""
+    from formation_lib.studies.montecarlo import single_follower
+
+    sc = single_follower(fl.load_scenario(BASE), "ISM")
+    f = sc.followers[0]
+    ctrl = f.controller.replace(epsilon=f.controller.k / (a * rate), **law)
+    return sc.with_follower(f.name, controller=ctrl).replace(
+        sampling={"rate": rate, "delay": delay_periods / rate})
+
+
+def _late_chattering(sc: fl.Scenario) -> float:
+    """Total variation (rad/s) of the follower's angular rate after t = 5 s."""
+    from formation_lib.signals import chattering
+
+    r = fl.simulate(sc)
+    return chattering(r.t, r.inputs[:, 1, 1], t_start=5.0)["total_variation"]
+
+
+def _bisected_limit(n: int) -> float:
+    """The largest ``a`` whose ``z^(n+1) - z^n + a`` has every root inside the unit circle,
+    by bisection on numpy's roots (a second method, not the closed form)."""
+    def stable(a):
+        poly = [1.0, -1.0] + [0.0] * (n - 1) + [a] if n else [1.0, a - 1.0]
+        return np.abs(np.roots(poly)).max() < 1.0
+
+    lo, hi = 1e-3, 2.5
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("n", range(6))
+def test_sampled_limit_is_where_the_delayed_layers_roots_leave_the_unit_circle(n):
+    from formation_lib._checks import sampled_layer_limit
+
+    limit = sampled_layer_limit(n)
+    assert limit == pytest.approx(_bisected_limit(n), abs=1e-9)
+    # and exactly: at that a the root z = exp(i pi / (2n + 1)) is on the circle
+    z, a = sp.exp(sp.I * sp.pi / (2 * n + 1)), 2 * sp.sin(sp.pi / (4 * n + 2))
+    assert abs(complex(sp.N(z ** (n + 1) - z ** n + a, 30))) < 1e-25
+    assert float(a) == pytest.approx(limit, rel=1e-15)
+
+
+def test_sampled_limit_refuses_a_negative_delay():
+    from formation_lib._checks import sampled_layer_limit
+
+    with pytest.raises(fl.ParameterError, match="delay_periods must be a whole number >= 0"):
+        sampled_layer_limit(-1)
+
+
+def test_sampled_report_covers_every_layered_ism_and_names_the_way_out():
+    from formation_lib.resolution import sampled_layer_stability, unstable_sampled_message
+
+    line = fl.load_scenario("line-ism")
+    assert sampled_layer_stability(line) == ()                      # continuous: RK4's check
+    at50 = line.replace(sampling={"rate": 50.0, "delay": 0.02})
+    report = sampled_layer_stability(at50)
+    assert [r.follower for r in report] == [f.name for f in line.followers]
+    k, eps = line.followers[0].controller.k, line.followers[0].controller.epsilon
+    for r in report:
+        assert r.ratio == pytest.approx(k / eps / 50.0) and r.delay_periods == 1
+        assert r.limit == pytest.approx(1.0) and not r.stable
+        assert r.lowest_sampling_rate == pytest.approx(k / eps)
+    msg = unstable_sampled_message(at50)
+    assert "unstable at 50 Hz with 1 period(s) of delay" in msg
+    assert f"= {k / eps / 50.0:.3g} is at least" in msg and f"above {k / eps:.3g} Hz" in msg
+    # wide enough for one period of delay: stable; a PID and the sign function: no layer
+    wide = at50
+    for f in line.followers:
+        wide = wide.with_follower(f.name, controller=f.controller.replace(epsilon=2 * k / 50.0))
+    assert all(r.stable for r in sampled_layer_stability(wide))
+    assert unstable_sampled_message(wide) is None
+    assert sampled_layer_stability(fl.load_scenario("line-pid").replace(sampling_rate=50.0)) == ()
+    sign = at50.with_follower(line.followers[0].name,
+                              controller=line.followers[0].controller.replace(epsilon=0.0))
+    assert len(sampled_layer_stability(sign)) == len(line.followers) - 1
+    # a terminal form has the same layer gain once sampled
+    terminal = at50.with_follower(line.followers[0].name,
+                                  controller=line.followers[0].controller.replace(q=1, p=3))
+    assert sampled_layer_stability(terminal)[0].rate == pytest.approx(k / eps)
+
+
+@pytest.mark.parametrize("delay_periods", [0, 1])
+def test_the_sampled_limit_separates_smooth_runs_from_chattering_ones(delay_periods):
+    from formation_lib._checks import sampled_layer_limit
+
+    limit = sampled_layer_limit(delay_periods)
+    # at 500 Hz the held command hardly turns the robot: the limit is where the layer's
+    # map puts it (below it the rate's total variation is about 1e-4 rad/s, above 1e5)
+    assert _late_chattering(_sampled_ism(0.9 * limit, 500.0, delay_periods)) < 1e-2
+    assert _late_chattering(_sampled_ism(1.1 * limit, 500.0, delay_periods)) > 1e3
+
+
+def test_below_the_limit_a_slow_controller_can_still_chatter():
+    # the limit is the layer's map's alone (a necessary condition), which leaves out what
+    # the command held for 20 ms does to the robot: at 50 Hz the loop chatters below it
+    assert _late_chattering(_sampled_ism(1.0, 50.0)) < 1e-2
+    assert _late_chattering(_sampled_ism(1.3, 50.0)) > 1e3
+
+
+def test_simulate_does_not_warn_but_a_panel_shows_the_unstable_layer():
+    from formation_lib.interactive.params import run_values
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fl.ResolutionWarning)   # a sampled run: no warning
+        fl.simulate(_sampled_ism(3.0, 100.0))
+        at50 = fl.load_scenario("line-ism").replace(sampling={"rate": 50.0})
+        out = run_values(at50, {"k": 7.0, "epsilon": 0.01})
+    assert out.ok
+    assert "unstable at 50 Hz" in out.caveat and "a = T k / epsilon = 14" in out.caveat

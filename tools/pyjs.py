@@ -73,7 +73,7 @@ BUILTINS = {"len": "$py.len", "abs": "Math.abs", "round": "$py.round", "int": "$
             "list": "$py.list", "tuple": "$py.list", "set": "$py.set", "max": "$py.max",
             "min": "$py.min", "format": "$py.format", "any": "$py.any", "isinstance": None}
 MATH = {"ceil": "Math.ceil", "floor": "Math.floor", "isfinite": "Number.isFinite",
-        "sqrt": "Math.sqrt"}
+        "sqrt": "Math.sqrt", "sin": "Math.sin"}
 UNICODEDATA = {"category": "$py.category", "normalize": "$py.normalize"}
 #: Method -> (JavaScript helper taking the object first, or ".name" for the method itself).
 METHODS = {"append": ".push", "add": ".add", "pop": ".pop", "update": "$py.update",

@@ -84,6 +84,7 @@ from ..controllers import PID, Backstepping, IntegralSlidingMode
 from ..errors import ParameterError, ResolutionWarning, SimulationDiverged, check_finite
 from ..metrics import DEFAULT_TOLERANCE, follower_metrics
 from ..motions import ConstantMotion, PiecewiseMotion, SPathMotion, TrackedPath
+from ..resolution import unstable_sampled_message
 from ..scenario import Scenario, load_scenario
 from .display import METRIC_COLUMNS, format_number
 
@@ -669,8 +670,11 @@ class PanelOutcome:
     seconds : float
         Wall time of build plus simulation (s).
     caveat : str
-        Empty, or the :class:`~formation_lib.errors.ResolutionWarning` the run gave: it
-        completed, but ``dt`` does not resolve a boundary layer.
+        Empty, or why the run's numbers may mislead although it completed: the
+        :class:`~formation_lib.errors.ResolutionWarning` it gave (``dt`` does not resolve a
+        boundary layer), or
+        :func:`~formation_lib.resolution.unstable_sampled_message` (a sampled layer beyond
+        its limit).
     """
 
     scenario: Scenario | None
@@ -721,8 +725,12 @@ def run_values(scenario: Scenario | str, values: Mapping[str, Any],
     for w in caught:
         if not issubclass(w.category, ResolutionWarning):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    caveat = "; ".join(str(w.message) for w in caught if issubclass(w.category, ResolutionWarning))
-    return PanelOutcome(sc, result, "", time.perf_counter() - t0, caveat)
+    caveats = [str(w.message) for w in caught if issubclass(w.category, ResolutionWarning)]
+    # a sampled layer beyond its limit chatters by the law's own doing: no warning, a caveat
+    unstable = unstable_sampled_message(sc)
+    if unstable is not None:
+        caveats.append(unstable)
+    return PanelOutcome(sc, result, "", time.perf_counter() - t0, "; ".join(caveats))
 
 
 def metrics_rows(result, tol: float = DEFAULT_TOLERANCE) -> list[tuple[str, list[float | None]]]:

@@ -38,6 +38,7 @@ import numpy as np
 from ..controllers import PID, Backstepping, Controller, IntegralSlidingMode
 from ..errors import SimulationDiverged
 from ..motions import PiecewiseMotion
+from ..resolution import unstable_sampled_message
 from ..scenario import Scenario, load_scenario, scenario_from_dict
 from . import formations as fm
 from . import montecarlo as mc
@@ -234,6 +235,9 @@ def explore_realism(controller: str = "ISM", v_max: float = 3.0, omega_max: floa
         print(f"ITAE = {m['ITAE_position']:.3f} m s^2, TV(omega) = {m['tv_omega']:.1f} rad/s, "
               f"energy = {m['energy']:.2f} m^2/s")
     _message(msg)
+    unstable = unstable_sampled_message(sc)
+    if unstable:
+        print("caveat:", unstable)
 
 
 def metric_boxes(ax, result: mc.MonteCarloResult, metric: str) -> None:

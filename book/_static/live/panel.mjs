@@ -17,7 +17,7 @@ import { aheadValues, applyValues, decimationIndices, el, errorInfo, errorLine, 
          wrapAngle, packResult, SIGNALS, valueText } from "./common.mjs";
 import { aheadCount, ReaderPace } from "./ahead.mjs";
 import { AheadPool } from "./pool.mjs";
-import { unresolvedMessageOfSpec } from "./engine/resolution.mjs";
+import { caveatOfSpec } from "./engine/resolution.mjs";
 import { DEFAULT_TOLERANCE, bearingBandReference } from "./engine/metrics.mjs";
 
 const METRIC_KEYS = ["ISE", "ITSE", "IAE", "ITAE", "convergence_time", "final_error"];
@@ -1290,10 +1290,10 @@ class LivePanel {
       + `ITAE ${formatNumber(m.separation?.ITAE, 3)} and ${formatNumber(m.bearing?.ITAE, 3)}`;
   }
 
-  /** formation_lib.resolution's warning for a scenario that ran; "" if it has none. */
+  /** formation_lib.resolution's caveat for a scenario that ran (run_values'); "" if none. */
   _resolutionWarning(spec) {
     try {
-      return unresolvedMessageOfSpec(spec) ?? "";
+      return caveatOfSpec(spec) ?? "";
     } catch (exc) {   // the run was valid, so this is a bug: say so, and keep the panel
       console.error("resolution check failed", exc);
       return "";

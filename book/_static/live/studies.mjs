@@ -203,7 +203,8 @@ export function mountStudy(root) {
       u.setData(out.series ? out.series[i] : [[], ...Array.from({ length: u.series.length - 1 }, () => [])]);
     });
     status.textContent = out.line;
-    status.className = "fl-live-status " + (out.ok ? "fl-live-ok" : "fl-live-error");
+    status.className = "fl-live-status "
+      + (!out.ok ? "fl-live-error" : out.warn ? "fl-live-warn" : "fl-live-ok");
     readouts.textContent = "";
     for (const [k, v] of Object.entries(out.quantities)) {
       const ok = typeof v === "string" || (typeof v === "number" && Number.isFinite(v));

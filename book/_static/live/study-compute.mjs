@@ -1,11 +1,13 @@
 // What each study widget computes for a set of control values (no DOM): run in the
 // widget's Web Worker (study-worker.mjs) or, where module workers are missing, on the
-// page. compute(kind, values, model) returns {ok, line, values, spec?, quantities,
-// series: [[t, y, ...], ...] (Float64Arrays) or null}.
+// page. compute(kind, values, model) returns {ok, warn?, line, values, spec?, quantities,
+// series: [[t, y, ...], ...] (Float64Arrays) or null}; warn: the run completed with a
+// caveat, which its line gives.
 import { formatNumber } from "./common.mjs";
 import { simulateScalarSMC, ismSampledRun, layerRatio, layerRegime, signBand } from "./sliding.mjs";
 import { realismRun, safetyRun, scaleRun } from "./explorers.mjs";
 import { CHAPTER3 } from "./chapter3-compute.mjs";
+import { caveatOfSpec } from "./engine/resolution.mjs";
 
 const floor = (a) => Float64Array.from(a, (e) => Math.max(e, 1e-6));   // for a log axis
 
@@ -52,10 +54,13 @@ const COMPUTE = {
     const quantities = m ? { ITAE_position: m.ITAE_position, tv_omega: m.tv_omega, energy: m.energy } : {};
     const line = m ? `ITAE = ${m.ITAE_position.toFixed(3)} m s², TV(ω) = ${m.tv_omega.toFixed(1)} rad/s, `
                      + `energy = ${m.energy.toFixed(2)} m²/s` : "";
+    // explore_realism's caveat: a sampled boundary layer beyond its limit
+    const caveat = caveatOfSpec(run.spec);
+    const parts = [line, run.message && `the run stopped: ${run.message}`, caveat && `caveat: ${caveat}`];
     return {
-      ok: !run.message, values: { ...values }, spec: run.spec, quantities,
+      ok: !run.message, warn: Boolean(caveat), values: { ...values }, spec: run.spec, quantities,
       series: [[run.result.t, m ? floor(m.position_error) : new Float64Array(0)], [run.result.t, r.omega]],
-      line: run.message ? `${line}${line ? "; " : ""}the run stopped: ${run.message}` : line,
+      line: parts.filter(Boolean).join("; "),
     };
   },
 
