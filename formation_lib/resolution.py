@@ -35,10 +35,11 @@ stable only for ``a < 2 sin(pi / (4 n + 2))`` (:func:`~formation_lib._checks.sam
 2, 1, 0.618, ...). :func:`sampled_layer_stability` reports ``a`` for every sampled ISM
 follower, and the panels show :func:`unstable_sampled_message` as a caveat. The limit is
 that of the layer's map alone, so beyond it the layer is unstable; below it a slow
-controller can still chatter, because the map leaves out what the held command does to
-the robot within a period (``tests/test_resolution.py`` finds the ISM loop of section
-4.5.1 at 50 Hz smooth at ``a`` = 1 and chattering at ``a`` = 1.3, and at 500 Hz the limit
-where it is predicted; section 5.1 measures the boundary's approach to the limit).
+controller can still chatter. The map leaves out that the held command turns the robot
+within a period: :func:`turning_layer_limit` gives the linearised loop's limit
+``2 (1 - U T / (2 c))`` at the slot's speed ``U``, which runs started in their slot meet,
+and from a far start the reaching transient can leave a loop chattering below both
+(``tests/test_resolution.py``; section 5.1 measures them).
 The sign function (``epsilon = 0``) has no layer to resolve, and the terminal forms
 (``q < p``) no linear layer rate in continuous time; neither is reported there.
 """
@@ -61,11 +62,12 @@ from ._checks import (
     unstable_sampled_layer_message,
 )
 from .controllers import IntegralSlidingMode
+from .errors import ParameterError
 from .scenario import Scenario
 
 __all__ = ["RK4_STABILITY_LIMIT", "LayerResolution", "SampledLayer", "boundary_layer_resolution",
            "rk4_terminal_fixed_point", "sampled_layer_stability", "terminal_error_floor",
-           "unresolved_message", "unstable_sampled_message"]
+           "turning_layer_limit", "unresolved_message", "unstable_sampled_message"]
 
 
 @dataclass(frozen=True)
@@ -247,6 +249,52 @@ def unstable_sampled_message(scenario: Scenario) -> str | None:
     names = ", ".join(repr(r.follower) for r in bad)
     return f"scenario {scenario.name!r}: " + unstable_sampled_layer_message(
         names, float(scenario.sampling_rate), worst.delay_periods, worst.rate)
+
+
+def turning_layer_limit(speed: float, period: float, c: float) -> float:
+    """The largest stable ``a = T k / epsilon`` of a sampled layer that turns the robot.
+
+    Without delay, the layer's map alone is stable for ``a < 2``. Within a period the
+    held command also turns the robot, and its front point's velocity with it; linearised
+    about a straight run at the slot's speed ``U``, the error across the heading and the
+    heading's deviation are stable only for ``a < 2 (1 - beta)``, ``beta = U T / (2 c)``
+    (:func:`formation_lib.symbolic.sampled.turning_layer_map` derives it). The ISM's
+    integral term is left out (of order ``lambda T``), and so is a delay.
+
+    Parameters
+    ----------
+    speed : float
+        The slot's (the front point's) speed ``U`` (m/s), >= 0.
+    period : float
+        The control period ``T`` (s), > 0.
+    c : float
+        The front point's offset ahead of the axle (m), > 0: with ``c = 0`` the robot
+        cannot move its point sideways and no layer is stable.
+
+    Returns
+    -------
+    float
+        ``2 (1 - beta)``, or 0.0 when ``beta >= 1`` (no ``a > 0`` is stable: the heading's
+        own correction, ``1 - 2 beta``, overshoots).
+
+    Examples
+    --------
+    >>> turning_layer_limit(1.0, 0.02, 0.1)   # a straight line at 1 m/s, 50 Hz
+    1.8
+    """
+    for name, value, low in (("speed", speed, ">= 0"), ("period", period, "> 0"),
+                             ("c", c, "> 0")):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ParameterError(f"{name} must be a finite number {low}, got {value!r}")
+    if speed < 0:
+        raise ParameterError(f"speed must be >= 0 (m/s), got {speed!r}")
+    if period <= 0:
+        raise ParameterError(f"period must be > 0 (s), got {period!r}")
+    if c <= 0:
+        raise ParameterError(f"c must be > 0 (m): with c = 0 the front point cannot move "
+                             f"sideways and no sampled layer is stable, got {c!r}")
+    beta = speed * period / (2.0 * c)
+    return max(0.0, 2.0 * (1.0 - beta))
 
 
 def _rk4_increment(x, ratio: float):

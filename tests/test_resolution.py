@@ -413,11 +413,66 @@ def test_the_sampled_limit_separates_smooth_runs_from_chattering_ones(delay_peri
     assert _late_chattering(_sampled_ism(1.1 * limit, 500.0, delay_periods)) > 1e3
 
 
-def test_below_the_limit_a_slow_controller_can_still_chatter():
-    # the limit is the layer's map's alone (a necessary condition), which leaves out what
-    # the command held for 20 ms does to the robot: at 50 Hz the loop chatters below it
-    assert _late_chattering(_sampled_ism(1.0, 50.0)) < 1e-2
+def _in_slot(sc: fl.Scenario) -> fl.Scenario:
+    """``sc`` started where its continuous-time run ends: the follower in its slot (a
+    constant leader motion is the same from any of its poses)."""
+    r = fl.simulate(sc.replace(sampling=None))
+    d = sc.to_dict()
+    d["leader"]["pose"] = [float(x) for x in r.poses[-1, 0]]
+    d["followers"][0]["pose"] = [float(x) for x in r.poses[-1, 1]]
+    return fl.scenario_from_dict(d)
+
+
+def test_the_turning_limit_is_the_symbolic_one_and_bounds_the_maps_spectrum():
+    from formation_lib.resolution import turning_layer_limit
+    from formation_lib.symbolic.sampled import turning_layer_map
+
+    m = turning_layer_map()
+    limit = sp.lambdify((m.U, m.T, m.c), m.limit)
+    jac = sp.lambdify((m.a, m.U, m.T, m.c), m.jacobian)
+    assert sp.simplify(m.along - (1 - m.a)) == 0            # along the heading: the map alone
+    for U, T, c in ((1.0, 0.02, 0.1), (2.0, 0.01, 0.1), (1.0, 0.02, 0.3), (3.0, 0.005, 0.05)):
+        want = turning_layer_limit(U, T, c)
+        assert want == pytest.approx(limit(U, T, c), rel=1e-12)
+        # a second method: the spectral radius of the Jacobian itself either side
+        radius = [np.abs(np.linalg.eigvals(np.array(jac(x * want, U, T, c), dtype=float))).max()
+                  for x in (0.5, 0.98, 1.02)]
+        assert radius[0] < 1 and radius[1] < 1 < radius[2], (U, T, c, radius)
+    assert turning_layer_limit(0.0, 0.02, 0.1) == 2.0           # no motion: the map alone
+    assert turning_layer_limit(20.0, 0.02, 0.1) == 0.0          # beta = 2: nothing is stable
+    for bad, match in (((-1.0, 0.02, 0.1), "speed must be >= 0"),
+                       ((1.0, 0.0, 0.1), "period must be > 0"),
+                       ((1.0, 0.02, 0.0), "c must be > 0"),
+                       ((math.nan, 0.02, 0.1), "speed must be a finite number")):
+        with pytest.raises(fl.ParameterError, match=match):
+            turning_layer_limit(*bad)
+
+
+def test_runs_in_their_slot_chatter_beyond_the_turning_limit_below_the_maps():
+    from formation_lib.resolution import turning_layer_limit
+    from formation_lib.studies._explore_internal import THESIS, line
+
+    # a straight line at U = 1 m/s, the follower in its slot, 50 Hz: at a = 1.9 (below the
+    # map's 2) the loop chatters with c = 0.1 m (limit 1.8) and is smooth with c = 0.3 m
+    # (limit 1.93); a = 1.7 is smooth with both
+    def run(a, c):
+        law = THESIS["ISM"].replace(epsilon=THESIS["ISM"].k / (a * 50.0))
+        return _late_chattering(line(law, duration=10.0, c=c, sampling={"rate": 50.0}))
+
+    assert turning_layer_limit(1.0, 0.02, 0.1) < 1.9 < turning_layer_limit(1.0, 0.02, 0.3) < 2
+    assert run(1.9, 0.1) > 1e3
+    assert run(1.9, 0.3) < 1e-2
+    assert run(1.7, 0.1) < 1e-2 and run(1.7, 0.3) < 1e-2
+
+
+def test_from_a_far_start_a_slow_loop_can_chatter_below_both_limits():
+    # the thesis' start of 4.5.1 at 50 Hz: a = 1.3 is below the map's 2 and the turning
+    # limit (about 1.8 at the slot's 1 m/s), and the loop started in its slot is smooth
+    # there; from the far start the reaching transient leaves it chattering (two regimes
+    # at the same gains), as it is at a = 1 smooth from both
     assert _late_chattering(_sampled_ism(1.3, 50.0)) > 1e3
+    assert _late_chattering(_in_slot(_sampled_ism(1.3, 50.0))) < 1e-2
+    assert _late_chattering(_sampled_ism(1.0, 50.0)) < 1e-2
 
 
 def test_simulate_does_not_warn_but_a_panel_shows_the_unstable_layer():
