@@ -25,7 +25,7 @@ __all__ = ["LEADER_NAME", "MAX_STEPS", "MAX_NESTING", "MAX_OBSTACLES", "whole_st
            "piecewise_segments", "check_ratio", "check_wheel", "robot_name",
            "RK4_STABILITY_LIMIT", "layer_rate", "layer_resolved", "unresolved_layer_message",
            "sampled_layer_rate", "sampled_layer_limit", "sampled_layer_stable",
-           "unstable_sampled_layer_message"]
+           "unstable_sampled_layer_message", "check_separation"]
 
 LEADER_NAME = "leader"
 #: Most integration steps ``duration / dt`` in one run.
@@ -419,3 +419,23 @@ def unstable_sampled_layer_message(names: str, sampling_rate: float, delay_perio
         names=names, rate=f"{sampling_rate:g}", delay=f"{delay_periods:g}",
         ratio=f"{rate / sampling_rate:.3g}", limit=f"{limit:.4g}",
         lowest_rate=f"{rate / limit:.3g}")
+
+
+def check_separation(where: str, sigma_d: float, sigma_min: float) -> None:
+    """A desired separation above the run's stop bound ``sigma_min``.
+
+    A run stops once a separation falls below ``sigma_min`` (the models divide by it), so
+    a slot at or below it could never be held.
+
+    Parameters
+    ----------
+    where : str
+        The follower's key prefix (``"followers[0]."``).
+    sigma_d : float
+        The desired separation (m), > 0.
+    sigma_min : float
+        The scenario's stop bound (m), > 0.
+    """
+    if not sigma_d > sigma_min:
+        raise ScenarioError(MESSAGES["sigma_d_min"].format(where=where, sigma_min=f"{sigma_min:g}",
+                                                           got=repr(sigma_d)))

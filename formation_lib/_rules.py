@@ -80,6 +80,8 @@ MESSAGES = {
                               "so each sample throws S across the layer and the control "
                               "chatters (section 5.1); sample above {lowest_rate} Hz or widen "
                               "epsilon (>= T k / {limit})",
+    "sigma_d_min": "{where}sigma_d must be > sigma_min = {sigma_min} m (the separation at "
+                   "which a run stops as singular), got {got}",
     "record_steps": "record_every must be <= the number of steps ({n} = duration / dt), got "
                     "{got}: a single sample would make every error index 0",
     "description": "description must be a string, got {got}",

@@ -18,7 +18,8 @@ The schema (all lengths in m, angles in rad, times in s)::
     controller = { kind = "ism", lambda = 1.0, k = 7.0, epsilon = 0.01 }
 
 Optional top-level keys: ``description`` (str), ``sigma_min`` (m, default
-1e-3: runs stop when a separation falls below it), ``record_every`` (record
+1e-3: runs stop when a separation falls below it, so every ``sigma_d`` must exceed
+it), ``record_every`` (record
 every n-th step), ``[sampling]`` with ``rate`` (Hz; sampled-data control with
 zero-order hold) and ``delay`` (s), and the free-form tables ``[notes]``
 (choices made where the thesis is silent, with reasons) and ``[thesis]``
@@ -69,6 +70,7 @@ from ._checks import (
     check_delay,
     check_leaders,
     check_rate,
+    check_separation,
     nesting,
     robot_name,
     whole_steps,
@@ -473,6 +475,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
         fleader = unicodedata.normalize("NFC", fleader)
         pose = _pose(f"{where}pose", f["pose"])
         sigma_d = _field(_rules.FOLLOWER, where, f, "sigma_d")
+        check_separation(where, sigma_d, sigma_min)
         phi_d = _field(_rules.FOLLOWER, where, f, "phi_d")
         fc = _field(_rules.FOLLOWER, where, f, "c") if "c" in f else None
         c_model = _field(_rules.FOLLOWER, where, f, "c_model") if "c_model" in f else None

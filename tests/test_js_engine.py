@@ -467,13 +467,20 @@ def test_long_runs_are_refused_or_cut_off(tmp_path):
 def _diverging_cases() -> list[dict]:
     """Runs that stop for each reason, at a well-defined step (no chaotic blow-up)."""
     cases = []
-    for ctrl in ("ism", "pid", "bs"):  # converging onto sigma_d < sigma_min: singular
+    for ctrl in ("ism", "pid", "bs"):  # a follower started within sigma_min: singular at once
         spec = fl.load_scenario(f"line-{ctrl}").to_dict()
         spec["duration"] = 3.0
         spec["sigma_min"] = 0.3
-        for f in spec["followers"]:
-            f["sigma_d"] = 0.1
+        spec["followers"][0]["pose"] = [-0.2, 0.1, 0.0]
         cases.append(spec)
+    # a follower whose slot lies ahead of its resting leader must pass it: it stops mid-run
+    cases.append({
+        "name": "collide", "duration": 5.0, "dt": 0.001, "c": 0.1, "sigma_min": 0.05,
+        "leader": {"pose": [0.0, 0.0, 0.0], "motion": {"kind": "constant", "v": 0.0,
+                                                       "omega": 0.0}},
+        "followers": [{"name": "F", "leader": "leader", "pose": [-2.0, 0.0, 0.0],
+                       "sigma_d": 1.0, "phi_d": 0.0,
+                       "controller": {"kind": "pid", "kp": 2.0, "ki": 0.0, "kd": 0.0}}]})
     spec = fl.load_scenario("line-bs").to_dict()  # a follower started onto its leader
     spec["followers"][0]["pose"] = [0.05, 0.0, 3.1]
     spec["sigma_min"] = 0.05
@@ -511,6 +518,7 @@ def _line_bs(**changes) -> dict:
 
 RULES = {  # name: (spec, whether the engine words it exactly as Python)
     "steps": (_line_bs(dt=0.003), True),
+    "sigma_d below sigma_min": (_line_bs(sigma_min=0.6), True),
     "record_every": (_line_bs(duration=0.01, dt=0.001, record_every=20), True),
     "sampling": (_line_bs(duration=0.01, dt=0.001, sampling={"rate": 50.0}), True),
     "cycle": (_line_bs(followers=[

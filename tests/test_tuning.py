@@ -80,8 +80,8 @@ def test_cost_is_itae_plus_weighted_effort_of_the_run(effort):
 
 
 def test_stopped_run_costs_fail_cost():
-    # sigma_min above sigma_d: the run must stop when the follower closes in on its slot
-    sc = BASE.replace(sigma_min=1.6)
+    # a follower started within sigma_min of its leader: the run stops at once
+    sc = BASE.replace(sigma_min=0.5).with_follower("PID", pose=[0.0, 0.3, 0.0])
     with pytest.raises(fl.SimulationDiverged):
         fl.simulate(tu.TuningProblem(sc, "PID").base)
     p = tu.TuningProblem(sc, "PID")

@@ -250,6 +250,7 @@ export function scenarioFromDict(data) {
       const fleader = f.leader.normalize("NFC");
       const fpose = pose(`${where}pose`, f.pose);
       const [sigma_d, phi_d] = ["sigma_d", "phi_d"].map((k) => field(S.follower, where, f, k));
+      C.check_separation(where, sigma_d, sigma_min);
       const [fc, c_model] = ["c", "c_model"].map((k) => (has(f, k) ? field(S.follower, where, f, k)
         : null));
       const controller = controllerFromSpec(f.controller, `${where}controller`);
