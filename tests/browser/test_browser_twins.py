@@ -23,6 +23,7 @@ import sys
 import pytest
 from browser_support import LOOSE_COMPARISONS, ROOT
 
+from formation_lib.resolution import unstable_sampled_message
 from formation_lib.scenario import scenario_from_dict
 from formation_lib.studies import _twins_internal as lt
 
@@ -58,6 +59,15 @@ def _check(w, where: str) -> None:
     _, spec = _ran(w, where, lambda values: lt.realism_dict(**values))
     py, msg = python_metrics(spec)
     _stops_alike(w, where, msg)
+    # Python's caveat for a sampled layer beyond its limit, word for word, and marked as one
+    caveat = unstable_sampled_message(scenario_from_dict(spec))
+    status = w.locator(".fl-live-status")
+    line, classes = status.text_content(), status.get_attribute("class").split()
+    if caveat is None:
+        assert "caveat" not in line and "fl-live-warn" not in classes, f"{where}: {line}"
+    else:
+        assert line.endswith(f"caveat: {caveat}"), f"{where}: {line!r} lacks {caveat!r}"
+        assert msg or "fl-live-warn" in classes, f"{where}: {classes}"
     q = _quantities(w)
     if py is None:
         assert not q, where
