@@ -293,21 +293,19 @@ def layer_rate(kind: str, epsilon: float, k: float, q: int, p: int) -> float:
     """The boundary layer's decay rate ``k / epsilon`` (1/s) of a controller, or 0.0.
 
     Only an ISM (``kind`` "ism") with a layer (``epsilon > 0``) and ``q == p`` has one:
-    the sign function has no layer, and a terminal form no linear rate.
+    the sign function has no layer, and a terminal form no linear rate (its surface's
+    rate is not Lipschitz at zero; sampled, it has :func:`sampled_layer_rate`).
 
     Parameters
     ----------
-    kind : str
-        The controller's kind ("ism", "pid", "backstepping", ...).
-    epsilon : float
-        The layer's width (the channel's unit), >= 0.
-    k : float
-        The switching gain (the channel's unit per s), > 0.
+    kind, epsilon, k
+        As :func:`sampled_layer_rate`: the controller's kind, the layer's width, the
+        switching gain.
     q, p : int
         The odd numerator and denominator of the exponent (dimensionless).
     """
-    if kind == "ism" and epsilon > 0 and q == p:
-        return k / epsilon
+    if q == p:
+        return sampled_layer_rate(kind, epsilon, k)
     return 0.0
 
 
