@@ -79,7 +79,7 @@ MESSAGES = {
                               "least the sampled layer's limit 2 sin(pi / (4 n + 2)) = {limit}, "
                               "so each sample throws S across the layer and the control "
                               "chatters (section 5.1); sample above {lowest_rate} Hz or widen "
-                              "epsilon (>= T k / {limit})",
+                              "epsilon (> T k / {limit})",
     "sigma_d_min": "{where}sigma_d must be > sigma_min = {sigma_min} m (the separation at "
                    "which a run stops as singular), got {got}",
     "record_steps": "record_every must be <= the number of steps ({n} = duration / dt), got "
