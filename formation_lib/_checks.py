@@ -374,7 +374,7 @@ def sampled_layer_limit(delay_periods: int) -> float:
     delay_periods : int
         The measurement delay ``n`` in whole control periods, >= 0.
     """
-    if delay_periods < 0:
+    if not (delay_periods >= 0 and round(delay_periods) == delay_periods):
         raise ParameterError(f"delay_periods must be a whole number >= 0, got {delay_periods!r}")
     return 2.0 * math.sin(math.pi / (4 * delay_periods + 2))
 

@@ -363,11 +363,12 @@ def test_sampled_limit_is_where_the_delayed_layers_roots_leave_the_unit_circle(n
     assert float(a) == pytest.approx(limit, rel=1e-15)
 
 
-def test_sampled_limit_refuses_a_negative_delay():
+def test_sampled_limit_refuses_a_delay_that_is_not_a_whole_number():
     from formation_lib._checks import sampled_layer_limit
 
-    with pytest.raises(fl.ParameterError, match="delay_periods must be a whole number >= 0"):
-        sampled_layer_limit(-1)
+    for bad in (-1, 1.5, math.nan):
+        with pytest.raises(fl.ParameterError, match="delay_periods must be a whole number >= 0"):
+            sampled_layer_limit(bad)
 
 
 def test_sampled_report_covers_every_layered_ism_and_names_the_way_out():
