@@ -426,6 +426,57 @@ def _broadcast_pose(x, y, th, Xi):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _stage_state(coef, h, X, k, ncol, leader_shared, Xs):
+    """The state of an RK4 stage, ``Xs = X + coef * h * k`` (``coef`` 0.5 for stages 2
+    and 3, 1 for stage 4: ``1.0 * h`` is ``h``, so the bits of ``X + h * k``).
+
+    ``X``, ``k`` and ``Xs`` are ``[robot, column, member]``. Each robot from
+    ``leader_shared`` on sums its integrated columns (``ncol[i]``) as one run of
+    ``ncol[i] * nb`` values of its rows flattened: one vectorised loop per robot instead
+    of one per column (a quarter faster), the same expression per value. A shared root
+    leader (``leader_shared`` 1) is summed in lane 0 and its pose broadcast to every
+    lane (:func:`_broadcast_pose`).
+    """
+    n = X.shape[0]
+    nb = X.shape[2]
+    Xf = X.reshape(n, X.shape[1] * nb)
+    kf = k.reshape(n, X.shape[1] * nb)
+    Xsf = Xs.reshape(n, X.shape[1] * nb)
+    for i in range(leader_shared, n):
+        for e in range(ncol[i] * nb):
+            Xsf[i, e] = Xf[i, e] + coef * h * kf[i, e]
+    if leader_shared == 1:
+        _broadcast_pose(X[0, 0, 0] + coef * h * k[0, 0, 0],
+                        X[0, 1, 0] + coef * h * k[0, 1, 0],
+                        X[0, 2, 0] + coef * h * k[0, 2, 0], Xs[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, X):
+    """RK4's step of every live member in place, ``X + h / 6 (k1 + 2 k2 + 2 k3 + k4)``.
+
+    A stopped member (``alive`` false) keeps its last state: a select rather than a
+    branch, so the loop over the members stays vectorised (finite work on a state that
+    is never recorded again). A shared root leader (``leader_shared`` 1) is stepped in
+    lane 0 with the same expression and its pose broadcast to every lane.
+    """
+    for i in range(leader_shared, X.shape[0]):
+        for m in range(ncol[i]):
+            for bb in range(X.shape[2]):
+                new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                               + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+                X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+    if leader_shared == 1:
+        _broadcast_pose(
+            X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
+                                    + k4[0, 0, 0]),
+            X[0, 1, 0] + h / 6.0 * (k1[0, 1, 0] + 2.0 * k2[0, 1, 0] + 2.0 * k3[0, 1, 0]
+                                    + k4[0, 1, 0]),
+            X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
+                                    + k4[0, 2, 0]), X[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
                   motion_const, leader_shared, lim_on, dist_on, cm_on, store, TR, dX, U, AUX,
                   SIG):
@@ -551,14 +602,6 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
     k4 = np.zeros_like(X)
-    # the RK4 stages' sums run over each robot's integrated columns as one run of
-    # ncol * nb values (rows [robot, column * member]): one vectorised loop per robot
-    # instead of one per column (a quarter faster), the same expression per value
-    Xf = X.reshape(n, ns * nb)
-    Xsf = Xs.reshape(n, ns * nb)
-    k1f = k1.reshape(n, ns * nb)
-    k2f = k2.reshape(n, ns * nb)
-    k3f = k3.reshape(n, ns * nb)
     U = np.zeros((n, 2, nb))
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
@@ -648,51 +691,19 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             rec += 1
         if step == n_steps:
             break
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + 0.5 * h * k1f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k1[0, 0, 0],
-                            X[0, 1, 0] + 0.5 * h * k1[0, 1, 0],
-                            X[0, 2, 0] + 0.5 * h * k1[0, 2, 0], Xs[0])
+        _stage_state(0.5, h, X, k1, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k2,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + 0.5 * h * k2f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k2[0, 0, 0],
-                            X[0, 1, 0] + 0.5 * h * k2[0, 1, 0],
-                            X[0, 2, 0] + 0.5 * h * k2[0, 2, 0], Xs[0])
+        _stage_state(0.5, h, X, k2, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k3,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + h * k3f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + h * k3[0, 0, 0],
-                            X[0, 1, 0] + h * k3[0, 1, 0],
-                            X[0, 2, 0] + h * k3[0, 2, 0], Xs[0])
+        _stage_state(1.0, h, X, k3, ncol, leader_shared, Xs)
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k4,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
-                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
-                    # a stopped member keeps its last state (finite work, never recorded)
-                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
-        if leader_shared == 1:  # the loop's expression, on lane 0
-            _broadcast_pose(
-                X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
-                                        + k4[0, 0, 0]),
-                X[0, 1, 0] + h / 6.0 * (k1[0, 1, 0] + 2.0 * k2[0, 1, 0] + 2.0 * k3[0, 1, 0]
-                                        + k4[0, 1, 0]),
-                X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
-                                        + k4[0, 2, 0]), X[0])
+        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, X)
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
