@@ -452,20 +452,38 @@ def _stage_state(coef, h, X, k, ncol, leader_shared, Xs):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, X):
+def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, all_alive, X):
     """RK4's step of every live member in place, ``X + h / 6 (k1 + 2 k2 + 2 k3 + k4)``.
 
     A stopped member (``alive`` false) keeps its last state: a select rather than a
     branch, so the loop over the members stays vectorised (finite work on a state that
-    is never recorded again). A shared root leader (``leader_shared`` 1) is stepped in
-    lane 0 with the same expression and its pose broadcast to every lane.
+    is never recorded again). While no member has stopped (``all_alive``, the usual
+    case) there is nothing to select, and each robot's integrated columns are summed as
+    one run of ``ncol[i] * nb`` values of its rows flattened (one loop per robot
+    instead of one per column, no load of ``alive``): the same expression per value,
+    hence the same bits. A shared root leader (``leader_shared`` 1) is stepped in lane 0
+    with the same expression and its pose broadcast to every lane.
     """
-    for i in range(leader_shared, X.shape[0]):
-        for m in range(ncol[i]):
-            for bb in range(X.shape[2]):
-                new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
-                                               + 2.0 * k3[i, m, bb] + k4[i, m, bb])
-                X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+    n = X.shape[0]
+    nb = X.shape[2]
+    if all_alive:
+        w = X.shape[1] * nb
+        Xf = X.reshape(n, w)
+        k1f = k1.reshape(n, w)
+        k2f = k2.reshape(n, w)
+        k3f = k3.reshape(n, w)
+        k4f = k4.reshape(n, w)
+        for i in range(leader_shared, n):
+            for e in range(ncol[i] * nb):
+                Xf[i, e] = Xf[i, e] + h / 6.0 * (k1f[i, e] + 2.0 * k2f[i, e] + 2.0 * k3f[i, e]
+                                                 + k4f[i, e])
+    else:
+        for i in range(leader_shared, n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
     if leader_shared == 1:
         _broadcast_pose(
             X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
@@ -474,6 +492,27 @@ def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, X):
                                     + k4[0, 1, 0]),
             X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
                                     + k4[0, 2, 0]), X[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _check_robot(Xi, Ui, SIGi, nc, sigma_lo, good):
+    """``good[b] &=`` the conditions of ``_kernel._check`` on one robot's rows: its
+    ``nc`` integrated columns finite, its position and inputs within their bounds, its
+    separation ``SIGi[0]`` at least ``sigma_lo`` (``-inf`` for the root leader, whose row
+    is zero).
+
+    A position column's bound fails for NaN and infinity too, so its finiteness is not
+    tested again: one loop for the pose, inputs and separation, one per controller
+    state, instead of one per column and condition. The same flags, hence the same
+    stops.
+    """
+    for b in range(Xi.shape[1]):
+        good[b] = (good[b] & (abs(Xi[0, b]) <= K.STATE_BOUND) & (abs(Xi[1, b]) <= K.STATE_BOUND)
+                   & np.isfinite(Xi[2, b]) & (abs(Ui[0, b]) <= K.SPEED_BOUND)
+                   & (abs(Ui[1, b]) <= K.TURN_RATE_BOUND) & (SIGi[0, b] >= sigma_lo))
+    for m in range(3, nc):
+        for b in range(Xi.shape[1]):
+            good[b] = good[b] & np.isfinite(Xi[m, b])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
@@ -639,17 +678,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for bb in range(nb):
             good[bb] = g0
         for i in range(leader_shared, n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    good[bb] = good[bb] & np.isfinite(X[i, m, bb])
-            for bb in range(nb):
-                good[bb] = (good[bb] & (abs(X[i, 0, bb]) <= K.STATE_BOUND)
-                            & (abs(X[i, 1, bb]) <= K.STATE_BOUND)
-                            & (abs(U[i, 0, bb]) <= K.SPEED_BOUND)
-                            & (abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND))
-            if kind[i] != K.KIND_MOTION:
-                for bb in range(nb):
-                    good[bb] = good[bb] & (SIG[i, 0, bb] >= sigma_min)
+            _check_robot(X[i], U[i], SIG[i], ncol[i],
+                         -np.inf if kind[i] == K.KIND_MOTION else sigma_min, good)
         for bb in range(nb):
             if alive[bb] and not good[bb]:
                 code, robot = K._check(X[:, :, bb], U[:, :, bb], SIG[:, :, bb], kind,
@@ -703,7 +733,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k4,
                       Us, AUX, SIG)
-        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, X)
+        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, n_alive == nb, X)
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
