@@ -8,9 +8,9 @@ followers, the cosines and sines of the headings) and the whole right-hand side 
 of RK4 stages 2 to 4 (section 4.5.1: leader on constant inputs, one follower of each
 kind) is called repeatedly from a compiled loop on random states of one chunk; the
 figure is CPU nanoseconds per member and call (the median of five rounds), so that a
-change to one loop shows in that loop's figure. A member loop runs as on stages 2 to 4 (``store`` 0:
-no signal stores) and as on stage 1 of a recorded step (``store`` 2). The batch figure
-itself (1,000 gain sets against one run) is :mod:`benchmarks.bench_speed`'s.
+change to one loop shows in that loop's figure. Every stage runs the same member loops
+(their separation and internals are stored on every stage, read on stage 1 only). The
+batch figure itself (1,000 gain sets against one run) is :mod:`benchmarks.bench_speed`'s.
 """
 
 from __future__ import annotations
@@ -78,18 +78,14 @@ def main() -> None:
     X, U, dX, TR = s["X"], s["U"], s["dX"], s["TR"]
     Uo = np.zeros_like(U)
 
-    def member(i, store):
+    def member(i):
         return (X[i], X[0], U[0], TR[i], TR[0], s["P"][i], s["SD"][i], s["PD"][i], s["PT"][i],
-                s["C"][i], s["EXT"][i], 0, 0, 0, store, dX[i], Uo[i], s["AUX"][i], s["SIG"][i])
+                s["C"][i], s["EXT"][i], 0, 0, 0, dX[i], Uo[i], s["AUX"][i], s["SIG"][i])
 
-    # store 0: RK4 stages 2-4 (no signal stores); 2: stage 1 of a recorded step
     cases = {
-        "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1, 0)),
-        "ISM member loop, recorded stage": (BK._ism_members, (False, 0.5) + member(1, 2)),
-        "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2, 0)),
-        "PID member loop, recorded stage": (BK._pid_members, (0, 0.5) + member(2, 2)),
-        "backstepping member loop": (BK._bs_members, (0.5,) + member(3, 0)),
-        "backstepping member loop, recorded stage": (BK._bs_members, (0.5,) + member(3, 2)),
+        "ISM member loop (boundary layer)": (BK._ism_members, (False, 0.5) + member(1)),
+        "PID member loop (task space)": (BK._pid_members, (0, 0.5) + member(2)),
+        "backstepping member loop": (BK._bs_members, (0.5,) + member(3)),
         "signals of one follower (recorded steps)": (BK._signal_members,
                                               (X[2], X[0], TR[2], TR[0], s["SD"][2],
                                                s["PD"][2], s["C"][2], s["SIG"][2])),
@@ -99,7 +95,7 @@ def main() -> None:
             (0.5, 0.5, X, np.zeros(4, np.int64), np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID,
                                                            K.KIND_BS]),
              np.array([0, BK.ISM_BOUNDARY, 0, 0]), s["P"], s["P0"], s["SD"], s["PD"], s["PT"],
-             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
+             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
              s["SIG"])),
     }
     drivers = {}

@@ -163,12 +163,13 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # use the bearing's cosine and sine only, as in _rhs's inner stages), the ISM loop with
 # :func:`_ism_measure`. The signals (the bearing, and the true separation) come from
 # :func:`_signal_members` on the stages that need them.
-# What a stage stores besides the rates and inputs is what its step reads (``store``):
-# the separation ``SIGi[0]`` on stage 1 (the divergence check), the internals ``AUXi``
-# on stage 1 of a recorded step, nothing on stages 2 to 4 (their signals were never
-# read). The other signals are :func:`_signals`'s wherever they are read, and a PID's
-# internals are its four rates, taken from ``k1`` when recorded. A run-time flag under
-# which only stores sit keeps the loop vectorised (masked stores): no second copy.
+# Besides the rates and inputs every stage stores the separation ``SIGi[0]`` and the
+# internals ``AUXi``, though only stage 1's are read (the separation by the divergence
+# check, the internals when the step is recorded), before stage 2 writes over them:
+# under a run-time flag the loop stays vectorised, but each such store becomes a masked
+# store, dearer than a plain one on AVX2 (section 4.5.1 on a Zen 3 machine: the kernel
+# 3 % faster without the flags). The other signals are :func:`_signals`'s wherever they
+# are read, and a PID's internals are its four rates, taken from ``k1`` when recorded.
 _FEATURES = False
 
 @njit(error_model="numpy", inline="always")
@@ -221,13 +222,13 @@ def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, store, dXi, Ui, AUXi, SIGi):
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_laws.ism_step_cs``: ``_kernel._ism_step`` with
     the exponent 1 and ``gamma``'s cosine and sine from :func:`_ism_measure`).
 
-    Its signal is the controller's separation (``store`` >= 1): with a model ``c``, and
-    on recorded steps, :func:`_signals` writes the true signals over it, as for the PID
-    and backstepping followers.
+    Its signal is the controller's separation: with a model ``c``, and on recorded
+    steps, :func:`_signals` writes the true signals over it, as for the PID and
+    backstepping followers.
     """
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -246,11 +247,9 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
-        if store == 2:
-            AUXi[0, b] = a0
-            AUXi[1, b] = a1
+        SIGi[0, b] = sigma
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
         dXi[3, b] = e_s
         dXi[4, b] = e_p
         Ui[0, b] = v
@@ -262,7 +261,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, store, dXi, Ui, AUXi, SIGi):
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """PID of one variant (``_laws.pid_step_cs``)."""
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -284,8 +283,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
+        SIGi[0, b] = sigma
         dXi[3, b] = et
         dXi[4, b] = ev
         dXi[5, b] = d_t
@@ -299,7 +297,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on, cm_on,
-                store, dXi, Ui, AUXi, SIGi):
+                dXi, Ui, AUXi, SIGi):
     """Backstepping (``_laws.backstepping_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
@@ -322,13 +320,11 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
-        if store == 2:
-            AUXi[0, b] = a0
-            AUXi[1, b] = a1
-            AUXi[2, b] = a2
-            AUXi[3, b] = a3
+        SIGi[0, b] = sigma
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        AUXi[2, b] = a2
+        AUXi[3, b] = a3
         dXi[3, b] = r3
         Ui[0, b] = v
         Ui[1, b] = w
@@ -517,16 +513,15 @@ def _check_robot(Xi, Ui, SIGi, nc, sigma_lo, good):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
-                  motion_const, leader_shared, lim_on, dist_on, cm_on, store, TR, dX, U, AUX,
-                  SIG):
+                  motion_const, leader_shared, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
     ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
-    ``PT`` holds those of ``PD``. ``store``: 0 writes neither ``AUX`` nor ``SIG``
-    (RK4 stages 2 to 4), 1 the followers' separations ``SIG[i, 0]`` (stage 1, for the
-    divergence check), 2 those and the ISM and backstepping internals ``AUX`` (stage 1
-    of a recorded step). Columns that ``_rhs`` sets to zero (unused controller
+    ``PT`` holds those of ``PD``. Every call writes the followers' separations
+    ``SIG[i, 0]`` and the ISM and backstepping internals ``AUX``; only those of RK4's
+    stage 1 are read (by the divergence check, and recorded), before stage 2 writes over
+    them. Columns that ``_rhs`` sets to zero (unused controller
     rates, internals and signals, everything of the leader but its pose rates) are zero
     from allocation and never written here.
 
@@ -565,7 +560,7 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
         args = (t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
-                lim_on, dist_on, cm_on, store, dX[i], U[i], AUX[i], SIG[i])
+                lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         if kind[i] == K.KIND_ISM and general:
             _ism_members_general(printed, *args)
         elif kind[i] == K.KIND_ISM:
@@ -660,8 +655,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         recorded = step % record_every == 0
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on,
-                      2 if recorded else 1, TR, k1, U, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k1, U,
+                      AUX, SIG)
         # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or recorded:
@@ -723,15 +718,15 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             break
         _stage_state(0.5, h, X, k1, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k2,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k2,
                       Us, AUX, SIG)
         _stage_state(0.5, h, X, k2, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k3,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k3,
                       Us, AUX, SIG)
         _stage_state(1.0, h, X, k3, ncol, leader_shared, Xs)
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k4,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k4,
                       Us, AUX, SIG)
         _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, n_alive == nb, X)
     for bb in range(nb):
