@@ -448,17 +448,19 @@ def _stage_state(coef, h, X, k, ncol, leader_shared, Xs):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, all_alive, X):
+def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, h6, all_alive, X):
     """RK4's step of every live member in place, ``X + h / 6 (k1 + 2 k2 + 2 k3 + k4)``.
 
-    A stopped member (``alive`` false) keeps its last state: a select rather than a
-    branch, so the loop over the members stays vectorised (finite work on a state that
-    is never recorded again). While no member has stopped (``all_alive``, the usual
-    case) there is nothing to select, and each robot's integrated columns are summed as
-    one run of ``ncol[i] * nb`` values of its rows flattened (one loop per robot
-    instead of one per column, no load of ``alive``): the same expression per value,
-    hence the same bits. A shared root leader (``leader_shared`` 1) is stepped in lane 0
-    with the same expression and its pose broadcast to every lane.
+    ``h6[b]`` is ``h / 6`` for a live member and 0 for a stopped one, whose state is
+    never read for it again (neither recorded nor checked): ``X + 0 (...)`` leaves it as
+    it is while its rates are finite. A plain store where selecting the old state
+    would be a masked one (``vmaskmovpd``, dear on AVX2), with no branch in the loop
+    over the members. While no member has stopped (``all_alive``, the usual case) each
+    robot's integrated columns are summed as one run of ``ncol[i] * nb`` values of its
+    rows flattened (one loop per robot instead of one per column, no load of ``h6``).
+    Either way a live member gets the same expression, hence the same bits. A shared
+    root leader (``leader_shared`` 1) is stepped in lane 0 with the same expression
+    (whichever member lane 0 is) and its pose broadcast to every lane.
     """
     n = X.shape[0]
     nb = X.shape[2]
@@ -477,9 +479,8 @@ def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, all_alive, X):
         for i in range(leader_shared, n):
             for m in range(ncol[i]):
                 for bb in range(nb):
-                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
-                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
-                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
+                    X[i, m, bb] = X[i, m, bb] + h6[bb] * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                          + 2.0 * k3[i, m, bb] + k4[i, m, bb])
     if leader_shared == 1:
         _broadcast_pose(
             X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
@@ -642,6 +643,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     SIG = np.zeros((n, K.N_SIG, nb))
     TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
+    h6 = np.full(nb, dt / 6.0)  # a member's RK4 weight, 0 once it has stopped
     good = np.ones(nb, dtype=np.bool_)
     n_alive = nb
     for bb in range(nb):
@@ -686,6 +688,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                     status[b, 2] = robot
                     status[b, 3] = rec
                     alive[bb] = False
+                    h6[bb] = 0.0
                     n_alive -= 1
         if n_alive == 0:
             break
@@ -728,7 +731,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
                       segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k4,
                       Us, AUX, SIG)
-        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, alive, n_alive == nb, X)
+        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, h6, n_alive == nb, X)
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
