@@ -163,12 +163,13 @@ def _applied(v, w, t, v_max, w_max, wheel_r, track, wheel_max, v_bias, v_amp, w_
 # use the bearing's cosine and sine only, as in _rhs's inner stages), the ISM loop with
 # :func:`_ism_measure`. The signals (the bearing, and the true separation) come from
 # :func:`_signal_members` on the stages that need them.
-# What a stage stores besides the rates and inputs is what its step reads (``store``):
-# the separation ``SIGi[0]`` on stage 1 (the divergence check), the internals ``AUXi``
-# on stage 1 of a recorded step, nothing on stages 2 to 4 (their signals were never
-# read). The other signals are :func:`_signals`'s wherever they are read, and a PID's
-# internals are its four rates, taken from ``k1`` when recorded. A run-time flag under
-# which only stores sit keeps the loop vectorised (masked stores): no second copy.
+# Besides the rates and inputs every stage stores the separation ``SIGi[0]`` and the
+# internals ``AUXi``, though only stage 1's are read (the separation by the divergence
+# check, the internals when the step is recorded), before stage 2 writes over them:
+# under a run-time flag the loop stays vectorised, but each such store becomes a masked
+# store, dearer than a plain one on AVX2 (section 4.5.1 on a Zen 3 machine: the kernel
+# 3 % faster without the flags). The other signals are :func:`_signals`'s wherever they
+# are read, and a PID's internals are its four rates, taken from ``k1`` when recorded.
 _FEATURES = False
 
 @njit(error_model="numpy", inline="always")
@@ -221,13 +222,13 @@ def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, store, dXi, Ui, AUXi, SIGi):
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """Integral sliding mode, ``q = p`` (``_laws.ism_step_cs``: ``_kernel._ism_step`` with
     the exponent 1 and ``gamma``'s cosine and sine from :func:`_ism_measure`).
 
-    Its signal is the controller's separation (``store`` >= 1): with a model ``c``, and
-    on recorded steps, :func:`_signals` writes the true signals over it, as for the PID
-    and backstepping followers.
+    Its signal is the controller's separation: with a model ``c``, and on recorded
+    steps, :func:`_signals` writes the true signals over it, as for the PID and
+    backstepping followers.
     """
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -246,11 +247,9 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
-        if store == 2:
-            AUXi[0, b] = a0
-            AUXi[1, b] = a1
+        SIGi[0, b] = sigma
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
         dXi[3, b] = e_s
         dXi[4, b] = e_p
         Ui[0, b] = v
@@ -262,7 +261,7 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on,
-                 cm_on, store, dXi, Ui, AUXi, SIGi):
+                 cm_on, dXi, Ui, AUXi, SIGi):
     """PID of one variant (``_laws.pid_step_cs``)."""
     for b in range(Xi.shape[1]):
         cth = TRi[0, b]
@@ -284,8 +283,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
+        SIGi[0, b] = sigma
         dXi[3, b] = et
         dXi[4, b] = ev
         dXi[5, b] = d_t
@@ -299,7 +297,7 @@ def _pid_members(variant, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, dist_on, cm_on,
-                store, dXi, Ui, AUXi, SIGi):
+                dXi, Ui, AUXi, SIGi):
     """Backstepping (``_laws.backstepping_step_cs``)."""
     for b in range(Xi.shape[1]):
         th = Xi[2, b]
@@ -322,13 +320,11 @@ def _bs_members(t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, lim_on, di
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        if store >= 1:
-            SIGi[0, b] = sigma
-        if store == 2:
-            AUXi[0, b] = a0
-            AUXi[1, b] = a1
-            AUXi[2, b] = a2
-            AUXi[3, b] = a3
+        SIGi[0, b] = sigma
+        AUXi[0, b] = a0
+        AUXi[1, b] = a1
+        AUXi[2, b] = a2
+        AUXi[3, b] = a3
         dXi[3, b] = r3
         Ui[0, b] = v
         Ui[1, b] = w
@@ -426,17 +422,107 @@ def _broadcast_pose(x, y, th, Xi):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _stage_state(coef, h, X, k, ncol, leader_shared, Xs):
+    """The state of an RK4 stage, ``Xs = X + coef * h * k`` (``coef`` 0.5 for stages 2
+    and 3, 1 for stage 4: ``1.0 * h`` is ``h``, so the bits of ``X + h * k``).
+
+    ``X``, ``k`` and ``Xs`` are ``[robot, column, member]``. Each robot from
+    ``leader_shared`` on sums its integrated columns (``ncol[i]``) as one run of
+    ``ncol[i] * nb`` values of its rows flattened: one vectorised loop per robot instead
+    of one per column (a quarter faster), the same expression per value. A shared root
+    leader (``leader_shared`` 1) is summed in lane 0 and its pose broadcast to every
+    lane (:func:`_broadcast_pose`).
+    """
+    n = X.shape[0]
+    nb = X.shape[2]
+    Xf = X.reshape(n, X.shape[1] * nb)
+    kf = k.reshape(n, X.shape[1] * nb)
+    Xsf = Xs.reshape(n, X.shape[1] * nb)
+    for i in range(leader_shared, n):
+        for e in range(ncol[i] * nb):
+            Xsf[i, e] = Xf[i, e] + coef * h * kf[i, e]
+    if leader_shared == 1:
+        _broadcast_pose(X[0, 0, 0] + coef * h * k[0, 0, 0],
+                        X[0, 1, 0] + coef * h * k[0, 1, 0],
+                        X[0, 2, 0] + coef * h * k[0, 2, 0], Xs[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, h6, all_alive, X):
+    """RK4's step of every live member in place, ``X + h / 6 (k1 + 2 k2 + 2 k3 + k4)``.
+
+    ``h6[b]`` is ``h / 6`` for a live member and 0 for a stopped one, whose state is
+    never read for it again (neither recorded nor checked): ``X + 0 (...)`` leaves it as
+    it is while its rates are finite. A plain store where selecting the old state
+    would be a masked one (``vmaskmovpd``, dear on AVX2), with no branch in the loop
+    over the members. While no member has stopped (``all_alive``, the usual case) each
+    robot's integrated columns are summed as one run of ``ncol[i] * nb`` values of its
+    rows flattened (one loop per robot instead of one per column, no load of ``h6``).
+    Either way a live member gets the same expression, hence the same bits. A shared
+    root leader (``leader_shared`` 1) is stepped in lane 0 with the same expression
+    (whichever member lane 0 is) and its pose broadcast to every lane.
+    """
+    n = X.shape[0]
+    nb = X.shape[2]
+    if all_alive:
+        w = X.shape[1] * nb
+        Xf = X.reshape(n, w)
+        k1f = k1.reshape(n, w)
+        k2f = k2.reshape(n, w)
+        k3f = k3.reshape(n, w)
+        k4f = k4.reshape(n, w)
+        for i in range(leader_shared, n):
+            for e in range(ncol[i] * nb):
+                Xf[i, e] = Xf[i, e] + h / 6.0 * (k1f[i, e] + 2.0 * k2f[i, e] + 2.0 * k3f[i, e]
+                                                 + k4f[i, e])
+    else:
+        for i in range(leader_shared, n):
+            for m in range(ncol[i]):
+                for bb in range(nb):
+                    X[i, m, bb] = X[i, m, bb] + h6[bb] * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
+                                                          + 2.0 * k3[i, m, bb] + k4[i, m, bb])
+    if leader_shared == 1:
+        _broadcast_pose(
+            X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
+                                    + k4[0, 0, 0]),
+            X[0, 1, 0] + h / 6.0 * (k1[0, 1, 0] + 2.0 * k2[0, 1, 0] + 2.0 * k3[0, 1, 0]
+                                    + k4[0, 1, 0]),
+            X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
+                                    + k4[0, 2, 0]), X[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _check_robot(Xi, Ui, SIGi, nc, sigma_lo, good):
+    """``good[b] &=`` the conditions of ``_kernel._check`` on one robot's rows: its
+    ``nc`` integrated columns finite, its position and inputs within their bounds, its
+    separation ``SIGi[0]`` at least ``sigma_lo`` (``-inf`` for the root leader, whose row
+    is zero).
+
+    A position column's bound fails for NaN and infinity too, so its finiteness is not
+    tested again: one loop for the pose, inputs and separation, one per controller
+    state, instead of one per column and condition. The same flags, hence the same
+    stops.
+    """
+    for b in range(Xi.shape[1]):
+        good[b] = (good[b] & (abs(Xi[0, b]) <= K.STATE_BOUND) & (abs(Xi[1, b]) <= K.STATE_BOUND)
+                   & np.isfinite(Xi[2, b]) & (abs(Ui[0, b]) <= K.SPEED_BOUND)
+                   & (abs(Ui[1, b]) <= K.TURN_RATE_BOUND) & (SIGi[0, b] >= sigma_lo))
+    for m in range(3, nc):
+        for b in range(Xi.shape[1]):
+            good[b] = good[b] & np.isfinite(Xi[m, b])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
-                  motion_const, leader_shared, lim_on, dist_on, cm_on, store, TR, dX, U, AUX,
-                  SIG):
+                  motion_const, leader_shared, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
     ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
-    ``PT`` holds those of ``PD``. ``store``: 0 writes neither ``AUX`` nor ``SIG``
-    (RK4 stages 2 to 4), 1 the followers' separations ``SIG[i, 0]`` (stage 1, for the
-    divergence check), 2 those and the ISM and backstepping internals ``AUX`` (stage 1
-    of a recorded step). Columns that ``_rhs`` sets to zero (unused controller
+    ``PT`` holds those of ``PD``. Every call writes the followers' separations
+    ``SIG[i, 0]`` and the ISM and backstepping internals ``AUX``; only those of RK4's
+    stage 1 are read (by the divergence check, and recorded), before stage 2 writes over
+    them. Columns that ``_rhs`` sets to zero (unused controller
     rates, internals and signals, everything of the leader but its pose rates) are zero
     from allocation and never written here.
 
@@ -475,7 +561,7 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
         j = parent[i]
         printed = (mode[i] & ISM_PRINTED) != 0
         args = (t, X[i], X[j], U[j], TR[i], TR[j], P[i], SD[i], PD[i], PT[i], C[i], EXT[i],
-                lim_on, dist_on, cm_on, store, dX[i], U[i], AUX[i], SIG[i])
+                lim_on, dist_on, cm_on, dX[i], U[i], AUX[i], SIG[i])
         if kind[i] == K.KIND_ISM and general:
             _ism_members_general(printed, *args)
         elif kind[i] == K.KIND_ISM:
@@ -551,20 +637,13 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     k2 = np.zeros_like(X)
     k3 = np.zeros_like(X)
     k4 = np.zeros_like(X)
-    # the RK4 stages' sums run over each robot's integrated columns as one run of
-    # ncol * nb values (rows [robot, column * member]): one vectorised loop per robot
-    # instead of one per column (a quarter faster), the same expression per value
-    Xf = X.reshape(n, ns * nb)
-    Xsf = Xs.reshape(n, ns * nb)
-    k1f = k1.reshape(n, ns * nb)
-    k2f = k2.reshape(n, ns * nb)
-    k3f = k3.reshape(n, ns * nb)
     U = np.zeros((n, 2, nb))
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
     SIG = np.zeros((n, K.N_SIG, nb))
     TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
+    h6 = np.full(nb, dt / 6.0)  # a member's RK4 weight, 0 once it has stopped
     good = np.ones(nb, dtype=np.bool_)
     n_alive = nb
     for bb in range(nb):
@@ -578,8 +657,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         recorded = step % record_every == 0
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on,
-                      2 if recorded else 1, TR, k1, U, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k1, U,
+                      AUX, SIG)
         # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or recorded:
@@ -596,17 +675,8 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         for bb in range(nb):
             good[bb] = g0
         for i in range(leader_shared, n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    good[bb] = good[bb] & np.isfinite(X[i, m, bb])
-            for bb in range(nb):
-                good[bb] = (good[bb] & (abs(X[i, 0, bb]) <= K.STATE_BOUND)
-                            & (abs(X[i, 1, bb]) <= K.STATE_BOUND)
-                            & (abs(U[i, 0, bb]) <= K.SPEED_BOUND)
-                            & (abs(U[i, 1, bb]) <= K.TURN_RATE_BOUND))
-            if kind[i] != K.KIND_MOTION:
-                for bb in range(nb):
-                    good[bb] = good[bb] & (SIG[i, 0, bb] >= sigma_min)
+            _check_robot(X[i], U[i], SIG[i], ncol[i],
+                         -np.inf if kind[i] == K.KIND_MOTION else sigma_min, good)
         for bb in range(nb):
             if alive[bb] and not good[bb]:
                 code, robot = K._check(X[:, :, bb], U[:, :, bb], SIG[:, :, bb], kind,
@@ -618,6 +688,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
                     status[b, 2] = robot
                     status[b, 3] = rec
                     alive[bb] = False
+                    h6[bb] = 0.0
                     n_alive -= 1
         if n_alive == 0:
             break
@@ -648,51 +719,19 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             rec += 1
         if step == n_steps:
             break
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + 0.5 * h * k1f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k1[0, 0, 0],
-                            X[0, 1, 0] + 0.5 * h * k1[0, 1, 0],
-                            X[0, 2, 0] + 0.5 * h * k1[0, 2, 0], Xs[0])
+        _stage_state(0.5, h, X, k1, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k2,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k2,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + 0.5 * h * k2f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + 0.5 * h * k2[0, 0, 0],
-                            X[0, 1, 0] + 0.5 * h * k2[0, 1, 0],
-                            X[0, 2, 0] + 0.5 * h * k2[0, 2, 0], Xs[0])
+        _stage_state(0.5, h, X, k2, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k3,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k3,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for e in range(ncol[i] * nb):
-                Xsf[i, e] = Xf[i, e] + h * k3f[i, e]
-        if leader_shared == 1:
-            _broadcast_pose(X[0, 0, 0] + h * k3[0, 0, 0],
-                            X[0, 1, 0] + h * k3[0, 1, 0],
-                            X[0, 2, 0] + h * k3[0, 2, 0], Xs[0])
+        _stage_state(1.0, h, X, k3, ncol, leader_shared, Xs)
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, 0, TR, k4,
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k4,
                       Us, AUX, SIG)
-        for i in range(leader_shared, n):
-            for m in range(ncol[i]):
-                for bb in range(nb):
-                    new = X[i, m, bb] + h / 6.0 * (k1[i, m, bb] + 2.0 * k2[i, m, bb]
-                                                   + 2.0 * k3[i, m, bb] + k4[i, m, bb])
-                    # a stopped member keeps its last state (finite work, never recorded)
-                    X[i, m, bb] = new if alive[bb] else X[i, m, bb]
-        if leader_shared == 1:  # the loop's expression, on lane 0
-            _broadcast_pose(
-                X[0, 0, 0] + h / 6.0 * (k1[0, 0, 0] + 2.0 * k2[0, 0, 0] + 2.0 * k3[0, 0, 0]
-                                        + k4[0, 0, 0]),
-                X[0, 1, 0] + h / 6.0 * (k1[0, 1, 0] + 2.0 * k2[0, 1, 0] + 2.0 * k3[0, 1, 0]
-                                        + k4[0, 1, 0]),
-                X[0, 2, 0] + h / 6.0 * (k1[0, 2, 0] + 2.0 * k2[0, 2, 0] + 2.0 * k3[0, 2, 0]
-                                        + k4[0, 2, 0]), X[0])
+        _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, h6, n_alive == nb, X)
     for bb in range(nb):
         if alive[bb]:
             status[b0 + bb, 3] = rec
