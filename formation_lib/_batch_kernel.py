@@ -190,22 +190,15 @@ def _lean_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d):
 
 
 @njit(error_model="numpy", inline="always")
-def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
-    """What an ISM follower's law needs, from the cosines and sines of the headings and
-    of ``phi_d``: ``(sigma, e_sigma, e_phi, cos gamma, sin gamma)``, model ``c``.
+def _ism_measure_cs(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
+    """:func:`_ism_measure` but for its arctan2: ``(sigma, e_sigma, sigma cos e_phi,
+    sigma sin e_phi, cos gamma, sin gamma)``, model ``c``.
 
-    ``_kernel._measure_cs`` and ``_ism_step`` take the bearing ``phi`` (an arctan2 and a
-    wrap), ``e_phi = wrap(phi_d - phi)`` (a wrap) and ``gamma = wrap(phi + theta_l -
-    theta_f)`` (a wrap, a cosine and a sine). Here, with the separation vector
-    ``(sx, sy) = sigma (cos b, sin b)``, ``phi = b + pi - theta_l`` and ``gamma = b + pi -
-    theta_f`` (as in ``_laws.bearing_cos_sin``), ``e_phi`` is the
-    angle of ``sigma`` times the cosine and sine of ``phi_d - phi`` (arctan2 takes no
-    scale, so no division by ``sigma``), and ``gamma``'s cosine and sine take one
-    reciprocal of ``sigma``: one arctan2, two divisions, no wrap, cosine or sine. The
-    same values to a few ulps (``e_phi`` in ``(-pi, pi]`` rather than ``[-pi, pi)``, the
-    two ends being the same bearing); at ``sigma = 0`` the bearing ``b = 0`` of
-    ``arctan2(0, 0)``, as there. The signals that record ``phi`` come from
-    :func:`_signal_members`.
+    With the separation vector ``(sx, sy) = sigma (cos b, sin b)``, ``phi = b + pi -
+    theta_l`` and ``gamma = b + pi - theta_f`` (as in ``_laws.bearing_cos_sin``), the
+    cosine and sine of ``phi_d - phi`` are those of ``sigma`` times them (arctan2 takes no
+    scale, so no division by ``sigma``), and ``gamma``'s take one reciprocal of
+    ``sigma``; at ``sigma = 0`` the bearing ``b = 0`` of ``arctan2(0, 0)``.
     """
     sx, sy = vlaw.separation_vector(xl, yl, x, y, cth, sth, c)
     sigma = V.hypot(sx, sy)
@@ -217,7 +210,27 @@ def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
     cep, sep = vlaw.angle_difference_cs(cpd, spd, cphi, sphi)
     cgam = -(ux * cth + sy * sth) * inv
     sgam = (ux * sth - sy * cth) * inv
-    return sigma, sigma_d - sigma, V.arctan2(sep, cep), cgam, sgam
+    return sigma, sigma_d - sigma, cep, sep, cgam, sgam
+
+
+@njit(error_model="numpy", inline="always")
+def _ism_measure(xl, yl, cthl, sthl, x, y, cth, sth, c, sigma_d, cpd, spd):
+    """What an ISM follower's law needs, from the cosines and sines of the headings and
+    of ``phi_d``: ``(sigma, e_sigma, e_phi, cos gamma, sin gamma)``, model ``c``.
+
+    ``_kernel._measure_cs`` and ``_ism_step`` take the bearing ``phi`` (an arctan2 and a
+    wrap), ``e_phi = wrap(phi_d - phi)`` (a wrap) and ``gamma = wrap(phi + theta_l -
+    theta_f)`` (a wrap, a cosine and a sine). Here (:func:`_ism_measure_cs`) ``e_phi`` is
+    the angle of ``sigma`` times the cosine and sine of ``phi_d - phi``, and ``gamma``'s
+    cosine and sine take one reciprocal of ``sigma``: one arctan2, two divisions, no
+    wrap, cosine or sine. The same values to a few ulps (``e_phi`` in ``(-pi, pi]``
+    rather than ``[-pi, pi)``, the two ends being the same bearing). The signals that
+    record ``phi`` come from :func:`_signal_members`. :func:`_ism_members` takes the
+    same two steps in two of its loops.
+    """
+    sigma, e_s, cep, sep, cgam, sgam = _ism_measure_cs(xl, yl, cthl, sthl, x, y, cth, sth, c,
+                                                       sigma_d, cpd, spd)
+    return sigma, e_s, V.arctan2(sep, cep), cgam, sgam
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
@@ -226,20 +239,40 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
     """Integral sliding mode, ``q = p`` (``_laws.ism_step_cs``: ``_kernel._ism_step`` with
     the exponent 1 and ``gamma``'s cosine and sine from :func:`_ism_measure`).
 
+    Three loops over the members, each value parked between them in a row the last
+    one writes over (a store and a load of a double change no bit): the measurement
+    (:func:`_ism_measure_cs`; ``sigma cos e_phi``, ``sigma sin e_phi`` in ``AUXi[0:2]``,
+    ``cos gamma``, ``sin gamma`` in ``Ui``), the arctan2 of ``e_phi``, then the law. One
+    loop doing all three is one long chain of dependent operations per member (the
+    arctan2's division and polynomial between two others) whose instructions fill the
+    processor's scheduler before the next members' can start; three shorter loops
+    overlap their members better (section 4.5.1 on a Zen 3 machine: the ISM's right-hand
+    side about a sixth faster, the same bits).
+
     Its signal is the controller's separation: with a model ``c``, and on recorded
     steps, :func:`_signals` writes the true signals over it, as for the PID and
     backstepping followers.
     """
-    for b in range(Xi.shape[1]):
+    nb = Xi.shape[1]
+    for b in range(nb):
+        sigma, e_s, cep, sep, cgam, sgam = _ism_measure_cs(
+            Xj[0, b], Xj[1, b], TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], TRi[0, b], TRi[1, b],
+            EXTi[K.X_CMODEL, b], SDi[b], PTi[0, b], PTi[1, b])
+        SIGi[0, b] = sigma
+        dXi[3, b] = e_s
+        AUXi[0, b] = cep
+        AUXi[1, b] = sep
+        Ui[0, b] = cgam
+        Ui[1, b] = sgam
+    for b in range(nb):
+        dXi[4, b] = V.arctan2(AUXi[1, b], AUXi[0, b])
+    for b in range(nb):
         cth = TRi[0, b]
         sth = TRi[1, b]
         c = EXTi[K.X_CMODEL, b]
-        sigma, e_s, e_p, cgam, sgam = _ism_measure(
-            Xj[0, b], Xj[1, b], TRj[0, b], TRj[1, b], Xi[0, b], Xi[1, b], cth, sth, c, SDi[b],
-            PTi[0, b], PTi[1, b])
         v, w, a0, a1 = vlaw.ism_step_cs(
-            sigma, cgam, sgam, e_s, e_p, Xi[3, b], Xi[4, b], Pi[K.P_ISM_LAMBDA, b],
-            Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], printed, c)
+            SIGi[0, b], Ui[0, b], Ui[1, b], dXi[3, b], dXi[4, b], Xi[3, b], Xi[4, b],
+            Pi[K.P_ISM_LAMBDA, b], Pi[K.P_ISM_K, b], Pi[K.P_ISM_EPSILON, b], printed, c)
         if _FEATURES:
             v, w = _applied(v, w, t, EXTi[K.X_VMAX, b], EXTi[K.X_WMAX, b],
                             EXTi[K.X_WHEEL_R, b], EXTi[K.X_TRACK, b], EXTi[K.X_WHEEL_MAX, b],
@@ -247,11 +280,8 @@ def _ism_members(printed, t, Xi, Xj, Uj, TRi, TRj, Pi, SDi, PDi, PTi, Ci, EXTi, 
                             EXTi[K.X_DW_AMP, b], EXTi[K.X_DIST_FREQ, b], lim_on, dist_on)
         else:  # the default columns of every member: _applied's own else branch
             v, w = vlaw.saturate_inputs(v, w, np.inf, np.inf, 0.0, 0.0, np.inf)
-        SIGi[0, b] = sigma
         AUXi[0, b] = a0
         AUXi[1, b] = a1
-        dXi[3, b] = e_s
-        dXi[4, b] = e_p
         Ui[0, b] = v
         Ui[1, b] = w
         dXi[0, b] = v * cth
