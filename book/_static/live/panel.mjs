@@ -41,6 +41,9 @@ const AHEAD_BUDGET_MS = 3000;
 const AHEAD_SETTLE_MS = 50;
 /** Runs computed ahead kept per panel, and the bytes of their signals. */
 const AHEAD_KEEP = { entries: 8, bytes: 32e6 };
+/** The keys that move a range input (a press of one is a keyboard step). */
+const STEP_KEYS = new Set(["ArrowRight", "ArrowLeft", "ArrowUp", "ArrowDown", "PageUp", "PageDown",
+                           "Home", "End"]);
 
 // ---------------------------------------------------------------- engine runner
 
@@ -180,8 +183,9 @@ class Runner {
       return;
     }
     // a real run never waits for one computed ahead: it runs in its own workers at once,
-    // nothing more is started ahead, and a run ahead computing is stopped where a warm
-    // spare can take its place, else it finishes beside this one (pool.mjs' yieldTo)
+    // nothing more is started ahead (but a keyboard step's next steps, below), and a run
+    // ahead computing is stopped where a warm spare can take its place, else it finishes
+    // beside this one (pool.mjs' yieldTo)
     const { terminated, computing: overlap } = this.ahead?.yieldTo()
       ?? { terminated: 0, computing: 0 };
     this.aheadStats.preempted += terminated;
@@ -217,6 +221,11 @@ class Runner {
         if (shares > 1) job.share = [0, shares];
         this.workers[k].postMessage(job);
       });
+      // a keyboard step's run that leaves a core idle: its next steps start there at once
+      // (waiting for this run and the settling would leave a slow run's next step no time)
+      if (owner?.keyed && owner === this.hinted && groups.length < WORKERS) {
+        this._computeAhead({ beside: WORKERS - groups.length });
+      }
       return;
     }
     this.busy = { id, resolve, timer: null, plan: null, replies: [null], left: 1, later: null,
@@ -346,7 +355,7 @@ class Runner {
     clearTimeout(this.busy.timer);
     this.busy = null;
     this._pump();
-    if (!this.busy && !this.waiting.size) this._aheadLater();
+    if (!this.busy && !this.waiting.size) this._aheadLater(this.hinted?.keyed === true);
   }
 
   // ------------------------------------------------------------ runs computed ahead
@@ -417,14 +426,14 @@ class Runner {
   /**
    * Compute ahead once the page has painted (after the next frame, in a task of its own, so
    * that neither the move shown nor its frame waits for the planning) and the move has
-   * settled (AHEAD_SETTLE_MS without a request); a hidden page draws no frame, and
-   * computes nothing ahead.
+   * settled (AHEAD_SETTLE_MS without a request; with `keyed`, a single key press, not a
+   * drag nor a held key: at once); a hidden page draws no frame, and computes nothing ahead.
    */
-  _aheadLater() {
+  _aheadLater(keyed = false) {
     if (this.aheadSoon || typeof requestAnimationFrame === "undefined") return;
     this.aheadSoon = true;
     const settled = () => {
-      const left = this.asked + AHEAD_SETTLE_MS - performance.now();
+      const left = keyed ? 0 : this.asked + AHEAD_SETTLE_MS - performance.now();
       if (left > 0) {
         setTimeout(settled, left);
         return;
@@ -439,12 +448,13 @@ class Runner {
    * While no real run waits: the runs of the hinted panel's next keyboard moves
    * (panel.aheadSpecs) that are not kept yet, in its own workers (AheadPool). Nothing for a
    * hidden page, a reader who asked for reduced data (navigator.connection.saveData) or a
-   * panel off screen.
+   * panel off screen. With `beside` (a count of idle cores), beside the busy run of a
+   * keyboard step: on at most that many workers, and no spare warms up after them.
    */
-  _computeAhead() {
+  _computeAhead({ beside = 0 } = {}) {
     const owner = this.hinted;
     if (!this.aheadOn || !this.cacheOn || !this.split || !this.useWorker || !owner) return;
-    if (this.busy || this.waiting.size || this.loading) return;
+    if ((this.busy && !beside) || this.waiting.size || this.loading) return;
     if (globalThis.document?.visibilityState === "hidden") return;
     if (globalThis.navigator?.connection?.saveData || !owner.onScreen) return;
     // one core fewer than the real runs' workers (the page's thread keeps one), and a warm
@@ -479,7 +489,8 @@ class Runner {
     const now = performance.now();
     const count = aheadCount({ paceMs: this.aheadPaceMs ?? reader.pace(),
                                sinceMs: Math.max(0, now - (reader.lastAct ?? now)),
-                               runMs: reader.runMs(), parallel: this.ahead.size,
+                               runMs: reader.runMs(),
+                               parallel: beside ? Math.min(beside, this.ahead.size) : this.ahead.size,
                                most: AHEAD_RUNS });
     if (count === 0) {
       // none would finish in time: nothing starts, not even a spare's warm-up
@@ -502,7 +513,7 @@ class Runner {
       jobs.push({ key, message,
                   done: (reply) => this._aheadDone(owner, kept, spec, plan, cache, reply) });
     }
-    this.ahead.submit(jobs);
+    this.ahead.submit(jobs, { warm: !beside });
   }
 
   /** A run computed ahead is in: kept when it completed (signals and metrics), else dropped. */
@@ -940,6 +951,7 @@ class LivePanel {
     root.dataset.state = "idle";
     root.textContent = "";
     this.custom = null;   // a reader's own scenario (dropped, pasted or loaded), or null
+    this.keyed = false;   // the last move was a single key press (runs ahead start at once)
     // the slider whose next moves are computed ahead: the focused one, else the one moved
     // last, else the one under the pointer; and each slider's last direction (+1, -1)
     this.focusKey = null;
@@ -1012,6 +1024,9 @@ class LivePanel {
         input.addEventListener("focus", () => { this.focusKey = c.key; runner.hint(this); });
         input.addEventListener("blur", () => { if (this.focusKey === c.key) this.focusKey = null; });
         input.addEventListener("pointerenter", () => { this.hoverKey = c.key; runner.hint(this); });
+        // a single press of a key that steps the slider (a held key repeats like a drag)
+        input.addEventListener("keydown", (e) => { this.keyed = STEP_KEYS.has(e.key) && !e.repeat; });
+        input.addEventListener("pointerdown", () => { this.keyed = false; });
       } else {
         input = el("select", { id, name: c.key, "data-key": c.key });
         for (const o of c.options) input.append(el("option", { value: o, text: o, selected: o === c.value }));

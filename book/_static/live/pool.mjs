@@ -137,10 +137,12 @@ export class AheadPool {
   /**
    * Compute `jobs` ahead, in order, on the idle workers: they replace the jobs still
    * waiting (not the ones computing); a job whose key is computing or waiting is skipped.
+   * With `warm` false (jobs beside a real run), no spare warms up after them until the
+   * next submit.
    */
-  submit(jobs) {
+  submit(jobs, { warm = true } = {}) {
     this.queue = [];
-    this.held = false;
+    this.held = !warm;
     for (const job of jobs) if (!this.pending(job.key)) this.queue.push(job);
     this._fill();
   }
