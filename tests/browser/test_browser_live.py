@@ -626,6 +626,63 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
         assert not probe.problems()
 
 
+def test_fixture_key_press_computes_its_next_step_beside_its_run(new_page, live_fixture_book):
+    """§4.5.1's panel, its gain k focused: a key press whose value was not computed ahead
+    (Home) runs, and while it runs its next step (ArrowRight from there) starts computing
+    ahead beside it, on the core the run leaves idle (only the ISM's subtree reruns: one
+    worker); the press after it is served from that run. A click on the track (a pointer
+    move) starts nothing beside its run. The reader's pace is taken as unbounded
+    (``setAhead``), so that the verdict does not depend on the machine's speed."""
+    with static_server(live_fixture_book) as base:
+        page, probe = new_page()
+        page.goto(base + "book/live_page.html", wait_until="load")
+        where = "book/live_page.html panel 0"
+        panel = open_panel(page, 0, where)
+        page.evaluate("() => formationLive.setAhead(true, {paceMs: Infinity})")
+        slider = panel.loc.locator("input[name='k']")
+
+        def settle(what):
+            try:
+                page.wait_for_function("() => formationLive.aheadState().idle",
+                                       timeout=panel.limit_ms)
+            except Exception as exc:
+                raise AssertionError(f"{where}: computing ahead did not settle {what}") from exc
+
+        def press(key):
+            n = panel.renders()
+            page.keyboard.press(key)
+            panel.wait_render(n, key)
+            return panel.loc.evaluate("(el) => el.flLive.lastTimings.stages.ahead === true")
+
+        slider.focus()
+        settle("after the focus")
+        page.evaluate("() => formationLive.clearAhead()")
+        before = page.evaluate("() => formationLive.aheadState().beside")
+        assert press("Home") is False, f"{where}: Home was served from a run computed ahead"
+        settle("after Home")
+        beside = page.evaluate("() => formationLive.aheadState().beside") - before
+        assert beside >= 1, f"{where}: Home's run started no run ahead beside it"
+        assert press("ArrowRight") is True, \
+            f"{where}: the step after Home was not served from the run computed beside it"
+        shown = panel.metrics()
+        assert shown == panel.loc.evaluate(FRESH_RUN_JS), \
+            f"{where}: the cells differ from a fresh run of the same scenario"
+        state = panel.state()
+        compare_with_python(shown, state["spec"], state["state"], f"{where}, after Home")
+        # a pointer move: nothing beside its run
+        settle("after ArrowRight")
+        page.evaluate("() => formationLive.clearAhead()")
+        before = page.evaluate("() => formationLive.aheadState().beside")
+        box = slider.bounding_box()
+        n = panel.renders()
+        page.mouse.click(box["x"] + 0.3 * box["width"], box["y"] + box["height"] / 2)
+        panel.wait_render(n, "a click on the track")
+        settle("after the click")
+        assert page.evaluate("() => formationLive.aheadState().beside") == before, \
+            f"{where}: a click on the track started runs ahead beside its run"
+        assert not probe.problems()
+
+
 def test_fixture_unsupported_panel_says_so(live_fixture_book):
     """A panel the engine cannot run: a plain note with the reason and the launch buttons."""
     html = (live_fixture_book / "book/live_page.html").read_text()

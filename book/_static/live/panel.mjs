@@ -90,7 +90,7 @@ class Runner {
     this.ahead = null;         // AheadPool: workers of their own; a real run starts nothing more there
     this.hinted = null;        // the panel whose slider is in use (focus, last move, hover)
     this.aheadSoon = false;
-    this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0 };
+    this.aheadStats = { runs: 0, hits: 0, preempted: 0, overlapped: 0, beside: 0 };
     this.readers = new Map();  // owner -> its ReaderPace (pace, run times, back-off)
     this.aheadPaceMs = null;   // the reader's pace, fixed (setAhead; tests), or null: measured
     globalThis.document?.addEventListener?.("visibilitychange", () => {
@@ -513,6 +513,7 @@ class Runner {
       jobs.push({ key, message,
                   done: (reply) => this._aheadDone(owner, kept, spec, plan, cache, reply) });
     }
+    if (beside && jobs.length) this.aheadStats.beside += jobs.length;
     this.ahead.submit(jobs, { warm: !beside });
   }
 
@@ -1428,9 +1429,10 @@ globalThis.formationLive = Object.assign(globalThis.formationLive ?? {}, {
   /** Forget every run computed ahead (runs computing go on); for benchmarks and tests. */
   clearAhead: () => runner.results.forEach((c) => c.clear()),
   /**
-   * {runs, hits, preempted, overlapped, running, idle, backedOff, backOffs, paceMs, runMs}:
-   * runs computed ahead and kept, moves served from them, runs ahead stopped by a real run,
-   * runs ahead left computing beside a real run, runs computing now, whether nothing is
+   * {runs, hits, preempted, overlapped, beside, running, idle, backedOff, backOffs, paceMs,
+   * runMs}: runs computed ahead and kept, moves served from them, runs ahead stopped by a
+   * real run, runs ahead left computing beside a real run, runs ahead a key press started
+   * beside its own run, runs computing now, whether nothing is
    * computing or about to be (a spare's warm-up counts), and of the panel in use: whether
    * it has backed off, how often it did, its reader's pace and its run time estimate (ms);
    * for tests and benchmarks.
