@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _laws as law
-from .errors import ParameterError, SingularConfiguration
+from .errors import ParameterError, SingularConfiguration, check_nonnegative
 
 __all__ = ["wrap_angle", "separation_bearing", "relative_orientation", "desired_point",
            "follower_frame_errors", "leader_frame_errors", "formation_errors",
@@ -29,19 +29,46 @@ def wrap_angle(angle):
     return law.wrap.py_func(np.asarray(angle, dtype=float))
 
 
+def _pose(name: str, value) -> np.ndarray:
+    p = np.asarray(value, dtype=float)
+    if p.shape[-1:] != (3,):
+        raise ParameterError(f"{name} must have 3 entries (x, y, theta) on its last axis, got "
+                             f"shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ParameterError(f"{name} must be finite (m, m, rad), got {p.tolist()!r}")
+    return p
+
+
 def _poses(leader_pose, follower_pose):
-    lp = np.asarray(leader_pose, dtype=float)
-    fp = np.asarray(follower_pose, dtype=float)
-    if lp.shape[-1:] != (3,) or fp.shape[-1:] != (3,):
-        raise ParameterError("poses must have 3 entries (x, y, theta) on their last axis, got "
-                             f"shapes {lp.shape} and {fp.shape}")
-    return lp, fp
+    return _pose("leader_pose", leader_pose), _pose("follower_pose", follower_pose)
+
+
+def _numbers(name: str, value, unit: str) -> np.ndarray:
+    """``value`` as an array of real numbers, or :class:`ParameterError` naming ``name``."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":  # bools, strings, None and objects are no lengths
+        raise ParameterError(f"{name} must be a number ({unit}) or an array of them, got "
+                             f"{value!r}")
+    return arr.astype(float)
+
+
+def _check_desired(sigma_d, phi_d) -> None:
+    """``sigma_d`` > 0 m and ``phi_d`` finite (rad), NaN refused (:class:`ParameterError`)."""
+    if not np.all(_numbers("sigma_d", sigma_d, "m") > 0):  # NaN included
+        raise ParameterError(f"sigma_d must be > 0 m, got {sigma_d!r}")
+    if not np.all(np.isfinite(_numbers("sigma_d", sigma_d, "m"))):
+        raise ParameterError(f"sigma_d must be finite (m), got {sigma_d!r}")
+    if not np.all(np.isfinite(_numbers("phi_d", phi_d, "rad"))):
+        raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
 
 
 def _check_c(c):
-    if np.any(np.asarray(c) <= 0.0):
+    # "not > 0" rather than "<= 0": a NaN offset is refused too, not passed on as NaN
+    if not np.all(_numbers("c", c, "m") > 0.0):
         raise SingularConfiguration(f"c must be > 0 m (the front point must lie ahead of the "
                                     f"axle; c = 0 makes det M = c vanish), got {c!r}")
+    if not np.all(np.isfinite(_numbers("c", c, "m"))):
+        raise ParameterError(f"c must be finite (m), got {c!r}")
 
 
 def separation_bearing(leader_pose, follower_pose, c: float, sigma_min: float = 0.0):
@@ -65,6 +92,7 @@ def separation_bearing(leader_pose, follower_pose, c: float, sigma_min: float = 
         point on the leader's axle centre is undefined).
     """
     _check_c(c)
+    check_nonnegative("sigma_min", sigma_min, "m")
     lp, fp = _poses(leader_pose, follower_pose)
     sigma, phi = law.separation_bearing.py_func(lp[..., 0], lp[..., 1], lp[..., 2],
                                                 fp[..., 0], fp[..., 1], fp[..., 2], c)
@@ -102,9 +130,8 @@ def desired_point(leader_pose, sigma_d, phi_d) -> np.ndarray:
     phi_d : array_like
         Desired bearing (rad).
     """
-    lp = np.asarray(leader_pose, dtype=float)
-    if np.any(np.asarray(sigma_d) <= 0):
-        raise ParameterError(f"sigma_d must be > 0 m, got {sigma_d!r}")
+    lp = _pose("leader_pose", leader_pose)
+    _check_desired(sigma_d, phi_d)
     x, y = law.desired_point.py_func(lp[..., 0], lp[..., 1], lp[..., 2], sigma_d, phi_d)
     return np.stack(np.broadcast_arrays(x, y), axis=-1)
 
@@ -126,6 +153,8 @@ def pose_from_separation_bearing(leader_pose, sigma, phi, theta_f, c: float) -> 
         The follower's front-point offset (m), > 0.
     """
     _check_c(c)
+    if not np.all(_numbers("sigma", sigma, "m") > 0):
+        raise ParameterError(f"sigma must be > 0 m, got {sigma!r}")
     px, py = desired_point(leader_pose, sigma, phi)[..., 0], desired_point(
         leader_pose, sigma, phi)[..., 1]
     th = np.asarray(theta_f, dtype=float)
@@ -154,6 +183,7 @@ def follower_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float,
     theta_d : array_like, optional
         Reference heading (rad); default the leader's heading.
     """
+    _check_desired(sigma_d, phi_d)
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     lp, fp = _poses(leader_pose, follower_pose)
     thd = lp[..., 2] if theta_d is None else np.asarray(theta_d, dtype=float)
@@ -177,6 +207,7 @@ def leader_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float):
     c : float
         The follower's front-point offset (m), > 0.
     """
+    _check_desired(sigma_d, phi_d)
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     return law.leader_frame_errors.py_func(sigma, phi, sigma_d, phi_d)
 
@@ -197,5 +228,6 @@ def formation_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float):
     c : float
         The follower's front-point offset (m), > 0.
     """
+    _check_desired(sigma_d, phi_d)
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     return np.asarray(sigma_d) - sigma, wrap_angle(np.asarray(phi_d) - phi)

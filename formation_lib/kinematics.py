@@ -16,10 +16,30 @@ from __future__ import annotations
 import numpy as np
 
 from . import _laws as law
-from .errors import ParameterError, SingularConfiguration, check_positive
+from .errors import ParameterError, SingularConfiguration, check_finite, check_positive
 
 __all__ = ["unicycle_rhs", "front_point", "front_point_velocity", "velocity_map",
            "inverse_velocity_map", "exact_step", "integrate_constant", "constraint_residual"]
+
+
+def _rows(name: str, value, n: int, what: str) -> np.ndarray:
+    """``value`` as a float array with ``n`` entries on its last axis, else ParameterError."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape[-1:] != (n,):
+        raise ParameterError(f"{name} must have {n} entries {what} on its last axis, got "
+                             f"shape {arr.shape}")
+    return arr
+
+
+def _pose_u(pose, u) -> tuple[np.ndarray, np.ndarray]:
+    return (_rows("pose", pose, 3, "(x, y, theta)"),
+            _rows("u", u, 2, "(v, omega)"))
+
+
+def _finite_c(c) -> None:
+    """Each offset ``c`` a finite number (m); 0 is allowed where the formula is defined."""
+    for x in np.asarray(c, dtype=object).ravel():
+        check_finite("c", x)
 
 
 def unicycle_rhs(pose, u) -> np.ndarray:
@@ -37,8 +57,7 @@ def unicycle_rhs(pose, u) -> np.ndarray:
     ndarray, shape (..., 3)
         ``(x_dot, y_dot, theta_dot)``.
     """
-    pose = np.asarray(pose, dtype=float)
-    u = np.asarray(u, dtype=float)
+    pose, u = _pose_u(pose, u)
     th = pose[..., 2]
     return np.stack(np.broadcast_arrays(u[..., 0] * np.cos(th), u[..., 0] * np.sin(th),
                                         u[..., 1]), axis=-1)
@@ -54,9 +73,12 @@ def front_point(pose, c: float) -> np.ndarray:
     c : float
         Distance (m) of the front point ahead of the axle centre, > 0.
     """
-    pose = np.asarray(pose, dtype=float)
+    pose = _rows("pose", pose, 3, "(x, y, theta)")
     if np.ndim(c) == 0:
         check_positive("c", c, "m")
+    else:  # an array of offsets: each one finite and > 0, as a scalar is
+        for x in np.asarray(c).ravel():
+            check_positive("c", x, "m")
     x, y = law.front_point.py_func(pose[..., 0], pose[..., 1], pose[..., 2], c)
     return np.stack([x, y], axis=-1)
 
@@ -71,6 +93,7 @@ def velocity_map(theta, c: float) -> np.ndarray:
     c : float
         Front-point offset (m).
     """
+    _finite_c(c)
     th = np.asarray(theta, dtype=float)
     cos, sin = np.cos(th), np.sin(th)
     return np.stack([np.stack([cos, -c * sin], -1), np.stack([sin, c * cos], -1)], -2)
@@ -86,6 +109,7 @@ def inverse_velocity_map(theta, c: float) -> np.ndarray:
     c : float
         Front-point offset (m), nonzero.
     """
+    _finite_c(c)
     if np.any(np.asarray(c) == 0.0):
         raise SingularConfiguration("c = 0: the front point coincides with the axle centre, "
                                     "M is singular (det M = c) and omega cannot be assigned")
@@ -106,8 +130,8 @@ def front_point_velocity(pose, u, c: float) -> np.ndarray:
     c : float
         Distance (m) of the front point ahead of the axle centre, > 0.
     """
-    pose = np.asarray(pose, dtype=float)
-    u = np.asarray(u, dtype=float)
+    pose, u = _pose_u(pose, u)
+    _finite_c(c)
     vx, vy = law.front_point_velocity.py_func(pose[..., 2], u[..., 0], u[..., 1], c)
     return np.stack(np.broadcast_arrays(vx, vy), axis=-1)
 
@@ -147,10 +171,8 @@ def exact_step(pose, u, dt: float) -> np.ndarray:
     dt : float
         Duration (s) of the step, finite (negative steps back).
     """
-    if not np.isfinite(dt):
-        raise ParameterError(f"dt must be finite, got {dt!r}")
-    pose = np.asarray(pose, dtype=float)
-    u = np.asarray(u, dtype=float)
+    dt = check_finite("dt", dt)  # a number (not a bool, string or array), finite
+    pose, u = _pose_u(pose, u)
     x, y, th = law.exact_step.py_func(pose[..., 0], pose[..., 1], pose[..., 2], u[..., 0],
                                       u[..., 1], dt)
     return np.stack(np.broadcast_arrays(x, y, th), axis=-1)
@@ -168,4 +190,7 @@ def integrate_constant(pose0, u, t) -> np.ndarray:
     t : array_like
         Times (s) since ``pose0``.
     """
-    return np.stack([exact_step(pose0, u, float(s)) for s in np.atleast_1d(t)])
+    times = np.atleast_1d(np.asarray(t, dtype=float))
+    if times.size == 0:  # no times, no poses (np.stack of nothing would raise)
+        return np.zeros((0, 3))
+    return np.stack([exact_step(pose0, u, float(s)) for s in times])

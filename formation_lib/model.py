@@ -17,16 +17,24 @@ from __future__ import annotations
 import numpy as np
 
 from . import _laws as law
-from .errors import SingularConfiguration
+from .errors import ParameterError, SingularConfiguration
 
 __all__ = ["F_matrix", "F_inverse", "L_matrix", "zdot", "det_F"]
 
 
 def _check(sigma, c):
-    if np.any(np.asarray(sigma) <= 0.0):
+    for name, value in (("sigma", sigma), ("c", c)):
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iuf":
+            raise ParameterError(f"{name} must be a number (m) or an array of them, got "
+                                 f"{value!r}")
+        if np.any(np.isinf(arr)):
+            raise ParameterError(f"{name} must be finite (m), got {value!r}")
+    # "not > 0": a NaN separation or offset is refused, not passed on as NaN
+    if not np.all(np.asarray(sigma, dtype=float) > 0.0):
         raise SingularConfiguration(f"sigma must be > 0 m: F has a 1/sigma row and det F = "
                                     f"c/sigma blows up at sigma = 0, got {sigma!r}")
-    if np.any(np.asarray(c) <= 0.0):
+    if not np.all(np.asarray(c, dtype=float) > 0.0):
         raise SingularConfiguration(f"c must be > 0 m: det F = c/sigma vanishes at c = 0 and "
                                     f"F^-1 does not exist, got {c!r}")
 
