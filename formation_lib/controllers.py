@@ -224,7 +224,11 @@ def _check_fields(ctrl: Controller) -> None:
     table = _rules.CONTROLLERS[ctrl.spec_kind]
     attrs = table.get("attrs", {})
     for key, rule in table["fields"].items():
-        _rules.check(key, getattr(ctrl, attrs.get(key, key)), rule, ParameterError)
+        attr = attrs.get(key, key)
+        value = _rules.check(key, getattr(ctrl, attr), rule, ParameterError)
+        # kept as Python's own number: a numpy scalar or 0-d array would reach the
+        # scenario's JSON as a string (Scenario.to_json), which no loader reads back
+        object.__setattr__(ctrl, attr, value.item() if isinstance(value, np.generic) else value)
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,9 @@ __all__ = ["Motion", "ConstantMotion", "PiecewiseMotion", "SPathMotion", "Tracke
 def _check_fields(motion: Motion) -> None:
     """Check a motion's fields against the scenario rules of its kind (:mod:`._rules`)."""
     for key, rule in _rules.MOTIONS[motion.spec_kind]["fields"].items():
-        _rules.check(f"motion.{key}", getattr(motion, key), rule, ParameterError)
+        value = _rules.check(f"motion.{key}", getattr(motion, key), rule, ParameterError)
+        # Python's own number (a numpy one would reach Scenario.to_json as a string)
+        object.__setattr__(motion, key, value.item() if isinstance(value, np.generic) else value)
 
 
 @dataclass(frozen=True)
@@ -109,6 +111,10 @@ class PiecewiseMotion(Motion):
         if isinstance(rows, (list, tuple)):
             rows = [list(r) if isinstance(r, (tuple, np.ndarray)) else r for r in rows]
         piecewise_segments("motion", {"segments": rows})
+        # rows of Python floats, as the default: a numpy table compares, hashes and writes
+        # to JSON (Scenario.to_json) as the same rows given as lists do
+        object.__setattr__(self, "segments_",
+                           tuple(tuple(float(x) for x in r) for r in rows))
 
     def segments(self) -> np.ndarray:
         return np.asarray(self.segments_, dtype=float).reshape(-1, 3)
@@ -121,7 +127,7 @@ class PiecewiseMotion(Motion):
         return seg[idx, 1], seg[idx, 2]
 
     def spec(self) -> dict:
-        return {"kind": "piecewise", "segments": [list(r) for r in self.segments_]}
+        return {"kind": "piecewise", "segments": self.segments().tolist()}
 
 
 @dataclass(frozen=True)

@@ -61,6 +61,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import _rules
 from ._checks import (
     LEADER_NAME,
@@ -313,9 +315,22 @@ def _huge_integers(data: Mapping) -> None:
             stack.extend(reversed([(f"{where}[{n}]", v) for n, v in enumerate(value)]))
 
 
+def _plain_number(value: Any) -> Any:
+    """A numpy real number (a scalar or a 0-d array) as Python's ``int`` or ``float``.
+
+    A dictionary built in Python holds them (``sigma_d = np.linspace(...)[k]``): they are
+    numbers, as the controllers' own checks agree; anything else is returned unchanged.
+    """
+    if isinstance(value, (np.integer, np.floating)) or (
+            isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
+        return value.item()
+    return value
+
+
 def _number(where: str, value: Any, rule: tuple = ("finite", "")) -> float:
     """A number checked against its rule (:mod:`._rules`): ``("positive", "m")``, ..."""
     got = repr(value)
+    value = _plain_number(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(_rules.MESSAGES["number"].format(where=where, got=got))
     try:
@@ -343,6 +358,8 @@ def _bad(message: str, /, **args: Any) -> ScenarioError:
 
 
 def _pose(where: str, value: Any) -> tuple[float, float, float]:
+    if isinstance(value, np.ndarray) and value.ndim == 1:  # a numpy row, as Python numbers
+        value = value.tolist()
     if not isinstance(value, (list, tuple)):
         raise _bad("pose", where=where, got=repr(value))
     if len(value) != 3:
@@ -401,7 +418,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str | None = None) -> Sc
     n_steps = whole_steps(duration, dt)
     c = _field(_rules.TOP, "", data, "c")
     sigma_min = _field(_rules.TOP, "", data, "sigma_min")
-    record_every = data.get("record_every", _rules.TOP["defaults"]["record_every"])
+    record_every = _plain_number(data.get("record_every",
+                                          _rules.TOP["defaults"]["record_every"]))
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise _bad("record_every", got=repr(record_every))
     if record_every > n_steps:

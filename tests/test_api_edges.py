@@ -66,3 +66,41 @@ def test_a_bad_argument_is_refused_naming_it(call, field):
 
 def test_integrate_constant_of_no_times_is_no_poses():
     assert kin.integrate_constant(P_L, (1.0, 0.5), []).shape == (0, 3)
+
+
+# --- numpy numbers in scenarios, controllers and motions ---------------------------------
+
+def _line(**top) -> dict:
+    spec = fl.load_scenario("line-pid").to_dict()
+    spec.update(duration=1.0, **top)
+    spec["followers"] = spec["followers"][:1]
+    return spec
+
+
+@pytest.mark.parametrize("value", [np.float32(0.5), np.int64(1), np.array(0.5)],
+                         ids=["float32", "int64", "0-d"])
+def test_a_numpy_number_in_a_scenario_dictionary_is_a_number(value):
+    spec = _line(record_every=np.int64(2))
+    spec["followers"][0]["sigma_d"] = value
+    spec["followers"][0]["pose"] = np.array([-0.8, 0.2, 0.0])
+    s = fl.scenario_from_dict(spec)
+    assert type(s.followers[0].sigma_d) is float and s.followers[0].sigma_d == float(value)
+    assert s.followers[0].pose == (-0.8, 0.2, 0.0) and type(s.record_every) is int
+    assert fl.load_scenario("line-pid").replace(dt=np.float32(0.5)).dt == 0.5
+
+
+@pytest.mark.parametrize("ctrl", [fl.PID(kp=np.float32(2.5)), fl.PID(kp=np.array(2.5)),
+                                  fl.IntegralSlidingMode(q=np.int64(3), p=np.int64(5),
+                                                         start_on_surface=np.bool_(True))],
+                         ids=["float32", "0-d", "ism-int64"])
+def test_a_controller_with_numpy_gains_round_trips_through_json(ctrl):
+    s = fl.load_scenario("line-pid").with_follower("F1", controller=ctrl)
+    back = fl.scenario_from_dict(json.loads(s.to_json()))  # was: kp "2.5", a string
+    assert back.followers[0].controller == s.followers[0].controller
+
+
+def test_a_motion_with_numpy_fields_round_trips_through_json():
+    for motion in (fl.ConstantMotion(v=np.float32(1.5), omega=np.int64(0)),
+                   fl.PiecewiseMotion(np.array([[0, 1, 0], [2, 1, 0.5]], dtype=np.float32))):
+        spec = json.loads(json.dumps(motion.spec()))
+        assert fl.motion_from_spec(spec, "leader.motion") == motion
