@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 
 from . import _metric_core as core
-from .errors import ParameterError
+from .errors import ParameterError, check_finite, check_positive
 
 __all__ = ["IndexSet", "performance_indices", "convergence_time", "control_effort",
            "chattering", "chatters", "follower_metrics", "metrics_table",
@@ -71,14 +71,14 @@ class IndexSet:
         return asdict(self)
 
 
-def _signal(t, e):
+def _signal(t, e, name: str = "e"):
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
     if t.shape != e.shape or t.ndim != 1:
-        raise ParameterError(f"t and e must be 1-D arrays of equal length, got {t.shape} and "
-                             f"{e.shape}")
+        raise ParameterError(f"t and {name} must be 1-D arrays of equal length, got {t.shape} "
+                             f"and {e.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(e))):
-        raise ParameterError("t and e must be finite (a stopped run has no indices)")
+        raise ParameterError(f"t and {name} must be finite (a stopped run has no indices)")
     # a time that goes back would enter the trapezoids with a negative width
     if t.size > 1 and not np.all(np.diff(t) > 0):
         k = int(np.argmin(np.diff(t) > 0))
@@ -158,6 +158,13 @@ def convergence_time(t, e, tol: float = DEFAULT_TOLERANCE,
     t, e = _signal(t, e)
     if t.size == 0:  # an empty signal integrates to zero, but enters no band
         raise ParameterError("t and e must hold at least one sample, got none")
+    # numbers, finite (a NaN desired value or an infinite tol made every sample "in the
+    # band"; a string compared as no number does); the band rule itself is shared code
+    tol = check_positive("tol", tol)
+    if not isinstance(mode, str):
+        raise ParameterError(f"mode must be 'desired', 'initial' or 'absolute', got {mode!r}")
+    if desired is not None:
+        desired = check_finite("desired", desired)
     width = _band_width(tol, mode, desired, float(e[0]))
     k = core.entry_index(np.ascontiguousarray(e), width)
     return None if k < 0 else float(t[k])
@@ -207,6 +214,13 @@ def control_effort(t, u) -> dict:
     """
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
+    if u.ndim != 2 or u.shape[1:] != (2,) or t.shape != u.shape[:1]:
+        raise ParameterError(f"t and u must have shapes (N,) and (N, 2) = (v, omega), got "
+                             f"{t.shape} and {u.shape}")
+    _signal(t, u[:, 0], "u")  # finite, increasing times
+    _signal(t, u[:, 1], "u")
+    if t.size == 0:  # no peak of nothing (it was -inf)
+        raise ParameterError("t and u must hold at least one sample, got none")
     v, w = np.ascontiguousarray(u[:, 0]), np.ascontiguousarray(u[:, 1])
     return {"peak_v": float(core.peak_abs(v)), "peak_omega": float(core.peak_abs(w)),
             "int_v2": _trapz(v * v, t), "int_omega2": _trapz(w * w, t)}
@@ -235,8 +249,9 @@ def chattering(t, w, t_start: float = 0.0, rel_threshold: float = core.REL_THRES
     abs_threshold : float
         Smallest increment counted, in the signal's unit (rad/s for omega).
     """
-    t = np.asarray(t, dtype=float)
-    w = np.ascontiguousarray(np.asarray(w, dtype=float)[t >= t_start])
+    t, w = _signal(t, w, "w")
+    t_start = check_finite("t_start", t_start)
+    w = np.ascontiguousarray(w[t >= t_start])
     if len(w) < 3:
         return {"total_variation": 0.0, "reversals": 0}
     threshold = max(rel_threshold * float(core.peak_abs(w)), abs_threshold)
@@ -288,12 +303,17 @@ def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
         raise ParameterError(f"t and w must be 1-D arrays of one length, got {t.shape} and "
                              f"{w.shape}")
     if reference is not None:
-        w = w - np.asarray(reference, dtype=float)
+        ref = np.asarray(reference, dtype=float)
+        if ref.shape not in ((), w.shape):
+            raise ParameterError(f"reference must be a number or an array of the shape of w "
+                                 f"{w.shape}, got shape {ref.shape}")
+        w = w - ref
     lo, hi = (float(t[0]), float(t[-1])) if window is None and len(t) else \
         (float(window[0]), float(window[1])) if window is not None else (0.0, 0.0)
     if window is not None and not hi > lo:
         raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
-    if not (isinstance(min_reversals, int) and min_reversals >= 1):
+    if isinstance(min_reversals, bool) or not (isinstance(min_reversals, int)
+                                               and min_reversals >= 1):
         raise ParameterError(f"min_reversals must be an integer >= 1, got {min_reversals!r}")
     if not max_gap > 0:
         raise ParameterError(f"max_gap must be > 0 s, got {max_gap!r}")

@@ -104,3 +104,48 @@ def test_a_motion_with_numpy_fields_round_trips_through_json():
                    fl.PiecewiseMotion(np.array([[0, 1, 0], [2, 1, 0.5]], dtype=np.float32))):
         spec = json.loads(json.dumps(motion.spec()))
         assert fl.motion_from_spec(spec, "leader.motion") == motion
+
+
+# --- metrics: arguments that gave a wrong answer or a bare exception ---------------------
+
+T = np.linspace(0.0, 1.0, 11)
+E = np.exp(-5.0 * T)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"tol": 0.1, "mode": "desired", "desired": NAN}, "desired"),   # was 0.0: "converged"
+    ({"tol": 0.1, "mode": "desired", "desired": math.inf}, "desired"),
+    ({"tol": 0.1, "mode": "desired", "desired": "1"}, "desired"),
+    ({"tol": "0.1", "mode": "absolute"}, "tol"),                     # was a TypeError
+    ({"tol": None, "mode": "absolute"}, "tol"),
+    ({"tol": True, "mode": "absolute"}, "tol"),
+    ({"tol": math.inf, "mode": "absolute"}, "tol"),
+    ({"tol": 0.1, "mode": ["absolute"]}, "mode"),                    # was unhashable
+])
+def test_convergence_time_refuses_a_bad_band_naming_it(kwargs, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        fl.convergence_time(T, E, **kwargs)
+
+
+@pytest.mark.parametrize("t, u", [
+    (T, np.column_stack([np.where(T > 0.5, NAN, 0.0), T])),  # was peak_v 0.0, int_v2 nan
+    ([0.0, 1.0, 2.0], np.zeros((2, 2))),                     # was zeros, lengths ignored
+    ([0.0, 1.0], [1.0, 2.0]),                                # was an IndexError
+    ([], np.zeros((0, 2))),                                  # was peak_v -inf
+])
+def test_control_effort_refuses_a_bad_signal(t, u):
+    with pytest.raises(fl.ParameterError, match="^t and u must"):
+        fl.metrics.control_effort(t, u)
+
+
+def test_chattering_refuses_a_bad_signal():
+    with pytest.raises(fl.ParameterError, match="^t and w must"):
+        fl.metrics.chattering([0.0, 1.0, 2.0], [1.0, 2.0])          # was an IndexError
+    with pytest.raises(fl.ParameterError, match="^t and w must be finite"):
+        fl.metrics.chattering(T, np.where(T > 0.5, NAN, E))        # was total_variation nan
+    with pytest.raises(fl.ParameterError, match="^t_start must"):
+        fl.metrics.chattering(T, E, t_start=NAN)
+    with pytest.raises(fl.ParameterError, match="^reference must"):
+        fl.metrics.chatters(T, E, reference=[1.0, 2.0])            # was a broadcast error
+    with pytest.raises(fl.ParameterError, match="^min_reversals must"):
+        fl.metrics.chatters(T, E, min_reversals=True)
