@@ -40,7 +40,13 @@ from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
 from ._io import atomic_write
 from ._stacking import stack_members
-from .errors import ParameterError, ResolutionWarning, ScenarioError, SimulationDiverged
+from .errors import (
+    ParameterError,
+    ResolutionWarning,
+    ScenarioError,
+    SimulationDiverged,
+    check_positive,
+)
 from .resolution import unresolved_message
 from .scenario import LEADER_NAME, Scenario, load_scenario
 from .signals import RobotSignals
@@ -307,7 +313,13 @@ class BatchResult:
         return self.status == K.OK
 
     def result(self, b: int) -> SimulationResult:
-        """Member ``b`` of the batch as a :class:`SimulationResult` (valid part only)."""
+        """Member ``b`` (an index from ``-B`` to ``B - 1``) as a :class:`SimulationResult`
+        (valid part only)."""
+        count = len(self.scenarios)
+        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) \
+                or not -count <= b < count:
+            raise ParameterError(f"b must be an integer from {-count} to {count - 1} (the "
+                                 f"batch has {count} runs), got {b!r}")
         n = int(self.n_valid[b])
         return SimulationResult(self.scenarios[b], self.t[:n], self.robots, self.poses[b, :n],
                                 self.inputs[b, :n], self.sigma[b, :n], self.phi[b, :n],
@@ -378,6 +390,8 @@ def _noise_bytes(scenarios: Sequence[Scenario], n_robots: int) -> int:
 def _check_memory(scenarios: Sequence[Scenario], rec_every: int, memory_limit) -> None:
     if memory_limit is None:
         memory_limit = MAX_OUTPUT_BYTES
+    if isinstance(memory_limit, (np.integer, np.floating)):  # a number of bytes all the same
+        memory_limit = memory_limit.item()
     if isinstance(memory_limit, bool) or not isinstance(memory_limit, (int, float)) \
             or not memory_limit > 0:
         raise ScenarioError(f"memory_limit must be a number of bytes > 0, got {memory_limit!r}")
@@ -795,7 +809,8 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     scenario : Scenario, str or dict
         A scenario, a built-in name, a path to a TOML file, or a dictionary.
     t_eval : array_like, optional
-        Times (s) of the output (default: the scenario's recorded times).
+        Times (s) of the output, finite, increasing and within ``[0, duration]``
+        (default: 101 evenly spaced times from 0 to ``duration``).
     rtol : float
         Relative tolerance (dimensionless) of :func:`scipy.integrate.solve_ivp`.
     atol : float
@@ -815,6 +830,19 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     y0 = K.initial_state(f.poses, f.parent, f.kind, f.params, f.sigma_d, f.phi_d, f.c, f.ext)
     if t_eval is None:
         t_eval = np.linspace(0.0, scenario.duration, 101)
+    t_eval = np.atleast_1d(np.asarray(t_eval, dtype=float))
+    # a recorded time k (record_every dt) may pass duration by a rounding: it is the end
+    slack = 1e-9 * scenario.duration
+    if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)) \
+            or np.any(np.diff(t_eval) <= 0) or t_eval[0] < 0 \
+            or t_eval[-1] > scenario.duration + slack:
+        # scipy would drop a NaN time unsaid, and fail on none with an AttributeError
+        raise ParameterError(f"t_eval must be finite, increasing times (s) within [0, "
+                             f"duration = {scenario.duration:g}], at least one, got "
+                             f"{t_eval.tolist()!r}"[:300])
+    t_eval = np.minimum(t_eval, scenario.duration)
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        check_positive(name, tol)  # a NaN tolerance stopped "robot 'leader' at t = nan s"
 
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) \
             or max_evaluations < 1:

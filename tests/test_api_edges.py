@@ -149,3 +149,63 @@ def test_chattering_refuses_a_bad_signal():
         fl.metrics.chatters(T, E, reference=[1.0, 2.0])            # was a broadcast error
     with pytest.raises(fl.ParameterError, match="^min_reversals must"):
         fl.metrics.chatters(T, E, min_reversals=True)
+
+
+# --- results: batches, the solve_ivp reference, plots ------------------------------------
+
+@pytest.fixture(scope="module")
+def line_run():
+    return fl.simulate(fl.load_scenario("line-pid").replace(duration=1.0))
+
+
+def test_a_batch_member_out_of_range_names_b():
+    batch = fl.simulate_batch([fl.load_scenario("line-pid").replace(duration=0.5)])
+    assert batch.result(np.int64(0)).t.shape == batch.result(-1).t.shape
+    for b in (1, -2, 0.0, True):  # were an IndexError, an IndexError and a TypeError
+        with pytest.raises(fl.ParameterError, match=r"^b must be an integer from -1 to 0"):
+            batch.result(b)
+
+
+def test_memory_limit_may_be_a_numpy_integer():
+    sc = fl.load_scenario("line-pid").replace(duration=0.5)
+    assert fl.simulate(sc, memory_limit=np.int64(10 ** 9)).t[-1] == 0.5
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"t_eval": []}, "t_eval"),                 # was an AttributeError
+    ({"t_eval": [0.0, NAN]}, "t_eval"),         # NaN was dropped: one sample came back
+    ({"t_eval": [0.0, 5.0]}, "t_eval"),
+    ({"t_eval": [0.1, 0.0]}, "t_eval"),
+    ({"rtol": NAN}, "rtol"),                    # was "robot 'leader' stopped at t = nan s"
+    ({"atol": 0.0}, "atol"),
+])
+def test_solve_ivp_reference_refuses_bad_times_and_tolerances(kwargs, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        fl.solve_ivp_reference(fl.load_scenario("line-pid").replace(duration=0.2), **kwargs)
+
+
+def test_solve_ivp_reference_takes_recorded_times_that_pass_the_end_by_a_rounding():
+    sc = fl.load_scenario("line-pid").replace(duration=0.3, dt=0.1)
+    times = np.arange(4) * 0.1                  # 0.30000000000000004 > 0.3
+    t, poses = fl.solve_ivp_reference(sc, times)
+    assert t[-1] == 0.3 and poses.shape == (4, 5, 3)
+
+
+def test_a_run_stopped_at_its_first_step_plots_empty_axes():
+    spec = fl.load_scenario("line-pid").to_dict()
+    spec.update(duration=1.0, c=1e-9)
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(spec)
+    assert info.value.partial.t.size == 0
+    info.value.partial.plot("paths")            # was: range() arg 3 must not be zero
+
+
+def test_plot_arguments_are_checked(line_run):
+    for bad in (-1.0, math.inf, NAN, "1"):      # inf was an OverflowError
+        with pytest.raises(fl.ParameterError, match="^glyph_every must"):
+            line_run.plot("paths", glyph_every=bad)
+    line_run.plot("paths", robots="F1")         # one name, not the robots 'F' and '1'
+    line_run.plot("velocities", robots="F1")
+    # the leader's index - 1 is -1: it plotted the last follower's errors as "leader"
+    with pytest.raises(fl.ScenarioError, match="^followers must name followers"):
+        line_run.plot("errors", followers=["leader"])
