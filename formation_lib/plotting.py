@@ -24,6 +24,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
+from ._checks import LEADER_NAME as LEADER
+from .errors import ScenarioError, check_nonnegative
+
 __all__ = ["ROBOT_COLORS", "ROBOT_STYLES", "OKABE_ITO", "robot_color", "robot_style",
            "style_module_js", "write_style_module", "draw_robot", "plot_paths",
            "plot_velocities", "plot_errors", "figure_paths", "figure_velocities",
@@ -178,8 +181,14 @@ def _axes(ax, n: int, figsize):
     return axes[0].figure, axes
 
 
-def _names(result, robots: Sequence[str] | None):
-    return list(result.robots if robots is None else robots)
+def _names(result, robots: Sequence[str] | None, option: str = "robots"):
+    if robots is None:
+        return list(result.robots)
+    if isinstance(robots, str):  # one name, not its letters
+        robots = [robots]
+    for name in robots:
+        result.index(name)  # a ScenarioError naming the robots there are
+    return list(robots)
 
 
 def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every: float = 1.0,
@@ -203,12 +212,15 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
     figsize : (float, float)
         Size (inches) of a new figure.
     """
+    glyph_every = check_nonnegative("glyph_every", glyph_every, "s")
     fig, axes = _axes(ax, 1, figsize)
     ax = axes[0]
     t = result.t
     c = result.scenario.c
+    # a run stopped at its first step has no samples: its axes stay empty (range() of a
+    # step of 0 and pose[-1] were errors)
     step = max(1, int(round(glyph_every / (t[1] - t[0])))) if (glyph_every > 0 and
-                                                              len(t) > 1) else len(t)
+                                                              len(t) > 1) else max(1, len(t))
     for k, name in enumerate(_names(result, robots)):
         i = result.index(name)
         col = robot_color(name, k)
@@ -217,7 +229,8 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
                 **_line_kw(name, k))
         for n in range(0, len(t), step):
             draw_robot(ax, pose[n], c=c, color=col, alpha=0.6)
-        draw_robot(ax, pose[-1], c=c, color=col)
+        if len(t):
+            draw_robot(ax, pose[-1], c=c, color=col)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -279,7 +292,10 @@ def plot_errors(result, axes=None, followers: Sequence[str] | None = None,
         Size (inches) of a new figure.
     """
     fig, axes = _axes(axes, 2, figsize)
-    names = list(result.followers if followers is None else followers)
+    names = list(result.followers) if followers is None else _names(result, followers)
+    if LEADER in names:  # its index - 1 is -1: the last follower's errors, labelled leader
+        raise ScenarioError(f"followers must name followers ({', '.join(result.followers)}): "
+                            f"{LEADER!r} is the root leader, it has no formation errors")
     for k, name in enumerate(names):
         j = result.index(name) - 1
         kw = _line_kw(name, k, markevery=max(1, len(result.t) // 8))
