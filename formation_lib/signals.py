@@ -30,8 +30,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from . import _laws as law
-from .errors import ParameterError, ScenarioError
-from .metrics import DEFAULT_TOLERANCE, chattering, chatters, convergence_time
+from .errors import ParameterError, ScenarioError, check_positive
+from .metrics import (
+    DEFAULT_TOLERANCE,
+    bearing_band_reference,
+    chattering,
+    chatters,
+    convergence_time,
+)
 from .model import F_inverse, L_matrix
 
 __all__ = ["RobotSignals", "RecordedRun", "NotAFollower", "FOLLOWER_SIGNALS", "ROBOT_SIGNALS",
@@ -335,6 +341,8 @@ def convergence_summary(result: RecordedRun, band_v: float = 0.05,
         deviation from its formation value, in ``chatter_window`` and over the whole run:
         :func:`formation_lib.metrics.chatters`, the book's definition of chattering).
     """
+    band_v = check_positive("band_v", band_v, "m/s")  # named, not as convergence_time's tol
+    band_omega = check_positive("band_omega", band_omega, "rad/s")
     t = result.t
     t_res = t[-1] / 2 if residual_after is None else float(residual_after)
     late = t >= t_res
@@ -345,7 +353,9 @@ def convergence_summary(result: RecordedRun, band_v: float = 0.05,
         ustar = s.formation_velocity
         out[name] = {
             "t_sigma": convergence_time(t, s.e_sigma, tol, "desired", s.sigma_d),
-            "t_phi": convergence_time(t, s.e_phi, tol, "desired", s.phi_d),
+            # the band of follower_metrics: the same slot (-pi/2 or 3 pi/2) has one band
+            "t_phi": convergence_time(t, s.e_phi, tol, "desired",
+                                      bearing_band_reference(s.phi_d)),
             "t_v": convergence_time(t, s.v - ustar[:, 0], band_v, "absolute"),
             "t_omega": convergence_time(t, s.omega - ustar[:, 1], band_omega, "absolute"),
             "peak_v": float(np.max(np.abs(s.v))),

@@ -38,7 +38,7 @@ from . import _kernel as K
 from . import user_laws
 from ._checks import topological
 from ._interrupt import run_sliced as _run_kernel
-from ._io import atomic_write
+from ._io import atomic_write, check_output_path
 from ._stacking import stack_members
 from .errors import (
     ParameterError,
@@ -256,6 +256,7 @@ class SimulationResult:
         The file is written to a temporary file and moved into place when complete:
         an existing file is never left truncated.
         """
+        check_output_path(path, "path")  # a missing folder named, not its temporary file
         atomic_write(path, self.write_csv)
 
     def write_csv(self, fh) -> None:

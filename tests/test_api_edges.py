@@ -209,3 +209,24 @@ def test_plot_arguments_are_checked(line_run):
     # the leader's index - 1 is -1: it plotted the last follower's errors as "leader"
     with pytest.raises(fl.ScenarioError, match="^followers must name followers"):
         line_run.plot("errors", followers=["leader"])
+
+
+def test_convergence_summary_gives_one_slot_one_bearing_band():
+    # -pi/2 and 3 pi/2 are one slot: the band is on the representative in [0, 2 pi), as
+    # follower_metrics has it (convergence_summary used the stored value: 5.84 s vs 4.147 s)
+    times = []
+    for phi_d in (-math.pi / 2, 3 * math.pi / 2):
+        sc = fl.load_scenario("line-pid").replace(duration=10.0).with_follower("F1",
+                                                                               phi_d=phi_d)
+        r = fl.simulate(sc)
+        times.append(fl.signals.convergence_summary(r)["F1"]["t_phi"])
+        assert times[-1] == fl.follower_metrics(r)["F1"]["bearing"]["convergence_time"]
+    assert times[0] == times[1]
+    with pytest.raises(fl.ParameterError, match="^band_v must"):
+        fl.signals.convergence_summary(r, band_v=0.0)
+
+
+def test_to_csv_into_a_missing_folder_names_it(line_run, tmp_path):
+    with pytest.raises(ValueError, match="does not exist") as info:
+        line_run.to_csv(tmp_path / "nope" / "out.csv")
+    assert ".tmp" not in str(info.value)  # was the FileNotFoundError of its temporary file
