@@ -1,0 +1,232 @@
+"""Edge values at the public functions: NaN, wrong shapes, numpy numbers (the API probe).
+
+Each case failed before its fix: a NaN passed a ``<= 0`` check and came back as NaN, a
+pose of two entries was a bare ``IndexError``, a numpy number in a scenario was "not a
+number", a controller gain given as a numpy scalar reached ``Scenario.to_json`` as a
+string, ...
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import formation_lib as fl
+from formation_lib import geometry as geo
+from formation_lib import kinematics as kin
+from formation_lib import model
+
+NAN = float("nan")
+P_L, P_F = (0.0, 0.0, 0.0), (-1.0, 0.0, 0.0)
+
+
+# --- geometry, model, kinematics: NaN and shapes -----------------------------------------
+
+@pytest.mark.parametrize("call, field", [
+    (lambda: geo.separation_bearing(P_L, P_F, NAN), "c"),
+    (lambda: geo.separation_bearing(P_L, P_F, np.array([0.1, NAN])), "c"),
+    (lambda: geo.separation_bearing(P_L, (NAN, 0.0, 0.0), 0.1), "follower_pose"),
+    (lambda: geo.separation_bearing(P_L, P_F, 0.1, sigma_min=-1.0), "sigma_min"),
+    (lambda: geo.separation_bearing(P_L, P_F, "0.1"), "c"),
+    (lambda: geo.separation_bearing(P_L, P_F, None), "c"),
+    (lambda: geo.desired_point(P_L, NAN, 0.0), "sigma_d"),
+    (lambda: geo.desired_point(P_L, 1.0, math.inf), "phi_d"),
+    (lambda: geo.desired_point((0.0, 0.0), 1.0, 0.0), "leader_pose"),
+    (lambda: geo.formation_errors(P_L, P_F, 0.0, 0.0, 0.1), "sigma_d"),
+    (lambda: geo.formation_errors(P_L, P_F, NAN, 0.0, 0.1), "sigma_d"),
+    (lambda: geo.follower_frame_errors(P_L, P_F, 1.0, NAN, 0.1), "phi_d"),
+    (lambda: geo.leader_frame_errors(P_L, P_F, -1.0, 0.0, 0.1), "sigma_d"),
+    (lambda: geo.pose_from_separation_bearing(P_L, 0.0, 0.0, 0.0, 0.1), "sigma"),
+    (lambda: geo.pose_from_separation_bearing(P_L, 1.0, 0.0, 0.0, NAN), "c"),
+    (lambda: model.F_matrix(NAN, 0.0, 0.1), "sigma"),
+    (lambda: model.F_inverse(1.0, 0.0, NAN), "c"),
+    (lambda: model.F_matrix(1.0, 0.0, math.inf), "c"),
+    (lambda: model.L_matrix(NAN, 0.0), "sigma"),
+    (lambda: kin.front_point(P_L, np.array([0.1, 0.0])), "c"),
+    (lambda: kin.front_point(P_L, np.array([NAN, 0.1])), "c"),
+    (lambda: kin.front_point((0.0, 0.0), 0.1), "pose"),
+    (lambda: kin.unicycle_rhs((0.0, 0.0), (1.0, 0.0)), "pose"),
+    (lambda: kin.front_point_velocity(P_L, (1.0,), 0.1), "u"),
+    (lambda: kin.front_point_velocity(P_L, (1.0, 0.0), NAN), "c"),
+    (lambda: kin.velocity_map(0.0, NAN), "c"),
+    (lambda: kin.inverse_velocity_map(0.0, NAN), "c"),
+    (lambda: kin.exact_step(P_L, (1.0, 1.0), True), "dt"),
+    (lambda: kin.exact_step(P_L, (1.0, 1.0), "0.1"), "dt"),
+    (lambda: kin.exact_step(P_L, (1.0, 1.0), np.array([0.1, 0.2])), "dt"),
+])
+def test_a_bad_argument_is_refused_naming_it(call, field):
+    with pytest.raises(ValueError) as info:  # ParameterError or SingularConfiguration
+        call()
+    assert isinstance(info.value, (fl.ParameterError, fl.SingularConfiguration))
+    assert str(info.value).startswith(f"{field} must"), str(info.value)
+
+
+def test_integrate_constant_of_no_times_is_no_poses():
+    assert kin.integrate_constant(P_L, (1.0, 0.5), []).shape == (0, 3)
+
+
+# --- numpy numbers in scenarios, controllers and motions ---------------------------------
+
+def _line(**top) -> dict:
+    spec = fl.load_scenario("line-pid").to_dict()
+    spec.update(duration=1.0, **top)
+    spec["followers"] = spec["followers"][:1]
+    return spec
+
+
+@pytest.mark.parametrize("value", [np.float32(0.5), np.int64(1), np.array(0.5)],
+                         ids=["float32", "int64", "0-d"])
+def test_a_numpy_number_in_a_scenario_dictionary_is_a_number(value):
+    spec = _line(record_every=np.int64(2))
+    spec["followers"][0]["sigma_d"] = value
+    spec["followers"][0]["pose"] = np.array([-0.8, 0.2, 0.0])
+    s = fl.scenario_from_dict(spec)
+    assert type(s.followers[0].sigma_d) is float and s.followers[0].sigma_d == float(value)
+    assert s.followers[0].pose == (-0.8, 0.2, 0.0) and type(s.record_every) is int
+    assert fl.load_scenario("line-pid").replace(dt=np.float32(0.5)).dt == 0.5
+
+
+@pytest.mark.parametrize("ctrl", [fl.PID(kp=np.float32(2.5)), fl.PID(kp=np.array(2.5)),
+                                  fl.IntegralSlidingMode(q=np.int64(3), p=np.int64(5),
+                                                         start_on_surface=np.bool_(True))],
+                         ids=["float32", "0-d", "ism-int64"])
+def test_a_controller_with_numpy_gains_round_trips_through_json(ctrl):
+    s = fl.load_scenario("line-pid").with_follower("F1", controller=ctrl)
+    back = fl.scenario_from_dict(json.loads(s.to_json()))  # was: kp "2.5", a string
+    assert back.followers[0].controller == s.followers[0].controller
+
+
+def test_a_motion_with_numpy_fields_round_trips_through_json():
+    for motion in (fl.ConstantMotion(v=np.float32(1.5), omega=np.int64(0)),
+                   fl.PiecewiseMotion(np.array([[0, 1, 0], [2, 1, 0.5]], dtype=np.float32))):
+        spec = json.loads(json.dumps(motion.spec()))
+        assert fl.motion_from_spec(spec, "leader.motion") == motion
+
+
+# --- metrics: arguments that gave a wrong answer or a bare exception ---------------------
+
+T = np.linspace(0.0, 1.0, 11)
+E = np.exp(-5.0 * T)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"tol": 0.1, "mode": "desired", "desired": NAN}, "desired"),   # was 0.0: "converged"
+    ({"tol": 0.1, "mode": "desired", "desired": math.inf}, "desired"),
+    ({"tol": 0.1, "mode": "desired", "desired": "1"}, "desired"),
+    ({"tol": "0.1", "mode": "absolute"}, "tol"),                     # was a TypeError
+    ({"tol": None, "mode": "absolute"}, "tol"),
+    ({"tol": True, "mode": "absolute"}, "tol"),
+    ({"tol": math.inf, "mode": "absolute"}, "tol"),
+    ({"tol": 0.1, "mode": ["absolute"]}, "mode"),                    # was unhashable
+])
+def test_convergence_time_refuses_a_bad_band_naming_it(kwargs, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        fl.convergence_time(T, E, **kwargs)
+
+
+@pytest.mark.parametrize("t, u", [
+    (T, np.column_stack([np.where(T > 0.5, NAN, 0.0), T])),  # was peak_v 0.0, int_v2 nan
+    ([0.0, 1.0, 2.0], np.zeros((2, 2))),                     # was zeros, lengths ignored
+    ([0.0, 1.0], [1.0, 2.0]),                                # was an IndexError
+    ([], np.zeros((0, 2))),                                  # was peak_v -inf
+])
+def test_control_effort_refuses_a_bad_signal(t, u):
+    with pytest.raises(fl.ParameterError, match="^t and u must"):
+        fl.metrics.control_effort(t, u)
+
+
+def test_chattering_refuses_a_bad_signal():
+    with pytest.raises(fl.ParameterError, match="^t and w must"):
+        fl.metrics.chattering([0.0, 1.0, 2.0], [1.0, 2.0])          # was an IndexError
+    with pytest.raises(fl.ParameterError, match="^t and w must be finite"):
+        fl.metrics.chattering(T, np.where(T > 0.5, NAN, E))        # was total_variation nan
+    with pytest.raises(fl.ParameterError, match="^t_start must"):
+        fl.metrics.chattering(T, E, t_start=NAN)
+    with pytest.raises(fl.ParameterError, match="^reference must"):
+        fl.metrics.chatters(T, E, reference=[1.0, 2.0])            # was a broadcast error
+    with pytest.raises(fl.ParameterError, match="^min_reversals must"):
+        fl.metrics.chatters(T, E, min_reversals=True)
+
+
+# --- results: batches, the solve_ivp reference, plots ------------------------------------
+
+@pytest.fixture(scope="module")
+def line_run():
+    return fl.simulate(fl.load_scenario("line-pid").replace(duration=1.0))
+
+
+def test_a_batch_member_out_of_range_names_b():
+    batch = fl.simulate_batch([fl.load_scenario("line-pid").replace(duration=0.5)])
+    assert batch.result(np.int64(0)).t.shape == batch.result(-1).t.shape
+    for b in (1, -2, 0.0, True):  # were an IndexError, an IndexError and a TypeError
+        with pytest.raises(fl.ParameterError, match=r"^b must be an integer from -1 to 0"):
+            batch.result(b)
+
+
+def test_memory_limit_may_be_a_numpy_integer():
+    sc = fl.load_scenario("line-pid").replace(duration=0.5)
+    assert fl.simulate(sc, memory_limit=np.int64(10 ** 9)).t[-1] == 0.5
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"t_eval": []}, "t_eval"),                 # was an AttributeError
+    ({"t_eval": [0.0, NAN]}, "t_eval"),         # NaN was dropped: one sample came back
+    ({"t_eval": [0.0, 5.0]}, "t_eval"),
+    ({"t_eval": [0.1, 0.0]}, "t_eval"),
+    ({"rtol": NAN}, "rtol"),                    # was "robot 'leader' stopped at t = nan s"
+    ({"atol": 0.0}, "atol"),
+])
+def test_solve_ivp_reference_refuses_bad_times_and_tolerances(kwargs, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        fl.solve_ivp_reference(fl.load_scenario("line-pid").replace(duration=0.2), **kwargs)
+
+
+def test_solve_ivp_reference_takes_recorded_times_that_pass_the_end_by_a_rounding():
+    sc = fl.load_scenario("line-pid").replace(duration=0.3, dt=0.1)
+    times = np.arange(4) * 0.1                  # 0.30000000000000004 > 0.3
+    t, poses = fl.solve_ivp_reference(sc, times)
+    assert t[-1] == 0.3 and poses.shape == (4, 5, 3)
+
+
+def test_a_run_stopped_at_its_first_step_plots_empty_axes():
+    spec = fl.load_scenario("line-pid").to_dict()
+    spec.update(duration=1.0, c=1e-9)
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(spec)
+    assert info.value.partial.t.size == 0
+    info.value.partial.plot("paths")            # was: range() arg 3 must not be zero
+
+
+def test_plot_arguments_are_checked(line_run):
+    for bad in (-1.0, math.inf, NAN, "1"):      # inf was an OverflowError
+        with pytest.raises(fl.ParameterError, match="^glyph_every must"):
+            line_run.plot("paths", glyph_every=bad)
+    line_run.plot("paths", robots="F1")         # one name, not the robots 'F' and '1'
+    line_run.plot("velocities", robots="F1")
+    # the leader's index - 1 is -1: it plotted the last follower's errors as "leader"
+    with pytest.raises(fl.ScenarioError, match="^followers must name followers"):
+        line_run.plot("errors", followers=["leader"])
+
+
+def test_convergence_summary_gives_one_slot_one_bearing_band():
+    # -pi/2 and 3 pi/2 are one slot: the band is on the representative in [0, 2 pi), as
+    # follower_metrics has it (convergence_summary used the stored value: 5.84 s vs 4.147 s)
+    times = []
+    for phi_d in (-math.pi / 2, 3 * math.pi / 2):
+        sc = fl.load_scenario("line-pid").replace(duration=10.0).with_follower("F1",
+                                                                               phi_d=phi_d)
+        r = fl.simulate(sc)
+        times.append(fl.signals.convergence_summary(r)["F1"]["t_phi"])
+        assert times[-1] == fl.follower_metrics(r)["F1"]["bearing"]["convergence_time"]
+    assert times[0] == times[1]
+    with pytest.raises(fl.ParameterError, match="^band_v must"):
+        fl.signals.convergence_summary(r, band_v=0.0)
+
+
+def test_to_csv_into_a_missing_folder_names_it(line_run, tmp_path):
+    with pytest.raises(ValueError, match="does not exist") as info:
+        line_run.to_csv(tmp_path / "nope" / "out.csv")
+    assert ".tmp" not in str(info.value)  # was the FileNotFoundError of its temporary file
