@@ -42,6 +42,18 @@ def _finite_c(c) -> None:
         check_finite("c", x)
 
 
+def _headings(theta) -> np.ndarray:
+    """Each heading ``theta`` a finite number (rad), as a float array."""
+    arr = np.asarray(theta)
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"theta must be a number (rad) or an array of them, got "
+                             f"{theta!r}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):  # cos and sin of it are NaN
+        raise ParameterError(f"theta must be finite (rad), got {theta!r}")
+    return arr
+
+
 def unicycle_rhs(pose, u) -> np.ndarray:
     """Unicycle state derivative.
 
@@ -94,13 +106,18 @@ def velocity_map(theta, c: float) -> np.ndarray:
         Front-point offset (m).
     """
     _finite_c(c)
-    th = np.asarray(theta, dtype=float)
+    th = _headings(theta)
     cos, sin = np.cos(th), np.sin(th)
-    return np.stack([np.stack([cos, -c * sin], -1), np.stack([sin, c * cos], -1)], -2)
+    # broadcast: an array of offsets with one heading (np.stack wants equal shapes)
+    a, b, d, e = np.broadcast_arrays(cos, -c * sin, sin, c * cos)
+    return np.stack([np.stack([a, b], -1), np.stack([d, e], -1)], -2)
 
 
 def inverse_velocity_map(theta, c: float) -> np.ndarray:
     """``M(theta, c)^{-1}``; raises :class:`SingularConfiguration` for ``c = 0``.
+
+    Its second row is ``(-sin theta / c, cos theta / c)``: an offset so close to 0 that
+    ``1 / c`` overflows (``|c|`` below about 5.6e-309 m, a subnormal number) is refused too.
 
     Parameters
     ----------
@@ -113,9 +130,16 @@ def inverse_velocity_map(theta, c: float) -> np.ndarray:
     if np.any(np.asarray(c) == 0.0):
         raise SingularConfiguration("c = 0: the front point coincides with the axle centre, "
                                     "M is singular (det M = c) and omega cannot be assigned")
-    th = np.asarray(theta, dtype=float)
+    th = _headings(theta)
     cos, sin = np.cos(th), np.sin(th)
-    return np.stack([np.stack([cos, sin], -1), np.stack([-sin / c, cos / c], -1)], -2)
+    with np.errstate(over="ignore"):
+        a, b, d, e = np.broadcast_arrays(cos, sin, -sin / c, cos / c)
+    out = np.stack([np.stack([a, b], -1), np.stack([d, e], -1)], -2)
+    if not np.all(np.isfinite(out)):  # c != 0, but M is singular to within a float
+        raise SingularConfiguration(f"c must be far enough from 0 that M^-1 is finite (its "
+                                    f"entries are sin(theta) / c and cos(theta) / c: |c| of "
+                                    f"at least about 5.6e-309 m), got {c!r}")
+    return out
 
 
 def front_point_velocity(pose, u, c: float) -> np.ndarray:

@@ -24,6 +24,7 @@ is zero at every sample: then the time is the first sample, otherwise ``None``.
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import asdict, dataclass
 from typing import Literal
 
@@ -71,9 +72,25 @@ class IndexSet:
         return asdict(self)
 
 
+def _samples(name: str, value) -> np.ndarray:
+    """``value`` as a float array, or :class:`ParameterError` naming ``name``.
+
+    Only real numbers are samples: strings, bools, ``None`` and ragged lists are refused
+    (``np.asarray(["a"], dtype=float)`` was numpy's bare ValueError, ``["1.0"]`` a 1.0).
+    """
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # a ragged list
+        arr = None
+    if arr is None or arr.dtype.kind not in "iuf":
+        raise ParameterError(f"{name} must be an array of numbers, got "
+                             f"{reprlib.repr(value)}")
+    return arr.astype(float, copy=False)
+
+
 def _signal(t, e, name: str = "e"):
-    t = np.asarray(t, dtype=float)
-    e = np.asarray(e, dtype=float)
+    t = _samples("t", t)
+    e = _samples(name, e)
     if t.shape != e.shape or t.ndim != 1:
         raise ParameterError(f"t and {name} must be 1-D arrays of equal length, got {t.shape} "
                              f"and {e.shape}")
@@ -212,8 +229,8 @@ def control_effort(t, u) -> dict:
     u : array_like, shape (N, 2)
         Inputs ``(v, omega)`` in m/s, rad/s.
     """
-    t = np.asarray(t, dtype=float)
-    u = np.asarray(u, dtype=float)
+    t = _samples("t", t)
+    u = _samples("u", u)
     if u.ndim != 2 or u.shape[1:] != (2,) or t.shape != u.shape[:1]:
         raise ParameterError(f"t and u must have shapes (N,) and (N, 2) = (v, omega), got "
                              f"{t.shape} and {u.shape}")
@@ -337,6 +354,18 @@ def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
     return out
 
 
+def _check_result(result) -> None:
+    """:class:`ParameterError` naming ``result`` unless it is a ``SimulationResult``."""
+    from .simulator import BatchResult, SimulationResult  # (it imports this module)
+
+    if isinstance(result, SimulationResult):
+        return
+    hint = " (one run of a batch is batch.result(b))" if isinstance(result, BatchResult) else ""
+    raise ParameterError(f"result must be a SimulationResult (a run of formation_lib.simulate, "
+                         f"or the partial run of a SimulationDiverged){hint}, got "
+                         f"{type(result).__name__}")
+
+
 def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desired") -> dict:
     """All metrics of every follower of a :class:`~formation_lib.SimulationResult`.
 
@@ -353,7 +382,14 @@ def follower_metrics(result, tol: float = DEFAULT_TOLERANCE, mode: str = "desire
         Table 4.1).
     mode : {"desired", "initial", "absolute"}
         What ``tol`` is relative to (see :func:`convergence_time`).
+
+    Raises
+    ------
+    ParameterError
+        If ``result`` is not a :class:`~formation_lib.SimulationResult`, or ``tol`` or
+        ``mode`` is out of range.
     """
+    _check_result(result)
     out = {}
     form = result.formation
     for j, name in enumerate(result.followers):

@@ -845,9 +845,13 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     for name, tol in (("rtol", rtol), ("atol", atol)):
         check_positive(name, tol)  # a NaN tolerance stopped "robot 'leader' at t = nan s"
 
-    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) \
-            or max_evaluations < 1:
-        raise ScenarioError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    # a count, as record_every and memory_limit: a numpy integer is one (it was refused, and
+    # the refusal of a function argument reported as a ScenarioError)
+    if isinstance(max_evaluations, bool) \
+            or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
+        raise ParameterError(f"max_evaluations must be an integer >= 1 (a count), got "
+                             f"{max_evaluations!r}")
+    max_evaluations = int(max_evaluations)
     n_state = 3 + K.N_CTRL
     calls = [0]
 

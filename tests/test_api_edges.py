@@ -53,6 +53,10 @@ P_L, P_F = (0.0, 0.0, 0.0), (-1.0, 0.0, 0.0)
     (lambda: kin.front_point_velocity(P_L, (1.0, 0.0), NAN), "c"),
     (lambda: kin.velocity_map(0.0, NAN), "c"),
     (lambda: kin.inverse_velocity_map(0.0, NAN), "c"),
+    (lambda: kin.inverse_velocity_map(0.3, 1e-320), "c"),     # was [[..], [-inf, inf]]
+    (lambda: kin.inverse_velocity_map(0.0, np.array([0.1, 1e-320])), "c"),
+    (lambda: kin.inverse_velocity_map(math.inf, 0.1), "theta"),  # was NaN, now not "c"
+    (lambda: kin.velocity_map("0.3", 0.1), "theta"),
     (lambda: kin.exact_step(P_L, (1.0, 1.0), True), "dt"),
     (lambda: kin.exact_step(P_L, (1.0, 1.0), "0.1"), "dt"),
     (lambda: kin.exact_step(P_L, (1.0, 1.0), np.array([0.1, 0.2])), "dt"),
@@ -62,6 +66,13 @@ def test_a_bad_argument_is_refused_naming_it(call, field):
         call()
     assert isinstance(info.value, (fl.ParameterError, fl.SingularConfiguration))
     assert str(info.value).startswith(f"{field} must"), str(info.value)
+
+
+def test_the_velocity_maps_take_an_array_of_offsets_with_one_heading():
+    c = np.array([0.1, 1e-300])                 # was: all input arrays must have the same shape
+    m, m_inv = kin.velocity_map(0.3, c), kin.inverse_velocity_map(0.3, c)
+    assert m.shape == m_inv.shape == (2, 2, 2)
+    np.testing.assert_allclose(m_inv[0] @ m[0], np.eye(2), atol=1e-12)
 
 
 def test_integrate_constant_of_no_times_is_no_poses():
@@ -138,6 +149,23 @@ def test_control_effort_refuses_a_bad_signal(t, u):
         fl.metrics.control_effort(t, u)
 
 
+@pytest.mark.parametrize("t, e, field", [
+    (["a"], [1.0], "t"),                        # was numpy's "could not convert string"
+    (["1.0"], [1.0], "t"),                      # was read as the number 1.0
+    ([0.0, 1.0], [1.0, [2.0]], "e"),            # was numpy's "inhomogeneous shape"
+    ([0.0, 1.0], [True, False], "e"),
+    ([0.0, 1.0], [1.0, None], "e"),
+])
+def test_performance_indices_refuses_samples_that_are_no_numbers(t, e, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must be an array of numbers"):
+        fl.performance_indices(t, e)
+
+
+def test_control_effort_refuses_inputs_that_are_no_numbers():
+    with pytest.raises(fl.ParameterError, match="^u must be an array of numbers"):
+        fl.metrics.control_effort([0.0, 1.0], [["a", "b"], ["c", "d"]])
+
+
 def test_chattering_refuses_a_bad_signal():
     with pytest.raises(fl.ParameterError, match="^t and w must"):
         fl.metrics.chattering([0.0, 1.0, 2.0], [1.0, 2.0])          # was an IndexError
@@ -166,6 +194,20 @@ def test_a_batch_member_out_of_range_names_b():
             batch.result(b)
 
 
+@pytest.mark.parametrize("value", [None, 3, "run", {"t": [0.0]}])
+def test_follower_metrics_of_no_result_names_result(value):
+    for call in (fl.follower_metrics, fl.metrics_table):   # were bare AttributeErrors
+        with pytest.raises(fl.ParameterError, match="^result must be a SimulationResult"):
+            call(value)
+
+
+def test_follower_metrics_of_a_batch_points_to_its_runs():
+    batch = fl.simulate_batch([fl.load_scenario("line-pid").replace(duration=0.5)])
+    with pytest.raises(fl.ParameterError, match=r"batch\.result\(b\)\), got BatchResult$"):
+        fl.follower_metrics(batch)
+    assert set(fl.follower_metrics(batch.result(0))) == {"F1", "F2", "F3", "F4"}
+
+
 def test_memory_limit_may_be_a_numpy_integer():
     sc = fl.load_scenario("line-pid").replace(duration=0.5)
     assert fl.simulate(sc, memory_limit=np.int64(10 ** 9)).t[-1] == 0.5
@@ -182,6 +224,19 @@ def test_memory_limit_may_be_a_numpy_integer():
 def test_solve_ivp_reference_refuses_bad_times_and_tolerances(kwargs, field):
     with pytest.raises(fl.ParameterError, match=f"^{field} must"):
         fl.solve_ivp_reference(fl.load_scenario("line-pid").replace(duration=0.2), **kwargs)
+
+
+def test_solve_ivp_reference_counts_evaluations_in_any_integer():
+    sc = fl.load_scenario("line-pid").replace(duration=0.2)
+    t, _ = fl.solve_ivp_reference(sc, max_evaluations=np.int64(10 ** 6))  # was refused
+    assert t[-1] == 0.2
+    with pytest.raises(fl.SimulationDiverged, match="10 right-hand-side evaluations"):
+        fl.solve_ivp_reference(sc, max_evaluations=np.int32(10))
+    for bad in (0, True, 1.5, "10", np.float64(10.0)):   # were ScenarioErrors
+        with pytest.raises(fl.ParameterError,
+                           match=r"^max_evaluations must be an integer >= 1") as info:
+            fl.solve_ivp_reference(sc, max_evaluations=bad)
+        assert not isinstance(info.value, fl.ScenarioError)
 
 
 def test_solve_ivp_reference_takes_recorded_times_that_pass_the_end_by_a_rounding():

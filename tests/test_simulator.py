@@ -516,7 +516,7 @@ def test_solve_ivp_reference_is_bounded_on_a_diverging_case():
     # a loop whose step shrinks without end runs out of its evaluation budget
     with pytest.raises(fl.SimulationDiverged, match="max_evaluations"):
         fl.solve_ivp_reference(keep_followers("analysis-fixed", ["BS"]), max_evaluations=50)
-    with pytest.raises(fl.ScenarioError, match="max_evaluations"):
+    with pytest.raises(fl.ParameterError, match="^max_evaluations must"):
         fl.solve_ivp_reference("analysis-fixed", max_evaluations=0)
 
 
