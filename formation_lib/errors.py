@@ -28,13 +28,22 @@ class SimulationDiverged(RuntimeError):
     Attributes
     ----------
     time : float
-        Simulated time (s) of the last valid state.
+        Simulated time (s) at which the run was stopped: the time ``step * dt`` of the
+        first state that failed the check, computed as the simulator computes every
+        sample time (so it may read 0.15000000000000002 where the decimal is 0.15). It
+        is not a valid state: the valid states end one step ``dt`` before it, and the
+        recorded ones (``partial.t``) at or before that, when ``record_every > 1``. A run
+        whose initial state fails has ``time`` 0 and an empty ``partial``. From
+        :func:`~formation_lib.simulator.solve_ivp_reference`: the time of the
+        right-hand-side evaluation or bound crossing that stopped the integrator.
     robot : str
         Name of the robot whose state failed the check.
     reason : str
         Why the run was stopped.
     partial : object
-        The :class:`~formation_lib.simulator.SimulationResult` up to ``time``.
+        The :class:`~formation_lib.simulator.SimulationResult` of the valid part of the
+        run, the recorded states before ``time`` (``None`` from
+        :func:`~formation_lib.simulator.solve_ivp_reference`).
     """
 
     def __init__(self, message: str, time: float, robot: str, reason: str, partial=None):

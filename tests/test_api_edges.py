@@ -208,6 +208,22 @@ def test_follower_metrics_of_a_batch_points_to_its_runs():
     assert set(fl.follower_metrics(batch.result(0))) == {"F1", "F2", "F3", "F4"}
 
 
+def test_the_time_of_a_stopped_run_is_that_of_its_first_failed_state():
+    # SimulationDiverged.time is when the run stopped (the step that failed its check), as
+    # the kernel computes sample times (step * dt): not the last valid state's time, one
+    # step earlier; the recorded part ends at or before that
+    sc = fl.load_scenario("line-pid").replace(duration=5.0, dt=0.025)
+    for f in sc.followers:
+        sc = sc.with_follower(f.name, controller=fl.PID(variant="printed"))
+    for every in (1, 4):
+        with pytest.raises(fl.SimulationDiverged) as info:
+            fl.simulate(sc, record_every=every)
+        stop, t = info.value, info.value.partial.t
+        step = round(stop.time / sc.dt)
+        assert stop.time == step * sc.dt and f"t = {stop.time:.4g} s" in str(stop)
+        assert t[-1] == (step - 1) // every * every * sc.dt < stop.time
+
+
 def test_memory_limit_may_be_a_numpy_integer():
     sc = fl.load_scenario("line-pid").replace(duration=0.5)
     assert fl.simulate(sc, memory_limit=np.int64(10 ** 9)).t[-1] == 0.5
