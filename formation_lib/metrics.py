@@ -354,13 +354,17 @@ def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
     return out
 
 
-def _check_result(result) -> None:
-    """:class:`ParameterError` naming ``result`` unless it is a ``SimulationResult``."""
-    from .simulator import BatchResult, SimulationResult  # (it imports this module)
+#: What :func:`follower_metrics` reads of a run: a ``SimulationResult`` has them all.
+_RUN_FIELDS = ("formation", "followers", "t", "e_sigma", "e_phi", "inputs")
 
-    if isinstance(result, SimulationResult):
+
+def _check_result(result) -> None:
+    """:class:`ParameterError` naming ``result`` unless it is a run (a ``SimulationResult``:
+    checked by what it holds, since the simulator imports this module)."""
+    batch = callable(getattr(result, "result", None))  # a BatchResult: runs, not a run
+    if not batch and all(hasattr(result, name) for name in _RUN_FIELDS):
         return
-    hint = " (one run of a batch is batch.result(b))" if isinstance(result, BatchResult) else ""
+    hint = " (one run of a batch is batch.result(b))" if batch else ""
     raise ParameterError(f"result must be a SimulationResult (a run of formation_lib.simulate, "
                          f"or the partial run of a SimulationDiverged){hint}, got "
                          f"{type(result).__name__}")

@@ -314,11 +314,9 @@ class BatchResult:
         return self.status == K.OK
 
     def result(self, b: int) -> SimulationResult:
-        """Member ``b`` (an index from ``-B`` to ``B - 1``) as a :class:`SimulationResult`
-        (valid part only)."""
+        """Member ``b`` (``-B`` to ``B - 1``) as a :class:`SimulationResult` (valid part only)."""
         count = len(self.scenarios)
-        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) \
-                or not -count <= b < count:
+        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not -count <= b < count:
             raise ParameterError(f"b must be an integer from {-count} to {count - 1} (the "
                                  f"batch has {count} runs), got {b!r}")
         n = int(self.n_valid[b])
@@ -845,8 +843,7 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     for name, tol in (("rtol", rtol), ("atol", atol)):
         check_positive(name, tol)  # a NaN tolerance stopped "robot 'leader' at t = nan s"
 
-    # a count, as record_every and memory_limit: a numpy integer is one (it was refused, and
-    # the refusal of a function argument reported as a ScenarioError)
+    # a count, as record_every and memory_limit: a numpy integer is one
     if isinstance(max_evaluations, bool) \
             or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
         raise ParameterError(f"max_evaluations must be an integer >= 1 (a count), got "
