@@ -561,6 +561,17 @@ FRESH_RUN_JS = """async (el) => {
 }"""
 
 
+def _k_panel_ahead_unbounded(new_page, base: str):
+    """The fixture's §4.5.1 panel loaded, computing ahead on with the reader's pace taken
+    as unbounded: ``(page, probe, where, panel, its k slider)``."""
+    page, probe = new_page()
+    page.goto(base + "book/live_page.html", wait_until="load")
+    where = "book/live_page.html panel 0"
+    panel = open_panel(page, 0, where)
+    page.evaluate("() => formationLive.setAhead(true, {paceMs: Infinity})")
+    return page, probe, where, panel, panel.loc.locator("input[name='k']")
+
+
 def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, live_fixture_book):
     """§4.5.1's panel, its gain k focused: the next keyboard moves (live/common.mjs'
     keyValue, Chromium's own values for ArrowRight, ArrowLeft, PageUp and PageDown) are
@@ -575,12 +586,7 @@ def test_fixture_keyboard_steps_are_served_from_runs_computed_ahead(new_page, li
     a keyboard step, so the back-off (moves that land on no value computed ahead) never
     stops it."""
     with static_server(live_fixture_book) as base:
-        page, probe = new_page()
-        page.goto(base + "book/live_page.html", wait_until="load")
-        where = "book/live_page.html panel 0"
-        panel = open_panel(page, 0, where)
-        page.evaluate("() => formationLive.setAhead(true, {paceMs: Infinity})")
-        slider = panel.loc.locator("input[name='k']")
+        page, probe, where, panel, slider = _k_panel_ahead_unbounded(new_page, base)
         slider.focus()
         served = []
         keys = ["ArrowRight", "ArrowRight", "ArrowLeft", "PageUp", "PageDown"]
@@ -634,12 +640,7 @@ def test_fixture_key_press_computes_its_next_step_beside_its_run(new_page, live_
     move) starts nothing beside its run. The reader's pace is taken as unbounded
     (``setAhead``), so that the verdict does not depend on the machine's speed."""
     with static_server(live_fixture_book) as base:
-        page, probe = new_page()
-        page.goto(base + "book/live_page.html", wait_until="load")
-        where = "book/live_page.html panel 0"
-        panel = open_panel(page, 0, where)
-        page.evaluate("() => formationLive.setAhead(true, {paceMs: Infinity})")
-        slider = panel.loc.locator("input[name='k']")
+        page, probe, where, panel, slider = _k_panel_ahead_unbounded(new_page, base)
 
         def settle(what):
             try:
