@@ -1131,6 +1131,7 @@ class LivePanel {
     const before = this.values[control.key] ?? control.value;
     if (control.kind === "float" && value !== before) this.direction[control.key] = Math.sign(value - before);
     this.lastKey = control.key;
+    if (control.kind !== "float") this.keyed = false;   // a dropdown's change is no step
     runner.hint(this, false);
     this.values[control.key] = value;
     if (readout) readout.textContent = Number(value).toFixed(decimals(control.step));
@@ -1144,6 +1145,7 @@ class LivePanel {
   /** Back to the scenario's own values (one redraw). */
   reset() {
     this.values = {};
+    this.keyed = false;
     for (const c of this.model.controls) {
       const input = this.inputs.get(c.key);
       input.value = String(c.value);
