@@ -4,13 +4,14 @@ Run with ``python benchmarks/bench_lockstep_loops.py`` (``--members 256`` member
 call, one chunk of :data:`formation_lib._batch_kernel.CHUNK` by default).
 
 Each member loop of :mod:`formation_lib._batch_kernel` (the ISM, PID and backstepping
-followers, the cosines and sines of the headings) and the whole right-hand side of one
-of RK4 stages 2 to 4 (section 4.5.1: leader on constant inputs, one follower of each
-kind) is called repeatedly from a compiled loop on random states of one chunk; the
-figure is CPU nanoseconds per member and call (the median of five rounds), so that a
-change to one loop shows in that loop's figure. Every stage runs the same member loops
-(their separation and internals are stored on every stage, read on stage 1 only). The
-batch figure itself (1,000 gain sets against one run) is :mod:`benchmarks.bench_speed`'s.
+followers, the cosines and sines of the headings, taken directly on stage 1 and by
+rotation on stages 2 to 4) and the whole right-hand side of one of RK4 stages 2 to 4
+(section 4.5.1: leader on constant inputs, one follower of each kind) is called
+repeatedly from a compiled loop on random states of one chunk; the figure is CPU
+nanoseconds per member and call (the median of five rounds), so that a change to one
+loop shows in that loop's figure. Every stage runs the same member loops (their
+separation and internals are stored on every stage, read on stage 1 only). The batch
+figure itself (1,000 gain sets against one run) is :mod:`benchmarks.bench_speed`'s.
 """
 
 from __future__ import annotations
@@ -77,6 +78,10 @@ def main() -> None:
     s = _states(nb)
     X, U, dX, TR = s["X"], s["U"], s["dX"], s["TR"]
     Uo = np.zeros_like(U)
+    # a stage's state: the step's headings turned by up to dt omega, omega up to 2 rad/s
+    Xb = X.copy()
+    Xb[:, 2] -= np.random.default_rng(3).uniform(-2e-3, 2e-3, (X.shape[0], nb))
+    TRo = np.zeros_like(TR)
 
     def member(i):
         return (X[i], X[0], U[0], TR[i], TR[0], s["P"][i], s["SD"][i], s["PD"][i], s["PT"][i],
@@ -90,13 +95,15 @@ def main() -> None:
                                               (X[2], X[0], TR[2], TR[0], s["SD"][2],
                                                s["PD"][2], s["C"][2], s["SIG"][2])),
         "cosines and sines of one heading": (BK._trig_members, (X[1], TR[1], nb)),
+        "the same, rotated from stage 1's (2-4)": (BK._rotated_members,
+                                                   (X[1], Xb[1], TR[1], TRo[1], nb)),
         "right-hand side of stages 2-4 (4 robots)": (
             BK._rhs_lockstep,
             (0.5, 0.5, X, np.zeros(4, np.int64), np.array([K.KIND_MOTION, K.KIND_ISM, K.KIND_PID,
                                                            K.KIND_BS]),
              np.array([0, BK.ISM_BOUNDARY, 0, 0]), s["P"], s["P0"], s["SD"], s["PD"], s["PT"],
-             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, TR, dX, Uo, s["AUX"],
-             s["SIG"])),
+             s["C"], s["EXT"], np.zeros((1, 3)), 1, 0, 0, 0, 0, Xb, TR, 1, TRo, dX, Uo,
+             s["AUX"], s["SIG"])),
     }
     drivers = {}
     for label, (fn, fargs) in cases.items():

@@ -17,7 +17,9 @@ inlined, with the branch-free trigonometry of :mod:`formation_lib._vecmath` in p
 the C library's (which no loop with a call in it can vectorise) and fused multiply-adds
 (``fastmath={'contract'}``, nothing else). As in ``_rhs``, every heading's cosine and
 sine is taken once per stage (the table ``TR``) and shared by the measurement, the law
-and the pose rates ``v cos(theta)``; those of ``phi_d`` once per chunk.
+and the pose rates ``v cos(theta)``; those of ``phi_d`` once per chunk. On RK4's stages 2
+to 4 a follower's come from stage 1's by a rotation through the small change of heading
+(:func:`_rotated_members`), half the work of taking them anew.
 The results therefore differ from the single runs' in the last bits, amplified by the
 dynamics (the boundary layer of the ISM most): the tests hold every recorded signal of
 every member to its single run within 1e-9 relative (1e-9 absolute near zero), and a
@@ -413,6 +415,50 @@ def _trig_members(Xi, TRi, nb):
         TRi[1, b] = V.sin(th)
 
 
+#: Largest heading change (rad) between a step's state and an RK4 stage's for which
+#: :func:`_rotated_members` takes the stage's cosine and sine by rotation: the Taylor
+#: polynomials below are exact to below half an ulp there (their first omitted terms are
+#: ``0.1^11 / 11!`` and ``0.1^12 / 12!``, under 3e-19). At dt = 1 ms a stage turns by
+#: ``dt omega / 2`` or ``dt omega``: 0.1 rad takes ``|omega| >= 100`` rad/s.
+ROTATE_MAX = 0.1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+def _rotated_members(Xi, Xbi, TRbi, TRi, nb):
+    """``TRi[0, b], TRi[1, b]``: the cosine and sine of a stage's heading ``Xi[2, b]``
+    from those of the step's heading ``Xbi[2, b]`` (``TRbi``, stage 1's), rotated by the
+    difference ``d`` of the two: ``cos(a + d) = cos a cos d - sin a sin d`` and ``sin(a +
+    d) = sin a cos d + cos a sin d``, with ``cos d`` and ``sin d`` from their Taylor
+    polynomials (no range reduction: about half the operations of :func:`_trig_members`).
+
+    ``d`` is the difference of the two stored headings, not the stage's ``coef * h *
+    omega``: it is exact to an ulp of the heading, so the rotated values are within a
+    few ulps of the direct ones, and no error is carried from step to step (stage 1 takes
+    its cosine and sine directly). A member whose ``|d|`` exceeds :data:`ROTATE_MAX` gets
+    :func:`_trig_members`' values: its own, whatever the other members' headings, so a
+    member's bits do not depend on its chunk.
+    """
+    far = False
+    for b in range(nb):
+        d = Xi[2, b] - Xbi[2, b]
+        z = d * d
+        sd = d + d * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0
+                                                                + z * (1.0 / 362880.0))))
+        cd = 1.0 + z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (
+            1.0 / 40320.0 + z * (-1.0 / 3628800.0)))))
+        c0 = TRbi[0, b]
+        s0 = TRbi[1, b]
+        TRi[0, b] = c0 * cd - s0 * sd
+        TRi[1, b] = s0 * cd + c0 * sd
+        far |= abs(d) > ROTATE_MAX
+    if far:  # rare (a member turning at 100 rad/s, or diverging): those members only
+        for b in range(nb):
+            if abs(Xi[2, b] - Xbi[2, b]) > ROTATE_MAX:
+                th = Xi[2, b]
+                TRi[0, b] = V.cos(th)
+                TRi[1, b] = V.sin(th)
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _constant_members(Pi, TRi, dXi, Ui, nb):
     """A root leader with constant inputs: the inputs and pose rates of the members
@@ -544,15 +590,18 @@ def _check_robot(Xi, Ui, SIGi, nc, sigma_lo, good):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, segments,
-                  motion_const, leader_shared, lim_on, dist_on, cm_on, TR, dX, U, AUX, SIG):
+                  motion_const, leader_shared, lim_on, dist_on, cm_on, Xb, TRb, rotate, TR, dX,
+                  U, AUX, SIG):
     """Closed-loop right-hand side of every member: :func:`formation_lib._kernel._rhs`
     with ``held`` = 0, no safety filter and no distance; arrays ``[robot, column, member]``.
 
     ``TR`` receives the cosine and sine of every heading (``_rhs``'s ``TRIG[:, :2]``),
-    ``PT`` holds those of ``PD``. Every call writes the followers' separations
-    ``SIG[i, 0]`` and the ISM and backstepping internals ``AUX``; only those of RK4's
-    stage 1 are read (by the divergence check, and recorded), before stage 2 writes over
-    them. Columns that ``_rhs`` sets to zero (unused controller
+    ``PT`` holds those of ``PD``. With ``rotate`` 1 (RK4's stages 2 to 4) a follower's
+    are stage 1's (``TRb``, of the step's state ``Xb``) rotated to its stage heading
+    (:func:`_rotated_members`); the root leader's are always taken directly. Every call
+    writes the followers' separations ``SIG[i, 0]`` and the ISM and backstepping internals
+    ``AUX``; only those of RK4's stage 1 are read (by the divergence check, and recorded),
+    before stage 2 writes over them. Columns that ``_rhs`` sets to zero (unused controller
     rates, internals and signals, everything of the leader but its pose rates) are zero
     from allocation and never written here.
 
@@ -567,7 +616,10 @@ def _rhs_lockstep(t, t_seg, X, parent, kind, mode, P, P0, SD, PD, PT, C, EXT, se
     # X[i, 2, b] and TR[i, :, b] is not vectorised (ten times slower)
     _trig_members(X[0], TR[0], nl)
     for i in range(1, X.shape[0]):
-        _trig_members(X[i], TR[i], nb)
+        if rotate == 1:
+            _rotated_members(X[i], Xb[i], TRb[i], TR[i], nb)
+        else:
+            _trig_members(X[i], TR[i], nb)
     # root leader; a motion other than constant inputs through the single-run kernel's
     # own function (a call per member)
     if motion_const == 1:
@@ -671,6 +723,7 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
     Us = np.zeros((n, 2, nb))
     AUX = np.zeros((n, K.N_AUX, nb))
     SIG = np.zeros((n, K.N_SIG, nb))
+    TR1 = np.zeros((n, 2, nb))  # stage 1's cosines and sines, rotated on stages 2-4
     TR = np.zeros((n, 2, nb))
     alive = np.ones(nb, dtype=np.bool_)
     h6 = np.full(nb, dt / 6.0)  # a member's RK4 weight, 0 once it has stopped
@@ -687,12 +740,12 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
         t_mid = t + 0.5 * dt
         recorded = step % record_every == 0
         _rhs_lockstep(t, t_mid, X, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k1, U,
-                      AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, X, TR1, 0,
+                      TR1, k1, U, AUX, SIG)
         # the followers' signals where they are read: a recorded
         # step, and the true separation of the check below when a member has a model c
         if cm_on == 1 or recorded:
-            _signals(X, parent, kind, SDl, PDl, Cl, TR, SIG)
+            _signals(X, parent, kind, SDl, PDl, Cl, TR1, SIG)
         # the conditions of _kernel._check, branch-free over the members; _check itself
         # names the reason and the robot of a member that fails
         # (a bound on |v| or |omega| fails for a non-finite input too)
@@ -751,16 +804,16 @@ def _run_chunk(b0, b1, X0, parent, kind, mode, P, SD, PD, C, EXT, segments, moti
             break
         _stage_state(0.5, h, X, k1, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k2,
-                      Us, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, X, TR1, 1,
+                      TR, k2, Us, AUX, SIG)
         _stage_state(0.5, h, X, k2, ncol, leader_shared, Xs)
         _rhs_lockstep(t + 0.5 * h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k3,
-                      Us, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, X, TR1, 1,
+                      TR, k3, Us, AUX, SIG)
         _stage_state(1.0, h, X, k3, ncol, leader_shared, Xs)
         _rhs_lockstep(t + h, t_mid, Xs, parent, kind, mode, Pl, P0, SDl, PDl, PTl, Cl, EXTl,
-                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, TR, k4,
-                      Us, AUX, SIG)
+                      segments, motion_const, leader_shared, lim_on, dist_on, cm_on, X, TR1, 1,
+                      TR, k4, Us, AUX, SIG)
         _rk4_update(h, k1, k2, k3, k4, ncol, leader_shared, h6, n_alive == nb, X)
     for bb in range(nb):
         if alive[bb]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 import formation_lib as fl
 from formation_lib import _batch_kernel as BK
@@ -373,4 +374,75 @@ def test_shared_leader_gives_the_per_member_leaders_bits(fixed, monkeypatch, sce
         x = np.asarray(getattr(shared, name), dtype=float)
         y = np.asarray(getattr(apart, name), dtype=float)
         y = y if name == "t" else y[:-1]
+        assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
+
+
+@njit
+def _rotate(Xs, Xb, TRb, TR):
+    BK._rotated_members(Xs, Xb, TRb, TR, Xs.shape[1])
+
+
+@njit
+def _direct(X, TR):
+    BK._trig_members(X, TR, X.shape[1])
+
+
+def test_rotated_cosines_and_sines_of_the_stage_headings():
+    """Stages 2 to 4 turn stage 1's cosine and sine by the change of heading: within a few
+    ulps of the C library's cosine and sine of the stage's own heading (the identity is
+    exact, the Taylor polynomials exact to half an ulp for ``|d| <= ROTATE_MAX``, and each
+    of the four rounded factors is within an ulp); a change beyond that, or a heading
+    that is no number, takes the direct values, member by member."""
+    rng = np.random.default_rng(11)
+    n = 20_000
+    Xb = np.zeros((3, n))
+    Xb[2] = np.concatenate([rng.uniform(-4.0, 4.0, n // 2), rng.uniform(-1e3, 1e3, n // 2)])
+    d = rng.uniform(-BK.ROTATE_MAX, BK.ROTATE_MAX, n)
+    d[:8] = [BK.ROTATE_MAX, -BK.ROTATE_MAX, 0.0, -0.0, 1e-300, 0.5, -7.0, 40.0]
+    Xs = Xb.copy()
+    Xs[2] += d
+    Xs[2, 8:11] = [np.nan, np.inf, -np.inf]
+    TRb = np.empty((2, n))
+    _direct(Xb, TRb)
+    TR = np.empty((2, n))
+    _rotate(Xs, Xb, TRb, TR)
+    near = np.abs(Xs[2] - Xb[2]) <= BK.ROTATE_MAX
+    assert not near[5:11].any() and near.sum() > 0.99 * n  # 0.5, -7, 40, the non-numbers
+    eps = np.finfo(float).eps
+    for row, exact in ((0, np.cos), (1, np.sin)):
+        err = np.abs(TR[row, near] - exact(Xs[2, near]))
+        assert err.max() <= 2.0 * eps, (row, err.max() / eps)
+    # beyond the bound: the direct values' bits, whatever the other members hold
+    TRd = np.empty((2, n))
+    _direct(Xs, TRd)
+    far = ~near & np.isfinite(Xs[2])
+    assert np.array_equal(TR[:, far], TRd[:, far])
+    assert np.isnan(TR[:, ~np.isfinite(Xs[2])]).all()
+    alone = np.empty((2, 1))
+    _rotate(Xs[:, :1], Xb[:, :1], TRb[:, :1], alone)
+    assert np.array_equal(alone[:, 0], TR[:, 0])
+
+
+def test_fast_turning_members_take_the_direct_cosines(path):
+    """At dt = 10 ms the followers of section 4.5.1 turn by more than ROTATE_MAX within a
+    stage (their recorded turn rates times dt / 2 say so; the ISM's boundary layer is
+    widened so that dt resolves it, else its chattering amplifies every last bit): the
+    members still equal their single runs, and a calm member keeps its bits beside a
+    fast one."""
+    base = fl.load_scenario("analysis-fixed").replace(duration=2.0, dt=0.01)
+    scs = [s.with_follower("ISM", controller=s.follower("ISM").controller.replace(
+        epsilon=0.5)) for s in gain_sets(base, 4, seed=12)]
+    batch = check_batch(scs, record_every=1)
+    assert path == ["lockstep"]
+    turn = np.abs(np.asarray(batch.inputs)[..., 1]).max() * base.dt / 2
+    assert turn > BK.ROTATE_MAX
+    calm = fl.load_scenario("analysis-fixed").replace(duration=0.5)
+    fast = calm.with_follower("BS", pose=[0.0, -1.0, 3.0],
+                              controller=fl.Backstepping(k1=10.0, k2=2.0, k3=400.0))
+    pair = fl.simulate_batch([calm, fast], record_every=5)
+    alone = fl.simulate_batch([calm, calm], record_every=5)
+    assert np.abs(np.asarray(pair.inputs)[1, :, 3, 1]).max() * calm.dt > BK.ROTATE_MAX
+    for name in FIELDS[1:]:
+        x = np.asarray(getattr(pair.result(0), name), dtype=float)
+        y = np.asarray(getattr(alone.result(0), name), dtype=float)
         assert np.array_equal(x.view(np.int64), y.view(np.int64)), name
