@@ -23,17 +23,41 @@ __all__ = ["unicycle_rhs", "front_point", "front_point_velocity", "velocity_map"
 
 
 def _rows(name: str, value, n: int, what: str) -> np.ndarray:
-    """``value`` as a float array with ``n`` entries on its last axis, else ParameterError."""
-    arr = np.asarray(value, dtype=float)
+    """``value`` as a float array of finite numbers with ``n`` entries on its last axis,
+    else ParameterError naming ``name`` (a NaN pose or input came back as NaN)."""
+    try:
+        arr = np.asarray(value)
+    except ValueError:  # ragged rows
+        raise ParameterError(f"{name} must be an array of numbers {what}, got {value!r}"
+                             ) from None
+    if arr.dtype.kind == "O":  # e.g. a None among numbers: each entry must be a number
+        for x in arr.ravel():
+            check_finite(name, x)
+    elif arr.dtype.kind not in "iuf":  # strings ("1" is not 1) and bools are no numbers
+        raise ParameterError(f"{name} must be an array of numbers {what}, got {value!r}")
+    arr = arr.astype(float)
     if arr.shape[-1:] != (n,):
         raise ParameterError(f"{name} must have {n} entries {what} on its last axis, got "
                              f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite {what}, got {arr!r}")
     return arr
 
 
-def _pose_u(pose, u) -> tuple[np.ndarray, np.ndarray]:
-    return (_rows("pose", pose, 3, "(x, y, theta)"),
-            _rows("u", u, 2, "(v, omega)"))
+def _pose_u(pose, u, pose_name: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+    pose, u = (_rows(pose_name, pose, 3, "(x, y, theta)"), _rows("u", u, 2, "(v, omega)"))
+    _together(**{pose_name: pose.shape[:-1], "u": u.shape[:-1]})
+    return pose, u
+
+
+def _together(**shapes) -> None:
+    """The (leading) shapes of the named arguments broadcast together, else ParameterError
+    naming them (numpy's "operands could not be broadcast" named none)."""
+    try:
+        np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        raise ParameterError(f"{' and '.join(shapes)} must have shapes that broadcast "
+                             f"together, got {', '.join(map(str, shapes.values()))}") from None
 
 
 def _finite_c(c) -> None:
@@ -91,6 +115,7 @@ def front_point(pose, c: float) -> np.ndarray:
     else:  # an array of offsets: each one finite and > 0, as a scalar is
         for x in np.asarray(c).ravel():
             check_positive("c", x, "m")
+    _together(pose=pose.shape[:-1], c=np.shape(c))
     x, y = law.front_point.py_func(pose[..., 0], pose[..., 1], pose[..., 2], c)
     return np.stack([x, y], axis=-1)
 
@@ -107,6 +132,7 @@ def velocity_map(theta, c: float) -> np.ndarray:
     """
     _finite_c(c)
     th = _headings(theta)
+    _together(theta=th.shape, c=np.shape(c))
     cos, sin = np.cos(th), np.sin(th)
     # broadcast: an array of offsets with one heading (np.stack wants equal shapes)
     a, b, d, e = np.broadcast_arrays(cos, -c * sin, sin, c * cos)
@@ -131,6 +157,7 @@ def inverse_velocity_map(theta, c: float) -> np.ndarray:
         raise SingularConfiguration("c = 0: the front point coincides with the axle centre, "
                                     "M is singular (det M = c) and omega cannot be assigned")
     th = _headings(theta)
+    _together(theta=th.shape, c=np.shape(c))
     cos, sin = np.cos(th), np.sin(th)
     with np.errstate(over="ignore"):
         a, b, d, e = np.broadcast_arrays(cos, sin, -sin / c, cos / c)
@@ -156,6 +183,7 @@ def front_point_velocity(pose, u, c: float) -> np.ndarray:
     """
     pose, u = _pose_u(pose, u)
     _finite_c(c)
+    _together(pose=pose.shape[:-1], u=u.shape[:-1], c=np.shape(c))
     vx, vy = law.front_point_velocity.py_func(pose[..., 2], u[..., 0], u[..., 1], c)
     return np.stack(np.broadcast_arrays(vx, vy), axis=-1)
 
@@ -175,8 +203,10 @@ def constraint_residual(pose_dot, theta, c: float):
     c : float
         Offset (m) of the point ahead of the axle centre (0 for the axle centre).
     """
-    pd = np.asarray(pose_dot, dtype=float)
-    th = np.asarray(theta, dtype=float)
+    pd = _rows("pose_dot", pose_dot, 3, "(x_dot, y_dot, theta_dot)")
+    th = _headings(theta)
+    _finite_c(c)
+    _together(pose_dot=pd.shape[:-1], theta=th.shape, c=np.shape(c))
     return pd[..., 1] * np.cos(th) - pd[..., 0] * np.sin(th) - c * pd[..., 2]
 
 
@@ -214,7 +244,13 @@ def integrate_constant(pose0, u, t) -> np.ndarray:
     t : array_like
         Times (s) since ``pose0``.
     """
+    pose0, u = _pose_u(pose0, u, "pose0")
+    for x in np.asarray(t, dtype=object).ravel():  # each time a finite number, as dt is
+        check_finite("t", x)
     times = np.atleast_1d(np.asarray(t, dtype=float))
+    if times.ndim != 1:  # a time per pose: 2-D times were a TypeError
+        raise ParameterError(f"t must be a number or a 1-D array of times (s), got shape "
+                             f"{times.shape}")
     if times.size == 0:  # no times, no poses (np.stack of nothing would raise)
         return np.zeros((0, 3))
     return np.stack([exact_step(pose0, u, float(s)) for s in times])

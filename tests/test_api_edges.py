@@ -68,6 +68,38 @@ def test_a_bad_argument_is_refused_naming_it(call, field):
     assert str(info.value).startswith(f"{field} must"), str(info.value)
 
 
+@pytest.mark.parametrize("call, field", [
+    (lambda: kin.unicycle_rhs((NAN, 0.0, 0.0), (1.0, 0.0)), "pose"),   # was [1, 0, 0]
+    (lambda: kin.unicycle_rhs(P_L, (NAN, 0.0)), "u"),                  # was [nan, nan, 0]
+    (lambda: kin.unicycle_rhs(P_L, ("1", "0")), "u"),                  # was read as 1, 0
+    (lambda: kin.unicycle_rhs(P_L, (None, 0.0)), "u"),                 # was [nan, nan, 0]
+    (lambda: kin.unicycle_rhs(P_L, [[1.0, 0.0], [1.0]]), "u"),         # numpy's ValueError
+    (lambda: kin.unicycle_rhs(np.zeros((4, 3)), np.zeros((5, 2))), "pose and u"),
+    (lambda: kin.front_point((math.inf, 0.0, 0.0), 0.1), "pose"),      # was [inf, 0]
+    (lambda: kin.front_point(np.zeros((3, 3)), np.array([0.1, 0.2])), "pose and c"),
+    (lambda: kin.front_point_velocity((0.0, 0.0, NAN), (1.0, 0.0), 0.1), "pose"),
+    (lambda: kin.front_point_velocity(P_L, (math.inf, 0.0), 0.1), "u"),
+    (lambda: kin.velocity_map(np.zeros(3), np.array([0.1, 0.2])), "theta and c"),
+    (lambda: kin.exact_step((NAN, 0.0, 0.0), (1.0, 0.0), 0.1), "pose"),
+    (lambda: kin.exact_step(P_L, (1.0, NAN), 0.1), "u"),
+    (lambda: kin.integrate_constant(P_L, (1.0, 0.0), [0.0, NAN]), "t"),   # was "dt must"
+    (lambda: kin.integrate_constant(P_L, (1.0, 0.0), ["0.1"]), "t"),
+    (lambda: kin.integrate_constant(P_L, (1.0, 0.0), None), "t"),
+    (lambda: kin.integrate_constant(P_L, (1.0, 0.0), np.zeros((2, 2))), "t"),  # TypeError
+    (lambda: kin.integrate_constant((NAN, 0.0, 0.0), (1.0, 0.0), [0.1]), "pose0"),
+    (lambda: kin.integrate_constant((NAN, 0.0, 0.0), (1.0, 0.0), []), "pose0"),
+    (lambda: kin.constraint_residual((NAN, 0.0, 0.0), 0.0, 0.1), "pose_dot"),  # was nan
+    (lambda: kin.constraint_residual((1.0, 0.0), 0.0, 0.1), "pose_dot"),  # an IndexError
+    (lambda: kin.constraint_residual((1.0, 0.0, 0.0), NAN, 0.1), "theta"),
+    (lambda: kin.constraint_residual((1.0, 0.0, 0.0), 0.0, NAN), "c"),
+    (lambda: kin.constraint_residual((1.0, 0.0, 0.0), 0.0, "0.1"), "c"),  # UFuncTypeError
+])
+def test_kinematics_refuses_a_pose_input_or_time_that_is_no_finite_number(call, field):
+    with pytest.raises(fl.ParameterError) as info:
+        call()
+    assert str(info.value).startswith(f"{field} must"), str(info.value)
+
+
 def test_the_velocity_maps_take_an_array_of_offsets_with_one_heading():
     c = np.array([0.1, 1e-300])                 # was: all input arrays must have the same shape
     m, m_inv = kin.velocity_map(0.3, c), kin.inverse_velocity_map(0.3, c)
