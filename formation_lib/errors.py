@@ -36,8 +36,11 @@ class SimulationDiverged(RuntimeError):
         whose initial state fails has ``time`` 0 and an empty ``partial``. From
         :func:`~formation_lib.simulator.solve_ivp_reference`: the time of the
         right-hand-side evaluation or bound crossing that stopped the integrator.
-    robot : str
-        Name of the robot whose state failed the check.
+    robot : str or None
+        Name of the robot whose state failed the check; ``None`` when no one robot
+        stopped the run: :func:`~formation_lib.simulator.solve_ivp_reference` out of
+        its ``max_evaluations`` or its integrator failing (the message says
+        "integration" there).
     reason : str
         Why the run was stopped.
     partial : object
@@ -46,7 +49,8 @@ class SimulationDiverged(RuntimeError):
         :func:`~formation_lib.simulator.solve_ivp_reference`).
     """
 
-    def __init__(self, message: str, time: float, robot: str, reason: str, partial=None):
+    def __init__(self, message: str, time: float, robot: str | None, reason: str,
+                 partial=None):
         super().__init__(message)
         self.time = time
         self.robot = robot

@@ -780,14 +780,9 @@ def _execute_lockstep(scenarios: Sequence[Scenario], record_every: int | None, p
     return f0, t, Xo, Uo, So, Ao, Co, status, messages
 
 
-class _IvpStop(Exception):
-    def __init__(self, t: float, robot: str, why: str):
-        super().__init__(why)
-        self.t, self.robot, self.why = t, robot, why
-
-
 #: Most right-hand-side evaluations :func:`solve_ivp_reference` spends by default.
 MAX_IVP_EVALUATIONS = 2_000_000
+_IVP_METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")  # solve_ivp's names
 
 
 def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: float = 1e-10,
@@ -815,11 +810,12 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
     atol : float
         Absolute tolerance (in the state's units: m, rad) of the integrator.
     method : str
-        The integrator (``"DOP853"``, ``"RK45"``, ...).
+        The integrator: ``"DOP853"``, ``"RK45"``, ``"RK23"``, ``"Radau"``, ``"BDF"``,
+        ``"LSODA"`` or a :class:`scipy.integrate.OdeSolver` class.
     max_evaluations : int
         Most right-hand-side evaluations allowed (a count).
     """
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import OdeSolver, solve_ivp
 
     scenario = load_scenario(scenario)
     f = Formation.from_scenario(scenario)
@@ -849,25 +845,35 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
         raise ParameterError(f"max_evaluations must be an integer >= 1 (a count), got "
                              f"{max_evaluations!r}")
     max_evaluations = int(max_evaluations)
+    solver = isinstance(method, type) and issubclass(method, OdeSolver)
+    if not (solver or isinstance(method, str) and method in _IVP_METHODS):
+        raise ParameterError(f"method must be one of {', '.join(_IVP_METHODS)} (or a scipy "
+                             f"OdeSolver class), got {method!r}")
     n_state = 3 + K.N_CTRL
     calls = [0]
+
+    def stop(t, robot: str | None, why: str) -> SimulationDiverged:
+        who = "integration" if robot is None else f"robot {robot!r}"  # None: no one robot
+        return SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp: {who} stopped at "
+                                  f"t = {t:.4g} s: {why}", time=float(t), robot=robot, reason=why)
 
     def rhs(t, y):
         calls[0] += 1
         if calls[0] > max_evaluations:
-            raise _IvpStop(t, "?", f"{max_evaluations} right-hand-side evaluations spent "
-                                   f"(max_evaluations): the step size shrank without end, as "
-                                   f"it does near a divergence")
-        d = K.closed_loop_rhs(t, y, f.parent, f.kind, f.params, f.sigma_d, f.phi_d, f.c,
-                              f.ext, f.obstacles, f.n_obstacles, f.segments)
+            raise stop(t, None, f"{max_evaluations} right-hand-side evaluations spent "
+                                f"(max_evaluations): the step size shrank without end, as it "
+                                f"does near a divergence")
+        # contiguous: Radau and BDF pass columns of their finite-difference Jacobian
+        d = K.closed_loop_rhs(t, np.ascontiguousarray(y), f.parent, f.kind, f.params, f.sigma_d,
+                              f.phi_d, f.c, f.ext, f.obstacles, f.n_obstacles, f.segments)
         rates = d.reshape(-1, n_state)
         for i in range(rates.shape[0]):  # the kernel's checks, in topological order
             if not np.all(np.isfinite(rates[i])):
-                raise _IvpStop(t, f.names[i], _REASONS[K.NON_FINITE])
+                raise stop(t, f.names[i], _REASONS[K.NON_FINITE])
             if np.hypot(rates[i, 0], rates[i, 1]) > K.SPEED_BOUND:
-                raise _IvpStop(t, f.names[i], _REASONS[K.TOO_FAST])
+                raise stop(t, f.names[i], _REASONS[K.TOO_FAST])
             if abs(rates[i, 2]) > K.TURN_RATE_BOUND:
-                raise _IvpStop(t, f.names[i], _REASONS[K.TOO_FAST_TURN])
+                raise stop(t, f.names[i], _REASONS[K.TOO_FAST_TURN])
         return d
 
     def escaped(t, y):
@@ -875,15 +881,9 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
         return K.STATE_BOUND - np.max(np.abs(xy))
 
     escaped.terminal = True
-    try:
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
-                            rtol=rtol, atol=atol, events=escaped)
-    except _IvpStop as stop:
-        who = "integration" if stop.robot == "?" else f"robot {stop.robot!r}"
-        raise SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp: {who} stopped at "
-                                 f"t = {stop.t:.4g} s: {stop.why}", time=float(stop.t),
-                                 robot=stop.robot, reason=stop.why) from None
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(rhs, (0.0, scenario.duration), y0, method=method, t_eval=t_eval,
+                        rtol=rtol, atol=atol, events=escaped)
     if sol.status == 1:
         y_end = sol.y_events[0][0].reshape(-1, n_state)
         robot = f.names[int(np.argmax(np.max(np.abs(y_end[:, :2]), axis=1)))]
@@ -893,8 +893,8 @@ def solve_ivp_reference(scenario: Scenario | str | Mapping, t_eval=None, rtol: f
                                  f"t = {t_stop:.4g} s: {why}", time=t_stop, robot=robot,
                                  reason=why)
     if not sol.success:
-        raise SimulationDiverged(f"solve_ivp failed: {sol.message}",
-                                 time=float(sol.t[-1]) if len(sol.t) else 0.0,
-                                 robot="?", reason=str(sol.message))
+        raise SimulationDiverged(f"scenario {scenario.name!r}: solve_ivp: integration failed: "
+                                 f"{sol.message}", time=float(sol.t[-1]) if len(sol.t) else 0.0,
+                                 robot=None, reason=str(sol.message))
     states = sol.y.T.reshape(len(sol.t), len(f.names), 3 + K.N_CTRL)
     return sol.t, states[:, :, :3]

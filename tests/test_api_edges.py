@@ -287,6 +287,33 @@ def test_solve_ivp_reference_counts_evaluations_in_any_integer():
         assert not isinstance(info.value, fl.ScenarioError)
 
 
+def test_solve_ivp_reference_names_no_robot_when_the_integration_stops():
+    from scipy.integrate import RK45
+
+    class Failing(RK45):
+        def _step_impl(self):
+            return False, "a step that fails"
+
+    sc = fl.load_scenario("line-pid").replace(duration=0.2)
+    for kwargs, why in (({"max_evaluations": 10}, "integration stopped at t = "),
+                        ({"method": Failing}, "integration failed: a step that fails")):
+        with pytest.raises(fl.SimulationDiverged) as info:   # robot was "?"
+            fl.solve_ivp_reference(sc, **kwargs)
+        assert info.value.robot is None and str(info.value).startswith(
+            f"scenario 'line-pid': solve_ivp: {why}"), str(info.value)
+
+
+def test_solve_ivp_reference_refuses_an_unknown_method_and_runs_the_implicit_ones():
+    sc = fl.load_scenario("line-pid").replace(duration=0.2)
+    for bad in ("foo", None, 5, int):   # were scipy's ValueError listing its classes
+        with pytest.raises(fl.ParameterError, match="^method must be one of RK23, .*LSODA"):
+            fl.solve_ivp_reference(sc, method=bad)
+    _, poses = fl.solve_ivp_reference(sc)
+    for method in ("Radau", "BDF"):      # were numba's TypingError (a strided column)
+        np.testing.assert_allclose(fl.solve_ivp_reference(sc, method=method)[1], poses,
+                                   atol=1e-6)
+
+
 def test_solve_ivp_reference_takes_recorded_times_that_pass_the_end_by_a_rounding():
     sc = fl.load_scenario("line-pid").replace(duration=0.3, dt=0.1)
     times = np.arange(4) * 0.1                  # 0.30000000000000004 > 0.3
