@@ -31,7 +31,7 @@ import numpy as np
 
 from . import _kernel as K
 from . import _laws as law
-from . import _rules
+from . import _rules, geometry
 from ._checks import check_ratio
 from .errors import ParameterError, check_finite, check_positive
 
@@ -207,6 +207,9 @@ def _pair(ctrl: Controller, leader_pose, follower_pose, leader_input, sigma_d, p
     check_positive("sigma_d", sigma_d, "m")
     check_finite("phi_d", phi_d)
     check_positive("c", c, "m")
+    # the front point on the leader's axle centre: the bearing is undefined (the kernel
+    # took it for -pi and returned a control)
+    geometry.separation_bearing(lp, fp, c)
     X = np.stack([lp, fp])
     parent = np.array([-1, 0], dtype=np.int64)
     kind = np.array([K.KIND_MOTION, ctrl.kind_code], dtype=np.int64)
@@ -300,7 +303,13 @@ class IntegralSlidingMode(Controller):
 
         ``t = |e0|^{1-q/p} / (lambda (1 - q/p))``; infinite for ``q = p``
         (exponential convergence).
+
+        Parameters
+        ----------
+        e0 : float
+            The error on the surface at its start (m or rad), finite.
         """
+        e0 = check_finite("e0", e0)  # a NaN, a string or None gave inf, or a bare error
         r = self.ratio
         if r >= 1.0:
             return float("inf")

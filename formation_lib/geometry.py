@@ -30,7 +30,14 @@ def wrap_angle(angle):
 
 
 def _pose(name: str, value) -> np.ndarray:
-    p = np.asarray(value, dtype=float)
+    try:  # numbers only: ("0", "0", "0") was the origin, a ragged list numpy's ValueError
+        p = np.asarray(value)
+    except ValueError:
+        p = np.asarray(None)
+    if p.dtype.kind not in "iuf":
+        raise ParameterError(f"{name} must be an array of numbers (x, y, theta), got "
+                             f"{value!r}"[:300])
+    p = p.astype(float)
     if p.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have 3 entries (x, y, theta) on its last axis, got "
                              f"shape {p.shape}")
@@ -40,7 +47,21 @@ def _pose(name: str, value) -> np.ndarray:
 
 
 def _poses(leader_pose, follower_pose):
-    return _pose("leader_pose", leader_pose), _pose("follower_pose", follower_pose)
+    lp, fp = _pose("leader_pose", leader_pose), _pose("follower_pose", follower_pose)
+    try:  # numba's "unable to broadcast argument 3 to output array" named neither
+        np.broadcast_shapes(lp.shape, fp.shape)
+    except ValueError:
+        raise ParameterError(f"leader_pose and follower_pose must have shapes that broadcast "
+                             f"together, got {lp.shape} and {fp.shape}") from None
+    return lp, fp
+
+
+def _angles(name: str, value) -> np.ndarray:
+    """``value`` as an array of finite angles (rad), or :class:`ParameterError`."""
+    arr = _numbers(name, value, "rad")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be a finite angle (rad), got {value!r}")
+    return arr
 
 
 def _numbers(name: str, value, unit: str) -> np.ndarray:
@@ -113,9 +134,8 @@ def relative_orientation(phi, leader_theta, follower_theta):
     leader_theta, follower_theta : array_like
         Headings (rad).
     """
-    return law.relative_gamma.py_func(np.asarray(phi, dtype=float),
-                                      np.asarray(leader_theta, dtype=float),
-                                      np.asarray(follower_theta, dtype=float))
+    return law.relative_gamma.py_func(_angles("phi", phi), _angles("leader_theta", leader_theta),
+                                      _angles("follower_theta", follower_theta))
 
 
 def desired_point(leader_pose, sigma_d, phi_d) -> np.ndarray:
@@ -155,9 +175,12 @@ def pose_from_separation_bearing(leader_pose, sigma, phi, theta_f, c: float) -> 
     _check_c(c)
     if not np.all(_numbers("sigma", sigma, "m") > 0):
         raise ParameterError(f"sigma must be > 0 m, got {sigma!r}")
+    if not np.all(np.isfinite(_numbers("sigma", sigma, "m"))):  # was named sigma_d
+        raise ParameterError(f"sigma must be finite (m), got {sigma!r}")
+    _angles("phi", phi)  # was named phi_d
     px, py = desired_point(leader_pose, sigma, phi)[..., 0], desired_point(
         leader_pose, sigma, phi)[..., 1]
-    th = np.asarray(theta_f, dtype=float)
+    th = _angles("theta_f", theta_f)
     return np.stack(np.broadcast_arrays(px - c * np.cos(th), py - c * np.sin(th), th), axis=-1)
 
 
@@ -186,7 +209,7 @@ def follower_frame_errors(leader_pose, follower_pose, sigma_d, phi_d, c: float,
     _check_desired(sigma_d, phi_d)
     sigma, phi = separation_bearing(leader_pose, follower_pose, c)
     lp, fp = _poses(leader_pose, follower_pose)
-    thd = lp[..., 2] if theta_d is None else np.asarray(theta_d, dtype=float)
+    thd = lp[..., 2] if theta_d is None else _angles("theta_d", theta_d)
     return law.follower_frame_errors.py_func(sigma, phi, sigma_d, phi_d, lp[..., 2],
                                              fp[..., 2], thd)
 

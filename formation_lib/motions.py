@@ -20,7 +20,7 @@ from . import _kernel as K
 from . import _laws as law
 from . import _rules
 from ._checks import piecewise_segments
-from .errors import ParameterError
+from .errors import ParameterError, check_finite, check_positive
 
 __all__ = ["Motion", "ConstantMotion", "PiecewiseMotion", "SPathMotion", "TrackedPath",
            "motion_from_spec", "reference_path"]
@@ -32,6 +32,18 @@ def _check_fields(motion: Motion) -> None:
         value = _rules.check(f"motion.{key}", getattr(motion, key), rule, ParameterError)
         # Python's own number (a numpy one would reach Scenario.to_json as a string)
         object.__setattr__(motion, key, value.item() if isinstance(value, np.generic) else value)
+
+
+def _times(t) -> np.ndarray:
+    """Time(s) ``t`` as a float array of finite numbers (s), else ParameterError naming
+    ``t`` (a NaN time gave the inputs of no time, ``"1"`` those of 1 s)."""
+    arr = np.asarray(t)
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"t must be a time (s) or an array of times, got {t!r}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"t must be finite (s), got {t!r}")
+    return arr
 
 
 @dataclass(frozen=True)
@@ -77,8 +89,8 @@ class ConstantMotion(Motion):
 
 
     def input(self, t):
-        """Inputs ``(v, omega)`` at time(s) ``t``."""
-        t = np.asarray(t, dtype=float)
+        """Inputs ``(v, omega)`` at time(s) ``t`` (s)."""
+        t = _times(t)
         return np.full_like(t, self.v), np.full_like(t, self.omega)
 
     def spec(self) -> dict:
@@ -120,9 +132,9 @@ class PiecewiseMotion(Motion):
         return np.asarray(self.segments_, dtype=float).reshape(-1, 3)
 
     def input(self, t):
-        """Inputs ``(v, omega)`` at time(s) ``t``."""
+        """Inputs ``(v, omega)`` at time(s) ``t`` (s)."""
         seg = self.segments()
-        idx = np.searchsorted(seg[:, 0], np.asarray(t, dtype=float), side="right") - 1
+        idx = np.searchsorted(seg[:, 0], _times(t), side="right") - 1
         idx = np.clip(idx, 0, len(seg) - 1)
         return seg[idx, 1], seg[idx, 2]
 
@@ -150,8 +162,8 @@ class SPathMotion(Motion):
         _check_fields(self)
 
     def input(self, t):
-        """Inputs ``(v, omega)`` at time(s) ``t``."""
-        t = np.asarray(t, dtype=float)
+        """Inputs ``(v, omega)`` at time(s) ``t`` (s)."""
+        t = _times(t)
         return np.full_like(t, self.v), self.omega_amplitude * np.cos(2 * np.pi * t / self.period)
 
     def spec(self) -> dict:
@@ -201,7 +213,7 @@ class TrackedPath(Motion):
         _check_fields(self)
 
     def reference(self, t):
-        """Reference ``(x, y, theta, v, omega)`` at time(s) ``t``."""
+        """Reference ``(x, y, theta, v, omega)`` at time(s) ``t`` (s)."""
         row = self.params()
         return reference_path(int(row[K.P_TRACK_PATH]), row[K.P_TRACK_P0], row[K.P_TRACK_P1], t)
 
@@ -230,7 +242,17 @@ def reference_path(code: int, p0: float, p1: float, t):
     t : array_like
         Times (s).
     """
-    t = np.asarray(t, dtype=float)
+    # a code out of range was the figure eight (NaN with a period 0), as was a string
+    if isinstance(code, bool) or not isinstance(code, (int, np.integer)) \
+            or code not in _PATHS.values():
+        raise ParameterError(f"code must be 0 (line), 1 (circle) or 2 (figure eight), got "
+                             f"{code!r}")
+    p0, p1 = check_finite("p0", p0), check_finite("p1", p1)
+    if code == 1:
+        check_positive("p0", p0, "m (the circle's radius)")
+    elif code == 2:
+        check_positive("p1", p1, "s (the figure eight's period)")
+    t = _times(t)
     f = np.vectorize(lambda s: law.reference_state(code, p0, p1, s))
     return tuple(np.asarray(a, dtype=float) for a in f(t))
 

@@ -193,27 +193,27 @@ class Scenario:
 
     def replace(self, **changes: Any) -> Scenario:
         """Copy with top-level fields changed, validated again."""
-        merged = {**self.to_dict(), **_to_dict_changes(changes)}
-        for key in ("sampling", "noise"):
+        merged = {**self.to_dict(), **_to_dict_changes(changes, self)}
+        for key in ("sampling", "noise", "obstacles"):  # None: none
             if key in merged and merged[key] is None:
                 del merged[key]
         return scenario_from_dict(merged, source=self.source)
 
-    def with_follower(self, name: str, **changes: Any) -> Scenario:
+    def with_follower(self, name: str, /, **changes: Any) -> Scenario:
         """Copy with one follower's fields changed (``controller`` may be a Controller).
 
         Parameters
         ----------
         name : str
-            The follower's name.
+            The follower's name (positional: ``name=...`` among the changes renames it).
         **changes
             Its fields to change (``controller``, ``sigma_d`` (m), ``phi_d`` (rad), ``pose``,
-            ...); ``controller`` may be a :class:`~formation_lib.Controller`.
+            ``name``, ...); ``controller`` may be a :class:`~formation_lib.Controller`.
         """
-        self.follower(name)
+        wanted = self.follower(name).name  # as stored (NFC): a decomposed name changed none
         data = self.to_dict()
         for f in data["followers"]:
-            if f["name"] == name:
+            if f["name"] == wanted:
                 for key, value in changes.items():
                     f[key] = value.spec() if isinstance(value, Controller) else value
         return scenario_from_dict(data, source=self.source)
@@ -269,21 +269,30 @@ class Scenario:
         return out
 
 
-def _to_dict_changes(changes: Mapping[str, Any]) -> dict:
+def _to_dict_changes(changes: Mapping[str, Any], current: Scenario) -> dict:
+    """``changes`` of :meth:`Scenario.replace` in the keys of the scenario file.
+
+    A sampling field not given keeps the scenario's value: a new ``sampling_delay`` alone
+    removed the sampling layer (its rate read as ``None``), a new ``sampling_rate`` reset
+    the delay to 0.
+    """
     out = dict(changes)
     if "leader" in out and isinstance(out["leader"], LeaderSpec):
         out["leader"] = {"pose": list(out["leader"].pose), "motion": out["leader"].motion.spec()}
     if "sampling_rate" in out or "sampling_delay" in out:
-        rate = out.pop("sampling_rate", None)
-        delay = out.pop("sampling_delay", 0.0)
+        rate = out.pop("sampling_rate", current.sampling_rate)
+        delay = out.pop("sampling_delay", current.sampling_delay if rate is not None else 0.0)
         if rate is not None:
             out["sampling"] = {"rate": rate, "delay": delay}
+        elif isinstance(delay, bool) or delay != 0:
+            raise ScenarioError(f"sampling_delay needs a sampling_rate (the scenario has "
+                                f"none), got sampling_delay = {delay!r}")
         else:
             out["sampling"] = None
-    for key in ("noise",):
-        if key in out and out[key] is not None and not isinstance(out[key], Mapping):
-            out[key] = out[key].spec()
-    if "obstacles" in out:
+    # a Noise or Obstacle as its table; anything else as given, for the loader to judge
+    if isinstance(out.get("noise"), Noise):
+        out["noise"] = out["noise"].spec()
+    if isinstance(out.get("obstacles"), (list, tuple)):
         out["obstacles"] = [o.spec() if isinstance(o, Obstacle) else o for o in out["obstacles"]]
     return out
 

@@ -111,6 +111,64 @@ def test_integrate_constant_of_no_times_is_no_poses():
     assert kin.integrate_constant(P_L, (1.0, 0.5), []).shape == (0, 3)
 
 
+@pytest.mark.parametrize("call, field", [
+    (lambda: geo.desired_point(("0", "0", "0"), 1.0, 0.0), "leader_pose"),  # the origin
+    (lambda: geo.desired_point([[0.0, 0.0, 0.0], [0.0]], 1.0, 0.0), "leader_pose"),
+    (lambda: geo.separation_bearing(np.zeros((3, 3)), np.zeros((2, 3)) - [1, 0, 0], 0.1),
+     "leader_pose and follower_pose"),                    # numba's "unable to broadcast"
+    (lambda: geo.relative_orientation(NAN, 0.0, 0.0), "phi"),          # was nan
+    (lambda: geo.relative_orientation(0.0, "1", 0.0), "leader_theta"),  # was read as 1
+    (lambda: geo.follower_frame_errors(P_L, P_F, 1.0, 0.0, 0.1, theta_d=NAN), "theta_d"),
+    (lambda: geo.pose_from_separation_bearing(P_L, 1.0, 0.0, NAN, 0.1), "theta_f"),
+    (lambda: geo.pose_from_separation_bearing(P_L, math.inf, 0.0, 0.0, 0.1), "sigma"),
+    (lambda: geo.pose_from_separation_bearing(P_L, 1.0, NAN, 0.0, 0.1), "phi"),  # "phi_d"
+])
+def test_geometry_refuses_a_pose_or_angle_that_is_no_finite_number(call, field):
+    with pytest.raises(fl.ParameterError) as info:
+        call()
+    assert str(info.value).startswith(f"{field} must"), str(info.value)
+
+
+@pytest.mark.parametrize("ctrl", [fl.PID(), fl.IntegralSlidingMode(), fl.Backstepping()],
+                         ids=["pid", "ism", "bs"])
+def test_a_control_at_zero_separation_is_singular(ctrl):
+    # the front point on the leader's axle centre (sigma = 0): the kernel took the
+    # bearing for -pi and returned a control
+    with pytest.raises(fl.SingularConfiguration, match="^separation sigma = 0 m"):
+        ctrl.control(P_L, (-0.1, 0.0, 0.0), (1.0, 0.0), 1.0, 0.0, 0.1)
+    with pytest.raises(fl.SingularConfiguration, match="^separation sigma = 0 m"):
+        ctrl.initial_state(P_L, (-0.1, 0.0, 0.0), 1.0, 0.0, 0.1)
+
+
+@pytest.mark.parametrize("e0", [NAN, math.inf, "1", None])
+def test_finite_time_refuses_an_error_that_is_no_finite_number(e0):
+    for ism in (fl.IntegralSlidingMode(), fl.IntegralSlidingMode(q=1, p=3)):  # were inf
+        with pytest.raises(fl.ParameterError, match="^e0 must"):
+            ism.finite_time(e0)
+
+
+@pytest.mark.parametrize("motion", [fl.ConstantMotion(), fl.PiecewiseMotion(),
+                                    fl.SPathMotion()], ids=["constant", "piecewise", "s"])
+@pytest.mark.parametrize("t", [NAN, "1", None, [0.0, math.inf]])
+def test_a_motion_refuses_times_that_are_no_finite_numbers(motion, t):
+    with pytest.raises(fl.ParameterError, match="^t must"):   # were inputs for no time
+        motion.input(t)
+
+
+@pytest.mark.parametrize("args, field", [
+    ((99, 4.0, 20.0, 1.0), "code"),        # was the figure eight: NaN with period 0
+    (("line", 1.0, 0.0, 1.0), "code"),
+    ((True, 1.0, 0.0, 1.0), "code"),
+    ((2, 4.0, 0.0, 1.0), "p1"),            # a figure eight of period 0: NaN
+    ((1, 0.0, 1.0, 1.0), "p0"),            # a circle of radius 0: NaN
+    ((0, NAN, 0.0, 1.0), "p0"),
+    ((0, 1.0, 0.0, NAN), "t"),
+])
+def test_reference_path_refuses_a_bad_path(args, field):
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        fl.motions.reference_path(*args)
+
+
 # --- numpy numbers in scenarios, controllers and motions ---------------------------------
 
 def _line(**top) -> dict:
@@ -130,6 +188,38 @@ def test_a_numpy_number_in_a_scenario_dictionary_is_a_number(value):
     assert type(s.followers[0].sigma_d) is float and s.followers[0].sigma_d == float(value)
     assert s.followers[0].pose == (-0.8, 0.2, 0.0) and type(s.record_every) is int
     assert fl.load_scenario("line-pid").replace(dt=np.float32(0.5)).dt == 0.5
+
+
+def test_with_follower_renames_a_follower_and_finds_it_by_any_normal_form():
+    import unicodedata
+
+    sc = fl.load_scenario("line-pid")
+    renamed = sc.with_follower("F4", name="G4")   # was a TypeError: name given twice
+    assert [f.name for f in renamed.followers] == ["F1", "F2", "F3", "G4"]
+    spec = sc.to_dict()
+    spec["followers"][0]["name"] = spec["followers"][1]["leader"] = "Fé"
+    sc = fl.scenario_from_dict(spec)
+    changed = sc.with_follower(unicodedata.normalize("NFD", "Fé"), sigma_d=2.5)
+    assert changed.followers[0].sigma_d == 2.5     # was found, and left unchanged
+
+
+def test_replace_keeps_the_sampling_fields_not_given():
+    sampled = fl.load_scenario("line-pid").replace(sampling_rate=20.0, sampling_delay=0.05)
+    moved = sampled.replace(sampling_delay=0.1)   # was: the sampling layer removed
+    assert (moved.sampling_rate, moved.sampling_delay) == (20.0, 0.1)
+    faster = sampled.replace(sampling_rate=40.0)  # was: the delay reset to 0
+    assert (faster.sampling_rate, faster.sampling_delay) == (40.0, 0.05)
+    assert sampled.replace(sampling_rate=None).sampling_rate is None
+    with pytest.raises(fl.ScenarioError, match="^sampling_delay needs a sampling_rate"):
+        fl.load_scenario("line-pid").replace(sampling_delay=0.1)   # was ignored
+
+
+def test_replace_with_no_noise_or_obstacles_object_is_a_scenario_error():
+    sc = fl.load_scenario("line-pid")
+    for kwargs in ({"noise": 5}, {"noise": "x"}, {"obstacles": 5}):  # AttributeError, TypeError
+        with pytest.raises(fl.ScenarioError, match=f"^{next(iter(kwargs))} must"):
+            sc.replace(**kwargs)
+    assert sc.replace(obstacles=None).obstacles == ()   # None: none, as noise=None
 
 
 @pytest.mark.parametrize("ctrl", [fl.PID(kp=np.float32(2.5)), fl.PID(kp=np.array(2.5)),
