@@ -115,6 +115,12 @@ def separation_bearing(leader_pose, follower_pose, c: float, sigma_min: float = 
     _check_c(c)
     check_nonnegative("sigma_min", sigma_min, "m")
     lp, fp = _poses(leader_pose, follower_pose)
+    try:  # an array of offsets: numba's "unable to broadcast argument 1" named nothing
+        np.broadcast_shapes(lp.shape[:-1], fp.shape[:-1], np.shape(c))
+    except ValueError:
+        raise ParameterError(f"c must be a number or an array that broadcasts with the poses' "
+                             f"shapes {lp.shape[:-1]} and {fp.shape[:-1]}, got shape "
+                             f"{np.shape(c)}") from None
     sigma, phi = law.separation_bearing.py_func(lp[..., 0], lp[..., 1], lp[..., 2],
                                                 fp[..., 0], fp[..., 1], fp[..., 2], c)
     if np.any(sigma <= sigma_min):

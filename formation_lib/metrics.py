@@ -26,12 +26,13 @@ from __future__ import annotations
 import math
 import reprlib
 from dataclasses import asdict, dataclass
+from numbers import Integral, Real
 from typing import Literal
 
 import numpy as np
 
 from . import _metric_core as core
-from .errors import ParameterError, check_finite, check_positive
+from .errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 __all__ = ["IndexSet", "performance_indices", "convergence_time", "control_effort",
            "chattering", "chatters", "follower_metrics", "metrics_table",
@@ -130,6 +131,8 @@ def bearing_band_reference(phi_d: float) -> float:
     0.0
     """
     # plain Python: the engine runs this function's translation (tools/pyjs.py)
+    if isinstance(phi_d, bool) or not isinstance(phi_d, Real):  # numpy's numbers are Real
+        raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
     x = float(phi_d)
     if not math.isfinite(x):
         raise ParameterError(f"phi_d must be a finite angle (rad), got {phi_d!r}")
@@ -268,6 +271,8 @@ def chattering(t, w, t_start: float = 0.0, rel_threshold: float = core.REL_THRES
     """
     t, w = _signal(t, w, "w")
     t_start = check_finite("t_start", t_start)
+    rel_threshold = check_nonnegative("rel_threshold", rel_threshold)
+    abs_threshold = check_nonnegative("abs_threshold", abs_threshold)
     w = np.ascontiguousarray(w[t >= t_start])
     if len(w) < 3:
         return {"total_variation": 0.0, "reversals": 0}
@@ -314,26 +319,30 @@ def chatters(t, w, window: tuple[float, float] | None = None, reference=None,
         ``max_gap`` apart), ``reversals`` (all slope reversals in the window),
         ``window`` (s).
     """
-    t = np.asarray(t, dtype=float)
-    w = np.asarray(w, dtype=float)
-    if t.shape != w.shape or t.ndim != 1:
-        raise ParameterError(f"t and w must be 1-D arrays of one length, got {t.shape} and "
-                             f"{w.shape}")
+    t, w = _signal(t, w, "w")
     if reference is not None:
-        ref = np.asarray(reference, dtype=float)
+        ref = _samples("reference", reference)
         if ref.shape not in ((), w.shape):
             raise ParameterError(f"reference must be a number or an array of the shape of w "
                                  f"{w.shape}, got shape {ref.shape}")
+        if not np.all(np.isfinite(ref)):
+            raise ParameterError("reference must be finite")
         w = w - ref
-    lo, hi = (float(t[0]), float(t[-1])) if window is None and len(t) else \
-        (float(window[0]), float(window[1])) if window is not None else (0.0, 0.0)
-    if window is not None and not hi > lo:
-        raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
-    if isinstance(min_reversals, bool) or not (isinstance(min_reversals, int)
+    if window is None:
+        lo, hi = (float(t[0]), float(t[-1])) if len(t) else (0.0, 0.0)
+    else:
+        if isinstance(window, (str, bytes)) or not hasattr(window, "__len__") \
+                or len(window) != 2:
+            raise ParameterError(f"window must be (start, end) in s, got {window!r}")
+        lo, hi = check_finite("window start", window[0]), check_finite("window end", window[1])
+        if not hi > lo:
+            raise ParameterError(f"window must be (start, end) with end > start, got {window!r}")
+    if isinstance(min_reversals, bool) or not (isinstance(min_reversals, Integral)
                                                and min_reversals >= 1):
         raise ParameterError(f"min_reversals must be an integer >= 1, got {min_reversals!r}")
-    if not max_gap > 0:
-        raise ParameterError(f"max_gap must be > 0 s, got {max_gap!r}")
+    max_gap = check_positive("max_gap", max_gap, "s")
+    rel_threshold = check_nonnegative("rel_threshold", rel_threshold)
+    abs_threshold = check_nonnegative("abs_threshold", abs_threshold)
     m = (t >= lo) & (t <= hi)
     t, w = t[m], w[m]
     out = {"chatters": False, "burst": 0, "reversals": 0, "window": (lo, hi)}

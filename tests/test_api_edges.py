@@ -450,3 +450,45 @@ def test_to_csv_into_a_missing_folder_names_it(line_run, tmp_path):
     with pytest.raises(ValueError, match="does not exist") as info:
         line_run.to_csv(tmp_path / "nope" / "out.csv")
     assert ".tmp" not in str(info.value)  # was the FileNotFoundError of its temporary file
+
+
+# --- metrics: the chattering measures and the bearing band (round 4) ---------------------
+
+T5 = np.linspace(0.0, 1.0, 5)
+W5 = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
+
+
+@pytest.mark.parametrize("call, field", [
+    (lambda: fl.metrics.chatters(T5, ["0", "1", "0", "1", "0"]), "w"),
+    (lambda: fl.metrics.chatters(T5, [0.0, 1.0, NAN, 1.0, 0.0]), "w"),
+    (lambda: fl.metrics.chatters(T5, W5, reference=NAN), "reference"),
+    (lambda: fl.metrics.chatters(T5, W5, reference="0"), "reference"),
+    (lambda: fl.metrics.chatters(T5, W5, window=(0.0,)), "window"),
+    (lambda: fl.metrics.chatters(T5, W5, window="ab"), "window"),
+    (lambda: fl.metrics.chatters(T5, W5, window=(None, None)), "window"),
+    (lambda: fl.metrics.chatters(T5, W5, rel_threshold=NAN), "rel_threshold"),
+    (lambda: fl.metrics.chatters(T5, W5, abs_threshold=-1.0), "abs_threshold"),
+    (lambda: fl.metrics.chattering(T5, W5, rel_threshold=NAN), "rel_threshold"),
+    (lambda: fl.metrics.chattering(T5, W5, abs_threshold="1"), "abs_threshold"),
+    (lambda: fl.metrics.bearing_band_reference(None), "phi_d"),
+    (lambda: fl.metrics.bearing_band_reference("1"), "phi_d"),
+    (lambda: fl.metrics.bearing_band_reference(True), "phi_d"),
+    (lambda: geo.separation_bearing(np.zeros((4, 3)), np.ones((4, 3)), np.array([0.1, 0.2])),
+     "c"),
+])
+def test_chattering_measures_and_band_refuse_bad_input_by_name(call, field):
+    """A NaN threshold counted no reversal at all, a string signal was read as numbers, a
+    window of the wrong length was an IndexError, ``bearing_band_reference(None)`` a
+    TypeError and ``"1"`` an angle; offsets that do not broadcast were numba's
+    "unable to broadcast argument 1"."""
+    with pytest.raises(fl.ParameterError, match=field):
+        call()
+
+
+def test_chatters_takes_numpy_integers_and_counts_as_before():
+    """A numpy integer ``min_reversals`` was refused; the count itself is unchanged: the
+    zigzag ``0, 1, 0, 1, 0`` reverses its slope three times, 0.25 s apart, so with
+    ``max_gap`` 0.3 s the three form one burst."""
+    got = fl.metrics.chatters(T5, W5, min_reversals=np.int64(3), max_gap=0.3)
+    assert got["reversals"] == 3 and got["burst"] == 3 and got["chatters"]
+    assert not fl.metrics.chatters(T5, W5, min_reversals=np.int64(4), max_gap=0.3)["chatters"]
