@@ -25,7 +25,8 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 from ._checks import LEADER_NAME as LEADER
-from .errors import ScenarioError, check_nonnegative
+from .errors import ParameterError, ScenarioError, check_finite, check_nonnegative, check_positive
+from .metrics import _check_result
 
 __all__ = ["ROBOT_COLORS", "ROBOT_STYLES", "OKABE_ITO", "robot_color", "robot_style",
            "style_module_js", "write_style_module", "draw_robot", "plot_paths",
@@ -78,9 +79,14 @@ def robot_style(name: str, index: int = 0) -> dict:
         The robot's position among the followers drawn (0-based); picks a style from the
         cycle for names without a fixed one.
     """
+    if not isinstance(name, str):  # a list was unhashable, None took a cycle style
+        raise ParameterError(f"name must be a robot's name (a str), got {name!r}")
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
+        raise ParameterError(f"index must be a whole number (the robot's position), got "
+                             f"{index!r}")
     if name in ROBOT_STYLES:
         return dict(ROBOT_STYLES[name])
-    return dict(_CYCLE[index % len(_CYCLE)])
+    return dict(_CYCLE[int(index) % len(_CYCLE)])
 
 
 def robot_color(name: str, index: int = 0) -> str:
@@ -160,7 +166,12 @@ def draw_robot(ax, pose, c: float = 0.1, size: float = 0.12, color: str = "black
     front_point : bool
         Whether to mark the front point.
     """
-    x, y, th = (float(v) for v in pose)
+    x, y, th = _poses("pose", pose, single=True)[0]
+    c = check_finite("c", c)
+    size = check_positive("size", size, "m")
+    alpha = check_finite("alpha", alpha)
+    if not 0.0 <= alpha <= 1.0:
+        raise ParameterError(f"alpha must be from 0 to 1 (an opacity), got {alpha!r}")
     body = np.array([[1.0, 0.0], [-0.7, 0.6], [-0.7, -0.6]]) * size
     rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
     pts = body @ rot.T + (x, y)
@@ -173,11 +184,43 @@ def draw_robot(ax, pose, c: float = 0.1, size: float = 0.12, color: str = "black
     return patch
 
 
-def _axes(ax, n: int, figsize):
+def _poses(name: str, value, single: bool = False) -> np.ndarray:
+    """``value`` as finite poses, shape (n, 3), else a ParameterError naming ``name``."""
+    try:
+        p = np.asarray(value)
+    except ValueError:  # ragged rows
+        p = np.asarray(None)
+    if p.dtype.kind not in "iuf":  # strings ("1" is not 1), bools, None
+        raise ParameterError(f"{name} must be an array of numbers (x, y, theta), got "
+                             f"{value!r}"[:300])
+    if p.shape[-1:] != (3,) or p.ndim > (1 if single else 2):
+        raise ParameterError(f"{name} must have shape {'(3,)' if single else '(n, 3) or (3,)'} "
+                             f"(x, y, theta), got shape {p.shape}")
+    p = np.atleast_2d(p.astype(float))
+    if not np.all(np.isfinite(p)):
+        raise ParameterError(f"{name} must be finite (m, m, rad), got {p.tolist()!r}"[:300])
+    return p
+
+
+def _figsize(figsize) -> tuple[float, float]:
+    try:
+        w, h = figsize
+    except (TypeError, ValueError):
+        raise ParameterError(f"figsize must be (width, height) in inches, got {figsize!r}"
+                             ) from None
+    return check_positive("figsize width", w, "in"), check_positive("figsize height", h, "in")
+
+
+def _axes(ax, n: int, figsize, option: str = "ax"):
     if ax is None:
-        fig, axes = plt.subplots(1, n, figsize=figsize, layout="constrained")
+        fig, axes = plt.subplots(1, n, figsize=_figsize(figsize), layout="constrained")
         return fig, np.atleast_1d(axes)
-    axes = np.atleast_1d(ax)
+    from matplotlib.axes import Axes
+
+    axes = np.asarray(ax, dtype=object).ravel()  # one Axes, a list or subplots' array
+    if len(axes) < n or not all(isinstance(a, Axes) for a in axes):
+        what = "a matplotlib Axes" if n == 1 else f"a sequence of {n} matplotlib Axes"
+        raise ParameterError(f"{option} must be {what}, got {ax!r}"[:300])
     return axes[0].figure, axes
 
 
@@ -186,9 +229,17 @@ def _names(result, robots: Sequence[str] | None, option: str = "robots"):
         return list(result.robots)
     if isinstance(robots, str):  # one name, not its letters
         robots = [robots]
+    try:
+        robots = list(robots)
+    except TypeError:
+        raise ParameterError(f"{option} must be a robot's name or a list of names, got "
+                             f"{robots!r}") from None
+    if not robots:  # an empty figure, and matplotlib's "no artists" warning
+        raise ParameterError(f"{option} must name at least one robot of "
+                             f"{', '.join(result.robots)}")
     for name in robots:
         result.index(name)  # a ScenarioError naming the robots there are
-    return list(robots)
+    return robots
 
 
 def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every: float = 1.0,
@@ -212,7 +263,9 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
     figsize : (float, float)
         Size (inches) of a new figure.
     """
+    _check_result(result)
     glyph_every = check_nonnegative("glyph_every", glyph_every, "s")
+    names = _names(result, robots)
     fig, axes = _axes(ax, 1, figsize)
     ax = axes[0]
     t = result.t
@@ -221,7 +274,7 @@ def plot_paths(result, ax=None, robots: Sequence[str] | None = None, glyph_every
     # step of 0 and pose[-1] were errors)
     step = max(1, int(round(glyph_every / (t[1] - t[0])))) if (glyph_every > 0 and
                                                               len(t) > 1) else max(1, len(t))
-    for k, name in enumerate(_names(result, robots)):
+    for k, name in enumerate(names):
         i = result.index(name)
         col = robot_color(name, k)
         pose = result.poses[:, i]
@@ -259,8 +312,11 @@ def plot_velocities(result, axes=None, robots: Sequence[str] | None = None,
     figsize : (float, float)
         Size (inches) of a new figure.
     """
-    fig, axes = _axes(axes, 2, figsize)
-    names = [n for n in _names(result, robots) if include_leader or n != "leader"]
+    _check_result(result)
+    names = [n for n in _names(result, robots) if include_leader or n != LEADER]
+    if not names:  # only the leader, left out: an empty figure
+        raise ParameterError("robots must name a follower when include_leader is False")
+    fig, axes = _axes(axes, 2, figsize, "axes")
     for k, name in enumerate(names):
         i = result.index(name)
         kw = _line_kw(name, k, markevery=max(1, len(result.t) // 8))
@@ -291,11 +347,13 @@ def plot_errors(result, axes=None, followers: Sequence[str] | None = None,
     figsize : (float, float)
         Size (inches) of a new figure.
     """
-    fig, axes = _axes(axes, 2, figsize)
-    names = list(result.followers) if followers is None else _names(result, followers)
+    _check_result(result)
+    names = (list(result.followers) if followers is None else
+             _names(result, followers, "followers"))
     if LEADER in names:  # its index - 1 is -1: the last follower's errors, labelled leader
         raise ScenarioError(f"followers must name followers ({', '.join(result.followers)}): "
                             f"{LEADER!r} is the root leader, it has no formation errors")
+    fig, axes = _axes(axes, 2, figsize, "axes")
     for k, name in enumerate(names):
         j = result.index(name) - 1
         kw = _line_kw(name, k, markevery=max(1, len(result.t) // 8))
@@ -376,7 +434,8 @@ def robot_glyph(poses, size: float = 0.12) -> np.ndarray:
     size : float
         Length scale of the triangle (m).
     """
-    p = np.atleast_2d(np.asarray(poses, dtype=float))
+    p = _poses("poses", poses)
+    size = check_positive("size", size, "m")
     c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
     gx, gy = _GLYPH[:, 0] * size, _GLYPH[:, 1] * size
     x = p[:, 0:1] + c * gx - s * gy
@@ -400,8 +459,11 @@ def decimate_envelope(t, y, max_points: int = 1500):
     max_points : int
         About how many samples to keep (a count).
     """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
+    t, y = _signal("t", t), _signal("y", y)
+    if t.shape != y.shape:  # a reshape error, or a t and y of other lengths returned
+        raise ParameterError(f"t and y must have the same length, got {len(t)} and {len(y)}")
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)):
+        raise ParameterError(f"max_points must be a whole number, got {max_points!r}")
     n = len(t)
     if n <= max_points or max_points < 4:
         return t, y
@@ -424,6 +486,18 @@ def decimate_envelope(t, y, max_points: int = 1500):
     return tt, yy
 
 
+def _signal(name: str, value) -> np.ndarray:
+    """``value`` as a 1-D float array (NaN allowed: a stopped run), else ParameterError."""
+    try:
+        arr = np.asarray(value)
+    except ValueError:
+        arr = np.asarray(None)
+    if arr.dtype.kind not in "iuf" or arr.ndim != 1:
+        raise ParameterError(f"{name} must be a 1-D array of numbers, got "
+                             f"{value!r}"[:300])
+    return arr.astype(float)
+
+
 def formation_velocity(result, follower: str) -> np.ndarray:
     """The input that keeps ``follower`` exactly in formation, shape (N, 2).
 
@@ -437,5 +511,9 @@ def formation_velocity(result, follower: str) -> np.ndarray:
     follower : str
         A follower's name.
     """
+    _check_result(result)
+    if not isinstance(follower, str):  # result[1] is a TypeError
+        raise ParameterError(f"follower must be a follower's name ({', '.join(result.followers)})"
+                             f", got {follower!r}")
     return result[follower].formation_velocity
 

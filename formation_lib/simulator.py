@@ -223,7 +223,7 @@ class SimulationResult:
 
         drawers = {"paths": plotting.figure_paths, "velocities": plotting.figure_velocities,
                    "errors": plotting.figure_errors}
-        if layout not in drawers:
+        if not isinstance(layout, str) or layout not in drawers:  # a list: unhashable
             raise ParameterError(f"layout must be one of {tuple(drawers)}, got {layout!r}")
         return drawers[layout](self, caption=caption, **kwargs)
 

@@ -450,3 +450,164 @@ def test_to_csv_into_a_missing_folder_names_it(line_run, tmp_path):
     with pytest.raises(ValueError, match="does not exist") as info:
         line_run.to_csv(tmp_path / "nope" / "out.csv")
     assert ".tmp" not in str(info.value)  # was the FileNotFoundError of its temporary file
+
+
+# --- round 4: plotting, the interactive layer ----------------------------------------------
+
+@pytest.fixture(scope="module")
+def empty_run():
+    spec = fl.load_scenario("line-pid").to_dict()
+    spec.update(duration=1.0, c=1e-9)
+    with pytest.raises(fl.SimulationDiverged) as info:
+        fl.simulate(spec)
+    return info.value.partial
+
+
+@pytest.fixture()
+def mpl_axes():
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    yield ax
+    plt.close("all")
+
+
+def _plotting_calls(run, ax):
+    from formation_lib import plotting as P
+
+    return [
+        (lambda: P.plot_paths(None), "result"),              # were AttributeErrors
+        (lambda: P.plot_velocities("run"), "result"),
+        (lambda: P.plot_errors(3), "result"),
+        (lambda: P.formation_velocity(None, "F1"), "result"),
+        (lambda: P.formation_velocity(run, 1), "follower"),  # a TypeError
+        (lambda: P.plot_paths(run, robots=5), "robots"),     # 'int' object is not iterable
+        (lambda: P.plot_paths(run, robots=[]), "robots"),    # an empty figure
+        (lambda: P.plot_velocities(run, robots=["leader"], include_leader=False), "robots"),
+        (lambda: P.plot_errors(run, followers=[]), "followers"),
+        (lambda: P.plot_velocities(run, axes=ax), "axes"),   # an IndexError
+        (lambda: P.plot_errors(run, axes=[ax]), "axes"),
+        (lambda: P.plot_paths(run, ax=[]), "ax"),
+        (lambda: P.plot_paths(run, ax="a"), "ax"),           # an AttributeError
+        (lambda: P.plot_paths(run, figsize=(-1.0, 2.0)), "figsize width"),
+        (lambda: P.plot_paths(run, figsize="a"), "figsize"),
+        (lambda: run.plot(["paths"]), "layout"),             # unhashable
+        (lambda: P.robot_style(["F1"]), "name"),
+        (lambda: P.robot_style("F9", 1.5), "index"),         # tuple indices must be integers
+        (lambda: P.robot_color("F9", None), "index"),
+        (lambda: P.draw_robot(ax, (0.0, 0.0)), "pose"),      # not enough values to unpack
+        (lambda: P.draw_robot(ax, "abc"), "pose"),
+        (lambda: P.draw_robot(ax, (NAN, 0.0, 0.0)), "pose"),  # drawn as nothing
+        (lambda: P.draw_robot(ax, P_L, c=NAN), "c"),
+        (lambda: P.draw_robot(ax, P_L, size=-1.0), "size"),
+        (lambda: P.draw_robot(ax, P_L, alpha=2.0), "alpha"),  # matplotlib's ValueError
+        (lambda: P.robot_glyph([0.0, 0.0]), "poses"),        # an IndexError
+        (lambda: P.robot_glyph([]), "poses"),
+        (lambda: P.robot_glyph(np.zeros((2, 2, 3))), "poses"),
+        (lambda: P.robot_glyph([NAN, 0.0, 0.0]), "poses"),   # a NaN triangle
+        (lambda: P.robot_glyph(P_L, size="1"), "size"),      # UFuncTypeError
+        (lambda: P.decimate_envelope(np.arange(5000.0), np.arange(4000.0)), "t and y"),
+        (lambda: P.decimate_envelope(np.arange(5.0), np.arange(4.0)), "t and y"),  # returned
+        (lambda: P.decimate_envelope(np.arange(50.0), np.zeros((50, 2))), "y"),
+        (lambda: P.decimate_envelope(["a"] * 5, np.arange(5.0)), "t"),
+        (lambda: P.decimate_envelope(1.0, 2.0), "t"),        # len() of unsized object
+        (lambda: P.decimate_envelope(np.arange(5.0), np.arange(5.0), NAN), "max_points"),
+        (lambda: P.decimate_envelope(np.arange(5.0), np.arange(5.0), None), "max_points"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(37))
+def test_plotting_refuses_bad_input_naming_it(case, line_run, mpl_axes):
+    call, field = _plotting_calls(line_run, mpl_axes)[case]
+    with pytest.raises(fl.ParameterError, match=f"^{field} must"):
+        call()
+
+
+def _interactive_calls(run, empty):
+    from formation_lib import interactive as I
+    from formation_lib.interactive import exercises as X
+    from formation_lib.interactive.live_figure import LiveFigure
+
+    sc = run.scenario
+    return [
+        (lambda: I.resolve_targets("line-pid"), "scenario"),   # an AttributeError
+        (lambda: I.resolve_targets(sc, 5), "followers"),      # not iterable
+        (lambda: I.resolve_targets(sc, [["F1"]]), "followers: no follower named"),  # unhashable
+        (lambda: I.build_scenario(sc, None), "values"),       # not iterable
+        (lambda: I.slider_bounds("kp", NAN, 1.0, 0.1, 0.5), "lo"),   # came back (nan, 1)
+        (lambda: I.slider_bounds("kp", "0", 1.0, 0.1, 0.5), "lo"),
+        (lambda: I.control_help(["k"], "pid"), "key"),
+        (lambda: I.Binding(("a",), ["set"]), "binding op"),
+        (lambda: I.apply_values({}, [I.Control("a", "a", "float", 1.0,
+                                               bindings=(I.Binding(("x", "y")),))],
+                                {"a": 1.0}), "binding path of 'a'"),   # a KeyError
+        (lambda: I.metrics_html(run, note=5), "note"),
+        (lambda: I.formation_warning(None), "result"),
+        (lambda: I.formation_warning(empty), "result"),       # an IndexError
+        (lambda: I.PanelModel(sc, dpi=0), "dpi"),             # matplotlib's ValueError
+        (lambda: I.PanelModel(sc, figsize=(-1.0, 2.0)), "figsize width"),
+        (lambda: LiveFigure(layout=["x"]), "layout"),
+        (lambda: LiveFigure(dpi=NAN), "dpi"),
+        (lambda: LiveFigure(glyph_every=math.inf), "glyph_every"),  # an OverflowError
+        (lambda: LiveFigure(max_points=0), "max_points"),     # a ZeroDivisionError
+        (lambda: LiveFigure(max_points=NAN), "max_points"),
+        (lambda: LiveFigure(shrink="a"), "shrink"),
+        (lambda: LiveFigure().draw(None), "result"),
+        (lambda: LiveFigure().to_png(20), "compress_level"),  # PIL's OSError
+        (lambda: I.gain_scrub(sc, ["kp"], [1.0]), "gain"),
+        (lambda: I.gain_scrub(sc, "kp", None), "values"),     # has no len()
+        (lambda: I.gain_scrub(sc, "kp", 5), "values"),
+        (lambda: I.gain_scrub(sc, "kp", [1.0], base_values=[1]), "base_values"),
+        (lambda: I.gain_scrub(sc, "kp", [1.0], fps=0), "fps"),  # a ZeroDivisionError
+        (lambda: I.formation_animation(None), "result"),
+        (lambda: I.formation_animation(empty), "result"),     # zero-size array to reduction
+        (lambda: I.formation_animation(run, n_frames="3"), "n_frames"),
+        (lambda: I.formation_animation(run, n_frames=2.5), "n_frames"),
+        (lambda: I.formation_animation(run, n_frames=2, trail=NAN), "trail"),
+        (lambda: I.formation_animation(run, n_frames=2, fps=0), "fps"),
+        (lambda: I.formation_animation(run, n_frames=2, dpi=0), "dpi"),
+        (lambda: I.format_number("a"), "x"),                  # must be real number, not str
+        (lambda: I.format_number(np.array([1.0])), "x"),
+        (lambda: I.format_number(1.5, -1), "digits"),         # missing precision
+        (lambda: I.stable_format("a", ".2f"), "x"),
+        (lambda: I.stable_format(1.0, "zz"), "spec"),         # Unknown format code
+        (lambda: I.bounded_by("a", 1.0), "value"),
+        (lambda: I.lower_bound(1e308, 12), "value"),          # an OverflowError
+        (lambda: I.listing(None), "items"),
+        (lambda: I.listing("abc"), "items"),                  # "a, b and c"
+        (lambda: I.scenario_markdown("line-pid", notes=5), "notes"),
+        (lambda: I.scenario_markdown("line-pid", notes="abc"), "notes"),  # none shown
+        (lambda: I.glue_shown("x", 1.0, 5), "spec"),          # not subscriptable
+        (lambda: X.exercise_scenario(None, ["line"]), "path"),
+        (lambda: X.backstepping_lyapunov("1", 1.0), "k2"),
+        (lambda: X.backstepping_lyapunov(1.0, math.inf), "k3"),
+        (lambda: X.check_law(lambda *a: ((0.0, 0.0), ()), tolerance="1"), "tolerance"),
+        (lambda: X.check_law(lambda *a: ((0.0, 0.0), ()), tolerance=math.inf), "tolerance"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(51))
+def test_the_interactive_layer_refuses_bad_input_naming_it(case, line_run, empty_run):
+    call, field = _interactive_calls(line_run, empty_run)[case]
+    with pytest.raises(fl.ParameterError, match=f"^{field}" if ":" in field else f"^{field} must"):
+        call()
+
+
+def test_numpy_integers_and_many_frames_are_taken_and_valid_input_still_draws(line_run,
+                                                                               mpl_axes):
+    from formation_lib import interactive as I
+    from formation_lib import plotting as P
+
+    assert I.lower_bound(1.2851, np.int64(2)) == 1.28       # np.int64 was refused
+    assert I.format_number(np.float32(1.5), np.int64(3)) == "1.5"
+    short = fl.simulate(fl.load_scenario("line-pid").replace(duration=0.02, dt=0.01))
+    # 10 ** 12 frames was a MemoryError: more frames than samples show each sample once
+    assert I.count_frames(I.formation_animation(short, n_frames=10 ** 12, dpi=20,
+                                                figsize=(2.0, 2.0))) == 3
+    out = I.run_values(line_run.scenario, None)             # a slider panel's values
+    assert not out.ok and out.message.startswith("invalid value: values must be a mapping")
+    P.plot_velocities(line_run, axes=np.array([mpl_axes, mpl_axes]))   # still drawn
+    assert P.robot_style("F9", np.int64(7)) == P.robot_style("F9", 1)
+    assert P.robot_glyph(np.zeros((0, 3))).shape == (0, 3, 2)
+    t, y = P.decimate_envelope(np.arange(5000.0), np.arange(5000.0), np.int64(100))
+    assert len(t) == len(y) < 5000

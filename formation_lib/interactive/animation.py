@@ -29,7 +29,7 @@ import hashlib
 import io
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -38,8 +38,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
-from ..errors import ParameterError
-from ..metrics import convergence_time
+from ..errors import ParameterError, check_nonnegative, check_positive
+from ..metrics import _check_result, convergence_time
 from ..plotting import robot_color, robot_glyph
 from ..scenario import Scenario, load_scenario
 from .live_figure import LiveFigure
@@ -188,11 +188,19 @@ def gain_scrub(scenario: Scenario | str, gain: str, values: Sequence[Any],
     sc = load_scenario(scenario)
     targets = resolve_targets(sc, followers)
     controls = {c.key: c for c in panel_controls(sc, targets)}
-    if gain not in controls:
+    if not isinstance(gain, str) or gain not in controls:
         raise ParameterError(f"gain must be a panel value of this scenario "
                              f"({', '.join(controls)}), got {gain!r}")
+    if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
+        raise ParameterError(f"values must be a sequence of {gain} values, got {values!r}")
+    values = list(values)  # a generator or an array: len() and values[b] below
     if len(values) == 0:
         raise ParameterError("values must hold at least one value")
+    if base_values is not None and not isinstance(base_values, Mapping):
+        raise ParameterError(f"base_values must be a mapping of panel values, got "
+                             f"{base_values!r}")
+    fps = check_positive("fps", fps, "frames per second")  # 0: a ZeroDivisionError
+    dpi = check_positive("dpi", dpi, "dots per inch")
     base = dict(thesis_values(controls.values()))
     base.update(base_values or {})
     thesis_value = controls[gain].value
@@ -259,10 +267,20 @@ def formation_animation(result, n_frames: int = 40, trail: float | None = None,
     str
         HTML (display with ``IPython.display.HTML``).
     """
-    if n_frames < 1:
-        raise ParameterError(f"n_frames must be >= 1, got {n_frames!r}")
+    _check_result(result)
+    if isinstance(n_frames, bool) or not isinstance(n_frames, (int, np.integer)) or n_frames < 1:
+        raise ParameterError(f"n_frames must be a whole number >= 1, got {n_frames!r}")
+    if trail is not None:
+        trail = check_nonnegative("trail", trail, "s")
+    fps = check_positive("fps", fps, "frames per second")
+    dpi = check_positive("dpi", dpi, "dots per inch")
     t = np.asarray(result.t)
-    idx = np.unique(np.linspace(0, len(t) - 1, n_frames).round().astype(int))
+    if len(t) == 0:  # numpy's "zero-size array to reduction operation minimum"
+        raise ParameterError("result must hold at least one sample (a run stopped at its "
+                             "first step has none)")
+    # more frames than samples show every sample once: as many frames as samples (10**12
+    # frames was a MemoryError)
+    idx = np.unique(np.linspace(0, len(t) - 1, min(int(n_frames), len(t))).round().astype(int))
     fig = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)

@@ -5,9 +5,10 @@ Markdown, claim tables, and the convergence summary the chapter-4 pages print.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
+from ..errors import ParameterError
 from ..scenario import Scenario, load_scenario
 from ..signals import convergence_summary
 from ..thesis.claims import claims_html
@@ -35,6 +36,29 @@ __all__ = [
 DISPLAY_RTOL = 1e-9
 
 
+def _real(what: str, x: Any) -> float:
+    """``float(x)`` of a real number (NaN and inf included), else ParameterError naming
+    ``what``: a string was Python's "could not convert", an array numpy's TypeError."""
+    import numpy as np
+
+    if isinstance(x, (str, bytes, bool, np.bool_)) or np.ndim(x) != 0:
+        raise ParameterError(f"{what} must be a number, got {x!r}"[:300])
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what} must be a number, got {x!r}"[:300]) from None
+
+
+def _whole(what: str, n: Any, low: int, high: int) -> int:
+    """``int(n)`` of a whole number (a numpy integer too) in ``[low, high]``, else
+    ParameterError."""
+    import numpy as np
+
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not low <= n <= high:
+        raise ParameterError(f"{what} must be a whole number from {low} to {high}, got {n!r}")
+    return int(n)
+
+
 def format_number(x: float | None, digits: int = 4) -> str:
     """How the metrics table prints a number: ``digits`` significant digits, "—" for None.
 
@@ -47,6 +71,8 @@ def format_number(x: float | None, digits: int = 4) -> str:
     """
     if x is None:
         return "—"
+    x = _real("x", x)
+    digits = _whole("digits", digits, 1, 17)  # 0 or -1: "Format specifier missing precision"
     if not math.isfinite(x):
         return str(x)
     return f"{x:.{digits}g}"
@@ -121,8 +147,15 @@ def stable_format(x: float, spec: str, rtol: float = DISPLAY_RTOL) -> str:
             text = format(0.0, spec)        # a negative value that rounds to zero
         return text
 
-    x = float(x)
-    low, high = show(x * (1 - rtol)), show(x * (1 + rtol))
+    x = _real("x", x)
+    if not isinstance(spec, str):
+        raise ParameterError(f"spec must be a format specification such as '.3f', got "
+                             f"{spec!r}")
+    try:
+        low, high = show(x * (1 - rtol)), show(x * (1 + rtol))
+    except ValueError as exc:  # "Unknown format code 'z' for object of type 'float'"
+        raise ParameterError(f"spec must be a format specification for a float such as "
+                             f"'.3f', got {spec!r} ({exc})") from None
     if low != high or show(x) != low:
         raise ValueError(f"{x!r} sits on a rounding boundary of the format {spec!r} "
                          f"({low} against {high} within {rtol:g} relative): show fewer or "
@@ -161,7 +194,7 @@ def bounded_by(x: float, bound: float, what: str = "value") -> float:
     >>> bounded_by(3.1e-15, 1e-12)
     1e-12
     """
-    x, bound = float(x), float(bound)
+    x, bound = _real(what, x), _real("bound", bound)
     if not bound > 0:
         raise ValueError(f"bound must be > 0, got {bound!r}")
     if not (math.isfinite(x) and abs(x) < bound):
@@ -170,12 +203,14 @@ def bounded_by(x: float, bound: float, what: str = "value") -> float:
 
 
 def _directed(x: float, decimals: int, down: bool, rtol: float, what: str) -> float:
-    if not isinstance(decimals, int) or not 0 <= decimals <= 12:
-        raise ValueError(f"decimals must be an int in [0, 12], got {decimals!r}")
-    x = float(x)
+    decimals = _whole("decimals", decimals, 0, 12)  # np.int64(2) was refused
+    x = _real(what, x)
     if not math.isfinite(x):
         raise ValueError(f"{what} = {x!r} is not finite")
     scale = 10.0 ** decimals
+    if not math.isfinite(x * scale * (1 + rtol)):  # 1e308: math.floor(inf) overflowed
+        raise ParameterError(f"{what} must be small enough to show with {decimals} decimals, "
+                             f"got {x!r}")
     step = math.floor if down else math.ceil
     low, high = step(x * scale * (1 - rtol)), step(x * scale * (1 + rtol))
     if low != high:
@@ -264,7 +299,7 @@ def zero_to_rounding(x: float, atol: float = 1e-12, what: str = "value") -> floa
     >>> zero_to_rounding(-2.2e-16)
     0.0
     """
-    x = float(x)
+    x = _real(what, x)
     if not (math.isfinite(x) and abs(x) <= atol):
         raise ValueError(f"{what} = {x!r} is not zero to rounding (|x| > {atol:g})")
     return 0.0
@@ -290,6 +325,9 @@ def listing(items: Sequence[str], empty: str = "none", conjunction: str = "and")
     >>> listing(["4.2 PID", "4.4 PID", "4.5 BS"]), listing([])
     ('4.2 PID, 4.4 PID and 4.5 BS', 'none')
     """
+    if isinstance(items, str) or not isinstance(items, (Sequence, set, frozenset, dict)):
+        # a str was listed letter by letter ("a, b and c"), None a TypeError
+        raise ParameterError(f"items must be a sequence of str, got {items!r}"[:300])
     items = [str(i) for i in items]
     if not items:
         return empty
@@ -333,6 +371,10 @@ def scenario_markdown(scenario: Scenario | str, notes: Sequence[str] | None = No
         Include the conditions (horizon, step, c, leader, followers).
     """
     sc = load_scenario(scenario)
+    if notes is not None and (isinstance(notes, str) or not isinstance(notes, Iterable)):
+        # a str was read letter by letter: no note matched, and none was shown
+        raise ParameterError(f"notes must be a list of [notes] keys ({', '.join(sc.notes)}), "
+                             f"got {notes!r}")
     lines = []
     if conditions:
         lines.append(f"- **scenario** `{sc.name}`: horizon {sc.duration:g} s, step "
@@ -424,8 +466,8 @@ def glue_shown(key: str, value: float, spec: str, rtol: float = 1e-5) -> float:
     >>> glue_shown("x", 1.2345678, ".2f")
     1.23
     """
-    if not spec or spec[-1] not in "efg":
-        raise ValueError(f"spec must be a fixed, exponent or general format such as '.3f', "
+    if not isinstance(spec, str) or not spec or spec[-1] not in "efg":
+        raise ParameterError(f"spec must be a fixed, exponent or general format such as '.3f', "
                          f"got {spec!r}")
     shown = float(stable_format(value, spec, rtol))
     glue_value(key, shown)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, check_positive
 from ..geometry import follower_frame_errors
 from ..scenario import scenario_from_dict
 from ..simulator import SimulationResult, simulate
@@ -82,7 +82,7 @@ def exercise_scenario(law: FunctionLaw, path: str, duration: float = 10.0,
     dict
         A scenario dictionary (see :func:`formation_lib.scenario_from_dict`).
     """
-    if path not in PATHS:
+    if not isinstance(path, str) or path not in PATHS:  # a list: unhashable
         raise ParameterError(f"path must be one of {', '.join(map(repr, PATHS))}, got {path!r}")
     v, w = PATHS[path]
     return {"name": f"exercise-{path}", "duration": duration, "dt": dt, "c": _C,
@@ -183,8 +183,8 @@ def backstepping_lyapunov(k2: float, k3: float) -> Lyapunov:
     k3 : float
         Gain on ``theta_fe`` (m/(s rad)), > 0.
     """
-    if not (k2 > 0 and k3 > 0):
-        raise ParameterError(f"k2 and k3 must be > 0, got k2 = {k2!r}, k3 = {k3!r}")
+    # "1" was a TypeError, inf a V of inf and NaN
+    k2, k3 = check_positive("k2", k2, "1/s"), check_positive("k3", k3, "m/(s rad)")
 
     def V(pose_f, pose_l, z_d, c, state):
         x, y, th = follower_frame_errors(pose_l, pose_f, z_d[0], z_d[1], c,
@@ -256,8 +256,7 @@ def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = 
     """
     if not callable(law):
         raise ParameterError(f"law must be a function, got {law!r}")
-    if not tolerance > 0:
-        raise ParameterError(f"tolerance must be > 0, got {tolerance!r}")
+    tolerance = check_positive("tolerance", tolerance, "m and rad")  # "1": a TypeError
     ctrl = FunctionLaw(law, name=name, states=tuple(states), initial=initial)
     return LawCheck(name, tuple(_one_path(ctrl, p, duration, dt, tolerance, lyapunov)
                                 for p in paths))

@@ -16,7 +16,10 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from ..errors import ParameterError, check_finite, check_nonnegative, check_positive
+from ..metrics import _check_result
 from ..plotting import (
+    _figsize,
     decimate_envelope,
     robot_color,
     robot_glyph,
@@ -65,20 +68,26 @@ class LiveFigure:
     def __init__(self, figsize=(11.0, 5.4), dpi: float = 72.0, glyph_every: float = 2.0,
                  max_points: int = 1200, layout: str = "full", blit: bool = False,
                  shrink: float = 0.6):
-        if layout not in ("full", "errors", "paths"):
-            raise ValueError(f"layout must be 'full', 'errors' or 'paths', got {layout!r}")
+        if not isinstance(layout, str) or layout not in ("full", "errors", "paths"):
+            raise ParameterError(f"layout must be 'full', 'errors' or 'paths', got {layout!r}")
         self.blit = bool(blit)
-        self.shrink = float(shrink)
+        self.shrink = check_finite("shrink", shrink)
+        if not 0.0 <= self.shrink <= 1.0:  # a fraction of an axis
+            raise ParameterError(f"shrink must be from 0 to 1, got {shrink!r}")
+        if (isinstance(max_points, bool) or check_finite("max_points", max_points) < 1
+                or max_points != int(max_points)):  # 0: a division by zero in draw
+            raise ParameterError(f"max_points must be a whole number >= 1, got {max_points!r}")
         self._limits: dict = {}
         self._bg = None
         self._bg_key = None
         #: how many times the frame (axes, ticks, labels) was rendered (``blit`` only)
         self.frame_renders = 0
         self.layout = layout
-        self.dpi = float(dpi)
-        self.glyph_every = float(glyph_every)
+        self.dpi = check_positive("dpi", dpi, "dots per inch")
+        # inf: an OverflowError at the first draw (int(inf)); NaN drew no glyphs
+        self.glyph_every = check_nonnegative("glyph_every", glyph_every, "s")
         self.max_points = int(max_points)
-        self.figure = Figure(figsize=figsize, dpi=self.dpi)
+        self.figure = Figure(figsize=_figsize(figsize), dpi=self.dpi)
         self.canvas = FigureCanvasAgg(self.figure)
         fig = self.figure
         self.ax_paths = self.ax_v = self.ax_w = self.ax_ephi = self.ax_esig = None
@@ -189,6 +198,7 @@ class LiveFigure:
         message : str, optional
             Text written across the figure (for example why a run stopped).
         """
+        _check_result(result)
         if self._names != tuple(result.robots):
             self._build(result)
         t = np.asarray(result.t)
@@ -315,6 +325,10 @@ class LiveFigure:
 
     def to_png(self, compress_level: int = 1) -> bytes:
         """Render to PNG bytes (fast, lightly compressed)."""
+        if (isinstance(compress_level, bool) or not isinstance(compress_level, (int, np.integer))
+                or not 0 <= compress_level <= 9):  # PIL's "codec configuration error"
+            raise ParameterError(f"compress_level must be a whole number from 0 to 9, got "
+                                 f"{compress_level!r}")
         buf = io.BytesIO()
         if not self.blit:
             self.canvas.print_png(buf, pil_kwargs={"compress_level": int(compress_level)})

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ParameterError
+from ..metrics import _check_result
 from ..scenario import Scenario, load_scenario
 from .display import format_number
 from .params import (
@@ -55,6 +56,10 @@ class PanelFrame:
 
 def formation_warning(result) -> str:
     """"" or a one-line warning naming the followers that end far from formation."""
+    _check_result(result)
+    if len(result.t) == 0:  # no final errors (e_sigma[-1] was an IndexError)
+        raise ParameterError("result must hold at least one sample (a run stopped at its "
+                             "first step has none)")
     bad = []
     for name in result.followers:
         s = result[name]

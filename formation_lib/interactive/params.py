@@ -185,7 +185,7 @@ class Binding:
     op: str = "set"
 
     def __post_init__(self) -> None:
-        if self.op not in BINDING_OPS:
+        if not isinstance(self.op, str) or self.op not in BINDING_OPS:  # a list: unhashable
             raise ParameterError(f"binding op must be one of {', '.join(BINDING_OPS)}, "
                                  f"got {self.op!r}")
 
@@ -282,7 +282,9 @@ def slider_bounds(key: str, lo: float, hi: float, step: float, value: float
     ``step``), so both ends of the slider are values the validators accept; the range is
     widened to hold ``value``, the scenario's own value, which is valid by construction.
     """
-    rng = VALID_RANGES.get(key)
+    rng = VALID_RANGES.get(key) if isinstance(key, str) else None
+    lo, hi, step, value = (check_finite(n, x) for n, x in  # a NaN end came back as the end
+                           (("lo", lo), ("hi", hi), ("step", step), ("value", value)))
     if rng is None:
         raise ParameterError(f"no valid range for panel key {key!r}; add it to VALID_RANGES")
     if rng.low is not None and lo <= rng.low:
@@ -357,6 +359,9 @@ def apply_values(data: Mapping[str, Any], controls: Sequence[Control],
     """
     import copy
 
+    if not isinstance(values, Mapping):  # None: "'NoneType' object is not iterable"
+        raise ParameterError(f"values must be a mapping of panel values by key, got "
+                             f"{values!r}"[:300])
     by_key = {c.key: c for c in controls}
     unknown = set(values) - set(by_key)
     if unknown:
@@ -368,9 +373,14 @@ def apply_values(data: Mapping[str, Any], controls: Sequence[Control],
         for binding in control.bindings:
             *head, last = binding.path
             src, dst = data, out
-            for part in head:
-                src, dst = src[part], dst[part]
-            dst[last] = _bound_value(control, binding, value, src[last])
+            try:
+                for part in head:
+                    src, dst = src[part], dst[part]
+                base = src[last]
+            except (KeyError, IndexError, TypeError):  # a binding of another scenario
+                raise ParameterError(f"binding path of {key!r} must be in the scenario "
+                                     f"dictionary, got {list(binding.path)}") from None
+            dst[last] = _bound_value(control, binding, value, base)
     return out
 
 
@@ -389,6 +399,9 @@ def resolve_targets(scenario: Scenario, followers: str | Sequence[str] | None = 
     followers : str, sequence of str or None
         ``None``, a controller kind, a follower's name or a list of names.
     """
+    if not isinstance(scenario, Scenario):  # a name: "'str' object has no attribute ..."
+        raise ParameterError(f"scenario must be a Scenario (load_scenario(name) gives one), "
+                             f"got {scenario!r}"[:300])
     by_name = {f.name: f for f in scenario.followers}
     if followers is None:
         kind = scenario.followers[0].controller.spec_kind
@@ -404,9 +417,13 @@ def resolve_targets(scenario: Scenario, followers: str | Sequence[str] | None = 
                                  f"controller kind ({', '.join(sorted(kinds))}), "
                                  f"got {followers!r}")
     else:
-        names = list(followers)
+        try:
+            names = list(followers)
+        except TypeError:  # a number
+            raise ParameterError(f"followers must be a follower's name, a controller kind or "
+                                 f"a list of names, got {followers!r}") from None
         for n in names:
-            if n not in by_name:
+            if not isinstance(n, str) or n not in by_name:  # a list in the list: unhashable
                 raise ParameterError(f"followers: no follower named {n!r}; followers: "
                                      f"{', '.join(by_name)}")
         if not names:
@@ -620,6 +637,8 @@ def control_help(key: str, controller: str) -> str:
     controller : str
         The controller kind of the panel's followers (``"ism"``, ``"pid"``, ...).
     """
+    if not isinstance(key, str):  # a list: unhashable
+        raise ParameterError(f"key must be a panel control's key (a str), got {key!r}")
     text = CONTROL_HELP.get(key, "")
     return text.get(controller, "") if isinstance(text, dict) else text
 
@@ -763,6 +782,8 @@ def metrics_html(result, tol: float = DEFAULT_TOLERANCE, note: str = "") -> str:
     note : str
         A line of HTML under the table.
     """
+    if not isinstance(note, str):  # an int: "can only concatenate str"
+        raise ParameterError(f"note must be a str (a line of HTML), got {note!r}")
     head = "".join(f"<th>{html.escape(h)}</th>" for h, _ in METRIC_COLUMNS)
     body = []
     for name, vals in metrics_rows(result, tol):
