@@ -33,6 +33,7 @@ from . import _laws as law
 from .errors import ParameterError, ScenarioError, check_positive
 from .metrics import (
     DEFAULT_TOLERANCE,
+    _check_result,
     bearing_band_reference,
     chattering,
     chatters,
@@ -341,6 +342,10 @@ def convergence_summary(result: RecordedRun, band_v: float = 0.05,
         deviation from its formation value, in ``chatter_window`` and over the whole run:
         :func:`formation_lib.metrics.chatters`, the book's definition of chattering).
     """
+    _check_result(result)  # None was an AttributeError
+    if len(result.t) == 0:  # t[-1] was an IndexError
+        raise ParameterError("result has no samples (a run stopped at its first step): "
+                             "no convergence to summarise")
     band_v = check_positive("band_v", band_v, "m/s")  # named, not as convergence_time's tol
     band_omega = check_positive("band_omega", band_omega, "rad/s")
     t = result.t

@@ -653,3 +653,41 @@ def test_numpy_integers_and_many_frames_are_taken_and_valid_input_still_draws(li
     assert P.robot_glyph(np.zeros((0, 3))).shape == (0, 3, 2)
     t, y = P.decimate_envelope(np.arange(5000.0), np.arange(5000.0), np.int64(100))
     assert len(t) == len(y) < 5000
+
+
+# --- leftovers of round 4 ------------------------------------------------------------------
+
+def test_round_four_leftovers_refuse_bad_input_by_name():
+    """``convergence_summary(None)`` was an AttributeError, ``rounded("a", 2)`` and
+    ``count_frames(None)`` bare TypeErrors."""
+    from formation_lib.interactive.animation import count_frames
+    from formation_lib.interactive.display import rounded
+    from formation_lib.signals import convergence_summary
+
+    for call, field in ((lambda: convergence_summary(None), "result"),
+                        (lambda: rounded("a", 2), "x"),
+                        (lambda: rounded(1.0, 2.5), "decimals"),
+                        (lambda: count_frames(None), "html_text")):
+        with pytest.raises(fl.ParameterError, match=field):
+            call()
+    assert rounded(np.float64(-1e-12), np.int64(3)) == 0.0
+
+
+def test_a_valid_range_holds_no_nan_or_infinity():
+    """``ValidRange.contains(nan)`` was True (every comparison with NaN is false, so no
+    bound refused it), though the validators behind a range refuse NaN and infinities."""
+    from formation_lib.interactive.params import ValidRange
+
+    for rng in (ValidRange(), ValidRange(low=0.0, low_open=True), ValidRange(high=1.0)):
+        assert not rng.contains(NAN)
+        assert not rng.contains(math.inf) and not rng.contains(-math.inf)
+    assert ValidRange(low=0.0, low_open=True).contains(0.5)
+    assert not ValidRange(low=0.0, low_open=True).contains(0.0)
+
+
+def test_check_law_takes_one_path_by_its_name():
+    """``paths="line"`` was read letter by letter ("path must be one of" for "l")."""
+    from formation_lib.interactive import exercises as X
+
+    check = X.check_law(lambda *a: ((0.0, 0.0), ()), paths="line", duration=0.2)
+    assert len(check.paths) == 1

@@ -146,6 +146,9 @@ def min_text_px(fig) -> float:
 
 def count_frames(html_text: str) -> int:
     """Number of frames embedded in a player made by :func:`offline_jshtml`."""
+    if not isinstance(html_text, str):  # None was re's bare TypeError
+        raise ParameterError(f"html_text must be the player's HTML (a str), got "
+                             f"{type(html_text).__name__}")
     return len(re.findall(r"frames\[\d+\] = \"data:image/", html_text))
 
 

@@ -5,6 +5,7 @@ Markdown, claim tables, and the convergence summary the chapter-4 pages print.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -103,6 +104,11 @@ def rounded(x: Any, decimals: int) -> Any:
     """
     import numpy as np
 
+    if isinstance(decimals, bool) or not isinstance(decimals, numbers.Integral):
+        raise ParameterError(f"decimals must be an integer, got {decimals!r}")
+    arr = np.asarray(x) if not isinstance(x, (str, bytes)) else None
+    if arr is None or arr.dtype.kind not in "iuf":  # "a" was numpy's bare TypeError
+        raise ParameterError(f"x must be a number or an array of numbers, got {x!r}")
     out = np.round(x, decimals) + 0.0          # -0.0 + 0.0 is +0.0
     return float(out) if np.ndim(out) == 0 else out
 

@@ -257,6 +257,8 @@ def check_law(law: Callable, *, name: str = "your law", states: Sequence[str] = 
     if not callable(law):
         raise ParameterError(f"law must be a function, got {law!r}")
     tolerance = check_positive("tolerance", tolerance, "m and rad")  # "1": a TypeError
+    if isinstance(paths, str):  # one path, not its letters
+        paths = (paths,)
     ctrl = FunctionLaw(law, name=name, states=tuple(states), initial=initial)
     return LawCheck(name, tuple(_one_path(ctrl, p, duration, dt, tolerance, lyapunov)
                                 for p in paths))

@@ -208,7 +208,10 @@ class ValidRange:
     high_open: bool = False
 
     def contains(self, value: float) -> bool:
-        """``value`` is inside the range."""
+        """``value`` is inside the range (a finite number: the validators refuse NaN and
+        infinities, whatever the bounds)."""
+        if not math.isfinite(value):
+            return False
         if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
             return False
         return not (self.high is not None
