@@ -34,6 +34,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from .errors import ParameterError
+
 __all__ = ["atomic_write", "atomic_writer", "same_file", "check_output_path", "stream_fd"]
 
 #: Bytes of the destination's name kept in the temporary file's name.
@@ -89,6 +91,18 @@ def _tmp_prefix(name: str) -> str:
     return "." + raw.decode("utf-8", errors="ignore").replace(os.sep, "_") + "."
 
 
+def _path_text(path: str | os.PathLike, option: str) -> str:
+    """``path`` as text; a value that is no path (``None``, a number) or a NUL byte named."""
+    try:
+        text = os.fsdecode(os.fspath(path))
+    except TypeError:
+        raise ParameterError(f"{option} must be a file path (str or os.PathLike), got "
+                             f"{type(path).__name__}") from None
+    if "\0" in text:
+        raise ParameterError(f"{option} {text!r}: a file name cannot hold a NUL byte")
+    return text
+
+
 def check_output_path(path: str | os.PathLike, option: str = "output") -> None:
     """Refuse, before any work, an output path that cannot be written.
 
@@ -103,9 +117,11 @@ def check_output_path(path: str | os.PathLike, option: str = "output") -> None:
     ------
     ValueError
         The path is empty or a folder, its folder is missing or not writable,
-        its name is longer than the file system allows, or it is a block device.
+        its name is longer than the file system allows, or it is a block device;
+        :class:`~formation_lib.errors.ParameterError` (a ``ValueError``) when it is
+        no path at all (``None``, a number) or holds a NUL byte.
     """
-    text = os.fspath(path)
+    text = _path_text(path, option)
     if not text:
         raise ValueError(f"{option} needs a file name (or - for standard output)")
     fd = stream_fd(text)
@@ -184,6 +200,7 @@ def atomic_writer(path: str | os.PathLike, mode: str = "w", **open_kwargs: Any
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
+    path = _path_text(path, "path")
     fd = stream_fd(path)
     if fd is not None:
         with _into_stream(fd, mode, **open_kwargs) as fh:

@@ -51,6 +51,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import re
 import sys
 import tomllib
@@ -224,8 +225,13 @@ class Scenario:
         What the book's in-browser engine reads; :func:`load_scenario` reads it
         back (a ``.json`` file, or the parsed dictionary) to the same scenario.
         Values TOML has and JSON lacks (dates in ``notes``) become strings.
+        ``indent`` is ``None`` (one line) or the spaces per level, an integer >= 0.
         """
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, default=str)
+        if indent is not None and (isinstance(indent, bool) or not isinstance(
+                indent, (int, np.integer)) or indent < 0):
+            raise ParameterError(f"indent must be None or an integer >= 0, got {indent!r}")
+        return json.dumps(self.to_dict(), indent=None if indent is None else int(indent),
+                          allow_nan=False, default=str)
 
     def to_dict(self) -> dict:
         """Plain dictionary in the TOML schema (round-trips through :func:`scenario_from_dict`)."""
@@ -736,18 +742,33 @@ def load_scenario(name_or_path: str | Path | Mapping | Scenario,
         return name_or_path
     if isinstance(name_or_path, Mapping):
         return scenario_from_dict(name_or_path)
-    text_name = str(name_or_path)
+    if not isinstance(name_or_path, (str, bytes, os.PathLike)):  # None, 3: not a name "3"
+        raise ScenarioError(f"name_or_path must be a built-in name, a file path, a dictionary "
+                            f"or a Scenario, got {type(name_or_path).__name__}")
+    text_name = os.fsdecode(os.fspath(name_or_path))
     builtin = _builtin_dir() / f"{text_name}.toml"
     path = Path(text_name)
-    if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 1:
+    if isinstance(max_bytes, bool) or not isinstance(max_bytes, (int, np.integer)) \
+            or max_bytes < 1:
         raise ScenarioError(f"max_bytes must be an integer >= 1, got {max_bytes!r}")
-    if "/" not in text_name and not text_name.endswith((".toml", ".json")) \
-            and builtin.is_file():
+    max_bytes = int(max_bytes)
+    try:
+        is_builtin = "/" not in text_name and not text_name.endswith((".toml", ".json")) \
+            and builtin.is_file()
+        is_file = not is_builtin and (path.is_file() or (path.exists() and not path.is_dir()))
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise ScenarioError(f"scenario {text_name[:80]!r}: cannot use it as a file name "
+                            f"({reason})") from None
+    if is_builtin:
         raw = builtin.read_bytes()
         source = f"builtin:{text_name}"
-    elif path.is_file() or (path.exists() and not path.is_dir()):
+    elif is_file:
         raw = _read_limited(path, max_bytes)
         source = str(path)
+    elif path.is_dir():
+        raise ScenarioError(f"scenario {text_name!r} is a folder; give a TOML or JSON file "
+                            f"(or a built-in name)")
     else:
         known = ", ".join(builtin_scenarios())
         raise ScenarioError(f"scenario {text_name!r} is neither a built-in name ({known}) "

@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import argparse
 import http.server
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from .cli import Command
 
@@ -63,15 +66,24 @@ def make_server(directory: str | Path = DEFAULT_DIR, port: int = 8000,
     Raises
     ------
     ValueError
-        ``port`` is outside 0-65535, or ``directory`` holds no built book.
+        ``port`` is no integer from 0 to 65535 (``True`` is no port), ``directory`` is
+        no folder path or holds no built book, or ``host`` is no string.
     """
-    if not isinstance(port, int) or not 0 <= port <= 65535:
+    if isinstance(port, bool) or not isinstance(port, (int, np.integer)) \
+            or not 0 <= port <= 65535:
         raise ValueError(f"port must be an integer from 0 to 65535, got {port!r}")
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"host must be an address or host name (a string), got {host!r}")
+    if not isinstance(directory, (str, os.PathLike)):
+        raise ValueError(f"directory must be a folder path, got {type(directory).__name__}")
+    if not os.fspath(directory):
+        raise ValueError("directory must be a folder path, got '' (an empty path would serve "
+                         "the current folder)")
     folder = Path(directory)
     if not (folder / "index.html").is_file():
         raise ValueError(f"directory {str(folder)!r} holds no built book (no index.html): "
                          "run `make book` first, or name the folder of a build")
-    return http.server.ThreadingHTTPServer((host, port), book_handler(folder))
+    return http.server.ThreadingHTTPServer((host, int(port)), book_handler(folder))
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
@@ -103,11 +115,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m formation_lib.serve",
                                 description=__doc__.split("\n\n")[0])
     _add_arguments(p)
-    args = p.parse_args(argv)
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as exc:  # argparse printed its usage error (or the --help)
+        return int(exc.code or 0)
     try:
         return _run(args)
     except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
         return 2
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -691,3 +692,113 @@ def test_check_law_takes_one_path_by_its_name():
 
     check = X.check_law(lambda *a: ((0.0, 0.0), ()), paths="line", duration=0.2)
     assert len(check.paths) == 1
+
+
+# --- round 5: files, the command line's helpers, serve, the thesis layer ------------------
+
+def test_load_scenario_names_a_folder_a_long_name_and_no_name(tmp_path):
+    """A folder was "neither a built-in name nor an existing file", a name over the file
+    system's limit a bare OSError (about the built-ins' folder), ``None`` or ``3`` looked
+    up as the names "None" and "3"; a numpy ``max_bytes`` was refused."""
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(fl.ScenarioError, match="is a folder; give a TOML or JSON file"):
+        fl.load_scenario(tmp_path / "folder")
+    with pytest.raises(fl.ScenarioError, match="cannot use it as a file name"):
+        fl.load_scenario("x" * 5000)
+    for value in (None, 3, [1]):
+        with pytest.raises(fl.ScenarioError, match="^name_or_path must be a built-in name"):
+            fl.load_scenario(value)
+    path = tmp_path / "sc ü.json"
+    path.write_text(fl.load_scenario("line-pid").to_json())
+    assert fl.load_scenario(os.fsencode(path)).name == "line-pid"
+    assert fl.load_scenario(path, max_bytes=np.int64(100_000)).name == "line-pid"
+
+
+def test_to_json_refuses_an_indent_that_is_no_count():
+    sc = fl.load_scenario("line-pid")
+    for indent in (1.5, -1, True, "x"):  # 1.5 was a bare TypeError, -1 and "x" taken
+        with pytest.raises(fl.ParameterError, match="^indent must be None or an integer"):
+            sc.to_json(indent=indent)
+    assert sc.to_json(indent=np.int64(2)) == sc.to_json()
+
+
+def test_an_output_path_that_is_no_path_is_named(line_run, tmp_path):
+    """``to_csv(None)`` was a bare TypeError, a NUL byte a bare "embedded null byte"."""
+    for path, match in ((None, "^path must be a file path"), (3, "^path must be a file path"),
+                        (str(tmp_path / "a\0b.csv"), "cannot hold a NUL byte")):
+        with pytest.raises(fl.ParameterError, match=match):
+            line_run.to_csv(path)
+    line_run.to_csv(os.fsencode(tmp_path / "bytes.csv"))  # was a TypeError after the check
+    assert (tmp_path / "bytes.csv").read_text().startswith("t,robot")
+
+
+def test_make_server_refuses_no_port_no_host_and_no_folder(tmp_path):
+    """``port=True`` listened on port 1, a numpy port was refused, ``directory=None`` was a
+    bare TypeError, ``""`` served the current folder."""
+    from formation_lib import serve
+
+    (tmp_path / "index.html").write_text("<p>book</p>")
+    for kwargs, match in ((dict(port=True), "^port must be"), (dict(host=3), "^host must be"),
+                          (dict(directory=None), "^directory must be a folder path"),
+                          (dict(directory=""), "an empty path would serve")):
+        with pytest.raises(ValueError, match=match):
+            serve.make_server(**{"directory": tmp_path, "port": 0, **kwargs})
+    server = serve.make_server(tmp_path, port=np.int64(0))
+    server.server_close()
+
+
+def test_serve_main_returns_the_status_of_a_usage_error(capsys):
+    """``serve.main(["--port", "x"])`` raised SystemExit instead of returning 2."""
+    from formation_lib import serve
+
+    assert serve.main(["--port", "x"]) == 2
+    assert "invalid int value" in capsys.readouterr().err
+    assert serve.main(["--help"]) == 0
+
+
+def test_reproduce_names_its_file_and_folder_arguments(tmp_path):
+    """``figure_filename(0)`` was "fig-4.00.png", ``("4.1")`` and ``table_filename(None)``
+    a bare error or "table-None.csv", ``foreign_files(None)`` a TypeError, a NUL byte or
+    an overlong folder name a bare ValueError or OSError."""
+    from formation_lib.thesis import reproduce as R
+
+    for number in (0, 34, "4.1", None, True, 4.5):
+        with pytest.raises(fl.ParameterError, match="^number must be a thesis figure 1-33"):
+            R.figure_filename(number)
+    for number in (None, 4.1, "9.9", ""):
+        with pytest.raises(fl.ParameterError, match=r"^number must be one of \('4.1'"):
+            R.table_filename(number)
+    assert R.figure_filename(np.int64(7)) == "fig-4.07.png"
+    with pytest.raises(fl.ParameterError, match="^out_dir must be a folder path"):
+        R.foreign_files(None)
+    for out, match in (("a\0b", "NUL byte"), ("x" * 300, "cannot use it as a folder name")):
+        with pytest.raises(fl.ParameterError, match=match):
+            R.reproduce(tmp_path / out, progress=False)
+
+
+def test_thesis_helpers_name_arguments_that_are_no_numbers():
+    """Each was a bare TypeError or ValueError ("'>' not supported", "not enough values
+    to unpack", "Unknown format code"), or took ``point="x"`` as the axle."""
+    from formation_lib import thesis as T
+    from formation_lib.thesis import ch4_claims as C4
+
+    r = fl.simulate(fl.load_scenario("line-pid").replace(duration=0.5))
+    cases = [(lambda: T.format_value("x"), "^value must be a number"),
+             (lambda: T.format_value(1.0, spec="q"), "^spec 'q' is no format"),
+             (lambda: T.format_value(1.0, spec=3), "^spec must be"),
+             (lambda: T.format_seconds("1"), "^t must be a number"),
+             (lambda: T.fingerprint([]), "^values must be the four indices"),
+             (lambda: T.fingerprint(["1", 2, 3, 4]), "^values must be four numbers"),
+             (lambda: C4.factor_off(None), "^ratio must be > 0"),
+             (lambda: T.input_settling(r, band="x"), "^band must be a number"),
+             (lambda: T.thesis_consistency(horizon="x"), "^horizon must be a number"),
+             (lambda: C4.matching_bearings("1", 1.0, 1.0, 0.1), "^sigma_d must be a number"),
+             (lambda: T.circle_follower_inputs(1.5, "2", 1.0, 1.0, 0.1), "^phi_d must be"),
+             (lambda: T.initial_errors("analysis-fixed", point="x"), "^point must be one of")]
+    for call, match in cases:
+        with pytest.raises(fl.ParameterError, match=match):
+            call()
+    assert T.format_value(np.float64(0.123456)) == "0.1235"
+    assert T.format_seconds(np.float32(1.5)) == "1.50 s"
+    assert T.fingerprint([1.0, 2.0, 1.0, 2.0]) == {"amplitude": 1.0, "t_square": 2.0,
+                                                   "t_abs": 2.0}

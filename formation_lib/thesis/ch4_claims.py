@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, check_finite
 from ..simulator import SimulationResult
 from .claims import ClaimCheck
 from .tables import INDEX_NAMES, AnalysisRun, IndexRow, index_table
@@ -65,8 +65,9 @@ def factor_off(ratio: float) -> float:
     >>> factor_off(0.5), factor_off(2.0), factor_off(1.0)
     (2.0, 2.0, 1.0)
     """
-    if not ratio > 0:
-        raise ParameterError(f"ratio must be > 0, got {ratio!r}")
+    if isinstance(ratio, (bool, str, bytes)) or not isinstance(
+            ratio, (int, float, np.integer, np.floating)) or not ratio > 0:
+        raise ParameterError(f"ratio must be > 0, got {ratio!r}")  # None, "1": not bare
     return max(ratio, 1.0 / ratio)
 
 
@@ -278,6 +279,8 @@ def matching_bearings(sigma_d: float, v_l: float, omega_l: float, c: float
         If no bearing gives the leader's speed (the circle of desired points at
         ``sigma_d`` does not reach the needed radius).
     """
+    for name, value in (("sigma_d", sigma_d), ("v_l", v_l), ("omega_l", omega_l), ("c", c)):
+        check_finite(name, value)  # "1" or None: named, not a bare TypeError
     if not c > 0:
         raise ParameterError(f"c must be > 0 m, got {c!r}")
     if not sigma_d > c:

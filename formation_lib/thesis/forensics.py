@@ -8,13 +8,14 @@ signal fingerprints that compare shapes rather than values.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import metrics
-from ..errors import ParameterError
+from ..errors import ParameterError, check_finite, check_positive
 from ..geometry import wrap_angle
 from ..scenario import Scenario, load_scenario
 from ..simulator import SimulationResult
@@ -74,6 +75,9 @@ def circle_follower_inputs(sigma_d: float, phi_d: float, v_l: float, omega_l: fl
     tuple of float
         ``(v_f, omega_f)`` in m/s and rad/s.
     """
+    for name, value in (("sigma_d", sigma_d), ("phi_d", phi_d), ("v_l", v_l),
+                        ("omega_l", omega_l), ("c", c)):
+        check_finite(name, value)  # "1" or None: named, not a bare TypeError
     if not sigma_d > 0:
         raise ParameterError(f"sigma_d must be > 0 m, got {sigma_d!r}")
     if not c > 0:
@@ -109,8 +113,7 @@ def input_settling(result: SimulationResult, band: float = 0.05
     dict
         ``{follower: {"v": s, "omega": s, "v_final": m/s, "omega_final": rad/s}}``.
     """
-    if not band > 0:
-        raise ParameterError(f"band must be > 0, got {band!r}")
+    check_positive("band", band)
     out = {}
     for name in result.followers:
         u = result[name].input
@@ -175,8 +178,7 @@ def check_index_bounds(number: str, values: Mapping[str, Sequence[float]],
     list of Finding
         Empty if the table is consistent.
     """
-    if not horizon > 0:
-        raise ParameterError(f"horizon must be > 0 s, got {horizon!r}")
+    check_positive("horizon", horizon, "s")
     out = []
     T = float(horizon)
     for name, vals in values.items():
@@ -246,6 +248,8 @@ def initial_errors(scenario: Scenario | str = "analysis-fixed", point: str = "fr
     point : {"front", "axle"}
         Where the errors are measured.
     """
+    if point not in ("front", "axle"):
+        raise ParameterError(f"point must be one of ('front', 'axle'), got {point!r}")
     sc = load_scenario(scenario)
     lx, ly, lth = sc.leader.pose
     out = {}
@@ -307,6 +311,14 @@ def fingerprint(values: Sequence[float] | None) -> dict[str, float | None]:
     """
     if values is None:
         return {"amplitude": None, "t_square": None, "t_abs": None}
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") \
+            or len(values) != 4:
+        raise ParameterError(f"values must be the four indices ISE, ITSE, IAE, ITAE (or "
+                             f"None), got {values!r}")
+    if any(isinstance(v, (bool, str, bytes)) or not isinstance(v, numbers.Real)
+           for v in values):
+        raise ParameterError(f"values must be four numbers ISE, ITSE, IAE, ITAE, got "
+                             f"{values!r}")
     ise, itse, iae, itae = (float(v) for v in values)
     return {"amplitude": ise / iae if iae > 0 else None,
             "t_square": itse / ise if ise > 0 else None,

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import html
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -64,7 +65,17 @@ def format_value(value: float | None, spec: str = ".4g", missing: str = "–") -
     >>> format_value(0.123456), format_value(None), format_value(None, ".3g", "never")
     ('0.1235', '–', 'never')
     """
-    return missing if value is None else format(value, spec)
+    if not isinstance(spec, str):
+        raise ParameterError(f"spec must be a format specification (a string), got {spec!r}")
+    if value is None:
+        return missing
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"value must be a number or None, got {value!r}")
+    try:
+        return format(value, spec)
+    except ValueError as exc:  # "q": no format code of a number
+        raise ParameterError(f"spec {spec!r} is no format specification of a number "
+                             f"({exc})") from None
 
 
 def format_seconds(t: float | None) -> str:
@@ -75,7 +86,11 @@ def format_seconds(t: float | None) -> str:
     >>> format_seconds(1.234), format_seconds(None)
     ('1.23 s', 'never (within the run)')
     """
-    return "never (within the run)" if t is None else f"{t:.2f} s"
+    if t is None:
+        return "never (within the run)"
+    if isinstance(t, (bool, str, bytes)) or not isinstance(t, numbers.Real):
+        raise ParameterError(f"t must be a number of seconds or None, got {t!r}")
+    return f"{t:.2f} s"
 
 
 def slowest(summary: Mapping[str, Mapping[str, Any]], *keys: str,

@@ -47,6 +47,8 @@ import tempfile
 import threading
 from pathlib import Path
 
+import numpy as np
+
 from .._io import atomic_write
 from ..cli import Command
 from ..simulator import SimulationResult, simulate
@@ -62,12 +64,22 @@ MANIFEST_FILE = ".reproduce-manifest.json"
 
 
 def figure_filename(number: int) -> str:
-    """``fig-4.07.png`` for Figure 4.7."""
-    return f"fig-4.{number:02d}.png"
+    """``fig-4.07.png`` for Figure 4.7 (``number`` an integer from 1 to 33)."""
+    from ..errors import ParameterError
+
+    if isinstance(number, bool) or not isinstance(number, (int, np.integer)) \
+            or number not in FIGURES:
+        raise ParameterError(f"number must be a thesis figure {min(FIGURES)}-{max(FIGURES)}, "
+                             f"got {number!r}")
+    return f"fig-4.{int(number):02d}.png"
 
 
 def table_filename(number: str) -> str:
-    """``table-4.2.csv`` for Table 4.2."""
+    """``table-4.2.csv`` for Table 4.2 (``number`` one of ``"4.1"`` ... ``"4.5"``)."""
+    from ..errors import ParameterError
+
+    if not isinstance(number, str) or number not in TABLE_CAPTIONS:
+        raise ParameterError(f"number must be one of {tuple(TABLE_CAPTIONS)}, got {number!r}")
     return f"table-{number}.csv"
 
 
@@ -103,7 +115,7 @@ def foreign_files(out_dir: str | Path) -> list[str]:
 
     A file counts as reproduce's own only if the manifest lists its exact content.
     """
-    out = Path(out_dir)
+    out = _output_folder(out_dir)
     known = _manifest(out)
     foreign = []
     for name in OUTPUT_FILES:
@@ -165,9 +177,16 @@ def _output_folder(out_dir: str | Path) -> Path:
     if not isinstance(out_dir, (str, os.PathLike)) or not str(os.fspath(out_dir)).strip():
         raise ParameterError(f"out_dir must be a folder path, got {out_dir!r} (an empty path "
                              f"would write into the current folder)")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"out_dir {str(out)!r} exists and is not a folder")
+    text = os.fsdecode(os.fspath(out_dir))
+    if "\0" in text:
+        raise ParameterError(f"out_dir {text!r}: a folder name cannot hold a NUL byte")
+    out = Path(text)
+    try:
+        if out.exists() and not out.is_dir():
+            raise ParameterError(f"out_dir {str(out)!r} exists and is not a folder")
+    except OSError as exc:  # a name longer than the file system allows
+        raise ParameterError(f"out_dir {text[:80]!r}: cannot use it as a folder name "
+                             f"({exc.strerror or exc})") from None
     return out
 
 

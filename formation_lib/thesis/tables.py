@@ -41,7 +41,7 @@ import numpy as np
 
 from .. import metrics
 from .._io import atomic_write
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, check_positive
 from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..simulator import SimulationResult, simulate
 from .data import CONVERGENCE_TABLE_4_1, TABLE_CAPTIONS, TABLES
@@ -165,8 +165,7 @@ def _as_run(run: AnalysisRun | SimulationResult | Scenario | str | None,
 def _window(t: np.ndarray, horizon: float | None) -> np.ndarray:
     if horizon is None:
         return np.ones(len(t), dtype=bool)
-    if not horizon > 0:
-        raise ParameterError(f"horizon must be > 0 s, got {horizon!r}")
+    check_positive("horizon", horizon, "s")
     return t <= horizon + 1e-9
 
 
